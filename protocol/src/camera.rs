@@ -1,0 +1,258 @@
+//! The pinhole camera model: the one place that maps pixels to the ground and back.
+//!
+//! Frames. Robot frame: origin at P (rear-axle midpoint), `x` forward, `y` to the left, `z` up.
+//! Image: continuous coordinates `(u, v)` with `u` to the right and `v` downwards; pixel
+//! `(row i, column j)` covers `[j, j+1] × [i, i+1]`, so its centre is `(j + ½, i + ½)`.
+//! The principal point is the image centre and pixels are square, so the vertical field of
+//! view follows from the horizontal one and the aspect ratio.
+//!
+//! The camera has no roll, so every image row sees a ground line `x = const` and, along a
+//! row, the lateral ground coordinate `y` is an affine function of `u` ([`Scanline`]).
+//! The ground→image map is the homography [`CameraModel::homography`].
+
+use crate::error::ConfigError;
+use nalgebra::Matrix3;
+use serde::{Deserialize, Serialize};
+
+/// Camera intrinsics and mounting. Defaults are the paper's camera.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraModel {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Height of the optical centre above the ground (m).
+    pub mount_height_m: f64,
+    /// Distance of the optical centre ahead of the rear axle (m).
+    pub mount_forward_m: f64,
+    /// Downward tilt of the optical axis from the horizontal (degrees).
+    pub tilt_deg: f64,
+    /// Horizontal field of view (degrees).
+    pub hfov_deg: f64,
+}
+
+impl Default for CameraModel {
+    fn default() -> Self {
+        Self { width: 320, height: 240, mount_height_m: 0.17, mount_forward_m: 0.142, tilt_deg: 45.0, hfov_deg: 60.0 }
+    }
+}
+
+/// The ground line seen by one horizontal image line `v` (continuous): the points
+/// `(x, y(u))` of the robot frame with `y(u) = (centre_u - u) * metres_per_px`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scanline {
+    /// Forward ground distance from P (m).
+    pub x: f64,
+    /// Lateral metres per pixel along this line.
+    pub metres_per_px: f64,
+    /// The column `u` that looks straight ahead (`y = 0`).
+    pub centre_u: f64,
+}
+
+impl Scanline {
+    /// Lateral ground coordinate (left positive) at image column `u`.
+    #[inline]
+    pub fn lateral_at(&self, u: f64) -> f64 {
+        (self.centre_u - u) * self.metres_per_px
+    }
+
+    /// Image column at lateral ground coordinate `y`.
+    #[inline]
+    pub fn column_of(&self, y: f64) -> f64 {
+        self.centre_u - y / self.metres_per_px
+    }
+}
+
+impl CameraModel {
+    /// A camera of the paper's geometry at another resolution (e.g. 80×60 for learning).
+    pub fn with_resolution(width: u32, height: u32) -> Self {
+        Self { width, height, ..Self::default() }
+    }
+
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for (field, value) in [("width", self.width), ("height", self.height)] {
+            if !(8..=4096).contains(&value) {
+                return Err(ConfigError::new(field, format!("{value} is outside the allowed range [8, 4096] pixels")));
+            }
+        }
+        ConfigError::check_above("mount_height_m", self.mount_height_m, 0.0, 10.0)?;
+        ConfigError::check_range("mount_forward_m", self.mount_forward_m, -10.0, 10.0)?;
+        ConfigError::check_above("tilt_deg", self.tilt_deg, 0.0, 90.0)?;
+        ConfigError::check_range("hfov_deg", self.hfov_deg, 1.0, 170.0)?;
+        Ok(())
+    }
+
+    /// Focal length in pixels.
+    pub fn focal_px(&self) -> f64 {
+        (self.width as f64 / 2.0) / (self.hfov_deg.to_radians() / 2.0).tan()
+    }
+
+    /// Half of the vertical field of view (rad).
+    pub fn vertical_half_angle(&self) -> f64 {
+        ((self.height as f64 / 2.0) / self.focal_px()).atan()
+    }
+
+    fn centre(&self) -> (f64, f64) {
+        (self.width as f64 / 2.0, self.height as f64 / 2.0)
+    }
+
+    /// Ground line seen by continuous image line `v`; `None` where that line sees the sky
+    /// (or meets the ground farther than `max_range_m`).
+    #[inline]
+    pub fn scanline(&self, v: f64, max_range_m: f64) -> Option<Scanline> {
+        let (cx, cy) = self.centre();
+        let f = self.focal_px();
+        let (s, c) = self.tilt_deg.to_radians().sin_cos();
+        let h = self.mount_height_m;
+        let t = v - cy;
+        let denom = t * c + f * s;
+        if denom <= 0.0 {
+            return None;
+        }
+        let x = self.mount_forward_m + h * (f * c - t * s) / denom;
+        if x > max_range_m {
+            return None;
+        }
+        Some(Scanline { x, metres_per_px: h / denom, centre_u: cx })
+    }
+
+    /// Ground distance ahead of P seen at the centre of image row `row`.
+    pub fn row_distance(&self, row: u32) -> Option<f64> {
+        self.scanline(row as f64 + 0.5, f64::INFINITY).map(|s| s.x)
+    }
+
+    /// Continuous image line `v` that sees the ground line `x` (m ahead of P); `None` if the
+    /// camera cannot see that line (behind the optical centre's ground footprint or beyond the vanishing line).
+    pub fn image_line_of_distance(&self, x: f64) -> Option<f64> {
+        let (_, cy) = self.centre();
+        let f = self.focal_px();
+        let (s, c) = self.tilt_deg.to_radians().sin_cos();
+        let h = self.mount_height_m;
+        let dx = x - self.mount_forward_m;
+        let depth = dx * c + h * s;
+        if depth <= 0.0 {
+            return None;
+        }
+        Some(cy + f * (h * c - dx * s) / depth)
+    }
+
+    /// The image row whose centre sees the ground closest to `horizon_m` ahead of P.
+    /// Errors if that ground line is outside the image.
+    pub fn horizon_row(&self, horizon_m: f64) -> Result<u32, ConfigError> {
+        let (near, far) = self.ground_coverage();
+        let in_view = self.image_line_of_distance(horizon_m).filter(|v| (0.0..=self.height as f64).contains(v));
+        match in_view {
+            Some(v) => Ok(((v - 0.5).round().max(0.0) as u32).min(self.height - 1)),
+            None => Err(ConfigError::new(
+                "horizon_m",
+                format!("{horizon_m} m is outside the image: this camera sees the ground from {near:.4} m to {far:.4} m ahead of P"),
+            )),
+        }
+    }
+
+    /// Checks an image row index.
+    pub fn check_row(&self, row: u32) -> Result<(), ConfigError> {
+        if row >= self.height {
+            return Err(ConfigError::new("horizon_row", format!("{row} is outside the allowed range [0, {}]", self.height - 1)));
+        }
+        if self.row_distance(row).is_none() {
+            return Err(ConfigError::new("horizon_row", format!("row {row} sees the sky, not the ground")));
+        }
+        Ok(())
+    }
+
+    /// Nearest and farthest ground distance ahead of P in the image (bottom and top edge);
+    /// the far one is infinite when the top of the image sees the sky.
+    pub fn ground_coverage(&self) -> (f64, f64) {
+        let near = self.scanline(self.height as f64, f64::INFINITY).map_or(f64::INFINITY, |s| s.x);
+        let far = self.scanline(0.0, f64::INFINITY).map_or(f64::INFINITY, |s| s.x);
+        (near, far)
+    }
+
+    /// Half-width of the ground seen on the line `x` ahead of P: `Z_max` of the paper.
+    pub fn half_width_at(&self, x: f64) -> Option<f64> {
+        let v = self.image_line_of_distance(x)?;
+        let line = self.scanline(v, f64::INFINITY)?;
+        Some(line.metres_per_px * self.width as f64 / 2.0)
+    }
+
+    /// Lateral ground coordinate (left positive) seen at image point `(u, v)`.
+    pub fn lateral_at(&self, u: f64, v: f64) -> Option<f64> {
+        self.scanline(v, f64::INFINITY).map(|s| s.lateral_at(u))
+    }
+
+    /// Ground (robot frame) → image homography: `(x, y, 1) ↦ w·(u, v, 1)` with `w > 0` in front of the camera.
+    pub fn homography(&self) -> Matrix3<f64> {
+        let (cx, cy) = self.centre();
+        let f = self.focal_px();
+        let (s, c) = self.tilt_deg.to_radians().sin_cos();
+        let (h, d) = (self.mount_height_m, self.mount_forward_m);
+        let w_row = [c, 0.0, s * h - c * d];
+        Matrix3::new(
+            cx * w_row[0], -f, cx * w_row[2],
+            cy * w_row[0] - f * s, 0.0, cy * w_row[2] + f * (s * d + c * h),
+            w_row[0], w_row[1], w_row[2],
+        )
+    }
+
+    /// Image point of a ground point (robot frame), `None` behind the camera.
+    pub fn ground_to_image(&self, x: f64, y: f64) -> Option<(f64, f64)> {
+        let p = self.homography() * nalgebra::Vector3::new(x, y, 1.0);
+        (p.z > 0.0).then(|| (p.x / p.z, p.y / p.z))
+    }
+
+    /// Ground point (robot frame) of an image point, through the inverse homography.
+    pub fn image_to_ground(&self, u: f64, v: f64) -> Option<(f64, f64)> {
+        let inv = self.homography().try_inverse()?;
+        let g = inv * nalgebra::Vector3::new(u, v, 1.0);
+        (g.z.abs() > 1e-15 && self.scanline(v, f64::INFINITY).is_some()).then(|| (g.x / g.z, g.y / g.z))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_camera_focal_length_and_centre_row_distance_match_the_notes() {
+        let cam = CameraModel::default();
+        assert!((cam.focal_px() - 277.128).abs() < 1e-3);
+        let centre = cam.scanline(120.0, f64::INFINITY).unwrap();
+        assert!((centre.x - 0.312).abs() < 1e-12, "centre line sees {}", centre.x);
+        assert!((cam.half_width_at(0.312).unwrap() - 0.139).abs() < 5e-4);
+        let (near, far) = cam.ground_coverage();
+        assert!((near - 0.209).abs() < 1e-3 && (far - 0.572).abs() < 1e-3, "{near} {far}");
+    }
+
+    #[test]
+    fn homography_agrees_with_scanlines() {
+        let cam = CameraModel::default();
+        for &(u, v) in &[(10.5, 3.5), (160.0, 120.0), (300.25, 230.75)] {
+            let (x, y) = cam.image_to_ground(u, v).unwrap();
+            let line = cam.scanline(v, f64::INFINITY).unwrap();
+            assert!((x - line.x).abs() < 1e-12 && (y - line.lateral_at(u)).abs() < 1e-12);
+            let (u2, v2) = cam.ground_to_image(x, y).unwrap();
+            assert!((u2 - u).abs() < 1e-9 && (v2 - v).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn horizon_row_rejects_distances_outside_the_image() {
+        let cam = CameraModel::default();
+        assert_eq!(cam.horizon_row(0.312).unwrap(), 120);
+        let err = cam.horizon_row(0.1).unwrap_err();
+        assert_eq!(err.field, "horizon_m");
+        assert!(err.message.contains("0.2093"), "{}", err.message);
+        assert!(cam.horizon_row(0.9).is_err());
+        assert!(cam.check_row(240).is_err());
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let cam = CameraModel { tilt_deg: -3.0, ..Default::default() };
+        assert_eq!(cam.validate().unwrap_err().field, "tilt_deg");
+        let cam = CameraModel { width: 2, ..Default::default() };
+        assert_eq!(cam.validate().unwrap_err().field, "width");
+    }
+}

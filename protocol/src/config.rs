@@ -1,0 +1,183 @@
+//! Environment configuration. Every field has a default; `validate` names the field and the
+//! allowed range of the first bad value. Serialized as JSON between the Python client and the server.
+
+use crate::camera::CameraModel;
+use crate::error::ConfigError;
+use crate::track_spec::TrackSpec;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EnvConfig {
+    pub track: TrackSpec,
+    pub camera: CameraModel,
+    pub line: LineStyle,
+    /// Control period (s). The paper's camera is a TV-norm camera: 25 frames per second.
+    pub dt: f64,
+    /// Forward speed used when an action does not set one (m/s).
+    pub v0: f64,
+    /// Wheel-speed limits; `None` (the default) reproduces the paper's ideal unicycle.
+    pub wheel_limits: Option<WheelLimits>,
+    pub reward: RewardConfig,
+    pub termination: TerminationConfig,
+    /// Episode length in steps before `truncated`; 0 means never.
+    pub max_steps: u32,
+    pub start: StartConfig,
+    /// Image row (ground distance ahead of P) at which the per-step exact Z is measured.
+    pub reference_horizon_m: f64,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            track: TrackSpec::default(),
+            camera: CameraModel::default(),
+            line: LineStyle::default(),
+            dt: 1.0 / 25.0,
+            v0: 0.2,
+            wheel_limits: None,
+            reward: RewardConfig::default(),
+            termination: TerminationConfig::default(),
+            max_steps: 1500,
+            start: StartConfig::default(),
+            reference_horizon_m: 0.312,
+        }
+    }
+}
+
+/// The painted line and the ground it lies on (8-bit grey levels).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LineStyle {
+    pub width_m: f64,
+    pub line_level: u8,
+    pub ground_level: u8,
+}
+
+impl Default for LineStyle {
+    fn default() -> Self {
+        Self { width_m: 0.02, line_level: 230, ground_level: 40 }
+    }
+}
+
+/// Differential-drive wheel limits (the paper's robot: 7.4 cm between the wheels).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WheelLimits {
+    pub axle_m: f64,
+    pub max_wheel_speed: f64,
+}
+
+impl Default for WheelLimits {
+    fn default() -> Self {
+        Self { axle_m: 0.074, max_wheel_speed: 0.5 }
+    }
+}
+
+/// `reward = progress_weight · Δs / (v0·dt) − lateral_weight · (e / termination.max_lateral_m)²`
+/// per step, with Δs the progress along the line (m) and e the signed lateral error of P.
+/// Following the line perfectly at v0 earns `progress_weight` per step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardConfig {
+    pub progress_weight: f64,
+    pub lateral_weight: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self { progress_weight: 1.0, lateral_weight: 1.0 }
+    }
+}
+
+/// When an episode is over for good (`terminated`, never folded into `truncated`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TerminationConfig {
+    /// The line out of view for this long (s) ends the episode.
+    pub lost_timeout_s: f64,
+    /// P farther than this from the line (m) ends the episode.
+    pub max_lateral_m: f64,
+}
+
+impl Default for TerminationConfig {
+    fn default() -> Self {
+        Self { lost_timeout_s: 1.0, max_lateral_m: 0.25 }
+    }
+}
+
+/// The starting state: the track start, optionally perturbed (drawn from the env's seeded RNG).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StartConfig {
+    /// Standard deviation of the lateral offset of P from the line (m).
+    pub lateral_std_m: f64,
+    /// Standard deviation of the heading error (rad).
+    pub heading_std_rad: f64,
+    /// Start at a uniformly drawn arc length instead of s = 0 (closed tracks only make sense).
+    pub random_progress: bool,
+}
+
+impl Default for StartConfig {
+    fn default() -> Self {
+        Self { lateral_std_m: 0.0, heading_std_rad: 0.0, random_progress: false }
+    }
+}
+
+impl EnvConfig {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.track.validate()?;
+        self.camera.validate().map_err(|e| e.within("camera"))?;
+        ConfigError::check_above("line.width_m", self.line.width_m, 0.0, 1.0)?;
+        if self.line.line_level == self.line.ground_level {
+            return Err(ConfigError::new("line.line_level", "must differ from line.ground_level"));
+        }
+        ConfigError::check_above("dt", self.dt, 0.0, 1.0)?;
+        ConfigError::check_range("v0", self.v0, -5.0, 5.0)?;
+        if let Some(w) = &self.wheel_limits {
+            ConfigError::check_above("wheel_limits.axle_m", w.axle_m, 0.0, 10.0)?;
+            ConfigError::check_above("wheel_limits.max_wheel_speed", w.max_wheel_speed, 0.0, 100.0)?;
+        }
+        ConfigError::check_range("reward.progress_weight", self.reward.progress_weight, -1e6, 1e6)?;
+        ConfigError::check_range("reward.lateral_weight", self.reward.lateral_weight, -1e6, 1e6)?;
+        ConfigError::check_above("termination.lost_timeout_s", self.termination.lost_timeout_s, 0.0, 1e6)?;
+        ConfigError::check_above("termination.max_lateral_m", self.termination.max_lateral_m, 0.0, 1e3)?;
+        ConfigError::check_range("start.lateral_std_m", self.start.lateral_std_m, 0.0, 1.0)?;
+        ConfigError::check_range("start.heading_std_rad", self.start.heading_std_rad, 0.0, 3.2)?;
+        self.camera.horizon_row(self.reference_horizon_m).map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;
+        Ok(())
+    }
+
+    /// Parse a JSON document (unknown keys are errors that name the key).
+    pub fn from_json(text: &str) -> Result<Self, ConfigError> {
+        let cfg: EnvConfig = serde_json::from_str(text).map_err(|e| ConfigError::new("config", e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_config_is_valid_and_round_trips_through_json() {
+        let cfg = EnvConfig::default();
+        cfg.validate().unwrap();
+        let text = serde_json::to_string(&cfg).unwrap();
+        assert_eq!(EnvConfig::from_json(&text).unwrap(), cfg);
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        let cfg = EnvConfig { dt: -0.1, ..Default::default() };
+        assert_eq!(cfg.validate().unwrap_err().field, "dt");
+        let mut cfg = EnvConfig::default();
+        cfg.camera.hfov_deg = 200.0;
+        assert_eq!(cfg.validate().unwrap_err().field, "camera.hfov_deg");
+        let e = EnvConfig::from_json(r#"{"track": "circle:radius=-2"}"#).unwrap_err();
+        assert!(e.message.contains("track.radius"), "{e}");
+        let e = EnvConfig::from_json(r#"{"speed": 3}"#).unwrap_err();
+        assert!(e.message.contains("unknown field `speed`"), "{e}");
+    }
+}

@@ -1,0 +1,47 @@
+use std::fmt;
+
+/// A configuration value outside its allowed range, or a file that does not parse.
+/// `field` is the dotted path of the offending value (`track.radius`, `camera.tilt_deg`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    pub field: String,
+    pub message: String,
+}
+
+impl ConfigError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self { field: field.into(), message: message.into() }
+    }
+
+    /// `value` must lie in `[lo, hi]` (either bound may be infinite).
+    pub fn check_range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+        if value.is_finite() && value >= lo && value <= hi {
+            Ok(())
+        } else {
+            Err(Self::new(field, format!("{value} is outside the allowed range [{lo}, {hi}]")))
+        }
+    }
+
+    /// `value` must lie in `(lo, hi]` (strictly above `lo`).
+    pub fn check_above(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+        if value.is_finite() && value > lo && value <= hi {
+            Ok(())
+        } else {
+            Err(Self::new(field, format!("{value} is outside the allowed range ({lo}, {hi}]")))
+        }
+    }
+
+    /// Prefix the field path, so nested validators can report `env.camera.width`.
+    pub fn within(mut self, parent: &str) -> Self {
+        self.field = format!("{parent}.{}", self.field);
+        self
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "invalid `{}`: {}", self.field, self.message)
+    }
+}
+
+impl std::error::Error for ConfigError {}

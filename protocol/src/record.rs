@@ -1,0 +1,56 @@
+//! The per-environment record written after every reset and step, straight into the
+//! caller's buffer (shared memory for the server). Fixed `#[repr(C)]` layout, 8-byte aligned,
+//! read by numpy as a structured dtype: field order and types are part of the protocol.
+
+/// One environment's state after a step or a reset.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EnvRecord {
+    /// Reward earned by the step (0 after a reset).
+    pub reward: f64,
+    /// Pose of P in the world frame (m, m, rad; θ unwrapped).
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    /// Forward speed and angular velocity actually applied during the step (after limits).
+    pub v: f64,
+    pub omega: f64,
+    /// Signed distance of P from the line's centre (m), positive when P is left of the line.
+    pub lateral_error: f64,
+    /// Arc length travelled along the line since the reset (m), unwrapped across laps.
+    pub progress: f64,
+    /// Curvature of the line at the point nearest to P (1/m, positive turning left).
+    pub curvature: f64,
+    /// Exact Z (m) at the reference horizon from the true geometry; NaN if the horizon misses the line.
+    pub z_exact: f64,
+    /// The angular velocity the paper's k·Z law takes on this very frame (filled by the server; NaN otherwise).
+    pub reference_omega: f64,
+    /// Simulated time since the reset (s).
+    pub time: f64,
+    /// Steps since the reset.
+    pub step: u32,
+    /// Resets since the environment was created.
+    pub episode: u32,
+    /// 1 when the episode ended for good (line lost, P too far); 0 otherwise.
+    pub terminated: u8,
+    /// 1 when the time limit cut the episode; 0 otherwise.
+    pub truncated: u8,
+    /// 1 when any part of the line is in the frame.
+    pub line_visible: u8,
+    pub _pad: [u8; 5],
+}
+
+impl EnvRecord {
+    pub const SIZE: usize = std::mem::size_of::<EnvRecord>();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layout_is_fixed() {
+        assert_eq!(EnvRecord::SIZE, 12 * 8 + 2 * 4 + 8);
+        assert_eq!(std::mem::align_of::<EnvRecord>(), 8);
+    }
+}

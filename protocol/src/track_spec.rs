@@ -1,0 +1,196 @@
+//! How a track is named. The geometry itself is built by the simulator (`sim-server::track`).
+//!
+//! String form (command line, Python keywords, config files):
+//! `straight`, `straight:length=20`, `circle:radius=0.8`, `circle:radius=0.8,clockwise=true`,
+//! `s-curve:radius=0.8,arc_deg=180`, `paper`, `random:seed=3`, `random:seed=3,min_radius=0.5`,
+//! `file:tracks/my.json`, or a bare path ending in `.json` or `.toml`.
+
+use crate::error::ConfigError;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub enum TrackSpec {
+    /// A straight line from the origin along +x.
+    Straight { length: f64 },
+    /// A circle of radius `radius` centred on the origin, run anticlockwise unless `clockwise`.
+    Circle { radius: f64, clockwise: bool },
+    /// Fig. 5: a straight lead-in, an arc turning left, then an arc of the same radius turning
+    /// right, joined at an inflection point, then a straight lead-out.
+    SCurve { radius: f64, arc_deg: f64, lead: f64 },
+    /// A closed test path in the spirit of Fig. 7 (smallest radius 0.4 m, inflections, straights).
+    Paper,
+    /// Seeded procedural closed track with a curvature bound and a minimum inflection spacing.
+    Random { seed: u64, min_radius: f64, min_inflection_gap: f64, length: f64 },
+    /// A user file (JSON or TOML): straight/arc segments or a polyline that is smoothed.
+    File { path: String },
+}
+
+impl Default for TrackSpec {
+    fn default() -> Self {
+        TrackSpec::Paper
+    }
+}
+
+impl TrackSpec {
+    pub const KINDS: &'static str = "straight, circle, s-curve, paper, random, file:<path> (or a path ending in .json/.toml)";
+
+    /// Range checks on the parameters (the geometry checks happen when the track is built).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        match *self {
+            TrackSpec::Straight { length } => ConfigError::check_above("track.length", length, 0.0, 1e5),
+            TrackSpec::Circle { radius, .. } => ConfigError::check_above("track.radius", radius, 0.0, 1e4),
+            TrackSpec::SCurve { radius, arc_deg, lead } => {
+                ConfigError::check_above("track.radius", radius, 0.0, 1e4)?;
+                ConfigError::check_above("track.arc_deg", arc_deg, 0.0, 360.0)?;
+                ConfigError::check_range("track.lead", lead, 0.0, 1e4)
+            }
+            TrackSpec::Paper => Ok(()),
+            TrackSpec::Random { min_radius, min_inflection_gap, length, .. } => {
+                ConfigError::check_above("track.min_radius", min_radius, 0.0, 100.0)?;
+                ConfigError::check_range("track.min_inflection_gap", min_inflection_gap, 0.0, 1e3)?;
+                ConfigError::check_range("track.length", length, 2.0, 1e4)
+            }
+            TrackSpec::File { ref path } => {
+                if path.is_empty() {
+                    Err(ConfigError::new("track.path", "is empty"))
+                } else {
+                    Ok(())
+                }
+            }
+        }
+    }
+}
+
+fn parse_params(kind: &str, params: &str) -> Result<Vec<(String, String)>, ConfigError> {
+    params
+        .split(',')
+        .filter(|p| !p.trim().is_empty())
+        .map(|p| {
+            let (k, v) = p
+                .split_once('=')
+                .ok_or_else(|| ConfigError::new("track", format!("`{p}` in `{kind}:{params}` is not of the form key=value")))?;
+            Ok((k.trim().to_string(), v.trim().to_string()))
+        })
+        .collect()
+}
+
+fn take_f64(params: &mut Vec<(String, String)>, key: &str, default: f64) -> Result<f64, ConfigError> {
+    match params.iter().position(|(k, _)| k == key) {
+        None => Ok(default),
+        Some(i) => {
+            let (_, v) = params.remove(i);
+            v.parse().map_err(|_| ConfigError::new(format!("track.{key}"), format!("`{v}` is not a number")))
+        }
+    }
+}
+
+fn take_bool(params: &mut Vec<(String, String)>, key: &str) -> Result<bool, ConfigError> {
+    match params.iter().position(|(k, _)| k == key) {
+        None => Ok(false),
+        Some(i) => {
+            let (_, v) = params.remove(i);
+            v.parse().map_err(|_| ConfigError::new(format!("track.{key}"), format!("`{v}` is not true or false")))
+        }
+    }
+}
+
+impl FromStr for TrackSpec {
+    type Err = ConfigError;
+
+    fn from_str(s: &str) -> Result<Self, ConfigError> {
+        let s = s.trim();
+        if let Some(path) = s.strip_prefix("file:") {
+            let spec = TrackSpec::File { path: path.to_string() };
+            spec.validate()?;
+            return Ok(spec);
+        }
+        if s.ends_with(".json") || s.ends_with(".toml") {
+            return Ok(TrackSpec::File { path: s.to_string() });
+        }
+        let (kind, rest) = s.split_once(':').unwrap_or((s, ""));
+        let mut p = parse_params(kind, rest)?;
+        let spec = match kind {
+            "straight" => TrackSpec::Straight { length: take_f64(&mut p, "length", 50.0)? },
+            "circle" => TrackSpec::Circle { radius: take_f64(&mut p, "radius", 0.8)?, clockwise: take_bool(&mut p, "clockwise")? },
+            "s-curve" => TrackSpec::SCurve {
+                radius: take_f64(&mut p, "radius", 0.8)?,
+                arc_deg: take_f64(&mut p, "arc_deg", 180.0)?,
+                lead: take_f64(&mut p, "lead", 0.5)?,
+            },
+            "paper" => TrackSpec::Paper,
+            "random" => {
+                let seed = take_f64(&mut p, "seed", 0.0)?;
+                if seed < 0.0 || seed.fract() != 0.0 || seed > u32::MAX as f64 {
+                    return Err(ConfigError::new("track.seed", format!("{seed} is not an integer in [0, {}]", u32::MAX)));
+                }
+                TrackSpec::Random {
+                    seed: seed as u64,
+                    min_radius: take_f64(&mut p, "min_radius", 0.4)?,
+                    min_inflection_gap: take_f64(&mut p, "min_inflection_gap", 0.75)?,
+                    length: take_f64(&mut p, "length", 10.0)?,
+                }
+            }
+            other => return Err(ConfigError::new("track", format!("unknown track `{other}`; known: {}", Self::KINDS))),
+        };
+        if let Some((k, _)) = p.first() {
+            return Err(ConfigError::new(format!("track.{k}"), format!("unknown parameter for `{kind}`")));
+        }
+        spec.validate()?;
+        Ok(spec)
+    }
+}
+
+impl fmt::Display for TrackSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            TrackSpec::Straight { length } => write!(f, "straight:length={length}"),
+            TrackSpec::Circle { radius, clockwise } => write!(f, "circle:radius={radius},clockwise={clockwise}"),
+            TrackSpec::SCurve { radius, arc_deg, lead } => write!(f, "s-curve:radius={radius},arc_deg={arc_deg},lead={lead}"),
+            TrackSpec::Paper => write!(f, "paper"),
+            TrackSpec::Random { seed, min_radius, min_inflection_gap, length } => {
+                write!(f, "random:seed={seed},min_radius={min_radius},min_inflection_gap={min_inflection_gap},length={length}")
+            }
+            TrackSpec::File { path } => write!(f, "file:{path}"),
+        }
+    }
+}
+
+impl TryFrom<String> for TrackSpec {
+    type Error = ConfigError;
+    fn try_from(s: String) -> Result<Self, ConfigError> {
+        s.parse()
+    }
+}
+
+impl From<TrackSpec> for String {
+    fn from(t: TrackSpec) -> String {
+        t.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_every_kind_and_round_trips_through_display() {
+        for s in ["straight", "circle:radius=0.6", "circle:radius=1,clockwise=true", "s-curve:radius=0.5", "paper", "random:seed=7", "file:a/b.json", "x.toml"] {
+            let spec: TrackSpec = s.parse().unwrap();
+            let again: TrackSpec = spec.to_string().parse().unwrap();
+            assert_eq!(spec, again, "{s}");
+        }
+    }
+
+    #[test]
+    fn bad_specs_name_the_field() {
+        assert_eq!("circle:radius=-1".parse::<TrackSpec>().unwrap_err().field, "track.radius");
+        assert_eq!("circle:radius=abc".parse::<TrackSpec>().unwrap_err().field, "track.radius");
+        assert_eq!("circle:radus=1".parse::<TrackSpec>().unwrap_err().field, "track.radus");
+        let e = "spiral".parse::<TrackSpec>().unwrap_err();
+        assert_eq!(e.field, "track");
+        assert!(e.message.contains("unknown track `spiral`"));
+    }
+}

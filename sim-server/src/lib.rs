@@ -1,0 +1,3 @@
+//! The line-following simulator: kinematics, tracks, the camera renderer and the batched environment.
+
+pub mod track;
