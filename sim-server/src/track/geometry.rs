@@ -300,11 +300,13 @@ mod tests {
         assert_eq!(got.len(), 1, "{got:?}");
         let x_mid = -2.0 + (got[0].0 + got[0].1) / 2.0;
         assert!((x_mid - (1.0f64 - 0.04).sqrt()).abs() < 1e-3);
-        // A line through the centre, along -y, crosses the band once (the wedge clips the far side).
+        // A vertical line at x = 0.3, going down, crosses the band once below the centre: the wedge
+        // clips the upper half of the circle.
         let mut got = vec![];
-        a.band_intervals(Vec2::new(0.0, 2.0), -Vec2::y(), 0.05, |t0, t1| got.push((t0, t1)));
-        assert_eq!(got.len(), 1);
-        assert!((got[0].0 - 2.95).abs() < 1e-9 && (got[0].1 - 3.05).abs() < 1e-9, "{got:?}");
+        a.band_intervals(Vec2::new(0.3, 2.0), -Vec2::y(), 0.05, |t0, t1| got.push((t0, t1)));
+        assert_eq!(got.len(), 1, "{got:?}");
+        let (y_in, y_out) = ((0.95f64 * 0.95 - 0.09).sqrt(), (1.05f64 * 1.05 - 0.09).sqrt());
+        assert!((got[0].0 - (2.0 + y_in)).abs() < 1e-9 && (got[0].1 - (2.0 + y_out)).abs() < 1e-9, "{got:?}");
     }
 
     #[test]
