@@ -9,6 +9,8 @@
 pub mod camera;
 pub mod config;
 pub mod error;
+#[cfg(feature = "ipc")]
+pub mod messages;
 pub mod record;
 pub mod track_spec;
 

@@ -1,3 +1,4 @@
 //! The line-following simulator: kinematics, tracks, the camera renderer and the batched environment.
 
+pub mod cli;
 pub mod track;

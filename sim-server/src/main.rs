@@ -1,1 +1,39 @@
-fn main() {}
+//! `sim-server`: run the reference controller headless, analyse the paper's equilibrium, or serve a batch over iceoryx2.
+
+use clap::{Parser, Subcommand};
+use sim_server::cli;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "sim-server", version, about = "Vision-based line-following simulator (Coulaud et al., IFAC 2005)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a controller headless on a track; write metrics.json, trajectory.csv and trajectory.png.
+    Run(cli::run::RunArgs),
+    /// Equilibrium, Jacobian, margins and the phase plane of the closed loop on a circle (JSON).
+    Analyse(cli::analyse::AnalyseArgs),
+    /// Serve a batch of environments over iceoryx2 shared memory.
+    Serve(cli::serve::ServeArgs),
+}
+
+fn main() -> ExitCode {
+    let parsed = Cli::parse();
+    let result = match parsed.command {
+        None => cli::run::main(cli::run::default_args()),
+        Some(Command::Run(args)) => cli::run::main(args),
+        Some(Command::Analyse(args)) => cli::analyse::main(args),
+        Some(Command::Serve(args)) => cli::serve::main(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
