@@ -1,1 +1,55 @@
-//! Policies that act on camera images.
+//! Policies that act on camera images, through the camera model of `protocol` (the one place
+//! that maps pixels to the ground).
+//!
+//! - [`kz::KzLaw`]: the paper's law ω = k·Z at constant speed V0 (section 4);
+//! - [`section6::Section6Law`]: the improvement of section 6, which estimates the curvature of
+//!   the line and adapts ϖ (hence k) so that P settles on the line;
+//! - [`perception`]: the image processing of section 7 (threshold one row, middle of the first
+//!   and last bright pixel) and the ground geometry behind it.
+
+pub mod kz;
+pub mod perception;
+pub mod section6;
+
+pub use kz::{KzLaw, KzParams};
+pub use perception::{Horizon, Perception};
+pub use section6::{Section6Law, Section6Params};
+
+/// What a policy sees at each step.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation<'a> {
+    /// The camera frame, row-major 8-bit grey, `camera.width × camera.height`.
+    pub frame: &'a [u8],
+    /// The true geometry at the policy's horizon, for `Perception::Exact` (None otherwise).
+    pub exact: Option<ExactView>,
+}
+
+/// Ground truth the simulator can give a policy in place of image processing.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ExactView {
+    /// Z at the policy's horizon (m, left positive); None when the horizon misses the line in view.
+    pub z: Option<f64>,
+    /// Curvature of the line where the horizon meets it (1/m).
+    pub curvature: f64,
+}
+
+/// Forward speed and angular velocity.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Action {
+    pub v: f64,
+    pub omega: f64,
+}
+
+/// A controller acting on observations.
+pub trait Policy: Send {
+    /// The command for this frame.
+    fn act(&mut self, obs: &Observation) -> Action;
+    /// Forget everything remembered from the previous episode.
+    fn reset(&mut self);
+    /// The Z measured on the last frame (None when the line was lost).
+    fn last_measurement(&self) -> Option<f64>;
+    /// Ground distance ahead of P of the row the policy looks at (m).
+    fn horizon_m(&self) -> f64;
+    /// Every parameter actually used, for metrics files.
+    fn describe(&self) -> serde_json::Value;
+}
