@@ -42,6 +42,20 @@ pub struct EnvRecord {
 
 impl EnvRecord {
     pub const SIZE: usize = std::mem::size_of::<EnvRecord>();
+
+    /// The record's bytes as laid out in memory, for bitwise comparisons (NaN-safe, unlike `==`).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let floats = [
+            self.reward, self.x, self.y, self.theta, self.v, self.omega, self.lateral_error,
+            self.progress, self.curvature, self.z_exact, self.reference_omega, self.time,
+        ];
+        let mut out: Vec<u8> = floats.iter().flat_map(|f| f.to_ne_bytes()).collect();
+        out.extend(self.step.to_ne_bytes());
+        out.extend(self.episode.to_ne_bytes());
+        out.extend([self.terminated, self.truncated, self.line_visible]);
+        out.extend(self._pad);
+        out
+    }
 }
 
 #[cfg(test)]
@@ -52,5 +66,6 @@ mod tests {
     fn layout_is_fixed() {
         assert_eq!(EnvRecord::SIZE, 12 * 8 + 2 * 4 + 8);
         assert_eq!(std::mem::align_of::<EnvRecord>(), 8);
+        assert_eq!(EnvRecord::default().to_bytes().len(), EnvRecord::SIZE, "no implicit padding");
     }
 }

@@ -1,0 +1,402 @@
+//! The batched environment: N independent robots on one track, stepped together on a thread pool.
+//!
+//! Each environment owns its state and its seeded RNG, and writes its frame and its
+//! [`EnvRecord`] straight into the caller's buffers (shared memory, for the server): nothing is
+//! copied. Environments never read each other's state, so the same seed gives bit-identical
+//! frames and trajectories whatever the batch size and the number of threads.
+//!
+//! Reward, termination and truncation are defined in `protocol::config` (`RewardConfig`,
+//! `TerminationConfig`, `EnvConfig::max_steps`); `terminated` and `truncated` are never folded together.
+
+use crate::kinematics::{apply_wheel_limits, Pose};
+use crate::render::{RenderScratch, Renderer};
+use crate::track::{Track, Vec2};
+use controllers::{ExactView, KzParams};
+use protocol::{ConfigError, EnvConfig, EnvRecord};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::fmt;
+use std::path::Path;
+use std::sync::Arc;
+
+/// What to do with one environment in a batch call.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EnvCommand {
+    /// Advance one control period with angular velocity `omega` (rad/s) and speed `v` (m/s, V0 if None).
+    Step { omega: f64, v: Option<f64> },
+    /// Start a new episode; `Some(seed)` reseeds the environment's RNG, `None` continues its stream.
+    Reset { seed: Option<u64> },
+    /// Leave the environment, its frame and its record untouched.
+    Keep,
+}
+
+/// A bad command, reported before any environment is changed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepError {
+    pub field: String,
+    pub message: String,
+}
+
+impl fmt::Display for StepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "invalid `{}`: {}", self.field, self.message)
+    }
+}
+
+impl std::error::Error for StepError {}
+
+/// The geometry shared by all environments of a batch.
+#[derive(Debug)]
+pub struct World {
+    pub config: EnvConfig,
+    pub track: Track,
+    pub renderer: Renderer,
+}
+
+impl World {
+    pub fn new(config: EnvConfig, base_dir: &Path) -> Result<World, ConfigError> {
+        config.validate()?;
+        let track = Track::from_spec(&config.track, base_dir)?;
+        let renderer = Renderer::new(&config.camera, &config.line);
+        Ok(World { config, track, renderer })
+    }
+
+    /// The exact Z at `horizon_m` ahead of P (the crossing of that ground line with the centre line
+    /// nearest the robot's axis, within the camera's view) and the curvature there.
+    pub fn exact_view(&self, pose: &Pose, horizon_m: f64, crossings: &mut Vec<f64>) -> ExactView {
+        let (s, c) = pose.theta.sin_cos();
+        let (forward, left) = (Vec2::new(c, s), Vec2::new(-s, c));
+        let origin = Vec2::new(pose.x, pose.y) + forward * horizon_m;
+        self.track.centre_crossings(origin, left, crossings);
+        let reach = self.config.camera.half_width_at(horizon_m).unwrap_or(0.0);
+        let z = crossings.iter().copied().filter(|t| t.abs() <= reach).min_by(|a, b| a.abs().total_cmp(&b.abs()));
+        let curvature = z.map_or(0.0, |t| self.track.project(origin + left * t).curvature);
+        ExactView { z, curvature }
+    }
+}
+
+/// One robot and its episode bookkeeping.
+#[derive(Clone, Debug)]
+pub struct EnvState {
+    pub pose: Pose,
+    rng: ChaCha8Rng,
+    step: u32,
+    episode: u32,
+    time: f64,
+    progress: f64,
+    last_s: f64,
+    lost_for: f64,
+    reference_z: f64,
+    scratch: RenderScratch,
+    crossings: Vec<f64>,
+}
+
+/// Standard normal draw (Box–Muller), so streams depend only on the RNG's words.
+fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+impl EnvState {
+    fn new(index: usize) -> EnvState {
+        EnvState {
+            pose: Pose::default(),
+            rng: ChaCha8Rng::seed_from_u64(index as u64),
+            step: 0,
+            episode: 0,
+            time: 0.0,
+            progress: 0.0,
+            last_s: 0.0,
+            lost_for: 0.0,
+            reference_z: 0.0,
+            scratch: RenderScratch::default(),
+            crossings: Vec::new(),
+        }
+    }
+
+    fn reset(&mut self, world: &World, seed: Option<u64>, frame: &mut [u8], record: &mut EnvRecord, reference: Option<&KzParams>) {
+        if let Some(seed) = seed {
+            self.rng = ChaCha8Rng::seed_from_u64(seed);
+        }
+        let start = &world.config.start;
+        let s0 = if start.random_progress { self.rng.random::<f64>() * world.track.length() } else { 0.0 };
+        let lateral = start.lateral_std_m * normal(&mut self.rng);
+        let heading_error = start.heading_std_rad * normal(&mut self.rng);
+        let (p, heading, _) = world.track.pose_at(s0);
+        let left = Vec2::new(-heading.sin(), heading.cos());
+        let p = p + left * lateral;
+        self.pose = Pose { x: p.x, y: p.y, theta: heading + heading_error };
+        self.step = 0;
+        self.episode += 1;
+        self.time = 0.0;
+        self.progress = 0.0;
+        self.last_s = world.track.project(p).s;
+        self.lost_for = 0.0;
+        self.reference_z = 0.0;
+        self.observe(world, frame, record, reference, (0.0, 0.0), 0.0);
+    }
+
+    fn step(&mut self, world: &World, omega: f64, v: Option<f64>, frame: &mut [u8], record: &mut EnvRecord, reference: Option<&KzParams>) {
+        let cfg = &world.config;
+        let v = v.unwrap_or(cfg.v0);
+        let (v, omega) = match &cfg.wheel_limits {
+            Some(limits) => apply_wheel_limits(v, omega, limits),
+            None => (v, omega),
+        };
+        self.pose = self.pose.advance(v, omega, cfg.dt);
+        self.step += 1;
+        self.time = self.step as f64 * cfg.dt;
+        let before = self.progress;
+        self.observe(world, frame, record, reference, (v, omega), before);
+    }
+
+    /// Renders the frame and fills the record for the current pose.
+    fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, reference: Option<&KzParams>, (v, omega): (f64, f64), progress_before: f64) {
+        let cfg = &world.config;
+        let visible = world.renderer.render(&world.track, &self.pose, frame, &mut self.scratch);
+        let projection = world.track.project(Vec2::new(self.pose.x, self.pose.y));
+        let mut ds = projection.s - self.last_s;
+        if world.track.is_closed() {
+            let half = world.track.length() / 2.0;
+            if ds > half {
+                ds -= world.track.length();
+            } else if ds < -half {
+                ds += world.track.length();
+            }
+        }
+        self.last_s = projection.s;
+        let stepped = self.step > 0;
+        if stepped {
+            self.progress += ds;
+            self.lost_for = if visible { 0.0 } else { self.lost_for + cfg.dt };
+        }
+        let lateral = projection.signed_distance;
+        let terminated = self.lost_for >= cfg.termination.lost_timeout_s - 1e-9 || lateral.abs() > cfg.termination.max_lateral_m;
+        let truncated = cfg.max_steps > 0 && self.step >= cfg.max_steps;
+        let reward = if stepped {
+            let e = lateral / cfg.termination.max_lateral_m;
+            cfg.reward.progress_weight * (self.progress - progress_before) / (cfg.v0.abs().max(1e-9) * cfg.dt) - cfg.reward.lateral_weight * e * e
+        } else {
+            0.0
+        };
+        let z_exact = world.exact_view(&self.pose, cfg.reference_horizon_m, &mut self.crossings).z.unwrap_or(f64::NAN);
+        let reference_omega = match reference {
+            Some(law) => law.omega(frame, cfg.camera.width as usize, &mut self.reference_z),
+            None => f64::NAN,
+        };
+        *record = EnvRecord {
+            reward,
+            x: self.pose.x,
+            y: self.pose.y,
+            theta: self.pose.theta,
+            v,
+            omega,
+            lateral_error: lateral,
+            progress: self.progress,
+            curvature: projection.curvature,
+            z_exact,
+            reference_omega,
+            time: self.time,
+            step: self.step,
+            episode: self.episode,
+            terminated: terminated as u8,
+            truncated: truncated as u8,
+            line_visible: visible as u8,
+            _pad: [0; 5],
+        };
+    }
+}
+
+/// N environments on one world, stepped in parallel.
+pub struct BatchEnv {
+    world: Arc<World>,
+    envs: Vec<EnvState>,
+    pool: rayon::ThreadPool,
+    reference: Option<KzParams>,
+}
+
+impl BatchEnv {
+    /// `threads` = 0 uses one thread per core.
+    pub fn new(config: EnvConfig, num_envs: usize, threads: usize, base_dir: &Path) -> Result<BatchEnv, ConfigError> {
+        if !(1..=65536).contains(&num_envs) {
+            return Err(ConfigError::new("num_envs", format!("{num_envs} is outside the allowed range [1, 65536]")));
+        }
+        let world = Arc::new(World::new(config, base_dir)?);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| ConfigError::new("threads", e.to_string()))?;
+        Ok(BatchEnv { world, envs: (0..num_envs).map(EnvState::new).collect(), pool, reference: None })
+    }
+
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    pub fn config(&self) -> &EnvConfig {
+        &self.world.config
+    }
+
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    pub fn track(&self) -> &Track {
+        &self.world.track
+    }
+
+    /// Bytes of one frame (`width × height`, row-major 8-bit grey).
+    pub fn frame_len(&self) -> usize {
+        self.world.renderer.frame_len()
+    }
+
+    pub fn pose(&self, env: usize) -> Pose {
+        self.envs[env].pose
+    }
+
+    /// With a law set, every record gets `reference_omega`: the paper's k·Z law on that very frame.
+    pub fn set_reference(&mut self, law: Option<KzParams>) {
+        self.reference = law;
+    }
+
+    /// One command per environment, applied in parallel. Environment i writes
+    /// `frames[i·frame_len .. (i+1)·frame_len]` and `records[i]`; `Keep` leaves both untouched.
+    pub fn apply(&mut self, commands: &[EnvCommand], frames: &mut [u8], records: &mut [EnvRecord]) -> Result<(), StepError> {
+        let n = self.envs.len();
+        let fl = self.frame_len();
+        let size_error = |field: &str, got: usize, want: usize| StepError { field: field.into(), message: format!("has length {got}, expected {want}") };
+        if commands.len() != n {
+            return Err(size_error("commands", commands.len(), n));
+        }
+        if frames.len() != n * fl {
+            return Err(size_error("frames", frames.len(), n * fl));
+        }
+        if records.len() != n {
+            return Err(size_error("records", records.len(), n));
+        }
+        for (i, cmd) in commands.iter().enumerate() {
+            if let EnvCommand::Step { omega, v } = *cmd {
+                if !omega.is_finite() {
+                    return Err(StepError { field: format!("actions[{i}].omega"), message: format!("{omega} is not a finite number") });
+                }
+                if let Some(v) = v.filter(|v| !v.is_finite() || v.abs() > 5.0) {
+                    return Err(StepError { field: format!("actions[{i}].v"), message: format!("{v} is outside the allowed range [-5, 5] m/s") });
+                }
+            }
+        }
+        let world = &*self.world;
+        let reference = self.reference.as_ref();
+        let work = |(((env, cmd), frame), record): (((&mut EnvState, &EnvCommand), &mut [u8]), &mut EnvRecord)| match *cmd {
+            EnvCommand::Step { omega, v } => env.step(world, omega, v, frame, record, reference),
+            EnvCommand::Reset { seed } => env.reset(world, seed, frame, record, reference),
+            EnvCommand::Keep => {}
+        };
+        let envs = &mut self.envs;
+        if self.pool.current_num_threads() <= 1 || n == 1 {
+            envs.iter_mut().zip(commands).zip(frames.chunks_exact_mut(fl)).zip(records.iter_mut()).for_each(work);
+        } else {
+            self.pool.install(|| {
+                envs.par_iter_mut()
+                    .zip(commands.par_iter())
+                    .zip(frames.par_chunks_exact_mut(fl))
+                    .zip(records.par_iter_mut())
+                    .with_min_len(1)
+                    .for_each(work)
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A batch with its own buffers, for callers that do not bring shared memory (the CLI, tests, benchmarks).
+pub struct OwnedBatch {
+    pub env: BatchEnv,
+    pub frames: Vec<u8>,
+    pub records: Vec<EnvRecord>,
+}
+
+impl OwnedBatch {
+    pub fn new(env: BatchEnv) -> OwnedBatch {
+        let (n, fl) = (env.num_envs(), env.frame_len());
+        OwnedBatch { env, frames: vec![0; n * fl], records: vec![EnvRecord::default(); n] }
+    }
+
+    pub fn apply(&mut self, commands: &[EnvCommand]) -> Result<(), StepError> {
+        self.env.apply(commands, &mut self.frames, &mut self.records)
+    }
+
+    pub fn frame(&self, env: usize) -> &[u8] {
+        let fl = self.env.frame_len();
+        &self.frames[env * fl..(env + 1) * fl]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn circle_config() -> EnvConfig {
+        EnvConfig { track: "circle:radius=0.8".parse().unwrap(), max_steps: 50, ..Default::default() }
+    }
+
+    #[test]
+    fn reset_puts_p_on_the_line_at_the_start_with_zero_reward() {
+        let mut b = OwnedBatch::new(BatchEnv::new(circle_config(), 2, 1, Path::new(".")).unwrap());
+        b.apply(&[EnvCommand::Reset { seed: Some(1) }, EnvCommand::Keep]).unwrap();
+        let r = b.records[0];
+        assert!((r.x - 0.8).abs() < 1e-12 && r.y.abs() < 1e-12);
+        assert!(r.lateral_error.abs() < 1e-12 && r.reward == 0.0 && r.line_visible == 1 && r.episode == 1);
+        assert_eq!(b.records[1], EnvRecord::default(), "Keep leaves the record untouched");
+        assert!(b.frame(1).iter().all(|&p| p == 0), "Keep leaves the frame untouched");
+    }
+
+    #[test]
+    fn nan_action_is_rejected_naming_the_env_and_nothing_changes() {
+        let mut b = OwnedBatch::new(BatchEnv::new(circle_config(), 3, 1, Path::new(".")).unwrap());
+        b.apply(&[EnvCommand::Reset { seed: Some(0) }; 3]).unwrap();
+        let snapshot = |b: &OwnedBatch| (b.frames.clone(), b.records.iter().flat_map(EnvRecord::to_bytes).collect::<Vec<u8>>());
+        let before = snapshot(&b);
+        let bad = [EnvCommand::Step { omega: 0.0, v: None }, EnvCommand::Step { omega: 0.0, v: None }, EnvCommand::Step { omega: f64::NAN, v: None }];
+        let e = b.apply(&bad).unwrap_err();
+        assert_eq!(e.field, "actions[2].omega");
+        assert!(snapshot(&b) == before, "a rejected batch changed a frame or a record");
+    }
+
+    #[test]
+    fn truncation_and_termination_are_separate() {
+        let mut cfg = circle_config();
+        cfg.max_steps = 3;
+        let mut b = OwnedBatch::new(BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap());
+        b.apply(&[EnvCommand::Reset { seed: Some(0) }]).unwrap();
+        for i in 1..=3 {
+            b.apply(&[EnvCommand::Step { omega: 0.25, v: None }]).unwrap();
+            assert_eq!(b.records[0].truncated == 1, i == 3);
+            assert_eq!(b.records[0].terminated, 0);
+        }
+        // Driving straight off a circle loses the line: terminated, with truncation off.
+        let mut cfg = circle_config();
+        cfg.max_steps = 0;
+        let mut b = OwnedBatch::new(BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap());
+        b.apply(&[EnvCommand::Reset { seed: Some(0) }]).unwrap();
+        let mut steps = 0;
+        while b.records[0].terminated == 0 {
+            b.apply(&[EnvCommand::Step { omega: 0.0, v: None }]).unwrap();
+            steps += 1;
+            assert!(steps < 500);
+        }
+        assert_eq!(b.records[0].truncated, 0);
+    }
+
+    #[test]
+    fn following_the_circle_exactly_earns_one_per_step() {
+        let mut b = OwnedBatch::new(BatchEnv::new(circle_config(), 1, 1, Path::new(".")).unwrap());
+        b.apply(&[EnvCommand::Reset { seed: Some(0) }]).unwrap();
+        b.apply(&[EnvCommand::Step { omega: 0.2 / 0.8, v: None }]).unwrap();
+        let r = b.records[0];
+        assert!(r.lateral_error.abs() < 1e-12);
+        assert!((r.reward - 1.0).abs() < 1e-9, "reward {}", r.reward);
+        assert!((r.progress - 0.2 * 0.04).abs() < 1e-12);
+    }
+}
