@@ -110,6 +110,10 @@ impl Default for TerminationConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StartConfig {
+    /// Lateral offset of P from the line (m, left positive), before the random part.
+    pub lateral_offset_m: f64,
+    /// Heading error (rad, anticlockwise positive), before the random part.
+    pub heading_offset_rad: f64,
     /// Standard deviation of the lateral offset of P from the line (m).
     pub lateral_std_m: f64,
     /// Standard deviation of the heading error (rad).
@@ -120,7 +124,7 @@ pub struct StartConfig {
 
 impl Default for StartConfig {
     fn default() -> Self {
-        Self { lateral_std_m: 0.0, heading_std_rad: 0.0, random_progress: false }
+        Self { lateral_offset_m: 0.0, heading_offset_rad: 0.0, lateral_std_m: 0.0, heading_std_rad: 0.0, random_progress: false }
     }
 }
 
@@ -142,6 +146,8 @@ impl EnvConfig {
         ConfigError::check_range("reward.lateral_weight", self.reward.lateral_weight, -1e6, 1e6)?;
         ConfigError::check_above("termination.lost_timeout_s", self.termination.lost_timeout_s, 0.0, 1e6)?;
         ConfigError::check_above("termination.max_lateral_m", self.termination.max_lateral_m, 0.0, 1e3)?;
+        ConfigError::check_range("start.lateral_offset_m", self.start.lateral_offset_m, -1.0, 1.0)?;
+        ConfigError::check_range("start.heading_offset_rad", self.start.heading_offset_rad, -3.2, 3.2)?;
         ConfigError::check_range("start.lateral_std_m", self.start.lateral_std_m, 0.0, 1.0)?;
         ConfigError::check_range("start.heading_std_rad", self.start.heading_std_rad, 0.0, 3.2)?;
         self.camera.horizon_row(self.reference_horizon_m).map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;

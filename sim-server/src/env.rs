@@ -122,8 +122,8 @@ impl EnvState {
         }
         let start = &world.config.start;
         let s0 = if start.random_progress { self.rng.random::<f64>() * world.track.length() } else { 0.0 };
-        let lateral = start.lateral_std_m * normal(&mut self.rng);
-        let heading_error = start.heading_std_rad * normal(&mut self.rng);
+        let lateral = start.lateral_offset_m + start.lateral_std_m * normal(&mut self.rng);
+        let heading_error = start.heading_offset_rad + start.heading_std_rad * normal(&mut self.rng);
         let (p, heading, _) = world.track.pose_at(s0);
         let left = Vec2::new(-heading.sin(), heading.cos());
         let p = p + left * lateral;

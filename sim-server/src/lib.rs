@@ -3,5 +3,7 @@
 pub mod cli;
 pub mod env;
 pub mod kinematics;
+pub mod plot;
 pub mod render;
+pub mod runner;
 pub mod track;

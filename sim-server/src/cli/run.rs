@@ -1,15 +1,282 @@
-//! `sim-server run` (placeholder until it lands).
+//! `sim-server run`: a controller headless on a track, writing `metrics.json`, `trajectory.csv`,
+//! `trajectory.png` and, on request, camera frames (PNG) or an animated GIF.
 
 use super::CliResult;
+use crate::runner::{run_closed_loop, ControllerKind, ControllerSpec, Sample, Summary};
+use crate::track::Track;
+use clap::ValueEnum;
+use controllers::{Horizon, Perception};
+use protocol::{CameraModel, ConfigError, EnvConfig, TrackSpec};
+use serde_json::json;
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ControllerArg {
+    /// The paper's ω = k·Z at constant V0.
+    Kz,
+    /// Section 6: k adapted to the estimated curvature so that P sits on the line.
+    Section6,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum PerceptionArg {
+    /// Z from the camera frame (threshold the horizon row).
+    Image,
+    /// Z from the true geometry (tells control error from image-processing error).
+    Exact,
+}
 
 #[derive(clap::Args, Debug, Clone)]
-pub struct RunArgs {}
-
-pub fn main(_args: RunArgs) -> CliResult {
-    Err("`run` is not implemented yet".into())
+pub struct RunArgs {
+    /// Track: straight, circle:radius=R, s-curve:radius=R, paper, random:seed=N, or a .json/.toml file.
+    #[arg(long, default_value = "paper")]
+    pub track: String,
+    /// Environment configuration file (JSON, the EnvConfig schema); the flags below override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "kz")]
+    pub controller: ControllerArg,
+    /// Forward speed V0 (m/s).
+    #[arg(long, default_value_t = 0.2)]
+    pub v0: f64,
+    /// Gain k (rad/s per m). Default: 4·V0/H², the critically damped family ϖ = σ²/4.
+    #[arg(long)]
+    pub k: Option<f64>,
+    /// Horizon as a ground distance ahead of the rear axle (m); the nearest image row is used.
+    #[arg(long, conflicts_with = "horizon_row")]
+    pub horizon_m: Option<f64>,
+    /// Horizon as an image row (0 = top).
+    #[arg(long)]
+    pub horizon_row: Option<u32>,
+    /// The paper's σ = H/R (with --varpi and --radius, instead of --k and --horizon-m).
+    #[arg(long, requires_all = ["varpi", "radius"])]
+    pub sigma: Option<f64>,
+    /// The paper's ϖ = V0/(k·R²).
+    #[arg(long, requires_all = ["sigma", "radius"])]
+    pub varpi: Option<f64>,
+    /// The circle radius R that σ and ϖ refer to (m).
+    #[arg(long, requires_all = ["sigma", "varpi"])]
+    pub radius: Option<f64>,
+    /// Grey level at or above which a pixel counts as line.
+    #[arg(long, default_value_t = 128)]
+    pub threshold: u8,
+    #[arg(long, value_enum, default_value = "image")]
+    pub perception: PerceptionArg,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 60.0)]
+    pub duration: f64,
+    /// Control period (s); default 1/25 s.
+    #[arg(long)]
+    pub dt: Option<f64>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Camera resolution WIDTHxHEIGHT (same optics), e.g. 160x120.
+    #[arg(long)]
+    pub resolution: Option<String>,
+    /// Initial lateral offset of P from the line (m, left positive).
+    #[arg(long)]
+    pub start_offset_m: Option<f64>,
+    /// Initial heading error (degrees).
+    #[arg(long)]
+    pub start_heading_deg: Option<f64>,
+    /// Enable wheel-speed limits with this maximum wheel speed (m/s), 7.4 cm axle.
+    #[arg(long)]
+    pub max_wheel_speed: Option<f64>,
+    /// Output directory.
+    #[arg(long, default_value = "runs/latest")]
+    pub out: PathBuf,
+    /// Save every N-th camera frame as PNG under OUT/frames/.
+    #[arg(long)]
+    pub frames_every: Option<usize>,
+    /// Also write the saved frames as OUT/camera.gif (implies --frames-every 5 unless given).
+    #[arg(long)]
+    pub gif: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// The arguments of a plain `sim-server` with no subcommand.
 pub fn default_args() -> RunArgs {
-    RunArgs {}
+    use clap::Parser;
+    #[derive(Parser)]
+    struct Wrapper {
+        #[command(flatten)]
+        args: RunArgs,
+    }
+    Wrapper::parse_from(["run"]).args
+}
+
+impl RunArgs {
+    /// The environment configuration these flags describe.
+    pub fn env_config(&self) -> Result<EnvConfig, Box<dyn std::error::Error>> {
+        let mut cfg = match &self.config {
+            Some(path) => {
+                let text = fs::read_to_string(path).map_err(|e| format!("cannot read --config {}: {e}", path.display()))?;
+                EnvConfig::from_json(&text)?
+            }
+            None => EnvConfig::default(),
+        };
+        cfg.track = self.track.parse::<TrackSpec>()?;
+        cfg.v0 = self.v0;
+        if let Some(dt) = self.dt {
+            cfg.dt = dt;
+        }
+        if let Some(res) = &self.resolution {
+            let (w, h) = res
+                .split_once('x')
+                .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
+                .ok_or_else(|| ConfigError::new("resolution", format!("`{res}` is not WIDTHxHEIGHT, e.g. 160x120")))?;
+            cfg.camera = CameraModel { width: w, height: h, ..cfg.camera };
+        }
+        if let Some(off) = self.start_offset_m {
+            cfg.start.lateral_offset_m = off;
+        }
+        if let Some(deg) = self.start_heading_deg {
+            cfg.start.heading_offset_rad = deg.to_radians();
+        }
+        if let Some(max) = self.max_wheel_speed {
+            cfg.wheel_limits = Some(protocol::config::WheelLimits { max_wheel_speed: max, ..Default::default() });
+        }
+        ConfigError::check_above("duration", self.duration, 0.0, 1e6)?;
+        Ok(cfg)
+    }
+
+    pub fn controller_spec(&self) -> ControllerSpec {
+        ControllerSpec {
+            kind: match self.controller {
+                ControllerArg::Kz => ControllerKind::Kz,
+                ControllerArg::Section6 => ControllerKind::Section6,
+            },
+            v0: self.v0,
+            k: self.k,
+            horizon: self.horizon_m.map(Horizon::Metres).or(self.horizon_row.map(Horizon::Row)),
+            sigma_varpi: self.sigma.zip(self.varpi).zip(self.radius).map(|((s, w), r)| (s, w, r)),
+            threshold: self.threshold,
+            perception: match self.perception {
+                PerceptionArg::Image => Perception::Image,
+                PerceptionArg::Exact => Perception::Exact,
+            },
+        }
+    }
+}
+
+pub fn main(args: RunArgs) -> CliResult {
+    let mut cfg = args.env_config()?;
+    let base_dir = Path::new(".");
+    let mut policy = args.controller_spec().build(&cfg.camera)?;
+    // The per-step exact Z of the records is measured at the controller's own horizon.
+    cfg.reference_horizon_m = policy.horizon_m();
+    let track = Track::from_spec(&cfg.track, base_dir)?;
+    let steps = (args.duration / cfg.dt).round() as usize;
+    let frames_every = args.frames_every.or(args.gif.then_some(5));
+
+    let bar = if args.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(steps as u64) };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} simulating [{bar:40}] {pos}/{len} steps ({per_sec}, eta {eta})")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    let started = std::time::Instant::now();
+    let output = run_closed_loop(cfg.clone(), base_dir, policy.as_mut(), steps, args.seed, frames_every, |i| {
+        if i % 64 == 0 {
+            bar.set_position(i as u64);
+        }
+    })?;
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+
+    fs::create_dir_all(&args.out).map_err(|e| format!("cannot create --out {}: {e}", args.out.display()))?;
+    let summary = Summary::of(&output.samples, track.is_closed().then_some(track.length()));
+    let controller = policy.describe();
+    let sigma_varpi = args.sigma.zip(args.varpi).map(|(s, w)| json!({ "sigma": s, "varpi": w, "radius": args.radius }));
+    let metrics = json!({
+        "track": cfg.track.to_string(),
+        "track_length_m": track.length(),
+        "track_closed": track.is_closed(),
+        "track_min_radius_m": min_radius(&track),
+        "controller": controller,
+        "horizon_m": policy.horizon_m(),
+        "k": controller.get("k"),
+        "v0": args.v0,
+        "paper_parameters": sigma_varpi,
+        "seed": args.seed,
+        "duration_s": args.duration,
+        "dt": cfg.dt,
+        "environment": cfg,
+        "ending": output.ending,
+        "results": summary,
+        "wall_time_s": wall,
+        "steps_per_second": summary.steps as f64 / wall.max(1e-9),
+    });
+    let metrics_path = args.out.join("metrics.json");
+    fs::write(&metrics_path, serde_json::to_string_pretty(&metrics)? + "\n")?;
+    write_csv(&args.out.join("trajectory.csv"), &output.samples)?;
+    let path: Vec<(f64, f64)> = output.samples.iter().map(|s| (s.x, s.y)).collect();
+    let centre: Vec<(f64, f64)> = sample_track(&track, 0.01);
+    let title = format!("{} - {} (seed {})", cfg.track, controller["controller"].as_str().unwrap_or("?"), args.seed);
+    crate::plot::top_view_png(&args.out.join("trajectory.png"), &title, &centre, track.is_closed(), &[("P (rear axle)", &path, [200, 30, 30])])?;
+    let err: Vec<(f64, f64)> = output.samples.iter().map(|s| (s.t, s.lateral_error * 100.0)).collect();
+    crate::plot::line_chart_png(&args.out.join("lateral_error.png"), "lateral error of P", "time (s)", "error (cm)", &[("lateral error", &err, [30, 30, 200])])?;
+    if frames_every.is_some() {
+        write_frames(&args.out, &cfg.camera, &output.frames, args.gif)?;
+    }
+    let mut stdout = std::io::stdout().lock();
+    writeln!(
+        stdout,
+        "{}: {} steps, mean |e| {:.2} mm, rms {:.2} mm, max {:.2} mm, progress {:.2} m{}, line lost {} times ({:?}); wrote {}",
+        cfg.track,
+        summary.steps,
+        summary.mean_abs_lateral_error_m * 1e3,
+        summary.rms_lateral_error_m * 1e3,
+        summary.max_abs_lateral_error_m * 1e3,
+        summary.progress_m,
+        summary.laps.map_or(String::new(), |l| format!(" ({l:.2} laps)")),
+        summary.line_lost_count,
+        output.ending,
+        args.out.display()
+    )?;
+    Ok(())
+}
+
+fn min_radius(track: &Track) -> Option<f64> {
+    let r = track.pieces().iter().map(|p| 1.0 / p.prim.curvature().abs()).fold(f64::INFINITY, f64::min);
+    r.is_finite().then_some(r)
+}
+
+fn sample_track(track: &Track, step: f64) -> Vec<(f64, f64)> {
+    let n = (track.length() / step).ceil() as usize;
+    (0..=n).map(|i| track.pose_at(track.length() * i as f64 / n as f64).0).map(|p| (p.x, p.y)).collect()
+}
+
+fn write_csv(path: &Path, samples: &[Sample]) -> std::io::Result<()> {
+    let mut out = std::io::BufWriter::new(fs::File::create(path)?);
+    writeln!(out, "t,x,y,theta,v,omega,z_measured,z_exact,lateral_error,progress")?;
+    for s in samples {
+        writeln!(out, "{},{},{},{},{},{},{},{},{},{}", s.t, s.x, s.y, s.theta, s.v, s.omega, s.z_measured, s.z_exact, s.lateral_error, s.progress)?;
+    }
+    out.flush()
+}
+
+fn write_frames(out: &Path, camera: &CameraModel, frames: &[(usize, Vec<u8>)], gif: bool) -> CliResult {
+    let dir = out.join("frames");
+    fs::create_dir_all(&dir)?;
+    let (w, h) = (camera.width, camera.height);
+    for (step, data) in frames {
+        let img = image::GrayImage::from_raw(w, h, data.clone()).ok_or("frame has the wrong size")?;
+        img.save(dir.join(format!("frame_{step:06}.png")))?;
+    }
+    if gif {
+        let file = fs::File::create(out.join("camera.gif"))?;
+        let mut enc = image::codecs::gif::GifEncoder::new_with_speed(file, 10);
+        enc.set_repeat(image::codecs::gif::Repeat::Infinite)?;
+        for (_, data) in frames {
+            let rgba: Vec<u8> = data.iter().flat_map(|&g| [g, g, g, 255]).collect();
+            let img = image::RgbaImage::from_raw(w, h, rgba).ok_or("frame has the wrong size")?;
+            enc.encode_frame(image::Frame::from_parts(img, 0, 0, image::Delay::from_numer_denom_ms(200, 1)))?;
+        }
+    }
+    Ok(())
 }
