@@ -5,7 +5,11 @@
 //! renderer, where a ground line crosses the painted band.
 
 pub mod builtin;
+pub mod chain;
+pub mod file;
 pub mod geometry;
+pub mod random;
+pub mod validate;
 
 pub use geometry::{cross, unit, Foot, Primitive, Vec2};
 
@@ -139,6 +143,45 @@ impl Track {
         self.pieces.iter().filter(move |p| {
             p.lo.x - half_width <= hi.x && p.hi.x + half_width >= lo.x && p.lo.y - half_width <= hi.y && p.hi.y + half_width >= lo.y
         })
+    }
+
+    /// Smallest arc radius (m); infinite when the track is all straights.
+    pub fn min_radius(&self) -> f64 {
+        self.pieces
+            .iter()
+            .filter_map(|p| match p.prim {
+                Primitive::Arc { radius, .. } => Some(radius),
+                Primitive::Line { .. } => None,
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Arc lengths, ascending, where the curvature changes sign from one arc to the next: at their
+    /// joint, or in the middle of the straights between them (on a closed track, also across s = 0).
+    /// These are the paper's inflection points M, N (section 5.4 asks MN > γ_max / c_max).
+    pub fn inflection_points(&self) -> Vec<f64> {
+        // (sign of curvature, start, end) of each arc; straights carry no sign.
+        let turns: Vec<(f64, f64, f64)> = self
+            .pieces
+            .iter()
+            .filter(|p| p.prim.curvature() != 0.0)
+            .map(|p| (p.prim.curvature().signum(), p.s0, p.s0 + p.prim.length()))
+            .collect();
+        let mut points: Vec<f64> = turns.windows(2).filter(|w| w[0].0 != w[1].0).map(|w| (w[0].2 + w[1].1) / 2.0).collect();
+        if let (true, Some(first), Some(last)) = (self.closed, turns.first(), turns.last()) {
+            if first.0 != last.0 {
+                points.push(((last.2 + first.1 + self.length) / 2.0).rem_euclid(self.length));
+                points.sort_by(f64::total_cmp);
+            }
+        }
+        points
+    }
+
+    /// Points of the centre line at most `step_m` apart, from s = 0 to the end (inclusive, so a
+    /// closed track's polyline closes), for plots.
+    pub fn sample_centre_line(&self, step_m: f64) -> Vec<Vec2> {
+        let n = (self.length / step_m.max(1e-6)).ceil().max(1.0) as usize;
+        (0..=n).map(|i| self.pose_at(self.length * i as f64 / n as f64).0).collect()
     }
 
     /// Where the line `origin + t·dir` (`dir` unit) crosses the centre line: every `t`, unsorted.
