@@ -25,6 +25,8 @@ const MAX_ATTEMPTS: usize = 500;
 const LENGTH_TOLERANCE: f64 = 0.15;
 /// Rescaling passes towards the target length.
 const RESCALE_PASSES: usize = 4;
+/// Chance that a corner is pulled inwards into a dent (a concave bend, so two inflection points).
+const DENT_PROBABILITY: f64 = 0.3;
 /// A fillet may use at most this fraction of each adjacent edge, so neighbours never overlap.
 const MAX_EDGE_SHARE: f64 = 0.5;
 
@@ -57,12 +59,13 @@ pub fn build(params: &RandomTrackParams) -> Result<Track, ConfigError> {
 
 /// One draw: a polygon and its fillet radii, fitted to the target length, or `None` if it fails a check.
 fn candidate(rng: &mut ChaCha8Rng, params: &RandomTrackParams) -> Option<Track> {
-    let corners = rng.random_range(5..=9usize);
+    let corners = rng.random_range(7..=10usize);
     let slot = TAU / corners as f64;
     let shape: Vec<Vec2> = (0..corners)
         .map(|k| {
             let angle = slot * (k as f64 + rng.random_range(-0.3..0.3));
-            let radius = 1.0 + rng.random_range(-0.45..0.35);
+            // Some corners pulled well inside their neighbours make the concave bends.
+            let radius = if rng.random::<f64>() < DENT_PROBABILITY { rng.random_range(0.4..0.6) } else { rng.random_range(0.95..1.25) };
             Vec2::new(angle.cos(), angle.sin()) * radius
         })
         .collect();
@@ -147,13 +150,14 @@ mod tests {
             let p = params(seed);
             let track = build(&p).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
             assert!(track.is_closed());
+            assert_eq!(track.pose_at(0.0).2, 0.0, "seed {seed}: starts on a straight");
             assert!(track.min_radius() >= p.min_radius, "seed {seed}: radius {}", track.min_radius());
             assert!(inflections_spaced(&track, p.min_inflection_gap), "seed {seed}: {:?}", track.inflection_points());
             assert_eq!(track_clearance(&track, CAMERA_CLEARANCE), None, "seed {seed}");
             assert!((track.length() / p.length - 1.0).abs() <= 0.3, "seed {seed}: length {}", track.length());
             with_inflections += usize::from(!track.inflection_points().is_empty());
         }
-        assert!(with_inflections >= 10, "only {with_inflections} of 30 random tracks have inflection points");
+        assert!(with_inflections >= 15, "only {with_inflections} of 30 random tracks have inflection points");
     }
 
     #[test]
@@ -161,5 +165,16 @@ mod tests {
         let e = build(&RandomTrackParams { seed: 1, min_radius: 3.0, min_inflection_gap: 0.75, length: 5.0 }).unwrap_err();
         assert_eq!(e.field, "track");
         assert!(e.message.contains("min_radius 3 m") && e.message.contains("attempts"), "{}", e.message);
+    }
+
+    #[test]
+    fn other_lengths_and_radii_also_build() {
+        for (min_radius, length) in [(0.3, 6.0), (0.6, 20.0), (0.4, 40.0)] {
+            for seed in 0..5 {
+                let p = RandomTrackParams { seed, min_radius, min_inflection_gap: 0.75, length };
+                let track = build(&p).unwrap_or_else(|e| panic!("{p:?}: {e}"));
+                assert!(track.min_radius() >= min_radius && (track.length() / length - 1.0).abs() <= 0.3, "{p:?}");
+            }
+        }
     }
 }
