@@ -52,8 +52,8 @@ pub const PAPER_MIN_RADIUS: f64 = 0.4;
 /// The closed test path in the spirit of Fig. 7: a 3 m × 3.2 m rounded rectangle (corner radius
 /// 0.5 m) whose two long sides are each dented inwards by a V rounded to the smallest radius,
 /// 0.4 m, between shoulders of radius 0.6 m. Each dent gives two inflection points, 0.91 m apart
-/// along the track (section 5.4 asks for more than γ_max / c_max ≈ 0.75 m); the dents' innermost
-/// points are 0.87 m apart, so no two unrelated parts come within the camera's 0.6 m.
+/// along the track (section 5.4 asks for more than γ_max / c_max ≈ 0.75 m). The closest unrelated
+/// parts are a dent's two shoulders, 0.99 m apart, farther than the camera sees (0.6 m).
 /// Filleting the polygon closes the track exactly; it starts at the origin heading +x, in the
 /// middle of the 2 m bottom straight. Length ≈ 12.3 m.
 pub fn paper() -> Result<Track, ConfigError> {
@@ -89,9 +89,20 @@ mod tests {
     const CAMERA_CLEARANCE: f64 = 0.6;
 
     #[test]
-    fn every_builtin_builds_g1_and_closed_when_claimed() {
-        let dir = Path::new(".");
-        for (spec, closed) in [("straight", false), ("circle", true), ("circle:clockwise=true", true), ("s-curve", false), ("paper", true)] {
+    fn every_track_kind_builds_g1_and_closed_when_claimed() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let kinds = [
+            ("straight", false),
+            ("circle", true),
+            ("circle:clockwise=true", true),
+            ("s-curve", false),
+            ("s-curve:lead=0,arc_deg=45", false),
+            ("paper", true),
+            ("random:seed=3", true),
+            ("file:tracks/example.json", true),
+            ("tracks/example-polyline.toml", true),
+        ];
+        for (spec, closed) in kinds {
             let track = Track::from_spec(&spec.parse().unwrap(), dir).unwrap_or_else(|e| panic!("{spec}: {e}"));
             assert_eq!(track.is_closed(), closed, "{spec}");
             let pieces = track.pieces();

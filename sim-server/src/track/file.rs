@@ -74,10 +74,22 @@ fn parse(text: &str, path: &Path) -> Result<TrackFile, ConfigError> {
     }
 }
 
-/// One built primitive and the key of the file entry it comes from, for error messages.
+/// The built primitives, each with the file entry it comes from, for error messages.
 struct Labelled {
     prims: Vec<Primitive>,
-    labels: Vec<String>,
+    labels: Vec<Label>,
+}
+
+/// A file entry: its key (`track.polyline[4]`) and how to call it in a sentence.
+struct Label {
+    key: String,
+    described: String,
+}
+
+impl Label {
+    fn plain(key: String) -> Self {
+        Self { described: key.clone(), key }
+    }
 }
 
 fn build(file: &TrackFile) -> Result<Track, ConfigError> {
@@ -103,10 +115,10 @@ fn build(file: &TrackFile) -> Result<Track, ConfigError> {
     if clearance > 0.0 {
         if let Some(hit) = closest_unrelated_approach(&chain.prims, file.closed, clearance) {
             return Err(ConfigError::new(
-                chain.labels[hit.first].clone(),
+                chain.labels[hit.first].key.clone(),
                 format!(
-                    "comes within {:.3} m of {} near ({:.3}, {:.3}); unrelated parts of the track must be at least {clearance} m apart (clearance)",
-                    hit.distance, chain.labels[hit.second], hit.at.x, hit.at.y
+                    "{} comes within {:.3} m of {} near ({:.3}, {:.3}); unrelated parts of the track must be at least {clearance} m apart (clearance)",
+                    chain.labels[hit.first].described, hit.distance, chain.labels[hit.second].described, hit.at.x, hit.at.y
                 ),
             ));
         }
@@ -157,7 +169,7 @@ fn segments_chain(segments: &[Segment], start: Option<&StartPose>, closed: bool,
             ),
         ));
     }
-    Ok(Labelled { prims: turtle.into_primitives(), labels: (0..segments.len()).map(|i| format!("track.segments[{i}]")).collect() })
+    Ok(Labelled { prims: turtle.into_primitives(), labels: (0..segments.len()).map(|i| Label::plain(format!("track.segments[{i}]"))).collect() })
 }
 
 fn polyline_chain(points: &[[f64; 2]], fillet_radius: Option<f64>, closed: bool, min_radius: f64) -> Result<Labelled, ConfigError> {
@@ -191,11 +203,14 @@ fn polyline_chain(points: &[[f64; 2]], fillet_radius: Option<f64>, closed: bool,
 
 /// Names a filleted polyline's piece by the polyline entry it comes from: the vertex a fillet
 /// rounds, or the edge a straight lies on.
-fn polyline_label(prim: &Primitive, vertices: &[Vec2], closed: bool) -> String {
+fn polyline_label(prim: &Primitive, vertices: &[Vec2], closed: bool) -> Label {
     let n = vertices.len();
     let nearest = |items: usize, distance: &dyn Fn(usize) -> f64| (0..items).min_by(|&a, &b| distance(a).total_cmp(&distance(b))).unwrap_or(0);
     match *prim {
-        Primitive::Arc { centre, .. } => format!("track.polyline[{}] (its fillet)", nearest(n, &|i| (vertices[i] - centre).norm())),
+        Primitive::Arc { centre, .. } => {
+            let key = format!("track.polyline[{}]", nearest(n, &|i| (vertices[i] - centre).norm()));
+            Label { described: format!("the fillet at {key}"), key }
+        }
         Primitive::Line { start, dir, length } => {
             let middle = start + dir * (length / 2.0);
             let on_edge = |i: usize| {
@@ -203,7 +218,7 @@ fn polyline_label(prim: &Primitive, vertices: &[Vec2], closed: bool) -> String {
                 Primitive::Line { start: a, dir: (b - a).normalize(), length: (b - a).norm() }.foot(middle).distance
             };
             let edge = nearest(if closed { n } else { n - 1 }, &on_edge);
-            format!("the edge track.polyline[{edge}]–[{}]", (edge + 1) % n)
+            Label { key: format!("track.polyline[{edge}]"), described: format!("the edge track.polyline[{edge}]–[{}]", (edge + 1) % n) }
         }
     }
 }
@@ -315,6 +330,14 @@ mod tests {
         .unwrap_err();
         assert_eq!(e.field, "track.segments[0]");
         assert!(e.message.contains("of track.segments[2]"), "{}", e.message);
+    }
+
+    #[test]
+    fn self_crossing_polyline_names_the_crossing_edges() {
+        let hook = "closed = true\npolyline = [[0, 0], [4, 0], [4, 2], [0.2, 2], [0.2, 0.5], [3, 0.5], [3, 1.0]]\nfillet_radius = 0.05\n";
+        let e = from_text("hook.toml", hook).unwrap_err();
+        assert_eq!(e.field, "track.polyline[4]");
+        assert!(e.message.contains("of the edge track.polyline[6]–[0]"), "{}", e.message);
     }
 
     #[test]
