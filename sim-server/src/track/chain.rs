@@ -90,7 +90,8 @@ pub enum FilletError {
     RepeatedVertex { vertex: usize },
     /// The path turns straight back at `vertex`.
     Reversal { vertex: usize },
-    /// The fillet at `vertex` overlaps a neighbour's; `largest_radius` fits with the same neighbours.
+    /// The fillet at `vertex` overlaps a neighbour's (or runs past an open end); `largest_radius`
+    /// is the largest that fits there when every corner uses the same radius.
     DoesNotFit { vertex: usize, largest_radius: f64 },
 }
 
@@ -216,5 +217,11 @@ mod tests {
         assert_eq!(vertex, 1);
         assert!((largest_radius - 0.5).abs() < 1e-12, "{largest_radius}");
         assert!(fillet_polygon(&zigzag, &[0.5; 4], false).is_ok());
+    }
+
+    #[test]
+    fn a_polyline_that_turns_straight_back_is_refused_at_that_vertex() {
+        let back = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(0.5, 0.0)];
+        assert_eq!(fillet_polygon(&back, &[0.1; 3], false).unwrap_err(), FilletError::Reversal { vertex: 1 });
     }
 }
