@@ -190,16 +190,20 @@ impl Figure {
     /// An arrow from `from` to `to` (data), with a head of `head` pixels.
     pub fn arrow(&mut self, from: (f64, f64), to: (f64, f64), head: f64, width: f64, color: Rgb) {
         let (a, b) = (self.to_pixel(from), self.to_pixel(to));
-        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let len = dx.hypot(dy);
-        if len == 0.0 || !len.is_finite() {
+        draw_arrow(&mut self.canvas, a, b, head, width, color);
+    }
+
+    /// An arrow of fixed `length` pixels centred on `at`, pointing along the data-space
+    /// direction `dir`: a vector-field glyph that shows direction whatever the magnitude.
+    pub fn arrow_along(&mut self, at: (f64, f64), dir: (f64, f64), length: f64, color: Rgb) {
+        let c = self.to_pixel(at);
+        let (dx, dy) = (dir.0 / (self.x.1 - self.x.0) * self.area.width(), -dir.1 / (self.y.1 - self.y.0) * self.area.height());
+        let n = dx.hypot(dy);
+        if n == 0.0 || !n.is_finite() {
             return;
         }
-        let (ux, uy) = (dx / len, dy / len);
-        let back = (b.0 - ux * head, b.1 - uy * head);
-        let (nx, ny) = (-uy * head * 0.5, ux * head * 0.5);
-        self.canvas.line(a, b, width, color);
-        self.canvas.fill_polygon(&[b, (back.0 + nx, back.1 + ny), (back.0 - nx, back.1 - ny)], color, 1.0);
+        let (hx, hy) = (dx / n * length / 2.0, dy / n * length / 2.0);
+        draw_arrow(&mut self.canvas, (c.0 - hx, c.1 - hy), (c.0 + hx, c.1 + hy), length * 0.4, 1.5, color);
     }
 
     /// Shades the part of the plot area where `inside(x, y)` holds (data coordinates).
@@ -302,6 +306,20 @@ impl Figure {
             c.text(sx1 + pad, top, &e.label, s, BLACK);
         }
     }
+}
+
+/// A pixel-space arrow from `a` to `b` with a filled triangular head `head` pixels long.
+fn draw_arrow(canvas: &mut Canvas, a: (f64, f64), b: (f64, f64), head: f64, width: f64, color: Rgb) {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let len = dx.hypot(dy);
+    if len == 0.0 || !len.is_finite() {
+        return;
+    }
+    let (ux, uy) = (dx / len, dy / len);
+    let back = (b.0 - ux * head, b.1 - uy * head);
+    let (nx, ny) = (-uy * head * 0.5, ux * head * 0.5);
+    canvas.line(a, back, width, color);
+    canvas.fill_polygon(&[b, (back.0 + nx, back.1 + ny), (back.0 - nx, back.1 - ny)], color, 1.0);
 }
 
 fn draw_marker(canvas: &mut Canvas, c: (f64, f64), marker: Marker, size: f64, color: Rgb) {
