@@ -321,7 +321,7 @@ impl CircleAnalysis {
     /// keeping `constraint`. The vision variant needs z_max (error names `z_max`).
     pub fn domain_of_attraction(&self, grid: PhaseGrid, constraint: Constraint) -> Result<Domain, ConfigError> {
         if constraint == Constraint::GeometryAndVision && self.z_max.is_none() {
-            return Err(ConfigError::new("z_max", "is required for the domain inside the field of vision"));
+            return Err(ConfigError::new("z_max", "no value given: the domain inside the field of vision needs it"));
         }
         let arrival = (0..grid.nu * grid.nv)
             .into_par_iter()
@@ -466,6 +466,16 @@ mod tests {
         assert_eq!(u, -a.sigma);
         assert!((z_of(u, v) + z_of(eq.0, eq.1)).abs() < 1e-12);
         assert!(matches!(a.integrate((u, v), Constraint::Geometry, |_| {}), Outcome::Arrived(_)));
+    }
+
+    #[test]
+    fn inflection_transition_at_sigma_0_7_on_eq12_takes_about_89_degrees_as_in_the_notes() {
+        let a = CircleAnalysis::new(0.7, 0.49 / 4.0, None).unwrap();
+        let Outcome::Arrived(tau) = a.integrate(inflection_jump(a.equilibrium()), Constraint::Geometry, |_| {}) else {
+            panic!("the transition does not converge")
+        };
+        let degrees = a.angle_of(tau).to_degrees();
+        assert!((87.0..92.0).contains(&degrees), "{degrees}°");
     }
 
     #[test]

@@ -55,7 +55,7 @@ struct Inputs {
 }
 
 fn required(field: &str, value: Option<f64>, mode: &str) -> Result<f64, ConfigError> {
-    value.ok_or_else(|| ConfigError::new(field, format!("is required {mode}")))
+    value.ok_or_else(|| ConfigError::new(field, format!("no value given {mode}")))
 }
 
 fn resolve(args: &AnalyseArgs) -> Result<Inputs, ConfigError> {
@@ -259,11 +259,11 @@ mod tests {
     fn argument_errors_name_the_field_and_the_allowed_range() {
         assert_eq!(error_of("--sigma 1.2 --varpi 0.07"), "invalid `sigma`: 1.2 is outside the allowed range (0, 1)");
         assert!(error_of("--sigma 0.6 --varpi -0.1").starts_with("invalid `varpi`: -0.1 is outside"));
-        assert!(error_of("--sigma 0.6").starts_with("invalid `varpi`: is required"));
+        assert!(error_of("--sigma 0.6").starts_with("invalid `varpi`: no value given"));
         assert!(error_of("--sigma 0.6 --varpi 0.07 --z-max 0").starts_with("invalid `z_max`"));
         assert!(error_of("--sigma 0.6 --varpi 0.07 --radius 0").starts_with("invalid `radius`"));
         assert!(error_of("--sigma 0.6 --varpi 0.07 --grid 1").starts_with("invalid `grid`"));
-        assert!(error_of("--radius 1 --horizon-m 0.3 --v0 0.2").starts_with("invalid `k`: is required"));
+        assert!(error_of("--radius 1 --horizon-m 0.3 --v0 0.2").starts_with("invalid `k`: no value given"));
         assert!(error_of("--radius 1 --horizon-m 0.3 --v0 0.2 --k -2").starts_with("invalid `k`: -2 is outside"));
         assert!(error_of("--radius 0.2 --horizon-m 0.3 --v0 0.2 --k 2").starts_with("invalid `horizon_m`"));
         assert!(error_of("--sigma 0.6 --radius 1 --horizon-m 0.3 --v0 0.2 --k 2").starts_with("invalid `sigma`: cannot be combined"));
@@ -279,6 +279,15 @@ mod tests {
         assert!(r.margin_ms.is_some() && r.domain_of_attraction.area_fraction > 0.0);
         let json = serde_json::to_value(&r).unwrap();
         assert!(json["inputs"].get("v0").is_none() && json["eigenvalues"][0]["re"].is_number());
+    }
+
+    #[test]
+    fn plot_flag_writes_the_phase_plane_png() {
+        let file = std::env::temp_dir().join(format!("sim-server-analyse-{}.png", std::process::id()));
+        analyse(&parse(&format!("--sigma 0.3 --varpi 0.02 --grid 6 --plot {}", file.display()))).unwrap();
+        let img = image::open(&file).unwrap();
+        std::fs::remove_file(&file).ok();
+        assert_eq!((img.width(), img.height()), (crate::plot::phase_plane::WIDTH, crate::plot::phase_plane::HEIGHT));
     }
 
     #[test]

@@ -18,7 +18,7 @@ pub struct Margins {
 
 impl Default for Margins {
     fn default() -> Self {
-        Self { left: 84, right: 24, top: 44, bottom: 64 }
+        Self { left: 100, right: 24, top: 44, bottom: 64 }
     }
 }
 
@@ -271,8 +271,11 @@ impl Figure {
         self.canvas.text(centre_x - w / 2.0, (a.top - th) / 2.0, &self.title, s, BLACK);
         let w = font::text_width(&self.x_label, s) as f64;
         self.canvas.text(centre_x - w / 2.0, a.bottom + 16.0 + th, &self.x_label, s, BLACK);
+        // Left of the widest tick label, as far right as fits, so the two never overlap.
+        let widest_tick = ticks(self.y).iter().map(|(_, l)| font::text_width(l, s)).max().unwrap_or(0) as f64;
+        let x = (a.left - 18.0 - widest_tick - th).max(2.0);
         let w = font::text_width(&self.y_label, s) as f64;
-        self.canvas.text_up(8.0, (a.top + a.bottom) / 2.0 + w / 2.0, &self.y_label, s, BLACK);
+        self.canvas.text_up(x, (a.top + a.bottom) / 2.0 + w / 2.0, &self.y_label, s, BLACK);
     }
 
     fn draw_legend(&mut self) {

@@ -3,7 +3,7 @@
 //! inflection transition, the equilibrium and the (numerical) domain of attraction.
 
 use super::canvas::{Rgb, BLACK};
-use super::figure::{Figure, Margins, Marker, Swatch, LINE_WIDTH};
+use super::figure::{Figure, Marker, Swatch, LINE_WIDTH};
 use crate::analysis::{inflection_jump, CircleAnalysis, Constraint, Domain};
 use std::io;
 use std::path::Path;
@@ -30,7 +30,6 @@ pub fn phase_plane_figure(a: &CircleAnalysis, domain: &Domain, vision: Option<&D
     let v_max = domain.grid.v_max;
     let title = format!("Phase plane, sigma = {:.3}, varpi = {:.4}", a.sigma, a.varpi);
     let mut fig = Figure::new(WIDTH, HEIGHT, (-1.1, 1.1), (-0.04 * v_max, v_max))
-        .margins(Margins { left: 84, right: 24, top: 44, bottom: 64 })
         .title(&title)
         .x_label("u = (h + H) / R")
         .y_label("v = r / R");
