@@ -1,5 +1,7 @@
-//! The line-following simulator: kinematics, tracks, the camera renderer and the batched environment.
+//! The line-following simulator: kinematics, tracks, the camera renderer, the batched
+//! environment, the paper's analysis, plots and the command line.
 
+pub mod analysis;
 pub mod cli;
 pub mod env;
 pub mod kinematics;
