@@ -196,7 +196,8 @@ pub fn main(args: RunArgs) -> CliResult {
         "track": cfg.track.to_string(),
         "track_length_m": track.length(),
         "track_closed": track.is_closed(),
-        "track_min_radius_m": min_radius(&track),
+        "track_min_radius_m": Some(track.min_radius()).filter(|r| r.is_finite()),
+        "track_inflection_points_m": track.inflection_points(),
         "controller": controller,
         "horizon_m": policy.horizon_m(),
         "k": controller.get("k"),
@@ -215,7 +216,7 @@ pub fn main(args: RunArgs) -> CliResult {
     fs::write(&metrics_path, serde_json::to_string_pretty(&metrics)? + "\n")?;
     write_csv(&args.out.join("trajectory.csv"), &output.samples)?;
     let path: Vec<(f64, f64)> = output.samples.iter().map(|s| (s.x, s.y)).collect();
-    let centre: Vec<(f64, f64)> = sample_track(&track, 0.01);
+    let centre: Vec<(f64, f64)> = track.sample_centre_line(0.01).iter().map(|p| (p.x, p.y)).collect();
     let title = format!("{} - {} (seed {})", cfg.track, controller["controller"].as_str().unwrap_or("?"), args.seed);
     crate::plot::top_view_png(&args.out.join("trajectory.png"), &title, &centre, track.is_closed(), &[("P (rear axle)", &path, [200, 30, 30])])?;
     let err: Vec<(f64, f64)> = output.samples.iter().map(|s| (s.t, s.lateral_error * 100.0)).collect();
@@ -239,16 +240,6 @@ pub fn main(args: RunArgs) -> CliResult {
         args.out.display()
     )?;
     Ok(())
-}
-
-fn min_radius(track: &Track) -> Option<f64> {
-    let r = track.pieces().iter().map(|p| 1.0 / p.prim.curvature().abs()).fold(f64::INFINITY, f64::min);
-    r.is_finite().then_some(r)
-}
-
-fn sample_track(track: &Track, step: f64) -> Vec<(f64, f64)> {
-    let n = (track.length() / step).ceil() as usize;
-    (0..=n).map(|i| track.pose_at(track.length() * i as f64 / n as f64).0).map(|p| (p.x, p.y)).collect()
 }
 
 fn write_csv(path: &Path, samples: &[Sample]) -> std::io::Result<()> {
