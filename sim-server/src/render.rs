@@ -10,7 +10,8 @@
 //! end, an edge of the image) fall back to averaging four sub-scanlines.
 
 use crate::kinematics::Pose;
-use crate::track::{Primitive, Track, Vec2};
+use crate::track::geometry::{Band, BandAlong};
+use crate::track::{Track, Vec2};
 use protocol::config::LineStyle;
 use protocol::{CameraModel, Scanline};
 
@@ -35,11 +36,26 @@ pub struct Renderer {
 /// Reusable buffers, so a frame allocates nothing.
 #[derive(Clone, Debug, Default)]
 pub struct RenderScratch {
-    candidates: Vec<Primitive>,
+    candidates: Vec<BandAlong>,
     intervals: Vec<(f64, f64)>,
     starts: Vec<usize>,
     sub: Vec<(f64, f64)>,
     coverage: Vec<f32>,
+}
+
+/// The robot's position and axes in the world, computed once per frame.
+#[derive(Clone, Copy)]
+struct PoseFrame {
+    position: Vec2,
+    forward: Vec2,
+    left: Vec2,
+}
+
+impl PoseFrame {
+    fn new(pose: &Pose) -> PoseFrame {
+        let (s, c) = pose.theta.sin_cos();
+        PoseFrame { position: Vec2::new(pose.x, pose.y), forward: Vec2::new(c, s), left: Vec2::new(-s, c) }
+    }
 }
 
 /// The world-frame ground line of a scanline for a given pose, parametrised by image column.
@@ -73,21 +89,22 @@ impl Renderer {
         self.width * self.height
     }
 
-    fn world_line(scan: &Scanline, pose: &Pose) -> WorldLine {
-        let (s, c) = pose.theta.sin_cos();
-        let forward = Vec2::new(c, s);
-        let left = Vec2::new(-s, c);
-        let p = Vec2::new(pose.x, pose.y);
-        WorldLine { origin: p + forward * scan.x + left * (scan.centre_u * scan.metres_per_px), dir: -left, metres_per_px: scan.metres_per_px }
+    #[inline]
+    fn world_line(scan: &Scanline, frame: &PoseFrame) -> WorldLine {
+        WorldLine {
+            origin: frame.position + frame.forward * scan.x + frame.left * (scan.centre_u * scan.metres_per_px),
+            dir: -frame.left,
+            metres_per_px: scan.metres_per_px,
+        }
     }
 
     /// Band intervals along `line`, in image columns clipped to [0, width], sorted and merged.
-    fn intervals_on(&self, candidates: &[Primitive], line: &WorldLine, out: &mut Vec<(f64, f64)>) {
+    fn intervals_on(&self, candidates: &[BandAlong], line: &WorldLine, out: &mut Vec<(f64, f64)>) {
         let start = out.len();
         let w = self.width as f64;
         let inv = 1.0 / line.metres_per_px;
-        for prim in candidates {
-            prim.band_intervals(line.origin, line.dir, self.half_width, |t0, t1| {
+        for band in candidates {
+            band.intervals(line.origin, |t0, t1| {
                 let (a, b) = ((t0 * inv).max(0.0), (t1 * inv).min(w));
                 if a < b {
                     out.push((a, b));
@@ -116,19 +133,20 @@ impl Renderer {
     /// part of the line is in the frame.
     pub fn render(&self, track: &Track, pose: &Pose, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
         assert_eq!(out.len(), self.frame_len(), "frame buffer has the wrong size");
-        self.collect_candidates(track, pose, scratch);
+        let frame = PoseFrame::new(pose);
+        self.collect_candidates(track, &frame, scratch);
         let RenderScratch { candidates, intervals, starts, sub, coverage } = scratch;
         intervals.clear();
         starts.clear();
         for scan in &self.boundaries {
             starts.push(intervals.len());
             if let (Some(scan), false) = (scan, candidates.is_empty()) {
-                self.intervals_on(candidates, &Self::world_line(scan, pose), intervals);
+                self.intervals_on(candidates, &Self::world_line(scan, &frame), intervals);
             }
         }
         starts.push(intervals.len());
         let visible = !intervals.is_empty();
-        let (ground, line) = (self.ground_level, self.line_level);
+        let ground = self.ground_level;
         for (row, pixels) in out.chunks_exact_mut(self.width).enumerate() {
             pixels.fill(ground);
             let top = &intervals[starts[row]..starts[row + 1]];
@@ -138,24 +156,24 @@ impl Renderer {
             }
             let both_ground = self.boundaries[row].is_some() && self.boundaries[row + 1].is_some();
             if top.len() == bottom.len() && both_ground {
+                let combine = top.len() > 1;
                 for (&(a0, b0), &(a1, b1)) in top.iter().zip(bottom) {
-                    self.fill_trapezoid(pixels, a0, a1, b0, b1);
+                    self.fill_trapezoid(pixels, (a0, a1), (b0, b1), combine);
                 }
             } else {
-                self.fill_supersampled(row, candidates, pose, pixels, sub, coverage);
+                self.fill_supersampled(row, candidates, &frame, pixels, sub, coverage);
             }
         }
-        let _ = line;
         visible
     }
 
     /// Pieces of the track whose band may appear in the frame: a box test against the ground footprint.
-    fn collect_candidates(&self, track: &Track, pose: &Pose, scratch: &mut RenderScratch) {
+    fn collect_candidates(&self, track: &Track, frame: &PoseFrame, scratch: &mut RenderScratch) {
         let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
         let mut hi = -lo;
         let w = self.width as f64;
         for scan in self.boundaries.iter().flatten().step_by(self.height.max(1)).chain(self.boundaries.iter().flatten().last()) {
-            let line = Self::world_line(scan, pose);
+            let line = Self::world_line(scan, frame);
             for u in [0.0, w] {
                 let p = line.origin + line.dir * (u * line.metres_per_px);
                 lo = lo.inf(&p);
@@ -164,40 +182,56 @@ impl Renderer {
         }
         scratch.candidates.clear();
         if lo.x.is_finite() {
-            scratch.candidates.extend(track.pieces_near(lo, hi, self.half_width).map(|p| p.prim));
+            scratch.candidates.extend(track.pieces_near(lo, hi, self.half_width).map(|p| Band::new(&p.prim, self.half_width).along(-frame.left)));
         }
     }
 
     #[inline]
     fn blend(&self, coverage: f64) -> u8 {
         let (g, l) = (self.ground_level as f64, self.line_level as f64);
-        (g + (l - g) * coverage.clamp(0.0, 1.0) + 0.5) as u8
+        // The saturating cast keeps rounding excursions of the coverage inside 0..=255.
+        (g + (l - g) * coverage + 0.5) as u8
     }
 
     /// Fills the band between a left edge going from column `a0` (top) to `a1` (bottom) and a right
-    /// edge from `b0` to `b1`, with exact area coverage of each edge pixel.
-    fn fill_trapezoid(&self, pixels: &mut [u8], a0: f64, a1: f64, b0: f64, b1: f64) {
+    /// edge from `b0` to `b1`, with exact area coverage of each edge pixel. `combine` is set when
+    /// other bands may share pixels of this row.
+    #[inline]
+    fn fill_trapezoid(&self, pixels: &mut [u8], (a0, a1): (f64, f64), (b0, b1): (f64, f64), combine: bool) {
         let w = self.width;
-        let inner_lo = (a0.max(a1).ceil() as usize).min(w);
-        let inner_hi = (b0.min(b1).floor() as usize).min(w);
-        if inner_lo < inner_hi {
-            pixels[inner_lo..inner_hi].fill(self.line_level);
-        }
-        let left_edge = (a0.min(a1).floor() as usize).min(w)..inner_lo.min(w).max(a0.min(a1).floor() as usize);
-        let right_start = (b0.min(b1).floor() as usize).min(w).max(inner_lo.min(w));
-        let right_edge = right_start..(b0.max(b1).ceil() as usize).min(w);
+        let (left, right) = (Edge::new(a0, a1), Edge::new(b0, b1));
+        let (l_first, l_full, r_first, r_full) = (left.first.min(w), left.full.min(w), right.first.min(w), right.full.min(w));
         let bright = self.line_level > self.ground_level;
-        for j in left_edge.chain(right_edge) {
-            let cov = right_of_edge(j, a0, a1) - right_of_edge(j, b0, b1);
+        let put = |px: &mut u8, cov: f64| {
             let value = self.blend(cov);
-            let px = &mut pixels[j];
-            *px = if bright { (*px).max(value) } else { (*px).min(value) };
+            *px = if !combine { value } else if bright { (*px).max(value) } else { (*px).min(value) };
+        };
+        // Columns touched by the left edge only, by both edges (a band narrower than the edges'
+        // spread), wholly inside, and touched by the right edge only.
+        let left_only_end = l_full.min(r_first);
+        for (j, px) in pixels[l_first..left_only_end].iter_mut().enumerate() {
+            put(px, left.right_of(l_first + j));
+        }
+        let both_end = l_full.min(r_full).max(left_only_end);
+        for (j, px) in pixels[left_only_end..both_end].iter_mut().enumerate() {
+            let j = left_only_end + j;
+            put(px, left.right_of(j) - right.right_of(j));
+        }
+        let inside_end = r_first.max(both_end);
+        if both_end < inside_end {
+            pixels[both_end..inside_end].fill(self.line_level);
+        }
+        let right_start = inside_end.max(l_full);
+        for (j, px) in pixels[right_start..r_full.max(right_start)].iter_mut().enumerate() {
+            let j = right_start + j;
+            let cov = if j < l_full { left.right_of(j) } else { 1.0 } - right.right_of(j);
+            put(px, cov);
         }
     }
 
     /// Fallback for rows where the band's topology changes: average the 1-D coverage of
     /// `SUBLINES` scanlines inside the row.
-    fn fill_supersampled(&self, row: usize, candidates: &[Primitive], pose: &Pose, pixels: &mut [u8], sub: &mut Vec<(f64, f64)>, coverage: &mut Vec<f32>) {
+    fn fill_supersampled(&self, row: usize, candidates: &[BandAlong], frame: &PoseFrame, pixels: &mut [u8], sub: &mut Vec<(f64, f64)>, coverage: &mut Vec<f32>) {
         coverage.clear();
         coverage.resize(self.width, 0.0);
         let weight = 1.0 / SUBLINES as f64;
@@ -205,9 +239,9 @@ impl Renderer {
             let v = row as f64 + (k as f64 + 0.5) * weight;
             let Some(scan) = self.camera.scanline(v, MAX_RANGE_M) else { continue };
             sub.clear();
-            self.intervals_on(candidates, &Self::world_line(&scan, pose), sub);
+            self.intervals_on(candidates, &Self::world_line(&scan, frame), sub);
             for &(a, b) in sub.iter() {
-                let (ja, jb) = (a.floor() as usize, (b.ceil() as usize).min(self.width));
+                let (ja, jb) = (floor_pos(a), ceil_pos(b).min(self.width));
                 for j in ja..jb {
                     let overlap = (b.min(j as f64 + 1.0) - a.max(j as f64)).max(0.0);
                     coverage[j] += (overlap * weight) as f32;
@@ -222,28 +256,65 @@ impl Renderer {
     }
 }
 
-/// Fraction of pixel column `j` (the unit square `[j, j+1] × [0, 1]`) lying right of the straight
-/// edge that crosses the top at column `e0` and the bottom at `e1`.
+/// A straight edge crossing a pixel row: column `e0` at the row's top, `e1` at its bottom.
+#[derive(Clone, Copy, Debug)]
+struct Edge {
+    e0: f64,
+    e1: f64,
+    /// 1 / (e1 − e0).
+    inv_d: f64,
+    /// First column the edge touches.
+    first: usize,
+    /// First column wholly right of the edge.
+    full: usize,
+}
+
+/// floor for non-negative finite values (a cast, not a libm call).
 #[inline]
-fn right_of_edge(j: usize, e0: f64, e1: f64) -> f64 {
-    // ∫₀¹ clamp(j + 1 − e(t), 0, 1) dt with e linear; G is the antiderivative of clamp(x, 0, 1).
+fn floor_pos(x: f64) -> usize {
+    x as usize
+}
+
+/// ceil for non-negative finite values.
+#[inline]
+fn ceil_pos(x: f64) -> usize {
+    let t = x as usize;
+    if (t as f64) < x { t + 1 } else { t }
+}
+
+impl Edge {
     #[inline]
-    fn g(x: f64) -> f64 {
-        if x <= 0.0 {
-            0.0
-        } else if x < 1.0 {
-            0.5 * x * x
+    fn new(e0: f64, e1: f64) -> Edge {
+        let (first, full) = (floor_pos(e0.min(e1)), ceil_pos(e0.max(e1)));
+        // Within one pixel column the area is a trapezoid and needs no 1/d (see `right_of`);
+        // an edge over two or more columns has e0 ≠ e1.
+        let inv_d = if full <= first + 1 { 0.0 } else { 1.0 / (e1 - e0) };
+        Edge { e0, e1, inv_d, first, full }
+    }
+
+    /// Fraction of pixel column `j` (the unit square `[j, j+1] × [0, 1]`) right of the edge:
+    /// ∫₀¹ clamp(j + 1 − e(t), 0, 1) dt with e linear in t; `g` is the antiderivative of
+    /// clamp(x, 0, 1), written without branches (they mispredict on every edge pixel).
+    #[inline]
+    fn right_of(&self, j: usize) -> f64 {
+        #[inline]
+        fn g(x: f64) -> f64 {
+            let c = x.clamp(0.0, 1.0);
+            0.5 * c * c + (x - 1.0).max(0.0)
+        }
+        let c = j as f64 + 1.0;
+        if self.inv_d == 0.0 {
+            // The edge stays inside column `first`: the part right of it is a trapezoid.
+            (c - 0.5 * (self.e0 + self.e1)).clamp(0.0, 1.0)
         } else {
-            x - 0.5
+            (g(c - self.e0) - g(c - self.e1)) * self.inv_d
         }
     }
-    let c = j as f64 + 1.0;
-    let d = e1 - e0;
-    if d.abs() < 1e-9 {
-        (c - e0).clamp(0.0, 1.0)
-    } else {
-        (g(c - e0) - g(c - e1)) / d
-    }
+}
+
+#[cfg(test)]
+fn right_of_edge(j: usize, e0: f64, e1: f64) -> f64 {
+    Edge::new(e0, e1).right_of(j)
 }
 
 #[cfg(test)]
@@ -261,6 +332,8 @@ mod tests {
     #[test]
     fn edge_coverage_is_exact_for_slanted_and_vertical_edges() {
         assert!((right_of_edge(0, 0.5, 0.5) - 0.5).abs() < 1e-12);
+        assert!((right_of_edge(2, 2.2, 2.6) - 0.6).abs() < 1e-12, "trapezoid inside one column");
+        assert!((right_of_edge(2, 2.5, 3.5) - (1.0 - 0.125)).abs() < 1e-12, "edge across two columns");
         // An edge from the top-left corner to the bottom-right corner leaves half the pixel on each side.
         assert!((right_of_edge(3, 3.0, 4.0) - 0.5).abs() < 1e-12);
         assert!((right_of_edge(3, 0.0, 1.0) - 1.0).abs() < 1e-12);

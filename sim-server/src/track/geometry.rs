@@ -123,57 +123,8 @@ impl Primitive {
     /// The parameters `t` at which the line `origin + t·dir` (`dir` a unit vector) lies inside the
     /// band of half-width `half_width` around this primitive; up to two intervals, passed to `emit`.
     #[inline]
-    pub fn band_intervals(&self, origin: Vec2, dir: Vec2, half_width: f64, mut emit: impl FnMut(f64, f64)) {
-        match *self {
-            Primitive::Line { start, dir: tangent, length } => {
-                let rel = origin - start;
-                let normal = Vec2::new(-tangent.y, tangent.x);
-                let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-                if !slab(rel.dot(&tangent), dir.dot(&tangent), 0.0, length, &mut lo, &mut hi)
-                    || !slab(rel.dot(&normal), dir.dot(&normal), -half_width, half_width, &mut lo, &mut hi)
-                {
-                    return;
-                }
-                if lo < hi {
-                    emit(lo, hi);
-                }
-            }
-            Primitive::Arc { centre, radius, start_angle, sweep } => {
-                let rel = origin - centre;
-                let b = dir.dot(&rel);
-                let c0 = rel.norm_squared();
-                let roots = |r: f64| {
-                    let disc = b * b - (c0 - r * r);
-                    (disc > 0.0).then(|| {
-                        let q = disc.sqrt();
-                        (-b - q, -b + q)
-                    })
-                };
-                let Some((o1, o2)) = roots(radius + half_width) else { return };
-                // The wedge between the two bounding rays: cross(e_lo, q) ≥ 0 and cross(e_hi, q) ≤ 0.
-                let (a_lo, a_hi) = if sweep >= 0.0 { (start_angle, start_angle + sweep) } else { (start_angle + sweep, start_angle) };
-                let (e_lo, e_hi) = (unit(a_lo), unit(a_hi));
-                let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-                if !slab(cross(e_lo, rel), cross(e_lo, dir), 0.0, f64::INFINITY, &mut lo, &mut hi)
-                    || !slab(cross(e_hi, rel), cross(e_hi, dir), f64::NEG_INFINITY, 0.0, &mut lo, &mut hi)
-                {
-                    return;
-                }
-                let mut clip = |a: f64, b: f64| {
-                    let (a, b) = (a.max(lo), b.min(hi));
-                    if a < b {
-                        emit(a, b);
-                    }
-                };
-                match roots(radius - half_width) {
-                    Some((i1, i2)) if radius > half_width => {
-                        clip(o1, i1);
-                        clip(i2, o2);
-                    }
-                    _ => clip(o1, o2),
-                }
-            }
-        }
+    pub fn band_intervals(&self, origin: Vec2, dir: Vec2, half_width: f64, emit: impl FnMut(f64, f64)) {
+        Band::new(self, half_width).intervals(origin, dir, emit)
     }
 
     /// Parameters `t` where the line `origin + t·dir` crosses this piece of centre line
@@ -236,19 +187,139 @@ impl Primitive {
     }
 }
 
-/// Clip `[lo, hi]` to the `t` where `a + t·b ∈ [min, max]`; false if empty.
+/// The painted band around one primitive, with everything that does not depend on the query
+/// line computed once (the renderer queries the same band on hundreds of scanlines per frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Band {
+    /// Rectangle: along-track coordinate in [0, length], normal coordinate in [−hw, hw].
+    Rect { start: Vec2, tangent: Vec2, normal: Vec2, length: f64, half_width: f64 },
+    /// Annular sector between radii `inner` and `outer`, inside the wedge bounded by the rays
+    /// `e_lo` and `e_hi` (less than half a turn apart).
+    Sector { centre: Vec2, inner_sq: f64, outer_sq: f64, has_hole: bool, e_lo: Vec2, e_hi: Vec2 },
+}
+
+impl Band {
+    pub fn new(prim: &Primitive, half_width: f64) -> Band {
+        match *prim {
+            Primitive::Line { start, dir, length } => Band::Rect { start, tangent: dir, normal: Vec2::new(-dir.y, dir.x), length, half_width },
+            Primitive::Arc { centre, radius, start_angle, sweep } => {
+                let (a_lo, a_hi) = if sweep >= 0.0 { (start_angle, start_angle + sweep) } else { (start_angle + sweep, start_angle) };
+                let inner = (radius - half_width).max(0.0);
+                Band::Sector {
+                    centre,
+                    inner_sq: inner * inner,
+                    outer_sq: (radius + half_width).powi(2),
+                    has_hole: radius > half_width,
+                    e_lo: unit(a_lo),
+                    e_hi: unit(a_hi),
+                }
+            }
+        }
+    }
+
+    /// See [`Primitive::band_intervals`].
+    #[inline]
+    pub fn intervals(&self, origin: Vec2, dir: Vec2, emit: impl FnMut(f64, f64)) {
+        self.along(dir).intervals(origin, emit)
+    }
+
+    /// The band prepared for query lines of direction `dir` (unit): a frame's scanlines are all
+    /// parallel, so the slab divisions are done once per frame instead of once per scanline.
+    #[inline]
+    pub fn along(&self, dir: Vec2) -> BandAlong {
+        let (s1, s2) = match *self {
+            Band::Rect { tangent, normal, .. } => (Slope::new(dir.dot(&tangent)), Slope::new(dir.dot(&normal))),
+            Band::Sector { e_lo, e_hi, .. } => (Slope::new(cross(e_lo, dir)), Slope::new(cross(e_hi, dir))),
+        };
+        BandAlong { band: *self, dir, s1, s2 }
+    }
+}
+
+/// A band and a query direction: see [`Band::along`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BandAlong {
+    band: Band,
+    dir: Vec2,
+    s1: Slope,
+    s2: Slope,
+}
+
+/// The rate of change of a slab coordinate along the query line, with its reciprocal (0 when parallel).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Slope {
+    inv: f64,
+}
+
+impl Slope {
+    fn new(b: f64) -> Slope {
+        Slope { inv: if b.abs() < 1e-300 { 0.0 } else { 1.0 / b } }
+    }
+}
+
+/// Clip `[lo, hi]` to the `t` where `a + t·b ∈ [min, max]`, with `b` given by its reciprocal; false if empty.
 #[inline]
-fn slab(a: f64, b: f64, min: f64, max: f64, lo: &mut f64, hi: &mut f64) -> bool {
-    if b.abs() < 1e-300 {
+fn slab_with(a: f64, slope: Slope, min: f64, max: f64, lo: &mut f64, hi: &mut f64) -> bool {
+    if slope.inv == 0.0 {
         return a >= min && a <= max;
     }
-    let (mut t0, mut t1) = ((min - a) / b, (max - a) / b);
+    let (mut t0, mut t1) = ((min - a) * slope.inv, (max - a) * slope.inv);
     if t0 > t1 {
         std::mem::swap(&mut t0, &mut t1);
     }
     *lo = lo.max(t0);
     *hi = hi.min(t1);
     *lo < *hi
+}
+
+impl BandAlong {
+    /// The parameters `t` at which `origin + t·dir` lies inside the band: up to two intervals.
+    #[inline]
+    pub fn intervals(&self, origin: Vec2, mut emit: impl FnMut(f64, f64)) {
+        let dir = self.dir;
+        match self.band {
+            Band::Rect { start, tangent, normal, length, half_width } => {
+                let rel = origin - start;
+                let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+                if slab_with(rel.dot(&tangent), self.s1, 0.0, length, &mut lo, &mut hi)
+                    && slab_with(rel.dot(&normal), self.s2, -half_width, half_width, &mut lo, &mut hi)
+                {
+                    emit(lo, hi);
+                }
+            }
+            Band::Sector { centre, inner_sq, outer_sq, has_hole, e_lo, e_hi } => {
+                let rel = origin - centre;
+                let b = dir.dot(&rel);
+                let c0 = rel.norm_squared();
+                let outer_disc = b * b - (c0 - outer_sq);
+                if outer_disc <= 0.0 {
+                    return;
+                }
+                let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+                // The wedge between the two bounding rays: cross(e_lo, q) ≥ 0 and cross(e_hi, q) ≤ 0.
+                if !slab_with(cross(e_lo, rel), self.s1, 0.0, f64::INFINITY, &mut lo, &mut hi)
+                    || !slab_with(cross(e_hi, rel), self.s2, f64::NEG_INFINITY, 0.0, &mut lo, &mut hi)
+                {
+                    return;
+                }
+                let q = outer_disc.sqrt();
+                let (o1, o2) = (-b - q, -b + q);
+                let mut clip = |a: f64, b: f64| {
+                    let (a, b) = (a.max(lo), b.min(hi));
+                    if a < b {
+                        emit(a, b);
+                    }
+                };
+                let inner_disc = b * b - (c0 - inner_sq);
+                if has_hole && inner_disc > 0.0 {
+                    let q = inner_disc.sqrt();
+                    clip(o1, -b - q);
+                    clip(-b + q, o2);
+                } else {
+                    clip(o1, o2);
+                }
+            }
+        }
+    }
 }
 
 /// Wrap to [-π, π).
