@@ -333,7 +333,8 @@ mod tests {
     fn edge_coverage_is_exact_for_slanted_and_vertical_edges() {
         assert!((right_of_edge(0, 0.5, 0.5) - 0.5).abs() < 1e-12);
         assert!((right_of_edge(2, 2.2, 2.6) - 0.6).abs() < 1e-12, "trapezoid inside one column");
-        assert!((right_of_edge(2, 2.5, 3.5) - (1.0 - 0.125)).abs() < 1e-12, "edge across two columns");
+        assert!((right_of_edge(2, 2.5, 3.5) - 0.125).abs() < 1e-12, "edge across two columns");
+        assert!((right_of_edge(3, 2.5, 3.5) - 0.875).abs() < 1e-12, "edge across two columns");
         // An edge from the top-left corner to the bottom-right corner leaves half the pixel on each side.
         assert!((right_of_edge(3, 3.0, 4.0) - 0.5).abs() < 1e-12);
         assert!((right_of_edge(3, 0.0, 1.0) - 1.0).abs() < 1e-12);

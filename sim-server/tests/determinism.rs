@@ -23,7 +23,7 @@ fn rollout(seeds: &[u64], threads: usize, steps: usize) -> Vec<(Vec<u8>, Vec<u8>
     let mut b = OwnedBatch::new(env);
     let fl = b.env.frame_len();
     let mut history = vec![(Vec::new(), Vec::new()); n];
-    let mut record = |b: &OwnedBatch, history: &mut Vec<(Vec<u8>, Vec<u8>)>| {
+    let record = |b: &OwnedBatch, history: &mut Vec<(Vec<u8>, Vec<u8>)>| {
         for i in 0..n {
             history[i].0.extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
             history[i].1.extend(EnvRecord::to_bytes(&b.records[i]));
