@@ -1,0 +1,302 @@
+//! Shared-memory layouts of the iceoryx2 services between `sim-server serve` and its clients.
+//!
+//! Every layout is `#[repr(C)]`, defined here once, and carries an explicit iceoryx2 type name
+//! with the protocol version in it, so that a client of another version cannot open the data
+//! service by accident. Python mirrors these structs with `ctypes` (`linefollow/_protocol.py`)
+//! and checks their sizes against the layout description of the handshake.
+//!
+//! Services of one server instance named `NAME` (see [`ServiceNames`]):
+//! - `linefollow/NAME/hello`: request-response of raw bytes (`[u8]` both ways, version-agnostic):
+//!   the client sends a JSON [`HELLO`-document](crate::messages#handshake), the server answers with
+//!   its version, the effective config, N and the reply layout, or with an error naming both versions.
+//! - `linefollow/NAME/v1/step`: request-response, request = [`RequestHeader`] + `[EnvCommandSlot; N]`,
+//!   response = [`ResponseHeader`] + `[ReplyWord]` holding the reply buffer described by [`ReplyLayout`].
+//! - `linefollow/NAME/v1/to_server` and `.../to_client`: events that wake the blocked side.
+//!
+//! # Handshake
+//! Client → server: `{"protocol_version": 1, "client_pid": 1234, "client": "linefollow 0.1.0"}`.
+//! Server → client: `{"ok": true, "protocol_version": 1, "server_pid": ..., "num_envs": N,
+//! "config": {EnvConfig}, "layout": {ReplyLayout}, "services": {...}, "sizes": {...}}`
+//! or `{"ok": false, "protocol_version": 1, "error": "..."}`.
+
+use crate::record::EnvRecord;
+use crate::PROTOCOL_VERSION;
+use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
+
+/// Alignment of every region inside the reply buffer (a cache line).
+pub const REGION_ALIGN: usize = 64;
+
+/// `RequestHeader::command`: apply the per-env commands of the payload.
+pub const CMD_APPLY: u32 = 1;
+/// `RequestHeader::command`: the server answers, then exits.
+pub const CMD_CLOSE: u32 = 2;
+
+/// `EnvCommandSlot::op`: leave the env as it is (its frame and record are those of the last reply).
+pub const OP_KEEP: u8 = 0;
+/// `EnvCommandSlot::op`: step with `omega` (and `v` when `use_v` is 1).
+pub const OP_STEP: u8 = 1;
+/// `EnvCommandSlot::op`: reset, reseeding with `seed` when `has_seed` is 1.
+pub const OP_RESET: u8 = 2;
+
+/// `RequestHeader::autoreset_mode` (Gymnasium's `AutoresetMode`).
+pub const AUTORESET_NEXT_STEP: u32 = 0;
+pub const AUTORESET_SAME_STEP: u32 = 1;
+pub const AUTORESET_DISABLED: u32 = 2;
+
+/// `ResponseHeader::status`.
+pub const STATUS_OK: u32 = 0;
+/// The request was refused; nothing changed; `ResponseHeader::message` says why.
+pub const STATUS_ERROR: u32 = 1;
+
+/// Bits of the per-env flag byte of the reply.
+/// The env ended an episode in this step and was reset (SAME_STEP): its final frame and record
+/// are in the final regions.
+pub const FLAG_FINAL: u8 = 1;
+/// The env was reset in this request instead of stepping (NEXT_STEP autoreset, or an explicit reset).
+pub const FLAG_RESET: u8 = 2;
+
+pub const MESSAGE_LEN: usize = 240;
+
+/// The fixed header of every step request.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("linefollow_request_header_v1")]
+pub struct RequestHeader {
+    pub protocol_version: u32,
+    /// [`CMD_APPLY`] or [`CMD_CLOSE`].
+    pub command: u32,
+    /// One of the `AUTORESET_*` modes.
+    pub autoreset_mode: u32,
+    /// Number of command slots in the payload (must equal the server's N).
+    pub num_envs: u32,
+    /// Echoed in the response.
+    pub sequence: u64,
+}
+
+/// One environment's command in a step request.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("linefollow_env_command_v1")]
+pub struct EnvCommandSlot {
+    /// Angular velocity (rad/s).
+    pub omega: f64,
+    /// Forward speed (m/s), used when `use_v` is 1; otherwise the config's `v0`.
+    pub v: f64,
+    /// Seed of a reset, used when `has_seed` is 1.
+    pub seed: u64,
+    /// [`OP_KEEP`], [`OP_STEP`] or [`OP_RESET`].
+    pub op: u8,
+    pub has_seed: u8,
+    pub use_v: u8,
+    pub _pad: [u8; 5],
+}
+
+/// The fixed header of every step response.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("linefollow_response_header_v1")]
+pub struct ResponseHeader {
+    pub protocol_version: u32,
+    /// [`STATUS_OK`] or [`STATUS_ERROR`].
+    pub status: u32,
+    /// The request's sequence number.
+    pub sequence: u64,
+    pub num_envs: u32,
+    /// Length of the UTF-8 text in `message`.
+    pub message_len: u32,
+    pub message: [u8; MESSAGE_LEN],
+}
+
+impl Default for ResponseHeader {
+    fn default() -> Self {
+        Self { protocol_version: PROTOCOL_VERSION, status: STATUS_OK, sequence: 0, num_envs: 0, message_len: 0, message: [0; MESSAGE_LEN] }
+    }
+}
+
+impl ResponseHeader {
+    /// Stores `text`, cut at a character boundary to fit.
+    pub fn set_message(&mut self, text: &str) {
+        let mut end = text.len().min(MESSAGE_LEN);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        self.message[..end].copy_from_slice(&text.as_bytes()[..end]);
+        self.message_len = end as u32;
+    }
+
+    pub fn message(&self) -> &str {
+        std::str::from_utf8(&self.message[..self.message_len as usize]).unwrap_or("<invalid utf-8>")
+    }
+}
+
+/// The element of the reply slice: 8 bytes, so the reply buffer is 8-byte aligned for the records.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("linefollow_reply_word_v1")]
+pub struct ReplyWord {
+    pub bits: u64,
+}
+
+/// Where each region lies in the reply buffer (byte offsets from its start, each a multiple of
+/// [`REGION_ALIGN`]). Sent in the handshake; the client builds its numpy views from it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ReplyLayout {
+    pub num_envs: usize,
+    pub width: usize,
+    pub height: usize,
+    /// `width * height`: frame i is `frames[i*frame_len .. (i+1)*frame_len]`, u8 row-major.
+    pub frame_len: usize,
+    pub record_size: usize,
+    /// `u8[N][H][W]`: the frames after this request.
+    pub frames_offset: usize,
+    /// `EnvRecord[N]`: the records after this request.
+    pub records_offset: usize,
+    /// `u8[N][H][W]`: the last frame of the episodes that ended in this step (SAME_STEP), where flagged.
+    pub final_frames_offset: usize,
+    /// `EnvRecord[N]`: their last record.
+    pub final_records_offset: usize,
+    /// `u8[N]`: `FLAG_*` bits per env.
+    pub flags_offset: usize,
+    /// Total bytes (a multiple of 8).
+    pub total_bytes: usize,
+}
+
+fn align_up(x: usize, a: usize) -> usize {
+    x.div_ceil(a) * a
+}
+
+impl ReplyLayout {
+    pub fn new(num_envs: usize, width: usize, height: usize) -> Self {
+        let frame_len = width * height;
+        let record_size = EnvRecord::SIZE;
+        let frames_offset = 0;
+        let records_offset = align_up(frames_offset + num_envs * frame_len, REGION_ALIGN);
+        let final_frames_offset = align_up(records_offset + num_envs * record_size, REGION_ALIGN);
+        let final_records_offset = align_up(final_frames_offset + num_envs * frame_len, REGION_ALIGN);
+        let flags_offset = align_up(final_records_offset + num_envs * record_size, REGION_ALIGN);
+        let total_bytes = align_up(flags_offset + num_envs, REGION_ALIGN);
+        Self {
+            num_envs,
+            width,
+            height,
+            frame_len,
+            record_size,
+            frames_offset,
+            records_offset,
+            final_frames_offset,
+            final_records_offset,
+            flags_offset,
+            total_bytes,
+        }
+    }
+
+    /// Length of the reply slice in [`ReplyWord`]s.
+    pub fn words(&self) -> usize {
+        self.total_bytes / std::mem::size_of::<ReplyWord>()
+    }
+}
+
+/// The names of one server instance's services.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ServiceNames {
+    pub hello: String,
+    pub step: String,
+    pub to_server: String,
+    pub to_client: String,
+    pub server_node: String,
+}
+
+impl ServiceNames {
+    pub fn new(name: &str) -> Self {
+        let v = PROTOCOL_VERSION;
+        Self {
+            hello: format!("linefollow/{name}/hello"),
+            step: format!("linefollow/{name}/v{v}/step"),
+            to_server: format!("linefollow/{name}/v{v}/to_server"),
+            to_client: format!("linefollow/{name}/v{v}/to_client"),
+            server_node: format!("linefollow-server/{name}"),
+        }
+    }
+}
+
+/// Field names, offsets and numpy type codes of [`EnvRecord`], for the handshake.
+pub fn record_fields() -> Vec<(&'static str, usize, &'static str)> {
+    use std::mem::offset_of;
+    vec![
+        ("reward", offset_of!(EnvRecord, reward), "<f8"),
+        ("x", offset_of!(EnvRecord, x), "<f8"),
+        ("y", offset_of!(EnvRecord, y), "<f8"),
+        ("theta", offset_of!(EnvRecord, theta), "<f8"),
+        ("v", offset_of!(EnvRecord, v), "<f8"),
+        ("omega", offset_of!(EnvRecord, omega), "<f8"),
+        ("lateral_error", offset_of!(EnvRecord, lateral_error), "<f8"),
+        ("progress", offset_of!(EnvRecord, progress), "<f8"),
+        ("curvature", offset_of!(EnvRecord, curvature), "<f8"),
+        ("z_exact", offset_of!(EnvRecord, z_exact), "<f8"),
+        ("reference_omega", offset_of!(EnvRecord, reference_omega), "<f8"),
+        ("time", offset_of!(EnvRecord, time), "<f8"),
+        ("step", offset_of!(EnvRecord, step), "<u4"),
+        ("episode", offset_of!(EnvRecord, episode), "<u4"),
+        ("terminated", offset_of!(EnvRecord, terminated), "u1"),
+        ("truncated", offset_of!(EnvRecord, truncated), "u1"),
+        ("line_visible", offset_of!(EnvRecord, line_visible), "u1"),
+    ]
+}
+
+/// Sizes of the fixed structs, so the client can check its ctypes mirrors.
+pub fn struct_sizes() -> serde_json::Value {
+    serde_json::json!({
+        "request_header": std::mem::size_of::<RequestHeader>(),
+        "env_command": std::mem::size_of::<EnvCommandSlot>(),
+        "response_header": std::mem::size_of::<ResponseHeader>(),
+        "reply_word": std::mem::size_of::<ReplyWord>(),
+        "env_record": EnvRecord::SIZE,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iceoryx2::prelude::ZeroCopySend;
+
+    #[test]
+    fn layouts_are_fixed_and_named_with_the_version() {
+        assert_eq!(std::mem::size_of::<RequestHeader>(), 24);
+        assert_eq!(std::mem::size_of::<EnvCommandSlot>(), 32);
+        assert_eq!(std::mem::size_of::<ResponseHeader>(), 24 + MESSAGE_LEN);
+        assert_eq!(std::mem::align_of::<ResponseHeader>(), 8);
+        for name in unsafe { [RequestHeader::type_name(), EnvCommandSlot::type_name(), ResponseHeader::type_name(), ReplyWord::type_name()] } {
+            assert!(name.ends_with(&format!("_v{PROTOCOL_VERSION}")), "{name}");
+        }
+    }
+
+    #[test]
+    fn reply_regions_are_aligned_and_disjoint() {
+        for (n, w, h) in [(1, 80, 60), (3, 33, 17), (256, 320, 240)] {
+            let l = ReplyLayout::new(n, w, h);
+            let regions = [
+                (l.frames_offset, n * l.frame_len),
+                (l.records_offset, n * l.record_size),
+                (l.final_frames_offset, n * l.frame_len),
+                (l.final_records_offset, n * l.record_size),
+                (l.flags_offset, n),
+            ];
+            for pair in regions.windows(2) {
+                assert!(pair[0].0 + pair[0].1 <= pair[1].0);
+            }
+            for (off, _) in regions {
+                assert_eq!(off % REGION_ALIGN, 0);
+            }
+            assert!(l.flags_offset + n <= l.total_bytes && l.total_bytes % 8 == 0);
+        }
+    }
+
+    #[test]
+    fn response_message_is_cut_at_a_char_boundary() {
+        let mut h = ResponseHeader::default();
+        h.set_message(&"é".repeat(200));
+        assert!(h.message_len as usize <= MESSAGE_LEN);
+        assert!(h.message().chars().all(|c| c == 'é'));
+    }
+}
