@@ -5,3 +5,4 @@ pub mod env;
 pub mod kinematics;
 pub mod render;
 pub mod track;
+pub mod service;

@@ -1,10 +1,100 @@
-//! `sim-server serve` (placeholder until it lands).
+//! `sim-server serve`: serve a batch of environments over iceoryx2 shared memory.
 
 use super::CliResult;
+use crate::env::BatchEnv;
+use crate::service::{self, ExitReason, ServeOptions};
+use protocol::{CameraModel, EnvConfig, TrackSpec};
+use std::path::PathBuf;
+use std::time::Duration;
 
 #[derive(clap::Args, Debug, Clone)]
-pub struct ServeArgs {}
+pub struct ServeArgs {
+    /// Instance name: the services are `linefollow/NAME/...`, so servers of different names run side by side.
+    #[arg(long)]
+    pub name: String,
+    /// Number of environments stepped together.
+    #[arg(long, default_value_t = 1)]
+    pub num_envs: usize,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// The environment configuration as a JSON document (unknown keys are errors).
+    #[arg(long, conflicts_with = "config")]
+    pub config_json: Option<String>,
+    /// The environment configuration as a JSON or TOML file.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override the track (`circle:radius=0.8`, `paper`, ...).
+    #[arg(long)]
+    pub track: Option<String>,
+    /// Override the image width (the camera geometry is kept).
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Override the image height.
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Busy-poll this many microseconds for the next request before blocking (0: block at once).
+    #[arg(long, default_value_t = 0)]
+    pub spin_us: u64,
+    /// Exit when this process is gone (the client that started the server).
+    #[arg(long)]
+    pub client_pid: Option<u32>,
+    /// Gain k of the reference k·Z law reported as `reference_omega` in every record.
+    #[arg(long, default_value_t = 8.0)]
+    pub reference_k: f64,
+    /// Do not compute the reference law (`reference_omega` is NaN).
+    #[arg(long)]
+    pub no_reference: bool,
+    /// Print nothing when ready.
+    #[arg(long)]
+    pub quiet: bool,
+}
 
-pub fn main(_args: ServeArgs) -> CliResult {
-    Err("`serve` is not implemented yet".into())
+/// The effective configuration of `serve` (file or JSON, then the flag overrides), validated.
+pub fn effective_config(args: &ServeArgs) -> Result<(EnvConfig, PathBuf), Box<dyn std::error::Error>> {
+    let cwd = std::env::current_dir()?;
+    let (mut cfg, base_dir) = match (&args.config_json, &args.config) {
+        (Some(text), _) => (EnvConfig::from_json(text)?, cwd),
+        (None, Some(path)) => {
+            let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read --config {}: {e}", path.display()))?;
+            let cfg = if path.extension().is_some_and(|e| e == "toml") {
+                toml::from_str(&text).map_err(|e| format!("--config {}: {e}", path.display()))?
+            } else {
+                EnvConfig::from_json(&text).map_err(|e| format!("--config {}: {e}", path.display()))?
+            };
+            let dir = path.parent().map(|p| if p.as_os_str().is_empty() { cwd.clone() } else { p.to_path_buf() }).unwrap_or(cwd);
+            (cfg, dir)
+        }
+        (None, None) => (EnvConfig::default(), cwd),
+    };
+    if let Some(track) = &args.track {
+        cfg.track = track.parse::<TrackSpec>()?;
+    }
+    if args.width.is_some() || args.height.is_some() {
+        let (w, h) = (args.width.unwrap_or(cfg.camera.width), args.height.unwrap_or(cfg.camera.height));
+        cfg.camera = CameraModel { width: w, height: h, ..cfg.camera };
+    }
+    cfg.validate()?;
+    Ok((cfg, base_dir))
+}
+
+pub fn main(args: ServeArgs) -> CliResult {
+    let (cfg, base_dir) = effective_config(&args)?;
+    let env = BatchEnv::new(cfg, args.num_envs, args.threads, &base_dir)?;
+    let opts = ServeOptions {
+        name: args.name.clone(),
+        spin: Duration::from_micros(args.spin_us),
+        client_pid: args.client_pid,
+        reference_k: (!args.no_reference).then_some(args.reference_k),
+        verbose: !args.quiet,
+    };
+    let why = service::serve(env, &opts)?;
+    if !args.quiet {
+        match why {
+            ExitReason::Closed => eprintln!("sim-server: `{}` closed by its client", args.name),
+            ExitReason::Signal => eprintln!("sim-server: `{}` stopped by a signal", args.name),
+            ExitReason::ClientGone(why) => eprintln!("sim-server: `{}` stopping: {why}", args.name),
+        }
+    }
+    Ok(())
 }
