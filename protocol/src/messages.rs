@@ -11,7 +11,7 @@
 //!   its version, the effective config, N and the reply layout, or with an error naming both versions.
 //! - `linefollow/NAME/v1/step`: request-response, request = [`RequestHeader`] + `[EnvCommandSlot; N]`,
 //!   response = [`ResponseHeader`] + `[ReplyWord]` holding the reply buffer described by [`ReplyLayout`].
-//! - `linefollow/NAME/v1/to_server` and `.../to_client`: events that wake the blocked side.
+//! - `linefollow/NAME/to_server` and `.../to_client`: events that wake the blocked side (no payload, so version-agnostic like `hello`).
 //!
 //! # Handshake
 //! Client → server: `{"protocol_version": 1, "client_pid": 1234, "client": "linefollow 0.1.0"}`.
@@ -213,8 +213,8 @@ impl ServiceNames {
         Self {
             hello: format!("linefollow/{name}/hello"),
             step: format!("linefollow/{name}/v{v}/step"),
-            to_server: format!("linefollow/{name}/v{v}/to_server"),
-            to_client: format!("linefollow/{name}/v{v}/to_client"),
+            to_server: format!("linefollow/{name}/to_server"),
+            to_client: format!("linefollow/{name}/to_client"),
             server_node: format!("linefollow-server/{name}"),
         }
     }

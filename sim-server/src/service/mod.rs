@@ -66,6 +66,9 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
     if opts.name.is_empty() || opts.name.contains('/') {
         return Err(format!("--name `{}` must be non-empty and contain no `/`", opts.name).into());
     }
+    if std::env::var_os("IOX2_LOG_LEVEL").is_none() {
+        set_log_level(LogLevel::Error);
+    }
     let names = ServiceNames::new(&opts.name);
     let n = env.num_envs();
     let cam = env.config().camera.clone();

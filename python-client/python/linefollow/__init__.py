@@ -1,0 +1,41 @@
+"""Gymnasium environments for vision-based line following (Coulaud, Campion, Bastin & De Wan, 2005).
+
+Quick start::
+
+    import gymnasium as gym, linefollow
+    env = gym.make("LineFollow-v0", track="circle:radius=0.8", width=80, height=60)
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    envs = gym.make_vec("LineFollow-v0", num_envs=64, track="circle:radius=0.8")
+
+The simulation runs in the Rust ``sim-server`` (bundled in the wheel), reached through iceoryx2
+shared memory.
+"""
+
+from gymnasium.envs.registration import register
+
+from ._client import ProtocolMismatchError, ServerDiedError, ServerError
+from ._protocol import PROTOCOL_VERSION
+from ._server import ServerNotFoundError, find_server
+from .env import LineFollowEnv
+from .vector import LineFollowVectorEnv
+from . import policies
+
+__all__ = [
+    "LineFollowEnv",
+    "LineFollowVectorEnv",
+    "ProtocolMismatchError",
+    "ServerDiedError",
+    "ServerError",
+    "ServerNotFoundError",
+    "PROTOCOL_VERSION",
+    "find_server",
+    "policies",
+]
+__version__ = "0.1.0"
+
+register(
+    id="LineFollow-v0",
+    entry_point="linefollow.env:LineFollowEnv",
+    vector_entry_point="linefollow.vector:LineFollowVectorEnv",
+)

@@ -1,0 +1,145 @@
+"""ctypes mirrors of the shared-memory layouts in ``protocol/src/messages.rs``.
+
+Every struct has an explicit iceoryx2 type name carrying the protocol version; the sizes are
+checked against the server's handshake, field offsets are fixed by ``#[repr(C)]``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+#: Version of everything that crosses the process boundary; must equal the server's.
+PROTOCOL_VERSION = 1
+
+CMD_APPLY = 1
+CMD_CLOSE = 2
+
+OP_KEEP = 0
+OP_STEP = 1
+OP_RESET = 2
+
+AUTORESET_NEXT_STEP = 0
+AUTORESET_SAME_STEP = 1
+AUTORESET_DISABLED = 2
+
+STATUS_OK = 0
+STATUS_ERROR = 1
+
+FLAG_FINAL = 1
+FLAG_RESET = 2
+
+EVENT_DATA = 1
+EVENT_HELLO = 2
+EVENT_NOTIFIER_DEAD = 6
+EVENT_NOTIFIER_DROPPED = 7
+
+MESSAGE_LEN = 240
+
+
+def _versioned(name: str) -> str:
+    return f"{name}_v{PROTOCOL_VERSION}"
+
+
+class RequestHeader(ctypes.Structure):
+    """Header of a step request (``protocol::messages::RequestHeader``)."""
+
+    _fields_ = [
+        ("protocol_version", ctypes.c_uint32),
+        ("command", ctypes.c_uint32),
+        ("autoreset_mode", ctypes.c_uint32),
+        ("num_envs", ctypes.c_uint32),
+        ("sequence", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return _versioned("linefollow_request_header")
+
+
+class EnvCommandSlot(ctypes.Structure):
+    """One environment's command (``protocol::messages::EnvCommandSlot``)."""
+
+    _fields_ = [
+        ("omega", ctypes.c_double),
+        ("v", ctypes.c_double),
+        ("seed", ctypes.c_uint64),
+        ("op", ctypes.c_uint8),
+        ("has_seed", ctypes.c_uint8),
+        ("use_v", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 5),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return _versioned("linefollow_env_command")
+
+
+class ResponseHeader(ctypes.Structure):
+    """Header of a step response (``protocol::messages::ResponseHeader``)."""
+
+    _fields_ = [
+        ("protocol_version", ctypes.c_uint32),
+        ("status", ctypes.c_uint32),
+        ("sequence", ctypes.c_uint64),
+        ("num_envs", ctypes.c_uint32),
+        ("message_len", ctypes.c_uint32),
+        ("message", ctypes.c_uint8 * MESSAGE_LEN),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return _versioned("linefollow_response_header")
+
+
+class ReplyWord(ctypes.Structure):
+    """The 8-byte element of the reply buffer (keeps it 8-byte aligned)."""
+
+    _fields_ = [("bits", ctypes.c_uint64)]
+
+    @staticmethod
+    def type_name() -> str:
+        return _versioned("linefollow_reply_word")
+
+
+COMMAND_DTYPE = np.dtype(
+    {
+        "names": ["omega", "v", "seed", "op", "has_seed", "use_v"],
+        "formats": ["<f8", "<f8", "<u8", "u1", "u1", "u1"],
+        "offsets": [0, 8, 16, 24, 25, 26],
+        "itemsize": 32,
+    }
+)
+
+
+def record_dtype(fields: list, itemsize: int) -> np.dtype:
+    """The numpy dtype of ``EnvRecord`` from the handshake's field list."""
+    return np.dtype(
+        {
+            "names": [f[0] for f in fields],
+            "formats": [f[2] for f in fields],
+            "offsets": [f[1] for f in fields],
+            "itemsize": itemsize,
+        }
+    )
+
+
+def service_names(name: str) -> dict:
+    """Mirror of ``protocol::messages::ServiceNames`` (the hello service is version-agnostic)."""
+    v = PROTOCOL_VERSION
+    return {
+        "hello": f"linefollow/{name}/hello",
+        "step": f"linefollow/{name}/v{v}/step",
+        "to_server": f"linefollow/{name}/to_server",
+        "to_client": f"linefollow/{name}/to_client",
+        "server_node": f"linefollow-server/{name}",
+    }
+
+
+SIZES = {
+    "request_header": ctypes.sizeof(RequestHeader),
+    "env_command": ctypes.sizeof(EnvCommandSlot),
+    "response_header": ctypes.sizeof(ResponseHeader),
+    "reply_word": ctypes.sizeof(ReplyWord),
+}

@@ -1,0 +1,139 @@
+"""Starting (or attaching to) a server and mapping actions to (ω, V)."""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+from typing import Any, Dict, Optional
+
+import numpy as np
+
+from . import _protocol as P
+from ._client import Connection
+from ._server import find_server, spawn_server
+from .config import build_config
+
+_counter = 0
+
+
+def open_connection(
+    num_envs: int,
+    *,
+    server_name: Optional[str] = None,
+    server_path: Optional[str] = None,
+    spin_us: int = 0,
+    threads: int = 0,
+    reference_k: float = 8.0,
+    connect_timeout: float = 20.0,
+    **config_kwargs: Any,
+) -> Connection:
+    """Starts a server of ``num_envs`` envs (or attaches to ``server_name``) and connects."""
+    if server_name is not None:
+        if config_kwargs:
+            raise TypeError(
+                f"server_name={server_name!r} attaches to a running server, whose configuration is fixed; "
+                f"drop {sorted(config_kwargs)}"
+            )
+        conn = Connection(server_name, proc=None, spin_us=spin_us, connect_timeout=connect_timeout)
+        if conn.num_envs != num_envs:
+            n = conn.num_envs
+            conn.close(shutdown=False)
+            raise ValueError(f"server {server_name!r} serves {n} envs, {num_envs} were asked for")
+        conn.owns_server = False
+        return conn
+    if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+        raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+    config = build_config(config_kwargs)
+    binary = find_server(server_path)
+    global _counter
+    _counter += 1
+    name = f"lf-{os.getpid()}-{_counter}-{secrets.token_hex(3)}"
+    args = [
+        "--name", name,
+        "--num-envs", str(int(num_envs)),
+        "--threads", str(int(threads)),
+        "--client-pid", str(os.getpid()),
+        "--spin-us", str(int(spin_us)),
+        "--config-json", json.dumps(config),
+        "--quiet",
+    ]
+    if reference_k is None:
+        args.append("--no-reference")
+    else:
+        args += ["--reference-k", repr(float(reference_k))]
+    proc = spawn_server(binary, args)
+    try:
+        conn = Connection(name, proc=proc, spin_us=spin_us, connect_timeout=connect_timeout)
+    except Exception as e:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        from ._client import ServerDiedError
+        from ._server import server_log
+
+        log = server_log(proc)
+        if isinstance(e, ServerDiedError) and log:
+            # The server refused to start: most often a bad option, named by its field.
+            raise ValueError(f"the linefollow server refused the options: {log.replace('error: ', '')}") from None
+        raise
+    conn.owns_server = True
+    return conn
+
+
+class ActionMap:
+    """[-1, 1] actions → (ω, V): ω = a₀·max_omega; V = (a₁ + 1)/2·max_speed with ``control_speed``."""
+
+    def __init__(self, config: Dict[str, Any], control_speed: bool, max_omega: float, max_speed: Optional[float]) -> None:
+        if not (np.isfinite(max_omega) and max_omega > 0):
+            raise ValueError(f"max_omega must be a positive number of rad/s, got {max_omega!r}")
+        self.control_speed = bool(control_speed)
+        self.max_omega = float(max_omega)
+        self.max_speed = float(max_speed) if max_speed is not None else 2.0 * abs(float(config["v0"]))
+        self.dim = 2 if self.control_speed else 1
+
+    def check(self, actions: Any, num_envs: int, batched: bool) -> np.ndarray:
+        """Validates and clips; returns float64 of shape (num_envs, dim)."""
+        if isinstance(actions, (list, tuple)) or np.isscalar(actions):
+            actions = np.asarray(actions)
+        if not isinstance(actions, np.ndarray):
+            raise TypeError(f"actions must be a numpy array, got {type(actions).__name__}")
+        if actions.dtype.kind not in "fiu":
+            raise TypeError(f"actions must have a real numeric dtype, got {actions.dtype}")
+        want = (num_envs, self.dim) if batched else (self.dim,)
+        a = actions
+        if a.shape != want:
+            if batched and self.dim == 1 and a.shape == (num_envs,):
+                a = a.reshape(num_envs, 1)
+            elif not batched and a.shape == () and self.dim == 1:
+                a = a.reshape(1)
+            else:
+                raise ValueError(f"actions must have shape {want}, got {actions.shape}")
+        a = np.asarray(a, dtype=np.float64).reshape(num_envs, self.dim)
+        bad = ~np.isfinite(a)
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            where = f"env {i}, " if batched else ""
+            raise ValueError(f"action is not finite ({where}component {j}: {a[i, j]})")
+        return np.clip(a, -1.0, 1.0)
+
+    def fill(self, cmds: np.ndarray, a: np.ndarray) -> None:
+        cmds["op"] = P.OP_STEP
+        cmds["omega"] = a[:, 0] * self.max_omega
+        if self.control_speed:
+            cmds["v"] = (a[:, 1] + 1.0) * 0.5 * self.max_speed
+            cmds["use_v"] = 1
+        else:
+            cmds["use_v"] = 0
+
+
+INFO_FIELDS = (
+    "x", "y", "theta", "v", "omega", "lateral_error", "progress", "curvature",
+    "z_exact", "reference_omega", "time", "step", "episode", "line_visible",
+)
+
+
+def record_info(rec: np.void) -> Dict[str, Any]:
+    info: Dict[str, Any] = {k: rec[k].item() for k in INFO_FIELDS}
+    info["line_visible"] = bool(info["line_visible"])
+    return info

@@ -1,0 +1,138 @@
+"""``LineFollow-v0``: one robot following a painted line, seen through its camera."""
+
+from __future__ import annotations
+
+from typing import Any, Dict, List, Optional, Tuple
+
+import numpy as np
+
+import gymnasium as gym
+from gymnasium import spaces
+
+from . import _protocol as P
+from ._session import ActionMap, open_connection, record_info
+from .render import compose
+
+
+class LineFollowEnv(gym.Env):
+    """A unicycle robot with a downward-tilted camera follows a painted line (Coulaud et al., 2005).
+
+    The simulation runs in a Rust server (``sim-server serve``) reached through iceoryx2 shared
+    memory; the server starts with the environment and stops with :meth:`close` (or at
+    interpreter exit). ``gym.make_vec("LineFollow-v0", num_envs=N)`` steps N robots in ONE server
+    (:class:`linefollow.LineFollowVectorEnv`).
+
+    ## Action Space
+    ``Box(-1, 1, (1,), float32)``: the angular velocity ω = a·``max_omega`` (rad/s). With
+    ``control_speed=True``, ``Box(-1, 1, (2,))``: the second component sets the forward speed
+    V = (a₁ + 1)/2·``max_speed``. Actions outside [-1, 1] are clipped; NaN or infinite actions,
+    a wrong shape or a non-numeric dtype raise.
+
+    ## Observation Space
+    ``Box(0, 255, (height, width, 1), uint8)``: the camera frame, 8-bit grey, row-major (the line
+    is bright on a dark ground). Each observation is a fresh copy.
+
+    ## Rewards
+    ``progress_weight·Δs/(v0·dt) − lateral_weight·(e/max_lateral_m)²`` per step: following the line
+    perfectly at v0 earns ``progress_weight`` per step.
+
+    ## Starting State
+    The start of the track, perturbed laterally by N(0, ``lateral_std_m``) and in heading by
+    N(0, ``heading_std_rad``), at a random arc length with ``random_progress=True``; drawn from the
+    env's own RNG, seeded by ``reset(seed=...)`` (``reset()`` continues the stream).
+
+    ## Episode End
+    Termination: the line out of view for ``lost_timeout_s`` seconds, or the robot farther than
+    ``max_lateral_m`` from the line. Truncation: ``max_steps`` steps (0: never), done by the server
+    (no ``TimeLimit`` wrapper is needed).
+
+    ## Info
+    ``x, y, theta, v, omega, lateral_error, progress, curvature, z_exact, reference_omega, time,
+    step, episode, line_visible``. ``reference_omega`` is the paper's k·Z law (gain ``reference_k``)
+    evaluated on this very frame by the server (see :class:`linefollow.policies.KZ`).
+
+    ## Arguments
+    - ``render_mode``: ``None`` or ``"rgb_array"`` (the camera view and a top view, side by side).
+    - ``control_speed`` (False), ``max_omega`` (2.0 rad/s), ``max_speed`` (2·v0).
+    - Environment options, as keywords (see :mod:`linefollow.config`): ``track`` (``"circle:radius=0.8"``,
+      ``"straight"``, ``"paper"``, ...), ``width``/``height`` or ``resolution=(w, h)``, ``camera=dict(...)``,
+      ``dt``, ``v0``, ``max_steps``, reward weights (``progress_weight``, ``lateral_weight``),
+      termination (``lost_timeout_s``, ``max_lateral_m``), start (``lateral_std_m``, ``heading_std_rad``,
+      ``random_progress``), ``line=dict(...)``, ``wheel_limits=dict(...)``, or a whole ``config=dict(...)``.
+    - ``server_name``: attach to a running ``sim-server serve --name NAME --num-envs 1`` instead.
+    - ``spin_us`` (0): busy-poll this many µs for replies before blocking (faster, burns a core).
+    - ``threads`` (0: one per core), ``reference_k`` (8.0), ``server_path``, ``connect_timeout``.
+    """
+
+    metadata: Dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(
+        self,
+        render_mode: Optional[str] = None,
+        control_speed: bool = False,
+        max_omega: float = 2.0,
+        max_speed: Optional[float] = None,
+        **kwargs: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self._conn = None
+        self._conn = open_connection(1, **kwargs)
+        cfg = self._conn.config
+        self.config: Dict[str, Any] = cfg
+        self.metadata = {**self.metadata, "render_fps": 1.0 / float(cfg["dt"])}
+        self._actions = ActionMap(cfg, control_speed, max_omega, max_speed)
+        h, w = self._conn.height, self._conn.width
+        self.observation_space = spaces.Box(0, 255, (h, w, 1), np.uint8)
+        self.action_space = spaces.Box(-1.0, 1.0, (self._actions.dim,), np.float32)
+        self.reference_k = self._conn.hello.get("reference_k")
+        self._frame: Optional[np.ndarray] = None
+        self._trail: List[Tuple[float, float, float]] = []
+
+    def _finish(self, reply: Any) -> Tuple[np.ndarray, np.void]:
+        obs = np.array(reply.frames[0])  # fresh copy: gymnasium wants new observation objects
+        rec = reply.records[0].copy()
+        self._frame = obs
+        if self.render_mode is not None:
+            self._trail.append((float(rec["x"]), float(rec["y"]), float(rec["theta"])))
+        return obs, rec
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None) -> Tuple[np.ndarray, Dict[str, Any]]:
+        super().reset(seed=seed)
+        if options:
+            raise ValueError(f"LineFollowEnv.reset takes no options, got {sorted(options)}")
+        if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+
+        def fill(cmds: np.ndarray) -> None:
+            cmds["op"] = P.OP_RESET
+            cmds["has_seed"] = seed is not None
+            cmds["seed"] = 0 if seed is None else int(seed)
+
+        self._trail = []
+        obs, rec = self._finish(self._conn_or_raise().request(fill, P.AUTORESET_DISABLED))
+        return obs, record_info(rec)
+
+    def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
+        a = self._actions.check(action, 1, batched=False)
+        obs, rec = self._finish(self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), P.AUTORESET_DISABLED))
+        return obs, float(rec["reward"]), bool(rec["terminated"]), bool(rec["truncated"]), record_info(rec)
+
+    def render(self) -> Optional[np.ndarray]:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode='rgb_array'")
+            return None
+        if self._frame is None:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        return compose(self._frame, str(self.config.get("track", "")), self._trail)
+
+    def _conn_or_raise(self) -> Any:
+        if self._conn is None or self._conn.closed:
+            raise RuntimeError("this LineFollowEnv is closed")
+        return self._conn
+
+    def close(self) -> None:
+        if self._conn is not None:
+            self._conn.close(shutdown=getattr(self._conn, "owns_server", True))
+        super().close()

@@ -1,0 +1,63 @@
+"""``render_mode="rgb_array"``: the camera view next to a top view (numpy only)."""
+
+from __future__ import annotations
+
+import re
+from typing import List, Sequence, Tuple
+
+import numpy as np
+
+
+def _track_points(track: str) -> np.ndarray:
+    """Sample points of simple built-in tracks (others show only the driven path)."""
+    m = re.match(r"circle:radius=([0-9.eE+-]+)", track)
+    if m:
+        r = float(m.group(1))
+        t = np.linspace(0, 2 * np.pi, 720)
+        return np.stack([r * np.cos(t), r * np.sin(t)], 1)
+    m = re.match(r"straight:length=([0-9.eE+-]+)", track)
+    if m:
+        x = np.linspace(0, float(m.group(1)), 2000)
+        return np.stack([x, np.zeros_like(x)], 1)
+    return np.zeros((0, 2))
+
+
+def top_view(track: str, trail: Sequence[Tuple[float, float, float]], size: int, span_m: float = 1.5) -> np.ndarray:
+    """A ``size``×``size`` RGB top view centred on the robot, ``span_m`` metres across."""
+    img = np.full((size, size, 3), 235, np.uint8)
+    if not trail:
+        return img
+    x0, y0, th = trail[-1]
+    scale = size / span_m
+
+    def to_px(p: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        c = ((p[:, 0] - x0) * scale + size / 2).astype(int)
+        r = (size / 2 - (p[:, 1] - y0) * scale).astype(int)
+        ok = (c >= 0) & (c < size) & (r >= 0) & (r < size)
+        return r[ok], c[ok]
+
+    pts = _track_points(track)
+    if len(pts):
+        rr, cc = to_px(pts)
+        img[rr, cc] = (40, 40, 40)
+    path = np.asarray([(x, y) for x, y, _ in trail])
+    if len(path) > 1:
+        # densify so the path is continuous
+        seg = np.linspace(0, 1, 8)[None, :, None]
+        dense = (path[:-1, None, :] * (1 - seg) + path[1:, None, :] * seg).reshape(-1, 2)
+        rr, cc = to_px(dense)
+        img[rr, cc] = (30, 110, 230)
+    # the robot: a short heading line and a dot
+    head = np.array([[x0 + d * np.cos(th), y0 + d * np.sin(th)] for d in np.linspace(0, 0.08, 20)])
+    rr, cc = to_px(head)
+    img[rr, cc] = (220, 30, 30)
+    r, c = size // 2, size // 2
+    img[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3] = (220, 30, 30)
+    return img
+
+
+def compose(frame: np.ndarray, track: str, trail: List[Tuple[float, float, float]]) -> np.ndarray:
+    """Camera frame (grey, H×W) as RGB, then the H×H top view to its right."""
+    grey = frame.reshape(frame.shape[0], frame.shape[1])
+    cam = np.repeat(grey[:, :, None], 3, axis=2)
+    return np.concatenate([cam, top_view(track, trail, grey.shape[0])], axis=1)

@@ -1,0 +1,214 @@
+"""The native vector env: ``gym.make_vec("LineFollow-v0", num_envs=N)`` steps N robots in ONE server."""
+
+from __future__ import annotations
+
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+import gymnasium as gym
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import _protocol as P
+from ._session import INFO_FIELDS, ActionMap, open_connection
+from .render import compose
+
+_MODES = {
+    AutoresetMode.NEXT_STEP: P.AUTORESET_NEXT_STEP,
+    AutoresetMode.SAME_STEP: P.AUTORESET_SAME_STEP,
+    AutoresetMode.DISABLED: P.AUTORESET_DISABLED,
+}
+
+
+def _mode(value: Union[str, AutoresetMode]) -> AutoresetMode:
+    if isinstance(value, AutoresetMode):
+        return value
+    try:
+        return AutoresetMode(str(value).lower()) if str(value).lower() in {m.value for m in AutoresetMode} else AutoresetMode[str(value).upper()]
+    except KeyError:
+        raise ValueError(f"autoreset_mode must be one of {[m.name for m in AutoresetMode]}, got {value!r}") from None
+
+
+class LineFollowVectorEnv(VectorEnv):
+    """N line-following robots stepped together by one server (see :class:`linefollow.LineFollowEnv`).
+
+    Spaces are the single env's, batched: observations ``(N, H, W, 1) uint8``, actions ``(N, 1)``
+    (``(N, 2)`` with ``control_speed``) in [-1, 1] (clipped). Rewards ``(N,) float64``,
+    terminations and truncations ``(N,) bool`` (never folded together); infos are dicts of arrays
+    with a boolean mask ``_key`` per key.
+
+    ## Autoreset (``autoreset_mode``, also in ``metadata["autoreset_mode"]``)
+    - ``NEXT_STEP`` (default): the step after an episode ended resets that env instead (its action
+      is ignored, reward 0, both flags False).
+    - ``SAME_STEP``: the env is reset inside the step that ended it; its last observation and info
+      are in ``infos["final_obs"]`` (object array) and ``infos["final_info"]``, masked by
+      ``infos["_final_obs"]`` / ``infos["_final_info"]``.
+    - ``DISABLED``: call ``reset(options={"reset_mask": mask})`` yourself; the other envs keep
+      their observation.
+
+    ## Seeds
+    ``reset(seed=s)`` gives env i the seed ``s + i`` (like Sync/AsyncVectorEnv); a list gives one
+    seed per env (``None`` entries continue their stream). The same seed gives bit-identical frames
+    and trajectories whatever N.
+
+    ## Zero copy (``copy=False``)
+    With ``copy=True`` (default) observations are fresh arrays. With ``copy=False`` the observations
+    (and ``final_obs``) are read-only numpy views straight into the server's shared-memory reply:
+    valid until the next ``step``/``reset``; they keep their buffer alive while referenced (using
+    them after ``close()`` is safe), but each one kept pins a buffer, so keeping more than a few
+    raises: copy what you keep (``np.array(obs)``).
+
+    ## Arguments
+    ``num_envs``, ``autoreset_mode``, ``copy``, ``render_mode`` (``"rgb_array"``: env 0's camera
+    and top view), and every keyword of :class:`linefollow.LineFollowEnv`.
+    """
+
+    metadata: Dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 25, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        autoreset_mode: Union[str, AutoresetMode] = AutoresetMode.NEXT_STEP,
+        copy: bool = True,
+        render_mode: Optional[str] = None,
+        control_speed: bool = False,
+        max_omega: float = 2.0,
+        max_speed: Optional[float] = None,
+        **kwargs: Any,
+    ) -> None:
+        if render_mode is not None and render_mode != "rgb_array":
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self._conn = None
+        mode = _mode(autoreset_mode)
+        self._conn = open_connection(int(num_envs), **kwargs)
+        self.num_envs = self._conn.num_envs
+        self.autoreset_mode = mode
+        self._mode = _MODES[mode]
+        self.copy = bool(copy)
+        self.render_mode = render_mode
+        cfg = self._conn.config
+        self.config: Dict[str, Any] = cfg
+        self.metadata = {**self.metadata, "render_fps": 1.0 / float(cfg["dt"]), "autoreset_mode": mode}
+        self._actions = ActionMap(cfg, control_speed, max_omega, max_speed)
+        h, w = self._conn.height, self._conn.width
+        self.single_observation_space = spaces.Box(0, 255, (h, w, 1), np.uint8)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (self._actions.dim,), np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.reference_k = self._conn.hello.get("reference_k")
+        self._last_obs: Optional[np.ndarray] = None
+        self._trail: List[Tuple[float, float, float]] = []
+        self._ones = np.ones(self.num_envs, dtype=bool)
+
+    # -- helpers -----------------------------------------------------------------------------
+    def _conn_or_raise(self) -> Any:
+        if self._conn is None or self._conn.closed:
+            raise RuntimeError("this LineFollowVectorEnv is closed")
+        return self._conn
+
+    def _infos(self, records: np.ndarray, mask: Optional[np.ndarray] = None) -> Dict[str, Any]:
+        m = self._ones if mask is None else mask
+        infos: Dict[str, Any] = {}
+        for key in INFO_FIELDS:
+            col = records[key]
+            infos[key] = col.astype(bool) if key == "line_visible" else col.copy()
+            infos[f"_{key}"] = m.copy()
+        return infos
+
+    def _obs(self, frames: np.ndarray) -> np.ndarray:
+        return np.array(frames) if self.copy else frames
+
+    # -- API ---------------------------------------------------------------------------------
+    def reset(
+        self, *, seed: Optional[Union[int, Sequence[Optional[int]]]] = None, options: Optional[Dict[str, Any]] = None
+    ) -> Tuple[np.ndarray, Dict[str, Any]]:
+        n = self.num_envs
+        if seed is None:
+            seeds: List[Optional[int]] = [None] * n
+        elif isinstance(seed, (int, np.integer)):
+            if seed < 0:
+                raise ValueError(f"seed must be a non-negative integer, got {seed}")
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"reset(seed=list) needs {n} seeds, got {len(seeds)}")
+        if isinstance(seed, (int, np.integer)):
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(int(seed))
+        mask = self._ones
+        options = dict(options or {})
+        if "reset_mask" in options:
+            mask = options.pop("reset_mask")
+            if self.autoreset_mode != AutoresetMode.DISABLED:
+                raise ValueError("options['reset_mask'] is only for autoreset_mode=DISABLED")
+            if not isinstance(mask, np.ndarray) or mask.shape != (n,) or mask.dtype != np.bool_:
+                raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape ({n},)")
+            if not mask.any():
+                raise ValueError("options['reset_mask'] must contain at least one True value")
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)} (known: reset_mask)")
+        has = np.array([s is not None for s in seeds], dtype=bool)
+        vals = np.array([0 if s is None else int(s) for s in seeds], dtype=np.uint64)
+
+        def fill(cmds: np.ndarray) -> None:
+            cmds["op"] = np.where(mask, P.OP_RESET, P.OP_KEEP)
+            cmds["has_seed"] = has
+            cmds["seed"] = vals
+
+        reply = self._conn_or_raise().request(fill, self._mode, keep=not self.copy)
+        if mask[0] and self.render_mode is not None:
+            self._trail = []
+        return self._finish(reply, reset_mask=mask)
+
+    def _finish(self, reply: Any, reset_mask: Optional[np.ndarray] = None) -> Tuple[np.ndarray, Dict[str, Any]]:
+        obs = self._obs(reply.frames)
+        self._last_obs = obs
+        infos = self._infos(reply.records)
+        if self.render_mode is not None:
+            r = reply.records[0]
+            self._trail.append((float(r["x"]), float(r["y"]), float(r["theta"])))
+        self._last_reply = reply
+        return obs, infos
+
+    def step(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Dict[str, Any]]:
+        a = self._actions.check(actions, self.num_envs, batched=True)
+        reply = self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), self._mode, keep=not self.copy)
+        rec = reply.records
+        rewards = rec["reward"].astype(np.float64)
+        terminations = rec["terminated"].astype(bool)
+        truncations = rec["truncated"].astype(bool)
+        if self.render_mode is not None and reply.flags[0] & P.FLAG_RESET:
+            self._trail = []
+        obs, infos = self._finish(reply)
+        if self._mode == P.AUTORESET_SAME_STEP:
+            final = (reply.flags & P.FLAG_FINAL) != 0
+            if final.any():
+                idx = np.flatnonzero(final)
+                fin = reply.final_records
+                # the step's outcome is that of the episode that ended
+                rewards[idx] = fin["reward"][idx]
+                terminations[idx] = fin["terminated"][idx].astype(bool)
+                truncations[idx] = fin["truncated"][idx].astype(bool)
+                final_obs = np.full(self.num_envs, None, dtype=object)
+                for i in idx:
+                    final_obs[i] = np.array(reply.final_frames[i]) if self.copy else reply.final_frames[i]
+                infos["final_obs"] = final_obs
+                infos["_final_obs"] = final
+                infos["final_info"] = self._infos(fin, final)
+                infos["_final_info"] = final.copy()
+        return obs, rewards, terminations, truncations, infos
+
+    def render(self) -> Optional[np.ndarray]:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode='rgb_array'")
+            return None
+        if self._last_obs is None:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        return compose(np.asarray(self._last_obs[0]), str(self.config.get("track", "")), self._trail)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._conn is not None:
+            self._last_reply = None
+            self._conn.close(shutdown=getattr(self._conn, "owns_server", True))
