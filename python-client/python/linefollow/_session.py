@@ -133,7 +133,11 @@ INFO_FIELDS = (
 )
 
 
+#: The single env's info leaves out the episode counter: gymnasium wants equal infos for equal seeds.
+SINGLE_INFO_FIELDS = tuple(k for k in INFO_FIELDS if k != "episode")
+
+
 def record_info(rec: np.void) -> Dict[str, Any]:
-    info: Dict[str, Any] = {k: rec[k].item() for k in INFO_FIELDS}
+    info: Dict[str, Any] = {k: rec[k].item() for k in SINGLE_INFO_FIELDS}
     info["line_visible"] = bool(info["line_visible"])
     return info

@@ -48,7 +48,7 @@ class LineFollowEnv(gym.Env):
 
     ## Info
     ``x, y, theta, v, omega, lateral_error, progress, curvature, z_exact, reference_omega, time,
-    step, episode, line_visible``. ``reference_omega`` is the paper's k·Z law (gain ``reference_k``)
+    step, line_visible`` (the vector env adds ``episode``). ``reference_omega`` is the paper's k·Z law (gain ``reference_k``)
     evaluated on this very frame by the server (see :class:`linefollow.policies.KZ`).
 
     ## Arguments

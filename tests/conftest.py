@@ -1,0 +1,37 @@
+"""End-to-end tests of the Python client against the real `sim-server` (no mocks).
+
+The server binary is found like users find it (bundled in the installed wheel, $LINEFOLLOW_SERVER,
+target/release/sim-server, PATH). Small frames keep the suite fast on 2 cores.
+"""
+
+import glob
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+try:
+    import linefollow  # noqa: F401
+except ImportError:  # running from the source tree without installing
+    sys.path.insert(0, str(ROOT / "python-client" / "python"))
+    import linefollow  # noqa: F401
+
+#: A track that exists in every build, at a small resolution.
+SMALL = dict(track="circle:radius=0.8", width=80, height=60)
+
+
+@pytest.fixture
+def small():
+    return dict(SMALL)
+
+
+def shm_files():
+    """iceoryx2's per-service shared-memory files (the machine-wide management file excepted)."""
+    return {p for p in glob.glob("/dev/shm/iox2_*") if not p.endswith("global_mgmt")}
+
+
+@pytest.fixture
+def shm_snapshot():
+    return shm_files()

@@ -1,0 +1,76 @@
+import numpy as np
+import pytest
+import gymnasium as gym
+from gymnasium.utils.env_checker import check_env
+
+import linefollow
+from linefollow import LineFollowEnv
+from conftest import SMALL
+
+
+def test_check_env_passes():
+    env = gym.make("LineFollow-v0", **SMALL)
+    try:
+        check_env(env.unwrapped, skip_render_check=False)
+    finally:
+        env.close()
+
+
+def test_spaces_metadata_and_step():
+    env = LineFollowEnv(render_mode="rgb_array", dt=0.05, **SMALL)
+    try:
+        assert env.observation_space == gym.spaces.Box(0, 255, (60, 80, 1), np.uint8)
+        assert env.action_space.shape == (1,)
+        assert env.metadata["render_fps"] == pytest.approx(20.0)
+        obs, info = env.reset(seed=3)
+        assert obs.shape == (60, 80, 1) and obs.dtype == np.uint8 and obs.flags.owndata
+        assert info["step"] == 0 and info["line_visible"]
+        obs2, reward, terminated, truncated, info = env.step(np.array([0.0], np.float32))
+        assert isinstance(reward, float) and not terminated and not truncated and info["step"] == 1
+        assert not np.shares_memory(obs, obs2)
+        frame = env.render()
+        assert frame.dtype == np.uint8 and frame.shape == (60, 80 + 60, 3)
+    finally:
+        env.close()
+        env.close()  # twice is fine
+
+
+def test_truncation_at_max_steps_is_not_termination():
+    env = LineFollowEnv(max_steps=5, **SMALL)
+    try:
+        env.reset(seed=0)
+        flags = [env.step(np.zeros(1))[2:4] for _ in range(5)]
+        assert flags[-1] == (False, True) and all(f == (False, False) for f in flags[:-1])
+    finally:
+        env.close()
+
+
+def test_control_speed_and_clipping():
+    env = LineFollowEnv(control_speed=True, max_omega=1.5, max_speed=0.3, **SMALL)
+    try:
+        assert env.action_space.shape == (2,)
+        env.reset(seed=0)
+        *_, info = env.step(np.array([7.0, 1.0]))  # clipped to [1, 1]
+        assert info["omega"] == pytest.approx(1.5) and info["v"] == pytest.approx(0.3)
+        *_, info = env.step(np.array([-1.0, -1.0]))
+        assert info["omega"] == pytest.approx(-1.5) and info["v"] == pytest.approx(0.0)
+    finally:
+        env.close()
+
+
+def test_kz_reference_policy_follows_the_circle():
+    env = LineFollowEnv(**SMALL)
+    try:
+        policy = linefollow.policies.KZ(env)
+        obs, info = env.reset(seed=0)
+        errors = []
+        for _ in range(300):
+            obs, reward, terminated, truncated, info = env.step(policy(obs, info))
+            assert not terminated
+            errors.append(abs(info["lateral_error"]))
+        assert max(errors[100:]) < 0.05
+        # a different gain is the same law rescaled: same Z, k/reference_k times the ω
+        half = linefollow.policies.KZ(env, k=4.0)
+        assert half.omega(info) == pytest.approx(0.5 * info["reference_omega"])
+    finally:
+        env.close()
