@@ -182,7 +182,7 @@ def test_views_survive_close_and_pinning_is_bounded(tmp_path):
         try:
             for _ in range(10):
                 kept.append(envs.step(np.zeros((2, 1)))[0])
-            print("NO-LIMIT")
+            raise SystemExit("NO-LIMIT: keeping views never raised")
         except RuntimeError as e:
             assert "copy" in str(e), e
         envs.close()

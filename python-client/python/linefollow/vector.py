@@ -109,12 +109,13 @@ class LineFollowVectorEnv(VectorEnv):
         return self._conn
 
     def _infos(self, records: np.ndarray, mask: Optional[np.ndarray] = None) -> Dict[str, Any]:
-        m = self._ones if mask is None else mask
+        # One fresh mask per call, shared by the keys of this info dict.
+        m = self._ones.copy() if mask is None else mask.copy()
         infos: Dict[str, Any] = {}
         for key in INFO_FIELDS:
             col = records[key]
             infos[key] = col.astype(bool) if key == "line_visible" else col.copy()
-            infos[f"_{key}"] = m.copy()
+            infos[f"_{key}"] = m
         return infos
 
     def _obs(self, frames: np.ndarray) -> np.ndarray:
