@@ -398,3 +398,21 @@ impl StepState {
         Ok(false)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn handshake_refuses_another_version_naming_both() {
+        let doc = serde_json::json!({"ok": true, "protocol_version": PROTOCOL_VERSION});
+        let ok: serde_json::Value = serde_json::from_str(&hello_reply(&doc, br#"{"protocol_version": 1}"#)).unwrap();
+        assert_eq!(ok["ok"], true);
+        let refused: serde_json::Value = serde_json::from_str(&hello_reply(&doc, br#"{"protocol_version": 7}"#)).unwrap();
+        assert_eq!(refused["ok"], false);
+        let msg = refused["error"].as_str().unwrap();
+        assert!(msg.contains(&format!("protocol version {PROTOCOL_VERSION}")) && msg.contains("protocol version 7"), "{msg}");
+        let garbage: serde_json::Value = serde_json::from_str(&hello_reply(&doc, b"\xff")).unwrap();
+        assert_eq!(garbage["ok"], false);
+    }
+}
