@@ -329,11 +329,13 @@ class Connection:
         finally:
             self._views_cache.clear()
             self._cmd_cache.clear()
-            for attr in ("_client", "_step_service", "_listener", "_notifier"):
+            pinned = any(r() is not None for r in self._leases)
+            for attr in ("_listener", "_notifier", "_client", "_step_service"):
                 port = self.__dict__.pop(attr, None)
-                if port is not None and hasattr(port, "delete"):
-                    # Replies still referenced by copy=False views keep their own hold on the memory.
-                    port.delete() if attr != "_client" or not any(r() for r in self._leases) else None
+                # Replies still referenced by copy=False views hold the client's memory: then the
+                # client port is only dropped here and freed by the last view.
+                if port is not None and hasattr(port, "delete") and not (attr == "_client" and pinned):
+                    port.delete()
             self.__dict__.pop("_node", None)
             gc.collect()
             if self.proc is not None:
