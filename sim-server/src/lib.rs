@@ -9,3 +9,4 @@ pub mod plot;
 pub mod render;
 pub mod runner;
 pub mod track;
+pub mod service;
