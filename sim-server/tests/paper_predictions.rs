@@ -57,6 +57,7 @@ fn circle_steady_states(perception: Perception) -> Vec<(f64, f64, f64, f64, f64)
             let steady = &out.samples[out.samples.len() * 9 / 10..];
             // Anticlockwise circle: left of the line is inside, so |OP| = R − e.
             let worst = steady.iter().map(|s| ((r - s.lateral_error) - predicted).abs()).fold(0.0, f64::max);
+            eprintln!("{perception:?}: R={r} H={row_h:.4} V0={v0} k={k:.3} σ={sigma:.3} ϖ={varpi:.4}: predicted |OP| {predicted:.5} m, worst steady deviation {:.4} mm", worst * 1e3);
             (r, sigma, varpi, predicted, worst)
         })
         .collect()
@@ -86,6 +87,7 @@ fn section6_law_holds_p_within_three_millimetres_on_circles_from_0_6_m() {
         let (out, _) = run(config(&format!("circle:radius={r}")), &spec, 3.0 * std::f64::consts::TAU * r / 0.2);
         let steady = &out.samples[out.samples.len() * 3 / 4..];
         let worst = steady.iter().map(|s| s.lateral_error.abs()).fold(0.0, f64::max);
+        eprintln!("section 6, R={r}: steady |lateral error| up to {:.3} mm", worst * 1e3);
         assert!(worst < 3e-3, "R={r}: steady |lateral error| up to {:.2} mm", worst * 1e3);
         // The basic law at the same horizon would sit far inside: the improvement is real.
         let basic = CircleAnalysis::new(0.25 / r, 0.25f64.powi(2) / (4.0 * r * r), None).unwrap().steady_lateral_error(r).abs();
@@ -111,6 +113,7 @@ fn s_curve_robot_leaves_the_first_arc_equilibrium_and_settles_on_the_second() {
         window.iter().sum::<f64>() / window.len() as f64
     };
     let (first, second) = (near(end_first), near(end_second));
+    eprintln!("s-curve: predicted ±{expected:.5} m, first arc {first:.5} m, second arc {second:.5} m");
     assert!((first - expected).abs() < 0.5e-3, "first arc: {first} vs {expected}");
     assert!((second + expected).abs() < 0.5e-3, "second arc: {second} vs {}", -expected);
 }
@@ -122,6 +125,7 @@ fn paper_track_basic_law_runs_laps_without_losing_the_line() {
     let spec = ControllerSpec { kind: ControllerKind::Kz, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: 128, perception: Perception::Image };
     let (out, _) = run(cfg, &spec, 2.2 * track.length() / 0.2);
     let summary = Summary::of(&out.samples, Some(track.length()));
+    eprintln!("paper track, k·Z: {summary:?}");
     assert_eq!(out.ending, Ending::Completed);
     assert_eq!(summary.line_lost_count, 0);
     assert!(summary.laps.unwrap() > 2.0, "laps {:?}", summary.laps);
@@ -135,6 +139,7 @@ fn paper_track_section6_law_keeps_p_within_three_centimetres() {
     let spec = ControllerSpec { kind: ControllerKind::Section6, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: 128, perception: Perception::Image };
     let (out, _) = run(cfg, &spec, 2.2 * track.length() / 0.2);
     let summary = Summary::of(&out.samples, Some(track.length()));
+    eprintln!("paper track, section 6: {summary:?}");
     assert_eq!(summary.line_lost_count, 0);
     assert!(summary.max_abs_lateral_error_m < 0.03, "max error {}", summary.max_abs_lateral_error_m);
 }
