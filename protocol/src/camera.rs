@@ -98,23 +98,21 @@ impl CameraModel {
     }
 
     /// Ground line seen by continuous image line `v`; `None` where that line sees the sky
-    /// (or meets the ground farther than `max_range_m`).
+    /// (or meets the ground farther than `max_range_m`). Derived from the inverse homography:
+    /// with no roll, its last row does not depend on `u`, so along an image line the ground
+    /// point moves by a constant lateral step per pixel.
     #[inline]
     pub fn scanline(&self, v: f64, max_range_m: f64) -> Option<Scanline> {
-        let (cx, cy) = self.centre();
-        let f = self.focal_px();
-        let (s, c) = self.tilt_deg.to_radians().sin_cos();
-        let h = self.mount_height_m;
-        let t = v - cy;
-        let denom = t * c + f * s;
-        if denom <= 0.0 {
+        let (cx, _) = self.centre();
+        let g = self.homography().try_inverse()?;
+        let w = g[(2, 1)] * v + g[(2, 2)];
+        let x = (g[(0, 0)] * cx + g[(0, 1)] * v + g[(0, 2)]) / w;
+        // The ray must hit the ground in front of the camera (depth > 0), not behind it.
+        let depth = self.homography()[(2, 0)] * x + self.homography()[(2, 2)];
+        if !(depth > 0.0) || !x.is_finite() || x > max_range_m {
             return None;
         }
-        let x = self.mount_forward_m + h * (f * c - t * s) / denom;
-        if x > max_range_m {
-            return None;
-        }
-        Some(Scanline { x, metres_per_px: h / denom, centre_u: cx })
+        Some(Scanline { x, metres_per_px: -g[(1, 0)] / w, centre_u: cx })
     }
 
     /// Ground distance ahead of P seen at the centre of image row `row`.
@@ -123,18 +121,11 @@ impl CameraModel {
     }
 
     /// Continuous image line `v` that sees the ground line `x` (m ahead of P); `None` if the
-    /// camera cannot see that line (behind the optical centre's ground footprint or beyond the vanishing line).
+    /// camera cannot see that line (behind the camera).
     pub fn image_line_of_distance(&self, x: f64) -> Option<f64> {
-        let (_, cy) = self.centre();
-        let f = self.focal_px();
-        let (s, c) = self.tilt_deg.to_radians().sin_cos();
-        let h = self.mount_height_m;
-        let dx = x - self.mount_forward_m;
-        let depth = dx * c + h * s;
-        if depth <= 0.0 {
-            return None;
-        }
-        Some(cy + f * (h * c - dx * s) / depth)
+        let h = self.homography();
+        let w = h[(2, 0)] * x + h[(2, 2)];
+        (w > 0.0).then(|| (h[(1, 0)] * x + h[(1, 2)]) / w)
     }
 
     /// The image row whose centre sees the ground closest to `horizon_m` ahead of P.
@@ -235,6 +226,31 @@ mod tests {
             let (u2, v2) = cam.ground_to_image(x, y).unwrap();
             assert!((u2 - u).abs() < 1e-9 && (v2 - v).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn scanlines_match_explicit_ray_casting() {
+        // An independent derivation: the ray through pixel (u, v), built from the camera axes in
+        // the robot frame (x forward, y left, z up), meets the ground z = 0.
+        let cam = CameraModel { width: 160, height: 120, mount_height_m: 0.2, mount_forward_m: 0.1, tilt_deg: 30.0, hfov_deg: 70.0 };
+        let f = cam.focal_px();
+        let (s, c) = cam.tilt_deg.to_radians().sin_cos();
+        let forward = [c, 0.0, -s];
+        let right = [0.0, -1.0, 0.0];
+        let down = [-s, 0.0, -c];
+        for &(u, v) in &[(3.0, 40.0), (80.0, 60.0), (150.5, 119.0)] {
+            let (du, dv) = ((u - 80.0) / f, (v - 60.0) / f);
+            let ray: Vec<f64> = (0..3).map(|i| forward[i] + du * right[i] + dv * down[i]).collect();
+            let t = cam.mount_height_m / -ray[2];
+            let (x, y) = (cam.mount_forward_m + t * ray[0], t * ray[1]);
+            let line = cam.scanline(v, f64::INFINITY).unwrap();
+            assert!((line.x - x).abs() < 1e-12 && (line.lateral_at(u) - y).abs() < 1e-12, "({u}, {v}): {line:?} vs ({x}, {y})");
+        }
+        // Above the vanishing line (30° tilt, about 25° vertical half-angle: row 0 looks 5° down, so
+        // every row sees the ground); with a 10° tilt the top rows see the sky.
+        let sky = CameraModel { tilt_deg: 10.0, ..CameraModel::default() };
+        assert!(sky.scanline(0.0, f64::INFINITY).is_none());
+        assert!(sky.scanline(239.0, f64::INFINITY).is_some());
     }
 
     #[test]
