@@ -23,6 +23,8 @@ pub struct EnvConfig {
     /// Episode length in steps before `truncated`; 0 means never.
     pub max_steps: u32,
     pub start: StartConfig,
+    /// Sensor noise and lighting changes (all off by default).
+    pub sensor: SensorConfig,
     /// Image row (ground distance ahead of P) at which the per-step exact Z is measured.
     pub reference_horizon_m: f64,
 }
@@ -40,6 +42,7 @@ impl Default for EnvConfig {
             termination: TerminationConfig::default(),
             max_steps: 1500,
             start: StartConfig::default(),
+            sensor: SensorConfig::default(),
             reference_horizon_m: 0.312,
         }
     }
@@ -128,6 +131,30 @@ impl Default for StartConfig {
     }
 }
 
+/// Imperfections of the camera and of the scene, drawn from the environment's seeded RNG, so
+/// they are as reproducible as everything else. The frame becomes
+/// `gain·p + offset + ramp·(u/width − ½) + noise`, clamped to 0..=255, where gain, offset and
+/// ramp are drawn once per episode and the noise is drawn for every frame.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorConfig {
+    /// Standard deviation of the per-pixel noise (grey levels).
+    pub noise_std: f64,
+    /// Lighting gain drawn uniformly in [1 − gain_jitter, 1 + gain_jitter].
+    pub gain_jitter: f64,
+    /// Lighting offset drawn uniformly in [−offset_jitter, offset_jitter] (grey levels).
+    pub offset_jitter: f64,
+    /// A shadow across the image: a left-to-right ramp of amplitude drawn uniformly in
+    /// [−ramp_jitter, ramp_jitter] (grey levels).
+    pub ramp_jitter: f64,
+}
+
+impl SensorConfig {
+    pub fn is_ideal(&self) -> bool {
+        self.noise_std == 0.0 && self.gain_jitter == 0.0 && self.offset_jitter == 0.0 && self.ramp_jitter == 0.0
+    }
+}
+
 impl EnvConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.track.validate()?;
@@ -150,6 +177,10 @@ impl EnvConfig {
         ConfigError::check_range("start.heading_offset_rad", self.start.heading_offset_rad, -3.2, 3.2)?;
         ConfigError::check_range("start.lateral_std_m", self.start.lateral_std_m, 0.0, 1.0)?;
         ConfigError::check_range("start.heading_std_rad", self.start.heading_std_rad, 0.0, 3.2)?;
+        ConfigError::check_range("sensor.noise_std", self.sensor.noise_std, 0.0, 100.0)?;
+        ConfigError::check_range("sensor.gain_jitter", self.sensor.gain_jitter, 0.0, 0.9)?;
+        ConfigError::check_range("sensor.offset_jitter", self.sensor.offset_jitter, 0.0, 255.0)?;
+        ConfigError::check_range("sensor.ramp_jitter", self.sensor.ramp_jitter, 0.0, 255.0)?;
         self.camera.horizon_row(self.reference_horizon_m).map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;
         Ok(())
     }

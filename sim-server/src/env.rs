@@ -10,6 +10,7 @@
 
 use crate::kinematics::{apply_wheel_limits, Pose};
 use crate::render::{RenderScratch, Renderer};
+use crate::sensor::{Lighting, SensorModel};
 use crate::track::{Track, Vec2};
 use controllers::{ExactView, KzParams};
 use protocol::{ConfigError, EnvConfig, EnvRecord};
@@ -52,6 +53,7 @@ pub struct World {
     pub config: EnvConfig,
     pub track: Track,
     pub renderer: Renderer,
+    pub sensor: SensorModel,
 }
 
 impl World {
@@ -59,7 +61,8 @@ impl World {
         config.validate()?;
         let track = Track::from_spec(&config.track, base_dir)?;
         let renderer = Renderer::new(&config.camera, &config.line);
-        Ok(World { config, track, renderer })
+        let sensor = SensorModel::new(&config.sensor);
+        Ok(World { config, track, renderer, sensor })
     }
 
     /// The exact Z at `horizon_m` ahead of P (the crossing of that ground line with the centre line
@@ -88,6 +91,7 @@ pub struct EnvState {
     last_s: f64,
     lost_for: f64,
     reference_z: f64,
+    lighting: Lighting,
     scratch: RenderScratch,
     crossings: Vec<f64>,
 }
@@ -111,6 +115,7 @@ impl EnvState {
             last_s: 0.0,
             lost_for: 0.0,
             reference_z: 0.0,
+            lighting: Lighting::default(),
             scratch: RenderScratch::default(),
             crossings: Vec::new(),
         }
@@ -135,6 +140,7 @@ impl EnvState {
         self.last_s = world.track.project(p).s;
         self.lost_for = 0.0;
         self.reference_z = 0.0;
+        self.lighting = world.sensor.draw_lighting(&mut self.rng);
         self.observe(world, frame, record, reference, (0.0, 0.0), 0.0);
     }
 
@@ -156,6 +162,7 @@ impl EnvState {
     fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, reference: Option<&KzParams>, (v, omega): (f64, f64), progress_before: f64) {
         let cfg = &world.config;
         let visible = world.renderer.render(&world.track, &self.pose, frame, &mut self.scratch);
+        world.sensor.apply(frame, cfg.camera.width as usize, &self.lighting, &mut self.rng);
         let projection = world.track.project(Vec2::new(self.pose.x, self.pose.y));
         let mut ds = projection.s - self.last_s;
         if world.track.is_closed() {

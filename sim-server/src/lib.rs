@@ -8,5 +8,6 @@ pub mod kinematics;
 pub mod plot;
 pub mod render;
 pub mod runner;
+pub mod sensor;
 pub mod track;
 pub mod service;

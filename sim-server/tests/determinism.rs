@@ -10,6 +10,8 @@ fn config() -> EnvConfig {
     cfg.start.lateral_std_m = 0.02;
     cfg.start.heading_std_rad = 0.1;
     cfg.start.random_progress = true;
+    // Noise and lighting draw from the same per-env RNG: they must reproduce too.
+    cfg.sensor = protocol::config::SensorConfig { noise_std: 6.0, gain_jitter: 0.2, offset_jitter: 10.0, ramp_jitter: 20.0 };
     cfg
 }
 

@@ -143,3 +143,24 @@ fn paper_track_section6_law_keeps_p_within_three_centimetres() {
     assert_eq!(summary.line_lost_count, 0);
     assert!(summary.max_abs_lateral_error_m < 0.03, "max error {}", summary.max_abs_lateral_error_m);
 }
+
+#[test]
+fn kz_law_still_tracks_a_circle_under_sensor_noise_and_lighting_changes() {
+    let mut cfg = config("circle:radius=0.8");
+    cfg.sensor = protocol::config::SensorConfig { noise_std: 12.0, gain_jitter: 0.3, offset_jitter: 20.0, ramp_jitter: 40.0 };
+    let (h, v0) = (0.3, 0.2);
+    let k = 4.0 * v0 / (h * h);
+    let (clean, horizon) = run(config("circle:radius=0.8"), &kz(k, v0, h, Perception::Image), 60.0);
+    let (noisy, _) = run(cfg, &kz(k, v0, h, Perception::Image), 60.0);
+    let predicted = CircleAnalysis::new(horizon / 0.8, v0 / (k * 0.64), None).unwrap().steady_lateral_error(0.8).abs();
+    let steady_mean = |out: &RunOutput| {
+        let tail = &out.samples[out.samples.len() * 3 / 4..];
+        tail.iter().map(|s| s.lateral_error).sum::<f64>() / tail.len() as f64
+    };
+    assert_eq!(noisy.ending, Ending::Completed);
+    let (c, n) = (steady_mean(&clean), steady_mean(&noisy));
+    eprintln!("noise: predicted {predicted:.5}, clean {c:.5}, noisy {n:.5}");
+    assert!((n - predicted).abs() < 3e-3, "noisy steady error {n} vs predicted {predicted}");
+    // The noise must actually reach the image: the frames differ from the clean run's.
+    assert!(noisy.samples.iter().zip(&clean.samples).any(|(a, b)| a.z_measured != b.z_measured));
+}

@@ -34,9 +34,15 @@ FLAT: Dict[str, Tuple[str, ...]] = {
     "lateral_std_m": ("start", "lateral_std_m"),
     "heading_std_rad": ("start", "heading_std_rad"),
     "random_progress": ("start", "random_progress"),
+    "lateral_offset_m": ("start", "lateral_offset_m"),
+    "heading_offset_rad": ("start", "heading_offset_rad"),
+    "noise_std": ("sensor", "noise_std"),
+    "gain_jitter": ("sensor", "gain_jitter"),
+    "offset_jitter": ("sensor", "offset_jitter"),
+    "ramp_jitter": ("sensor", "ramp_jitter"),
 }
 #: Whole sections, given as dicts (``wheel_limits=None`` is the ideal unicycle).
-SECTIONS = ("camera", "line", "reward", "termination", "start", "wheel_limits")
+SECTIONS = ("camera", "line", "reward", "termination", "start", "sensor", "wheel_limits")
 #: Aliases.
 ALIASES = {"max_episode_steps": "max_steps", "resolution": None}
 

@@ -84,6 +84,12 @@ pub struct RunArgs {
     /// Enable wheel-speed limits with this maximum wheel speed (m/s), 7.4 cm axle.
     #[arg(long)]
     pub max_wheel_speed: Option<f64>,
+    /// Sensor noise: standard deviation of per-pixel noise (grey levels).
+    #[arg(long)]
+    pub noise_std: Option<f64>,
+    /// Lighting changes per episode: gain jitter (fraction), offset jitter and shadow-ramp jitter (grey levels).
+    #[arg(long, num_args = 3, value_names = ["GAIN", "OFFSET", "RAMP"])]
+    pub lighting: Option<Vec<f64>>,
     /// Output directory.
     #[arg(long, default_value = "runs/latest")]
     pub out: PathBuf,
@@ -139,6 +145,12 @@ impl RunArgs {
         }
         if let Some(max) = self.max_wheel_speed {
             cfg.wheel_limits = Some(protocol::config::WheelLimits { max_wheel_speed: max, ..Default::default() });
+        }
+        if let Some(std) = self.noise_std {
+            cfg.sensor.noise_std = std;
+        }
+        if let Some(l) = &self.lighting {
+            (cfg.sensor.gain_jitter, cfg.sensor.offset_jitter, cfg.sensor.ramp_jitter) = (l[0], l[1], l[2]);
         }
         ConfigError::check_above("duration", self.duration, 0.0, 1e6)?;
         Ok(cfg)
