@@ -172,3 +172,24 @@ def test_two_servers_side_by_side():
     finally:
         a.close()
         b.close()
+
+
+def test_sensor_noise_and_lighting_keywords_reach_the_frames_and_stay_seeded():
+    clean = LineFollowEnv(**SMALL)
+    noisy = LineFollowEnv(noise_std=8.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0, **SMALL)
+    again = LineFollowEnv(noise_std=8.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0, **SMALL)
+    try:
+        assert noisy.config["sensor"] == dict(noise_std=8.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0)
+        o_clean, _ = clean.reset(seed=5)
+        o_noisy, _ = noisy.reset(seed=5)
+        o_again, _ = again.reset(seed=5)
+        assert not np.array_equal(o_clean, o_noisy)
+        assert np.array_equal(o_noisy, o_again)
+        for _ in range(5):
+            a, b = noisy.step(np.array([0.1], np.float32))[0], again.step(np.array([0.1], np.float32))[0]
+            assert np.array_equal(a, b)
+    finally:
+        for e in (clean, noisy, again):
+            e.close()
+    with pytest.raises(ValueError, match="sensor.noise_std"):
+        LineFollowEnv(noise_std=-1.0, **SMALL)
