@@ -4,7 +4,7 @@
 //! Lost line: when no pixel of the horizon row is bright, the law keeps the last Z it measured
 //! (so it keeps turning towards where it last saw the line; 0 before the first sighting).
 
-use crate::perception::{Horizon, HorizonRow, Perception};
+use crate::perception::{HeldMeasurement, Horizon, HorizonRow, Perception};
 use crate::{Action, Observation, Policy};
 use protocol::{CameraModel, ConfigError};
 use serde_json::json;
@@ -42,13 +42,10 @@ impl KzParams {
         self.horizon.measure(frame, width, self.threshold)
     }
 
-    /// ω for this frame, with the lost-line rule (hold the last Z) applied to `last_z`.
+    /// ω for this frame, with the lost-line rule applied through `held`.
     #[inline]
-    pub fn omega(&self, frame: &[u8], width: usize, last_z: &mut f64) -> f64 {
-        if let Some(z) = self.measure(frame, width) {
-            *last_z = z;
-        }
-        self.k * *last_z
+    pub fn omega(&self, frame: &[u8], width: usize, held: &mut HeldMeasurement) -> f64 {
+        self.k * held.update(self.measure(frame, width))
     }
 }
 
@@ -58,13 +55,12 @@ pub struct KzLaw {
     params: KzParams,
     width: usize,
     perception: Perception,
-    last_z: f64,
-    measured: Option<f64>,
+    held: HeldMeasurement,
 }
 
 impl KzLaw {
     pub fn new(params: KzParams, camera: &CameraModel, perception: Perception) -> KzLaw {
-        KzLaw { params, width: camera.width as usize, perception, last_z: 0.0, measured: None }
+        KzLaw { params, width: camera.width as usize, perception, held: HeldMeasurement::default() }
     }
 
     pub fn params(&self) -> &KzParams {
@@ -74,23 +70,19 @@ impl KzLaw {
 
 impl Policy for KzLaw {
     fn act(&mut self, obs: &Observation) -> Action {
-        self.measured = match self.perception {
+        let z = match self.perception {
             Perception::Image => self.params.measure(obs.frame, self.width),
             Perception::Exact => obs.exact.and_then(|e| e.z),
         };
-        if let Some(z) = self.measured {
-            self.last_z = z;
-        }
-        Action { v: self.params.v0, omega: self.params.k * self.last_z }
+        Action { v: self.params.v0, omega: self.params.k * self.held.update(z) }
     }
 
     fn reset(&mut self) {
-        self.last_z = 0.0;
-        self.measured = None;
+        self.held = HeldMeasurement::default();
     }
 
     fn last_measurement(&self) -> Option<f64> {
-        self.measured
+        self.held.current()
     }
 
     fn horizon_m(&self) -> f64 {

@@ -60,6 +60,31 @@ impl HorizonRow {
     }
 }
 
+/// The lost-line rule of the laws: use the last Z measured while the line is out of sight
+/// (0 before the first sighting).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HeldMeasurement {
+    last: f64,
+    current: Option<f64>,
+}
+
+impl HeldMeasurement {
+    /// Records this frame's measurement and returns the Z to act on.
+    #[inline]
+    pub fn update(&mut self, z: Option<f64>) -> f64 {
+        self.current = z;
+        if let Some(z) = z {
+            self.last = z;
+        }
+        self.last
+    }
+
+    /// This frame's measurement (None: the line was not seen).
+    pub fn current(&self) -> Option<f64> {
+        self.current
+    }
+}
+
 /// Signed curvature of the line through target points (x ahead, y left) on the ground: an
 /// algebraic least-squares circle fit x² + y² + D·x + E·y + F = 0 (exact for points on a circle,
 /// unlike a parabola), positive when the centre lies to the left. Collinear points give 0;

@@ -10,7 +10,7 @@
 //!
 //! Lost line: as for the k·Z law, the last Z (and the last curvature) are held.
 
-use crate::perception::{fit_curvature, Horizon, HorizonRow, Perception};
+use crate::perception::{fit_curvature, HeldMeasurement, Horizon, HorizonRow, Perception};
 use crate::{Action, Observation, Policy};
 use protocol::{CameraModel, ConfigError};
 use serde_json::json;
@@ -54,15 +54,14 @@ pub struct Section6Law {
     params: Section6Params,
     width: usize,
     perception: Perception,
-    last_z: f64,
+    held: HeldMeasurement,
     curvature: f64,
-    measured: Option<f64>,
     points: Vec<(f64, f64)>,
 }
 
 impl Section6Law {
     pub fn new(params: Section6Params, camera: &CameraModel, perception: Perception) -> Section6Law {
-        Section6Law { params, width: camera.width as usize, perception, last_z: 0.0, curvature: 0.0, measured: None, points: Vec::new() }
+        Section6Law { params, width: camera.width as usize, perception, held: HeldMeasurement::default(), curvature: 0.0, points: Vec::new() }
     }
 
     /// The filtered curvature estimate (1/m).
@@ -90,24 +89,20 @@ impl Policy for Section6Law {
                 None => (None, None),
             },
         };
-        self.measured = z;
-        if let Some(z) = z {
-            self.last_z = z;
-        }
+        let z = self.held.update(z);
         if let Some(c) = c {
             self.curvature += self.params.smoothing * (c - self.curvature);
         }
-        Action { v: self.params.v0, omega: self.params.gain(self.curvature) * self.last_z }
+        Action { v: self.params.v0, omega: self.params.gain(self.curvature) * z }
     }
 
     fn reset(&mut self) {
-        self.last_z = 0.0;
+        self.held = HeldMeasurement::default();
         self.curvature = 0.0;
-        self.measured = None;
     }
 
     fn last_measurement(&self) -> Option<f64> {
-        self.measured
+        self.held.current()
     }
 
     fn horizon_m(&self) -> f64 {

@@ -10,8 +10,9 @@
 
 use crate::kinematics::{apply_wheel_limits, Pose};
 use crate::render::{RenderScratch, Renderer};
-use crate::sensor::{Lighting, SensorModel};
+use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
 use crate::track::{Track, Vec2};
+use controllers::perception::HeldMeasurement;
 use controllers::{ExactView, KzParams};
 use protocol::{ConfigError, EnvConfig, EnvRecord};
 use rand::{RngExt, SeedableRng};
@@ -90,17 +91,10 @@ pub struct EnvState {
     progress: f64,
     last_s: f64,
     lost_for: f64,
-    reference_z: f64,
+    reference_z: HeldMeasurement,
     lighting: Lighting,
     scratch: RenderScratch,
     crossings: Vec<f64>,
-}
-
-/// Standard normal draw (Box–Muller), so streams depend only on the RNG's words.
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 impl EnvState {
@@ -114,7 +108,7 @@ impl EnvState {
             progress: 0.0,
             last_s: 0.0,
             lost_for: 0.0,
-            reference_z: 0.0,
+            reference_z: HeldMeasurement::default(),
             lighting: Lighting::default(),
             scratch: RenderScratch::default(),
             crossings: Vec::new(),
@@ -139,7 +133,7 @@ impl EnvState {
         self.progress = 0.0;
         self.last_s = world.track.project(p).s;
         self.lost_for = 0.0;
-        self.reference_z = 0.0;
+        self.reference_z = HeldMeasurement::default();
         self.lighting = world.sensor.draw_lighting(&mut self.rng);
         self.observe(world, frame, record, reference, (0.0, 0.0), 0.0);
     }

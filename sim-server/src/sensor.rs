@@ -32,7 +32,8 @@ impl Default for Lighting {
     }
 }
 
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
+/// Standard normal draw (Box–Muller), so streams depend only on the RNG's words.
+pub fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = 1.0 - rng.random::<f64>();
     let u2: f64 = rng.random::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
@@ -42,7 +43,7 @@ impl SensorModel {
     pub fn new(config: &SensorConfig) -> SensorModel {
         let noise = if config.noise_std > 0.0 {
             let mut rng = ChaCha8Rng::seed_from_u64(0x5e45_0a15e);
-            (0..TABLE_LEN).map(|_| (normal(&mut rng) * config.noise_std * 16.0).round().clamp(-32000.0, 32000.0) as i16).collect()
+            (0..TABLE_LEN).map(|_| (standard_normal(&mut rng) * config.noise_std * 16.0).round().clamp(-32000.0, 32000.0) as i16).collect()
         } else {
             Vec::new()
         };

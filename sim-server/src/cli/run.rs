@@ -30,10 +30,11 @@ pub enum PerceptionArg {
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct RunArgs {
-    /// Track: straight, circle:radius=R, s-curve:radius=R, paper, random:seed=N, or a .json/.toml file.
-    #[arg(long, default_value = "paper")]
-    pub track: String,
-    /// Environment configuration file (JSON, the EnvConfig schema); the flags below override it.
+    /// Track: straight, circle:radius=R, s-curve:radius=R, paper, random:seed=N, or a .json/.toml
+    /// file [default: paper, or the --config file's track].
+    #[arg(long)]
+    pub track: Option<String>,
+    /// Environment configuration file (JSON or TOML, the EnvConfig schema); the flags below override it.
     #[arg(long)]
     pub config: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "kz")]
@@ -117,15 +118,15 @@ pub fn default_args() -> RunArgs {
 
 impl RunArgs {
     /// The environment configuration these flags describe.
-    pub fn env_config(&self) -> Result<EnvConfig, Box<dyn std::error::Error>> {
-        let mut cfg = match &self.config {
-            Some(path) => {
-                let text = fs::read_to_string(path).map_err(|e| format!("cannot read --config {}: {e}", path.display()))?;
-                EnvConfig::from_json(&text)?
-            }
-            None => EnvConfig::default(),
+    /// The environment configuration these flags describe, and the folder relative track files are read from.
+    pub fn env_config(&self) -> Result<(EnvConfig, PathBuf), Box<dyn std::error::Error>> {
+        let (mut cfg, base_dir) = match &self.config {
+            Some(path) => super::load_config_file(path)?,
+            None => (EnvConfig::default(), PathBuf::from(".")),
         };
-        cfg.track = self.track.parse::<TrackSpec>()?;
+        if let Some(track) = &self.track {
+            cfg.track = track.parse::<TrackSpec>()?;
+        }
         cfg.v0 = self.v0;
         if let Some(dt) = self.dt {
             cfg.dt = dt;
@@ -153,7 +154,7 @@ impl RunArgs {
             (cfg.sensor.gain_jitter, cfg.sensor.offset_jitter, cfg.sensor.ramp_jitter) = (l[0], l[1], l[2]);
         }
         ConfigError::check_above("duration", self.duration, 0.0, 1e6)?;
-        Ok(cfg)
+        Ok((cfg, base_dir))
     }
 
     pub fn controller_spec(&self) -> ControllerSpec {
@@ -176,8 +177,8 @@ impl RunArgs {
 }
 
 pub fn main(args: RunArgs) -> CliResult {
-    let mut cfg = args.env_config()?;
-    let base_dir = Path::new(".");
+    let (mut cfg, base_dir) = args.env_config()?;
+    let base_dir = base_dir.as_path();
     let mut policy = args.controller_spec().build(&cfg.camera)?;
     // The per-step exact Z of the records is measured at the controller's own horizon.
     cfg.reference_horizon_m = policy.horizon_m();

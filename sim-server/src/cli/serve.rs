@@ -55,16 +55,7 @@ pub fn effective_config(args: &ServeArgs) -> Result<(EnvConfig, PathBuf), Box<dy
     let cwd = std::env::current_dir()?;
     let (mut cfg, base_dir) = match (&args.config_json, &args.config) {
         (Some(text), _) => (EnvConfig::from_json(text)?, cwd),
-        (None, Some(path)) => {
-            let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read --config {}: {e}", path.display()))?;
-            let cfg = if path.extension().is_some_and(|e| e == "toml") {
-                toml::from_str(&text).map_err(|e| format!("--config {}: {e}", path.display()))?
-            } else {
-                EnvConfig::from_json(&text).map_err(|e| format!("--config {}: {e}", path.display()))?
-            };
-            let dir = path.parent().map(|p| if p.as_os_str().is_empty() { cwd.clone() } else { p.to_path_buf() }).unwrap_or(cwd);
-            (cfg, dir)
-        }
+        (None, Some(path)) => super::load_config_file(path)?,
         (None, None) => (EnvConfig::default(), cwd),
     };
     if let Some(track) = &args.track {
