@@ -74,3 +74,17 @@ def test_kz_reference_policy_follows_the_circle():
         assert half.omega(info) == pytest.approx(0.5 * info["reference_omega"])
     finally:
         env.close()
+
+
+def test_top_view_draws_the_servers_track_for_any_track_kind():
+    # The track geometry lives in the server; the handshake carries its centre line.
+    env = LineFollowEnv(render_mode="rgb_array", track="paper", width=80, height=60)
+    try:
+        env.reset(seed=0)
+        line = np.asarray(env._conn.hello["track_centre_line"])
+        assert line.shape[1] == 2 and len(line) > 100
+        top = env.render()[:, 80:]
+        track_px = np.all(top == (40, 40, 40), axis=2).sum()
+        assert track_px > 20, "the paper track's centre line is missing from the top view"
+    finally:
+        env.close()

@@ -125,7 +125,7 @@ class LineFollowEnv(gym.Env):
             return None
         if self._frame is None:
             raise gym.error.ResetNeeded("call reset() before render()")
-        return compose(self._frame, str(self.config.get("track", "")), self._trail)
+        return compose(self._frame, self._conn.hello.get("track_centre_line", []), self._trail)
 
     def _conn_or_raise(self) -> Any:
         if self._conn is None or self._conn.closed:

@@ -2,28 +2,16 @@
 
 from __future__ import annotations
 
-import re
 from typing import List, Sequence, Tuple
 
 import numpy as np
 
 
-def _track_points(track: str) -> np.ndarray:
-    """Sample points of simple built-in tracks (others show only the driven path)."""
-    m = re.match(r"circle:radius=([0-9.eE+-]+)", track)
-    if m:
-        r = float(m.group(1))
-        t = np.linspace(0, 2 * np.pi, 720)
-        return np.stack([r * np.cos(t), r * np.sin(t)], 1)
-    m = re.match(r"straight:length=([0-9.eE+-]+)", track)
-    if m:
-        x = np.linspace(0, float(m.group(1)), 2000)
-        return np.stack([x, np.zeros_like(x)], 1)
-    return np.zeros((0, 2))
+def top_view(centre_line: np.ndarray, trail: Sequence[Tuple[float, float, float]], size: int, span_m: float = 1.5) -> np.ndarray:
+    """A ``size``×``size`` RGB top view centred on the robot, ``span_m`` metres across.
 
-
-def top_view(track: str, trail: Sequence[Tuple[float, float, float]], size: int, span_m: float = 1.5) -> np.ndarray:
-    """A ``size``×``size`` RGB top view centred on the robot, ``span_m`` metres across."""
+    ``centre_line`` is the track's centre line as (n, 2) points, sent by the server in the
+    handshake (the track geometry lives in the server only)."""
     img = np.full((size, size, 3), 235, np.uint8)
     if not trail:
         return img
@@ -36,8 +24,10 @@ def top_view(track: str, trail: Sequence[Tuple[float, float, float]], size: int,
         ok = (c >= 0) & (c < size) & (r >= 0) & (r < size)
         return r[ok], c[ok]
 
-    pts = _track_points(track)
-    if len(pts):
+    pts = np.asarray(centre_line, dtype=float).reshape(-1, 2)
+    if len(pts) > 1:
+        seg = np.linspace(0, 1, 6)[None, :, None]
+        pts = (pts[:-1, None, :] * (1 - seg) + pts[1:, None, :] * seg).reshape(-1, 2)
         rr, cc = to_px(pts)
         img[rr, cc] = (40, 40, 40)
     path = np.asarray([(x, y) for x, y, _ in trail])
@@ -56,8 +46,8 @@ def top_view(track: str, trail: Sequence[Tuple[float, float, float]], size: int,
     return img
 
 
-def compose(frame: np.ndarray, track: str, trail: List[Tuple[float, float, float]]) -> np.ndarray:
+def compose(frame: np.ndarray, centre_line: np.ndarray, trail: List[Tuple[float, float, float]]) -> np.ndarray:
     """Camera frame (grey, H×W) as RGB, then the H×H top view to its right."""
     grey = frame.reshape(frame.shape[0], frame.shape[1])
     cam = np.repeat(grey[:, :, None], 3, axis=2)
-    return np.concatenate([cam, top_view(track, trail, grey.shape[0])], axis=1)
+    return np.concatenate([cam, top_view(centre_line, trail, grey.shape[0])], axis=1)

@@ -207,7 +207,7 @@ class LineFollowVectorEnv(VectorEnv):
             return None
         if self._last_obs is None:
             raise gym.error.ResetNeeded("call reset() before render()")
-        return compose(np.asarray(self._last_obs[0]), str(self.config.get("track", "")), self._trail)
+        return compose(np.asarray(self._last_obs[0]), self._conn.hello.get("track_centre_line", []), self._trail)
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._conn is not None:

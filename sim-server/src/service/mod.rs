@@ -147,6 +147,13 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
     let listener = to_server.listener_builder().create()?;
     let notifier = to_client.notifier_builder().create()?;
 
+    // The track's centre line for the client's top view, from the one track model (≤ 1000 points, 0.1 mm).
+    let track = env.track();
+    let centre_line: Vec<[f64; 2]> = track
+        .sample_centre_line((track.length() / 1000.0).max(0.02))
+        .iter()
+        .map(|p| [(p.x * 1e4).round() / 1e4, (p.y * 1e4).round() / 1e4])
+        .collect();
     let hello_doc = serde_json::json!({
         "ok": true,
         "protocol_version": PROTOCOL_VERSION,
@@ -160,6 +167,8 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
         "sizes": struct_sizes(),
         "services": names,
         "max_borrowed_replies": MAX_BORROWED_REPLIES,
+        "track_centre_line": centre_line,
+        "track_closed": track.is_closed(),
     });
 
     let mut watch = liveness::Watch::new(opts.client_pid);
