@@ -147,8 +147,9 @@ impl Renderer {
         starts.push(intervals.len());
         let visible = !intervals.is_empty();
         let ground = self.ground_level;
+        // One memset for the whole ground, then only the band's pixels per row.
+        out.fill(ground);
         for (row, pixels) in out.chunks_exact_mut(self.width).enumerate() {
-            pixels.fill(ground);
             let top = &intervals[starts[row]..starts[row + 1]];
             let bottom = &intervals[starts[row + 1]..starts[row + 2]];
             if top.is_empty() && bottom.is_empty() {
