@@ -193,3 +193,10 @@ def test_sensor_noise_and_lighting_keywords_reach_the_frames_and_stay_seeded():
             e.close()
     with pytest.raises(ValueError, match="sensor.noise_std"):
         LineFollowEnv(noise_std=-1.0, **SMALL)
+
+
+def test_a_client_whose_wire_constants_differ_from_the_servers_is_refused(monkeypatch):
+    # The ctypes mirror is checked against the server's constants at connect time.
+    monkeypatch.setattr(proto, "OP_RESET", 9)
+    with pytest.raises(linefollow.ProtocolMismatchError, match="OP_RESET"):
+        LineFollowEnv(**SMALL)

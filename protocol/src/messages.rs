@@ -255,6 +255,19 @@ pub fn struct_sizes() -> serde_json::Value {
     })
 }
 
+/// Every wire constant by name, sent in the handshake so a client checks its mirror of them
+/// against the server's (the Python side keeps ctypes mirrors of these layouts).
+pub fn wire_constants() -> serde_json::Value {
+    serde_json::json!({
+        "CMD_APPLY": CMD_APPLY, "CMD_CLOSE": CMD_CLOSE,
+        "OP_KEEP": OP_KEEP, "OP_STEP": OP_STEP, "OP_RESET": OP_RESET,
+        "AUTORESET_NEXT_STEP": AUTORESET_NEXT_STEP, "AUTORESET_SAME_STEP": AUTORESET_SAME_STEP, "AUTORESET_DISABLED": AUTORESET_DISABLED,
+        "STATUS_OK": STATUS_OK, "STATUS_ERROR": STATUS_ERROR,
+        "FLAG_FINAL": FLAG_FINAL, "FLAG_RESET": FLAG_RESET,
+        "MESSAGE_LEN": MESSAGE_LEN,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

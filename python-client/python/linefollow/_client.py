@@ -165,6 +165,10 @@ class Connection:
         for key, size in P.SIZES.items():
             if sizes.get(key) != size:
                 raise ProtocolMismatchError(f"layout mismatch for {key}: server {sizes.get(key)} bytes, client {size} bytes")
+        # The ctypes mirror's constants must be the server's (protocol/src/messages.rs is the source).
+        for key, value in reply.get("constants", {}).items():
+            if getattr(P, key, None) != value:
+                raise ProtocolMismatchError(f"wire constant {key}: server {value}, client {getattr(P, key, None)}")
         return reply
 
     def _setup_step(self, names: dict) -> None:

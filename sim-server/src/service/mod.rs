@@ -154,6 +154,10 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
         .iter()
         .map(|p| [(p.x * 1e4).round() / 1e4, (p.y * 1e4).round() / 1e4])
         .collect();
+    let mut constants = wire_constants();
+    for (name, id) in [("EVENT_DATA", EVENT_DATA), ("EVENT_HELLO", EVENT_HELLO), ("EVENT_NOTIFIER_DEAD", EVENT_NOTIFIER_DEAD), ("EVENT_NOTIFIER_DROPPED", EVENT_NOTIFIER_DROPPED)] {
+        constants[name] = id.into();
+    }
     let hello_doc = serde_json::json!({
         "ok": true,
         "protocol_version": PROTOCOL_VERSION,
@@ -165,6 +169,7 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
         "layout": layout,
         "record_fields": record_fields(),
         "sizes": struct_sizes(),
+        "constants": constants,
         "services": names,
         "max_borrowed_replies": MAX_BORROWED_REPLIES,
         "track_centre_line": centre_line,
