@@ -204,7 +204,7 @@ pub fn main(args: RunArgs) -> CliResult {
     fs::create_dir_all(&args.out).map_err(|e| format!("cannot create --out {}: {e}", args.out.display()))?;
     let summary = Summary::of(&output.samples, track.is_closed().then_some(track.length()));
     let controller = policy.describe();
-    let sigma_varpi = args.sigma.zip(args.varpi).map(|(s, w)| json!({ "sigma": s, "varpi": w, "radius": args.radius }));
+    let paper = paper_parameters(&cfg.track, &track, policy.horizon_m(), controller.get("k").and_then(|k| k.as_f64()), args.v0);
     let metrics = json!({
         "track": cfg.track.to_string(),
         "track_length_m": track.length(),
@@ -215,7 +215,7 @@ pub fn main(args: RunArgs) -> CliResult {
         "horizon_m": policy.horizon_m(),
         "k": controller.get("k"),
         "v0": args.v0,
-        "paper_parameters": sigma_varpi,
+        "paper_parameters": paper,
         "seed": args.seed,
         "duration_s": args.duration,
         "dt": cfg.dt,
@@ -253,6 +253,31 @@ pub fn main(args: RunArgs) -> CliResult {
         args.out.display()
     )?;
     Ok(())
+}
+
+/// σ = H/R and ϖ = V0/(kR²) where they are defined: for the circle's radius, else for the track's
+/// smallest radius; on a circle with a fixed gain also the paper's prediction of the steady state.
+fn paper_parameters(spec: &TrackSpec, track: &Track, horizon_m: f64, k: Option<f64>, v0: f64) -> serde_json::Value {
+    // `left` is +1 when the circle's inside is left of the travel direction (anticlockwise).
+    let (radius, on_circle, left) = match spec {
+        TrackSpec::Circle { radius, clockwise } => (*radius, true, if *clockwise { -1.0 } else { 1.0 }),
+        _ => (track.min_radius(), false, 1.0),
+    };
+    if !radius.is_finite() {
+        return serde_json::Value::Null;
+    }
+    let sigma = horizon_m / radius;
+    let mut doc = json!({ "radius_m": radius, "radius_is": if on_circle { "the circle" } else { "the smallest radius of the track" }, "sigma": sigma });
+    if let Some(k) = k {
+        let varpi = v0 / (k * radius * radius);
+        doc["varpi"] = json!(varpi);
+        if let (true, Ok(a)) = (on_circle, crate::analysis::CircleAnalysis::new(sigma, varpi, None)) {
+            doc["predicted_op_distance_m"] = json!(a.op_distance(radius));
+            // In the records' convention (positive left of the line): P inside by R − |OP|.
+            doc["predicted_lateral_error_m"] = json!(-left * a.steady_lateral_error(radius));
+        }
+    }
+    doc
 }
 
 fn write_csv(path: &Path, samples: &[Sample]) -> std::io::Result<()> {
