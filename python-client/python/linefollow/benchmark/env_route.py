@@ -1,0 +1,87 @@
+"""Running a policy on many seeds at once through the native vector env (one server per track)."""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+import gymnasium as gym
+
+from .metrics import Trace
+
+#: A batched policy: (observations (N, H, W, 1) uint8, infos dict of arrays) → actions (N, dim) in [-1, 1].
+BatchPolicy = Callable[[np.ndarray, Dict[str, Any]], np.ndarray]
+#: Something that makes a :data:`BatchPolicy` for an open vector env (it may read ``envs.config``).
+Binder = Callable[[Any], BatchPolicy]
+
+_FIELDS = ("time", "x", "y", "lateral_error", "progress", "omega", "v")
+
+
+def run_episodes(
+    bind: Binder,
+    env_options: Mapping[str, Any],
+    seeds: Sequence[int],
+    max_steps: int,
+    max_omega: float = 2.0,
+    on_step: Optional[Callable[[int], None]] = None,
+) -> Tuple[List[Trace], Dict[str, Any]]:
+    """One episode per seed, all in one vector env; returns the traces and the env's effective config.
+
+    Autoreset is disabled: each env runs until it terminates or truncates (``max_steps``), then
+    its later steps are ignored; the batch stops when every env is done.
+    """
+    n = len(seeds)
+    envs = gym.make_vec(
+        "LineFollow-v0", num_envs=n, autoreset_mode="disabled", max_omega=max_omega, **{**env_options, "max_steps": int(max_steps)}
+    )
+    try:
+        policy = bind(envs)
+        obs, info = envs.reset(seed=[int(s) for s in seeds])
+        cols: Dict[str, List[np.ndarray]] = {k: [np.asarray(info[k], dtype=np.float64)] for k in _FIELDS}
+        done = np.zeros(n, dtype=bool)
+        end = np.full(n, max_steps, dtype=np.int64)
+        terminated = np.zeros(n, dtype=bool)
+        step = 0
+        while not done.all() and step < max_steps:
+            actions = np.asarray(policy(obs, info))
+            obs, _, term, trunc, info = envs.step(actions)
+            step += 1
+            for k in _FIELDS:
+                cols[k].append(np.asarray(info[k], dtype=np.float64))
+            new = (term | trunc) & ~done
+            end[new] = step
+            terminated[new & term] = True
+            done |= new
+            if on_step is not None:
+                on_step(int((~done).sum()) + int(new.sum()))
+        config = dict(envs.config)
+    finally:
+        envs.close()
+    arr = {k: np.stack(v) for k, v in cols.items()}
+    traces = []
+    for i in range(n):
+        T = int(end[i])
+        traces.append(
+            Trace(
+                t=arr["time"][: T + 1, i],
+                x=arr["x"][: T + 1, i],
+                y=arr["y"][: T + 1, i],
+                lateral_error=arr["lateral_error"][: T + 1, i],
+                progress=arr["progress"][: T + 1, i],
+                # the record after step k carries the command applied in step k
+                omega=arr["omega"][1 : T + 1, i],
+                v=arr["v"][1 : T + 1, i],
+                terminated=bool(terminated[i]),
+            )
+        )
+    return traces, config
+
+
+def effective_config(env_options: Mapping[str, Any], max_steps: int) -> Dict[str, Any]:
+    """The configuration the server would run these options with (from its handshake)."""
+    envs = gym.make_vec("LineFollow-v0", num_envs=1, **{**env_options, "max_steps": int(max_steps)})
+    try:
+        return dict(envs.config)
+    finally:
+        envs.close()

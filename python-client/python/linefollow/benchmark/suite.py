@@ -1,0 +1,144 @@
+"""The fixed, versioned benchmark suite: tracks × seeds × conditions, spelled out in code.
+
+Change anything that changes the numbers (a track, the seeds, the episode length, the start
+perturbation, the camera, the horizon of the built-in laws) and bump :data:`SUITE_VERSION`:
+results of different versions are not comparable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+#: Version of the suite below; stored with every result row and every saved learned policy.
+SUITE_VERSION = "1"
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A perturbation of what the camera sees.
+
+    ``sensor_noise_std`` (grey levels, additive Gaussian) and ``lighting_gain`` (a multiplicative
+    brightness change) are part of the data model, but the simulator does not implement them yet:
+    only conditions with ``available=True`` can run (today: ``clean``).
+    """
+
+    name: str
+    sensor_noise_std: float = 0.0
+    lighting_gain: float = 1.0
+    available: bool = True
+    note: str = ""
+
+    def env_options(self) -> Dict[str, Any]:
+        """Environment keywords for this condition (none today: the server has no such options)."""
+        if not self.available:
+            raise NotImplementedError(f"condition {self.name!r} needs simulator support that does not exist yet: {self.note}")
+        return {}
+
+
+CLEAN = Condition("clean", note="the rendered frame as is")
+SENSOR_NOISE = Condition(
+    "sensor-noise", sensor_noise_std=8.0, available=False, note="additive Gaussian pixel noise: not in the simulator yet"
+)
+LIGHTING = Condition(
+    "lighting", lighting_gain=0.6, available=False, note="global brightness change: not in the simulator yet"
+)
+#: Every condition of the suite, in order; only the available ones run.
+CONDITIONS: Tuple[Condition, ...] = (CLEAN, SENSOR_NOISE, LIGHTING)
+
+
+@dataclass(frozen=True)
+class TrackCase:
+    """One track of the suite, with its group (for summaries)."""
+
+    track: str
+    group: str
+
+
+TRACKS: Tuple[TrackCase, ...] = (
+    TrackCase("straight", "straight"),
+    TrackCase("circle:radius=0.4", "circle"),
+    TrackCase("circle:radius=0.6", "circle"),
+    TrackCase("circle:radius=1.0", "circle"),
+    TrackCase("s-curve", "s-curve"),
+    TrackCase("paper", "paper"),
+    *(TrackCase(f"random:seed={i}", "random") for i in range(10)),
+)
+
+
+@dataclass(frozen=True)
+class Suite:
+    """Everything that fixes the conditions of a benchmark run.
+
+    Episodes last ``duration_s`` (``max_steps`` = duration/dt) on closed tracks; on open tracks
+    they stop ``open_track_margin_m`` before an ideal follower at ``v0`` would reach the end (the
+    camera sees up to 0.57 m ahead, so the line's end never enters the picture). Each seed is one
+    episode; the start perturbation is drawn by the env's RNG from the seed
+    (``lateral_std_m``, ``heading_std_rad``).
+    """
+
+    version: str = SUITE_VERSION
+    tracks: Tuple[TrackCase, ...] = TRACKS
+    seeds: Tuple[int, ...] = tuple(range(8))
+    conditions: Tuple[Condition, ...] = CONDITIONS
+    duration_s: float = 60.0
+    dt: float = 0.04
+    v0: float = 0.2
+    width: int = 320
+    height: int = 240
+    lateral_std_m: float = 0.02
+    heading_std_rad: float = 0.1
+    max_omega: float = 2.0
+    #: Horizon of the built-in laws (m ahead of P); k·Z uses k = 4·V0/H² at the row's effective H.
+    horizon_m: float = 0.25
+    open_track_margin_m: float = 0.6
+    extra_env: Tuple[Tuple[str, Any], ...] = field(default_factory=tuple)
+
+    def runnable_conditions(self) -> List[Condition]:
+        """The conditions that can run today."""
+        return [c for c in self.conditions if c.available]
+
+    def env_options(self, track: str, max_steps: int, condition: Condition) -> Dict[str, Any]:
+        """The keywords of ``gym.make_vec("LineFollow-v0", ...)`` for one track of this suite."""
+        opts: Dict[str, Any] = dict(
+            track=track,
+            width=self.width,
+            height=self.height,
+            dt=self.dt,
+            v0=self.v0,
+            max_steps=int(max_steps),
+            lateral_std_m=self.lateral_std_m,
+            heading_std_rad=self.heading_std_rad,
+            reference_horizon_m=self.horizon_m,
+        )
+        opts.update(dict(self.extra_env))
+        opts.update(condition.env_options())
+        return opts
+
+    def max_steps(self, length_m: float, closed: bool) -> int:
+        """Episode length in steps on a track of this length."""
+        steps = int(round(self.duration_s / self.dt))
+        if not closed:
+            steps = min(steps, int((length_m - self.open_track_margin_m) / (abs(self.v0) * self.dt)))
+        return max(steps, 1)
+
+    def subset(self, tracks: Optional[Sequence[str]] = None, seeds: Optional[Sequence[int]] = None, **changes: Any) -> "Suite":
+        """A smaller (or changed) suite; its rows still say exactly what ran."""
+        s = self
+        if tracks is not None:
+            known = {t.track: t for t in self.tracks}
+            s = replace(s, tracks=tuple(known.get(t, TrackCase(t, "other")) for t in tracks))
+        if seeds is not None:
+            s = replace(s, seeds=tuple(int(x) for x in seeds))
+        return replace(s, **changes) if changes else s
+
+    def describe(self) -> Dict[str, Any]:
+        """A JSON-ready description of the suite."""
+        d = asdict(self)
+        d["tracks"] = [t.track for t in self.tracks]
+        d["extra_env"] = dict(self.extra_env)
+        return d
+
+
+#: The suite of version :data:`SUITE_VERSION`.
+DEFAULT_SUITE = Suite()

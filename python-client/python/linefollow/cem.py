@@ -1,0 +1,131 @@
+"""Training :class:`~linefollow.learned.LinearPixelPolicy` by the cross-entropy method (numpy only).
+
+Each iteration draws ``population`` parameter vectors from a diagonal Gaussian, runs every
+candidate on ``episodes_per_track`` episodes of each training track (all candidates of a track
+in ONE native vector env, the same seeds for every candidate), keeps the ``elite`` best by mean
+return and refits the Gaussian to them. The return is the env's own reward (progress along the
+line minus a squared-lateral-error penalty), summed until the episode ends.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+import gymnasium as gym
+
+from .benchmark.suite import SUITE_VERSION
+from .learned import LinearPixelPolicy, pool
+
+
+@dataclass(frozen=True)
+class CEMConfig:
+    """The training budget and set-up (stored in the saved policy)."""
+
+    #: Training tracks: none of them is in the benchmark suite (held out: all suite tracks).
+    tracks: Tuple[str, ...] = ("random:seed=1000", "random:seed=1001", "circle:radius=0.5,clockwise=true")
+    iterations: int = 20
+    population: int = 24
+    elite: int = 6
+    episodes_per_track: int = 2
+    episode_steps: int = 250
+    init_std: float = 1.0
+    min_std: float = 0.05
+    rows: int = 3
+    cols: int = 16
+    width: int = 80
+    height: int = 60
+    max_omega: float = 2.0
+    lateral_std_m: float = 0.02
+    heading_std_rad: float = 0.1
+    seed: int = 0
+
+
+@dataclass
+class CEMResult:
+    policy: LinearPixelPolicy
+    history: List[Dict[str, float]] = field(default_factory=list)
+    wall_s: float = 0.0
+    env_steps: int = 0
+
+
+def _batched_actions(features: np.ndarray, thetas: np.ndarray, per: int) -> np.ndarray:
+    """Candidate c acts on envs [c·per, (c+1)·per): tanh(f · w_c + b_c)."""
+    w = np.repeat(thetas, per, axis=0)  # (N, P+1)
+    a = np.tanh(np.einsum("np,np->n", features, w[:, :-1]) + w[:, -1])
+    return a[:, None]
+
+
+def _returns(envs: Any, thetas: np.ndarray, per: int, seeds: List[int], steps: int, rows: int, cols: int) -> Tuple[np.ndarray, int]:
+    """Mean return per candidate on its ``per`` episodes, and the env-steps spent."""
+    n = envs.num_envs
+    obs, _ = envs.reset(seed=seeds)
+    total = np.zeros(n)
+    alive = np.ones(n, dtype=bool)
+    used = 0
+    for _ in range(steps):
+        obs, r, term, trunc, _ = envs.step(_batched_actions(pool(obs, rows, cols), thetas, per))
+        used += int(alive.sum())
+        total += np.where(alive, r, 0.0)
+        alive &= ~(term | trunc)
+        if not alive.any():
+            break
+    return total.reshape(-1, per).mean(axis=1), used
+
+
+def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], None]] = None) -> CEMResult:
+    """Trains a linear pixel policy; returns it with the per-iteration history."""
+    log = log or (lambda s: print(s, file=sys.stderr))
+    c = config
+    rng = np.random.default_rng(c.seed)
+    dim = c.rows * c.cols + 1
+    mean = np.zeros(dim)
+    std = np.full(dim, c.init_std)
+    per = c.episodes_per_track
+    n = c.population * per
+    started = time.perf_counter()
+    envs_list = [
+        gym.make_vec(
+            "LineFollow-v0", num_envs=n, autoreset_mode="disabled", track=t, width=c.width, height=c.height,
+            max_steps=c.episode_steps, max_omega=c.max_omega, lateral_std_m=c.lateral_std_m,
+            heading_std_rad=c.heading_std_rad, random_progress=True, reference_k=None,
+        )
+        for t in c.tracks
+    ]
+    history: List[Dict[str, float]] = []
+    env_steps = 0
+    best_theta, best_score = mean.copy(), -np.inf
+    try:
+        for it in range(c.iterations):
+            thetas = mean + std * rng.standard_normal((c.population, dim))
+            thetas[0] = mean  # the current mean competes too (and is the one reported)
+            score = np.zeros(c.population)
+            for k, envs in enumerate(envs_list):
+                base = 100_000 * it + 1000 * k
+                seeds = [base + j for _ in range(c.population) for j in range(per)]  # same seeds for every candidate
+                ret, used = _returns(envs, thetas, per, seeds, c.episode_steps, c.rows, c.cols)
+                score += ret / len(envs_list)
+                env_steps += used
+            order = np.argsort(score)[::-1]
+            elite = thetas[order[: c.elite]]
+            if score[order[0]] > best_score:
+                best_score, best_theta = float(score[order[0]]), thetas[order[0]].copy()
+            mean = elite.mean(axis=0)
+            std = np.maximum(elite.std(axis=0), c.min_std)
+            row = {"iteration": it, "best": float(score[order[0]]), "mean_of_elite": float(score[order[: c.elite]].mean()), "score_of_mean": float(score[0])}
+            history.append(row)
+            log(f"cem {it + 1}/{c.iterations}: best {row['best']:.1f}, elite {row['mean_of_elite']:.1f}, mean policy {row['score_of_mean']:.1f} (mean return per episode of {c.episode_steps} steps; about 1 per step on the line)")
+    finally:
+        for envs in envs_list:
+            envs.close()
+    wall = time.perf_counter() - started
+    # The final mean is the policy; it is the average of the last elite, evaluated next round only
+    # in the next iteration, so keep whichever of it and the best candidate is safer: the mean
+    # (elite averages generalise better than one lucky draw).
+    meta = {"trainer": "cem", "suite_version": SUITE_VERSION, "config": asdict(c), "wall_s": wall, "env_steps": env_steps, "best_score": best_score, "history": history}
+    policy = LinearPixelPolicy.from_vector(mean, c.rows, c.cols, meta)
+    return CEMResult(policy, history, wall, env_steps)
