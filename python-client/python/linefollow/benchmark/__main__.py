@@ -1,0 +1,49 @@
+"""``python -m linefollow.benchmark``: evaluate policies on the suite and write the report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import List, Optional
+
+from . import run_benchmark, write_outputs
+from .suite import DEFAULT_SUITE, SUITE_VERSION
+
+
+def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m linefollow.benchmark", description=f"Benchmark line-following policies on suite v{SUITE_VERSION}.")
+    p.add_argument("--policy", action="append", default=None,
+                   help="kz, section6, kz-cli, random, zero, or a saved policy file (.npz); repeat it (default: kz, section6, random)")
+    p.add_argument("--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)")
+    p.add_argument("--tracks", nargs="+", default=None, help="only these tracks (default: the whole suite)")
+    p.add_argument("--seeds", type=int, default=None, help="only the first N seeds of the suite")
+    p.add_argument("--duration", type=float, default=None, help="episode length in seconds (default: the suite's)")
+    p.add_argument("--plot-track", default="paper", help="track of the trajectory picture")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--list", action="store_true", help="print the suite and exit")
+    return p.parse_args(argv)
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    a = parse_args(argv)
+    suite = DEFAULT_SUITE
+    if a.list:
+        for k, v in suite.describe().items():
+            print(f"{k}: {v}")
+        return 0
+    changes = {} if a.duration is None else {"duration_s": a.duration}
+    seeds = None if a.seeds is None else suite.seeds[: a.seeds]
+    suite = suite.subset(tracks=a.tracks, seeds=seeds, **changes)
+    policies = a.policy or ["kz", "section6", "random"]
+    t0 = time.perf_counter()
+    res = run_benchmark(policies, suite, progress=not a.quiet, centre_lines=[] if a.no_plots else [a.plot_track])
+    paths = write_outputs(res, a.out, plot_track=a.plot_track, pictures=not a.no_plots)
+    print((paths["markdown"]).read_text())
+    print(f"{len(res.rows)} episodes in {time.perf_counter() - t0:.1f} s; wrote " + ", ".join(str(p) for p in paths.values()), file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

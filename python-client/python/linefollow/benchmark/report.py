@@ -1,0 +1,91 @@
+"""Writing results: a markdown summary, every row as CSV and JSON (with its full configuration)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any, Dict, Iterable, List, Sequence
+
+import numpy as np
+
+from .runner import Results
+
+#: Columns of the summary table: (header, metric, scale, format).
+_COLUMNS = (
+    ("mean \\|e\\| (mm)", "mean_abs_error_m", 1e3, "{:.1f}"),
+    ("RMS e (mm)", "rms_error_m", 1e3, "{:.1f}"),
+    ("max \\|e\\| (mm)", "max_abs_error_m", 1e3, "{:.1f}"),
+    ("completion", "completion", 1.0, "{:.3f}"),
+    ("effort \\|Δω\\| (rad/s)", "effort", 1.0, "{:.4f}"),
+    ("speed (m/s)", "mean_speed_m_s", 1.0, "{:.3f}"),
+)
+
+
+def _summary(rows: Sequence[Dict[str, Any]]) -> List[str]:
+    cells = []
+    for _, key, scale, fmt in _COLUMNS:
+        cells.append(fmt.format(float(np.mean([r[key] for r in rows])) * scale))
+    worst = max(r["max_abs_error_m"] for r in rows)
+    cells[2] = f"{cells[2]} (worst {worst * 1e3:.1f})"
+    laps = [r["laps"] for r in rows if r["laps"] is not None]
+    cells.insert(4, f"{np.mean(laps):.2f}" if laps else "–")
+    lost = [r["lost_at_s"] for r in rows if r["lost_at_s"] is not None]
+    cells.insert(5, f"{len(lost)}/{len(rows)}" + (f" (median {np.median(lost):.1f} s)" if lost else ""))
+    return cells
+
+
+def markdown(results: Results, by: str = "track_group") -> str:
+    """Markdown tables: one line per policy over the whole suite, then one per policy and ``by``
+    (``track_group`` or ``track``); numbers are means over episodes."""
+    headers = [h for h, *_ in _COLUMNS]
+    headers.insert(4, "laps (closed)")
+    headers.insert(5, "lost")
+    s = results.suite
+    out = [
+        f"Suite v{s.version}: {len(s.tracks)} tracks × {len(s.seeds)} seeds, {s.width}×{s.height}, "
+        f"{s.duration_s:g} s episodes (open tracks: shorter, see max_steps), start perturbation "
+        f"σ_lat = {s.lateral_std_m * 1e3:g} mm, σ_θ = {s.heading_std_rad:g} rad, V0 = {s.v0:g} m/s.",
+        "Conditions run: " + ", ".join(c.name for c in s.runnable_conditions())
+        + ("; not run (no simulator support yet): " + ", ".join(results.skipped_conditions) if results.skipped_conditions else "") + ".",
+        "",
+    ]
+    for cond in [c.name for c in s.runnable_conditions()]:
+        out += [f"**{cond}, whole suite**", "", "| policy | " + " | ".join(headers) + " |", "|---" * (len(headers) + 1) + "|"]
+        for p in results.policies():
+            rows = results.select(policy=p, condition=cond)
+            if rows:
+                out.append(f"| {p} | " + " | ".join(_summary(rows)) + " |")
+        out += ["", f"**{cond}, by {by.replace('_', ' ')}**", "", f"| {by.replace('_', ' ')} | policy | " + " | ".join(headers) + " |", "|---" * (len(headers) + 2) + "|"]
+        groups: Dict[str, None] = {}
+        for r in results.rows:
+            groups.setdefault(r[by], None)
+        for g in groups:
+            for p in results.policies():
+                rows = results.select(policy=p, condition=cond, **{by: g})
+                if rows:
+                    out.append(f"| {g} | {p} | " + " | ".join(_summary(rows)) + " |")
+        out.append("")
+    out.append("e: lateral error of P; completion: progress / (V0 × episode length); lost: episodes that "
+               "terminated (line out of view for 1 s or |e| > 0.25 m), with the median time.")
+    return "\n".join(out) + "\n"
+
+
+def write_csv(rows: Iterable[Dict[str, Any]], path: Path) -> Path:
+    rows = list(rows)
+    keys: Dict[str, None] = {}
+    for r in rows:
+        for k in r:
+            keys.setdefault(k, None)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(keys))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if v is None else v) for k, v in r.items()})
+    return path
+
+
+def write_json(results: Results, path: Path) -> Path:
+    doc = {"suite": results.suite.describe(), "skipped_conditions": results.skipped_conditions, "rows": results.rows}
+    path.write_text(json.dumps(doc, indent=1, default=str) + "\n")
+    return path

@@ -1,0 +1,108 @@
+"""Running contenders over the suite: one vector env per (track, condition) and contender."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import cli_route, env_route
+from .contenders import CliContender, Contender, EnvContender, resolve
+from .metrics import Trace, episode_metrics
+from .progress import Progress
+from .suite import DEFAULT_SUITE, Suite
+
+
+@dataclass
+class Results:
+    """Rows (one per episode: the full configuration and the metrics) and the traces behind them."""
+
+    suite: Suite
+    rows: List[Dict[str, Any]] = field(default_factory=list)
+    #: (policy, track, condition, seed) → trace
+    traces: Dict[Tuple[str, str, str, int], Trace] = field(default_factory=dict)
+    #: track → its centre line (an (M, 2) array), for the pictures
+    centre_lines: Dict[str, np.ndarray] = field(default_factory=dict)
+    skipped_conditions: List[str] = field(default_factory=list)
+
+    def policies(self) -> List[str]:
+        seen: Dict[str, None] = {}
+        for r in self.rows:
+            seen.setdefault(r["policy"], None)
+        return list(seen)
+
+    def select(self, **where: Any) -> List[Dict[str, Any]]:
+        return [r for r in self.rows if all(r.get(k) == v for k, v in where.items())]
+
+
+def _centre_line(info: cli_route.TrackInfo, config: Dict[str, Any], horizon_m: float) -> np.ndarray:
+    """The track's centre line, from a run of the section-6 law with exact perception (P stays
+    within millimetres of the line), each point moved back onto the line by its lateral error."""
+    tr = cli_route.run_law("section6", {**config, "start": {}}, info.track, [0], int(min(info.length_m, 40.0) / (abs(config["v0"]) * config["dt"])),
+                           ["--horizon-m", repr(horizon_m), "--perception", "exact"])[0]
+    n = len(tr.x)
+    theta = np.unwrap(np.arctan2(np.gradient(tr.y), np.gradient(tr.x))) if n > 1 else np.zeros(n)
+    return np.stack([tr.x + tr.lateral_error * np.sin(theta), tr.y - tr.lateral_error * np.cos(theta)], axis=1)
+
+
+def run_benchmark(
+    policies: Sequence[Any],
+    suite: Suite = DEFAULT_SUITE,
+    progress: bool = True,
+    keep_traces: bool = True,
+    centre_lines: Sequence[str] = (),
+) -> Results:
+    """Evaluates every policy on every track × seed × runnable condition of ``suite``.
+
+    ``policies``: names (``kz``, ``section6``, ``random``, ...), saved policy files, contenders
+    or callables (see :func:`linefollow.benchmark.contenders.resolve`). Conditions the simulator
+    cannot produce yet are listed in ``Results.skipped_conditions`` and not run.
+    """
+    contenders: List[Contender] = [resolve(p, suite.horizon_m) for p in policies]
+    names = [c.name for c in contenders]
+    if len(set(names)) != len(names):
+        raise ValueError(f"policy names must be unique, got {names}")
+    conditions = suite.runnable_conditions()
+    res = Results(suite, skipped_conditions=[c.name for c in suite.conditions if not c.available])
+    total = len(contenders) * len(suite.tracks) * len(conditions) * len(suite.seeds)
+    bar = Progress(total, "benchmark", enabled=progress)
+    try:
+        for case in suite.tracks:
+            info = cli_route.track_info(case.track, suite.horizon_m, suite.v0)
+            max_steps = suite.max_steps(info.length_m, info.closed)
+            ideal = abs(suite.v0) * max_steps * suite.dt
+            for cond in conditions:
+                options = suite.env_options(case.track, max_steps, cond)
+                config: Optional[Dict[str, Any]] = None
+                for c in contenders:
+                    bar.set_description(f"{c.name} {case.track}")
+                    if isinstance(c, EnvContender):
+                        traces, config = env_route.run_episodes(c.binder(info), options, suite.seeds, max_steps, suite.max_omega)
+                    else:
+                        if config is None:
+                            config = env_route.effective_config(options, max_steps)
+                        traces = cli_route.run_law(c.controller, config, case.track, suite.seeds, max_steps, c.args(info))
+                    for seed, tr in zip(suite.seeds, traces):
+                        m = episode_metrics(tr, track_length_m=info.length_m, closed=info.closed, ideal_progress_m=ideal, max_omega=suite.max_omega)
+                        res.rows.append({
+                            "suite_version": suite.version, "policy": c.name, "route": c.route,
+                            "policy_config": json.dumps(c.description, sort_keys=True, default=str),
+                            "track": case.track, "track_group": case.group, "track_length_m": info.length_m, "closed": info.closed,
+                            "condition": cond.name, "sensor_noise_std": cond.sensor_noise_std, "lighting_gain": cond.lighting_gain,
+                            "seed": int(seed), "max_steps": max_steps, "dt": suite.dt, "v0": suite.v0,
+                            "width": suite.width, "height": suite.height, "lateral_std_m": suite.lateral_std_m,
+                            "heading_std_rad": suite.heading_std_rad, "max_omega": suite.max_omega,
+                            "horizon_m": info.horizon_m, "kz_gain": info.kz_gain,
+                            "env_config": json.dumps(config, sort_keys=True),
+                            **m,
+                        })
+                        if keep_traces:
+                            res.traces[(c.name, case.track, cond.name, int(seed))] = tr
+                    bar.update(len(suite.seeds))
+                if case.track in centre_lines and config is not None:
+                    res.centre_lines[case.track] = _centre_line(info, config, suite.horizon_m)
+    finally:
+        bar.close()
+    return res
