@@ -32,7 +32,9 @@ class CEMConfig:
     population: int = 24
     elite: int = 6
     episodes_per_track: int = 2
-    episode_steps: int = 250
+    episode_steps: int = 375
+    #: Penalty per unit of |Δaction| between steps (smooth steering generalises better).
+    effort_weight: float = 0.5
     init_std: float = 1.0
     min_std: float = 0.05
     rows: int = 3
@@ -60,15 +62,20 @@ def _batched_actions(features: np.ndarray, thetas: np.ndarray, per: int) -> np.n
     return a[:, None]
 
 
-def _returns(envs: Any, thetas: np.ndarray, per: int, seeds: List[int], steps: int, rows: int, cols: int) -> Tuple[np.ndarray, int]:
-    """Mean return per candidate on its ``per`` episodes, and the env-steps spent."""
+def _returns(envs: Any, thetas: np.ndarray, per: int, seeds: List[int], steps: int, rows: int, cols: int, effort_weight: float) -> Tuple[np.ndarray, int]:
+    """Mean return (minus the effort penalty) per candidate on its ``per`` episodes, and the env-steps spent."""
     n = envs.num_envs
     obs, _ = envs.reset(seed=seeds)
     total = np.zeros(n)
     alive = np.ones(n, dtype=bool)
     used = 0
+    last = None
     for _ in range(steps):
-        obs, r, term, trunc, _ = envs.step(_batched_actions(pool(obs, rows, cols), thetas, per))
+        a = _batched_actions(pool(obs, rows, cols), thetas, per)
+        obs, r, term, trunc, _ = envs.step(a)
+        if last is not None:
+            r = r - effort_weight * np.abs(a[:, 0] - last)
+        last = a[:, 0]
         used += int(alive.sum())
         total += np.where(alive, r, 0.0)
         alive &= ~(term | trunc)
@@ -107,7 +114,7 @@ def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], Non
             for k, envs in enumerate(envs_list):
                 base = 100_000 * it + 1000 * k
                 seeds = [base + j for _ in range(c.population) for j in range(per)]  # same seeds for every candidate
-                ret, used = _returns(envs, thetas, per, seeds, c.episode_steps, c.rows, c.cols)
+                ret, used = _returns(envs, thetas, per, seeds, c.episode_steps, c.rows, c.cols, c.effort_weight)
                 score += ret / len(envs_list)
                 env_steps += used
             order = np.argsort(score)[::-1]
@@ -123,9 +130,7 @@ def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], Non
         for envs in envs_list:
             envs.close()
     wall = time.perf_counter() - started
-    # The final mean is the policy; it is the average of the last elite, evaluated next round only
-    # in the next iteration, so keep whichever of it and the best candidate is safer: the mean
-    # (elite averages generalise better than one lucky draw).
+    # The policy is the final mean (the average of the last elite), not the best single draw.
     meta = {"trainer": "cem", "suite_version": SUITE_VERSION, "config": asdict(c), "wall_s": wall, "env_steps": env_steps, "best_score": best_score, "history": history}
     policy = LinearPixelPolicy.from_vector(mean, c.rows, c.cols, meta)
     return CEMResult(policy, history, wall, env_steps)

@@ -130,7 +130,8 @@ class Suite:
             s = replace(s, tracks=tuple(known.get(t, TrackCase(t, "other")) for t in tracks))
         if seeds is not None:
             s = replace(s, seeds=tuple(int(x) for x in seeds))
-        return replace(s, **changes) if changes else s
+        # anything but a subset of tracks and seeds changes the numbers: say so in the version
+        return replace(s, version=f"{self.version}+custom", **changes) if changes else s
 
     def describe(self) -> Dict[str, Any]:
         """A JSON-ready description of the suite."""

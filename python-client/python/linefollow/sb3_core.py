@@ -1,0 +1,75 @@
+"""The torch-free half of the stable-baselines3 adapter: SB3's step semantics on the native vector env.
+
+SB3's ``VecEnv`` resets an environment inside the step that ended its episode and returns the
+new episode's first observation, with the last one in ``infos[i]["terminal_observation"]``;
+``dones = terminated | truncated``, and ``infos[i]["TimeLimit.truncated"]`` says a time limit
+(not a failure) ended it. :class:`SB3Steps` produces exactly that from a
+:class:`~linefollow.LineFollowVectorEnv` in ``SAME_STEP`` autoreset mode (the server resets in
+the same step and ships the final frame and record). :mod:`linefollow.sb3` wraps it in SB3's
+``VecEnv`` class; this module imports neither SB3 nor torch, so it is tested without them.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+import gymnasium as gym
+from gymnasium.vector import AutoresetMode
+
+from .vector import LineFollowVectorEnv
+
+#: Scalar info fields copied into each env's info dict.
+_INFO_KEYS = ("lateral_error", "progress", "reference_omega", "line_visible")
+
+
+class SB3Steps:
+    """SB3-style ``reset()`` / ``step(actions)`` over one native vector env.
+
+    ``step`` returns ``(obs, rewards float32 (N,), dones bool (N,), infos list of N dicts)``;
+    the dict of an env whose episode just ended carries ``terminal_observation`` (its last frame),
+    ``TimeLimit.truncated`` and ``episode`` = ``{"r": return, "l": length}`` (what SB3's
+    ``Monitor`` would report).
+    """
+
+    def __init__(self, num_envs: int = 8, **env_kwargs: Any) -> None:
+        env_kwargs.setdefault("width", 80)
+        env_kwargs.setdefault("height", 60)
+        self.venv: LineFollowVectorEnv = gym.make_vec("LineFollow-v0", num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
+        self.num_envs = self.venv.num_envs
+        self.observation_space = self.venv.single_observation_space
+        self.action_space = self.venv.single_action_space
+        self._seeds: List[Optional[int]] = [None] * self.num_envs
+        self._ret = np.zeros(self.num_envs)
+        self._len = np.zeros(self.num_envs, dtype=np.int64)
+
+    def seed(self, seed: Optional[int]) -> List[Optional[int]]:
+        """Seeds for the next ``reset`` (env i gets ``seed + i``), as SB3's ``VecEnv.seed``."""
+        self._seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
+        return list(self._seeds)
+
+    def reset(self) -> np.ndarray:
+        obs, _ = self.venv.reset(seed=self._seeds)
+        self._seeds = [None] * self.num_envs
+        self._ret[:] = 0
+        self._len[:] = 0
+        return obs
+
+    def step(self, actions: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray, List[Dict[str, Any]]]:
+        a = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        obs, rewards, term, trunc, info = self.venv.step(a)
+        dones = term | trunc
+        self._ret += rewards
+        self._len += 1
+        infos: List[Dict[str, Any]] = [{k: info[k][i].item() for k in _INFO_KEYS} for i in range(self.num_envs)]
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = info["final_obs"][i]
+            infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+            infos[i]["episode"] = {"r": float(self._ret[i]), "l": int(self._len[i])}
+            self._ret[i] = 0
+            self._len[i] = 0
+        return obs, rewards.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        self.venv.close()
