@@ -4,7 +4,8 @@ Each iteration draws ``population`` parameter vectors from a diagonal Gaussian, 
 candidate on ``episodes_per_track`` episodes of each training track (all candidates of a track
 in ONE native vector env, the same seeds for every candidate), keeps the ``elite`` best by mean
 return and refits the Gaussian to them. The return is the env's own reward (progress along the
-line minus a squared-lateral-error penalty), summed until the episode ends.
+line minus a squared-lateral-error penalty, weighted up by ``lateral_weight``) minus an effort
+penalty on |Δaction|, summed until the episode ends.
 """
 
 from __future__ import annotations
@@ -35,6 +36,9 @@ class CEMConfig:
     episode_steps: int = 375
     #: Penalty per unit of |Δaction| between steps (smooth steering generalises better).
     effort_weight: float = 0.5
+    #: The env's ``lateral_weight`` while training: (e / 0.25 m)² per step is tiny at the default 1,
+    #: so the learner would ignore a 4 cm error; 20 makes it cost 0.5 per step.
+    lateral_weight: float = 20.0
     init_std: float = 1.0
     min_std: float = 0.05
     rows: int = 3
@@ -100,6 +104,7 @@ def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], Non
             "LineFollow-v0", num_envs=n, autoreset_mode="disabled", track=t, width=c.width, height=c.height,
             max_steps=c.episode_steps, max_omega=c.max_omega, lateral_std_m=c.lateral_std_m,
             heading_std_rad=c.heading_std_rad, random_progress=True, reference_k=None,
+            lateral_weight=c.lateral_weight,
         )
         for t in c.tracks
     ]
@@ -125,7 +130,7 @@ def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], Non
             std = np.maximum(elite.std(axis=0), c.min_std)
             row = {"iteration": it, "best": float(score[order[0]]), "mean_of_elite": float(score[order[: c.elite]].mean()), "score_of_mean": float(score[0])}
             history.append(row)
-            log(f"cem {it + 1}/{c.iterations}: best {row['best']:.1f}, elite {row['mean_of_elite']:.1f}, mean policy {row['score_of_mean']:.1f} (mean return per episode of {c.episode_steps} steps; about 1 per step on the line)")
+            log(f"cem {it + 1}/{c.iterations}: best {row['best']:.1f}, elite {row['mean_of_elite']:.1f}, mean policy {row['score_of_mean']:.1f} (mean return per episode of {c.episode_steps} steps; at most about 1 per step)")
     finally:
         for envs in envs_list:
             envs.close()

@@ -1,0 +1,165 @@
+"""The benchmark (issue #4) end to end against the real server: suite, routes, metrics, reports,
+the numpy CEM learner, and the SB3 step semantics (without SB3)."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from linefollow.benchmark import DEFAULT_SUITE, SUITE_VERSION, Trace, episode_metrics, run_benchmark, write_outputs
+from linefollow.benchmark import __main__ as bench_cli
+from linefollow.benchmark.raster import read_png_size
+from linefollow.benchmark.report import markdown
+from linefollow.benchmark.suite import CLEAN, CONDITIONS
+from linefollow.cem import CEMConfig, train_cem
+from linefollow.learned import LinearPixelPolicy, pool
+from linefollow.sb3_core import SB3Steps
+
+
+def test_the_suite_is_spelled_out_and_versioned():
+    tracks = [t.track for t in DEFAULT_SUITE.tracks]
+    assert tracks[:6] == ["straight", "circle:radius=0.4", "circle:radius=0.6", "circle:radius=1.0", "s-curve", "paper"]
+    assert tracks[6:] == [f"random:seed={i}" for i in range(10)]
+    assert DEFAULT_SUITE.version == SUITE_VERSION and len(DEFAULT_SUITE.seeds) >= 4
+    assert [c.name for c in CONDITIONS] == ["clean", "sensor-noise", "lighting"]
+    assert [c.name for c in DEFAULT_SUITE.runnable_conditions()] == ["clean"]
+    with pytest.raises(NotImplementedError, match="not in the simulator"):
+        CONDITIONS[1].env_options()
+    assert DEFAULT_SUITE.subset(duration_s=5).version != SUITE_VERSION  # changed numbers, changed version
+    assert DEFAULT_SUITE.subset(tracks=["paper"]).version == SUITE_VERSION
+
+
+def test_episode_metrics_of_a_known_trace():
+    tr = Trace(
+        t=np.array([0.0, 0.04, 0.08]), x=np.zeros(3), y=np.zeros(3),
+        lateral_error=np.array([0.01, -0.03, 0.02]), progress=np.array([0.0, 0.01, 0.02]),
+        omega=np.array([0.5, -0.5]), v=np.array([0.2, 0.2]), terminated=True,
+    )
+    m = episode_metrics(tr, track_length_m=1.0, closed=True, ideal_progress_m=0.04, max_omega=0.5)
+    assert m["mean_abs_error_m"] == pytest.approx(0.02)
+    assert m["rms_error_m"] == pytest.approx(np.sqrt((1 + 9 + 4) / 3) * 0.01)
+    assert m["max_abs_error_m"] == pytest.approx(0.03)
+    assert m["completion"] == pytest.approx(0.5) and m["laps"] == pytest.approx(0.02)
+    assert m["lost_at_s"] == pytest.approx(0.08) and m["effort"] == pytest.approx(1.0)
+    assert m["omega_saturated"] == 1.0 and m["mean_speed_m_s"] == pytest.approx(0.2)
+    tr.terminated = False
+    assert episode_metrics(tr, track_length_m=1.0, closed=False, ideal_progress_m=0.04, max_omega=2)["lost_at_s"] is None
+
+
+def test_env_route_and_cli_route_see_identical_conditions():
+    """k·Z through the vector env (server reference) and through `sim-server run` with the env's
+    handshake config and the same seeds: the same starts (drawn from the seeded RNG) and paths."""
+    suite = DEFAULT_SUITE.subset(tracks=["s-curve", "random:seed=4"], seeds=[0, 1, 2], duration_s=12.0)
+    res = run_benchmark(["kz", "kz-cli"], suite, progress=False)
+    for track in ("s-curve", "random:seed=4"):
+        starts = set()
+        for seed in (0, 1, 2):
+            a, b = res.traces[("kz", track, "clean", seed)], res.traces[("kz-cli", track, "clean", seed)]
+            assert len(a.x) == len(b.x) == 301
+            assert a.lateral_error[0] == b.lateral_error[0]  # the same draw
+            assert np.max(np.abs(a.x - b.x)) < 1e-6 and np.max(np.abs(a.lateral_error - b.lateral_error)) < 1e-6
+            starts.add(round(float(a.lateral_error[0]), 9))
+        assert len(starts) == 3 and max(abs(s) for s in starts) > 1e-3  # the perturbation is real and seeded
+
+
+def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
+    suite = DEFAULT_SUITE.subset(tracks=["circle:radius=0.6", "paper"], seeds=[0, 1], duration_s=20.0)
+    res = run_benchmark(["kz", "section6", "random"], suite, progress=False, centre_lines=["paper"])
+    paths = write_outputs(res, tmp_path, plot_track="paper")
+    assert len(res.rows) == 3 * 2 * 2
+    with open(paths["csv"]) as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 12 and {r["policy"] for r in rows} == {"kz", "section6", "random"}
+    doc = json.loads(paths["json"].read_text())
+    assert doc["skipped_conditions"] == ["sensor-noise", "lighting"]
+    for r in doc["rows"]:
+        cfg = json.loads(r["env_config"])
+        assert cfg["start"]["lateral_std_m"] == suite.lateral_std_m and cfg["track"] == r["track"] or r["track"] in cfg["track"]
+        assert r["suite_version"] == suite.version and r["condition"] == "clean"
+    md = paths["markdown"].read_text()
+    for p in ("kz", "section6", "random"):
+        assert f"| {p} |" in md
+    for key in ("errors-clean", "trajectories"):
+        w, h = read_png_size(paths[key])
+        assert w > 100 and h > 100
+    # The paper's section 6 puts P on the line where k·Z leaves it inside the circle.
+    mean = lambda p: np.mean([r["mean_abs_error_m"] for r in res.select(policy=p, track="circle:radius=0.6")])
+    assert mean("section6") < 0.5 * mean("kz")
+    assert all(r["lost_at_s"] is not None for r in res.select(policy="random"))
+    assert all(r["lost_at_s"] is None for r in res.select(policy="kz"))
+
+
+def test_command_line(tmp_path, capsys):
+    assert bench_cli.main(["--list"]) == 0
+    assert "random:seed=9" in capsys.readouterr().out
+    assert bench_cli.main(["--policy", "kz", "--policy", "zero", "--tracks", "straight", "--seeds", "1", "--duration", "4",
+                           "--out", str(tmp_path), "--quiet", "--plot-track", "straight"]) == 0
+    assert "| zero |" in (tmp_path / "results.md").read_text()
+    assert (tmp_path / "trajectories-straight.png").is_file()
+
+
+def test_pooling_is_resolution_independent():
+    frame = np.zeros((240, 320, 1), np.uint8)
+    frame[:, 150:170] = 230
+    small = frame.reshape(60, 4, 80, 4).mean(axis=(1, 3)).astype(np.uint8)[..., None]
+    assert np.allclose(pool(frame[None], 3, 16), pool(small[None], 3, 16), atol=1 / 255)
+    with pytest.raises(ValueError, match="equal cells"):
+        pool(np.zeros((1, 50, 80, 1), np.uint8), 3, 16)
+
+
+def test_cem_learns_to_follow_held_out_tracks(tmp_path):
+    """Trained on tracks outside the suite, in CI time; on held-out random tracks of the suite it
+    must beat random actions by a wide margin. Its standing against k·Z is printed."""
+    result = train_cem(CEMConfig(), log=lambda s: None)
+    print(f"CEM: {result.wall_s:.1f} s, {result.env_steps} env-steps")
+    assert result.wall_s < 110, "the training budget no longer fits CI"
+    path = result.policy.save(tmp_path / "cem.npz")
+    loaded = LinearPixelPolicy.load(path)
+    assert loaded.meta["suite_version"] == SUITE_VERSION and loaded.meta["config"]["tracks"] == list(CEMConfig().tracks)
+    probe = np.random.default_rng(0).integers(0, 255, (4, 60, 80, 1), dtype=np.uint8)
+    assert np.array_equal(loaded(probe, {}), result.policy(probe, {}))
+    held_out = [f"random:seed={i}" for i in range(3)]
+    assert not set(held_out) & set(CEMConfig().tracks)
+    suite = DEFAULT_SUITE.subset(tracks=held_out, seeds=[0, 1, 2], duration_s=30.0)
+    res = run_benchmark(["kz", str(path), "random"], suite, progress=False)
+    print(markdown(res, by="track"))
+    stat = lambda p, k: float(np.mean([r[k] for r in res.select(policy="cem" if p == "cem" else p)]))
+    assert stat("cem", "completion") > stat("random", "completion") + 0.5
+    assert stat("cem", "mean_abs_error_m") < 0.7 * stat("random", "mean_abs_error_m")
+    assert sum(r["lost_at_s"] is None for r in res.select(policy="cem")) >= 7  # of 9 episodes
+    assert all(r["lost_at_s"] is not None for r in res.select(policy="random"))
+
+
+def test_sb3_step_semantics_without_sb3():
+    """Same-step reset, terminal_observation, TimeLimit.truncated, as SB3's VecEnv wants."""
+    steps = SB3Steps(num_envs=3, track="circle:radius=0.8", max_steps=5)
+    try:
+        steps.seed(7)
+        obs = steps.reset()
+        assert obs.shape == (3, 60, 80, 1)
+        for _ in range(4):
+            obs, rew, dones, infos = steps.step(np.zeros((3, 1)))
+            assert not dones.any() and rew.dtype == np.float32
+        last_frame = obs.copy()
+        obs, rew, dones, infos = steps.step(np.zeros((3, 1)))
+        assert dones.all()
+        for i in range(3):
+            assert infos[i]["TimeLimit.truncated"] is True and infos[i]["episode"]["l"] == 5
+            assert infos[i]["terminal_observation"].shape == (60, 80, 1)
+            assert not np.array_equal(infos[i]["terminal_observation"], last_frame[i])  # it moved on
+        assert not any("terminal_observation" in steps.step(np.zeros((3, 1)))[3][i] for i in range(3))
+    finally:
+        steps.close()
+    # a failure is not a time limit
+    steps = SB3Steps(num_envs=2, track="circle:radius=0.8", max_lateral_m=0.03)
+    try:
+        steps.reset()
+        for _ in range(200):
+            _, _, dones, infos = steps.step(np.ones((2, 1)))
+            if dones.any():
+                break
+        i = int(np.flatnonzero(dones)[0])
+        assert infos[i]["TimeLimit.truncated"] is False and "terminal_observation" in infos[i]
+    finally:
+        steps.close()
