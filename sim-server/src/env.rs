@@ -10,7 +10,9 @@
 
 use crate::kinematics::{apply_wheel_limits, Pose};
 use crate::render::{RenderScratch, Renderer};
+use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
 use crate::track::{Track, Vec2};
+use controllers::perception::HeldMeasurement;
 use controllers::{ExactView, KzParams};
 use protocol::{ConfigError, EnvConfig, EnvRecord};
 use rand::{RngExt, SeedableRng};
@@ -52,6 +54,7 @@ pub struct World {
     pub config: EnvConfig,
     pub track: Track,
     pub renderer: Renderer,
+    pub sensor: SensorModel,
 }
 
 impl World {
@@ -59,7 +62,8 @@ impl World {
         config.validate()?;
         let track = Track::from_spec(&config.track, base_dir)?;
         let renderer = Renderer::new(&config.camera, &config.line);
-        Ok(World { config, track, renderer })
+        let sensor = SensorModel::new(&config.sensor);
+        Ok(World { config, track, renderer, sensor })
     }
 
     /// The exact Z at `horizon_m` ahead of P (the crossing of that ground line with the centre line
@@ -87,16 +91,10 @@ pub struct EnvState {
     progress: f64,
     last_s: f64,
     lost_for: f64,
-    reference_z: f64,
+    reference_z: HeldMeasurement,
+    lighting: Lighting,
     scratch: RenderScratch,
     crossings: Vec<f64>,
-}
-
-/// Standard normal draw (Box–Muller), so streams depend only on the RNG's words.
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 impl EnvState {
@@ -110,7 +108,8 @@ impl EnvState {
             progress: 0.0,
             last_s: 0.0,
             lost_for: 0.0,
-            reference_z: 0.0,
+            reference_z: HeldMeasurement::default(),
+            lighting: Lighting::default(),
             scratch: RenderScratch::default(),
             crossings: Vec::new(),
         }
@@ -134,7 +133,8 @@ impl EnvState {
         self.progress = 0.0;
         self.last_s = world.track.project(p).s;
         self.lost_for = 0.0;
-        self.reference_z = 0.0;
+        self.reference_z = HeldMeasurement::default();
+        self.lighting = world.sensor.draw_lighting(&mut self.rng);
         self.observe(world, frame, record, reference, (0.0, 0.0), 0.0);
     }
 
@@ -156,6 +156,7 @@ impl EnvState {
     fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, reference: Option<&KzParams>, (v, omega): (f64, f64), progress_before: f64) {
         let cfg = &world.config;
         let visible = world.renderer.render(&world.track, &self.pose, frame, &mut self.scratch);
+        world.sensor.apply(frame, cfg.camera.width as usize, &self.lighting, &mut self.rng);
         let projection = world.track.project(Vec2::new(self.pose.x, self.pose.y));
         let mut ds = projection.s - self.last_s;
         if world.track.is_closed() {
