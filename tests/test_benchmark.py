@@ -11,7 +11,7 @@ from linefollow.benchmark import DEFAULT_SUITE, SUITE_VERSION, Trace, episode_me
 from linefollow.benchmark import __main__ as bench_cli
 from linefollow.benchmark.raster import read_png_size
 from linefollow.benchmark.report import markdown
-from linefollow.benchmark.suite import CLEAN, CONDITIONS
+from linefollow.benchmark.suite import CONDITIONS, Condition
 from linefollow.cem import CEMConfig, train_cem
 from linefollow.learned import LinearPixelPolicy, pool
 from linefollow.sb3_core import SB3Steps
@@ -23,9 +23,10 @@ def test_the_suite_is_spelled_out_and_versioned():
     assert tracks[6:] == [f"random:seed={i}" for i in range(10)]
     assert DEFAULT_SUITE.version == SUITE_VERSION and len(DEFAULT_SUITE.seeds) >= 4
     assert [c.name for c in CONDITIONS] == ["clean", "sensor-noise", "lighting"]
-    assert [c.name for c in DEFAULT_SUITE.runnable_conditions()] == ["clean"]
-    with pytest.raises(NotImplementedError, match="not in the simulator"):
-        CONDITIONS[1].env_options()
+    assert [c.name for c in DEFAULT_SUITE.runnable_conditions()] == ["clean", "sensor-noise", "lighting"]
+    assert CONDITIONS[1].env_options()["sensor"]["noise_std"] > 0 and CONDITIONS[2].env_options()["sensor"]["ramp_jitter"] > 0
+    with pytest.raises(NotImplementedError, match="does not exist yet"):
+        Condition("fog", available=False, note="no fog").env_options()
     assert DEFAULT_SUITE.subset(duration_s=5).version != SUITE_VERSION  # changed numbers, changed version
     assert DEFAULT_SUITE.subset(tracks=["paper"]).version == SUITE_VERSION
 
@@ -50,12 +51,12 @@ def test_episode_metrics_of_a_known_trace():
 def test_env_route_and_cli_route_see_identical_conditions():
     """k·Z through the vector env (server reference) and through `sim-server run` with the env's
     handshake config and the same seeds: the same starts (drawn from the seeded RNG) and paths."""
-    suite = DEFAULT_SUITE.subset(tracks=["s-curve", "random:seed=4"], seeds=[0, 1, 2], duration_s=12.0)
+    suite = DEFAULT_SUITE.subset(tracks=["s-curve", "random:seed=4"], seeds=[0, 1, 2], conditions=["clean", "sensor-noise", "lighting"], duration_s=12.0)
     res = run_benchmark(["kz", "kz-cli"], suite, progress=False)
-    for track in ("s-curve", "random:seed=4"):
+    for track, cond in [(t, c) for t in ("s-curve", "random:seed=4") for c in ("clean", "sensor-noise", "lighting")]:
         starts = set()
         for seed in (0, 1, 2):
-            a, b = res.traces[("kz", track, "clean", seed)], res.traces[("kz-cli", track, "clean", seed)]
+            a, b = res.traces[("kz", track, cond, seed)], res.traces[("kz-cli", track, cond, seed)]
             assert len(a.x) == len(b.x) == 301
             assert a.lateral_error[0] == b.lateral_error[0]  # the same draw
             assert np.max(np.abs(a.x - b.x)) < 1e-6 and np.max(np.abs(a.lateral_error - b.lateral_error)) < 1e-6
@@ -64,7 +65,7 @@ def test_env_route_and_cli_route_see_identical_conditions():
 
 
 def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
-    suite = DEFAULT_SUITE.subset(tracks=["circle:radius=0.6", "paper"], seeds=[0, 1], duration_s=20.0)
+    suite = DEFAULT_SUITE.subset(tracks=["circle:radius=0.6", "paper"], seeds=[0, 1], conditions=["clean"], duration_s=20.0)
     res = run_benchmark(["kz", "section6", "random"], suite, progress=False, centre_lines=["paper"])
     paths = write_outputs(res, tmp_path, plot_track="paper")
     assert len(res.rows) == 3 * 2 * 2
@@ -72,7 +73,7 @@ def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
         rows = list(csv.DictReader(f))
     assert len(rows) == 12 and {r["policy"] for r in rows} == {"kz", "section6", "random"}
     doc = json.loads(paths["json"].read_text())
-    assert doc["skipped_conditions"] == ["sensor-noise", "lighting"]
+    assert doc["skipped_conditions"] == []
     for r in doc["rows"]:
         cfg = json.loads(r["env_config"])
         assert cfg["start"]["lateral_std_m"] == suite.lateral_std_m and cfg["track"] == r["track"] or r["track"] in cfg["track"]
@@ -93,9 +94,10 @@ def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
 def test_command_line(tmp_path, capsys):
     assert bench_cli.main(["--list"]) == 0
     assert "random:seed=9" in capsys.readouterr().out
-    assert bench_cli.main(["--policy", "kz", "--policy", "zero", "--tracks", "straight", "--seeds", "1", "--duration", "4",
+    assert bench_cli.main(["--policy", "kz", "--policy", "zero", "--tracks", "straight", "--seeds", "1", "--duration", "4", "--conditions", "clean", "lighting",
                            "--out", str(tmp_path), "--quiet", "--plot-track", "straight"]) == 0
-    assert "| zero |" in (tmp_path / "results.md").read_text()
+    md = (tmp_path / "results.md").read_text()
+    assert "| zero |" in md and "**lighting, whole suite**" in md
     assert (tmp_path / "trajectories-straight.png").is_file()
 
 
@@ -121,7 +123,7 @@ def test_cem_learns_to_follow_held_out_tracks(tmp_path):
     assert np.array_equal(loaded(probe, {}), result.policy(probe, {}))
     held_out = [f"random:seed={i}" for i in range(3)]
     assert not set(held_out) & set(CEMConfig().tracks)
-    suite = DEFAULT_SUITE.subset(tracks=held_out, seeds=[0, 1, 2], duration_s=30.0)
+    suite = DEFAULT_SUITE.subset(tracks=held_out, seeds=[0, 1, 2], conditions=["clean"], duration_s=30.0)
     res = run_benchmark(["kz", str(path), "random"], suite, progress=False)
     print(markdown(res, by="track"))
     stat = lambda p, k: float(np.mean([r[k] for r in res.select(policy="cem" if p == "cem" else p)]))

@@ -17,6 +17,7 @@ def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
                    help="kz, section6, kz-cli, random, zero, or a saved policy file (.npz); repeat it (default: kz, section6, random)")
     p.add_argument("--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)")
     p.add_argument("--tracks", nargs="+", default=None, help="only these tracks (default: the whole suite)")
+    p.add_argument("--conditions", nargs="+", default=None, help="only these conditions (clean, sensor-noise, lighting)")
     p.add_argument("--seeds", type=int, default=None, help="only the first N seeds of the suite")
     p.add_argument("--duration", type=float, default=None, help="episode length in seconds (default: the suite's)")
     p.add_argument("--plot-track", default="paper", help="track of the trajectory picture")
@@ -35,7 +36,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 0
     changes = {} if a.duration is None else {"duration_s": a.duration}
     seeds = None if a.seeds is None else suite.seeds[: a.seeds]
-    suite = suite.subset(tracks=a.tracks, seeds=seeds, **changes)
+    suite = suite.subset(tracks=a.tracks, seeds=seeds, conditions=a.conditions, **changes)
     policies = a.policy or ["kz", "section6", "random"]
     t0 = time.perf_counter()
     res = run_benchmark(policies, suite, progress=not a.quiet, centre_lines=[] if a.no_plots else [a.plot_track])

@@ -47,7 +47,7 @@ def markdown(results: Results, by: str = "track_group") -> str:
         f"{s.duration_s:g} s episodes (open tracks: shorter, see max_steps), start perturbation "
         f"σ_lat = {s.lateral_std_m * 1e3:g} mm, σ_θ = {s.heading_std_rad:g} rad, V0 = {s.v0:g} m/s.",
         "Conditions run: " + ", ".join(c.name for c in s.runnable_conditions())
-        + ("; not run (no simulator support yet): " + ", ".join(results.skipped_conditions) if results.skipped_conditions else "") + ".",
+        + ("; not run (no simulator support): " + ", ".join(results.skipped_conditions) if results.skipped_conditions else "") + ".",
         "",
     ]
     for cond in [c.name for c in s.runnable_conditions()]:

@@ -40,7 +40,7 @@ class Results:
 def _centre_line(info: cli_route.TrackInfo, config: Dict[str, Any], horizon_m: float) -> np.ndarray:
     """The track's centre line, from a run of the section-6 law with exact perception (P stays
     within millimetres of the line), each point moved back onto the line by its lateral error."""
-    tr = cli_route.run_law("section6", {**config, "start": {}}, info.track, [0], int(min(info.length_m, 40.0) / (abs(config["v0"]) * config["dt"])),
+    tr = cli_route.run_law("section6", {**config, "start": {}, "sensor": {}}, info.track, [0], int(min(info.length_m, 40.0) / (abs(config["v0"]) * config["dt"])),
                            ["--horizon-m", repr(horizon_m), "--perception", "exact"])[0]
     n = len(tr.x)
     theta = np.unwrap(np.arctan2(np.gradient(tr.y), np.gradient(tr.x))) if n > 1 else np.zeros(n)
@@ -90,7 +90,8 @@ def run_benchmark(
                             "suite_version": suite.version, "policy": c.name, "route": c.route,
                             "policy_config": json.dumps(c.description, sort_keys=True, default=str),
                             "track": case.track, "track_group": case.group, "track_length_m": info.length_m, "closed": info.closed,
-                            "condition": cond.name, "sensor_noise_std": cond.sensor_noise_std, "lighting_gain": cond.lighting_gain,
+                            "condition": cond.name, "sensor_noise_std": cond.sensor_noise_std, "gain_jitter": cond.gain_jitter,
+                            "offset_jitter": cond.offset_jitter, "ramp_jitter": cond.ramp_jitter,
                             "seed": int(seed), "max_steps": max_steps, "dt": suite.dt, "v0": suite.v0,
                             "width": suite.width, "height": suite.height, "lateral_std_m": suite.lateral_std_m,
                             "heading_std_rad": suite.heading_std_rad, "max_omega": suite.max_omega,

@@ -16,32 +16,36 @@ SUITE_VERSION = "1"
 
 @dataclass(frozen=True)
 class Condition:
-    """A perturbation of what the camera sees.
+    """A perturbation of what the camera sees, as the simulator's ``sensor`` settings.
 
-    ``sensor_noise_std`` (grey levels, additive Gaussian) and ``lighting_gain`` (a multiplicative
-    brightness change) are part of the data model, but the simulator does not implement them yet:
-    only conditions with ``available=True`` can run (today: ``clean``).
+    ``sensor_noise_std``: per-pixel Gaussian noise (grey levels, a new draw every frame);
+    ``gain_jitter``, ``offset_jitter``, ``ramp_jitter``: lighting drawn once per episode (a gain in
+    1 ± gain_jitter, an offset, and a left-to-right shadow ramp in grey levels). All are drawn from
+    the env's seeded RNG, so a (track, seed, condition) is one reproducible episode. A condition
+    with ``available=False`` is part of the data model but is not run.
     """
 
     name: str
     sensor_noise_std: float = 0.0
-    lighting_gain: float = 1.0
+    gain_jitter: float = 0.0
+    offset_jitter: float = 0.0
+    ramp_jitter: float = 0.0
     available: bool = True
     note: str = ""
 
     def env_options(self) -> Dict[str, Any]:
-        """Environment keywords for this condition (none today: the server has no such options)."""
+        """Environment keywords for this condition."""
         if not self.available:
             raise NotImplementedError(f"condition {self.name!r} needs simulator support that does not exist yet: {self.note}")
-        return {}
+        return {"sensor": dict(noise_std=self.sensor_noise_std, gain_jitter=self.gain_jitter,
+                               offset_jitter=self.offset_jitter, ramp_jitter=self.ramp_jitter)}
 
 
 CLEAN = Condition("clean", note="the rendered frame as is")
-SENSOR_NOISE = Condition(
-    "sensor-noise", sensor_noise_std=8.0, available=False, note="additive Gaussian pixel noise: not in the simulator yet"
-)
+SENSOR_NOISE = Condition("sensor-noise", sensor_noise_std=20.0, note="Gaussian pixel noise, σ = 20 grey levels")
 LIGHTING = Condition(
-    "lighting", lighting_gain=0.6, available=False, note="global brightness change: not in the simulator yet"
+    "lighting", gain_jitter=0.3, offset_jitter=20.0, ramp_jitter=60.0,
+    note="per-episode gain 1 ± 0.3, offset ± 20, shadow ramp ± 60 grey levels",
 )
 #: Every condition of the suite, in order; only the available ones run.
 CONDITIONS: Tuple[Condition, ...] = (CLEAN, SENSOR_NOISE, LIGHTING)
@@ -122,9 +126,18 @@ class Suite:
             steps = min(steps, int((length_m - self.open_track_margin_m) / (abs(self.v0) * self.dt)))
         return max(steps, 1)
 
-    def subset(self, tracks: Optional[Sequence[str]] = None, seeds: Optional[Sequence[int]] = None, **changes: Any) -> "Suite":
+    def subset(
+        self, tracks: Optional[Sequence[str]] = None, seeds: Optional[Sequence[int]] = None,
+        conditions: Optional[Sequence[str]] = None, **changes: Any,
+    ) -> "Suite":
         """A smaller (or changed) suite; its rows still say exactly what ran."""
         s = self
+        if conditions is not None:
+            by_name = {c.name: c for c in self.conditions}
+            unknown = [c for c in conditions if c not in by_name]
+            if unknown:
+                raise ValueError(f"unknown condition(s) {unknown}; known: {sorted(by_name)}")
+            s = replace(s, conditions=tuple(by_name[c] for c in conditions))
         if tracks is not None:
             known = {t.track: t for t in self.tracks}
             s = replace(s, tracks=tuple(known.get(t, TrackCase(t, "other")) for t in tracks))
