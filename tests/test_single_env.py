@@ -81,7 +81,7 @@ def test_top_view_draws_the_servers_track_for_any_track_kind():
     env = LineFollowEnv(render_mode="rgb_array", track="paper", width=80, height=60)
     try:
         env.reset(seed=0)
-        line = np.asarray(env._conn.hello["track_centre_line"])
+        line = env.track_centre_line
         assert line.shape[1] == 2 and len(line) > 100
         top = env.render()[:, 80:]
         track_px = np.all(top == (40, 40, 40), axis=2).sum()

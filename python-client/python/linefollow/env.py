@@ -119,13 +119,18 @@ class LineFollowEnv(gym.Env):
         obs, rec = self._finish(self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), P.AUTORESET_DISABLED))
         return obs, float(rec["reward"]), bool(rec["terminated"]), bool(rec["truncated"]), record_info(rec)
 
+    @property
+    def track_centre_line(self) -> np.ndarray:
+        """The track's centre line as ``(M, 2)`` world points (m), sent by the server at connect."""
+        return np.asarray(self._conn_or_raise().hello.get("track_centre_line", []), dtype=np.float64).reshape(-1, 2)
+
     def render(self) -> Optional[np.ndarray]:
         if self.render_mode is None:
             gym.logger.warn("render() called without render_mode='rgb_array'")
             return None
         if self._frame is None:
             raise gym.error.ResetNeeded("call reset() before render()")
-        return compose(self._frame, self._conn.hello.get("track_centre_line", []), self._trail)
+        return compose(self._frame, self.track_centre_line, self._trail)
 
     def _conn_or_raise(self) -> Any:
         if self._conn is None or self._conn.closed:

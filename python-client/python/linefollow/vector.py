@@ -201,13 +201,18 @@ class LineFollowVectorEnv(VectorEnv):
                 infos["_final_info"] = final.copy()
         return obs, rewards, terminations, truncations, infos
 
+    @property
+    def track_centre_line(self) -> np.ndarray:
+        """The track's centre line as ``(M, 2)`` world points (m), sent by the server at connect."""
+        return np.asarray(self._conn_or_raise().hello.get("track_centre_line", []), dtype=np.float64).reshape(-1, 2)
+
     def render(self) -> Optional[np.ndarray]:
         if self.render_mode is None:
             gym.logger.warn("render() called without render_mode='rgb_array'")
             return None
         if self._last_obs is None:
             raise gym.error.ResetNeeded("call reset() before render()")
-        return compose(np.asarray(self._last_obs[0]), self._conn.hello.get("track_centre_line", []), self._trail)
+        return compose(np.asarray(self._last_obs[0]), self.track_centre_line, self._trail)
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._conn is not None:

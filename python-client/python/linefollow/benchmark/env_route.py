@@ -78,10 +78,19 @@ def run_episodes(
     return traces, config
 
 
-def effective_config(env_options: Mapping[str, Any], max_steps: int) -> Dict[str, Any]:
-    """The configuration the server would run these options with (from its handshake)."""
+def _handshake(env_options: Mapping[str, Any], max_steps: int, read: Callable[[Any], Any]) -> Any:
     envs = gym.make_vec("LineFollow-v0", num_envs=1, **{**env_options, "max_steps": int(max_steps)})
     try:
-        return dict(envs.config)
+        return read(envs)
     finally:
         envs.close()
+
+
+def effective_config(env_options: Mapping[str, Any], max_steps: int) -> Dict[str, Any]:
+    """The configuration the server would run these options with (from its handshake)."""
+    return _handshake(env_options, max_steps, lambda envs: dict(envs.config))
+
+
+def track_centre_line(env_options: Mapping[str, Any], max_steps: int) -> np.ndarray:
+    """The track's centre line (``(M, 2)`` points) as the server's track model gives it."""
+    return _handshake(env_options, max_steps, lambda envs: envs.track_centre_line)

@@ -37,16 +37,6 @@ class Results:
         return [r for r in self.rows if all(r.get(k) == v for k, v in where.items())]
 
 
-def _centre_line(info: cli_route.TrackInfo, config: Dict[str, Any], horizon_m: float) -> np.ndarray:
-    """The track's centre line, from a run of the section-6 law with exact perception (P stays
-    within millimetres of the line), each point moved back onto the line by its lateral error."""
-    tr = cli_route.run_law("section6", {**config, "start": {}, "sensor": {}}, info.track, [0], int(min(info.length_m, 40.0) / (abs(config["v0"]) * config["dt"])),
-                           ["--horizon-m", repr(horizon_m), "--perception", "exact"])[0]
-    n = len(tr.x)
-    theta = np.unwrap(np.arctan2(np.gradient(tr.y), np.gradient(tr.x))) if n > 1 else np.zeros(n)
-    return np.stack([tr.x + tr.lateral_error * np.sin(theta), tr.y - tr.lateral_error * np.cos(theta)], axis=1)
-
-
 def run_benchmark(
     policies: Sequence[Any],
     suite: Suite = DEFAULT_SUITE,
@@ -102,8 +92,8 @@ def run_benchmark(
                         if keep_traces:
                             res.traces[(c.name, case.track, cond.name, int(seed))] = tr
                     bar.update(len(suite.seeds))
-                if case.track in centre_lines and config is not None:
-                    res.centre_lines[case.track] = _centre_line(info, config, suite.horizon_m)
+                if case.track in centre_lines and case.track not in res.centre_lines:
+                    res.centre_lines[case.track] = env_route.track_centre_line(options, max_steps)
     finally:
         bar.close()
     return res
