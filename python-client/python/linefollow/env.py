@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from . import _protocol as P
 from ._session import ActionMap, open_connection, record_info
-from .render import compose
+from .render import centre_line_of, render_rgb
 
 
 class LineFollowEnv(gym.Env):
@@ -122,15 +122,10 @@ class LineFollowEnv(gym.Env):
     @property
     def track_centre_line(self) -> np.ndarray:
         """The track's centre line as ``(M, 2)`` world points (m), sent by the server at connect."""
-        return np.asarray(self._conn_or_raise().hello.get("track_centre_line", []), dtype=np.float64).reshape(-1, 2)
+        return centre_line_of(self._conn_or_raise().hello)
 
     def render(self) -> Optional[np.ndarray]:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without render_mode='rgb_array'")
-            return None
-        if self._frame is None:
-            raise gym.error.ResetNeeded("call reset() before render()")
-        return compose(self._frame, self.track_centre_line, self._trail)
+        return render_rgb(self.render_mode, self._frame, self.track_centre_line, self._trail)
 
     def _conn_or_raise(self) -> Any:
         if self._conn is None or self._conn.closed:

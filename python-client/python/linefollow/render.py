@@ -1,9 +1,10 @@
-"""``render_mode="rgb_array"``: the camera view next to a top view (numpy only)."""
+"""``render_mode="rgb_array"``: the camera view next to a top view (drawn with numpy)."""
 
 from __future__ import annotations
 
-from typing import List, Sequence, Tuple
+from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
+import gymnasium as gym
 import numpy as np
 
 
@@ -51,3 +52,18 @@ def compose(frame: np.ndarray, centre_line: np.ndarray, trail: List[Tuple[float,
     grey = frame.reshape(frame.shape[0], frame.shape[1])
     cam = np.repeat(grey[:, :, None], 3, axis=2)
     return np.concatenate([cam, top_view(centre_line, trail, grey.shape[0])], axis=1)
+
+
+def centre_line_of(hello: Mapping[str, Any]) -> np.ndarray:
+    """The track's centre line as ``(M, 2)`` world points (m), from the server's handshake."""
+    return np.asarray(hello.get("track_centre_line", []), dtype=np.float64).reshape(-1, 2)
+
+
+def render_rgb(render_mode: Optional[str], frame: Optional[np.ndarray], centre_line: np.ndarray, trail: List[Tuple[float, float, float]]) -> Optional[np.ndarray]:
+    """What ``render()`` returns for both envs: the composed view, or None (with a warning) without a render mode."""
+    if render_mode is None:
+        gym.logger.warn("render() called without render_mode='rgb_array'")
+        return None
+    if frame is None:
+        raise gym.error.ResetNeeded("call reset() before render()")
+    return compose(np.asarray(frame), centre_line, trail)

@@ -13,7 +13,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import _protocol as P
 from ._session import INFO_FIELDS, ActionMap, open_connection
-from .render import compose
+from .render import centre_line_of, render_rgb
 
 _MODES = {
     AutoresetMode.NEXT_STEP: P.AUTORESET_NEXT_STEP,
@@ -204,15 +204,10 @@ class LineFollowVectorEnv(VectorEnv):
     @property
     def track_centre_line(self) -> np.ndarray:
         """The track's centre line as ``(M, 2)`` world points (m), sent by the server at connect."""
-        return np.asarray(self._conn_or_raise().hello.get("track_centre_line", []), dtype=np.float64).reshape(-1, 2)
+        return centre_line_of(self._conn_or_raise().hello)
 
     def render(self) -> Optional[np.ndarray]:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without render_mode='rgb_array'")
-            return None
-        if self._last_obs is None:
-            raise gym.error.ResetNeeded("call reset() before render()")
-        return compose(np.asarray(self._last_obs[0]), self.track_centre_line, self._trail)
+        return render_rgb(self.render_mode, None if self._last_obs is None else self._last_obs[0], self.track_centre_line, self._trail)
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._conn is not None:
