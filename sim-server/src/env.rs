@@ -55,6 +55,8 @@ pub struct World {
     pub track: Track,
     pub renderer: Renderer,
     pub sensor: SensorModel,
+    /// The camera's lateral reach at the reference horizon (computed once: it is asked every step).
+    reference_reach: f64,
 }
 
 impl World {
@@ -63,7 +65,8 @@ impl World {
         let track = Track::from_spec(&config.track, base_dir)?;
         let renderer = Renderer::new(&config.camera, &config.line);
         let sensor = SensorModel::new(&config.sensor);
-        Ok(World { config, track, renderer, sensor })
+        let reference_reach = config.camera.half_width_at(config.reference_horizon_m).unwrap_or(0.0);
+        Ok(World { config, track, renderer, sensor, reference_reach })
     }
 
     /// The exact Z at `horizon_m` ahead of P (the crossing of that ground line with the centre line
@@ -72,9 +75,13 @@ impl World {
         let (s, c) = pose.theta.sin_cos();
         let (forward, left) = (Vec2::new(c, s), Vec2::new(-s, c));
         let origin = Vec2::new(pose.x, pose.y) + forward * horizon_m;
-        self.track.centre_crossings(origin, left, crossings);
-        let reach = self.config.camera.half_width_at(horizon_m).unwrap_or(0.0);
-        let z = crossings.iter().copied().filter(|t| t.abs() <= reach).min_by(|a, b| a.abs().total_cmp(&b.abs()));
+        let reach = if horizon_m == self.config.reference_horizon_m {
+            self.reference_reach
+        } else {
+            self.config.camera.half_width_at(horizon_m).unwrap_or(0.0)
+        };
+        self.track.centre_crossings_within(origin, left, reach, crossings);
+        let z = crossings.iter().copied().min_by(|a, b| a.abs().total_cmp(&b.abs()));
         let curvature = z.map_or(0.0, |t| self.track.project(origin + left * t).curvature);
         ExactView { z, curvature }
     }
@@ -91,6 +98,8 @@ pub struct EnvState {
     progress: f64,
     last_s: f64,
     lost_for: f64,
+    /// The piece P was nearest to after the last step (a hint for the next projection).
+    last_piece: usize,
     reference_z: HeldMeasurement,
     lighting: Lighting,
     scratch: RenderScratch,
@@ -108,6 +117,7 @@ impl EnvState {
             progress: 0.0,
             last_s: 0.0,
             lost_for: 0.0,
+            last_piece: 0,
             reference_z: HeldMeasurement::default(),
             lighting: Lighting::default(),
             scratch: RenderScratch::default(),
@@ -131,7 +141,8 @@ impl EnvState {
         self.episode += 1;
         self.time = 0.0;
         self.progress = 0.0;
-        self.last_s = world.track.project(p).s;
+        let start = world.track.project(p);
+        (self.last_s, self.last_piece) = (start.s, start.piece);
         self.lost_for = 0.0;
         self.reference_z = HeldMeasurement::default();
         self.lighting = world.sensor.draw_lighting(&mut self.rng);
@@ -157,7 +168,8 @@ impl EnvState {
         let cfg = &world.config;
         let visible = world.renderer.render(&world.track, &self.pose, frame, &mut self.scratch);
         world.sensor.apply(frame, cfg.camera.width as usize, &self.lighting, &mut self.rng);
-        let projection = world.track.project(Vec2::new(self.pose.x, self.pose.y));
+        let projection = world.track.project_near(Vec2::new(self.pose.x, self.pose.y), self.last_piece);
+        self.last_piece = projection.piece;
         let mut ds = projection.s - self.last_s;
         if world.track.is_closed() {
             let half = world.track.length() / 2.0;

@@ -119,9 +119,18 @@ impl Track {
 
     /// Nearest point of the centre line to `p`.
     pub fn project(&self, p: Vec2) -> Projection {
+        self.project_near(p, 0)
+    }
+
+    /// Nearest point of the centre line to `p`, trying piece `hint` first (the last answer for a
+    /// moving robot): its distance then prunes almost every other piece by its bounding box.
+    pub fn project_near(&self, p: Vec2, hint: usize) -> Projection {
         let mut best = Projection { s: 0.0, signed_distance: f64::INFINITY, curvature: 0.0, piece: 0 };
         let mut best_d = f64::INFINITY;
-        for (i, piece) in self.pieces.iter().enumerate() {
+        let hint = hint.min(self.pieces.len() - 1);
+        let order = std::iter::once(hint).chain((0..self.pieces.len()).filter(move |&i| i != hint));
+        for i in order {
+            let piece = &self.pieces[i];
             // Cheap reject: the box distance bounds the true distance from below.
             let dx = (piece.lo.x - p.x).max(p.x - piece.hi.x).max(0.0);
             let dy = (piece.lo.y - p.y).max(p.y - piece.hi.y).max(0.0);
@@ -186,9 +195,21 @@ impl Track {
 
     /// Where the line `origin + t·dir` (`dir` unit) crosses the centre line: every `t`, unsorted.
     pub fn centre_crossings(&self, origin: Vec2, dir: Vec2, out: &mut Vec<f64>) {
+        self.centre_crossings_within(origin, dir, f64::INFINITY, out)
+    }
+
+    /// Like [`Track::centre_crossings`], only for `|t| ≤ reach`, skipping pieces whose bounding
+    /// box misses that segment.
+    pub fn centre_crossings_within(&self, origin: Vec2, dir: Vec2, reach: f64, out: &mut Vec<f64>) {
         out.clear();
-        for piece in &self.pieces {
-            piece.prim.centre_crossings(origin, dir, |t| out.push(t));
+        let (a, b) = (origin - dir * reach, origin + dir * reach);
+        let (lo, hi) = (a.inf(&b), a.sup(&b));
+        for piece in self.pieces_near(lo, hi, 0.0) {
+            piece.prim.centre_crossings(origin, dir, |t| {
+                if t.abs() <= reach {
+                    out.push(t)
+                }
+            });
         }
     }
 }
