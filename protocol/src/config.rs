@@ -63,6 +63,14 @@ impl Default for LineStyle {
     }
 }
 
+impl LineStyle {
+    /// The default grey-level threshold of the laws' image processing: halfway between the
+    /// line and the ground.
+    pub fn midpoint_threshold(&self) -> u8 {
+        ((self.line_level as u16 + self.ground_level as u16) / 2) as u8
+    }
+}
+
 /// Differential-drive wheel limits (the paper's robot: 7.4 cm between the wheels).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

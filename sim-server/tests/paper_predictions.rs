@@ -7,15 +7,19 @@ use sim_server::runner::{run_closed_loop, ControllerKind, ControllerSpec, Ending
 use sim_server::track::Track;
 use std::path::Path;
 
+/// The laws' default threshold: halfway between the line and the ground (as `sim-server run` and the server use).
+const THRESHOLD: u8 = 135;
+
 fn config(track: &str) -> EnvConfig {
     EnvConfig { track: track.parse().unwrap(), ..Default::default() }
 }
 
 fn kz(k: f64, v0: f64, horizon_m: f64, perception: Perception) -> ControllerSpec {
-    ControllerSpec { kind: ControllerKind::Kz, v0, k: Some(k), horizon: Some(Horizon::Metres(horizon_m)), sigma_varpi: None, threshold: 128, perception }
+    ControllerSpec { kind: ControllerKind::Kz, v0, k: Some(k), horizon: Some(Horizon::Metres(horizon_m)), sigma_varpi: None, threshold: THRESHOLD, perception }
 }
 
 fn run(cfg: EnvConfig, spec: &ControllerSpec, seconds: f64) -> (RunOutput, f64) {
+    assert_eq!(cfg.line.midpoint_threshold(), THRESHOLD);
     let mut policy = spec.build(&cfg.camera).unwrap();
     let horizon = policy.horizon_m();
     let steps = (seconds / cfg.dt).round() as usize;
@@ -83,7 +87,7 @@ fn circle_equilibrium_radius_matches_vbar_r_within_three_millimetres_with_image_
 #[test]
 fn section6_law_holds_p_within_three_millimetres_on_circles_from_0_6_m() {
     for r in [0.6, 0.8, 1.2, 2.0] {
-        let spec = ControllerSpec { kind: ControllerKind::Section6, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: 128, perception: Perception::Image };
+        let spec = ControllerSpec { kind: ControllerKind::Section6, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: THRESHOLD, perception: Perception::Image };
         let (out, _) = run(config(&format!("circle:radius={r}")), &spec, 3.0 * std::f64::consts::TAU * r / 0.2);
         let steady = &out.samples[out.samples.len() * 3 / 4..];
         let worst = steady.iter().map(|s| s.lateral_error.abs()).fold(0.0, f64::max);
@@ -122,7 +126,7 @@ fn s_curve_robot_leaves_the_first_arc_equilibrium_and_settles_on_the_second() {
 fn paper_track_basic_law_runs_laps_without_losing_the_line() {
     let cfg = config("paper");
     let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
-    let spec = ControllerSpec { kind: ControllerKind::Kz, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: 128, perception: Perception::Image };
+    let spec = ControllerSpec { kind: ControllerKind::Kz, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: THRESHOLD, perception: Perception::Image };
     let (out, _) = run(cfg, &spec, 2.2 * track.length() / 0.2);
     let summary = Summary::of(&out.samples, Some(track.length()));
     eprintln!("paper track, k·Z: {summary:?}");
@@ -136,7 +140,7 @@ fn paper_track_basic_law_runs_laps_without_losing_the_line() {
 fn paper_track_section6_law_keeps_p_within_three_centimetres() {
     let cfg = config("paper");
     let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
-    let spec = ControllerSpec { kind: ControllerKind::Section6, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: 128, perception: Perception::Image };
+    let spec = ControllerSpec { kind: ControllerKind::Section6, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: THRESHOLD, perception: Perception::Image };
     let (out, _) = run(cfg, &spec, 2.2 * track.length() / 0.2);
     let summary = Summary::of(&out.samples, Some(track.length()));
     eprintln!("paper track, section 6: {summary:?}");

@@ -60,9 +60,9 @@ pub struct RunArgs {
     /// The circle radius R that σ and ϖ refer to (m).
     #[arg(long, requires_all = ["sigma", "varpi"])]
     pub radius: Option<f64>,
-    /// Grey level at or above which a pixel counts as line.
-    #[arg(long, default_value_t = 128)]
-    pub threshold: u8,
+    /// Grey level at or above which a pixel counts as line [default: halfway between the line and the ground].
+    #[arg(long)]
+    pub threshold: Option<u8>,
     #[arg(long, value_enum, default_value = "image")]
     pub perception: PerceptionArg,
     /// Simulated time (s).
@@ -157,7 +157,7 @@ impl RunArgs {
         Ok((cfg, base_dir))
     }
 
-    pub fn controller_spec(&self) -> ControllerSpec {
+    pub fn controller_spec(&self, cfg: &EnvConfig) -> ControllerSpec {
         ControllerSpec {
             kind: match self.controller {
                 ControllerArg::Kz => ControllerKind::Kz,
@@ -167,7 +167,7 @@ impl RunArgs {
             k: self.k,
             horizon: self.horizon_m.map(Horizon::Metres).or(self.horizon_row.map(Horizon::Row)),
             sigma_varpi: self.sigma.zip(self.varpi).zip(self.radius).map(|((s, w), r)| (s, w, r)),
-            threshold: self.threshold,
+            threshold: self.threshold.unwrap_or_else(|| cfg.line.midpoint_threshold()),
             perception: match self.perception {
                 PerceptionArg::Image => Perception::Image,
                 PerceptionArg::Exact => Perception::Exact,
@@ -179,7 +179,7 @@ impl RunArgs {
 pub fn main(args: RunArgs) -> CliResult {
     let (mut cfg, base_dir) = args.env_config()?;
     let base_dir = base_dir.as_path();
-    let mut policy = args.controller_spec().build(&cfg.camera)?;
+    let mut policy = args.controller_spec(&cfg).build(&cfg.camera)?;
     // The per-step exact Z of the records is measured at the controller's own horizon.
     cfg.reference_horizon_m = policy.horizon_m();
     let track = Track::from_spec(&cfg.track, base_dir)?;

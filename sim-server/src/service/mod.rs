@@ -77,7 +77,7 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
 
     if let Some(k) = opts.reference_k {
         let cfg = env.config();
-        let threshold = ((cfg.line.line_level as u16 + cfg.line.ground_level as u16) / 2) as u8;
+        let threshold = cfg.line.midpoint_threshold();
         let law = controllers::KzParams::new(&cam, k, cfg.v0, controllers::Horizon::Metres(cfg.reference_horizon_m), threshold)?;
         env.set_reference(Some(law));
     }

@@ -54,12 +54,6 @@ def track_info(track: str, horizon_m: float, v0: float, server_path: Optional[st
     return TrackInfo(track, float(m["track_length_m"]), bool(m["track_closed"]), float(m["horizon_m"]), float(m["k"]))
 
 
-def threshold_of(config: Mapping[str, Any]) -> int:
-    """The grey threshold the server's reference law uses: the middle of line and ground levels."""
-    line = config.get("line", {})
-    return (int(line.get("line_level", 230)) + int(line.get("ground_level", 40))) // 2
-
-
 def _read_trajectory(path: Path, terminated: bool) -> Trace:
     data = np.genfromtxt(path, delimiter=",", names=True)
     data = np.atleast_1d(data)
@@ -81,14 +75,12 @@ def run_law(
 ) -> List[Trace]:
     """One episode per seed of ``sim-server run --controller CONTROLLER`` with the env config ``config``.
 
-    ``law_args`` are extra flags of the law (e.g. ``["--horizon-m", "0.25"]``); the threshold is
-    the server reference's (:func:`threshold_of`) unless given there.
+    ``law_args`` are extra flags of the law (e.g. ``["--horizon-m", "0.25"]``). The CLI's default
+    threshold, halfway between line and ground, is the server reference's too.
     """
     traces: List[Trace] = []
     args = ["--controller", controller, "--track", track, "--v0", repr(float(config["v0"]))]
     args += ["--duration", repr(max_steps * float(config["dt"]))]
-    if "--threshold" not in law_args:
-        args += ["--threshold", str(threshold_of(config))]
     args += list(law_args)
     with tempfile.TemporaryDirectory(prefix="lf-cli-") as tmp:
         cfg_path = Path(tmp) / "config.json"
