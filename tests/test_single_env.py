@@ -70,7 +70,7 @@ def test_kz_reference_policy_follows_the_circle():
             errors.append(abs(info["lateral_error"]))
         assert max(errors[100:]) < 0.05
         # a different gain is the same law rescaled: same Z, k/reference_k times the ω
-        half = linefollow.policies.KZ(env, k=4.0)
+        half = linefollow.policies.KZ(env, k=env.reference_k / 2)
         assert half.omega(info) == pytest.approx(0.5 * info["reference_omega"])
     finally:
         env.close()

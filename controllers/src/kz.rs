@@ -28,6 +28,12 @@ impl KzParams {
         Ok(KzParams { k, v0, horizon: HorizonRow::resolve(camera, horizon)?, threshold })
     }
 
+    /// The default gain: the paper's critically damped family ϖ = σ²/4, i.e. k = 4·V0/H²
+    /// whatever R is (`horizon_m` is the effective horizon H).
+    pub fn critically_damped_gain(v0: f64, horizon_m: f64) -> f64 {
+        4.0 * v0 / (horizon_m * horizon_m)
+    }
+
     /// The paper's (σ, ϖ) for a circle of radius R: k = V0 / (ϖ R²), H = σ R.
     pub fn from_sigma_varpi(camera: &CameraModel, sigma: f64, varpi: f64, radius: f64, v0: f64, threshold: u8) -> Result<KzParams, ConfigError> {
         ConfigError::check_above("sigma", sigma, 0.0, 1.0)?;

@@ -43,7 +43,7 @@ impl Default for EnvConfig {
             max_steps: 1500,
             start: StartConfig::default(),
             sensor: SensorConfig::default(),
-            reference_horizon_m: 0.312,
+            reference_horizon_m: 0.25,
         }
     }
 }

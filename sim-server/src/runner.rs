@@ -43,9 +43,9 @@ impl ControllerSpec {
                         KzParams::from_sigma_varpi(camera, sigma, varpi, radius, self.v0, self.threshold)?
                     }
                     (None, k) => {
-                        // Default gain: the critically damped family ϖ = σ²/4, i.e. k = 4·V0/H².
                         let h = controllers::perception::HorizonRow::resolve(camera, horizon)?.distance_m();
-                        KzParams::new(camera, k.unwrap_or(4.0 * self.v0 / (h * h)), self.v0, horizon, self.threshold)?
+                        let k = k.unwrap_or_else(|| KzParams::critically_damped_gain(self.v0, h));
+                        KzParams::new(camera, k, self.v0, horizon, self.threshold)?
                     }
                 };
                 Ok(Box::new(KzLaw::new(params, camera, self.perception)))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Union
 
 import numpy as np
 
@@ -24,7 +24,7 @@ def open_connection(
     server_path: Optional[str] = None,
     spin_us: int = 0,
     threads: int = 0,
-    reference_k: float = 8.0,
+    reference_k: Union[float, str, None] = "auto",
     connect_timeout: float = 20.0,
     **config_kwargs: Any,
 ) -> Connection:
@@ -60,7 +60,7 @@ def open_connection(
     ]
     if reference_k is None:
         args.append("--no-reference")
-    else:
+    elif reference_k != "auto":  # "auto": the server's default, 4·V0/H² as `sim-server run` uses
         args += ["--reference-k", repr(float(reference_k))]
     proc = spawn_server(binary, args)
     try:

@@ -61,7 +61,7 @@ class LineFollowEnv(gym.Env):
       ``random_progress``), ``line=dict(...)``, ``wheel_limits=dict(...)``, or a whole ``config=dict(...)``.
     - ``server_name``: attach to a running ``sim-server serve --name NAME --num-envs 1`` instead.
     - ``spin_us`` (0): busy-poll this many µs for replies before blocking (faster, burns a core).
-    - ``threads`` (0: one per core), ``reference_k`` (8.0), ``server_path``, ``connect_timeout``.
+    - ``threads`` (0: one per core), ``reference_k`` (default ``"auto"``: 4·V0/H² at ``reference_horizon_m``, as ``sim-server run`` uses; ``None``: no reference), ``server_path``, ``connect_timeout``.
     """
 
     metadata: Dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 25}

@@ -18,7 +18,7 @@ class KZ:
 
     Args:
         env: a :class:`~linefollow.LineFollowEnv` or :class:`~linefollow.LineFollowVectorEnv`
-            (wrappers are unwrapped), created with a ``reference_k`` (the default 8.0 is fine).
+            (wrappers are unwrapped), created with a ``reference_k`` (the default, 4·V0/H², is fine).
         k: gain in rad/s per metre of Z (default: the env's ``reference_k``).
 
     Call it with the latest ``info``: ``action = policy(info)`` (or ``policy(obs, info)``).
