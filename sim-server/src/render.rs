@@ -270,17 +270,17 @@ struct Edge {
     full: usize,
 }
 
-/// floor for non-negative finite values (a cast, not a libm call).
+/// floor for non-negative finite column values (a 32-bit cast: far cheaper than `as usize` or libm).
 #[inline]
 fn floor_pos(x: f64) -> usize {
-    x as usize
+    x as i32 as usize
 }
 
-/// ceil for non-negative finite values.
+/// ceil for non-negative finite column values.
 #[inline]
 fn ceil_pos(x: f64) -> usize {
-    let t = x as usize;
-    if (t as f64) < x { t + 1 } else { t }
+    let t = x as i32;
+    (if (t as f64) < x { t + 1 } else { t }) as usize
 }
 
 impl Edge {
@@ -303,7 +303,7 @@ impl Edge {
             let c = x.clamp(0.0, 1.0);
             0.5 * c * c + (x - 1.0).max(0.0)
         }
-        let c = j as f64 + 1.0;
+        let c = j as u32 as f64 + 1.0; // via u32: a u64 → f64 conversion is a long instruction sequence
         if self.inv_d == 0.0 {
             // The edge stays inside column `first`: the part right of it is a trapezoid.
             (c - 0.5 * (self.e0 + self.e1)).clamp(0.0, 1.0)
