@@ -115,7 +115,8 @@ def test_cem_learns_to_follow_held_out_tracks(tmp_path):
     must beat random actions by a wide margin. Its standing against k·Z is printed."""
     result = train_cem(CEMConfig(), log=lambda s: None)
     print(f"CEM: {result.wall_s:.1f} s, {result.env_steps} env-steps")
-    assert result.wall_s < 110, "the training budget no longer fits CI"
+    # The budget is counted in env-steps (deterministic), not seconds: about 35 s on 2 cores.
+    assert result.env_steps <= 1_000_000, "the training budget no longer fits CI"
     path = result.policy.save(tmp_path / "cem.npz")
     loaded = LinearPixelPolicy.load(path)
     assert loaded.meta["suite_version"] == SUITE_VERSION and loaded.meta["config"]["tracks"] == list(CEMConfig().tracks)
