@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
-from typing import Any, Dict, Optional, Union
+from typing import Any, Dict, Optional, Tuple, Union
 
 import numpy as np
 
@@ -137,7 +137,16 @@ INFO_FIELDS = (
 SINGLE_INFO_FIELDS = tuple(k for k in INFO_FIELDS if k != "episode")
 
 
+_FIELD_INDEX: Dict[Any, Tuple[int, ...]] = {}
+
+
 def record_info(rec: np.void) -> Dict[str, Any]:
-    info: Dict[str, Any] = {k: rec[k].item() for k in SINGLE_INFO_FIELDS}
+    """The single env's info: Python scalars, read in one ``tolist()`` (not one ``.item()`` per key)."""
+    index = _FIELD_INDEX.get(rec.dtype)
+    if index is None:
+        names = rec.dtype.names
+        index = _FIELD_INDEX[rec.dtype] = tuple(names.index(k) for k in SINGLE_INFO_FIELDS)
+    values = rec.tolist()
+    info: Dict[str, Any] = {k: values[i] for k, i in zip(SINGLE_INFO_FIELDS, index)}
     info["line_visible"] = bool(info["line_visible"])
     return info
