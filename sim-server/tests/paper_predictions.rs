@@ -18,6 +18,20 @@ fn kz(k: f64, v0: f64, horizon_m: f64, perception: Perception) -> ControllerSpec
     ControllerSpec { kind: ControllerKind::Kz, v0, k: Some(k), horizon: Some(Horizon::Metres(horizon_m)), sigma_varpi: None, threshold: THRESHOLD, perception }
 }
 
+/// A law with `sim-server run`'s defaults: V0 = 0.2 m/s, H = 0.25 m, image perception (k·Z: k = 4·V0/H²).
+fn default_law(kind: ControllerKind) -> ControllerSpec {
+    ControllerSpec { kind, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: THRESHOLD, perception: Perception::Image }
+}
+
+/// 2.2 laps of the paper track under `kind` with its defaults.
+fn paper_track_laps(kind: ControllerKind) -> (RunOutput, Summary) {
+    let cfg = config("paper");
+    let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
+    let (out, _) = run(cfg, &default_law(kind), 2.2 * track.length() / 0.2);
+    let summary = Summary::of(&out.samples, Some(track.length()));
+    (out, summary)
+}
+
 fn run(cfg: EnvConfig, spec: &ControllerSpec, seconds: f64) -> (RunOutput, f64) {
     assert_eq!(cfg.line.midpoint_threshold(), THRESHOLD);
     let mut policy = spec.build(&cfg.camera).unwrap();
@@ -87,7 +101,7 @@ fn circle_equilibrium_radius_matches_vbar_r_within_three_millimetres_with_image_
 #[test]
 fn section6_law_holds_p_within_three_millimetres_on_circles_from_0_6_m() {
     for r in [0.6, 0.8, 1.2, 2.0] {
-        let spec = ControllerSpec { kind: ControllerKind::Section6, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: THRESHOLD, perception: Perception::Image };
+        let spec = default_law(ControllerKind::Section6);
         let (out, _) = run(config(&format!("circle:radius={r}")), &spec, 3.0 * std::f64::consts::TAU * r / 0.2);
         let steady = &out.samples[out.samples.len() * 3 / 4..];
         let worst = steady.iter().map(|s| s.lateral_error.abs()).fold(0.0, f64::max);
@@ -124,11 +138,7 @@ fn s_curve_robot_leaves_the_first_arc_equilibrium_and_settles_on_the_second() {
 
 #[test]
 fn paper_track_basic_law_runs_laps_without_losing_the_line() {
-    let cfg = config("paper");
-    let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
-    let spec = ControllerSpec { kind: ControllerKind::Kz, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: THRESHOLD, perception: Perception::Image };
-    let (out, _) = run(cfg, &spec, 2.2 * track.length() / 0.2);
-    let summary = Summary::of(&out.samples, Some(track.length()));
+    let (out, summary) = paper_track_laps(ControllerKind::Kz);
     eprintln!("paper track, k·Z: {summary:?}");
     assert_eq!(out.ending, Ending::Completed);
     assert_eq!(summary.line_lost_count, 0);
@@ -138,11 +148,7 @@ fn paper_track_basic_law_runs_laps_without_losing_the_line() {
 
 #[test]
 fn paper_track_section6_law_keeps_p_within_three_centimetres() {
-    let cfg = config("paper");
-    let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
-    let spec = ControllerSpec { kind: ControllerKind::Section6, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: THRESHOLD, perception: Perception::Image };
-    let (out, _) = run(cfg, &spec, 2.2 * track.length() / 0.2);
-    let summary = Summary::of(&out.samples, Some(track.length()));
+    let (_, summary) = paper_track_laps(ControllerKind::Section6);
     eprintln!("paper track, section 6: {summary:?}");
     assert_eq!(summary.line_lost_count, 0);
     assert!(summary.max_abs_lateral_error_m < 0.03, "max error {}", summary.max_abs_lateral_error_m);
