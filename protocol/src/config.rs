@@ -85,20 +85,45 @@ impl Default for WheelLimits {
     }
 }
 
-/// `reward = progress_weight · Δs / (v0·dt) − lateral_weight · (e / termination.max_lateral_m)²`
-/// per step, with Δs the progress along the line (m) and e the signed lateral error of P.
-/// Following the line perfectly at v0 earns `progress_weight` per step.
+/// The reward of a step, in one of two versions (`version`, default `"v1"`).
+///
+/// `"v1"` (`LineFollow-v1`): `progress_weight · Δs·(1 − κ·e) / (v0·dt) − lateral_weight · |e| / termination.max_lateral_m`,
+/// with Δs the progress of P's foot along the centre line (m), κ the signed curvature there
+/// (1/m, left turns positive) and e the signed lateral error of P (m, left positive); κ·e is
+/// averaged over the step's two ends. Why: a point at distance e from a line of curvature κ moves
+/// `1/(1 − κe)` times faster than its foot on the line, so `Δs·(1 − κe)` is the distance the
+/// robot itself covered along the line's direction. Travelling parallel to the line at v0 earns
+/// exactly `progress_weight` per step at every offset and curvature, and the lateral term, whose
+/// slope at e = 0 is `lateral_weight / max_lateral_m` (not 0, as a square's would be), makes the line
+/// the strict maximum of the reward on every curve.
+///
+/// `"v0"` (`LineFollow-v0`, kept to reproduce old results): `progress_weight · Δs / (v0·dt) −
+/// lateral_weight · (e / termination.max_lateral_m)²`. Because Δs is measured on the centre line,
+/// a robot running inside a curve (e·κ > 0) gains arc length faster than one on it, and near
+/// e = 0 that gain (slope κ) beats the square's penalty (slope 0): v0 pays for cutting corners.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardConfig {
+    pub version: RewardVersion,
     pub progress_weight: f64,
     pub lateral_weight: f64,
 }
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { progress_weight: 1.0, lateral_weight: 1.0 }
+        Self { version: RewardVersion::V1, progress_weight: 1.0, lateral_weight: 1.0 }
     }
+}
+
+/// Which reward formula (see [`RewardConfig`]); spelled `"v0"` / `"v1"` in the config.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RewardVersion {
+    /// Progress on the centre line, squared lateral penalty (pays for cutting corners).
+    V0,
+    /// The robot's own progress along the line, absolute lateral penalty: the line is the maximum.
+    #[default]
+    V1,
 }
 
 /// When an episode is over for good (`terminated`, never folded into `truncated`).

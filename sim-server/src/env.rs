@@ -14,6 +14,7 @@ use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
 use crate::track::{Track, Vec2};
 use controllers::perception::HeldMeasurement;
 use controllers::{ExactView, KzParams};
+use protocol::config::RewardVersion;
 use protocol::{ConfigError, EnvConfig, EnvRecord};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -97,6 +98,8 @@ pub struct EnvState {
     time: f64,
     progress: f64,
     last_s: f64,
+    /// κ·e at the last observation (the v1 reward averages it over the step's two ends).
+    last_bend: f64,
     lost_for: f64,
     /// The piece P was nearest to after the last step (a hint for the next projection).
     last_piece: usize,
@@ -116,6 +119,7 @@ impl EnvState {
             time: 0.0,
             progress: 0.0,
             last_s: 0.0,
+            last_bend: 0.0,
             lost_for: 0.0,
             last_piece: 0,
             reference_z: HeldMeasurement::default(),
@@ -188,12 +192,9 @@ impl EnvState {
         let lateral = projection.signed_distance;
         let terminated = self.lost_for >= cfg.termination.lost_timeout_s - 1e-9 || lateral.abs() > cfg.termination.max_lateral_m;
         let truncated = cfg.max_steps > 0 && self.step >= cfg.max_steps;
-        let reward = if stepped {
-            let e = lateral / cfg.termination.max_lateral_m;
-            cfg.reward.progress_weight * (self.progress - progress_before) / (cfg.v0.abs().max(1e-9) * cfg.dt) - cfg.reward.lateral_weight * e * e
-        } else {
-            0.0
-        };
+        let bend = projection.curvature * lateral;
+        let reward = if stepped { step_reward(cfg, self.progress - progress_before, (self.last_bend + bend) / 2.0, lateral) } else { 0.0 };
+        self.last_bend = bend;
         let z_exact = world.exact_view(&self.pose, cfg.reference_horizon_m, &mut self.crossings).z.unwrap_or(f64::NAN);
         let reference_omega = match reference {
             Some(law) => law.omega(frame, cfg.camera.width as usize, &mut self.reference_z),
@@ -219,6 +220,18 @@ impl EnvState {
             line_visible: visible as u8,
             _pad: [0; 5],
         };
+    }
+}
+
+/// The reward of a step that moved P's foot `ds` along the centre line and ended at lateral error
+/// `lateral`, with `bend` = κ·e over the step (formulas and their reasons: `RewardConfig`).
+fn step_reward(cfg: &EnvConfig, ds: f64, bend: f64, lateral: f64) -> f64 {
+    let per_step = cfg.v0.abs().max(1e-9) * cfg.dt;
+    let e = lateral / cfg.termination.max_lateral_m;
+    let w = &cfg.reward;
+    match w.version {
+        RewardVersion::V0 => w.progress_weight * ds / per_step - w.lateral_weight * e * e,
+        RewardVersion::V1 => w.progress_weight * ds * (1.0 - bend) / per_step - w.lateral_weight * e.abs(),
     }
 }
 

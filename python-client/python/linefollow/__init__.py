@@ -3,10 +3,10 @@
 Quick start::
 
     import gymnasium as gym, linefollow
-    env = gym.make("LineFollow-v0", track="circle:radius=0.8", width=80, height=60)
+    env = gym.make("LineFollow-v1", track="circle:radius=0.8", width=80, height=60)
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-    envs = gym.make_vec("LineFollow-v0", num_envs=64, track="circle:radius=0.8")
+    envs = gym.make_vec("LineFollow-v1", num_envs=64, track="circle:radius=0.8")
 
 The simulation runs in the Rust ``sim-server`` (bundled in the wheel), reached through iceoryx2
 shared memory.
@@ -34,8 +34,15 @@ __all__ = [
 ]
 __version__ = "0.1.0"
 
-register(
-    id="LineFollow-v0",
-    entry_point="linefollow.env:LineFollowEnv",
-    vector_entry_point="linefollow.vector:LineFollowVectorEnv",
-)
+#: The env ids and their reward versions (``reward.version`` in EnvConfig; see CHANGELOG.md).
+#: v1 (the default): the line is the reward's maximum on every curve; v0: the original reward,
+#: which pays for cutting corners, kept so that old results can be reproduced.
+ENV_IDS = {"LineFollow-v1": "v1", "LineFollow-v0": "v0"}
+
+for _id, _reward in ENV_IDS.items():
+    register(
+        id=_id,
+        entry_point="linefollow.env:LineFollowEnv",
+        vector_entry_point="linefollow.vector:LineFollowVectorEnv",
+        kwargs={"reward_version": _reward},
+    )

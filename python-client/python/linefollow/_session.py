@@ -30,6 +30,8 @@ def open_connection(
 ) -> Connection:
     """Starts a server of ``num_envs`` envs (or attaches to ``server_name``) and connects."""
     if server_name is not None:
+        # The env id's reward version (set by the registration) must match the server's.
+        reward_version = config_kwargs.pop("reward_version", None)
         if config_kwargs:
             raise TypeError(
                 f"server_name={server_name!r} attaches to a running server, whose configuration is fixed; "
@@ -40,6 +42,10 @@ def open_connection(
             n = conn.num_envs
             conn.close(shutdown=False)
             raise ValueError(f"server {server_name!r} serves {n} envs, {num_envs} were asked for")
+        served = conn.config.get("reward", {}).get("version")
+        if reward_version is not None and served != reward_version:
+            conn.close(shutdown=False)
+            raise ValueError(f"server {server_name!r} computes reward.version {served!r}, this env id asks for {reward_version!r}")
         conn.owns_server = False
         return conn
     if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
@@ -132,6 +138,10 @@ INFO_FIELDS = (
     "z_exact", "reference_omega", "time", "step", "episode", "line_visible",
 )
 
+
+#: Record field → the vector env's info key. The episode counter is ``episode_index``: gymnasium
+#: reserves ``episode`` for RecordEpisodeStatistics (and CleanRL-style ``info["episode"]["r"]``).
+VECTOR_INFO_KEYS = tuple((k, "episode_index" if k == "episode" else k) for k in INFO_FIELDS)
 
 #: The single env's info leaves out the episode counter: gymnasium wants equal infos for equal seeds.
 SINGLE_INFO_FIELDS = tuple(k for k in INFO_FIELDS if k != "episode")

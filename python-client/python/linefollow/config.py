@@ -27,6 +27,7 @@ FLAT: Dict[str, Tuple[str, ...]] = {
     "line_width_m": ("line", "width_m"),
     "line_level": ("line", "line_level"),
     "ground_level": ("line", "ground_level"),
+    "reward_version": ("reward", "version"),
     "progress_weight": ("reward", "progress_weight"),
     "lateral_weight": ("reward", "lateral_weight"),
     "lost_timeout_s": ("termination", "lost_timeout_s"),

@@ -1,4 +1,4 @@
-"""``LineFollow-v0``: one robot following a painted line, seen through its camera."""
+"""``LineFollow-v1`` (and ``-v0``): one robot following a painted line, seen through its camera."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ class LineFollowEnv(gym.Env):
 
     The simulation runs in a Rust server (``sim-server serve``) reached through iceoryx2 shared
     memory; the server starts with the environment and stops with :meth:`close` (or at
-    interpreter exit). ``gym.make_vec("LineFollow-v0", num_envs=N)`` steps N robots in ONE server
+    interpreter exit). ``gym.make_vec("LineFollow-v1", num_envs=N)`` steps N robots in ONE server
     (:class:`linefollow.LineFollowVectorEnv`).
 
     ## Action Space
@@ -33,8 +33,16 @@ class LineFollowEnv(gym.Env):
     is bright on a dark ground). Each observation is a fresh copy.
 
     ## Rewards
-    ``progress_weight·Δs/(v0·dt) − lateral_weight·(e/max_lateral_m)²`` per step: following the line
-    perfectly at v0 earns ``progress_weight`` per step.
+    ``LineFollow-v1`` (``reward_version="v1"``, the default), per step:
+    ``progress_weight·Δs·(1 − κ·e)/(v0·dt) − lateral_weight·|e|/max_lateral_m``, with Δs the
+    progress of P's foot along the centre line, κ its curvature (left turns positive) and e the
+    lateral error of P (left positive). ``Δs·(1 − κe)`` is the robot's own distance along the
+    line's direction, so driving parallel to the line at v0 earns ``progress_weight`` per step at
+    any offset, and the lateral term makes the line the maximum on every curve.
+    ``LineFollow-v0`` (``reward_version="v0"``) keeps the original reward,
+    ``progress_weight·Δs/(v0·dt) − lateral_weight·(e/max_lateral_m)²``, which pays for running
+    inside a curve (45 mm inside a 0.4 m circle: 1.094 per step, 1.0 on the line): use it only to
+    reproduce old results. Both are computed by the server (``reward`` in ``protocol/src/config.rs``).
 
     ## Starting State
     The start of the track, perturbed laterally by N(0, ``lateral_std_m``) and in heading by
@@ -48,7 +56,7 @@ class LineFollowEnv(gym.Env):
 
     ## Info
     ``x, y, theta, v, omega, lateral_error, progress, curvature, z_exact, reference_omega, time,
-    step, line_visible`` (the vector env adds ``episode``). ``reference_omega`` is the paper's k·Z law (gain ``reference_k``)
+    step, line_visible`` (the vector env adds ``episode_index``, the env's episode counter). ``reference_omega`` is the paper's k·Z law (gain ``reference_k``)
     evaluated on this very frame by the server (see :class:`linefollow.policies.KZ`).
 
     ## Arguments
@@ -56,7 +64,7 @@ class LineFollowEnv(gym.Env):
     - ``control_speed`` (False), ``max_omega`` (2.0 rad/s), ``max_speed`` (2·v0).
     - Environment options, as keywords (see :mod:`linefollow.config`): ``track`` (``"circle:radius=0.8"``,
       ``"straight"``, ``"paper"``, ...), ``width``/``height`` or ``resolution=(w, h)``, ``camera=dict(...)``,
-      ``dt``, ``v0``, ``max_steps``, reward weights (``progress_weight``, ``lateral_weight``),
+      ``dt``, ``v0``, ``max_steps``, reward (``reward_version``, ``progress_weight``, ``lateral_weight``),
       termination (``lost_timeout_s``, ``max_lateral_m``), start (``lateral_std_m``, ``heading_std_rad``,
       ``random_progress``), ``line=dict(...)``, ``wheel_limits=dict(...)``, or a whole ``config=dict(...)``.
     - ``server_name``: attach to a running ``sim-server serve --name NAME --num-envs 1`` instead.

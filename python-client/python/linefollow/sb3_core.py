@@ -18,17 +18,25 @@ import numpy as np
 import gymnasium as gym
 from gymnasium.vector import AutoresetMode
 
+from ._session import SINGLE_INFO_FIELDS
 from .vector import LineFollowVectorEnv
 
-#: Scalar info fields copied into each env's info dict.
-_INFO_KEYS = ("lateral_error", "progress", "reference_omega", "line_visible")
+#: Scalar info fields copied into each env's info dict: those of the single env's info.
+_INFO_KEYS = SINGLE_INFO_FIELDS
+
+
+def _per_env(info: Dict[str, Any], num_envs: int) -> List[Dict[str, Any]]:
+    """A vector env's dict of arrays → one dict of Python scalars per env."""
+    columns = {k: info[k].tolist() for k in _INFO_KEYS}
+    return [{k: col[i] for k, col in columns.items()} for i in range(num_envs)]
 
 
 class SB3Steps:
     """SB3-style ``reset()`` / ``step(actions)`` over one native vector env.
 
     ``step`` returns ``(obs, rewards float32 (N,), dones bool (N,), infos list of N dicts)``;
-    the dict of an env whose episode just ended carries ``terminal_observation`` (its last frame),
+    each dict has the single env's info keys; that of an env whose episode just ended describes
+    the step that ended it (not the reset after it) and carries ``terminal_observation`` (its last frame),
     ``TimeLimit.truncated`` and ``episode`` = ``{"r": return, "l": length}`` (what SB3's
     ``Monitor`` would report).
     """
@@ -36,7 +44,7 @@ class SB3Steps:
     def __init__(self, num_envs: int = 8, **env_kwargs: Any) -> None:
         env_kwargs.setdefault("width", 80)
         env_kwargs.setdefault("height", 60)
-        self.venv: LineFollowVectorEnv = gym.make_vec("LineFollow-v0", num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
+        self.venv: LineFollowVectorEnv = gym.make_vec("LineFollow-v1", num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
         self.num_envs = self.venv.num_envs
         self.observation_space = self.venv.single_observation_space
         self.action_space = self.venv.single_action_space
@@ -62,8 +70,13 @@ class SB3Steps:
         dones = term | trunc
         self._ret += rewards
         self._len += 1
-        infos: List[Dict[str, Any]] = [{k: info[k][i].item() for k in _INFO_KEYS} for i in range(self.num_envs)]
-        for i in np.flatnonzero(dones):
+        infos = _per_env(info, self.num_envs)
+        done = np.flatnonzero(dones)
+        if done.size:
+            # SB3 wants the info of the step that ended the episode, not of the reset after it.
+            final = _per_env(info["final_info"], self.num_envs)
+        for i in done:
+            infos[i] = final[i]
             infos[i]["terminal_observation"] = info["final_obs"][i]
             infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
             infos[i]["episode"] = {"r": float(self._ret[i]), "l": int(self._len[i])}

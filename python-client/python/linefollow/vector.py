@@ -1,4 +1,4 @@
-"""The native vector env: ``gym.make_vec("LineFollow-v0", num_envs=N)`` steps N robots in ONE server."""
+"""The native vector env: ``gym.make_vec("LineFollow-v1", num_envs=N)`` steps N robots in ONE server."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _protocol as P
-from ._session import INFO_FIELDS, ActionMap, open_connection
+from ._session import VECTOR_INFO_KEYS, ActionMap, open_connection
 from .render import centre_line_of, render_rgb
 
 _MODES = {
@@ -112,8 +112,8 @@ class LineFollowVectorEnv(VectorEnv):
         # One fresh mask per call, shared by the keys of this info dict.
         m = self._ones.copy() if mask is None else mask.copy()
         infos: Dict[str, Any] = {}
-        for key in INFO_FIELDS:
-            col = records[key]
+        for field, key in VECTOR_INFO_KEYS:
+            col = records[field]
             infos[key] = col.astype(bool) if key == "line_visible" else col.copy()
             infos[f"_{key}"] = m
         return infos
