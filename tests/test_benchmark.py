@@ -76,7 +76,9 @@ def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
     assert doc["skipped_conditions"] == []
     for r in doc["rows"]:
         cfg = json.loads(r["env_config"])
-        assert cfg["start"]["lateral_std_m"] == suite.lateral_std_m and cfg["track"] == r["track"] or r["track"] in cfg["track"]
+        assert cfg["start"]["lateral_std_m"] == suite.lateral_std_m
+        # the server's canonical spelling of the track asked for (every parameter given)
+        assert cfg["track"] == {"circle:radius=0.6": "circle:radius=0.6,clockwise=false", "paper": "paper"}[r["track"]]
         assert r["suite_version"] == suite.version and r["condition"] == "clean"
     md = paths["markdown"].read_text()
     for p in ("kz", "section6", "random"):

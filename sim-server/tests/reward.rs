@@ -11,8 +11,9 @@ use protocol::EnvConfig;
 use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
 use std::path::Path;
 
-/// Every curvature of the suite's tracks and beyond: a straight (κ = 0), circles of 0.3 to 2 m.
-const TRACKS: [(&str, f64); 7] = [
+/// Every curvature of the suite's tracks and beyond: a straight (κ = 0), circles of 0.3 to 2 m,
+/// turning left and right.
+const TRACKS: [(&str, f64); 10] = [
     ("straight", 0.0),
     ("circle:radius=0.3", 1.0 / 0.3),
     ("circle:radius=0.4", 1.0 / 0.4),
@@ -20,8 +21,11 @@ const TRACKS: [(&str, f64); 7] = [
     ("circle:radius=0.8", 1.0 / 0.8),
     ("circle:radius=1", 1.0),
     ("circle:radius=2", 0.5),
+    ("circle:radius=0.3,clockwise=true", -1.0 / 0.3),
+    ("circle:radius=0.6,clockwise=true", -1.0 / 0.6),
+    ("circle:radius=1,clockwise=true", -1.0),
 ];
-/// Offsets (m, left positive: inside the circles, which turn left), within termination.max_lateral_m.
+/// Offsets (m, left positive: inside the circles that turn left), within termination.max_lateral_m.
 const OFFSETS: [f64; 15] = [-0.2, -0.1, -0.06, -0.045, -0.02, -0.01, -0.002, 0.0, 0.002, 0.01, 0.02, 0.045, 0.06, 0.1, 0.2];
 const STEPS: usize = 20;
 

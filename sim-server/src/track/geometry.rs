@@ -363,7 +363,7 @@ mod tests {
     }
 
     #[test]
-    fn band_of_an_arc_seen_along_a_chord_gives_two_intervals() {
+    fn band_of_an_arc_crossed_once_gives_one_interval() {
         // A horizontal line just below the centre crosses the quarter arc (from -90° to 0°) once, at x ≈ 1.
         let a = quarter();
         let mut got = vec![];
@@ -378,6 +378,29 @@ mod tests {
         assert_eq!(got.len(), 1, "{got:?}");
         let (y_in, y_out) = ((0.95f64 * 0.95 - 0.09).sqrt(), (1.05f64 * 1.05 - 0.09).sqrt());
         assert!((got[0].0 - (2.0 + y_in)).abs() < 1e-9 && (got[0].1 - (2.0 + y_out)).abs() < 1e-9, "{got:?}");
+    }
+
+    #[test]
+    fn band_of_an_arc_seen_along_a_chord_gives_two_intervals() {
+        // The chord through the arc's points at -80° and -10° enters the band near the first and
+        // leaves it near the second: two intervals, each around its crossing of the centre line.
+        let a = quarter();
+        let at = |deg: f64| Vec2::new(deg.to_radians().cos(), deg.to_radians().sin());
+        let (p, q) = (at(-80.0), at(-10.0));
+        let dir = (q - p).normalize();
+        let origin = p - dir;
+        let mut got = vec![];
+        a.band_intervals(origin, dir, 0.01, |t0, t1| got.push((t0, t1)));
+        assert_eq!(got.len(), 2, "{got:?}");
+        let chord = (q - p).norm();
+        for ((t0, t1), crossing) in got.iter().zip([1.0, 1.0 + chord]) {
+            assert!(t0 < t1 && ((t0 + t1) / 2.0 - crossing).abs() < 1e-3, "{got:?} vs {crossing}");
+        }
+        // Both intervals are bounded by the band's edges: from the circle of radius 1.01 (outside)
+        // to 0.99 at the first crossing, the reverse at the second.
+        let radius = |t: f64| (origin + dir * t).norm();
+        assert!((radius(got[0].0) - 1.01).abs() < 1e-9 && (radius(got[0].1) - 0.99).abs() < 1e-9);
+        assert!((radius(got[1].0) - 0.99).abs() < 1e-9 && (radius(got[1].1) - 1.01).abs() < 1e-9);
     }
 
     #[test]
