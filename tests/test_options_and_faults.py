@@ -15,18 +15,49 @@ from linefollow._server import process_alive
 from conftest import ROOT, SMALL, shm_files
 
 
+#: Every flat keyword of the env: where it must land in the server's EnvConfig, and a valid
+#: non-default value (written out here, not read from linefollow.config, so a wrong mapping fails).
+EVERY_OPTION = {
+    "track": (("track",), "circle:radius=0.6"), "dt": (("dt",), 0.05), "v0": (("v0",), 0.15),
+    "max_steps": (("max_steps",), 77), "reference_horizon_m": (("reference_horizon_m",), 0.3),
+    "width": (("camera", "width"), 64), "height": (("camera", "height"), 48),
+    "mount_height_m": (("camera", "mount_height_m"), 0.18), "mount_forward_m": (("camera", "mount_forward_m"), 0.15),
+    "tilt_deg": (("camera", "tilt_deg"), 40.0), "hfov_deg": (("camera", "hfov_deg"), 50.0),
+    "line_width_m": (("line", "width_m"), 0.03), "line_level": (("line", "line_level"), 220),
+    "ground_level": (("line", "ground_level"), 30),
+    "reward_version": (("reward", "version"), "v0"), "progress_weight": (("reward", "progress_weight"), 2.0),
+    "lateral_weight": (("reward", "lateral_weight"), 0.5),
+    "lost_timeout_s": (("termination", "lost_timeout_s"), 0.5), "max_lateral_m": (("termination", "max_lateral_m"), 0.2),
+    "lateral_std_m": (("start", "lateral_std_m"), 0.01), "heading_std_rad": (("start", "heading_std_rad"), 0.05),
+    "random_progress": (("start", "random_progress"), True), "lateral_offset_m": (("start", "lateral_offset_m"), 0.01),
+    "heading_offset_rad": (("start", "heading_offset_rad"), 0.02),
+    "noise_std": (("sensor", "noise_std"), 1.0), "gain_jitter": (("sensor", "gain_jitter"), 0.1),
+    "offset_jitter": (("sensor", "offset_jitter"), 2.0), "ramp_jitter": (("sensor", "ramp_jitter"), 3.0),
+}
+
+
 def test_every_option_is_a_keyword_and_unknown_ones_are_refused():
-    env = LineFollowEnv(
-        track="circle:radius=0.6", resolution=(64, 48), dt=0.05, v0=0.15, max_steps=77,
-        progress_weight=2.0, lateral_weight=0.5, lost_timeout_s=0.5, max_lateral_m=0.2,
-        lateral_std_m=0.01, heading_std_rad=0.05, camera=dict(tilt_deg=40.0), line=dict(width_m=0.03),
-    )
+    from linefollow.config import FLAT
+
+    assert set(EVERY_OPTION) == set(FLAT), "every flat keyword needs an entry in EVERY_OPTION"
+    env = LineFollowEnv(**{key: value for key, (_, value) in EVERY_OPTION.items()})
     try:
-        c = env.config
-        assert (c["camera"]["width"], c["camera"]["height"], c["camera"]["tilt_deg"]) == (64, 48, 40.0)
-        assert (c["dt"], c["v0"], c["max_steps"], c["reward"]["progress_weight"]) == (0.05, 0.15, 77, 2.0)
-        assert c["track"].startswith("circle:radius=0.6") and c["line"]["width_m"] == 0.03
+        for key, (path, value) in EVERY_OPTION.items():
+            node = env.config
+            for part in path:
+                node = node[part]
+            if key == "track":
+                assert node.startswith(value), node
+            else:
+                assert node == value, (key, node)
         assert env.observation_space.shape == (48, 64, 1)
+    finally:
+        env.close()
+    # the sections as dicts, and resolution=(w, h)
+    env = LineFollowEnv(track="straight", resolution=(40, 30), camera=dict(tilt_deg=42.0), line=dict(width_m=0.025))
+    try:
+        assert (env.config["camera"]["width"], env.config["camera"]["height"], env.config["camera"]["tilt_deg"]) == (40, 30, 42.0)
+        assert env.config["line"]["width_m"] == 0.025 and env.observation_space.shape == (30, 40, 1)
     finally:
         env.close()
     with pytest.raises(TypeError, match="'speeed'"):
@@ -168,7 +199,13 @@ def test_close_stops_the_server_and_using_a_closed_env_raises():
 def test_two_servers_side_by_side():
     a, b = LineFollowVectorEnv(num_envs=1, **SMALL), LineFollowVectorEnv(num_envs=3, **SMALL)
     try:
+        assert a._conn.server_pid != b._conn.server_pid
         assert a.reset(seed=0)[0].shape[0] == 1 and b.reset(seed=0)[0].shape[0] == 3
+        # stepped in turn, each keeps its own robots: a's env 0 and b's env 0 (same seed) stay equal
+        for _ in range(3):
+            oa, *_ = a.step(np.full((1, 1), 0.2))
+            ob, *_ = b.step(np.full((3, 1), 0.2))
+            assert np.array_equal(oa[0], ob[0])
     finally:
         a.close()
         b.close()

@@ -8,8 +8,9 @@ from linefollow import LineFollowEnv
 from conftest import SMALL
 
 
-def test_check_env_passes():
-    env = gym.make("LineFollow-v0", **SMALL)
+@pytest.mark.parametrize("env_id", ["LineFollow-v1", "LineFollow-v0"])
+def test_check_env_passes(env_id):
+    env = gym.make(env_id, **SMALL)
     try:
         check_env(env.unwrapped, skip_render_check=False)
     finally:

@@ -13,7 +13,7 @@ FAST_END = dict(SMALL, max_lateral_m=0.03)
 
 
 def test_make_vec_uses_the_native_vector_env():
-    envs = gym.make_vec("LineFollow-v0", num_envs=4, **SMALL)
+    envs = gym.make_vec("LineFollow-v1", num_envs=4, **SMALL)
     try:
         assert isinstance(envs, LineFollowVectorEnv)
         assert envs.observation_space.shape == (4, 60, 80, 1)
@@ -39,7 +39,7 @@ def _run_until_done(envs, turn=1.0, limit=200):
 
 
 def test_next_step_autoreset():
-    envs = gym.make_vec("LineFollow-v0", num_envs=3, autoreset_mode="next_step", **FAST_END)
+    envs = gym.make_vec("LineFollow-v1", num_envs=3, autoreset_mode="next_step", **FAST_END)
     try:
         envs.reset(seed=1)
         obs, rew, term, trunc, infos = _run_until_done(envs)
@@ -53,7 +53,7 @@ def test_next_step_autoreset():
 
 
 def test_same_step_autoreset_has_final_obs_and_info():
-    envs = gym.make_vec("LineFollow-v0", num_envs=3, autoreset_mode=AutoresetMode.SAME_STEP, **FAST_END)
+    envs = gym.make_vec("LineFollow-v1", num_envs=3, autoreset_mode=AutoresetMode.SAME_STEP, **FAST_END)
     try:
         assert envs.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
         envs.reset(seed=1)
@@ -71,7 +71,7 @@ def test_same_step_autoreset_has_final_obs_and_info():
 
 
 def test_disabled_autoreset_with_reset_mask():
-    envs = gym.make_vec("LineFollow-v0", num_envs=3, autoreset_mode="disabled", **FAST_END)
+    envs = gym.make_vec("LineFollow-v1", num_envs=3, autoreset_mode="disabled", **FAST_END)
     try:
         envs.reset(seed=[5, 6, 7])
         envs.step(np.zeros((3, 1)))
@@ -162,7 +162,7 @@ def test_copy_false_returns_read_only_views_into_shared_memory():
         finally:
             copied.close()
         nxt, *_ = envs.step(np.zeros((4, 1)))
-        assert not np.shares_memory(obs, nxt) or nxt is obs
+        assert not np.shares_memory(obs, nxt)
     finally:
         envs.close()
 
