@@ -87,15 +87,18 @@ impl Default for WheelLimits {
 
 /// The reward of a step, in one of two versions (`version`, default `"v1"`).
 ///
-/// `"v1"` (`LineFollow-v1`): `progress_weight · Δs·(1 − κ·e) / (v0·dt) − lateral_weight · |e| / termination.max_lateral_m`,
+/// `"v1"` (`LineFollow-v1`): `progress_weight · Δs·(1 − κ·e) / (v0·dt) − lateral_weight · (e / termination.max_lateral_m)²`,
 /// with Δs the progress of P's foot along the centre line (m), κ the signed curvature there
 /// (1/m, left turns positive) and e the signed lateral error of P (m, left positive); κ·e is
 /// averaged over the step's two ends. Why: a point at distance e from a line of curvature κ moves
 /// `1/(1 − κe)` times faster than its foot on the line, so `Δs·(1 − κe)` is the distance the
 /// robot itself covered along the line's direction. Travelling parallel to the line at v0 earns
-/// exactly `progress_weight` per step at every offset and curvature, and the lateral term, whose
-/// slope at e = 0 is `lateral_weight / max_lateral_m` (not 0, as a square's would be), makes the line
-/// the strict maximum of the reward on every curve.
+/// exactly `progress_weight` per step at every offset and curvature: the progress term no longer
+/// grows with e (its slope at e = 0 is 0, where v0's is κ), so the lateral term is the only part
+/// that depends on e and the line is the strict maximum on every curve. The lateral term stays a
+/// square, bounded by `lateral_weight` inside the termination bound: with `|e|` instead, a robot
+/// off the line earns less than nothing per step and ending the episode early pays (the CEM
+/// learner of the tests then lost every episode within 1.3 s).
 ///
 /// `"v0"` (`LineFollow-v0`, kept to reproduce old results): `progress_weight · Δs / (v0·dt) −
 /// lateral_weight · (e / termination.max_lateral_m)²`. Because Δs is measured on the centre line,
@@ -121,7 +124,7 @@ impl Default for RewardConfig {
 pub enum RewardVersion {
     /// Progress on the centre line, squared lateral penalty (pays for cutting corners).
     V0,
-    /// The robot's own progress along the line, absolute lateral penalty: the line is the maximum.
+    /// The robot's own progress along the line, squared lateral penalty: the line is the maximum.
     #[default]
     V1,
 }

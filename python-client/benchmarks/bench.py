@@ -98,7 +98,7 @@ def main() -> None:
             rows.append((res, f"LineFollowEnv ({label})", r, r / best))
             print(f"{res:8s} {'LineFollowEnv (' + label + ')':36s} {r:12,.0f} steps/s  {r / best:6.1f}x", flush=True)
             for n in sizes:
-                envs = gym.make_vec("LineFollow-v0", num_envs=n, track=TRACK, width=w, height=h, spin_us=spin)
+                envs = gym.make_vec("LineFollow-v1", num_envs=n, track=TRACK, width=w, height=h, spin_us=spin)
                 r = rate_vector(envs, secs)
                 envs.close()
                 k = f"make_vec({n}) ({label})"

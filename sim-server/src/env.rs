@@ -231,7 +231,7 @@ fn step_reward(cfg: &EnvConfig, ds: f64, bend: f64, lateral: f64) -> f64 {
     let w = &cfg.reward;
     match w.version {
         RewardVersion::V0 => w.progress_weight * ds / per_step - w.lateral_weight * e * e,
-        RewardVersion::V1 => w.progress_weight * ds * (1.0 - bend) / per_step - w.lateral_weight * e.abs(),
+        RewardVersion::V1 => w.progress_weight * ds * (1.0 - bend) / per_step - w.lateral_weight * e * e,
     }
 }
 

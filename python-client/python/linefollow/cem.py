@@ -101,7 +101,7 @@ def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], Non
     started = time.perf_counter()
     envs_list = [
         gym.make_vec(
-            "LineFollow-v0", num_envs=n, autoreset_mode="disabled", track=t, width=c.width, height=c.height,
+            "LineFollow-v1", num_envs=n, autoreset_mode="disabled", track=t, width=c.width, height=c.height,
             max_steps=c.episode_steps, max_omega=c.max_omega, lateral_std_m=c.lateral_std_m,
             heading_std_rad=c.heading_std_rad, random_progress=True, reference_k=None,
             lateral_weight=c.lateral_weight,

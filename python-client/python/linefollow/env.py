@@ -34,7 +34,7 @@ class LineFollowEnv(gym.Env):
 
     ## Rewards
     ``LineFollow-v1`` (``reward_version="v1"``, the default), per step:
-    ``progress_weight·Δs·(1 − κ·e)/(v0·dt) − lateral_weight·|e|/max_lateral_m``, with Δs the
+    ``progress_weight·Δs·(1 − κ·e)/(v0·dt) − lateral_weight·(e/max_lateral_m)²``, with Δs the
     progress of P's foot along the centre line, κ its curvature (left turns positive) and e the
     lateral error of P (left positive). ``Δs·(1 − κe)`` is the robot's own distance along the
     line's direction, so driving parallel to the line at v0 earns ``progress_weight`` per step at

@@ -2,7 +2,7 @@
 
 The section-6 law lives in Rust only (``controllers/src/section6.rs``); the server reports the
 k·Z law per step but not this one. So it runs through ``sim-server run``, which steps the very
-same ``BatchEnv`` as the server behind ``LineFollow-v0``. Conditions are made identical by
+same ``BatchEnv`` as the server behind ``LineFollow-v1``. Conditions are made identical by
 handing the CLI the env's *effective* configuration, as the server's handshake reports it
 (``--config``), and the episode's seed (``--seed``): the CLI resets with that seed, so the start
 perturbation is drawn from the same RNG stream with the same ``start.lateral_std_m`` and

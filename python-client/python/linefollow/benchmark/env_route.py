@@ -33,7 +33,7 @@ def run_episodes(
     """
     n = len(seeds)
     envs = gym.make_vec(
-        "LineFollow-v0", num_envs=n, autoreset_mode="disabled", max_omega=max_omega, **{**env_options, "max_steps": int(max_steps)}
+        "LineFollow-v1", num_envs=n, autoreset_mode="disabled", max_omega=max_omega, **{**env_options, "max_steps": int(max_steps)}
     )
     try:
         policy = bind(envs)
@@ -79,7 +79,7 @@ def run_episodes(
 
 
 def _handshake(env_options: Mapping[str, Any], max_steps: int, read: Callable[[Any], Any]) -> Any:
-    envs = gym.make_vec("LineFollow-v0", num_envs=1, **{**env_options, "max_steps": int(max_steps)})
+    envs = gym.make_vec("LineFollow-v1", num_envs=1, **{**env_options, "max_steps": int(max_steps)})
     try:
         return read(envs)
     finally:

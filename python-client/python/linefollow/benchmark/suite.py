@@ -11,7 +11,9 @@ from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 #: Version of the suite below; stored with every result row and every saved learned policy.
-SUITE_VERSION = "1"
+#: "2": the envs are LineFollow-v1 (reward v1, whose maximum is the line), so learners trained
+#: for the suite are trained on another reward than under "1".
+SUITE_VERSION = "2"
 
 
 @dataclass(frozen=True)
@@ -103,7 +105,7 @@ class Suite:
         return [c for c in self.conditions if c.available]
 
     def env_options(self, track: str, max_steps: int, condition: Condition) -> Dict[str, Any]:
-        """The keywords of ``gym.make_vec("LineFollow-v0", ...)`` for one track of this suite."""
+        """The keywords of ``gym.make_vec("LineFollow-v1", ...)`` for one track of this suite."""
         opts: Dict[str, Any] = dict(
             track=track,
             width=self.width,
