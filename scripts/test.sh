@@ -1,16 +1,75 @@
 #!/usr/bin/env bash
 # Every test of the project, from a fresh clone (this is the README's test command; .ci/run calls it).
-#   1. the Rust workspace: unit tests, the paper's predictions, determinism, bad input;
-#   2. the criterion benchmark compiles (it is run by hand: `cargo bench -p sim-server`);
-#   3. the Python client, installed into .venv from ./python-client (maturin builds the
-#      sim-server binary into the wheel), tested end to end against the real server.
+# It installs everything it needs itself (crates by cargo, Python packages into fresh venvs):
+#   1. the Rust toolchain floor: the workspace's rust-version against every locked dependency;
+#   2. the Rust workspace: unit tests, the paper's predictions, determinism, bad input, the reward;
+#   3. the criterion benchmark compiles (it is run by hand: `cargo bench -p sim-server`);
+#   4. the Python client's wheel, built once (maturin puts the sim-server binary into it);
+#   5. the stated Python floor (requires-python) against what the package index offers;
+#   6. pytest end to end against the real server, once per supported gymnasium: the newest
+#      (in .venv) and 1.2.2, the oldest supported (Ray RLlib pins it; in .venv-gym1.2.2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+START=$SECONDS
+section() { printf '\n========== %s  [%ds] ==========\n' "$*" "$((SECONDS - START))"; }
+
+# pytest's exit code 5 (no tests collected) is a failure too: say so instead of passing it by.
+run_pytest() {
+    local python=$1
+    shift
+    local rc=0
+    "$python" -m pytest -q "$@" || rc=$?
+    if [ "$rc" -eq 5 ]; then
+        echo "pytest collected no tests: that is a failure" >&2
+    fi
+    return "$rc"
+}
+
+# A fresh venv with the wheel, its test extra, the plotting packages and any extra pins.
+make_venv() {
+    local dir=$1
+    shift
+    python3 -m venv --clear "$dir"
+    "$dir/bin/python" -m pip install --quiet --upgrade pip
+    # matplotlib and tqdm: named here until python-client has its `bench` extra
+    local extras=test
+    local plots=(matplotlib tqdm)
+    if grep -Eq '^bench *=' python-client/pyproject.toml; then
+        extras=test,bench
+        plots=()
+    fi
+    "$dir/bin/python" -m pip install --quiet "linefollow[$extras] @ file://$WHEEL" "${plots[@]}" "$@"
+    "$dir/bin/python" -c 'import gymnasium, linefollow, sys; print("python", sys.version.split()[0], "gymnasium", gymnasium.__version__, "linefollow", linefollow.__version__)'
+}
+
+section "1. Rust toolchain floor (rust-version vs Cargo.lock)"
+python3 scripts/check_msrv.py
+
+section "2. Rust workspace tests"
 cargo test --workspace --locked
+
+section "3. criterion benchmark compiles"
 cargo bench -p sim-server --locked --no-run
 
-python3 -m venv .venv
+section "4. Python wheel (maturin, with the sim-server binary)"
+WHEELS=$(mktemp -d)
+trap 'rm -rf "$WHEELS"' EXIT
+python3 -m venv --clear .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet ./python-client pytest
-.venv/bin/python -m pytest -q tests
+.venv/bin/python -m pip wheel --quiet --no-deps --wheel-dir "$WHEELS" ./python-client
+WHEEL=$(ls "$WHEELS"/linefollow-*.whl)
+echo "built $(basename "$WHEEL")"
+
+section "5. Python floor (requires-python vs the package index)"
+.venv/bin/python scripts/check_python_floor.py
+
+section "6a. pytest, newest gymnasium (.venv)"
+make_venv .venv
+run_pytest .venv/bin/python tests
+
+section "6b. pytest, gymnasium 1.2.2 (.venv-gym1.2.2)"
+make_venv .venv-gym1.2.2 "gymnasium==1.2.2"
+run_pytest .venv-gym1.2.2/bin/python tests
+
+section "all tests passed"
