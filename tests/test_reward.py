@@ -76,3 +76,13 @@ def test_attaching_with_the_wrong_reward_version_is_refused():
     finally:
         proc.terminate()
         proc.wait(timeout=5)
+
+
+def test_a_config_whose_reward_version_contradicts_the_id_is_refused():
+    with pytest.raises(ValueError, match="reward.version 'v0'.*LineFollow-v0"):
+        gym.make("LineFollow-v1", config={"reward": {"version": "v0"}}, **SMALL)
+    env = gym.make("LineFollow-v0", config={"reward": {"version": "v0", "lateral_weight": 3.0}}, **SMALL)
+    try:
+        assert env.unwrapped.config["reward"]["version"] == "v0" and env.unwrapped.config["reward"]["lateral_weight"] == 3.0
+    finally:
+        env.close()

@@ -58,6 +58,11 @@ def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
         if not isinstance(base, Mapping):
             raise TypeError("config= must be a dict (or a JSON string) of EnvConfig")
         cfg = json.loads(json.dumps(dict(base)))
+        # The env id sets reward_version; a config= that says otherwise is a contradiction, not an override.
+        asked, given = options.get("reward_version"), (cfg.get("reward") or {}).get("version")
+        if asked is not None and given is not None and asked != given:
+            raise ValueError(f"config= has reward.version {given!r} but reward_version is {asked!r} "
+                             f"(reward_version comes from the env id: use LineFollow-{given} for reward {given!r})")
     unknown = []
     for key, value in options.items():
         if key == "config":
