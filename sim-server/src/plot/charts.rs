@@ -1,19 +1,21 @@
-//! Ready-made figures used by the CLI: the top view of a run and a generic line chart.
+//! Ready-made figures used by `sim-server run`: the top view of a run and a line chart.
 
-use super::canvas::Rgb;
-use super::figure::{Figure, Swatch, LINE_WIDTH};
+use super::frame::{draw_axes, equal_aspect_height, Axes};
+use super::legend::{self, entry, Swatch};
+use super::picture::{px, rgb, write_png};
+use plotters::prelude::*;
 use std::io;
 use std::path::Path;
 
-/// A named, coloured polyline in data coordinates: `(label, points, colour)`, i.e.
-/// `(&str, &[(f64, f64)], [u8; 3])`.
-pub type Series<'a> = (&'a str, &'a [(f64, f64)], Rgb);
+/// A named, coloured polyline in data coordinates: `(label, points, [r, g, b])`.
+pub type Series<'a> = (&'a str, &'a [(f64, f64)], [u8; 3]);
 
-const CENTRE_LINE_GREY: Rgb = [195, 195, 195];
-const WIDTH: u32 = 800;
+pub const CENTRE_LINE_GREY: [u8; 3] = [190, 190, 190];
+/// The chart's width in output pixels; the legend panel comes on top of it.
+const CHART_WIDTH: u32 = 760;
 
-/// Bounding box of all points, padded by `pad` of its larger side on every edge
-/// (non-finite points are ignored; an empty set gives the unit square).
+/// Bounding box of all finite points, padded by `pad` of its larger side on every edge (an
+/// empty set gives the unit square).
 fn padded_bounds<'a>(sets: impl IntoIterator<Item = &'a [(f64, f64)]>, pad: f64) -> ((f64, f64), (f64, f64)) {
     let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
     for &(x, y) in sets.into_iter().flatten().filter(|p| p.0.is_finite() && p.1.is_finite()) {
@@ -26,75 +28,80 @@ fn padded_bounds<'a>(sets: impl IntoIterator<Item = &'a [(f64, f64)]>, pad: f64)
     ((x0 - p, x1 + p), (y0 - p, y1 + p))
 }
 
-/// Top view of a track and of robot paths: the centre line as a thick light grey line (closed
-/// into a loop when `closed`), each path as a coloured line with its legend label, equal
-/// aspect, axes in metres, 800 px wide.
-pub fn top_view_png(
-    path: &Path,
-    title: &str,
-    centre_line: &[(f64, f64)],
-    closed: bool,
-    paths: &[Series<'_>],
-) -> io::Result<()> {
-    let (x, y) = padded_bounds(std::iter::once(centre_line).chain(paths.iter().map(|p| p.1)), 0.06);
-    let height = Figure::equal_aspect_height(WIDTH, x, y, 400, 1000);
-    let mut fig = Figure::new(WIDTH, height, x, y).equal_aspect().title(title).x_label("x (m)").y_label("y (m)");
-    let mut line = centre_line.to_vec();
-    if closed && line.len() > 2 {
-        line.push(line[0]);
-    }
-    fig.polyline(&line, 7.0, CENTRE_LINE_GREY);
-    fig.legend("centre line", CENTRE_LINE_GREY, Swatch::ThickLine);
-    for &(label, points, color) in paths {
-        fig.polyline(points, LINE_WIDTH, color);
-        fig.legend(label, color, Swatch::Line);
-    }
-    fig.save_png(path)
+fn finite(points: &[(f64, f64)]) -> impl Iterator<Item = (f64, f64)> + Clone + '_ {
+    points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite())
 }
 
-/// A line chart of one or more series (e.g. lateral error against time), 800 × 500 px.
-pub fn line_chart_png(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> io::Result<()> {
-    let (_, y) = padded_bounds(series.iter().map(|s| s.1), 0.0);
-    let (x, _) = padded_bounds(series.iter().map(|s| s.1), 0.0);
+/// Top view of a track and of robot paths: the centre line as a thick light grey band (closed
+/// into a loop when `closed`), each path as a coloured line, equal aspect, axes in metres, the
+/// legend right of the chart.
+pub fn top_view_png(path: &Path, title: &str, centre_line: &[(f64, f64)], closed: bool, paths: &[Series<'_>]) -> io::Result<()> {
+    let (x, y) = padded_bounds(std::iter::once(centre_line).chain(paths.iter().map(|p| p.1)), 0.04);
+    let mut entries = vec![entry("centre line", rgb(CENTRE_LINE_GREY), Swatch::Line(6))];
+    entries.extend(paths.iter().map(|&(label, _, colour)| entry(label, rgb(colour), Swatch::Line(2))));
+    let height = equal_aspect_height(CHART_WIDTH, x, y, (420, 1000));
+    write_png(path, (CHART_WIDTH + 220, height), |root| {
+        root.fill(&WHITE)?;
+        let area = legend::split_off(root, &entries)?;
+        let mut chart = draw_axes(&area, &Axes { title, x_label: "x (m)", y_label: "y (m)", x, y, equal_aspect: true })?;
+        let mut line: Vec<(f64, f64)> = finite(centre_line).collect();
+        if closed && line.len() > 2 {
+            line.extend([line[0], line[1]]); // one point past the start: no notch at the seam
+        }
+        chart.draw_series(LineSeries::new(line, rgb(CENTRE_LINE_GREY).stroke_width(px(7))))?;
+        for &(_, points, colour) in paths {
+            chart.draw_series(LineSeries::new(finite(points), rgb(colour).stroke_width(px(2))))?;
+        }
+        Ok(())
+    })
+}
+
+/// A line chart of one or more series against a shared x (e.g. lateral error against time),
+/// with a legend panel when there is more than one series.
+pub fn line_chart_png(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series<'_>]) -> io::Result<()> {
+    let (x, y) = padded_bounds(series.iter().map(|s| s.1), 0.0);
     let dy = (y.1 - y.0).max(1e-9) * 0.06;
-    let mut fig = Figure::new(WIDTH, 500, x, (y.0 - dy, y.1 + dy)).title(title).x_label(x_label).y_label(y_label);
-    for &(label, points, color) in series {
-        fig.polyline(points, LINE_WIDTH, color);
-        fig.legend(label, color, Swatch::Line);
-    }
-    fig.save_png(path)
+    let entries: Vec<_> = if series.len() > 1 {
+        series.iter().map(|&(label, _, colour)| entry(label, rgb(colour), Swatch::Line(2))).collect()
+    } else {
+        Vec::new()
+    };
+    write_png(path, (CHART_WIDTH + 40, 500), |root| {
+        root.fill(&WHITE)?;
+        let area = legend::split_off(root, &entries)?;
+        let axes = Axes { title, x_label, y_label, x, y: (y.0 - dy, y.1 + dy), equal_aspect: false };
+        let mut chart = draw_axes(&area, &axes)?;
+        for &(_, points, colour) in series {
+            chart.draw_series(LineSeries::new(finite(points), rgb(colour).stroke_width(px(2))))?;
+        }
+        Ok(())
+    })
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::picture::test_support::{colour_count, near_count, tmp_png};
     use super::*;
 
-    fn tmp(name: &str) -> std::path::PathBuf {
-        std::env::temp_dir().join(format!("sim-server-plot-{}-{name}", std::process::id()))
-    }
-
     #[test]
-    fn top_view_is_800_px_wide_and_shows_the_path_colour() {
+    fn top_view_is_written_with_the_track_and_the_path_in_their_colours() {
         let circle: Vec<(f64, f64)> = (0..200).map(|i| (i as f64 * 0.0314).sin_cos()).map(|(s, c)| (c, s)).collect();
         let inner: Vec<(f64, f64)> = circle.iter().map(|&(x, y)| (0.9 * x, 0.9 * y)).collect();
-        let file = tmp("top.png");
-        top_view_png(&file, "circle r=1", &circle, true, &[("robot", &inner, [200, 30, 30])]).unwrap();
-        let img = image::open(&file).unwrap().to_rgb8();
-        std::fs::remove_file(&file).ok();
-        assert_eq!(img.width(), 800);
-        assert!((img.height() as i64 - 800).abs() < 60, "height {}", img.height());
-        assert!(img.pixels().any(|p| p.0 == [200, 30, 30]));
-        assert!(img.pixels().any(|p| p.0 == CENTRE_LINE_GREY));
+        let img = tmp_png("top", |file| top_view_png(file, "circle r = 1 m", &circle, true, &[("robot", &inner, [200, 30, 30])]));
+        assert_eq!(img.width(), CHART_WIDTH + 220);
+        assert!((img.height() as i64 - 800).abs() < 120, "height {}", img.height());
+        // The chart is the left part; the path and the band are drawn in it, in their colours.
+        let chart = image::imageops::crop_imm(&img, 0, 0, CHART_WIDTH, img.height()).to_image();
+        assert!(near_count(&chart, [200, 30, 30], 40) > 1000, "the robot's path is missing");
+        assert!(near_count(&chart, CENTRE_LINE_GREY, 12) > 3000, "the centre line is missing");
+        assert!(colour_count(&img) > 60, "too few colours: no anti-aliasing or no text");
     }
 
     #[test]
-    fn line_chart_accepts_a_constant_series() {
+    fn line_chart_accepts_a_constant_series_and_draws_it() {
         let flat = [(0.0, 0.0), (1.0, 0.0)];
-        let file = tmp("flat.png");
-        line_chart_png(&file, "flat", "t (s)", "e (m)", &[("e", &flat, [0, 0, 200])]).unwrap();
-        let img = image::open(&file).unwrap().to_rgb8();
-        std::fs::remove_file(&file).ok();
-        assert_eq!((img.width(), img.height()), (800, 500));
-        assert!(img.pixels().any(|p| p.0 == [0, 0, 200]));
+        let img = tmp_png("flat", |file| line_chart_png(file, "flat", "t (s)", "e (m)", &[("e", &flat, [0, 0, 200])]));
+        assert_eq!((img.width(), img.height()), (CHART_WIDTH + 40, 500));
+        assert!(near_count(&img, [0, 0, 200], 40) > 500, "the series is missing");
     }
 }

@@ -1,17 +1,15 @@
-//! A small raster plotting toolkit drawn over [`image::RgbImage`], with its own bitmap font
-//! (no system fonts, no plotting crates).
+//! The figures of `sim-server run` and `sim-server analyse --plot`, drawn with `plotters` on
+//! its bitmap backend, text in an embedded TrueType font.
 //!
-//! - [`canvas`]: pixel-space primitives (anti-aliased lines, discs, polygons, text);
-//! - [`figure`]: data→pixel mapping, axes, ticks, labels and legend;
-//! - [`charts`]: the top view of a run and a generic line chart;
+//! - [`picture`]: supersampled drawing (anti-aliasing), the embedded font, PNG output;
+//! - [`frame`]: title and axes; [`legend`]: the legend panel right of a chart;
+//! - [`charts`]: the top view of a run and a line chart;
 //! - [`phase_plane`]: Fig. 4 of the paper, the phase plane of the closed loop on a circle.
 
-pub mod canvas;
 pub mod charts;
-pub mod figure;
-pub mod font;
+pub mod frame;
+pub mod legend;
 pub mod phase_plane;
+pub mod picture;
 
-pub use canvas::{Canvas, PixelRect, Rgb};
 pub use charts::{line_chart_png, top_view_png, Series};
-pub use figure::{Figure, Margins, Marker, Swatch};
