@@ -3,13 +3,17 @@ the numpy CEM learner, and the SB3 step semantics (without SB3)."""
 
 import csv
 import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from linefollow.benchmark import DEFAULT_SUITE, SUITE_VERSION, Trace, episode_metrics, run_benchmark, write_outputs
 from linefollow.benchmark import __main__ as bench_cli
-from linefollow.benchmark.raster import read_png_size
 from linefollow.benchmark.report import markdown
 from linefollow.benchmark.suite import CONDITIONS, Condition
 from linefollow.cem import CEMConfig, train_cem
@@ -82,13 +86,60 @@ def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
     for p in ("kz", "section6", "random"):
         assert f"| {p} |" in md
     for key in ("errors-clean", "trajectories"):
-        w, h = read_png_size(paths[key])
-        assert w > 100 and h > 100
+        assert_is_a_picture(paths[key])
     # The paper's section 6 puts P on the line where k·Z leaves it inside the circle.
     mean = lambda p: np.mean([r["mean_abs_error_m"] for r in res.select(policy=p, track="circle:radius=0.6")])
     assert mean("section6") < 0.5 * mean("kz")
     assert all(r["lost_at_s"] is not None for r in res.select(policy="random"))
     assert all(r["lost_at_s"] is None for r in res.select(policy="kz"))
+
+
+def assert_is_a_picture(path):
+    """A PNG of a reasonable size with many colours (anti-aliased lines and text, several
+    policies), not a blank or nearly blank canvas."""
+    from PIL import Image
+
+    with Image.open(path) as img:
+        assert img.format == "PNG"
+        w, h = img.size
+        colours = img.convert("RGB").getcolors(maxcolors=w * h)
+    assert w > 300 and h > 300, (w, h)
+    assert len(colours) > 100, f"{path.name}: only {len(colours)} colours"
+    white = max(count for count, _ in colours)
+    assert white < 0.97 * w * h, f"{path.name} is almost blank"
+
+
+#: Runs the benchmark's command line with matplotlib and tqdm made unimportable.
+_WITHOUT_BENCH_EXTRA = textwrap.dedent("""
+    import sys
+
+    class Block:
+        def find_spec(self, name, path=None, target=None):
+            if name.split(".")[0] in ("matplotlib", "tqdm"):
+                raise ImportError(f"{name} is blocked by the test")
+            return None
+
+    sys.meta_path.insert(0, Block())
+    from linefollow.benchmark.__main__ import main
+    sys.exit(main(sys.argv[1:]))
+""")
+
+
+def test_without_the_bench_extra_the_benchmark_writes_its_tables_and_says_what_to_install(tmp_path):
+    import linefollow
+
+    env = dict(os.environ, PYTHONPATH=str(Path(linefollow.__file__).resolve().parents[1]))
+    args = ["--policy", "kz", "--tracks", "straight", "--seeds", "1", "--duration", "2", "--conditions", "clean",
+            "--out", str(tmp_path), "--plot-track", "straight"]
+    done = subprocess.run([sys.executable, "-c", _WITHOUT_BENCH_EXTRA, *args], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    for name in ("results.md", "results.csv", "results.json"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert "| kz |" in (tmp_path / "results.md").read_text()
+    assert list(tmp_path.glob("*.png")) == []
+    hint = [line for line in done.stderr.splitlines() if 'pip install "linefollow[bench]"' in line]
+    assert len(hint) == 1, done.stderr
+    assert "1/1 ep" in done.stderr  # the plain progress count stands in for tqdm
 
 
 def test_command_line(tmp_path, capsys):
@@ -98,7 +149,8 @@ def test_command_line(tmp_path, capsys):
                            "--out", str(tmp_path), "--quiet", "--plot-track", "straight"]) == 0
     md = (tmp_path / "results.md").read_text()
     assert "| zero |" in md and "**lighting, whole suite**" in md
-    assert (tmp_path / "trajectories-straight.png").is_file()
+    assert_is_a_picture(tmp_path / "trajectories-straight.png")
+    assert_is_a_picture(tmp_path / "errors-lighting.png")
 
 
 def test_pooling_is_resolution_independent():

@@ -16,6 +16,7 @@ configuration and seeds; ``random``; ``zero``), a saved :class:`linefollow.learn
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Dict, Optional, Sequence, Union
 
@@ -32,8 +33,10 @@ __all__ = [
 
 
 def write_outputs(results: Results, out: Union[str, Path], plot_track: Optional[str] = "paper", pictures: bool = True) -> Dict[str, Path]:
-    """Writes ``results.md``, ``results.csv``, ``results.json`` and (with ``pictures``) the PNGs
-    ``errors.png`` and ``trajectories-<track>.png`` under ``out``; returns the paths by kind."""
+    """Writes ``results.md``, ``results.csv``, ``results.json`` and (with ``pictures``, and
+    matplotlib from the ``bench`` extra) the PNGs ``errors-<condition>.png`` and
+    ``trajectories-<track>.png`` under ``out``; returns the paths by kind. Without matplotlib it
+    writes the tables and says on stderr what to install."""
     from . import plots, report
 
     out = Path(out)
@@ -44,7 +47,9 @@ def write_outputs(results: Results, out: Union[str, Path], plot_track: Optional[
     paths["markdown"] = md
     paths["csv"] = report.write_csv(results.rows, out / "results.csv")
     paths["json"] = report.write_json(results, out / "results.json")
-    if pictures and results.traces:
+    if pictures and results.traces and not plots.available():
+        print(f"linefollow.benchmark: no pictures, they need matplotlib: {plots.INSTALL_HINT}", file=sys.stderr)
+    elif pictures and results.traces:
         for cond in results.suite.runnable_conditions():
             paths[f"errors-{cond.name}"] = plots.error_boxes(results, out / f"errors-{cond.name}.png", cond.name)
         tracks = [t.track for t in results.suite.tracks]

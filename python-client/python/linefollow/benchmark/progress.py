@@ -1,58 +1,35 @@
-"""A progress bar: tqdm when it is installed, else a plain one on stderr."""
+"""The benchmark's progress bar: tqdm's (the ``bench`` extra), else a count on one stderr line."""
 
 from __future__ import annotations
 
 import sys
-import time
-from typing import Any, Optional
+from typing import Any
 
 
-class Progress:
-    """``Progress(total, desc)``; ``update(n)``; ``close()``. ``enabled=False`` shows nothing."""
+class _Count:
+    """The plain fallback without tqdm: ``desc: n/total unit``, rewritten in place."""
 
-    def __init__(self, total: int, desc: str = "", enabled: bool = True, unit: str = "ep") -> None:
-        self.total, self.desc, self.enabled, self.unit = int(total), desc, enabled, unit
-        self.n = 0
-        self._bar: Optional[Any] = None
-        self._t0 = time.perf_counter()
-        self._last = 0.0
-        if enabled:
-            try:
-                from tqdm import tqdm  # optional
-
-                self._bar = tqdm(total=self.total, desc=desc, unit=unit, file=sys.stderr)
-            except ImportError:
-                self._draw()
+    def __init__(self, total: int, desc: str, unit: str, enabled: bool) -> None:
+        self.total, self.desc, self.unit, self.enabled, self.n = total, desc, unit, enabled, 0
 
     def set_description(self, desc: str) -> None:
         self.desc = desc
-        if self._bar is not None:
-            self._bar.set_description(desc)
 
     def update(self, n: int = 1) -> None:
         self.n += n
-        if not self.enabled:
-            return
-        if self._bar is not None:
-            self._bar.update(n)
-        elif time.perf_counter() - self._last > 0.2 or self.n >= self.total:
-            self._draw()
-
-    def _draw(self) -> None:
-        self._last = time.perf_counter()
-        frac = self.n / self.total if self.total else 1.0
-        width = 30
-        fill = int(round(frac * width))
-        elapsed = self._last - self._t0
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
-        sys.stderr.write(f"\r{self.desc[:40]:<40} [{'#' * fill}{'.' * (width - fill)}] {self.n}/{self.total} {self.unit} {elapsed:5.1f}s eta {eta:5.1f}s")
-        sys.stderr.flush()
+        if self.enabled:
+            sys.stderr.write(f"\r{self.desc}: {self.n}/{self.total} {self.unit}\033[K")
 
     def close(self) -> None:
-        if not self.enabled:
-            return
-        if self._bar is not None:
-            self._bar.close()
-        else:
-            self._draw()
+        if self.enabled:
             sys.stderr.write("\n")
+
+
+def Progress(total: int, desc: str = "", enabled: bool = True, unit: str = "ep") -> Any:
+    """A bar with ``update(n)``, ``set_description(s)`` and ``close()`` on stderr; ``enabled=False``
+    shows nothing."""
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return _Count(int(total), desc, unit, enabled)
+    return tqdm(total=int(total), desc=desc, unit=unit, file=sys.stderr, disable=not enabled)
