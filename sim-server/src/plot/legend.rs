@@ -1,7 +1,7 @@
 //! The legend, drawn in a panel right of the chart so that it never covers the data.
 
 use super::frame::LABEL_SIZE;
-use super::picture::{px, text, Area, DrawResult};
+use super::picture::{px, text, Area, DrawResult, SUPERSAMPLE};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -33,7 +33,7 @@ const PAD: u32 = 12;
 /// The output width of a panel that fits every label.
 pub fn panel_width(area: &Area<'_>, entries: &[Entry]) -> u32 {
     let widest = entries.iter().map(|e| area.estimate_text_size(&e.label, &text(LABEL_SIZE)).map_or(0, |s| s.0)).max().unwrap_or(0);
-    widest / super::picture::SUPERSAMPLE + SWATCH_W + 3 * PAD
+    widest / SUPERSAMPLE + SWATCH_W + 3 * PAD
 }
 
 /// Splits a panel for `entries` off the right of `area`, draws them there and returns the rest.
