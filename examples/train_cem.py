@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import argparse
 
-from linefollow.cem import CEMConfig, train_cem
+from linefollow.benchmark import SUITE_VERSION
+from linefollow.learn.cem import CEMConfig, train_cem
 
 
 def main() -> None:
@@ -16,7 +17,7 @@ def main() -> None:
     p.add_argument("--iterations", type=int, default=CEMConfig().iterations)
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args()
-    result = train_cem(CEMConfig(iterations=a.iterations, seed=a.seed))
+    result = train_cem(CEMConfig(iterations=a.iterations, seed=a.seed), stamp={"suite_version": SUITE_VERSION})
     path = result.policy.save(a.out)
     print(f"trained in {result.wall_s:.1f} s ({result.env_steps} env-steps); wrote {path}")
 

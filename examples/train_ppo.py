@@ -38,7 +38,7 @@ def main() -> None:
     from stable_baselines3 import PPO
 
     from linefollow.benchmark import DEFAULT_SUITE, from_callable, run_benchmark, write_outputs
-    from linefollow.sb3 import LineFollowSB3VecEnv
+    from linefollow.learn.sb3 import LineFollowSB3VecEnv
 
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

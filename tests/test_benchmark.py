@@ -12,9 +12,9 @@ from linefollow.benchmark import __main__ as bench_cli
 from linefollow.benchmark.raster import read_png_size
 from linefollow.benchmark.report import markdown
 from linefollow.benchmark.suite import CONDITIONS, Condition
-from linefollow.cem import CEMConfig, train_cem
-from linefollow.learned import LinearPixelPolicy, pool
-from linefollow.sb3_core import SB3Steps
+from linefollow.learn.cem import CEMConfig, train_cem
+from linefollow.learn.learned import LinearPixelPolicy, pool
+from linefollow.learn.sb3_core import SB3Steps
 
 
 def test_the_suite_is_spelled_out_and_versioned():
@@ -113,7 +113,7 @@ def test_pooling_is_resolution_independent():
 def test_cem_learns_to_follow_held_out_tracks(tmp_path):
     """Trained on tracks outside the suite, in CI time; on held-out random tracks of the suite it
     must beat random actions by a wide margin. Its standing against k·Z is printed."""
-    result = train_cem(CEMConfig(), log=lambda s: None)
+    result = train_cem(CEMConfig(), log=lambda s: None, stamp={"suite_version": SUITE_VERSION})
     print(f"CEM: {result.wall_s:.1f} s, {result.env_steps} env-steps")
     # The budget is counted in env-steps (deterministic), not seconds: about 35 s on 2 cores.
     assert result.env_steps <= 1_000_000, "the training budget no longer fits CI"

@@ -10,7 +10,7 @@ Command line: ``python -m linefollow.benchmark --policy kz --policy section6 --p
 
 A policy is a name (``kz``: ω = k·Z with k = 4·V0/H², through the server's per-frame reference;
 ``section6``: the curvature-adaptive law of section 6, through ``sim-server run`` under the same
-configuration and seeds; ``random``; ``zero``), a saved :class:`linefollow.learned.LinearPixelPolicy`
+configuration and seeds; ``random``; ``zero``), a saved :class:`linefollow.learn.learned.LinearPixelPolicy`
 (``.npz``), or any callable ``policy(obs, info) -> actions`` on batched observations.
 """
 

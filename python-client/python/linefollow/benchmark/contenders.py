@@ -15,7 +15,7 @@ from typing import Any, Callable, Dict, List, Optional, Union
 
 import numpy as np
 
-from ..learned import LinearPixelPolicy
+from ..learn.learned import LinearPixelPolicy
 from ..policies import KZ
 from .cli_route import TrackInfo
 from .env_route import BatchPolicy, Binder
@@ -105,7 +105,7 @@ def _short_meta(meta: Dict[str, Any]) -> Dict[str, Any]:
 
 
 def from_file(path: Union[str, Path], name: Optional[str] = None) -> EnvContender:
-    """A saved :class:`~linefollow.learned.LinearPixelPolicy` (``.npz``)."""
+    """A saved :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``)."""
     policy = LinearPixelPolicy.load(path)
     c = from_callable(policy, name or Path(path).stem)
     c.description["file"] = str(path)

@@ -1,4 +1,4 @@
-"""Training :class:`~linefollow.learned.LinearPixelPolicy` by the cross-entropy method (numpy only).
+"""Training :class:`~linefollow.learn.learned.LinearPixelPolicy` by the cross-entropy method (numpy only).
 
 Each iteration draws ``population`` parameter vectors from a diagonal Gaussian, runs every
 candidate on ``episodes_per_track`` episodes of each training track (all candidates of a track
@@ -19,7 +19,6 @@ import numpy as np
 
 import gymnasium as gym
 
-from .benchmark.suite import SUITE_VERSION
 from .learned import LinearPixelPolicy, pool
 
 
@@ -88,8 +87,9 @@ def _returns(envs: Any, thetas: np.ndarray, per: int, seeds: List[int], steps: i
     return total.reshape(-1, per).mean(axis=1), used
 
 
-def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], None]] = None) -> CEMResult:
-    """Trains a linear pixel policy; returns it with the per-iteration history."""
+def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], None]] = None, stamp: Optional[Dict[str, Any]] = None) -> CEMResult:
+    """Trains a linear pixel policy; returns it with the per-iteration history. ``stamp`` is added
+    to the saved policy's metadata (e.g. the benchmark suite version it is meant for)."""
     log = log or (lambda s: print(s, file=sys.stderr))
     c = config
     rng = np.random.default_rng(c.seed)
@@ -136,6 +136,6 @@ def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], Non
             envs.close()
     wall = time.perf_counter() - started
     # The policy is the final mean (the average of the last elite), not the best single draw.
-    meta = {"trainer": "cem", "suite_version": SUITE_VERSION, "config": asdict(c), "wall_s": wall, "env_steps": env_steps, "best_score": best_score, "history": history}
+    meta = {**(stamp or {}), "trainer": "cem", "config": asdict(c), "wall_s": wall, "env_steps": env_steps, "best_score": best_score, "history": history}
     policy = LinearPixelPolicy.from_vector(mean, c.rows, c.cols, meta)
     return CEMResult(policy, history, wall, env_steps)

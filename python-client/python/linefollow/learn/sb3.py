@@ -1,10 +1,10 @@
 """A stable-baselines3 ``VecEnv`` over the native vector env (needs ``pip install linefollow[sb3]``).
 
 This module imports stable-baselines3 (and so torch) when it is imported; ``import linefollow``
-never imports it. The step semantics live in :mod:`linefollow.sb3_core` (tested without SB3).
+never imports it. The step semantics live in :mod:`linefollow.learn.sb3_core` (tested without SB3).
 Written against SB3 2.x's documented ``VecEnv`` API; not run in this repository's CI.
 
-    from linefollow.sb3 import LineFollowSB3VecEnv
+    from linefollow.learn.sb3 import LineFollowSB3VecEnv
     venv = LineFollowSB3VecEnv(num_envs=16, track="paper")      # 80×60 frames by default
     model = stable_baselines3.PPO("CnnPolicy", venv).learn(100_000)
 """

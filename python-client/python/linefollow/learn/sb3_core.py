@@ -5,7 +5,7 @@ new episode's first observation, with the last one in ``infos[i]["terminal_obser
 ``dones = terminated | truncated``, and ``infos[i]["TimeLimit.truncated"]`` says a time limit
 (not a failure) ended it. :class:`SB3Steps` produces exactly that from a
 :class:`~linefollow.LineFollowVectorEnv` in ``SAME_STEP`` autoreset mode (the server resets in
-the same step and ships the final frame and record). :mod:`linefollow.sb3` wraps it in SB3's
+the same step and ships the final frame and record). :mod:`linefollow.learn.sb3` wraps it in SB3's
 ``VecEnv`` class; this module imports neither SB3 nor torch, so it is tested without them.
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 import gymnasium as gym
 from gymnasium.vector import AutoresetMode
 
-from .vector import LineFollowVectorEnv
+from ..vector import LineFollowVectorEnv
 
 #: Scalar info fields copied into each env's info dict.
 _INFO_KEYS = ("lateral_error", "progress", "reference_omega", "line_visible")
