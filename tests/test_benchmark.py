@@ -3,15 +3,17 @@ the numpy CEM learner, and the SB3 step semantics (without SB3)."""
 
 import csv
 import json
+import subprocess
 
 import numpy as np
 import pytest
 
-from linefollow.benchmark import DEFAULT_SUITE, SUITE_VERSION, Trace, episode_metrics, run_benchmark, write_outputs
+from linefollow._server import find_server
+from linefollow.benchmark import DEFAULT_SUITE, SUITE_VERSION, episode_metrics, run_benchmark, write_outputs
 from linefollow.benchmark import __main__ as bench_cli
 from linefollow.benchmark.raster import read_png_size
 from linefollow.benchmark.report import markdown
-from linefollow.benchmark.suite import CONDITIONS, Condition
+from linefollow.benchmark.suite import CONDITIONS
 from linefollow.learn.cem import CEMConfig, train_cem
 from linefollow.learn.learned import LinearPixelPolicy, pool
 from linefollow.learn.sb3_core import SB3Steps
@@ -23,45 +25,47 @@ def test_the_suite_is_spelled_out_and_versioned():
     assert tracks[6:] == [f"random:seed={i}" for i in range(10)]
     assert DEFAULT_SUITE.version == SUITE_VERSION and len(DEFAULT_SUITE.seeds) >= 4
     assert [c.name for c in CONDITIONS] == ["clean", "sensor-noise", "lighting"]
-    assert [c.name for c in DEFAULT_SUITE.runnable_conditions()] == ["clean", "sensor-noise", "lighting"]
     assert CONDITIONS[1].env_options()["sensor"]["noise_std"] > 0 and CONDITIONS[2].env_options()["sensor"]["ramp_jitter"] > 0
-    with pytest.raises(NotImplementedError, match="does not exist yet"):
-        Condition("fog", available=False, note="no fog").env_options()
     assert DEFAULT_SUITE.subset(duration_s=5).version != SUITE_VERSION  # changed numbers, changed version
     assert DEFAULT_SUITE.subset(tracks=["paper"]).version == SUITE_VERSION
 
 
-def test_episode_metrics_of_a_known_trace():
-    tr = Trace(
-        t=np.array([0.0, 0.04, 0.08]), x=np.zeros(3), y=np.zeros(3),
-        lateral_error=np.array([0.01, -0.03, 0.02]), progress=np.array([0.0, 0.01, 0.02]),
-        omega=np.array([0.5, -0.5]), v=np.array([0.2, 0.2]), terminated=True,
-    )
-    m = episode_metrics(tr, track_length_m=1.0, closed=True, ideal_progress_m=0.04, max_omega=0.5)
-    assert m["mean_abs_error_m"] == pytest.approx(0.02)
-    assert m["rms_error_m"] == pytest.approx(np.sqrt((1 + 9 + 4) / 3) * 0.01)
-    assert m["max_abs_error_m"] == pytest.approx(0.03)
-    assert m["completion"] == pytest.approx(0.5) and m["laps"] == pytest.approx(0.02)
-    assert m["lost_at_s"] == pytest.approx(0.08) and m["effort"] == pytest.approx(1.0)
-    assert m["omega_saturated"] == 1.0 and m["mean_speed_m_s"] == pytest.approx(0.2)
-    tr.terminated = False
-    assert episode_metrics(tr, track_length_m=1.0, closed=False, ideal_progress_m=0.04, max_omega=2)["lost_at_s"] is None
+def test_episode_metrics_read_the_final_record():
+    final = {"step": 2, "time": 0.08, "progress": 0.02, "laps": 0.02, "mean_abs_error": 0.02, "rms_error": 0.021,
+             "max_abs_error": 0.03, "effort": 1.0, "mean_speed": 0.2}
+    m = episode_metrics(final, terminated=True, ideal_progress_m=0.04)
+    assert (m["steps"], m["duration_s"], m["progress_m"], m["laps"]) == (2, 0.08, 0.02, 0.02)
+    assert (m["mean_abs_error_m"], m["rms_error_m"], m["max_abs_error_m"], m["effort"], m["mean_speed_m_s"]) == (0.02, 0.021, 0.03, 1.0, 0.2)
+    assert m["completion"] == pytest.approx(0.5) and m["lost_at_s"] == 0.08
+    m = episode_metrics({**final, "laps": float("nan")}, terminated=False, ideal_progress_m=0.04)
+    assert m["lost_at_s"] is None and m["laps"] is None  # open track, not lost
 
 
-def test_env_route_and_cli_route_see_identical_conditions():
-    """k·Z through the vector env (server reference) and through `sim-server run` with the env's
-    handshake config and the same seeds: the same starts (drawn from the seeded RNG) and paths."""
-    suite = DEFAULT_SUITE.subset(tracks=["s-curve", "random:seed=4"], seeds=[0, 1, 2], conditions=["clean", "sensor-noise", "lighting"], duration_s=12.0)
-    res = run_benchmark(["kz", "kz-cli"], suite, progress=False)
-    for track, cond in [(t, c) for t in ("s-curve", "random:seed=4") for c in ("clean", "sensor-noise", "lighting")]:
-        starts = set()
-        for seed in (0, 1, 2):
-            a, b = res.traces[("kz", track, cond, seed)], res.traces[("kz-cli", track, cond, seed)]
-            assert len(a.x) == len(b.x) == 301
-            assert a.lateral_error[0] == b.lateral_error[0]  # the same draw
-            assert np.max(np.abs(a.x - b.x)) < 1e-6 and np.max(np.abs(a.lateral_error - b.lateral_error)) < 1e-6
-            starts.add(round(float(a.lateral_error[0]), 9))
-        assert len(starts) == 3 and max(abs(s) for s in starts) > 1e-3  # the perturbation is real and seeded
+#: The episode figures `sim-server run` writes to metrics.json under the benchmark's names.
+SHARED_METRICS = ("steps", "duration_s", "mean_abs_error_m", "rms_error_m", "max_abs_error_m", "effort", "mean_speed_m_s", "progress_m", "laps")
+
+
+def test_run_metrics_and_benchmark_rows_agree(tmp_path):
+    """Every law through the vector env (the server's per-frame reference) and `sim-server run
+    --controller LAW` with the row's config and seed: one metrics implementation, the same episode,
+    so the same figures exactly."""
+    suite = DEFAULT_SUITE.subset(tracks=["paper", "random:seed=4"], seeds=[0, 1], conditions=["sensor-noise"], duration_s=12.0)
+    res = run_benchmark(["kz", "section6"], suite, progress=False)
+    assert len(res.rows) == 2 * 2 * 2
+    for i, row in enumerate(res.rows):
+        cfg_path = tmp_path / f"config{i}.json"
+        cfg_path.write_text(row["env_config"])
+        out = tmp_path / f"run{i}"
+        cmd = [find_server(), "run", "--controller", row["policy"], "--config", str(cfg_path), "--seed", str(row["seed"]),
+               "--v0", repr(row["v0"]), "--duration", repr(row["max_steps"] * row["dt"]), "--quiet", "--out", str(out)]
+        subprocess.run(cmd, check=True, stdin=subprocess.DEVNULL, capture_output=True)
+        results = json.loads((out / "metrics.json").read_text())["results"]
+        assert {k: results[k] for k in SHARED_METRICS} == {k: row[k] for k in SHARED_METRICS}, (row["policy"], row["track"], row["seed"])
+    # the seeds are real: different starts, different episodes
+    by_seed = {r["seed"]: r["mean_abs_error_m"] for r in res.select(policy="section6", track="paper")}
+    assert by_seed[0] != by_seed[1]
+    # and the laws differ
+    assert res.select(policy="kz", track="paper", seed=0)[0]["mean_abs_error_m"] != by_seed[0]
 
 
 def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
@@ -73,7 +77,6 @@ def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
         rows = list(csv.DictReader(f))
     assert len(rows) == 12 and {r["policy"] for r in rows} == {"kz", "section6", "random"}
     doc = json.loads(paths["json"].read_text())
-    assert doc["skipped_conditions"] == []
     for r in doc["rows"]:
         cfg = json.loads(r["env_config"])
         assert cfg["start"]["lateral_std_m"] == suite.lateral_std_m and cfg["track"] == r["track"] or r["track"] in cfg["track"]

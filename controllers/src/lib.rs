@@ -5,15 +5,19 @@
 //! - [`section6::Section6Law`]: the improvement of section 6, which estimates the curvature of
 //!   the line and adapts ϖ (hence k) so that P settles on the line;
 //! - [`perception`]: the image processing of section 7 (threshold one row, middle of the first
-//!   and last bright pixel) and the ground geometry behind it.
+//!   and last bright pixel) and the ground geometry behind it;
+//! - [`spec::ControllerSpec`]: a law as configured, built for `sim-server run` and for the
+//!   server's per-frame reference alike.
 
 pub mod kz;
 pub mod perception;
 pub mod section6;
+pub mod spec;
 
 pub use kz::{KzLaw, KzParams};
 pub use perception::{Horizon, Perception};
 pub use section6::{Section6Law, Section6Params};
+pub use spec::ControllerSpec;
 
 /// What a policy sees at each step.
 #[derive(Clone, Copy, Debug)]

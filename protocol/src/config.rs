@@ -25,8 +25,11 @@ pub struct EnvConfig {
     pub start: StartConfig,
     /// Sensor noise and lighting changes (all off by default).
     pub sensor: SensorConfig,
-    /// Image row (ground distance ahead of P) at which the per-step exact Z is measured.
+    /// Image row (ground distance ahead of P) at which the per-step exact Z is measured and the
+    /// reference law looks.
     pub reference_horizon_m: f64,
+    /// The paper's law whose ω on every frame the records carry (`reference_omega`).
+    pub reference_law: ReferenceLaw,
 }
 
 impl Default for EnvConfig {
@@ -44,7 +47,42 @@ impl Default for EnvConfig {
             start: StartConfig::default(),
             sensor: SensorConfig::default(),
             reference_horizon_m: 0.25,
+            reference_law: ReferenceLaw::default(),
         }
+    }
+}
+
+/// The paper's laws, as the server serves them per frame and `sim-server run --controller` drives them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase", try_from = "String")]
+pub enum ReferenceLaw {
+    /// ω = k·Z at constant V0 (section 4).
+    #[default]
+    Kz,
+    /// k adapted to the curvature estimated in the image so that P sits on the line (section 6).
+    Section6,
+}
+
+impl ReferenceLaw {
+    pub const ALL: [ReferenceLaw; 2] = [ReferenceLaw::Kz, ReferenceLaw::Section6];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ReferenceLaw::Kz => "kz",
+            ReferenceLaw::Section6 => "section6",
+        }
+    }
+}
+
+impl TryFrom<String> for ReferenceLaw {
+    type Error = String;
+
+    /// The spelling of the JSON config; the error names the field and the allowed values.
+    fn try_from(name: String) -> Result<Self, String> {
+        Self::ALL.into_iter().find(|law| law.name() == name).ok_or_else(|| {
+            let allowed: Vec<String> = Self::ALL.iter().map(|l| format!("`{}`", l.name())).collect();
+            format!("reference_law `{name}` is not one of {}", allowed.join(", "))
+        })
     }
 }
 
@@ -207,6 +245,9 @@ mod tests {
 
     #[test]
     fn default_config_is_valid_and_round_trips_through_json() {
+        let section6 = EnvConfig::from_json(r#"{"reference_law": "section6"}"#).unwrap();
+        assert_eq!(section6.reference_law, ReferenceLaw::Section6);
+        assert!(serde_json::to_string(&section6).unwrap().contains(r#""reference_law":"section6""#));
         let cfg = EnvConfig::default();
         cfg.validate().unwrap();
         let text = serde_json::to_string(&cfg).unwrap();
@@ -222,6 +263,8 @@ mod tests {
         assert_eq!(cfg.validate().unwrap_err().field, "camera.hfov_deg");
         let e = EnvConfig::from_json(r#"{"track": "circle:radius=-2"}"#).unwrap_err();
         assert!(e.message.contains("track.radius"), "{e}");
+        let e = EnvConfig::from_json(r#"{"reference_law": "pid"}"#).unwrap_err();
+        assert!(e.message.contains("reference_law `pid` is not one of `kz`, `section6`"), "{e}");
         let e = EnvConfig::from_json(r#"{"speed": 3}"#).unwrap_err();
         assert!(e.message.contains("unknown field `speed`"), "{e}");
     }

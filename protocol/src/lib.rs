@@ -15,11 +15,11 @@ pub mod record;
 pub mod track_spec;
 
 pub use camera::{CameraModel, Scanline};
-pub use config::EnvConfig;
+pub use config::{EnvConfig, ReferenceLaw};
 pub use error::ConfigError;
 pub use record::EnvRecord;
 pub use track_spec::TrackSpec;
 
 /// Version of everything that crosses a process boundary (layouts, command codes, config schema).
 /// Bump it on any change: a client and a server of different versions refuse each other.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;

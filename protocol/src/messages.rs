@@ -9,15 +9,15 @@
 //! - `linefollow/NAME/hello`: request-response of raw bytes (`[u8]` both ways, version-agnostic):
 //!   the client sends a JSON [`HELLO`-document](crate::messages#handshake), the server answers with
 //!   its version, the effective config, N and the reply layout, or with an error naming both versions.
-//! - `linefollow/NAME/v1/step`: request-response, request = [`RequestHeader`] + `[EnvCommandSlot; N]`,
+//! - `linefollow/NAME/v{PROTOCOL_VERSION}/step`: request-response, request = [`RequestHeader`] + `[EnvCommandSlot; N]`,
 //!   response = [`ResponseHeader`] + `[ReplyWord]` holding the reply buffer described by [`ReplyLayout`].
 //! - `linefollow/NAME/to_server` and `.../to_client`: events that wake the blocked side (no payload, so version-agnostic like `hello`).
 //!
 //! # Handshake
-//! Client → server: `{"protocol_version": 1, "client_pid": 1234, "client": "linefollow 0.1.0"}`.
-//! Server → client: `{"ok": true, "protocol_version": 1, "server_pid": ..., "num_envs": N,
+//! Client → server: `{"protocol_version": 2, "client_pid": 1234, "client": "linefollow 0.1.0"}`.
+//! Server → client: `{"ok": true, "protocol_version": 2, "server_pid": ..., "num_envs": N,
 //! "config": {EnvConfig}, "layout": {ReplyLayout}, "services": {...}, "sizes": {...}}`
-//! or `{"ok": false, "protocol_version": 1, "error": "..."}`.
+//! or `{"ok": false, "protocol_version": 2, "error": "..."}`.
 
 use crate::record::EnvRecord;
 use crate::PROTOCOL_VERSION;
@@ -61,7 +61,7 @@ pub const MESSAGE_LEN: usize = 240;
 /// The fixed header of every step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_request_header_v1")]
+#[type_name("linefollow_request_header_v2")]
 pub struct RequestHeader {
     pub protocol_version: u32,
     /// [`CMD_APPLY`] or [`CMD_CLOSE`].
@@ -77,7 +77,7 @@ pub struct RequestHeader {
 /// One environment's command in a step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_env_command_v1")]
+#[type_name("linefollow_env_command_v2")]
 pub struct EnvCommandSlot {
     /// Angular velocity (rad/s).
     pub omega: f64,
@@ -95,7 +95,7 @@ pub struct EnvCommandSlot {
 /// The fixed header of every step response.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_response_header_v1")]
+#[type_name("linefollow_response_header_v2")]
 pub struct ResponseHeader {
     pub protocol_version: u32,
     /// [`STATUS_OK`] or [`STATUS_ERROR`].
@@ -133,7 +133,7 @@ impl ResponseHeader {
 /// The element of the reply slice: 8 bytes, so the reply buffer is 8-byte aligned for the records.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_reply_word_v1")]
+#[type_name("linefollow_reply_word_v2")]
 pub struct ReplyWord {
     pub bits: u64,
 }
@@ -236,6 +236,12 @@ pub fn record_fields() -> Vec<(&'static str, usize, &'static str)> {
         ("z_exact", offset_of!(EnvRecord, z_exact), "<f8"),
         ("reference_omega", offset_of!(EnvRecord, reference_omega), "<f8"),
         ("time", offset_of!(EnvRecord, time), "<f8"),
+        ("mean_abs_error", offset_of!(EnvRecord, mean_abs_error), "<f8"),
+        ("rms_error", offset_of!(EnvRecord, rms_error), "<f8"),
+        ("max_abs_error", offset_of!(EnvRecord, max_abs_error), "<f8"),
+        ("effort", offset_of!(EnvRecord, effort), "<f8"),
+        ("mean_speed", offset_of!(EnvRecord, mean_speed), "<f8"),
+        ("laps", offset_of!(EnvRecord, laps), "<f8"),
         ("step", offset_of!(EnvRecord, step), "<u4"),
         ("episode", offset_of!(EnvRecord, episode), "<u4"),
         ("terminated", offset_of!(EnvRecord, terminated), "u1"),

@@ -23,10 +23,25 @@ pub struct EnvRecord {
     pub curvature: f64,
     /// Exact Z (m) at the reference horizon from the true geometry; NaN if the horizon misses the line.
     pub z_exact: f64,
-    /// The angular velocity the paper's k·Z law takes on this very frame (filled by the server; NaN otherwise).
+    /// The angular velocity the configured reference law (`EnvConfig::reference_law`) takes on
+    /// this very frame (filled when the batch has a reference; NaN otherwise).
     pub reference_omega: f64,
     /// Simulated time since the reset (s).
     pub time: f64,
+    // The episode's figures so far (states s0..s_t since the reset, commands 1..t), kept by
+    // `sim-server`'s `EpisodeStats`: the one definition behind `sim-server run` and the benchmark.
+    /// Mean |lateral error| over the states (m).
+    pub mean_abs_error: f64,
+    /// Root mean square lateral error over the states (m).
+    pub rms_error: f64,
+    /// Largest |lateral error| over the states (m).
+    pub max_abs_error: f64,
+    /// Mean |ω_i − ω_{i−1}| over consecutive applied commands (rad/s; 0 before the second step).
+    pub effort: f64,
+    /// Mean applied forward speed (m/s; 0 before the first step).
+    pub mean_speed: f64,
+    /// Progress divided by the track length on closed tracks; NaN on open ones.
+    pub laps: f64,
     /// Steps since the reset.
     pub step: u32,
     /// Resets since the environment was created.
@@ -48,6 +63,7 @@ impl EnvRecord {
         let floats = [
             self.reward, self.x, self.y, self.theta, self.v, self.omega, self.lateral_error,
             self.progress, self.curvature, self.z_exact, self.reference_omega, self.time,
+            self.mean_abs_error, self.rms_error, self.max_abs_error, self.effort, self.mean_speed, self.laps,
         ];
         let mut out: Vec<u8> = floats.iter().flat_map(|f| f.to_ne_bytes()).collect();
         out.extend(self.step.to_ne_bytes());
@@ -64,7 +80,7 @@ mod tests {
 
     #[test]
     fn layout_is_fixed() {
-        assert_eq!(EnvRecord::SIZE, 12 * 8 + 2 * 4 + 8);
+        assert_eq!(EnvRecord::SIZE, 18 * 8 + 2 * 4 + 8);
         assert_eq!(std::mem::align_of::<EnvRecord>(), 8);
         assert_eq!(EnvRecord::default().to_bytes().len(), EnvRecord::SIZE, "no implicit padding");
     }

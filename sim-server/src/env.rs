@@ -9,11 +9,11 @@
 //! `TerminationConfig`, `EnvConfig::max_steps`); `terminated` and `truncated` are never folded together.
 
 use crate::kinematics::{apply_wheel_limits, Pose};
+use crate::metrics::EpisodeStats;
 use crate::render::{RenderScratch, Renderer};
 use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
 use crate::track::{Track, Vec2};
-use controllers::perception::HeldMeasurement;
-use controllers::{ExactView, KzParams};
+use controllers::{ControllerSpec, ExactView, Observation, Perception, Policy};
 use protocol::{ConfigError, EnvConfig, EnvRecord};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -88,7 +88,6 @@ impl World {
 }
 
 /// One robot and its episode bookkeeping.
-#[derive(Clone, Debug)]
 pub struct EnvState {
     pub pose: Pose,
     rng: ChaCha8Rng,
@@ -100,7 +99,9 @@ pub struct EnvState {
     lost_for: f64,
     /// The piece P was nearest to after the last step (a hint for the next projection).
     last_piece: usize,
-    reference_z: HeldMeasurement,
+    /// The reference law, with its own memory (held Z, filtered curvature) of this episode.
+    reference: Option<Box<dyn Policy>>,
+    stats: EpisodeStats,
     lighting: Lighting,
     scratch: RenderScratch,
     crossings: Vec<f64>,
@@ -118,14 +119,15 @@ impl EnvState {
             last_s: 0.0,
             lost_for: 0.0,
             last_piece: 0,
-            reference_z: HeldMeasurement::default(),
+            reference: None,
+            stats: EpisodeStats::default(),
             lighting: Lighting::default(),
             scratch: RenderScratch::default(),
             crossings: Vec::new(),
         }
     }
 
-    fn reset(&mut self, world: &World, seed: Option<u64>, frame: &mut [u8], record: &mut EnvRecord, reference: Option<&KzParams>) {
+    fn reset(&mut self, world: &World, seed: Option<u64>, frame: &mut [u8], record: &mut EnvRecord) {
         if let Some(seed) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
@@ -144,12 +146,15 @@ impl EnvState {
         let start = world.track.project(p);
         (self.last_s, self.last_piece) = (start.s, start.piece);
         self.lost_for = 0.0;
-        self.reference_z = HeldMeasurement::default();
+        if let Some(law) = &mut self.reference {
+            law.reset();
+        }
+        self.stats = EpisodeStats::default();
         self.lighting = world.sensor.draw_lighting(&mut self.rng);
-        self.observe(world, frame, record, reference, (0.0, 0.0), 0.0);
+        self.observe(world, frame, record, (0.0, 0.0), 0.0);
     }
 
-    fn step(&mut self, world: &World, omega: f64, v: Option<f64>, frame: &mut [u8], record: &mut EnvRecord, reference: Option<&KzParams>) {
+    fn step(&mut self, world: &World, omega: f64, v: Option<f64>, frame: &mut [u8], record: &mut EnvRecord) {
         let cfg = &world.config;
         let v = v.unwrap_or(cfg.v0);
         let (v, omega) = match &cfg.wheel_limits {
@@ -160,11 +165,12 @@ impl EnvState {
         self.step += 1;
         self.time = self.step as f64 * cfg.dt;
         let before = self.progress;
-        self.observe(world, frame, record, reference, (v, omega), before);
+        self.stats.observe_step(v, omega);
+        self.observe(world, frame, record, (v, omega), before);
     }
 
     /// Renders the frame and fills the record for the current pose.
-    fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, reference: Option<&KzParams>, (v, omega): (f64, f64), progress_before: f64) {
+    fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, (v, omega): (f64, f64), progress_before: f64) {
         let cfg = &world.config;
         let visible = world.renderer.render(&world.track, &self.pose, frame, &mut self.scratch);
         world.sensor.apply(frame, cfg.camera.width as usize, &self.lighting, &mut self.rng);
@@ -186,6 +192,7 @@ impl EnvState {
             self.lost_for = if visible { 0.0 } else { self.lost_for + cfg.dt };
         }
         let lateral = projection.signed_distance;
+        self.stats.observe_state(lateral);
         let terminated = self.lost_for >= cfg.termination.lost_timeout_s - 1e-9 || lateral.abs() > cfg.termination.max_lateral_m;
         let truncated = cfg.max_steps > 0 && self.step >= cfg.max_steps;
         let reward = if stepped {
@@ -195,10 +202,11 @@ impl EnvState {
             0.0
         };
         let z_exact = world.exact_view(&self.pose, cfg.reference_horizon_m, &mut self.crossings).z.unwrap_or(f64::NAN);
-        let reference_omega = match reference {
-            Some(law) => law.omega(frame, cfg.camera.width as usize, &mut self.reference_z),
+        let reference_omega = match &mut self.reference {
+            Some(law) => law.act(&Observation { frame, exact: None }).omega,
             None => f64::NAN,
         };
+        let figures = self.stats.figures();
         *record = EnvRecord {
             reward,
             x: self.pose.x,
@@ -212,6 +220,12 @@ impl EnvState {
             z_exact,
             reference_omega,
             time: self.time,
+            mean_abs_error: figures.mean_abs_error_m,
+            rms_error: figures.rms_error_m,
+            max_abs_error: figures.max_abs_error_m,
+            effort: figures.effort,
+            mean_speed: figures.mean_speed_m_s,
+            laps: if world.track.is_closed() { self.progress / world.track.length() } else { f64::NAN },
             step: self.step,
             episode: self.episode,
             terminated: terminated as u8,
@@ -227,7 +241,6 @@ pub struct BatchEnv {
     world: Arc<World>,
     envs: Vec<EnvState>,
     pool: rayon::ThreadPool,
-    reference: Option<KzParams>,
 }
 
 impl BatchEnv {
@@ -241,7 +254,7 @@ impl BatchEnv {
             .num_threads(threads)
             .build()
             .map_err(|e| ConfigError::new("threads", e.to_string()))?;
-        Ok(BatchEnv { world, envs: (0..num_envs).map(EnvState::new).collect(), pool, reference: None })
+        Ok(BatchEnv { world, envs: (0..num_envs).map(EnvState::new).collect(), pool })
     }
 
     pub fn num_envs(&self) -> usize {
@@ -269,9 +282,22 @@ impl BatchEnv {
         self.envs[env].pose
     }
 
-    /// With a law set, every record gets `reference_omega`: the paper's k·Z law on that very frame.
-    pub fn set_reference(&mut self, law: Option<KzParams>) {
-        self.reference = law;
+    /// With a law set, every record gets `reference_omega`: that law's ω on that very frame,
+    /// each environment running its own copy of the law (built by the same code as `sim-server
+    /// run`'s controller, memory reset with the episode). Takes effect from the next reset.
+    pub fn set_reference(&mut self, law: Option<&ControllerSpec>) -> Result<(), ConfigError> {
+        if law.is_some_and(|l| l.perception != Perception::Image) {
+            return Err(ConfigError::new("perception", "the reference law acts on the rendered frame: use image perception"));
+        }
+        for env in &mut self.envs {
+            env.reference = law.map(|l| l.build(&self.world.config)).transpose()?;
+        }
+        Ok(())
+    }
+
+    /// The reference law (environment 0's copy), for describing it.
+    pub fn reference(&self) -> Option<&dyn Policy> {
+        self.envs.first().and_then(|e| e.reference.as_deref())
     }
 
     /// One command per environment, applied in parallel. Environment i writes
@@ -300,10 +326,9 @@ impl BatchEnv {
             }
         }
         let world = &*self.world;
-        let reference = self.reference.as_ref();
         let work = |(((env, cmd), frame), record): (((&mut EnvState, &EnvCommand), &mut [u8]), &mut EnvRecord)| match *cmd {
-            EnvCommand::Step { omega, v } => env.step(world, omega, v, frame, record, reference),
-            EnvCommand::Reset { seed } => env.reset(world, seed, frame, record, reference),
+            EnvCommand::Step { omega, v } => env.step(world, omega, v, frame, record),
+            EnvCommand::Reset { seed } => env.reset(world, seed, frame, record),
             EnvCommand::Keep => {}
         };
         let envs = &mut self.envs;

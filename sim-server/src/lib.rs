@@ -5,6 +5,7 @@ pub mod analysis;
 pub mod cli;
 pub mod env;
 pub mod kinematics;
+pub mod metrics;
 pub mod plot;
 pub mod render;
 pub mod runner;

@@ -2,64 +2,11 @@
 //! and the tests that check the paper's predictions.
 
 use crate::env::{BatchEnv, EnvCommand, OwnedBatch, StepError};
-use controllers::{Horizon, KzLaw, KzParams, Observation, Perception, Policy, Section6Law, Section6Params};
-use protocol::{CameraModel, ConfigError, EnvConfig};
+use crate::metrics::EpisodeFigures;
+use controllers::{Observation, Policy};
+use protocol::{EnvConfig, EnvRecord};
 use serde::Serialize;
 use std::path::Path;
-
-/// Which controller, with its parameters as the user gave them.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ControllerSpec {
-    pub kind: ControllerKind,
-    pub v0: f64,
-    /// The gain; for `Kz` either this or (σ, ϖ, R) must be given.
-    pub k: Option<f64>,
-    pub horizon: Option<Horizon>,
-    /// The paper's dimensionless parameters for a circle of radius `radius`.
-    pub sigma_varpi: Option<(f64, f64, f64)>,
-    pub threshold: u8,
-    pub perception: Perception,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ControllerKind {
-    Kz,
-    Section6,
-}
-
-impl ControllerSpec {
-    /// The controller, resolved against the camera. Errors name the flag and its range.
-    pub fn build(&self, camera: &CameraModel) -> Result<Box<dyn Policy>, ConfigError> {
-        let horizon = self.horizon.unwrap_or(Horizon::Metres(0.25));
-        match self.kind {
-            ControllerKind::Kz => {
-                let params = match (self.sigma_varpi, self.k) {
-                    (Some(_), Some(_)) => return Err(ConfigError::new("k", "give either k or (sigma, varpi, radius), not both")),
-                    (Some((sigma, varpi, radius)), None) => {
-                        if self.horizon.is_some() {
-                            return Err(ConfigError::new("horizon_m", "is set by sigma·radius; do not give it with sigma"));
-                        }
-                        KzParams::from_sigma_varpi(camera, sigma, varpi, radius, self.v0, self.threshold)?
-                    }
-                    (None, k) => {
-                        let h = controllers::perception::HorizonRow::resolve(camera, horizon)?.distance_m();
-                        let k = k.unwrap_or_else(|| KzParams::critically_damped_gain(self.v0, h));
-                        KzParams::new(camera, k, self.v0, horizon, self.threshold)?
-                    }
-                };
-                Ok(Box::new(KzLaw::new(params, camera, self.perception)))
-            }
-            ControllerKind::Section6 => {
-                if self.k.is_some() || self.sigma_varpi.is_some() {
-                    return Err(ConfigError::new("k", "the section-6 law sets its own gain from the curvature; do not give k or sigma/varpi"));
-                }
-                let params = Section6Params::new(camera, self.v0, horizon, self.threshold)?;
-                Ok(Box::new(Section6Law::new(params, camera, self.perception)))
-            }
-        }
-    }
-}
 
 /// One row of a trajectory (the columns of `trajectory.csv`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -89,6 +36,8 @@ pub enum Ending {
 pub struct RunOutput {
     pub samples: Vec<Sample>,
     pub ending: Ending,
+    /// The environment's record of the last state (its episode figures cover the whole run).
+    pub last_record: EnvRecord,
     /// Frames kept on request (every `keep_frames_every` steps), with their step index.
     pub frames: Vec<(usize, Vec<u8>)>,
 }
@@ -145,38 +94,37 @@ pub fn run_closed_loop(
         step(&mut batch, action.omega, action.v)?;
         on_step(i);
     }
-    Ok(RunOutput { samples, ending, frames })
+    Ok(RunOutput { samples, ending, last_record: batch.records[0], frames })
 }
 
 fn step(batch: &mut OwnedBatch, omega: f64, v: f64) -> Result<(), StepError> {
     batch.apply(&[EnvCommand::Step { omega, v: Some(v) }])
 }
 
-/// Summary statistics of a run (part of `metrics.json`).
+/// Summary statistics of a run (the `results` of `metrics.json`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
     pub steps: usize,
-    pub simulated_s: f64,
-    pub mean_abs_lateral_error_m: f64,
-    pub rms_lateral_error_m: f64,
-    pub max_abs_lateral_error_m: f64,
-    /// Over the last quarter of the run: the steady state on a circle.
-    pub steady_mean_lateral_error_m: f64,
-    pub steady_max_abs_lateral_error_m: f64,
+    pub duration_s: f64,
+    /// The environment's episode figures (`crate::metrics`), the benchmark's too.
+    #[serde(flatten)]
+    pub episode: EpisodeFigures,
     pub progress_m: f64,
     /// Progress divided by the track length (closed tracks), else None.
     pub laps: Option<f64>,
-    /// Times the controller lost the line (found → not found transitions).
+    /// Over the last quarter of the run: the steady state on a circle.
+    pub steady_mean_lateral_error_m: f64,
+    pub steady_max_abs_lateral_error_m: f64,
+    /// Times the controller lost the line (found → not found transitions of its measurement).
     pub line_lost_count: usize,
-    /// Steps with the line lost.
+    /// Steps with the line lost to the controller.
     pub line_lost_steps: usize,
-    pub mean_abs_delta_omega: f64,
 }
 
 impl Summary {
-    pub fn of(samples: &[Sample], track_length: Option<f64>) -> Summary {
-        let n = samples.len().max(1) as f64;
-        let abs = |s: &Sample| s.lateral_error.abs();
+    pub fn of(run: &RunOutput) -> Summary {
+        let samples = &run.samples;
+        let r = &run.last_record;
         let steady = &samples[samples.len() * 3 / 4..];
         let ns = steady.len().max(1) as f64;
         let mut lost_count = 0;
@@ -188,20 +136,16 @@ impl Summary {
             }
             was_found = found;
         }
-        let progress = samples.last().map_or(0.0, |s| s.progress);
         Summary {
-            steps: samples.len().saturating_sub(1),
-            simulated_s: samples.last().map_or(0.0, |s| s.t),
-            mean_abs_lateral_error_m: samples.iter().map(abs).sum::<f64>() / n,
-            rms_lateral_error_m: (samples.iter().map(|s| s.lateral_error.powi(2)).sum::<f64>() / n).sqrt(),
-            max_abs_lateral_error_m: samples.iter().map(abs).fold(0.0, f64::max),
+            steps: r.step as usize,
+            duration_s: r.time,
+            episode: EpisodeFigures::of_record(r),
+            progress_m: r.progress,
+            laps: Some(r.laps).filter(|l| !l.is_nan()),
             steady_mean_lateral_error_m: steady.iter().map(|s| s.lateral_error).sum::<f64>() / ns,
-            steady_max_abs_lateral_error_m: steady.iter().map(abs).fold(0.0, f64::max),
-            progress_m: progress,
-            laps: track_length.map(|l| progress / l),
+            steady_max_abs_lateral_error_m: steady.iter().map(|s| s.lateral_error.abs()).fold(0.0, f64::max),
             line_lost_count: lost_count,
             line_lost_steps: samples.iter().filter(|s| s.z_measured.is_nan()).count(),
-            mean_abs_delta_omega: samples.windows(2).map(|w| (w[1].omega - w[0].omega).abs()).sum::<f64>() / (n - 1.0).max(1.0),
         }
     }
 }

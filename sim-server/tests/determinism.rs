@@ -20,8 +20,9 @@ fn config() -> EnvConfig {
 fn rollout(seeds: &[u64], threads: usize, steps: usize) -> Vec<(Vec<u8>, Vec<u8>)> {
     let n = seeds.len();
     let mut env = BatchEnv::new(config(), n, threads, Path::new(".")).unwrap();
-    let camera = env.config().camera.clone();
-    env.set_reference(Some(controllers::KzParams::new(&camera, 12.0, 0.2, controllers::Horizon::Metres(0.25), 128).unwrap()));
+    let mut law = controllers::ControllerSpec::reference(env.config(), Some(12.0));
+    law.threshold = 128;
+    env.set_reference(Some(&law)).unwrap();
     let mut b = OwnedBatch::new(env);
     let fl = b.env.frame_len();
     let mut history = vec![(Vec::new(), Vec::new()); n];

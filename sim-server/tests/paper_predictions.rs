@@ -1,9 +1,9 @@
 //! The paper's predictions, checked by closed-loop simulation on the rendered camera image.
 
-use controllers::{Horizon, Perception};
-use protocol::{CameraModel, EnvConfig};
+use controllers::{ControllerSpec, Horizon, Perception};
+use protocol::{CameraModel, EnvConfig, ReferenceLaw as ControllerKind};
 use sim_server::analysis::CircleAnalysis;
-use sim_server::runner::{run_closed_loop, ControllerKind, ControllerSpec, Ending, RunOutput, Summary};
+use sim_server::runner::{run_closed_loop, Ending, RunOutput, Summary};
 use sim_server::track::Track;
 use std::path::Path;
 
@@ -28,13 +28,13 @@ fn paper_track_laps(kind: ControllerKind) -> (RunOutput, Summary) {
     let cfg = config("paper");
     let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
     let (out, _) = run(cfg, &default_law(kind), 2.2 * track.length() / 0.2);
-    let summary = Summary::of(&out.samples, Some(track.length()));
+    let summary = Summary::of(&out);
     (out, summary)
 }
 
 fn run(cfg: EnvConfig, spec: &ControllerSpec, seconds: f64) -> (RunOutput, f64) {
     assert_eq!(cfg.line.midpoint_threshold(), THRESHOLD);
-    let mut policy = spec.build(&cfg.camera).unwrap();
+    let mut policy = spec.build(&cfg).unwrap();
     let horizon = policy.horizon_m();
     let steps = (seconds / cfg.dt).round() as usize;
     (run_closed_loop(cfg, Path::new("."), policy.as_mut(), steps, 1, None, |_| {}).unwrap(), horizon)
@@ -143,7 +143,7 @@ fn paper_track_basic_law_runs_laps_without_losing_the_line() {
     assert_eq!(out.ending, Ending::Completed);
     assert_eq!(summary.line_lost_count, 0);
     assert!(summary.laps.unwrap() > 2.0, "laps {:?}", summary.laps);
-    assert!(summary.max_abs_lateral_error_m < 0.06, "max error {}", summary.max_abs_lateral_error_m);
+    assert!(summary.episode.max_abs_error_m < 0.06, "max error {}", summary.episode.max_abs_error_m);
 }
 
 #[test]
@@ -151,7 +151,7 @@ fn paper_track_section6_law_keeps_p_within_three_centimetres() {
     let (_, summary) = paper_track_laps(ControllerKind::Section6);
     eprintln!("paper track, section 6: {summary:?}");
     assert_eq!(summary.line_lost_count, 0);
-    assert!(summary.max_abs_lateral_error_m < 0.03, "max error {}", summary.max_abs_lateral_error_m);
+    assert!(summary.episode.max_abs_error_m < 0.03, "max error {}", summary.episode.max_abs_error_m);
 }
 
 #[test]

@@ -11,7 +11,7 @@ import ctypes
 import numpy as np
 
 #: Version of everything that crosses the process boundary; must equal the server's.
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 
 CMD_APPLY = 1
 CMD_CLOSE = 2

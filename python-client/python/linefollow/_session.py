@@ -130,6 +130,8 @@ class ActionMap:
 INFO_FIELDS = (
     "x", "y", "theta", "v", "omega", "lateral_error", "progress", "curvature",
     "z_exact", "reference_omega", "time", "step", "episode", "line_visible",
+    # the episode's figures so far, kept by the server (sim-server/src/metrics.rs)
+    "mean_abs_error", "rms_error", "max_abs_error", "effort", "mean_speed", "laps",
 )
 
 

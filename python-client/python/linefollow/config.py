@@ -18,6 +18,7 @@ FLAT: Dict[str, Tuple[str, ...]] = {
     "v0": ("v0",),
     "max_steps": ("max_steps",),
     "reference_horizon_m": ("reference_horizon_m",),
+    "reference_law": ("reference_law",),
     "width": ("camera", "width"),
     "height": ("camera", "height"),
     "mount_height_m": ("camera", "mount_height_m"),
@@ -43,8 +44,6 @@ FLAT: Dict[str, Tuple[str, ...]] = {
 }
 #: Whole sections, given as dicts (``wheel_limits=None`` is the ideal unicycle).
 SECTIONS = ("camera", "line", "reward", "termination", "start", "sensor", "wheel_limits")
-#: Aliases.
-ALIASES = {"max_episode_steps": "max_steps", "resolution": None}
 
 
 def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:

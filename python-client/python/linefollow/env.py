@@ -48,8 +48,11 @@ class LineFollowEnv(gym.Env):
 
     ## Info
     ``x, y, theta, v, omega, lateral_error, progress, curvature, z_exact, reference_omega, time,
-    step, line_visible`` (the vector env adds ``episode``). ``reference_omega`` is the paper's k·Z law (gain ``reference_k``)
-    evaluated on this very frame by the server (see :class:`linefollow.policies.KZ`).
+    step, line_visible`` (the vector env adds ``episode``), and the episode's figures so far
+    (``mean_abs_error, rms_error, max_abs_error, effort, mean_speed, laps``; see
+    :mod:`linefollow.benchmark.metrics`). ``reference_omega`` is the ω of the paper's law chosen by
+    ``reference_law`` (``"kz"``, gain ``reference_k``, or ``"section6"``) on this very frame,
+    computed by the server (see :class:`linefollow.policies.Reference`).
 
     ## Arguments
     - ``render_mode``: ``None`` or ``"rgb_array"`` (the camera view and a top view, side by side).
@@ -87,6 +90,11 @@ class LineFollowEnv(gym.Env):
         self.observation_space = spaces.Box(0, 255, (h, w, 1), np.uint8)
         self.action_space = spaces.Box(-1.0, 1.0, (self._actions.dim,), np.float32)
         self.reference_k = self._conn.hello.get("reference_k")
+        #: The served reference law's parameters as the server built it (None: no reference).
+        self.reference: Optional[Dict[str, Any]] = self._conn.hello.get("reference")
+        self.reference_law = None if self.reference is None else self.reference["controller"]
+        self.track_length_m = float(self._conn.hello["track_length_m"])
+        self.track_closed = bool(self._conn.hello["track_closed"])
         self._frame: Optional[np.ndarray] = None
         self._trail: List[Tuple[float, float, float]] = []
 

@@ -98,6 +98,11 @@ class LineFollowVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.reference_k = self._conn.hello.get("reference_k")
+        #: The served reference law's parameters as the server built it (None: no reference).
+        self.reference: Optional[Dict[str, Any]] = self._conn.hello.get("reference")
+        self.reference_law = None if self.reference is None else self.reference["controller"]
+        self.track_length_m = float(self._conn.hello["track_length_m"])
+        self.track_closed = bool(self._conn.hello["track_closed"])
         self._last_obs: Optional[np.ndarray] = None
         self._trail: List[Tuple[float, float, float]] = []
         self._ones = np.ones(self.num_envs, dtype=bool)
@@ -161,9 +166,9 @@ class LineFollowVectorEnv(VectorEnv):
         reply = self._conn_or_raise().request(fill, self._mode, keep=not self.copy)
         if mask[0] and self.render_mode is not None:
             self._trail = []
-        return self._finish(reply, reset_mask=mask)
+        return self._finish(reply)
 
-    def _finish(self, reply: Any, reset_mask: Optional[np.ndarray] = None) -> Tuple[np.ndarray, Dict[str, Any]]:
+    def _finish(self, reply: Any) -> Tuple[np.ndarray, Dict[str, Any]]:
         obs = self._obs(reply.frames)
         self._last_obs = obs
         infos = self._infos(reply.records)

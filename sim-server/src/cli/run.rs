@@ -2,11 +2,11 @@
 //! `trajectory.png` and, on request, camera frames (PNG) or an animated GIF.
 
 use super::CliResult;
-use crate::runner::{run_closed_loop, ControllerKind, ControllerSpec, Sample, Summary};
+use crate::runner::{run_closed_loop, Sample, Summary};
 use crate::track::Track;
 use clap::ValueEnum;
-use controllers::{Horizon, Perception};
-use protocol::{CameraModel, ConfigError, EnvConfig, TrackSpec};
+use controllers::{ControllerSpec, Horizon, Perception};
+use protocol::{CameraModel, ConfigError, EnvConfig, ReferenceLaw, TrackSpec};
 use serde_json::json;
 use std::fs;
 use std::io::Write;
@@ -160,8 +160,8 @@ impl RunArgs {
     pub fn controller_spec(&self, cfg: &EnvConfig) -> ControllerSpec {
         ControllerSpec {
             kind: match self.controller {
-                ControllerArg::Kz => ControllerKind::Kz,
-                ControllerArg::Section6 => ControllerKind::Section6,
+                ControllerArg::Kz => ReferenceLaw::Kz,
+                ControllerArg::Section6 => ReferenceLaw::Section6,
             },
             v0: self.v0,
             k: self.k,
@@ -179,7 +179,7 @@ impl RunArgs {
 pub fn main(args: RunArgs) -> CliResult {
     let (mut cfg, base_dir) = args.env_config()?;
     let base_dir = base_dir.as_path();
-    let mut policy = args.controller_spec(&cfg).build(&cfg.camera)?;
+    let mut policy = args.controller_spec(&cfg).build(&cfg)?;
     // The per-step exact Z of the records is measured at the controller's own horizon.
     cfg.reference_horizon_m = policy.horizon_m();
     let track = Track::from_spec(&cfg.track, base_dir)?;
@@ -202,7 +202,7 @@ pub fn main(args: RunArgs) -> CliResult {
     let wall = started.elapsed().as_secs_f64();
 
     fs::create_dir_all(&args.out).map_err(|e| format!("cannot create --out {}: {e}", args.out.display()))?;
-    let summary = Summary::of(&output.samples, track.is_closed().then_some(track.length()));
+    let summary = Summary::of(&output);
     let controller = policy.describe();
     let paper = paper_parameters(&cfg.track, &track, policy.horizon_m(), controller.get("k").and_then(|k| k.as_f64()), args.v0);
     let metrics = json!({
@@ -243,9 +243,9 @@ pub fn main(args: RunArgs) -> CliResult {
         "{}: {} steps, mean |e| {:.2} mm, rms {:.2} mm, max {:.2} mm, progress {:.2} m{}, line lost {} times ({:?}); wrote {}",
         cfg.track,
         summary.steps,
-        summary.mean_abs_lateral_error_m * 1e3,
-        summary.rms_lateral_error_m * 1e3,
-        summary.max_abs_lateral_error_m * 1e3,
+        summary.episode.mean_abs_error_m * 1e3,
+        summary.episode.rms_error_m * 1e3,
+        summary.episode.max_abs_error_m * 1e3,
         summary.progress_m,
         summary.laps.map_or(String::new(), |l| format!(" ({l:.2} laps)")),
         summary.line_lost_count,

@@ -3,7 +3,8 @@
 use super::CliResult;
 use crate::env::BatchEnv;
 use crate::service::{self, ExitReason, ServeOptions};
-use protocol::{CameraModel, EnvConfig, TrackSpec};
+use controllers::ControllerSpec;
+use protocol::{CameraModel, ConfigError, EnvConfig, TrackSpec};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -39,8 +40,8 @@ pub struct ServeArgs {
     /// Exit when this process is gone (the client that started the server).
     #[arg(long)]
     pub client_pid: Option<u32>,
-    /// Gain k of the reference k·Z law reported as `reference_omega` in every record
-    /// [default: 4·V0/H² at the config's `reference_horizon_m`, as `sim-server run` uses].
+    /// Gain k of the reference law when it is k·Z (`reference_law = "kz"`), whose ω every record
+    /// carries as `reference_omega` [default: 4·V0/H² at the config's `reference_horizon_m`, as `sim-server run` uses].
     #[arg(long)]
     pub reference_k: Option<f64>,
     /// Do not compute the reference law (`reference_omega` is NaN).
@@ -49,18 +50,6 @@ pub struct ServeArgs {
     /// Print nothing when ready.
     #[arg(long)]
     pub quiet: bool,
-}
-
-/// The reference law's gain: as given, or the default of `sim-server run` (the critically damped
-/// family) at the effective reference horizon.
-fn reference_gain(given: Option<f64>, cfg: &EnvConfig) -> Result<f64, Box<dyn std::error::Error>> {
-    match given {
-        Some(k) => Ok(k),
-        None => {
-            let row = controllers::perception::HorizonRow::resolve(&cfg.camera, controllers::Horizon::Metres(cfg.reference_horizon_m))?;
-            Ok(controllers::KzParams::critically_damped_gain(cfg.v0, row.distance_m()))
-        }
-    }
 }
 
 /// The effective configuration of `serve` (file or JSON, then the flag overrides), validated.
@@ -84,15 +73,10 @@ pub fn effective_config(args: &ServeArgs) -> Result<(EnvConfig, PathBuf), Box<dy
 
 pub fn main(args: ServeArgs) -> CliResult {
     let (cfg, base_dir) = effective_config(&args)?;
-    let reference_k = if args.no_reference { None } else { Some(reference_gain(args.reference_k, &cfg)?) };
-    let env = BatchEnv::new(cfg, args.num_envs, args.threads, &base_dir)?;
-    let opts = ServeOptions {
-        name: args.name.clone(),
-        spin: Duration::from_micros(args.spin_us),
-        client_pid: args.client_pid,
-        reference_k,
-        verbose: !args.quiet,
-    };
+    let reference = (!args.no_reference).then(|| ControllerSpec::reference(&cfg, args.reference_k));
+    let mut env = BatchEnv::new(cfg, args.num_envs, args.threads, &base_dir)?;
+    env.set_reference(reference.as_ref()).map_err(|e| if e.field == "k" { ConfigError::new("reference_k", e.message) } else { e })?;
+    let opts = ServeOptions { name: args.name.clone(), spin: Duration::from_micros(args.spin_us), client_pid: args.client_pid, verbose: !args.quiet };
     let why = service::serve(env, &opts)?;
     if !args.quiet {
         match why {

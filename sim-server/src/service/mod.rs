@@ -43,8 +43,6 @@ pub struct ServeOptions {
     pub spin: Duration,
     /// Exit when this process is gone (the client that started the server).
     pub client_pid: Option<u32>,
-    /// The k of the reference k·Z law reported in every record (`reference_omega`).
-    pub reference_k: Option<f64>,
     /// Print one line when ready (the client waits for the services, not for this line).
     pub verbose: bool,
 }
@@ -74,13 +72,6 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
     let cam = env.config().camera.clone();
     let layout = ReplyLayout::new(n, cam.width as usize, cam.height as usize);
     debug_assert_eq!(layout.frame_len, env.frame_len());
-
-    if let Some(k) = opts.reference_k {
-        let cfg = env.config();
-        let threshold = cfg.line.midpoint_threshold();
-        let law = controllers::KzParams::new(&cam, k, cfg.v0, controllers::Horizon::Metres(cfg.reference_horizon_m), threshold)?;
-        env.set_reference(Some(law));
-    }
 
     let node_name = NodeName::new(&names.server_node).map_err(|e| format!("bad node name: {e:?}"))?;
     let node = NodeBuilder::new()
@@ -154,6 +145,8 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
         .iter()
         .map(|p| [(p.x * 1e4).round() / 1e4, (p.y * 1e4).round() / 1e4])
         .collect();
+    // The reference law's parameters as built (law, effective horizon, gain), or null without one.
+    let reference = env.reference().map(|law| law.describe());
     let mut constants = wire_constants();
     for (name, id) in [("EVENT_DATA", EVENT_DATA), ("EVENT_HELLO", EVENT_HELLO), ("EVENT_NOTIFIER_DEAD", EVENT_NOTIFIER_DEAD), ("EVENT_NOTIFIER_DROPPED", EVENT_NOTIFIER_DROPPED)] {
         constants[name] = id.into();
@@ -165,7 +158,9 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
         "server_pid": std::process::id(),
         "num_envs": n,
         "config": env.config(),
-        "reference_k": opts.reference_k,
+        "reference": reference,
+        "reference_k": reference.as_ref().and_then(|r| r.get("k")),
+        "track_length_m": track.length(),
         "layout": layout,
         "record_fields": record_fields(),
         "sizes": struct_sizes(),
@@ -420,7 +415,7 @@ mod tests {
     #[test]
     fn handshake_refuses_another_version_naming_both() {
         let doc = serde_json::json!({"ok": true, "protocol_version": PROTOCOL_VERSION});
-        let ok: serde_json::Value = serde_json::from_str(&hello_reply(&doc, br#"{"protocol_version": 1}"#)).unwrap();
+        let ok: serde_json::Value = serde_json::from_str(&hello_reply(&doc, format!(r#"{{"protocol_version": {PROTOCOL_VERSION}}}"#).as_bytes())).unwrap();
         assert_eq!(ok["ok"], true);
         let refused: serde_json::Value = serde_json::from_str(&hello_reply(&doc, br#"{"protocol_version": 7}"#)).unwrap();
         assert_eq!(refused["ok"], false);

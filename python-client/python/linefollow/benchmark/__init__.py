@@ -8,10 +8,10 @@ Python::
 
 Command line: ``python -m linefollow.benchmark --policy kz --policy section6 --policy cem.npz --out runs/bench``.
 
-A policy is a name (``kz``: ω = k·Z with k = 4·V0/H², through the server's per-frame reference;
-``section6``: the curvature-adaptive law of section 6, through ``sim-server run`` under the same
-configuration and seeds; ``random``; ``zero``), a saved :class:`linefollow.learn.learned.LinearPixelPolicy`
-(``.npz``), or any callable ``policy(obs, info) -> actions`` on batched observations.
+A policy is a name (``kz``: ω = k·Z with k = 4·V0/H²; ``section6``: the curvature-adaptive law of
+section 6; both replay the server's per-frame reference law, the code of ``sim-server run``;
+``random``; ``zero``), a saved :class:`linefollow.learn.learned.LinearPixelPolicy` (``.npz``), or any
+callable ``policy(obs, info) -> actions`` on batched observations. All run through the same vector env.
 """
 
 from __future__ import annotations
@@ -19,13 +19,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Dict, Optional, Sequence, Union
 
-from .contenders import CliContender, EnvContender, from_callable, from_file, kz, random_policy, resolve, section6
+from .contenders import Contender, from_callable, from_file, kz, random_policy, resolve, section6
 from .metrics import Trace, episode_metrics
 from .runner import Results, run_benchmark
 from .suite import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION, TRACKS, Condition, Suite, TrackCase
 
 __all__ = [
-    "CONDITIONS", "DEFAULT_SUITE", "SUITE_VERSION", "TRACKS", "CliContender", "Condition", "EnvContender",
+    "CONDITIONS", "DEFAULT_SUITE", "SUITE_VERSION", "TRACKS", "Condition", "Contender",
     "Results", "Suite", "Trace", "TrackCase", "episode_metrics", "from_callable", "from_file", "kz",
     "random_policy", "resolve", "run_benchmark", "section6", "write_outputs",
 ]
@@ -33,7 +33,8 @@ __all__ = [
 
 def write_outputs(results: Results, out: Union[str, Path], plot_track: Optional[str] = "paper", pictures: bool = True) -> Dict[str, Path]:
     """Writes ``results.md``, ``results.csv``, ``results.json`` and (with ``pictures``) the PNGs
-    ``errors.png`` and ``trajectories-<track>.png`` under ``out``; returns the paths by kind."""
+    ``errors-<condition>.png`` (one per condition) and ``trajectories-<track>.png`` under ``out``;
+    returns the paths by kind."""
     from . import plots, report
 
     out = Path(out)
@@ -45,7 +46,7 @@ def write_outputs(results: Results, out: Union[str, Path], plot_track: Optional[
     paths["csv"] = report.write_csv(results.rows, out / "results.csv")
     paths["json"] = report.write_json(results, out / "results.json")
     if pictures and results.traces:
-        for cond in results.suite.runnable_conditions():
+        for cond in results.suite.conditions:
             paths[f"errors-{cond.name}"] = plots.error_boxes(results, out / f"errors-{cond.name}.png", cond.name)
         tracks = [t.track for t in results.suite.tracks]
         if plot_track is not None:

@@ -14,7 +14,7 @@ from .suite import DEFAULT_SUITE, SUITE_VERSION
 def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m linefollow.benchmark", description=f"Benchmark line-following policies on suite v{SUITE_VERSION}.")
     p.add_argument("--policy", action="append", default=None,
-                   help="kz, section6, kz-cli, random, zero, or a saved policy file (.npz); repeat it (default: kz, section6, random)")
+                   help="kz, section6, random, zero, or a saved policy file (.npz); repeat it (default: kz, section6, random)")
     p.add_argument("--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)")
     p.add_argument("--tracks", nargs="+", default=None, help="only these tracks (default: the whole suite)")
     p.add_argument("--conditions", nargs="+", default=None, help="only these conditions (clean, sensor-noise, lighting)")

@@ -1,14 +1,18 @@
-"""Running a policy on many seeds at once through the native vector env (one server per track)."""
+"""Running a policy on many seeds at once through the native vector env (one server per track).
+
+Every contender runs this way: learned policies and callables act on the frames, the paper's
+laws replay the server's per-frame reference (``reference_law``)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
 import gymnasium as gym
 
-from .metrics import Trace
+from .metrics import FINAL_FIELDS, Trace
 
 #: A batched policy: (observations (N, H, W, 1) uint8, infos dict of arrays) → actions (N, dim) in [-1, 1].
 BatchPolicy = Callable[[np.ndarray, Dict[str, Any]], np.ndarray]
@@ -16,6 +20,17 @@ BatchPolicy = Callable[[np.ndarray, Dict[str, Any]], np.ndarray]
 Binder = Callable[[Any], BatchPolicy]
 
 _FIELDS = ("time", "x", "y", "lateral_error", "progress", "omega", "v")
+
+
+@dataclass(frozen=True)
+class TrackInfo:
+    """What the server says about a track and about the row the built-in laws look at."""
+
+    track: str
+    length_m: float
+    closed: bool
+    horizon_m: float
+    kz_gain: float
 
 
 def run_episodes(
@@ -42,6 +57,7 @@ def run_episodes(
         done = np.zeros(n, dtype=bool)
         end = np.full(n, max_steps, dtype=np.int64)
         terminated = np.zeros(n, dtype=bool)
+        final: List[Dict[str, float]] = [{k: float(info[k][i]) for k in FINAL_FIELDS} for i in range(n)]
         step = 0
         while not done.all() and step < max_steps:
             actions = np.asarray(policy(obs, info))
@@ -49,6 +65,8 @@ def run_episodes(
             step += 1
             for k in _FIELDS:
                 cols[k].append(np.asarray(info[k], dtype=np.float64))
+            for i in np.flatnonzero(~done):
+                final[i] = {k: float(info[k][i]) for k in FINAL_FIELDS}
             new = (term | trunc) & ~done
             end[new] = step
             terminated[new & term] = True
@@ -73,24 +91,31 @@ def run_episodes(
                 omega=arr["omega"][1 : T + 1, i],
                 v=arr["v"][1 : T + 1, i],
                 terminated=bool(terminated[i]),
+                final=final[i],
             )
         )
     return traces, config
 
 
-def _handshake(env_options: Mapping[str, Any], max_steps: int, read: Callable[[Any], Any]) -> Any:
-    envs = gym.make_vec("LineFollow-v0", num_envs=1, **{**env_options, "max_steps": int(max_steps)})
+def _handshake(env_options: Mapping[str, Any], read: Callable[[Any], Any]) -> Any:
+    envs = gym.make_vec("LineFollow-v0", num_envs=1, **env_options)
     try:
         return read(envs)
     finally:
         envs.close()
 
 
-def effective_config(env_options: Mapping[str, Any], max_steps: int) -> Dict[str, Any]:
-    """The configuration the server would run these options with (from its handshake)."""
-    return _handshake(env_options, max_steps, lambda envs: dict(envs.config))
+def track_info(env_options: Mapping[str, Any]) -> TrackInfo:
+    """Length and closedness of the options' track, the effective horizon H of the reference row and
+    the default k·Z gain 4·V0/H², all as the server computes them (from its handshake)."""
+
+    def read(envs: Any) -> TrackInfo:
+        ref = envs.reference
+        return TrackInfo(str(envs.config["track"]), envs.track_length_m, bool(envs.track_closed), float(ref["horizon_m"]), float(ref["k"]))
+
+    return _handshake({**env_options, "reference_law": "kz"}, read)
 
 
-def track_centre_line(env_options: Mapping[str, Any], max_steps: int) -> np.ndarray:
+def track_centre_line(env_options: Mapping[str, Any]) -> np.ndarray:
     """The track's centre line (``(M, 2)`` points) as the server's track model gives it."""
-    return _handshake(env_options, max_steps, lambda envs: envs.track_centre_line)
+    return _handshake(env_options, lambda envs: envs.track_centre_line)

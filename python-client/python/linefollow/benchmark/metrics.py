@@ -1,16 +1,36 @@
-"""Per-episode metrics, computed the same way whichever route produced the episode."""
+"""Per-episode metrics, read from the server's records.
+
+The figures themselves are computed once, in Rust (``sim-server/src/metrics.rs``, ``EpisodeStats``):
+every record carries the episode's figures so far, and ``sim-server run`` writes the same ones to
+its ``metrics.json``. This module only reads the final record of an episode and adds the two
+numbers that belong to the suite: the completion (against the suite's episode length) and when the
+episode was lost.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Dict, Optional
+import math
+from dataclasses import dataclass, field
+from typing import Any, Dict, Mapping
 
 import numpy as np
+
+#: Record field → result key, for the figures the server computes (the keys of ``metrics.json``).
+FIGURES = {
+    "mean_abs_error": "mean_abs_error_m",
+    "rms_error": "rms_error_m",
+    "max_abs_error": "max_abs_error_m",
+    "effort": "effort",
+    "mean_speed": "mean_speed_m_s",
+}
+#: Record fields an episode's result is read from.
+FINAL_FIELDS = ("step", "time", "progress", "laps", *FIGURES)
 
 
 @dataclass
 class Trace:
-    """One episode: the states s₀…s_T and the commands applied between them.
+    """One episode: the states s₀…s_T and the commands applied between them (for the pictures),
+    and the env's record of the last state (for the metrics).
 
     ``lateral_error``, ``progress``, ``x``, ``y``, ``t`` have T+1 entries (s₀ is the start);
     ``omega`` and ``v`` have T entries (the command applied after state k). ``terminated`` says
@@ -26,38 +46,27 @@ class Trace:
     omega: np.ndarray
     v: np.ndarray
     terminated: bool
+    #: The final record's values of :data:`FINAL_FIELDS`.
+    final: Dict[str, float] = field(default_factory=dict)
 
 
-def episode_metrics(trace: Trace, *, track_length_m: float, closed: bool, ideal_progress_m: float, max_omega: float) -> Dict[str, Any]:
-    """The metrics of one episode (SI units).
+def episode_metrics(final: Mapping[str, Any], *, terminated: bool, ideal_progress_m: float) -> Dict[str, Any]:
+    """The metrics of one episode (SI units) from its final record ``final``.
 
-    - ``mean_abs_error_m``, ``rms_error_m``, ``max_abs_error_m``: |lateral error of P| over s₀…s_T;
-    - ``progress_m``; ``completion``: progress / the progress of an ideal follower at v0 over the
-      full episode length; ``laps`` (closed tracks, else None);
-    - ``lost_at_s``: time at which the episode terminated (the line lost for good), None if never;
-    - ``effort``: mean |Δω| between consecutive commands (rad/s per step);
-    - ``mean_speed_m_s``: mean commanded forward speed; ``omega_saturated``: fraction of commands at
-      or beyond ``max_omega`` (a law run outside the env is not clipped: this says if that mattered).
+    - from the server (``EpisodeStats``): ``mean_abs_error_m``, ``rms_error_m``, ``max_abs_error_m``
+      (|lateral error of P| over s₀…s_T), ``effort`` (mean |Δω| between consecutive applied
+      commands, rad/s per step), ``mean_speed_m_s``, ``progress_m``, ``laps`` (closed tracks, else None);
+    - ``completion``: progress / ``ideal_progress_m`` (an ideal follower at v0 over the episode length);
+    - ``lost_at_s``: time at which the episode terminated (the line lost for good), None if never.
     """
-    e = np.abs(np.asarray(trace.lateral_error, dtype=np.float64))
-    w = np.asarray(trace.omega, dtype=np.float64)
-    progress = float(trace.progress[-1]) if len(trace.progress) else 0.0
+    progress = float(final["progress"])
+    laps = float(final["laps"])
     return {
-        "steps": int(len(w)),
-        "duration_s": float(trace.t[-1]) if len(trace.t) else 0.0,
-        "mean_abs_error_m": float(e.mean()),
-        "rms_error_m": float(np.sqrt(np.mean(e**2))),
-        "max_abs_error_m": float(e.max()),
+        "steps": int(final["step"]),
+        "duration_s": float(final["time"]),
+        **{key: float(final[f]) for f, key in FIGURES.items()},
         "progress_m": progress,
         "completion": progress / ideal_progress_m if ideal_progress_m > 0 else float("nan"),
-        "laps": progress / track_length_m if closed else None,
-        "lost_at_s": float(trace.t[-1]) if trace.terminated else None,
-        "effort": float(np.mean(np.abs(np.diff(w)))) if len(w) > 1 else 0.0,
-        "mean_speed_m_s": float(np.mean(trace.v)) if len(trace.v) else 0.0,
-        "omega_saturated": float(np.mean(np.abs(w) >= max_omega * (1 - 1e-9))) if len(w) else 0.0,
+        "laps": None if math.isnan(laps) else laps,
+        "lost_at_s": float(final["time"]) if terminated else None,
     }
-
-
-def optional(x: Optional[float], scale: float = 1.0, fmt: str = "{:.1f}", none: str = "–") -> str:
-    """Formats a number that may be None."""
-    return none if x is None else fmt.format(x * scale)

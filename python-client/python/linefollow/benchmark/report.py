@@ -46,11 +46,10 @@ def markdown(results: Results, by: str = "track_group") -> str:
         f"Suite v{s.version}: {len(s.tracks)} tracks × {len(s.seeds)} seeds, {s.width}×{s.height}, "
         f"{s.duration_s:g} s episodes (open tracks: shorter, see max_steps), start perturbation "
         f"σ_lat = {s.lateral_std_m * 1e3:g} mm, σ_θ = {s.heading_std_rad:g} rad, V0 = {s.v0:g} m/s.",
-        "Conditions run: " + ", ".join(c.name for c in s.runnable_conditions())
-        + ("; not run (no simulator support): " + ", ".join(results.skipped_conditions) if results.skipped_conditions else "") + ".",
+        "Conditions run: " + ", ".join(c.name for c in s.conditions) + ".",
         "",
     ]
-    for cond in [c.name for c in s.runnable_conditions()]:
+    for cond in [c.name for c in s.conditions]:
         out += [f"**{cond}, whole suite**", "", "| policy | " + " | ".join(headers) + " |", "|---" * (len(headers) + 1) + "|"]
         for p in results.policies():
             rows = results.select(policy=p, condition=cond)
@@ -86,6 +85,6 @@ def write_csv(rows: Iterable[Dict[str, Any]], path: Path) -> Path:
 
 
 def write_json(results: Results, path: Path) -> Path:
-    doc = {"suite": results.suite.describe(), "skipped_conditions": results.skipped_conditions, "rows": results.rows}
+    doc = {"suite": results.suite.describe(), "rows": results.rows}
     path.write_text(json.dumps(doc, indent=1, default=str) + "\n")
     return path

@@ -8,8 +8,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from . import cli_route, env_route
-from .contenders import CliContender, Contender, EnvContender, resolve
+from . import env_route
+from .contenders import Contender, resolve
 from .metrics import Trace, episode_metrics
 from .progress import Progress
 from .suite import DEFAULT_SUITE, Suite
@@ -25,7 +25,6 @@ class Results:
     traces: Dict[Tuple[str, str, str, int], Trace] = field(default_factory=dict)
     #: track → its centre line (an (M, 2) array), for the pictures
     centre_lines: Dict[str, np.ndarray] = field(default_factory=dict)
-    skipped_conditions: List[str] = field(default_factory=list)
 
     def policies(self) -> List[str]:
         seen: Dict[str, None] = {}
@@ -47,37 +46,31 @@ def run_benchmark(
     """Evaluates every policy on every track × seed × runnable condition of ``suite``.
 
     ``policies``: names (``kz``, ``section6``, ``random``, ...), saved policy files, contenders
-    or callables (see :func:`linefollow.benchmark.contenders.resolve`). Conditions the simulator
-    cannot produce yet are listed in ``Results.skipped_conditions`` and not run.
+    or callables (see :func:`linefollow.benchmark.contenders.resolve`), all run through the
+    vector env.
     """
-    contenders: List[Contender] = [resolve(p, suite.horizon_m) for p in policies]
+    contenders: List[Contender] = [resolve(p) for p in policies]
     names = [c.name for c in contenders]
     if len(set(names)) != len(names):
         raise ValueError(f"policy names must be unique, got {names}")
-    conditions = suite.runnable_conditions()
-    res = Results(suite, skipped_conditions=[c.name for c in suite.conditions if not c.available])
+    conditions = suite.conditions
+    res = Results(suite)
     total = len(contenders) * len(suite.tracks) * len(conditions) * len(suite.seeds)
     bar = Progress(total, "benchmark", enabled=progress)
     try:
         for case in suite.tracks:
-            info = cli_route.track_info(case.track, suite.horizon_m, suite.v0)
+            info = env_route.track_info(suite.env_options(case.track, 1, conditions[0]))
             max_steps = suite.max_steps(info.length_m, info.closed)
             ideal = abs(suite.v0) * max_steps * suite.dt
             for cond in conditions:
                 options = suite.env_options(case.track, max_steps, cond)
-                config: Optional[Dict[str, Any]] = None
                 for c in contenders:
                     bar.set_description(f"{c.name} {case.track}")
-                    if isinstance(c, EnvContender):
-                        traces, config = env_route.run_episodes(c.binder(info), options, suite.seeds, max_steps, suite.max_omega)
-                    else:
-                        if config is None:
-                            config = env_route.effective_config(options, max_steps)
-                        traces = cli_route.run_law(c.controller, config, case.track, suite.seeds, max_steps, c.args(info))
+                    traces, config = env_route.run_episodes(c.binder, {**options, **c.env_options}, suite.seeds, max_steps, suite.max_omega)
                     for seed, tr in zip(suite.seeds, traces):
-                        m = episode_metrics(tr, track_length_m=info.length_m, closed=info.closed, ideal_progress_m=ideal, max_omega=suite.max_omega)
+                        m = episode_metrics(tr.final, terminated=tr.terminated, ideal_progress_m=ideal)
                         res.rows.append({
-                            "suite_version": suite.version, "policy": c.name, "route": c.route,
+                            "suite_version": suite.version, "policy": c.name,
                             "policy_config": json.dumps(c.description, sort_keys=True, default=str),
                             "track": case.track, "track_group": case.group, "track_length_m": info.length_m, "closed": info.closed,
                             "condition": cond.name, "sensor_noise_std": cond.sensor_noise_std, "gain_jitter": cond.gain_jitter,
@@ -93,7 +86,7 @@ def run_benchmark(
                             res.traces[(c.name, case.track, cond.name, int(seed))] = tr
                     bar.update(len(suite.seeds))
                 if case.track in centre_lines and case.track not in res.centre_lines:
-                    res.centre_lines[case.track] = env_route.track_centre_line(options, max_steps)
+                    res.centre_lines[case.track] = env_route.track_centre_line(options)
     finally:
         bar.close()
     return res

@@ -21,8 +21,7 @@ class Condition:
     ``sensor_noise_std``: per-pixel Gaussian noise (grey levels, a new draw every frame);
     ``gain_jitter``, ``offset_jitter``, ``ramp_jitter``: lighting drawn once per episode (a gain in
     1 ± gain_jitter, an offset, and a left-to-right shadow ramp in grey levels). All are drawn from
-    the env's seeded RNG, so a (track, seed, condition) is one reproducible episode. A condition
-    with ``available=False`` is part of the data model but is not run.
+    the env's seeded RNG, so a (track, seed, condition) is one reproducible episode.
     """
 
     name: str
@@ -30,13 +29,10 @@ class Condition:
     gain_jitter: float = 0.0
     offset_jitter: float = 0.0
     ramp_jitter: float = 0.0
-    available: bool = True
     note: str = ""
 
     def env_options(self) -> Dict[str, Any]:
         """Environment keywords for this condition."""
-        if not self.available:
-            raise NotImplementedError(f"condition {self.name!r} needs simulator support that does not exist yet: {self.note}")
         return {"sensor": dict(noise_std=self.sensor_noise_std, gain_jitter=self.gain_jitter,
                                offset_jitter=self.offset_jitter, ramp_jitter=self.ramp_jitter)}
 
@@ -47,7 +43,7 @@ LIGHTING = Condition(
     "lighting", gain_jitter=0.3, offset_jitter=20.0, ramp_jitter=60.0,
     note="per-episode gain 1 ± 0.3, offset ± 20, shadow ramp ± 60 grey levels",
 )
-#: Every condition of the suite, in order; only the available ones run.
+#: Every condition of the suite, in order.
 CONDITIONS: Tuple[Condition, ...] = (CLEAN, SENSOR_NOISE, LIGHTING)
 
 
@@ -97,10 +93,6 @@ class Suite:
     horizon_m: float = 0.25
     open_track_margin_m: float = 0.6
     extra_env: Tuple[Tuple[str, Any], ...] = field(default_factory=tuple)
-
-    def runnable_conditions(self) -> List[Condition]:
-        """The conditions that can run today."""
-        return [c for c in self.conditions if c.available]
 
     def env_options(self, track: str, max_steps: int, condition: Condition) -> Dict[str, Any]:
         """The keywords of ``gym.make_vec("LineFollow-v0", ...)`` for one track of this suite."""
