@@ -4,9 +4,9 @@
 //! k(c) = V0 · c² / (1 − √(1 − H²c²)) = V0 · (1 + √(1 − H²c²)) / H²,
 //!
 //! which is smooth in c, from 2·V0/H² on a straight to V0/H² at H·c = 1. The law estimates c
-//! from the image (a parabola fitted to the line's target points on several rows, turned into
-//! curvature on the ground, then low-pass filtered) and applies ω = k(c)·Z. With exact perception
-//! it takes Z and c from the true geometry at the horizon.
+//! from the image (the line's target points on eight rows, mapped to the ground, an algebraic
+//! least-squares circle fit through them, `perception::fit_curvature`, then low-pass filtered) and
+//! applies ω = k(c)·Z. With exact perception it takes Z and c from the true geometry at the horizon.
 //!
 //! Lost line: as for the k·Z law, the last Z (and the last curvature) are held.
 

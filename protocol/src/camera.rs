@@ -56,12 +56,6 @@ impl Scanline {
     pub fn lateral_at(&self, u: f64) -> f64 {
         (self.centre_u - u) * self.metres_per_px
     }
-
-    /// Image column at lateral ground coordinate `y`.
-    #[inline]
-    pub fn column_of(&self, y: f64) -> f64 {
-        self.centre_u - y / self.metres_per_px
-    }
 }
 
 impl CameraModel {
@@ -86,11 +80,6 @@ impl CameraModel {
     /// Focal length in pixels.
     pub fn focal_px(&self) -> f64 {
         (self.width as f64 / 2.0) / (self.hfov_deg.to_radians() / 2.0).tan()
-    }
-
-    /// Half of the vertical field of view (rad).
-    pub fn vertical_half_angle(&self) -> f64 {
-        ((self.height as f64 / 2.0) / self.focal_px()).atan()
     }
 
     fn centre(&self) -> (f64, f64) {
@@ -168,11 +157,6 @@ impl CameraModel {
         Some(line.metres_per_px * self.width as f64 / 2.0)
     }
 
-    /// Lateral ground coordinate (left positive) seen at image point `(u, v)`.
-    pub fn lateral_at(&self, u: f64, v: f64) -> Option<f64> {
-        self.scanline(v, f64::INFINITY).map(|s| s.lateral_at(u))
-    }
-
     /// Ground (robot frame) → image homography: `(x, y, 1) ↦ w·(u, v, 1)` with `w > 0` in front of the camera.
     pub fn homography(&self) -> Matrix3<f64> {
         let (cx, cy) = self.centre();
@@ -185,19 +169,6 @@ impl CameraModel {
             cy * w_row[0] - f * s, 0.0, cy * w_row[2] + f * (s * d + c * h),
             w_row[0], w_row[1], w_row[2],
         )
-    }
-
-    /// Image point of a ground point (robot frame), `None` behind the camera.
-    pub fn ground_to_image(&self, x: f64, y: f64) -> Option<(f64, f64)> {
-        let p = self.homography() * nalgebra::Vector3::new(x, y, 1.0);
-        (p.z > 0.0).then(|| (p.x / p.z, p.y / p.z))
-    }
-
-    /// Ground point (robot frame) of an image point, through the inverse homography.
-    pub fn image_to_ground(&self, u: f64, v: f64) -> Option<(f64, f64)> {
-        let inv = self.homography().try_inverse()?;
-        let g = inv * nalgebra::Vector3::new(u, v, 1.0);
-        (g.z.abs() > 1e-15 && self.scanline(v, f64::INFINITY).is_some()).then(|| (g.x / g.z, g.y / g.z))
     }
 }
 
@@ -219,11 +190,16 @@ mod tests {
     #[test]
     fn homography_agrees_with_scanlines() {
         let cam = CameraModel::default();
+        let (h, g) = (cam.homography(), cam.homography().try_inverse().unwrap());
+        let project = |m: &Matrix3<f64>, a: f64, b: f64| {
+            let p = m * nalgebra::Vector3::new(a, b, 1.0);
+            (p.x / p.z, p.y / p.z)
+        };
         for &(u, v) in &[(10.5, 3.5), (160.0, 120.0), (300.25, 230.75)] {
-            let (x, y) = cam.image_to_ground(u, v).unwrap();
+            let (x, y) = project(&g, u, v);
             let line = cam.scanline(v, f64::INFINITY).unwrap();
             assert!((x - line.x).abs() < 1e-12 && (y - line.lateral_at(u)).abs() < 1e-12);
-            let (u2, v2) = cam.ground_to_image(x, y).unwrap();
+            let (u2, v2) = project(&h, x, y);
             assert!((u2 - u).abs() < 1e-9 && (v2 - v).abs() < 1e-9);
         }
     }

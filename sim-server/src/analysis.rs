@@ -1,8 +1,9 @@
 //! The paper's closed-loop analysis on a circle (section 5), as pure math.
 //!
 //! The state is `(u, v)` of eq. 3 — O's position in the robot frame, scaled by R — and it
-//! evolves by eq. 6 in the time `τ = k R t`. Equation numbers are the paper's; eq. 8 and the
-//! first entry of eq. 10 follow `shared/design/paper-notes.md`, which corrects misprints.
+//! evolves by eq. 6 in the time `τ = k R t`. Equation numbers are the paper's, with two of its
+//! misprints corrected (re-derived symbolically and checked by simulation): eq. 8's equilibrium is
+//! ū = σ, v̄ = (√(1−σ²) + √(1−σ²+4ϖ))/2, and eq. 10's first entry is J11 = −σ v̄ / √(1−σ²).
 
 use protocol::{CameraModel, ConfigError};
 use rayon::prelude::*;
@@ -32,7 +33,7 @@ pub fn z_of(u: f64, v: f64) -> f64 {
     v - root(u)
 }
 
-/// The state just after an inflection point between two arcs of the same radius (Fig. 5, notes):
+/// The state just after an inflection point between two arcs of the same radius (Fig. 5):
 /// the new circle is the mirror image, so `u` and `z` change sign.
 pub fn inflection_jump((u, v): (f64, f64)) -> (f64, f64) {
     (-u, 2.0 * root(u) - v)
@@ -469,7 +470,7 @@ mod tests {
     }
 
     #[test]
-    fn inflection_transition_at_sigma_0_7_on_eq12_takes_about_89_degrees_as_in_the_notes() {
+    fn inflection_transition_at_sigma_0_7_on_eq12_takes_about_89_degrees() {
         let a = CircleAnalysis::new(0.7, 0.49 / 4.0, None).unwrap();
         let Outcome::Arrived(tau) = a.integrate(inflection_jump(a.equilibrium()), Constraint::Geometry, |_| {}) else {
             panic!("the transition does not converge")

@@ -402,7 +402,7 @@ mod tests {
             let (s, c) = pose.theta.sin_cos();
             // world y = pose.y + x s + y_r c = 0
             let y_r = -(pose.y + scan.x * s) / c;
-            let expected = scan.column_of(y_r);
+            let expected = scan.centre_u - y_r / scan.metres_per_px; // the image column of lateral y_r
             assert!((centroid - expected).abs() < 0.1, "row {row}: {centroid} vs {expected}");
         }
     }

@@ -193,13 +193,8 @@ impl Track {
         (0..=n).map(|i| self.pose_at(self.length * i as f64 / n as f64).0).collect()
     }
 
-    /// Where the line `origin + t·dir` (`dir` unit) crosses the centre line: every `t`, unsorted.
-    pub fn centre_crossings(&self, origin: Vec2, dir: Vec2, out: &mut Vec<f64>) {
-        self.centre_crossings_within(origin, dir, f64::INFINITY, out)
-    }
-
-    /// Like [`Track::centre_crossings`], only for `|t| ≤ reach`, skipping pieces whose bounding
-    /// box misses that segment.
+    /// Where the line `origin + t·dir` (`dir` unit) crosses the centre line for `|t| ≤ reach`:
+    /// every such `t`, unsorted, skipping pieces whose bounding box misses that segment.
     pub fn centre_crossings_within(&self, origin: Vec2, dir: Vec2, reach: f64, out: &mut Vec<f64>) {
         out.clear();
         let (a, b) = (origin - dir * reach, origin + dir * reach);
