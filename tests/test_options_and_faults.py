@@ -50,11 +50,12 @@ def test_missing_binary_lists_where_it_looked(monkeypatch):
 
 
 def test_version_mismatch_names_both_versions(monkeypatch):
+    server_version = proto.PROTOCOL_VERSION
     monkeypatch.setattr(proto, "PROTOCOL_VERSION", 999)
     with pytest.raises(linefollow.ProtocolMismatchError) as e:
         LineFollowEnv(**SMALL)
     msg = str(e.value)
-    assert "999" in msg and "version 1" in msg, msg
+    assert "999" in msg and f"version {server_version}" in msg, msg
 
 
 def test_server_killed_mid_run_raises_within_one_second():
