@@ -76,6 +76,37 @@ def test_kz_reference_policy_follows_the_circle():
         env.close()
 
 
+def test_section6_reference_policy_replays_the_served_law_and_the_info_carries_the_episode_figures():
+    env = LineFollowEnv(reference_law="section6", **SMALL)
+    try:
+        assert env.reference_law == "section6" and env.reference_k is None
+        with pytest.raises(ValueError, match="section6"):
+            linefollow.policies.KZ(env)  # k·Z rescaling makes no sense for another law
+        policy = linefollow.policies.Reference(env)
+        obs, info = env.reset(seed=0)
+        errors, omegas = [abs(info["lateral_error"])], []
+        for _ in range(300):
+            obs, reward, terminated, truncated, info = env.step(policy(obs, info))
+            assert not terminated
+            errors.append(abs(info["lateral_error"]))
+            omegas.append(info["omega"])
+        # the applied ω is the law's exactly (float64 actions), and it steers
+        assert omegas[-1] != 0.0 and max(errors[100:]) < 0.05
+        # the server's running figures of this episode, checked against the trajectory
+        assert info["mean_abs_error"] == pytest.approx(np.mean(errors), rel=1e-12)
+        assert info["rms_error"] == pytest.approx(np.sqrt(np.mean(np.square(errors))), rel=1e-12)
+        assert info["max_abs_error"] == max(errors)
+        assert info["effort"] == pytest.approx(np.mean(np.abs(np.diff(omegas))), rel=1e-12)
+        assert info["mean_speed"] == pytest.approx(env.config["v0"]) and info["laps"] > 0
+    finally:
+        env.close()
+
+
+def test_bad_reference_law_is_refused_naming_the_field_and_the_choices():
+    with pytest.raises(ValueError, match=r"reference_law `pid` is not one of `kz`, `section6`"):
+        LineFollowEnv(reference_law="pid", **SMALL)
+
+
 def test_top_view_draws_the_servers_track_for_any_track_kind():
     # The track geometry lives in the server; the handshake carries its centre line.
     env = LineFollowEnv(render_mode="rgb_array", track="paper", width=80, height=60)
