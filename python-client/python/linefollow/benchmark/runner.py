@@ -43,7 +43,7 @@ def run_benchmark(
     keep_traces: bool = True,
     centre_lines: Sequence[str] = (),
 ) -> Results:
-    """Evaluates every policy on every track × seed × runnable condition of ``suite``.
+    """Evaluates every policy on every track × seed × condition of ``suite``.
 
     ``policies``: names (``kz``, ``section6``, ``random``, ...), saved policy files, contenders
     or callables (see :func:`linefollow.benchmark.contenders.resolve`), all run through the
