@@ -8,10 +8,10 @@ Python::
 
 Command line: ``python -m linefollow.benchmark --policy kz --policy section6 --policy cem.npz --out runs/bench``.
 
-A policy is a name (``kz``: ω = k·Z with k = 4·V0/H², through the server's per-frame reference;
-``section6``: the curvature-adaptive law of section 6, through ``sim-server run`` under the same
-configuration and seeds; ``random``; ``zero``), a saved :class:`linefollow.learned.LinearPixelPolicy`
-(``.npz``), or any callable ``policy(obs, info) -> actions`` on batched observations.
+A policy is a name (``kz``: ω = k·Z with k = 4·V0/H²; ``section6``: the curvature-adaptive law of
+section 6; both replay the server's per-frame reference law, the code of ``sim-server run``;
+``random``; ``zero``), a saved :class:`linefollow.learn.learned.LinearPixelPolicy` (``.npz``), or any
+callable ``policy(obs, info) -> actions`` on batched observations. All run through the same vector env.
 """
 
 from __future__ import annotations
@@ -20,13 +20,13 @@ import sys
 from pathlib import Path
 from typing import Dict, Optional, Sequence, Union
 
-from .contenders import CliContender, EnvContender, from_callable, from_file, kz, random_policy, resolve, section6
+from .contenders import Contender, from_callable, from_file, kz, random_policy, resolve, section6
 from .metrics import Trace, episode_metrics
 from .runner import Results, run_benchmark
 from .suite import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION, TRACKS, Condition, Suite, TrackCase
 
 __all__ = [
-    "CONDITIONS", "DEFAULT_SUITE", "SUITE_VERSION", "TRACKS", "CliContender", "Condition", "EnvContender",
+    "CONDITIONS", "DEFAULT_SUITE", "SUITE_VERSION", "TRACKS", "Condition", "Contender",
     "Results", "Suite", "Trace", "TrackCase", "episode_metrics", "from_callable", "from_file", "kz",
     "random_policy", "resolve", "run_benchmark", "section6", "write_outputs",
 ]
@@ -50,7 +50,7 @@ def write_outputs(results: Results, out: Union[str, Path], plot_track: Optional[
     if pictures and results.traces and not plots.available():
         print(f"linefollow.benchmark: no pictures, they need matplotlib: {plots.INSTALL_HINT}", file=sys.stderr)
     elif pictures and results.traces:
-        for cond in results.suite.runnable_conditions():
+        for cond in results.suite.conditions:
             paths[f"errors-{cond.name}"] = plots.error_boxes(results, out / f"errors-{cond.name}.png", cond.name)
         tracks = [t.track for t in results.suite.tracks]
         if plot_track is not None:
