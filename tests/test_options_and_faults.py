@@ -20,6 +20,7 @@ from conftest import ROOT, SMALL, shm_files
 EVERY_OPTION = {
     "track": (("track",), "circle:radius=0.6"), "dt": (("dt",), 0.05), "v0": (("v0",), 0.15),
     "max_steps": (("max_steps",), 77), "reference_horizon_m": (("reference_horizon_m",), 0.3),
+    "reference_law": (("reference_law",), "section6"),
     "width": (("camera", "width"), 64), "height": (("camera", "height"), 48),
     "mount_height_m": (("camera", "mount_height_m"), 0.18), "mount_forward_m": (("camera", "mount_forward_m"), 0.15),
     "tilt_deg": (("camera", "tilt_deg"), 40.0), "hfov_deg": (("camera", "hfov_deg"), 50.0),

@@ -3,7 +3,7 @@ the step that ended the episode (SB3's VecEnv convention), not of the reset afte
 
 import numpy as np
 
-from linefollow.sb3_core import SB3Steps
+from linefollow.learn.sb3_core import SB3Steps
 from linefollow._session import SINGLE_INFO_FIELDS
 
 
