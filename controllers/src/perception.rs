@@ -1,6 +1,7 @@
 //! The image processing of section 7 and the geometry that turns a pixel into Z.
 
 use protocol::{CameraModel, ConfigError, Scanline};
+use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
 /// Where Z comes from.
@@ -95,19 +96,22 @@ pub fn fit_curvature(points: &[(f64, f64)]) -> Option<f64> {
     }
     let n = points.len() as f64;
     let (mx, my) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
-    let mut m = [[0.0f64; 4]; 3];
+    // The normal equations of the fit, in coordinates centred on the centroid.
+    let mut normal = Matrix3::<f64>::zeros();
+    let mut rhs = Vector3::<f64>::zeros();
     for &(x, y) in points {
         let (dx, dy) = (x - mx, y - my);
-        let row = [dx, dy, 1.0];
-        let rhs = -(dx * dx + dy * dy);
-        for i in 0..3 {
-            for j in 0..3 {
-                m[i][j] += row[i] * row[j];
-            }
-            m[i][3] += row[i] * rhs;
-        }
+        let row = Vector3::new(dx, dy, 1.0);
+        normal += row * row.transpose();
+        rhs += row * -(dx * dx + dy * dy);
     }
-    let Some([d, e, f]) = solve3(m) else { return Some(0.0) };
+    let lu = normal.lu();
+    // Collinear points make the system singular: a straight line has curvature 0.
+    if lu.u().diagonal().amin() < 1e-15 {
+        return Some(0.0);
+    }
+    let Some(sol) = lu.solve(&rhs) else { return Some(0.0) };
+    let (d, e, f) = (sol.x, sol.y, sol.z);
     let r2 = d * d / 4.0 + e * e / 4.0 - f;
     if !(r2 > 0.0) || !r2.is_finite() {
         return Some(0.0);
@@ -115,26 +119,6 @@ pub fn fit_curvature(points: &[(f64, f64)]) -> Option<f64> {
     // The centre (−D/2, −E/2) relative to the centroid; the line runs along +x.
     let side = (-e / 2.0).signum();
     Some(side / r2.sqrt())
-}
-
-/// Gaussian elimination with partial pivoting on an augmented 3×4 matrix.
-fn solve3(mut m: [[f64; 4]; 3]) -> Option<[f64; 3]> {
-    for col in 0..3 {
-        let pivot = (col..3).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs()))?;
-        if m[pivot][col].abs() < 1e-15 {
-            return None;
-        }
-        m.swap(col, pivot);
-        for r in 0..3 {
-            if r != col {
-                let f = m[r][col] / m[col][col];
-                for k in col..4 {
-                    m[r][k] -= f * m[col][k];
-                }
-            }
-        }
-    }
-    Some([m[0][3] / m[0][0], m[1][3] / m[1][1], m[2][3] / m[2][2]])
 }
 
 #[cfg(test)]
