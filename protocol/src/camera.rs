@@ -10,25 +10,33 @@
 //! row, the lateral ground coordinate `y` is an affine function of `u` ([`Scanline`]).
 //! The ground→image map is the homography [`CameraModel::homography`].
 
+use crate::bounds::limits;
 use crate::error::ConfigError;
 use nalgebra::Matrix3;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Camera intrinsics and mounting. Defaults are the paper's camera.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct CameraModel {
     /// Image width in pixels.
+    #[schemars(transform = limits::CAMERA_PIXELS.in_schema())]
     pub width: u32,
     /// Image height in pixels.
+    #[schemars(transform = limits::CAMERA_PIXELS.in_schema())]
     pub height: u32,
     /// Height of the optical centre above the ground (m).
+    #[schemars(transform = limits::CAMERA_MOUNT_HEIGHT_M.in_schema())]
     pub mount_height_m: f64,
     /// Distance of the optical centre ahead of the rear axle (m).
+    #[schemars(transform = limits::CAMERA_MOUNT_FORWARD_M.in_schema())]
     pub mount_forward_m: f64,
     /// Downward tilt of the optical axis from the horizontal (degrees).
+    #[schemars(transform = limits::CAMERA_TILT_DEG.in_schema())]
     pub tilt_deg: f64,
     /// Horizontal field of view (degrees).
+    #[schemars(transform = limits::CAMERA_HFOV_DEG.in_schema())]
     pub hfov_deg: f64,
 }
 
@@ -71,15 +79,12 @@ impl CameraModel {
     }
 
     pub fn validate(&self) -> Result<(), ConfigError> {
-        for (field, value) in [("width", self.width), ("height", self.height)] {
-            if !(8..=4096).contains(&value) {
-                return Err(ConfigError::new(field, format!("{value} is outside the allowed range [8, 4096] pixels")));
-            }
-        }
-        ConfigError::check_above("mount_height_m", self.mount_height_m, 0.0, 10.0)?;
-        ConfigError::check_range("mount_forward_m", self.mount_forward_m, -10.0, 10.0)?;
-        ConfigError::check_above("tilt_deg", self.tilt_deg, 0.0, 90.0)?;
-        ConfigError::check_range("hfov_deg", self.hfov_deg, 1.0, 170.0)?;
+        limits::CAMERA_PIXELS.check("width", self.width as f64)?;
+        limits::CAMERA_PIXELS.check("height", self.height as f64)?;
+        limits::CAMERA_MOUNT_HEIGHT_M.check("mount_height_m", self.mount_height_m)?;
+        limits::CAMERA_MOUNT_FORWARD_M.check("mount_forward_m", self.mount_forward_m)?;
+        limits::CAMERA_TILT_DEG.check("tilt_deg", self.tilt_deg)?;
+        limits::CAMERA_HFOV_DEG.check("hfov_deg", self.hfov_deg)?;
         Ok(())
     }
 

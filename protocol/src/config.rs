@@ -1,27 +1,39 @@
 //! Environment configuration. Every field has a default; `validate` names the field and the
 //! allowed range of the first bad value. Serialized as JSON between the Python client and the server.
 
+use crate::bounds::limits;
 use crate::camera::CameraModel;
 use crate::error::ConfigError;
 use crate::track_spec::TrackSpec;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct EnvConfig {
+    /// The track the robot follows: `straight[:length=L]`, `circle:radius=R[,clockwise=true]`,
+    /// `s-curve:radius=R[,arc_deg=A,lead=L]`, `paper`, `random:seed=N[,min_radius=R,min_inflection_gap=G,length=L]`,
+    /// `file:PATH` or a path ending in `.json`/`.toml`.
     pub track: TrackSpec,
+    /// The camera: resolution, mounting and field of view.
     pub camera: CameraModel,
+    /// The painted line and the ground.
     pub line: LineStyle,
     /// Control period (s). The paper's camera is a TV-norm camera: 25 frames per second.
+    #[schemars(transform = limits::DT.in_schema())]
     pub dt: f64,
     /// Forward speed used when an action does not set one (m/s).
+    #[schemars(transform = limits::V0.in_schema())]
     pub v0: f64,
     /// Wheel-speed limits; `None` (the default) reproduces the paper's ideal unicycle.
     pub wheel_limits: Option<WheelLimits>,
+    /// The weights of the per-step reward.
     pub reward: RewardConfig,
+    /// When an episode is over for good.
     pub termination: TerminationConfig,
     /// Episode length in steps before `truncated`; 0 means never.
     pub max_steps: u32,
+    /// The starting state of each episode.
     pub start: StartConfig,
     /// Sensor noise and lighting changes (all off by default).
     pub sensor: SensorConfig,
@@ -49,11 +61,15 @@ impl Default for EnvConfig {
 }
 
 /// The painted line and the ground it lies on (8-bit grey levels).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct LineStyle {
+    /// Width of the painted line (m).
+    #[schemars(transform = limits::LINE_WIDTH_M.in_schema())]
     pub width_m: f64,
+    /// Grey level of the line (0-255).
     pub line_level: u8,
+    /// Grey level of the ground (0-255); must differ from the line's.
     pub ground_level: u8,
 }
 
@@ -72,10 +88,14 @@ impl LineStyle {
 }
 
 /// Differential-drive wheel limits (the paper's robot: 7.4 cm between the wheels).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct WheelLimits {
+    /// Distance between the wheels (m).
+    #[schemars(transform = limits::WHEEL_AXLE_M.in_schema())]
     pub axle_m: f64,
+    /// Largest speed of either wheel (m/s); commands beyond it are scaled down.
+    #[schemars(transform = limits::WHEEL_MAX_SPEED.in_schema())]
     pub max_wheel_speed: f64,
 }
 
@@ -88,10 +108,14 @@ impl Default for WheelLimits {
 /// `reward = progress_weight · Δs / (v0·dt) − lateral_weight · (e / termination.max_lateral_m)²`
 /// per step, with Δs the progress along the line (m) and e the signed lateral error of P.
 /// Following the line perfectly at v0 earns `progress_weight` per step.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardConfig {
+    /// Weight of the progress term (earned per step when following the line at v0).
+    #[schemars(transform = limits::REWARD_WEIGHT.in_schema())]
     pub progress_weight: f64,
+    /// Weight of the squared, normalised lateral error.
+    #[schemars(transform = limits::REWARD_WEIGHT.in_schema())]
     pub lateral_weight: f64,
 }
 
@@ -102,12 +126,14 @@ impl Default for RewardConfig {
 }
 
 /// When an episode is over for good (`terminated`, never folded into `truncated`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct TerminationConfig {
     /// The line out of view for this long (s) ends the episode.
+    #[schemars(transform = limits::LOST_TIMEOUT_S.in_schema())]
     pub lost_timeout_s: f64,
     /// P farther than this from the line (m) ends the episode.
+    #[schemars(transform = limits::MAX_LATERAL_M.in_schema())]
     pub max_lateral_m: f64,
 }
 
@@ -118,16 +144,20 @@ impl Default for TerminationConfig {
 }
 
 /// The starting state: the track start, optionally perturbed (drawn from the env's seeded RNG).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct StartConfig {
     /// Lateral offset of P from the line (m, left positive), before the random part.
+    #[schemars(transform = limits::START_LATERAL_OFFSET_M.in_schema())]
     pub lateral_offset_m: f64,
     /// Heading error (rad, anticlockwise positive), before the random part.
+    #[schemars(transform = limits::START_HEADING_OFFSET_RAD.in_schema())]
     pub heading_offset_rad: f64,
     /// Standard deviation of the lateral offset of P from the line (m).
+    #[schemars(transform = limits::START_LATERAL_STD_M.in_schema())]
     pub lateral_std_m: f64,
     /// Standard deviation of the heading error (rad).
+    #[schemars(transform = limits::START_HEADING_STD_RAD.in_schema())]
     pub heading_std_rad: f64,
     /// Start at a uniformly drawn arc length instead of s = 0 (closed tracks only make sense).
     pub random_progress: bool,
@@ -143,17 +173,21 @@ impl Default for StartConfig {
 /// they are as reproducible as everything else. The frame becomes
 /// `gain·p + offset + ramp·(u/width − ½) + noise`, clamped to 0..=255, where gain, offset and
 /// ramp are drawn once per episode and the noise is drawn for every frame.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct SensorConfig {
     /// Standard deviation of the per-pixel noise (grey levels).
+    #[schemars(transform = limits::NOISE_STD.in_schema())]
     pub noise_std: f64,
     /// Lighting gain drawn uniformly in [1 − gain_jitter, 1 + gain_jitter].
+    #[schemars(transform = limits::GAIN_JITTER.in_schema())]
     pub gain_jitter: f64,
     /// Lighting offset drawn uniformly in [−offset_jitter, offset_jitter] (grey levels).
+    #[schemars(transform = limits::GREY_JITTER.in_schema())]
     pub offset_jitter: f64,
     /// A shadow across the image: a left-to-right ramp of amplitude drawn uniformly in
     /// [−ramp_jitter, ramp_jitter] (grey levels).
+    #[schemars(transform = limits::GREY_JITTER.in_schema())]
     pub ramp_jitter: f64,
 }
 
@@ -167,35 +201,46 @@ impl EnvConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.track.validate()?;
         self.camera.validate().map_err(|e| e.within("camera"))?;
-        ConfigError::check_above("line.width_m", self.line.width_m, 0.0, 1.0)?;
+        limits::LINE_WIDTH_M.check("line.width_m", self.line.width_m)?;
         if self.line.line_level == self.line.ground_level {
             return Err(ConfigError::new("line.line_level", "must differ from line.ground_level"));
         }
-        ConfigError::check_above("dt", self.dt, 0.0, 1.0)?;
-        ConfigError::check_range("v0", self.v0, -5.0, 5.0)?;
+        limits::DT.check("dt", self.dt)?;
+        limits::V0.check("v0", self.v0)?;
         if let Some(w) = &self.wheel_limits {
-            ConfigError::check_above("wheel_limits.axle_m", w.axle_m, 0.0, 10.0)?;
-            ConfigError::check_above("wheel_limits.max_wheel_speed", w.max_wheel_speed, 0.0, 100.0)?;
+            limits::WHEEL_AXLE_M.check("wheel_limits.axle_m", w.axle_m)?;
+            limits::WHEEL_MAX_SPEED.check("wheel_limits.max_wheel_speed", w.max_wheel_speed)?;
         }
-        ConfigError::check_range("reward.progress_weight", self.reward.progress_weight, -1e6, 1e6)?;
-        ConfigError::check_range("reward.lateral_weight", self.reward.lateral_weight, -1e6, 1e6)?;
-        ConfigError::check_above("termination.lost_timeout_s", self.termination.lost_timeout_s, 0.0, 1e6)?;
-        ConfigError::check_above("termination.max_lateral_m", self.termination.max_lateral_m, 0.0, 1e3)?;
-        ConfigError::check_range("start.lateral_offset_m", self.start.lateral_offset_m, -1.0, 1.0)?;
-        ConfigError::check_range("start.heading_offset_rad", self.start.heading_offset_rad, -3.2, 3.2)?;
-        ConfigError::check_range("start.lateral_std_m", self.start.lateral_std_m, 0.0, 1.0)?;
-        ConfigError::check_range("start.heading_std_rad", self.start.heading_std_rad, 0.0, 3.2)?;
-        ConfigError::check_range("sensor.noise_std", self.sensor.noise_std, 0.0, 100.0)?;
-        ConfigError::check_range("sensor.gain_jitter", self.sensor.gain_jitter, 0.0, 0.9)?;
-        ConfigError::check_range("sensor.offset_jitter", self.sensor.offset_jitter, 0.0, 255.0)?;
-        ConfigError::check_range("sensor.ramp_jitter", self.sensor.ramp_jitter, 0.0, 255.0)?;
+        limits::REWARD_WEIGHT.check("reward.progress_weight", self.reward.progress_weight)?;
+        limits::REWARD_WEIGHT.check("reward.lateral_weight", self.reward.lateral_weight)?;
+        limits::LOST_TIMEOUT_S.check("termination.lost_timeout_s", self.termination.lost_timeout_s)?;
+        limits::MAX_LATERAL_M.check("termination.max_lateral_m", self.termination.max_lateral_m)?;
+        limits::START_LATERAL_OFFSET_M.check("start.lateral_offset_m", self.start.lateral_offset_m)?;
+        limits::START_HEADING_OFFSET_RAD.check("start.heading_offset_rad", self.start.heading_offset_rad)?;
+        limits::START_LATERAL_STD_M.check("start.lateral_std_m", self.start.lateral_std_m)?;
+        limits::START_HEADING_STD_RAD.check("start.heading_std_rad", self.start.heading_std_rad)?;
+        limits::NOISE_STD.check("sensor.noise_std", self.sensor.noise_std)?;
+        limits::GAIN_JITTER.check("sensor.gain_jitter", self.sensor.gain_jitter)?;
+        limits::GREY_JITTER.check("sensor.offset_jitter", self.sensor.offset_jitter)?;
+        limits::GREY_JITTER.check("sensor.ramp_jitter", self.sensor.ramp_jitter)?;
         self.camera.horizon_row(self.reference_horizon_m).map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;
         Ok(())
     }
 
+    /// The JSON schema of the configuration: every field's type, default, range and doc.
+    /// `sim-server schema` prints it, the handshake carries it, the Python package ships it.
+    pub fn json_schema() -> serde_json::Value {
+        let generator = schemars::generate::SchemaSettings::draft2020_12()
+            .with(|s| s.inline_subschemas = true)
+            .into_generator();
+        generator.into_root_schema_for::<EnvConfig>().to_value()
+    }
+
     /// Parse a JSON document (unknown keys are errors that name the key).
     pub fn from_json(text: &str) -> Result<Self, ConfigError> {
-        let cfg: EnvConfig = serde_json::from_str(text).map_err(|e| ConfigError::new("config", e.to_string()))?;
+        let mut de = serde_json::Deserializer::from_str(text);
+        let cfg: EnvConfig = serde_path_to_error::deserialize(&mut de).map_err(ConfigError::from_parse)?;
+        de.end().map_err(|e| ConfigError::new("config", e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -224,5 +269,55 @@ mod tests {
         assert!(e.message.contains("track.radius"), "{e}");
         let e = EnvConfig::from_json(r#"{"speed": 3}"#).unwrap_err();
         assert!(e.message.contains("unknown field `speed`"), "{e}");
+    }
+
+    /// Every numeric leaf of the schema with a range: the bound itself passes that field's check
+    /// (another field may still object: a camera 8 pixels high sees no 0.25 m horizon), an
+    /// exclusive minimum or a value just outside is refused naming that very field.
+    #[test]
+    fn schema_ranges_are_the_ranges_validate_enforces() {
+        let schema = EnvConfig::json_schema();
+        let mut checked = 0;
+        let mut leaves = vec![];
+        for (key, field) in schema["properties"].as_object().unwrap() {
+            match field.get("properties").and_then(|p| p.as_object()) {
+                Some(inner) => leaves.extend(inner.iter().map(|(k, f)| (vec![key.clone(), k.clone()], f.clone()))),
+                None => leaves.push((vec![key.clone()], field.clone())),
+            }
+        }
+        for (path, field) in leaves {
+            let dotted = path.join(".");
+            let try_value = |v: f64| {
+                let mut doc = serde_json::to_value(EnvConfig::default()).unwrap();
+                let mut node = &mut doc;
+                for part in &path[..path.len() - 1] {
+                    if node[part].is_null() {
+                        node[part] = serde_json::json!({});
+                    }
+                    node = &mut node[part];
+                }
+                node[path.last().unwrap().as_str()] = if field["type"] == "integer" { (v as i64).into() } else { v.into() };
+                EnvConfig::from_json(&doc.to_string())
+            };
+            let is_ours = |r: Result<EnvConfig, ConfigError>| r.is_err_and(|e| e.field == dotted);
+            let max = field.get("maximum").and_then(|m| m.as_f64());
+            if let Some(max) = max {
+                let above = if field["type"] == "integer" { max + 1.0 } else { max + max.abs().max(1.0) * 1e-9 };
+                assert!(!is_ours(try_value(max)), "{dotted} = its maximum {max} is refused");
+                assert!(is_ours(try_value(above)), "{dotted} = {above} above the maximum is not refused by name");
+                checked += 1;
+            }
+            if let Some(min) = field.get("minimum").and_then(|m| m.as_f64()).filter(|_| max.is_some()) {
+                let below = if field["type"] == "integer" { min - 1.0 } else { min - min.abs().max(1.0) * 1e-9 };
+                assert!(!is_ours(try_value(min)), "{dotted} = its minimum {min} is refused");
+                if below >= 0.0 || field["type"] != "integer" {
+                    assert!(is_ours(try_value(below)), "{dotted} = {below} below the minimum is not refused by name");
+                }
+            }
+            if let Some(min) = field.get("exclusiveMinimum").and_then(|m| m.as_f64()) {
+                assert!(is_ours(try_value(min)), "{dotted} = its exclusive minimum {min} is not refused by name");
+            }
+        }
+        assert!(checked >= 20, "only {checked} ranged fields in the schema");
     }
 }

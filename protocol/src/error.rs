@@ -31,6 +31,14 @@ impl ConfigError {
         }
     }
 
+    /// A document that does not parse, named by the path of the value that failed
+    /// (`line.ground_level`), or `config` when the document as a whole is broken.
+    pub fn from_parse<E: fmt::Display>(e: serde_path_to_error::Error<E>) -> Self {
+        let path = e.path().to_string();
+        let field = if path == "." || path.is_empty() { "config".to_string() } else { path };
+        Self::new(field, e.inner().to_string())
+    }
+
     /// Prefix the field path, so nested validators can report `env.camera.width`.
     pub fn within(mut self, parent: &str) -> Self {
         self.field = format!("{parent}.{}", self.field);

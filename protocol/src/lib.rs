@@ -6,6 +6,7 @@
 //! - [`track_spec`]: how a track is named (`circle:radius=0.8`, a file, ...);
 //! - [`record`]: the fixed `#[repr(C)]` per-environment record written every step.
 
+pub mod bounds;
 pub mod camera;
 pub mod config;
 pub mod error;

@@ -158,6 +158,21 @@ impl fmt::Display for TrackSpec {
     }
 }
 
+/// In the schema a track is its string form.
+impl schemars::JsonSchema for TrackSpec {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "TrackSpec".into()
+    }
+
+    fn inline_schema() -> bool {
+        true
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({ "type": "string" })
+    }
+}
+
 impl TryFrom<String> for TrackSpec {
     type Error = ConfigError;
     fn try_from(s: String) -> Result<Self, ConfigError> {

@@ -19,6 +19,8 @@ enum Command {
     Analyse(cli::analyse::AnalyseArgs),
     /// Serve a batch of environments over iceoryx2 shared memory.
     Serve(cli::serve::ServeArgs),
+    /// Print the JSON schema of the environment configuration (every field's type, default, range and doc).
+    Schema,
 }
 
 fn main() -> ExitCode {
@@ -28,6 +30,7 @@ fn main() -> ExitCode {
         Some(Command::Run(args)) => cli::run::main(args),
         Some(Command::Analyse(args)) => cli::analyse::main(args),
         Some(Command::Serve(args)) => cli::serve::main(args),
+        Some(Command::Schema) => cli::schema::main(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,6 +2,7 @@
 
 pub mod analyse;
 pub mod run;
+pub mod schema;
 pub mod serve;
 
 /// What a subcommand returns: errors are printed as `error: ...` and exit with status 2.

@@ -165,6 +165,7 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
         "server_pid": std::process::id(),
         "num_envs": n,
         "config": env.config(),
+        "schema": protocol::EnvConfig::json_schema(),
         "reference_k": opts.reference_k,
         "layout": layout,
         "record_fields": record_fields(),
