@@ -129,7 +129,7 @@ def _server_bin():
 def test_attach_by_name_and_sigterm_exits_cleanly(shm_snapshot):
     name = f"attach-{os.getpid()}"
     proc = subprocess.Popen(
-        [_server_bin(), "serve", "--name", name, "--num-envs", "2", "--track", "circle:radius=0.8", "--width", "80", "--height", "60", "--quiet"]
+        [_server_bin(), "serve", "--name", name, "--num-envs", "2", "--track", "circle:radius=0.8", "--resolution", "80x60", "--quiet"]
     )
     try:
         envs = LineFollowVectorEnv(num_envs=2, server_name=name)

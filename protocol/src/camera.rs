@@ -166,6 +166,17 @@ impl CameraModel {
         (near, far)
     }
 
+    /// The farthest ground point in the image, as a distance from P (m): the far corners of the
+    /// seen trapezoid; infinite when the top of the image sees the sky. Two parts of a track
+    /// farther apart than this are never in view together while P is on one of them.
+    pub fn farthest_visible_m(&self) -> f64 {
+        let (w, h) = (self.width as f64, self.height as f64);
+        [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]
+            .iter()
+            .map(|&(u, v)| self.image_to_ground(u, v).map_or(f64::INFINITY, |(x, y)| x.hypot(y)))
+            .fold(0.0, f64::max)
+    }
+
     /// Half-width of the ground seen on the line `x` ahead of P: `Z_max` of the paper.
     pub fn half_width_at(&self, x: f64) -> Option<f64> {
         let v = self.image_line_of_distance(x)?;
@@ -267,6 +278,17 @@ mod tests {
         assert!(err.message.contains("0.2093"), "{}", err.message);
         assert!(cam.horizon_row(0.9).is_err());
         assert!(cam.check_row(240).is_err());
+    }
+
+    #[test]
+    fn farthest_visible_point_is_a_far_corner() {
+        let cam = CameraModel::default();
+        let (_, far) = cam.ground_coverage();
+        let corner = cam.image_to_ground(0.0, 0.0).unwrap();
+        assert_eq!(cam.farthest_visible_m(), corner.0.hypot(corner.1));
+        assert!(cam.farthest_visible_m() > far, "the corners see farther than straight ahead");
+        assert!((cam.farthest_visible_m() - 0.624).abs() < 1e-3, "{}", cam.farthest_visible_m());
+        assert_eq!(CameraModel { tilt_deg: 10.0, ..cam }.farthest_visible_m(), f64::INFINITY);
     }
 
     #[test]

@@ -31,7 +31,8 @@ pub enum ControllerKind {
 impl ControllerSpec {
     /// The controller, resolved against the camera. Errors name the flag and its range.
     pub fn build(&self, camera: &CameraModel) -> Result<Box<dyn Policy>, ConfigError> {
-        let horizon = self.horizon.unwrap_or(Horizon::Metres(0.25));
+        // The configuration's default horizon is the controller's default too.
+        let horizon = self.horizon.unwrap_or(Horizon::Metres(EnvConfig::default().reference_horizon_m));
         match self.kind {
             ControllerKind::Kz => {
                 let params = match (self.sigma_varpi, self.k) {
@@ -44,6 +45,10 @@ impl ControllerSpec {
                     }
                     (None, k) => {
                         let h = controllers::perception::HorizonRow::resolve(camera, horizon)?.distance_m();
+                        if k.is_none() && !(self.v0 > 0.0) {
+                            // The default gain follows from V0: name the value the user gave.
+                            return Err(ConfigError::new("v0", format!("{} gives no default gain 4·V0/H² (it needs V0 > 0); give k", self.v0)));
+                        }
                         let k = k.unwrap_or_else(|| KzParams::critically_damped_gain(self.v0, h));
                         KzParams::new(camera, k, self.v0, horizon, self.threshold)?
                     }

@@ -1,7 +1,7 @@
 //! `sim-server run`: a controller headless on a track, writing `metrics.json`, `trajectory.csv`,
 //! `trajectory.png` and, on request, camera frames (PNG) or an animated GIF.
 
-use super::CliResult;
+use super::{parse_seed, CliResult, Resolution};
 use crate::runner::{run_closed_loop, ControllerKind, ControllerSpec, Sample, Summary};
 use crate::track::Track;
 use clap::ValueEnum;
@@ -28,74 +28,77 @@ pub enum PerceptionArg {
     Exact,
 }
 
+/// The flags that set configuration values are `Option`s: the effective configuration is
+/// `EnvConfig::default()`, then the `--config` file, then only the flags that were given.
+/// Numbers may be negative on the command line, so the range check (not the parser) reports them.
 #[derive(clap::Args, Debug, Clone)]
 pub struct RunArgs {
     /// Track: straight, circle:radius=R, s-curve:radius=R, paper, random:seed=N, or a .json/.toml
-    /// file [default: paper, or the --config file's track].
+    /// file [default: the --config file's track, else paper].
     #[arg(long)]
-    pub track: Option<String>,
-    /// Environment configuration file (JSON or TOML, the EnvConfig schema); the flags below override it.
+    pub track: Option<TrackSpec>,
+    /// Environment configuration file (JSON or TOML, the schema of `sim-server schema`); the flags below override it.
     #[arg(long)]
     pub config: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "kz")]
     pub controller: ControllerArg,
-    /// Forward speed V0 (m/s).
-    #[arg(long, default_value_t = 0.2)]
-    pub v0: f64,
+    /// Forward speed V0 (m/s) [default: the --config file's v0, else 0.2].
+    #[arg(long, allow_negative_numbers = true)]
+    pub v0: Option<f64>,
     /// Gain k (rad/s per m). Default: 4·V0/H², the critically damped family ϖ = σ²/4.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub k: Option<f64>,
     /// Horizon as a ground distance ahead of the rear axle (m); the nearest image row is used.
-    #[arg(long, conflicts_with = "horizon_row")]
+    #[arg(long, conflicts_with = "horizon_row", allow_negative_numbers = true)]
     pub horizon_m: Option<f64>,
     /// Horizon as an image row (0 = top).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub horizon_row: Option<u32>,
     /// The paper's σ = H/R (with --varpi and --radius, instead of --k and --horizon-m).
-    #[arg(long, requires_all = ["varpi", "radius"])]
+    #[arg(long, requires_all = ["varpi", "radius"], allow_negative_numbers = true)]
     pub sigma: Option<f64>,
     /// The paper's ϖ = V0/(k·R²).
-    #[arg(long, requires_all = ["sigma", "radius"])]
+    #[arg(long, requires_all = ["sigma", "radius"], allow_negative_numbers = true)]
     pub varpi: Option<f64>,
     /// The circle radius R that σ and ϖ refer to (m).
-    #[arg(long, requires_all = ["sigma", "varpi"])]
+    #[arg(long, requires_all = ["sigma", "varpi"], allow_negative_numbers = true)]
     pub radius: Option<f64>,
     /// Grey level at or above which a pixel counts as line [default: halfway between the line and the ground].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub threshold: Option<u8>,
     #[arg(long, value_enum, default_value = "image")]
     pub perception: PerceptionArg,
     /// Simulated time (s).
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, allow_negative_numbers = true)]
     pub duration: f64,
-    /// Control period (s); default 1/25 s.
-    #[arg(long)]
+    /// Control period (s) [default: the --config file's dt, else 1/25 s].
+    #[arg(long, allow_negative_numbers = true)]
     pub dt: Option<f64>,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = parse_seed, allow_negative_numbers = true)]
     pub seed: u64,
     /// Camera resolution WIDTHxHEIGHT (same optics), e.g. 160x120.
     #[arg(long)]
-    pub resolution: Option<String>,
+    pub resolution: Option<Resolution>,
     /// Initial lateral offset of P from the line (m, left positive).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub start_offset_m: Option<f64>,
     /// Initial heading error (degrees).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub start_heading_deg: Option<f64>,
-    /// Enable wheel-speed limits with this maximum wheel speed (m/s), 7.4 cm axle.
-    #[arg(long)]
+    /// Enable wheel-speed limits with this maximum wheel speed (m/s), with the --config file's axle (default 7.4 cm).
+    #[arg(long, allow_negative_numbers = true)]
     pub max_wheel_speed: Option<f64>,
     /// Sensor noise: standard deviation of per-pixel noise (grey levels).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub noise_std: Option<f64>,
     /// Lighting changes per episode: gain jitter (fraction), offset jitter and shadow-ramp jitter (grey levels).
-    #[arg(long, num_args = 3, value_names = ["GAIN", "OFFSET", "RAMP"])]
+    #[arg(long, num_args = 3, value_names = ["GAIN", "OFFSET", "RAMP"], allow_negative_numbers = true)]
     pub lighting: Option<Vec<f64>>,
     /// Output directory.
     #[arg(long, default_value = "runs/latest")]
     pub out: PathBuf,
     /// Save every N-th camera frame as PNG under OUT/frames/.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub frames_every: Option<usize>,
     /// Also write the saved frames as OUT/camera.gif (implies --frames-every 5 unless given).
     #[arg(long)]
@@ -104,6 +107,11 @@ pub struct RunArgs {
     #[arg(long)]
     pub quiet: bool,
 }
+
+/// The longest run: its trajectory is kept in memory (80 bytes a step, 800 MB at this limit).
+pub const MAX_RUN_STEPS: usize = 10_000_000;
+/// The most memory the kept camera frames of one run may take.
+pub const MAX_FRAME_BYTES: usize = 2 << 30;
 
 /// The arguments of a plain `sim-server` with no subcommand.
 pub fn default_args() -> RunArgs {
@@ -117,7 +125,6 @@ pub fn default_args() -> RunArgs {
 }
 
 impl RunArgs {
-    /// The environment configuration these flags describe.
     /// The environment configuration these flags describe, and the folder relative track files are read from.
     pub fn env_config(&self) -> Result<(EnvConfig, PathBuf), Box<dyn std::error::Error>> {
         let (mut cfg, base_dir) = match &self.config {
@@ -125,18 +132,16 @@ impl RunArgs {
             None => (EnvConfig::default(), PathBuf::from(".")),
         };
         if let Some(track) = &self.track {
-            cfg.track = track.parse::<TrackSpec>()?;
+            cfg.track = track.clone();
         }
-        cfg.v0 = self.v0;
+        if let Some(v0) = self.v0 {
+            cfg.v0 = v0;
+        }
         if let Some(dt) = self.dt {
             cfg.dt = dt;
         }
-        if let Some(res) = &self.resolution {
-            let (w, h) = res
-                .split_once('x')
-                .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
-                .ok_or_else(|| ConfigError::new("resolution", format!("`{res}` is not WIDTHxHEIGHT, e.g. 160x120")))?;
-            cfg.camera = CameraModel { width: w, height: h, ..cfg.camera };
+        if let Some(res) = self.resolution {
+            cfg.camera = CameraModel { width: res.width, height: res.height, ..cfg.camera };
         }
         if let Some(off) = self.start_offset_m {
             cfg.start.lateral_offset_m = off;
@@ -145,7 +150,9 @@ impl RunArgs {
             cfg.start.heading_offset_rad = deg.to_radians();
         }
         if let Some(max) = self.max_wheel_speed {
-            cfg.wheel_limits = Some(protocol::config::WheelLimits { max_wheel_speed: max, ..Default::default() });
+            // The file's axle (or the default one) is kept: the flag sets the speed only.
+            let limits = cfg.wheel_limits.take().unwrap_or_default();
+            cfg.wheel_limits = Some(protocol::config::WheelLimits { max_wheel_speed: max, ..limits });
         }
         if let Some(std) = self.noise_std {
             cfg.sensor.noise_std = std;
@@ -153,8 +160,41 @@ impl RunArgs {
         if let Some(l) = &self.lighting {
             (cfg.sensor.gain_jitter, cfg.sensor.offset_jitter, cfg.sensor.ramp_jitter) = (l[0], l[1], l[2]);
         }
+        // The configuration first: its errors name the field the user gave, before the
+        // controller (built from it) reports a consequence under another name.
+        cfg.validate()?;
         ConfigError::check_above("duration", self.duration, 0.0, 1e6)?;
         Ok((cfg, base_dir))
+    }
+
+    /// The number of control periods of the run, bounded so that the trajectory (and the kept
+    /// frames) fit in memory; the error names `duration`/`dt` (or `frames_every`) and the limit.
+    pub fn step_count(&self, cfg: &EnvConfig) -> Result<usize, ConfigError> {
+        let steps = (self.duration / cfg.dt).round();
+        if steps > MAX_RUN_STEPS as f64 {
+            return Err(ConfigError::new(
+                "duration",
+                format!(
+                    "{} s at dt = {} s is {steps:.0} steps, more than the limit of {MAX_RUN_STEPS} steps of one run (duration / dt); \
+                     shorten --duration or lengthen --dt",
+                    self.duration, cfg.dt
+                ),
+            ));
+        }
+        let steps = steps as usize;
+        if let Some(every) = self.frames_every.or(self.gif.then_some(5)) {
+            if every == 0 {
+                return Err(ConfigError::new("frames_every", "0 is outside the allowed range [1, steps]"));
+            }
+            let bytes = (steps / every + 1) as f64 * cfg.camera.width as f64 * cfg.camera.height as f64;
+            if bytes > MAX_FRAME_BYTES as f64 {
+                return Err(ConfigError::new(
+                    "frames_every",
+                    format!("keeping every {every}-th of {steps} frames takes {:.1} GB, more than the limit of {:.1} GB; give a larger --frames-every", bytes / 1e9, MAX_FRAME_BYTES as f64 / 1e9),
+                ));
+            }
+        }
+        Ok(steps)
     }
 
     pub fn controller_spec(&self, cfg: &EnvConfig) -> ControllerSpec {
@@ -163,7 +203,7 @@ impl RunArgs {
                 ControllerArg::Kz => ControllerKind::Kz,
                 ControllerArg::Section6 => ControllerKind::Section6,
             },
-            v0: self.v0,
+            v0: cfg.v0,
             k: self.k,
             horizon: self.horizon_m.map(Horizon::Metres).or(self.horizon_row.map(Horizon::Row)),
             sigma_varpi: self.sigma.zip(self.varpi).zip(self.radius).map(|((s, w), r)| (s, w, r)),
@@ -183,7 +223,7 @@ pub fn main(args: RunArgs) -> CliResult {
     // The per-step exact Z of the records is measured at the controller's own horizon.
     cfg.reference_horizon_m = policy.horizon_m();
     let track = Track::from_spec(&cfg.track, base_dir)?;
-    let steps = (args.duration / cfg.dt).round() as usize;
+    let steps = args.step_count(&cfg)?;
     let frames_every = args.frames_every.or(args.gif.then_some(5));
 
     let bar = if args.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(steps as u64) };
@@ -204,7 +244,7 @@ pub fn main(args: RunArgs) -> CliResult {
     fs::create_dir_all(&args.out).map_err(|e| format!("cannot create --out {}: {e}", args.out.display()))?;
     let summary = Summary::of(&output.samples, track.is_closed().then_some(track.length()));
     let controller = policy.describe();
-    let paper = paper_parameters(&cfg.track, &track, policy.horizon_m(), controller.get("k").and_then(|k| k.as_f64()), args.v0);
+    let paper = paper_parameters(&cfg.track, &track, policy.horizon_m(), controller.get("k").and_then(|k| k.as_f64()), cfg.v0);
     let metrics = json!({
         "track": cfg.track.to_string(),
         "track_length_m": track.length(),
@@ -214,7 +254,7 @@ pub fn main(args: RunArgs) -> CliResult {
         "controller": controller,
         "horizon_m": policy.horizon_m(),
         "k": controller.get("k"),
-        "v0": args.v0,
+        "v0": cfg.v0,
         "paper_parameters": paper,
         "seed": args.seed,
         "duration_s": args.duration,
@@ -280,13 +320,14 @@ fn paper_parameters(spec: &TrackSpec, track: &Track, horizon_m: f64, k: Option<f
     doc
 }
 
-fn write_csv(path: &Path, samples: &[Sample]) -> std::io::Result<()> {
-    let mut out = std::io::BufWriter::new(fs::File::create(path)?);
-    writeln!(out, "t,x,y,theta,v,omega,z_measured,z_exact,lateral_error,progress")?;
+/// `trajectory.csv`: one row per sample, the columns named after `Sample`'s fields.
+fn write_csv(path: &Path, samples: &[Sample]) -> Result<(), Box<dyn std::error::Error>> {
+    let mut out = csv::Writer::from_path(path)?;
     for s in samples {
-        writeln!(out, "{},{},{},{},{},{},{},{},{},{}", s.t, s.x, s.y, s.theta, s.v, s.omega, s.z_measured, s.z_exact, s.lateral_error, s.progress)?;
+        out.serialize(s)?;
     }
-    out.flush()
+    out.flush()?;
+    Ok(())
 }
 
 fn write_frames(out: &Path, camera: &CameraModel, frames: &[(usize, Vec<u8>)], gif: bool) -> CliResult {

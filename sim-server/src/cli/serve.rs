@@ -1,6 +1,6 @@
 //! `sim-server serve`: serve a batch of environments over iceoryx2 shared memory.
 
-use super::CliResult;
+use super::{CliResult, Resolution};
 use crate::env::BatchEnv;
 use crate::service::{self, ExitReason, ServeOptions};
 use protocol::{CameraModel, EnvConfig, TrackSpec};
@@ -26,13 +26,10 @@ pub struct ServeArgs {
     pub config: Option<PathBuf>,
     /// Override the track (`circle:radius=0.8`, `paper`, ...).
     #[arg(long)]
-    pub track: Option<String>,
-    /// Override the image width (the camera geometry is kept).
+    pub track: Option<TrackSpec>,
+    /// Override the camera resolution WIDTHxHEIGHT, e.g. 80x60 (the camera geometry is kept).
     #[arg(long)]
-    pub width: Option<u32>,
-    /// Override the image height.
-    #[arg(long)]
-    pub height: Option<u32>,
+    pub resolution: Option<Resolution>,
     /// Busy-poll this many microseconds for the next request before blocking (0: block at once).
     #[arg(long, default_value_t = 0)]
     pub spin_us: u64,
@@ -41,7 +38,7 @@ pub struct ServeArgs {
     pub client_pid: Option<u32>,
     /// Gain k of the reference k·Z law reported as `reference_omega` in every record
     /// [default: 4·V0/H² at the config's `reference_horizon_m`, as `sim-server run` uses].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub reference_k: Option<f64>,
     /// Do not compute the reference law (`reference_omega` is NaN).
     #[arg(long)]
@@ -72,11 +69,10 @@ pub fn effective_config(args: &ServeArgs) -> Result<(EnvConfig, PathBuf), Box<dy
         (None, None) => (EnvConfig::default(), cwd),
     };
     if let Some(track) = &args.track {
-        cfg.track = track.parse::<TrackSpec>()?;
+        cfg.track = track.clone();
     }
-    if args.width.is_some() || args.height.is_some() {
-        let (w, h) = (args.width.unwrap_or(cfg.camera.width), args.height.unwrap_or(cfg.camera.height));
-        cfg.camera = CameraModel { width: w, height: h, ..cfg.camera };
+    if let Some(res) = args.resolution {
+        cfg.camera = CameraModel { width: res.width, height: res.height, ..cfg.camera };
     }
     cfg.validate()?;
     Ok((cfg, base_dir))

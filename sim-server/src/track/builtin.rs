@@ -53,7 +53,7 @@ pub const PAPER_MIN_RADIUS: f64 = 0.4;
 /// 0.5 m) whose two long sides are each dented inwards by a V rounded to the smallest radius,
 /// 0.4 m, between shoulders of radius 0.6 m. Each dent gives two inflection points, 0.91 m apart
 /// along the track (section 5.4 asks for more than γ_max / c_max ≈ 0.75 m). The closest unrelated
-/// parts are a dent's two shoulders, 0.99 m apart, farther than the camera sees (0.6 m).
+/// parts are a dent's two shoulders, 0.99 m apart, farther than the camera sees (about 0.62 m: `CameraModel::farthest_visible_m`).
 /// Filleting the polygon closes the track exactly; it starts at the origin heading +x, in the
 /// middle of the 2 m bottom straight. Length ≈ 12.3 m.
 pub fn paper() -> Result<Track, ConfigError> {
@@ -85,8 +85,7 @@ mod tests {
     use super::*;
     use crate::track::validate::track_clearance;
 
-    /// The camera sees about 0.57 m ahead and ±0.25 m sideways.
-    const CAMERA_CLEARANCE: f64 = 0.6;
+    use crate::track::random::camera_clearance;
 
     #[test]
     fn every_track_kind_builds_g1_and_closed_when_claimed() {
@@ -148,7 +147,7 @@ mod tests {
         for gap in gaps {
             assert!(gap > 0.75, "inflections {inflections:?}");
         }
-        assert_eq!(track_clearance(&track, CAMERA_CLEARANCE), None);
+        assert_eq!(track_clearance(&track, camera_clearance()), None);
     }
 
     #[test]

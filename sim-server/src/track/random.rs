@@ -4,7 +4,7 @@
 //! simple and turns once anticlockwise; dips in the radius make concave corners, hence inflection
 //! points) is filleted with arcs of random radius ≥ `min_radius`. Filleting a closed polygon closes
 //! exactly and is G1 by construction. The polygon is then rescaled until the track length is near
-//! the target, and the result is checked (inflection spacing, 0.6 m clearance); a candidate that
+//! the target, and the result is checked (inflection spacing, the camera's clearance); a candidate that
 //! fails is dropped and the next one is drawn from the same generator, so a seed always gives the
 //! same track.
 
@@ -16,9 +16,11 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
 
-/// Unrelated parts of a random track stay this far apart: farther than the camera sees
-/// (about 0.57 m ahead, ±0.25 m sideways), so it never sees two parts of the line at once.
-pub const CAMERA_CLEARANCE: f64 = 0.6;
+/// Unrelated parts of a random track stay this far apart: farther than the default camera sees
+/// (its far image corners, about 0.62 m from P), so it never sees two parts of the line at once.
+pub fn camera_clearance() -> f64 {
+    protocol::CameraModel::default().farthest_visible_m()
+}
 /// Candidates drawn before giving up.
 const MAX_ATTEMPTS: usize = 500;
 /// The track length must end within this fraction of the target.
@@ -45,12 +47,13 @@ pub fn build(params: &RandomTrackParams) -> Result<Track, ConfigError> {
             "track",
             format!(
                 "no random track with min_radius {} m, min_inflection_gap {} m and length {} m (±{:.0}%) \
-                 keeping {CAMERA_CLEARANCE} m between its parts was found in {MAX_ATTEMPTS} attempts for seed {}; \
+                 keeping {:.3} m between its parts was found in {MAX_ATTEMPTS} attempts for seed {}; \
                  try a longer length or a smaller min_radius or min_inflection_gap",
                 params.min_radius,
                 params.min_inflection_gap,
                 params.length,
                 LENGTH_TOLERANCE * 100.0,
+                camera_clearance(),
                 params.seed
             ),
         )
@@ -81,7 +84,7 @@ fn candidate(rng: &mut ChaCha8Rng, params: &RandomTrackParams) -> Option<Track> 
     }
     let track = track?;
     let length_ok = (track.length() / params.length - 1.0).abs() <= LENGTH_TOLERANCE;
-    (length_ok && inflections_spaced(&track, params.min_inflection_gap) && track_clearance(&track, CAMERA_CLEARANCE).is_none())
+    (length_ok && inflections_spaced(&track, params.min_inflection_gap) && track_clearance(&track, camera_clearance()).is_none())
         .then_some(track)
 }
 
@@ -153,7 +156,7 @@ mod tests {
             assert_eq!(track.pose_at(0.0).2, 0.0, "seed {seed}: starts on a straight");
             assert!(track.min_radius() >= p.min_radius, "seed {seed}: radius {}", track.min_radius());
             assert!(inflections_spaced(&track, p.min_inflection_gap), "seed {seed}: {:?}", track.inflection_points());
-            assert_eq!(track_clearance(&track, CAMERA_CLEARANCE), None, "seed {seed}");
+            assert_eq!(track_clearance(&track, camera_clearance()), None, "seed {seed}");
             assert!((track.length() / p.length - 1.0).abs() <= 0.3, "seed {seed}: length {}", track.length());
             with_inflections += usize::from(!track.inflection_points().is_empty());
         }

@@ -1,7 +1,7 @@
 //! Clearance between unrelated parts of a track: the centre line must not cross itself, and two
 //! parts that are far apart along the track must stay at least `clearance` apart on the ground
-//! (the line width for a drawable file; about 0.6 m for the built-in and random tracks, so the
-//! camera, which sees about 0.57 m ahead and ±0.25 m sideways, never sees two parts at once).
+//! (the line width for a drawable file; for the random tracks the farthest point the camera sees,
+//! about 0.62 m from P, so it never sees two parts at once: `random::camera_clearance`).
 //!
 //! "Unrelated" is decided by arc length, not by adjacency: on a curve whose radius is at least
 //! `r`, two points `d ≤ π·r` apart along it are at least `2r·sin(d / 2r)` apart on the ground
