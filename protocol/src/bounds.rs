@@ -59,13 +59,15 @@ pub mod limits {
     pub const CAMERA_TILT_DEG: Bounds = Bounds::above(0.0, 90.0);
     pub const CAMERA_HFOV_DEG: Bounds = Bounds::closed(1.0, 170.0);
     pub const LINE_WIDTH_M: Bounds = Bounds::above(0.0, 1.0);
-    pub const DT: Bounds = Bounds::above(0.0, 1.0);
+    /// Not down to 0: at dt = 5e-324 the reward's v0·dt underflows to 0 and the reward is NaN.
+    pub const DT: Bounds = Bounds::closed(1e-6, 1.0);
     pub const V0: Bounds = Bounds::closed(-5.0, 5.0);
     pub const WHEEL_AXLE_M: Bounds = Bounds::above(0.0, 10.0);
     pub const WHEEL_MAX_SPEED: Bounds = Bounds::above(0.0, 100.0);
     pub const REWARD_WEIGHT: Bounds = Bounds::closed(-1e6, 1e6);
     pub const LOST_TIMEOUT_S: Bounds = Bounds::above(0.0, 1e6);
-    pub const MAX_LATERAL_M: Bounds = Bounds::above(0.0, 1e3);
+    /// Not down to 0: the reward divides the lateral error by it (1e-200 gave a reward of −inf).
+    pub const MAX_LATERAL_M: Bounds = Bounds::closed(1e-3, 1e3);
     pub const START_LATERAL_OFFSET_M: Bounds = Bounds::closed(-1.0, 1.0);
     pub const START_HEADING_OFFSET_RAD: Bounds = Bounds::closed(-3.2, 3.2);
     pub const START_LATERAL_STD_M: Bounds = Bounds::closed(0.0, 1.0);

@@ -259,6 +259,15 @@ mod tests {
     }
 
     #[test]
+    fn degenerate_dt_and_max_lateral_that_made_the_reward_non_finite_are_refused() {
+        let cfg = EnvConfig { dt: 5e-324, ..Default::default() };
+        assert_eq!(cfg.validate().unwrap_err().field, "dt");
+        let mut cfg = EnvConfig::default();
+        cfg.termination.max_lateral_m = 1e-200;
+        assert_eq!(cfg.validate().unwrap_err().field, "termination.max_lateral_m");
+    }
+
+    #[test]
     fn bad_values_name_their_field() {
         let cfg = EnvConfig { dt: -0.1, ..Default::default() };
         assert_eq!(cfg.validate().unwrap_err().field, "dt");

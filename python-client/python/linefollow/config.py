@@ -1,50 +1,153 @@
-"""Keyword arguments → the server's ``EnvConfig`` JSON (``protocol/src/config.rs``).
+"""Keyword arguments → the server's ``EnvConfig`` JSON, checked against its shipped schema.
 
-Every option of the environment is reachable as a keyword: the sections as dicts
-(``camera=dict(tilt_deg=40)``, ``reward=dict(lateral_weight=2)``) or the flat names below
-(``hfov_deg=50``, ``lateral_weight=2``). Unknown keywords raise ``TypeError`` naming them; bad
-values are refused by the server with the field's dotted name.
+``config_schema.json`` (beside this file) is what ``sim-server schema`` prints: every field of
+``EnvConfig`` with its type, default, range and doc (a test keeps the two equal). The keywords,
+their checks and messages, and the list in the environment's docstring all come from it:
+
+- every top-level field is a keyword (``track``, ``dt``, ``v0``, ...), and so is every field of a
+  section by its own name (``hfov_deg`` for ``camera.hfov_deg``, ``lateral_weight`` for
+  ``reward.lateral_weight``);
+- a section can be given whole as a dict (``camera=dict(tilt_deg=40)``; ``wheel_limits=None`` is
+  the ideal unicycle), or the whole configuration as ``config=dict(...)`` (or a JSON string);
+- ``resolution=(w, h)`` sets ``camera.width`` and ``camera.height``; the old spellings
+  ``line_width_m`` and ``max_episode_steps`` are still accepted.
+
+Unknown keywords and values of the wrong type raise ``TypeError``, values outside the schema's
+range ``ValueError``, each naming the keyword; rules between fields (the line and the ground of
+the same grey, a horizon the camera cannot see) are checked by the server, which names the field.
 """
 
 from __future__ import annotations
 
 import json
-from typing import Any, Dict, Mapping, Tuple
+import math
+from pathlib import Path
+from typing import Any, Dict, List, Mapping, Optional, Tuple
 
+#: The JSON schema of ``EnvConfig``, as ``sim-server schema`` prints it.
+SCHEMA: Dict[str, Any] = json.loads(Path(__file__).with_name("config_schema.json").read_text(encoding="utf-8"))
+
+
+def _is_section(field: Mapping[str, Any]) -> bool:
+    types = field.get("type")
+    return "properties" in field and (types == "object" or isinstance(types, list) and "object" in types)
+
+
+#: Section name → its schema (``camera``, ``line``, ..., ``wheel_limits``).
+SECTIONS: Dict[str, Dict[str, Any]] = {k: f for k, f in SCHEMA["properties"].items() if _is_section(f)}
 #: Flat keyword → path in EnvConfig.
-FLAT: Dict[str, Tuple[str, ...]] = {
-    "track": ("track",),
-    "dt": ("dt",),
-    "v0": ("v0",),
-    "max_steps": ("max_steps",),
-    "reference_horizon_m": ("reference_horizon_m",),
-    "width": ("camera", "width"),
-    "height": ("camera", "height"),
-    "mount_height_m": ("camera", "mount_height_m"),
-    "mount_forward_m": ("camera", "mount_forward_m"),
-    "tilt_deg": ("camera", "tilt_deg"),
-    "hfov_deg": ("camera", "hfov_deg"),
-    "line_width_m": ("line", "width_m"),
-    "line_level": ("line", "line_level"),
-    "ground_level": ("line", "ground_level"),
-    "progress_weight": ("reward", "progress_weight"),
-    "lateral_weight": ("reward", "lateral_weight"),
-    "lost_timeout_s": ("termination", "lost_timeout_s"),
-    "max_lateral_m": ("termination", "max_lateral_m"),
-    "lateral_std_m": ("start", "lateral_std_m"),
-    "heading_std_rad": ("start", "heading_std_rad"),
-    "random_progress": ("start", "random_progress"),
-    "lateral_offset_m": ("start", "lateral_offset_m"),
-    "heading_offset_rad": ("start", "heading_offset_rad"),
-    "noise_std": ("sensor", "noise_std"),
-    "gain_jitter": ("sensor", "gain_jitter"),
-    "offset_jitter": ("sensor", "offset_jitter"),
-    "ramp_jitter": ("sensor", "ramp_jitter"),
-}
-#: Whole sections, given as dicts (``wheel_limits=None`` is the ideal unicycle).
-SECTIONS = ("camera", "line", "reward", "termination", "start", "sensor", "wheel_limits")
-#: Aliases.
-ALIASES = {"max_episode_steps": "max_steps", "resolution": None}
+FLAT: Dict[str, Tuple[str, ...]] = {}
+for _name, _field in SCHEMA["properties"].items():
+    for _path in ([(_name, k) for k in _field["properties"]] if _name in SECTIONS else [(_name,)]):
+        if _path[-1] in FLAT or _path[-1] in SECTIONS:
+            raise RuntimeError(f"config_schema.json: the keyword {_path[-1]!r} would name two fields")
+        FLAT[_path[-1]] = _path
+#: Spellings of earlier versions → today's keyword.
+OLD_SPELLINGS = {"line_width_m": "width_m", "max_episode_steps": "max_steps"}
+#: Keywords that are not fields of EnvConfig.
+OTHER_KEYWORDS = ("config", "resolution")
+_UINT_MAX = {"uint8": 2**8 - 1, "uint16": 2**16 - 1, "uint32": 2**32 - 1, "uint64": 2**64 - 1}
+
+
+def field_schema(path: Tuple[str, ...]) -> Dict[str, Any]:
+    """The schema of the field at ``path`` (``("camera", "width")``)."""
+    node = SCHEMA
+    for part in path:
+        node = node["properties"][part]
+    return node
+
+
+def default_of(dotted: str) -> Any:
+    """The server's default of a field (``"termination.max_lateral_m"``), from the schema."""
+    return field_schema(tuple(dotted.split(".")))["default"]
+
+
+def _range_text(field: Mapping[str, Any]) -> Optional[str]:
+    lo_open = "exclusiveMinimum" in field
+    lo = field.get("exclusiveMinimum", field.get("minimum"))
+    hi = field.get("maximum", _UINT_MAX.get(field.get("format", "")))
+    if lo is None and hi is None:
+        return None
+    fmt = (lambda x: repr(x)) if field.get("type") == "integer" else (lambda x: f"{x:g}")
+    return f"{'(' if lo_open else '['}{'-inf' if lo is None else fmt(lo)}, {'inf' if hi is None else fmt(hi)}]"
+
+
+def _in_range(field: Mapping[str, Any], x: float) -> bool:
+    if "exclusiveMinimum" in field and not x > field["exclusiveMinimum"]:
+        return False
+    if "minimum" in field and not x >= field["minimum"]:
+        return False
+    hi = field.get("maximum", _UINT_MAX.get(field.get("format", "")))
+    return hi is None or x <= hi
+
+
+def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
+    """``value`` as the JSON value of ``field``; ``TypeError``/``ValueError`` naming ``name``."""
+    if hasattr(value, "item") and callable(value.item) and getattr(value, "shape", ()) == ():
+        value = value.item()  # numpy scalars
+    kind = field.get("type")
+    doc = field.get("description", "").split("\n")[0]
+    if kind == "boolean":
+        if not isinstance(value, bool):
+            raise TypeError(f"{name} must be true or false, got {value!r} ({doc})")
+        return value
+    if kind == "string":
+        if not isinstance(value, str):
+            raise TypeError(f"{name} must be a string, got {type(value).__name__} {value!r} ({doc})")
+        return value
+    if kind in ("number", "integer"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise TypeError(f"{name} must be a{'n integer' if kind == 'integer' else ' number'}, got {type(value).__name__} {value!r} ({doc})")
+        if not math.isfinite(value):
+            raise ValueError(f"{name}={value!r} is not a finite number ({doc})")
+        if kind == "integer":
+            if value != int(value):
+                raise TypeError(f"{name} must be an integer, got {value!r} ({doc})")
+            value = int(value)
+        if not _in_range(field, value):
+            raise ValueError(f"{name}={value!r} is outside the allowed range {_range_text(field)} ({doc})")
+        return value
+    raise TypeError(f"{name}: config_schema.json has a field of unknown type {kind!r}")
+
+
+def _check_section(name: str, section: str, value: Any) -> Optional[Dict[str, Any]]:
+    schema = SECTIONS[section]
+    if value is None:
+        if "null" not in (schema["type"] if isinstance(schema["type"], list) else [schema["type"]]):
+            raise TypeError(f"{name}= must be a dict of {section} settings, got None")
+        return None
+    if section == "wheel_limits" and value is True:
+        return {}  # the default limits
+    if not isinstance(value, Mapping):
+        raise TypeError(f"{name}= must be a dict of {section} settings, got {type(value).__name__}")
+    out = {}
+    for key, v in value.items():
+        if key not in schema["properties"]:
+            raise TypeError(f"unknown key {key!r} in {name}=; {section} settings are: {', '.join(schema['properties'])}")
+        out[key] = check_value(f"{name}.{key}" if name == section else f"{name}[{key!r}]", schema["properties"][key], v)
+    return out
+
+
+def _check_document(doc: Mapping[str, Any]) -> Dict[str, Any]:
+    """A whole ``config=`` document, checked key by key."""
+    out: Dict[str, Any] = {}
+    for key, value in doc.items():
+        if key in SECTIONS:
+            out[key] = _check_section(f"config['{key}']", key, value)
+        elif key in SCHEMA["properties"]:
+            out[key] = check_value(f"config['{key}']", SCHEMA["properties"][key], value)
+        else:
+            raise TypeError(f"unknown key {key!r} in config=; EnvConfig fields are: {', '.join(SCHEMA['properties'])}")
+    return out
+
+
+def _set(cfg: Dict[str, Any], path: Tuple[str, ...], value: Any) -> None:
+    node = cfg
+    for part in path[:-1]:
+        if node.get(part) is None:
+            node[part] = {}
+        node = node[part]
+    node[path[-1]] = value
 
 
 def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
@@ -53,38 +156,63 @@ def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
     base = options.get("config")
     if base is not None:
         if isinstance(base, str):
-            base = json.loads(base)
+            try:
+                base = json.loads(base)
+            except json.JSONDecodeError as e:
+                raise ValueError(f"config= is not a JSON document: {e}") from None
         if not isinstance(base, Mapping):
             raise TypeError("config= must be a dict (or a JSON string) of EnvConfig")
-        cfg = json.loads(json.dumps(dict(base)))
+        cfg = _check_document(base)
     unknown = []
     for key, value in options.items():
         if key == "config":
             continue
         if key == "resolution":
-            w, h = value
-            cfg.setdefault("camera", {}).update(width=int(w), height=int(h))
+            if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+                raise TypeError(f"resolution must be a (width, height) pair, got {value!r}")
+            for part, v in zip(("width", "height"), value):
+                _set(cfg, ("camera", part), check_value(f"resolution {part}", field_schema(("camera", part)), v))
             continue
-        key = "max_steps" if key == "max_episode_steps" else key
+        key = OLD_SPELLINGS.get(key, key)
         if key in SECTIONS:
-            if value is None or key == "wheel_limits" and value is True:
-                cfg[key] = None if value is None else {}
-            elif isinstance(value, Mapping):
-                cfg.setdefault(key, {}).update(dict(value))
+            section = _check_section(key, key, value)
+            if section is None or not isinstance(cfg.get(key), dict):
+                cfg[key] = section
             else:
-                raise TypeError(f"{key}= must be a dict of {key} settings, got {type(value).__name__}")
+                cfg[key].update(section)
             continue
         path = FLAT.get(key)
         if path is None:
             unknown.append(key)
             continue
-        node = cfg
-        for part in path[:-1]:
-            node = node.setdefault(part, {})
-        if hasattr(value, "item"):
-            value = value.item()
-        node[path[-1]] = value
+        _set(cfg, path, check_value(key, field_schema(path), value))
     if unknown:
-        known = sorted([*FLAT, *SECTIONS, "config", "resolution", "max_episode_steps"])
+        known = sorted([*FLAT, *SECTIONS, *OTHER_KEYWORDS, *OLD_SPELLINGS])
         raise TypeError(f"unknown keyword argument(s) {', '.join(map(repr, sorted(unknown)))}; environment options are: {', '.join(known)}")
     return cfg
+
+
+def _describe(keyword: str, field: Mapping[str, Any]) -> str:
+    kind = field.get("type")
+    bits = [kind if isinstance(kind, str) else "/".join(kind)]
+    if "default" in field:
+        bits.append(f"default {json.dumps(field['default'])}")
+    rng = _range_text(field) if kind in ("number", "integer") else None
+    if rng:
+        bits.append(rng)
+    doc = " ".join(field.get("description", "").split())
+    return f"- ``{keyword}`` ({', '.join(bits)}): {doc}"
+
+
+def keywords_doc() -> str:
+    """The list of environment keywords, with types, defaults, ranges and docs (reST)."""
+    lines: List[str] = ["Environment options (from ``config_schema.json``, as ``sim-server schema`` prints it):", ""]
+    for name, field in SCHEMA["properties"].items():
+        if name not in SECTIONS:
+            lines.append(_describe(name, field))
+    for name, section in SECTIONS.items():
+        lines += ["", f"``{name}=dict(...)``, or each of its fields as a keyword: {' '.join(section.get('description', '').split())}", ""]
+        lines += [_describe(k, f) for k, f in section["properties"].items()]
+    lines += ["", "Also: ``resolution=(width, height)``, ``config=dict(...)`` (a whole EnvConfig document); "
+              "old spellings: " + ", ".join(f"``{old}`` (``{new}``)" for old, new in OLD_SPELLINGS.items()) + "."]
+    return "\n".join(lines)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
@@ -11,6 +12,7 @@ from gymnasium import spaces
 
 from . import _protocol as P
 from ._session import ActionMap, open_connection, record_info
+from .config import keywords_doc
 from .render import centre_line_of, render_rgb
 
 
@@ -54,11 +56,9 @@ class LineFollowEnv(gym.Env):
     ## Arguments
     - ``render_mode``: ``None`` or ``"rgb_array"`` (the camera view and a top view, side by side).
     - ``control_speed`` (False), ``max_omega`` (2.0 rad/s), ``max_speed`` (2·v0).
-    - Environment options, as keywords (see :mod:`linefollow.config`): ``track`` (``"circle:radius=0.8"``,
-      ``"straight"``, ``"paper"``, ...), ``width``/``height`` or ``resolution=(w, h)``, ``camera=dict(...)``,
-      ``dt``, ``v0``, ``max_steps``, reward weights (``progress_weight``, ``lateral_weight``),
-      termination (``lost_timeout_s``, ``max_lateral_m``), start (``lateral_std_m``, ``heading_std_rad``,
-      ``random_progress``), ``line=dict(...)``, ``wheel_limits=dict(...)``, or a whole ``config=dict(...)``.
+    - Environment options, as keywords: the list below, built from the configuration schema the
+      package ships (:mod:`linefollow.config`), e.g. ``track="circle:radius=0.8"``, ``resolution=(80, 60)``,
+      ``camera=dict(tilt_deg=40)``, ``lateral_weight=2``, or a whole ``config=dict(...)``.
     - ``server_name``: attach to a running ``sim-server serve --name NAME --num-envs 1`` instead.
     - ``spin_us`` (0): busy-poll this many µs for replies before blocking (faster, burns a core).
     - ``threads`` (0: one per core), ``reference_k`` (default ``"auto"``: 4·V0/H² at ``reference_horizon_m``, as ``sim-server run`` uses; ``None``: no reference), ``server_path``, ``connect_timeout``.
@@ -136,3 +136,7 @@ class LineFollowEnv(gym.Env):
         if self._conn is not None:
             self._conn.close(shutdown=getattr(self._conn, "owns_server", True))
         super().close()
+
+
+# The keyword list comes from the shipped schema, at import: help(gym.make(...)) needs no server.
+LineFollowEnv.__doc__ = (LineFollowEnv.__doc__ or "").rstrip() + "\n\n" + textwrap.indent(keywords_doc(), "    ") + "\n"

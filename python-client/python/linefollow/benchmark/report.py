@@ -9,6 +9,7 @@ from typing import Any, Dict, Iterable, List, Sequence
 
 import numpy as np
 
+from ..config import default_of
 from .runner import Results
 
 #: Columns of the summary table: (header, metric, scale, format).
@@ -67,7 +68,8 @@ def markdown(results: Results, by: str = "track_group") -> str:
                     out.append(f"| {g} | {p} | " + " | ".join(_summary(rows)) + " |")
         out.append("")
     out.append("e: lateral error of P; completion: progress / (V0 × episode length); lost: episodes that "
-               "terminated (line out of view for 1 s or |e| > 0.25 m), with the median time.")
+               f"terminated (line out of view for {default_of('termination.lost_timeout_s'):g} s or "
+               f"|e| > {default_of('termination.max_lateral_m'):g} m), with the median time.")
     return "\n".join(out) + "\n"
 
 

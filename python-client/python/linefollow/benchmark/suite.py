@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
+from ..config import default_of
+
 #: Version of the suite below; stored with every result row and every saved learned policy.
 SUITE_VERSION = "1"
 
@@ -94,7 +96,7 @@ class Suite:
     heading_std_rad: float = 0.1
     max_omega: float = 2.0
     #: Horizon of the built-in laws (m ahead of P); k·Z uses k = 4·V0/H² at the row's effective H.
-    horizon_m: float = 0.25
+    horizon_m: float = default_of("reference_horizon_m")
     open_track_margin_m: float = 0.6
     extra_env: Tuple[Tuple[str, Any], ...] = field(default_factory=tuple)
 
