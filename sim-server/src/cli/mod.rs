@@ -12,18 +12,22 @@ pub type CliResult = Result<(), Box<dyn std::error::Error>>;
 /// resolved against the file's folder, which is returned with it.
 pub fn load_config_file(path: &std::path::Path) -> Result<(protocol::EnvConfig, std::path::PathBuf), Box<dyn std::error::Error>> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read --config {}: {e}", path.display()))?;
-    let cfg: protocol::EnvConfig = if path.extension().is_some_and(|e| e == "toml") {
-        let de = toml::Deserializer::parse(&text).map_err(|e| format!("--config {}: {e}", path.display()))?;
-        let cfg: protocol::EnvConfig =
-            serde_path_to_error::deserialize(de).map_err(|e| format!("--config {}: {}", path.display(), protocol::ConfigError::from_parse(e)))?;
-        cfg.validate().map_err(|e| format!("--config {}: {e}", path.display()))?;
-        cfg
-    } else {
-        protocol::EnvConfig::from_json(&text).map_err(|e| format!("--config {}: {e}", path.display()))?
-    };
+    let is_toml = path.extension().is_some_and(|e| e == "toml");
+    let cfg = parse_config(&text, is_toml).map_err(|e| format!("--config {}: {e}", path.display()))?;
     let cwd = std::env::current_dir()?;
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).map_or(cwd, |p| p.to_path_buf());
     Ok((cfg, dir))
+}
+
+/// An `EnvConfig` from JSON or TOML text, validated; errors name the field.
+pub fn parse_config(text: &str, is_toml: bool) -> Result<protocol::EnvConfig, protocol::ConfigError> {
+    if !is_toml {
+        return protocol::EnvConfig::from_json(text);
+    }
+    let de = toml::Deserializer::parse(text).map_err(|e| protocol::ConfigError::new("config", e.to_string().trim_end()))?;
+    let cfg: protocol::EnvConfig = serde_path_to_error::deserialize(de).map_err(protocol::ConfigError::from_parse)?;
+    cfg.validate()?;
+    Ok(cfg)
 }
 
 /// A camera resolution as `run` and `serve` spell it: `WIDTHxHEIGHT` (e.g. `160x120`).

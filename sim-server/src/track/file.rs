@@ -19,6 +19,27 @@ use std::path::Path;
 pub const DEFAULT_MIN_RADIUS: f64 = 0.05;
 /// Default clearance (m) between unrelated parts: the painted line's width, so lines never touch.
 pub const DEFAULT_CLEARANCE: f64 = 0.02;
+/// Longest track a file may describe (m), as for `straight:length=L`.
+pub const MAX_LENGTH: f64 = 1e5;
+/// Most points the clearance check may sample (length / step): it must end in seconds.
+pub const MAX_CLEARANCE_SAMPLES: f64 = 1e7;
+
+/// A track too long, or a clearance too fine for its length, is refused before the clearance
+/// check would sample it for ever (a 1e300 m straight, a 1e-300 m clearance).
+fn check_size(prims: &[Primitive], clearance: f64) -> Result<(), ConfigError> {
+    let length: f64 = prims.iter().map(Primitive::length).sum();
+    if !(length <= MAX_LENGTH) {
+        return Err(ConfigError::new("track", format!("is {length:e} m long, more than the limit of {MAX_LENGTH:e} m")));
+    }
+    if clearance > 0.0 && length / super::validate::sampling_step(clearance) > MAX_CLEARANCE_SAMPLES {
+        let finest = length / MAX_CLEARANCE_SAMPLES * 4.0;
+        return Err(ConfigError::new(
+            "track.clearance",
+            format!("{clearance} m is too fine to check on a track of {length:.1} m: give 0 (no check) or at least {finest:.3e} m"),
+        ));
+    }
+    Ok(())
+}
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -61,8 +82,12 @@ struct ArcSegment {
 /// Reads, checks and builds the track in `path` (JSON or TOML by extension).
 pub fn load(path: &Path) -> Result<Track, ConfigError> {
     let text = std::fs::read_to_string(path).map_err(|e| ConfigError::new("track.path", format!("cannot read {}: {e}", path.display())))?;
-    let file = parse(&text, path)?;
-    build(&file)
+    from_text(&text, path)
+}
+
+/// Checks and builds a track file's text; `path` names it in errors and its extension picks the format.
+pub fn from_text(text: &str, path: &Path) -> Result<Track, ConfigError> {
+    build(&parse(text, path)?)
 }
 
 fn parse(text: &str, path: &Path) -> Result<TrackFile, ConfigError> {
@@ -112,6 +137,7 @@ fn build(file: &TrackFile) -> Result<Track, ConfigError> {
         }
         _ => return Err(ConfigError::new("track", "a track file needs exactly one of `segments` or `polyline`")),
     };
+    check_size(&chain.prims, clearance)?;
     if clearance > 0.0 {
         if let Some(hit) = closest_unrelated_approach(&chain.prims, file.closed, clearance) {
             return Err(ConfigError::new(

@@ -26,6 +26,11 @@ pub struct CloseApproach {
 /// Finest sampling step (m) along a primitive.
 const MAX_STEP: f64 = 0.01;
 
+/// The step along the chain at which the clearance check samples it.
+pub fn sampling_step(clearance: f64) -> f64 {
+    MAX_STEP.min(clearance / 4.0)
+}
+
 /// The closest approach closer than `clearance` between unrelated parts of the chain `prims`
 /// (cyclic when `closed`), or `None` if there is none.
 pub fn closest_unrelated_approach(prims: &[Primitive], closed: bool, clearance: f64) -> Option<CloseApproach> {
@@ -37,7 +42,7 @@ pub fn closest_unrelated_approach(prims: &[Primitive], closed: bool, clearance: 
         if closed { d.min(total - d) } else { d }
     };
     let boxes: Vec<(Vec2, Vec2)> = prims.iter().map(|p| p.bounding_box(clearance / 2.0)).collect();
-    let step = MAX_STEP.min(clearance / 4.0);
+    let step = sampling_step(clearance);
     let mut worst: Option<CloseApproach> = None;
     for (i, a) in prims.iter().enumerate() {
         let samples = (a.length() / step).ceil().max(1.0) as usize;
