@@ -67,6 +67,13 @@ def test_bad_keywords_are_refused_by_name_with_the_schema_range(kwargs, error, w
         assert w in str(e.value), str(e.value)
 
 
+def test_every_section_field_is_also_spelled_with_its_section_prefix():
+    for path in config.FLAT.values():
+        if len(path) == 2:
+            value = config.field_schema(path)["default"]
+            assert config.build_config({f"{path[0]}_{path[1]}": value}) == {path[0]: {path[1]: value}}
+
+
 def test_old_spellings_and_numpy_scalars_are_accepted():
     cfg = config.build_config(dict(line_width_m=0.03, max_episode_steps=9, width=np.int64(96), v0=np.float32(0.25), wheel_limits=True))
     assert cfg == {"line": {"width_m": 0.03}, "max_steps": 9, "camera": {"width": 96}, "v0": 0.25, "wheel_limits": {}}
@@ -117,7 +124,7 @@ _TRACKS = st.one_of(
     st.sampled_from(["straight", "circle:radius=0.8", "circle:radius=-1", "paper", "s-curve:radius=0.5", "spiral", "circle:radius=x", "missing.json", ""]),
     st.text(max_size=12),
 )
-_KEYWORDS = sorted(config.FLAT) + sorted(config.SECTIONS) + ["resolution", "line_width_m", "speed", "widht"]
+_KEYWORDS = sorted(config.FLAT) + sorted(config.SECTIONS) + ["resolution", "line_width_m", "reward_lateral_weight", "speed", "widht"]
 # (max_episode_steps is also gym.make's own keyword, so it is not fuzzed through gym.make.)
 
 
@@ -143,8 +150,8 @@ def keyword_sets(draw):
             kwargs[k] = draw(_TRACKS)
         elif k == "resolution":
             kwargs[k] = draw(st.one_of(st.tuples(st.integers(0, 200), st.integers(0, 200)), _VALUES))
-        elif k in config.FLAT and draw(st.integers(0, 3)) > 0:  # mostly valid values, so many envs work
-            kwargs[k] = draw(_valid(config.FLAT[k]))
+        elif (k in config.FLAT or k in config.PREFIXED) and draw(st.integers(0, 3)) > 0:  # mostly valid values, so many envs work
+            kwargs[k] = draw(_valid(config.FLAT.get(k) or config.PREFIXED[k]))
         else:
             kwargs[k] = draw(_VALUES)
     # Small frames by default, so the working envs start fast.
@@ -158,8 +165,9 @@ def _names_a_keyword(message, kwargs):
     names = set(kwargs)
     for k in kwargs:
         k = config.OLD_SPELLINGS.get(k, k)
-        if k in config.FLAT:
-            names.add(".".join(config.FLAT[k]))
+        path = config.FLAT.get(k) or config.PREFIXED.get(k)
+        if path:
+            names.add(".".join(path))
     # Rules between fields: the horizon must stay in the view of the camera that was given.
     if {"width", "height", "resolution", "camera", "tilt_deg", "hfov_deg", "mount_height_m", "mount_forward_m"} & set(kwargs):
         names.add("reference_horizon_m")

@@ -9,8 +9,9 @@ their checks and messages, and the list in the environment's docstring all come 
   ``reward.lateral_weight``);
 - a section can be given whole as a dict (``camera=dict(tilt_deg=40)``; ``wheel_limits=None`` is
   the ideal unicycle), or the whole configuration as ``config=dict(...)`` (or a JSON string);
-- ``resolution=(w, h)`` sets ``camera.width`` and ``camera.height``; the old spellings
-  ``line_width_m`` and ``max_episode_steps`` are still accepted.
+- a section's field is also spelled ``<section>_<field>`` (``line_width_m``, ``reward_lateral_weight``);
+- ``resolution=(w, h)`` sets ``camera.width`` and ``camera.height``; the old spelling
+  ``max_episode_steps`` is still accepted.
 
 Unknown keywords and values of the wrong type raise ``TypeError``, values outside the schema's
 range ``ValueError``, each naming the keyword; rules between fields (the line and the ground of
@@ -42,8 +43,10 @@ for _name, _field in SCHEMA["properties"].items():
         if _path[-1] in FLAT or _path[-1] in SECTIONS:
             raise RuntimeError(f"config_schema.json: the keyword {_path[-1]!r} would name two fields")
         FLAT[_path[-1]] = _path
+#: Every section field is also spelled ``<section>_<field>`` (``line_width_m``, ``reward_version``).
+PREFIXED: Dict[str, Tuple[str, ...]] = {f"{p[0]}_{p[1]}": p for p in FLAT.values() if len(p) == 2 and f"{p[0]}_{p[1]}" not in FLAT}
 #: Spellings of earlier versions → today's keyword.
-OLD_SPELLINGS = {"line_width_m": "width_m", "max_episode_steps": "max_steps"}
+OLD_SPELLINGS = {"max_episode_steps": "max_steps"}
 #: Keywords that are not fields of EnvConfig.
 OTHER_KEYWORDS = ("config", "resolution")
 _UINT_MAX = {"uint8": 2**8 - 1, "uint16": 2**16 - 1, "uint32": 2**32 - 1, "uint64": 2**64 - 1}
@@ -87,6 +90,11 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
         value = value.item()  # numpy scalars
     kind = field.get("type")
     doc = field.get("description", "").split("\n")[0]
+    choices = field.get("enum") or [c["const"] for c in field.get("oneOf", []) if "const" in c] or None
+    if choices is not None:
+        if value not in choices or isinstance(value, bool) != any(isinstance(c, bool) for c in choices):
+            raise ValueError(f"{name}={value!r} is not one of {', '.join(map(repr, choices))} ({doc})")
+        return value
     if kind == "boolean":
         if not isinstance(value, bool):
             raise TypeError(f"{name} must be true or false, got {value!r} ({doc})")
@@ -107,7 +115,7 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
         if not _in_range(field, value):
             raise ValueError(f"{name}={value!r} is outside the allowed range {_range_text(field)} ({doc})")
         return value
-    raise TypeError(f"{name}: config_schema.json has a field of unknown type {kind!r}")
+    return value  # a type the schema does not spell out here: the server checks it
 
 
 def _check_section(name: str, section: str, value: Any) -> Optional[Dict[str, Any]]:
@@ -181,13 +189,13 @@ def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
             else:
                 cfg[key].update(section)
             continue
-        path = FLAT.get(key)
+        path = FLAT.get(key) or PREFIXED.get(key)
         if path is None:
             unknown.append(key)
             continue
         _set(cfg, path, check_value(key, field_schema(path), value))
     if unknown:
-        known = sorted([*FLAT, *SECTIONS, *OTHER_KEYWORDS, *OLD_SPELLINGS])
+        known = sorted([*FLAT, *SECTIONS, *OTHER_KEYWORDS, *OLD_SPELLINGS]) + ["<section>_<field>"]
         raise TypeError(f"unknown keyword argument(s) {', '.join(map(repr, sorted(unknown)))}; environment options are: {', '.join(known)}")
     return cfg
 
@@ -213,6 +221,7 @@ def keywords_doc() -> str:
     for name, section in SECTIONS.items():
         lines += ["", f"``{name}=dict(...)``, or each of its fields as a keyword: {' '.join(section.get('description', '').split())}", ""]
         lines += [_describe(k, f) for k, f in section["properties"].items()]
-    lines += ["", "Also: ``resolution=(width, height)``, ``config=dict(...)`` (a whole EnvConfig document); "
-              "old spellings: " + ", ".join(f"``{old}`` (``{new}``)" for old, new in OLD_SPELLINGS.items()) + "."]
+    lines += ["", "Also: each section field as ``<section>_<field>`` (``line_width_m``), ``resolution=(width, height)``, "
+              "``config=dict(...)`` (a whole EnvConfig document); old spellings: "
+              + ", ".join(f"``{old}`` (``{new}``)" for old, new in OLD_SPELLINGS.items()) + "."]
     return "\n".join(lines)
