@@ -85,7 +85,8 @@ def _in_range(field: Mapping[str, Any], x: float) -> bool:
 
 
 def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
-    """``value`` as the JSON value of ``field``; ``TypeError``/``ValueError`` naming ``name``."""
+    """``value`` as the JSON value of ``field``; ``TypeError``/``ValueError`` naming ``name``
+    (the keyword and the field's dotted path, like the server's ``invalid `sensor.noise_std```)."""
     if hasattr(value, "item") and callable(value.item) and getattr(value, "shape", ()) == ():
         value = value.item()  # numpy scalars
     kind = field.get("type")
@@ -93,27 +94,27 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
     choices = field.get("enum") or [c["const"] for c in field.get("oneOf", []) if "const" in c] or None
     if choices is not None:
         if value not in choices or isinstance(value, bool) != any(isinstance(c, bool) for c in choices):
-            raise ValueError(f"{name}={value!r} is not one of {', '.join(map(repr, choices))} ({doc})")
+            raise ValueError(f"invalid {name}: {value!r} is not one of {', '.join(map(repr, choices))} ({doc})")
         return value
     if kind == "boolean":
         if not isinstance(value, bool):
-            raise TypeError(f"{name} must be true or false, got {value!r} ({doc})")
+            raise TypeError(f"invalid {name}: must be true or false, got {value!r} ({doc})")
         return value
     if kind == "string":
         if not isinstance(value, str):
-            raise TypeError(f"{name} must be a string, got {type(value).__name__} {value!r} ({doc})")
+            raise TypeError(f"invalid {name}: must be a string, got {type(value).__name__} {value!r} ({doc})")
         return value
     if kind in ("number", "integer"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise TypeError(f"{name} must be a{'n integer' if kind == 'integer' else ' number'}, got {type(value).__name__} {value!r} ({doc})")
+            raise TypeError(f"invalid {name}: must be a{'n integer' if kind == 'integer' else ' number'}, got {type(value).__name__} {value!r} ({doc})")
         if not math.isfinite(value):
-            raise ValueError(f"{name}={value!r} is not a finite number ({doc})")
+            raise ValueError(f"invalid {name}: {value!r} is not a finite number ({doc})")
         if kind == "integer":
             if value != int(value):
-                raise TypeError(f"{name} must be an integer, got {value!r} ({doc})")
+                raise TypeError(f"invalid {name}: must be an integer, got {value!r} ({doc})")
             value = int(value)
         if not _in_range(field, value):
-            raise ValueError(f"{name}={value!r} is outside the allowed range {_range_text(field)} ({doc})")
+            raise ValueError(f"invalid {name}: {value!r} is outside the allowed range {_range_text(field)} ({doc})")
         return value
     return value  # a type the schema does not spell out here: the server checks it
 
@@ -132,7 +133,7 @@ def _check_section(name: str, section: str, value: Any) -> Optional[Dict[str, An
     for key, v in value.items():
         if key not in schema["properties"]:
             raise TypeError(f"unknown key {key!r} in {name}=; {section} settings are: {', '.join(schema['properties'])}")
-        out[key] = check_value(f"{name}.{key}" if name == section else f"{name}[{key!r}]", schema["properties"][key], v)
+        out[key] = check_value(f"`{section}.{key}`" if name == section else f"`{name}[{key!r}]`", schema["properties"][key], v)
     return out
 
 
@@ -143,7 +144,7 @@ def _check_document(doc: Mapping[str, Any]) -> Dict[str, Any]:
         if key in SECTIONS:
             out[key] = _check_section(f"config['{key}']", key, value)
         elif key in SCHEMA["properties"]:
-            out[key] = check_value(f"config['{key}']", SCHEMA["properties"][key], value)
+            out[key] = check_value(f"`config['{key}']`", SCHEMA["properties"][key], value)
         else:
             raise TypeError(f"unknown key {key!r} in config=; EnvConfig fields are: {', '.join(SCHEMA['properties'])}")
     return out
@@ -179,7 +180,7 @@ def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
             if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
                 raise TypeError(f"resolution must be a (width, height) pair, got {value!r}")
             for part, v in zip(("width", "height"), value):
-                _set(cfg, ("camera", part), check_value(f"resolution {part}", field_schema(("camera", part)), v))
+                _set(cfg, ("camera", part), check_value(f"`resolution` (camera.{part})", field_schema(("camera", part)), v))
             continue
         key = OLD_SPELLINGS.get(key, key)
         if key in SECTIONS:
@@ -193,7 +194,8 @@ def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
         if path is None:
             unknown.append(key)
             continue
-        _set(cfg, path, check_value(key, field_schema(path), value))
+        label = f"`{key}`" if len(path) == 1 else f"`{key}` ({'.'.join(path)})"
+        _set(cfg, path, check_value(label, field_schema(path), value))
     if unknown:
         known = sorted([*FLAT, *SECTIONS, *OTHER_KEYWORDS, *OLD_SPELLINGS]) + ["<section>_<field>"]
         raise TypeError(f"unknown keyword argument(s) {', '.join(map(repr, sorted(unknown)))}; environment options are: {', '.join(known)}")
