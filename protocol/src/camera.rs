@@ -287,7 +287,7 @@ mod tests {
         let corner = cam.image_to_ground(0.0, 0.0).unwrap();
         assert_eq!(cam.farthest_visible_m(), corner.0.hypot(corner.1));
         assert!(cam.farthest_visible_m() > far, "the corners see farther than straight ahead");
-        assert!((cam.farthest_visible_m() - 0.624).abs() < 1e-3, "{}", cam.farthest_visible_m());
+        assert!((cam.farthest_visible_m() - 0.6219).abs() < 1e-4, "{}", cam.farthest_visible_m());
         assert_eq!(CameraModel { tilt_deg: 10.0, ..cam }.farthest_visible_m(), f64::INFINITY);
     }
 
