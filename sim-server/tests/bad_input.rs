@@ -92,7 +92,7 @@ fn negative_numbers_reach_the_range_check() {
     for (flag, value, field, range) in [
         ("--v0", "-9", "`v0`", "[-5, 5]"),
         ("--noise-std", "-4", "`sensor.noise_std`", "[0, 100]"),
-        ("--dt", "-0.1", "`dt`", "(0, 1]"),
+        ("--dt", "-0.1", "`dt`", "[0.000001, 1]"),
         ("--seed", "-1", "--seed", "[0, 18446744073709551615]"),
         ("--duration", "-1", "`duration`", "(0, 1000000]"),
     ] {
