@@ -24,9 +24,9 @@ EVERY_OPTION = {
     "width": (("camera", "width"), 64), "height": (("camera", "height"), 48),
     "mount_height_m": (("camera", "mount_height_m"), 0.18), "mount_forward_m": (("camera", "mount_forward_m"), 0.15),
     "tilt_deg": (("camera", "tilt_deg"), 40.0), "hfov_deg": (("camera", "hfov_deg"), 50.0),
-    "line_width_m": (("line", "width_m"), 0.03), "line_level": (("line", "line_level"), 220),
+    "width_m": (("line", "width_m"), 0.03), "line_level": (("line", "line_level"), 220),
     "ground_level": (("line", "ground_level"), 30),
-    "reward_version": (("reward", "version"), "v0"), "progress_weight": (("reward", "progress_weight"), 2.0),
+    "version": (("reward", "version"), "v0"), "progress_weight": (("reward", "progress_weight"), 2.0),
     "lateral_weight": (("reward", "lateral_weight"), 0.5),
     "lost_timeout_s": (("termination", "lost_timeout_s"), 0.5), "max_lateral_m": (("termination", "max_lateral_m"), 0.2),
     "lateral_std_m": (("start", "lateral_std_m"), 0.01), "heading_std_rad": (("start", "heading_std_rad"), 0.05),
@@ -34,6 +34,7 @@ EVERY_OPTION = {
     "heading_offset_rad": (("start", "heading_offset_rad"), 0.02),
     "noise_std": (("sensor", "noise_std"), 1.0), "gain_jitter": (("sensor", "gain_jitter"), 0.1),
     "offset_jitter": (("sensor", "offset_jitter"), 2.0), "ramp_jitter": (("sensor", "ramp_jitter"), 3.0),
+    "max_wheel_speed": (("wheel_limits", "max_wheel_speed"), 0.5), "axle_m": (("wheel_limits", "axle_m"), 0.08),
 }
 
 
@@ -162,7 +163,7 @@ def _server_bin():
 def test_attach_by_name_and_sigterm_exits_cleanly(shm_snapshot):
     name = f"attach-{os.getpid()}"
     proc = subprocess.Popen(
-        [_server_bin(), "serve", "--name", name, "--num-envs", "2", "--track", "circle:radius=0.8", "--width", "80", "--height", "60", "--quiet"]
+        [_server_bin(), "serve", "--name", name, "--num-envs", "2", "--track", "circle:radius=0.8", "--resolution", "80x60", "--quiet"]
     )
     try:
         envs = LineFollowVectorEnv(num_envs=2, server_name=name)

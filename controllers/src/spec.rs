@@ -51,6 +51,10 @@ impl ControllerSpec {
                     }
                     (None, k) => {
                         let h = crate::perception::HorizonRow::resolve(camera, horizon)?.distance_m();
+                        if k.is_none() && !(self.v0 > 0.0) {
+                            // The default gain follows from V0: name the value the user gave.
+                            return Err(ConfigError::new("v0", format!("{} gives no default gain 4·V0/H² (it needs V0 > 0); give k", self.v0)));
+                        }
                         let k = k.unwrap_or_else(|| KzParams::critically_damped_gain(self.v0, h));
                         KzParams::new(camera, k, self.v0, horizon, self.threshold)?
                     }

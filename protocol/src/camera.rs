@@ -10,25 +10,33 @@
 //! row, the lateral ground coordinate `y` is an affine function of `u` ([`Scanline`]).
 //! The ground→image map is the homography [`CameraModel::homography`].
 
+use crate::bounds::limits;
 use crate::error::ConfigError;
 use nalgebra::Matrix3;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Camera intrinsics and mounting. Defaults are the paper's camera.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct CameraModel {
     /// Image width in pixels.
+    #[schemars(transform = limits::CAMERA_PIXELS.in_schema())]
     pub width: u32,
     /// Image height in pixels.
+    #[schemars(transform = limits::CAMERA_PIXELS.in_schema())]
     pub height: u32,
     /// Height of the optical centre above the ground (m).
+    #[schemars(transform = limits::CAMERA_MOUNT_HEIGHT_M.in_schema())]
     pub mount_height_m: f64,
     /// Distance of the optical centre ahead of the rear axle (m).
+    #[schemars(transform = limits::CAMERA_MOUNT_FORWARD_M.in_schema())]
     pub mount_forward_m: f64,
     /// Downward tilt of the optical axis from the horizontal (degrees).
+    #[schemars(transform = limits::CAMERA_TILT_DEG.in_schema())]
     pub tilt_deg: f64,
     /// Horizontal field of view (degrees).
+    #[schemars(transform = limits::CAMERA_HFOV_DEG.in_schema())]
     pub hfov_deg: f64,
 }
 
@@ -65,15 +73,12 @@ impl CameraModel {
     }
 
     pub fn validate(&self) -> Result<(), ConfigError> {
-        for (field, value) in [("width", self.width), ("height", self.height)] {
-            if !(8..=4096).contains(&value) {
-                return Err(ConfigError::new(field, format!("{value} is outside the allowed range [8, 4096] pixels")));
-            }
-        }
-        ConfigError::check_above("mount_height_m", self.mount_height_m, 0.0, 10.0)?;
-        ConfigError::check_range("mount_forward_m", self.mount_forward_m, -10.0, 10.0)?;
-        ConfigError::check_above("tilt_deg", self.tilt_deg, 0.0, 90.0)?;
-        ConfigError::check_range("hfov_deg", self.hfov_deg, 1.0, 170.0)?;
+        limits::CAMERA_PIXELS.check("width", self.width as f64)?;
+        limits::CAMERA_PIXELS.check("height", self.height as f64)?;
+        limits::CAMERA_MOUNT_HEIGHT_M.check("mount_height_m", self.mount_height_m)?;
+        limits::CAMERA_MOUNT_FORWARD_M.check("mount_forward_m", self.mount_forward_m)?;
+        limits::CAMERA_TILT_DEG.check("tilt_deg", self.tilt_deg)?;
+        limits::CAMERA_HFOV_DEG.check("hfov_deg", self.hfov_deg)?;
         Ok(())
     }
 
@@ -150,6 +155,17 @@ impl CameraModel {
         (near, far)
     }
 
+    /// The farthest ground point in the image, as a distance from P (m): the far corners of the
+    /// seen trapezoid; infinite when the top of the image sees the sky. Two parts of a track
+    /// farther apart than this are never in view together while P is on one of them.
+    pub fn farthest_visible_m(&self) -> f64 {
+        let (w, h) = (self.width as f64, self.height as f64);
+        [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]
+            .iter()
+            .map(|&(u, v)| self.image_to_ground(u, v).map_or(f64::INFINITY, |(x, y)| x.hypot(y)))
+            .fold(0.0, f64::max)
+    }
+
     /// Half-width of the ground seen on the line `x` ahead of P: `Z_max` of the paper.
     pub fn half_width_at(&self, x: f64) -> Option<f64> {
         let v = self.image_line_of_distance(x)?;
@@ -169,6 +185,13 @@ impl CameraModel {
             cy * w_row[0] - f * s, 0.0, cy * w_row[2] + f * (s * d + c * h),
             w_row[0], w_row[1], w_row[2],
         )
+    }
+
+    /// Image point → ground point (robot frame), `None` above the horizon of the ground plane.
+    pub fn image_to_ground(&self, u: f64, v: f64) -> Option<(f64, f64)> {
+        let inv = self.homography().try_inverse()?;
+        let g = inv * nalgebra::Vector3::new(u, v, 1.0);
+        (g.z.abs() > 1e-15 && self.scanline(v, f64::INFINITY).is_some()).then(|| (g.x / g.z, g.y / g.z))
     }
 }
 
@@ -238,6 +261,17 @@ mod tests {
         assert!(err.message.contains("0.2093"), "{}", err.message);
         assert!(cam.horizon_row(0.9).is_err());
         assert!(cam.check_row(240).is_err());
+    }
+
+    #[test]
+    fn farthest_visible_point_is_a_far_corner() {
+        let cam = CameraModel::default();
+        let (_, far) = cam.ground_coverage();
+        let corner = cam.image_to_ground(0.0, 0.0).unwrap();
+        assert_eq!(cam.farthest_visible_m(), corner.0.hypot(corner.1));
+        assert!(cam.farthest_visible_m() > far, "the corners see farther than straight ahead");
+        assert!((cam.farthest_visible_m() - 0.6219).abs() < 1e-4, "{}", cam.farthest_visible_m());
+        assert_eq!(CameraModel { tilt_deg: 10.0, ..cam }.farthest_visible_m(), f64::INFINITY);
     }
 
     #[test]

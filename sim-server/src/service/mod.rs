@@ -161,6 +161,7 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
         "reference": reference,
         "reference_k": reference.as_ref().and_then(|r| r.get("k")),
         "track_length_m": track.length(),
+        "schema": protocol::EnvConfig::json_schema(),
         "layout": layout,
         "record_fields": record_fields(),
         "sizes": struct_sizes(),

@@ -1,7 +1,7 @@
 //! Clearance between unrelated parts of a track: the centre line must not cross itself, and two
 //! parts that are far apart along the track must stay at least `clearance` apart on the ground
-//! (the line width for a drawable file; about 0.6 m for the built-in and random tracks, so the
-//! camera, which sees about 0.57 m ahead and ±0.25 m sideways, never sees two parts at once).
+//! (the line width for a drawable file; for the random tracks the farthest point the camera sees,
+//! about 0.62 m from P, so it never sees two parts at once: `random::camera_clearance`).
 //!
 //! "Unrelated" is decided by arc length, not by adjacency: on a curve whose radius is at least
 //! `r`, two points `d ≤ π·r` apart along it are at least `2r·sin(d / 2r)` apart on the ground
@@ -26,6 +26,11 @@ pub struct CloseApproach {
 /// Finest sampling step (m) along a primitive.
 const MAX_STEP: f64 = 0.01;
 
+/// The step along the chain at which the clearance check samples it.
+pub fn sampling_step(clearance: f64) -> f64 {
+    MAX_STEP.min(clearance / 4.0)
+}
+
 /// The closest approach closer than `clearance` between unrelated parts of the chain `prims`
 /// (cyclic when `closed`), or `None` if there is none.
 pub fn closest_unrelated_approach(prims: &[Primitive], closed: bool, clearance: f64) -> Option<CloseApproach> {
@@ -37,7 +42,7 @@ pub fn closest_unrelated_approach(prims: &[Primitive], closed: bool, clearance: 
         if closed { d.min(total - d) } else { d }
     };
     let boxes: Vec<(Vec2, Vec2)> = prims.iter().map(|p| p.bounding_box(clearance / 2.0)).collect();
-    let step = MAX_STEP.min(clearance / 4.0);
+    let step = sampling_step(clearance);
     let mut worst: Option<CloseApproach> = None;
     for (i, a) in prims.iter().enumerate() {
         let samples = (a.length() / step).ceil().max(1.0) as usize;
