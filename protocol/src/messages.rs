@@ -58,6 +58,35 @@ pub const FLAG_RESET: u8 = 2;
 
 pub const MESSAGE_LEN: usize = 240;
 
+/// Event id the client uses to say "a step request is waiting" / the server "a response is waiting".
+pub const EVENT_DATA: usize = 1;
+/// Event id of a handshake request or response.
+pub const EVENT_HELLO: usize = 2;
+/// Sent by iceoryx2 when a notifier's process died and its node was cleaned up.
+pub const EVENT_NOTIFIER_DEAD: usize = 6;
+/// Sent by iceoryx2 when a notifier was dropped cleanly.
+pub const EVENT_NOTIFIER_DROPPED: usize = 7;
+/// Largest event id either side sends.
+pub const EVENT_ID_MAX: usize = 8;
+
+/// Where one user's iceoryx2 files live. iceoryx2's default root (`/tmp/iceoryx2`, mode 0750)
+/// belongs to whoever created it first and locks every other user out, and its default file
+/// prefix is shared by every user's files in `/dev/shm`: so each user gets a root directory and
+/// a file prefix of their own, derived from the (effective) uid on both sides.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct IpcNamespace {
+    /// Directory of iceoryx2's node and service records (with a trailing `/`).
+    pub root_path: String,
+    /// Prefix of every file iceoryx2 creates (in `/dev/shm` and under `root_path`).
+    pub prefix: String,
+}
+
+impl IpcNamespace {
+    pub fn for_uid(uid: u32) -> Self {
+        Self { root_path: format!("/tmp/iceoryx2-linefollow-{uid}/"), prefix: format!("iox2_lf{uid}_") }
+    }
+}
+
 /// The fixed header of every step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
@@ -244,6 +273,20 @@ pub fn record_fields() -> Vec<(&'static str, usize, &'static str)> {
     ]
 }
 
+/// Field names, offsets and numpy type codes of [`EnvCommandSlot`], for the handshake
+/// (the client builds the numpy dtype of its command slots from it).
+pub fn command_fields() -> Vec<(&'static str, usize, &'static str)> {
+    use std::mem::offset_of;
+    vec![
+        ("omega", offset_of!(EnvCommandSlot, omega), "<f8"),
+        ("v", offset_of!(EnvCommandSlot, v), "<f8"),
+        ("seed", offset_of!(EnvCommandSlot, seed), "<u8"),
+        ("op", offset_of!(EnvCommandSlot, op), "u1"),
+        ("has_seed", offset_of!(EnvCommandSlot, has_seed), "u1"),
+        ("use_v", offset_of!(EnvCommandSlot, use_v), "u1"),
+    ]
+}
+
 /// Sizes of the fixed structs, so the client can check its ctypes mirrors.
 pub fn struct_sizes() -> serde_json::Value {
     serde_json::json!({
@@ -265,6 +308,8 @@ pub fn wire_constants() -> serde_json::Value {
         "STATUS_OK": STATUS_OK, "STATUS_ERROR": STATUS_ERROR,
         "FLAG_FINAL": FLAG_FINAL, "FLAG_RESET": FLAG_RESET,
         "MESSAGE_LEN": MESSAGE_LEN,
+        "EVENT_DATA": EVENT_DATA, "EVENT_HELLO": EVENT_HELLO,
+        "EVENT_NOTIFIER_DEAD": EVENT_NOTIFIER_DEAD, "EVENT_NOTIFIER_DROPPED": EVENT_NOTIFIER_DROPPED,
     })
 }
 
@@ -303,6 +348,28 @@ mod tests {
             }
             assert!(l.flags_offset + n <= l.total_bytes && l.total_bytes % 8 == 0);
         }
+    }
+
+    #[test]
+    fn command_fields_cover_the_slot_without_overlap() {
+        let size = std::mem::size_of::<EnvCommandSlot>();
+        let width = |code: &str| if code.ends_with('8') { 8 } else { 1 };
+        let mut spans: Vec<(usize, usize)> = command_fields().iter().map(|(_, off, code)| (*off, off + width(code))).collect();
+        spans.sort();
+        assert!(spans.windows(2).all(|w| w[0].1 <= w[1].0), "{spans:?}");
+        assert!(spans.last().unwrap().1 <= size);
+        assert_eq!(command_fields().len(), 6);
+    }
+
+    #[test]
+    fn each_user_gets_their_own_namespace() {
+        let (a, b) = (IpcNamespace::for_uid(1000), IpcNamespace::for_uid(1001));
+        assert_ne!(a.root_path, b.root_path);
+        assert_ne!(a.prefix, b.prefix);
+        assert!(a.root_path.ends_with('/') && a.root_path.contains("1000"));
+        // Neither prefix is the start of the other's, so one user's files are never counted as another's.
+        assert!(!IpcNamespace::for_uid(1).prefix.starts_with(&IpcNamespace::for_uid(10).prefix));
+        assert!(!IpcNamespace::for_uid(10).prefix.starts_with(&IpcNamespace::for_uid(1).prefix));
     }
 
     #[test]

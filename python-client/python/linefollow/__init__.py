@@ -14,7 +14,7 @@ shared memory.
 
 from gymnasium.envs.registration import register
 
-from ._client import ProtocolMismatchError, ServerDiedError, ServerError
+from ._client import ProtocolMismatchError, ServerBusyError, ServerDiedError, ServerError, StepInterruptedError
 from ._protocol import PROTOCOL_VERSION
 from ._server import ServerNotFoundError, find_server
 from .env import LineFollowEnv
@@ -25,8 +25,10 @@ __all__ = [
     "LineFollowEnv",
     "LineFollowVectorEnv",
     "ProtocolMismatchError",
+    "ServerBusyError",
     "ServerDiedError",
     "ServerError",
+    "StepInterruptedError",
     "ServerNotFoundError",
     "PROTOCOL_VERSION",
     "find_server",

@@ -4,6 +4,11 @@ One request per call: the client loans a request (``RequestHeader`` + one ``EnvC
 env), fills it through a numpy view, sends it, notifies the server, and waits for the single reply
 buffer (frames, records, final frames/records, flags) in short slices, checking between slices
 that the server process is alive: a dead server raises :class:`ServerDiedError` within a second.
+
+Every iceoryx2 file lives in this user's namespace (``_protocol.namespace``), the same one the
+server derives. :meth:`Connection.close` drops every port, service and the node in order, so the
+client's shared memory is gone when it returns (replies pinned by ``copy=False`` views excepted:
+those stay mapped, and valid, until the last view is dropped).
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ import ctypes
 import gc
 import json
 import os
+import pwd
 import time
 import weakref
 from typing import Any, Callable, Dict, List, Optional
@@ -22,7 +28,7 @@ import numpy as np
 import iceoryx2 as iox2
 
 from . import _protocol as P
-from ._server import process_alive, server_log
+from ._server import process_alive, release_log, server_log, servers_named
 
 
 class ServerDiedError(RuntimeError):
@@ -37,11 +43,22 @@ class ServerError(RuntimeError):
     """The server refused a request (the message says why; nothing was changed)."""
 
 
+class ServerBusyError(RuntimeError):
+    """The server already serves another client (one client per server)."""
+
+
+class StepInterruptedError(RuntimeError):
+    """A request was interrupted (Ctrl-C) after it was sent: the server executed it, its reply was
+    dropped, and only a reset can continue without a silently skipped transition."""
+
+
 if "IOX2_LOG_LEVEL" not in os.environ:
     iox2.set_log_level(iox2.LogLevel.Error)
 
 _WAIT_SLICE = iox2.Duration.from_millis(20)
 _LIVE: "weakref.WeakSet[Connection]" = weakref.WeakSet()
+#: Every iceoryx2 attribute of a Connection, in the order close() drops them (ports, services, node).
+_IOX2_ATTRS = ("_listener", "_notifier", "_client", "_step_service", "_hello_service", "_to_server", "_to_client", "_node")
 
 
 @atexit.register
@@ -51,6 +68,63 @@ def _close_all() -> None:
             conn.close()
         except Exception:
             pass
+
+
+def _after_fork_in_child() -> None:
+    # The child's copies of the parent's iceoryx2 objects must never be dropped: their destructors
+    # would deregister the parent's ports and remove its node. Pin them forever (a deliberate,
+    # bounded leak in the child) and mark the connection unusable there.
+    for conn in list(_LIVE):
+        conn._forked_from = conn._owner_pid
+        for attr in _IOX2_ATTRS:
+            obj = conn.__dict__.get(attr)
+            if obj is not None:
+                ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+        for ref in conn._leases:
+            lease = ref()
+            if lease is not None:
+                ctypes.pythonapi.Py_IncRef(ctypes.py_object(lease))
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+def iceoryx2_config() -> Any:
+    """iceoryx2's config for this user: its own root path and file prefix (see ``P.namespace``)."""
+    uid = os.geteuid()
+    ns = P.namespace(uid)
+    root = ns["root_path"]
+    try:
+        owner = os.stat(root).st_uid
+    except FileNotFoundError:
+        owner = uid
+    if owner != uid:
+        raise PermissionError(f"the iceoryx2 directory {root} belongs to uid {owner}, not to this user (uid {uid}): remove it, it is not this user's")
+    config = iox2.config.default()
+    config.global_cfg.root_path = iox2.Path.new(root)
+    config.global_cfg.prefix = iox2.FileName.new(ns["prefix"])
+    return config
+
+
+def _user_name(uid: int) -> str:
+    try:
+        return pwd.getpwuid(uid).pw_name
+    except KeyError:
+        return f"uid {uid}"
+
+
+def other_users_server(name: str) -> Optional[str]:
+    """Why ``name`` cannot be attached to when it is only another user's server (else None)."""
+    mine = os.geteuid()
+    found = servers_named(name)
+    if not found or any(uid == mine for _, uid in found):
+        return None
+    pid, uid = found[0]
+    return (
+        f"the linefollow server {name!r} (pid {pid}) belongs to user {_user_name(uid)} (uid {uid}), not to you "
+        f"({_user_name(mine)}, uid {mine}): a server's shared memory is readable only by its owner, so you can attach "
+        "only to your own servers; start one of your own (leave out server_name)"
+    )
 
 
 class _Lease:
@@ -81,6 +155,10 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _does_not_exist(e: Exception) -> bool:
+    return "DoesNotExist" in str(e) or "DoesNotExist" in repr(e)
+
+
 class Connection:
     """A client of one server instance.
 
@@ -96,61 +174,96 @@ class Connection:
         self.proc = proc
         self.spin_s = max(0, int(spin_us)) / 1e6
         self.closed = False
+        self._owner_pid = os.getpid()
+        self._forked_from: Optional[int] = None
         self._sequence = 0
         self._leases: List["weakref.ref[_Lease]"] = []
         self._views_cache: Dict[int, tuple] = {}
         self._cmd_cache: Dict[int, np.ndarray] = {}
-        names = P.service_names(name)
-        self.names = names
-        self._node = (
-            iox2.NodeBuilder.new()
-            .name(iox2.NodeName.new(f"linefollow-client/{name}/{os.getpid()}"))
-            .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
-            .create(iox2.ServiceType.Ipc)
-        )
-        _LIVE.add(self)
+        #: A sent request whose reply was never taken (its wait was interrupted).
+        self._unanswered: Any = None
+        #: The server executed a request whose reply the caller never saw: only a reset may follow.
+        self._needs_reset = False
+        self.names = P.service_names(name)
+        try:
+            self._node = (
+                iox2.NodeBuilder.new()
+                .name(iox2.NodeName.new(f"linefollow-client/{name}/{os.getpid()}"))
+                .config(iceoryx2_config())
+                .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+                .create(iox2.ServiceType.Ipc)
+            )
+            _LIVE.add(self)
+            self._open_services(connect_timeout)
+            self.hello = self._handshake()
+            self.server_pid = int(self.hello["server_pid"])
+            self._setup_step()
+        except BaseException:
+            self.proc = None  # a server that failed to connect is its starter's to stop and report
+            self.close(shutdown=False)
+            raise
+
+    # -- set-up ------------------------------------------------------------------------------
+    def _open_services(self, connect_timeout: float) -> None:
+        """Waits for the server's services (they appear once it is up), then opens the events."""
+        if self.proc is None:
+            foreign = other_users_server(self.name)
+            if foreign:
+                raise PermissionError(foreign)
         deadline = time.monotonic() + connect_timeout
         while True:
             self._check_server(starting=True)
             try:
-                self._open_events(names)
-                hello = (
-                    self._node.service_builder(iox2.ServiceName.new(names["hello"]))
+                self._hello_service = (
+                    self._node.service_builder(iox2.ServiceName.new(self.names["hello"]))
                     .request_response(iox2.Slice[ctypes.c_uint8], iox2.Slice[ctypes.c_uint8])
                     .open()
                 )
+                self._to_server = self._node.service_builder(iox2.ServiceName.new(self.names["to_server"])).event().open()
+                self._to_client = self._node.service_builder(iox2.ServiceName.new(self.names["to_client"])).event().open()
                 break
-            except Exception as e:  # the server is not up yet
+            except Exception as e:
+                if not _does_not_exist(e):
+                    raise
                 if time.monotonic() > deadline:
-                    raise TimeoutError(f"no linefollow server named {name!r} appeared within {connect_timeout} s ({e})") from None
+                    why = other_users_server(self.name) if self.proc is None else None
+                    if why:
+                        raise PermissionError(why) from None
+                    raise TimeoutError(f"no linefollow server named {self.name!r} appeared within {connect_timeout} s ({e})") from None
                 time.sleep(0.005)
-        self.hello = self._handshake(hello)
-        del hello
-        self.server_pid = int(self.hello["server_pid"])
-        self._setup_step(names)
-
-    # -- set-up ------------------------------------------------------------------------------
-    def _open_events(self, names: dict) -> None:
-        to_server = self._node.service_builder(iox2.ServiceName.new(names["to_server"])).event().open()
-        to_client = self._node.service_builder(iox2.ServiceName.new(names["to_client"])).event().open()
-        self._notifier = to_server.notifier_builder().create()
-        self._listener = to_client.listener_builder().create()
+        self._notifier = self._to_server.notifier_builder().create()
+        try:
+            self._listener = self._to_client.listener_builder().create()
+        except iox2.ListenerCreateError as e:
+            raise ServerBusyError(self._busy_message(e)) from None
         self._ev_data = iox2.EventId.new(P.EVENT_DATA)
         self._ev_hello = iox2.EventId.new(P.EVENT_HELLO)
 
-    def _handshake(self, hello_service: Any) -> dict:
-        client = hello_service.client_builder().initial_max_slice_len(4096).allocation_strategy(iox2.AllocationStrategy.PowerOfTwo).create()
-        doc = json.dumps({"protocol_version": P.PROTOCOL_VERSION, "client_pid": os.getpid(), "client": "linefollow (python)"}).encode()
-        request = client.loan_slice_uninit(len(doc))
-        ctypes.memmove(request.payload_ptr, doc, len(doc))
-        pending = request.assume_init().send()
-        self._notifier.notify_with_custom_event_id(self._ev_hello)
-        response = self._wait(pending, deadline=time.monotonic() + 20.0)
-        text = ctypes.string_at(response.payload_ptr, response.payload().len()).decode("utf-8")
-        response.delete()
-        pending.delete()
-        client.delete()
-        reply = json.loads(text)
+    def _busy_message(self, e: Exception) -> str:
+        return (
+            f"the linefollow server {self.name!r} already serves another client ({e}); a server serves one client at a "
+            "time: close that env first, or start a server of your own (leave out server_name)"
+        )
+
+    def _handshake(self) -> dict:
+        client = self._hello_service.client_builder().initial_max_slice_len(4096).allocation_strategy(iox2.AllocationStrategy.PowerOfTwo).create()
+        try:
+            doc = json.dumps({"protocol_version": P.PROTOCOL_VERSION, "client_pid": os.getpid(), "client": "linefollow (python)"}).encode()
+            request = client.loan_slice_uninit(len(doc))
+            ctypes.memmove(request.payload_ptr, doc, len(doc))
+            pending = request.assume_init().send()
+            try:
+                self._notifier.notify_with_custom_event_id(self._ev_hello)
+                response = self._wait(pending, deadline=time.monotonic() + 20.0)
+                text = ctypes.string_at(response.payload_ptr, response.payload().len()).decode("utf-8")
+                response.delete()
+            finally:
+                pending.delete()
+        finally:
+            client.delete()
+        return self._check_hello(json.loads(text))
+
+    def _check_hello(self, reply: dict) -> dict:
         server_version = reply.get("protocol_version")
         if not reply.get("ok"):
             error = reply.get("error", "refused")
@@ -171,25 +284,28 @@ class Connection:
                 raise ProtocolMismatchError(f"wire constant {key}: server {value}, client {getattr(P, key, None)}")
         return reply
 
-    def _setup_step(self, names: dict) -> None:
+    def _setup_step(self) -> None:
         h = self.hello
         lay = h["layout"]
         self.layout = lay
         self.num_envs = n = int(h["num_envs"])
         self.width, self.height = int(lay["width"]), int(lay["height"])
         self.frame_len = int(lay["frame_len"])
-        self.record_dtype = P.record_dtype(h["record_fields"], int(lay["record_size"]))
+        self.record_dtype = P.struct_dtype(h["record_fields"], int(lay["record_size"]))
+        self.command_dtype = P.struct_dtype(h["command_fields"], int(h["sizes"]["env_command"]))
         self.config = h["config"]
         self.max_borrowed = int(h.get("max_borrowed_replies", 4))
-        step = (
-            self._node.service_builder(iox2.ServiceName.new(names["step"]))
+        self._step_service = (
+            self._node.service_builder(iox2.ServiceName.new(self.names["step"]))
             .request_response(iox2.Slice[P.EnvCommandSlot], iox2.Slice[P.ReplyWord])
             .request_header(P.RequestHeader)
             .response_header(P.ResponseHeader)
             .open()
         )
-        self._step_service = step
-        self._client = step.client_builder().initial_max_slice_len(n).allocation_strategy(iox2.AllocationStrategy.Static).create()
+        try:
+            self._client = self._step_service.client_builder().initial_max_slice_len(n).allocation_strategy(iox2.AllocationStrategy.Static).create()
+        except iox2.ClientCreateError as e:
+            raise ServerBusyError(self._busy_message(e)) from None
 
     # -- liveness ----------------------------------------------------------------------------
     def server_alive(self) -> bool:
@@ -208,6 +324,25 @@ class Connection:
         what = "failed to start" if starting else "died"
         raise ServerDiedError(f"the linefollow server {self.name!r} {what}{detail}")
 
+    def _check_usable(self) -> None:
+        if self._forked_from is not None or os.getpid() != self._owner_pid:
+            raise RuntimeError(
+                f"this linefollow environment belongs to process {self._owner_pid}; this process ({os.getpid()}) "
+                "inherited it through fork() and cannot use it (its shared-memory ports are the parent's): "
+                "create a new environment in this process (or use the 'spawn'/'forkserver' start method)"
+            )
+        if self.closed:
+            raise RuntimeError("this linefollow environment is closed")
+
+    def _listen(self) -> None:
+        """One wait slice. Ctrl-C interrupts the wait: return, so that Python's own handler raises
+        KeyboardInterrupt at once (iceoryx2 would report it as ``ListenerWaitError: InterruptSignal``)."""
+        try:
+            self._listener.timed_wait(_WAIT_SLICE)
+        except iox2.ListenerWaitError as e:
+            if "Interrupt" not in str(e) and "Interrupt" not in repr(e):
+                raise
+
     def _wait(self, pending: Any, deadline: Optional[float] = None) -> Any:
         response = pending.receive()
         if response is not None:
@@ -219,7 +354,7 @@ class Connection:
                 if response is not None:
                     return response
         while True:
-            self._listener.timed_wait(_WAIT_SLICE)
+            self._listen()
             response = pending.receive()
             if response is not None:
                 return response
@@ -227,12 +362,28 @@ class Connection:
             if deadline is not None and time.monotonic() > deadline:
                 raise TimeoutError(f"the linefollow server {self.name!r} did not answer")
 
+    def _settle_interrupted(self) -> None:
+        """Takes (and drops) the reply of an interrupted request, so the wire is in step again."""
+        pending, self._unanswered = self._unanswered, None
+        if pending is None:
+            return
+        self._needs_reset = True
+        try:
+            self._wait(pending, deadline=time.monotonic() + 5.0).delete()
+        except (ServerDiedError, TimeoutError):
+            pending.delete()
+            raise
+        except BaseException:
+            self._unanswered = pending  # interrupted again: still unanswered
+            raise
+        pending.delete()
+
     # -- requests ----------------------------------------------------------------------------
     def _commands_view(self, ptr: int) -> np.ndarray:
         view = self._cmd_cache.get(ptr)
         if view is None:
-            buf = (ctypes.c_uint8 * (32 * self.num_envs)).from_address(ptr)
-            view = np.frombuffer(buf, dtype=P.COMMAND_DTYPE, count=self.num_envs)
+            size = self.command_dtype.itemsize * self.num_envs
+            view = np.frombuffer((ctypes.c_uint8 * size).from_address(ptr), dtype=self.command_dtype, count=self.num_envs)
             self._cmd_cache[ptr] = view
         return view
 
@@ -261,6 +412,49 @@ class Connection:
             self._views_cache[ptr] = views
         return views
 
+    def _send(self, fill: Callable[[np.ndarray], None], command: int, autoreset_mode: int) -> Any:
+        """Loans, fills and sends one request; returns its pending response."""
+        request = self._client.loan_slice_uninit(self.num_envs)
+        try:
+            cmds = self._commands_view(request.payload_ptr)
+            fill(cmds)
+            if self._needs_reset and command == P.CMD_APPLY and not (cmds["op"] == P.OP_RESET).all():
+                raise StepInterruptedError(
+                    "the previous request was interrupted (KeyboardInterrupt) after it was sent: the server executed "
+                    "it but its result was never returned, so continuing would silently skip a transition. "
+                    "Call reset() before stepping again."
+                )
+            header = P.RequestHeader.from_address(request.user_header_ptr)
+            self._sequence += 1
+            header.protocol_version = P.PROTOCOL_VERSION
+            header.command = command
+            header.autoreset_mode = autoreset_mode
+            header.num_envs = self.num_envs
+            header.sequence = self._sequence
+        except BaseException:
+            request.delete()
+            raise
+        pending = request.assume_init().send()
+        try:
+            self._notifier.notify_with_custom_event_id(self._ev_data)
+        except BaseException:
+            self._unanswered = pending
+            raise
+        return pending
+
+    def _receive(self, pending: Any, deadline: Optional[float] = None) -> Any:
+        """Waits for the reply of ``pending`` and releases it; an interrupted wait keeps it for later."""
+        try:
+            response = self._wait(pending, deadline)
+        except (ServerDiedError, TimeoutError):
+            pending.delete()
+            raise
+        except BaseException:  # KeyboardInterrupt (or anything else) while the server works on it
+            self._unanswered = pending
+            raise
+        pending.delete()
+        return response
+
     def request(self, fill: Callable[[np.ndarray], None], autoreset_mode: int, keep: bool = False) -> Reply:
         """Sends one request whose per-env commands ``fill`` writes, and returns the reply's views.
 
@@ -268,8 +462,7 @@ class Connection:
         now, the buffer stays mapped). With ``keep=True`` the views' base holds the response, so
         they stay valid while referenced; at most ``max_borrowed - 1`` such replies may be alive.
         """
-        if self.closed:
-            raise RuntimeError("this linefollow environment is closed")
+        self._check_usable()
         if keep:
             self._leases = [r for r in self._leases if r() is not None]
             if len(self._leases) >= self.max_borrowed - 1:
@@ -279,25 +472,14 @@ class Connection:
                     "or use copy=True."
                 )
         self._check_server()
-        request = self._client.loan_slice_uninit(self.num_envs)
-        cmds = self._commands_view(request.payload_ptr)
-        fill(cmds)
-        header = P.RequestHeader.from_address(request.user_header_ptr)
-        self._sequence += 1
-        header.protocol_version = P.PROTOCOL_VERSION
-        header.command = P.CMD_APPLY
-        header.autoreset_mode = autoreset_mode
-        header.num_envs = self.num_envs
-        header.sequence = self._sequence
-        pending = request.assume_init().send()
-        self._notifier.notify_with_custom_event_id(self._ev_data)
-        response = self._wait(pending)
-        pending.delete()
+        self._settle_interrupted()
+        response = self._receive(self._send(fill, P.CMD_APPLY, autoreset_mode))
         rh = P.ResponseHeader.from_address(response.user_header_ptr)
         if rh.status != P.STATUS_OK:
             msg = bytes(rh.message[: rh.message_len]).decode("utf-8", "replace")
             response.delete()
             raise ServerError(msg)
+        self._needs_reset = False
         lease = None
         if keep:
             lease = _Lease(response)
@@ -309,45 +491,59 @@ class Connection:
         return Reply(*views, lease)
 
     def close(self, shutdown: bool = True) -> None:
-        """Asks an owned server to exit (``shutdown``), then releases every port. Idempotent."""
+        """Asks an owned server to exit (``shutdown``), then releases every port. Idempotent.
+
+        In a process that inherited this connection through fork() nothing is sent or dropped
+        (the iceoryx2 objects are the parent's): the connection is only marked closed.
+        """
         if self.closed:
             return
         self.closed = True
         _LIVE.discard(self)
+        if self._forked_from is not None or os.getpid() != self._owner_pid:
+            return
         try:
-            if shutdown and hasattr(self, "_client") and self.server_alive():
-                request = self._client.loan_slice_uninit(self.num_envs)
-                cmds = self._commands_view(request.payload_ptr)
-                cmds["op"] = P.OP_KEEP
-                header = P.RequestHeader.from_address(request.user_header_ptr)
-                header.protocol_version = P.PROTOCOL_VERSION
-                header.command = P.CMD_CLOSE
-                header.num_envs = self.num_envs
-                pending = request.assume_init().send()
-                self._notifier.notify_with_custom_event_id(self._ev_data)
-                try:
-                    self._wait(pending, deadline=time.monotonic() + 2.0).delete()
-                except (ServerDiedError, TimeoutError):
-                    pass
-                pending.delete()
+            if shutdown and "_client" in self.__dict__ and self.server_alive():
+                self._ask_server_to_exit()
         finally:
-            self._views_cache.clear()
-            self._cmd_cache.clear()
-            pinned = any(r() is not None for r in self._leases)
-            for attr in ("_listener", "_notifier", "_client", "_step_service"):
-                port = self.__dict__.pop(attr, None)
-                # Replies still referenced by copy=False views hold the client's memory: then the
-                # client port is only dropped here and freed by the last view.
-                if port is not None and hasattr(port, "delete") and not (attr == "_client" and pinned):
-                    port.delete()
-            self.__dict__.pop("_node", None)
-            gc.collect()
-            if self.proc is not None:
-                try:
-                    self.proc.wait(timeout=3.0)
-                except Exception:
-                    self.proc.kill()
-                    self.proc.wait()
+            self._release()
+
+    def _ask_server_to_exit(self) -> None:
+        try:
+            self._settle_interrupted()
+            pending = self._send(lambda cmds: cmds.__setitem__("op", P.OP_KEEP), P.CMD_CLOSE, P.AUTORESET_DISABLED)
+            self._receive(pending, deadline=time.monotonic() + 2.0).delete()
+        except (ServerDiedError, TimeoutError):
+            pass
+
+    def _release(self) -> None:
+        """Drops ports, services and the node in that order, and cleans up after a dead server."""
+        self._views_cache.clear()
+        self._cmd_cache.clear()
+        if self._unanswered is not None:
+            self._unanswered.delete()
+            self._unanswered = None
+        pinned = any(r() is not None for r in self._leases)
+        node = self.__dict__.get("_node")
+        for attr in _IOX2_ATTRS:
+            obj = self.__dict__.pop(attr, None)
+            # A reply still referenced by a copy=False view reads the client's mapping of the
+            # server's segment: then the client port is left to the last view to free (dropping
+            # it here would unmap memory that a numpy array still points into).
+            if obj is not None and hasattr(obj, "delete") and not (attr == "_client" and pinned):
+                obj.delete()
+            if attr == "_node" and node is not None:
+                # A server killed with SIGKILL leaves its files: remove them now, not at the next start.
+                node.try_cleanup_dead_nodes()
+        del node
+        gc.collect()
+        if self.proc is not None:
+            try:
+                self.proc.wait(timeout=3.0)
+            except Exception:
+                self.proc.kill()
+                self.proc.wait()
+            release_log(self.proc)
 
     def __del__(self) -> None:
         try:

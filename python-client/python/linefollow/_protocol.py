@@ -1,7 +1,8 @@
 """ctypes mirrors of the shared-memory layouts in ``protocol/src/messages.rs``.
 
-Every struct has an explicit iceoryx2 type name carrying the protocol version; the sizes are
-checked against the server's handshake, field offsets are fixed by ``#[repr(C)]``.
+Every struct has an explicit iceoryx2 type name carrying the protocol version; the sizes and the
+constants are checked against the server's handshake, and the numpy dtypes of the command slots
+and the records are built from the field lists the handshake sends.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ EVENT_DATA = 1
 EVENT_HELLO = 2
 EVENT_NOTIFIER_DEAD = 6
 EVENT_NOTIFIER_DROPPED = 7
+EVENT_ID_MAX = 8
 
 MESSAGE_LEN = 240
 
@@ -103,18 +105,9 @@ class ReplyWord(ctypes.Structure):
         return _versioned("linefollow_reply_word")
 
 
-COMMAND_DTYPE = np.dtype(
-    {
-        "names": ["omega", "v", "seed", "op", "has_seed", "use_v"],
-        "formats": ["<f8", "<f8", "<u8", "u1", "u1", "u1"],
-        "offsets": [0, 8, 16, 24, 25, 26],
-        "itemsize": 32,
-    }
-)
-
-
-def record_dtype(fields: list, itemsize: int) -> np.dtype:
-    """The numpy dtype of ``EnvRecord`` from the handshake's field list."""
+def struct_dtype(fields: list, itemsize: int) -> np.dtype:
+    """The numpy dtype of a ``#[repr(C)]`` struct from the handshake's ``(name, offset, code)`` list
+    (``record_fields`` for ``EnvRecord``, ``command_fields`` for ``EnvCommandSlot``)."""
     return np.dtype(
         {
             "names": [f[0] for f in fields],
@@ -123,6 +116,12 @@ def record_dtype(fields: list, itemsize: int) -> np.dtype:
             "itemsize": itemsize,
         }
     )
+
+
+def namespace(uid: int) -> dict:
+    """Mirror of ``protocol::messages::IpcNamespace::for_uid``: this user's iceoryx2 root path and
+    file prefix (checked against the handshake's ``namespace``)."""
+    return {"root_path": f"/tmp/iceoryx2-linefollow-{uid}/", "prefix": f"iox2_lf{uid}_"}
 
 
 def service_names(name: str) -> dict:

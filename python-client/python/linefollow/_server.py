@@ -9,7 +9,7 @@ import sys
 import sysconfig
 import tempfile
 from pathlib import Path
-from typing import List, Optional, Sequence
+from typing import List, Optional, Sequence, Tuple
 
 BINARY = "sim-server"
 ENV_VAR = "LINEFOLLOW_SERVER"
@@ -82,6 +82,14 @@ def spawn_server(binary: str, args: Sequence[str]) -> "subprocess.Popen[bytes]":
     return proc
 
 
+def release_log(proc: "subprocess.Popen[bytes]") -> None:
+    """Closes the server's stderr file (once the server has exited and its log was read)."""
+    log = getattr(proc, "_linefollow_log", None)
+    if log is not None:
+        proc._linefollow_log = None  # type: ignore[attr-defined]
+        log.close()
+
+
 def server_log(proc: "subprocess.Popen[bytes]", limit: int = 4000) -> str:
     log = getattr(proc, "_linefollow_log", None)
     if log is None:
@@ -111,3 +119,26 @@ def process_alive(pid: int) -> bool:
             return False
         except PermissionError:
             return True
+
+
+def servers_named(name: str) -> List[Tuple[int, int]]:
+    """``(pid, uid)`` of every running ``sim-server serve --name NAME`` on this machine, whoever
+    runs it (``/proc/PID/cmdline`` is readable by everyone), to tell a user whose attach finds
+    nothing that the server of that name is another user's."""
+    found: List[Tuple[int, int]] = []
+    for entry in os.listdir("/proc") if os.path.isdir("/proc") else ():
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                argv = f.read().split(b"\0")
+            uid = os.stat(f"/proc/{entry}").st_uid
+        except OSError:
+            continue
+        if b"serve" not in argv:
+            continue
+        names = {argv[i + 1] for i, a in enumerate(argv[:-1]) if a == b"--name"}
+        names |= {a[len(b"--name="):] for a in argv if a.startswith(b"--name=")}
+        if name.encode() in names:
+            found.append((int(entry), uid))
+    return found

@@ -5,13 +5,13 @@ from __future__ import annotations
 import json
 import os
 import secrets
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
 from . import _protocol as P
-from ._client import Connection
-from ._server import find_server, spawn_server
+from ._client import Connection, ServerDiedError
+from ._server import find_server, release_log, server_log, spawn_server
 from .config import build_config
 
 _counter = 0
@@ -30,25 +30,41 @@ def open_connection(
 ) -> Connection:
     """Starts a server of ``num_envs`` envs (or attaches to ``server_name``) and connects."""
     if server_name is not None:
-        if config_kwargs:
-            raise TypeError(
-                f"server_name={server_name!r} attaches to a running server, whose configuration is fixed; "
-                f"drop {sorted(config_kwargs)}"
-            )
-        conn = Connection(server_name, proc=None, spin_us=spin_us, connect_timeout=connect_timeout)
-        if conn.num_envs != num_envs:
-            n = conn.num_envs
-            conn.close(shutdown=False)
-            raise ValueError(f"server {server_name!r} serves {n} envs, {num_envs} were asked for")
-        conn.owns_server = False
-        return conn
+        return attach(server_name, num_envs, spin_us=spin_us, connect_timeout=connect_timeout, config_kwargs=config_kwargs)
+    _check_num_envs(num_envs)
+    return spawn(
+        num_envs,
+        server_path=server_path,
+        spin_us=spin_us,
+        threads=threads,
+        reference_k=reference_k,
+        connect_timeout=connect_timeout,
+        config=build_config(config_kwargs),
+    )
+
+
+def _check_num_envs(num_envs: Any) -> None:
     if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
         raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
-    config = build_config(config_kwargs)
-    binary = find_server(server_path)
-    global _counter
-    _counter += 1
-    name = f"lf-{os.getpid()}-{_counter}-{secrets.token_hex(3)}"
+
+
+def attach(server_name: str, num_envs: int, *, spin_us: int, connect_timeout: float, config_kwargs: Dict[str, Any]) -> Connection:
+    """Connects to a running server of this user, which keeps running after ``close()``."""
+    if config_kwargs:
+        raise TypeError(
+            f"server_name={server_name!r} attaches to a running server, whose configuration is fixed; "
+            f"drop {sorted(config_kwargs)}"
+        )
+    conn = Connection(server_name, proc=None, spin_us=spin_us, connect_timeout=connect_timeout)
+    if conn.num_envs != num_envs:
+        n = conn.num_envs
+        conn.close(shutdown=False)
+        raise ValueError(f"server {server_name!r} serves {n} envs, {num_envs} were asked for")
+    conn.owns_server = False
+    return conn
+
+
+def _server_args(name: str, num_envs: int, threads: int, spin_us: int, config: Dict[str, Any], reference_k: Union[float, str, None]) -> List[str]:
     args = [
         "--name", name,
         "--num-envs", str(int(num_envs)),
@@ -62,17 +78,33 @@ def open_connection(
         args.append("--no-reference")
     elif reference_k != "auto":  # "auto": the server's default, 4·V0/H² as `sim-server run` uses
         args += ["--reference-k", repr(float(reference_k))]
-    proc = spawn_server(binary, args)
+    return args
+
+
+def spawn(
+    num_envs: int,
+    *,
+    server_path: Optional[str],
+    spin_us: int,
+    threads: int,
+    reference_k: Union[float, str, None],
+    connect_timeout: float,
+    config: Dict[str, Any],
+) -> Connection:
+    """Starts a private server (a unique name, watching this process) and connects to it."""
+    binary = find_server(server_path)
+    global _counter
+    _counter += 1
+    name = f"lf-{os.getpid()}-{_counter}-{secrets.token_hex(3)}"
+    proc = spawn_server(binary, _server_args(name, num_envs, threads, spin_us, config, reference_k))
     try:
         conn = Connection(name, proc=proc, spin_us=spin_us, connect_timeout=connect_timeout)
-    except Exception as e:
+    except BaseException as e:
         if proc.poll() is None:
             proc.kill()
         proc.wait()
-        from ._client import ServerDiedError
-        from ._server import server_log
-
         log = server_log(proc)
+        release_log(proc)
         if isinstance(e, ServerDiedError) and log:
             # The server refused to start: most often a bad option, named by its field.
             raise ValueError(f"the linefollow server refused the options: {log.replace('error: ', '')}") from None

@@ -1,0 +1,73 @@
+//! The handshake: the JSON document that tells a client everything about this server.
+
+use crate::env::BatchEnv;
+use protocol::messages::*;
+use protocol::PROTOCOL_VERSION;
+
+/// Largest handshake document (bytes).
+pub const HELLO_MAX_BYTES: usize = 1 << 16;
+
+/// The document a well-formed handshake is answered with.
+pub fn document(env: &BatchEnv, layout: &ReplyLayout, names: &ServiceNames, namespace: &IpcNamespace, reference_k: Option<f64>, max_borrowed: usize) -> serde_json::Value {
+    // The track's centre line for the client's top view, from the one track model (≤ 1000 points, 0.1 mm).
+    let track = env.track();
+    let centre_line: Vec<[f64; 2]> = track
+        .sample_centre_line((track.length() / 1000.0).max(0.02))
+        .iter()
+        .map(|p| [(p.x * 1e4).round() / 1e4, (p.y * 1e4).round() / 1e4])
+        .collect();
+    serde_json::json!({
+        "ok": true,
+        "protocol_version": PROTOCOL_VERSION,
+        "server": format!("sim-server {}", env!("CARGO_PKG_VERSION")),
+        "server_pid": std::process::id(),
+        "num_envs": env.num_envs(),
+        "config": env.config(),
+        "reference_k": reference_k,
+        "layout": layout,
+        "record_fields": record_fields(),
+        "command_fields": command_fields(),
+        "sizes": struct_sizes(),
+        "constants": wire_constants(),
+        "services": names,
+        "namespace": namespace,
+        "max_borrowed_replies": max_borrowed,
+        "track_centre_line": centre_line,
+        "track_closed": track.is_closed(),
+    })
+}
+
+/// The server's answer to a handshake request.
+pub fn reply(doc: &serde_json::Value, request: &[u8]) -> String {
+    let refuse = |msg: String| serde_json::json!({"ok": false, "protocol_version": PROTOCOL_VERSION, "error": msg}).to_string();
+    let parsed: serde_json::Value = match std::str::from_utf8(request).ok().and_then(|t| serde_json::from_str(t).ok()) {
+        Some(v) => v,
+        None => return refuse("the handshake request is not a JSON document".into()),
+    };
+    match parsed.get("protocol_version").and_then(|v| v.as_u64()) {
+        Some(v) if v == PROTOCOL_VERSION as u64 => doc.to_string(),
+        Some(v) => refuse(format!(
+            "protocol version mismatch: this server speaks protocol version {PROTOCOL_VERSION}, the client speaks protocol version {v}; \
+             use a client and a server from the same release"
+        )),
+        None => refuse(format!("the handshake names no protocol_version (this server speaks protocol version {PROTOCOL_VERSION})")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn handshake_refuses_another_version_naming_both() {
+        let doc = serde_json::json!({"ok": true, "protocol_version": PROTOCOL_VERSION});
+        let ok: serde_json::Value = serde_json::from_str(&reply(&doc, br#"{"protocol_version": 1}"#)).unwrap();
+        assert_eq!(ok["ok"], true);
+        let refused: serde_json::Value = serde_json::from_str(&reply(&doc, br#"{"protocol_version": 7}"#)).unwrap();
+        assert_eq!(refused["ok"], false);
+        let msg = refused["error"].as_str().unwrap();
+        assert!(msg.contains(&format!("protocol version {PROTOCOL_VERSION}")) && msg.contains("protocol version 7"), "{msg}");
+        let garbage: serde_json::Value = serde_json::from_str(&reply(&doc, b"\xff")).unwrap();
+        assert_eq!(garbage["ok"], false);
+    }
+}
