@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import functools
 import gc
 import json
 import os
@@ -125,6 +126,27 @@ def other_users_server(name: str) -> Optional[str]:
         f"({_user_name(mine)}, uid {mine}): a server's shared memory is readable only by its owner, so you can attach "
         "only to your own servers; start one of your own (leave out server_name)"
     )
+
+
+def guard_transition(step: Callable) -> Callable:
+    """Wraps an env's ``step``: when it is interrupted (KeyboardInterrupt, SystemExit) after its
+    request went out, even after the reply arrived but before ``step`` returned it, the caller
+    never saw that transition, so the connection refuses to step until a reset."""
+
+    @functools.wraps(step)
+    def wrapper(self: Any, *args: Any, **kwargs: Any) -> Any:
+        conn = getattr(self, "_conn", None)
+        sent = getattr(conn, "_sequence", None)
+        try:
+            return step(self, *args, **kwargs)
+        except Exception:
+            raise
+        except BaseException:
+            if conn is not None and conn._sequence != sent:
+                conn._needs_reset = True
+            raise
+
+    return wrapper
 
 
 class _Lease:
@@ -420,8 +442,8 @@ class Connection:
             fill(cmds)
             if self._needs_reset and command == P.CMD_APPLY and not (cmds["op"] == P.OP_RESET).all():
                 raise StepInterruptedError(
-                    "the previous request was interrupted (KeyboardInterrupt) after it was sent: the server executed "
-                    "it but its result was never returned, so continuing would silently skip a transition. "
+                    "the previous step was interrupted (KeyboardInterrupt) after its request was sent: the server "
+                    "executed it but its result was never returned, so continuing would silently skip a transition. "
                     "Call reset() before stepping again."
                 )
             header = P.RequestHeader.from_address(request.user_header_ptr)

@@ -11,6 +11,7 @@ from gymnasium import spaces
 
 from . import _protocol as P
 from ._session import ActionMap, open_connection, record_info
+from ._client import guard_transition
 from .render import centre_line_of, render_rgb
 
 
@@ -114,6 +115,7 @@ class LineFollowEnv(gym.Env):
         obs, rec = self._finish(self._conn_or_raise().request(fill, P.AUTORESET_DISABLED))
         return obs, record_info(rec)
 
+    @guard_transition
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
         a = self._actions.check(action, 1, batched=False)
         obs, rec = self._finish(self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), P.AUTORESET_DISABLED))

@@ -13,6 +13,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import _protocol as P
 from ._session import INFO_FIELDS, ActionMap, open_connection
+from ._client import guard_transition
 from .render import centre_line_of, render_rgb
 
 _MODES = {
@@ -173,6 +174,7 @@ class LineFollowVectorEnv(VectorEnv):
         self._last_reply = reply
         return obs, infos
 
+    @guard_transition
     def step(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Dict[str, Any]]:
         a = self._actions.check(actions, self.num_envs, batched=True)
         reply = self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), self._mode, keep=not self.copy)
