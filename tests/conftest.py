@@ -35,3 +35,7 @@ def shm_files():
 @pytest.fixture
 def shm_snapshot():
     return shm_files()
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: repeats a fault scenario or soaks (deselect with -m 'not slow')")

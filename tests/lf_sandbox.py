@@ -28,7 +28,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 PACKAGE = ROOT / "python-client" / "python" / "linefollow"
 #: What `import linefollow` needs besides the standard library.
-DEPENDENCIES = ("numpy", "iceoryx2", "gymnasium", "farama_notifications", "cloudpickle", "typing_extensions")
+DEPENDENCIES = ("numpy", "iceoryx2", "flatbuffers", "gymnasium", "farama_notifications", "cloudpickle", "typing_extensions")
 USERS = ("lf-test-a", "lf-test-b")
 
 
@@ -83,8 +83,12 @@ class Sandbox:
     def _python_for_others(self) -> str:
         """An interpreter of this Python version that an unprivileged user can run."""
         version = f"{sys.version_info.major}.{sys.version_info.minor}"
-        candidates = [sys.executable, os.path.realpath(sys.executable), f"/usr/bin/python{version}", f"/usr/local/bin/python{version}"]
-        probe = "import sys, numpy, iceoryx2, gymnasium; print(sys.version_info[:2])"
+        candidates = [f"/usr/bin/python{version}", f"/usr/local/bin/python{version}", sys.executable, os.path.realpath(sys.executable)]
+        # The scenarios start child interpreters with sys.executable: that must work too.
+        probe = (
+            "import subprocess, sys, numpy, iceoryx2, gymnasium; "
+            "subprocess.run([sys.executable, '-c', 'import numpy'], check=True); print(sys.version_info[:2])"
+        )
         user = ensure_user(USERS[0]).pw_name
         for python in candidates:
             if not os.path.exists(python):

@@ -342,7 +342,9 @@ def other_user(server_name: str, owner_uid: int) -> Dict[str, Any]:
     except Exception as e:  # noqa: BLE001
         doc["attach"] = f"{type(e).__name__}: {e}"
     theirs = P.namespace(owner_uid)
-    files = [f"/dev/shm/{f}" for f in os.listdir("/dev/shm") if f.startswith(theirs["prefix"])]
+    # iceoryx2's 16-byte node-id counter (`*.global_mgmt`) is world-writable by design; every
+    # other file (the services, the data segments) is the owner's alone.
+    files = [f"/dev/shm/{f}" for f in os.listdir("/dev/shm") if f.startswith(theirs["prefix"]) and not f.endswith(".global_mgmt")]
     doc["their_files"] = len(files)
     doc["their_modes"] = sorted({oct(os.stat(f).st_mode & 0o777) for f in files})
     doc["their_owners"] = sorted({os.stat(f).st_uid for f in files})

@@ -214,4 +214,5 @@ class LineFollowVectorEnv(VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         if self._conn is not None:
             self._last_reply = None
+            self._last_obs = None  # a copy=False observation pins a reply buffer
             self._conn.close(shutdown=getattr(self._conn, "owns_server", True))

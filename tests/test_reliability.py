@@ -1,0 +1,259 @@
+"""Reliability of the shared-memory link: kills, signals, Ctrl-C, fork, other users, malformed
+requests, several clients and servers, and a soak.
+
+When the tests run as root (CI), the fault scenarios run as an unprivileged test user (see
+lf_sandbox.py): its iceoryx2 namespace is its own, so the files counted are the scenario's alone
+whatever else runs on the machine, and the per-user namespace is exercised by a real user.
+The long forms are scripts/kill_loops.py, scripts/soak.py and scripts/fuzz_wire.py.
+"""
+
+import gc
+import os
+import signal
+import subprocess
+import time
+import warnings
+
+import numpy as np
+import pytest
+
+import linefollow
+import lf_fuzz
+import lf_scenarios
+import lf_soak
+from conftest import SMALL
+from lf_sandbox import USERS, Sandbox, can_switch_users, ensure_user
+from linefollow import _protocol as P
+
+
+@pytest.fixture(scope="module")
+def sandbox():
+    if not can_switch_users():
+        yield None
+        return
+    box = Sandbox(linefollow.find_server())
+    yield box
+    box.remove()
+
+
+def run_scenario(sandbox, name, runs):
+    """The scenario as the first test user when we are root, else as ourselves."""
+    if sandbox is not None:
+        return sandbox.scenario(USERS[0], name, str(runs))
+    return lf_scenarios.SCENARIOS[name](runs)
+
+
+def assert_all_ok(doc):
+    assert doc["ok"] == doc["runs"] and not doc["failures"], doc
+
+
+# -- kills and signals ---------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_server_sigkill_mid_step_raises_within_a_second_and_close_releases_everything_20_times(sandbox):
+    doc = run_scenario(sandbox, "server-sigkill", 20)
+    assert_all_ok(doc)
+    assert doc["max_latency_s"] < 1.0
+
+
+@pytest.mark.slow
+def test_client_sigkill_mid_step_stops_its_server_within_two_seconds_20_times(sandbox):
+    doc = run_scenario(sandbox, "client-sigkill", 20)
+    assert_all_ok(doc)
+    assert doc["max_server_exit_s"] < 2.0
+
+
+@pytest.mark.parametrize("name", ["server-sigterm", "server-sigint", "client-sigterm", "client-sigint"])
+def test_sigterm_and_sigint_on_either_side_leave_nothing_and_a_new_env_starts(sandbox, name):
+    assert_all_ok(run_scenario(sandbox, name, 5))
+
+
+@pytest.mark.slow
+def test_ctrl_c_while_stepping_raises_keyboard_interrupt_and_never_skips_a_transition_20_times(sandbox):
+    doc = run_scenario(sandbox, "ctrl-c", 20)
+    assert_all_ok(doc)
+    # Most interrupts land in the wait for the reply: those must be refused until reset.
+    assert doc.get("next_refused", 0) >= 1, doc
+
+
+def test_a_forked_child_gets_a_clear_error_and_the_parents_env_is_unharmed(sandbox):
+    assert_all_ok(run_scenario(sandbox, "fork", 5))
+
+
+# -- close() -------------------------------------------------------------------------------
+
+def test_close_leaves_no_resource_warning():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ResourceWarning)
+        env = linefollow.LineFollowEnv(**SMALL)
+        env.reset(seed=0)
+        env.close()
+        del env
+        gc.collect()
+    leaks = [str(w.message) for w in caught if issubclass(w.category, ResourceWarning)]
+    assert not leaks, leaks
+
+
+def test_a_copy_false_view_kept_after_close_stays_readable_and_its_memory_goes_with_it():
+    baseline = lf_scenarios.warm_baseline()
+    envs = linefollow.LineFollowVectorEnv(num_envs=2, copy=False, **SMALL)
+    obs, _ = envs.reset(seed=0)
+    expected = np.array(obs)
+    envs.close()
+    # Reading after close must neither crash nor change: the view pins its reply buffer.
+    assert np.array_equal(obs, expected)
+    assert int(obs.sum()) == int(expected.sum())
+    del obs
+    gc.collect()
+    assert lf_scenarios.settle(baseline, 2.0) == set()
+
+
+def test_close_after_the_server_was_killed_releases_the_client_and_the_dead_servers_files():
+    baseline = lf_scenarios.warm_baseline()
+    envs = linefollow.LineFollowVectorEnv(num_envs=2, **SMALL)
+    envs.reset(seed=0)
+    os.kill(envs._conn.server_pid, signal.SIGKILL)
+    envs._conn.proc.wait()
+    with pytest.raises(linefollow.ServerDiedError) as caught:
+        envs.step(np.zeros((2, 1)))
+    envs.close()
+    # Even with the exception (and its traceback) still referenced, nothing is left.
+    assert caught.value is not None
+    assert lf_scenarios.own_files() - baseline == set()
+
+
+# -- other users ---------------------------------------------------------------------------
+
+@pytest.mark.skipif(not can_switch_users(), reason="needs root to create and switch to two unprivileged users")
+def test_two_users_work_side_by_side_and_cannot_read_or_attach_to_each_others_servers(sandbox):
+    owner = ensure_user(USERS[0])
+    name = f"shared-{os.getpid()}"
+    server = sandbox.popen(
+        USERS[0],
+        [sandbox.server, "serve", "--name", name, "--num-envs", "1", "--track", "circle:radius=0.8", "--width", "80", "--height", "60", "--quiet"],
+    )
+    try:
+        prefix = P.namespace(owner.pw_uid)["prefix"]
+        deadline = time.monotonic() + 10
+        while not any(f.startswith(prefix) and f.endswith(".data") for f in os.listdir("/dev/shm")) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        doc = sandbox.scenario(USERS[1], "other-user", name, str(owner.pw_uid))
+    finally:
+        server.send_signal(signal.SIGTERM)
+        status = server.wait(timeout=5)
+    assert status == 0
+    assert doc["own_env_frames"] == [2, 60, 80, 1], doc  # the second user's own env works
+    assert doc["attach"].startswith("PermissionError") and USERS[0] in doc["attach"] and "your own servers" in doc["attach"], doc
+    assert doc["their_files"] > 0 and doc["their_owners"] == [owner.pw_uid], doc
+    assert doc["their_modes"] == ["0o600"], doc  # readable by their owner only
+    assert doc["readable"] == [], doc
+    assert doc["their_records"] == "permission denied", doc
+
+
+def test_the_namespace_is_the_same_on_both_sides():
+    env = linefollow.LineFollowEnv(**SMALL)
+    try:
+        assert env._conn.hello["namespace"] == P.namespace(os.geteuid())
+    finally:
+        env.close()
+
+
+# -- fuzzing -------------------------------------------------------------------------------
+
+def _serve(name, num_envs):
+    return subprocess.Popen(
+        [linefollow.find_server(), "serve", "--name", name, "--num-envs", str(num_envs), "--track", "circle:radius=0.8", "--width", "80", "--height", "60", "--quiet"]
+    )
+
+
+def _wait_for_services(name):
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            return lf_fuzz.RawClient(name, 3)
+        except Exception:  # noqa: BLE001 - not up yet
+            time.sleep(0.02)
+    raise TimeoutError(name)
+
+
+def test_malformed_requests_are_each_refused_and_a_good_client_still_gets_uncorrupted_frames():
+    name = f"fuzz-{os.getpid()}"
+    proc = _serve(name, 3)
+    try:
+        _wait_for_services(name).close()
+        result = lf_fuzz.fuzz(name, 3, requests=500, seed=1)
+        assert not result["problems"], result
+        assert result["requests"] == 500 and result["answered_with_error"] >= 400, result
+        assert len(result["cases"]) == 11, result
+        assert proc.poll() is None, "the server died under malformed requests"
+        attached = linefollow.LineFollowVectorEnv(num_envs=3, server_name=name)
+        fresh = linefollow.LineFollowVectorEnv(num_envs=3, **SMALL)
+        try:
+            a, _ = attached.reset(seed=[4, 5, 6])
+            b, _ = fresh.reset(seed=[4, 5, 6])
+            assert np.array_equal(a, b)
+            for _ in range(5):
+                a, *_ = attached.step(np.full((3, 1), 0.2))
+                b, *_ = fresh.step(np.full((3, 1), 0.2))
+                assert np.array_equal(a, b)
+        finally:
+            attached.close()
+            fresh.close()
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=5)
+
+
+# -- concurrency ---------------------------------------------------------------------------
+
+def test_a_second_client_of_one_server_gets_a_clear_error():
+    name = f"busy-{os.getpid()}"
+    proc = _serve(name, 1)
+    try:
+        first = linefollow.LineFollowEnv(server_name=name)
+        try:
+            first.reset(seed=0)
+            with pytest.raises(linefollow.ServerBusyError, match="already serves another client"):
+                linefollow.LineFollowEnv(server_name=name)
+            first.step(np.zeros(1))  # the first client is unaffected
+        finally:
+            first.close()
+        second = linefollow.LineFollowEnv(server_name=name)  # once the first is gone, it is free
+        second.reset(seed=0)
+        second.close()
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=5)
+
+
+@pytest.mark.slow
+def test_sixteen_servers_side_by_side_each_env_gets_its_own_frames():
+    seeds = list(range(100, 116))
+    servers = [linefollow.LineFollowVectorEnv(num_envs=1, **SMALL) for _ in seeds]
+    reference = linefollow.LineFollowVectorEnv(num_envs=16, **SMALL)
+    try:
+        got = [env.reset(seed=s)[0][0] for env, s in zip(servers, seeds)]
+        want, _ = reference.reset(seed=seeds)
+        actions = np.linspace(-0.5, 0.5, 16).reshape(16, 1)
+        for _ in range(10):
+            for i, env in enumerate(servers):  # interleaved: any cross-talk would mix them up
+                got[i] = env.step(actions[i : i + 1])[0][0]
+            want, *_ = reference.step(actions)
+        for i in range(16):
+            assert np.array_equal(got[i], want[i]), f"server {i} got another env's frame"
+        assert len({g.tobytes() for g in got}) == 16
+    finally:
+        for env in servers + [reference]:
+            env.close()
+
+
+# -- soak ----------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_soak_half_a_million_env_steps_rss_flat_fds_and_shm_constant():
+    report = lf_soak.soak(500_000, num_envs=64, width=32, height=24, samples=20)
+    summary = {k: v for k, v in report.items() if k != "trace"}
+    assert report["env_steps"] >= 499_000
+    assert report["client_rss_drift"] <= 0.05 and report["server_rss_drift"] <= 0.05, summary
+    assert len(report["client_fds"]) == 1 and len(report["server_fds"]) == 1, summary
+    assert len(report["shm"]) == 1, summary
