@@ -235,13 +235,16 @@ def test_sixteen_servers_side_by_side_each_env_gets_its_own_frames():
         got = [env.reset(seed=s)[0][0] for env, s in zip(servers, seeds)]
         want, _ = reference.reset(seed=seeds)
         actions = np.linspace(-0.5, 0.5, 16).reshape(16, 1)
+        where = [None] * 16
         for _ in range(10):
             for i, env in enumerate(servers):  # interleaved: any cross-talk would mix them up
-                got[i] = env.step(actions[i : i + 1])[0][0]
-            want, *_ = reference.step(actions)
+                obs, _, _, _, info = env.step(actions[i : i + 1])
+                got[i], where[i] = obs[0], (info["x"][0], info["y"][0])
+            want, _, _, _, info = reference.step(actions)
         for i in range(16):
             assert np.array_equal(got[i], want[i]), f"server {i} got another env's frame"
-        assert len({g.tobytes() for g in got}) == 16
+            assert where[i] == (info["x"][i], info["y"][i]), f"server {i} got another env's record"
+        assert len(set(where)) == 16, "the seeds should have put the robots in 16 different places"
     finally:
         for env in servers + [reference]:
             env.close()
