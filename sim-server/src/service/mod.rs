@@ -51,6 +51,8 @@ pub enum ExitReason {
 const WAIT_SLICE: Duration = Duration::from_millis(50);
 /// How often dead nodes (crashed clients) are cleaned up while serving.
 const CLEANUP_EVERY: Duration = Duration::from_millis(500);
+/// How long an exiting server keeps trying to clean up after dead clients.
+const EXIT_CLEANUP_LIMIT: Duration = Duration::from_millis(500);
 
 /// Creates the services and serves until closed; returns why it stopped.
 pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxError> {
@@ -67,15 +69,36 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
     set_reference(&mut env, opts.reference_k)?;
 
     let namespace = namespace::current();
-    let ports = Ports::open(&namespace::config_for(&namespace)?, &names, &opts.name, layout.words())?;
+    let config = namespace::config_for(&namespace)?;
+    let ports = Ports::open(&config, &names, &opts.name, layout.words())?;
     let hello_doc = hello::document(&env, &layout, &names, &namespace, opts.reference_k, MAX_BORROWED_REPLIES);
     if opts.verbose {
         eprintln!("sim-server: serving `{}`: {} envs at {}x{} (pid {})", opts.name, env.num_envs(), cam.width, cam.height, std::process::id());
     }
     let why = serve_loop(&ports, &mut env, StepState::new(layout), &hello_doc, opts);
-    // Leaving: clean up dead clients' resources too, so nothing stays in /dev/shm.
-    ports.node.try_cleanup_dead_nodes();
+    clean_dead_nodes_before_exit(&ports, &config);
     why
+}
+
+/// Leaving: clean up dead clients' resources too, so nothing stays in /dev/shm. A client that
+/// died a moment ago may be skipped by one pass (another process may be cleaning it up), and
+/// while it is registered our services would outlive us: so retry briefly until none is dead.
+fn clean_dead_nodes_before_exit(ports: &Ports, config: &Config) {
+    let until = Instant::now() + EXIT_CLEANUP_LIMIT;
+    loop {
+        ports.node.blocking_cleanup_dead_nodes(Duration::from_millis(100));
+        let mut dead = 0;
+        let _ = Node::<ipc::Service>::list(config, |state| {
+            if matches!(state, NodeState::Dead(_)) {
+                dead += 1;
+            }
+            CallbackProgression::Continue
+        });
+        if dead == 0 || Instant::now() > until {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
 }
 
 /// Installs the reference k·Z law whose ω every record reports.
