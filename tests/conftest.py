@@ -28,8 +28,11 @@ def small():
 
 
 def shm_files():
-    """iceoryx2's per-service shared-memory files (the machine-wide management file excepted)."""
-    return {p for p in glob.glob("/dev/shm/iox2_*") if not p.endswith("global_mgmt")}
+    """This user's iceoryx2 shared-memory files (its namespace's node-id counter excepted)."""
+    from linefollow import _protocol as P
+
+    prefix = P.namespace(os.geteuid())["prefix"]
+    return {p for p in glob.glob(f"/dev/shm/{prefix}*") if not p.endswith("global_mgmt")}
 
 
 @pytest.fixture

@@ -234,6 +234,8 @@ pub struct ServiceNames {
     pub to_server: String,
     pub to_client: String,
     pub server_node: String,
+    /// Every client's node name starts with this (then its pid).
+    pub client_node_prefix: String,
 }
 
 impl ServiceNames {
@@ -245,6 +247,7 @@ impl ServiceNames {
             to_server: format!("linefollow/{name}/to_server"),
             to_client: format!("linefollow/{name}/to_client"),
             server_node: format!("linefollow-server/{name}"),
+            client_node_prefix: format!("linefollow-client/{name}/"),
         }
     }
 }
@@ -324,6 +327,8 @@ mod tests {
         assert_eq!(std::mem::size_of::<EnvCommandSlot>(), 32);
         assert_eq!(std::mem::size_of::<ResponseHeader>(), 24 + MESSAGE_LEN);
         assert_eq!(std::mem::align_of::<ResponseHeader>(), 8);
+        // SAFETY: `type_name` only returns the name set with `#[type_name]`; iceoryx2 marks it
+        // unsafe because a wrong name breaks type matching, which this test checks.
         for name in unsafe { [RequestHeader::type_name(), EnvCommandSlot::type_name(), ResponseHeader::type_name(), ReplyWord::type_name()] } {
             assert!(name.ends_with(&format!("_v{PROTOCOL_VERSION}")), "{name}");
         }

@@ -210,7 +210,7 @@ class Connection:
         try:
             self._node = (
                 iox2.NodeBuilder.new()
-                .name(iox2.NodeName.new(f"linefollow-client/{name}/{os.getpid()}"))
+                .name(iox2.NodeName.new(f"{self.names['client_node_prefix']}{os.getpid()}"))
                 .config(iceoryx2_config())
                 .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
                 .create(iox2.ServiceType.Ipc)

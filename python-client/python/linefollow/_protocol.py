@@ -133,6 +133,7 @@ def service_names(name: str) -> dict:
         "to_server": f"linefollow/{name}/to_server",
         "to_client": f"linefollow/{name}/to_client",
         "server_node": f"linefollow-server/{name}",
+        "client_node_prefix": f"linefollow-client/{name}/",
     }
 
 

@@ -17,6 +17,7 @@ pub mod ports;
 pub mod step;
 
 use crate::env::BatchEnv;
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use ports::Ports;
 use protocol::messages::*;
@@ -52,7 +53,7 @@ const WAIT_SLICE: Duration = Duration::from_millis(50);
 /// How often dead nodes (crashed clients) are cleaned up while serving.
 const CLEANUP_EVERY: Duration = Duration::from_millis(500);
 /// How long an exiting server keeps trying to clean up after dead clients.
-const EXIT_CLEANUP_LIMIT: Duration = Duration::from_millis(500);
+const EXIT_CLEANUP_LIMIT: Duration = Duration::from_millis(1000);
 
 /// Creates the services and serves until closed; returns why it stopped.
 pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxError> {
@@ -76,25 +77,31 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
         eprintln!("sim-server: serving `{}`: {} envs at {}x{} (pid {})", opts.name, env.num_envs(), cam.width, cam.height, std::process::id());
     }
     let why = serve_loop(&ports, &mut env, StepState::new(layout), &hello_doc, opts);
-    clean_dead_nodes_before_exit(&ports, &config);
+    let client_gone = matches!(why, Ok(ExitReason::ClientGone(_)));
+    clean_dead_nodes_before_exit(&ports, &config, &names, client_gone);
     why
 }
 
-/// Leaving: clean up dead clients' resources too, so nothing stays in /dev/shm. A client that
-/// died a moment ago may be skipped by one pass (another process may be cleaning it up), and
-/// while it is registered our services would outlive us: so retry briefly until none is dead.
-fn clean_dead_nodes_before_exit(ports: &Ports, config: &Config) {
+/// Leaving: clean up dead clients' resources too, so nothing stays in /dev/shm. One pass may
+/// miss a client that was killed a moment ago: its process can already look gone while its last
+/// threads still hold the node's lock, so iceoryx2 still sees the node alive (and while it is
+/// registered our services outlive us). After the client's death, wait briefly until no node of
+/// one of our clients is left; otherwise until no node is dead.
+fn clean_dead_nodes_before_exit(ports: &Ports, config: &Config, names: &ServiceNames, client_gone: bool) {
     let until = Instant::now() + EXIT_CLEANUP_LIMIT;
     loop {
         ports.node.blocking_cleanup_dead_nodes(Duration::from_millis(100));
-        let mut dead = 0;
+        let mut waiting_for = 0;
         let _ = Node::<ipc::Service>::list(config, |state| {
-            if matches!(state, NodeState::Dead(_)) {
-                dead += 1;
-            }
+            let ours = |view: &dyn NodeView| view.details().as_ref().is_some_and(|d| d.name().as_str().starts_with(&names.client_node_prefix));
+            waiting_for += match &state {
+                NodeState::Dead(_) => 1,
+                NodeState::Alive(view) if client_gone && ours(view) => 1,
+                _ => 0,
+            };
             CallbackProgression::Continue
         });
-        if dead == 0 || Instant::now() > until {
+        if waiting_for == 0 || Instant::now() > until {
             return;
         }
         std::thread::sleep(Duration::from_millis(10));

@@ -123,7 +123,10 @@ impl StepState {
     fn apply(&mut self, env: &mut BatchEnv, mode: u32, slots: &[EnvCommandSlot], reply: &mut ReplyBuffer) -> Result<(), String> {
         let any_keep = self.decode(mode, slots)?;
         let base = reply.payload_mut().as_mut_ptr() as *mut u8;
-        // SAFETY: see `regions`; `reply` is borrowed mutably for as long as the slices live.
+        // SAFETY: `base` is the start of this request's reply payload: `layout.words()` ReplyWords,
+        // i.e. `layout.total_bytes` bytes, loaned to this process alone until it is sent; nothing
+        // else touches `reply` while the slices in `out` live (they end with this function). That
+        // is what `regions` requires.
         let out = unsafe { regions(&self.layout, base) };
         env.apply(&self.commands, out.frames, out.records).map_err(|e| e.to_string())?;
         if any_keep {
