@@ -228,11 +228,14 @@ while seen < runs:
         print(json.dumps({"error": f"{type(e).__module__}.{type(e).__name__}: {e}"}), flush=True)
         seen += 1
         continue
+    # What the env last returned (an interrupt may land in this loop after step() returned,
+    # before `last` was stored: that transition was delivered, the caller just lost it).
+    delivered = int(envs._last_reply.records["step"][0])
     outcome = {}
     try:
         _, _, _, _, info = envs.step(np.zeros((8, 1)))
         now = int(info["step"][0])
-        outcome = {"next": "continued", "gap": now != last + 1, "last": last, "now": now}
+        outcome = {"next": "continued", "gap": now != delivered + 1, "last": delivered, "now": now, "after_return": delivered != last}
         last = now
     except linefollow.StepInterruptedError as e:
         outcome = {"next": "refused", "says_reset": "reset()" in str(e)}
@@ -264,6 +267,8 @@ def ctrl_c(runs: int) -> Dict[str, Any]:
                 if "error" in doc:
                     return [doc["error"]]
                 tally.count(f"next_{doc['next']}")
+                if doc.get("after_return"):
+                    tally.count("landed_after_step_returned")
                 if doc["next"] == "continued" and doc["gap"]:
                     return [f"skipped transition: step {doc['last']} then {doc['now']}"]
                 if doc["next"] == "refused" and not doc["says_reset"]:

@@ -57,6 +57,8 @@ if "IOX2_LOG_LEVEL" not in os.environ:
     iox2.set_log_level(iox2.LogLevel.Error)
 
 _WAIT_SLICE = iox2.Duration.from_millis(20)
+#: How long the reply of an interrupted request is waited for before it is given up.
+_SETTLE_S = 1.0
 _LIVE: "weakref.WeakSet[Connection]" = weakref.WeakSet()
 #: Every iceoryx2 attribute of a Connection, in the order close() drops them (ports, services, node).
 _IOX2_ATTRS = ("_listener", "_notifier", "_client", "_step_service", "_hello_service", "_to_server", "_to_client", "_node")
@@ -385,14 +387,18 @@ class Connection:
                 raise TimeoutError(f"the linefollow server {self.name!r} did not answer")
 
     def _settle_interrupted(self) -> None:
-        """Takes (and drops) the reply of an interrupted request, so the wire is in step again."""
+        """Waits briefly for the reply of an interrupted request and drops it, so the wire is in
+        step again. The interrupt may have landed just after that reply was taken off the wire:
+        then nothing more comes, and a late reply would be told apart by its sequence number."""
         pending, self._unanswered = self._unanswered, None
         if pending is None:
             return
         self._needs_reset = True
         try:
-            self._wait(pending, deadline=time.monotonic() + 5.0).delete()
-        except (ServerDiedError, TimeoutError):
+            self._wait(pending, deadline=time.monotonic() + _SETTLE_S).delete()
+        except TimeoutError:
+            pass
+        except ServerDiedError:
             pending.delete()
             raise
         except BaseException:
@@ -465,9 +471,15 @@ class Connection:
         return pending
 
     def _receive(self, pending: Any, deadline: Optional[float] = None) -> Any:
-        """Waits for the reply of ``pending`` and releases it; an interrupted wait keeps it for later."""
+        """Waits for the reply to the request just sent (``self._sequence``) and releases the
+        pending response; an interrupted wait keeps it for ``_settle_interrupted``. A reply that
+        carries another sequence number answers an earlier, interrupted request: dropped."""
         try:
-            response = self._wait(pending, deadline)
+            while True:
+                response = self._wait(pending, deadline)
+                if P.ResponseHeader.from_address(response.user_header_ptr).sequence == self._sequence:
+                    break
+                response.delete()
         except (ServerDiedError, TimeoutError):
             pending.delete()
             raise
