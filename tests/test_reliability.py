@@ -122,6 +122,22 @@ def test_close_after_the_server_was_killed_releases_the_client_and_the_dead_serv
     assert lf_scenarios.own_files() - baseline == set()
 
 
+def test_close_stops_its_server_at_once_even_when_a_lost_request_holds_the_only_slot():
+    # An interrupt that lands right after a request was sent, before its pending response was
+    # stored, leaves that pending response alive (in the traceback): the close request cannot be
+    # sent then. close() must still stop its own server at once, cleanly.
+    envs = linefollow.LineFollowVectorEnv(num_envs=1, **SMALL)
+    envs.reset(seed=0)
+    conn, proc = envs._conn, envs._conn.proc
+    lost = conn._send(lambda cmds: cmds.__setitem__("op", P.OP_STEP), P.CMD_APPLY, P.AUTORESET_DISABLED)
+    t0 = time.monotonic()
+    envs.close()
+    took = time.monotonic() - t0
+    lost.delete()
+    assert proc.returncode == 0, "the server should have exited by itself, not been killed"
+    assert took < 2.0, f"close() took {took:.2f} s"
+
+
 # -- other users ---------------------------------------------------------------------------
 
 @pytest.mark.skipif(not can_switch_users(), reason="needs root to create and switch to two unprivileged users")

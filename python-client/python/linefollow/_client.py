@@ -543,12 +543,17 @@ class Connection:
             self._release()
 
     def _ask_server_to_exit(self) -> None:
+        if self._unanswered is not None:  # its reply is not wanted any more (a late one is told apart)
+            self._unanswered.delete()
+            self._unanswered = None
         try:
-            self._settle_interrupted()
             pending = self._send(lambda cmds: cmds.__setitem__("op", P.OP_KEEP), P.CMD_CLOSE, P.AUTORESET_DISABLED)
             self._receive(pending, deadline=time.monotonic() + 2.0).delete()
-        except (ServerDiedError, TimeoutError):
-            pass
+        except Exception:
+            # The close request did not go through (the server died, or a request lost to an
+            # interrupt still holds the one request slot): stop a server of our own by signal.
+            if self.proc is not None and self.proc.poll() is None:
+                self.proc.terminate()
 
     def _release(self) -> None:
         """Drops ports, services and the node in that order, and cleans up after a dead server."""
