@@ -85,7 +85,7 @@ def test_old_spellings_and_numpy_scalars_are_accepted():
 @pytest.mark.parametrize("kwargs", [dict(dt=config.field_schema(("dt",))["minimum"]), dict(max_lateral_m=config.field_schema(("termination", "max_lateral_m"))["minimum"], lateral_offset_m=0.01)])
 def test_the_reward_is_finite_at_the_smallest_allowed_dt_and_max_lateral(small, kwargs):
     # Found by the fuzz run below: dt=5e-324 gave a NaN reward, max_lateral_m=1e-200 gave -inf.
-    env = gym.make("LineFollow-v0", **small, **kwargs)
+    env = gym.make("LineFollow-v1", **small, **kwargs)
     try:
         env.reset(seed=0)
         _, reward, *_ = env.step(np.zeros(1, np.float32))
@@ -100,7 +100,7 @@ def test_defaults_used_by_the_benchmark_are_the_schemas():
 
 
 def test_handshake_carries_the_shipped_schema(small):
-    env = gym.make("LineFollow-v0", **small)
+    env = gym.make("LineFollow-v1", **small)
     try:
         assert env.unwrapped._conn.hello["schema"] == config.SCHEMA
     finally:
@@ -135,6 +135,9 @@ def _valid(path):
     field = config.field_schema(path)
     if path[-1] in ("width", "height"):
         return st.integers(8, 128)
+    choices = field.get("enum") or [c["const"] for c in field.get("oneOf", []) if "const" in c]
+    if choices:
+        return st.sampled_from(choices)
     if field["type"] == "boolean":
         return st.booleans()
     if field["type"] == "integer":
@@ -182,7 +185,7 @@ def _names_a_keyword(message, kwargs):
 @given(keyword_sets())
 def test_random_keyword_sets_give_a_working_env_or_an_error_naming_a_keyword(kwargs):
     try:
-        env = gym.make("LineFollow-v0", **kwargs)
+        env = gym.make("LineFollow-v1", **kwargs)
     except (TypeError, ValueError) as e:
         assert _names_a_keyword(str(e), kwargs), f"{kwargs!r}: {type(e).__name__}: {e}"
         event(f"refused: {type(e).__name__}")
