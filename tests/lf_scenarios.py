@@ -20,7 +20,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, Dict, List
+from typing import Any, Callable, Dict, List, Set
 
 if __name__ == "__main__" and "linefollow" not in sys.modules:
     try:
@@ -147,15 +147,19 @@ def server_killed(runs: int, sig: int = signal.SIGKILL, latency_limit: float = 1
         if left:
             problems.append(f"left after close(): {sorted(left)}")
             settle(baseline, 2.0)
-        again = start_env_at_once(baseline)
-        tally.worst("max_restart_s", again["start_s"])
-        if again["left"]:
-            problems.append(f"left after a new env: {again['left']}")
-        return problems
+        return problems + restart_problems(baseline, tally)
 
     for i in range(runs):
         tally.run(i, one)
     return tally.doc
+
+
+
+def restart_problems(baseline: Set[str], tally: "Tally") -> List[str]:
+    """A new env must start at once after a fault and leave nothing behind when closed."""
+    again = start_env_at_once(baseline)
+    tally.worst("max_restart_s", again["start_s"])
+    return [f"left after a new env: {again['left']}"] if again["left"] else []
 
 
 CLIENT_LOOP = """
@@ -198,11 +202,7 @@ def client_killed(runs: int, sig: int = signal.SIGKILL, exit_limit: float = 2.0)
         left = settle(baseline, 1.0)
         if left:
             problems.append(f"left after the server exited: {sorted(left)}")
-        again = start_env_at_once(baseline)
-        tally.worst("max_restart_s", again["start_s"])
-        if again["left"]:
-            problems.append(f"left after a new env: {again['left']}")
-        return problems
+        return problems + restart_problems(baseline, tally)
 
     for i in range(runs):
         tally.run(i, one)
