@@ -80,7 +80,7 @@ impl Policy for KzLaw {
             Perception::Image => self.params.measure(obs.frame, self.width),
             Perception::Exact => obs.exact.and_then(|e| e.z),
         };
-        Action { v: self.params.v0, omega: self.params.k * self.held.update(z) }
+        Action { v: self.params.v0, omega: self.params.k * self.held.update(z), pan: None }
     }
 
     fn reset(&mut self) {
@@ -120,11 +120,11 @@ mod tests {
         let mut law = KzLaw::new(p, &cam, Perception::Image);
         let mut frame = vec![40u8; 320 * 240];
         frame[120 * 320 + 60..120 * 320 + 70].fill(230);
-        let a = law.act(&Observation { frame: &frame, exact: None });
+        let a = law.act(&Observation { frame: &frame, exact: None, pan: 0.0 });
         let z = law.last_measurement().unwrap();
         assert!(z > 0.0 && (a.omega - 8.0 * z).abs() < 1e-12 && a.v == 0.2);
         frame.fill(40);
-        let lost = law.act(&Observation { frame: &frame, exact: None });
+        let lost = law.act(&Observation { frame: &frame, exact: None, pan: 0.0 });
         assert_eq!(law.last_measurement(), None);
         assert_eq!(lost.omega, a.omega);
     }

@@ -4,17 +4,21 @@
 //! - [`kz::KzLaw`]: the paper's law ω = k·Z at constant speed V0 (section 4);
 //! - [`section6::Section6Law`]: the improvement of section 6, which estimates the curvature of
 //!   the line and adapts ϖ (hence k) so that P settles on the line;
+//! - [`paper::PaperLaw`]: the paper's full experimental system (camera pan, speed modulation,
+//!   adaptive horizon, width check) around the section-6 gain;
 //! - [`perception`]: the image processing of section 7 (threshold one row, middle of the first
 //!   and last bright pixel) and the ground geometry behind it;
 //! - [`spec::ControllerSpec`]: a law as configured, built for `sim-server run` and for the
 //!   server's per-frame reference alike.
 
 pub mod kz;
+pub mod paper;
 pub mod perception;
 pub mod section6;
 pub mod spec;
 
 pub use kz::{KzLaw, KzParams};
+pub use paper::{FocusRule, PaperLaw, PaperOptions, PaperParams, PaperTuning, Recentre};
 pub use perception::{Horizon, Perception};
 pub use section6::{Section6Law, Section6Params};
 pub use spec::ControllerSpec;
@@ -26,6 +30,8 @@ pub struct Observation<'a> {
     pub frame: &'a [u8],
     /// The true geometry at the policy's horizon, for `Perception::Exact` (None otherwise).
     pub exact: Option<ExactView>,
+    /// The camera's pan angle for this frame (rad, left positive; the joint's encoder).
+    pub pan: f64,
 }
 
 /// Ground truth the simulator can give a policy in place of image processing.
@@ -37,11 +43,13 @@ pub struct ExactView {
     pub curvature: f64,
 }
 
-/// Forward speed and angular velocity.
+/// Forward speed, angular velocity and, for laws that turn the camera, the pan angle to move to.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Action {
     pub v: f64,
     pub omega: f64,
+    /// Target pan angle (rad, left positive); None leaves the camera where it is.
+    pub pan: Option<f64>,
 }
 
 /// A controller acting on observations.

@@ -90,6 +90,18 @@ impl HeldMeasurement {
 /// unlike a parabola), positive when the centre lies to the left. Collinear points give 0;
 /// fewer than three points give None.
 pub fn fit_curvature(points: &[(f64, f64)]) -> Option<f64> {
+    let (_, cy, r) = fit_circle(points)?;
+    if !r.is_finite() {
+        return Some(0.0);
+    }
+    // The line runs along +x: the centre's side of the points' centroid gives the sign.
+    let my = points.iter().map(|p| p.1).sum::<f64>() / points.len() as f64;
+    Some((cy - my).signum() / r)
+}
+
+/// The algebraic least-squares circle through `points`: centre and radius, the radius infinite
+/// (centre meaningless) for collinear points; None for fewer than three points.
+pub fn fit_circle(points: &[(f64, f64)]) -> Option<(f64, f64, f64)> {
     if points.len() < 3 {
         return None;
     }
@@ -107,14 +119,12 @@ pub fn fit_curvature(points: &[(f64, f64)]) -> Option<f64> {
             m[i][3] += row[i] * rhs;
         }
     }
-    let Some([d, e, f]) = solve3(m) else { return Some(0.0) };
+    let Some([d, e, f]) = solve3(m) else { return Some((mx, my, f64::INFINITY)) };
     let r2 = d * d / 4.0 + e * e / 4.0 - f;
     if !(r2 > 0.0) || !r2.is_finite() {
-        return Some(0.0);
+        return Some((mx, my, f64::INFINITY));
     }
-    // The centre (−D/2, −E/2) relative to the centroid; the line runs along +x.
-    let side = (-e / 2.0).signum();
-    Some(side / r2.sqrt())
+    Some((mx - d / 2.0, my - e / 2.0, r2.sqrt()))
 }
 
 /// Gaussian elimination with partial pivoting on an augmented 3×4 matrix.

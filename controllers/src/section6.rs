@@ -93,7 +93,7 @@ impl Policy for Section6Law {
         if let Some(c) = c {
             self.curvature += self.params.smoothing * (c - self.curvature);
         }
-        Action { v: self.params.v0, omega: self.params.gain(self.curvature) * z }
+        Action { v: self.params.v0, omega: self.params.gain(self.curvature) * z, pan: None }
     }
 
     fn reset(&mut self) {

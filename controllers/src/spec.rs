@@ -2,6 +2,7 @@
 //! builder behind `sim-server run --controller` and the reference law the server computes on
 //! every frame (`EnvConfig::reference_law`). Adding a law = a `ReferenceLaw` variant and an arm here.
 
+use crate::paper::{PaperLaw, PaperParams, PaperTuning};
 use crate::{Horizon, KzLaw, KzParams, Perception, Policy, Section6Law, Section6Params};
 use protocol::{ConfigError, EnvConfig, ReferenceLaw};
 
@@ -18,6 +19,8 @@ pub struct ControllerSpec {
     pub sigma_varpi: Option<(f64, f64, f64)>,
     pub threshold: u8,
     pub perception: Perception,
+    /// The full system's parts and settings (`Paper` only).
+    pub paper: PaperTuning,
 }
 
 impl ControllerSpec {
@@ -32,6 +35,7 @@ impl ControllerSpec {
             sigma_varpi: None,
             threshold: cfg.line.midpoint_threshold(),
             perception: Perception::Image,
+            paper: PaperTuning::default(),
         }
     }
 
@@ -63,6 +67,14 @@ impl ControllerSpec {
                 }
                 let params = Section6Params::new(camera, self.v0, horizon, self.threshold)?;
                 Ok(Box::new(Section6Law::new(params, camera, self.perception)))
+            }
+            ReferenceLaw::Paper => {
+                if self.k.is_some() || self.sigma_varpi.is_some() {
+                    return Err(ConfigError::new("k", "the paper's full system sets its own gain from the curvature; do not give k or sigma/varpi"));
+                }
+                let mut params = PaperParams::new(camera, self.v0, horizon, self.threshold, cfg.line.width_m)?;
+                params.wheel_limits = cfg.wheel_limits.clone();
+                Ok(Box::new(PaperLaw::new(self.paper.apply(params)?, camera, self.perception)))
             }
         }
     }

@@ -30,11 +30,48 @@ pub struct CameraModel {
     pub tilt_deg: f64,
     /// Horizontal field of view (degrees).
     pub hfov_deg: f64,
+    /// The pan joint (section 7.1); the camera stays straight ahead unless a law or an agent turns it.
+    pub pan: PanJoint,
 }
 
 impl Default for CameraModel {
     fn default() -> Self {
-        Self { width: 320, height: 240, mount_height_m: 0.17, mount_forward_m: 0.142, tilt_deg: 45.0, hfov_deg: 60.0 }
+        Self { width: 320, height: 240, mount_height_m: 0.17, mount_forward_m: 0.142, tilt_deg: 45.0, hfov_deg: 60.0, pan: PanJoint::default() }
+    }
+}
+
+/// The pan joint: the camera turns about the vertical axis through its optical centre, by an
+/// angle ψ (radians in code, left positive) within ±`range_deg`, at most `rate_deg_s` per second.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PanJoint {
+    /// Largest |ψ| (degrees).
+    pub range_deg: f64,
+    /// Largest |dψ/dt| (degrees per second).
+    pub rate_deg_s: f64,
+}
+
+impl Default for PanJoint {
+    fn default() -> Self {
+        Self { range_deg: 90.0, rate_deg_s: 360.0 }
+    }
+}
+
+impl PanJoint {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        ConfigError::check_range("pan.range_deg", self.range_deg, 0.0, 170.0)?;
+        ConfigError::check_range("pan.rate_deg_s", self.rate_deg_s, 0.0, 1e4)
+    }
+
+    /// The angle after one period of `dt` s moving towards `target` (rad): rate-limited, then
+    /// clamped to the range. A target equal to the current angle leaves it bit-identical.
+    pub fn step(&self, current: f64, target: f64, dt: f64) -> f64 {
+        if target == current {
+            return current;
+        }
+        let max_step = self.rate_deg_s.to_radians() * dt;
+        let range = self.range_deg.to_radians();
+        (current + (target - current).clamp(-max_step, max_step)).clamp(-range, range)
     }
 }
 
@@ -74,7 +111,7 @@ impl CameraModel {
         ConfigError::check_range("mount_forward_m", self.mount_forward_m, -10.0, 10.0)?;
         ConfigError::check_above("tilt_deg", self.tilt_deg, 0.0, 90.0)?;
         ConfigError::check_range("hfov_deg", self.hfov_deg, 1.0, 170.0)?;
-        Ok(())
+        self.pan.validate()
     }
 
     /// Focal length in pixels.
@@ -157,6 +194,47 @@ impl CameraModel {
         Some(line.metres_per_px * self.width as f64 / 2.0)
     }
 
+    /// Where the panned camera's ground frame sits in the robot frame: that frame is the robot
+    /// frame turned by `pan` about the pan axis `(mount_forward_m, 0)`, and the camera sees it as
+    /// the unpanned camera sees the robot frame (every other method of this type works in it).
+    /// Returns its origin (robot frame, m); at `pan == 0` exactly (0, 0).
+    pub fn pan_frame_origin(&self, pan: f64) -> (f64, f64) {
+        if pan == 0.0 {
+            return (0.0, 0.0);
+        }
+        let (s, c) = pan.sin_cos();
+        let d = self.mount_forward_m;
+        (d - d * c, -d * s)
+    }
+
+    /// A ground point of the panned camera's frame (what a scanline gives: `x` ahead, `y` left
+    /// along the camera's heading) in the robot frame.
+    pub fn pan_to_robot(&self, pan: f64, (x, y): (f64, f64)) -> (f64, f64) {
+        if pan == 0.0 {
+            return (x, y);
+        }
+        let (s, c) = pan.sin_cos();
+        let (ox, oy) = self.pan_frame_origin(pan);
+        (ox + c * x - s * y, oy + s * x + c * y)
+    }
+
+    /// The inverse of [`Self::pan_to_robot`].
+    pub fn robot_to_pan(&self, pan: f64, (x, y): (f64, f64)) -> (f64, f64) {
+        if pan == 0.0 {
+            return (x, y);
+        }
+        let (s, c) = pan.sin_cos();
+        let (ox, oy) = self.pan_frame_origin(pan);
+        let (dx, dy) = (x - ox, y - oy);
+        (c * dx + s * dy, -s * dx + c * dy)
+    }
+
+    /// Bearing of a robot-frame ground point from the pan axis (rad, left positive): the pan that
+    /// puts it in the centre column.
+    pub fn bearing_from_pan_axis(&self, (x, y): (f64, f64)) -> f64 {
+        y.atan2(x - self.mount_forward_m)
+    }
+
     /// Ground (robot frame) → image homography: `(x, y, 1) ↦ w·(u, v, 1)` with `w > 0` in front of the camera.
     pub fn homography(&self) -> Matrix3<f64> {
         let (cx, cy) = self.centre();
@@ -208,7 +286,7 @@ mod tests {
     fn scanlines_match_explicit_ray_casting() {
         // An independent derivation: the ray through pixel (u, v), built from the camera axes in
         // the robot frame (x forward, y left, z up), meets the ground z = 0.
-        let cam = CameraModel { width: 160, height: 120, mount_height_m: 0.2, mount_forward_m: 0.1, tilt_deg: 30.0, hfov_deg: 70.0 };
+        let cam = CameraModel { width: 160, height: 120, mount_height_m: 0.2, mount_forward_m: 0.1, tilt_deg: 30.0, hfov_deg: 70.0, ..Default::default() };
         let f = cam.focal_px();
         let (s, c) = cam.tilt_deg.to_radians().sin_cos();
         let forward = [c, 0.0, -s];
@@ -238,6 +316,34 @@ mod tests {
         assert!(err.message.contains("0.2093"), "{}", err.message);
         assert!(cam.horizon_row(0.9).is_err());
         assert!(cam.check_row(240).is_err());
+    }
+
+    #[test]
+    fn pan_turns_the_ground_frame_about_the_pan_axis() {
+        let cam = CameraModel::default();
+        let pan = 0.6f64;
+        // The pan axis itself does not move, and the camera's straight-ahead points lie on the ray
+        // from the axis at the pan angle.
+        let (ax, ay) = cam.pan_to_robot(pan, (cam.mount_forward_m, 0.0));
+        assert!((ax - cam.mount_forward_m).abs() < 1e-15 && ay.abs() < 1e-15);
+        let ahead = cam.pan_to_robot(pan, (0.4, 0.0));
+        assert!((cam.bearing_from_pan_axis(ahead) - pan).abs() < 1e-12);
+        let (px, py) = (0.31, -0.07);
+        let back = cam.robot_to_pan(pan, cam.pan_to_robot(pan, (px, py)));
+        assert!((back.0 - px).abs() < 1e-15 && (back.1 - py).abs() < 1e-15);
+        assert_eq!(cam.pan_to_robot(0.0, (px, py)), (px, py));
+        assert_eq!(cam.pan_frame_origin(0.0), (0.0, 0.0));
+    }
+
+    #[test]
+    fn pan_joint_is_rate_limited_and_clamped() {
+        let joint = PanJoint { range_deg: 30.0, rate_deg_s: 100.0 };
+        let step = joint.step(0.0, 1.0, 0.04);
+        assert!((step - 4f64.to_radians()).abs() < 1e-12, "{step}");
+        assert!((joint.step(0.5, 1.0, 1.0) - 30f64.to_radians()).abs() < 1e-12);
+        assert_eq!(joint.step(0.2, 0.2, 0.04), 0.2);
+        let bad = CameraModel { pan: PanJoint { range_deg: 200.0, ..Default::default() }, ..Default::default() };
+        assert_eq!(bad.validate().unwrap_err().field, "pan.range_deg");
     }
 
     #[test]

@@ -61,15 +61,19 @@ pub enum ReferenceLaw {
     Kz,
     /// k adapted to the curvature estimated in the image so that P sits on the line (section 6).
     Section6,
+    /// The paper's full experimental system: section 6 with camera pan, speed modulation, an
+    /// adaptive horizon and the width check (sections 7–8).
+    Paper,
 }
 
 impl ReferenceLaw {
-    pub const ALL: [ReferenceLaw; 2] = [ReferenceLaw::Kz, ReferenceLaw::Section6];
+    pub const ALL: [ReferenceLaw; 3] = [ReferenceLaw::Kz, ReferenceLaw::Section6, ReferenceLaw::Paper];
 
     pub fn name(self) -> &'static str {
         match self {
             ReferenceLaw::Kz => "kz",
             ReferenceLaw::Section6 => "section6",
+            ReferenceLaw::Paper => "paper",
         }
     }
 }

@@ -14,7 +14,7 @@ pub mod messages;
 pub mod record;
 pub mod track_spec;
 
-pub use camera::{CameraModel, Scanline};
+pub use camera::{PanJoint, CameraModel, Scanline};
 pub use config::{EnvConfig, ReferenceLaw};
 pub use error::ConfigError;
 pub use record::EnvRecord;

@@ -26,6 +26,13 @@ pub struct EnvRecord {
     /// The angular velocity the configured reference law (`EnvConfig::reference_law`) takes on
     /// this very frame (filled when the batch has a reference; NaN otherwise).
     pub reference_omega: f64,
+    /// The reference law's forward speed on this frame (m/s; NaN without a reference).
+    pub reference_v: f64,
+    /// The pan angle the reference law asks for on this frame (rad; NaN without a reference or
+    /// when the law does not pan).
+    pub reference_pan: f64,
+    /// The camera's pan angle for this frame (rad, left positive).
+    pub pan: f64,
     /// Simulated time since the reset (s).
     pub time: f64,
     // The episode's figures so far (states s0..s_t since the reset, commands 1..t), kept by
@@ -62,7 +69,7 @@ impl EnvRecord {
     pub fn to_bytes(&self) -> Vec<u8> {
         let floats = [
             self.reward, self.x, self.y, self.theta, self.v, self.omega, self.lateral_error,
-            self.progress, self.curvature, self.z_exact, self.reference_omega, self.time,
+            self.progress, self.curvature, self.z_exact, self.reference_omega, self.reference_v, self.reference_pan, self.pan, self.time,
             self.mean_abs_error, self.rms_error, self.max_abs_error, self.effort, self.mean_speed, self.laps,
         ];
         let mut out: Vec<u8> = floats.iter().flat_map(|f| f.to_ne_bytes()).collect();
@@ -80,7 +87,7 @@ mod tests {
 
     #[test]
     fn layout_is_fixed() {
-        assert_eq!(EnvRecord::SIZE, 18 * 8 + 2 * 4 + 8);
+        assert_eq!(EnvRecord::SIZE, 21 * 8 + 2 * 4 + 8);
         assert_eq!(std::mem::align_of::<EnvRecord>(), 8);
         assert_eq!(EnvRecord::default().to_bytes().len(), EnvRecord::SIZE, "no implicit padding");
     }

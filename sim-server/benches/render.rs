@@ -76,8 +76,8 @@ fn control_step(c: &mut Criterion) {
         let mut law = KzLaw::new(params, &camera, Perception::Image);
         group.bench_function(name, |b| {
             b.iter_custom(|iters| timed(name, iters, |_| {
-                let action = law.act(&Observation { frame: batch.frame(0), exact: None });
-                batch.apply(&[EnvCommand::Step { omega: action.omega, v: None }]).unwrap();
+                let action = law.act(&Observation { frame: batch.frame(0), exact: None, pan: 0.0 });
+                batch.apply(&[EnvCommand::Step { omega: action.omega, v: None, pan: None }]).unwrap();
                 if batch.records[0].terminated != 0 {
                     batch.apply(&[EnvCommand::Reset { seed: Some(1) }]).unwrap();
                 }

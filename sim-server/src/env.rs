@@ -13,7 +13,7 @@ use crate::metrics::EpisodeStats;
 use crate::render::{RenderScratch, Renderer};
 use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
 use crate::track::{Track, Vec2};
-use controllers::{ControllerSpec, ExactView, Observation, Perception, Policy};
+use controllers::{Action, ControllerSpec, ExactView, Observation, Perception, Policy};
 use protocol::config::RewardVersion;
 use protocol::{ConfigError, EnvConfig, EnvRecord};
 use rand::{RngExt, SeedableRng};
@@ -26,8 +26,9 @@ use std::sync::Arc;
 /// What to do with one environment in a batch call.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum EnvCommand {
-    /// Advance one control period with angular velocity `omega` (rad/s) and speed `v` (m/s, V0 if None).
-    Step { omega: f64, v: Option<f64> },
+    /// Advance one control period with angular velocity `omega` (rad/s), speed `v` (m/s, V0 if
+    /// None) and the camera's pan joint moving towards `pan` (rad, left positive; None: hold it).
+    Step { omega: f64, v: Option<f64>, pan: Option<f64> },
     /// Start a new episode; `Some(seed)` reseeds the environment's RNG, `None` continues its stream.
     Reset { seed: Option<u64> },
     /// Leave the environment, its frame and its record untouched.
@@ -91,6 +92,8 @@ impl World {
 /// One robot and its episode bookkeeping.
 pub struct EnvState {
     pub pose: Pose,
+    /// The camera's pan angle (rad, left positive; 0 after a reset).
+    pub pan: f64,
     rng: ChaCha8Rng,
     step: u32,
     episode: u32,
@@ -114,6 +117,7 @@ impl EnvState {
     fn new(index: usize) -> EnvState {
         EnvState {
             pose: Pose::default(),
+            pan: 0.0,
             rng: ChaCha8Rng::seed_from_u64(index as u64),
             step: 0,
             episode: 0,
@@ -143,6 +147,7 @@ impl EnvState {
         let left = Vec2::new(-heading.sin(), heading.cos());
         let p = p + left * lateral;
         self.pose = Pose { x: p.x, y: p.y, theta: heading + heading_error };
+        self.pan = 0.0;
         self.step = 0;
         self.episode += 1;
         self.time = 0.0;
@@ -158,7 +163,7 @@ impl EnvState {
         self.observe(world, frame, record, (0.0, 0.0), 0.0);
     }
 
-    fn step(&mut self, world: &World, omega: f64, v: Option<f64>, frame: &mut [u8], record: &mut EnvRecord) {
+    fn step(&mut self, world: &World, omega: f64, v: Option<f64>, pan: Option<f64>, frame: &mut [u8], record: &mut EnvRecord) {
         let cfg = &world.config;
         let v = v.unwrap_or(cfg.v0);
         let (v, omega) = match &cfg.wheel_limits {
@@ -166,6 +171,9 @@ impl EnvState {
             None => (v, omega),
         };
         self.pose = self.pose.advance(v, omega, cfg.dt);
+        if let Some(target) = pan {
+            self.pan = cfg.camera.pan.step(self.pan, target, cfg.dt);
+        }
         self.step += 1;
         self.time = self.step as f64 * cfg.dt;
         let before = self.progress;
@@ -176,7 +184,7 @@ impl EnvState {
     /// Renders the frame and fills the record for the current pose.
     fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, (v, omega): (f64, f64), progress_before: f64) {
         let cfg = &world.config;
-        let visible = world.renderer.render(&world.track, &self.pose, frame, &mut self.scratch);
+        let visible = world.renderer.render_panned(&world.track, &self.pose, self.pan, frame, &mut self.scratch);
         world.sensor.apply(frame, cfg.camera.width as usize, &self.lighting, &mut self.rng);
         let projection = world.track.project_near(Vec2::new(self.pose.x, self.pose.y), self.last_piece);
         self.last_piece = projection.piece;
@@ -203,9 +211,9 @@ impl EnvState {
         let reward = if stepped { step_reward(cfg, self.progress - progress_before, (self.last_bend + bend) / 2.0, lateral) } else { 0.0 };
         self.last_bend = bend;
         let z_exact = world.exact_view(&self.pose, cfg.reference_horizon_m, &mut self.crossings).z.unwrap_or(f64::NAN);
-        let reference_omega = match &mut self.reference {
-            Some(law) => law.act(&Observation { frame, exact: None }).omega,
-            None => f64::NAN,
+        let reference = match &mut self.reference {
+            Some(law) => law.act(&Observation { frame, exact: None, pan: self.pan }),
+            None => Action { v: f64::NAN, omega: f64::NAN, pan: None },
         };
         let figures = self.stats.figures();
         *record = EnvRecord {
@@ -219,7 +227,10 @@ impl EnvState {
             progress: self.progress,
             curvature: projection.curvature,
             z_exact,
-            reference_omega,
+            reference_omega: reference.omega,
+            reference_v: reference.v,
+            reference_pan: reference.pan.unwrap_or(f64::NAN),
+            pan: self.pan,
             time: self.time,
             mean_abs_error: figures.mean_abs_error_m,
             rms_error: figures.rms_error_m,
@@ -295,6 +306,11 @@ impl BatchEnv {
         self.envs[env].pose
     }
 
+    /// The camera's pan angle of environment `env` (rad).
+    pub fn pan(&self, env: usize) -> f64 {
+        self.envs[env].pan
+    }
+
     /// With a law set, every record gets `reference_omega`: that law's ω on that very frame,
     /// each environment running its own copy of the law (built by the same code as `sim-server
     /// run`'s controller, memory reset with the episode). Takes effect from the next reset.
@@ -329,7 +345,10 @@ impl BatchEnv {
             return Err(size_error("records", records.len(), n));
         }
         for (i, cmd) in commands.iter().enumerate() {
-            if let EnvCommand::Step { omega, v } = *cmd {
+            if let EnvCommand::Step { omega, v, pan } = *cmd {
+                if let Some(pan) = pan.filter(|p| !p.is_finite() || p.abs() > std::f64::consts::PI) {
+                    return Err(StepError { field: format!("actions[{i}].pan"), message: format!("{pan} is outside the allowed range [-π, π] rad") });
+                }
                 if !omega.is_finite() {
                     return Err(StepError { field: format!("actions[{i}].omega"), message: format!("{omega} is not a finite number") });
                 }
@@ -340,7 +359,7 @@ impl BatchEnv {
         }
         let world = &*self.world;
         let work = |(((env, cmd), frame), record): (((&mut EnvState, &EnvCommand), &mut [u8]), &mut EnvRecord)| match *cmd {
-            EnvCommand::Step { omega, v } => env.step(world, omega, v, frame, record),
+            EnvCommand::Step { omega, v, pan } => env.step(world, omega, v, pan, frame, record),
             EnvCommand::Reset { seed } => env.reset(world, seed, frame, record),
             EnvCommand::Keep => {}
         };
@@ -409,7 +428,7 @@ mod tests {
         b.apply(&[EnvCommand::Reset { seed: Some(0) }; 3]).unwrap();
         let snapshot = |b: &OwnedBatch| (b.frames.clone(), b.records.iter().flat_map(EnvRecord::to_bytes).collect::<Vec<u8>>());
         let before = snapshot(&b);
-        let bad = [EnvCommand::Step { omega: 0.0, v: None }, EnvCommand::Step { omega: 0.0, v: None }, EnvCommand::Step { omega: f64::NAN, v: None }];
+        let bad = [EnvCommand::Step { omega: 0.0, v: None, pan: None }, EnvCommand::Step { omega: 0.0, v: None, pan: None }, EnvCommand::Step { omega: f64::NAN, v: None, pan: None }];
         let e = b.apply(&bad).unwrap_err();
         assert_eq!(e.field, "actions[2].omega");
         assert!(snapshot(&b) == before, "a rejected batch changed a frame or a record");
@@ -422,7 +441,7 @@ mod tests {
         let mut b = OwnedBatch::new(BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap());
         b.apply(&[EnvCommand::Reset { seed: Some(0) }]).unwrap();
         for i in 1..=3 {
-            b.apply(&[EnvCommand::Step { omega: 0.25, v: None }]).unwrap();
+            b.apply(&[EnvCommand::Step { omega: 0.25, v: None, pan: None }]).unwrap();
             assert_eq!(b.records[0].truncated == 1, i == 3);
             assert_eq!(b.records[0].terminated, 0);
         }
@@ -433,7 +452,7 @@ mod tests {
         b.apply(&[EnvCommand::Reset { seed: Some(0) }]).unwrap();
         let mut steps = 0;
         while b.records[0].terminated == 0 {
-            b.apply(&[EnvCommand::Step { omega: 0.0, v: None }]).unwrap();
+            b.apply(&[EnvCommand::Step { omega: 0.0, v: None, pan: None }]).unwrap();
             steps += 1;
             assert!(steps < 500);
         }
@@ -444,7 +463,7 @@ mod tests {
     fn following_the_circle_exactly_earns_one_per_step() {
         let mut b = OwnedBatch::new(BatchEnv::new(circle_config(), 1, 1, Path::new(".")).unwrap());
         b.apply(&[EnvCommand::Reset { seed: Some(0) }]).unwrap();
-        b.apply(&[EnvCommand::Step { omega: 0.2 / 0.8, v: None }]).unwrap();
+        b.apply(&[EnvCommand::Step { omega: 0.2 / 0.8, v: None, pan: None }]).unwrap();
         let r = b.records[0];
         assert!(r.lateral_error.abs() < 1e-12);
         assert!((r.reward - 1.0).abs() < 1e-9, "reward {}", r.reward);

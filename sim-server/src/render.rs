@@ -129,6 +129,19 @@ impl Renderer {
         }
     }
 
+    /// Renders the view of the camera panned by `pan` (rad, left positive): the unpanned camera's
+    /// view from the pose of the panned ground frame (`CameraModel::pan_frame_origin`), so every
+    /// pixel↔ground fact stays in `protocol::camera`. At `pan == 0` this is exactly [`Self::render`].
+    pub fn render_panned(&self, track: &Track, pose: &Pose, pan: f64, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
+        if pan == 0.0 {
+            return self.render(track, pose, out, scratch);
+        }
+        let (ox, oy) = self.camera.pan_frame_origin(pan);
+        let (s, c) = pose.theta.sin_cos();
+        let panned = Pose { x: pose.x + c * ox - s * oy, y: pose.y + s * ox + c * oy, theta: pose.theta + pan };
+        self.render(track, &panned, out, scratch)
+    }
+
     /// Renders the view from `pose` into `out` (row-major, `width × height`). Returns whether any
     /// part of the line is in the frame.
     pub fn render(&self, track: &Track, pose: &Pose, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
@@ -340,6 +353,43 @@ mod tests {
         assert!((right_of_edge(3, 3.0, 4.0) - 0.5).abs() < 1e-12);
         assert!((right_of_edge(3, 0.0, 1.0) - 1.0).abs() < 1e-12);
         assert!(right_of_edge(3, 7.0, 9.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_panned_camera_sees_the_line_where_the_camera_model_maps_it() {
+        // A straight line along the world x axis, the robot beside it heading along it: the line is
+        // out of the unpanned view to the left, and panning left by ψ brings it in at the column
+        // the camera model predicts through `robot_to_pan`.
+        let cam = CameraModel::default();
+        let track = Track::from_spec(&"straight".parse().unwrap(), std::path::Path::new(".")).unwrap();
+        let r = Renderer::new(&cam, &LineStyle::default());
+        let pose = Pose { x: 0.5, y: -0.3, theta: 0.0 };
+        let mut out = vec![0u8; r.frame_len()];
+        let mut scratch = RenderScratch::default();
+        assert!(!r.render(&track, &pose, &mut out, &mut scratch), "the line starts out of view");
+        let pan = 0.8f64;
+        assert!(r.render_panned(&track, &pose, pan, &mut out, &mut scratch));
+        let row = 180usize;
+        let scan = cam.scanline(row as f64 + 0.5, MAX_RANGE_M).unwrap();
+        let pixels = &out[row * 320..(row + 1) * 320];
+        let bright: Vec<usize> = (0..320).filter(|&j| pixels[j] > 135).collect();
+        assert!(!bright.is_empty());
+        let u = (bright[0] + bright[bright.len() - 1] + 1) as f64 / 2.0;
+        // The line is y_robot = 0.3; its point on this scanline, in the panned frame.
+        let (s, c) = pan.sin_cos();
+        let (ox, oy) = cam.pan_frame_origin(pan);
+        // Robot-frame point (ox + c x − s y, oy + s x + c y) with x = scan.x must have y_robot = 0.3.
+        let y = (oy + s * scan.x - 0.3) / -c;
+        let (rx, ry) = cam.pan_to_robot(pan, (scan.x, y));
+        assert!((ry - 0.3).abs() < 1e-12 && rx > 0.0 && ox.abs() > 0.0);
+        let expected_u = scan.centre_u - y / scan.metres_per_px;
+        assert!((u - expected_u).abs() < 1.0, "line at column {u}, camera model says {expected_u}");
+        // Pan 0 renders exactly the unpanned frame.
+        let mut a = vec![0u8; r.frame_len()];
+        let near = Pose { x: 0.5, y: -0.05, theta: 0.1 };
+        r.render(&track, &near, &mut out, &mut scratch);
+        r.render_panned(&track, &near, 0.0, &mut a, &mut scratch);
+        assert_eq!(a, out);
     }
 
     #[test]

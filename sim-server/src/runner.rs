@@ -1,7 +1,7 @@
 //! Closed-loop runs of a controller on one environment: the engine behind `sim-server run`
 //! and the tests that check the paper's predictions.
 
-use crate::env::{BatchEnv, EnvCommand, OwnedBatch, StepError};
+use crate::env::{BatchEnv, EnvCommand, OwnedBatch};
 use crate::metrics::EpisodeFigures;
 use controllers::{Observation, Policy};
 use protocol::{EnvConfig, EnvRecord};
@@ -17,6 +17,8 @@ pub struct Sample {
     pub theta: f64,
     pub v: f64,
     pub omega: f64,
+    /// The camera's pan angle on this frame (rad, left positive).
+    pub pan: f64,
     /// Z measured by the controller on this frame (NaN when it lost the line).
     pub z_measured: f64,
     /// Z from the true geometry at the controller's horizon (NaN when the horizon misses the line in view).
@@ -65,7 +67,8 @@ pub fn run_closed_loop(
     for i in 0..=steps {
         let pose = batch.env.pose(0);
         let exact = batch.env.world().exact_view(&pose, policy.horizon_m(), &mut crossings);
-        let action = policy.act(&Observation { frame: batch.frame(0), exact: Some(exact) });
+        let pan = batch.env.pan(0);
+        let action = policy.act(&Observation { frame: batch.frame(0), exact: Some(exact), pan });
         let r = batch.records[0];
         samples.push(Sample {
             t: r.time,
@@ -74,6 +77,7 @@ pub fn run_closed_loop(
             theta: r.theta,
             v: action.v,
             omega: action.omega,
+            pan,
             z_measured: policy.last_measurement().unwrap_or(f64::NAN),
             z_exact: exact.z.unwrap_or(f64::NAN),
             lateral_error: r.lateral_error,
@@ -91,14 +95,10 @@ pub fn run_closed_loop(
         if i == steps {
             break;
         }
-        step(&mut batch, action.omega, action.v)?;
+        batch.apply(&[EnvCommand::Step { omega: action.omega, v: Some(action.v), pan: action.pan }])?;
         on_step(i);
     }
     Ok(RunOutput { samples, ending, last_record: batch.records[0], frames })
-}
-
-fn step(batch: &mut OwnedBatch, omega: f64, v: f64) -> Result<(), StepError> {
-    batch.apply(&[EnvCommand::Step { omega, v: Some(v) }])
 }
 
 /// Summary statistics of a run (the `results` of `metrics.json`).

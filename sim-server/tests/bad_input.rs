@@ -67,7 +67,7 @@ fn nan_action_is_refused_by_the_environment() {
     use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
     let mut b = OwnedBatch::new(BatchEnv::new(Default::default(), 2, 1, std::path::Path::new(".")).unwrap());
     b.apply(&[EnvCommand::Reset { seed: Some(0) }; 2]).unwrap();
-    let err = b.apply(&[EnvCommand::Step { omega: 0.1, v: None }, EnvCommand::Step { omega: f64::NAN, v: None }]).unwrap_err();
+    let err = b.apply(&[EnvCommand::Step { omega: 0.1, v: None, pan: None }, EnvCommand::Step { omega: f64::NAN, v: None, pan: None }]).unwrap_err();
     assert_eq!(err.field, "actions[1].omega");
     assert!(err.to_string().contains("not a finite number"));
 }

@@ -39,7 +39,7 @@ fn rollout(seeds: &[u64], threads: usize, steps: usize) -> Vec<(Vec<u8>, Vec<u8>
         let commands: Vec<EnvCommand> = b
             .records
             .iter()
-            .map(|r| if r.terminated != 0 || r.truncated != 0 { EnvCommand::Reset { seed: None } } else { EnvCommand::Step { omega: r.reference_omega, v: None } })
+            .map(|r| if r.terminated != 0 || r.truncated != 0 { EnvCommand::Reset { seed: None } } else { EnvCommand::Step { omega: r.reference_omega, v: None, pan: None } })
             .collect();
         b.apply(&commands).unwrap();
         record(&b, &mut history);

@@ -15,12 +15,12 @@ fn config(track: &str) -> EnvConfig {
 }
 
 fn kz(k: f64, v0: f64, horizon_m: f64, perception: Perception) -> ControllerSpec {
-    ControllerSpec { kind: ControllerKind::Kz, v0, k: Some(k), horizon: Some(Horizon::Metres(horizon_m)), sigma_varpi: None, threshold: THRESHOLD, perception }
+    ControllerSpec { kind: ControllerKind::Kz, v0, k: Some(k), horizon: Some(Horizon::Metres(horizon_m)), sigma_varpi: None, threshold: THRESHOLD, perception, paper: Default::default() }
 }
 
 /// A law with `sim-server run`'s defaults: V0 = 0.2 m/s, H = 0.25 m, image perception (k·Z: k = 4·V0/H²).
 fn default_law(kind: ControllerKind) -> ControllerSpec {
-    ControllerSpec { kind, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: THRESHOLD, perception: Perception::Image }
+    ControllerSpec { kind, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: THRESHOLD, perception: Perception::Image, paper: Default::default() }
 }
 
 /// 2.2 laps of the paper track under `kind` with its defaults.

@@ -38,7 +38,7 @@ fn served(cfg: &EnvConfig, at: usize) -> (Vec<f64>, protocol::EnvRecord) {
     b.apply(&seeds.map(|s| EnvCommand::Reset { seed: Some(s) })).unwrap();
     let mut omegas = vec![b.records[at].reference_omega];
     for _ in 0..STEPS {
-        let commands: Vec<EnvCommand> = b.records.iter().map(|r| EnvCommand::Step { omega: r.reference_omega, v: None }).collect();
+        let commands: Vec<EnvCommand> = b.records.iter().map(|r| EnvCommand::Step { omega: r.reference_omega, v: None, pan: None }).collect();
         b.apply(&commands).unwrap();
         assert_eq!(b.records[at].terminated, 0, "the law lost the line: pick an easier case");
         omegas.push(b.records[at].reference_omega);

@@ -40,7 +40,7 @@ fn rewards_at(version: RewardVersion, track: &str, kappa: f64, e: f64) -> Vec<f6
     let omega = v0 * kappa / (1.0 - kappa * e);
     (0..STEPS)
         .map(|_| {
-            b.apply(&[EnvCommand::Step { omega, v: None }]).unwrap();
+            b.apply(&[EnvCommand::Step { omega, v: None, pan: None }]).unwrap();
             let r = b.records[0];
             assert!((r.lateral_error - e).abs() < 1e-6, "{track}: the robot left its offset {e}: {}", r.lateral_error);
             assert_eq!(r.terminated, 0, "{track}, e = {e}: terminated");
@@ -75,7 +75,7 @@ fn v1_progress_term_is_the_robots_own_distance_at_any_offset() {
             let omega = cfg.v0 * kappa / (1.0 - kappa * e);
             let mut b = OwnedBatch::new(BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap());
             b.apply(&[EnvCommand::Reset { seed: Some(0) }]).unwrap();
-            b.apply(&[EnvCommand::Step { omega, v: None }]).unwrap();
+            b.apply(&[EnvCommand::Step { omega, v: None, pan: None }]).unwrap();
             assert!((b.records[0].reward - 1.0).abs() < 1e-9, "{track}, e = {e}: progress {}", b.records[0].reward);
         }
     }

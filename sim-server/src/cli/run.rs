@@ -5,7 +5,7 @@ use super::CliResult;
 use crate::runner::{run_closed_loop, Sample, Summary};
 use crate::track::Track;
 use clap::ValueEnum;
-use controllers::{ControllerSpec, Horizon, Perception};
+use controllers::{ControllerSpec, FocusRule, Horizon, PaperOptions, PaperTuning, Perception, Recentre};
 use protocol::{CameraModel, ConfigError, EnvConfig, ReferenceLaw, TrackSpec};
 use serde_json::json;
 use std::fs;
@@ -18,6 +18,9 @@ pub enum ControllerArg {
     Kz,
     /// Section 6: k adapted to the estimated curvature so that P sits on the line.
     Section6,
+    /// The paper's full system: section 6 with camera pan, speed modulation (--v0 is the
+    /// ceiling), an adaptive horizon (--horizon-m is the farthest) and the width check.
+    Paper,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -103,6 +106,75 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub paper: PaperArgs,
+}
+
+/// The parts and settings of `--controller paper` (each part can be switched off alone).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct PaperArgs {
+    /// paper: keep the camera straight ahead.
+    #[arg(long)]
+    pub no_pan: bool,
+    /// paper: constant speed V0 instead of V from the curvature.
+    #[arg(long)]
+    pub no_speed_modulation: bool,
+    /// paper: keep every bright run, whatever its width.
+    #[arg(long)]
+    pub no_width_check: bool,
+    /// paper: always aim at --horizon-m instead of H = σ*/|c|.
+    #[arg(long)]
+    pub fixed_horizon: bool,
+    /// paper: speed floor (m/s) [default: V0/10].
+    #[arg(long)]
+    pub v_min: Option<f64>,
+    /// paper: lateral-acceleration bound of the speed modulation, V = √(a/|c|) (m/s²) [default: 0.15].
+    #[arg(long)]
+    pub lateral_accel: Option<f64>,
+    /// paper: the σ = H·|c| the adaptive horizon aims at [default: 0.7].
+    #[arg(long)]
+    pub target_sigma: Option<f64>,
+    /// paper: half-width of the focus rule's dead band (pixels from the centre column) [default: 8].
+    #[arg(long)]
+    pub pan_dead_band_px: Option<f64>,
+    /// paper: re-centre by this fixed step (degrees) instead of proportionally.
+    #[arg(long, conflicts_with = "pan_gain")]
+    pub pan_step_deg: Option<f64>,
+    /// paper: proportional re-centring, the fraction of the line's bearing turned per frame [default: 0.8].
+    #[arg(long)]
+    pub pan_gain: Option<f64>,
+    /// The camera's pan range ±degrees [default: 90].
+    #[arg(long)]
+    pub pan_range_deg: Option<f64>,
+    /// The camera's pan rate limit (degrees/s) [default: 360].
+    #[arg(long)]
+    pub pan_rate_deg_s: Option<f64>,
+}
+
+impl PaperArgs {
+    pub fn tuning(&self) -> PaperTuning {
+        let default = FocusRule::default();
+        let focus = (self.pan_dead_band_px.is_some() || self.pan_step_deg.is_some() || self.pan_gain.is_some()).then(|| FocusRule {
+            dead_band_px: self.pan_dead_band_px.unwrap_or(default.dead_band_px),
+            recentre: match (self.pan_step_deg, self.pan_gain) {
+                (Some(deg), _) => Recentre::Step(deg.to_radians()),
+                (None, Some(g)) => Recentre::Proportional(g),
+                (None, None) => default.recentre,
+            },
+        });
+        PaperTuning {
+            options: PaperOptions {
+                pan: !self.no_pan,
+                speed_modulation: !self.no_speed_modulation,
+                width_check: !self.no_width_check,
+                adaptive_horizon: !self.fixed_horizon,
+            },
+            v_min: self.v_min,
+            lateral_accel: self.lateral_accel,
+            target_sigma: self.target_sigma,
+            focus,
+        }
+    }
 }
 
 /// The arguments of a plain `sim-server` with no subcommand.
@@ -153,6 +225,12 @@ impl RunArgs {
         if let Some(l) = &self.lighting {
             (cfg.sensor.gain_jitter, cfg.sensor.offset_jitter, cfg.sensor.ramp_jitter) = (l[0], l[1], l[2]);
         }
+        if let Some(range) = self.paper.pan_range_deg {
+            cfg.camera.pan.range_deg = range;
+        }
+        if let Some(rate) = self.paper.pan_rate_deg_s {
+            cfg.camera.pan.rate_deg_s = rate;
+        }
         ConfigError::check_above("duration", self.duration, 0.0, 1e6)?;
         Ok((cfg, base_dir))
     }
@@ -162,6 +240,7 @@ impl RunArgs {
             kind: match self.controller {
                 ControllerArg::Kz => ReferenceLaw::Kz,
                 ControllerArg::Section6 => ReferenceLaw::Section6,
+                ControllerArg::Paper => ReferenceLaw::Paper,
             },
             v0: self.v0,
             k: self.k,
@@ -172,6 +251,7 @@ impl RunArgs {
                 PerceptionArg::Image => Perception::Image,
                 PerceptionArg::Exact => Perception::Exact,
             },
+            paper: self.paper.tuning(),
         }
     }
 }
