@@ -133,8 +133,8 @@ impl PaperParams {
             threshold,
             rows,
             line_width_m,
-            smoothing: 0.3,
-            max_sigma: 0.95,
+            smoothing: std::env::var("LF_SMOOTH").ok().and_then(|v| v.parse().ok()).unwrap_or(0.3),
+            max_sigma: std::env::var("LF_MAXS").ok().and_then(|v| v.parse().ok()).unwrap_or(0.95),
             focus: FocusRule::default(),
             options: PaperOptions::default(),
             wheel_limits: None,
@@ -178,11 +178,10 @@ impl PaperParams {
     }
 }
 
-/// The line's column on one row: the middle of the first and last bright run, keeping only runs
-/// whose width (pixels) lies in `[min_px, max_px]` when a width window is given.
-pub fn line_column(pixels: &[u8], threshold: u8, width_px: Option<(f64, f64)>) -> Option<f64> {
-    let mut first: Option<usize> = None;
-    let mut last = 0;
+/// The bright runs `[start, end)` of one row, keeping only those whose width (pixels) lies in
+/// `[min_px, max_px]` when a width window is given (the width check of section 7).
+pub fn bright_runs(pixels: &[u8], threshold: u8, width_px: Option<(f64, f64)>, out: &mut Vec<(usize, usize)>) {
+    out.clear();
     let mut j = 0;
     while j < pixels.len() {
         if pixels[j] < threshold {
@@ -195,11 +194,22 @@ pub fn line_column(pixels: &[u8], threshold: u8, width_px: Option<(f64, f64)>) -
         }
         let run = (j - start) as f64;
         if width_px.is_none_or(|(lo, hi)| (lo..=hi).contains(&run)) {
-            first.get_or_insert(start);
-            last = j;
+            out.push((start, j));
         }
     }
-    first.map(|f| (f + last) as f64 / 2.0)
+}
+
+/// The paper's point on a row: the middle of the first and the last (accepted) run.
+pub fn line_column(pixels: &[u8], threshold: u8, width_px: Option<(f64, f64)>) -> Option<f64> {
+    let mut runs = Vec::new();
+    bright_runs(pixels, threshold, width_px, &mut runs);
+    Some((runs.first()?.0 + runs.last()?.1) as f64 / 2.0)
+}
+
+/// The middle of the run nearest column `near`: where a tight curve crosses a row twice, the
+/// middle of the first and last run lies between the two branches, off the line.
+pub fn nearest_run(runs: &[(usize, usize)], near: f64) -> Option<f64> {
+    runs.iter().map(|&(a, b)| (a + b) as f64 / 2.0).min_by(|x, y| (x - near).abs().total_cmp(&(y - near).abs()))
 }
 
 /// One measured point: its row's index in `rows`, its column and its robot-frame ground point.
@@ -221,8 +231,13 @@ pub struct PaperLaw {
     /// The last target point (robot frame) and the last pan target.
     target: Option<(f64, f64)>,
     pan_target: f64,
+    /// The side (±1) the camera searches first while no row sees the line.
+    search_side: f64,
     seen: Vec<Seen>,
     points: Vec<(f64, f64)>,
+    runs: Vec<(usize, usize)>,
+    /// The column of the nearest row's point on the last frame, where tracing starts.
+    start_column: Option<f64>,
 }
 
 impl PaperLaw {
@@ -235,8 +250,11 @@ impl PaperLaw {
             curvature: 0.0,
             target: None,
             pan_target: 0.0,
+            search_side: 1.0,
             seen: Vec::new(),
             points: Vec::new(),
+            runs: Vec::new(),
+            start_column: None,
         }
     }
 
@@ -249,6 +267,11 @@ impl PaperLaw {
         self.curvature
     }
 
+    /// The line's points measured on the last frame, in the robot frame (m), nearest row first.
+    pub fn seen_points(&self) -> Vec<(f64, f64)> {
+        self.seen.iter().map(|s| s.robot).collect()
+    }
+
     fn width_window(&self, row: &HorizonRow) -> Option<(f64, f64)> {
         // Across a row the line looks at least its width wide, and wider when it crosses the row
         // at a slant (up to 1/cos 70° ≈ 3× here); a pixel of blur either way.
@@ -258,17 +281,33 @@ impl PaperLaw {
         })
     }
 
-    /// Measures every row of the frame; fills `seen` near row first.
+    /// Measures every row of the frame, nearest row first, tracing the line upwards: on each row
+    /// the run nearest the previous row's point (a jump of more than an eighth of the image ends
+    /// the trace, the line has left the rows' reach or turned back).
     fn measure(&mut self, frame: &[u8], pan: f64) {
         self.seen.clear();
         let width = self.camera.width as usize;
-        for row in &self.params.rows {
+        let max_jump = width as f64 / 8.0;
+        let mut near = self.start_column;
+        for i in 0..self.params.rows.len() {
+            let row = self.params.rows[i];
             let start = row.row as usize * width;
-            let Some(u) = line_column(&frame[start..start + width], self.params.threshold, self.width_window(row)) else { continue };
+            bright_runs(&frame[start..start + width], self.params.threshold, self.width_window(&row), &mut self.runs);
+            let u = match near {
+                Some(n) => match nearest_run(&self.runs, n) {
+                    Some(u) if (u - n).abs() <= max_jump || self.seen.is_empty() => u,
+                    Some(_) if !self.seen.is_empty() => break,
+                    _ => continue,
+                },
+                None if self.runs.is_empty() => continue,
+                None => (self.runs[0].0 + self.runs[self.runs.len() - 1].1) as f64 / 2.0,
+            };
+            near = Some(u);
             let pan_frame = (row.scanline.x, row.scanline.lateral_at(u));
             let robot = self.camera.pan_to_robot(pan, pan_frame);
             self.seen.push(Seen { column: u, centre_u: row.scanline.centre_u, robot, pan_frame });
         }
+        self.start_column = self.seen.first().map(|s| s.column);
     }
 
     /// Curvature from the seen points: a circle fit, signed by the side of the centre relative to
@@ -288,9 +327,12 @@ impl PaperLaw {
         Some(side / r)
     }
 
-    /// The seen point nearest the horizon `h` ahead of P (robot frame).
+    /// The target: walking along the traced line from the nearest row, the first point at least
+    /// `h` ahead of P (where the line crosses the horizon x = h, as in the paper); when the line
+    /// never gets that far ahead (a curve tighter than h), its point farthest ahead.
     fn target_near(&self, h: f64) -> Option<Seen> {
-        self.seen.iter().copied().min_by(|a, b| (a.robot.0 - h).abs().total_cmp(&(b.robot.0 - h).abs()))
+        let first_past = self.seen.iter().find(|s| s.robot.0 >= h).copied();
+        first_past.or_else(|| self.seen.iter().copied().max_by(|a, b| a.robot.0.total_cmp(&b.robot.0)))
     }
 
     /// The focus rule: where the camera should turn so the target stays near the centre column.
@@ -301,11 +343,22 @@ impl PaperLaw {
             return;
         }
         let bearing = target.pan_frame.1.atan2(target.pan_frame.0 - self.camera.mount_forward_m);
+        self.search_side = if bearing + pan >= 0.0 { 1.0 } else { -1.0 };
         let turn = match self.params.focus.recentre {
             Recentre::Step(a) => a.copysign(bearing),
             Recentre::Proportional(g) => g * bearing,
         };
         self.pan_target = (pan + turn).clamp(-self.params.pan_range, self.params.pan_range);
+    }
+
+    /// No row sees the line: sweep the camera to one end of its range, then to the other,
+    /// starting on the side the line was last seen.
+    fn search(&mut self, pan: f64) {
+        let end = self.search_side * self.params.pan_range;
+        if (pan - end).abs() < 1e-9 {
+            self.search_side = -self.search_side;
+        }
+        self.pan_target = self.search_side * self.params.pan_range;
     }
 
     /// ω and V for target point `(h, z)` and the current curvature, inside the wheel limits.
@@ -329,8 +382,11 @@ impl Policy for PaperLaw {
                     self.curvature += self.params.smoothing * (c - self.curvature);
                 }
                 let seen = self.target_near(self.params.horizon_for(self.curvature));
-                if let (Some(t), true) = (seen, self.params.options.pan) {
-                    self.focus(&t, obs.pan);
+                if self.params.options.pan {
+                    match &seen {
+                        Some(t) => self.focus(t, obs.pan),
+                        None => self.search(obs.pan),
+                    }
                 }
                 (seen.map(|s| s.robot), None)
             }
@@ -346,8 +402,16 @@ impl Policy for PaperLaw {
         if target.is_some() {
             self.target = target;
         }
-        let (v, omega) = self.command(self.target.unwrap_or((self.params.h_max, 0.0)));
+        let (mut v, mut omega) = self.command(self.target.unwrap_or((self.params.h_max, 0.0)));
+        if target.is_none() && self.params.options.pan {
+            // Searching: creep at the floor speed on the same arc until the camera finds the line.
+            let slow = self.params.v_min / v.max(1e-9);
+            (v, omega) = (v * slow.min(1.0), omega * slow.min(1.0));
+        }
         let pan = (self.params.options.pan && self.perception == Perception::Image).then_some(self.pan_target);
+        if std::env::var("LF_DEBUG").is_ok() {
+            eprintln!("pan {:.3} seen {} c {:.3} target {:?} v {v:.3} w {omega:.3} pan_t {:.3}", obs.pan, self.seen.len(), self.curvature, target, self.pan_target);
+        }
         Action { v, omega, pan }
     }
 
@@ -356,6 +420,8 @@ impl Policy for PaperLaw {
         self.curvature = 0.0;
         self.target = None;
         self.pan_target = 0.0;
+        self.search_side = 1.0;
+        self.start_column = None;
     }
 
     fn last_measurement(&self) -> Option<f64> {

@@ -362,9 +362,9 @@ fn paper_parameters(spec: &TrackSpec, track: &Track, horizon_m: f64, k: Option<f
 
 fn write_csv(path: &Path, samples: &[Sample]) -> std::io::Result<()> {
     let mut out = std::io::BufWriter::new(fs::File::create(path)?);
-    writeln!(out, "t,x,y,theta,v,omega,z_measured,z_exact,lateral_error,progress")?;
+    writeln!(out, "t,x,y,theta,v,omega,pan,z_measured,z_exact,lateral_error,progress")?;
     for s in samples {
-        writeln!(out, "{},{},{},{},{},{},{},{},{},{}", s.t, s.x, s.y, s.theta, s.v, s.omega, s.z_measured, s.z_exact, s.lateral_error, s.progress)?;
+        writeln!(out, "{},{},{},{},{},{},{},{},{},{},{}", s.t, s.x, s.y, s.theta, s.v, s.omega, s.pan, s.z_measured, s.z_exact, s.lateral_error, s.progress)?;
     }
     out.flush()
 }
