@@ -133,8 +133,8 @@ impl PaperParams {
             threshold,
             rows,
             line_width_m,
-            smoothing: std::env::var("LF_SMOOTH").ok().and_then(|v| v.parse().ok()).unwrap_or(0.3),
-            max_sigma: std::env::var("LF_MAXS").ok().and_then(|v| v.parse().ok()).unwrap_or(0.95),
+            smoothing: 0.3,
+            max_sigma: 0.95,
             focus: FocusRule::default(),
             options: PaperOptions::default(),
             wheel_limits: None,
@@ -409,9 +409,6 @@ impl Policy for PaperLaw {
             (v, omega) = (v * slow.min(1.0), omega * slow.min(1.0));
         }
         let pan = (self.params.options.pan && self.perception == Perception::Image).then_some(self.pan_target);
-        if std::env::var("LF_DEBUG").is_ok() {
-            eprintln!("pan {:.3} seen {} c {:.3} target {:?} v {v:.3} w {omega:.3} pan_t {:.3}", obs.pan, self.seen.len(), self.curvature, target, self.pan_target);
-        }
         Action { v, omega, pan }
     }
 

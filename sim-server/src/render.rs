@@ -369,21 +369,26 @@ mod tests {
         assert!(!r.render(&track, &pose, &mut out, &mut scratch), "the line starts out of view");
         let pan = 0.8f64;
         assert!(r.render_panned(&track, &pose, pan, &mut out, &mut scratch));
-        let row = 180usize;
-        let scan = cam.scanline(row as f64 + 0.5, MAX_RANGE_M).unwrap();
-        let pixels = &out[row * 320..(row + 1) * 320];
-        let bright: Vec<usize> = (0..320).filter(|&j| pixels[j] > 135).collect();
-        assert!(!bright.is_empty());
-        let u = (bright[0] + bright[bright.len() - 1] + 1) as f64 / 2.0;
-        // The line is y_robot = 0.3; its point on this scanline, in the panned frame.
         let (s, c) = pan.sin_cos();
         let (ox, oy) = cam.pan_frame_origin(pan);
-        // Robot-frame point (ox + c x − s y, oy + s x + c y) with x = scan.x must have y_robot = 0.3.
-        let y = (oy + s * scan.x - 0.3) / -c;
-        let (rx, ry) = cam.pan_to_robot(pan, (scan.x, y));
-        assert!((ry - 0.3).abs() < 1e-12 && rx > 0.0 && ox.abs() > 0.0);
-        let expected_u = scan.centre_u - y / scan.metres_per_px;
-        assert!((u - expected_u).abs() < 1.0, "line at column {u}, camera model says {expected_u}");
+        let mut checked = 0;
+        for row in 0..240usize {
+            let scan = cam.scanline(row as f64 + 0.5, MAX_RANGE_M).unwrap();
+            let pixels = &out[row * 320..(row + 1) * 320];
+            let bright: Vec<usize> = (0..320).filter(|&j| pixels[j] > 135).collect();
+            if bright.is_empty() || bright[0] == 0 || bright[bright.len() - 1] == 319 {
+                continue;
+            }
+            let u = (bright[0] + bright[bright.len() - 1] + 1) as f64 / 2.0;
+            // The panned-frame point (scan.x, y) maps to robot y = oy + s·x + c·y, which is 0.3 on the line.
+            let y = (0.3 - oy - s * scan.x) / c;
+            let (rx, ry) = cam.pan_to_robot(pan, (scan.x, y));
+            assert!((ry - 0.3).abs() < 1e-12 && rx > 0.0);
+            let expected_u = scan.centre_u - y / scan.metres_per_px;
+            assert!((u - expected_u).abs() < 1.0, "row {row}: line at column {u}, camera model says {expected_u}");
+            checked += 1;
+        }
+        assert!(checked > 50, "only {checked} rows see the line");
         // Pan 0 renders exactly the unpanned frame.
         let mut a = vec![0u8; r.frame_len()];
         let near = Pose { x: 0.5, y: -0.05, theta: 0.1 };
