@@ -229,6 +229,31 @@ impl CameraModel {
         (c * dx + s * dy, -s * dx + c * dy)
     }
 
+    /// Whether the camera panned by `pan` sees the robot-frame ground point `p`.
+    pub fn sees(&self, pan: f64, p: (f64, f64)) -> bool {
+        let (x, y) = self.robot_to_pan(pan, p);
+        let (near, far) = self.ground_coverage();
+        (near..=far).contains(&x) && self.half_width_at(x).is_some_and(|half| y.abs() <= half)
+    }
+
+    /// `Z_max` on the ground line `x` ahead of P once the camera may pan within ±`pan_range`
+    /// (rad): the largest Z such that every point (x, z), |z| ≤ Z, is seen at some pan (on a
+    /// 1 mm grid, pans on a 0.25° grid). `half_width_at(x)` at `pan_range = 0` (to 1 mm); None
+    /// when the line is never seen.
+    pub fn half_width_with_pan(&self, x: f64, pan_range: f64) -> Option<f64> {
+        let steps = (pan_range.to_degrees() * 4.0).ceil().max(0.0) as usize;
+        let pans: Vec<f64> = (0..=steps).map(|i| pan_range * i as f64 / steps.max(1) as f64).collect();
+        let seen = |y: f64| pans.iter().any(|&pan| self.sees(pan, (x, y)));
+        if !seen(0.0) {
+            return None;
+        }
+        let mut z = 0.0;
+        while z < 10.0 && seen(z + 1e-3) {
+            z += 1e-3;
+        }
+        Some(z)
+    }
+
     /// Bearing of a robot-frame ground point from the pan axis (rad, left positive): the pan that
     /// puts it in the centre column.
     pub fn bearing_from_pan_axis(&self, (x, y): (f64, f64)) -> f64 {
@@ -333,6 +358,20 @@ mod tests {
         assert!((back.0 - px).abs() < 1e-15 && (back.1 - py).abs() < 1e-15);
         assert_eq!(cam.pan_to_robot(0.0, (px, py)), (px, py));
         assert_eq!(cam.pan_frame_origin(0.0), (0.0, 0.0));
+    }
+
+    #[test]
+    fn the_pan_widens_the_half_width_seen_on_a_ground_line() {
+        let cam = CameraModel::default();
+        let fixed = cam.half_width_at(0.312).unwrap();
+        let none = cam.half_width_with_pan(0.312, 0.0).unwrap();
+        assert!((none - fixed).abs() < 1e-3, "{none} vs {fixed}");
+        let panned = cam.half_width_with_pan(0.312, 45f64.to_radians()).unwrap();
+        assert!(panned > 2.0 * fixed, "panning 45° reaches {panned} m, the fixed camera {fixed} m");
+        // A ground line nearer than the fixed view starts is seen once the camera turns.
+        assert!(cam.half_width_at(0.19).is_some_and(|_| !cam.sees(0.0, (0.19, 0.0))));
+        assert!(cam.half_width_with_pan(0.19, 90f64.to_radians()).is_none(), "straight ahead stays unseen");
+        assert!(cam.sees(1.0, cam.pan_to_robot(1.0, (0.3, 0.0))));
     }
 
     #[test]

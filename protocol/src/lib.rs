@@ -22,4 +22,4 @@ pub use track_spec::TrackSpec;
 
 /// Version of everything that crosses a process boundary (layouts, command codes, config schema).
 /// Bump it on any change: a client and a server of different versions refuse each other.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;

@@ -61,7 +61,7 @@ pub const MESSAGE_LEN: usize = 240;
 /// The fixed header of every step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_request_header_v2")]
+#[type_name("linefollow_request_header_v3")]
 pub struct RequestHeader {
     pub protocol_version: u32,
     /// [`CMD_APPLY`] or [`CMD_CLOSE`].
@@ -77,7 +77,7 @@ pub struct RequestHeader {
 /// One environment's command in a step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_env_command_v2")]
+#[type_name("linefollow_env_command_v3")]
 pub struct EnvCommandSlot {
     /// Angular velocity (rad/s).
     pub omega: f64,
@@ -85,17 +85,21 @@ pub struct EnvCommandSlot {
     pub v: f64,
     /// Seed of a reset, used when `has_seed` is 1.
     pub seed: u64,
+    /// The camera pan angle to move to (rad, left positive), used when `use_pan` is 1; otherwise
+    /// the pan joint holds its angle.
+    pub pan: f64,
     /// [`OP_KEEP`], [`OP_STEP`] or [`OP_RESET`].
     pub op: u8,
     pub has_seed: u8,
     pub use_v: u8,
-    pub _pad: [u8; 5],
+    pub use_pan: u8,
+    pub _pad: [u8; 4],
 }
 
 /// The fixed header of every step response.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_response_header_v2")]
+#[type_name("linefollow_response_header_v3")]
 pub struct ResponseHeader {
     pub protocol_version: u32,
     /// [`STATUS_OK`] or [`STATUS_ERROR`].
@@ -133,7 +137,7 @@ impl ResponseHeader {
 /// The element of the reply slice: 8 bytes, so the reply buffer is 8-byte aligned for the records.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_reply_word_v2")]
+#[type_name("linefollow_reply_word_v3")]
 pub struct ReplyWord {
     pub bits: u64,
 }
@@ -285,7 +289,7 @@ mod tests {
     #[test]
     fn layouts_are_fixed_and_named_with_the_version() {
         assert_eq!(std::mem::size_of::<RequestHeader>(), 24);
-        assert_eq!(std::mem::size_of::<EnvCommandSlot>(), 32);
+        assert_eq!(std::mem::size_of::<EnvCommandSlot>(), 40);
         assert_eq!(std::mem::size_of::<ResponseHeader>(), 24 + MESSAGE_LEN);
         assert_eq!(std::mem::align_of::<ResponseHeader>(), 8);
         for name in unsafe { [RequestHeader::type_name(), EnvCommandSlot::type_name(), ResponseHeader::type_name(), ReplyWord::type_name()] } {

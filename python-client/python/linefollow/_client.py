@@ -231,7 +231,7 @@ class Connection:
     def _commands_view(self, ptr: int) -> np.ndarray:
         view = self._cmd_cache.get(ptr)
         if view is None:
-            buf = (ctypes.c_uint8 * (32 * self.num_envs)).from_address(ptr)
+            buf = (ctypes.c_uint8 * (P.COMMAND_DTYPE.itemsize * self.num_envs)).from_address(ptr)
             view = np.frombuffer(buf, dtype=P.COMMAND_DTYPE, count=self.num_envs)
             self._cmd_cache[ptr] = view
         return view

@@ -11,7 +11,7 @@ import ctypes
 import numpy as np
 
 #: Version of everything that crosses the process boundary; must equal the server's.
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 
 CMD_APPLY = 1
 CMD_CLOSE = 2
@@ -65,10 +65,12 @@ class EnvCommandSlot(ctypes.Structure):
         ("omega", ctypes.c_double),
         ("v", ctypes.c_double),
         ("seed", ctypes.c_uint64),
+        ("pan", ctypes.c_double),
         ("op", ctypes.c_uint8),
         ("has_seed", ctypes.c_uint8),
         ("use_v", ctypes.c_uint8),
-        ("_pad", ctypes.c_uint8 * 5),
+        ("use_pan", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 4),
     ]
 
     @staticmethod
@@ -105,10 +107,10 @@ class ReplyWord(ctypes.Structure):
 
 COMMAND_DTYPE = np.dtype(
     {
-        "names": ["omega", "v", "seed", "op", "has_seed", "use_v"],
-        "formats": ["<f8", "<f8", "<u8", "u1", "u1", "u1"],
-        "offsets": [0, 8, 16, 24, 25, 26],
-        "itemsize": 32,
+        "names": ["omega", "v", "seed", "pan", "op", "has_seed", "use_v", "use_pan"],
+        "formats": ["<f8", "<f8", "<u8", "<f8", "u1", "u1", "u1", "u1"],
+        "offsets": [0, 8, 16, 24, 32, 33, 34, 35],
+        "itemsize": 40,
     }
 )
 

@@ -88,15 +88,18 @@ def open_connection(
 
 
 class ActionMap:
-    """[-1, 1] actions → (ω, V): ω = a₀·max_omega; V = (a₁ + 1)/2·max_speed with ``control_speed``."""
+    """[-1, 1] actions → (ω, V, ψ): ω = a₀·max_omega; V = (a₁ + 1)/2·max_speed with ``control_speed``;
+    with ``control_pan`` the last component is the camera pan to move to, ψ = a·(the pan joint's range)."""
 
-    def __init__(self, config: Dict[str, Any], control_speed: bool, max_omega: float, max_speed: Optional[float]) -> None:
+    def __init__(self, config: Dict[str, Any], control_speed: bool, max_omega: float, max_speed: Optional[float], control_pan: bool = False) -> None:
         if not (np.isfinite(max_omega) and max_omega > 0):
             raise ValueError(f"max_omega must be a positive number of rad/s, got {max_omega!r}")
         self.control_speed = bool(control_speed)
         self.max_omega = float(max_omega)
         self.max_speed = float(max_speed) if max_speed is not None else 2.0 * abs(float(config["v0"]))
-        self.dim = 2 if self.control_speed else 1
+        self.control_pan = bool(control_pan)
+        self.max_pan = float(np.radians(config["camera"]["pan"]["range_deg"]))
+        self.dim = 1 + self.control_speed + self.control_pan
 
     def check(self, actions: Any, num_envs: int, batched: bool) -> np.ndarray:
         """Validates and clips; returns float64 of shape (num_envs, dim)."""
@@ -131,11 +134,16 @@ class ActionMap:
             cmds["use_v"] = 1
         else:
             cmds["use_v"] = 0
+        if self.control_pan:
+            cmds["pan"] = a[:, -1] * self.max_pan
+            cmds["use_pan"] = 1
+        else:
+            cmds["use_pan"] = 0
 
 
 INFO_FIELDS = (
     "x", "y", "theta", "v", "omega", "lateral_error", "progress", "curvature",
-    "z_exact", "reference_omega", "time", "step", "episode", "line_visible",
+    "z_exact", "reference_omega", "reference_v", "reference_pan", "pan", "time", "step", "episode", "line_visible",
     # the episode's figures so far, kept by the server (sim-server/src/metrics.rs)
     "mean_abs_error", "rms_error", "max_abs_error", "effort", "mean_speed", "laps",
 )

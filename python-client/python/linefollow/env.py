@@ -25,7 +25,9 @@ class LineFollowEnv(gym.Env):
     ## Action Space
     ``Box(-1, 1, (1,), float32)``: the angular velocity ω = a·``max_omega`` (rad/s). With
     ``control_speed=True``, ``Box(-1, 1, (2,))``: the second component sets the forward speed
-    V = (a₁ + 1)/2·``max_speed``. Actions outside [-1, 1] are clipped; NaN or infinite actions,
+    V = (a₁ + 1)/2·``max_speed``. With ``control_pan=True`` one more, last, component turns the
+    camera (section 7.1 of the paper): the pan joint moves towards ψ = a·``camera.pan.range_deg``
+    at its rate limit (``info["pan"]`` is its angle, rad). Actions outside [-1, 1] are clipped; NaN or infinite actions,
     a wrong shape or a non-numeric dtype raise.
 
     ## Observation Space
@@ -59,12 +61,12 @@ class LineFollowEnv(gym.Env):
     step, line_visible`` (the vector env adds ``episode_index``, the env's episode counter), and the
     episode's figures so far (``mean_abs_error, rms_error, max_abs_error, effort, mean_speed, laps``;
     see :mod:`linefollow.benchmark.metrics`). ``reference_omega`` is the ω of the paper's law chosen
-    by ``reference_law`` (``"kz"``, gain ``reference_k``, or ``"section6"``) on this very frame,
+    by ``reference_law`` (``"kz"``, gain ``reference_k``, ``"section6"`` or ``"paper"``) on this very frame,
     computed by the server (see :class:`linefollow.policies.Reference`).
 
     ## Arguments
     - ``render_mode``: ``None`` or ``"rgb_array"`` (the camera view and a top view, side by side).
-    - ``control_speed`` (False), ``max_omega`` (2.0 rad/s), ``max_speed`` (2·v0).
+    - ``control_speed`` (False), ``control_pan`` (False), ``max_omega`` (2.0 rad/s), ``max_speed`` (2·v0).
     - Environment options, as keywords (see :mod:`linefollow.config`): ``track`` (``"circle:radius=0.8"``,
       ``"straight"``, ``"paper"``, ...), ``width``/``height`` or ``resolution=(w, h)``, ``camera=dict(...)``,
       ``dt``, ``v0``, ``max_steps``, reward (``reward_version``, ``progress_weight``, ``lateral_weight``),
@@ -83,6 +85,7 @@ class LineFollowEnv(gym.Env):
         control_speed: bool = False,
         max_omega: float = 2.0,
         max_speed: Optional[float] = None,
+        control_pan: bool = False,
         **kwargs: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -93,7 +96,7 @@ class LineFollowEnv(gym.Env):
         cfg = self._conn.config
         self.config: Dict[str, Any] = cfg
         self.metadata = {**self.metadata, "render_fps": 1.0 / float(cfg["dt"])}
-        self._actions = ActionMap(cfg, control_speed, max_omega, max_speed)
+        self._actions = ActionMap(cfg, control_speed, max_omega, max_speed, control_pan)
         h, w = self._conn.height, self._conn.width
         self.observation_space = spaces.Box(0, 255, (h, w, 1), np.uint8)
         self.action_space = spaces.Box(-1.0, 1.0, (self._actions.dim,), np.float32)

@@ -8,7 +8,7 @@ import numpy as np
 
 
 class Reference:
-    """Replays the server's reference law (``reference_law="kz"`` or ``"section6"``) as a policy.
+    """Replays the server's reference law (``reference_law="kz"``, ``"section6"`` or ``"paper"``) as a policy.
 
     The server runs the law's Rust controller on the very frame the agent sees (the same code as
     ``sim-server run --controller LAW``, with its lost-line rule) and returns its ω as
@@ -43,7 +43,15 @@ class Reference:
         a = np.empty((w.shape[0], self._actions.dim), dtype=np.float64)
         a[:, 0] = np.clip(w / self._actions.max_omega, -1.0, 1.0)
         if self._actions.control_speed:
-            a[:, 1] = np.clip(2.0 * self._v0 / self._actions.max_speed - 1.0, -1.0, 1.0)
+            # The law's own V (the paper law modulates it); V0 for laws that do not report one.
+            v = np.atleast_1d(np.asarray(info.get("reference_v", self._v0), dtype=np.float64))
+            v = np.where(np.isfinite(v), v, self._v0)
+            a[:, 1] = np.clip(2.0 * v / self._actions.max_speed - 1.0, -1.0, 1.0)
+        if self._actions.control_pan:
+            # The pan the law asks for; a law that does not pan holds the camera where it is.
+            pan = np.atleast_1d(np.asarray(info.get("reference_pan", np.nan), dtype=np.float64))
+            now = np.atleast_1d(np.asarray(info.get("pan", 0.0), dtype=np.float64))
+            a[:, -1] = np.clip(np.where(np.isfinite(pan), pan, now) / self._actions.max_pan, -1.0, 1.0)
         return a if self._batched else a[0]
 
 

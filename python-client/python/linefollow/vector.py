@@ -76,6 +76,7 @@ class LineFollowVectorEnv(VectorEnv):
         control_speed: bool = False,
         max_omega: float = 2.0,
         max_speed: Optional[float] = None,
+        control_pan: bool = False,
         **kwargs: Any,
     ) -> None:
         if render_mode is not None and render_mode != "rgb_array":
@@ -91,7 +92,7 @@ class LineFollowVectorEnv(VectorEnv):
         cfg = self._conn.config
         self.config: Dict[str, Any] = cfg
         self.metadata = {**self.metadata, "render_fps": 1.0 / float(cfg["dt"]), "autoreset_mode": mode}
-        self._actions = ActionMap(cfg, control_speed, max_omega, max_speed)
+        self._actions = ActionMap(cfg, control_speed, max_omega, max_speed, control_pan)
         h, w = self._conn.height, self._conn.width
         self.single_observation_space = spaces.Box(0, 255, (h, w, 1), np.uint8)
         self.single_action_space = spaces.Box(-1.0, 1.0, (self._actions.dim,), np.float32)

@@ -3,7 +3,8 @@
 //!
 //! Give either the dimensionless `--sigma` and `--varpi` (R defaults to 1 m) or the physical
 //! `--radius`, `--horizon-m`, `--v0` and `--k`. z_max comes from the paper's camera unless
-//! `--z-max` overrides it.
+//! `--z-max` overrides it. The report also gives the bound once the camera pans (section 7.1):
+//! `z_max_with_pan`, and the domain of attraction that keeps the line in view under it.
 
 use super::CliResult;
 use crate::analysis::{camera_z_max, inflection_jump, CircleAnalysis, Constraint, Eigenvalue, Outcome, PhaseGrid, Physical};
@@ -149,6 +150,8 @@ struct DomainReport {
     area_fraction: f64,
     /// The same, also keeping |z| ≤ z_max all the way.
     area_fraction_in_vision: Option<f64>,
+    /// The same with the panning camera's wider bound `z_max_with_pan`.
+    area_fraction_in_vision_with_pan: Option<f64>,
     /// Section 5.3's φ_s = ϖ·T_s over the domain, in degrees.
     max_stabilisation_angle_deg: Option<f64>,
     max_stabilisation_angle_in_vision_deg: Option<f64>,
@@ -166,6 +169,10 @@ struct Report {
     determinant: f64,
     stable: bool,
     z_max: Option<f64>,
+    /// Section 7.1: with the camera panning within ±`pan_range_deg`, the field-of-vision bound of
+    /// Fig. 4 widens from z_max to this (the paper's camera; None when the horizon is out of view).
+    z_max_with_pan: Option<f64>,
+    pan_range_deg: f64,
     /// Whether the paper's camera sees the horizon line H at all (it spans about 0.21–0.57 m).
     horizon_in_camera_image: bool,
     margin_ms: Option<f64>,
@@ -191,6 +198,12 @@ fn analyse(args: &AnalyseArgs) -> Result<Report, Box<dyn std::error::Error>> {
         _ => None,
     };
     let horizon_m = a.sigma * radius_m;
+    let camera = CameraModel::default();
+    let in_image = CameraModel::default().horizon_row(horizon_m).is_ok();
+    let z_max_with_pan = if z_max_given || !in_image { None } else { camera.half_width_with_pan(horizon_m, camera.pan.range_deg.to_radians()).map(|z| z / radius_m) };
+    let vision_with_pan = z_max_with_pan
+        .map(|z| CircleAnalysis::new(a.sigma, a.varpi, Some(z)).and_then(|p| p.domain_of_attraction(grid, Constraint::GeometryAndVision)))
+        .transpose()?;
     Ok(Report {
         inputs: InputsReport {
             sigma: a.sigma,
@@ -210,6 +223,8 @@ fn analyse(args: &AnalyseArgs) -> Result<Report, Box<dyn std::error::Error>> {
         determinant: a.determinant(),
         stable: a.is_stable(),
         z_max: a.z_max,
+        z_max_with_pan,
+        pan_range_deg: camera.pan.range_deg,
         horizon_in_camera_image: CameraModel::default().horizon_row(horizon_m).is_ok(),
         margin_ms: a.margin(),
         section6_varpi: crate::analysis::section6_varpi(a.sigma),
@@ -224,6 +239,7 @@ fn analyse(args: &AnalyseArgs) -> Result<Report, Box<dyn std::error::Error>> {
             v_max: grid.v_max,
             area_fraction: domain.area_fraction(),
             area_fraction_in_vision: vision.as_ref().map(|d| d.area_fraction()),
+            area_fraction_in_vision_with_pan: vision_with_pan.as_ref().map(|d| d.area_fraction()),
             max_stabilisation_angle_deg: domain.max_arrival_tau().map(degrees),
             max_stabilisation_angle_in_vision_deg: vision.as_ref().and_then(|d| d.max_arrival_tau()).map(degrees),
         },
@@ -279,6 +295,17 @@ mod tests {
         assert!(r.margin_ms.is_some() && r.domain_of_attraction.area_fraction > 0.0);
         let json = serde_json::to_value(&r).unwrap();
         assert!(json["inputs"].get("v0").is_none() && json["eigenvalues"][0]["re"].is_number());
+    }
+
+    #[test]
+    fn the_pan_widens_the_field_of_vision_bound_and_the_domain_in_view() {
+        // R = 0.5 m, H = 0.3 m: a horizon inside the paper camera's image.
+        let r = analyse(&parse("--sigma 0.6 --varpi 0.07 --radius 0.5 --grid 16")).unwrap();
+        assert!(r.horizon_in_camera_image && r.pan_range_deg == 90.0);
+        assert!(r.z_max_with_pan.unwrap() > 1.5 * r.z_max.unwrap(), "{:?} vs {:?}", r.z_max_with_pan, r.z_max);
+        let d = &r.domain_of_attraction;
+        let (fixed, panned) = (d.area_fraction_in_vision.unwrap(), d.area_fraction_in_vision_with_pan.unwrap());
+        assert!(panned > fixed && panned <= d.area_fraction + 1e-12, "{panned} vs {fixed} (all {})", d.area_fraction);
     }
 
     #[test]

@@ -342,7 +342,7 @@ impl StepState {
                     self.flags[i] = FLAG_RESET;
                     EnvCommand::Reset { seed: None }
                 }
-                OP_STEP => EnvCommand::Step { omega: slot.omega, v: (slot.use_v != 0).then_some(slot.v), pan: None },
+                OP_STEP => EnvCommand::Step { omega: slot.omega, v: (slot.use_v != 0).then_some(slot.v), pan: (slot.use_pan != 0).then_some(slot.pan) },
                 OP_RESET => {
                     self.flags[i] = FLAG_RESET;
                     EnvCommand::Reset { seed: (slot.has_seed != 0).then_some(slot.seed) }

@@ -14,7 +14,7 @@ from .suite import DEFAULT_SUITE, SUITE_VERSION
 def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m linefollow.benchmark", description=f"Benchmark line-following policies on suite v{SUITE_VERSION}.")
     p.add_argument("--policy", action="append", default=None,
-                   help="kz, section6, random, zero, or a saved policy file (.npz); repeat it (default: kz, section6, random)")
+                   help="kz, section6, paper, random, zero, or a saved policy file (.npz); repeat it (default: kz, section6, paper, random)")
     p.add_argument("--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)")
     p.add_argument("--tracks", nargs="+", default=None, help="only these tracks (default: the whole suite)")
     p.add_argument("--conditions", nargs="+", default=None, help="only these conditions (clean, sensor-noise, lighting)")
@@ -37,7 +37,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     changes = {} if a.duration is None else {"duration_s": a.duration}
     seeds = None if a.seeds is None else suite.seeds[: a.seeds]
     suite = suite.subset(tracks=a.tracks, seeds=seeds, conditions=a.conditions, **changes)
-    policies = a.policy or ["kz", "section6", "random"]
+    policies = a.policy or ["kz", "section6", "paper", "random"]
     t0 = time.perf_counter()
     res = run_benchmark(policies, suite, progress=not a.quiet, centre_lines=[] if a.no_plots else [a.plot_track])
     paths = write_outputs(res, a.out, plot_track=a.plot_track, pictures=not a.no_plots)

@@ -48,8 +48,18 @@ def section6() -> Contender:
     )
 
 
+def paper() -> Contender:
+    """The paper's full system (Rust ``controllers::PaperLaw``): section 6 with camera pan, speed
+    modulation, adaptive horizon and the width check; it drives V and the pan as well as ω."""
+    return Contender(
+        "paper", Reference,
+        {"law": "sections 6-8: pan, speed from the curvature, adaptive horizon, width check", "route": "the server's reference_omega, reference_v, reference_pan"},
+        {"reference_law": "paper", "control_speed": True, "control_pan": True},
+    )
+
+
 #: The paper's laws by name (the server's ``reference_law`` values).
-LAWS: Dict[str, Callable[[], Contender]] = {"kz": kz, "section6": section6}
+LAWS: Dict[str, Callable[[], Contender]] = {"kz": kz, "section6": section6, "paper": paper}
 
 
 class RandomActions:
