@@ -28,8 +28,8 @@ pub struct EnvRecord {
     pub reference_omega: f64,
     /// The reference law's forward speed on this frame (m/s; NaN without a reference).
     pub reference_v: f64,
-    /// The pan angle the reference law asks for on this frame (rad; NaN without a reference or
-    /// when the law does not pan).
+    /// The pan angle the reference law asks for on this frame (rad; a law that does not pan holds
+    /// the camera where it is; NaN without a reference).
     pub reference_pan: f64,
     /// The camera's pan angle for this frame (rad, left positive).
     pub pan: f64,

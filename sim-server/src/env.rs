@@ -229,7 +229,7 @@ impl EnvState {
             z_exact,
             reference_omega: reference.omega,
             reference_v: reference.v,
-            reference_pan: reference.pan.unwrap_or(f64::NAN),
+            reference_pan: reference.pan.unwrap_or(if self.reference.is_some() { self.pan } else { f64::NAN }),
             pan: self.pan,
             time: self.time,
             mean_abs_error: figures.mean_abs_error_m,

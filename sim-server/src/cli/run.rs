@@ -1,5 +1,5 @@
 //! `sim-server run`: a controller headless on a track, writing `metrics.json`, `trajectory.csv`,
-//! `trajectory.png` and, on request, camera frames (PNG) or an animated GIF.
+//! `trajectory.png`, `speed.png` (the path coloured by the speed) and, on request, camera frames (PNG) or an animated GIF.
 
 use super::CliResult;
 use crate::runner::{run_closed_loop, Sample, Summary};
@@ -312,6 +312,8 @@ pub fn main(args: RunArgs) -> CliResult {
     let centre: Vec<(f64, f64)> = track.sample_centre_line(0.01).iter().map(|p| (p.x, p.y)).collect();
     let title = format!("{} - {} (seed {})", cfg.track, controller["controller"].as_str().unwrap_or("?"), args.seed);
     crate::plot::top_view_png(&args.out.join("trajectory.png"), &title, &centre, track.is_closed(), &[("P (rear axle)", &path, [200, 30, 30])])?;
+    let speeds: Vec<f64> = output.samples.iter().map(|s| s.v).collect();
+    crate::plot::charts::top_view_by_value_png(&args.out.join("speed.png"), &format!("{title}: speed"), &centre, track.is_closed(), &path, &speeds, "m/s")?;
     let err: Vec<(f64, f64)> = output.samples.iter().map(|s| (s.t, s.lateral_error * 100.0)).collect();
     crate::plot::line_chart_png(&args.out.join("lateral_error.png"), "lateral error of P", "time (s)", "error (cm)", &[("lateral error", &err, [30, 30, 200])])?;
     if frames_every.is_some() {

@@ -56,6 +56,40 @@ pub fn top_view_png(path: &Path, title: &str, centre_line: &[(f64, f64)], closed
     })
 }
 
+/// Blue (low) → red (high) for `t` in [0, 1].
+fn ramp(t: f64) -> [u8; 3] {
+    let t = t.clamp(0.0, 1.0);
+    [(30.0 + 200.0 * t) as u8, (60.0 + 80.0 * (1.0 - (2.0 * t - 1.0).abs())) as u8, (220.0 - 190.0 * t) as u8]
+}
+
+/// Top view of one path coloured by a value per point (e.g. the speed), from blue at the lowest
+/// to red at the highest; the legend names the value at five levels with `unit`.
+pub fn top_view_by_value_png(path: &Path, title: &str, centre_line: &[(f64, f64)], closed: bool, points: &[(f64, f64)], values: &[f64], unit: &str) -> io::Result<()> {
+    let (lo, hi) = values.iter().filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let labels: Vec<String> = (0..5).map(|i| format!("{:.2} {unit}", lo + span * i as f64 / 4.0)).collect();
+    let (x, y) = padded_bounds([centre_line, points], 0.04);
+    let mut entries = vec![entry("centre line", rgb(CENTRE_LINE_GREY), Swatch::Line(6))];
+    entries.extend(labels.iter().enumerate().map(|(i, l)| entry(l, rgb(ramp(i as f64 / 4.0)), Swatch::Line(3))));
+    let height = equal_aspect_height(CHART_WIDTH, x, y, (420, 1000));
+    write_png(path, (CHART_WIDTH + 220, height), |root| {
+        root.fill(&WHITE)?;
+        let area = legend::split_off(root, &entries)?;
+        let mut chart = draw_axes(&area, &Axes { title, x_label: "x (m)", y_label: "y (m)", x, y, equal_aspect: true })?;
+        let mut line: Vec<(f64, f64)> = finite(centre_line).collect();
+        if closed && line.len() > 2 {
+            line.extend([line[0], line[1]]);
+        }
+        chart.draw_series(LineSeries::new(line, rgb(CENTRE_LINE_GREY).stroke_width(px(7))))?;
+        for (seg, v) in points.windows(2).zip(values) {
+            if seg.iter().all(|p| p.0.is_finite() && p.1.is_finite()) && v.is_finite() {
+                chart.draw_series(LineSeries::new(seg.iter().copied(), rgb(ramp((v - lo) / span)).stroke_width(px(3))))?;
+            }
+        }
+        Ok(())
+    })
+}
+
 /// A line chart of one or more series against a shared x (e.g. lateral error against time),
 /// with a legend panel when there is more than one series.
 pub fn line_chart_png(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series<'_>]) -> io::Result<()> {
