@@ -435,6 +435,22 @@ mod tests {
     }
 
     #[test]
+    fn a_bad_pan_is_rejected_naming_the_env_and_the_range_and_a_good_one_moves_at_the_rate_limit() {
+        let mut b = OwnedBatch::new(BatchEnv::new(circle_config(), 2, 1, Path::new(".")).unwrap());
+        b.apply(&[EnvCommand::Reset { seed: Some(0) }; 2]).unwrap();
+        let before = b.records.clone();
+        for bad in [f64::NAN, 4.0] {
+            let e = b.apply(&[EnvCommand::Step { omega: 0.0, v: None, pan: None }, EnvCommand::Step { omega: 0.0, v: None, pan: Some(bad) }]).unwrap_err();
+            assert_eq!(e.field, "actions[1].pan");
+            assert!(e.message.contains("[-π, π]"), "{}", e.message);
+        }
+        assert!(b.records.iter().zip(&before).all(|(a, b)| a.to_bytes() == b.to_bytes()));
+        b.apply(&[EnvCommand::Step { omega: 0.0, v: None, pan: Some(1.0) }, EnvCommand::Step { omega: 0.0, v: None, pan: None }]).unwrap();
+        let step = 360f64.to_radians() * circle_config().dt;
+        assert!((b.records[0].pan - step).abs() < 1e-12 && b.records[1].pan == 0.0);
+    }
+
+    #[test]
     fn truncation_and_termination_are_separate() {
         let mut cfg = circle_config();
         cfg.max_steps = 3;

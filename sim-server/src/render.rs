@@ -370,7 +370,7 @@ mod tests {
         let pan = 0.8f64;
         assert!(r.render_panned(&track, &pose, pan, &mut out, &mut scratch));
         let (s, c) = pan.sin_cos();
-        let (ox, oy) = cam.pan_frame_origin(pan);
+        let (_, oy) = cam.pan_frame_origin(pan);
         let mut checked = 0;
         for row in 0..240usize {
             let scan = cam.scanline(row as f64 + 0.5, MAX_RANGE_M).unwrap();

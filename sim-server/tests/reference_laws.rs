@@ -1,5 +1,5 @@
 //! The reference laws the server serves per frame are the very laws `sim-server run` drives:
-//! replaying the served ω gives `run`'s ω sequence bit for bit, and the same episode figures.
+//! replaying the served ω (with its V and pan) gives `run`'s ω sequence bit for bit, and the same episode figures.
 
 use clap::Parser;
 use controllers::ControllerSpec;
@@ -38,7 +38,8 @@ fn served(cfg: &EnvConfig, at: usize) -> (Vec<f64>, protocol::EnvRecord) {
     b.apply(&seeds.map(|s| EnvCommand::Reset { seed: Some(s) })).unwrap();
     let mut omegas = vec![b.records[at].reference_omega];
     for _ in 0..STEPS {
-        let commands: Vec<EnvCommand> = b.records.iter().map(|r| EnvCommand::Step { omega: r.reference_omega, v: None, pan: None }).collect();
+        // The law's V and pan too (the paper law modulates both; the others ask for V0 and hold the pan).
+        let commands: Vec<EnvCommand> = b.records.iter().map(|r| EnvCommand::Step { omega: r.reference_omega, v: Some(r.reference_v), pan: Some(r.reference_pan) }).collect();
         b.apply(&commands).unwrap();
         assert_eq!(b.records[at].terminated, 0, "the law lost the line: pick an easier case");
         omegas.push(b.records[at].reference_omega);
