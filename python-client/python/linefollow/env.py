@@ -57,12 +57,14 @@ class LineFollowEnv(gym.Env):
     (no ``TimeLimit`` wrapper is needed).
 
     ## Info
-    ``x, y, theta, v, omega, lateral_error, progress, curvature, z_exact, reference_omega, time,
+    ``x, y, theta, v, omega, lateral_error, progress, curvature, z_exact, reference_omega,
+    reference_v, reference_pan, pan, time,
     step, line_visible`` (the vector env adds ``episode_index``, the env's episode counter), and the
     episode's figures so far (``mean_abs_error, rms_error, max_abs_error, effort, mean_speed, laps``;
     see :mod:`linefollow.benchmark.metrics`). ``reference_omega`` is the ω of the paper's law chosen
     by ``reference_law`` (``"kz"``, gain ``reference_k``, ``"section6"`` or ``"paper"``) on this very frame,
-    computed by the server (see :class:`linefollow.policies.Reference`).
+    computed by the server, ``reference_v``/``reference_pan`` its speed and the pan it asks for
+    (see :class:`linefollow.policies.Reference`); ``pan`` is the camera's pan angle (rad).
 
     ## Arguments
     - ``render_mode``: ``None`` or ``"rgb_array"`` (the camera view and a top view, side by side).
