@@ -147,7 +147,7 @@ impl PaperParams {
         ConfigError::check_range("v_min", self.v_min, 0.0, self.v_max.max(0.0))?;
         ConfigError::check_above("lateral_accel", self.lateral_accel, 0.0, 100.0)?;
         ConfigError::check_above("target_sigma", self.target_sigma, 0.0, 1.0)?;
-        ConfigError::check_above("pan_dead_band_px", self.focus.dead_band_px + 1.0, 0.0, 1e4)?;
+        ConfigError::check_range("pan_dead_band_px", self.focus.dead_band_px, 0.0, 1e4)?;
         match self.focus.recentre {
             Recentre::Step(a) => ConfigError::check_above("pan_step_deg", a, 0.0, std::f64::consts::PI),
             Recentre::Proportional(g) => ConfigError::check_above("pan_gain", g, 0.0, 1.0),
@@ -212,7 +212,8 @@ pub fn nearest_run(runs: &[(usize, usize)], near: f64) -> Option<f64> {
     runs.iter().map(|&(a, b)| (a + b) as f64 / 2.0).min_by(|x, y| (x - near).abs().total_cmp(&(y - near).abs()))
 }
 
-/// One measured point: its row's index in `rows`, its column and its robot-frame ground point.
+/// One measured point: its column, its row's centre column and its ground point in the robot
+/// frame and in the panned camera's frame.
 #[derive(Clone, Copy, Debug)]
 struct Seen {
     column: f64,
@@ -494,6 +495,19 @@ mod tests {
             let (sigma, varpi) = (h / r, 0.3 / (k * r * r));
             assert!((varpi - (1.0 - (1.0 - sigma * sigma).sqrt())).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn bad_settings_name_the_flag() {
+        let cam = CameraModel::default();
+        let p = PaperParams::new(&cam, 0.4, Horizon::Metres(0.3), 135, 0.02).unwrap();
+        let bad = |t: PaperTuning| t.apply(p.clone()).unwrap_err().field;
+        assert_eq!(bad(PaperTuning { v_min: Some(0.5), ..Default::default() }), "v_min");
+        assert_eq!(bad(PaperTuning { lateral_accel: Some(-1.0), ..Default::default() }), "lateral_accel");
+        assert_eq!(bad(PaperTuning { target_sigma: Some(1.2), ..Default::default() }), "target_sigma");
+        assert_eq!(bad(PaperTuning { focus: Some(FocusRule { dead_band_px: -1.0, ..Default::default() }), ..Default::default() }), "pan_dead_band_px");
+        assert_eq!(bad(PaperTuning { focus: Some(FocusRule { dead_band_px: 4.0, recentre: Recentre::Proportional(2.0) }), ..Default::default() }), "pan_gain");
+        assert!(PaperTuning::default().apply(p).is_ok());
     }
 
     #[test]
