@@ -9,7 +9,8 @@ Python::
 Command line: ``python -m linefollow.benchmark --policy kz --policy section6 --policy cem.npz --out runs/bench``.
 
 A policy is a name (``kz``: ω = k·Z with k = 4·V0/H²; ``section6``: the curvature-adaptive law of
-section 6; both replay the server's per-frame reference law, the code of ``sim-server run``;
+section 6; ``paper``: the full system of sections 6-8, which drives V and the camera pan too; all
+three replay the server's per-frame reference law, the code of ``sim-server run``;
 ``random``; ``zero``), a saved :class:`linefollow.learn.learned.LinearPixelPolicy` (``.npz``), or any
 callable ``policy(obs, info) -> actions`` on batched observations. All run through the same vector env.
 """
@@ -20,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import Dict, Optional, Sequence, Union
 
-from .contenders import Contender, from_callable, from_file, kz, random_policy, resolve, section6
+from .contenders import Contender, from_callable, from_file, kz, paper, random_policy, resolve, section6
 from .metrics import Trace, episode_metrics
 from .runner import Results, run_benchmark
 from .suite import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION, TRACKS, Condition, Suite, TrackCase
@@ -28,7 +29,7 @@ from .suite import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION, TRACKS, Condition, 
 __all__ = [
     "CONDITIONS", "DEFAULT_SUITE", "SUITE_VERSION", "TRACKS", "Condition", "Contender",
     "Results", "Suite", "Trace", "TrackCase", "episode_metrics", "from_callable", "from_file", "kz",
-    "random_policy", "resolve", "run_benchmark", "section6", "write_outputs",
+    "paper", "random_policy", "resolve", "run_benchmark", "section6", "write_outputs",
 ]
 
 
