@@ -111,10 +111,15 @@ def _header(version: int, command: int, mode: int, num_envs: int, sequence: int 
     return struct.pack("<IIIIQ", version, command, mode, num_envs, sequence)
 
 
+#: One env's command slot, from the client's ctypes mirror of ``EnvCommandSlot`` (no layout typed here).
+SLOT_SIZE = ctypes.sizeof(P.EnvCommandSlot)
+
+
 def _slots(rng: random.Random, n: int, op: int = P.OP_STEP, omega: float = 0.0, v: float = 0.0, use_v: int = 0) -> bytes:
     out = b""
     for _ in range(n):
-        out += struct.pack("<ddQBBB5x", omega, v, rng.getrandbits(64), op, rng.getrandbits(1), use_v)
+        slot = P.EnvCommandSlot(omega=omega, v=v, seed=rng.getrandbits(64), op=op, has_seed=rng.getrandbits(1), use_v=use_v)
+        out += bytes(slot)
     return out
 
 
@@ -132,7 +137,7 @@ def fuzz(name: str, num_envs: int, requests: int, seed: int = 0) -> Dict[str, An
                 return h
 
     cases = {
-        "random header bytes": lambda: (n, random_header(), bytes(rng.getrandbits(8) for _ in range(n * 32)), True),
+        "random header bytes": lambda: (n, random_header(), bytes(rng.getrandbits(8) for _ in range(n * SLOT_SIZE)), True),
         "unknown command": lambda: (n, _header(v, rng.choice([0, 3, 7, 2**32 - 1]), 2, n), _slots(rng, n), True),
         "unknown op": lambda: (n, ok_header(), _slots(rng, n, op=rng.choice([3, 9, 255])), True),
         "unknown autoreset mode": lambda: (n, _header(v, P.CMD_APPLY, rng.choice([3, 99, 2**31]), n), _slots(rng, n), True),

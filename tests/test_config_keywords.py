@@ -28,7 +28,7 @@ def test_every_schema_field_is_a_keyword_and_no_path_is_typed_by_hand():
         else:
             leaves.add((name,))
     assert set(config.FLAT.values()) == leaves
-    assert len(leaves) == 31  # the 27 paths of before, wheel_limits' two fields, reward.version and reference_law
+    assert len(leaves) == 32  # the 27 paths of before, wheel_limits' two fields, reward.version, reference_law, camera.pan
     for keyword, path in config.FLAT.items():
         assert keyword == path[-1]
 

@@ -24,6 +24,7 @@ EVERY_OPTION = {
     "width": (("camera", "width"), 64), "height": (("camera", "height"), 48),
     "mount_height_m": (("camera", "mount_height_m"), 0.18), "mount_forward_m": (("camera", "mount_forward_m"), 0.15),
     "tilt_deg": (("camera", "tilt_deg"), 40.0), "hfov_deg": (("camera", "hfov_deg"), 50.0),
+    "pan": (("camera", "pan"), {"range_deg": 45.0, "rate_deg_s": 90.0}),
     "width_m": (("line", "width_m"), 0.03), "line_level": (("line", "line_level"), 220),
     "ground_level": (("line", "ground_level"), 30),
     "version": (("reward", "version"), "v0"), "progress_weight": (("reward", "progress_weight"), 2.0),

@@ -58,6 +58,8 @@ pub mod limits {
     pub const CAMERA_MOUNT_FORWARD_M: Bounds = Bounds::closed(-10.0, 10.0);
     pub const CAMERA_TILT_DEG: Bounds = Bounds::above(0.0, 90.0);
     pub const CAMERA_HFOV_DEG: Bounds = Bounds::closed(1.0, 170.0);
+    pub const PAN_RANGE_DEG: Bounds = Bounds::closed(0.0, 170.0);
+    pub const PAN_RATE_DEG_S: Bounds = Bounds::closed(0.0, 1e4);
     pub const LINE_WIDTH_M: Bounds = Bounds::above(0.0, 1.0);
     /// Not down to 0: at dt = 5e-324 the reward's v0·dt underflows to 0 and the reward is NaN.
     pub const DT: Bounds = Bounds::closed(1e-6, 1.0);

@@ -38,11 +38,50 @@ pub struct CameraModel {
     /// Horizontal field of view (degrees).
     #[schemars(transform = limits::CAMERA_HFOV_DEG.in_schema())]
     pub hfov_deg: f64,
+    /// The pan joint (section 7.1); the camera stays straight ahead unless a law or an agent turns it.
+    pub pan: PanJoint,
 }
 
 impl Default for CameraModel {
     fn default() -> Self {
-        Self { width: 320, height: 240, mount_height_m: 0.17, mount_forward_m: 0.142, tilt_deg: 45.0, hfov_deg: 60.0 }
+        Self { width: 320, height: 240, mount_height_m: 0.17, mount_forward_m: 0.142, tilt_deg: 45.0, hfov_deg: 60.0, pan: PanJoint::default() }
+    }
+}
+
+/// The pan joint: the camera turns about the vertical axis through its optical centre, by an
+/// angle ψ (radians in code, left positive) within ±`range_deg`, at most `rate_deg_s` per second.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct PanJoint {
+    /// Largest |ψ| (degrees).
+    #[schemars(transform = limits::PAN_RANGE_DEG.in_schema())]
+    pub range_deg: f64,
+    /// Largest |dψ/dt| (degrees per second).
+    #[schemars(transform = limits::PAN_RATE_DEG_S.in_schema())]
+    pub rate_deg_s: f64,
+}
+
+impl Default for PanJoint {
+    fn default() -> Self {
+        Self { range_deg: 90.0, rate_deg_s: 360.0 }
+    }
+}
+
+impl PanJoint {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        limits::PAN_RANGE_DEG.check("pan.range_deg", self.range_deg)?;
+        limits::PAN_RATE_DEG_S.check("pan.rate_deg_s", self.rate_deg_s)
+    }
+
+    /// The angle after one period of `dt` s moving towards `target` (rad): rate-limited, then
+    /// clamped to the range. A target equal to the current angle leaves it bit-identical.
+    pub fn step(&self, current: f64, target: f64, dt: f64) -> f64 {
+        if target == current {
+            return current;
+        }
+        let max_step = self.rate_deg_s.to_radians() * dt;
+        let range = self.range_deg.to_radians();
+        (current + (target - current).clamp(-max_step, max_step)).clamp(-range, range)
     }
 }
 
@@ -79,7 +118,7 @@ impl CameraModel {
         limits::CAMERA_MOUNT_FORWARD_M.check("mount_forward_m", self.mount_forward_m)?;
         limits::CAMERA_TILT_DEG.check("tilt_deg", self.tilt_deg)?;
         limits::CAMERA_HFOV_DEG.check("hfov_deg", self.hfov_deg)?;
-        Ok(())
+        self.pan.validate()
     }
 
     /// Focal length in pixels.
@@ -173,6 +212,72 @@ impl CameraModel {
         Some(line.metres_per_px * self.width as f64 / 2.0)
     }
 
+    /// Where the panned camera's ground frame sits in the robot frame: that frame is the robot
+    /// frame turned by `pan` about the pan axis `(mount_forward_m, 0)`, and the camera sees it as
+    /// the unpanned camera sees the robot frame (every other method of this type works in it).
+    /// Returns its origin (robot frame, m); at `pan == 0` exactly (0, 0).
+    pub fn pan_frame_origin(&self, pan: f64) -> (f64, f64) {
+        if pan == 0.0 {
+            return (0.0, 0.0);
+        }
+        let (s, c) = pan.sin_cos();
+        let d = self.mount_forward_m;
+        (d - d * c, -d * s)
+    }
+
+    /// A ground point of the panned camera's frame (what a scanline gives: `x` ahead, `y` left
+    /// along the camera's heading) in the robot frame.
+    pub fn pan_to_robot(&self, pan: f64, (x, y): (f64, f64)) -> (f64, f64) {
+        if pan == 0.0 {
+            return (x, y);
+        }
+        let (s, c) = pan.sin_cos();
+        let (ox, oy) = self.pan_frame_origin(pan);
+        (ox + c * x - s * y, oy + s * x + c * y)
+    }
+
+    /// The inverse of [`Self::pan_to_robot`].
+    pub fn robot_to_pan(&self, pan: f64, (x, y): (f64, f64)) -> (f64, f64) {
+        if pan == 0.0 {
+            return (x, y);
+        }
+        let (s, c) = pan.sin_cos();
+        let (ox, oy) = self.pan_frame_origin(pan);
+        let (dx, dy) = (x - ox, y - oy);
+        (c * dx + s * dy, -s * dx + c * dy)
+    }
+
+    /// Whether the camera panned by `pan` sees the robot-frame ground point `p`.
+    pub fn sees(&self, pan: f64, p: (f64, f64)) -> bool {
+        let (x, y) = self.robot_to_pan(pan, p);
+        let (near, far) = self.ground_coverage();
+        (near..=far).contains(&x) && self.half_width_at(x).is_some_and(|half| y.abs() <= half)
+    }
+
+    /// `Z_max` on the ground line `x` ahead of P once the camera may pan within ±`pan_range`
+    /// (rad): the largest Z such that every point (x, z), |z| ≤ Z, is seen at some pan (on a
+    /// 1 mm grid, pans on a 0.25° grid). `half_width_at(x)` at `pan_range = 0` (to 1 mm); None
+    /// when the line is never seen.
+    pub fn half_width_with_pan(&self, x: f64, pan_range: f64) -> Option<f64> {
+        let steps = (pan_range.to_degrees() * 4.0).ceil().max(0.0) as usize;
+        let pans: Vec<f64> = (0..=steps).map(|i| pan_range * i as f64 / steps.max(1) as f64).collect();
+        let seen = |y: f64| pans.iter().any(|&pan| self.sees(pan, (x, y)));
+        if !seen(0.0) {
+            return None;
+        }
+        let mut z = 0.0;
+        while z < 10.0 && seen(z + 1e-3) {
+            z += 1e-3;
+        }
+        Some(z)
+    }
+
+    /// Bearing of a robot-frame ground point from the pan axis (rad, left positive): the pan that
+    /// puts it in the centre column.
+    pub fn bearing_from_pan_axis(&self, (x, y): (f64, f64)) -> f64 {
+        y.atan2(x - self.mount_forward_m)
+    }
+
     /// Ground (robot frame) → image homography: `(x, y, 1) ↦ w·(u, v, 1)` with `w > 0` in front of the camera.
     pub fn homography(&self) -> Matrix3<f64> {
         let (cx, cy) = self.centre();
@@ -231,7 +336,7 @@ mod tests {
     fn scanlines_match_explicit_ray_casting() {
         // An independent derivation: the ray through pixel (u, v), built from the camera axes in
         // the robot frame (x forward, y left, z up), meets the ground z = 0.
-        let cam = CameraModel { width: 160, height: 120, mount_height_m: 0.2, mount_forward_m: 0.1, tilt_deg: 30.0, hfov_deg: 70.0 };
+        let cam = CameraModel { width: 160, height: 120, mount_height_m: 0.2, mount_forward_m: 0.1, tilt_deg: 30.0, hfov_deg: 70.0, ..Default::default() };
         let f = cam.focal_px();
         let (s, c) = cam.tilt_deg.to_radians().sin_cos();
         let forward = [c, 0.0, -s];
@@ -272,6 +377,48 @@ mod tests {
         assert!(cam.farthest_visible_m() > far, "the corners see farther than straight ahead");
         assert!((cam.farthest_visible_m() - 0.6219).abs() < 1e-4, "{}", cam.farthest_visible_m());
         assert_eq!(CameraModel { tilt_deg: 10.0, ..cam }.farthest_visible_m(), f64::INFINITY);
+    }
+
+    #[test]
+    fn pan_turns_the_ground_frame_about_the_pan_axis() {
+        let cam = CameraModel::default();
+        let pan = 0.6f64;
+        // The pan axis itself does not move, and the camera's straight-ahead points lie on the ray
+        // from the axis at the pan angle.
+        let (ax, ay) = cam.pan_to_robot(pan, (cam.mount_forward_m, 0.0));
+        assert!((ax - cam.mount_forward_m).abs() < 1e-15 && ay.abs() < 1e-15);
+        let ahead = cam.pan_to_robot(pan, (0.4, 0.0));
+        assert!((cam.bearing_from_pan_axis(ahead) - pan).abs() < 1e-12);
+        let (px, py) = (0.31, -0.07);
+        let back = cam.robot_to_pan(pan, cam.pan_to_robot(pan, (px, py)));
+        assert!((back.0 - px).abs() < 1e-15 && (back.1 - py).abs() < 1e-15);
+        assert_eq!(cam.pan_to_robot(0.0, (px, py)), (px, py));
+        assert_eq!(cam.pan_frame_origin(0.0), (0.0, 0.0));
+    }
+
+    #[test]
+    fn the_pan_widens_the_half_width_seen_on_a_ground_line() {
+        let cam = CameraModel::default();
+        let fixed = cam.half_width_at(0.312).unwrap();
+        let none = cam.half_width_with_pan(0.312, 0.0).unwrap();
+        assert!((none - fixed).abs() < 1e-3, "{none} vs {fixed}");
+        let panned = cam.half_width_with_pan(0.312, 45f64.to_radians()).unwrap();
+        assert!(panned > 2.0 * fixed, "panning 45° reaches {panned} m, the fixed camera {fixed} m");
+        // A ground line nearer than the fixed view starts is seen once the camera turns.
+        assert!(cam.half_width_at(0.19).is_some_and(|_| !cam.sees(0.0, (0.19, 0.0))));
+        assert!(cam.half_width_with_pan(0.19, 90f64.to_radians()).is_none(), "straight ahead stays unseen");
+        assert!(cam.sees(1.0, cam.pan_to_robot(1.0, (0.3, 0.0))));
+    }
+
+    #[test]
+    fn pan_joint_is_rate_limited_and_clamped() {
+        let joint = PanJoint { range_deg: 30.0, rate_deg_s: 100.0 };
+        let step = joint.step(0.0, 1.0, 0.04);
+        assert!((step - 4f64.to_radians()).abs() < 1e-12, "{step}");
+        assert!((joint.step(0.5, 1.0, 1.0) - 30f64.to_radians()).abs() < 1e-12);
+        assert_eq!(joint.step(0.2, 0.2, 0.04), 0.2);
+        let bad = CameraModel { pan: PanJoint { range_deg: 200.0, ..Default::default() }, ..Default::default() };
+        assert_eq!(bad.validate().unwrap_err().field, "pan.range_deg");
     }
 
     #[test]

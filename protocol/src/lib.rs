@@ -15,7 +15,7 @@ pub mod messages;
 pub mod record;
 pub mod track_spec;
 
-pub use camera::{CameraModel, Scanline};
+pub use camera::{PanJoint, CameraModel, Scanline};
 pub use config::{EnvConfig, ReferenceLaw};
 pub use error::ConfigError;
 pub use record::EnvRecord;
@@ -23,4 +23,4 @@ pub use track_spec::TrackSpec;
 
 /// Version of everything that crosses a process boundary (layouts, command codes, config schema).
 /// Bump it on any change: a client and a server of different versions refuse each other.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;

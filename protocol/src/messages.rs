@@ -90,7 +90,7 @@ impl IpcNamespace {
 /// The fixed header of every step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_request_header_v2")]
+#[type_name("linefollow_request_header_v3")]
 pub struct RequestHeader {
     pub protocol_version: u32,
     /// [`CMD_APPLY`] or [`CMD_CLOSE`].
@@ -106,7 +106,7 @@ pub struct RequestHeader {
 /// One environment's command in a step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_env_command_v2")]
+#[type_name("linefollow_env_command_v3")]
 pub struct EnvCommandSlot {
     /// Angular velocity (rad/s).
     pub omega: f64,
@@ -114,17 +114,21 @@ pub struct EnvCommandSlot {
     pub v: f64,
     /// Seed of a reset, used when `has_seed` is 1.
     pub seed: u64,
+    /// The camera pan angle to move to (rad, left positive), used when `use_pan` is 1; otherwise
+    /// the pan joint holds its angle.
+    pub pan: f64,
     /// [`OP_KEEP`], [`OP_STEP`] or [`OP_RESET`].
     pub op: u8,
     pub has_seed: u8,
     pub use_v: u8,
-    pub _pad: [u8; 5],
+    pub use_pan: u8,
+    pub _pad: [u8; 4],
 }
 
 /// The fixed header of every step response.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_response_header_v2")]
+#[type_name("linefollow_response_header_v3")]
 pub struct ResponseHeader {
     pub protocol_version: u32,
     /// [`STATUS_OK`] or [`STATUS_ERROR`].
@@ -162,7 +166,7 @@ impl ResponseHeader {
 /// The element of the reply slice: 8 bytes, so the reply buffer is 8-byte aligned for the records.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_reply_word_v2")]
+#[type_name("linefollow_reply_word_v3")]
 pub struct ReplyWord {
     pub bits: u64,
 }
@@ -267,6 +271,9 @@ pub fn record_fields() -> Vec<(&'static str, usize, &'static str)> {
         ("curvature", offset_of!(EnvRecord, curvature), "<f8"),
         ("z_exact", offset_of!(EnvRecord, z_exact), "<f8"),
         ("reference_omega", offset_of!(EnvRecord, reference_omega), "<f8"),
+        ("reference_v", offset_of!(EnvRecord, reference_v), "<f8"),
+        ("reference_pan", offset_of!(EnvRecord, reference_pan), "<f8"),
+        ("pan", offset_of!(EnvRecord, pan), "<f8"),
         ("time", offset_of!(EnvRecord, time), "<f8"),
         ("mean_abs_error", offset_of!(EnvRecord, mean_abs_error), "<f8"),
         ("rms_error", offset_of!(EnvRecord, rms_error), "<f8"),
@@ -290,9 +297,11 @@ pub fn command_fields() -> Vec<(&'static str, usize, &'static str)> {
         ("omega", offset_of!(EnvCommandSlot, omega), "<f8"),
         ("v", offset_of!(EnvCommandSlot, v), "<f8"),
         ("seed", offset_of!(EnvCommandSlot, seed), "<u8"),
+        ("pan", offset_of!(EnvCommandSlot, pan), "<f8"),
         ("op", offset_of!(EnvCommandSlot, op), "u1"),
         ("has_seed", offset_of!(EnvCommandSlot, has_seed), "u1"),
         ("use_v", offset_of!(EnvCommandSlot, use_v), "u1"),
+        ("use_pan", offset_of!(EnvCommandSlot, use_pan), "u1"),
     ]
 }
 
@@ -330,7 +339,7 @@ mod tests {
     #[test]
     fn layouts_are_fixed_and_named_with_the_version() {
         assert_eq!(std::mem::size_of::<RequestHeader>(), 24);
-        assert_eq!(std::mem::size_of::<EnvCommandSlot>(), 32);
+        assert_eq!(std::mem::size_of::<EnvCommandSlot>(), 40);
         assert_eq!(std::mem::size_of::<ResponseHeader>(), 24 + MESSAGE_LEN);
         assert_eq!(std::mem::align_of::<ResponseHeader>(), 8);
         // SAFETY: `type_name` only returns the name set with `#[type_name]`; iceoryx2 marks it
@@ -369,7 +378,7 @@ mod tests {
         spans.sort();
         assert!(spans.windows(2).all(|w| w[0].1 <= w[1].0), "{spans:?}");
         assert!(spans.last().unwrap().1 <= size);
-        assert_eq!(command_fields().len(), 6);
+        assert_eq!(command_fields().len(), 8);
     }
 
     #[test]

@@ -12,7 +12,7 @@ import ctypes
 import numpy as np
 
 #: Version of everything that crosses the process boundary; must equal the server's.
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 
 CMD_APPLY = 1
 CMD_CLOSE = 2
@@ -67,10 +67,12 @@ class EnvCommandSlot(ctypes.Structure):
         ("omega", ctypes.c_double),
         ("v", ctypes.c_double),
         ("seed", ctypes.c_uint64),
+        ("pan", ctypes.c_double),
         ("op", ctypes.c_uint8),
         ("has_seed", ctypes.c_uint8),
         ("use_v", ctypes.c_uint8),
-        ("_pad", ctypes.c_uint8 * 5),
+        ("use_pan", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 4),
     ]
 
     @staticmethod

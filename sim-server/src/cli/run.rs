@@ -1,11 +1,11 @@
 //! `sim-server run`: a controller headless on a track, writing `metrics.json`, `trajectory.csv`,
-//! `trajectory.png` and, on request, camera frames (PNG) or an animated GIF.
+//! `trajectory.png`, `speed.png` (the path coloured by the speed) and, on request, camera frames (PNG) or an animated GIF.
 
 use super::{parse_seed, CliResult, Resolution};
 use crate::runner::{run_closed_loop, Sample, Summary};
 use crate::track::Track;
 use clap::ValueEnum;
-use controllers::{ControllerSpec, Horizon, Perception};
+use controllers::{ControllerSpec, FocusRule, Horizon, PaperOptions, PaperTuning, Perception, Recentre};
 use protocol::{CameraModel, ConfigError, EnvConfig, ReferenceLaw, TrackSpec};
 use serde_json::json;
 use std::fs;
@@ -18,6 +18,9 @@ pub enum ControllerArg {
     Kz,
     /// Section 6: k adapted to the estimated curvature so that P sits on the line.
     Section6,
+    /// The paper's full system: section 6 with camera pan, speed modulation (--v0 is the
+    /// ceiling), an adaptive horizon (--horizon-m is the farthest) and the width check.
+    Paper,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -106,6 +109,75 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub paper: PaperArgs,
+}
+
+/// The parts and settings of `--controller paper` (each part can be switched off alone).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct PaperArgs {
+    /// paper: keep the camera straight ahead.
+    #[arg(long)]
+    pub no_pan: bool,
+    /// paper: constant speed V0 instead of V from the curvature.
+    #[arg(long)]
+    pub no_speed_modulation: bool,
+    /// paper: keep every bright run, whatever its width.
+    #[arg(long)]
+    pub no_width_check: bool,
+    /// paper: always aim at --horizon-m instead of H = σ*/|c|.
+    #[arg(long)]
+    pub fixed_horizon: bool,
+    /// paper: speed floor (m/s) [default: V0/10].
+    #[arg(long)]
+    pub v_min: Option<f64>,
+    /// paper: lateral-acceleration bound of the speed modulation, V = √(a/|c|) (m/s²) [default: 0.15].
+    #[arg(long)]
+    pub lateral_accel: Option<f64>,
+    /// paper: the σ = H·|c| the adaptive horizon aims at [default: 0.7].
+    #[arg(long)]
+    pub target_sigma: Option<f64>,
+    /// paper: half-width of the focus rule's dead band (pixels from the centre column) [default: 8].
+    #[arg(long)]
+    pub pan_dead_band_px: Option<f64>,
+    /// paper: re-centre by this fixed step (degrees) instead of proportionally.
+    #[arg(long, conflicts_with = "pan_gain")]
+    pub pan_step_deg: Option<f64>,
+    /// paper: proportional re-centring, the fraction of the line's bearing turned per frame [default: 0.8].
+    #[arg(long)]
+    pub pan_gain: Option<f64>,
+    /// The camera's pan range ±degrees [default: 90].
+    #[arg(long)]
+    pub pan_range_deg: Option<f64>,
+    /// The camera's pan rate limit (degrees/s) [default: 360].
+    #[arg(long)]
+    pub pan_rate_deg_s: Option<f64>,
+}
+
+impl PaperArgs {
+    pub fn tuning(&self) -> PaperTuning {
+        let default = FocusRule::default();
+        let focus = (self.pan_dead_band_px.is_some() || self.pan_step_deg.is_some() || self.pan_gain.is_some()).then(|| FocusRule {
+            dead_band_px: self.pan_dead_band_px.unwrap_or(default.dead_band_px),
+            recentre: match (self.pan_step_deg, self.pan_gain) {
+                (Some(deg), _) => Recentre::Step(deg.to_radians()),
+                (None, Some(g)) => Recentre::Proportional(g),
+                (None, None) => default.recentre,
+            },
+        });
+        PaperTuning {
+            options: PaperOptions {
+                pan: !self.no_pan,
+                speed_modulation: !self.no_speed_modulation,
+                width_check: !self.no_width_check,
+                adaptive_horizon: !self.fixed_horizon,
+            },
+            v_min: self.v_min,
+            lateral_accel: self.lateral_accel,
+            target_sigma: self.target_sigma,
+            focus,
+        }
+    }
 }
 
 /// The longest run: its trajectory is kept in memory (80 bytes a step, 800 MB at this limit).
@@ -160,6 +232,12 @@ impl RunArgs {
         if let Some(l) = &self.lighting {
             (cfg.sensor.gain_jitter, cfg.sensor.offset_jitter, cfg.sensor.ramp_jitter) = (l[0], l[1], l[2]);
         }
+        if let Some(range) = self.paper.pan_range_deg {
+            cfg.camera.pan.range_deg = range;
+        }
+        if let Some(rate) = self.paper.pan_rate_deg_s {
+            cfg.camera.pan.rate_deg_s = rate;
+        }
         // The configuration first: its errors name the field the user gave, before the
         // controller (built from it) reports a consequence under another name.
         cfg.validate()?;
@@ -202,6 +280,7 @@ impl RunArgs {
             kind: match self.controller {
                 ControllerArg::Kz => ReferenceLaw::Kz,
                 ControllerArg::Section6 => ReferenceLaw::Section6,
+                ControllerArg::Paper => ReferenceLaw::Paper,
             },
             v0: cfg.v0,
             k: self.k,
@@ -212,6 +291,7 @@ impl RunArgs {
                 PerceptionArg::Image => Perception::Image,
                 PerceptionArg::Exact => Perception::Exact,
             },
+            paper: self.paper.tuning(),
         }
     }
 }
@@ -272,6 +352,8 @@ pub fn main(args: RunArgs) -> CliResult {
     let centre: Vec<(f64, f64)> = track.sample_centre_line(0.01).iter().map(|p| (p.x, p.y)).collect();
     let title = format!("{} - {} (seed {})", cfg.track, controller["controller"].as_str().unwrap_or("?"), args.seed);
     crate::plot::top_view_png(&args.out.join("trajectory.png"), &title, &centre, track.is_closed(), &[("P (rear axle)", &path, [200, 30, 30])])?;
+    let speeds: Vec<f64> = output.samples.iter().map(|s| s.v).collect();
+    crate::plot::charts::top_view_by_value_png(&args.out.join("speed.png"), &format!("{title}: speed"), &centre, track.is_closed(), &path, &speeds, "m/s")?;
     let err: Vec<(f64, f64)> = output.samples.iter().map(|s| (s.t, s.lateral_error * 100.0)).collect();
     crate::plot::line_chart_png(&args.out.join("lateral_error.png"), "lateral error of P", "time (s)", "error (cm)", &[("lateral error", &err, [30, 30, 200])])?;
     if frames_every.is_some() {
