@@ -14,7 +14,7 @@ from .suite import DEFAULT_SUITE, SUITE_VERSION
 def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m linefollow.benchmark", description=f"Benchmark line-following policies on suite v{SUITE_VERSION}.")
     p.add_argument("--policy", action="append", default=None,
-                   help="kz, section6, random, zero, or a saved policy file (.npz); repeat it (default: kz, section6, random)")
+                   help="kz, section6, random, zero, or a saved policy file (.npz, or a PPO model .zip with the sb3 extra); repeat it (default: kz, section6, random)")
     p.add_argument("--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)")
     p.add_argument("--tracks", nargs="+", default=None, help="only these tracks (default: the whole suite)")
     p.add_argument("--conditions", nargs="+", default=None, help="only these conditions (clean, sensor-noise, lighting)")
@@ -39,7 +39,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     suite = suite.subset(tracks=a.tracks, seeds=seeds, conditions=a.conditions, **changes)
     policies = a.policy or ["kz", "section6", "random"]
     t0 = time.perf_counter()
-    res = run_benchmark(policies, suite, progress=not a.quiet, centre_lines=[] if a.no_plots else [a.plot_track])
+    try:
+        res = run_benchmark(policies, suite, progress=not a.quiet, centre_lines=[] if a.no_plots else [a.plot_track])
+    except ImportError as exc:  # a policy needs an extra (e.g. sb3 for a .zip): say which, no traceback
+        print(f"python -m linefollow.benchmark: {exc}", file=sys.stderr)
+        return 2
     paths = write_outputs(res, a.out, plot_track=a.plot_track, pictures=not a.no_plots)
     print((paths["markdown"]).read_text())
     print(f"{len(res.rows)} episodes in {time.perf_counter() - t0:.1f} s; wrote " + ", ".join(str(p) for p in paths.values()), file=sys.stderr)

@@ -93,6 +93,21 @@ def from_file(path: Union[str, Path], name: Optional[str] = None) -> Contender:
     return c
 
 
+#: What a user without the sb3 extra is told when asked to benchmark a PPO model.
+SB3_HINT = "benchmarking a stable-baselines3 model (.zip) needs the sb3 extra: pip install 'linefollow[sb3]' (torch, about 3 GB)"
+
+
+def from_sb3_file(path: Union[str, Path], name: Optional[str] = None) -> Contender:
+    """A PPO model saved by :mod:`linefollow.learn.ppo` (``.zip``, its recipe in the ``.json`` beside it)."""
+    try:
+        from ..learn import ppo
+    except ImportError as exc:
+        raise ImportError(f"{SB3_HINT} ({exc})") from exc
+    c = from_callable(ppo.load(path, name), name or Path(path).stem)
+    c.description["file"] = str(path)
+    return c
+
+
 def resolve(spec: Any) -> Contender:
     """A contender from a name (``kz``, ``section6``, ``random``, ``zero``), a file path, a
     contender, or a callable."""
@@ -104,8 +119,8 @@ def resolve(spec: Any) -> Contender:
         if s in named:
             return named[s]()
         if Path(s).is_file():
-            return from_file(s)
-        raise ValueError(f"unknown policy {s!r}: give one of {sorted(named)} or the path of a saved policy (.npz)")
+            return from_sb3_file(s) if s.endswith(".zip") else from_file(s)
+        raise ValueError(f"unknown policy {s!r}: give one of {sorted(named)} or the path of a saved policy (.npz, or a PPO .zip)")
     if callable(spec):
         return from_callable(spec)
     raise TypeError(f"cannot benchmark {spec!r}: give a name, a file, a contender or a callable")

@@ -1,0 +1,276 @@
+"""The PPO recipe: stable-baselines3 PPO on 80×60 camera frames (needs ``pip install linefollow[sb3]``).
+
+What it does and why (figures in ``docs/rl.md``):
+
+- observation: 2 stacked frames + the applied-ω plane (:class:`~linefollow.learn.ppo_core.AgentState`);
+  the network's output passes through the action-rate limit, part of the controller;
+- ``VecNormalize(norm_obs=False, norm_reward=True)`` and separate policy/value CNNs
+  (``share_features_extractor=False``): with returns ≈ 100 and one shared CNN the value loss
+  swamps the policy's gradient;
+- ``target_kl`` stops an update that moves the policy too far (an untuned run collapsed in one update);
+- training on :data:`~linefollow.learn.ppo_core.TRAIN_TRACKS`, one server per track; every
+  ``eval_every`` env-steps the deterministic policy runs on the VALIDATION tracks (disjoint from
+  training and from the suite) and the best model so far (fewest lost, then lowest mean |e|) is kept.
+
+    from linefollow.learn.ppo import train
+    train(out="runs/ppo", timesteps=300_000, seed=0)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+import gymnasium as gym
+from gymnasium import spaces
+
+try:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+except ImportError as exc:  # the message names the extra
+    raise ImportError(f"linefollow.learn.ppo needs stable-baselines3 and torch: pip install 'linefollow[sb3]' ({exc})") from exc
+
+from .ppo_core import TRAIN_TRACKS, VALIDATION_TRACKS, AgentState, downsample, episode_starts, summarize
+from .sb3_core import SB3Steps
+
+
+@dataclass
+class Recipe:
+    """Every setting of a training run (saved with the model)."""
+
+    timesteps: int = 300_000
+    seed: int = 0
+    train_tracks: Tuple[str, ...] = TRAIN_TRACKS
+    envs_per_track: int = 4
+    stack: int = 2
+    max_rate: float = 0.03
+    max_omega: float = 2.0
+    n_steps: int = 256
+    batch_size: int = 512
+    n_epochs: int = 4
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    target_kl: float = 0.03
+    features_dim: int = 128
+    #: 1: with 2 threads on 2 busy cores torch's OpenMP spins (a CNN forward pass 35× slower, measured)
+    torch_threads: int = 1
+    eval_every: int = 16_384
+    eval_seeds: int = 2
+    eval_duration_s: float = 20.0
+    #: stop (keeping the best model) after this many seconds of training; 0: no limit
+    max_wall_s: float = 0.0
+    env: Dict[str, Any] = field(default_factory=lambda: dict(
+        width=80, height=60, max_steps=750, lateral_std_m=0.02, heading_std_rad=0.1, random_progress=True))
+
+
+class TrackMixVecEnv(VecEnv):
+    """One SB3 ``VecEnv`` over several servers (one per training track), seen through the agent's
+    frame stack and rate limiter: its actions are the network's targets."""
+
+    def __init__(self, recipe: Recipe) -> None:
+        self.recipe = recipe
+        self.parts = [SB3Steps(recipe.envs_per_track, track=t, threads=1, **recipe.env) for t in recipe.train_tracks]
+        n = sum(p.num_envs for p in self.parts)
+        h, w = recipe.env["height"], recipe.env["width"]
+        self.agent = AgentState(n, h, w, recipe.stack, recipe.max_omega, recipe.max_rate)
+        obs_space = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
+        super().__init__(n, obs_space, spaces.Box(-1.0, 1.0, (1,), np.float32))
+        self._targets: Optional[np.ndarray] = None
+
+    def reset(self) -> np.ndarray:
+        seed = self._seeds[0] if self._seeds and self._seeds[0] is not None else self.recipe.seed
+        frames = []
+        for k, p in enumerate(self.parts):
+            p.seed(int(seed) + 1000 * k)
+            frames.append(p.reset())
+        self._reset_seeds()
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self.agent.observe(np.concatenate(frames), np.ones(self.num_envs, dtype=bool))
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._targets = np.asarray(actions)
+
+    def step_wait(self):
+        applied = self.agent.act(self._targets)
+        outs, i0 = [], 0
+        for p in self.parts:
+            outs.append(p.step(applied[i0 : i0 + p.num_envs]))
+            i0 += p.num_envs
+        frames = np.concatenate([o[0] for o in outs])
+        rewards = np.concatenate([o[1] for o in outs])
+        dones = np.concatenate([o[2] for o in outs])
+        infos: List[Dict[str, Any]] = [d for o in outs for d in o[3]]
+        before = self.agent.frames.buf.copy()
+        obs = self.agent.observe(frames, dones)
+        for i in np.flatnonzero(dones):
+            # the last observation of the episode, as the agent would have seen it
+            last = np.roll(before[i], -1, axis=-1)
+            last[..., self.recipe.stack - 1] = infos[i]["terminal_observation"][..., 0]
+            last[..., self.recipe.stack] = before[i][..., self.recipe.stack]
+            infos[i]["terminal_observation"] = last
+        return obs, rewards, dones, infos
+
+    def close(self) -> None:
+        for p in self.parts:
+            p.close()
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> List[Any]:
+        return [getattr(self, attr_name) for _ in self._idx(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        raise AttributeError(f"cannot set {attr_name!r}: the environments' configuration is fixed when the servers start")
+
+    def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> List[Any]:
+        raise NotImplementedError(f"env_method({method_name!r}): the environments live in servers")
+
+    def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> List[bool]:
+        return [False for _ in self._idx(indices)]
+
+    def _idx(self, indices: Any) -> List[int]:
+        if indices is None:
+            return list(range(self.num_envs))
+        return [indices] if isinstance(indices, int) else list(indices)
+
+
+class PPOController:
+    """A trained PPO network + the agent's frame stack and rate limiter, as a benchmark policy:
+    ``policy(obs (N, H, W, 1), info) -> actions (N, 1)`` (320×240 frames are block-averaged to 80×60)."""
+
+    def __init__(self, model: PPO, recipe: Dict[str, Any], name: str = "ppo") -> None:
+        self.model = model
+        self.recipe = recipe
+        self.__name__ = name
+        self.meta = {"recipe": recipe}
+        self._agent: Optional[AgentState] = None
+
+    def __call__(self, obs: np.ndarray, info: Dict[str, Any]) -> np.ndarray:
+        r = self.recipe
+        h, w = r["env"]["height"], r["env"]["width"]
+        if self._agent is None or self._agent.limiter.num_envs != len(obs):
+            self._agent = AgentState(len(obs), h, w, r["stack"], r["max_omega"], r["max_rate"])
+        o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
+        targets, _ = self.model.predict(o, deterministic=True)
+        return self._agent.act(targets)
+
+
+def load(path: Union[str, Path], name: Optional[str] = None) -> PPOController:
+    """A saved model (``.zip``; its recipe is in the ``.json`` beside it) as a benchmark policy."""
+    path = Path(path)
+    recipe_path = path.with_suffix(".json")
+    if not recipe_path.is_file():
+        raise FileNotFoundError(f"{recipe_path}: the recipe of {path.name} (stack, rate limit) must sit beside it")
+    recipe = json.loads(recipe_path.read_text())["recipe"]
+    model = PPO.load(str(path), device="cpu")
+    return PPOController(model, recipe, name or path.stem)
+
+
+def validation_suite(recipe: Recipe):
+    """The validation set as a benchmark suite at the training resolution (clean condition)."""
+    from ..benchmark.suite import CLEAN, DEFAULT_SUITE
+
+    return replace(DEFAULT_SUITE, version=f"{DEFAULT_SUITE.version}+validation",
+                   tracks=tuple(DEFAULT_SUITE.subset(tracks=VALIDATION_TRACKS).tracks), seeds=tuple(range(recipe.eval_seeds)),
+                   conditions=(CLEAN,), width=recipe.env["width"], height=recipe.env["height"], duration_s=recipe.eval_duration_s)
+
+
+def evaluate(controller: PPOController, suite: Any) -> Dict[str, float]:
+    from ..benchmark import from_callable, run_benchmark
+
+    res = run_benchmark([from_callable(controller, "ppo")], suite, progress=False, keep_traces=False)
+    return summarize(res.rows)
+
+
+class ValidationCallback(BaseCallback):
+    """Every ``every`` env-steps: the validation figures; saves the best model (fewest lost, then mean |e|)."""
+
+    def __init__(self, recipe: Recipe, out: Path, log: Any) -> None:
+        super().__init__()
+        self.recipe, self.out, self.log = recipe, out, log
+        self.suite = validation_suite(recipe)
+        self.curve: List[Dict[str, float]] = []
+        self.best: Optional[Tuple[int, float]] = None
+        self.next_eval = recipe.eval_every
+        self.t0 = time.time()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.next_eval:
+            self.next_eval += self.recipe.eval_every
+            self.run_eval()
+        return not (self.recipe.max_wall_s and time.time() - self.t0 > self.recipe.max_wall_s)
+
+    def run_eval(self) -> None:
+        figs = evaluate(PPOController(self.model, _recipe_dict(self.recipe)), self.suite)
+        figs.update(env_steps=int(self.num_timesteps), wall_s=round(time.time() - self.t0, 1))
+        self.curve.append(figs)
+        key = (figs["lost"], figs["mean_abs_error_mm"])
+        if self.best is None or key < self.best:
+            self.best = key
+            self.model.save(self.out / "best")
+            write_recipe(self.out / "best.json", self.recipe, figs)
+        (self.out / "curve.json").write_text(json.dumps(self.curve, indent=1))
+        print(json.dumps({"eval": figs, "best": self.best}), file=self.log, flush=True)
+
+
+def _recipe_dict(recipe: Recipe) -> Dict[str, Any]:
+    d = asdict(recipe)
+    d["train_tracks"] = list(recipe.train_tracks)
+    return d
+
+
+def write_recipe(path: Path, recipe: Recipe, figures: Dict[str, Any]) -> None:
+    import stable_baselines3
+
+    path.write_text(json.dumps({
+        "recipe": _recipe_dict(recipe), "validation_tracks": list(VALIDATION_TRACKS), "validation": figures,
+        "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
+                     "gymnasium": gym.__version__, "numpy": np.__version__},
+    }, indent=1))
+
+
+def train(out: Union[str, Path], recipe: Optional[Recipe] = None, log: Any = None, verbose: int = 0) -> Dict[str, Any]:
+    """Trains one PPO agent; writes ``best.zip`` + ``best.json`` (the best validation model),
+    ``last.zip`` and ``curve.json`` (env-steps → validation figures) under ``out``."""
+    import sys
+
+    recipe = recipe or Recipe()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = log or sys.stdout
+    torch.set_num_threads(recipe.torch_threads)
+    from ..benchmark.suite import DEFAULT_SUITE
+    from .ppo_core import check_disjoint
+
+    check_disjoint(recipe.train_tracks, VALIDATION_TRACKS, [t.track for t in DEFAULT_SUITE.tracks])
+    raw = TrackMixVecEnv(recipe)
+    raw.seed(recipe.seed)
+    venv = VecNormalize(raw, norm_obs=False, norm_reward=True, gamma=recipe.gamma)
+    model = PPO(
+        "CnnPolicy", venv, n_steps=recipe.n_steps, batch_size=recipe.batch_size, n_epochs=recipe.n_epochs,
+        learning_rate=recipe.learning_rate, gamma=recipe.gamma, gae_lambda=recipe.gae_lambda, clip_range=recipe.clip_range,
+        ent_coef=recipe.ent_coef, target_kl=recipe.target_kl, seed=recipe.seed, device="cpu", verbose=verbose,
+        policy_kwargs=dict(share_features_extractor=False, features_extractor_kwargs=dict(features_dim=recipe.features_dim)),
+    )
+    cb = ValidationCallback(recipe, out, log)
+    t0 = time.time()
+    try:
+        model.learn(total_timesteps=recipe.timesteps, callback=cb)
+        if not cb.curve or cb.curve[-1]["env_steps"] < model.num_timesteps:
+            cb.run_eval()
+    finally:
+        venv.close()
+    model.save(out / "last")
+    summary = {"wall_s": round(time.time() - t0, 1), "env_steps": int(model.num_timesteps), "best": cb.best, "curve": cb.curve}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary

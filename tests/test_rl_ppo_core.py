@@ -1,0 +1,110 @@
+"""The PPO agent's torch-free parts (frame stack, rate limit, track sets) and the benchmark's
+message for a .zip model without the sb3 extra; none of this needs torch."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import gymnasium as gym
+
+import linefollow.learn
+
+from linefollow.benchmark.contenders import SB3_HINT, resolve
+from linefollow.benchmark.suite import TRACKS
+from linefollow.learn.ppo_core import (
+    TRAIN_TRACKS, VALIDATION_TRACKS, AgentState, FrameStack, RateLimiter, check_disjoint, downsample, episode_starts,
+)
+
+
+def test_rate_limiter_bounds_each_change_and_reaches_the_target():
+    lim = RateLimiter(2, max_omega=2.0, max_rate=0.05)
+    omegas = [lim(np.array([1.0, -0.01])).ravel() * 2.0 for _ in range(100)]
+    steps = np.abs(np.diff(np.vstack([[0.0, 0.0], *omegas]), axis=0))
+    assert steps.max() <= 0.05 + 1e-6
+    assert omegas[-1] == pytest.approx([2.0, -0.02], abs=1e-6)   # reached, and held
+    lim.reset(np.array([True, False]))
+    assert lim.omega.tolist() == pytest.approx([0.0, -0.02])
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.1, float("nan"), float("inf")])
+def test_rate_limiter_refuses_a_bad_rate_naming_it(bad):
+    with pytest.raises(ValueError, match="max_rate"):
+        RateLimiter(1, max_rate=bad)
+
+
+def test_frame_stack_keeps_the_last_frames_oldest_first_and_the_omega_plane():
+    fs = FrameStack(1, 2, 3, stack=2, max_omega=2.0)
+    f = lambda v: np.full((1, 2, 3, 1), v, np.uint8)  # noqa: E731
+    o = fs.reset(f(10), np.array([0.0]))
+    assert o[0, ..., 0].max() == 10 and o[0, ..., 1].max() == 10 and o[0, 0, 0, 2] == 128
+    o = fs.push(f(20), np.array([2.0]))
+    assert (o[0, ..., 0] == 10).all() and (o[0, ..., 1] == 20).all() and (o[0, ..., 2] == 255).all()
+    o2 = fs.push(f(30), np.array([-2.0]))
+    assert (o2[0, ..., 0] == 20).all() and (o2[0, ..., 1] == 30).all() and (o2[0, ..., 2] == 0).all()
+    assert (o[0, ..., 1] == 20).all(), "an observation handed out must not change with later frames"
+
+
+def test_agent_state_restarts_only_the_envs_whose_episode_began():
+    agent = AgentState(2, 2, 2, stack=2, max_rate=0.1)
+    frames = lambda a, b: np.stack([np.full((2, 2, 1), a, np.uint8), np.full((2, 2, 1), b, np.uint8)])  # noqa: E731
+    agent.observe(frames(1, 1), np.array([True, True]))
+    agent.act(np.array([1.0, 1.0]))
+    o = agent.observe(frames(2, 9), np.array([False, True]))
+    assert o[0, 0, 0, :2].tolist() == [1, 2]          # env 0 goes on
+    assert o[1, 0, 0, :2].tolist() == [9, 9]          # env 1 starts afresh, history = its first frame
+    assert agent.limiter.omega.tolist() == pytest.approx([0.1, 0.0])
+
+
+def test_downsample_block_averages_and_refuses_a_size_that_does_not_divide():
+    big = np.repeat(np.repeat(np.arange(12, dtype=np.uint8).reshape(1, 3, 4, 1), 4, 1), 4, 2)
+    assert (downsample(big, 4, 3) == np.arange(12).reshape(1, 3, 4, 1)).all()
+    with pytest.raises(ValueError, match="block-average"):
+        downsample(np.zeros((1, 10, 10, 1), np.uint8), 4, 3)
+
+
+def test_training_validation_and_suite_tracks_are_disjoint():
+    check_disjoint(TRAIN_TRACKS, VALIDATION_TRACKS, [t.track for t in TRACKS])
+    with pytest.raises(ValueError, match="validation and benchmark suite tracks overlap: \\['paper'\\]"):
+        check_disjoint(TRAIN_TRACKS, ["paper"], [t.track for t in TRACKS])
+
+
+def test_the_rate_limit_bounds_the_effort_the_server_measures(small):
+    """A bang-bang target through the limiter: the server's effort stays within the limit."""
+    n, rate = 4, 0.03
+    envs = gym.make_vec("LineFollow-v1", num_envs=n, autoreset_mode="disabled", max_steps=200, **small)
+    try:
+        agent = AgentState(n, 60, 80, stack=2, max_omega=2.0, max_rate=rate)
+        obs, info = envs.reset(seed=list(range(n)))
+        for _ in range(200):
+            agent.observe(obs, episode_starts(info))
+            obs, _, term, trunc, info = envs.step(agent.act(np.sign(info["reference_omega"]).reshape(n, 1)))
+            if (term | trunc).all():
+                break
+        assert 0 < float(np.max(info["effort"])) <= rate + 1e-6
+    finally:
+        envs.close()
+
+
+def test_a_zip_model_without_the_sb3_extra_names_the_extra(tmp_path, monkeypatch):
+    model = tmp_path / "ppo.zip"
+    model.write_bytes(b"PK")
+    monkeypatch.setitem(sys.modules, "torch", None)  # as if torch were not installed
+    monkeypatch.delitem(sys.modules, "linefollow.learn.ppo", raising=False)
+    monkeypatch.delattr(linefollow.learn, "ppo", raising=False)
+    with pytest.raises(ImportError, match=r"linefollow\[sb3\]"):
+        resolve(str(model))
+
+
+def test_the_benchmark_cli_says_which_extra_a_zip_model_needs(tmp_path):
+    model = tmp_path / "ppo.zip"
+    model.write_bytes(b"PK")
+    code = ("import sys; sys.modules['torch'] = None; sys.modules['stable_baselines3'] = None\n"
+            "from linefollow.benchmark.__main__ import main\n"
+            f"sys.exit(main(['--policy', {str(model)!r}, '--tracks', 'straight', '--seeds', '1', '--no-plots', '--quiet']))")
+    env_path = [p for p in sys.path if p]
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       env={**__import__("os").environ, "PYTHONPATH": ":".join(env_path)})
+    assert r.returncode == 2, r.stderr
+    assert SB3_HINT in r.stderr and "Traceback" not in r.stderr
