@@ -1,0 +1,51 @@
+"""The PPO learning curve over training seeds: env-steps → validation mean |e| and episodes lost.
+
+    python examples/plot_ppo_curve.py runs/ppo-s0 runs/ppo-s1 runs/ppo-s2 --out docs/rl-learning-curve.png
+
+Reads each run's curve.json (written by linefollow.learn.ppo every evaluation); draws the mean
+over seeds and the min–max band, on the env-steps every seed reached.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("runs", nargs="+")
+    p.add_argument("--out", default="docs/rl-learning-curve.png")
+    p.add_argument("--law-mm", type=float, default=None, help="draw a reference line (e.g. section 6's mean |e|)")
+    a = p.parse_args()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    curves = [json.loads((Path(r) / "curve.json").read_text()) for r in a.runs]
+    n = min(len(c) for c in curves)
+    steps = np.array([c[k]["env_steps"] for k in range(n) for c in curves[:1]])
+    err = np.array([[c[k]["mean_abs_error_mm"] for k in range(n)] for c in curves])
+    lost = np.array([[c[k]["lost"] for k in range(n)] for c in curves])
+    eps = curves[0][0]["episodes"]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    ax1.plot(steps, err.mean(0), "o-", label=f"mean over {len(curves)} seeds")
+    ax1.fill_between(steps, err.min(0), err.max(0), alpha=0.25, label="min–max")
+    if a.law_mm:
+        ax1.axhline(a.law_mm, color="k", ls="--", lw=1, label="section 6")
+    ax1.set(xlabel="env-steps", ylabel="mean |e| (mm)", title="validation tracks: lateral error")
+    ax1.legend()
+    ax2.plot(steps, lost.mean(0), "o-")
+    ax2.fill_between(steps, lost.min(0), lost.max(0), alpha=0.25)
+    ax2.set(xlabel="env-steps", ylabel=f"episodes lost (of {eps})", title="validation tracks: episodes lost")
+    fig.tight_layout()
+    fig.savefig(a.out, dpi=110)
+    print(a.out)
+
+
+if __name__ == "__main__":
+    main()
