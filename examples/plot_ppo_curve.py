@@ -19,7 +19,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+")
     p.add_argument("--out", default="docs/rl-learning-curve.png")
-    p.add_argument("--law-mm", type=float, default=None, help="draw a reference line (e.g. section 6's mean |e|)")
+    p.add_argument("--law-mm", type=float, default=None, help="section 6's mean |e| on the same validation episodes (a reference line)")
     a = p.parse_args()
     import matplotlib
 
@@ -36,7 +36,7 @@ def main() -> None:
     ax1.plot(steps, err.mean(0), "o-", label=f"mean over {len(curves)} seeds")
     ax1.fill_between(steps, err.min(0), err.max(0), alpha=0.25, label="min–max")
     if a.law_mm:
-        ax1.axhline(a.law_mm, color="k", ls="--", lw=1, label="section 6")
+        ax1.axhline(a.law_mm, color="k", ls="--", lw=1, label="section 6, same episodes")
     ax1.set(xlabel="env-steps", ylabel="mean |e| (mm)", title="validation tracks: lateral error")
     ax1.legend()
     ax2.plot(steps, lost.mean(0), "o-")

@@ -148,7 +148,8 @@ class PPOController:
     """A trained PPO network + the agent's frame stack and rate limiter, as a benchmark policy:
     ``policy(obs (N, H, W, 1), info) -> actions (N, 1)`` (320×240 frames are block-averaged to 80×60)."""
 
-    def __init__(self, model: PPO, recipe: Dict[str, Any], name: str = "ppo") -> None:
+    def __init__(self, model: Any, recipe: Dict[str, Any], name: str = "ppo") -> None:
+        # model: a PPO model or its policy (both have predict(obs, deterministic=True))
         self.model = model
         self.recipe = recipe
         self.__name__ = name
@@ -166,14 +167,32 @@ class PPOController:
 
 
 def load(path: Union[str, Path], name: Optional[str] = None) -> PPOController:
-    """A saved model (``.zip``; its recipe is in the ``.json`` beside it) as a benchmark policy."""
+    """A saved model (``.zip``, with or without its optimizer state; its recipe is in the ``.json``
+    beside it) as a benchmark policy. Only the policy network is rebuilt: evaluation needs nothing else."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
     path = Path(path)
     recipe_path = path.with_suffix(".json")
     if not recipe_path.is_file():
         raise FileNotFoundError(f"{recipe_path}: the recipe of {path.name} (stack, rate limit) must sit beside it")
     recipe = json.loads(recipe_path.read_text())["recipe"]
-    model = PPO.load(str(path), device="cpu")
-    return PPOController(model, recipe, name or path.stem)
+    data, params, _ = load_from_zip_file(str(path), device="cpu")
+    policy = data["policy_class"](data["observation_space"], data["action_space"], lambda _: 0.0, **data["policy_kwargs"])
+    policy.load_state_dict(params["policy"])
+    policy.set_training_mode(False)
+    return PPOController(policy, recipe, name or path.stem)
+
+
+def strip_for_shipping(src: Union[str, Path], dst: Union[str, Path]) -> Path:
+    """Copies a saved model without its optimizer state (two thirds of the file; only training needs it)."""
+    import zipfile
+
+    dst = Path(dst)
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if item.filename != "policy.optimizer.pth":
+                zout.writestr(item, zin.read(item.filename))
+    return dst
 
 
 def validation_suite(recipe: Recipe):
