@@ -176,6 +176,8 @@ def load(path: Union[str, Path], name: Optional[str] = None) -> PPOController:
     if not recipe_path.is_file():
         raise FileNotFoundError(f"{recipe_path}: the recipe of {path.name} (stack, rate limit) must sit beside it")
     recipe = json.loads(recipe_path.read_text())["recipe"]
+    # the recipe's thread count (1): torch's default, one per core, spins on busy cores (35× slower, measured)
+    torch.set_num_threads(int(recipe.get("torch_threads", 1)))
     data, params, _ = load_from_zip_file(str(path), device="cpu")
     policy = data["policy_class"](data["observation_space"], data["action_space"], lambda _: 0.0, **data["policy_kwargs"])
     policy.load_state_dict(params["policy"])
