@@ -16,20 +16,21 @@ import json
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--timesteps", type=int, default=300_000)
-    p.add_argument("--seed", type=int, default=0)
+    # None: the recipe's default (linefollow.learn.ppo.Recipe holds them, once)
+    p.add_argument("--timesteps", type=int, default=None)
+    p.add_argument("--seed", type=int, default=None)
     p.add_argument("--out", default="runs/ppo")
-    p.add_argument("--eval-every", type=int, default=25_000, help="env-steps between validation runs")
-    p.add_argument("--max-rate", type=float, default=0.03, help="action-rate limit, rad/s per step")
-    p.add_argument("--torch-threads", type=int, default=1)
-    p.add_argument("--max-wall-s", type=float, default=0.0, help="stop after this many seconds (keeps the best model)")
+    p.add_argument("--eval-every", type=int, default=None, help="env-steps between validation runs")
+    p.add_argument("--max-rate", type=float, default=None, help="action-rate limit, rad/s per step")
+    p.add_argument("--torch-threads", type=int, default=None)
+    p.add_argument("--max-wall-s", type=float, default=None, help="stop after this many seconds (keeps the best model)")
     p.add_argument("--verbose", type=int, default=0)
     a = p.parse_args()
 
     from linefollow.learn.ppo import Recipe, train
 
-    recipe = Recipe(timesteps=a.timesteps, seed=a.seed, eval_every=a.eval_every, max_rate=a.max_rate,
-                    torch_threads=a.torch_threads, max_wall_s=a.max_wall_s)
+    given = {k: v for k, v in vars(a).items() if v is not None and k not in ("out", "verbose")}
+    recipe = Recipe(**given)
     summary = train(a.out, recipe, verbose=a.verbose)
     print(json.dumps({k: summary[k] for k in ("wall_s", "env_steps", "best")}))
 

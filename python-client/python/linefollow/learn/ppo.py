@@ -66,7 +66,7 @@ class Recipe:
     features_dim: int = 128
     #: 1: with 2 threads on 2 busy cores torch's OpenMP spins (a CNN forward pass 35× slower, measured)
     torch_threads: int = 1
-    eval_every: int = 16_384
+    eval_every: int = 25_000
     eval_seeds: int = 2
     eval_duration_s: float = 20.0
     #: stop (keeping the best model) after this many seconds of training; 0: no limit
