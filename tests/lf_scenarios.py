@@ -230,12 +230,15 @@ while seen < runs:
         continue
     # What the env last returned (an interrupt may land in this loop after step() returned,
     # before `last` was stored: that transition was delivered, the caller just lost it).
-    delivered = int(envs._last_reply.records["step"][0])
+    rec = envs._last_reply.records[0]
+    delivered = int(rec["step"])
+    # After an episode's end the next step is the autoreset (NEXT_STEP), which starts at step 0.
+    expected = 0 if (rec["terminated"] or rec["truncated"]) else delivered + 1
     outcome = {}
     try:
         _, _, _, _, info = envs.step(np.zeros((8, 1)))
         now = int(info["step"][0])
-        outcome = {"next": "continued", "gap": now != delivered + 1, "last": delivered, "now": now, "after_return": delivered != last}
+        outcome = {"next": "continued", "gap": now != expected, "last": delivered, "now": now, "after_return": delivered != last}
         last = now
     except linefollow.StepInterruptedError as e:
         outcome = {"next": "refused", "says_reset": "reset()" in str(e)}
