@@ -26,7 +26,17 @@ def floor_and_requirements(pyproject: Path) -> Tuple[Tuple[int, int], List[str]]
     m = re.fullmatch(r">=\s*3\.(\d+)", project["requires-python"].strip())
     if not m:
         raise SystemExit(f"requires-python must read '>=3.X', got {project['requires-python']!r}")
-    return (3, int(m.group(1))), list(project["dependencies"]) + list(project["optional-dependencies"].get("test", []))
+    extras = project["optional-dependencies"]
+
+    def expand(extra: str) -> List[str]:
+        # An extra may name the package's own extras (`linefollow[bench]`): those are not on the index.
+        out: List[str] = []
+        for req in extras.get(extra, []):
+            own = re.fullmatch(rf"{re.escape(project['name'])}\[([^\]]+)\]", req.strip())
+            out += [r for e in own.group(1).split(",") for r in expand(e.strip())] if own else [req]
+        return out
+
+    return (3, int(m.group(1))), list(project["dependencies"]) + expand("test")
 
 
 def resolves(requirements: List[str], version: Tuple[int, int]) -> Tuple[bool, str]:

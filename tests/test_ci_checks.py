@@ -33,3 +33,19 @@ def test_members_without_a_rust_version_fail():
 
 def test_the_workspace_declares_what_its_lock_file_needs():
     assert check_msrv.main(["check_msrv.py"]) == 0
+
+
+def test_the_python_floor_check_expands_the_packages_own_extras(tmp_path):
+    # `test = [..., "linefollow[bench]"]` names an extra of this package, which no index serves:
+    # the check must resolve the extra's own requirements instead (it failed CI before).
+    spec = importlib.util.spec_from_file_location("check_python_floor", ROOT / "scripts" / "check_python_floor.py")
+    floor = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(floor)
+    pyproject = tmp_path / "pyproject.toml"
+    pyproject.write_text(
+        '[project]\nname = "linefollow"\nrequires-python = ">=3.10"\ndependencies = ["numpy"]\n'
+        '[project.optional-dependencies]\ntest = ["pytest", "linefollow[bench,plots]"]\nbench = ["tqdm"]\nplots = ["matplotlib"]\n'
+    )
+    version, reqs = floor.floor_and_requirements(pyproject)
+    assert version == (3, 10)
+    assert reqs == ["numpy", "pytest", "tqdm", "matplotlib"]
