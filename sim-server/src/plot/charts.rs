@@ -1,8 +1,8 @@
 //! Ready-made figures used by `sim-server run`: the top view of a run and a line chart.
 
-use super::frame::{draw_axes, equal_aspect_height, Axes};
+use super::frame::{draw_axes, equal_aspect_height, Axes, Chart};
 use super::legend::{self, entry, Swatch};
-use super::picture::{px, rgb, write_png};
+use super::picture::{px, rgb, write_png, DrawResult};
 use plotters::prelude::*;
 use std::io;
 use std::path::Path;
@@ -36,19 +36,9 @@ fn finite(points: &[(f64, f64)]) -> impl Iterator<Item = (f64, f64)> + Clone + '
 /// into a loop when `closed`), each path as a coloured line, equal aspect, axes in metres, the
 /// legend right of the chart.
 pub fn top_view_png(path: &Path, title: &str, centre_line: &[(f64, f64)], closed: bool, paths: &[Series<'_>]) -> io::Result<()> {
-    let (x, y) = padded_bounds(std::iter::once(centre_line).chain(paths.iter().map(|p| p.1)), 0.04);
-    let mut entries = vec![entry("centre line", rgb(CENTRE_LINE_GREY), Swatch::Line(6))];
-    entries.extend(paths.iter().map(|&(label, _, colour)| entry(label, rgb(colour), Swatch::Line(2))));
-    let height = equal_aspect_height(CHART_WIDTH, x, y, (420, 1000));
-    write_png(path, (CHART_WIDTH + 220, height), |root| {
-        root.fill(&WHITE)?;
-        let area = legend::split_off(root, &entries)?;
-        let mut chart = draw_axes(&area, &Axes { title, x_label: "x (m)", y_label: "y (m)", x, y, equal_aspect: true })?;
-        let mut line: Vec<(f64, f64)> = finite(centre_line).collect();
-        if closed && line.len() > 2 {
-            line.extend([line[0], line[1]]); // one point past the start: no notch at the seam
-        }
-        chart.draw_series(LineSeries::new(line, rgb(CENTRE_LINE_GREY).stroke_width(px(7))))?;
+    let legend = paths.iter().map(|&(label, _, colour)| entry(label, rgb(colour), Swatch::Line(2))).collect();
+    let extent: Vec<&[(f64, f64)]> = paths.iter().map(|p| p.1).collect();
+    top_view(path, title, centre_line, closed, &extent, legend, |chart| {
         for &(_, points, colour) in paths {
             chart.draw_series(LineSeries::new(finite(points), rgb(colour).stroke_width(px(2))))?;
         }
@@ -67,10 +57,34 @@ fn ramp(t: f64) -> [u8; 3] {
 pub fn top_view_by_value_png(path: &Path, title: &str, centre_line: &[(f64, f64)], closed: bool, points: &[(f64, f64)], values: &[f64], unit: &str) -> io::Result<()> {
     let (lo, hi) = values.iter().filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
     let span = if hi > lo { hi - lo } else { 1.0 };
-    let labels: Vec<String> = (0..5).map(|i| format!("{:.2} {unit}", lo + span * i as f64 / 4.0)).collect();
-    let (x, y) = padded_bounds([centre_line, points], 0.04);
+    // A constant value gets one legend entry, not a scale it never spans.
+    let levels = if hi > lo { 5 } else { 1 };
+    let legend = (0..levels).map(|i| entry(&format!("{:.2} {unit}", lo + span * i as f64 / 4.0), rgb(ramp(i as f64 / 4.0)), Swatch::Line(3))).collect();
+    top_view(path, title, centre_line, closed, &[points], legend, |chart| {
+        for (seg, v) in points.windows(2).zip(values) {
+            if seg.iter().all(|p| p.0.is_finite() && p.1.is_finite()) && v.is_finite() {
+                chart.draw_series(LineSeries::new(seg.iter().copied(), rgb(ramp((v - lo) / span)).stroke_width(px(3))))?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// The one top-view drawer: equal-aspect axes in metres fitted to the centre line and `extent`,
+/// the centre line as a thick light grey band (closed into a loop when `closed`), the legend (the
+/// centre line, then `legend`) right of the chart; `draw_paths` draws what goes on top.
+fn top_view(
+    path: &Path,
+    title: &str,
+    centre_line: &[(f64, f64)],
+    closed: bool,
+    extent: &[&[(f64, f64)]],
+    legend: Vec<legend::Entry>,
+    draw_paths: impl FnOnce(&mut Chart<'_>) -> DrawResult,
+) -> io::Result<()> {
+    let (x, y) = padded_bounds(std::iter::once(centre_line).chain(extent.iter().copied()), 0.04);
     let mut entries = vec![entry("centre line", rgb(CENTRE_LINE_GREY), Swatch::Line(6))];
-    entries.extend(labels.iter().enumerate().map(|(i, l)| entry(l, rgb(ramp(i as f64 / 4.0)), Swatch::Line(3))));
+    entries.extend(legend);
     let height = equal_aspect_height(CHART_WIDTH, x, y, (420, 1000));
     write_png(path, (CHART_WIDTH + 220, height), |root| {
         root.fill(&WHITE)?;
@@ -78,15 +92,10 @@ pub fn top_view_by_value_png(path: &Path, title: &str, centre_line: &[(f64, f64)
         let mut chart = draw_axes(&area, &Axes { title, x_label: "x (m)", y_label: "y (m)", x, y, equal_aspect: true })?;
         let mut line: Vec<(f64, f64)> = finite(centre_line).collect();
         if closed && line.len() > 2 {
-            line.extend([line[0], line[1]]);
+            line.extend([line[0], line[1]]); // one point past the start: no notch at the seam
         }
         chart.draw_series(LineSeries::new(line, rgb(CENTRE_LINE_GREY).stroke_width(px(7))))?;
-        for (seg, v) in points.windows(2).zip(values) {
-            if seg.iter().all(|p| p.0.is_finite() && p.1.is_finite()) && v.is_finite() {
-                chart.draw_series(LineSeries::new(seg.iter().copied(), rgb(ramp((v - lo) / span)).stroke_width(px(3))))?;
-            }
-        }
-        Ok(())
+        draw_paths(&mut chart)
     })
 }
 
