@@ -155,6 +155,14 @@ def server_killed(runs: int, sig: int = signal.SIGKILL, latency_limit: float = 1
 
 
 
+def reap(child: subprocess.Popen) -> None:
+    """A scenario's child is gone for good afterwards, and its pipe closed."""
+    if child.poll() is None:
+        child.kill()
+        child.wait()
+    child.stdout.close()
+
+
 def restart_problems(baseline: Set[str], tally: "Tally") -> List[str]:
     """A new env must start at once after a fault and leave nothing behind when closed."""
     again = start_env_at_once(baseline)
@@ -195,10 +203,7 @@ def client_killed(runs: int, sig: int = signal.SIGKILL, exit_limit: float = 2.0)
                 problems.append(f"server still alive {took:.2f} s after the client's {signal.Signals(sig).name}")
             child.wait(timeout=5)
         finally:
-            if child.poll() is None:
-                child.kill()
-                child.wait()
-            child.stdout.close()
+            reap(child)
         left = settle(baseline, 1.0)
         if left:
             problems.append(f"left after the server exited: {sorted(left)}")
@@ -284,10 +289,7 @@ def ctrl_c(runs: int) -> Dict[str, Any]:
             tally.doc["failures"].append({"run": runs, "problems": ["the child did not finish cleanly"]})
         child.wait(timeout=10)
     finally:
-        if child.poll() is None:
-            child.kill()
-            child.wait()
-        child.stdout.close()
+        reap(child)
     return tally.doc
 
 

@@ -86,10 +86,10 @@ class Suite:
     seeds: Tuple[int, ...] = tuple(range(8))
     conditions: Tuple[Condition, ...] = CONDITIONS
     duration_s: float = 60.0
-    dt: float = 0.04
-    v0: float = 0.2
-    width: int = 320
-    height: int = 240
+    dt: float = default_of("dt")
+    v0: float = default_of("v0")
+    width: int = default_of("camera.width")
+    height: int = default_of("camera.height")
     lateral_std_m: float = 0.02
     heading_std_rad: float = 0.1
     max_omega: float = 2.0
