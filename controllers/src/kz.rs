@@ -87,6 +87,15 @@ impl Policy for KzLaw {
         self.held = HeldMeasurement::default();
     }
 
+    fn memory(&self) -> Vec<u8> {
+        crate::memory::encode(&self.held)
+    }
+
+    fn set_memory(&mut self, memory: &[u8]) -> Result<(), String> {
+        self.held = crate::memory::decode(memory)?;
+        Ok(())
+    }
+
     fn last_measurement(&self) -> Option<f64> {
         self.held.current()
     }

@@ -12,6 +12,7 @@
 //!   server's per-frame reference alike.
 
 pub mod kz;
+mod memory;
 pub mod paper;
 pub mod perception;
 pub mod section6;
@@ -64,4 +65,8 @@ pub trait Policy: Send {
     fn horizon_m(&self) -> f64;
     /// Every parameter actually used, for metrics files.
     fn describe(&self) -> serde_json::Value;
+    /// What the law remembers of the episode (held Z, filters...), as bytes for a state snapshot.
+    fn memory(&self) -> Vec<u8>;
+    /// Takes back a memory from [`Policy::memory`] of the same law; a bad one changes nothing.
+    fn set_memory(&mut self, memory: &[u8]) -> Result<(), String>;
 }

@@ -422,6 +422,15 @@ impl Policy for PaperLaw {
         self.start_column = None;
     }
 
+    fn memory(&self) -> Vec<u8> {
+        crate::memory::encode(&(self.held, self.curvature, self.target, self.pan_target, self.search_side, self.start_column))
+    }
+
+    fn set_memory(&mut self, memory: &[u8]) -> Result<(), String> {
+        (self.held, self.curvature, self.target, self.pan_target, self.search_side, self.start_column) = crate::memory::decode(memory)?;
+        Ok(())
+    }
+
     fn last_measurement(&self) -> Option<f64> {
         self.held.current()
     }

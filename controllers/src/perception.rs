@@ -63,7 +63,7 @@ impl HorizonRow {
 
 /// The lost-line rule of the laws: use the last Z measured while the line is out of sight
 /// (0 before the first sighting).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bincode::Encode, bincode::Decode)]
 pub struct HeldMeasurement {
     last: f64,
     current: Option<f64>,

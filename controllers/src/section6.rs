@@ -101,6 +101,15 @@ impl Policy for Section6Law {
         self.curvature = 0.0;
     }
 
+    fn memory(&self) -> Vec<u8> {
+        crate::memory::encode(&(self.held, self.curvature))
+    }
+
+    fn set_memory(&mut self, memory: &[u8]) -> Result<(), String> {
+        (self.held, self.curvature) = crate::memory::decode(memory)?;
+        Ok(())
+    }
+
     fn last_measurement(&self) -> Option<f64> {
         self.held.current()
     }

@@ -77,6 +77,12 @@ pub mod limits {
     pub const NOISE_STD: Bounds = Bounds::closed(0.0, 100.0);
     pub const GAIN_JITTER: Bounds = Bounds::closed(0.0, 0.9);
     pub const GREY_JITTER: Bounds = Bounds::closed(0.0, 255.0);
+    // `randomization.robot` (protocol/src/randomization_robot.rs).
+    pub const ROBOT_SLIP: Bounds = Bounds::closed(0.0, 0.5);
+    pub const ROBOT_SPEED_NOISE_STD: Bounds = Bounds::closed(0.0, 1.0);
+    pub const ROBOT_OMEGA_NOISE_STD: Bounds = Bounds::closed(0.0, 5.0);
+    /// At most 25 periods: a second at the paper's 25 frames per second.
+    pub const ROBOT_LATENCY_STEPS: Bounds = Bounds::closed(0.0, 25.0);
 }
 
 #[cfg(test)]

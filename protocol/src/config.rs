@@ -4,6 +4,7 @@
 use crate::bounds::limits;
 use crate::camera::CameraModel;
 use crate::error::ConfigError;
+use crate::randomization_robot::RobotRandomization;
 use crate::track_spec::TrackSpec;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -42,6 +43,8 @@ pub struct EnvConfig {
     pub reference_horizon_m: f64,
     /// The paper's law whose ω on every frame the records carry (`reference_omega`).
     pub reference_law: ReferenceLaw,
+    /// Randomized conditions, drawn from each environment's RNG (all off by default).
+    pub randomization: Randomization,
 }
 
 impl Default for EnvConfig {
@@ -60,8 +63,17 @@ impl Default for EnvConfig {
             sensor: SensorConfig::default(),
             reference_horizon_m: 0.25,
             reference_law: ReferenceLaw::default(),
+            randomization: Randomization::default(),
         }
     }
+}
+
+/// Randomized conditions, grouped by what they perturb (each group in its own module).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct Randomization {
+    /// Wheel slip, actuator noise and action latency.
+    pub robot: RobotRandomization,
 }
 
 /// The paper's laws, as the server serves them per frame and `sim-server run --controller` drives them.
@@ -307,6 +319,7 @@ impl EnvConfig {
         limits::GAIN_JITTER.check("sensor.gain_jitter", self.sensor.gain_jitter)?;
         limits::GREY_JITTER.check("sensor.offset_jitter", self.sensor.offset_jitter)?;
         limits::GREY_JITTER.check("sensor.ramp_jitter", self.sensor.ramp_jitter)?;
+        self.randomization.robot.validate("randomization.robot")?;
         self.camera.horizon_row(self.reference_horizon_m).map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;
         Ok(())
     }
@@ -377,10 +390,14 @@ mod tests {
         let schema = EnvConfig::json_schema();
         let mut checked = 0;
         let mut leaves = vec![];
-        for (key, field) in schema["properties"].as_object().unwrap() {
-            match field.get("properties").and_then(|p| p.as_object()) {
-                Some(inner) => leaves.extend(inner.iter().map(|(k, f)| (vec![key.clone(), k.clone()], f.clone()))),
-                None => leaves.push((vec![key.clone()], field.clone())),
+        let mut objects = vec![(vec![], schema.clone())];
+        while let Some((path, object)) = objects.pop() {
+            for (key, field) in object["properties"].as_object().unwrap() {
+                let here = [path.clone(), vec![key.clone()]].concat();
+                match field.get("properties") {
+                    Some(_) => objects.push((here, field.clone())),
+                    None => leaves.push((here, field.clone())),
+                }
             }
         }
         for (path, field) in leaves {

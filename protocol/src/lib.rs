@@ -12,6 +12,7 @@ pub mod config;
 pub mod error;
 #[cfg(feature = "ipc")]
 pub mod messages;
+pub mod randomization_robot;
 pub mod record;
 pub mod track_spec;
 
@@ -23,4 +24,4 @@ pub use track_spec::TrackSpec;
 
 /// Version of everything that crosses a process boundary (layouts, command codes, config schema).
 /// Bump it on any change: a client and a server of different versions refuse each other.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;

@@ -11,6 +11,9 @@
 //!   its version, the effective config, N and the reply layout, or with an error naming both versions.
 //! - `linefollow/NAME/v{PROTOCOL_VERSION}/step`: request-response, request = [`RequestHeader`] + `[EnvCommandSlot; N]`,
 //!   response = [`ResponseHeader`] + `[ReplyWord]` holding the reply buffer described by [`ReplyLayout`].
+//! - `linefollow/NAME/v{PROTOCOL_VERSION}/state`: request-response of bytes with [`StateRequestHeader`] /
+//!   [`ResponseHeader`]: state snapshots ([`CMD_GET_STATE`], [`CMD_SET_STATE`]). Both payloads are
+//!   `[StateEntry; count]` followed by the entries' blobs, end to end; a blob is opaque to the client.
 //! - `linefollow/NAME/to_server` and `.../to_client`: events that wake the blocked side (no payload, so version-agnostic like `hello`).
 //!
 //! # Handshake
@@ -31,6 +34,13 @@ pub const REGION_ALIGN: usize = 64;
 pub const CMD_APPLY: u32 = 1;
 /// `RequestHeader::command`: the server answers, then exits.
 pub const CMD_CLOSE: u32 = 2;
+
+/// `StateRequestHeader::command`: answer with the snapshot of every env the entries name
+/// (the request's entries have `len` 0; the reply's say each blob's length).
+pub const CMD_GET_STATE: u32 = 3;
+/// `StateRequestHeader::command`: restore each named env from its blob. Every blob is checked
+/// before any env changes: one bad blob refuses the whole request.
+pub const CMD_SET_STATE: u32 = 4;
 
 /// `EnvCommandSlot::op`: leave the env as it is (its frame and record are those of the last reply).
 pub const OP_KEEP: u8 = 0;
@@ -62,6 +72,8 @@ pub const MESSAGE_LEN: usize = 240;
 pub const EVENT_DATA: usize = 1;
 /// Event id of a handshake request or response.
 pub const EVENT_HELLO: usize = 2;
+/// Event id of a state (snapshot) request or response.
+pub const EVENT_STATE: usize = 3;
 /// Sent by iceoryx2 when a notifier's process died and its node was cleaned up.
 pub const EVENT_NOTIFIER_DEAD: usize = 6;
 /// Sent by iceoryx2 when a notifier was dropped cleanly.
@@ -90,7 +102,7 @@ impl IpcNamespace {
 /// The fixed header of every step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_request_header_v3")]
+#[type_name("linefollow_request_header_v4")]
 pub struct RequestHeader {
     pub protocol_version: u32,
     /// [`CMD_APPLY`] or [`CMD_CLOSE`].
@@ -106,7 +118,7 @@ pub struct RequestHeader {
 /// One environment's command in a step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_env_command_v3")]
+#[type_name("linefollow_env_command_v4")]
 pub struct EnvCommandSlot {
     /// Angular velocity (rad/s).
     pub omega: f64,
@@ -125,10 +137,54 @@ pub struct EnvCommandSlot {
     pub _pad: [u8; 4],
 }
 
+/// The fixed header of every state request (the response has a [`ResponseHeader`]).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("linefollow_state_request_header_v4")]
+pub struct StateRequestHeader {
+    pub protocol_version: u32,
+    /// [`CMD_GET_STATE`] or [`CMD_SET_STATE`].
+    pub command: u32,
+    /// The server's N (checked, like a step request's).
+    pub num_envs: u32,
+    /// Number of [`StateEntry`]s at the start of the payload.
+    pub count: u32,
+    /// Echoed in the response.
+    pub sequence: u64,
+}
+
+/// One env's entry in a state request or response: which env, and the length of its blob.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StateEntry {
+    pub env: u32,
+    pub len: u32,
+}
+
+impl StateEntry {
+    pub const SIZE: usize = std::mem::size_of::<StateEntry>();
+
+    /// The entries at the start of a state payload and the bytes after them, or why not.
+    pub fn split(payload: &[u8], count: usize) -> Result<(Vec<StateEntry>, &[u8]), String> {
+        let table = count.checked_mul(Self::SIZE).filter(|&t| t <= payload.len()).ok_or_else(|| {
+            format!("the payload ({} bytes) is too short for {count} entries of {} bytes", payload.len(), Self::SIZE)
+        })?;
+        let word = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        let entries = payload[..table].chunks_exact(Self::SIZE).map(|c| StateEntry { env: word(&c[..4]), len: word(&c[4..]) }).collect();
+        Ok((entries, &payload[table..]))
+    }
+
+    /// Appends the entry as the client's numpy dtype reads it (little endian).
+    pub fn write(&self, out: &mut Vec<u8>) {
+        out.extend(self.env.to_le_bytes());
+        out.extend(self.len.to_le_bytes());
+    }
+}
+
 /// The fixed header of every step response.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_response_header_v3")]
+#[type_name("linefollow_response_header_v4")]
 pub struct ResponseHeader {
     pub protocol_version: u32,
     /// [`STATUS_OK`] or [`STATUS_ERROR`].
@@ -166,7 +222,7 @@ impl ResponseHeader {
 /// The element of the reply slice: 8 bytes, so the reply buffer is 8-byte aligned for the records.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_reply_word_v3")]
+#[type_name("linefollow_reply_word_v4")]
 pub struct ReplyWord {
     pub bits: u64,
 }
@@ -235,6 +291,7 @@ impl ReplyLayout {
 pub struct ServiceNames {
     pub hello: String,
     pub step: String,
+    pub state: String,
     pub to_server: String,
     pub to_client: String,
     pub server_node: String,
@@ -248,6 +305,7 @@ impl ServiceNames {
         Self {
             hello: format!("linefollow/{name}/hello"),
             step: format!("linefollow/{name}/v{v}/step"),
+            state: format!("linefollow/{name}/v{v}/state"),
             to_server: format!("linefollow/{name}/to_server"),
             to_client: format!("linefollow/{name}/to_client"),
             server_node: format!("linefollow-server/{name}"),
@@ -281,8 +339,12 @@ pub fn record_fields() -> Vec<(&'static str, usize, &'static str)> {
         ("effort", offset_of!(EnvRecord, effort), "<f8"),
         ("mean_speed", offset_of!(EnvRecord, mean_speed), "<f8"),
         ("laps", offset_of!(EnvRecord, laps), "<f8"),
+        ("v_actual", offset_of!(EnvRecord, v_actual), "<f8"),
+        ("omega_actual", offset_of!(EnvRecord, omega_actual), "<f8"),
+        ("slip", offset_of!(EnvRecord, slip), "<f8"),
         ("step", offset_of!(EnvRecord, step), "<u4"),
         ("episode", offset_of!(EnvRecord, episode), "<u4"),
+        ("latency_steps", offset_of!(EnvRecord, latency_steps), "<u4"),
         ("terminated", offset_of!(EnvRecord, terminated), "u1"),
         ("truncated", offset_of!(EnvRecord, truncated), "u1"),
         ("line_visible", offset_of!(EnvRecord, line_visible), "u1"),
@@ -305,6 +367,12 @@ pub fn command_fields() -> Vec<(&'static str, usize, &'static str)> {
     ]
 }
 
+/// Field names, offsets and numpy type codes of [`StateEntry`], for the handshake.
+pub fn state_entry_fields() -> Vec<(&'static str, usize, &'static str)> {
+    use std::mem::offset_of;
+    vec![("env", offset_of!(StateEntry, env), "<u4"), ("len", offset_of!(StateEntry, len), "<u4")]
+}
+
 /// Sizes of the fixed structs, so the client can check its ctypes mirrors.
 pub fn struct_sizes() -> serde_json::Value {
     serde_json::json!({
@@ -312,6 +380,8 @@ pub fn struct_sizes() -> serde_json::Value {
         "env_command": std::mem::size_of::<EnvCommandSlot>(),
         "response_header": std::mem::size_of::<ResponseHeader>(),
         "reply_word": std::mem::size_of::<ReplyWord>(),
+        "state_request_header": std::mem::size_of::<StateRequestHeader>(),
+        "state_entry": StateEntry::SIZE,
         "env_record": EnvRecord::SIZE,
     })
 }
@@ -320,13 +390,13 @@ pub fn struct_sizes() -> serde_json::Value {
 /// against the server's (the Python side keeps ctypes mirrors of these layouts).
 pub fn wire_constants() -> serde_json::Value {
     serde_json::json!({
-        "CMD_APPLY": CMD_APPLY, "CMD_CLOSE": CMD_CLOSE,
+        "CMD_APPLY": CMD_APPLY, "CMD_CLOSE": CMD_CLOSE, "CMD_GET_STATE": CMD_GET_STATE, "CMD_SET_STATE": CMD_SET_STATE,
         "OP_KEEP": OP_KEEP, "OP_STEP": OP_STEP, "OP_RESET": OP_RESET,
         "AUTORESET_NEXT_STEP": AUTORESET_NEXT_STEP, "AUTORESET_SAME_STEP": AUTORESET_SAME_STEP, "AUTORESET_DISABLED": AUTORESET_DISABLED,
         "STATUS_OK": STATUS_OK, "STATUS_ERROR": STATUS_ERROR,
         "FLAG_FINAL": FLAG_FINAL, "FLAG_RESET": FLAG_RESET,
         "MESSAGE_LEN": MESSAGE_LEN,
-        "EVENT_DATA": EVENT_DATA, "EVENT_HELLO": EVENT_HELLO,
+        "EVENT_DATA": EVENT_DATA, "EVENT_HELLO": EVENT_HELLO, "EVENT_STATE": EVENT_STATE,
         "EVENT_NOTIFIER_DEAD": EVENT_NOTIFIER_DEAD, "EVENT_NOTIFIER_DROPPED": EVENT_NOTIFIER_DROPPED,
     })
 }
@@ -344,7 +414,7 @@ mod tests {
         assert_eq!(std::mem::align_of::<ResponseHeader>(), 8);
         // SAFETY: `type_name` only returns the name set with `#[type_name]`; iceoryx2 marks it
         // unsafe because a wrong name breaks type matching, which this test checks.
-        for name in unsafe { [RequestHeader::type_name(), EnvCommandSlot::type_name(), ResponseHeader::type_name(), ReplyWord::type_name()] } {
+        for name in unsafe { [RequestHeader::type_name(), EnvCommandSlot::type_name(), ResponseHeader::type_name(), ReplyWord::type_name(), StateRequestHeader::type_name()] } {
             assert!(name.ends_with(&format!("_v{PROTOCOL_VERSION}")), "{name}");
         }
     }
@@ -379,6 +449,17 @@ mod tests {
         assert!(spans.windows(2).all(|w| w[0].1 <= w[1].0), "{spans:?}");
         assert!(spans.last().unwrap().1 <= size);
         assert_eq!(command_fields().len(), 8);
+    }
+
+    #[test]
+    fn state_entries_round_trip_and_a_short_table_is_refused() {
+        let mut payload = vec![];
+        StateEntry { env: 3, len: 2 }.write(&mut payload);
+        payload.extend([7, 8]);
+        let (entries, rest) = StateEntry::split(&payload, 1).unwrap();
+        assert_eq!((entries, rest), (vec![StateEntry { env: 3, len: 2 }], &[7u8, 8][..]));
+        assert!(StateEntry::split(&payload, 2).unwrap_err().contains("too short for 2 entries"));
+        assert!(StateEntry::split(&payload, usize::MAX).is_err(), "an overflowing count is refused, not a panic");
     }
 
     #[test]

@@ -12,7 +12,8 @@ pub struct EnvRecord {
     pub x: f64,
     pub y: f64,
     pub theta: f64,
-    /// Forward speed and angular velocity actually applied during the step (after limits).
+    /// Forward speed and angular velocity applied during the step (the action, after the
+    /// latency and the wheel limits; the motion actually made is `v_actual`, `omega_actual`).
     pub v: f64,
     pub omega: f64,
     /// Signed distance of P from the line's centre (m), positive when P is left of the line.
@@ -49,17 +50,26 @@ pub struct EnvRecord {
     pub mean_speed: f64,
     /// Progress divided by the track length on closed tracks; NaN on open ones.
     pub laps: f64,
+    // The robot randomization (`randomization.robot`): what the episode drew and the motion made.
+    /// The forward speed and angular velocity the robot actually made during the step, after
+    /// slip and actuator noise (equal to `v`, `omega` when these are off).
+    pub v_actual: f64,
+    pub omega_actual: f64,
+    /// The episode's wheel-slip fraction (0 when off).
+    pub slip: f64,
     /// Steps since the reset.
     pub step: u32,
     /// Resets since the environment was created.
     pub episode: u32,
+    /// The episode's action latency (control periods; 0 when off).
+    pub latency_steps: u32,
     /// 1 when the episode ended for good (line lost, P too far); 0 otherwise.
     pub terminated: u8,
     /// 1 when the time limit cut the episode; 0 otherwise.
     pub truncated: u8,
     /// 1 when any part of the line is in the frame.
     pub line_visible: u8,
-    pub _pad: [u8; 5],
+    pub _pad: [u8; 1],
 }
 
 impl EnvRecord {
@@ -71,10 +81,12 @@ impl EnvRecord {
             self.reward, self.x, self.y, self.theta, self.v, self.omega, self.lateral_error,
             self.progress, self.curvature, self.z_exact, self.reference_omega, self.reference_v, self.reference_pan, self.pan, self.time,
             self.mean_abs_error, self.rms_error, self.max_abs_error, self.effort, self.mean_speed, self.laps,
+            self.v_actual, self.omega_actual, self.slip,
         ];
         let mut out: Vec<u8> = floats.iter().flat_map(|f| f.to_ne_bytes()).collect();
         out.extend(self.step.to_ne_bytes());
         out.extend(self.episode.to_ne_bytes());
+        out.extend(self.latency_steps.to_ne_bytes());
         out.extend([self.terminated, self.truncated, self.line_visible]);
         out.extend(self._pad);
         out
@@ -87,7 +99,7 @@ mod tests {
 
     #[test]
     fn layout_is_fixed() {
-        assert_eq!(EnvRecord::SIZE, 21 * 8 + 2 * 4 + 8);
+        assert_eq!(EnvRecord::SIZE, 24 * 8 + 3 * 4 + 4);
         assert_eq!(std::mem::align_of::<EnvRecord>(), 8);
         assert_eq!(EnvRecord::default().to_bytes().len(), EnvRecord::SIZE, "no implicit padding");
     }

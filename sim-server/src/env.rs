@@ -11,6 +11,7 @@
 use crate::kinematics::{apply_wheel_limits, Pose};
 use crate::metrics::EpisodeStats;
 use crate::render::{RenderScratch, Renderer};
+use crate::robot::{PendingAction, RobotState};
 use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
 use crate::track::{Track, Vec2};
 use controllers::{Action, ControllerSpec, ExactView, Observation, Perception, Policy};
@@ -91,9 +92,22 @@ impl World {
 
 /// One robot and its episode bookkeeping.
 pub struct EnvState {
-    pub pose: Pose,
+    /// Everything that evolves (a snapshot saves it, with the reference law's memory).
+    state: SimState,
+    /// The reference law, with its own memory (held Z, filtered curvature) of this episode.
+    reference: Option<Box<dyn Policy>>,
+    scratch: RenderScratch,
+    crossings: Vec<f64>,
+}
+
+/// The evolving state of one environment: what a snapshot saves besides the reference law's
+/// memory (`crate::snapshot`). Scratch buffers stay out of it.
+#[derive(Clone, Debug, PartialEq, bincode::Encode, bincode::Decode)]
+pub(crate) struct SimState {
+    pub(crate) pose: Pose,
     /// The camera's pan angle (rad, left positive; 0 after a reset).
-    pub pan: f64,
+    pub(crate) pan: f64,
+    #[bincode(with_serde)]
     rng: ChaCha8Rng,
     step: u32,
     episode: u32,
@@ -104,91 +118,103 @@ pub struct EnvState {
     last_bend: f64,
     lost_for: f64,
     /// The piece P was nearest to after the last step (a hint for the next projection).
-    last_piece: usize,
-    /// The reference law, with its own memory (held Z, filtered curvature) of this episode.
-    reference: Option<Box<dyn Policy>>,
+    last_piece: u64,
     stats: EpisodeStats,
     lighting: Lighting,
-    scratch: RenderScratch,
-    crossings: Vec<f64>,
+    /// Slip and latency of the episode, and the actions waiting out the latency.
+    pub(crate) robot: RobotState,
+    /// The last step ended the episode (terminated or truncated) and no reset followed yet.
+    pub(crate) ended: bool,
 }
 
 impl EnvState {
     fn new(index: usize) -> EnvState {
         EnvState {
-            pose: Pose::default(),
-            pan: 0.0,
-            rng: ChaCha8Rng::seed_from_u64(index as u64),
-            step: 0,
-            episode: 0,
-            time: 0.0,
-            progress: 0.0,
-            last_s: 0.0,
-            last_bend: 0.0,
-            lost_for: 0.0,
-            last_piece: 0,
+            state: SimState {
+                pose: Pose::default(),
+                pan: 0.0,
+                rng: ChaCha8Rng::seed_from_u64(index as u64),
+                step: 0,
+                episode: 0,
+                time: 0.0,
+                progress: 0.0,
+                last_s: 0.0,
+                last_bend: 0.0,
+                lost_for: 0.0,
+                last_piece: 0,
+                stats: EpisodeStats::default(),
+                lighting: Lighting::default(),
+                robot: RobotState::default(),
+                ended: false,
+            },
             reference: None,
-            stats: EpisodeStats::default(),
-            lighting: Lighting::default(),
             scratch: RenderScratch::default(),
             crossings: Vec::new(),
         }
     }
 
     fn reset(&mut self, world: &World, seed: Option<u64>, frame: &mut [u8], record: &mut EnvRecord) {
+        let st = &mut self.state;
         if let Some(seed) = seed {
-            self.rng = ChaCha8Rng::seed_from_u64(seed);
+            st.rng = ChaCha8Rng::seed_from_u64(seed);
         }
         let start = &world.config.start;
-        let s0 = if start.random_progress { self.rng.random::<f64>() * world.track.length() } else { 0.0 };
-        let lateral = start.lateral_offset_m + start.lateral_std_m * normal(&mut self.rng);
-        let heading_error = start.heading_offset_rad + start.heading_std_rad * normal(&mut self.rng);
+        let s0 = if start.random_progress { st.rng.random::<f64>() * world.track.length() } else { 0.0 };
+        let lateral = start.lateral_offset_m + start.lateral_std_m * normal(&mut st.rng);
+        let heading_error = start.heading_offset_rad + start.heading_std_rad * normal(&mut st.rng);
         let (p, heading, _) = world.track.pose_at(s0);
         let left = Vec2::new(-heading.sin(), heading.cos());
         let p = p + left * lateral;
-        self.pose = Pose { x: p.x, y: p.y, theta: heading + heading_error };
-        self.pan = 0.0;
-        self.step = 0;
-        self.episode += 1;
-        self.time = 0.0;
-        self.progress = 0.0;
+        st.pose = Pose { x: p.x, y: p.y, theta: heading + heading_error };
+        st.pan = 0.0;
+        st.step = 0;
+        st.episode += 1;
+        st.time = 0.0;
+        st.progress = 0.0;
         let start = world.track.project(p);
-        (self.last_s, self.last_piece) = (start.s, start.piece);
-        self.lost_for = 0.0;
+        (st.last_s, st.last_piece) = (start.s, start.piece as u64);
+        st.lost_for = 0.0;
         if let Some(law) = &mut self.reference {
             law.reset();
         }
-        self.stats = EpisodeStats::default();
-        self.lighting = world.sensor.draw_lighting(&mut self.rng);
-        self.observe(world, frame, record, (0.0, 0.0), 0.0);
+        st.stats = EpisodeStats::default();
+        st.lighting = world.sensor.draw_lighting(&mut st.rng);
+        st.robot.reset(&world.config.randomization.robot, &mut st.rng);
+        st.ended = false;
+        self.observe(world, frame, record, (0.0, 0.0), (0.0, 0.0), 0.0);
     }
 
-    fn step(&mut self, world: &World, omega: f64, v: Option<f64>, pan: Option<f64>, frame: &mut [u8], record: &mut EnvRecord) {
+    fn step(&mut self, world: &World, action: PendingAction, frame: &mut [u8], record: &mut EnvRecord) {
         let cfg = &world.config;
+        let st = &mut self.state;
+        let PendingAction { omega, v, pan } = st.robot.delay(action);
         let v = v.unwrap_or(cfg.v0);
         let (v, omega) = match &cfg.wheel_limits {
             Some(limits) => apply_wheel_limits(v, omega, limits),
             None => (v, omega),
         };
-        self.pose = self.pose.advance(v, omega, cfg.dt);
+        let (v_actual, omega_actual) = st.robot.actuate(&cfg.randomization.robot, v, omega, &mut st.rng);
+        st.pose = st.pose.advance(v_actual, omega_actual, cfg.dt);
         if let Some(target) = pan {
-            self.pan = cfg.camera.pan.step(self.pan, target, cfg.dt);
+            st.pan = cfg.camera.pan.step(st.pan, target, cfg.dt);
         }
-        self.step += 1;
-        self.time = self.step as f64 * cfg.dt;
-        let before = self.progress;
-        self.stats.observe_step(v, omega);
-        self.observe(world, frame, record, (v, omega), before);
+        st.step += 1;
+        st.time = st.step as f64 * cfg.dt;
+        let before = st.progress;
+        st.stats.observe_step(v, omega);
+        self.observe(world, frame, record, (v, omega), (v_actual, omega_actual), before);
+        self.state.ended = record.terminated != 0 || record.truncated != 0;
     }
 
     /// Renders the frame and fills the record for the current pose.
-    fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, (v, omega): (f64, f64), progress_before: f64) {
+    fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, (v, omega): (f64, f64), (v_actual, omega_actual): (f64, f64), progress_before: f64) {
         let cfg = &world.config;
-        let visible = world.renderer.render_panned(&world.track, &self.pose, self.pan, frame, &mut self.scratch);
-        world.sensor.apply(frame, cfg.camera.width as usize, &self.lighting, &mut self.rng);
-        let projection = world.track.project_near(Vec2::new(self.pose.x, self.pose.y), self.last_piece);
-        self.last_piece = projection.piece;
-        let mut ds = projection.s - self.last_s;
+        let st = &mut self.state;
+        let visible = world.renderer.render_panned(&world.track, &st.pose, st.pan, frame, &mut self.scratch);
+        world.sensor.apply(frame, cfg.camera.width as usize, &st.lighting, &mut st.rng);
+        let projection = world.track.project_near(Vec2::new(st.pose.x, st.pose.y), st.last_piece as usize);
+        st.last_piece = projection.piece as u64;
+        let mut ds = projection.s - st.last_s;
         if world.track.is_closed() {
             let half = world.track.length() / 2.0;
             if ds > half {
@@ -197,54 +223,75 @@ impl EnvState {
                 ds += world.track.length();
             }
         }
-        self.last_s = projection.s;
-        let stepped = self.step > 0;
+        st.last_s = projection.s;
+        let stepped = st.step > 0;
         if stepped {
-            self.progress += ds;
-            self.lost_for = if visible { 0.0 } else { self.lost_for + cfg.dt };
+            st.progress += ds;
+            st.lost_for = if visible { 0.0 } else { st.lost_for + cfg.dt };
         }
         let lateral = projection.signed_distance;
-        self.stats.observe_state(lateral);
-        let terminated = self.lost_for >= cfg.termination.lost_timeout_s - 1e-9 || lateral.abs() > cfg.termination.max_lateral_m;
-        let truncated = cfg.max_steps > 0 && self.step >= cfg.max_steps;
+        st.stats.observe_state(lateral);
+        let terminated = st.lost_for >= cfg.termination.lost_timeout_s - 1e-9 || lateral.abs() > cfg.termination.max_lateral_m;
+        let truncated = cfg.max_steps > 0 && st.step >= cfg.max_steps;
         let bend = projection.curvature * lateral;
-        let reward = if stepped { step_reward(cfg, self.progress - progress_before, (self.last_bend + bend) / 2.0, lateral) } else { 0.0 };
-        self.last_bend = bend;
-        let z_exact = world.exact_view(&self.pose, cfg.reference_horizon_m, &mut self.crossings).z.unwrap_or(f64::NAN);
+        let reward = if stepped { step_reward(cfg, st.progress - progress_before, (st.last_bend + bend) / 2.0, lateral) } else { 0.0 };
+        st.last_bend = bend;
+        let z_exact = world.exact_view(&st.pose, cfg.reference_horizon_m, &mut self.crossings).z.unwrap_or(f64::NAN);
         let reference = match &mut self.reference {
-            Some(law) => law.act(&Observation { frame, exact: None, pan: self.pan }),
+            Some(law) => law.act(&Observation { frame, exact: None, pan: st.pan }),
             None => Action { v: f64::NAN, omega: f64::NAN, pan: None },
         };
-        let figures = self.stats.figures();
+        let figures = st.stats.figures();
         *record = EnvRecord {
             reward,
-            x: self.pose.x,
-            y: self.pose.y,
-            theta: self.pose.theta,
+            x: st.pose.x,
+            y: st.pose.y,
+            theta: st.pose.theta,
             v,
             omega,
             lateral_error: lateral,
-            progress: self.progress,
+            progress: st.progress,
             curvature: projection.curvature,
             z_exact,
             reference_omega: reference.omega,
             reference_v: reference.v,
-            reference_pan: reference.pan.unwrap_or(if self.reference.is_some() { self.pan } else { f64::NAN }),
-            pan: self.pan,
-            time: self.time,
+            reference_pan: reference.pan.unwrap_or(if self.reference.is_some() { st.pan } else { f64::NAN }),
+            pan: st.pan,
+            time: st.time,
             mean_abs_error: figures.mean_abs_error_m,
             rms_error: figures.rms_error_m,
             max_abs_error: figures.max_abs_error_m,
             effort: figures.effort,
             mean_speed: figures.mean_speed_m_s,
-            laps: if world.track.is_closed() { self.progress / world.track.length() } else { f64::NAN },
-            step: self.step,
-            episode: self.episode,
+            laps: if world.track.is_closed() { st.progress / world.track.length() } else { f64::NAN },
+            v_actual,
+            omega_actual,
+            slip: st.robot.slip,
+            step: st.step,
+            episode: st.episode,
+            latency_steps: st.robot.latency,
             terminated: terminated as u8,
             truncated: truncated as u8,
             line_visible: visible as u8,
-            _pad: [0; 5],
+            _pad: [0; 1],
         };
+    }
+
+    /// The snapshot of this environment (`crate::snapshot` frames it).
+    fn snapshot(&self) -> (&SimState, Option<Vec<u8>>) {
+        (&self.state, self.reference.as_ref().map(|law| law.memory()))
+    }
+
+    /// Restores a checked snapshot (nothing is changed when the law refuses its memory).
+    fn restore(&mut self, state: SimState, law_memory: Option<&[u8]>) -> Result<(), String> {
+        match (&mut self.reference, law_memory) {
+            (Some(law), Some(memory)) => law.set_memory(memory)?,
+            (None, None) => {}
+            (Some(_), None) => return Err("the snapshot has no reference law, this environment has one".into()),
+            (None, Some(_)) => return Err("the snapshot has a reference law's memory, this environment has no reference law".into()),
+        }
+        self.state = state;
+        Ok(())
     }
 }
 
@@ -303,12 +350,12 @@ impl BatchEnv {
     }
 
     pub fn pose(&self, env: usize) -> Pose {
-        self.envs[env].pose
+        self.envs[env].state.pose
     }
 
     /// The camera's pan angle of environment `env` (rad).
     pub fn pan(&self, env: usize) -> f64 {
-        self.envs[env].pan
+        self.envs[env].state.pan
     }
 
     /// With a law set, every record gets `reference_omega`: that law's ω on that very frame,
@@ -327,6 +374,56 @@ impl BatchEnv {
     /// The reference law (environment 0's copy), for describing it.
     pub fn reference(&self) -> Option<&dyn Policy> {
         self.envs.first().and_then(|e| e.reference.as_deref())
+    }
+
+    /// The state snapshot of environment `env`: an opaque blob (`crate::snapshot`) that
+    /// [`BatchEnv::set_states`] restores bit-exactly, into this or any environment of the same configuration.
+    pub fn get_state(&self, env: usize) -> Vec<u8> {
+        let (state, law_memory) = self.envs[env].snapshot();
+        crate::snapshot::encode(&self.snapshot_context(), state, law_memory)
+    }
+
+    /// Restores environments from `(env, blob)` pairs. Every blob is checked before any
+    /// environment changes: one that does not fit refuses the lot, naming its entry.
+    pub fn set_states(&mut self, blobs: &[(usize, &[u8])]) -> Result<(), StepError> {
+        let context = self.snapshot_context();
+        // Entries are named by their env: `states[i]` is the state given for env i.
+        let refuse = |env: usize, message: String| StepError { field: format!("states[{env}]"), message };
+        let mut decoded = Vec::with_capacity(blobs.len());
+        for (i, &(env, blob)) in blobs.iter().enumerate() {
+            if env >= self.envs.len() {
+                return Err(refuse(env, format!("is for env {env}, outside [0, {}]", self.envs.len() - 1)));
+            }
+            if blobs[..i].iter().any(|&(e, _)| e == env) {
+                return Err(refuse(env, "is given twice".into()));
+            }
+            let (state, law_memory) = crate::snapshot::decode(blob, &context).map_err(|why| refuse(env, format!("cannot be restored: {why}")))?;
+            state.robot.check(&self.world.config.randomization.robot).map_err(|why| refuse(env, format!("cannot be restored: {why}")))?;
+            decoded.push((env, state, law_memory));
+        }
+        // The laws check their memories as they take them: on a refusal, put back what changed.
+        let before: Vec<(SimState, Option<Vec<u8>>)> = decoded.iter().map(|(env, ..)| {
+            let (state, memory) = self.envs[*env].snapshot();
+            (state.clone(), memory)
+        }).collect();
+        for (i, (env, state, law_memory)) in decoded.into_iter().enumerate() {
+            if let Err(why) = self.envs[env].restore(state, law_memory.as_deref()) {
+                for ((env, ..), (state, memory)) in blobs.iter().zip(before).take(i) {
+                    self.envs[*env].restore(state, memory.as_deref()).expect("an environment takes back its own state");
+                }
+                return Err(refuse(env, format!("cannot be restored: {why}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether environment `env`'s last step ended its episode (no reset since).
+    pub fn episode_ended(&self, env: usize) -> bool {
+        self.envs[env].state.ended
+    }
+
+    fn snapshot_context(&self) -> String {
+        crate::snapshot::context(&self.world.config, self.reference().map(|law| law.describe()))
     }
 
     /// One command per environment, applied in parallel. Environment i writes
@@ -359,7 +456,7 @@ impl BatchEnv {
         }
         let world = &*self.world;
         let work = |(((env, cmd), frame), record): (((&mut EnvState, &EnvCommand), &mut [u8]), &mut EnvRecord)| match *cmd {
-            EnvCommand::Step { omega, v, pan } => env.step(world, omega, v, pan, frame, record),
+            EnvCommand::Step { omega, v, pan } => env.step(world, PendingAction { omega, v, pan }, frame, record),
             EnvCommand::Reset { seed } => env.reset(world, seed, frame, record),
             EnvCommand::Keep => {}
         };

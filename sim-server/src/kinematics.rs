@@ -6,7 +6,7 @@
 use protocol::config::WheelLimits;
 
 /// Pose of P (rear-axle midpoint) in the world frame; θ is not wrapped.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bincode::Encode, bincode::Decode)]
 pub struct Pose {
     pub x: f64,
     pub y: f64,

@@ -13,7 +13,7 @@ use protocol::EnvRecord;
 use serde::Serialize;
 
 /// Running sums of one episode.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bincode::Encode, bincode::Decode)]
 pub struct EpisodeStats {
     states: u32,
     sum_abs_error: f64,

@@ -19,7 +19,7 @@ pub struct SensorModel {
 }
 
 /// The per-episode lighting of one environment.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, bincode::Encode, bincode::Decode)]
 pub struct Lighting {
     pub gain: f64,
     pub offset: f64,

@@ -44,6 +44,11 @@ class ServerError(RuntimeError):
     """The server refused a request (the message says why; nothing was changed)."""
 
 
+class SnapshotError(ValueError):
+    """A state snapshot cannot be restored here (the message says why: another configuration,
+    version, a truncated or corrupt blob); no environment was changed."""
+
+
 class ServerBusyError(RuntimeError):
     """The server already serves another client (one client per server)."""
 
@@ -61,7 +66,7 @@ _WAIT_SLICE = iox2.Duration.from_millis(20)
 _SETTLE_S = 1.0
 _LIVE: "weakref.WeakSet[Connection]" = weakref.WeakSet()
 #: Every iceoryx2 attribute of a Connection, in the order close() drops them (ports, services, node).
-_IOX2_ATTRS = ("_listener", "_notifier", "_client", "_step_service", "_hello_service", "_to_server", "_to_client", "_node")
+_IOX2_ATTRS = ("_listener", "_notifier", "_client", "_state_client", "_step_service", "_state_service", "_hello_service", "_to_server", "_to_client", "_node")
 
 
 @atexit.register
@@ -179,6 +184,13 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _blob_bytes(blob: Any, where: int) -> bytes:
+    """A snapshot as bytes (bytes, bytearray or memoryview); anything else is the caller's mistake."""
+    if not isinstance(blob, (bytes, bytearray, memoryview)):
+        raise TypeError(f"state {where} must be the bytes get_state() returned, got {type(blob).__name__}")
+    return bytes(blob)
+
+
 def _does_not_exist(e: Exception) -> bool:
     return "DoesNotExist" in str(e) or "DoesNotExist" in repr(e)
 
@@ -201,6 +213,7 @@ class Connection:
         self._owner_pid = os.getpid()
         self._forked_from: Optional[int] = None
         self._sequence = 0
+        self._state_sequence = 0
         self._leases: List["weakref.ref[_Lease]"] = []
         self._views_cache: Dict[int, tuple] = {}
         self._cmd_cache: Dict[int, np.ndarray] = {}
@@ -262,6 +275,7 @@ class Connection:
             raise ServerBusyError(self._busy_message(e)) from None
         self._ev_data = iox2.EventId.new(P.EVENT_DATA)
         self._ev_hello = iox2.EventId.new(P.EVENT_HELLO)
+        self._ev_state = iox2.EventId.new(P.EVENT_STATE)
 
     def _busy_message(self, e: Exception) -> str:
         return (
@@ -326,8 +340,19 @@ class Connection:
             .response_header(P.ResponseHeader)
             .open()
         )
+        self._state_service = (
+            self._node.service_builder(iox2.ServiceName.new(self.names["state"]))
+            .request_response(iox2.Slice[ctypes.c_uint8], iox2.Slice[ctypes.c_uint8])
+            .request_header(P.StateRequestHeader)
+            .response_header(P.ResponseHeader)
+            .open()
+        )
+        self.state_entry_dtype = P.struct_dtype(h["state_entry_fields"], int(h["sizes"]["state_entry"]))
         try:
             self._client = self._step_service.client_builder().initial_max_slice_len(n).allocation_strategy(iox2.AllocationStrategy.Static).create()
+            self._state_client = (
+                self._state_service.client_builder().initial_max_slice_len(1 << 16).allocation_strategy(iox2.AllocationStrategy.PowerOfTwo).create()
+            )
         except iox2.ClientCreateError as e:
             raise ServerBusyError(self._busy_message(e)) from None
 
@@ -523,6 +548,58 @@ class Connection:
             # The buffer stays mapped (the client port holds the segment); the server may reuse it.
             response.delete()
         return Reply(*views, lease)
+
+    # -- state snapshots -----------------------------------------------------------------------
+    def get_states(self, envs: List[int]) -> List[bytes]:
+        """The opaque state snapshot of each env in ``envs``, made by the server."""
+        entries = np.zeros(len(envs), dtype=self.state_entry_dtype)
+        entries["env"] = envs
+        payload = self._state_request(P.CMD_GET_STATE, entries, b"")
+        got = np.frombuffer(payload, dtype=self.state_entry_dtype, count=len(envs))
+        ends = np.cumsum(got["len"].astype(np.int64)) + got.nbytes
+        return [payload[int(end - size) : int(end)] for end, size in zip(ends, got["len"])]
+
+    def set_states(self, pairs: List[tuple]) -> None:
+        """Restores env i from its blob for each ``(i, blob)``: all or nothing (:class:`SnapshotError`)."""
+        pairs = [(i, _blob_bytes(blob, where)) for where, (i, blob) in enumerate(pairs)]
+        entries = np.zeros(len(pairs), dtype=self.state_entry_dtype)
+        entries["env"] = [i for i, _ in pairs]
+        entries["len"] = [len(b) for _, b in pairs]
+        self._state_request(P.CMD_SET_STATE, entries, b"".join(b for _, b in pairs))
+        if len(pairs) == self.num_envs:
+            self._needs_reset = False  # every env is in a state its caller holds: nothing was skipped
+
+    def _state_request(self, command: int, entries: np.ndarray, blobs: bytes) -> bytes:
+        """Sends one state request and returns its reply's payload (raises on a refusal)."""
+        self._check_usable()
+        self._check_server()
+        payload = entries.tobytes() + blobs
+        request = self._state_client.loan_slice_uninit(len(payload))
+        try:
+            ctypes.memmove(request.payload_ptr, payload, len(payload))
+            header = P.StateRequestHeader.from_address(request.user_header_ptr)
+            self._state_sequence += 1
+            header.protocol_version = P.PROTOCOL_VERSION
+            header.command = command
+            header.num_envs = self.num_envs
+            header.count = len(entries)
+            header.sequence = self._state_sequence
+        except BaseException:
+            request.delete()
+            raise
+        pending = request.assume_init().send()
+        try:
+            self._notifier.notify_with_custom_event_id(self._ev_state)
+            response = self._wait(pending)
+            rh = P.ResponseHeader.from_address(response.user_header_ptr)
+            status = rh.status
+            data = ctypes.string_at(response.payload_ptr, response.payload().len())
+            response.delete()
+        finally:
+            pending.delete()
+        if status != P.STATUS_OK:
+            raise SnapshotError(data.decode("utf-8", "replace"))
+        return data
 
     def close(self, shutdown: bool = True) -> None:
         """Asks an owned server to exit (``shutdown``), then releases every port. Idempotent.

@@ -12,10 +12,12 @@ import ctypes
 import numpy as np
 
 #: Version of everything that crosses the process boundary; must equal the server's.
-PROTOCOL_VERSION = 3
+PROTOCOL_VERSION = 4
 
 CMD_APPLY = 1
 CMD_CLOSE = 2
+CMD_GET_STATE = 3
+CMD_SET_STATE = 4
 
 OP_KEEP = 0
 OP_STEP = 1
@@ -33,6 +35,7 @@ FLAG_RESET = 2
 
 EVENT_DATA = 1
 EVENT_HELLO = 2
+EVENT_STATE = 3
 EVENT_NOTIFIER_DEAD = 6
 EVENT_NOTIFIER_DROPPED = 7
 EVENT_ID_MAX = 8
@@ -78,6 +81,23 @@ class EnvCommandSlot(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         return _versioned("linefollow_env_command")
+
+
+class StateRequestHeader(ctypes.Structure):
+    """Header of a state (snapshot) request (``protocol::messages::StateRequestHeader``); the
+    payload is ``count`` state entries (dtype from the handshake's ``state_entry_fields``), then the blobs."""
+
+    _fields_ = [
+        ("protocol_version", ctypes.c_uint32),
+        ("command", ctypes.c_uint32),
+        ("num_envs", ctypes.c_uint32),
+        ("count", ctypes.c_uint32),
+        ("sequence", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return _versioned("linefollow_state_request_header")
 
 
 class ResponseHeader(ctypes.Structure):
@@ -132,6 +152,7 @@ def service_names(name: str) -> dict:
     return {
         "hello": f"linefollow/{name}/hello",
         "step": f"linefollow/{name}/v{v}/step",
+        "state": f"linefollow/{name}/v{v}/state",
         "to_server": f"linefollow/{name}/to_server",
         "to_client": f"linefollow/{name}/to_client",
         "server_node": f"linefollow-server/{name}",
@@ -144,4 +165,5 @@ SIZES = {
     "env_command": ctypes.sizeof(EnvCommandSlot),
     "response_header": ctypes.sizeof(ResponseHeader),
     "reply_word": ctypes.sizeof(ReplyWord),
+    "state_request_header": ctypes.sizeof(StateRequestHeader),
 }

@@ -142,6 +142,19 @@ class LineFollowEnv(gym.Env):
         obs, rec = self._finish(self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), P.AUTORESET_DISABLED))
         return obs, float(rec["reward"]), bool(rec["terminated"]), bool(rec["truncated"]), record_info(rec)
 
+    def get_state(self) -> bytes:
+        """The whole state of the environment (pose, RNG, counters, the episode's draws, the
+        reference law's memory, pending actions) as an opaque, versioned snapshot. :meth:`set_state`
+        restores it bit-exactly: the same actions then give the same frames and infos. Keep the
+        observation with it: restoring does not send one."""
+        return self._conn_or_raise().get_states([0])[0]
+
+    def set_state(self, state: bytes) -> None:
+        """Restores a snapshot from :meth:`get_state` of an environment with the same configuration
+        (a vector env's snapshots fit too); anything else raises :class:`linefollow.SnapshotError`
+        naming what differs, and changes nothing."""
+        self._conn_or_raise().set_states([(0, state)])
+
     @property
     def track_centre_line(self) -> np.ndarray:
         """The track's centre line as ``(M, 2)`` world points (m), sent by the server at connect."""

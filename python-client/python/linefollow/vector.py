@@ -209,6 +209,21 @@ class LineFollowVectorEnv(VectorEnv):
                 infos["_final_info"] = final.copy()
         return obs, rewards, terminations, truncations, infos
 
+    def get_state(self) -> List[bytes]:
+        """One opaque snapshot per env (see :meth:`linefollow.LineFollowEnv.get_state`)."""
+        return self._conn_or_raise().get_states(list(range(self.num_envs)))
+
+    def set_state(self, states: Sequence[Optional[bytes]]) -> None:
+        """Restores env i from ``states[i]`` (``None``: leave env i as it is). Snapshots of any env
+        with the same configuration fit, a single env's too. All or nothing: a snapshot that does
+        not fit raises :class:`linefollow.SnapshotError` naming its index and what differs, and no env changes."""
+        states = list(states)
+        if len(states) != self.num_envs:
+            raise ValueError(f"set_state needs {self.num_envs} states (None for an env to leave), got {len(states)}")
+        pairs = [(i, s) for i, s in enumerate(states) if s is not None]
+        if pairs:
+            self._conn_or_raise().set_states(pairs)
+
     @property
     def track_centre_line(self) -> np.ndarray:
         """The track's centre line as ``(M, 2)`` world points (m), sent by the server at connect."""

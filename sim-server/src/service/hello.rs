@@ -32,6 +32,7 @@ pub fn document(env: &BatchEnv, layout: &ReplyLayout, names: &ServiceNames, name
         "layout": layout,
         "record_fields": record_fields(),
         "command_fields": command_fields(),
+        "state_entry_fields": state_entry_fields(),
         "sizes": struct_sizes(),
         "constants": wire_constants(),
         "services": names,

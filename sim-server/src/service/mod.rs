@@ -14,6 +14,7 @@ pub mod hello;
 pub mod liveness;
 pub mod namespace;
 pub mod ports;
+pub mod state;
 pub mod step;
 
 use crate::env::BatchEnv;
@@ -120,6 +121,12 @@ fn serve_loop(ports: &Ports, env: &mut BatchEnv, mut state: StepState, hello_doc
             }
             continue;
         }
+        if let Some(active) = ports.state.receive()? {
+            reply_or_log(state::handle(env, &mut state, &active).map(|()| Outcome::Continue), opts);
+            drop(active);
+            ports.notify(EVENT_STATE)?;
+            continue;
+        }
         if let Some(active) = ports.hello.receive()? {
             let text = hello::reply(hello_doc, active.payload());
             let sent = active.loan_slice_uninit(text.len()).map_err(BoxError::from).and_then(|r| Ok(r.write_from_slice(text.as_bytes()).send()?));
@@ -134,7 +141,7 @@ fn serve_loop(ports: &Ports, env: &mut BatchEnv, mut state: StepState, hello_doc
         }
         // 3. Block on the event in short slices; drain stale notifications first so none is lost.
         ports.listener.try_wait(|_| {})?;
-        if ports.step.has_requests()? || ports.hello.has_requests()? {
+        if ports.step.has_requests()? || ports.hello.has_requests()? || ports.state.has_requests()? {
             continue;
         }
         let _ = ports.listener.timed_wait(|_| {}, WAIT_SLICE);

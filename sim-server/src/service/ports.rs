@@ -14,14 +14,19 @@ type BoxError = Box<dyn std::error::Error>;
 /// How many reply buffers a client may hold at once (copy=False views kept alive), plus the one in flight.
 pub const MAX_BORROWED_REPLIES: usize = 4;
 
+/// The state service's first reply segment (bytes); it grows (powers of two) for larger batches.
+pub const STATE_INITIAL_BYTES: usize = 1 << 16;
+
 pub struct Ports {
     pub step: Server<ipc::Service, [EnvCommandSlot], RequestHeader, [ReplyWord], ResponseHeader>,
     pub hello: Server<ipc::Service, [u8], (), [u8], ()>,
+    pub state: Server<ipc::Service, [u8], StateRequestHeader, [u8], ResponseHeader>,
     pub listener: Listener<ipc::Service>,
     pub notifier: Notifier<ipc::Service>,
     _services: (
         request_response::PortFactory<ipc::Service, [EnvCommandSlot], RequestHeader, [ReplyWord], ResponseHeader>,
         request_response::PortFactory<ipc::Service, [u8], (), [u8], ()>,
+        request_response::PortFactory<ipc::Service, [u8], StateRequestHeader, [u8], ResponseHeader>,
         event::PortFactory<ipc::Service>,
         event::PortFactory<ipc::Service>,
     ),
@@ -86,6 +91,26 @@ impl Ports {
             .max_loaned_responses_per_request(1)
             .create()?;
 
+        let state_service = node
+            .service_builder(&service_name(&names.state)?)
+            .request_response::<[u8], [u8]>()
+            .request_user_header::<StateRequestHeader>()
+            .response_user_header::<ResponseHeader>()
+            .max_servers(1)
+            .max_clients(1)
+            .max_nodes(4)
+            .max_active_requests_per_client(1)
+            .max_loaned_requests(1)
+            .max_response_buffer_size(1)
+            .max_borrowed_responses_per_pending_response(1)
+            .open_or_create()?;
+        let state = state_service
+            .server_builder()
+            .initial_max_slice_len(STATE_INITIAL_BYTES)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .max_loaned_responses_per_request(1)
+            .create()?;
+
         let event = |name: &str| -> Result<_, BoxError> {
             Ok(node
                 .service_builder(&service_name(name)?)
@@ -102,7 +127,7 @@ impl Ports {
         let to_client = event(&names.to_client)?;
         let listener = to_server.listener_builder().create()?;
         let notifier = to_client.notifier_builder().create()?;
-        Ok(Self { step, hello, listener, notifier, _services: (step_service, hello_service, to_server, to_client), node })
+        Ok(Self { step, hello, state, listener, notifier, _services: (step_service, hello_service, state_service, to_server, to_client), node })
     }
 
     /// Wakes the client.

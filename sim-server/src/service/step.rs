@@ -56,6 +56,12 @@ impl StepState {
         }
     }
 
+    /// Environment `env` was restored from a snapshot: under NEXT_STEP it resets at its next
+    /// step exactly when the snapshot was taken right after its episode ended.
+    pub fn restored(&mut self, env: usize, episode_ended: bool) {
+        self.pending_reset[env] = episode_ended;
+    }
+
     /// Answers one step request (errors are those of loaning or sending the reply).
     pub fn handle(&mut self, env: &mut BatchEnv, active: &StepRequest) -> Result<Outcome, BoxError> {
         let header = *active.user_header();
