@@ -28,7 +28,7 @@ def test_every_schema_field_is_a_keyword_and_no_path_is_typed_by_hand():
         else:
             leaves.add((name,))
     assert set(config.FLAT.values()) == leaves
-    assert len(leaves) == 32  # the 27 paths of before, wheel_limits' two fields, reward.version, reference_law, camera.pan
+    assert len(leaves) == 33  # the 27 paths of before, wheel_limits' two fields, reward.version, reference_law, camera.pan, randomization.robot
     for keyword, path in config.FLAT.items():
         assert keyword == path[-1]
 

@@ -178,6 +178,8 @@ INFO_FIELDS = (
     "z_exact", "reference_omega", "reference_v", "reference_pan", "pan", "time", "step", "episode", "line_visible",
     # the episode's figures so far, kept by the server (sim-server/src/metrics.rs)
     "mean_abs_error", "rms_error", "max_abs_error", "effort", "mean_speed", "laps",
+    # the robot randomization: the motion actually made, the episode's slip and latency
+    "v_actual", "omega_actual", "slip", "latency_steps",
 )
 
 

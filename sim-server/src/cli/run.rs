@@ -340,6 +340,8 @@ pub fn main(args: RunArgs) -> CliResult {
         "duration_s": args.duration,
         "dt": cfg.dt,
         "environment": cfg,
+        // What the last episode drew (`randomization.robot`; 0 when off).
+        "robot_draws": { "slip": output.last_record.slip, "latency_steps": output.last_record.latency_steps },
         "ending": output.ending,
         "results": summary,
         "wall_time_s": wall,
