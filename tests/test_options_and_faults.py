@@ -36,6 +36,7 @@ EVERY_OPTION = {
     "noise_std": (("sensor", "noise_std"), 1.0), "gain_jitter": (("sensor", "gain_jitter"), 0.1),
     "offset_jitter": (("sensor", "offset_jitter"), 2.0), "ramp_jitter": (("sensor", "ramp_jitter"), 3.0),
     "max_wheel_speed": (("wheel_limits", "max_wheel_speed"), 0.5), "axle_m": (("wheel_limits", "axle_m"), 0.08),
+    "robot": (("randomization", "robot"), {"slip": 0.1, "speed_noise_std": 0.01, "omega_noise_std": 0.05, "latency_min_steps": 1, "latency_max_steps": 2}),
 }
 
 
