@@ -19,3 +19,18 @@ pub(crate) fn decode<T: Decode<()>>(bytes: &[u8]) -> Result<T, String> {
     }
     Ok(memory)
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::perception::HeldMeasurement;
+
+    #[test]
+    fn a_memory_round_trips_and_a_short_or_long_one_is_refused() {
+        let mut held = HeldMeasurement::default();
+        held.update(Some(0.01));
+        let bytes = super::encode(&(held, 2.5f64));
+        assert_eq!(super::decode::<(HeldMeasurement, f64)>(&bytes).unwrap(), (held, 2.5));
+        assert!(super::decode::<(HeldMeasurement, f64)>(&bytes[..bytes.len() - 1]).is_err());
+        assert!(super::decode::<HeldMeasurement>(&bytes).unwrap_err().contains("expected"));
+    }
+}

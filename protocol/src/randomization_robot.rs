@@ -46,9 +46,10 @@ impl RobotRandomization {
         limits::ROBOT_LATENCY_STEPS.check(&format!("{prefix}.latency_min_steps"), self.latency_min_steps as f64)?;
         limits::ROBOT_LATENCY_STEPS.check(&format!("{prefix}.latency_max_steps"), self.latency_max_steps as f64)?;
         if self.latency_min_steps > self.latency_max_steps {
+            // Named after the max: the latency range's upper end is what falls short.
             return Err(ConfigError::new(
-                &format!("{prefix}.latency_min_steps"),
-                format!("{} is above {prefix}.latency_max_steps ({}): the range must be min <= max", self.latency_min_steps, self.latency_max_steps),
+                &format!("{prefix}.latency_max_steps"),
+                format!("{} is below {prefix}.latency_min_steps ({}): the range must be min <= max", self.latency_max_steps, self.latency_min_steps),
             ));
         }
         Ok(())
@@ -65,7 +66,7 @@ mod tests {
         RobotRandomization::default().validate("r").unwrap();
         let bad = RobotRandomization { latency_min_steps: 3, latency_max_steps: 1, ..Default::default() };
         let e = bad.validate("randomization.robot").unwrap_err();
-        assert_eq!(e.field, "randomization.robot.latency_min_steps");
+        assert_eq!(e.field, "randomization.robot.latency_max_steps");
         assert!(e.message.contains("min <= max"), "{e}");
         let e = RobotRandomization { slip: 0.9, ..Default::default() }.validate("randomization.robot").unwrap_err();
         assert_eq!(e.field, "randomization.robot.slip");
