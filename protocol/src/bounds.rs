@@ -40,7 +40,10 @@ impl Bounds {
         move |schema: &mut Schema| {
             let (lo_key, stale) = if self.lo_open { ("exclusiveMinimum", "minimum") } else { ("minimum", "exclusiveMinimum") };
             // An integer field gets integer bounds (`8`, not `8.0`).
-            let integer = schema.get("type").and_then(|t| t.as_str()) == Some("integer");
+            let integer = match schema.get("type") {
+                Some(serde_json::Value::Array(types)) => types.iter().any(|t| t == "integer"), // optional: ["integer", "null"]
+                t => t.and_then(|t| t.as_str()) == Some("integer"),
+            };
             let bound = |x: f64| if integer { serde_json::Value::from(x as i64) } else { x.into() };
             schema.remove(stale);
             schema.insert(lo_key.into(), bound(self.lo));

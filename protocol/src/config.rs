@@ -4,7 +4,7 @@
 use crate::bounds::limits;
 use crate::camera::CameraModel;
 use crate::error::ConfigError;
-use crate::randomization_robot::RobotRandomization;
+use crate::randomization_robot::{ResolvedRobot, RobotRandomization};
 use crate::track_spec::TrackSpec;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -74,6 +74,14 @@ impl Default for EnvConfig {
 pub struct Randomization {
     /// Wheel slip, actuator noise and action latency.
     pub robot: RobotRandomization,
+}
+
+impl Randomization {
+    /// The robot items in force. (There is no preset here yet: with the world's `"full"`
+    /// preset this becomes `self.robot.resolve(preset == full)`, and `validate` likewise.)
+    pub fn robot(&self) -> ResolvedRobot {
+        self.robot.resolve(false)
+    }
 }
 
 /// The paper's laws, as the server serves them per frame and `sim-server run --controller` drives them.
@@ -319,7 +327,7 @@ impl EnvConfig {
         limits::GAIN_JITTER.check("sensor.gain_jitter", self.sensor.gain_jitter)?;
         limits::GREY_JITTER.check("sensor.offset_jitter", self.sensor.offset_jitter)?;
         limits::GREY_JITTER.check("sensor.ramp_jitter", self.sensor.ramp_jitter)?;
-        self.randomization.robot.validate("randomization.robot")?;
+        self.randomization.robot.validate("randomization.robot", false)?;
         self.camera.horizon_row(self.reference_horizon_m).map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;
         Ok(())
     }
@@ -402,6 +410,8 @@ mod tests {
         }
         for (path, field) in leaves {
             let dotted = path.join(".");
+            // `integer`, or `["integer", "null"]` for an optional one.
+            let integer = field["type"] == "integer" || field["type"].as_array().is_some_and(|t| t.iter().any(|t| t == "integer"));
             let try_value = |v: f64| {
                 let mut doc = serde_json::to_value(EnvConfig::default()).unwrap();
                 let mut node = &mut doc;
@@ -411,21 +421,21 @@ mod tests {
                     }
                     node = &mut node[part];
                 }
-                node[path.last().unwrap().as_str()] = if field["type"] == "integer" { (v as i64).into() } else { v.into() };
+                node[path.last().unwrap().as_str()] = if integer { (v as i64).into() } else { v.into() };
                 EnvConfig::from_json(&doc.to_string())
             };
             let is_ours = |r: Result<EnvConfig, ConfigError>| r.is_err_and(|e| e.field == dotted);
             let max = field.get("maximum").and_then(|m| m.as_f64());
             if let Some(max) = max {
-                let above = if field["type"] == "integer" { max + 1.0 } else { max + max.abs().max(1.0) * 1e-9 };
+                let above = if integer { max + 1.0 } else { max + max.abs().max(1.0) * 1e-9 };
                 assert!(!is_ours(try_value(max)), "{dotted} = its maximum {max} is refused");
                 assert!(is_ours(try_value(above)), "{dotted} = {above} above the maximum is not refused by name");
                 checked += 1;
             }
             if let Some(min) = field.get("minimum").and_then(|m| m.as_f64()).filter(|_| max.is_some()) {
-                let below = if field["type"] == "integer" { min - 1.0 } else { min - min.abs().max(1.0) * 1e-9 };
+                let below = if integer { min - 1.0 } else { min - min.abs().max(1.0) * 1e-9 };
                 assert!(!is_ours(try_value(min)), "{dotted} = its minimum {min} is refused");
-                if below >= 0.0 || field["type"] != "integer" {
+                if below >= 0.0 || !integer {
                     assert!(is_ours(try_value(below)), "{dotted} = {below} below the minimum is not refused by name");
                 }
             }

@@ -179,7 +179,7 @@ impl EnvState {
         }
         st.stats = EpisodeStats::default();
         st.lighting = world.sensor.draw_lighting(&mut st.rng);
-        st.robot.reset(&world.config.randomization.robot, &mut st.rng);
+        st.robot.reset(&world.config.randomization.robot(), &mut st.rng);
         st.ended = false;
         self.observe(world, frame, record, (0.0, 0.0), (0.0, 0.0), 0.0);
     }
@@ -193,7 +193,7 @@ impl EnvState {
             Some(limits) => apply_wheel_limits(v, omega, limits),
             None => (v, omega),
         };
-        let (v_actual, omega_actual) = st.robot.actuate(&cfg.randomization.robot, v, omega, &mut st.rng);
+        let (v_actual, omega_actual) = st.robot.actuate(&cfg.randomization.robot(), v, omega, &mut st.rng);
         st.pose = st.pose.advance(v_actual, omega_actual, cfg.dt);
         if let Some(target) = pan {
             st.pan = cfg.camera.pan.step(st.pan, target, cfg.dt);
@@ -398,7 +398,7 @@ impl BatchEnv {
                 return Err(refuse(env, "is given twice".into()));
             }
             let (state, law_memory) = crate::snapshot::decode(blob, &context).map_err(|why| refuse(env, format!("cannot be restored: {why}")))?;
-            state.robot.check(&self.world.config.randomization.robot).map_err(|why| refuse(env, format!("cannot be restored: {why}")))?;
+            state.robot.check(&self.world.config.randomization.robot()).map_err(|why| refuse(env, format!("cannot be restored: {why}")))?;
             decoded.push((env, state, law_memory));
         }
         // The laws check their memories as they take them: on a refusal, put back what changed.

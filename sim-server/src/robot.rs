@@ -4,7 +4,7 @@
 //! for an item that is off, so with all items off the motion is bit-identical to the plain robot's.
 
 use crate::sensor::standard_normal;
-use protocol::randomization_robot::RobotRandomization;
+use protocol::randomization_robot::ResolvedRobot;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
@@ -35,7 +35,7 @@ pub struct RobotState {
 
 impl RobotState {
     /// Draws a new episode's slip and latency; the queue starts full of idle actions.
-    pub fn reset(&mut self, cfg: &RobotRandomization, rng: &mut ChaCha8Rng) {
+    pub fn reset(&mut self, cfg: &ResolvedRobot, rng: &mut ChaCha8Rng) {
         self.slip = if cfg.slip > 0.0 { cfg.slip * rng.random::<f64>() } else { 0.0 };
         self.latency = if cfg.latency_max_steps > cfg.latency_min_steps {
             rng.random_range(cfg.latency_min_steps..=cfg.latency_max_steps)
@@ -56,7 +56,7 @@ impl RobotState {
     }
 
     /// The motion (V, ω) the robot makes for the applied command, after slip and noise.
-    pub fn actuate(&self, cfg: &RobotRandomization, v: f64, omega: f64, rng: &mut ChaCha8Rng) -> (f64, f64) {
+    pub fn actuate(&self, cfg: &ResolvedRobot, v: f64, omega: f64, rng: &mut ChaCha8Rng) -> (f64, f64) {
         let grip = 1.0 - self.slip;
         let (mut v, mut omega) = (grip * v, grip * omega);
         if cfg.speed_noise_std > 0.0 || cfg.omega_noise_std > 0.0 {
@@ -67,7 +67,7 @@ impl RobotState {
     }
 
     /// Whether a restored state fits `cfg` (the queue holds the episode's latency, drawn in range).
-    pub fn check(&self, cfg: &RobotRandomization) -> Result<(), String> {
+    pub fn check(&self, cfg: &ResolvedRobot) -> Result<(), String> {
         let range = cfg.latency_min_steps..=cfg.latency_max_steps;
         if !range.contains(&self.latency) || self.queue.len() != self.latency as usize {
             return Err(format!("latency {} with {} queued actions does not fit latency {range:?}", self.latency, self.queue.len()));
@@ -90,7 +90,7 @@ mod tests {
 
     #[test]
     fn an_action_applies_latency_periods_late_after_idle_ones() {
-        let cfg = RobotRandomization { latency_min_steps: 2, latency_max_steps: 2, ..Default::default() };
+        let cfg = ResolvedRobot { latency_min_steps: 2, latency_max_steps: 2, ..Default::default() };
         let mut robot = RobotState::default();
         robot.reset(&cfg, &mut ChaCha8Rng::seed_from_u64(0));
         let applied: Vec<f64> = (1..=4).map(|i| robot.delay(action(i as f64)).omega).collect();
@@ -100,7 +100,7 @@ mod tests {
 
     #[test]
     fn off_draws_nothing_and_changes_nothing() {
-        let cfg = RobotRandomization::default();
+        let cfg = ResolvedRobot::default();
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let before = rng.clone();
         let mut robot = RobotState::default();
@@ -112,7 +112,7 @@ mod tests {
 
     #[test]
     fn slip_scales_the_motion_and_noise_has_its_spread() {
-        let cfg = RobotRandomization { slip: 0.4, omega_noise_std: 0.1, ..Default::default() };
+        let cfg = ResolvedRobot { slip: 0.4, omega_noise_std: 0.1, ..Default::default() };
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut robot = RobotState::default();
         robot.reset(&cfg, &mut rng);

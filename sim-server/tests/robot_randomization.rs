@@ -53,7 +53,7 @@ fn off_the_robot_moves_exactly_as_commanded() {
         assert_eq!((after.slip, after.latency_steps), (0.0, 0));
     }
     // Zeros spelled out are the default: nothing is drawn, the same bits come out.
-    let zeros = RobotRandomization { slip: 0.0, speed_noise_std: 0.0, omega_noise_std: 0.0, latency_min_steps: 0, latency_max_steps: 0 };
+    let zeros = RobotRandomization { slip: Some(0.0), speed_noise_std: Some(0.0), omega_noise_std: Some(0.0), latency_min_steps: Some(0), latency_max_steps: Some(0) };
     assert_eq!(bytes(&drive(&zeros, &[3], 1, 60)[0]), bytes(&off));
 }
 
@@ -62,10 +62,10 @@ fn each_item_changes_the_motion_when_on() {
     let dt = EnvConfig::default().dt;
     let off = bytes(&drive(&RobotRandomization::default(), &[3], 1, 60)[0]);
     let items = [
-        ("slip", RobotRandomization { slip: 0.3, ..Default::default() }),
-        ("speed_noise_std", RobotRandomization { speed_noise_std: 0.02, ..Default::default() }),
-        ("omega_noise_std", RobotRandomization { omega_noise_std: 0.2, ..Default::default() }),
-        ("latency", RobotRandomization { latency_min_steps: 2, latency_max_steps: 2, ..Default::default() }),
+        ("slip", RobotRandomization { slip: Some(0.3), ..Default::default() }),
+        ("speed_noise_std", RobotRandomization { speed_noise_std: Some(0.02), ..Default::default() }),
+        ("omega_noise_std", RobotRandomization { omega_noise_std: Some(0.2), ..Default::default() }),
+        ("latency", RobotRandomization { latency_min_steps: Some(2), latency_max_steps: Some(2), ..Default::default() }),
     ];
     for (name, robot) in items.clone() {
         let on = drive(&robot, &[3], 1, 60).remove(0);
@@ -89,7 +89,7 @@ fn each_item_changes_the_motion_when_on() {
 
 #[test]
 fn latency_is_drawn_per_episode_within_its_range() {
-    let robot = RobotRandomization { latency_min_steps: 1, latency_max_steps: 4, ..Default::default() };
+    let robot = RobotRandomization { latency_min_steps: Some(1), latency_max_steps: Some(4), ..Default::default() };
     let drawn: Vec<u32> = drive(&robot, &(0..40).collect::<Vec<_>>(), 2, 1).iter().map(|r| r[0].latency_steps).collect();
     assert!(drawn.iter().all(|l| (1..=4).contains(l)), "{drawn:?}");
     assert!((1..=4).all(|l| drawn.contains(&l)), "every latency in range is drawn: {drawn:?}");
@@ -97,7 +97,7 @@ fn latency_is_drawn_per_episode_within_its_range() {
 
 #[test]
 fn with_every_item_on_a_batch_of_one_matches_each_env_of_a_batch_of_eight() {
-    let robot = RobotRandomization { slip: 0.2, speed_noise_std: 0.01, omega_noise_std: 0.1, latency_min_steps: 0, latency_max_steps: 3 };
+    let robot = RobotRandomization { slip: Some(0.2), speed_noise_std: Some(0.01), omega_noise_std: Some(0.1), latency_min_steps: Some(0), latency_max_steps: Some(3) };
     let seeds = [3, 1, 4, 1, 5, 9, 2, 6];
     let batch = drive(&robot, &seeds, 4, 80);
     for (i, &seed) in seeds.iter().enumerate() {

@@ -12,7 +12,7 @@ use std::path::Path;
 /// randomization items join here, one line each, so the round trip covers them too.)
 fn randomized(mut cfg: EnvConfig) -> EnvConfig {
     cfg.sensor = SensorConfig { noise_std: 6.0, gain_jitter: 0.2, offset_jitter: 10.0, ramp_jitter: 20.0 };
-    cfg.randomization.robot = RobotRandomization { slip: 0.2, speed_noise_std: 0.01, omega_noise_std: 0.1, latency_min_steps: 1, latency_max_steps: 3 };
+    cfg.randomization.robot = RobotRandomization { slip: Some(0.2), speed_noise_std: Some(0.01), omega_noise_std: Some(0.1), latency_min_steps: Some(1), latency_max_steps: Some(3) };
     cfg
 }
 
