@@ -68,6 +68,14 @@ class LineFollowEnv(gym.Env):
     by ``reference_law`` (``"kz"``, gain ``reference_k``, ``"section6"`` or ``"paper"``) on this very frame,
     computed by the server, ``reference_v``/``reference_pan`` its speed and the pan it asks for
     (see :class:`linefollow.policies.Reference`); ``pan`` is the camera's pan angle (rad).
+    With the robot randomization (``robot=dict(slip=..., speed_noise_std=..., omega_noise_std=...,
+    latency_min_steps=..., latency_max_steps=...)``, all off by default): ``v``/``omega`` are the
+    command applied (after the latency), ``v_actual``/``omega_actual`` the motion made (after slip
+    and noise), ``slip`` and ``latency_steps`` the episode's draws.
+
+    ## State snapshots
+    :meth:`get_state` returns the env's whole state as opaque bytes, :meth:`set_state` restores it
+    bit-exactly (``env.unwrapped.get_state()`` through gymnasium's wrappers).
 
     ## Arguments
     - ``render_mode``: ``None`` or ``"rgb_array"`` (the camera view and a top view, side by side).
