@@ -1,14 +1,19 @@
-//! Rendering and control-step throughput, each against a baseline measured in the same run.
+//! Rendering and control-step cost at 80×60, 160×120 and 320×240, each against a memset of the
+//! same buffer measured in the same run (the machine is shared: ratios are what counts).
 //!
-//! - `frame/memset` fills the 320×240 frame buffer with one value: the floor for writing a frame.
-//! - `frame/render_paper_track` renders the same buffer from a pose on the paper track.
-//! - `control_step/*` is one whole control step on one core: advance the robot, render, measure
-//!   the horizon row and apply ω = k·Z.
+//! Per resolution:
+//! - `memset_hot` / `render_hot`: fill / render one buffer over and over (it stays in L1/L2);
+//! - `memset_cold` / `render_cold`: the same into a 512 MiB pool of frames, one after the other,
+//!   as the server writes a batch (each frame goes out to memory): the write-bandwidth bound;
+//! - `step`: one whole environment step as the server runs it (the reference k·Z law on, one
+//!   env, one thread): advance, render, sensor, projection, exact Z, the law, the record.
 //!
-//! Run with `cargo bench -p sim-server --bench render`; the ratios are printed at the end.
+//! `fixed/step_8x8` is the step at the smallest camera (8×8): the per-env work that does not scale
+//! with the pixels, measured directly; the summary also gives it as `step − render_hot` per resolution.
+//!
+//! Run with `cargo bench -p sim-server --bench render`; the table is printed at the end.
 
 use criterion::{criterion_group, Criterion};
-use controllers::{Horizon, KzLaw, KzParams, Observation, Perception, Policy};
 use protocol::{CameraModel, EnvConfig};
 use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
 use sim_server::kinematics::Pose;
@@ -20,10 +25,14 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-/// Total time and iterations seen by criterion for each benchmark, to print ratios afterwards.
-static TOTALS: Mutex<BTreeMap<&'static str, (Duration, u64)>> = Mutex::new(BTreeMap::new());
+const RESOLUTIONS: [(u32, u32); 3] = [(80, 60), (160, 120), (320, 240)];
+/// Larger than every cache level of the machine (L3 included), so a frame written here is written to memory.
+const COLD_POOL_BYTES: usize = 512 << 20;
 
-fn timed(name: &'static str, iters: u64, mut body: impl FnMut(u64)) -> Duration {
+/// Total time and iterations seen by criterion for each benchmark, to print ratios afterwards.
+static TOTALS: Mutex<BTreeMap<String, (Duration, u64)>> = Mutex::new(BTreeMap::new());
+
+fn timed(name: String, iters: u64, mut body: impl FnMut(u64)) -> Duration {
     let start = Instant::now();
     for i in 0..iters {
         body(i);
@@ -42,60 +51,99 @@ fn mean_ns(name: &str) -> f64 {
     d.as_nanos() as f64 / n as f64
 }
 
+fn res_name((w, h): (u32, u32)) -> String {
+    format!("{w}x{h}")
+}
+
 fn frame(c: &mut Criterion) {
     let cfg = EnvConfig::default();
     let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
-    let renderer = Renderer::new(&cfg.camera, &cfg.line);
-    let mut buf = vec![0u8; renderer.frame_len()];
-    let mut scratch = RenderScratch::default();
-    let mut group = c.benchmark_group("frame");
-    group.bench_function("memset", |b| {
-        b.iter_custom(|iters| timed("memset", iters, |i| {
-            buf.fill(black_box(i as u8));
-            black_box(&buf);
-        }))
-    });
     // A pose on the first bend, where the line crosses the view as an arc.
     let (p, heading, _) = track.pose_at(1.2);
-    group.bench_function("render_paper_track", |b| {
-        b.iter_custom(|iters| timed("render", iters, |i| {
-            let pose = Pose { x: p.x, y: p.y + (i % 7) as f64 * 1e-4, theta: heading };
-            black_box(renderer.render(&track, black_box(&pose), &mut buf, &mut scratch));
+    let pose = |i: u64| Pose { x: p.x, y: p.y + (i % 7) as f64 * 1e-4, theta: heading };
+    let mut pool = vec![1u8; COLD_POOL_BYTES];
+    for (w, h) in RESOLUTIONS {
+        let res = res_name((w, h));
+        let renderer = Renderer::new(&CameraModel::with_resolution(w, h), &cfg.line);
+        let fl = renderer.frame_len();
+        let frames_in_pool = COLD_POOL_BYTES / fl;
+        let mut buf = vec![0u8; fl];
+        let mut scratch = RenderScratch::default();
+        let mut group = c.benchmark_group(format!("frame_{res}"));
+        group.bench_function("memset_hot", |b| {
+            b.iter_custom(|iters| timed(format!("memset_hot {res}"), iters, |i| {
+                buf.fill(black_box(i as u8));
+                black_box(&buf);
+            }))
+        });
+        let mut next = 0usize;
+        group.bench_function("memset_cold", |b| {
+            b.iter_custom(|iters| timed(format!("memset_cold {res}"), iters, |i| {
+                let frame = &mut pool[next * fl..(next + 1) * fl];
+                next = (next + 1) % frames_in_pool;
+                frame.fill(black_box(i as u8));
+                black_box(frame);
+            }))
+        });
+        group.bench_function("render_hot", |b| {
+            b.iter_custom(|iters| timed(format!("render_hot {res}"), iters, |i| {
+                black_box(renderer.render(&track, black_box(&pose(i)), &mut buf, &mut scratch));
+            }))
+        });
+        group.bench_function("render_cold", |b| {
+            b.iter_custom(|iters| timed(format!("render_cold {res}"), iters, |i| {
+                let frame = &mut pool[next * fl..(next + 1) * fl];
+                next = (next + 1) % frames_in_pool;
+                black_box(renderer.render(&track, black_box(&pose(i)), frame, &mut scratch));
+            }))
+        });
+        group.finish();
+    }
+}
+
+/// One env stepped under its own reference law (as `sim-server serve` runs it), reset when it ends.
+fn bench_step(c: &mut Criterion, group: &str, name: String, camera: CameraModel) {
+    let cfg = EnvConfig { camera, max_steps: 0, ..Default::default() };
+    let mut env = BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap();
+    env.set_reference(Some(&controllers::ControllerSpec::reference(env.config(), None))).unwrap();
+    let mut batch = OwnedBatch::new(env);
+    batch.apply(&[EnvCommand::Reset { seed: Some(1) }]).unwrap();
+    let mut group = c.benchmark_group(group);
+    group.bench_function(name.clone(), |b| {
+        b.iter_custom(|iters| timed(name.clone(), iters, |_| {
+            let r = batch.records[0];
+            let cmd = if r.terminated != 0 { EnvCommand::Reset { seed: Some(1) } } else { EnvCommand::Step { omega: r.reference_omega, v: None, pan: None } };
+            batch.apply(&[cmd]).unwrap();
         }))
     });
     group.finish();
 }
 
-fn control_step(c: &mut Criterion) {
-    let mut group = c.benchmark_group("control_step");
-    for (name, camera) in [("control_320x240", CameraModel::default()), ("control_80x60", CameraModel::with_resolution(80, 60))] {
-        let cfg = EnvConfig { camera: camera.clone(), max_steps: 0, ..Default::default() };
-        let mut batch = OwnedBatch::new(BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap());
-        batch.apply(&[EnvCommand::Reset { seed: Some(1) }]).unwrap();
-        let params = KzParams::new(&camera, 12.8, 0.2, Horizon::Metres(0.25), 128).unwrap();
-        let mut law = KzLaw::new(params, &camera, Perception::Image);
-        group.bench_function(name, |b| {
-            b.iter_custom(|iters| timed(name, iters, |_| {
-                let action = law.act(&Observation { frame: batch.frame(0), exact: None, pan: 0.0 });
-                batch.apply(&[EnvCommand::Step { omega: action.omega, v: None, pan: None }]).unwrap();
-                if batch.records[0].terminated != 0 {
-                    batch.apply(&[EnvCommand::Reset { seed: Some(1) }]).unwrap();
-                }
-            }))
-        });
+fn step(c: &mut Criterion) {
+    for res in RESOLUTIONS {
+        bench_step(c, "step", format!("step {}", res_name(res)), CameraModel::with_resolution(res.0, res.1));
     }
-    group.finish();
+    bench_step(c, "fixed", "step 8x8".into(), CameraModel::with_resolution(8, 8));
 }
 
-criterion_group!(benches, frame, control_step);
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2)).sample_size(20);
+    targets = frame, step
+}
 
 fn main() {
     benches();
     Criterion::default().configure_from_args().final_summary();
-    let (memset, render) = (mean_ns("memset"), mean_ns("render"));
     println!();
-    println!("render 320x240 frame: {:.2} us, memset of the same buffer: {:.2} us, ratio {:.2} (target <= 3)", render / 1e3, memset / 1e3, render / memset);
-    for name in ["control_320x240", "control_80x60"] {
-        println!("{name}: {:.2} us per step = {:.0} steps/s on one core (target >= 30000 at 320x240)", mean_ns(name) / 1e3, 1e9 / mean_ns(name));
+    println!("{:>8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9}", "res", "memset", "render", "memset", "render", "ratio", "ratio", "step", "step -");
+    println!("{:>8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9}", "", "hot us", "hot us", "cold us", "cold us", "hot", "cold", "us", "render us");
+    for res in RESOLUTIONS.map(res_name) {
+        let m = |what: &str| mean_ns(&format!("{what} {res}")) / 1e3;
+        let (mh, rh, mc, rc, st) = (m("memset_hot"), m("render_hot"), m("memset_cold"), m("render_cold"), m("step"));
+        println!("{res:>8} {mh:>9.3} {rh:>9.3} {mc:>9.3} {rc:>9.3} {:>8.2} {:>8.2} {st:>9.3} {:>9.3}", rh / mh, rc / mc, st - rh);
     }
+    println!();
+    println!("per-env fixed work (the whole step at 8x8): {:.3} us (target <= 0.5)", mean_ns("step 8x8") / 1e3);
+    println!("targets: render 320x240 <= 3x memset, render 80x60 < 1 us, step 80x60 <= 1.5 us, step 320x240 <= 6 us");
 }

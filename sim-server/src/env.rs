@@ -74,6 +74,19 @@ impl World {
     /// The exact Z at `horizon_m` ahead of P (the crossing of that ground line with the centre line
     /// nearest the robot's axis, within the camera's view) and the curvature there.
     pub fn exact_view(&self, pose: &Pose, horizon_m: f64, crossings: &mut Vec<f64>) -> ExactView {
+        let (z, origin, left) = self.exact_crossing(pose, horizon_m, crossings);
+        let curvature = z.map_or(0.0, |t| self.track.project(origin + left * t).curvature);
+        ExactView { z, curvature }
+    }
+
+    /// The exact Z alone (what every record carries): [`Self::exact_view`] without the curvature,
+    /// whose projection costs more than the crossing itself.
+    pub fn exact_z(&self, pose: &Pose, horizon_m: f64, crossings: &mut Vec<f64>) -> Option<f64> {
+        self.exact_crossing(pose, horizon_m, crossings).0
+    }
+
+    /// Z, with the ground line it was measured on (origin and unit direction).
+    fn exact_crossing(&self, pose: &Pose, horizon_m: f64, crossings: &mut Vec<f64>) -> (Option<f64>, Vec2, Vec2) {
         let (s, c) = pose.theta.sin_cos();
         let (forward, left) = (Vec2::new(c, s), Vec2::new(-s, c));
         let origin = Vec2::new(pose.x, pose.y) + forward * horizon_m;
@@ -83,9 +96,7 @@ impl World {
             self.config.camera.half_width_at(horizon_m).unwrap_or(0.0)
         };
         self.track.centre_crossings_within(origin, left, reach, crossings);
-        let z = crossings.iter().copied().min_by(|a, b| a.abs().total_cmp(&b.abs()));
-        let curvature = z.map_or(0.0, |t| self.track.project(origin + left * t).curvature);
-        ExactView { z, curvature }
+        (crossings.iter().copied().min_by(|a, b| a.abs().total_cmp(&b.abs())), origin, left)
     }
 }
 
@@ -210,7 +221,7 @@ impl EnvState {
         let bend = projection.curvature * lateral;
         let reward = if stepped { step_reward(cfg, self.progress - progress_before, (self.last_bend + bend) / 2.0, lateral) } else { 0.0 };
         self.last_bend = bend;
-        let z_exact = world.exact_view(&self.pose, cfg.reference_horizon_m, &mut self.crossings).z.unwrap_or(f64::NAN);
+        let z_exact = world.exact_z(&self.pose, cfg.reference_horizon_m, &mut self.crossings).unwrap_or(f64::NAN);
         let reference = match &mut self.reference {
             Some(law) => law.act(&Observation { frame, exact: None, pan: self.pan }),
             None => Action { v: f64::NAN, omega: f64::NAN, pan: None },

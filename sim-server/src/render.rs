@@ -19,6 +19,8 @@ use protocol::{CameraModel, Scanline};
 const MAX_RANGE_M: f64 = 30.0;
 /// Sub-scanlines per row in the fallback.
 const SUBLINES: usize = 4;
+/// Slack (m) on the forward reach of a candidate band, far above the rounding of world coordinates.
+const REACH_MARGIN_M: f64 = 1e-6;
 
 /// Everything about the picture that does not change from frame to frame.
 #[derive(Clone, Debug)]
@@ -31,12 +33,17 @@ pub struct Renderer {
     ground_level: u8,
     /// Scanlines at the pixel boundaries v = 0..=height (None: sky).
     boundaries: Vec<Option<Scanline>>,
+    /// The fallback's `SUBLINES` scanlines inside each row, row after row (None: sky).
+    sublines: Vec<Option<Scanline>>,
 }
 
 /// Reusable buffers, so a frame allocates nothing.
 #[derive(Clone, Debug, Default)]
 pub struct RenderScratch {
     candidates: Vec<BandAlong>,
+    /// For each candidate, the range of forward distances (robot frame) its band can occupy:
+    /// scanlines outside it cannot meet the band and are not intersected with it.
+    reach: Vec<(f64, f64)>,
     intervals: Vec<(f64, f64)>,
     starts: Vec<usize>,
     sub: Vec<(f64, f64)>,
@@ -70,6 +77,10 @@ impl Renderer {
     pub fn new(camera: &CameraModel, line: &LineStyle) -> Renderer {
         let height = camera.height as usize;
         let boundaries = (0..=height).map(|v| camera.scanline(v as f64, MAX_RANGE_M)).collect();
+        let weight = 1.0 / SUBLINES as f64;
+        let sublines = (0..height)
+            .flat_map(|row| (0..SUBLINES).map(move |k| camera.scanline(row as f64 + (k as f64 + 0.5) * weight, MAX_RANGE_M)))
+            .collect();
         Renderer {
             camera: camera.clone(),
             width: camera.width as usize,
@@ -78,6 +89,7 @@ impl Renderer {
             line_level: line.line_level,
             ground_level: line.ground_level,
             boundaries,
+            sublines,
         }
     }
 
@@ -98,12 +110,16 @@ impl Renderer {
         }
     }
 
-    /// Band intervals along `line`, in image columns clipped to [0, width], sorted and merged.
-    fn intervals_on(&self, candidates: &[BandAlong], line: &WorldLine, out: &mut Vec<(f64, f64)>) {
+    /// Band intervals along `line` (at forward distance `x`), in image columns clipped to
+    /// [0, width], sorted and merged.
+    fn intervals_on(&self, candidates: &[BandAlong], reach: &[(f64, f64)], x: f64, line: &WorldLine, out: &mut Vec<(f64, f64)>) {
         let start = out.len();
         let w = self.width as f64;
         let inv = 1.0 / line.metres_per_px;
-        for band in candidates {
+        for (band, &(near, far)) in candidates.iter().zip(reach) {
+            if x < near || x > far {
+                continue;
+            }
             band.intervals(line.origin, |t0, t1| {
                 let (a, b) = ((t0 * inv).max(0.0), (t1 * inv).min(w));
                 if a < b {
@@ -148,13 +164,13 @@ impl Renderer {
         assert_eq!(out.len(), self.frame_len(), "frame buffer has the wrong size");
         let frame = PoseFrame::new(pose);
         self.collect_candidates(track, &frame, scratch);
-        let RenderScratch { candidates, intervals, starts, sub, coverage } = scratch;
+        let RenderScratch { candidates, reach, intervals, starts, sub, coverage } = scratch;
         intervals.clear();
         starts.clear();
         for scan in &self.boundaries {
             starts.push(intervals.len());
             if let (Some(scan), false) = (scan, candidates.is_empty()) {
-                self.intervals_on(candidates, &Self::world_line(scan, &frame), intervals);
+                self.intervals_on(candidates, reach, scan.x, &Self::world_line(scan, &frame), intervals);
             }
         }
         starts.push(intervals.len());
@@ -175,7 +191,7 @@ impl Renderer {
                     self.fill_trapezoid(pixels, (a0, a1), (b0, b1), combine);
                 }
             } else {
-                self.fill_supersampled(row, candidates, &frame, pixels, sub, coverage);
+                self.fill_supersampled(row, (candidates, reach), &frame, pixels, sub, coverage);
             }
         }
         visible
@@ -195,8 +211,20 @@ impl Renderer {
             }
         }
         scratch.candidates.clear();
+        scratch.reach.clear();
         if lo.x.is_finite() {
-            scratch.candidates.extend(track.pieces_near(lo, hi, self.half_width).map(|p| Band::new(&p.prim, self.half_width).along(-frame.left)));
+            let hw = self.half_width;
+            for piece in track.pieces_near(lo, hi, hw) {
+                scratch.candidates.push(Band::new(&piece.prim, hw).along(-frame.left));
+                // The band lies in the piece's box grown by the half-width: its corners bound the
+                // forward distance. The margin covers the rounding of the scanlines' world origins.
+                let (mut near, mut far) = (f64::INFINITY, f64::NEG_INFINITY);
+                for (cx, cy) in [(piece.lo.x - hw, piece.lo.y - hw), (piece.lo.x - hw, piece.hi.y + hw), (piece.hi.x + hw, piece.lo.y - hw), (piece.hi.x + hw, piece.hi.y + hw)] {
+                    let ahead = (Vec2::new(cx, cy) - frame.position).dot(&frame.forward);
+                    (near, far) = (near.min(ahead), far.max(ahead));
+                }
+                scratch.reach.push((near - REACH_MARGIN_M, far + REACH_MARGIN_M));
+            }
         }
     }
 
@@ -245,15 +273,13 @@ impl Renderer {
 
     /// Fallback for rows where the band's topology changes: average the 1-D coverage of
     /// `SUBLINES` scanlines inside the row.
-    fn fill_supersampled(&self, row: usize, candidates: &[BandAlong], frame: &PoseFrame, pixels: &mut [u8], sub: &mut Vec<(f64, f64)>, coverage: &mut Vec<f32>) {
+    fn fill_supersampled(&self, row: usize, (candidates, reach): (&[BandAlong], &[(f64, f64)]), frame: &PoseFrame, pixels: &mut [u8], sub: &mut Vec<(f64, f64)>, coverage: &mut Vec<f32>) {
         coverage.clear();
         coverage.resize(self.width, 0.0);
         let weight = 1.0 / SUBLINES as f64;
-        for k in 0..SUBLINES {
-            let v = row as f64 + (k as f64 + 0.5) * weight;
-            let Some(scan) = self.camera.scanline(v, MAX_RANGE_M) else { continue };
+        for scan in self.sublines[row * SUBLINES..(row + 1) * SUBLINES].iter().flatten() {
             sub.clear();
-            self.intervals_on(candidates, &Self::world_line(&scan, frame), sub);
+            self.intervals_on(candidates, reach, scan.x, &Self::world_line(scan, frame), sub);
             for &(a, b) in sub.iter() {
                 let (ja, jb) = (floor_pos(a), ceil_pos(b).min(self.width));
                 for j in ja..jb {
