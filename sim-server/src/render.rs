@@ -261,7 +261,7 @@ impl Renderer {
         }
         let inside_end = r_first.max(both_end);
         if both_end < inside_end {
-            pixels[both_end..inside_end].fill(self.line_level);
+            fill_run(&mut pixels[both_end..inside_end], self.line_level);
         }
         let right_start = inside_end.max(l_full);
         for (j, px) in pixels[right_start..r_full.max(right_start)].iter_mut().enumerate() {
@@ -307,6 +307,25 @@ struct Edge {
     first: usize,
     /// First column wholly right of the edge.
     full: usize,
+}
+
+/// Sets a run of pixels to `value`. The band's interior is a few pixels long on most rows, where a
+/// call to `memset` costs more than the stores: two overlapping word stores cover 8–16 pixels.
+#[inline]
+fn fill_run(run: &mut [u8], value: u8) {
+    let n = run.len();
+    if n >= 8 && n <= 16 {
+        run[..8].copy_from_slice(&[value; 8]);
+        run[n - 8..].copy_from_slice(&[value; 8]);
+    } else if n >= 4 && n < 8 {
+        run[..4].copy_from_slice(&[value; 4]);
+        run[n - 4..].copy_from_slice(&[value; 4]);
+    } else if n > 0 && n < 4 {
+        // Three stores cover lengths 1 to 3 (a loop here would be turned back into a memset call).
+        (run[0], run[n / 2], run[n - 1]) = (value, value, value);
+    } else {
+        run.fill(value);
+    }
 }
 
 /// floor for non-negative finite column values (a 32-bit cast: far cheaper than `as usize` or libm).
@@ -367,6 +386,15 @@ mod tests {
         let mut out = vec![0; r.frame_len()];
         r.render(track, &pose, &mut out, &mut RenderScratch::default());
         out
+    }
+
+    #[test]
+    fn fill_run_sets_exactly_the_run_at_every_length() {
+        for n in 0..40 {
+            let mut row = [7u8; 48];
+            fill_run(&mut row[3..3 + n], 200);
+            assert!(row[..3].iter().chain(&row[3 + n..]).all(|&p| p == 7) && row[3..3 + n].iter().all(|&p| p == 200), "length {n}");
+        }
     }
 
     #[test]

@@ -1,0 +1,29 @@
+//! Steps one environment under its reference law for a fixed number of steps, for instruction
+//! counts that do not depend on the machine's load:
+//! `valgrind --tool=callgrind target/release/examples/profile_step 80 60 20000`.
+
+use protocol::{CameraModel, EnvConfig};
+use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
+use std::path::Path;
+
+fn main() {
+    let args: Vec<u64> = std::env::args().skip(1).map(|a| a.parse().expect("usage: profile_step WIDTH HEIGHT STEPS")).collect();
+    let [w, h, steps] = args[..] else { panic!("usage: profile_step WIDTH HEIGHT STEPS") };
+    let cfg = EnvConfig { camera: CameraModel::with_resolution(w as u32, h as u32), max_steps: 0, ..Default::default() };
+    let mut env = BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap();
+    env.set_reference(Some(&controllers::ControllerSpec::reference(env.config(), None))).unwrap();
+    let mut batch = OwnedBatch::new(env);
+    batch.apply(&[EnvCommand::Reset { seed: Some(1) }]).unwrap();
+    let mut resets = 0;
+    for _ in 0..steps {
+        let r = batch.records[0];
+        let cmd = if r.terminated != 0 {
+            resets += 1;
+            EnvCommand::Reset { seed: Some(1) }
+        } else {
+            EnvCommand::Step { omega: r.reference_omega, v: None, pan: None }
+        };
+        batch.apply(&[cmd]).unwrap();
+    }
+    println!("{steps} steps at {w}x{h}, {resets} resets, final progress {:.3} m", batch.records[0].progress);
+}
