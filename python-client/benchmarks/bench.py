@@ -1,118 +1,316 @@
-"""Steps per second of the linefollow envs next to a pure-numpy env in Sync/AsyncVectorEnv.
+"""Env-steps per second of the linefollow envs, next to a pure-numpy env and the memory bounds,
+all measured in this run (issue 12's figures).
 
-    python python-client/benchmarks/bench.py            # full table (~2 minutes)
-    python python-client/benchmarks/bench.py --quick    # shorter runs
+    python python-client/benchmarks/bench.py            # every figure, 5 repetitions (~10 minutes)
+    python python-client/benchmarks/bench.py --quick    # shorter repetitions, a smaller sweep
 
-Every number is measured in this run, on this machine; the ratio column divides by the best
-numpy baseline at the same resolution.
+Each figure is measured 5 times (``--reps``): the median, and the spread as min–max. Ratios to
+the numpy baseline and to the bounds come from the same run, so they hold on a loaded machine
+where the absolute rates do not. Sections need what they measure: the torch loop needs torch,
+the SB3 row stable-baselines3, the plot matplotlib; a missing one is reported and skipped.
+Writes the scaling plot to ``docs/scaling.png`` and every figure to ``docs/bench_results.json``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import platform
+import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional
 
 import numpy as np
 
 import gymnasium as gym
 
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 try:
     import linefollow
 except ImportError:
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+    sys.path.insert(0, str(ROOT / "python-client" / "python"))
     import linefollow
 from numpy_env import NumpyLineFollowEnv
 
 TRACK = "circle:radius=0.8"
+RESOLUTIONS = [(80, 60), (160, 120), (320, 240), (640, 480)]
+#: The sweep skips batches whose frames alone would exceed this (the reply is one shared buffer).
+MAX_BATCH_BYTES = 256 << 20
+
+results: List[Dict[str, Any]] = []
 
 
-def rate_single(env, seconds: float) -> float:
-    env.reset(seed=0)
-    a = np.zeros(1, np.float32)
-    for _ in range(50):
-        env.step(a)
+def machine() -> Dict[str, Any]:
+    model = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor())
+    return {"cpu": model, "cores": os.cpu_count(), "python": sys.version.split()[0], "numpy": np.__version__, "gymnasium": gym.__version__, "load_average": os.getloadavg()}
+
+
+def repeat(reps: int, measure: Callable[[], float]) -> List[float]:
+    return [measure() for _ in range(reps)]
+
+
+def report(section: str, name: str, rates: List[float], unit: str = "env-steps/s", baseline: Optional[float] = None, target: Optional[float] = None, **extra: Any) -> float:
+    med = statistics.median(rates)
+    row = {"section": section, "name": name, "unit": unit, "median": med, "min": min(rates), "max": max(rates), "reps": rates, **extra}
+    f = ",.0f" if med >= 100 else ".2f"
+    note = f"{med:12{f}} {unit}  [{min(rates):{f}} – {max(rates):{f}}]"
+    if baseline:
+        row["x_numpy"] = med / baseline
+        note += f"  {med / baseline:6.1f}x numpy"
+    if target:
+        row["target"] = target
+        note += f"  (target {target:,.0f}: {'met' if med >= target else 'not met'})"
+    results.append(row)
+    print(f"{section:10s} {name:44s} {note}", flush=True)
+    return med
+
+
+def rate_single(env: Any, seconds: float) -> float:
+    a = np.zeros(env.action_space.shape, np.float32)
     n, t0 = 0, time.perf_counter()
     while True:
-        for _ in range(100):
+        for _ in range(50):
             _, _, term, trunc, _ = env.step(a)
             if term or trunc:
                 env.reset()
-        n += 100
+        n += 50
         dt = time.perf_counter() - t0
         if dt > seconds:
             return n / dt
 
 
-def rate_vector(envs, seconds: float) -> float:
-    envs.reset(seed=0)
+def rate_vector(envs: Any, seconds: float, per_step: Optional[Callable[[Any], Any]] = None) -> float:
     a = np.zeros(envs.action_space.shape, np.float32)
-    for _ in range(5):
-        envs.step(a)
     n, t0 = 0, time.perf_counter()
     while True:
-        for _ in range(10):
-            envs.step(a)
-        n += 10 * envs.num_envs
+        for _ in range(5):
+            obs, *_ = envs.step(a)
+            if per_step is not None:
+                per_step(obs)
+        n += 5 * envs.num_envs
         dt = time.perf_counter() - t0
         if dt > seconds:
             return n / dt
+
+
+def memset_rates(frame_len: int) -> Dict[str, float]:
+    """Frames per second one core could write at memset speed: filling 1 MiB over and over (in
+    cache) and 512 MiB once (out of cache: the write bandwidth). Large fills, so that numpy's call
+    overhead does not count."""
+    out = {}
+    for name, size, times in (("hot", 1 << 20, 200), ("cold", 512 << 20, 2)):
+        buf = np.ones(size, np.uint8)
+        t0 = time.perf_counter()
+        for k in range(times):
+            buf.fill(k & 0xFF)
+        out[name] = size * times / (time.perf_counter() - t0) / frame_len
+    return out
+
+
+def numpy_baselines(config: Dict[str, Any], secs: float, reps: int, res: str) -> float:
+    best = 0.0
+    env = NumpyLineFollowEnv(config)
+    env.reset(seed=0)
+    best = max(best, report("numpy", f"{res} single", repeat(reps, lambda: rate_single(env, secs))))
+    for name, cls in (("SyncVectorEnv", gym.vector.SyncVectorEnv), ("AsyncVectorEnv", gym.vector.AsyncVectorEnv)):
+        v = cls([lambda: NumpyLineFollowEnv(config)] * 16)
+        v.reset(seed=0)
+        best = max(best, report("numpy", f"{res} {name}(16)", repeat(reps, lambda: rate_vector(v, secs))))
+        v.close()
+    return best
+
+
+def vector(n: int, w: int, h: int, **kw: Any) -> Any:
+    envs = linefollow.LineFollowVectorEnv(num_envs=n, track=TRACK, width=w, height=h, **kw)
+    envs.reset(seed=0)
+    return envs
+
+
+def issue_figures(secs: float, reps: int) -> None:
+    for (w, h) in [(320, 240), (80, 60)]:
+        res = f"{w}x{h}"
+        probe = linefollow.LineFollowEnv(track=TRACK, width=w, height=h)
+        config = probe.config
+        probe.close()
+        best = numpy_baselines(config, secs, reps, res)
+        for spin, label in ((0, "block"), (50, "spin")):
+            env = linefollow.LineFollowEnv(track=TRACK, width=w, height=h, spin_us=spin)
+            env.reset(seed=0)
+            target = {("320x240", "spin"): 25_000, ("80x60", "block"): 5_000}.get((res, label))
+            report("single", f"{res} LineFollowEnv ({label})", repeat(reps, lambda: rate_single(env, secs)), baseline=best, target=target)
+            env.close()
+        if res == "320x240":
+            for copy in (True, False):
+                envs = vector(64, w, h, copy=copy)
+                report("vector", f"{res} make_vec(64, copy={copy})", repeat(reps, lambda: rate_vector(envs, secs)), baseline=best, target=None if copy else 150_000)
+                if not copy:
+                    # A loop that reads every pixel of every frame (sums it).
+                    report("vector", f"{res} make_vec(64, copy=False) + sum frames", repeat(reps, lambda: rate_vector(envs, secs, lambda o: o.sum(dtype=np.uint64))), baseline=best, target=100_000)
+                envs.close()
+        else:
+            for n in (256, 1024, 4096):
+                envs = vector(n, w, h, copy=False)
+                report("vector", f"{res} make_vec({n}, copy=False)", repeat(reps, lambda: rate_vector(envs, secs)), baseline=best, target=1_000_000)
+                envs.close()
+
+
+def torch_loop(secs: float, reps: int) -> None:
+    """What a torch user feels at 80×60: obs → float tensor → a small MLP → actions back."""
+    try:
+        import torch
+    except ImportError as e:
+        print(f"torch      skipped: {e}")
+        return
+    from linefollow.tensors import copy_batch, empty_batch
+
+    torch.set_num_threads(1)
+    w, h = 80, 60
+    policy = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(w * h, 64), torch.nn.Tanh(), torch.nn.Linear(64, 1), torch.nn.Tanh())
+
+    def run(envs: Any, to_tensor: Callable[[Any], Any]) -> float:
+        obs, _ = envs.reset(seed=0)
+        n, t0 = 0, time.perf_counter()
+        with torch.no_grad():
+            while time.perf_counter() - t0 < secs:
+                for _ in range(5):
+                    actions = policy(to_tensor(obs)).numpy()
+                    obs, *_ = envs.step(actions)
+                n += 5 * envs.num_envs
+        return n / (time.perf_counter() - t0)
+
+    probe = linefollow.LineFollowEnv(track=TRACK, width=w, height=h)
+    config = probe.config
+    probe.close()
+    for n in (64, 1024):
+        envs = vector(n, w, h, copy=True)
+        report("torch", f"80x60 N={n} copy=True, from_numpy().float()", repeat(reps, lambda: run(envs, lambda o: torch.from_numpy(o).float())))
+        envs.close()
+        envs = vector(n, w, h, copy=False)
+        out = empty_batch(envs.observation_space.sample(), dtype=torch.float32)
+        report("torch", f"80x60 N={n} copy=False, tensors.copy_batch", repeat(reps, lambda: run(envs, lambda o: copy_batch(o, out))))
+        # The copy alone: its cost per env-step and its bandwidth.
+        obs, _ = envs.reset(seed=0)
+
+        def copy_rate() -> float:
+            t0, k = time.perf_counter(), 0
+            while time.perf_counter() - t0 < secs / 3:
+                copy_batch(obs, out)
+                k += 1
+            return k * obs.nbytes / (time.perf_counter() - t0) / 1e9
+
+        report("torch", f"80x60 N={n} copy_batch alone (uint8 → float32)", repeat(reps, copy_rate), unit="GB/s read")
+        envs.close()
+        classes = (("SyncVectorEnv", gym.vector.SyncVectorEnv),) + ((("AsyncVectorEnv", gym.vector.AsyncVectorEnv),) if n <= 64 else ())
+        for name, cls in classes:
+            v = cls([lambda: NumpyLineFollowEnv(config)] * n)
+            report("torch", f"80x60 N={n} numpy {name}, from_numpy().float()", repeat(reps, lambda: run(v, lambda o: torch.from_numpy(o).float())))
+            v.close()
+
+
+def sb3_rate(secs: float, reps: int) -> None:
+    try:
+        from linefollow.learn.sb3 import LineFollowSB3VecEnv
+    except ImportError as e:
+        print(f"sb3        skipped: {e}")
+        return
+    venv = LineFollowSB3VecEnv(num_envs=4, track=TRACK, width=80, height=60)
+    venv.reset()
+    actions = np.zeros((4, 1), np.float32)
+
+    def measure() -> float:
+        n, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < secs:
+            for _ in range(20):
+                venv.step_async(actions)
+                venv.step_wait()
+            n += 80
+        return n / (time.perf_counter() - t0)
+
+    report("sb3", "80x60 LineFollowSB3VecEnv(4) step rate", repeat(reps, measure))
+    venv.close()
+
+
+def sweep(secs: float, reps: int, sizes: List[int], threads: List[int]) -> None:
+    for (w, h) in RESOLUTIONS:
+        fl = w * h
+        bounds = memset_rates(fl)
+        cores = os.cpu_count() or 1
+        for kind in ("hot", "cold"):
+            report("bound", f"{w}x{h} memset {kind} x {cores} cores", [bounds[kind] * cores], unit="frames/s", res=f"{w}x{h}", kind=kind)
+        for t in threads:
+            for n in sizes:
+                if n * fl > MAX_BATCH_BYTES:
+                    continue
+                envs = vector(n, w, h, copy=False, threads=t)
+                report("sweep", f"{w}x{h} N={n} threads={t or 'all'}", repeat(reps, lambda: rate_vector(envs, secs)), res=f"{w}x{h}", n=n, threads=t)
+                envs.close()
+
+
+def plot(path: Path) -> None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        print(f"plot       skipped: {e}")
+        return
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    for i, (w, h) in enumerate(RESOLUTIONS):
+        res, colour = f"{w}x{h}", f"C{i}"
+        for t, style in ((0, "-"), (1, ":")):
+            rows = sorted((r for r in results if r["section"] == "sweep" and r.get("res") == res and r.get("threads") == t), key=lambda r: r["n"])
+            if rows:
+                ns = [r["n"] for r in rows]
+                ax.plot(ns, [r["median"] for r in rows], style, marker="o", ms=3, color=colour, label=f"{res} ({'all threads' if t == 0 else '1 thread'})")
+                ax.fill_between(ns, [r["min"] for r in rows], [r["max"] for r in rows], color=colour, alpha=0.15)
+        for r in results:
+            if r["section"] == "bound" and r.get("res") == res:
+                ax.axhline(r["median"], color=colour, lw=0.8, ls="--" if r["kind"] == "cold" else "-.", alpha=0.7)
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("N (envs in one server)")
+    ax.set_ylabel("env-steps/s (median of repetitions, band: min–max)")
+    m = machine()
+    ax.set_title(f"make_vec(N, copy=False) from Python; {m['cores']} cores, shared machine\n"
+                 "dashed: write-bandwidth bound (memset out of cache, all cores); dash-dot: memset in cache", fontsize=9)
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    print(f"wrote {path}")
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--quick", action="store_true", help="0.5 s per measurement instead of 1.5 s")
-    p.add_argument("--spin-us", type=int, default=50, help="spin time of the spinning rows (µs)")
-    p.add_argument("--sizes", default="1,16,64,256")
+    p.add_argument("--quick", action="store_true", help="0.3 s per repetition and a smaller sweep")
+    p.add_argument("--reps", type=int, default=5)
+    p.add_argument("--only", nargs="*", default=["issue", "torch", "sb3", "sweep"], help="sections to run")
+    p.add_argument("--out", type=Path, default=ROOT / "docs", help="where the plot and the JSON go")
     args = p.parse_args()
-    secs = 0.5 if args.quick else 1.5
-    sizes = [int(s) for s in args.sizes.split(",")]
-    rows = []
-    print(f"# {os.cpu_count()} cores, python {sys.version.split()[0]}, numpy {np.__version__}, gymnasium {gym.__version__}", flush=True)
-    for (w, h) in [(320, 240), (80, 60)]:
-        res = f"{w}x{h}"
-        base = {}
-        # numpy baseline (config from the server, so the camera geometry is the same)
-        probe = linefollow.LineFollowEnv(track=TRACK, width=w, height=h)
-        config = probe.config
-        probe.close()
-        e = NumpyLineFollowEnv(config)
-        base["numpy single"] = rate_single(e, secs)
-        for n in [16]:
-            for name, cls in [("SyncVectorEnv", gym.vector.SyncVectorEnv), ("AsyncVectorEnv", gym.vector.AsyncVectorEnv)]:
-                v = cls([lambda: NumpyLineFollowEnv(config)] * n)
-                base[f"numpy {name}({n})"] = rate_vector(v, secs)
-                v.close()
-        best = max(base.values())
-        for k, r in base.items():
-            rows.append((res, k, r, r / best))
-            print(f"{res:8s} {k:36s} {r:12,.0f} steps/s", flush=True)
-        for spin in (0, args.spin_us):
-            label = "spin" if spin else "block"
-            env = linefollow.LineFollowEnv(track=TRACK, width=w, height=h, spin_us=spin)
-            r = rate_single(env, secs)
-            env.close()
-            rows.append((res, f"LineFollowEnv ({label})", r, r / best))
-            print(f"{res:8s} {'LineFollowEnv (' + label + ')':36s} {r:12,.0f} steps/s  {r / best:6.1f}x", flush=True)
-            for n in sizes:
-                envs = gym.make_vec("LineFollow-v1", num_envs=n, track=TRACK, width=w, height=h, spin_us=spin)
-                r = rate_vector(envs, secs)
-                envs.close()
-                k = f"make_vec({n}) ({label})"
-                rows.append((res, k, r, r / best))
-                print(f"{res:8s} {k:36s} {r:12,.0f} steps/s  {r / best:6.1f}x", flush=True)
-            envs = linefollow.LineFollowVectorEnv(num_envs=64, track=TRACK, width=w, height=h, spin_us=spin, copy=False)
-            r = rate_vector(envs, secs)
-            envs.close()
-            k = f"make_vec(64, copy=False) ({label})"
-            rows.append((res, k, r, r / best))
-            print(f"{res:8s} {k:36s} {r:12,.0f} steps/s  {r / best:6.1f}x", flush=True)
-    print("\n| resolution | env | env-steps/s | × best numpy |\n|---|---|---:|---:|")
-    for res, k, r, x in rows:
-        print(f"| {res} | {k} | {r:,.0f} | {x:.1f} |")
+    secs = 0.3 if args.quick else 1.0
+    start = machine()
+    print(f"# {start['cpu']}, {start['cores']} cores, load average {start['load_average']}, python {start['python']}, numpy {start['numpy']}, gymnasium {start['gymnasium']}", flush=True)
+    print(f"# {args.reps} repetitions of {secs} s each: median [min – max]", flush=True)
+    if "issue" in args.only:
+        issue_figures(secs, args.reps)
+    if "torch" in args.only:
+        torch_loop(secs, args.reps)
+    if "sb3" in args.only:
+        sb3_rate(secs, args.reps)
+    if "sweep" in args.only:
+        sizes = [1, 16, 256, 4096] if args.quick else [1, 4, 16, 64, 256, 1024, 4096]
+        sweep(secs / 3, args.reps, sizes, [0, 1])
+    args.out.mkdir(parents=True, exist_ok=True)
+    end = machine()
+    (args.out / "bench_results.json").write_text(json.dumps({"machine": start, "load_average_end": end["load_average"], "seconds_per_rep": secs, "results": results}, indent=1))
+    print(f"# load average at the end {end['load_average']}; wrote {args.out / 'bench_results.json'}")
+    if "sweep" in args.only:
+        plot(args.out / "scaling.png")
 
 
 if __name__ == "__main__":
