@@ -8,8 +8,9 @@
 //! - `step`: one whole environment step as the server runs it (the reference k·Z law on, one
 //!   env, one thread): advance, render, sensor, projection, exact Z, the law, the record.
 //!
-//! `fixed/step_8x8` is the step at the smallest camera (8×8): the per-env work that does not scale
-//! with the pixels, measured directly; the summary also gives it as `step − render_hot` per resolution.
+//! `fixed/step 16x12` is the step at a 16×12 camera (the paper's 4:3 view, 12 rows): nearly all of
+//! it is the per-env work that does not scale with the pixels; the summary also gives that work as
+//! `step − render_hot` per resolution.
 //!
 //! Run with `cargo bench -p sim-server --bench render`; the table is printed at the end.
 
@@ -123,7 +124,7 @@ fn step(c: &mut Criterion) {
     for res in RESOLUTIONS {
         bench_step(c, "step", format!("step {}", res_name(res)), CameraModel::with_resolution(res.0, res.1));
     }
-    bench_step(c, "fixed", "step 8x8".into(), CameraModel::with_resolution(8, 8));
+    bench_step(c, "fixed", "step 16x12".into(), CameraModel::with_resolution(16, 12));
 }
 
 criterion_group! {
@@ -144,6 +145,6 @@ fn main() {
         println!("{res:>8} {mh:>9.3} {rh:>9.3} {mc:>9.3} {rc:>9.3} {:>8.2} {:>8.2} {st:>9.3} {:>9.3}", rh / mh, rc / mc, st - rh);
     }
     println!();
-    println!("per-env fixed work (the whole step at 8x8): {:.3} us (target <= 0.5)", mean_ns("step 8x8") / 1e3);
+    println!("per-env fixed work: the whole step at 16x12 {:.3} us (target <= 0.5)", mean_ns("step 16x12") / 1e3);
     println!("targets: render 320x240 <= 3x memset, render 80x60 < 1 us, step 80x60 <= 1.5 us, step 320x240 <= 6 us");
 }
