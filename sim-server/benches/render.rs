@@ -12,7 +12,9 @@
 //! it is the per-env work that does not scale with the pixels; the summary also gives that work as
 //! `step − render_hot` per resolution.
 //!
-//! Run with `cargo bench -p sim-server --bench render`; the table is printed at the end.
+//! Times are this thread's CPU time (the machine is shared: preemption is not counted, cache
+//! contention still is). Run with `cargo bench -p sim-server --bench render`; the table is printed
+//! at the end.
 
 use criterion::{criterion_group, Criterion};
 use protocol::{CameraModel, EnvConfig};
@@ -24,7 +26,7 @@ use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::Path;
 use std::sync::Mutex;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const RESOLUTIONS: [(u32, u32); 3] = [(80, 60), (160, 120), (320, 240)];
 /// Larger than every cache level of the machine (L3 included), so a frame written here is written to memory.
@@ -33,12 +35,22 @@ const COLD_POOL_BYTES: usize = 512 << 20;
 /// Total time and iterations seen by criterion for each benchmark, to print ratios afterwards.
 static TOTALS: Mutex<BTreeMap<String, (Duration, u64)>> = Mutex::new(BTreeMap::new());
 
+/// This thread's CPU time: on a shared machine, time spent descheduled is not counted (wall time
+/// there measured the other jobs as much as the code).
+fn thread_cpu_time() -> Duration {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid out-pointer; CLOCK_THREAD_CPUTIME_ID exists on every Linux.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
 fn timed(name: String, iters: u64, mut body: impl FnMut(u64)) -> Duration {
-    let start = Instant::now();
+    let start = thread_cpu_time();
     for i in 0..iters {
         body(i);
     }
-    let elapsed = start.elapsed();
+    let elapsed = thread_cpu_time() - start;
     let mut totals = TOTALS.lock().unwrap();
     let entry = totals.entry(name).or_default();
     entry.0 += elapsed;
