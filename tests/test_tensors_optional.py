@@ -3,7 +3,6 @@
 import subprocess
 import sys
 
-
 from conftest import ROOT
 
 # A child process in which `import torch` fails, whether or not torch is installed.
@@ -11,6 +10,7 @@ _WITHOUT_TORCH = """
 import sys
 sys.modules["torch"] = None
 sys.path.insert(0, {path!r})
+import numpy as np
 import linefollow, linefollow.tensors
 assert "torch" not in [m for m in sys.modules if sys.modules[m] is not None]
 try:
