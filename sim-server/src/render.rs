@@ -215,7 +215,7 @@ impl Renderer {
         if lo.x.is_finite() {
             let hw = self.half_width;
             for piece in track.pieces_near(lo, hi, hw) {
-                scratch.candidates.push(Band::new(&piece.prim, hw).along(-frame.left));
+                scratch.candidates.push(Band::with_rays(&piece.prim, hw, piece.rays).along(-frame.left));
                 // The band lies in the piece's box grown by the half-width: its corners bound the
                 // forward distance. The margin covers the rounding of the scanlines' world origins.
                 let (mut near, mut far) = (f64::INFINITY, f64::NEG_INFINITY);

@@ -198,21 +198,34 @@ pub enum Band {
     Sector { centre: Vec2, inner_sq: f64, outer_sq: f64, has_hole: bool, e_lo: Vec2, e_hi: Vec2 },
 }
 
+/// The unit rays bounding an arc's angular sector, lower angle first (unused for a line).
+pub type WedgeRays = (Vec2, Vec2);
+
+impl Primitive {
+    /// See [`WedgeRays`]: two `sin_cos` per arc, so a track computes them once per piece.
+    pub fn wedge_rays(&self) -> WedgeRays {
+        match *self {
+            Primitive::Line { .. } => (Vec2::zeros(), Vec2::zeros()),
+            Primitive::Arc { start_angle, sweep, .. } => {
+                let (a_lo, a_hi) = if sweep >= 0.0 { (start_angle, start_angle + sweep) } else { (start_angle + sweep, start_angle) };
+                (unit(a_lo), unit(a_hi))
+            }
+        }
+    }
+}
+
 impl Band {
     pub fn new(prim: &Primitive, half_width: f64) -> Band {
+        Band::with_rays(prim, half_width, prim.wedge_rays())
+    }
+
+    /// [`Band::new`] with the arc's wedge rays already computed (`Piece::rays`).
+    pub fn with_rays(prim: &Primitive, half_width: f64, (e_lo, e_hi): WedgeRays) -> Band {
         match *prim {
             Primitive::Line { start, dir, length } => Band::Rect { start, tangent: dir, normal: Vec2::new(-dir.y, dir.x), length, half_width },
-            Primitive::Arc { centre, radius, start_angle, sweep } => {
-                let (a_lo, a_hi) = if sweep >= 0.0 { (start_angle, start_angle + sweep) } else { (start_angle + sweep, start_angle) };
+            Primitive::Arc { centre, radius, .. } => {
                 let inner = (radius - half_width).max(0.0);
-                Band::Sector {
-                    centre,
-                    inner_sq: inner * inner,
-                    outer_sq: (radius + half_width).powi(2),
-                    has_hole: radius > half_width,
-                    e_lo: unit(a_lo),
-                    e_hi: unit(a_hi),
-                }
+                Band::Sector { centre, inner_sq: inner * inner, outer_sq: (radius + half_width).powi(2), has_hole: radius > half_width, e_lo, e_hi }
             }
         }
     }

@@ -24,6 +24,8 @@ pub struct Piece {
     pub s0: f64,
     pub lo: Vec2,
     pub hi: Vec2,
+    /// The arc's wedge rays (`Primitive::wedge_rays`), computed once for the renderer.
+    pub rays: geometry::WedgeRays,
 }
 
 /// Nearest point of the track to a query point.
@@ -84,7 +86,7 @@ impl Track {
         let mut s = 0.0;
         for prim in primitives.into_iter().flat_map(Primitive::split_quarter_turns) {
             let (lo, hi) = prim.bounding_box(0.0);
-            pieces.push(Piece { prim, s0: s, lo, hi });
+            pieces.push(Piece { prim, s0: s, lo, hi, rays: prim.wedge_rays() });
             s += prim.length();
         }
         Ok(Track { pieces, closed, length: s })
