@@ -77,6 +77,22 @@ pub mod limits {
     pub const NOISE_STD: Bounds = Bounds::closed(0.0, 100.0);
     pub const GAIN_JITTER: Bounds = Bounds::closed(0.0, 0.9);
     pub const GREY_JITTER: Bounds = Bounds::closed(0.0, 255.0);
+    /// Radial distortion of the lens (see `CameraModel::undistort`); the lens must also stay
+    /// monotonic over the image, which `validate` checks with the field of view.
+    pub const LENS_K1: Bounds = Bounds::closed(-0.5, 0.5);
+    pub const LENS_K2: Bounds = Bounds::closed(-0.2, 0.2);
+    // The randomized world (`randomization.*`).
+    pub const RELATIVE_JITTER: Bounds = Bounds::closed(0.0, 0.9);
+    pub const RATE_PER_M: Bounds = Bounds::closed(0.0, 20.0);
+    pub const GAP_LENGTH_M: Bounds = Bounds::closed(0.0, 1.0);
+    pub const FRACTION: Bounds = Bounds::closed(0.0, 1.0);
+    pub const HEIGHT_JITTER_M: Bounds = Bounds::closed(0.0, 0.1);
+    pub const ANGLE_JITTER_DEG: Bounds = Bounds::closed(0.0, 30.0);
+    pub const K1_JITTER: Bounds = Bounds::closed(0.0, 0.5);
+    pub const K2_JITTER: Bounds = Bounds::closed(0.0, 0.2);
+    pub const EXPOSURE_MS: Bounds = Bounds::closed(0.0, 100.0);
+    pub const EXPOSURE_STOPS: Bounds = Bounds::closed(0.0, 4.0);
+    pub const GAIN_DB: Bounds = Bounds::closed(0.0, 40.0);
 }
 
 #[cfg(test)]

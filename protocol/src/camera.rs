@@ -38,13 +38,19 @@ pub struct CameraModel {
     /// Horizontal field of view (degrees).
     #[schemars(transform = limits::CAMERA_HFOV_DEG.in_schema())]
     pub hfov_deg: f64,
+    /// Radial lens distortion, first coefficient (see [`CameraModel::undistort`]; 0: a pinhole).
+    #[schemars(transform = limits::LENS_K1.in_schema())]
+    pub k1: f64,
+    /// Radial lens distortion, second coefficient.
+    #[schemars(transform = limits::LENS_K2.in_schema())]
+    pub k2: f64,
     /// The pan joint (section 7.1); the camera stays straight ahead unless a law or an agent turns it.
     pub pan: PanJoint,
 }
 
 impl Default for CameraModel {
     fn default() -> Self {
-        Self { width: 320, height: 240, mount_height_m: 0.17, mount_forward_m: 0.142, tilt_deg: 45.0, hfov_deg: 60.0, pan: PanJoint::default() }
+        Self { width: 320, height: 240, mount_height_m: 0.17, mount_forward_m: 0.142, tilt_deg: 45.0, hfov_deg: 60.0, k1: 0.0, k2: 0.0, pan: PanJoint::default() }
     }
 }
 
@@ -118,7 +124,97 @@ impl CameraModel {
         limits::CAMERA_MOUNT_FORWARD_M.check("mount_forward_m", self.mount_forward_m)?;
         limits::CAMERA_TILT_DEG.check("tilt_deg", self.tilt_deg)?;
         limits::CAMERA_HFOV_DEG.check("hfov_deg", self.hfov_deg)?;
+        limits::LENS_K1.check("k1", self.k1)?;
+        limits::LENS_K2.check("k2", self.k2)?;
+        if !self.lens_is_monotonic() {
+            return Err(ConfigError::new("k1", format!("the lens (k1 = {}, k2 = {}) folds the image over at this field of view ({} degrees): 1 + 3·k1·r² + 5·k2·r⁴ must stay positive out to the corners", self.k1, self.k2, self.hfov_deg)));
+        }
         self.pan.validate()
+    }
+
+    /// Whether the lens has radial distortion at all (a pinhole otherwise: every mapping below is then exact).
+    pub fn has_lens_distortion(&self) -> bool {
+        self.k1 != 0.0 || self.k2 != 0.0
+    }
+
+    /// Squared normalised radius of the image corners (as the lens makes the image).
+    fn corner_radius_sq(&self) -> f64 {
+        let f = self.focal_px();
+        let (cx, cy) = self.centre();
+        (cx * cx + cy * cy) / (f * f)
+    }
+
+    /// The lens maps the image radius one-to-one out to the corners (d r_u / d r_d > 0).
+    pub fn lens_is_monotonic(&self) -> bool {
+        let r2_max = self.corner_radius_sq();
+        (0..=64).all(|i| {
+            let r2 = r2_max * i as f64 / 64.0;
+            1.0 + 3.0 * self.k1 * r2 + 5.0 * self.k2 * r2 * r2 > 0.0
+        })
+    }
+
+    /// The lens, the one place it is defined: a point `(u, v)` of the image as the lens makes it
+    /// → the point of the ideal pinhole image that sees the same ray. In normalised coordinates
+    /// (pixels from the centre over the focal length) `r_u = r_d·(1 + k1·r_d² + k2·r_d⁴)`, so
+    /// k1 > 0 is barrel distortion (the image sees wider than the pinhole). Identity without distortion.
+    #[inline]
+    pub fn undistort(&self, u: f64, v: f64) -> (f64, f64) {
+        if !self.has_lens_distortion() {
+            return (u, v);
+        }
+        let (cx, cy) = self.centre();
+        let f = self.focal_px();
+        let (x, y) = ((u - cx) / f, (v - cy) / f);
+        let r2 = x * x + y * y;
+        let scale = 1.0 + self.k1 * r2 + self.k2 * r2 * r2;
+        (cx + x * scale * f, cy + y * scale * f)
+    }
+
+    /// The inverse of [`Self::undistort`] (pinhole image → the lens's image), by Newton's method on the radius.
+    pub fn distort(&self, u: f64, v: f64) -> (f64, f64) {
+        if !self.has_lens_distortion() {
+            return (u, v);
+        }
+        let (cx, cy) = self.centre();
+        let f = self.focal_px();
+        let (x, y) = ((u - cx) / f, (v - cy) / f);
+        let ru = x.hypot(y);
+        if ru == 0.0 {
+            return (u, v);
+        }
+        let mut r = ru;
+        for _ in 0..30 {
+            let r2 = r * r;
+            let g = r * (1.0 + self.k1 * r2 + self.k2 * r2 * r2) - ru;
+            let dg = 1.0 + 3.0 * self.k1 * r2 + 5.0 * self.k2 * r2 * r2;
+            let step = g / dg;
+            r -= step;
+            if step.abs() < 1e-15 {
+                break;
+            }
+        }
+        (cx + x * r / ru * f, cy + y * r / ru * f)
+    }
+
+    /// How far (pixels) the lens moves a point of the image border at most: the margin a pinhole
+    /// rendering needs around the image to cover what the lens sees.
+    pub fn lens_margin_px(&self) -> f64 {
+        let (w, h) = (self.width as f64, self.height as f64);
+        let border = (0..=32).flat_map(|i| {
+            let t = i as f64 / 32.0;
+            [(t * w, 0.0), (t * w, h), (0.0, t * h), (w, t * h)]
+        });
+        border.map(|(u, v)| { let (a, b) = self.undistort(u, v); (a - u).abs().max((b - v).abs()) }).fold(0.0, f64::max)
+    }
+
+    /// The pinhole camera of the same pose and focal length, `margin` pixels larger on every
+    /// side (same centre): a rendering of it holds every ray the lens of `self` sees when
+    /// `margin ≥ lens_margin_px()`. Pixel `(u, v)` of `self`'s pinhole image is `(u + margin, v + margin)` in it.
+    pub fn pinhole_with_margin(&self, margin: u32) -> CameraModel {
+        let f = self.focal_px();
+        let width = self.width + 2 * margin;
+        let hfov_deg = (2.0 * ((width as f64 / 2.0) / f).atan()).to_degrees();
+        CameraModel { width, height: self.height + 2 * margin, hfov_deg, k1: 0.0, k2: 0.0, ..self.clone() }
     }
 
     /// Focal length in pixels.
@@ -292,8 +388,10 @@ impl CameraModel {
         )
     }
 
-    /// Image point → ground point (robot frame), `None` above the horizon of the ground plane.
+    /// Image point (as the lens makes it) → ground point (robot frame), `None` above the horizon
+    /// of the ground plane.
     pub fn image_to_ground(&self, u: f64, v: f64) -> Option<(f64, f64)> {
+        let (u, v) = self.undistort(u, v);
         let inv = self.homography().try_inverse()?;
         let g = inv * nalgebra::Vector3::new(u, v, 1.0);
         (g.z.abs() > 1e-15 && self.scanline(v, f64::INFINITY).is_some()).then(|| (g.x / g.z, g.y / g.z))
@@ -419,6 +517,30 @@ mod tests {
         assert_eq!(joint.step(0.2, 0.2, 0.04), 0.2);
         let bad = CameraModel { pan: PanJoint { range_deg: 200.0, ..Default::default() }, ..Default::default() };
         assert_eq!(bad.validate().unwrap_err().field, "pan.range_deg");
+    }
+
+    #[test]
+    fn the_lens_maps_both_ways_and_a_folding_lens_is_refused() {
+        let cam = CameraModel { k1: 0.2, k2: -0.05, ..Default::default() };
+        for &(u, v) in &[(0.0, 0.0), (10.5, 200.25), (160.0, 120.0), (319.0, 5.0)] {
+            let (a, b) = cam.undistort(u, v);
+            let (u2, v2) = cam.distort(a, b);
+            assert!((u2 - u).abs() < 1e-9 && (v2 - v).abs() < 1e-9, "({u}, {v}) -> ({a}, {b}) -> ({u2}, {v2})");
+        }
+        let (a, _) = cam.undistort(0.0, 120.0);
+        assert!(a < -1.0, "barrel: the left edge sees beyond the pinhole's left edge ({a})");
+        assert!(cam.lens_margin_px() > 1.0 && CameraModel::default().lens_margin_px() == 0.0);
+        assert_eq!(CameraModel::default().undistort(3.25, 7.5), (3.25, 7.5));
+        let padded = cam.pinhole_with_margin(10);
+        assert!((padded.focal_px() - cam.focal_px()).abs() < 1e-9 && padded.width == 340 && !padded.has_lens_distortion());
+        // A ground point seen through the lens: image_to_ground undoes the lens.
+        let (x, y) = CameraModel::default().image_to_ground(a, cam.undistort(0.0, 120.0).1).unwrap();
+        let (x2, y2) = cam.image_to_ground(0.0, 120.0).unwrap();
+        assert!((x - x2).abs() < 1e-12 && (y - y2).abs() < 1e-12);
+        let folded = CameraModel { k1: -0.5, hfov_deg: 120.0, ..Default::default() };
+        let e = folded.validate().unwrap_err();
+        assert_eq!(e.field, "k1");
+        assert!(e.message.contains("folds"), "{e}");
     }
 
     #[test]

@@ -4,6 +4,7 @@
 use crate::bounds::limits;
 use crate::camera::CameraModel;
 use crate::error::ConfigError;
+use crate::randomization::RandomizationConfig;
 use crate::track_spec::TrackSpec;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -42,6 +43,8 @@ pub struct EnvConfig {
     pub reference_horizon_m: f64,
     /// The paper's law whose ω on every frame the records carry (`reference_omega`).
     pub reference_law: ReferenceLaw,
+    /// The randomized world: a preset (`"none"`, `"full"`) and per-item values that win over it.
+    pub randomization: RandomizationConfig,
 }
 
 impl Default for EnvConfig {
@@ -60,6 +63,7 @@ impl Default for EnvConfig {
             sensor: SensorConfig::default(),
             reference_horizon_m: 0.25,
             reference_law: ReferenceLaw::default(),
+            randomization: RandomizationConfig::default(),
         }
     }
 }
@@ -308,6 +312,36 @@ impl EnvConfig {
         limits::GREY_JITTER.check("sensor.offset_jitter", self.sensor.offset_jitter)?;
         limits::GREY_JITTER.check("sensor.ramp_jitter", self.sensor.ramp_jitter)?;
         self.camera.horizon_row(self.reference_horizon_m).map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;
+        self.randomization.validate()?;
+        self.check_camera_jitter()
+    }
+
+    /// Every camera the jitter can draw must be a valid camera: the extremes of each range are checked.
+    fn check_camera_jitter(&self) -> Result<(), ConfigError> {
+        let j = self.randomization.world().camera;
+        let cam = &self.camera;
+        let field = |item: &str| format!("randomization.camera.{item}");
+        let refuse = |item: &str, what: String| Err(ConfigError::new(field(item), what));
+        if cam.mount_height_m - j.height_jitter_m <= 0.0 {
+            return refuse("height_jitter_m", format!("{} would put the camera at or below the ground (camera.mount_height_m = {})", j.height_jitter_m, cam.mount_height_m));
+        }
+        if cam.tilt_deg - j.tilt_jitter_deg <= 0.0 || cam.tilt_deg + j.tilt_jitter_deg > 90.0 {
+            return refuse("tilt_jitter_deg", format!("{} takes the tilt out of (0, 90] degrees (camera.tilt_deg = {})", j.tilt_jitter_deg, cam.tilt_deg));
+        }
+        if cam.hfov_deg - j.hfov_jitter_deg < 1.0 || cam.hfov_deg + j.hfov_jitter_deg > 170.0 {
+            return refuse("hfov_jitter_deg", format!("{} takes the field of view out of [1, 170] degrees (camera.hfov_deg = {})", j.hfov_jitter_deg, cam.hfov_deg));
+        }
+        if j.k1_jitter > 0.0 || j.k2_jitter > 0.0 {
+            for k1 in [cam.k1 - j.k1_jitter, cam.k1 + j.k1_jitter] {
+                for k2 in [cam.k2 - j.k2_jitter, cam.k2 + j.k2_jitter] {
+                    let lens = CameraModel { k1, k2, hfov_deg: cam.hfov_deg + j.hfov_jitter_deg, ..cam.clone() };
+                    if !lens.lens_is_monotonic() {
+                        let item = if j.k1_jitter > 0.0 { "k1_jitter" } else { "k2_jitter" };
+                        return refuse(item, format!("a lens of k1 = {k1}, k2 = {k2} folds the image over at {} degrees of field of view", lens.hfov_deg));
+                    }
+                }
+            }
+        }
         Ok(())
     }
 
@@ -377,14 +411,16 @@ mod tests {
         let schema = EnvConfig::json_schema();
         let mut checked = 0;
         let mut leaves = vec![];
-        for (key, field) in schema["properties"].as_object().unwrap() {
+        let mut todo: Vec<(Vec<String>, serde_json::Value)> = schema["properties"].as_object().unwrap().iter().map(|(k, f)| (vec![k.clone()], f.clone())).collect();
+        while let Some((path, field)) = todo.pop() {
             match field.get("properties").and_then(|p| p.as_object()) {
-                Some(inner) => leaves.extend(inner.iter().map(|(k, f)| (vec![key.clone(), k.clone()], f.clone()))),
-                None => leaves.push((vec![key.clone()], field.clone())),
+                Some(inner) => todo.extend(inner.iter().map(|(k, f)| ([path.clone(), vec![k.clone()]].concat(), f.clone()))),
+                None => leaves.push((path, field)),
             }
         }
         for (path, field) in leaves {
             let dotted = path.join(".");
+            let integer = field["type"] == "integer";
             let try_value = |v: f64| {
                 let mut doc = serde_json::to_value(EnvConfig::default()).unwrap();
                 let mut node = &mut doc;
@@ -394,21 +430,21 @@ mod tests {
                     }
                     node = &mut node[part];
                 }
-                node[path.last().unwrap().as_str()] = if field["type"] == "integer" { (v as i64).into() } else { v.into() };
+                node[path.last().unwrap().as_str()] = if integer { (v as i64).into() } else { v.into() };
                 EnvConfig::from_json(&doc.to_string())
             };
             let is_ours = |r: Result<EnvConfig, ConfigError>| r.is_err_and(|e| e.field == dotted);
             let max = field.get("maximum").and_then(|m| m.as_f64());
             if let Some(max) = max {
-                let above = if field["type"] == "integer" { max + 1.0 } else { max + max.abs().max(1.0) * 1e-9 };
+                let above = if integer { max + 1.0 } else { max + max.abs().max(1.0) * 1e-9 };
                 assert!(!is_ours(try_value(max)), "{dotted} = its maximum {max} is refused");
                 assert!(is_ours(try_value(above)), "{dotted} = {above} above the maximum is not refused by name");
                 checked += 1;
             }
             if let Some(min) = field.get("minimum").and_then(|m| m.as_f64()).filter(|_| max.is_some()) {
-                let below = if field["type"] == "integer" { min - 1.0 } else { min - min.abs().max(1.0) * 1e-9 };
+                let below = if integer { min - 1.0 } else { min - min.abs().max(1.0) * 1e-9 };
                 assert!(!is_ours(try_value(min)), "{dotted} = its minimum {min} is refused");
-                if below >= 0.0 || field["type"] != "integer" {
+                if below >= 0.0 || !integer {
                     assert!(is_ours(try_value(below)), "{dotted} = {below} below the minimum is not refused by name");
                 }
             }
@@ -416,6 +452,6 @@ mod tests {
                 assert!(is_ours(try_value(min)), "{dotted} = its exclusive minimum {min} is not refused by name");
             }
         }
-        assert!(checked >= 20, "only {checked} ranged fields in the schema");
+        assert!(checked >= 40, "only {checked} ranged fields in the schema");
     }
 }

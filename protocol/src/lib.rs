@@ -12,15 +12,17 @@ pub mod config;
 pub mod error;
 #[cfg(feature = "ipc")]
 pub mod messages;
+pub mod randomization;
 pub mod record;
 pub mod track_spec;
 
 pub use camera::{PanJoint, CameraModel, Scanline};
 pub use config::{EnvConfig, ReferenceLaw};
 pub use error::ConfigError;
+pub use randomization::{RandomizationConfig, RandomizationPreset, ResolvedWorld};
 pub use record::EnvRecord;
 pub use track_spec::TrackSpec;
 
 /// Version of everything that crosses a process boundary (layouts, command codes, config schema).
 /// Bump it on any change: a client and a server of different versions refuse each other.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
