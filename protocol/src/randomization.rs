@@ -105,7 +105,7 @@ family! {
         gap_rate_per_m: limits::RATE_PER_M, full = 0.5;
         /// Longest worn gap (m); each gap is drawn uniformly in [0.3, 1]× this (full: 0.08).
         gap_length_m: limits::GAP_LENGTH_M, full = 0.08;
-        /// Lines crossing the track per metre (half are junction stubs that end on the line; full: 0.3).
+        /// Lines crossing the track per metre (two in three are junction stubs that end on the line; full: 0.3).
         crossing_rate_per_m: limits::RATE_PER_M, full = 0.3;
         /// Parallel distractor lines per metre of track, 0.3–1.5 m long, 5–15 cm beside the line (full: 0.2).
         distractor_rate_per_m: limits::RATE_PER_M, full = 0.2;

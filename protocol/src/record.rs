@@ -49,6 +49,45 @@ pub struct EnvRecord {
     pub mean_speed: f64,
     /// Progress divided by the track length on closed tracks; NaN on open ones.
     pub laps: f64,
+    // The randomized world in force (`EnvConfig::randomization`; the configured values where an item is off).
+    /// Width of the painted line this episode (m).
+    pub world_line_width_m: f64,
+    /// Grey level of the line this episode (before exposure and gain).
+    pub world_line_level: f64,
+    /// Grey level of the ground this episode (before its texture, exposure and gain).
+    pub world_ground_level: f64,
+    /// Worn gaps in the line this episode.
+    pub world_gaps: f64,
+    /// Lines crossing the track (and junction stubs) this episode.
+    pub world_crossings: f64,
+    /// Parallel distractor lines this episode.
+    pub world_distractors: f64,
+    /// White patches (paper, tape, glare) this episode.
+    pub world_patches: f64,
+    /// Amplitude of the ground texture (grey levels; 0: plain ground).
+    pub world_texture_contrast: f64,
+    /// Shadows cast across the track this episode.
+    pub world_shadows: f64,
+    /// The camera's mount height this episode (m).
+    pub world_camera_height_m: f64,
+    /// The camera's tilt this episode (degrees).
+    pub world_tilt_deg: f64,
+    /// The mount's fixed pan offset this episode (degrees).
+    pub world_pan_offset_deg: f64,
+    /// The camera's horizontal field of view this episode (degrees).
+    pub world_hfov_deg: f64,
+    /// The lens's radial distortion k1 this episode.
+    pub world_k1: f64,
+    /// The lens's radial distortion k2 this episode.
+    pub world_k2: f64,
+    /// Exposure time (ms) over which the frame integrates the motion.
+    pub world_exposure_ms: f64,
+    /// Brightness multiplier of exposure and gain this episode.
+    pub world_brightness: f64,
+    /// Camera gain this episode (dB).
+    pub world_gain_db: f64,
+    /// Motion blur of this frame (pixels).
+    pub world_blur_px: f64,
     /// Steps since the reset.
     pub step: u32,
     /// Resets since the environment was created.
@@ -71,6 +110,7 @@ impl EnvRecord {
             self.reward, self.x, self.y, self.theta, self.v, self.omega, self.lateral_error,
             self.progress, self.curvature, self.z_exact, self.reference_omega, self.reference_v, self.reference_pan, self.pan, self.time,
             self.mean_abs_error, self.rms_error, self.max_abs_error, self.effort, self.mean_speed, self.laps,
+            self.world_line_width_m, self.world_line_level, self.world_ground_level, self.world_gaps, self.world_crossings, self.world_distractors, self.world_patches, self.world_texture_contrast, self.world_shadows, self.world_camera_height_m, self.world_tilt_deg, self.world_pan_offset_deg, self.world_hfov_deg, self.world_k1, self.world_k2, self.world_exposure_ms, self.world_brightness, self.world_gain_db, self.world_blur_px,
         ];
         let mut out: Vec<u8> = floats.iter().flat_map(|f| f.to_ne_bytes()).collect();
         out.extend(self.step.to_ne_bytes());
@@ -87,7 +127,7 @@ mod tests {
 
     #[test]
     fn layout_is_fixed() {
-        assert_eq!(EnvRecord::SIZE, 21 * 8 + 2 * 4 + 8);
+        assert_eq!(EnvRecord::SIZE, (21 + 19) * 8 + 2 * 4 + 8);
         assert_eq!(std::mem::align_of::<EnvRecord>(), 8);
         assert_eq!(EnvRecord::default().to_bytes().len(), EnvRecord::SIZE, "no implicit padding");
     }

@@ -13,9 +13,10 @@ use crate::metrics::EpisodeStats;
 use crate::render::{RenderScratch, Renderer};
 use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
 use crate::track::{Track, Vec2};
+use crate::world::{EpisodeWorld, WorldDraws};
 use controllers::{Action, ControllerSpec, ExactView, Observation, Perception, Policy};
 use protocol::config::RewardVersion;
-use protocol::{ConfigError, EnvConfig, EnvRecord};
+use protocol::{ConfigError, EnvConfig, EnvRecord, ResolvedWorld};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -57,6 +58,10 @@ pub struct World {
     pub track: Track,
     pub renderer: Renderer,
     pub sensor: SensorModel,
+    /// The randomization items in force (explicit items over the preset).
+    pub randomization: ResolvedWorld,
+    /// The reported world of an episode when nothing is randomized.
+    clean_draws: WorldDraws,
     /// The camera's lateral reach at the reference horizon (computed once: it is asked every step).
     reference_reach: f64,
 }
@@ -68,7 +73,9 @@ impl World {
         let renderer = Renderer::new(&config.camera, &config.line);
         let sensor = SensorModel::new(&config.sensor);
         let reference_reach = config.camera.half_width_at(config.reference_horizon_m).unwrap_or(0.0);
-        Ok(World { config, track, renderer, sensor, reference_reach })
+        let randomization = config.randomization.world();
+        let clean_draws = WorldDraws::clean(&config);
+        Ok(World { config, track, renderer, sensor, randomization, clean_draws, reference_reach })
     }
 
     /// The exact Z at `horizon_m` ahead of P (the crossing of that ground line with the centre line
@@ -109,6 +116,8 @@ pub struct EnvState {
     reference: Option<Box<dyn Policy>>,
     stats: EpisodeStats,
     lighting: Lighting,
+    /// This episode's randomized world (None: every item off, the clean renderer draws the frame).
+    world: Option<EpisodeWorld>,
     scratch: RenderScratch,
     crossings: Vec<f64>,
 }
@@ -130,6 +139,7 @@ impl EnvState {
             reference: None,
             stats: EpisodeStats::default(),
             lighting: Lighting::default(),
+            world: None,
             scratch: RenderScratch::default(),
             crossings: Vec::new(),
         }
@@ -160,6 +170,8 @@ impl EnvState {
         }
         self.stats = EpisodeStats::default();
         self.lighting = world.sensor.draw_lighting(&mut self.rng);
+        // Drawn after everything else, so a clean world consumes the RNG exactly as before.
+        self.world = world.randomization.any().then(|| EpisodeWorld::draw(&world.randomization, &world.config, &world.track, &mut self.rng));
         self.observe(world, frame, record, (0.0, 0.0), 0.0);
     }
 
@@ -184,7 +196,10 @@ impl EnvState {
     /// Renders the frame and fills the record for the current pose.
     fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, (v, omega): (f64, f64), progress_before: f64) {
         let cfg = &world.config;
-        let visible = world.renderer.render_panned(&world.track, &self.pose, self.pan, frame, &mut self.scratch);
+        let visible = match &mut self.world {
+            Some(episode) => episode.render(&self.pose, self.pan, (v, omega), frame, &mut self.scratch, &mut self.rng),
+            None => world.renderer.render_panned(&world.track, &self.pose, self.pan, frame, &mut self.scratch),
+        };
         world.sensor.apply(frame, cfg.camera.width as usize, &self.lighting, &mut self.rng);
         let projection = world.track.project_near(Vec2::new(self.pose.x, self.pose.y), self.last_piece);
         self.last_piece = projection.piece;
@@ -216,6 +231,7 @@ impl EnvState {
             None => Action { v: f64::NAN, omega: f64::NAN, pan: None },
         };
         let figures = self.stats.figures();
+        let d = self.world.as_ref().map_or(&world.clean_draws, |w| &w.draws);
         *record = EnvRecord {
             reward,
             x: self.pose.x,
@@ -238,6 +254,25 @@ impl EnvState {
             effort: figures.effort,
             mean_speed: figures.mean_speed_m_s,
             laps: if world.track.is_closed() { self.progress / world.track.length() } else { f64::NAN },
+            world_line_width_m: d.line_width_m,
+            world_line_level: d.line_level,
+            world_ground_level: d.ground_level,
+            world_gaps: d.gaps,
+            world_crossings: d.crossings,
+            world_distractors: d.distractors,
+            world_patches: d.patches,
+            world_texture_contrast: d.texture_contrast,
+            world_shadows: d.shadows,
+            world_camera_height_m: d.camera_height_m,
+            world_tilt_deg: d.tilt_deg,
+            world_pan_offset_deg: d.pan_offset_deg,
+            world_hfov_deg: d.hfov_deg,
+            world_k1: d.k1,
+            world_k2: d.k2,
+            world_exposure_ms: d.exposure_ms,
+            world_brightness: d.brightness,
+            world_gain_db: d.gain_db,
+            world_blur_px: d.blur_px,
             step: self.step,
             episode: self.episode,
             terminated: terminated as u8,

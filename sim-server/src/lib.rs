@@ -11,4 +11,5 @@ pub mod render;
 pub mod runner;
 pub mod sensor;
 pub mod track;
+pub mod world;
 pub mod service;

@@ -33,6 +33,14 @@ pub struct Renderer {
     boundaries: Vec<Option<Scanline>>,
 }
 
+/// A painted band that is not part of the track's line, with the box around it (world frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mark {
+    pub band: Band,
+    pub lo: Vec2,
+    pub hi: Vec2,
+}
+
 /// Reusable buffers, so a frame allocates nothing.
 #[derive(Clone, Debug, Default)]
 pub struct RenderScratch {
@@ -136,10 +144,31 @@ impl Renderer {
         if pan == 0.0 {
             return self.render(track, pose, out, scratch);
         }
+        self.render(track, &self.panned_pose(pose, pan), out, scratch)
+    }
+
+    /// The pose from which the unpanned camera sees what the camera panned by `pan` sees.
+    pub fn panned_pose(&self, pose: &Pose, pan: f64) -> Pose {
+        if pan == 0.0 {
+            return *pose;
+        }
         let (ox, oy) = self.camera.pan_frame_origin(pan);
         let (s, c) = pose.theta.sin_cos();
-        let panned = Pose { x: pose.x + c * ox - s * oy, y: pose.y + s * ox + c * oy, theta: pose.theta + pan };
-        self.render(track, &panned, out, scratch)
+        Pose { x: pose.x + c * ox - s * oy, y: pose.y + s * ox + c * oy, theta: pose.theta + pan }
+    }
+
+    /// Renders painted marks other than the track's line (`crate::world`: worn line, crossings,
+    /// distractors, patches) from `pose` through the very same exact band path, so they are
+    /// anti-aliased like the line. Returns whether any of them is in the frame.
+    pub fn render_marks(&self, marks: &[Mark], pose: &Pose, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
+        assert_eq!(out.len(), self.frame_len(), "frame buffer has the wrong size");
+        let frame = PoseFrame::new(pose);
+        scratch.candidates.clear();
+        if let Some((lo, hi)) = self.footprint(&frame) {
+            let near = marks.iter().filter(|m| m.lo.x <= hi.x && m.hi.x >= lo.x && m.lo.y <= hi.y && m.hi.y >= lo.y);
+            scratch.candidates.extend(near.map(|m| m.band.along(-frame.left)));
+        }
+        self.fill_candidates(&frame, out, scratch)
     }
 
     /// Renders the view from `pose` into `out` (row-major, `width × height`). Returns whether any
@@ -148,13 +177,18 @@ impl Renderer {
         assert_eq!(out.len(), self.frame_len(), "frame buffer has the wrong size");
         let frame = PoseFrame::new(pose);
         self.collect_candidates(track, &frame, scratch);
+        self.fill_candidates(&frame, out, scratch)
+    }
+
+    /// Fills the frame with the ground and the candidate bands (`scratch.candidates`).
+    fn fill_candidates(&self, frame: &PoseFrame, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
         let RenderScratch { candidates, intervals, starts, sub, coverage } = scratch;
         intervals.clear();
         starts.clear();
         for scan in &self.boundaries {
             starts.push(intervals.len());
             if let (Some(scan), false) = (scan, candidates.is_empty()) {
-                self.intervals_on(candidates, &Self::world_line(scan, &frame), intervals);
+                self.intervals_on(candidates, &Self::world_line(scan, frame), intervals);
             }
         }
         starts.push(intervals.len());
@@ -175,7 +209,7 @@ impl Renderer {
                     self.fill_trapezoid(pixels, (a0, a1), (b0, b1), combine);
                 }
             } else {
-                self.fill_supersampled(row, candidates, &frame, pixels, sub, coverage);
+                self.fill_supersampled(row, candidates, frame, pixels, sub, coverage);
             }
         }
         visible
@@ -183,6 +217,14 @@ impl Renderer {
 
     /// Pieces of the track whose band may appear in the frame: a box test against the ground footprint.
     fn collect_candidates(&self, track: &Track, frame: &PoseFrame, scratch: &mut RenderScratch) {
+        scratch.candidates.clear();
+        if let Some((lo, hi)) = self.footprint(frame) {
+            scratch.candidates.extend(track.pieces_near(lo, hi, self.half_width).map(|p| Band::new(&p.prim, self.half_width).along(-frame.left)));
+        }
+    }
+
+    /// The box around the ground the frame sees (world frame); None when it sees only sky.
+    fn footprint(&self, frame: &PoseFrame) -> Option<(Vec2, Vec2)> {
         let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
         let mut hi = -lo;
         let w = self.width as f64;
@@ -194,10 +236,7 @@ impl Renderer {
                 hi = hi.sup(&p);
             }
         }
-        scratch.candidates.clear();
-        if lo.x.is_finite() {
-            scratch.candidates.extend(track.pieces_near(lo, hi, self.half_width).map(|p| Band::new(&p.prim, self.half_width).along(-frame.left)));
-        }
+        lo.x.is_finite().then_some((lo, hi))
     }
 
     #[inline]

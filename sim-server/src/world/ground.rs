@@ -1,0 +1,286 @@
+//! The ground of a randomized episode, evaluated per pixel in ground coordinates: a texture fixed
+//! on the floor (seeded value noise and tiles, baked once per episode into a periodic table, plus
+//! a slow brightness gradient), shadows cast across the line and glare spots.
+//!
+//! Every image row sees a straight ground line along which the world point is affine in the
+//! column (`protocol::camera::Scanline`), so each effect is evaluated per row from that affine
+//! map: texture coordinates step by a constant per pixel, and a shadow or a spot covers one
+//! interval of columns, found in closed form.
+
+use super::marks::{poisson_positions, uniform};
+use crate::track::{Track, Vec2};
+use protocol::randomization::ResolvedGround;
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+
+/// Texels per side of the periodic texture (a power of two: coordinates wrap with a mask).
+const TEXELS: usize = 256;
+/// Texel size (m): the texture repeats every 1.024 m.
+const TEXEL_M: f64 = 0.004;
+/// Columns between exact evaluations of the gradient (linear in between: its wavelength is metres).
+const GRADIENT_STEP: usize = 32;
+
+/// The world point seen at column `u` of an image row: `origin + step·u`.
+#[derive(Clone, Copy, Debug)]
+pub struct RowLine {
+    pub origin: Vec2,
+    pub step: Vec2,
+}
+
+/// A shadow: a strip across the track, darkening the light by up to `depth`.
+#[derive(Clone, Copy, Debug)]
+struct Shadow {
+    centre: Vec2,
+    /// Unit vector along the strip (the shadow's length) and across it (its width).
+    along: Vec2,
+    across: Vec2,
+    half_length: f64,
+    half_width: f64,
+    penumbra: f64,
+    depth: f32,
+}
+
+/// The ground of one episode.
+#[derive(Clone, Debug, Default)]
+pub struct Ground {
+    /// Signed texture, −127..=127 for −1..1, `TEXELS²`, row-major; empty without texture.
+    texture: Vec<i8>,
+    /// Grey levels per texture unit.
+    texture_amplitude: f32,
+    /// World → texture coordinates (texels): rotation and offset of the texture on the floor.
+    texture_axes: (Vec2, Vec2),
+    texture_offset: Vec2,
+    /// The gradient: amplitude·sin(k·(direction·p) + phase).
+    gradient: Option<(f64, Vec2, f64)>,
+    shadows: Vec<Shadow>,
+    pub shadow_count: usize,
+}
+
+/// Periodic value noise: `cells` lattice cells across the texture, smoothstep-interpolated.
+fn value_noise(rng: &mut ChaCha8Rng, cells: usize) -> Vec<f32> {
+    let lattice: Vec<f32> = (0..cells * cells).map(|_| 2.0 * rng.random::<f32>() - 1.0).collect();
+    let per_cell = TEXELS / cells;
+    let mut out = vec![0.0; TEXELS * TEXELS];
+    let smooth = |t: f32| t * t * (3.0 - 2.0 * t);
+    for i in 0..TEXELS {
+        let (ci, fi) = (i / per_cell, smooth((i % per_cell) as f32 / per_cell as f32));
+        for j in 0..TEXELS {
+            let (cj, fj) = (j / per_cell, smooth((j % per_cell) as f32 / per_cell as f32));
+            let at = |a: usize, b: usize| lattice[(a % cells) * cells + b % cells];
+            let top = at(ci, cj) + (at(ci, cj + 1) - at(ci, cj)) * fj;
+            let bottom = at(ci + 1, cj) + (at(ci + 1, cj + 1) - at(ci + 1, cj)) * fj;
+            out[i * TEXELS + j] = top + (bottom - top) * fi;
+        }
+    }
+    out
+}
+
+impl Ground {
+    /// Draws an episode's ground along `track`.
+    pub fn draw(items: &ResolvedGround, track: &Track, rng: &mut ChaCha8Rng) -> Ground {
+        let mut ground = Ground::default();
+        if items.texture_contrast > 0.0 {
+            let coarse = value_noise(rng, 8);
+            let fine = value_noise(rng, 32);
+            // Floor tiles: n × n per period, each a little lighter or darker, with dark grout.
+            let tiles = rng.random_range(4..=8usize);
+            let tile_texels = TEXELS / tiles;
+            let tile_shade: Vec<f32> = (0..tiles * tiles).map(|_| 0.4 * (2.0 * rng.random::<f32>() - 1.0)).collect();
+            ground.texture = (0..TEXELS * TEXELS)
+                .map(|k| {
+                    let (i, j) = (k / TEXELS, k % TEXELS);
+                    let grout = i % tile_texels < 2 || j % tile_texels < 2;
+                    let tile = if grout { -1.0 } else { tile_shade[(i / tile_texels).min(tiles - 1) * tiles + (j / tile_texels).min(tiles - 1)] };
+                    let value = 0.4 * coarse[k] + 0.25 * fine[k] + 0.35 * tile;
+                    (value.clamp(-1.0, 1.0) * 127.0).round() as i8
+                })
+                .collect();
+            ground.texture_amplitude = items.texture_contrast as f32;
+            let angle = uniform(rng, 0.0, std::f64::consts::TAU);
+            let (s, c) = angle.sin_cos();
+            ground.texture_axes = (Vec2::new(c, s) / TEXEL_M, Vec2::new(-s, c) / TEXEL_M);
+            ground.texture_offset = Vec2::new(uniform(rng, 0.0, TEXELS as f64), uniform(rng, 0.0, TEXELS as f64));
+            let direction = uniform(rng, 0.0, std::f64::consts::TAU);
+            let wavelength = uniform(rng, 2.0, 5.0);
+            ground.gradient = Some((0.5 * items.texture_contrast, Vec2::new(direction.cos(), direction.sin()) * (std::f64::consts::TAU / wavelength), uniform(rng, 0.0, std::f64::consts::TAU)));
+        }
+        if items.shadow_depth > 0.0 {
+            for s in poisson_positions(rng, items.shadow_rate_per_m, track.length()) {
+                let (p, heading, _) = track.pose_at(s);
+                let angle = heading + uniform(rng, 60f64, 120.0).to_radians();
+                let along = Vec2::new(angle.cos(), angle.sin());
+                ground.shadows.push(Shadow {
+                    centre: p + along * uniform(rng, -0.1, 0.1),
+                    along,
+                    across: Vec2::new(-along.y, along.x),
+                    half_length: uniform(rng, 0.25, 0.75),
+                    half_width: uniform(rng, 0.015, 0.1),
+                    penumbra: uniform(rng, 0.005, 0.02),
+                    depth: (items.shadow_depth * uniform(rng, 0.3, 1.0)) as f32,
+                });
+            }
+            ground.shadow_count = ground.shadows.len();
+        }
+        ground
+    }
+
+    pub fn has_texture(&self) -> bool {
+        !self.texture.is_empty()
+    }
+
+    /// The ground's grey level over a row: `base` plus texture and gradient, per column.
+    pub fn fill_row(&self, line: &RowLine, base: f32, row: &mut [f32]) {
+        if !self.has_texture() {
+            row.fill(base);
+            return;
+        }
+        // Texture coordinates in 16.16 fixed point, wrapped near 0 so a long track cannot overflow them.
+        let (ax, ay) = self.texture_axes;
+        let centre = line.origin + line.step * 0.5;
+        let wrap = |t: f64| t - (t / TEXELS as f64).floor() * TEXELS as f64;
+        let t0 = (wrap(ax.dot(&centre) + self.texture_offset.x), wrap(ay.dot(&centre) + self.texture_offset.y));
+        let dt = (ax.dot(&line.step), ay.dot(&line.step));
+        let fixed = |x: f64| (x * 65536.0) as i64;
+        let (mut tx, mut ty) = (fixed(t0.0 - 0.5), fixed(t0.1 - 0.5));
+        let (dx, dy) = (fixed(dt.0), fixed(dt.1));
+        let mask = TEXELS as i64 - 1;
+        let scale = self.texture_amplitude / (127.0 * 65536.0 * 65536.0);
+        let tex = &self.texture;
+        for px in row.iter_mut() {
+            let (ix, iy) = ((tx >> 16) & mask, (ty >> 16) & mask);
+            let (fx, fy) = (tx & 0xffff, ty & 0xffff);
+            let (ix1, iy1) = ((ix + 1) & mask, (iy + 1) & mask);
+            let at = |x: i64, y: i64| tex[(y * TEXELS as i64 + x) as usize] as i64;
+            let top = at(ix, iy) * (65536 - fx) + at(ix1, iy) * fx;
+            let bottom = at(ix, iy1) * (65536 - fx) + at(ix1, iy1) * fx;
+            *px = base + ((top * (65536 - fy) + bottom * fy) as f32) * scale;
+            tx += dx;
+            ty += dy;
+        }
+        if let Some((amplitude, k, phase)) = self.gradient {
+            let at = |u: f64| amplitude * (k.dot(&(line.origin + line.step * u)) + phase).sin();
+            for (chunk_index, chunk) in row.chunks_mut(GRADIENT_STEP).enumerate() {
+                let u0 = (chunk_index * GRADIENT_STEP) as f64 + 0.5;
+                let (g0, g1) = (at(u0), at(u0 + GRADIENT_STEP as f64));
+                let slope = ((g1 - g0) / GRADIENT_STEP as f64) as f32;
+                for (j, px) in chunk.iter_mut().enumerate() {
+                    *px += g0 as f32 + slope * j as f32;
+                }
+            }
+        }
+    }
+
+    /// Darkens a row under the shadows that reach it (`row` holds the scene's grey levels).
+    pub fn shade_row(&self, line: &RowLine, row: &mut [f32]) {
+        for shadow in &self.shadows {
+            // Both strip coordinates are affine in the column: c(u) = c0 + dc·u.
+            let rel = line.origin + line.step * 0.5 - shadow.centre;
+            let (w0, dw) = (rel.dot(&shadow.across), line.step.dot(&shadow.across));
+            let (l0, dl) = (rel.dot(&shadow.along), line.step.dot(&shadow.along));
+            let reach = shadow.half_width + shadow.penumbra / 2.0;
+            let Some((a, b)) = slab(w0, dw, reach).and_then(|r| intersect(r, slab(l0, dl, shadow.half_length)?)) else { continue };
+            let (a, b) = ((a.floor().max(0.0)) as usize, (b.ceil().min(row.len() as f64)) as usize);
+            let inv_pen = 1.0 / shadow.penumbra;
+            for (j, px) in row.iter_mut().enumerate().take(b).skip(a) {
+                let w = (w0 + dw * j as f64).abs();
+                let cover = ((reach - w) * inv_pen).clamp(0.0, 1.0) as f32;
+                *px *= 1.0 - shadow.depth * cover;
+            }
+        }
+    }
+
+    /// The texture's signed value (−1..1) at a world point, nearest texel (for tests).
+    #[cfg(test)]
+    fn texture_at(&self, p: Vec2) -> f32 {
+        let (ax, ay) = self.texture_axes;
+        let wrap = |t: f64| (t.floor() as i64).rem_euclid(TEXELS as i64) as usize;
+        let (x, y) = (wrap(ax.dot(&p) + self.texture_offset.x), wrap(ay.dot(&p) + self.texture_offset.y));
+        self.texture[y * TEXELS + x] as f32 / 127.0
+    }
+}
+
+/// Brightens a row towards white under glare spots (centre, radius, strength).
+pub fn glare_row(glares: &[(Vec2, f64, f64)], line: &RowLine, row: &mut [f32]) {
+    let step2 = line.step.norm_squared();
+    for &(centre, radius, strength) in glares {
+        // |p(u) − c|² = d0 + 2·b·u + step²·u²: a quadratic in the column.
+        let rel = line.origin + line.step * 0.5 - centre;
+        let (b, d0) = (rel.dot(&line.step), rel.norm_squared());
+        let r2 = radius * radius;
+        let disc = b * b - step2 * (d0 - r2);
+        if disc <= 0.0 {
+            continue;
+        }
+        let q = disc.sqrt();
+        let (a, e) = ((-b - q) / step2, (-b + q) / step2);
+        let (a, e) = ((a.floor().max(0.0)) as usize, (e.ceil().min(row.len() as f64).max(0.0)) as usize);
+        for (j, px) in row.iter_mut().enumerate().take(e).skip(a) {
+            let u = j as f64;
+            let d2 = d0 + 2.0 * b * u + step2 * u * u;
+            if d2 < r2 {
+                let fall = 1.0 - d2 / r2;
+                let alpha = (strength * fall * fall) as f32;
+                *px += (255.0 - *px) * alpha;
+            }
+        }
+    }
+}
+
+/// The columns `u` with `|c0 + dc·u| ≤ reach`, unbounded if `dc` is 0 and it holds everywhere.
+fn slab(c0: f64, dc: f64, reach: f64) -> Option<(f64, f64)> {
+    if dc.abs() < 1e-15 {
+        return (c0.abs() <= reach).then_some((f64::NEG_INFINITY, f64::INFINITY));
+    }
+    let (a, b) = ((-reach - c0) / dc, (reach - c0) / dc);
+    Some((a.min(b), a.max(b)))
+}
+
+fn intersect((a, b): (f64, f64), (c, d): (f64, f64)) -> Option<(f64, f64)> {
+    let (lo, hi) = (a.max(c), b.min(d));
+    (lo < hi).then_some((lo, hi))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn straight() -> Track {
+        Track::from_spec(&"straight:length=10".parse().unwrap(), std::path::Path::new(".")).unwrap()
+    }
+
+    #[test]
+    fn the_texture_is_fixed_on_the_floor_not_on_the_screen() {
+        let items = ResolvedGround { texture_contrast: 40.0, ..Default::default() };
+        let ground = Ground::draw(&items, &straight(), &mut ChaCha8Rng::seed_from_u64(2));
+        // Two image rows that see the same ground strip from different places give the same values
+        // where they overlap: a row seen from 1 cm further along shows the floor shifted by 1 cm.
+        let step = Vec2::new(0.0, -0.0015);
+        let mut a = vec![0.0f32; 100];
+        let mut b = vec![0.0f32; 100];
+        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1), step }, 100.0, &mut a);
+        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1) + step * 20.0, step }, 100.0, &mut b);
+        for j in 0..80 {
+            assert!((a[j + 20] - b[j]).abs() < 0.2, "column {j}: {} vs {}", a[j + 20], b[j]);
+        }
+        let spread = a.iter().fold(0.0f32, |m, &x| m.max((x - 100.0).abs()));
+        assert!(spread > 2.0 && spread < 40.0 * 1.5 + 1.0, "spread {spread}");
+        assert!(ground.texture_at(Vec2::new(0.3, 0.2)).abs() <= 1.0);
+    }
+
+    #[test]
+    fn a_shadow_darkens_only_inside_its_strip_and_a_glare_brightens_towards_white() {
+        let items = ResolvedGround { shadow_rate_per_m: 1.0, shadow_depth: 1.0, ..Default::default() };
+        let ground = Ground::draw(&items, &straight(), &mut ChaCha8Rng::seed_from_u64(7));
+        assert!(ground.shadow_count > 3);
+        let s = ground.shadows[0];
+        // A row along the shadow's width through its centre: dark in the middle, lit far away.
+        let line = RowLine { origin: s.centre - s.across * 0.3, step: s.across * 0.002 };
+        let mut row = vec![100.0f32; 300];
+        ground.shade_row(&line, &mut row);
+        assert!(row[150] < 100.0 * (1.0 - 0.3 * 0.99) && row[0] == 100.0 && row[299] == 100.0, "{} {} {}", row[0], row[150], row[299]);
+        let mut row = vec![100.0f32; 300];
+        glare_row(&[(line.origin + line.step * 150.0, 0.05, 1.0)], &line, &mut row);
+        assert!(row[150] > 250.0 && row[0] == 100.0, "{} {}", row[150], row[0]);
+    }
+}

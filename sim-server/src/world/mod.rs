@@ -1,0 +1,262 @@
+//! The randomized world (`EnvConfig::randomization`): one episode's draws and how its frames are made.
+//!
+//! - `marks.rs`: the painted marks (the line with worn gaps, crossings, distractors, patches);
+//! - `ground.rs`: the floor's texture, shadows and glare, per pixel in ground coordinates;
+//! - `optics.rs`: the episode's camera (pose jitter, lens), motion blur, exposure and gain.
+//!
+//! Everything is drawn from the environment's own RNG at reset (and the read noise per frame),
+//! so frames depend only on the seed and the commands. With every item off the environment never
+//! builds an `EpisodeWorld` and renders exactly as before.
+//!
+//! A frame: the marks are rendered through the renderer's exact band path, on the episode's
+//! pinhole camera (enlarged by the lens's margin), as coverage masks (averaged over the
+//! sub-exposures when the motion blurs); each row of the ground is then evaluated from the row's
+//! affine ground line, the marks laid over it, shadows and glare applied; the lens resamples that
+//! pinhole image and exposure, gain and read noise make the grey levels. Where nothing needs a
+//! per-pixel pass (only the line's look, gaps, crossings, distractors, the camera's pose) the
+//! renderer draws the marks straight into the frame at the episode's grey levels.
+
+pub mod ground;
+pub mod marks;
+pub mod optics;
+
+use crate::kinematics::Pose;
+use crate::render::{Mark, RenderScratch, Renderer};
+use crate::track::{Track, Vec2};
+use ground::{glare_row, Ground, RowLine};
+use marks::{uniform, Marks};
+use optics::Optics;
+use protocol::config::LineStyle;
+use protocol::{EnvConfig, ResolvedWorld, Scanline};
+use rand_chacha::ChaCha8Rng;
+
+/// Ground farther than this is not drawn (as in the renderer).
+const MAX_RANGE_M: f64 = 30.0;
+
+/// What an episode drew, as the records report it (`world_*`): the values in force, the
+/// configured ones where an item is off.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WorldDraws {
+    pub line_width_m: f64,
+    pub line_level: f64,
+    pub ground_level: f64,
+    pub gaps: f64,
+    pub crossings: f64,
+    pub distractors: f64,
+    /// Paper sheets, tape strips and glare spots.
+    pub patches: f64,
+    pub texture_contrast: f64,
+    pub shadows: f64,
+    pub camera_height_m: f64,
+    pub tilt_deg: f64,
+    pub pan_offset_deg: f64,
+    pub hfov_deg: f64,
+    pub k1: f64,
+    pub k2: f64,
+    pub exposure_ms: f64,
+    /// Brightness multiplier of exposure and gain.
+    pub brightness: f64,
+    pub gain_db: f64,
+    /// Motion blur of the last frame (pixels).
+    pub blur_px: f64,
+}
+
+impl WorldDraws {
+    /// The clean world's values: the configured line and camera, nothing added.
+    pub fn clean(config: &EnvConfig) -> WorldDraws {
+        let cam = &config.camera;
+        WorldDraws {
+            line_width_m: config.line.width_m,
+            line_level: config.line.line_level as f64,
+            ground_level: config.line.ground_level as f64,
+            camera_height_m: cam.mount_height_m,
+            tilt_deg: cam.tilt_deg,
+            hfov_deg: cam.hfov_deg,
+            k1: cam.k1,
+            k2: cam.k2,
+            brightness: 1.0,
+            ..Default::default()
+        }
+    }
+}
+
+/// Reusable per-frame buffers.
+#[derive(Clone, Debug, Default)]
+struct Buffers {
+    paint: Vec<u8>,
+    patches: Vec<u8>,
+    sum: Vec<u16>,
+    scene: Vec<u8>,
+    row: Vec<f32>,
+}
+
+/// One episode of the randomized world.
+#[derive(Clone, Debug)]
+pub struct EpisodeWorld {
+    pub draws: WorldDraws,
+    optics: Optics,
+    marks: Marks,
+    ground: Ground,
+    line_level: f32,
+    ground_level: f32,
+    patch_level: f32,
+    /// Renders the marks: at the episode's grey levels (direct) or as coverage 0..=255.
+    renderer: Renderer,
+    /// No per-pixel pass: the renderer's output is the frame.
+    direct: bool,
+    /// Scanlines at the row centres of the rendered (pinhole, margin-enlarged) image.
+    rows: Vec<Option<Scanline>>,
+    buffers: Buffers,
+}
+
+/// A grey level drawn around `level`.
+fn clamp_level(x: f64) -> f64 {
+    x.clamp(0.0, 255.0)
+}
+
+impl EpisodeWorld {
+    /// Draws an episode's world (`items`: the resolved items, at least one on).
+    pub fn draw(items: &ResolvedWorld, config: &EnvConfig, track: &Track, rng: &mut ChaCha8Rng) -> EpisodeWorld {
+        let optics = Optics::draw(&items.camera, &config.camera, rng);
+        let line = &items.line;
+        let width = config.line.width_m * if line.width_jitter > 0.0 { uniform(rng, 1.0 - line.width_jitter, 1.0 + line.width_jitter) } else { 1.0 };
+        let (l, g) = (config.line.line_level as f64, config.line.ground_level as f64);
+        let contrast = if line.contrast_jitter > 0.0 { uniform(rng, 1.0 - line.contrast_jitter, 1.0 + line.contrast_jitter) } else { 1.0 };
+        let shift = if line.brightness_jitter > 0.0 { uniform(rng, -line.brightness_jitter, line.brightness_jitter) } else { 0.0 };
+        let mid = (l + g) / 2.0;
+        let (line_level, ground_level) = (clamp_level(mid + (l - mid) * contrast + shift), clamp_level(mid + (g - mid) * contrast + shift));
+        let marks = Marks::draw(line, track, width / 2.0, rng);
+        let patch_level = if marks.patches.is_empty() { 255.0 } else { uniform(rng, 210.0, 255.0) };
+        let ground = Ground::draw(&items.ground, track, rng);
+        let render_camera = optics.camera.pinhole_with_margin(optics.margin);
+        let direct = optics.is_identity() && marks.patches.is_empty() && marks.glares.is_empty() && !ground.has_texture() && ground.shadow_count == 0;
+        let levels = if direct {
+            // Grey levels as u8, like the clean renderer's (line and ground stay distinct).
+            let (lu, gu) = (line_level.round() as u8, ground_level.round() as u8);
+            (lu, if gu == lu { if lu > 0 { lu - 1 } else { 1 } } else { gu })
+        } else {
+            (255, 0)
+        };
+        let renderer = Renderer::new(&render_camera, &LineStyle { width_m: width, line_level: levels.0, ground_level: levels.1 });
+        let rows = (0..render_camera.height).map(|i| render_camera.scanline(i as f64 + 0.5, MAX_RANGE_M)).collect();
+        let cam = &optics.camera;
+        let draws = WorldDraws {
+            line_width_m: width,
+            line_level: if direct { levels.0 as f64 } else { line_level },
+            ground_level: if direct { levels.1 as f64 } else { ground_level },
+            gaps: marks.gaps as f64,
+            crossings: marks.crossings as f64,
+            distractors: marks.distractors as f64,
+            patches: (marks.patches.len() + marks.glares.len()) as f64,
+            texture_contrast: items.ground.texture_contrast,
+            shadows: ground.shadow_count as f64,
+            camera_height_m: cam.mount_height_m,
+            tilt_deg: cam.tilt_deg,
+            pan_offset_deg: optics.pan_offset.to_degrees(),
+            hfov_deg: cam.hfov_deg,
+            k1: cam.k1,
+            k2: cam.k2,
+            exposure_ms: optics.exposure_s * 1000.0,
+            brightness: optics.brightness as f64,
+            gain_db: optics.gain_db,
+            blur_px: 0.0,
+        };
+        EpisodeWorld { draws, optics, marks, ground, line_level: line_level as f32, ground_level: ground_level as f32, patch_level: patch_level as f32, renderer, direct, rows, buffers: Buffers::default() }
+    }
+
+    /// The frame seen from `pose` with the pan joint at `pan`, moving at (v, ω); returns whether
+    /// any painted line is in view. `rng` gives the frame's read noise.
+    pub fn render(&mut self, pose: &Pose, pan: f64, (v, omega): (f64, f64), out: &mut [u8], scratch: &mut RenderScratch, rng: &mut ChaCha8Rng) -> bool {
+        let blur = self.optics.blur_px(v, omega);
+        self.draws.blur_px = blur;
+        let count = if self.optics.exposure_s > 0.0 { Optics::sub_exposure_count(blur) } else { 1 };
+        let pan = pan + self.optics.pan_offset;
+        let poses: Vec<Pose> = if self.optics.exposure_s > 0.0 {
+            self.optics.sub_exposures(pose, v, omega, count).map(|p| self.renderer.panned_pose(&p, pan)).collect()
+        } else {
+            vec![self.renderer.panned_pose(pose, pan)]
+        };
+        let len = self.renderer.frame_len();
+        let Buffers { paint, patches, sum, scene, row } = &mut self.buffers;
+        if self.direct {
+            return average_renders(&self.renderer, &self.marks.paint, &poses, out, sum, scratch);
+        }
+        paint.resize(len, 0);
+        let visible = average_renders(&self.renderer, &self.marks.paint, &poses, paint, sum, scratch);
+        let has_patches = !self.marks.patches.is_empty() && {
+            patches.resize(len, 0);
+            average_renders(&self.renderer, &self.marks.patches, &poses, patches, sum, scratch)
+        };
+        // The ground is taken at the middle of the exposure.
+        let middle = if self.optics.exposure_s > 0.0 { self.renderer.panned_pose(&pose.advance(v, omega, -self.optics.exposure_s / 2.0), pan) } else { poses[0] };
+        let (s, c) = middle.theta.sin_cos();
+        let (position, forward, left) = (Vec2::new(middle.x, middle.y), Vec2::new(c, s), Vec2::new(-s, c));
+        let width = self.renderer.camera().width as usize;
+        let lens = self.optics.lens.is_some();
+        if lens {
+            scene.resize(len, 0);
+        }
+        let noise = self.optics.draw_noise(rng);
+        row.resize(width, 0.0);
+        for (i, scan) in self.rows.iter().enumerate() {
+            let span = i * width..(i + 1) * width;
+            match scan {
+                Some(scan) => {
+                    let line = RowLine { origin: position + forward * scan.x + left * (scan.centre_u * scan.metres_per_px), step: -left * scan.metres_per_px };
+                    self.ground.fill_row(&line, self.ground_level, row);
+                    lay_paint(row, &paint[span.clone()], self.line_level);
+                    if has_patches {
+                        lay_paint(row, &patches[span.clone()], self.patch_level);
+                    }
+                    self.ground.shade_row(&line, row);
+                    glare_row(&self.marks.glares, &line, row);
+                }
+                None => row.fill(self.ground_level),
+            }
+            if lens {
+                for (dst, &value) in scene[span].iter_mut().zip(row.iter()) {
+                    *dst = (value + 0.5).clamp(0.0, 255.0) as u8;
+                }
+            } else {
+                for (k, (dst, &value)) in out[span.clone()].iter_mut().zip(row.iter()).enumerate() {
+                    *dst = self.optics.expose(value, noise, span.start + k);
+                }
+            }
+        }
+        if let Some(map) = &self.optics.lens {
+            for (k, dst) in out.iter_mut().enumerate() {
+                *dst = self.optics.expose(map.sample(scene, k) as f32 * (1.0 / 65536.0), noise, k);
+            }
+        }
+        visible
+    }
+}
+
+/// `value + (level − value)·coverage` for each pixel of a row (coverage 0..=255).
+#[inline]
+fn lay_paint(row: &mut [f32], coverage: &[u8], level: f32) {
+    for (px, &c) in row.iter_mut().zip(coverage) {
+        *px += (level - *px) * (c as f32 * (1.0 / 255.0));
+    }
+}
+
+/// Renders `marks` from each pose and averages the frames into `out` (one pose: rendered in place).
+fn average_renders(renderer: &Renderer, marks: &[Mark], poses: &[Pose], out: &mut [u8], sum: &mut Vec<u16>, scratch: &mut RenderScratch) -> bool {
+    if let [pose] = poses {
+        return renderer.render_marks(marks, pose, out, scratch);
+    }
+    sum.clear();
+    sum.resize(out.len(), 0);
+    let mut visible = false;
+    for pose in poses {
+        visible |= renderer.render_marks(marks, pose, out, scratch);
+        for (s, &p) in sum.iter_mut().zip(out.iter()) {
+            *s += p as u16;
+        }
+    }
+    let n = poses.len() as u16;
+    for (p, &s) in out.iter_mut().zip(sum.iter()) {
+        *p = ((s + n / 2) / n) as u8;
+    }
+    visible
+}

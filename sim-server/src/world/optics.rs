@@ -1,0 +1,198 @@
+//! The camera of a randomized episode: its pose and field of view drawn around the configured
+//! camera, its lens (resampling a pinhole rendering through `CameraModel::undistort`, the one
+//! definition of the lens), motion blur over the exposure, the exposure and the gain.
+
+use super::marks::uniform;
+use crate::kinematics::Pose;
+use crate::sensor::standard_normal;
+use protocol::randomization::ResolvedCamera;
+use protocol::CameraModel;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::OnceLock;
+
+/// Read-noise table: standard normal draws (fixed seed), read at a random offset and odd stride per frame.
+const NOISE_LEN: usize = 1 << 16;
+/// Most sub-exposures a blurred frame averages.
+pub const MAX_SUB_EXPOSURES: usize = 4;
+
+fn noise_table() -> &'static [f32] {
+    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut rng = ChaCha8Rng::seed_from_u64(0x0be1_7ead);
+        (0..NOISE_LEN).map(|_| standard_normal(&mut rng) as f32).collect()
+    })
+}
+
+/// `[−j, j]` uniformly; no draw at all when the item is off.
+fn symmetric(rng: &mut ChaCha8Rng, j: f64) -> f64 {
+    if j > 0.0 { uniform(rng, -j, j) } else { 0.0 }
+}
+
+/// Where each output pixel reads the pinhole rendering: its top-left source pixel and the
+/// bilinear weights (1/256) to the right and down.
+#[derive(Clone, Debug, Default)]
+pub struct LensMap {
+    source: Vec<u32>,
+    weights: Vec<(u16, u16)>,
+    source_width: usize,
+}
+
+impl LensMap {
+    /// The map from `camera`'s image (lens included) into the rendering of
+    /// `camera.pinhole_with_margin(margin)`.
+    pub fn new(camera: &CameraModel, margin: u32) -> LensMap {
+        let (w, h) = (camera.width as usize, camera.height as usize);
+        let (sw, sh) = (w + 2 * margin as usize, h + 2 * margin as usize);
+        let mut map = LensMap { source: Vec::with_capacity(w * h), weights: Vec::with_capacity(w * h), source_width: sw };
+        for i in 0..h {
+            for j in 0..w {
+                let (u, v) = camera.undistort(j as f64 + 0.5, i as f64 + 0.5);
+                // Source pixel centres sit at half-integers of the padded image.
+                let (x, y) = ((u + margin as f64 - 0.5).clamp(0.0, (sw - 2) as f64), (v + margin as f64 - 0.5).clamp(0.0, (sh - 2) as f64));
+                let (x0, y0) = (x.floor(), y.floor());
+                map.source.push((y0 as usize * sw + x0 as usize) as u32);
+                map.weights.push((((x - x0) * 256.0).round() as u16, ((y - y0) * 256.0).round() as u16));
+            }
+        }
+        map
+    }
+
+    /// The lens's view of `scene` (the pinhole rendering), grey levels per output pixel.
+    #[inline]
+    pub fn sample(&self, scene: &[u8], k: usize) -> u32 {
+        let s = self.source[k] as usize;
+        let (fx, fy) = (self.weights[k].0 as u32, self.weights[k].1 as u32);
+        let sw = self.source_width;
+        let top = scene[s] as u32 * (256 - fx) + scene[s + 1] as u32 * fx;
+        let bottom = scene[s + sw] as u32 * (256 - fx) + scene[s + sw + 1] as u32 * fx;
+        top * (256 - fy) + bottom * fy // in 1/65536 levels
+    }
+}
+
+/// The camera of one episode and its optics.
+#[derive(Clone, Debug)]
+pub struct Optics {
+    /// The episode's camera: pose, field of view and lens drawn around the configured one.
+    pub camera: CameraModel,
+    /// The mount's fixed pan offset (rad), added to the pan joint's angle.
+    pub pan_offset: f64,
+    /// Pixels rendered around the image so the lens has every ray it needs (0 without a lens).
+    pub margin: u32,
+    pub lens: Option<LensMap>,
+    /// Exposure time (s): the frame integrates the motion over it.
+    pub exposure_s: f64,
+    /// Brightness multiplier of exposure and gain together.
+    pub brightness: f32,
+    pub gain_db: f64,
+    /// Standard deviation of the read noise (grey levels; 0: none).
+    pub read_noise: f32,
+}
+
+impl Optics {
+    pub fn draw(items: &ResolvedCamera, nominal: &CameraModel, rng: &mut ChaCha8Rng) -> Optics {
+        let mut camera = nominal.clone();
+        camera.mount_height_m += symmetric(rng, items.height_jitter_m);
+        camera.tilt_deg += symmetric(rng, items.tilt_jitter_deg);
+        camera.hfov_deg += symmetric(rng, items.hfov_jitter_deg);
+        let pan_offset = symmetric(rng, items.pan_offset_jitter_deg).to_radians();
+        camera.k1 += symmetric(rng, items.k1_jitter);
+        camera.k2 += symmetric(rng, items.k2_jitter);
+        let margin = if camera.has_lens_distortion() { camera.lens_margin_px().ceil() as u32 + 2 } else { 0 };
+        let lens = camera.has_lens_distortion().then(|| LensMap::new(&camera, margin));
+        let stops = symmetric(rng, items.exposure_jitter_stops);
+        let gain_db = if items.gain_jitter_db > 0.0 { uniform(rng, 0.0, items.gain_jitter_db) } else { 0.0 };
+        let gain = 10f64.powf(gain_db / 20.0);
+        Optics {
+            camera,
+            pan_offset,
+            margin,
+            lens,
+            exposure_s: items.exposure_ms / 1000.0,
+            brightness: (2f64.powf(stops) * gain) as f32,
+            gain_db,
+            read_noise: if items.gain_jitter_db > 0.0 { gain as f32 } else { 0.0 },
+        }
+    }
+
+    /// Whether the output is the rendering itself (no brightness change, no noise, no lens).
+    pub fn is_identity(&self) -> bool {
+        self.brightness == 1.0 && self.read_noise == 0.0 && self.lens.is_none()
+    }
+
+    /// The image blur (pixels) of a frame taken moving at (v, ω): the larger of the ground's
+    /// motion at the bottom row and the rotation's sweep across the image, over the exposure.
+    pub fn blur_px(&self, v: f64, omega: f64) -> f64 {
+        if self.exposure_s == 0.0 {
+            return 0.0;
+        }
+        let h = self.camera.height as f64;
+        let row_m = match (self.camera.scanline(h - 1.0, f64::INFINITY), self.camera.scanline(h, f64::INFINITY)) {
+            (Some(a), Some(b)) => (a.x - b.x).max(1e-9),
+            _ => f64::INFINITY,
+        };
+        (v.abs() * self.exposure_s / row_m).max(omega.abs() * self.exposure_s * self.camera.focal_px())
+    }
+
+    /// The poses of the sub-exposures of a frame taken at `pose` moving at (v, ω): the exposure
+    /// is the `exposure_s` before the frame, sampled at the middles of `count` equal parts.
+    pub fn sub_exposures(&self, pose: &Pose, v: f64, omega: f64, count: usize) -> impl Iterator<Item = Pose> + '_ {
+        let pose = *pose;
+        (0..count).map(move |k| pose.advance(v, omega, -self.exposure_s * (k as f64 + 0.5) / count as f64))
+    }
+
+    /// How many sub-exposures a frame blurred by `blur_px` needs (one per pixel of blur, at most `MAX_SUB_EXPOSURES`).
+    pub fn sub_exposure_count(blur_px: f64) -> usize {
+        (blur_px.ceil() as usize).clamp(1, MAX_SUB_EXPOSURES)
+    }
+
+    /// The per-frame read-noise draw: the table offset and stride.
+    pub fn draw_noise(&self, rng: &mut ChaCha8Rng) -> (usize, usize) {
+        if self.read_noise == 0.0 {
+            return (0, 0);
+        }
+        (rng.random_range(0..NOISE_LEN), 2 * rng.random_range(0..NOISE_LEN / 2) + 1)
+    }
+
+    /// The grey level of a scene value after exposure, gain and read noise (`k`: the pixel's
+    /// index into the frame's noise draw).
+    #[inline]
+    pub fn expose(&self, value: f32, (start, stride): (usize, usize), k: usize) -> u8 {
+        let noise = if self.read_noise == 0.0 { 0.0 } else { noise_table()[start.wrapping_add(k.wrapping_mul(stride)) & (NOISE_LEN - 1)] * self.read_noise };
+        (value * self.brightness + noise + 0.5).clamp(0.0, 255.0) as u8
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_lens_map_reads_the_pinhole_rendering_where_the_camera_model_says() {
+        let camera = CameraModel { k1: 0.2, ..CameraModel::with_resolution(80, 60) };
+        let margin = camera.lens_margin_px().ceil() as u32 + 2;
+        let map = LensMap::new(&camera, margin);
+        // A scene whose grey level is its column: the lens's view of pixel (j, i) reads the column
+        // undistort puts it at, shifted by the margin.
+        let sw = 80 + 2 * margin as usize;
+        let scene: Vec<u8> = (0..sw * (60 + 2 * margin as usize)).map(|k| (k % sw) as u8).collect();
+        for &(j, i) in &[(0usize, 0usize), (40, 30), (79, 10)] {
+            let got = map.sample(&scene, i * 80 + j) as f64 / 65536.0;
+            let (u, _) = camera.undistort(j as f64 + 0.5, i as f64 + 0.5);
+            assert!((got - (u + margin as f64 - 0.5)).abs() < 0.01, "({j}, {i}): {got} vs {}", u + margin as f64 - 0.5);
+        }
+    }
+
+    #[test]
+    fn blur_grows_with_speed_and_turn_rate_and_is_zero_without_exposure() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let optics = Optics::draw(&ResolvedCamera { exposure_ms: 10.0, ..Default::default() }, &CameraModel::default(), &mut rng);
+        assert!(optics.is_identity());
+        assert!(optics.blur_px(0.4, 0.0) > optics.blur_px(0.2, 0.0) && optics.blur_px(0.2, 0.0) > 1.0);
+        assert!((optics.blur_px(0.0, 1.0) - 0.01 * optics.camera.focal_px()).abs() < 1e-9);
+        let still = Optics::draw(&ResolvedCamera::default(), &CameraModel::default(), &mut rng);
+        assert_eq!(still.blur_px(1.0, 1.0), 0.0);
+        let poses: Vec<Pose> = optics.sub_exposures(&Pose::default(), 0.2, 0.0, 2).collect();
+        assert!((poses[0].x + 0.2 * 0.0025).abs() < 1e-12 && (poses[1].x + 0.2 * 0.0075).abs() < 1e-12);
+    }
+}
