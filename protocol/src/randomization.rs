@@ -74,6 +74,17 @@ macro_rules! family {
                 $resolved { $( $field: self.$field.unwrap_or(base.$field), )* }
             }
 
+            /// The family's items by name, with their `"full"` value.
+            pub const ITEMS: &'static [(&'static str, f64)] = &[ $( (stringify!($field), $full), )* ];
+
+            /// Sets the item `name` (one of [`Self::ITEMS`]); false if there is no such item.
+            pub fn set(&mut self, name: &str, value: f64) -> bool {
+                match name {
+                    $( stringify!($field) => { self.$field = Some(value); true } )*
+                    _ => false,
+                }
+            }
+
             fn check_ranges(&self) -> Result<(), ConfigError> {
                 $( if let Some(value) = self.$field {
                     $bound.check(concat!("randomization.", $path, ".", stringify!($field)), value)?;
@@ -186,7 +197,34 @@ impl ResolvedWorld {
     }
 }
 
+/// Items that do nothing without a partner (a gap's rate without its length): set together.
+const PARTNERS: &[(&str, &str)] = &[("gap_rate_per_m", "gap_length_m"), ("gap_length_m", "gap_rate_per_m"), ("shadow_rate_per_m", "shadow_depth"), ("shadow_depth", "shadow_rate_per_m")];
+
 impl RandomizationConfig {
+    /// Each item alone at its `"full"` value (with its partner, if it needs one), named
+    /// `family.item`: what the tests and the benchmark of each item's cost run.
+    pub fn each_item_alone() -> Vec<(String, RandomizationConfig)> {
+        let mut out = vec![];
+        let families: [(&str, &[(&str, f64)]); 3] = [("line", LineItems::ITEMS), ("ground", GroundItems::ITEMS), ("camera", CameraItems::ITEMS)];
+        for (family, items) in families {
+            for &(name, full) in items {
+                let mut cfg = RandomizationConfig::default();
+                let mut set = |item: &str, value: f64| match family {
+                    "line" => cfg.line.set(item, value),
+                    "ground" => cfg.ground.set(item, value),
+                    _ => cfg.camera.set(item, value),
+                };
+                set(name, full);
+                if let Some(&(_, partner)) = PARTNERS.iter().find(|(a, _)| *a == name) {
+                    let value = items.iter().find(|(n, _)| *n == partner).map_or(0.0, |&(_, v)| v);
+                    set(partner, value);
+                }
+                out.push((format!("{family}.{name}"), cfg));
+            }
+        }
+        out
+    }
+
     /// The preset `name` with no explicit item.
     pub fn preset(preset: RandomizationPreset) -> RandomizationConfig {
         RandomizationConfig { preset, ..Default::default() }
@@ -226,6 +264,16 @@ mod tests {
         none.ground.texture_contrast = Some(10.0);
         assert_eq!(none.world().ground.texture_contrast, 10.0);
         assert!(!none.world().line.any());
+    }
+
+    #[test]
+    fn each_item_alone_turns_on_just_that_item_and_covers_every_item() {
+        let alone = RandomizationConfig::each_item_alone();
+        assert_eq!(alone.len(), LineItems::ITEMS.len() + GroundItems::ITEMS.len() + CameraItems::ITEMS.len());
+        let (name, gaps) = &alone[3];
+        assert_eq!(name, "line.gap_rate_per_m");
+        assert_eq!(gaps.world().line, ResolvedLine { gap_rate_per_m: 0.5, gap_length_m: 0.08, ..Default::default() });
+        assert!(alone.iter().all(|(_, c)| c.world().any()));
     }
 
     #[test]

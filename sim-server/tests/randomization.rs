@@ -29,55 +29,21 @@ fn run(cfg: EnvConfig, steps: usize) -> (Vec<u8>, Vec<EnvRecord>) {
     (frames, records)
 }
 
-/// One item on, everything else off: (name, config).
-fn single_items() -> Vec<(&'static str, RandomizationConfig)> {
-    let line = |f: fn(&mut LineItems)| {
-        let mut r = RandomizationConfig::default();
-        f(&mut r.line);
-        r
-    };
-    let ground = |f: fn(&mut GroundItems)| {
-        let mut r = RandomizationConfig::default();
-        f(&mut r.ground);
-        r
-    };
-    let camera = |f: fn(&mut CameraItems)| {
-        let mut r = RandomizationConfig::default();
-        f(&mut r.camera);
-        r
-    };
-    vec![
-        ("line width", line(|l| l.width_jitter = Some(0.3))),
-        ("line brightness", line(|l| l.brightness_jitter = Some(20.0))),
-        ("line contrast", line(|l| l.contrast_jitter = Some(0.3))),
-        ("worn gaps", line(|l| {
-            l.gap_rate_per_m = Some(3.0);
-            l.gap_length_m = Some(0.1);
-        })),
-        ("crossings", line(|l| l.crossing_rate_per_m = Some(3.0))),
-        ("distractors", line(|l| l.distractor_rate_per_m = Some(3.0))),
-        ("patches", line(|l| l.patch_rate_per_m = Some(5.0))),
-        ("ground texture", ground(|g| g.texture_contrast = Some(25.0))),
-        ("shadows", ground(|g| {
-            g.shadow_rate_per_m = Some(3.0);
-            g.shadow_depth = Some(0.5);
-        })),
-        ("camera height", camera(|c| c.height_jitter_m = Some(0.01))),
-        ("camera tilt", camera(|c| c.tilt_jitter_deg = Some(3.0))),
-        ("camera pan offset", camera(|c| c.pan_offset_jitter_deg = Some(3.0))),
-        ("field of view", camera(|c| c.hfov_jitter_deg = Some(3.0))),
-        ("lens k1", camera(|c| c.k1_jitter = Some(0.1))),
-        ("lens k2", camera(|c| c.k2_jitter = Some(0.05))),
-        ("motion blur", camera(|c| c.exposure_ms = Some(10.0))),
-        ("exposure", camera(|c| c.exposure_jitter_stops = Some(0.5))),
-        ("gain", camera(|c| c.gain_jitter_db = Some(12.0))),
-    ]
-}
-
 #[test]
 fn every_item_changes_the_frames_when_on() {
     let (clean, clean_records) = run(base(), 40);
-    for (name, randomization) in single_items() {
+    // Each item alone at its `full` value (protocol::randomization: the same list the cost bench runs).
+    for (name, mut randomization) in RandomizationConfig::each_item_alone() {
+        // Marks a few per metre, so some are in view within the run.
+        let world = randomization.world();
+        for (rate, on) in [("gap_rate_per_m", world.line.gap_rate_per_m), ("crossing_rate_per_m", world.line.crossing_rate_per_m), ("distractor_rate_per_m", world.line.distractor_rate_per_m), ("patch_rate_per_m", world.line.patch_rate_per_m)] {
+            if on > 0.0 {
+                randomization.line.set(rate, 5.0);
+            }
+        }
+        if world.ground.shadow_rate_per_m > 0.0 {
+            randomization.ground.set("shadow_rate_per_m", 5.0);
+        }
         let (frames, records) = run(EnvConfig { randomization, ..base() }, 40);
         let changed = frames.chunks(320 * 240).zip(clean.chunks(320 * 240)).filter(|(a, b)| a != b).count();
         assert!(changed > 0, "{name}: no frame changed");

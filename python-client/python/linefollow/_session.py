@@ -173,11 +173,20 @@ class ActionMap:
             cmds["use_pan"] = 0
 
 
+#: The record's ``world_*`` fields: what the episode's randomized world drew (``randomization``).
+WORLD_INFO_FIELDS = tuple("world_" + k for k in (
+    "line_width_m", "line_level", "ground_level", "gaps", "crossings", "distractors", "patches", "texture_contrast",
+    "shadows", "camera_height_m", "tilt_deg", "pan_offset_deg", "hfov_deg", "k1", "k2", "exposure_ms", "brightness",
+    "gain_db", "blur_px",
+))
+
 INFO_FIELDS = (
     "x", "y", "theta", "v", "omega", "lateral_error", "progress", "curvature",
     "z_exact", "reference_omega", "reference_v", "reference_pan", "pan", "time", "step", "episode", "line_visible",
     # the episode's figures so far, kept by the server (sim-server/src/metrics.rs)
     "mean_abs_error", "rms_error", "max_abs_error", "effort", "mean_speed", "laps",
+    # the randomized world in force (protocol/src/randomization.rs; the configured values where an item is off)
+    *WORLD_INFO_FIELDS,
 )
 
 

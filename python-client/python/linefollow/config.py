@@ -10,6 +10,8 @@ their checks and messages, and the list in the environment's docstring all come 
 - a section can be given whole as a dict (``camera=dict(tilt_deg=40)``; ``wheel_limits=None`` is
   the ideal unicycle), or the whole configuration as ``config=dict(...)`` (or a JSON string);
 - a section's field is also spelled ``<section>_<field>`` (``line_width_m``, ``reward_lateral_weight``);
+- a section's sub-sections are walked into: ``gap_rate_per_m`` is ``randomization.line.gap_rate_per_m``,
+  and ``randomization="full"`` is ``randomization=dict(preset="full")`` (explicit items win over the preset);
 - ``resolution=(w, h)`` sets ``camera.width`` and ``camera.height``; the old spelling
   ``max_episode_steps`` is still accepted.
 
@@ -34,12 +36,22 @@ def _is_section(field: Mapping[str, Any]) -> bool:
     return "properties" in field and (types == "object" or isinstance(types, list) and "object" in types)
 
 
-#: Section name → its schema (``camera``, ``line``, ..., ``wheel_limits``).
+#: Section name → its schema (``camera``, ``line``, ..., ``wheel_limits``, ``randomization``).
 SECTIONS: Dict[str, Dict[str, Any]] = {k: f for k, f in SCHEMA["properties"].items() if _is_section(f)}
-#: Flat keyword → path in EnvConfig.
+
+
+def _leaves(path: Tuple[str, ...], field: Mapping[str, Any]) -> List[Tuple[str, ...]]:
+    """The paths of the plain fields under ``field`` (a section's sub-sections, like
+    ``randomization.line``, are walked into)."""
+    if not _is_section(field):
+        return [path]
+    return [leaf for k, f in field["properties"].items() for leaf in _leaves(path + (k,), f)]
+
+
+#: Flat keyword → path in EnvConfig (a leaf's own name: ``gap_rate_per_m`` for ``randomization.line.gap_rate_per_m``).
 FLAT: Dict[str, Tuple[str, ...]] = {}
 for _name, _field in SCHEMA["properties"].items():
-    for _path in ([(_name, k) for k in _field["properties"]] if _name in SECTIONS else [(_name,)]):
+    for _path in _leaves((_name,), _field):
         if _path[-1] in FLAT or _path[-1] in SECTIONS:
             raise RuntimeError(f"config_schema.json: the keyword {_path[-1]!r} would name two fields")
         FLAT[_path[-1]] = _path
@@ -90,6 +102,11 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
     if hasattr(value, "item") and callable(value.item) and getattr(value, "shape", ()) == ():
         value = value.item()  # numpy scalars
     kind = field.get("type")
+    if isinstance(kind, list) and "null" in kind:
+        # An optional field (a randomization item: None takes the preset's value).
+        if value is None:
+            return None
+        kind = next((k for k in kind if k != "null"), None)
     doc = field.get("description", "").split("\n")[0]
     choices = field.get("enum") or [c["const"] for c in field.get("oneOf", []) if "const" in c] or None
     if choices is not None:
@@ -119,8 +136,10 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
     return value  # a type the schema does not spell out here: the server checks it
 
 
-def _check_section(name: str, section: str, value: Any) -> Optional[Dict[str, Any]]:
-    schema = SECTIONS[section]
+def _check_section(name: str, section: str, value: Any, schema: Optional[Mapping[str, Any]] = None) -> Optional[Dict[str, Any]]:
+    schema = SECTIONS[section] if schema is None else schema
+    if section == "randomization" and isinstance(value, str):
+        value = {"preset": value}  # randomization="full": the preset alone
     if value is None:
         if "null" not in (schema["type"] if isinstance(schema["type"], list) else [schema["type"]]):
             raise TypeError(f"{name}= must be a dict of {section} settings, got None")
@@ -133,7 +152,12 @@ def _check_section(name: str, section: str, value: Any) -> Optional[Dict[str, An
     for key, v in value.items():
         if key not in schema["properties"]:
             raise TypeError(f"unknown key {key!r} in {name}=; {section} settings are: {', '.join(schema['properties'])}")
-        out[key] = check_value(f"`{section}.{key}`" if name == section else f"`{name}[{key!r}]`", schema["properties"][key], v)
+        label = f"`{section}.{key}`" if name == section else f"`{name}[{key!r}]`"
+        field = schema["properties"][key]
+        if _is_section(field):
+            out[key] = _check_section(label.strip("`") if name == section else f"{name}[{key!r}]", f"{section}.{key}", v, field)
+        else:
+            out[key] = check_value(label, field, v)
     return out
 
 
@@ -238,7 +262,7 @@ def keywords_doc() -> str:
             lines.append(_describe(name, field))
     for name, section in SECTIONS.items():
         lines += ["", f"``{name}=dict(...)``, or each of its fields as a keyword: {' '.join(section.get('description', '').split())}", ""]
-        lines += [_describe(k, f) for k, f in section["properties"].items()]
+        lines += [_describe(path[-1], field_schema(path)) for path in _leaves((name,), section)]
     lines += ["", "Also: each section field as ``<section>_<field>`` (``line_width_m``), ``resolution=(width, height)``, "
               "``config=dict(...)`` (a whole EnvConfig document); old spellings: "
               + ", ".join(f"``{old}`` (``{new}``)" for old, new in OLD_SPELLINGS.items()) + "."]

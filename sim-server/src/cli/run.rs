@@ -97,6 +97,10 @@ pub struct RunArgs {
     /// Lighting changes per episode: gain jitter (fraction), offset jitter and shadow-ramp jitter (grey levels).
     #[arg(long, num_args = 3, value_names = ["GAIN", "OFFSET", "RAMP"], allow_negative_numbers = true)]
     pub lighting: Option<Vec<f64>>,
+    /// The randomized world's preset: none (the clean world) or full (every item at its moderate
+    /// value); the --config file's explicit items win over it [default: the --config file's, else none].
+    #[arg(long)]
+    pub randomization: Option<protocol::RandomizationPreset>,
     /// Output directory.
     #[arg(long, default_value = "runs/latest")]
     pub out: PathBuf,
@@ -232,6 +236,9 @@ impl RunArgs {
         if let Some(l) = &self.lighting {
             (cfg.sensor.gain_jitter, cfg.sensor.offset_jitter, cfg.sensor.ramp_jitter) = (l[0], l[1], l[2]);
         }
+        if let Some(preset) = self.randomization {
+            cfg.randomization.preset = preset;
+        }
         if let Some(range) = self.paper.pan_range_deg {
             cfg.camera.pan.range_deg = range;
         }
@@ -342,6 +349,7 @@ pub fn main(args: RunArgs) -> CliResult {
         "environment": cfg,
         "ending": output.ending,
         "results": summary,
+        "world": crate::world::WorldDraws::of_record(&output.last_record),
         "wall_time_s": wall,
         "steps_per_second": summary.steps as f64 / wall.max(1e-9),
     });

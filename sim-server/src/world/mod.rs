@@ -27,7 +27,7 @@ use ground::{glare_row, Ground, RowLine};
 use marks::{uniform, Marks};
 use optics::Optics;
 use protocol::config::LineStyle;
-use protocol::{EnvConfig, ResolvedWorld, Scanline};
+use protocol::{EnvConfig, EnvRecord, ResolvedWorld, Scanline};
 use rand_chacha::ChaCha8Rng;
 
 /// Ground farther than this is not drawn (as in the renderer).
@@ -35,7 +35,7 @@ const MAX_RANGE_M: f64 = 30.0;
 
 /// What an episode drew, as the records report it (`world_*`): the values in force, the
 /// configured ones where an item is off.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct WorldDraws {
     pub line_width_m: f64,
     pub line_level: f64,
@@ -62,6 +62,11 @@ pub struct WorldDraws {
 }
 
 impl WorldDraws {
+    /// The draws a record reports (its `world_*` fields): `metrics.json`'s `world`.
+    pub fn of_record(r: &EnvRecord) -> WorldDraws {
+        WorldDraws { line_width_m: r.world_line_width_m, line_level: r.world_line_level, ground_level: r.world_ground_level, gaps: r.world_gaps, crossings: r.world_crossings, distractors: r.world_distractors, patches: r.world_patches, texture_contrast: r.world_texture_contrast, shadows: r.world_shadows, camera_height_m: r.world_camera_height_m, tilt_deg: r.world_tilt_deg, pan_offset_deg: r.world_pan_offset_deg, hfov_deg: r.world_hfov_deg, k1: r.world_k1, k2: r.world_k2, exposure_ms: r.world_exposure_ms, brightness: r.world_brightness, gain_db: r.world_gain_db, blur_px: r.world_blur_px }
+    }
+
     /// The clean world's values: the configured line and camera, nothing added.
     pub fn clean(config: &EnvConfig) -> WorldDraws {
         let cam = &config.camera;

@@ -15,7 +15,8 @@ from ..config import default_of
 #: Version of the suite below; stored with every result row and every saved learned policy.
 #: "2": the envs are LineFollow-v1 (reward v1, whose maximum is the line), so learners trained
 #: for the suite are trained on another reward than under "1".
-SUITE_VERSION = "2"
+#: "3": the randomized-world conditions (distractors, gaps, camera-lens, full), where the laws can fail.
+SUITE_VERSION = "3"
 
 
 @dataclass(frozen=True)
@@ -24,7 +25,10 @@ class Condition:
 
     ``sensor_noise_std``: per-pixel Gaussian noise (grey levels, a new draw every frame);
     ``gain_jitter``, ``offset_jitter``, ``ramp_jitter``: lighting drawn once per episode (a gain in
-    1 ± gain_jitter, an offset, and a left-to-right shadow ramp in grey levels). All are drawn from
+    1 ± gain_jitter, an offset, and a left-to-right shadow ramp in grey levels).
+    ``randomization``: the randomized world's settings (``EnvConfig.randomization``: a preset and
+    items, as ``(key, value)`` pairs, e.g. ``(("preset", "full"),)`` or
+    ``(("line", (("gap_rate_per_m", 1.0),)),)``), drawn per episode. All are drawn from
     the env's seeded RNG, so a (track, seed, condition) is one reproducible episode.
     """
 
@@ -33,12 +37,16 @@ class Condition:
     gain_jitter: float = 0.0
     offset_jitter: float = 0.0
     ramp_jitter: float = 0.0
+    randomization: Tuple[Tuple[str, Any], ...] = ()
     note: str = ""
 
     def env_options(self) -> Dict[str, Any]:
         """Environment keywords for this condition."""
-        return {"sensor": dict(noise_std=self.sensor_noise_std, gain_jitter=self.gain_jitter,
-                               offset_jitter=self.offset_jitter, ramp_jitter=self.ramp_jitter)}
+        opts: Dict[str, Any] = {"sensor": dict(noise_std=self.sensor_noise_std, gain_jitter=self.gain_jitter,
+                                               offset_jitter=self.offset_jitter, ramp_jitter=self.ramp_jitter)}
+        if self.randomization:
+            opts["randomization"] = {k: dict(v) if isinstance(v, tuple) else v for k, v in self.randomization}
+        return opts
 
 
 CLEAN = Condition("clean", note="the rendered frame as is")
@@ -47,8 +55,22 @@ LIGHTING = Condition(
     "lighting", gain_jitter=0.3, offset_jitter=20.0, ramp_jitter=60.0,
     note="per-episode gain 1 ± 0.3, offset ± 20, shadow ramp ± 60 grey levels",
 )
+DISTRACTORS = Condition(
+    "distractors", randomization=(("line", (("crossing_rate_per_m", 0.5), ("distractor_rate_per_m", 0.5), ("patch_rate_per_m", 0.5))),),
+    note="other white objects in view (section 7): crossing lines and junctions, parallel lines, paper, tape and glare, 0.5 of each per metre",
+)
+GAPS = Condition(
+    "gaps", randomization=(("line", (("gap_rate_per_m", 1.0), ("gap_length_m", 0.1))),),
+    note="a worn line: 1 gap per metre, each 3-10 cm long",
+)
+CAMERA_LENS = Condition(
+    "camera-lens", randomization=(("camera", (("height_jitter_m", 0.01), ("tilt_jitter_deg", 3.0), ("pan_offset_jitter_deg", 3.0),
+                                              ("hfov_jitter_deg", 3.0), ("k1_jitter", 0.1), ("k2_jitter", 0.02))),),
+    note="the camera mounted a little off (height ± 1 cm, tilt, pan and field of view ± 3°) with a distorting lens (k1 ± 0.1, k2 ± 0.02)",
+)
+FULL = Condition("full", randomization=(("preset", "full"),), note='randomization="full": every item of the randomized world at its moderate value')
 #: Every condition of the suite, in order.
-CONDITIONS: Tuple[Condition, ...] = (CLEAN, SENSOR_NOISE, LIGHTING)
+CONDITIONS: Tuple[Condition, ...] = (CLEAN, SENSOR_NOISE, LIGHTING, DISTRACTORS, GAPS, CAMERA_LENS, FULL)
 
 
 @dataclass(frozen=True)
