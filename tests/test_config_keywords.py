@@ -22,13 +22,17 @@ from linefollow.benchmark.suite import Suite
 
 def test_every_schema_field_is_a_keyword_and_no_path_is_typed_by_hand():
     leaves = set()
-    for name, field in config.SCHEMA["properties"].items():
-        if name in config.SECTIONS:
-            leaves |= {(name, k) for k in field["properties"]}
+    todo = [((name,), field) for name, field in config.SCHEMA["properties"].items()]
+    while todo:
+        path, field = todo.pop()
+        if "properties" in field and (len(path) == 1 or path[0] == "randomization"):  # a section, or randomization.line
+            todo += [(path + (k,), f) for k, f in field["properties"].items()]
         else:
-            leaves.add((name,))
+            leaves.add(path)
     assert set(config.FLAT.values()) == leaves
-    assert len(leaves) == 32  # the 27 paths of before, wheel_limits' two fields, reward.version, reference_law, camera.pan
+    # the 27 paths of before, wheel_limits' two fields, reward.version, reference_law, camera.pan;
+    # camera.k1/k2, randomization.preset and its 8 line, 3 ground and 9 camera items
+    assert len(leaves) == 32 + 2 + 1 + 8 + 3 + 9
     for keyword, path in config.FLAT.items():
         assert keyword == path[-1]
 

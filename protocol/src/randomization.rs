@@ -160,8 +160,8 @@ family! {
         /// Exposure off by a number of stops drawn uniformly in [−j, j]: brightness × 2^stops,
         /// saturating at 255 (full: 0.5).
         exposure_jitter_stops: limits::EXPOSURE_STOPS, full = 0.5;
-        /// Camera gain drawn uniformly in [0, j] dB: brightness and a read noise of 1 grey level
-        /// (at 0 dB) both scaled by it (full: 12).
+        /// Camera gain drawn uniformly in [0, j] dB: the auto-exposure keeps the brightness, so the
+        /// gain shows as read noise, 1 grey level (standard deviation) at 0 dB scaled by it (full: 12).
         gain_jitter_db: limits::GAIN_DB, full = 12.0;
     }
 }

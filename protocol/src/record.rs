@@ -82,7 +82,7 @@ pub struct EnvRecord {
     pub world_k2: f64,
     /// Exposure time (ms) over which the frame integrates the motion.
     pub world_exposure_ms: f64,
-    /// Brightness multiplier of exposure and gain this episode.
+    /// Brightness multiplier of the exposure error this episode (2^stops).
     pub world_brightness: f64,
     /// Camera gain this episode (dB).
     pub world_gain_db: f64,

@@ -124,3 +124,22 @@ fn serve_keeps_each_file_value_unless_its_flag_is_given() {
         assert_eq!(pick(&served(&dir, &case.file, case.flag), case.pointer), case.flag_value, "{:?} given", case.flag);
     }
 }
+
+/// `--randomization full` turns the randomized world on over the file; the file's explicit items
+/// win over the preset; metrics.json reports the preset in force and the episode's draws.
+#[test]
+fn randomization_flag_sets_the_preset_and_the_files_items_win() {
+    let dir = temp_dir("randomization");
+    let file = json!({"track": "circle:radius=0.8", "randomization": {"camera": {"k1_jitter": 0.0}}});
+    let (metrics, _) = run_with(&dir, &file, &["--randomization", "full"]);
+    assert_eq!(metrics["environment"]["randomization"]["preset"], "full");
+    let world = &metrics["world"];
+    assert!(world["line_width_m"].as_f64().unwrap() != 0.02 && world["tilt_deg"].as_f64().unwrap() != 45.0, "{world}");
+    assert_eq!(world["k1"], 0.0, "the file's k1_jitter = 0 wins over the preset: {world}");
+    let (clean, _) = run_with(&dir, &json!({"track": "circle:radius=0.8"}), &[]);
+    assert_eq!(clean["world"]["line_width_m"], 0.02);
+    assert_eq!(clean["world"]["gaps"], 0.0);
+    let bad = Command::new(env!("CARGO_BIN_EXE_sim-server")).args(["run", "--quiet", "--randomization", "most"]).output().unwrap();
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("`none`, `full`"), "{}", String::from_utf8_lossy(&bad.stderr));
+    std::fs::remove_dir_all(&dir).ok();
+}

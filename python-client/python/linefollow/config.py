@@ -40,10 +40,15 @@ def _is_section(field: Mapping[str, Any]) -> bool:
 SECTIONS: Dict[str, Dict[str, Any]] = {k: f for k, f in SCHEMA["properties"].items() if _is_section(f)}
 
 
+#: Sections whose sub-sections are walked into, so each item is a keyword of its own
+#: (``gap_rate_per_m``); elsewhere a sub-section is one keyword taking a dict (``pan=dict(...)``).
+NESTED_SECTIONS = ("randomization",)
+
+
 def _leaves(path: Tuple[str, ...], field: Mapping[str, Any]) -> List[Tuple[str, ...]]:
-    """The paths of the plain fields under ``field`` (a section's sub-sections, like
-    ``randomization.line``, are walked into)."""
-    if not _is_section(field):
+    """The keyword paths under ``field``: its fields, walking into the sub-sections of
+    :data:`NESTED_SECTIONS` (``randomization.line.gap_rate_per_m``)."""
+    if not _is_section(field) or (len(path) > 1 and path[0] not in NESTED_SECTIONS):
         return [path]
     return [leaf for k, f in field["properties"].items() for leaf in _leaves(path + (k,), f)]
 

@@ -54,7 +54,7 @@ pub struct WorldDraws {
     pub k1: f64,
     pub k2: f64,
     pub exposure_ms: f64,
-    /// Brightness multiplier of exposure and gain.
+    /// Brightness multiplier of the exposure error (2^stops).
     pub brightness: f64,
     pub gain_db: f64,
     /// Motion blur of the last frame (pixels).

@@ -82,7 +82,7 @@ pub struct Optics {
     pub lens: Option<LensMap>,
     /// Exposure time (s): the frame integrates the motion over it.
     pub exposure_s: f64,
-    /// Brightness multiplier of exposure and gain together.
+    /// Brightness multiplier of the exposure error.
     pub brightness: f32,
     pub gain_db: f64,
     /// Standard deviation of the read noise (grey levels; 0: none).
@@ -109,7 +109,8 @@ impl Optics {
             margin,
             lens,
             exposure_s: items.exposure_ms / 1000.0,
-            brightness: (2f64.powf(stops) * gain) as f32,
+            // The auto-exposure keeps the brightness at any gain: the gain shows in the noise only.
+            brightness: 2f64.powf(stops) as f32,
             gain_db,
             read_noise: if items.gain_jitter_db > 0.0 { gain as f32 } else { 0.0 },
         }
