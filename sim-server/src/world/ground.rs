@@ -13,7 +13,7 @@ use protocol::randomization::ResolvedGround;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-/// Texels per side of the periodic texture (a power of two: coordinates wrap with a mask).
+/// Texels per side of the periodic texture (256: an index is two bytes, coordinates wrap with a mask).
 const TEXELS: usize = 256;
 /// Texel size (m): the texture repeats every 1.024 m.
 const TEXEL_M: f64 = 0.004;
@@ -43,8 +43,8 @@ struct Shadow {
 /// The ground of one episode.
 #[derive(Clone, Debug, Default)]
 pub struct Ground {
-    /// Signed texture, −127..=127 for −1..1, `TEXELS²`, row-major; empty without texture.
-    texture: Vec<i8>,
+    /// Signed texture, −127..=127 for −1..1, `TEXELS²`, row-major; None without texture.
+    texture: Option<Box<[i8; TEXELS * TEXELS]>>,
     /// Grey levels per texture unit.
     texture_amplitude: f32,
     /// World → texture coordinates (texels): rotation and offset of the texture on the floor.
@@ -86,15 +86,15 @@ impl Ground {
             let tiles = rng.random_range(4..=8usize);
             let tile_texels = TEXELS / tiles;
             let tile_shade: Vec<f32> = (0..tiles * tiles).map(|_| 0.4 * (2.0 * rng.random::<f32>() - 1.0)).collect();
-            ground.texture = (0..TEXELS * TEXELS)
-                .map(|k| {
-                    let (i, j) = (k / TEXELS, k % TEXELS);
-                    let grout = i % tile_texels < 2 || j % tile_texels < 2;
-                    let tile = if grout { -1.0 } else { tile_shade[(i / tile_texels).min(tiles - 1) * tiles + (j / tile_texels).min(tiles - 1)] };
-                    let value = 0.4 * coarse[k] + 0.25 * fine[k] + 0.35 * tile;
-                    (value.clamp(-1.0, 1.0) * 127.0).round() as i8
-                })
-                .collect();
+            let mut texture = Box::new([0i8; TEXELS * TEXELS]);
+            for (k, texel) in texture.iter_mut().enumerate() {
+                let (i, j) = (k / TEXELS, k % TEXELS);
+                let grout = i % tile_texels < 2 || j % tile_texels < 2;
+                let tile = if grout { -1.0 } else { tile_shade[(i / tile_texels).min(tiles - 1) * tiles + (j / tile_texels).min(tiles - 1)] };
+                let value = 0.4 * coarse[k] + 0.25 * fine[k] + 0.35 * tile;
+                *texel = (value.clamp(-1.0, 1.0) * 127.0).round() as i8;
+            }
+            ground.texture = Some(texture);
             ground.texture_amplitude = items.texture_contrast as f32;
             let angle = uniform(rng, 0.0, std::f64::consts::TAU);
             let (s, c) = angle.sin_cos();
@@ -125,47 +125,49 @@ impl Ground {
     }
 
     pub fn has_texture(&self) -> bool {
-        !self.texture.is_empty()
+        self.texture.is_some()
     }
 
     /// The ground's grey level over a row: `base` plus texture and gradient, per column.
     pub fn fill_row(&self, line: &RowLine, base: f32, row: &mut [f32]) {
-        if !self.has_texture() {
+        let Some(tex) = &self.texture else {
             row.fill(base);
             return;
-        }
-        // Texture coordinates in 16.16 fixed point, wrapped near 0 so a long track cannot overflow them.
+        };
+        // Texture coordinates in 16.16 fixed point, wrapped near 0 so a long track cannot overflow
+        // them (a row spans a few hundred texels at most); bilinear weights in 1/256.
         let (ax, ay) = self.texture_axes;
         let centre = line.origin + line.step * 0.5;
         let wrap = |t: f64| t - (t / TEXELS as f64).floor() * TEXELS as f64;
         let t0 = (wrap(ax.dot(&centre) + self.texture_offset.x), wrap(ay.dot(&centre) + self.texture_offset.y));
-        let dt = (ax.dot(&line.step), ay.dot(&line.step));
-        let fixed = |x: f64| (x * 65536.0) as i64;
-        let (mut tx, mut ty) = (fixed(t0.0 - 0.5), fixed(t0.1 - 0.5));
-        let (dx, dy) = (fixed(dt.0), fixed(dt.1));
-        let mask = TEXELS as i64 - 1;
-        let scale = self.texture_amplitude / (127.0 * 65536.0 * 65536.0);
-        let tex = &self.texture;
+        let fixed = |x: f64| (x * 65536.0) as i32;
+        let (mut tx, mut ty) = (fixed(t0.0 - 0.5 + TEXELS as f64 * 4.0), fixed(t0.1 - 0.5 + TEXELS as f64 * 4.0));
+        let (dx, dy) = (fixed(ax.dot(&line.step)), fixed(ay.dot(&line.step)));
+        let scale = self.texture_amplitude / (127.0 * 65536.0);
+        let mask = TEXELS - 1;
         for px in row.iter_mut() {
-            let (ix, iy) = ((tx >> 16) & mask, (ty >> 16) & mask);
-            let (fx, fy) = (tx & 0xffff, ty & 0xffff);
+            let (ix, iy) = ((tx >> 16) as usize & mask, (ty >> 16) as usize & mask);
             let (ix1, iy1) = ((ix + 1) & mask, (iy + 1) & mask);
-            let at = |x: i64, y: i64| tex[(y * TEXELS as i64 + x) as usize] as i64;
-            let top = at(ix, iy) * (65536 - fx) + at(ix1, iy) * fx;
-            let bottom = at(ix, iy1) * (65536 - fx) + at(ix1, iy1) * fx;
-            *px = base + ((top * (65536 - fy) + bottom * fy) as f32) * scale;
-            tx += dx;
-            ty += dy;
+            let (fx, fy) = ((tx >> 8) & 0xff, (ty >> 8) & 0xff);
+            let at = |x: usize, y: usize| tex[(y << 8) | x] as i32;
+            let top = at(ix, iy) * (256 - fx) + at(ix1, iy) * fx;
+            let bottom = at(ix, iy1) * (256 - fx) + at(ix1, iy1) * fx;
+            *px = base + (top * (256 - fy) + bottom * fy) as f32 * scale;
+            tx = tx.wrapping_add(dx);
+            ty = ty.wrapping_add(dy);
         }
         if let Some((amplitude, k, phase)) = self.gradient {
-            let at = |u: f64| amplitude * (k.dot(&(line.origin + line.step * u)) + phase).sin();
-            for (chunk_index, chunk) in row.chunks_mut(GRADIENT_STEP).enumerate() {
-                let u0 = (chunk_index * GRADIENT_STEP) as f64 + 0.5;
-                let (g0, g1) = (at(u0), at(u0 + GRADIENT_STEP as f64));
-                let slope = ((g1 - g0) / GRADIENT_STEP as f64) as f32;
+            // The phase is affine in the column: the knots step by one rotation (exact, no sin per knot).
+            let (s0, c0) = (k.dot(&(line.origin + line.step * 0.5)) + phase).sin_cos();
+            let (sd, cd) = (k.dot(&line.step) * GRADIENT_STEP as f64).sin_cos();
+            let (mut s, mut c) = (s0, c0);
+            for chunk in row.chunks_mut(GRADIENT_STEP) {
+                let (s1, c1) = (s * cd + c * sd, c * cd - s * sd);
+                let (g0, slope) = ((amplitude * s) as f32, (amplitude * (s1 - s) / GRADIENT_STEP as f64) as f32);
                 for (j, px) in chunk.iter_mut().enumerate() {
-                    *px += g0 as f32 + slope * j as f32;
+                    *px += g0 + slope * j as f32;
                 }
+                (s, c) = (s1, c1);
             }
         }
     }
@@ -195,7 +197,7 @@ impl Ground {
         let (ax, ay) = self.texture_axes;
         let wrap = |t: f64| (t.floor() as i64).rem_euclid(TEXELS as i64) as usize;
         let (x, y) = (wrap(ax.dot(&p) + self.texture_offset.x), wrap(ay.dot(&p) + self.texture_offset.y));
-        self.texture[y * TEXELS + x] as f32 / 127.0
+        self.texture.as_ref().unwrap()[y * TEXELS + x] as f32 / 127.0
     }
 }
 

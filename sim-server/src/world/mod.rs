@@ -222,6 +222,11 @@ impl EpisodeWorld {
                 for (dst, &value) in scene[span].iter_mut().zip(row.iter()) {
                     *dst = (value + 0.5).clamp(0.0, 255.0) as u8;
                 }
+            } else if self.optics.read_noise == 0.0 {
+                let brightness = self.optics.brightness;
+                for (dst, &value) in out[span].iter_mut().zip(row.iter()) {
+                    *dst = (value * brightness + 0.5).clamp(0.0, 255.0) as u8;
+                }
             } else {
                 for (k, (dst, &value)) in out[span.clone()].iter_mut().zip(row.iter()).enumerate() {
                     *dst = self.optics.expose(value, noise, span.start + k);
