@@ -13,8 +13,8 @@
 //! sub-exposures when the motion blurs); each row of the ground is then evaluated from the row's
 //! affine ground line, the marks laid over it, shadows and glare applied; the lens resamples that
 //! pinhole image and exposure, gain and read noise make the grey levels. Where nothing needs a
-//! per-pixel pass (only the line's look, gaps, crossings, distractors, the camera's pose) the
-//! renderer draws the marks straight into the frame at the episode's grey levels.
+//! per-pixel scene pass (the line's look, gaps, crossings, distractors, the camera's pose, blur,
+//! exposure, gain) the renderer draws the marks straight into the frame at the episode's grey levels.
 
 pub mod ground;
 pub mod marks;
@@ -107,7 +107,7 @@ pub struct EpisodeWorld {
     patch_level: f32,
     /// Renders the marks: at the episode's grey levels (direct) or as coverage 0..=255.
     renderer: Renderer,
-    /// No per-pixel pass: the renderer's output is the frame.
+    /// No per-pixel scene pass: the renderer's output is the scene (exposure and gain by table).
     direct: bool,
     /// Scanlines at the row centres of the rendered (pinhole, margin-enlarged) image.
     rows: Vec<Option<Scanline>>,
@@ -134,7 +134,7 @@ impl EpisodeWorld {
         let patch_level = if marks.patches.is_empty() { 255.0 } else { uniform(rng, 210.0, 255.0) };
         let ground = Ground::draw(&items.ground, track, rng);
         let render_camera = optics.camera.pinhole_with_margin(optics.margin);
-        let direct = optics.is_identity() && marks.patches.is_empty() && marks.glares.is_empty() && !ground.has_texture() && ground.shadow_count == 0;
+        let direct = optics.lens.is_none() && marks.patches.is_empty() && marks.glares.is_empty() && !ground.has_texture() && ground.shadow_count == 0;
         let levels = if direct {
             // Grey levels as u8, like the clean renderer's (line and ground stay distinct).
             let (lu, gu) = (line_level.round() as u8, ground_level.round() as u8);
@@ -184,7 +184,9 @@ impl EpisodeWorld {
         let len = self.renderer.frame_len();
         let Buffers { paint, patches, sum, scene, row } = &mut self.buffers;
         if self.direct {
-            return average_renders(&self.renderer, &self.marks.paint, &poses, out, sum, scratch);
+            let visible = average_renders(&self.renderer, &self.marks.paint, &poses, out, sum, scratch);
+            self.optics.expose_frame(out, self.optics.draw_noise(rng));
+            return visible;
         }
         paint.resize(len, 0);
         let visible = average_renders(&self.renderer, &self.marks.paint, &poses, paint, sum, scratch);

@@ -155,6 +155,24 @@ impl Optics {
         (rng.random_range(0..NOISE_LEN), 2 * rng.random_range(0..NOISE_LEN / 2) + 1)
     }
 
+    /// Exposure, gain and read noise applied to a rendered frame in place (the frame is the scene:
+    /// no lens). A table per grey level, so a pixel costs one lookup (and one noise read).
+    pub fn expose_frame(&self, frame: &mut [u8], noise: (usize, usize)) {
+        if self.brightness == 1.0 && self.read_noise == 0.0 {
+            return;
+        }
+        if self.read_noise == 0.0 {
+            let table: Vec<u8> = (0..256).map(|p| self.expose(p as f32, noise, 0)).collect();
+            for px in frame.iter_mut() {
+                *px = table[*px as usize];
+            }
+        } else {
+            for (k, px) in frame.iter_mut().enumerate() {
+                *px = self.expose(*px as f32, noise, k);
+            }
+        }
+    }
+
     /// The grey level of a scene value after exposure, gain and read noise (`k`: the pixel's
     /// index into the frame's noise draw).
     #[inline]
