@@ -167,8 +167,13 @@ impl Optics {
                 *px = table[*px as usize];
             }
         } else {
-            for (k, px) in frame.iter_mut().enumerate() {
-                *px = self.expose(*px as f32, noise, k);
+            let (table, (start, stride)) = (noise_table(), noise);
+            let (brightness, read_noise) = (self.brightness, self.read_noise);
+            let mut at = start;
+            for px in frame.iter_mut() {
+                let value = *px as f32 * brightness + table[at & (NOISE_LEN - 1)] * read_noise;
+                *px = (value + 0.5).clamp(0.0, 255.0) as u8;
+                at = at.wrapping_add(stride);
             }
         }
     }
