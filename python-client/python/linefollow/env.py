@@ -64,7 +64,11 @@ class LineFollowEnv(gym.Env):
     reference_v, reference_pan, pan, time,
     step, line_visible`` (the vector env adds ``episode_index``, the env's episode counter), and the
     episode's figures so far (``mean_abs_error, rms_error, max_abs_error, effort, mean_speed, laps``;
-    see :mod:`linefollow.benchmark.metrics`). ``reference_omega`` is the ω of the paper's law chosen
+    see :mod:`linefollow.benchmark.metrics`), and what the episode's randomized world drew
+    (``world_*``: line width and grey levels, counts of gaps, crossings, distractors, patches and
+    shadows, texture contrast, the camera's height, tilt, pan offset, field of view, k1, k2,
+    exposure, brightness, gain, and the frame's motion blur in pixels; the configured values where
+    ``randomization`` leaves an item off). ``reference_omega`` is the ω of the paper's law chosen
     by ``reference_law`` (``"kz"``, gain ``reference_k``, ``"section6"`` or ``"paper"``) on this very frame,
     computed by the server, ``reference_v``/``reference_pan`` its speed and the pan it asks for
     (see :class:`linefollow.policies.Reference`); ``pan`` is the camera's pan angle (rad).

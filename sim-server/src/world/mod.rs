@@ -170,7 +170,8 @@ impl EpisodeWorld {
     }
 
     /// The frame seen from `pose` with the pan joint at `pan`, moving at (v, ω); returns whether
-    /// any painted line is in view. `rng` gives the frame's read noise.
+    /// any painted line (the track's, a crossing or a distractor) is in the rendered view (with a
+    /// lens: the margin-enlarged pinhole view). `rng` gives the frame's read noise.
     pub fn render(&mut self, pose: &Pose, pan: f64, (v, omega): (f64, f64), out: &mut [u8], scratch: &mut RenderScratch, rng: &mut ChaCha8Rng) -> bool {
         let blur = self.optics.blur_px(v, omega);
         self.draws.blur_px = blur;
