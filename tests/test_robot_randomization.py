@@ -9,7 +9,7 @@ from conftest import SMALL
 
 
 def test_robot_draws_and_motion_are_reported_in_info_and_are_zero_when_off():
-    on = linefollow.LineFollowEnv(**SMALL, robot=dict(slip=0.3, omega_noise_std=0.1, latency_min_steps=2, latency_max_steps=2))
+    on = linefollow.LineFollowEnv(**SMALL, slip=0.3, omega_noise_std=0.1, latency_min_steps=2, latency_max_steps=2)
     off = linefollow.LineFollowEnv(**SMALL)
     try:
         _, info = on.reset(seed=4)
@@ -29,4 +29,4 @@ def test_robot_draws_and_motion_are_reported_in_info_and_are_zero_when_off():
 
 def test_a_robot_value_out_of_range_is_refused_naming_the_field():
     with pytest.raises(ValueError, match=r"randomization\.robot\.slip.*\[0, 0\.5\]"):
-        linefollow.LineFollowEnv(**SMALL, robot=dict(slip=0.9))
+        linefollow.LineFollowEnv(**SMALL, slip=0.9)

@@ -12,7 +12,8 @@ from conftest import SMALL
 #: carry all their draws. The world's randomization keywords join here, one line each.
 RANDOMIZED = dict(
     noise_std=6.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0,
-    robot=dict(slip=0.2, speed_noise_std=0.01, omega_noise_std=0.1, latency_min_steps=1, latency_max_steps=3),
+    slip=0.2, speed_noise_std=0.01, omega_noise_std=0.1, latency_min_steps=1, latency_max_steps=3,
+    randomization="full",
     lateral_std_m=0.02, heading_std_rad=0.1, random_progress=True,
 )
 

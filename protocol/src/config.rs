@@ -4,7 +4,7 @@
 use crate::bounds::limits;
 use crate::camera::CameraModel;
 use crate::error::ConfigError;
-use crate::randomization_robot::{ResolvedRobot, RobotRandomization};
+use crate::randomization::RandomizationConfig;
 use crate::track_spec::TrackSpec;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -43,8 +43,8 @@ pub struct EnvConfig {
     pub reference_horizon_m: f64,
     /// The paper's law whose ω on every frame the records carry (`reference_omega`).
     pub reference_law: ReferenceLaw,
-    /// Randomized conditions, drawn from each environment's RNG (all off by default).
-    pub randomization: Randomization,
+    /// The randomized world: a preset (`"none"`, `"full"`) and per-item values that win over it.
+    pub randomization: RandomizationConfig,
 }
 
 impl Default for EnvConfig {
@@ -63,24 +63,8 @@ impl Default for EnvConfig {
             sensor: SensorConfig::default(),
             reference_horizon_m: 0.25,
             reference_law: ReferenceLaw::default(),
-            randomization: Randomization::default(),
+            randomization: RandomizationConfig::default(),
         }
-    }
-}
-
-/// Randomized conditions, grouped by what they perturb (each group in its own module).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(default, deny_unknown_fields)]
-pub struct Randomization {
-    /// Wheel slip, actuator noise and action latency.
-    pub robot: RobotRandomization,
-}
-
-impl Randomization {
-    /// The robot items in force. (There is no preset here yet: with the world's `"full"`
-    /// preset this becomes `self.robot.resolve(preset == full)`, and `validate` likewise.)
-    pub fn robot(&self) -> ResolvedRobot {
-        self.robot.resolve(false)
     }
 }
 
@@ -329,6 +313,36 @@ impl EnvConfig {
         limits::GREY_JITTER.check("sensor.ramp_jitter", self.sensor.ramp_jitter)?;
         self.randomization.robot.validate("randomization.robot", false)?;
         self.camera.horizon_row(self.reference_horizon_m).map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;
+        self.randomization.validate()?;
+        self.check_camera_jitter()
+    }
+
+    /// Every camera the jitter can draw must be a valid camera: the extremes of each range are checked.
+    fn check_camera_jitter(&self) -> Result<(), ConfigError> {
+        let j = self.randomization.world().camera;
+        let cam = &self.camera;
+        let field = |item: &str| format!("randomization.camera.{item}");
+        let refuse = |item: &str, what: String| Err(ConfigError::new(field(item), what));
+        if cam.mount_height_m - j.height_jitter_m <= 0.0 {
+            return refuse("height_jitter_m", format!("{} would put the camera at or below the ground (camera.mount_height_m = {})", j.height_jitter_m, cam.mount_height_m));
+        }
+        if cam.tilt_deg - j.tilt_jitter_deg <= 0.0 || cam.tilt_deg + j.tilt_jitter_deg > 90.0 {
+            return refuse("tilt_jitter_deg", format!("{} takes the tilt out of (0, 90] degrees (camera.tilt_deg = {})", j.tilt_jitter_deg, cam.tilt_deg));
+        }
+        if cam.hfov_deg - j.hfov_jitter_deg < 1.0 || cam.hfov_deg + j.hfov_jitter_deg > 170.0 {
+            return refuse("hfov_jitter_deg", format!("{} takes the field of view out of [1, 170] degrees (camera.hfov_deg = {})", j.hfov_jitter_deg, cam.hfov_deg));
+        }
+        if j.k1_jitter > 0.0 || j.k2_jitter > 0.0 {
+            for k1 in [cam.k1 - j.k1_jitter, cam.k1 + j.k1_jitter] {
+                for k2 in [cam.k2 - j.k2_jitter, cam.k2 + j.k2_jitter] {
+                    let lens = CameraModel { k1, k2, hfov_deg: cam.hfov_deg + j.hfov_jitter_deg, ..cam.clone() };
+                    if !lens.lens_is_monotonic() {
+                        let item = if j.k1_jitter > 0.0 { "k1_jitter" } else { "k2_jitter" };
+                        return refuse(item, format!("a lens of k1 = {k1}, k2 = {k2} folds the image over at {} degrees of field of view", lens.hfov_deg));
+                    }
+                }
+            }
+        }
         Ok(())
     }
 
@@ -410,7 +424,6 @@ mod tests {
         }
         for (path, field) in leaves {
             let dotted = path.join(".");
-            // `integer`, or `["integer", "null"]` for an optional one.
             let integer = field["type"] == "integer" || field["type"].as_array().is_some_and(|t| t.iter().any(|t| t == "integer"));
             let try_value = |v: f64| {
                 let mut doc = serde_json::to_value(EnvConfig::default()).unwrap();
@@ -443,6 +456,6 @@ mod tests {
                 assert!(is_ours(try_value(min)), "{dotted} = its exclusive minimum {min} is not refused by name");
             }
         }
-        assert!(checked >= 20, "only {checked} ranged fields in the schema");
+        assert!(checked >= 40, "only {checked} ranged fields in the schema");
     }
 }

@@ -102,7 +102,7 @@ impl IpcNamespace {
 /// The fixed header of every step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_request_header_v4")]
+#[type_name("linefollow_request_header_v5")]
 pub struct RequestHeader {
     pub protocol_version: u32,
     /// [`CMD_APPLY`] or [`CMD_CLOSE`].
@@ -118,7 +118,7 @@ pub struct RequestHeader {
 /// One environment's command in a step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_env_command_v4")]
+#[type_name("linefollow_env_command_v5")]
 pub struct EnvCommandSlot {
     /// Angular velocity (rad/s).
     pub omega: f64,
@@ -140,7 +140,7 @@ pub struct EnvCommandSlot {
 /// The fixed header of every state request (the response has a [`ResponseHeader`]).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_state_request_header_v4")]
+#[type_name("linefollow_state_request_header_v5")]
 pub struct StateRequestHeader {
     pub protocol_version: u32,
     /// [`CMD_GET_STATE`] or [`CMD_SET_STATE`].
@@ -184,7 +184,7 @@ impl StateEntry {
 /// The fixed header of every step response.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_response_header_v4")]
+#[type_name("linefollow_response_header_v5")]
 pub struct ResponseHeader {
     pub protocol_version: u32,
     /// [`STATUS_OK`] or [`STATUS_ERROR`].
@@ -222,7 +222,7 @@ impl ResponseHeader {
 /// The element of the reply slice: 8 bytes, so the reply buffer is 8-byte aligned for the records.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_reply_word_v4")]
+#[type_name("linefollow_reply_word_v5")]
 pub struct ReplyWord {
     pub bits: u64,
 }
@@ -342,6 +342,25 @@ pub fn record_fields() -> Vec<(&'static str, usize, &'static str)> {
         ("v_actual", offset_of!(EnvRecord, v_actual), "<f8"),
         ("omega_actual", offset_of!(EnvRecord, omega_actual), "<f8"),
         ("slip", offset_of!(EnvRecord, slip), "<f8"),
+        ("world_line_width_m", offset_of!(EnvRecord, world_line_width_m), "<f8"),
+        ("world_line_level", offset_of!(EnvRecord, world_line_level), "<f8"),
+        ("world_ground_level", offset_of!(EnvRecord, world_ground_level), "<f8"),
+        ("world_gaps", offset_of!(EnvRecord, world_gaps), "<f8"),
+        ("world_crossings", offset_of!(EnvRecord, world_crossings), "<f8"),
+        ("world_distractors", offset_of!(EnvRecord, world_distractors), "<f8"),
+        ("world_patches", offset_of!(EnvRecord, world_patches), "<f8"),
+        ("world_texture_contrast", offset_of!(EnvRecord, world_texture_contrast), "<f8"),
+        ("world_shadows", offset_of!(EnvRecord, world_shadows), "<f8"),
+        ("world_camera_height_m", offset_of!(EnvRecord, world_camera_height_m), "<f8"),
+        ("world_tilt_deg", offset_of!(EnvRecord, world_tilt_deg), "<f8"),
+        ("world_pan_offset_deg", offset_of!(EnvRecord, world_pan_offset_deg), "<f8"),
+        ("world_hfov_deg", offset_of!(EnvRecord, world_hfov_deg), "<f8"),
+        ("world_k1", offset_of!(EnvRecord, world_k1), "<f8"),
+        ("world_k2", offset_of!(EnvRecord, world_k2), "<f8"),
+        ("world_exposure_ms", offset_of!(EnvRecord, world_exposure_ms), "<f8"),
+        ("world_brightness", offset_of!(EnvRecord, world_brightness), "<f8"),
+        ("world_gain_db", offset_of!(EnvRecord, world_gain_db), "<f8"),
+        ("world_blur_px", offset_of!(EnvRecord, world_blur_px), "<f8"),
         ("step", offset_of!(EnvRecord, step), "<u4"),
         ("episode", offset_of!(EnvRecord, episode), "<u4"),
         ("latency_steps", offset_of!(EnvRecord, latency_steps), "<u4"),

@@ -14,9 +14,10 @@ use crate::render::{RenderScratch, Renderer};
 use crate::robot::{PendingAction, RobotState};
 use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
 use crate::track::{Track, Vec2};
+use crate::world::{EpisodeWorld, WorldDraws};
 use controllers::{Action, ControllerSpec, ExactView, Observation, Perception, Policy};
 use protocol::config::RewardVersion;
-use protocol::{ConfigError, EnvConfig, EnvRecord};
+use protocol::{ConfigError, EnvConfig, EnvRecord, ResolvedWorld};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -58,6 +59,10 @@ pub struct World {
     pub track: Track,
     pub renderer: Renderer,
     pub sensor: SensorModel,
+    /// The randomization items in force (explicit items over the preset).
+    pub randomization: ResolvedWorld,
+    /// The reported world of an episode when nothing is randomized.
+    clean_draws: WorldDraws,
     /// The camera's lateral reach at the reference horizon (computed once: it is asked every step).
     reference_reach: f64,
 }
@@ -69,7 +74,15 @@ impl World {
         let renderer = Renderer::new(&config.camera, &config.line);
         let sensor = SensorModel::new(&config.sensor);
         let reference_reach = config.camera.half_width_at(config.reference_horizon_m).unwrap_or(0.0);
-        Ok(World { config, track, renderer, sensor, reference_reach })
+        let randomization = config.randomization.world();
+        let clean_draws = WorldDraws::clean(&config);
+        Ok(World { config, track, renderer, sensor, randomization, clean_draws, reference_reach })
+    }
+
+    /// The randomized world of one episode, drawn from its own generator seeded by `seed` (the
+    /// env's RNG gives the seed at reset; a snapshot keeps it, so restoring rebuilds the same world).
+    pub(crate) fn draw_episode_world(&self, seed: u64) -> EpisodeWorld {
+        EpisodeWorld::draw(&self.randomization, &self.config, &self.track, &mut ChaCha8Rng::seed_from_u64(seed))
     }
 
     /// The exact Z at `horizon_m` ahead of P (the crossing of that ground line with the centre line
@@ -107,6 +120,9 @@ pub struct EnvState {
     state: SimState,
     /// The reference law, with its own memory (held Z, filtered curvature) of this episode.
     reference: Option<Box<dyn Policy>>,
+    /// This episode's randomized world (None: every item off, the clean renderer draws the frame),
+    /// drawn from `state.world_seed`.
+    world: Option<EpisodeWorld>,
     scratch: RenderScratch,
     crossings: Vec<f64>,
 }
@@ -136,6 +152,9 @@ pub(crate) struct SimState {
     pub(crate) robot: RobotState,
     /// The last step ended the episode (terminated or truncated) and no reset followed yet.
     pub(crate) ended: bool,
+    /// The seed this episode's randomized world was drawn from (None: every item off). The world
+    /// itself (`EnvState::world`) is rebuilt from it when a snapshot is restored.
+    pub(crate) world_seed: Option<u64>,
 }
 
 impl EnvState {
@@ -157,8 +176,10 @@ impl EnvState {
                 lighting: Lighting::default(),
                 robot: RobotState::default(),
                 ended: false,
+                world_seed: None,
             },
             reference: None,
+            world: None,
             scratch: RenderScratch::default(),
             crossings: Vec::new(),
         }
@@ -192,6 +213,10 @@ impl EnvState {
         st.lighting = world.sensor.draw_lighting(&mut st.rng);
         st.robot.reset(&world.config.randomization.robot(), &mut st.rng);
         st.ended = false;
+        // Drawn after everything else, so a clean world consumes the RNG exactly as before: one
+        // seed from the env's RNG, the world from a generator of its own (a snapshot keeps the seed).
+        st.world_seed = world.randomization.any().then(|| st.rng.random::<u64>());
+        self.world = st.world_seed.map(|seed| world.draw_episode_world(seed));
         self.observe(world, frame, record, (0.0, 0.0), (0.0, 0.0), 0.0);
     }
 
@@ -221,7 +246,10 @@ impl EnvState {
     fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, (v, omega): (f64, f64), (v_actual, omega_actual): (f64, f64), progress_before: f64) {
         let cfg = &world.config;
         let st = &mut self.state;
-        let visible = world.renderer.render_panned(&world.track, &st.pose, st.pan, frame, &mut self.scratch);
+        let visible = match &mut self.world {
+            Some(episode) => episode.render(&st.pose, st.pan, (v, omega), frame, &mut self.scratch, &mut st.rng),
+            None => world.renderer.render_panned(&world.track, &st.pose, st.pan, frame, &mut self.scratch),
+        };
         world.sensor.apply(frame, cfg.camera.width as usize, &st.lighting, &mut st.rng);
         let projection = world.track.project_near(Vec2::new(st.pose.x, st.pose.y), st.last_piece as usize);
         st.last_piece = projection.piece as u64;
@@ -253,6 +281,7 @@ impl EnvState {
             None => Action { v: f64::NAN, omega: f64::NAN, pan: None },
         };
         let figures = st.stats.figures();
+        let d = self.world.as_ref().map_or(&world.clean_draws, |w| &w.draws);
         *record = EnvRecord {
             reward,
             x: st.pose.x,
@@ -278,6 +307,25 @@ impl EnvState {
             v_actual,
             omega_actual,
             slip: st.robot.slip,
+            world_line_width_m: d.line_width_m,
+            world_line_level: d.line_level,
+            world_ground_level: d.ground_level,
+            world_gaps: d.gaps,
+            world_crossings: d.crossings,
+            world_distractors: d.distractors,
+            world_patches: d.patches,
+            world_texture_contrast: d.texture_contrast,
+            world_shadows: d.shadows,
+            world_camera_height_m: d.camera_height_m,
+            world_tilt_deg: d.tilt_deg,
+            world_pan_offset_deg: d.pan_offset_deg,
+            world_hfov_deg: d.hfov_deg,
+            world_k1: d.k1,
+            world_k2: d.k2,
+            world_exposure_ms: d.exposure_ms,
+            world_brightness: d.brightness,
+            world_gain_db: d.gain_db,
+            world_blur_px: d.blur_px,
             step: st.step,
             episode: st.episode,
             latency_steps: st.robot.latency,
@@ -294,12 +342,15 @@ impl EnvState {
     }
 
     /// Restores a checked snapshot (nothing is changed when the law refuses its memory).
-    fn restore(&mut self, state: SimState, law_memory: Option<&[u8]>) -> Result<(), String> {
+    fn restore(&mut self, world: &World, state: SimState, law_memory: Option<&[u8]>) -> Result<(), String> {
         match (&mut self.reference, law_memory) {
             (Some(law), Some(memory)) => law.set_memory(memory)?,
             (None, None) => {}
             (Some(_), None) => return Err("the snapshot has no reference law, this environment has one".into()),
             (None, Some(_)) => return Err("the snapshot has a reference law's memory, this environment has no reference law".into()),
+        }
+        if state.world_seed != self.state.world_seed {
+            self.world = state.world_seed.map(|seed| world.draw_episode_world(seed));
         }
         self.state = state;
         Ok(())
@@ -418,9 +469,9 @@ impl BatchEnv {
             (state.clone(), memory)
         }).collect();
         for (i, (env, state, law_memory)) in decoded.into_iter().enumerate() {
-            if let Err(why) = self.envs[env].restore(state, law_memory.as_deref()) {
+            if let Err(why) = self.envs[env].restore(&self.world, state, law_memory.as_deref()) {
                 for ((env, ..), (state, memory)) in blobs.iter().zip(before).take(i) {
-                    self.envs[*env].restore(state, memory.as_deref()).expect("an environment takes back its own state");
+                    self.envs[*env].restore(&self.world, state, memory.as_deref()).expect("an environment takes back its own state");
                 }
                 return Err(refuse(env, format!("cannot be restored: {why}")));
             }

@@ -12,5 +12,6 @@ pub mod robot;
 pub mod runner;
 pub mod sensor;
 pub mod track;
+pub mod world;
 pub mod service;
 pub mod snapshot;

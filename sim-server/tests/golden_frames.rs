@@ -1,7 +1,8 @@
 //! Speed work must not change a pixel: closed-loop rollouts on several tracks, resolutions, line
 //! styles, laws (the paper's pans the camera) and sensor settings, hashed frame by frame and record
 //! by record, against hashes taken from the renderer and step as they were before the speed work
-//! (issue 12). A failure here means a frame or a record changed; if that is ever done on purpose,
+//! (issue 12). The record hashes were renewed once on purpose, when the snapshots and the randomized
+//! world added record fields (the frame hashes are unchanged since). A failure here means a frame or a record changed; if that is ever done on purpose,
 //! the paper-prediction tests must pass and the change be documented before the hashes are renewed
 //! (`LINEFOLLOW_PRINT_GOLDEN=1 cargo test -p sim-server --test golden_frames -- --nocapture`).
 
@@ -48,14 +49,14 @@ fn cases() -> Vec<Case> {
     let mut wide_file = config(example, (80, 60), ReferenceLaw::Kz);
     wide_file.line.width_m = 0.12;
     vec![
-        Case { name: "paper 320x240 kz", config: config("paper", (320, 240), ReferenceLaw::Kz), frames_crc: 0xf48ae28f, records_crc: 0xb2d63c93 },
-        Case { name: "paper 320x240 paper law (pan)", config: config("paper", (320, 240), ReferenceLaw::Paper), frames_crc: 0xfc9cd2b2, records_crc: 0xb0bd6819 },
-        Case { name: "paper 80x60 paper law, noisy", config: noisy_paper, frames_crc: 0xbba277b5, records_crc: 0x0494a720 },
-        Case { name: "random 160x120 section6, noisy", config: noisy_random, frames_crc: 0x78e14ce4, records_crc: 0x5648154b },
-        Case { name: "circle 320x240 dark wide line", config: dark, frames_crc: 0x0dd903c4, records_crc: 0xb85a173c },
-        Case { name: "s-curve 160x120 horizon in view", config: low_camera, frames_crc: 0xd569a882, records_crc: 0x5181ac70 },
-        Case { name: "file track 80x60 wide line", config: wide_file, frames_crc: 0x09888199, records_crc: 0x548dc299 },
-        Case { name: "straight 640x480 kz", config: config("straight", (640, 480), ReferenceLaw::Kz), frames_crc: 0x619900fe, records_crc: 0x06a80e95 },
+        Case { name: "paper 320x240 kz", config: config("paper", (320, 240), ReferenceLaw::Kz), frames_crc: 0xf48ae28f, records_crc: 0x811667a3 },
+        Case { name: "paper 320x240 paper law (pan)", config: config("paper", (320, 240), ReferenceLaw::Paper), frames_crc: 0xfc9cd2b2, records_crc: 0x4ce85f9b },
+        Case { name: "paper 80x60 paper law, noisy", config: noisy_paper, frames_crc: 0xbba277b5, records_crc: 0xe00b0dde },
+        Case { name: "random 160x120 section6, noisy", config: noisy_random, frames_crc: 0x78e14ce4, records_crc: 0x5d3ea2e5 },
+        Case { name: "circle 320x240 dark wide line", config: dark, frames_crc: 0x0dd903c4, records_crc: 0x848eb592 },
+        Case { name: "s-curve 160x120 horizon in view", config: low_camera, frames_crc: 0xd569a882, records_crc: 0x62524c67 },
+        Case { name: "file track 80x60 wide line", config: wide_file, frames_crc: 0x09888199, records_crc: 0x63c6e1c6 },
+        Case { name: "straight 640x480 kz", config: config("straight", (640, 480), ReferenceLaw::Kz), frames_crc: 0x619900fe, records_crc: 0xf024d339 },
     ]
 }
 
