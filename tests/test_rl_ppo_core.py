@@ -14,7 +14,8 @@ import linefollow.learn
 from linefollow.benchmark.contenders import SB3_HINT, resolve
 from linefollow.benchmark.suite import TRACKS
 from linefollow.learn.ppo_core import (
-    TRAIN_TRACKS, VALIDATION_TRACKS, AgentState, FrameStack, RateLimiter, check_disjoint, downsample, episode_starts,
+    TRAIN_TRACKS, VALIDATION_TRACKS, AgentState, FrameStack, RateLimiter, RowStack, check_disjoint, downsample,
+    episode_starts, peaked_reward,
 )
 
 
@@ -26,6 +27,17 @@ def test_rate_limiter_bounds_each_change_and_reaches_the_target():
     assert omegas[-1] == pytest.approx([2.0, -0.02], abs=1e-6)   # reached, and held
     lim.reset(np.array([True, False]))
     assert lim.omega.tolist() == pytest.approx([0.0, -0.02])
+
+
+def test_rate_limiter_in_rate_mode_applies_the_output_as_the_change_of_omega_bounded_by_max_omega():
+    lim = RateLimiter(2, max_omega=0.1, max_rate=0.03, mode="rate")
+    assert (lim(np.array([1.0, -0.5])).ravel() * 0.1).tolist() == pytest.approx([0.03, -0.015])
+    assert (lim(np.array([5.0, 0.0])).ravel() * 0.1).tolist() == pytest.approx([0.06, -0.015])  # clipped to ±1
+    for _ in range(5):
+        out = lim(np.array([1.0, -1.0]))
+    assert lim.omega.tolist() == pytest.approx([0.1, -0.1]) and np.abs(out).max() <= 1.0
+    with pytest.raises(ValueError, match="action mode"):
+        RateLimiter(1, mode="jerk")
 
 
 @pytest.mark.parametrize("bad", [0.0, -0.1, float("nan"), float("inf")])
@@ -44,6 +56,30 @@ def test_frame_stack_keeps_the_last_frames_oldest_first_and_the_omega_plane():
     o2 = fs.push(f(30), np.array([-2.0]))
     assert (o2[0, ..., 0] == 20).all() and (o2[0, ..., 1] == 30).all() and (o2[0, ..., 2] == 0).all()
     assert (o[0, ..., 1] == 20).all(), "an observation handed out must not change with later frames"
+
+
+def test_row_stack_averages_row_blocks_removes_each_rows_ground_level_and_keeps_the_last_frames():
+    rs = RowStack(1, 4, 3, stack=2, max_omega=2.0, row_block=2)
+    frame = np.array([[10, 10, 74], [10, 10, 74], [50, 114, 50], [50, 114, 50]], np.uint8)[None, ..., None]
+    o = rs.reset(frame, np.array([1.0]))
+    assert o.shape == (1, 2 * 2 * 3 + 1) and o.dtype == np.float32
+    assert o[0, :6].tolist() == pytest.approx([0, 0, 1, 0, 1, 0])   # (row − its median) / 64, history = first frame
+    assert o[0, 6:12].tolist() == o[0, :6].tolist() and o[0, -1] == pytest.approx(0.5)
+    bright = np.clip(frame.astype(int) + 100, 0, 255).astype(np.uint8)
+    o2 = rs.push(bright, np.array([-2.0]))
+    assert o2[0, 6:12].tolist() == pytest.approx(o[0, :6].tolist()), "a lighting offset cancels"
+    assert o2[0, -1] == pytest.approx(-1.0)
+    last = rs.last_with(o2[0], np.zeros((4, 3, 1), np.uint8))
+    assert last[:6].tolist() == pytest.approx(o2[0, 6:12].tolist()) and not last[6:12].any()
+    with pytest.raises(ValueError, match="row_block"):
+        RowStack(1, 5, 3, row_block=2)
+
+
+def test_peaked_reward_is_the_progress_at_the_line_falls_linearly_and_never_goes_negative():
+    r = peaked_reward(np.array([1.0, 1.0, 1.0, 0.5]), np.array([0.0, -0.01, 0.2, 0.025]), 0.05)
+    assert r.tolist() == pytest.approx([1.0, 0.8, 0.0, 0.25])
+    with pytest.raises(ValueError, match="peak_m"):
+        peaked_reward(np.ones(1), np.zeros(1), 0.0)
 
 
 def test_agent_state_restarts_only_the_envs_whose_episode_began():

@@ -39,7 +39,7 @@ try:
 except ImportError as exc:  # the message names the extra
     raise ImportError(f"linefollow.learn.ppo needs stable-baselines3 and torch: pip install 'linefollow[sb3]' ({exc})") from exc
 
-from .ppo_core import TRAIN_TRACKS, VALIDATION_TRACKS, AgentState, downsample, episode_starts, summarize
+from .ppo_core import TRAIN_TRACKS, VALIDATION_TRACKS, AgentState, downsample, episode_starts, peaked_reward, summarize
 from .sb3_core import SB3Steps
 
 
@@ -64,6 +64,21 @@ class Recipe:
     ent_coef: float = 0.0
     target_kl: float = 0.03
     features_dim: int = 128
+    #: the observation: "frames" (stacked 80×60 frames, CnnPolicy) or "rows" (row bands, MlpPolicy)
+    features: str = "frames"
+    #: the network's output: "target" (a target ω, rate-limited) or "rate" (Δω itself)
+    action: str = "target"
+    row_block: int = 4
+    #: hidden layers of the MLP policy and value networks ("rows" only)
+    net_arch: Tuple[int, ...] = (256, 256)
+    log_std_init: float = 0.0
+    #: benchmark conditions the training servers render (one server per track and condition)
+    train_conditions: Tuple[str, ...] = ("clean",)
+    #: 0: the env's reward; > 0: :func:`~linefollow.learn.ppo_core.peaked_reward` with this peak (m),
+    #: the env then run with ``reward.lateral_weight = 0`` (its reward is the progress term alone)
+    reward_peak_m: float = 0.0
+    #: benchmark conditions of the validation runs
+    eval_conditions: Tuple[str, ...] = ("clean",)
     #: 1: with 2 threads on 2 busy cores torch's OpenMP spins (a CNN forward pass 35× slower, measured)
     torch_threads: int = 1
     eval_every: int = 25_000
@@ -81,11 +96,18 @@ class TrackMixVecEnv(VecEnv):
 
     def __init__(self, recipe: Recipe) -> None:
         self.recipe = recipe
-        self.parts = [SB3Steps(recipe.envs_per_track, track=t, threads=1, **recipe.env) for t in recipe.train_tracks]
+        conditions = _conditions(recipe.train_conditions)
+        env = dict(recipe.env)
+        if recipe.reward_peak_m > 0:
+            env["reward"] = dict(env.get("reward", {}), lateral_weight=0.0)
+        self.parts = [SB3Steps(recipe.envs_per_track, track=t, threads=1, **env, **c.env_options())
+                      for t in recipe.train_tracks for c in conditions]
         n = sum(p.num_envs for p in self.parts)
-        h, w = recipe.env["height"], recipe.env["width"]
-        self.agent = AgentState(n, h, w, recipe.stack, recipe.max_omega, recipe.max_rate)
-        obs_space = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
+        self.agent = AgentState.from_recipe(n, _recipe_dict(recipe))
+        if recipe.features == "frames":
+            obs_space = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
+        else:
+            obs_space = spaces.Box(-np.inf, np.inf, self.agent.frames.shape, np.float32)
         super().__init__(n, obs_space, spaces.Box(-1.0, 1.0, (1,), np.float32))
         self._targets: Optional[np.ndarray] = None
 
@@ -112,14 +134,14 @@ class TrackMixVecEnv(VecEnv):
         rewards = np.concatenate([o[1] for o in outs])
         dones = np.concatenate([o[2] for o in outs])
         infos: List[Dict[str, Any]] = [d for o in outs for d in o[3]]
+        if self.recipe.reward_peak_m > 0:
+            # infos of a done env describe the step that ended it (SB3Steps), as the reward does
+            rewards = peaked_reward(rewards, np.array([d["lateral_error"] for d in infos]), self.recipe.reward_peak_m)
         before = self.agent.frames.buf.copy()
         obs = self.agent.observe(frames, dones)
         for i in np.flatnonzero(dones):
             # the last observation of the episode, as the agent would have seen it
-            last = np.roll(before[i], -1, axis=-1)
-            last[..., self.recipe.stack - 1] = infos[i]["terminal_observation"][..., 0]
-            last[..., self.recipe.stack] = before[i][..., self.recipe.stack]
-            infos[i]["terminal_observation"] = last
+            infos[i]["terminal_observation"] = self.agent.frames.last_with(before[i], infos[i]["terminal_observation"])
         return obs, rewards, dones, infos
 
     def close(self) -> None:
@@ -160,7 +182,7 @@ class PPOController:
         r = self.recipe
         h, w = r["env"]["height"], r["env"]["width"]
         if self._agent is None or self._agent.limiter.num_envs != len(obs):
-            self._agent = AgentState(len(obs), h, w, r["stack"], r["max_omega"], r["max_rate"])
+            self._agent = AgentState.from_recipe(len(obs), r)
         o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
         targets, _ = self.model.predict(o, deterministic=True)
         return self._agent.act(targets)
@@ -199,11 +221,11 @@ def strip_for_shipping(src: Union[str, Path], dst: Union[str, Path]) -> Path:
 
 def validation_suite(recipe: Recipe):
     """The validation set as a benchmark suite at the training resolution (clean condition)."""
-    from ..benchmark.suite import CLEAN, DEFAULT_SUITE
+    from ..benchmark.suite import DEFAULT_SUITE
 
     return replace(DEFAULT_SUITE, version=f"{DEFAULT_SUITE.version}+validation",
                    tracks=tuple(DEFAULT_SUITE.subset(tracks=VALIDATION_TRACKS).tracks), seeds=tuple(range(recipe.eval_seeds)),
-                   conditions=(CLEAN,), width=recipe.env["width"], height=recipe.env["height"], duration_s=recipe.eval_duration_s)
+                   conditions=_conditions(recipe.eval_conditions), width=recipe.env["width"], height=recipe.env["height"], duration_s=recipe.eval_duration_s)
 
 
 def evaluate(controller: PPOController, suite: Any) -> Dict[str, float]:
@@ -246,8 +268,29 @@ class ValidationCallback(BaseCallback):
 
 def _recipe_dict(recipe: Recipe) -> Dict[str, Any]:
     d = asdict(recipe)
-    d["train_tracks"] = list(recipe.train_tracks)
+    for k in ("train_tracks", "net_arch", "train_conditions", "eval_conditions"):
+        d[k] = list(d[k])
     return d
+
+
+def _conditions(names: Sequence[str]) -> Tuple[Any, ...]:
+    """Benchmark conditions by name (ValueError naming the known ones)."""
+    from ..benchmark.suite import CONDITIONS
+
+    by_name = {c.name: c for c in CONDITIONS}
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        raise ValueError(f"unknown condition(s) {unknown}: known are {sorted(by_name)}")
+    return tuple(by_name[n] for n in names)
+
+
+def _policy(recipe: Recipe) -> Tuple[str, Dict[str, Any]]:
+    """SB3's policy class name and keywords for the recipe's observation."""
+    if recipe.features == "frames":
+        return "CnnPolicy", dict(share_features_extractor=False, log_std_init=recipe.log_std_init,
+                                 features_extractor_kwargs=dict(features_dim=recipe.features_dim))
+    arch = list(recipe.net_arch)
+    return "MlpPolicy", dict(net_arch=dict(pi=arch, vf=list(arch)), log_std_init=recipe.log_std_init)
 
 
 def write_recipe(path: Path, recipe: Recipe, figures: Dict[str, Any]) -> None:
@@ -277,11 +320,12 @@ def train(out: Union[str, Path], recipe: Optional[Recipe] = None, log: Any = Non
     raw = TrackMixVecEnv(recipe)
     raw.seed(recipe.seed)
     venv = VecNormalize(raw, norm_obs=False, norm_reward=True, gamma=recipe.gamma)
+    policy, policy_kwargs = _policy(recipe)
     model = PPO(
-        "CnnPolicy", venv, n_steps=recipe.n_steps, batch_size=recipe.batch_size, n_epochs=recipe.n_epochs,
+        policy, venv, n_steps=recipe.n_steps, batch_size=recipe.batch_size, n_epochs=recipe.n_epochs,
         learning_rate=recipe.learning_rate, gamma=recipe.gamma, gae_lambda=recipe.gae_lambda, clip_range=recipe.clip_range,
         ent_coef=recipe.ent_coef, target_kl=recipe.target_kl, seed=recipe.seed, device="cpu", verbose=verbose,
-        policy_kwargs=dict(share_features_extractor=False, features_extractor_kwargs=dict(features_dim=recipe.features_dim)),
+        policy_kwargs=policy_kwargs,
     )
     cb = ValidationCallback(recipe, out, log)
     t0 = time.time()

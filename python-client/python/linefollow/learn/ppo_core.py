@@ -1,15 +1,22 @@
 """The torch-free half of the PPO recipe: the agent's observation, its action-rate limit and the
 tracks it is trained and validated on (tested without torch; :mod:`linefollow.learn.ppo` trains).
 
-The agent is a CNN policy plus a rate limiter. The network proposes a target ω in [-1, 1]
-(× ``max_omega``); the limiter moves the applied command towards it by at most ``max_rate`` per
-step (rad/s per step). The limiter is part of the controller, in training and in evaluation alike,
-so the effort |Δω| is bounded by ``max_rate`` by design (the laws' effort is ≈ 0.003 rad/s; the
-issue's bound is 0.03). The environment and its reward are not changed.
+The agent is a policy network plus a rate limiter. With ``action="target"`` the network proposes
+a target ω in [-1, 1] (× ``max_omega``) and the limiter moves the applied command towards it by at
+most ``max_rate`` per step; with ``action="rate"`` the network's output in [-1, 1] is the change
+of ω itself (× ``max_rate``). Either way the limiter is part of the controller, in training and in
+evaluation alike, so the effort |Δω| is bounded by ``max_rate`` by design (the laws' effort is
+≈ 0.003 rad/s; the issue's bound is 0.03). The environment and its reward are not changed.
 
-The network sees ``stack`` consecutive 80×60 frames (motion: the heading rate) and one more
-channel, a constant plane holding the applied ω (the limiter's state, so the policy is Markov):
-``(60, 80, stack + 1) uint8``.
+Two observations (``features``):
+
+- ``"frames"``: ``stack`` consecutive 80×60 frames and one more channel, a constant plane holding
+  the applied ω (the limiter's state, so the policy is Markov): ``(60, 80, stack + 1) uint8``, for
+  a CNN.
+- ``"rows"``: the image as a band of rows, like the paper's law reads one row: each frame's rows
+  averaged in blocks of ``row_block`` (60 rows → 15), each row minus its median (the ground level:
+  a lighting offset or gain mostly cancels) and scaled by 1/64, for ``stack`` frames, then the
+  applied ω / max_omega: a flat ``float32`` vector for an MLP, ~20× cheaper to train than the CNN.
 """
 
 from __future__ import annotations
@@ -48,8 +55,12 @@ class RateLimiter:
     num_envs: int
     max_omega: float = 2.0
     max_rate: float = 0.03
+    #: "target": the input is a target ω (× max_omega); "rate": the input is Δω (× max_rate)
+    mode: str = "target"
 
     def __post_init__(self) -> None:
+        if self.mode not in ("target", "rate"):
+            raise ValueError(f"action mode must be 'target' or 'rate', got {self.mode!r}")
         if not (self.max_rate > 0 and np.isfinite(self.max_rate)):
             raise ValueError(f"max_rate must be a finite number > 0 (rad/s per step), got {self.max_rate!r}")
         if not (self.max_omega > 0 and np.isfinite(self.max_omega)):
@@ -64,8 +75,9 @@ class RateLimiter:
 
     def __call__(self, target: np.ndarray) -> np.ndarray:
         """Target actions (N, 1) or (N,) in [-1, 1] → the env's actions (N, 1) in [-1, 1]."""
-        t = np.clip(np.asarray(target, dtype=np.float64).reshape(self.num_envs), -1.0, 1.0) * self.max_omega
-        self.omega = self.omega + np.clip(t - self.omega, -self.max_rate, self.max_rate)
+        a = np.clip(np.asarray(target, dtype=np.float64).reshape(self.num_envs), -1.0, 1.0)
+        step = a * self.max_rate if self.mode == "rate" else np.clip(a * self.max_omega - self.omega, -self.max_rate, self.max_rate)
+        self.omega = np.clip(self.omega + step, -self.max_omega, self.max_omega)
         return (self.omega / self.max_omega).astype(np.float32).reshape(self.num_envs, 1)
 
 
@@ -99,11 +111,75 @@ class FrameStack:
         self.buf[idx, ..., self.stack] = self.omega_plane(np.asarray(omega)[idx])[:, None, None]
         return self.buf.copy()
 
+    def last_with(self, before: np.ndarray, frame: np.ndarray) -> np.ndarray:
+        """The observation one env would have had after ``before`` (its row of buf) and ``frame``
+        (its ω plane unchanged: the episode's last action is not applied)."""
+        last = np.roll(before, -1, axis=-1)
+        last[..., self.stack - 1] = np.asarray(frame)[..., 0]
+        last[..., self.stack] = before[..., self.stack]
+        return last
+
     def push(self, frames: np.ndarray, omega: np.ndarray) -> np.ndarray:
         self.buf[..., : self.stack - 1] = self.buf[..., 1 : self.stack]
         self.buf[..., self.stack - 1] = np.asarray(frames)[..., 0]
         self.buf[..., self.stack] = self.omega_plane(omega)[:, None, None]
         return self.buf.copy()
+
+
+class RowStack:
+    """The ``"rows"`` observation: ``stack`` frames as row bands, oldest first, then ω / max_omega.
+
+    ``frames`` (N, H, W, 1) uint8 in; ``(N, stack · H/row_block · W + 1)`` float32 out. At an
+    episode start (``reset(mask, frames)``) the history is filled with the first frame.
+    """
+
+    #: grey levels per unit of the output (the line stands ≈ 100 levels above the ground)
+    SCALE = 64.0
+
+    def __init__(self, num_envs: int, height: int, width: int, stack: int = 2, max_omega: float = 2.0,
+                 row_block: int = 4) -> None:
+        if stack < 1:
+            raise ValueError(f"stack must be >= 1 frame, got {stack}")
+        if row_block < 1 or height % row_block:
+            raise ValueError(f"row_block must divide the frame height {height}, got {row_block}")
+        self.stack, self.max_omega, self.row_block = stack, max_omega, row_block
+        self.rows, self.width = height // row_block, width
+        self.per_frame = self.rows * width
+        self.buf = np.zeros((num_envs, stack * self.per_frame + 1), dtype=np.float32)
+
+    @property
+    def shape(self) -> Tuple[int]:
+        return (self.buf.shape[1],)
+
+    def features(self, frames: np.ndarray) -> np.ndarray:
+        """(N, H, W, 1) uint8 → (N, rows · W) float32: block-averaged rows minus their median, / SCALE."""
+        f = np.asarray(frames, dtype=np.float32)[..., 0]
+        n = f.shape[0]
+        r = f.reshape(n, self.rows, self.row_block, self.width).mean(axis=2)
+        r -= np.median(r, axis=2, keepdims=True)
+        return (r / self.SCALE).reshape(n, self.per_frame)
+
+    def reset(self, frames: np.ndarray, omega: np.ndarray, mask: Optional[np.ndarray] = None) -> np.ndarray:
+        idx = np.arange(len(self.buf)) if mask is None else np.flatnonzero(mask)
+        f = self.features(np.asarray(frames)[idx])
+        self.buf[idx, :-1] = np.tile(f, (1, self.stack))
+        self.buf[idx, -1] = np.asarray(omega)[idx] / self.max_omega
+        return self.buf.copy()
+
+    def push(self, frames: np.ndarray, omega: np.ndarray) -> np.ndarray:
+        p = self.per_frame
+        self.buf[:, : (self.stack - 1) * p] = self.buf[:, p : self.stack * p]
+        self.buf[:, (self.stack - 1) * p : self.stack * p] = self.features(frames)
+        self.buf[:, -1] = np.asarray(omega) / self.max_omega
+        return self.buf.copy()
+
+    def last_with(self, before: np.ndarray, frame: np.ndarray) -> np.ndarray:
+        """The observation one env would have had after ``before`` (its row of buf) and ``frame``."""
+        p = self.per_frame
+        out = before.copy()
+        out[: (self.stack - 1) * p] = before[p : self.stack * p]
+        out[(self.stack - 1) * p : self.stack * p] = self.features(np.asarray(frame)[None])[0]
+        return out
 
 
 class AgentState:
@@ -114,9 +190,22 @@ class AgentState:
     """
 
     def __init__(self, num_envs: int, height: int = 60, width: int = 80, stack: int = 2,
-                 max_omega: float = 2.0, max_rate: float = 0.03) -> None:
-        self.limiter = RateLimiter(num_envs, max_omega, max_rate)
-        self.frames = FrameStack(num_envs, height, width, stack, max_omega)
+                 max_omega: float = 2.0, max_rate: float = 0.03, features: str = "frames", action: str = "target",
+                 row_block: int = 4) -> None:
+        self.limiter = RateLimiter(num_envs, max_omega, max_rate, action)
+        if features == "frames":
+            self.frames: Any = FrameStack(num_envs, height, width, stack, max_omega)
+        elif features == "rows":
+            self.frames = RowStack(num_envs, height, width, stack, max_omega, row_block)
+        else:
+            raise ValueError(f"features must be 'frames' or 'rows', got {features!r}")
+
+    @classmethod
+    def from_recipe(cls, num_envs: int, recipe: Dict[str, Any]) -> "AgentState":
+        """The agent of a saved recipe (recipes older than the ``features``/``action`` keys: frames, target)."""
+        return cls(num_envs, recipe["env"]["height"], recipe["env"]["width"], recipe["stack"], recipe["max_omega"],
+                   recipe["max_rate"], recipe.get("features", "frames"), recipe.get("action", "target"),
+                   recipe.get("row_block", 4))
 
     def observe(self, frames: np.ndarray, starts: Optional[np.ndarray] = None) -> np.ndarray:
         out = self.frames.push(frames, self.limiter.omega)
@@ -140,6 +229,21 @@ def downsample(obs: np.ndarray, width: int = 80, height: int = 60) -> np.ndarray
         raise ValueError(f"a {w}×{h} frame does not block-average to {width}×{height}")
     fy, fx = h // height, w // width
     return obs[..., 0].reshape(n, height, fy, width, fx).mean(axis=(2, 4)).round().astype(np.uint8)[..., None]
+
+
+def peaked_reward(progress: np.ndarray, lateral_error_m: np.ndarray, peak_m: float) -> np.ndarray:
+    """The training reward of the ``"peaked"`` recipe: the env's progress term (its reward with
+    ``lateral_weight = 0``) times ``max(0, 1 − |e| / peak_m)``.
+
+    Why not the env's square: inside ``max_lateral_m = 0.25`` m, ``(e / 0.25)²`` is 0.0003 at 4.5 mm
+    and 0.02 at 35 mm against a progress of 1 per step, so PPO is paid for staying in view, not for
+    precision (it settled at ≈ 35 mm). This one has slope ``1/peak_m`` at e = 0 (precision pays from
+    the first millimetre) and is never negative, so ending an episode early never pays.
+    """
+    if not (peak_m > 0 and np.isfinite(peak_m)):
+        raise ValueError(f"reward peak_m must be a finite number > 0 (m), got {peak_m!r}")
+    e = np.abs(np.asarray(lateral_error_m, dtype=np.float64))
+    return (np.asarray(progress, dtype=np.float64) * np.maximum(0.0, 1.0 - e / peak_m)).astype(np.float32)
 
 
 def episode_starts(info: Dict[str, Any]) -> np.ndarray:
