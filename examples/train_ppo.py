@@ -34,6 +34,7 @@ def main() -> None:
     p.add_argument("--log-std-init", type=float, default=None)
     p.add_argument("--learning-rate", type=float, default=None)
     p.add_argument("--reward-peak-m", type=float, default=None, help="> 0: the peaked training reward (m)")
+    p.add_argument("--lr-schedule", choices=("constant", "linear"), default=None)
     p.add_argument("--verbose", type=int, default=0)
     a = p.parse_args()
 

@@ -58,6 +58,8 @@ class Recipe:
     batch_size: int = 512
     n_epochs: int = 4
     learning_rate: float = 3e-4
+    #: "constant", or "linear": decays to 0 at ``timesteps`` (finer steps late, when precision is what is left)
+    lr_schedule: str = "constant"
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_range: float = 0.2
@@ -228,6 +230,14 @@ def validation_suite(recipe: Recipe):
                    conditions=_conditions(recipe.eval_conditions), width=recipe.env["width"], height=recipe.env["height"], duration_s=recipe.eval_duration_s)
 
 
+def law_figures(suite: Any) -> Dict[str, Dict[str, float]]:
+    """k·Z's and section 6's figures on the validation episodes (the curve's reference lines)."""
+    from ..benchmark import contenders, run_benchmark
+
+    res = run_benchmark([contenders.kz(), contenders.section6()], suite, progress=False, keep_traces=False)
+    return {name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")}
+
+
 def evaluate(controller: PPOController, suite: Any) -> Dict[str, float]:
     from ..benchmark import from_callable, run_benchmark
 
@@ -321,13 +331,18 @@ def train(out: Union[str, Path], recipe: Optional[Recipe] = None, log: Any = Non
     raw.seed(recipe.seed)
     venv = VecNormalize(raw, norm_obs=False, norm_reward=True, gamma=recipe.gamma)
     policy, policy_kwargs = _policy(recipe)
+    if recipe.lr_schedule not in ("constant", "linear"):
+        raise ValueError(f"lr_schedule must be 'constant' or 'linear', got {recipe.lr_schedule!r}")
+    lr0 = recipe.learning_rate
+    learning_rate = (lambda remaining: lr0 * remaining) if recipe.lr_schedule == "linear" else lr0
     model = PPO(
         policy, venv, n_steps=recipe.n_steps, batch_size=recipe.batch_size, n_epochs=recipe.n_epochs,
-        learning_rate=recipe.learning_rate, gamma=recipe.gamma, gae_lambda=recipe.gae_lambda, clip_range=recipe.clip_range,
+        learning_rate=learning_rate, gamma=recipe.gamma, gae_lambda=recipe.gae_lambda, clip_range=recipe.clip_range,
         ent_coef=recipe.ent_coef, target_kl=recipe.target_kl, seed=recipe.seed, device="cpu", verbose=verbose,
         policy_kwargs=policy_kwargs,
     )
     cb = ValidationCallback(recipe, out, log)
+    (out / "laws.json").write_text(json.dumps(law_figures(cb.suite), indent=1))
     t0 = time.time()
     try:
         model.learn(total_timesteps=recipe.timesteps, callback=cb)
