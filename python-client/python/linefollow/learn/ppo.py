@@ -1,19 +1,25 @@
-"""The PPO recipe: stable-baselines3 PPO on 80×60 camera frames (needs ``pip install linefollow[sb3]``).
+"""The PPO recipe: stable-baselines3 PPO on the camera's pixels (needs ``pip install linefollow[sb3]``).
 
-What it does and why (figures in ``docs/rl.md``):
+What it does and why (figures of every attempt in ``docs/rl.md``):
 
-- observation: 2 stacked frames + the applied-ω plane (:class:`~linefollow.learn.ppo_core.AgentState`);
-  the network's output passes through the action-rate limit, part of the controller;
-- ``VecNormalize(norm_obs=False, norm_reward=True)`` and separate policy/value CNNs
-  (``share_features_extractor=False``): with returns ≈ 100 and one shared CNN the value loss
-  swamps the policy's gradient;
-- ``target_kl`` stops an update that moves the policy too far (an untuned run collapsed in one update);
-- training on :data:`~linefollow.learn.ppo_core.TRAIN_TRACKS`, one server per track; every
-  ``eval_every`` env-steps the deterministic policy runs on the VALIDATION tracks (disjoint from
-  training and from the suite) and the best model so far (fewest lost, then lowest mean |e|) is kept.
+- observation (:class:`~linefollow.learn.ppo_core.AgentState`): by default ``"rows"``, the 80×60
+  frame as 15 row bands (each minus its median, so a lighting offset cancels) for the last 2
+  frames, plus the applied ω, into an MLP policy (256, 256) with a separate value MLP; or
+  ``"frames"``, 2 stacked frames + an ω plane into SB3's CnnPolicy (≈ 4× slower to train here);
+- the network proposes a target ω; the action-rate limit (0.03 rad/s per step, part of the
+  controller in training and evaluation) moves the applied ω towards it, so the effort is bounded;
+- training reward: the env's progress term × max(0, 1 − |e| / 5 cm)
+  (:func:`~linefollow.learn.ppo_core.peaked_reward`): the env's (e / 0.25 m)² is too flat near the
+  line to pay for millimetres; ``VecNormalize(norm_obs=False, norm_reward=True)``;
+- ``target_kl`` stops an update that moves the policy too far (an untuned run collapsed in one
+  update); the learning rate decays linearly to 0;
+- training on :data:`~linefollow.learn.ppo_core.TRAIN_TRACKS` × the suite's clean, lighting and
+  sensor-noise conditions (one server each); every ``eval_every`` env-steps the deterministic
+  policy runs on the VALIDATION tracks (disjoint from training and from the suite; clean and
+  lighting) and the best model so far (fewest lost, then lowest mean |e|) is kept.
 
-    from linefollow.learn.ppo import train
-    train(out="runs/ppo", timesteps=300_000, seed=0)
+    from linefollow.learn.ppo import Recipe, train
+    train(out="runs/ppo", recipe=Recipe(seed=0))
 """
 
 from __future__ import annotations
@@ -47,19 +53,20 @@ from .sb3_core import SB3Steps
 class Recipe:
     """Every setting of a training run (saved with the model)."""
 
-    timesteps: int = 300_000
+    timesteps: int = 800_000
     seed: int = 0
     train_tracks: Tuple[str, ...] = TRAIN_TRACKS
-    envs_per_track: int = 4
+    #: envs per (track, condition) server: 4 tracks × 3 conditions × 2 = 24 envs
+    envs_per_track: int = 2
     stack: int = 2
     max_rate: float = 0.03
     max_omega: float = 2.0
     n_steps: int = 256
     batch_size: int = 512
-    n_epochs: int = 4
+    n_epochs: int = 10
     learning_rate: float = 3e-4
     #: "constant", or "linear": decays to 0 at ``timesteps`` (finer steps late, when precision is what is left)
-    lr_schedule: str = "constant"
+    lr_schedule: str = "linear"
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_range: float = 0.2
@@ -67,23 +74,24 @@ class Recipe:
     target_kl: float = 0.03
     features_dim: int = 128
     #: the observation: "frames" (stacked 80×60 frames, CnnPolicy) or "rows" (row bands, MlpPolicy)
-    features: str = "frames"
+    features: str = "rows"
     #: the network's output: "target" (a target ω, rate-limited) or "rate" (Δω itself)
     action: str = "target"
     row_block: int = 4
     #: hidden layers of the MLP policy and value networks ("rows" only)
     net_arch: Tuple[int, ...] = (256, 256)
-    log_std_init: float = 0.0
+    #: −2: exploration std 0.135 × max_omega (0 or −1 settled at 25–35 mm; −3 lost most validation episodes)
+    log_std_init: float = -2.0
     #: benchmark conditions the training servers render (one server per track and condition)
-    train_conditions: Tuple[str, ...] = ("clean",)
+    train_conditions: Tuple[str, ...] = ("clean", "lighting", "sensor-noise")
     #: 0: the env's reward; > 0: :func:`~linefollow.learn.ppo_core.peaked_reward` with this peak (m),
     #: the env then run with ``reward.lateral_weight = 0`` (its reward is the progress term alone)
-    reward_peak_m: float = 0.0
+    reward_peak_m: float = 0.05
     #: benchmark conditions of the validation runs
-    eval_conditions: Tuple[str, ...] = ("clean",)
+    eval_conditions: Tuple[str, ...] = ("clean", "lighting")
     #: 1: with 2 threads on 2 busy cores torch's OpenMP spins (a CNN forward pass 35× slower, measured)
     torch_threads: int = 1
-    eval_every: int = 25_000
+    eval_every: int = 40_000
     eval_seeds: int = 2
     eval_duration_s: float = 20.0
     #: stop (keeping the best model) after this many seconds of training; 0: no limit
