@@ -212,20 +212,39 @@ def load(path: Union[str, Path], name: Optional[str] = None) -> PPOController:
     torch.set_num_threads(int(recipe.get("torch_threads", 1)))
     data, params, _ = load_from_zip_file(str(path), device="cpu")
     policy = data["policy_class"](data["observation_space"], data["action_space"], lambda _: 0.0, **data["policy_kwargs"])
-    policy.load_state_dict(params["policy"])
+    missing, unexpected = policy.load_state_dict(params["policy"], strict=False)
+    # a shipped model may leave out the value network (evaluation never reads it); nothing else
+    absent = [k for k in missing if not _is_value_part(k)]
+    if absent or unexpected:
+        raise ValueError(f"{path.name}: the weights do not fit its policy (missing {absent}, unexpected {unexpected})")
     policy.set_training_mode(False)
     return PPOController(policy, recipe, name or path.stem)
 
 
+def _is_value_part(key: str) -> bool:
+    """Whether a policy weight belongs to the value function (only training reads it)."""
+    return key.startswith(("value_net.", "mlp_extractor.value_net.", "vf_features_extractor."))
+
+
 def strip_for_shipping(src: Union[str, Path], dst: Union[str, Path]) -> Path:
-    """Copies a saved model without its optimizer state (two thirds of the file; only training needs it)."""
+    """Copies a saved model without what evaluation never reads: the optimizer state and the value
+    network (together about half to two thirds of the file). :func:`load` accepts it; training
+    cannot resume from it (keep the original for that)."""
+    import io
     import zipfile
 
     dst = Path(dst)
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
-            if item.filename != "policy.optimizer.pth":
-                zout.writestr(item, zin.read(item.filename))
+            if item.filename == "policy.optimizer.pth":
+                continue
+            data = zin.read(item.filename)
+            if item.filename == "policy.pth":
+                weights = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+                buf = io.BytesIO()
+                torch.save({k: v for k, v in weights.items() if not _is_value_part(k)}, buf)
+                data = buf.getvalue()
+            zout.writestr(item, data)
     return dst
 
 
