@@ -1,19 +1,25 @@
-"""The PPO recipe: stable-baselines3 PPO on 80×60 camera frames (needs ``pip install linefollow[sb3]``).
+"""The PPO recipe: stable-baselines3 PPO on the camera's pixels (needs ``pip install linefollow[sb3]``).
 
-What it does and why (figures in ``docs/rl.md``):
+What it does and why (figures of every attempt in ``docs/rl.md``):
 
-- observation: 2 stacked frames + the applied-ω plane (:class:`~linefollow.learn.ppo_core.AgentState`);
-  the network's output passes through the action-rate limit, part of the controller;
-- ``VecNormalize(norm_obs=False, norm_reward=True)`` and separate policy/value CNNs
-  (``share_features_extractor=False``): with returns ≈ 100 and one shared CNN the value loss
-  swamps the policy's gradient;
-- ``target_kl`` stops an update that moves the policy too far (an untuned run collapsed in one update);
-- training on :data:`~linefollow.learn.ppo_core.TRAIN_TRACKS`, one server per track; every
-  ``eval_every`` env-steps the deterministic policy runs on the VALIDATION tracks (disjoint from
-  training and from the suite) and the best model so far (fewest lost, then lowest mean |e|) is kept.
+- observation (:class:`~linefollow.learn.ppo_core.AgentState`): by default ``"rows"``, the 80×60
+  frame as 15 row bands (each minus its median, so a lighting offset cancels) for the last 2
+  frames, plus the applied ω, into an MLP policy (256, 256) with a separate value MLP; or
+  ``"frames"``, 2 stacked frames + an ω plane into SB3's CnnPolicy (≈ 4× slower to train here);
+- the network proposes a target ω; the action-rate limit (0.03 rad/s per step, part of the
+  controller in training and evaluation) moves the applied ω towards it, so the effort is bounded;
+- training reward: the env's progress term × max(0, 1 − |e| / 5 cm)
+  (:func:`~linefollow.learn.ppo_core.peaked_reward`): the env's (e / 0.25 m)² is too flat near the
+  line to pay for millimetres; ``VecNormalize(norm_obs=False, norm_reward=True)``;
+- ``target_kl`` stops an update that moves the policy too far (an untuned run collapsed in one
+  update); the learning rate decays linearly to 0;
+- training on :data:`~linefollow.learn.ppo_core.TRAIN_TRACKS` × the suite's clean, lighting and
+  sensor-noise conditions (one server each); every ``eval_every`` env-steps the deterministic
+  policy runs on the VALIDATION tracks (disjoint from training and from the suite; clean and
+  lighting) and the best model so far (fewest lost, then lowest mean |e|) is kept.
 
-    from linefollow.learn.ppo import train
-    train(out="runs/ppo", timesteps=300_000, seed=0)
+    from linefollow.learn.ppo import Recipe, train
+    train(out="runs/ppo", recipe=Recipe(seed=0))
 """
 
 from __future__ import annotations
@@ -39,7 +45,7 @@ try:
 except ImportError as exc:  # the message names the extra
     raise ImportError(f"linefollow.learn.ppo needs stable-baselines3 and torch: pip install 'linefollow[sb3]' ({exc})") from exc
 
-from .ppo_core import TRAIN_TRACKS, VALIDATION_TRACKS, AgentState, downsample, episode_starts, summarize
+from .ppo_core import TRAIN_TRACKS, VALIDATION_TRACKS, AgentState, downsample, episode_starts, peaked_reward, summarize
 from .sb3_core import SB3Steps
 
 
@@ -47,26 +53,45 @@ from .sb3_core import SB3Steps
 class Recipe:
     """Every setting of a training run (saved with the model)."""
 
-    timesteps: int = 300_000
+    timesteps: int = 800_000
     seed: int = 0
     train_tracks: Tuple[str, ...] = TRAIN_TRACKS
-    envs_per_track: int = 4
+    #: envs per (track, condition) server: 4 tracks × 3 conditions × 2 = 24 envs
+    envs_per_track: int = 2
     stack: int = 2
     max_rate: float = 0.03
     max_omega: float = 2.0
     n_steps: int = 256
     batch_size: int = 512
-    n_epochs: int = 4
+    n_epochs: int = 10
     learning_rate: float = 3e-4
+    #: "constant", or "linear": decays to 0 at ``timesteps`` (finer steps late, when precision is what is left)
+    lr_schedule: str = "linear"
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     ent_coef: float = 0.0
     target_kl: float = 0.03
     features_dim: int = 128
+    #: the observation: "frames" (stacked 80×60 frames, CnnPolicy) or "rows" (row bands, MlpPolicy)
+    features: str = "rows"
+    #: the network's output: "target" (a target ω, rate-limited) or "rate" (Δω itself)
+    action: str = "target"
+    row_block: int = 4
+    #: hidden layers of the MLP policy and value networks ("rows" only)
+    net_arch: Tuple[int, ...] = (256, 256)
+    #: −2: exploration std 0.135 × max_omega (0 or −1 settled at 25–35 mm; −3 lost most validation episodes)
+    log_std_init: float = -2.0
+    #: benchmark conditions the training servers render (one server per track and condition)
+    train_conditions: Tuple[str, ...] = ("clean", "lighting", "sensor-noise")
+    #: 0: the env's reward; > 0: :func:`~linefollow.learn.ppo_core.peaked_reward` with this peak (m),
+    #: the env then run with ``reward.lateral_weight = 0`` (its reward is the progress term alone)
+    reward_peak_m: float = 0.05
+    #: benchmark conditions of the validation runs
+    eval_conditions: Tuple[str, ...] = ("clean", "lighting")
     #: 1: with 2 threads on 2 busy cores torch's OpenMP spins (a CNN forward pass 35× slower, measured)
     torch_threads: int = 1
-    eval_every: int = 25_000
+    eval_every: int = 40_000
     eval_seeds: int = 2
     eval_duration_s: float = 20.0
     #: stop (keeping the best model) after this many seconds of training; 0: no limit
@@ -81,11 +106,18 @@ class TrackMixVecEnv(VecEnv):
 
     def __init__(self, recipe: Recipe) -> None:
         self.recipe = recipe
-        self.parts = [SB3Steps(recipe.envs_per_track, track=t, threads=1, **recipe.env) for t in recipe.train_tracks]
+        conditions = _conditions(recipe.train_conditions)
+        env = dict(recipe.env)
+        if recipe.reward_peak_m > 0:
+            env["reward"] = dict(env.get("reward", {}), lateral_weight=0.0)
+        self.parts = [SB3Steps(recipe.envs_per_track, track=t, threads=1, **env, **c.env_options())
+                      for t in recipe.train_tracks for c in conditions]
         n = sum(p.num_envs for p in self.parts)
-        h, w = recipe.env["height"], recipe.env["width"]
-        self.agent = AgentState(n, h, w, recipe.stack, recipe.max_omega, recipe.max_rate)
-        obs_space = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
+        self.agent = AgentState.from_recipe(n, _recipe_dict(recipe))
+        if recipe.features == "frames":
+            obs_space = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
+        else:
+            obs_space = spaces.Box(-np.inf, np.inf, self.agent.frames.shape, np.float32)
         super().__init__(n, obs_space, spaces.Box(-1.0, 1.0, (1,), np.float32))
         self._targets: Optional[np.ndarray] = None
 
@@ -112,14 +144,14 @@ class TrackMixVecEnv(VecEnv):
         rewards = np.concatenate([o[1] for o in outs])
         dones = np.concatenate([o[2] for o in outs])
         infos: List[Dict[str, Any]] = [d for o in outs for d in o[3]]
+        if self.recipe.reward_peak_m > 0:
+            # infos of a done env describe the step that ended it (SB3Steps), as the reward does
+            rewards = peaked_reward(rewards, np.array([d["lateral_error"] for d in infos]), self.recipe.reward_peak_m)
         before = self.agent.frames.buf.copy()
         obs = self.agent.observe(frames, dones)
         for i in np.flatnonzero(dones):
             # the last observation of the episode, as the agent would have seen it
-            last = np.roll(before[i], -1, axis=-1)
-            last[..., self.recipe.stack - 1] = infos[i]["terminal_observation"][..., 0]
-            last[..., self.recipe.stack] = before[i][..., self.recipe.stack]
-            infos[i]["terminal_observation"] = last
+            infos[i]["terminal_observation"] = self.agent.frames.last_with(before[i], infos[i]["terminal_observation"])
         return obs, rewards, dones, infos
 
     def close(self) -> None:
@@ -160,7 +192,7 @@ class PPOController:
         r = self.recipe
         h, w = r["env"]["height"], r["env"]["width"]
         if self._agent is None or self._agent.limiter.num_envs != len(obs):
-            self._agent = AgentState(len(obs), h, w, r["stack"], r["max_omega"], r["max_rate"])
+            self._agent = AgentState.from_recipe(len(obs), r)
         o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
         targets, _ = self.model.predict(o, deterministic=True)
         return self._agent.act(targets)
@@ -180,30 +212,57 @@ def load(path: Union[str, Path], name: Optional[str] = None) -> PPOController:
     torch.set_num_threads(int(recipe.get("torch_threads", 1)))
     data, params, _ = load_from_zip_file(str(path), device="cpu")
     policy = data["policy_class"](data["observation_space"], data["action_space"], lambda _: 0.0, **data["policy_kwargs"])
-    policy.load_state_dict(params["policy"])
+    missing, unexpected = policy.load_state_dict(params["policy"], strict=False)
+    # a shipped model may leave out the value network (evaluation never reads it); nothing else
+    absent = [k for k in missing if not _is_value_part(k)]
+    if absent or unexpected:
+        raise ValueError(f"{path.name}: the weights do not fit its policy (missing {absent}, unexpected {unexpected})")
     policy.set_training_mode(False)
     return PPOController(policy, recipe, name or path.stem)
 
 
+def _is_value_part(key: str) -> bool:
+    """Whether a policy weight belongs to the value function (only training reads it)."""
+    return key.startswith(("value_net.", "mlp_extractor.value_net.", "vf_features_extractor."))
+
+
 def strip_for_shipping(src: Union[str, Path], dst: Union[str, Path]) -> Path:
-    """Copies a saved model without its optimizer state (two thirds of the file; only training needs it)."""
+    """Copies a saved model without what evaluation never reads: the optimizer state and the value
+    network (together about half to two thirds of the file). :func:`load` accepts it; training
+    cannot resume from it (keep the original for that)."""
+    import io
     import zipfile
 
     dst = Path(dst)
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
-            if item.filename != "policy.optimizer.pth":
-                zout.writestr(item, zin.read(item.filename))
+            if item.filename == "policy.optimizer.pth":
+                continue
+            data = zin.read(item.filename)
+            if item.filename == "policy.pth":
+                weights = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+                buf = io.BytesIO()
+                torch.save({k: v for k, v in weights.items() if not _is_value_part(k)}, buf)
+                data = buf.getvalue()
+            zout.writestr(item, data)
     return dst
 
 
 def validation_suite(recipe: Recipe):
     """The validation set as a benchmark suite at the training resolution (clean condition)."""
-    from ..benchmark.suite import CLEAN, DEFAULT_SUITE
+    from ..benchmark.suite import DEFAULT_SUITE
 
     return replace(DEFAULT_SUITE, version=f"{DEFAULT_SUITE.version}+validation",
                    tracks=tuple(DEFAULT_SUITE.subset(tracks=VALIDATION_TRACKS).tracks), seeds=tuple(range(recipe.eval_seeds)),
-                   conditions=(CLEAN,), width=recipe.env["width"], height=recipe.env["height"], duration_s=recipe.eval_duration_s)
+                   conditions=_conditions(recipe.eval_conditions), width=recipe.env["width"], height=recipe.env["height"], duration_s=recipe.eval_duration_s)
+
+
+def law_figures(suite: Any) -> Dict[str, Dict[str, float]]:
+    """k·Z's and section 6's figures on the validation episodes (the curve's reference lines)."""
+    from ..benchmark import contenders, run_benchmark
+
+    res = run_benchmark([contenders.kz(), contenders.section6()], suite, progress=False, keep_traces=False)
+    return {name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")}
 
 
 def evaluate(controller: PPOController, suite: Any) -> Dict[str, float]:
@@ -246,8 +305,29 @@ class ValidationCallback(BaseCallback):
 
 def _recipe_dict(recipe: Recipe) -> Dict[str, Any]:
     d = asdict(recipe)
-    d["train_tracks"] = list(recipe.train_tracks)
+    for k in ("train_tracks", "net_arch", "train_conditions", "eval_conditions"):
+        d[k] = list(d[k])
     return d
+
+
+def _conditions(names: Sequence[str]) -> Tuple[Any, ...]:
+    """Benchmark conditions by name (ValueError naming the known ones)."""
+    from ..benchmark.suite import CONDITIONS
+
+    by_name = {c.name: c for c in CONDITIONS}
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        raise ValueError(f"unknown condition(s) {unknown}: known are {sorted(by_name)}")
+    return tuple(by_name[n] for n in names)
+
+
+def _policy(recipe: Recipe) -> Tuple[str, Dict[str, Any]]:
+    """SB3's policy class name and keywords for the recipe's observation."""
+    if recipe.features == "frames":
+        return "CnnPolicy", dict(share_features_extractor=False, log_std_init=recipe.log_std_init,
+                                 features_extractor_kwargs=dict(features_dim=recipe.features_dim))
+    arch = list(recipe.net_arch)
+    return "MlpPolicy", dict(net_arch=dict(pi=arch, vf=list(arch)), log_std_init=recipe.log_std_init)
 
 
 def write_recipe(path: Path, recipe: Recipe, figures: Dict[str, Any]) -> None:
@@ -277,13 +357,19 @@ def train(out: Union[str, Path], recipe: Optional[Recipe] = None, log: Any = Non
     raw = TrackMixVecEnv(recipe)
     raw.seed(recipe.seed)
     venv = VecNormalize(raw, norm_obs=False, norm_reward=True, gamma=recipe.gamma)
+    policy, policy_kwargs = _policy(recipe)
+    if recipe.lr_schedule not in ("constant", "linear"):
+        raise ValueError(f"lr_schedule must be 'constant' or 'linear', got {recipe.lr_schedule!r}")
+    lr0 = recipe.learning_rate
+    learning_rate = (lambda remaining: lr0 * remaining) if recipe.lr_schedule == "linear" else lr0
     model = PPO(
-        "CnnPolicy", venv, n_steps=recipe.n_steps, batch_size=recipe.batch_size, n_epochs=recipe.n_epochs,
-        learning_rate=recipe.learning_rate, gamma=recipe.gamma, gae_lambda=recipe.gae_lambda, clip_range=recipe.clip_range,
+        policy, venv, n_steps=recipe.n_steps, batch_size=recipe.batch_size, n_epochs=recipe.n_epochs,
+        learning_rate=learning_rate, gamma=recipe.gamma, gae_lambda=recipe.gae_lambda, clip_range=recipe.clip_range,
         ent_coef=recipe.ent_coef, target_kl=recipe.target_kl, seed=recipe.seed, device="cpu", verbose=verbose,
-        policy_kwargs=dict(share_features_extractor=False, features_extractor_kwargs=dict(features_dim=recipe.features_dim)),
+        policy_kwargs=policy_kwargs,
     )
     cb = ValidationCallback(recipe, out, log)
+    (out / "laws.json").write_text(json.dumps(law_figures(cb.suite), indent=1))
     t0 = time.time()
     try:
         model.learn(total_timesteps=recipe.timesteps, callback=cb)
