@@ -30,3 +30,19 @@ def test_robot_draws_and_motion_are_reported_in_info_and_are_zero_when_off():
 def test_a_robot_value_out_of_range_is_refused_naming_the_field():
     with pytest.raises(ValueError, match=r"randomization\.robot\.slip.*\[0, 0\.5\]"):
         linefollow.LineFollowEnv(**SMALL, slip=0.9)
+
+
+def test_the_full_preset_turns_the_robot_items_on_and_an_explicit_item_wins():
+    draws = []
+    for kw in (dict(randomization="full"), dict(randomization="full", slip=0.0, latency_max_steps=0)):
+        env = linefollow.LineFollowEnv(**SMALL, **kw)
+        try:
+            slips = []
+            for seed in range(4):
+                _, info = env.reset(seed=seed)
+                slips.append(info["slip"])
+            draws.append(slips)
+        finally:
+            env.close()
+    assert all(0.0 < s <= 0.1 for s in draws[0]), draws  # the preset's slip range is [0, 0.1]
+    assert draws[1] == [0.0] * 4
