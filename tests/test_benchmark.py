@@ -27,9 +27,10 @@ def test_the_suite_is_spelled_out_and_versioned():
     assert tracks[:6] == ["straight", "circle:radius=0.4", "circle:radius=0.6", "circle:radius=1.0", "s-curve", "paper"]
     assert tracks[6:] == [f"random:seed={i}" for i in range(10)]
     assert DEFAULT_SUITE.version == SUITE_VERSION and len(DEFAULT_SUITE.seeds) >= 4
-    assert [c.name for c in CONDITIONS] == ["clean", "sensor-noise", "lighting", "distractors", "gaps", "camera-lens", "full"]
+    assert [c.name for c in CONDITIONS] == ["clean", "sensor-noise", "lighting", "distractors", "gaps", "camera-lens", "latency", "full"]
     assert "randomization" not in CONDITIONS[0].env_options() and CONDITIONS[-1].env_options()["randomization"] == {"preset": "full"}
     assert CONDITIONS[4].env_options()["randomization"]["line"]["gap_rate_per_m"] > 0
+    assert CONDITIONS[6].env_options()["randomization"]["robot"]["latency_max_steps"] == 3
     assert CONDITIONS[1].env_options()["sensor"]["noise_std"] > 0 and CONDITIONS[2].env_options()["sensor"]["ramp_jitter"] > 0
     assert DEFAULT_SUITE.subset(duration_s=5).version != SUITE_VERSION  # changed numbers, changed version
     assert DEFAULT_SUITE.subset(tracks=["paper"]).version == SUITE_VERSION

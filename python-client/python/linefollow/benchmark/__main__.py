@@ -8,7 +8,7 @@ import time
 from typing import List, Optional
 
 from . import run_benchmark, write_outputs
-from .suite import DEFAULT_SUITE, SUITE_VERSION
+from .suite import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION
 
 
 def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
@@ -17,7 +17,7 @@ def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
                    help="kz, section6, paper, random, zero, or a saved policy file (.npz, or a PPO model .zip with the sb3 extra); repeat it (default: kz, section6, paper, random)")
     p.add_argument("--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)")
     p.add_argument("--tracks", nargs="+", default=None, help="only these tracks (default: the whole suite)")
-    p.add_argument("--conditions", nargs="+", default=None, help="only these conditions (clean, sensor-noise, lighting, distractors, gaps, camera-lens, full)")
+    p.add_argument("--conditions", nargs="+", default=None, help=f"only these conditions ({', '.join(c.name for c in CONDITIONS)})")
     p.add_argument("--seeds", type=int, default=None, help="only the first N seeds of the suite")
     p.add_argument("--duration", type=float, default=None, help="episode length in seconds (default: the suite's)")
     p.add_argument("--plot-track", default="paper", help="track of the trajectory picture")

@@ -68,9 +68,13 @@ CAMERA_LENS = Condition(
                                               ("hfov_jitter_deg", 3.0), ("k1_jitter", 0.1), ("k2_jitter", 0.02))),),
     note="the camera mounted a little off (height ± 1 cm, tilt, pan and field of view ± 3°) with a distorting lens (k1 ± 0.1, k2 ± 0.02)",
 )
+LATENCY = Condition(
+    "latency", randomization=(("robot", (("latency_min_steps", 1), ("latency_max_steps", 3))),),
+    note="the action applies 1-3 control periods late (40-120 ms, drawn per episode)",
+)
 FULL = Condition("full", randomization=(("preset", "full"),), note='randomization="full": every item of the randomized world at its moderate value')
 #: Every condition of the suite, in order.
-CONDITIONS: Tuple[Condition, ...] = (CLEAN, SENSOR_NOISE, LIGHTING, DISTRACTORS, GAPS, CAMERA_LENS, FULL)
+CONDITIONS: Tuple[Condition, ...] = (CLEAN, SENSOR_NOISE, LIGHTING, DISTRACTORS, GAPS, CAMERA_LENS, LATENCY, FULL)
 
 
 @dataclass(frozen=True)
