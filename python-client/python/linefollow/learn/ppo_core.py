@@ -111,17 +111,20 @@ class FrameStack:
         self.buf[idx, ..., self.stack] = self.omega_plane(np.asarray(omega)[idx])[:, None, None]
         return self.buf.copy()
 
+    def _shift_in(self, buf: np.ndarray, frames: np.ndarray) -> None:
+        """Drops the oldest frame of ``buf`` (N, H, W, stack + 1) and appends ``frames`` (N, H, W, 1)."""
+        buf[..., : self.stack - 1] = buf[..., 1 : self.stack]
+        buf[..., self.stack - 1] = np.asarray(frames)[..., 0]
+
     def last_with(self, before: np.ndarray, frame: np.ndarray) -> np.ndarray:
         """The observation one env would have had after ``before`` (its row of buf) and ``frame``
         (its ω plane unchanged: the episode's last action is not applied)."""
-        last = np.roll(before, -1, axis=-1)
-        last[..., self.stack - 1] = np.asarray(frame)[..., 0]
-        last[..., self.stack] = before[..., self.stack]
-        return last
+        last = before[None].copy()
+        self._shift_in(last, np.asarray(frame)[None])
+        return last[0]
 
     def push(self, frames: np.ndarray, omega: np.ndarray) -> np.ndarray:
-        self.buf[..., : self.stack - 1] = self.buf[..., 1 : self.stack]
-        self.buf[..., self.stack - 1] = np.asarray(frames)[..., 0]
+        self._shift_in(self.buf, frames)
         self.buf[..., self.stack] = self.omega_plane(omega)[:, None, None]
         return self.buf.copy()
 
@@ -166,20 +169,22 @@ class RowStack:
         self.buf[idx, -1] = np.asarray(omega)[idx] / self.max_omega
         return self.buf.copy()
 
-    def push(self, frames: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    def _shift_in(self, buf: np.ndarray, frames: np.ndarray) -> None:
+        """Drops the oldest frame's bands of ``buf`` (N, D) and appends those of ``frames``."""
         p = self.per_frame
-        self.buf[:, : (self.stack - 1) * p] = self.buf[:, p : self.stack * p]
-        self.buf[:, (self.stack - 1) * p : self.stack * p] = self.features(frames)
+        buf[:, : (self.stack - 1) * p] = buf[:, p : self.stack * p]
+        buf[:, (self.stack - 1) * p : self.stack * p] = self.features(frames)
+
+    def push(self, frames: np.ndarray, omega: np.ndarray) -> np.ndarray:
+        self._shift_in(self.buf, frames)
         self.buf[:, -1] = np.asarray(omega) / self.max_omega
         return self.buf.copy()
 
     def last_with(self, before: np.ndarray, frame: np.ndarray) -> np.ndarray:
         """The observation one env would have had after ``before`` (its row of buf) and ``frame``."""
-        p = self.per_frame
-        out = before.copy()
-        out[: (self.stack - 1) * p] = before[p : self.stack * p]
-        out[(self.stack - 1) * p : self.stack * p] = self.features(np.asarray(frame)[None])[0]
-        return out
+        out = before[None].copy()
+        self._shift_in(out, np.asarray(frame)[None])
+        return out[0]
 
 
 class AgentState:
