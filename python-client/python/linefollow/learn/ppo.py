@@ -53,11 +53,11 @@ from .sb3_core import SB3Steps
 class Recipe:
     """Every setting of a training run (saved with the model)."""
 
-    timesteps: int = 800_000
+    timesteps: int = 1_200_000
     seed: int = 0
     train_tracks: Tuple[str, ...] = TRAIN_TRACKS
-    #: envs per (track, condition) server: 4 tracks × 3 conditions × 2 = 24 envs
-    envs_per_track: int = 2
+    #: envs per (track, condition) server: 8 tracks × 3 conditions × 1 = 24 envs
+    envs_per_track: int = 1
     stack: int = 2
     max_rate: float = 0.03
     max_omega: float = 2.0
@@ -91,7 +91,7 @@ class Recipe:
     eval_conditions: Tuple[str, ...] = ("clean", "lighting")
     #: 1: with 2 threads on 2 busy cores torch's OpenMP spins (a CNN forward pass 35× slower, measured)
     torch_threads: int = 1
-    eval_every: int = 40_000
+    eval_every: int = 60_000
     eval_seeds: int = 2
     eval_duration_s: float = 20.0
     #: stop (keeping the best model) after this many seconds of training; 0: no limit

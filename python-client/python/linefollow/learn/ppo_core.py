@@ -26,10 +26,19 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-#: Training tracks (random tracks; the suite uses random:seed=0..9, the validation set below).
-TRAIN_TRACKS: Tuple[str, ...] = tuple(f"random:seed={1000 + i}" for i in range(4))
-#: Validation tracks, for keeping the best model: disjoint from the training tracks and the suite.
-VALIDATION_TRACKS: Tuple[str, ...] = ("circle:radius=0.5", *(f"random:seed={2000 + i}" for i in range(3)))
+#: Training tracks (recipe 3): four random tracks (the suite uses random:seed=0..9) and tight bends
+#: both ways, since recipe 2, trained on random tracks alone, lost every paper-track episode at its
+#: 0.4 m right-hand dent and some on the 0.4 m circle: circles of 0.35 m (left), 0.45 m and 0.75 m
+#: (right), and an S-curve of 0.4 m, 120° each way. None of them is a suite or validation track.
+TRAIN_TRACKS: Tuple[str, ...] = (
+    *(f"random:seed={1000 + i}" for i in range(4)),
+    "circle:radius=0.35", "circle:radius=0.45,clockwise=true", "circle:radius=0.75,clockwise=true",
+    "s-curve:radius=0.4,arc_deg=120",
+)
+#: Validation tracks, for keeping the best model: disjoint from the training tracks and the suite
+#: (a right-then-left S-curve of 0.5 m, 150°, so that choosing the best model looks at tight bends too).
+VALIDATION_TRACKS: Tuple[str, ...] = (
+    "circle:radius=0.5", "s-curve:radius=0.5,arc_deg=150", *(f"random:seed={2000 + i}" for i in range(3)))
 
 
 def check_disjoint(train: Sequence[str], validation: Sequence[str], suite: Sequence[str]) -> None:
