@@ -1,15 +1,24 @@
 //! Steps one environment under its reference law for a fixed number of steps, for instruction
 //! counts that do not depend on the machine's load:
-//! `valgrind --tool=callgrind target/release/examples/profile_step 80 60 20000`.
+//! `valgrind --tool=callgrind target/release/examples/profile_step 80 60 20000` (a fourth argument
+//! `full`: under `randomization="full"`).
 
+use protocol::randomization::{RandomizationConfig, RandomizationPreset};
 use protocol::{CameraModel, EnvConfig};
 use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
 use std::path::Path;
 
 fn main() {
-    let args: Vec<u64> = std::env::args().skip(1).map(|a| a.parse().expect("usage: profile_step WIDTH HEIGHT STEPS")).collect();
-    let [w, h, steps] = args[..] else { panic!("usage: profile_step WIDTH HEIGHT STEPS") };
-    let cfg = EnvConfig { camera: CameraModel::with_resolution(w as u32, h as u32), max_steps: 0, ..Default::default() };
+    const USAGE: &str = "usage: profile_step WIDTH HEIGHT STEPS [full]";
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let full = args.last().is_some_and(|a| a == "full");
+    if full {
+        args.pop();
+    }
+    let args: Vec<u64> = args.iter().map(|a| a.parse().expect(USAGE)).collect();
+    let [w, h, steps] = args[..] else { panic!("{USAGE}") };
+    let randomization = if full { RandomizationConfig::preset(RandomizationPreset::Full) } else { RandomizationConfig::default() };
+    let cfg = EnvConfig { camera: CameraModel::with_resolution(w as u32, h as u32), max_steps: 0, randomization, ..Default::default() };
     let mut env = BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap();
     env.set_reference(Some(&controllers::ControllerSpec::reference(env.config(), None))).unwrap();
     let mut batch = OwnedBatch::new(env);

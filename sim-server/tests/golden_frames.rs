@@ -7,6 +7,7 @@
 //! (`LINEFOLLOW_PRINT_GOLDEN=1 cargo test -p sim-server --test golden_frames -- --nocapture`).
 
 use protocol::config::{LineStyle, ReferenceLaw, SensorConfig};
+use protocol::randomization::{RandomizationConfig, RandomizationPreset};
 use protocol::{CameraModel, EnvConfig, EnvRecord};
 use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
 use std::path::Path;
@@ -48,7 +49,11 @@ fn cases() -> Vec<Case> {
     noisy_paper.sensor = noisy();
     let mut wide_file = config(example, (80, 60), ReferenceLaw::Kz);
     wide_file.line.width_m = 0.12;
+    // The randomized world's frames, pinned before its per-pixel passes were made faster (issue 11).
+    let full = |track: &str, res: (u32, u32), law: ReferenceLaw| EnvConfig { randomization: RandomizationConfig::preset(RandomizationPreset::Full), ..config(track, res, law) };
     vec![
+        Case { name: "paper 320x240 kz, randomization full", config: full("paper", (320, 240), ReferenceLaw::Kz), frames_crc: 0xa2f7b760, records_crc: 0x88a5fa09 },
+        Case { name: "random 80x60 section6, randomization full", config: full("random:seed=4", (80, 60), ReferenceLaw::Section6), frames_crc: 0x88e852a4, records_crc: 0xd0bec8b2 },
         Case { name: "paper 320x240 kz", config: config("paper", (320, 240), ReferenceLaw::Kz), frames_crc: 0xf48ae28f, records_crc: 0x811667a3 },
         Case { name: "paper 320x240 paper law (pan)", config: config("paper", (320, 240), ReferenceLaw::Paper), frames_crc: 0xfc9cd2b2, records_crc: 0x4ce85f9b },
         Case { name: "paper 80x60 paper law, noisy", config: noisy_paper, frames_crc: 0xbba277b5, records_crc: 0xe00b0dde },
