@@ -149,7 +149,8 @@ impl Ground {
             let (ix, iy) = ((tx >> 16) as usize & mask, (ty >> 16) as usize & mask);
             let (ix1, iy1) = ((ix + 1) & mask, (iy + 1) & mask);
             let (fx, fy) = ((tx >> 8) & 0xff, (ty >> 8) & 0xff);
-            let at = |x: usize, y: usize| tex[(y << 8) | x] as i32;
+            // The mask proves the index in bounds (no check per texel).
+            let at = |x: usize, y: usize| tex[((y << 8) | x) & (TEXELS * TEXELS - 1)] as i32;
             let top = at(ix, iy) * (256 - fx) + at(ix1, iy) * fx;
             let bottom = at(ix, iy1) * (256 - fx) + at(ix1, iy1) * fx;
             *px = base + (top * (256 - fy) + bottom * fy) as f32 * scale;

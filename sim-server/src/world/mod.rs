@@ -223,23 +223,15 @@ impl EpisodeWorld {
             }
             if lens {
                 for (dst, &value) in scene[span].iter_mut().zip(row.iter()) {
-                    *dst = (value + 0.5).clamp(0.0, 255.0) as u8;
-                }
-            } else if self.optics.read_noise == 0.0 {
-                let brightness = self.optics.brightness;
-                for (dst, &value) in out[span].iter_mut().zip(row.iter()) {
-                    *dst = (value * brightness + 0.5).clamp(0.0, 255.0) as u8;
+                    *dst = optics::to_level(value + 0.5);
                 }
             } else {
-                for (k, (dst, &value)) in out[span.clone()].iter_mut().zip(row.iter()).enumerate() {
-                    *dst = self.optics.expose(value, noise, span.start + k);
-                }
+                let first = span.start;
+                self.optics.expose_row(row, &mut out[span], noise, first);
             }
         }
         if let Some(map) = &self.optics.lens {
-            for (k, dst) in out.iter_mut().enumerate() {
-                *dst = self.optics.expose(map.sample(scene, k) as f32 * (1.0 / 65536.0), noise, k);
-            }
+            self.optics.expose_through(map, scene, out, noise);
         }
         visible
     }
@@ -267,9 +259,20 @@ fn average_renders(renderer: &Renderer, marks: &[Mark], poses: &[Pose], out: &mu
             *s += p as u16;
         }
     }
-    let n = poses.len() as u16;
-    for (p, &s) in out.iter_mut().zip(sum.iter()) {
-        *p = ((s + n / 2) / n) as u8;
+    // A constant divisor per arm: the compiler turns each division into a multiply (vectorised).
+    match poses.len() {
+        2 => mean_of::<2>(out, sum),
+        3 => mean_of::<3>(out, sum),
+        4 => mean_of::<4>(out, sum),
+        n => panic!("{n} sub-exposures: at most {}", optics::MAX_SUB_EXPOSURES),
     }
     visible
+}
+
+/// `out = round(sum / N)` per pixel.
+#[inline]
+fn mean_of<const N: u16>(out: &mut [u8], sum: &[u16]) {
+    for (p, &s) in out.iter_mut().zip(sum) {
+        *p = ((s + N / 2) / N) as u8;
+    }
 }

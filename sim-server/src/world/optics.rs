@@ -171,8 +171,7 @@ impl Optics {
             let (brightness, read_noise) = (self.brightness, self.read_noise);
             let mut at = start;
             for px in frame.iter_mut() {
-                let value = *px as f32 * brightness + table[at & (NOISE_LEN - 1)] * read_noise;
-                *px = (value + 0.5).clamp(0.0, 255.0) as u8;
+                *px = to_level(*px as f32 * brightness + table[at & (NOISE_LEN - 1)] * read_noise + 0.5);
                 at = at.wrapping_add(stride);
             }
         }
@@ -183,8 +182,50 @@ impl Optics {
     #[inline]
     pub fn expose(&self, value: f32, (start, stride): (usize, usize), k: usize) -> u8 {
         let noise = if self.read_noise == 0.0 { 0.0 } else { noise_table()[start.wrapping_add(k.wrapping_mul(stride)) & (NOISE_LEN - 1)] * self.read_noise };
-        (value * self.brightness + noise + 0.5).clamp(0.0, 255.0) as u8
+        to_level(value * self.brightness + noise + 0.5)
     }
+
+    /// [`Optics::expose`] over a row of scene values whose first pixel is the frame's `first`.
+    pub fn expose_row(&self, row: &[f32], out: &mut [u8], (start, stride): (usize, usize), first: usize) {
+        let brightness = self.brightness;
+        if self.read_noise == 0.0 {
+            for (dst, &value) in out.iter_mut().zip(row) {
+                *dst = to_level(value * brightness + 0.5);
+            }
+            return;
+        }
+        let (table, read_noise) = (noise_table(), self.read_noise);
+        let mut at = start.wrapping_add(first.wrapping_mul(stride));
+        for (dst, &value) in out.iter_mut().zip(row) {
+            *dst = to_level(value * brightness + table[at & (NOISE_LEN - 1)] * read_noise + 0.5);
+            at = at.wrapping_add(stride);
+        }
+    }
+
+    /// The frame through the lens: [`LensMap::sample`] of the pinhole `scene` at every output
+    /// pixel, then [`Optics::expose`] (the same arithmetic, with the per-frame constants hoisted).
+    pub fn expose_through(&self, map: &LensMap, scene: &[u8], out: &mut [u8], (start, stride): (usize, usize)) {
+        let (table, brightness, read_noise) = (noise_table(), self.brightness, self.read_noise);
+        let sw = map.source_width;
+        let mut at = start;
+        for ((dst, &source), &(fx, fy)) in out.iter_mut().zip(&map.source).zip(&map.weights) {
+            // One bounds check for the 2 × 2 neighbourhood.
+            let quad = &scene[source as usize..source as usize + sw + 2];
+            let (fx, fy) = (fx as u32, fy as u32);
+            let top = quad[0] as u32 * (256 - fx) + quad[1] as u32 * fx;
+            let bottom = quad[sw] as u32 * (256 - fx) + quad[sw + 1] as u32 * fx;
+            let value = (top * (256 - fy) + bottom * fy) as f32 * (1.0 / 65536.0);
+            let noise = if read_noise == 0.0 { 0.0 } else { table[at & (NOISE_LEN - 1)] * read_noise };
+            *dst = to_level(value * brightness + noise + 0.5);
+            at = at.wrapping_add(stride);
+        }
+    }
+}
+
+/// A non-negative grey level truncated into 0..=255 (`x as u8`, through `i32` so it vectorises).
+#[inline]
+pub fn to_level(x: f32) -> u8 {
+    x.clamp(0.0, 255.0) as i32 as u8
 }
 
 #[cfg(test)]
