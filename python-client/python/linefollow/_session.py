@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
+import operator
 from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
@@ -201,6 +202,21 @@ SINGLE_INFO_FIELDS = tuple(k for k in INFO_FIELDS if k != "episode")
 
 
 _FIELD_INDEX: Dict[Any, Tuple[int, ...]] = {}
+
+
+def record_infos(records: np.ndarray) -> List[Dict[str, Any]]:
+    """:func:`record_info` of every record of a batch, from one ``tolist()`` of the whole array."""
+    index = _FIELD_INDEX.get(records.dtype)
+    if index is None:
+        names = records.dtype.names
+        index = _FIELD_INDEX[records.dtype] = tuple(names.index(k) for k in SINGLE_INFO_FIELDS)
+    pick, keys = operator.itemgetter(*index), SINGLE_INFO_FIELDS
+    out = []
+    for values in records.tolist():
+        info = dict(zip(keys, pick(values)))
+        info["line_visible"] = bool(info["line_visible"])
+        out.append(info)
+    return out
 
 
 def record_info(rec: np.void) -> Dict[str, Any]:

@@ -182,6 +182,29 @@ class LineFollowVectorEnv(VectorEnv):
 
     @guard_transition
     def step(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Dict[str, Any]]:
+        obs, rewards, terminations, truncations, reply, final = self._step_outcome(actions)
+        infos = self._infos(reply.records)
+        if final is not None:
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(final):
+                final_obs[i] = np.array(reply.final_frames[i]) if self.copy else reply.final_frames[i]
+            infos["final_obs"] = final_obs
+            infos["_final_obs"] = final
+            infos["final_info"] = self._infos(reply.final_records, final)
+            infos["_final_info"] = final.copy()
+        return obs, rewards, terminations, truncations, infos
+
+    @guard_transition
+    def step_records(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
+        """:meth:`step` without its info dicts, for adapters that build their own (the SB3 one
+        builds one dict per env from the records, not 40-odd arrays): ``(obs, rewards,
+        terminated, truncated, reply, final)``. ``reply.records`` is the step's record array;
+        in ``SAME_STEP`` mode ``final`` masks the envs whose episode ended in this step (their
+        outcome is in the arrays, their last frame and record in ``reply.final_frames`` and
+        ``reply.final_records``), else it is None. The reply's arrays are valid until the next step."""
+        return self._step_outcome(actions)
+
+    def _step_outcome(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
         a = self._actions.check(actions, self.num_envs, batched=True)
         reply = self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), self._mode, keep=not self.copy)
         rec = reply.records
@@ -190,24 +213,24 @@ class LineFollowVectorEnv(VectorEnv):
         truncations = rec["truncated"].astype(bool)
         if self.render_mode is not None and reply.flags[0] & P.FLAG_RESET:
             self._trail = []
-        obs, infos = self._finish(reply)
+        obs = self._obs(reply.frames)
+        self._last_obs = obs
+        if self.render_mode is not None:
+            r = rec[0]
+            self._trail.append((float(r["x"]), float(r["y"]), float(r["theta"])))
+        self._last_reply = reply
+        final = None
         if self._mode == P.AUTORESET_SAME_STEP:
-            final = (reply.flags & P.FLAG_FINAL) != 0
-            if final.any():
-                idx = np.flatnonzero(final)
+            mask = (reply.flags & P.FLAG_FINAL) != 0
+            if mask.any():
+                final = mask
+                idx = np.flatnonzero(mask)
                 fin = reply.final_records
                 # the step's outcome is that of the episode that ended
                 rewards[idx] = fin["reward"][idx]
                 terminations[idx] = fin["terminated"][idx].astype(bool)
                 truncations[idx] = fin["truncated"][idx].astype(bool)
-                final_obs = np.full(self.num_envs, None, dtype=object)
-                for i in idx:
-                    final_obs[i] = np.array(reply.final_frames[i]) if self.copy else reply.final_frames[i]
-                infos["final_obs"] = final_obs
-                infos["_final_obs"] = final
-                infos["final_info"] = self._infos(fin, final)
-                infos["_final_info"] = final.copy()
-        return obs, rewards, terminations, truncations, infos
+        return obs, rewards, terminations, truncations, reply, final
 
     def get_state(self) -> List[bytes]:
         """One opaque snapshot per env (see :meth:`linefollow.LineFollowEnv.get_state`)."""

@@ -18,17 +18,8 @@ import numpy as np
 import gymnasium as gym
 from gymnasium.vector import AutoresetMode
 
-from .._session import SINGLE_INFO_FIELDS
+from .._session import record_infos
 from ..vector import LineFollowVectorEnv
-
-#: Scalar info fields copied into each env's info dict: those of the single env's info.
-_INFO_KEYS = SINGLE_INFO_FIELDS
-
-
-def _per_env(info: Dict[str, Any], num_envs: int) -> List[Dict[str, Any]]:
-    """A vector env's dict of arrays → one dict of Python scalars per env."""
-    columns = {k: info[k].tolist() for k in _INFO_KEYS}
-    return [{k: col[i] for k, col in columns.items()} for i in range(num_envs)]
 
 
 class SB3Steps:
@@ -66,18 +57,19 @@ class SB3Steps:
 
     def step(self, actions: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray, List[Dict[str, Any]]]:
         a = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
-        obs, rewards, term, trunc, info = self.venv.step(a)
+        obs, rewards, term, trunc, reply, final = self.venv.step_records(a)
         dones = term | trunc
         self._ret += rewards
         self._len += 1
-        infos = _per_env(info, self.num_envs)
-        done = np.flatnonzero(dones)
-        if done.size:
+        # One dict per env straight from the records (the vector env's info arrays are not built).
+        infos = record_infos(reply.records)
+        if final is not None:
             # SB3 wants the info of the step that ended the episode, not of the reset after it.
-            final = _per_env(info["final_info"], self.num_envs)
-        for i in done:
-            infos[i] = final[i]
-            infos[i]["terminal_observation"] = info["final_obs"][i]
+            last = record_infos(reply.final_records)
+            for i in np.flatnonzero(final):
+                infos[i] = last[i]
+                infos[i]["terminal_observation"] = np.array(reply.final_frames[i])
+        for i in np.flatnonzero(dones):
             infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
             infos[i]["episode"] = {"r": float(self._ret[i]), "l": int(self._len[i])}
             self._ret[i] = 0
