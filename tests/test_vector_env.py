@@ -1,5 +1,7 @@
 import re
 
+import linefollow
+
 import numpy as np
 import pytest
 import gymnasium as gym
@@ -206,5 +208,47 @@ def test_bad_actions_raise_clear_errors():
             envs.step(np.array([["a"], ["b"]]))
         obs, rew, term, trunc, infos = envs.step(np.array([[5.0], [-5.0]]))  # clipped
         assert infos["omega"].tolist() == [2.0, -2.0]
+    finally:
+        envs.close()
+
+
+def test_send_and_wait_on_two_servers_match_stepping_each_in_turn():
+    """send_step/wait_step keep several servers busy at once and change nothing in the outcome."""
+    kw = dict(FAST_END, autoreset_mode=AutoresetMode.SAME_STEP)
+    pairs = [[gym.make_vec("LineFollow-v1", num_envs=2, **kw) for _ in range(2)] for _ in range(2)]
+    try:
+        for envs in pairs:
+            for k, e in enumerate(envs):
+                e.reset(seed=10 * k)
+        rng = np.random.default_rng(0)
+        ended = 0
+        for _ in range(60):
+            a = [rng.uniform(-1, 1, (2, 1)).astype(np.float32) for _ in range(2)]
+            in_turn = [e.step_records(x) for e, x in zip(pairs[0], a)]
+            for e, x in zip(pairs[1], a):
+                e.send_step(x)
+            at_once = [e.wait_step() for e in pairs[1]]
+            for (o1, r1, t1, u1, rep1, f1), (o2, r2, t2, u2, rep2, f2) in zip(in_turn, at_once):
+                assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(t1, t2) and np.array_equal(u1, u2)
+                assert rep1.records.tobytes() == rep2.records.tobytes()  # bit for bit (NaN fields too)
+                assert (f1 is None) == (f2 is None)
+                ended += 0 if f1 is None else int(f1.sum())
+        assert ended > 0, "no episode ended: the final records were not compared"
+    finally:
+        for envs in pairs:
+            for e in envs:
+                e.close()
+
+
+def test_a_step_sent_and_never_awaited_makes_the_next_step_ask_for_a_reset():
+    envs = gym.make_vec("LineFollow-v1", num_envs=2, **SMALL)
+    try:
+        envs.reset(seed=0)
+        envs.send_step(np.zeros((2, 1), np.float32))
+        # its transition was never seen: stepping on would silently skip it
+        with pytest.raises(linefollow.StepInterruptedError, match="reset"):
+            envs.step(np.zeros((2, 1), np.float32))
+        envs.reset(seed=0)
+        envs.step(np.zeros((2, 1), np.float32))
     finally:
         envs.close()

@@ -219,6 +219,7 @@ class Connection:
         self._cmd_cache: Dict[int, np.ndarray] = {}
         #: A sent request whose reply was never taken (its wait was interrupted).
         self._unanswered: Any = None
+        self._keep_reply = False
         #: The server executed a request whose reply the caller never saw: only a reset may follow.
         self._needs_reset = False
         self.names = P.service_names(name)
@@ -521,6 +522,14 @@ class Connection:
         now, the buffer stays mapped). With ``keep=True`` the views' base holds the response, so
         they stay valid while referenced; at most ``max_borrowed - 1`` such replies may be alive.
         """
+        self.begin_request(fill, autoreset_mode, keep)
+        return self.end_request()
+
+    def begin_request(self, fill: Callable[[np.ndarray], None], autoreset_mode: int, keep: bool = False) -> None:
+        """:meth:`request`'s first half: sends the request and returns at once, so a caller with
+        several servers can keep them all busy; :meth:`end_request` waits for the reply. Until
+        then the request is the connection's unanswered one: a request begun and never ended is
+        settled by the next (and the env must then be reset, as after an interrupted step)."""
         self._check_usable()
         if keep:
             self._leases = [r for r in self._leases if r() is not None]
@@ -532,7 +541,15 @@ class Connection:
                 )
         self._check_server()
         self._settle_interrupted()
-        response = self._receive(self._send(fill, P.CMD_APPLY, autoreset_mode))
+        self._unanswered = self._send(fill, P.CMD_APPLY, autoreset_mode)
+        self._keep_reply = keep
+
+    def end_request(self) -> Reply:
+        """:meth:`request`'s second half: waits for the reply of the request :meth:`begin_request` sent."""
+        pending, self._unanswered = self._unanswered, None
+        if pending is None:
+            raise RuntimeError("end_request() without a request begun")
+        response = self._receive(pending)
         rh = P.ResponseHeader.from_address(response.user_header_ptr)
         if rh.status != P.STATUS_OK:
             msg = bytes(rh.message[: rh.message_len]).decode("utf-8", "replace")
@@ -540,11 +557,11 @@ class Connection:
             raise ServerError(msg)
         self._needs_reset = False
         lease = None
-        if keep:
+        if self._keep_reply:
             lease = _Lease(response)
             self._leases.append(weakref.ref(lease))
         views = self._reply_views(response.payload_ptr, lease)
-        if not keep:
+        if not self._keep_reply:
             # The buffer stays mapped (the client port holds the segment); the server may reuse it.
             response.delete()
         return Reply(*views, lease)

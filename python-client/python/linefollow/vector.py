@@ -204,9 +204,29 @@ class LineFollowVectorEnv(VectorEnv):
         ``reply.final_records``), else it is None. The reply's arrays are valid until the next step."""
         return self._step_outcome(actions)
 
+    def send_step(self, actions: Any) -> None:
+        """:meth:`step_records` in two halves, so that one process can keep several servers busy at
+        once: this sends the actions and returns; :meth:`wait_step` returns the step's outcome."""
+        a = self._actions.check(actions, self.num_envs, batched=True)
+        self._conn_or_raise().begin_request(lambda cmds: self._actions.fill(cmds, a), self._mode, keep=not self.copy)
+
+    def wait_step(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
+        """The outcome of the step :meth:`send_step` sent (as :meth:`step_records`)."""
+        conn = self._conn_or_raise()
+        try:
+            return self._outcome(conn.end_request())
+        except Exception:
+            raise
+        except BaseException:
+            # interrupted while its request was out: the caller never saw this transition
+            conn._needs_reset = True
+            raise
+
     def _step_outcome(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
         a = self._actions.check(actions, self.num_envs, batched=True)
-        reply = self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), self._mode, keep=not self.copy)
+        return self._outcome(self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), self._mode, keep=not self.copy))
+
+    def _outcome(self, reply: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
         rec = reply.records
         rewards = rec["reward"].astype(np.float64)
         terminations = rec["terminated"].astype(bool)

@@ -136,10 +136,12 @@ class TrackMixVecEnv(VecEnv):
 
     def step_wait(self):
         applied = self.agent.act(self._targets)
-        outs, i0 = [], 0
+        i0 = 0
+        # every server steps at once: all the actions go out before the first reply is awaited
         for p in self.parts:
-            outs.append(p.step(applied[i0 : i0 + p.num_envs]))
+            p.send(applied[i0 : i0 + p.num_envs])
             i0 += p.num_envs
+        outs = [p.wait() for p in self.parts]
         frames = np.concatenate([o[0] for o in outs])
         rewards = np.concatenate([o[1] for o in outs])
         dones = np.concatenate([o[2] for o in outs])

@@ -56,8 +56,16 @@ class SB3Steps:
         return obs
 
     def step(self, actions: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray, List[Dict[str, Any]]]:
-        a = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
-        obs, rewards, term, trunc, reply, final = self.venv.step_records(a)
+        self.send(actions)
+        return self.wait()
+
+    def send(self, actions: np.ndarray) -> None:
+        """:meth:`step`'s first half: the actions go out and the server steps while the caller
+        goes on (e.g. sends to other servers); :meth:`wait` returns what :meth:`step` would."""
+        self.venv.send_step(np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1))
+
+    def wait(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray, List[Dict[str, Any]]]:
+        obs, rewards, term, trunc, reply, final = self.venv.wait_step()
         dones = term | trunc
         self._ret += rewards
         self._len += 1
