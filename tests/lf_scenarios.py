@@ -189,7 +189,7 @@ def client_killed(runs: int, sig: int = signal.SIGKILL, exit_limit: float = 2.0)
 
     def one() -> List[str]:
         problems = []
-        child = subprocess.Popen([sys.executable, "-c", CLIENT_LOOP], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=child_env())
+        child = subprocess.Popen([sys.executable, "-c", SIGINT_AS_KEYBOARD_INTERRUPT + CLIENT_LOOP], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=child_env())
         try:
             server_pid = int(child.stdout.readline())
             time.sleep(rng.uniform(0.01, 0.05))
@@ -214,7 +214,11 @@ def client_killed(runs: int, sig: int = signal.SIGKILL, exit_limit: float = 2.0)
     return tally.doc
 
 
-CTRL_C_CHILD = """
+# A child started from a shell's background job inherits SIGINT ignored (POSIX), and Python then
+# installs no KeyboardInterrupt handler: the children that are sent SIGINT install it themselves.
+SIGINT_AS_KEYBOARD_INTERRUPT = "import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+
+CTRL_C_CHILD = SIGINT_AS_KEYBOARD_INTERRUPT + """
 import json, sys, numpy as np, linefollow
 runs = int(sys.argv[1])
 envs = linefollow.LineFollowVectorEnv(num_envs=8, track="circle:radius=0.8", width=160, height=120, max_steps=100000)
