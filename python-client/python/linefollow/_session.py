@@ -201,31 +201,29 @@ VECTOR_INFO_KEYS = tuple((k, "episode_index" if k == "episode" else k) for k in 
 SINGLE_INFO_FIELDS = tuple(k for k in INFO_FIELDS if k != "episode")
 
 
-_FIELD_INDEX: Dict[Any, Tuple[int, ...]] = {}
+_PICKERS: Dict[Any, Any] = {}
+
+
+def _picker(dtype: Any) -> Any:
+    """Picks the single env's info fields out of a record's ``tolist()`` values (built once per dtype)."""
+    pick = _PICKERS.get(dtype)
+    if pick is None:
+        pick = _PICKERS[dtype] = operator.itemgetter(*(dtype.names.index(k) for k in SINGLE_INFO_FIELDS))
+    return pick
+
+
+def _info_of(values: tuple, pick: Any) -> Dict[str, Any]:
+    info = dict(zip(SINGLE_INFO_FIELDS, pick(values)))
+    info["line_visible"] = bool(info["line_visible"])
+    return info
 
 
 def record_infos(records: np.ndarray) -> List[Dict[str, Any]]:
     """:func:`record_info` of every record of a batch, from one ``tolist()`` of the whole array."""
-    index = _FIELD_INDEX.get(records.dtype)
-    if index is None:
-        names = records.dtype.names
-        index = _FIELD_INDEX[records.dtype] = tuple(names.index(k) for k in SINGLE_INFO_FIELDS)
-    pick, keys = operator.itemgetter(*index), SINGLE_INFO_FIELDS
-    out = []
-    for values in records.tolist():
-        info = dict(zip(keys, pick(values)))
-        info["line_visible"] = bool(info["line_visible"])
-        out.append(info)
-    return out
+    pick = _picker(records.dtype)
+    return [_info_of(values, pick) for values in records.tolist()]
 
 
 def record_info(rec: np.void) -> Dict[str, Any]:
     """The single env's info: Python scalars, read in one ``tolist()`` (not one ``.item()`` per key)."""
-    index = _FIELD_INDEX.get(rec.dtype)
-    if index is None:
-        names = rec.dtype.names
-        index = _FIELD_INDEX[rec.dtype] = tuple(names.index(k) for k in SINGLE_INFO_FIELDS)
-    values = rec.tolist()
-    info: Dict[str, Any] = {k: values[i] for k, i in zip(SINGLE_INFO_FIELDS, index)}
-    info["line_visible"] = bool(info["line_visible"])
-    return info
+    return _info_of(rec.tolist(), _picker(rec.dtype))
