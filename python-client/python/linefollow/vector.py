@@ -223,8 +223,8 @@ class LineFollowVectorEnv(VectorEnv):
             raise
 
     def _step_outcome(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
-        a = self._actions.check(actions, self.num_envs, batched=True)
-        return self._outcome(self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), self._mode, keep=not self.copy))
+        self.send_step(actions)
+        return self._outcome(self._conn_or_raise().end_request())
 
     def _outcome(self, reply: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
         rec = reply.records
