@@ -14,6 +14,13 @@ cd "$(dirname "$0")/.."
 START=$SECONDS
 section() { printf '\n========== %s  [%ds] ==========\n' "$*" "$((SECONDS - START))"; }
 
+# A one-shot build gains nothing from incremental caches, and they are most of target/'s size
+# (a CI run once died of a full disk in them). Debug info down to line tables, for the same reason.
+export CARGO_INCREMENTAL=${CARGO_INCREMENTAL:-0}
+export CARGO_PROFILE_DEV_DEBUG=${CARGO_PROFILE_DEV_DEBUG:-line-tables-only}
+export CARGO_PROFILE_TEST_DEBUG=${CARGO_PROFILE_TEST_DEBUG:-line-tables-only}
+echo "disk free where the build goes: $(df -h . | awk 'NR==2 {print $4}')"
+
 # pytest's exit code 5 (no tests collected) is a failure too: say so instead of passing it by.
 run_pytest() {
     local python=$1
