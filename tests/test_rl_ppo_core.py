@@ -75,6 +75,32 @@ def test_row_stack_averages_row_blocks_removes_each_rows_ground_level_and_keeps_
         RowStack(1, 5, 3, row_block=2)
 
 
+def test_row_stack_ramp_norm_cancels_a_lighting_gain_offset_and_shadow_ramp_that_the_median_leaves():
+    clean = np.full((1, 60, 80, 1), 40.0)
+    clean[0, :, 30:34, 0] = 230.0
+    u = (np.arange(80) + 0.5) / 80 - 0.5
+    lit = np.clip(0.7 * clean + 10.0 + 60.0 * u[None, None, :, None], 0, 255).round().astype(np.uint8)
+    clean = clean.astype(np.uint8)
+    ramp, median = RowStack(1, 60, 80, row_norm="ramp"), RowStack(1, 60, 80, row_norm="median")
+    assert np.abs(ramp.features(lit) - ramp.features(clean)).max() < 0.02
+    assert np.abs(median.features(lit) - median.features(clean)).max() > 0.5
+    assert ramp.features(clean).max() == pytest.approx(2.0)        # the line's peak, whatever the gain
+    noise = (40 + np.random.default_rng(0).integers(0, 8, (1, 60, 80, 1))).astype(np.uint8)
+    assert np.abs(ramp.features(noise)).max() < 0.25, "no line in view: noise is not blown up to the line's level"
+    with pytest.raises(ValueError, match="row_norm"):
+        RowStack(1, 60, 80, row_norm="mean")
+
+
+def test_rate_limiter_with_free_start_gives_an_episodes_first_command_at_once_then_limits_again():
+    lim = RateLimiter(2, max_omega=2.0, max_rate=0.03, free_start=True)
+    assert (lim(np.array([0.25, -0.5])).ravel() * 2.0).tolist() == pytest.approx([0.5, -1.0])
+    assert (lim(np.array([1.0, 1.0])).ravel() * 2.0).tolist() == pytest.approx([0.53, -0.97])
+    lim.reset(np.array([False, True]))
+    assert (lim(np.array([1.0, 1.0])).ravel() * 2.0).tolist() == pytest.approx([0.56, 2.0])
+    held = RateLimiter(1, max_omega=2.0, max_rate=0.03)
+    assert held(np.array([0.25])).ravel()[0] * 2.0 == pytest.approx(0.03), "without it the first command is limited too"
+
+
 def test_peaked_reward_is_the_progress_at_the_line_falls_linearly_and_never_goes_negative():
     r = peaked_reward(np.array([1.0, 1.0, 1.0, 0.5]), np.array([0.0, -0.01, 0.2, 0.025]), 0.05)
     assert r.tolist() == pytest.approx([1.0, 0.8, 0.0, 0.25])

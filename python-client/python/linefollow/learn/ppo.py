@@ -78,6 +78,10 @@ class Recipe:
     #: the network's output: "target" (a target ω, rate-limited) or "rate" (Δω itself)
     action: str = "target"
     row_block: int = 4
+    #: "rows" only: how a band's ground is taken out, "median" or "ramp" (``ppo_core.RowStack``)
+    row_norm: str = "median"
+    #: an episode's first command is the target itself, not rate-limited (``ppo_core.RateLimiter``)
+    free_start: bool = False
     #: hidden layers of the MLP policy and value networks ("rows" only)
     net_arch: Tuple[int, ...] = (256, 256)
     #: −2: exploration std 0.135 × max_omega (0 or −1 settled at 25–35 mm; −3 lost most validation episodes)

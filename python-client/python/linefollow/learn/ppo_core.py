@@ -59,6 +59,9 @@ class RateLimiter:
     """Applied ω moves towards the policy's target by at most ``max_rate`` rad/s per step.
 
     ``omega`` is the applied command per env (rad/s); :meth:`reset` sets it (to 0 at an episode start).
+    With ``free_start`` an episode's first command is the target itself: a robot put down at rest
+    on a tight bend needs its ω at once, as the laws give it (the env's effort counts the changes
+    between consecutive applied commands, so the first command is not a change).
     """
 
     num_envs: int
@@ -66,6 +69,7 @@ class RateLimiter:
     max_rate: float = 0.03
     #: "target": the input is a target ω (× max_omega); "rate": the input is Δω (× max_rate)
     mode: str = "target"
+    free_start: bool = False
 
     def __post_init__(self) -> None:
         if self.mode not in ("target", "rate"):
@@ -75,17 +79,28 @@ class RateLimiter:
         if not (self.max_omega > 0 and np.isfinite(self.max_omega)):
             raise ValueError(f"max_omega must be a finite number > 0 (rad/s), got {self.max_omega!r}")
         self.omega = np.zeros(self.num_envs, dtype=np.float64)
+        self.starting = np.ones(self.num_envs, dtype=bool)
 
     def reset(self, mask: Optional[np.ndarray] = None) -> None:
         if mask is None:
             self.omega[:] = 0.0
+            self.starting[:] = True
         else:
-            self.omega[np.asarray(mask, dtype=bool)] = 0.0
+            mask = np.asarray(mask, dtype=bool)
+            self.omega[mask] = 0.0
+            self.starting[mask] = True
 
     def __call__(self, target: np.ndarray) -> np.ndarray:
         """Target actions (N, 1) or (N,) in [-1, 1] → the env's actions (N, 1) in [-1, 1]."""
         a = np.clip(np.asarray(target, dtype=np.float64).reshape(self.num_envs), -1.0, 1.0)
-        step = a * self.max_rate if self.mode == "rate" else np.clip(a * self.max_omega - self.omega, -self.max_rate, self.max_rate)
+        if self.mode == "rate":
+            step = a * self.max_rate
+        else:
+            wanted = a * self.max_omega - self.omega
+            step = np.clip(wanted, -self.max_rate, self.max_rate)
+            if self.free_start:
+                step = np.where(self.starting, wanted, step)
+        self.starting[:] = False
         self.omega = np.clip(self.omega + step, -self.max_omega, self.max_omega)
         return (self.omega / self.max_omega).astype(np.float32).reshape(self.num_envs, 1)
 
@@ -143,17 +158,30 @@ class RowStack:
 
     ``frames`` (N, H, W, 1) uint8 in; ``(N, stack · H/row_block · W + 1)`` float32 out. At an
     episode start (``reset(mask, frames)``) the history is filled with the first frame.
+
+    ``row_norm`` says how a band's ground is taken out:
+    - ``"median"``: minus the band's median grey level, / SCALE (a lighting offset cancels);
+    - ``"ramp"``: minus the straight line through the medians of the band's left and right halves
+      (a left-to-right shadow ramp cancels too), then scaled so that the frame's brightest residual
+      is 2 (a lighting gain cancels); a frame whose residuals all stay under SCALE (no line in
+      view: only noise) is divided by SCALE / 2 instead, so noise is never blown up.
     """
 
     #: grey levels per unit of the output (the line stands ≈ 100 levels above the ground)
     SCALE = 64.0
+    ROW_NORMS = ("median", "ramp")
 
     def __init__(self, num_envs: int, height: int, width: int, stack: int = 2, max_omega: float = 2.0,
-                 row_block: int = 4) -> None:
+                 row_block: int = 4, row_norm: str = "median") -> None:
         if stack < 1:
             raise ValueError(f"stack must be >= 1 frame, got {stack}")
         if row_block < 1 or height % row_block:
             raise ValueError(f"row_block must divide the frame height {height}, got {row_block}")
+        if row_norm not in self.ROW_NORMS:
+            raise ValueError(f"row_norm must be one of {self.ROW_NORMS}, got {row_norm!r}")
+        if row_norm == "ramp" and width < 4:
+            raise ValueError(f"row_norm 'ramp' needs a frame at least 4 pixels wide, got {width}")
+        self.row_norm = row_norm
         self.stack, self.max_omega, self.row_block = stack, max_omega, row_block
         self.rows, self.width = height // row_block, width
         self.per_frame = self.rows * width
@@ -168,8 +196,17 @@ class RowStack:
         f = np.asarray(frames, dtype=np.float32)[..., 0]
         n = f.shape[0]
         r = f.reshape(n, self.rows, self.row_block, self.width).mean(axis=2)
-        r -= np.median(r, axis=2, keepdims=True)
-        return (r / self.SCALE).reshape(n, self.per_frame)
+        if self.row_norm == "median":
+            r -= np.median(r, axis=2, keepdims=True)
+            return (r / self.SCALE).reshape(n, self.per_frame)
+        half = self.width // 2
+        left = np.median(r[..., :half], axis=2, keepdims=True)
+        right = np.median(r[..., self.width - half :], axis=2, keepdims=True)
+        # the two medians stand at the halves' centres, (half − 1)/2 and W − 1 − (half − 1)/2
+        x = np.arange(self.width, dtype=np.float32) - (half - 1) / 2.0
+        r -= left + (right - left) * (x / (self.width - half))
+        peak = np.maximum(r.max(axis=(1, 2)), self.SCALE)[:, None, None]
+        return (2.0 * r / peak).reshape(n, self.per_frame).astype(np.float32)
 
     def reset(self, frames: np.ndarray, omega: np.ndarray, mask: Optional[np.ndarray] = None) -> np.ndarray:
         idx = np.arange(len(self.buf)) if mask is None else np.flatnonzero(mask)
@@ -205,21 +242,22 @@ class AgentState:
 
     def __init__(self, num_envs: int, height: int = 60, width: int = 80, stack: int = 2,
                  max_omega: float = 2.0, max_rate: float = 0.03, features: str = "frames", action: str = "target",
-                 row_block: int = 4) -> None:
-        self.limiter = RateLimiter(num_envs, max_omega, max_rate, action)
+                 row_block: int = 4, free_start: bool = False, row_norm: str = "median") -> None:
+        self.limiter = RateLimiter(num_envs, max_omega, max_rate, action, free_start)
         if features == "frames":
             self.frames: Any = FrameStack(num_envs, height, width, stack, max_omega)
         elif features == "rows":
-            self.frames = RowStack(num_envs, height, width, stack, max_omega, row_block)
+            self.frames = RowStack(num_envs, height, width, stack, max_omega, row_block, row_norm)
         else:
             raise ValueError(f"features must be 'frames' or 'rows', got {features!r}")
 
     @classmethod
     def from_recipe(cls, num_envs: int, recipe: Dict[str, Any]) -> "AgentState":
-        """The agent of a saved recipe (recipes older than the ``features``/``action`` keys: frames, target)."""
+        """The agent of a saved recipe (recipes older than the ``features``/``action``/``free_start``/
+        ``row_norm`` keys: frames, target, a rate-limited first command, median)."""
         return cls(num_envs, recipe["env"]["height"], recipe["env"]["width"], recipe["stack"], recipe["max_omega"],
                    recipe["max_rate"], recipe.get("features", "frames"), recipe.get("action", "target"),
-                   recipe.get("row_block", 4))
+                   recipe.get("row_block", 4), recipe.get("free_start", False), recipe.get("row_norm", "median"))
 
     def observe(self, frames: np.ndarray, starts: Optional[np.ndarray] = None) -> np.ndarray:
         out = self.frames.push(frames, self.limiter.omega)
