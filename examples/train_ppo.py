@@ -27,8 +27,8 @@ def main() -> None:
     p.add_argument("--features", choices=("frames", "rows"), default=None, help="observation: stacked frames (CNN) or row bands (MLP)")
     p.add_argument("--action", choices=("target", "rate"), default=None, help="network output: target ω or Δω")
     p.add_argument("--row-norm", choices=("median", "ramp"), default=None, help="rows: how a band's ground is taken out")
-    p.add_argument("--free-start", type=lambda s: {"true": True, "false": False}[s.lower()], default=None,
-                   help="true: an episode's first command is not rate-limited")
+    p.add_argument("--start-steps", type=int, default=None, help="an episode's first commands under --start-rate")
+    p.add_argument("--start-rate", type=float, default=None, help="their rate limit, rad/s per step (inf: none)")
     p.add_argument("--train-conditions", type=lambda s: tuple(s.split(",")), default=None, help="e.g. clean,lighting")
     p.add_argument("--eval-conditions", type=lambda s: tuple(s.split(",")), default=None)
     p.add_argument("--envs-per-track", type=int, default=None)

@@ -91,14 +91,19 @@ def test_row_stack_ramp_norm_cancels_a_lighting_gain_offset_and_shadow_ramp_that
         RowStack(1, 60, 80, row_norm="mean")
 
 
-def test_rate_limiter_with_free_start_gives_an_episodes_first_command_at_once_then_limits_again():
-    lim = RateLimiter(2, max_omega=2.0, max_rate=0.03, free_start=True)
-    assert (lim(np.array([0.25, -0.5])).ravel() * 2.0).tolist() == pytest.approx([0.5, -1.0])
-    assert (lim(np.array([1.0, 1.0])).ravel() * 2.0).tolist() == pytest.approx([0.53, -0.97])
+def test_rate_limiter_start_allowance_bounds_an_episodes_first_commands_by_the_start_rate_then_the_rate():
+    lim = RateLimiter(2, max_omega=2.0, max_rate=0.03, start_steps=2, start_rate=0.2)
+    assert (lim(np.array([0.5, -0.05])).ravel() * 2.0).tolist() == pytest.approx([0.2, -0.1])
+    assert (lim(np.array([0.5, -0.05])).ravel() * 2.0).tolist() == pytest.approx([0.4, -0.1])
+    assert (lim(np.array([0.5, -0.05])).ravel() * 2.0).tolist() == pytest.approx([0.43, -0.1])
     lim.reset(np.array([False, True]))
-    assert (lim(np.array([1.0, 1.0])).ravel() * 2.0).tolist() == pytest.approx([0.56, 2.0])
+    assert (lim(np.array([1.0, 1.0])).ravel() * 2.0).tolist() == pytest.approx([0.46, 0.2]), "only the env that began anew"
+    free = RateLimiter(1, max_omega=2.0, max_rate=0.03, start_steps=1, start_rate=float("inf"))
+    assert free(np.array([0.25])).ravel()[0] * 2.0 == pytest.approx(0.5)
     held = RateLimiter(1, max_omega=2.0, max_rate=0.03)
     assert held(np.array([0.25])).ravel()[0] * 2.0 == pytest.approx(0.03), "without it the first command is limited too"
+    with pytest.raises(ValueError, match="start_rate"):
+        RateLimiter(1, start_steps=3)
 
 
 def test_peaked_reward_is_the_progress_at_the_line_falls_linearly_and_never_goes_negative():

@@ -80,8 +80,9 @@ class Recipe:
     row_block: int = 4
     #: "rows" only: how a band's ground is taken out, "median" or "ramp" (``ppo_core.RowStack``)
     row_norm: str = "median"
-    #: an episode's first command is the target itself, not rate-limited (``ppo_core.RateLimiter``)
-    free_start: bool = False
+    #: the rate limit of an episode's first ``start_steps`` commands (``ppo_core.RateLimiter``)
+    start_steps: int = 0
+    start_rate: float = 0.0
     #: hidden layers of the MLP policy and value networks ("rows" only)
     net_arch: Tuple[int, ...] = (256, 256)
     #: −2: exploration std 0.135 × max_omega (0 or −1 settled at 25–35 mm; −3 lost most validation episodes)

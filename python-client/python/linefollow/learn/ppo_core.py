@@ -59,9 +59,10 @@ class RateLimiter:
     """Applied ω moves towards the policy's target by at most ``max_rate`` rad/s per step.
 
     ``omega`` is the applied command per env (rad/s); :meth:`reset` sets it (to 0 at an episode start).
-    With ``free_start`` an episode's first command is the target itself: a robot put down at rest
-    on a tight bend needs its ω at once, as the laws give it (the env's effort counts the changes
-    between consecutive applied commands, so the first command is not a change).
+    For the first ``start_steps`` commands of an episode the bound is ``start_rate`` instead: a
+    robot put down at rest on a tight bend needs its ω within a few periods, as the laws give it
+    (``start_rate = inf``, ``start_steps = 1``: the first command is the target itself). The env's
+    effort counts the changes between consecutive applied commands, so the first is not counted.
     """
 
     num_envs: int
@@ -69,7 +70,8 @@ class RateLimiter:
     max_rate: float = 0.03
     #: "target": the input is a target ω (× max_omega); "rate": the input is Δω (× max_rate)
     mode: str = "target"
-    free_start: bool = False
+    start_steps: int = 0
+    start_rate: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in ("target", "rate"):
@@ -78,17 +80,20 @@ class RateLimiter:
             raise ValueError(f"max_rate must be a finite number > 0 (rad/s per step), got {self.max_rate!r}")
         if not (self.max_omega > 0 and np.isfinite(self.max_omega)):
             raise ValueError(f"max_omega must be a finite number > 0 (rad/s), got {self.max_omega!r}")
+        if self.start_steps < 0 or (self.start_steps > 0 and not self.start_rate > 0):
+            raise ValueError(f"start_steps must be >= 0 and start_rate > 0 (rad/s per step), got {self.start_steps!r}, {self.start_rate!r}")
         self.omega = np.zeros(self.num_envs, dtype=np.float64)
-        self.starting = np.ones(self.num_envs, dtype=bool)
+        #: commands given so far in each env's episode
+        self.age = np.zeros(self.num_envs, dtype=np.int64)
 
     def reset(self, mask: Optional[np.ndarray] = None) -> None:
         if mask is None:
             self.omega[:] = 0.0
-            self.starting[:] = True
+            self.age[:] = 0
         else:
             mask = np.asarray(mask, dtype=bool)
             self.omega[mask] = 0.0
-            self.starting[mask] = True
+            self.age[mask] = 0
 
     def __call__(self, target: np.ndarray) -> np.ndarray:
         """Target actions (N, 1) or (N,) in [-1, 1] → the env's actions (N, 1) in [-1, 1]."""
@@ -96,11 +101,9 @@ class RateLimiter:
         if self.mode == "rate":
             step = a * self.max_rate
         else:
-            wanted = a * self.max_omega - self.omega
-            step = np.clip(wanted, -self.max_rate, self.max_rate)
-            if self.free_start:
-                step = np.where(self.starting, wanted, step)
-        self.starting[:] = False
+            bound = np.where(self.age < self.start_steps, self.start_rate, self.max_rate)
+            step = np.clip(a * self.max_omega - self.omega, -bound, bound)
+        self.age += 1
         self.omega = np.clip(self.omega + step, -self.max_omega, self.max_omega)
         return (self.omega / self.max_omega).astype(np.float32).reshape(self.num_envs, 1)
 
@@ -242,8 +245,8 @@ class AgentState:
 
     def __init__(self, num_envs: int, height: int = 60, width: int = 80, stack: int = 2,
                  max_omega: float = 2.0, max_rate: float = 0.03, features: str = "frames", action: str = "target",
-                 row_block: int = 4, free_start: bool = False, row_norm: str = "median") -> None:
-        self.limiter = RateLimiter(num_envs, max_omega, max_rate, action, free_start)
+                 row_block: int = 4, start: Tuple[int, float] = (0, 0.0), row_norm: str = "median") -> None:
+        self.limiter = RateLimiter(num_envs, max_omega, max_rate, action, *start)
         if features == "frames":
             self.frames: Any = FrameStack(num_envs, height, width, stack, max_omega)
         elif features == "rows":
@@ -253,11 +256,12 @@ class AgentState:
 
     @classmethod
     def from_recipe(cls, num_envs: int, recipe: Dict[str, Any]) -> "AgentState":
-        """The agent of a saved recipe (recipes older than the ``features``/``action``/``free_start``/
-        ``row_norm`` keys: frames, target, a rate-limited first command, median)."""
+        """The agent of a saved recipe (recipes older than the ``features``/``action``/``start_*``/
+        ``row_norm`` keys: frames, target, no start allowance, median)."""
+        start = (recipe.get("start_steps", 0), recipe.get("start_rate", 0.0))
         return cls(num_envs, recipe["env"]["height"], recipe["env"]["width"], recipe["stack"], recipe["max_omega"],
                    recipe["max_rate"], recipe.get("features", "frames"), recipe.get("action", "target"),
-                   recipe.get("row_block", 4), recipe.get("free_start", False), recipe.get("row_norm", "median"))
+                   recipe.get("row_block", 4), start, recipe.get("row_norm", "median"))
 
     def observe(self, frames: np.ndarray, starts: Optional[np.ndarray] = None) -> np.ndarray:
         out = self.frames.push(frames, self.limiter.omega)
