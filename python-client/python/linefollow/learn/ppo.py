@@ -78,11 +78,14 @@ class Recipe:
     #: the network's output: "target" (a target ω, rate-limited) or "rate" (Δω itself)
     action: str = "target"
     row_block: int = 4
-    #: "rows" only: how a band's ground is taken out, "median" or "ramp" (``ppo_core.RowStack``)
-    row_norm: str = "median"
-    #: the rate limit of an episode's first ``start_steps`` commands (``ppo_core.RateLimiter``)
-    start_steps: int = 0
-    start_rate: float = 0.0
+    #: "rows" only: how a band's ground is taken out, "median" or "ramp" (``ppo_core.RowStack``;
+    #: recipe 3's "median" lost 16/128 episodes under lighting, "ramp" 1/128)
+    row_norm: str = "ramp"
+    #: the rate limit of an episode's first ``start_steps`` commands (``ppo_core.RateLimiter``):
+    #: 1 command under 4 rad/s (2 × max_omega: no limit), so a robot put down on a tight bend
+    #: turns at once (recipe 3 lost 2/128 clean episodes on the 0.4 m circle just after the start)
+    start_steps: int = 1
+    start_rate: float = 4.0
     #: hidden layers of the MLP policy and value networks ("rows" only)
     net_arch: Tuple[int, ...] = (256, 256)
     #: −2: exploration std 0.135 × max_omega (0 or −1 settled at 25–35 mm; −3 lost most validation episodes)

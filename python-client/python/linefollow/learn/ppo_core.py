@@ -6,7 +6,9 @@ a target ω in [-1, 1] (× ``max_omega``) and the limiter moves the applied comm
 most ``max_rate`` per step; with ``action="rate"`` the network's output in [-1, 1] is the change
 of ω itself (× ``max_rate``). Either way the limiter is part of the controller, in training and in
 evaluation alike, so the effort |Δω| is bounded by ``max_rate`` by design (the laws' effort is
-≈ 0.003 rad/s; the issue's bound is 0.03). The environment and its reward are not changed.
+≈ 0.003 rad/s; the issue's bound is 0.03), except for an episode's first ``start_steps`` commands,
+bounded by ``start_rate`` (the first command is not a change: the env's effort does not count it).
+The environment and its reward are not changed.
 
 Two observations (``features``):
 
@@ -14,9 +16,11 @@ Two observations (``features``):
   the applied ω (the limiter's state, so the policy is Markov): ``(60, 80, stack + 1) uint8``, for
   a CNN.
 - ``"rows"``: the image as a band of rows, like the paper's law reads one row: each frame's rows
-  averaged in blocks of ``row_block`` (60 rows → 15), each row minus its median (the ground level:
-  a lighting offset or gain mostly cancels) and scaled by 1/64, for ``stack`` frames, then the
-  applied ω / max_omega: a flat ``float32`` vector for an MLP, ~20× cheaper to train than the CNN.
+  averaged in blocks of ``row_block`` (60 rows → 15), each row's ground taken out
+  (``row_norm``: ``"median"``, minus its median, scaled by 1/64; ``"ramp"``, minus the line
+  through its two halves' medians, so a shadow ramp cancels too, scaled by the frame's contrast),
+  for ``stack`` frames, then the applied ω / max_omega: a flat ``float32`` vector for an MLP,
+  ~20× cheaper to train than the CNN.
 """
 
 from __future__ import annotations
