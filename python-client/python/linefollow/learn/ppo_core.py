@@ -189,6 +189,10 @@ class RowStack:
         if row_norm == "ramp" and width < 4:
             raise ValueError(f"row_norm 'ramp' needs a frame at least 4 pixels wide, got {width}")
         self.row_norm = row_norm
+        # "ramp": each column's weight on the right half's median, the two medians standing at the
+        # halves' centres, (half − 1)/2 and W − 1 − (half − 1)/2 (fixed per frame size: made once)
+        half = width // 2
+        self._ramp_weight = (np.arange(width, dtype=np.float32) - (half - 1) / 2.0) / (width - half)
         self.stack, self.max_omega, self.row_block = stack, max_omega, row_block
         self.rows, self.width = height // row_block, width
         self.per_frame = self.rows * width
@@ -209,11 +213,9 @@ class RowStack:
         half = self.width // 2
         left = np.median(r[..., :half], axis=2, keepdims=True)
         right = np.median(r[..., self.width - half :], axis=2, keepdims=True)
-        # the two medians stand at the halves' centres, (half − 1)/2 and W − 1 − (half − 1)/2
-        x = np.arange(self.width, dtype=np.float32) - (half - 1) / 2.0
-        r -= left + (right - left) * (x / (self.width - half))
+        r -= left + (right - left) * self._ramp_weight
         peak = np.maximum(r.max(axis=(1, 2)), self.SCALE)[:, None, None]
-        return (2.0 * r / peak).reshape(n, self.per_frame).astype(np.float32)
+        return (2.0 * r / peak).reshape(n, self.per_frame)
 
     def reset(self, frames: np.ndarray, omega: np.ndarray, mask: Optional[np.ndarray] = None) -> np.ndarray:
         idx = np.arange(len(self.buf)) if mask is None else np.flatnonzero(mask)
