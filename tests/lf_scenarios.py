@@ -13,10 +13,12 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import queue
 import random
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -155,12 +157,87 @@ def server_killed(runs: int, sig: int = signal.SIGKILL, latency_limit: float = 1
 
 
 
+# A child that stays silent this long is hung: every round of a scenario takes a few seconds.
+SILENCE_LIMIT_S = 60.0
+
+
+class ChildLines:
+    """A scenario child's stdout, line by line, never waited on forever: a child silent for
+    ``SILENCE_LIMIT_S`` is reported as hung, with its threads' Python stacks (the child registers
+    ``faulthandler`` on SIGUSR1 and writes its stderr to ``self.stderr``), its kernel state and its
+    children's (its server's)."""
+
+    def __init__(self, child: subprocess.Popen, stderr: Any) -> None:
+        self.child, self.stderr = child, stderr
+        self.lines: "queue.Queue[str]" = queue.Queue()
+        threading.Thread(target=self._pump, daemon=True).start()
+
+    def _pump(self) -> None:
+        try:
+            for line in self.child.stdout:
+                self.lines.put(line)
+        except (OSError, ValueError):  # the pipe was closed under us by reap()
+            pass
+        self.lines.put("")
+
+    def next(self, timeout: float = SILENCE_LIMIT_S) -> str:
+        """The next line ("" at the end of the output); raises ``ChildHung`` with the diagnosis."""
+        try:
+            return self.lines.get(timeout=timeout)
+        except queue.Empty:
+            raise ChildHung(f"the child said nothing for {timeout:.0f} s; " + self.diagnose()) from None
+
+    def diagnose(self) -> str:
+        pid = self.child.pid
+        states = {p: _proc_state(p) for p in [pid, *_children(pid)]}
+        if self.child.poll() is None:
+            self.child.send_signal(signal.SIGUSR1)
+            time.sleep(1.0)
+        self.stderr.seek(0)
+        said = self.stderr.read().decode("utf-8", "replace")[-6000:]
+        return f"processes (pid: state, wchan): {states}; its stderr (stacks last):\n{said}"
+
+
+class ChildHung(RuntimeError):
+    pass
+
+
+def _proc_state(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            stat = f.read()
+        with open(f"/proc/{pid}/wchan") as f:
+            wchan = f.read()
+        return f"{stat[stat.rindex(')') + 2]} {wchan} ({stat[stat.index('(') + 1 : stat.rindex(')')]})"
+    except OSError as e:
+        return f"gone ({e.strerror})"
+
+
+def _children(pid: int) -> List[int]:
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            return [int(c) for c in f.read().split()]
+    except OSError:
+        return []
+
+
+def spawn_child(code: str, *args: str) -> "tuple[subprocess.Popen, ChildLines]":
+    """A child Python running ``code`` (its stdout read through ``ChildLines``; SIGUSR1 dumps its stacks)."""
+    stderr = tempfile.TemporaryFile()
+    prelude = "import faulthandler, signal; faulthandler.register(signal.SIGUSR1, all_threads=True)\n"
+    child = subprocess.Popen([sys.executable, "-c", prelude + code, *args], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=stderr, text=True, env=child_env())
+    child.stderr_file = stderr  # type: ignore[attr-defined]  # closed by reap()
+    return child, ChildLines(child, stderr)
+
+
 def reap(child: subprocess.Popen) -> None:
     """A scenario's child is gone for good afterwards, and its pipe closed."""
     if child.poll() is None:
         child.kill()
         child.wait()
     child.stdout.close()
+    if getattr(child, "stderr_file", None) is not None:
+        child.stderr_file.close()
 
 
 def restart_problems(baseline: Set[str], tally: "Tally") -> List[str]:
@@ -189,9 +266,9 @@ def client_killed(runs: int, sig: int = signal.SIGKILL, exit_limit: float = 2.0)
 
     def one() -> List[str]:
         problems = []
-        child = subprocess.Popen([sys.executable, "-c", SIGINT_AS_KEYBOARD_INTERRUPT + CLIENT_LOOP], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=child_env())
+        child, lines = spawn_child(SIGINT_AS_KEYBOARD_INTERRUPT + CLIENT_LOOP)
         try:
-            server_pid = int(child.stdout.readline())
+            server_pid = int(lines.next())
             time.sleep(rng.uniform(0.01, 0.05))
             child.send_signal(sig)
             t0 = time.monotonic()
@@ -265,14 +342,18 @@ def ctrl_c(runs: int) -> Dict[str, Any]:
     """SIGINT lands while a child steps: it raises KeyboardInterrupt (never iceoryx2's
     ListenerWaitError), and the next step either continues without a gap or is refused until reset."""
     tally = Tally("client SIGINT (Ctrl-C) in a step loop", runs)
-    child = subprocess.Popen([sys.executable, "-c", CTRL_C_CHILD, str(runs)], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True, env=child_env())
+    child, lines = spawn_child(CTRL_C_CHILD, str(runs))
     rng = random.Random(2)
     try:
-        assert json.loads(child.stdout.readline()).get("ready"), "the child did not start"
+        assert json.loads(lines.next()).get("ready"), "the child did not start"
         for i in range(runs):
             time.sleep(rng.uniform(0.02, 0.08))
             child.send_signal(signal.SIGINT)
-            line = child.stdout.readline()
+            try:
+                line = lines.next()
+            except ChildHung as e:
+                tally.doc["failures"].append({"run": i, "problems": [str(e)]})
+                return tally.doc
             doc = json.loads(line) if line else {"error": "the child died"}
 
             def judge(doc: Dict[str, Any] = doc) -> List[str]:
@@ -288,7 +369,7 @@ def ctrl_c(runs: int) -> Dict[str, Any]:
                 return []
 
             tally.run(i, judge)
-        end = json.loads(child.stdout.readline() or "{}")
+        end = json.loads(lines.next() or "{}")
         if not end.get("done"):
             tally.doc["failures"].append({"run": runs, "problems": ["the child did not finish cleanly"]})
         child.wait(timeout=10)

@@ -76,6 +76,22 @@ def test_ctrl_c_while_stepping_raises_keyboard_interrupt_and_never_skips_a_trans
     assert doc.get("next_refused", 0) >= 1, doc
 
 
+def test_a_scenario_child_that_goes_silent_is_reported_hung_with_its_python_stack():
+    # The scenarios read their children's lines through ChildLines: a hung child must fail the
+    # scenario with a diagnosis, not block it until pytest's own timeout.
+    code = "print('ready', flush=True)\nimport time\ndef stuck_in_here():\n    time.sleep(120)\nstuck_in_here()\n"
+    child, lines = lf_scenarios.spawn_child(code)
+    try:
+        assert lines.next() == "ready\n"
+        t0 = time.monotonic()
+        with pytest.raises(lf_scenarios.ChildHung) as hung:
+            lines.next(timeout=1.0)
+        assert time.monotonic() - t0 < 30.0
+    finally:
+        lf_scenarios.reap(child)
+    assert "stuck_in_here" in str(hung.value) and "said nothing for 1 s" in str(hung.value), hung.value
+
+
 def test_a_forked_child_gets_a_clear_error_and_the_parents_env_is_unharmed(sandbox):
     assert_all_ok(run_scenario(sandbox, "fork", 5))
 
