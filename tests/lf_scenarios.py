@@ -208,7 +208,12 @@ def _proc_state(pid: int) -> str:
             stat = f.read()
         with open(f"/proc/{pid}/wchan") as f:
             wchan = f.read()
-        return f"{stat[stat.rindex(')') + 2]} {wchan} ({stat[stat.index('(') + 1 : stat.rindex(')')]})"
+        with open(f"/proc/{pid}/status") as f:
+            caught = int(next(line for line in f if line.startswith("SigCgt:")).split()[1], 16)
+        # Python catches SIGINT (and faulthandler SIGUSR1), not SIGTERM: a process that catches
+        # SIGTERM has had iceoryx2's own signal handler installed, which swallows Ctrl-C.
+        handlers = f"SigCgt {caught:#x}" + (", catches SIGTERM" if caught & (1 << (signal.SIGTERM - 1)) else "")
+        return f"{stat[stat.rindex(')') + 2]} {wchan} ({stat[stat.index('(') + 1 : stat.rindex(')')]}; {handlers})"
     except OSError as e:
         return f"gone ({e.strerror})"
 

@@ -3,6 +3,7 @@ all measured in this run (issue 12's figures).
 
     python python-client/benchmarks/bench.py            # every figure, 5 repetitions (~10 minutes)
     python python-client/benchmarks/bench.py --quick    # shorter repetitions, a smaller sweep
+    python python-client/benchmarks/bench.py --table    # the README's table of docs/bench_results.json
 
 Each figure is measured 5 times (``--reps``): the median, and the spread as min–max. Ratios to
 the numpy baseline and to the bounds come from the same run, so they hold on a loaded machine
@@ -17,6 +18,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import statistics
 import sys
 import time
@@ -285,7 +287,27 @@ def plot(path: Path) -> None:
     print(f"wrote {path}")
 
 
+def markdown_table(doc: Dict[str, Any]) -> str:
+    """The README's table of a results file: every figure but the sweep and the bounds (the plot's)."""
+    rows = ["| section | figure | median | min – max | × numpy | target |", "|---|---|---:|---:|---:|---|"]
+    for r in doc["results"]:
+        if r["section"] in ("sweep", "bound"):
+            continue
+        gb = r["unit"] == "GB/s read"
+        fmt = (lambda x: f"{x:.2f}") if gb else (lambda x: f"{x:,.0f}")
+        median = fmt(r["median"]) + (" GB/s read" if gb else "")
+        x = f"{r['x_numpy']:.1f}" if "x_numpy" in r else ""
+        target = f"≥ {r['target']:,}: {'met' if r['median'] >= r['target'] else 'not met'}" if "target" in r else ""
+        name = re.sub(r"(\d+)x(\d+)", "\\1×\\2", r["name"])
+        rows.append(f"| {r['section']} | {name} | {median} | {fmt(r['min'])} – {fmt(r['max'])} | {x} | {target} |")
+    return "\n".join(rows)
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--table"]:
+        # python bench.py --table [docs/bench_results.json]: the README's table of an earlier run.
+        print(markdown_table(json.loads(Path(sys.argv[2] if len(sys.argv) > 2 else ROOT / "docs" / "bench_results.json").read_text())))
+        return
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="0.3 s per repetition and a smaller sweep")
     p.add_argument("--reps", type=int, default=5)
