@@ -152,12 +152,12 @@ class ActionMap:
             else:
                 raise ValueError(f"actions must have shape {want}, got {actions.shape}")
         a = np.asarray(a, dtype=np.float64).reshape(num_envs, self.dim)
-        bad = ~np.isfinite(a)
-        if bad.any():
-            i, j = np.argwhere(bad)[0]
+        if not np.isfinite(a).all():
+            i, j = np.argwhere(~np.isfinite(a))[0]
             where = f"env {i}, " if batched else ""
             raise ValueError(f"action is not finite ({where}component {j}: {a[i, j]})")
-        return np.clip(a, -1.0, 1.0)
+        # np.clip's own overhead is twice this on the few values of a step (the same results: no NaN here).
+        return np.minimum(np.maximum(a, -1.0), 1.0)
 
     def fill(self, cmds: np.ndarray, a: np.ndarray) -> None:
         cmds["op"] = P.OP_STEP

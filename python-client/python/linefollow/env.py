@@ -126,7 +126,9 @@ class LineFollowEnv(gym.Env):
 
     def _finish(self, reply: Any) -> Tuple[np.ndarray, np.void]:
         obs = np.array(reply.frames[0])  # fresh copy: gymnasium wants new observation objects
-        rec = reply.records[0].copy()
+        # The record's bytes, copied as bytes: numpy's copy of a 49-field structured scalar builds a
+        # field-by-field transfer each time (about 15 µs, a third of the client's step).
+        rec = np.frombuffer(reply.records[:1].tobytes(), dtype=reply.records.dtype)[0]
         self._frame = obs
         if self.render_mode is not None:
             self._trail.append((float(rec["x"]), float(rec["y"]), float(rec["theta"])))
