@@ -17,6 +17,9 @@ echo "== SB3: the shipped model"
 echo "== SB3: the benchmark CLI on the shipped model (1 seed, 2 tracks, clean)"
 .venv-sb3/bin/python -m linefollow.benchmark --policy models/ppo_linefollow.zip --tracks straight circle:radius=0.6 \
   --conditions clean --seeds 1 --no-plots --quiet --out runs/test-rl-benchmark
+echo "== SB3: the benchmark CLI on the published recipe-7 model (1 seed, 1 track, clean)"
+.venv-sb3/bin/python -m linefollow.benchmark --policy models/ppo_linefollow_recipe7.zip --tracks circle:radius=0.6 \
+  --conditions clean --seeds 1 --no-plots --quiet --out runs/test-rl-benchmark-recipe7
 echo "== RLlib: 2 PPO iterations, 2 env runners x 8 envs"
 .venv-rllib/bin/python examples/train_rllib.py --env-runners 2 --envs-per-runner 8 --iterations 2 2>&1 | grep -E '^\{|Error'
 echo "test-rl: all passed"
