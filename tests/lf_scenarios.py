@@ -164,11 +164,11 @@ SILENCE_LIMIT_S = 60.0
 class ChildLines:
     """A scenario child's stdout, line by line, never waited on forever: a child silent for
     ``SILENCE_LIMIT_S`` is reported as hung, with its threads' Python stacks (the child registers
-    ``faulthandler`` on SIGUSR1 and writes its stderr to ``self.stderr``), its kernel state and its
+    ``faulthandler`` on SIGUSR1 and writes its stderr to ``child.stderr_file``), its kernel state and its
     children's (its server's)."""
 
-    def __init__(self, child: subprocess.Popen, stderr: Any) -> None:
-        self.child, self.stderr = child, stderr
+    def __init__(self, child: subprocess.Popen) -> None:
+        self.child = child
         self.lines: "queue.Queue[str]" = queue.Queue()
         threading.Thread(target=self._pump, daemon=True).start()
 
@@ -193,8 +193,8 @@ class ChildLines:
         if self.child.poll() is None:
             self.child.send_signal(signal.SIGUSR1)
             time.sleep(1.0)
-        self.stderr.seek(0)
-        said = self.stderr.read().decode("utf-8", "replace")[-6000:]
+        self.child.stderr_file.seek(0)
+        said = self.child.stderr_file.read().decode("utf-8", "replace")[-6000:]
         return f"processes (pid: state, wchan): {states}; its stderr (stacks last):\n{said}"
 
 
@@ -232,7 +232,7 @@ def spawn_child(code: str, *args: str) -> "tuple[subprocess.Popen, ChildLines]":
     prelude = "import faulthandler, signal; faulthandler.register(signal.SIGUSR1, all_threads=True)\n"
     child = subprocess.Popen([sys.executable, "-c", prelude + code, *args], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=stderr, text=True, env=child_env())
     child.stderr_file = stderr  # type: ignore[attr-defined]  # closed by reap()
-    return child, ChildLines(child, stderr)
+    return child, ChildLines(child)
 
 
 def reap(child: subprocess.Popen) -> None:

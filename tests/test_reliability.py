@@ -8,6 +8,7 @@ The long forms are scripts/kill_loops.py, scripts/soak.py and scripts/fuzz_wire.
 """
 
 import gc
+import json
 import os
 import signal
 import subprocess
@@ -44,7 +45,8 @@ def run_scenario(sandbox, name, runs):
 
 
 def assert_all_ok(doc):
-    assert doc["ok"] == doc["runs"] and not doc["failures"], doc
+    # The message as text, so pytest shows a hung child's stacks whole (a dict's repr is cut short).
+    assert doc["ok"] == doc["runs"] and not doc["failures"], json.dumps(doc, indent=1)
 
 
 # -- kills and signals ---------------------------------------------------------------------

@@ -304,16 +304,17 @@ def markdown_table(doc: Dict[str, Any]) -> str:
 
 
 def main() -> None:
-    if sys.argv[1:2] == ["--table"]:
-        # python bench.py --table [docs/bench_results.json]: the README's table of an earlier run.
-        print(markdown_table(json.loads(Path(sys.argv[2] if len(sys.argv) > 2 else ROOT / "docs" / "bench_results.json").read_text())))
-        return
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--table", nargs="?", type=Path, const=ROOT / "docs" / "bench_results.json", default=None,
+                   help="print the README's table of a results file (default docs/bench_results.json) and measure nothing")
     p.add_argument("--quick", action="store_true", help="0.3 s per repetition and a smaller sweep")
     p.add_argument("--reps", type=int, default=5)
     p.add_argument("--only", nargs="*", default=["issue", "torch", "sb3", "sweep"], help="sections to run")
     p.add_argument("--out", type=Path, default=ROOT / "docs", help="where the plot and the JSON go")
     args = p.parse_args()
+    if args.table is not None:
+        print(markdown_table(json.loads(args.table.read_text())))
+        return
     secs = 0.3 if args.quick else 1.0
     start = machine()
     print(f"# {start['cpu']}, {start['cores']} cores, load average {start['load_average']}, python {start['python']}, numpy {start['numpy']}, gymnasium {start['gymnasium']}", flush=True)
