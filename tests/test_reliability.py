@@ -94,6 +94,32 @@ def test_a_scenario_child_that_goes_silent_is_reported_hung_with_its_python_stac
     assert "stuck_in_here" in str(hung.value) and "said nothing for 1 s" in str(hung.value), hung.value
 
 
+def test_a_dead_server_is_noticed_and_close_returns_even_with_popens_waitpid_lock_left_held():
+    # A KeyboardInterrupt inside Popen.poll() can leave Popen's waitpid lock held (what hung the
+    # Ctrl-C scenario: the child blocked for good in close(), its server a zombie). Run in a child,
+    # so that a regression fails here instead of hanging the suite.
+    code = (
+        "import json, os, signal, time, numpy as np, linefollow\n"
+        "env = linefollow.LineFollowVectorEnv(num_envs=2, track='circle:radius=0.8', width=80, height=60)\n"
+        "env.reset(seed=0)\n"
+        "env._conn.proc._waitpid_lock.acquire()  # as an interrupted poll() leaves it\n"
+        "os.kill(env._conn.proc.pid, signal.SIGKILL)\n"
+        "t0 = time.monotonic(); raised = None\n"
+        "try:\n"
+        "    for _ in range(100000): env.step(np.zeros((2, 1)))\n"
+        "except Exception as e: raised = type(e).__name__\n"
+        "noticed = time.monotonic() - t0\n"
+        "env.close()\n"
+        "print(json.dumps({'raised': raised, 'noticed_s': noticed, 'closed_s': time.monotonic() - t0}), flush=True)\n"
+    )
+    child, lines = lf_scenarios.spawn_child(code)
+    try:
+        doc = json.loads(lines.next(timeout=30.0))
+    finally:
+        lf_scenarios.reap(child)
+    assert doc["raised"] == "ServerDiedError" and doc["noticed_s"] < 2.0 and doc["closed_s"] < 10.0, doc
+
+
 def test_a_forked_child_gets_a_clear_error_and_the_parents_env_is_unharmed(sandbox):
     assert_all_ok(run_scenario(sandbox, "fork", 5))
 

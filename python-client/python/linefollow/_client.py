@@ -29,7 +29,7 @@ import numpy as np
 import iceoryx2 as iox2
 
 from . import _protocol as P
-from ._server import process_alive, release_log, server_log, servers_named
+from ._server import child_running, process_alive, reap_child, release_log, server_log, servers_named
 
 
 class ServerDiedError(RuntimeError):
@@ -360,7 +360,7 @@ class Connection:
     # -- liveness ----------------------------------------------------------------------------
     def server_alive(self) -> bool:
         if self.proc is not None:
-            return self.proc.poll() is None
+            return child_running(self.proc)
         pid = getattr(self, "server_pid", None)
         return pid is None or process_alive(pid)
 
@@ -369,6 +369,7 @@ class Connection:
             return
         detail = ""
         if self.proc is not None:
+            reap_child(self.proc, grace_s=0.0)  # dead already: collects its exit status
             log = server_log(self.proc)
             detail = f" (exit status {self.proc.returncode}{'; it said: ' + log if log else ''})"
         what = "failed to start" if starting else "died"
@@ -646,7 +647,7 @@ class Connection:
         except Exception:
             # The close request did not go through (the server died, or a request lost to an
             # interrupt still holds the one request slot): stop a server of our own by signal.
-            if self.proc is not None and self.proc.poll() is None:
+            if self.proc is not None and child_running(self.proc):
                 self.proc.terminate()
 
     def _release(self) -> None:
@@ -671,11 +672,7 @@ class Connection:
         del node
         gc.collect()
         if self.proc is not None:
-            try:
-                self.proc.wait(timeout=3.0)
-            except Exception:
-                self.proc.kill()
-                self.proc.wait()
+            reap_child(self.proc, grace_s=3.0)
             release_log(self.proc)
 
     def __del__(self) -> None:

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import time
 from pathlib import Path
 from typing import List, Optional, Sequence, Tuple
 
@@ -80,6 +81,46 @@ def spawn_server(binary: str, args: Sequence[str]) -> "subprocess.Popen[bytes]":
     )
     proc._linefollow_log = log  # type: ignore[attr-defined]
     return proc
+
+
+def child_running(proc: "subprocess.Popen[bytes]") -> bool:
+    """Whether our server child still runs, asked of the kernel without reaping it.
+
+    Not ``Popen.poll()``: a KeyboardInterrupt that lands inside it, between taking Popen's waitpid
+    lock and its ``try``, leaves the lock held for good. Every later ``poll()`` then says
+    "running", so a dead server is never noticed, and ``wait()`` blocks forever. ``waitid`` with
+    ``WNOWAIT`` takes no lock and leaves the reaping to :func:`reap_child`."""
+    if proc.returncode is not None:
+        return False
+    try:
+        return os.waitid(os.P_PID, proc.pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is None
+    except ChildProcessError:  # already reaped
+        return False
+
+
+def reap_child(proc: "subprocess.Popen[bytes]", grace_s: float) -> None:
+    """Gives the server ``grace_s`` to exit, kills it otherwise, and reaps it; always bounded,
+    even when Popen's waitpid lock was left held (see :func:`child_running`)."""
+    def exited_within(seconds: float) -> bool:
+        deadline = time.monotonic() + seconds
+        while child_running(proc):
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.005)
+        return True
+
+    if not exited_within(grace_s):
+        proc.kill()
+        exited_within(2.0)
+    try:
+        proc.wait(timeout=0.05)
+    except subprocess.TimeoutExpired:  # the lock is held (or the kill is late): reap it directly
+        try:
+            pid, status = os.waitpid(proc.pid, os.WNOHANG)
+            if pid:
+                proc.returncode = os.waitstatus_to_exitcode(status)
+        except ChildProcessError:
+            pass
 
 
 def release_log(proc: "subprocess.Popen[bytes]") -> None:

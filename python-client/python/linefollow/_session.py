@@ -12,7 +12,7 @@ import numpy as np
 
 from . import _protocol as P
 from ._client import Connection, ServerDiedError
-from ._server import find_server, release_log, server_log, spawn_server
+from ._server import find_server, reap_child, release_log, server_log, spawn_server
 from .config import build_config
 
 _counter = 0
@@ -107,9 +107,7 @@ def spawn(
     try:
         conn = Connection(name, proc=proc, spin_us=spin_us, connect_timeout=connect_timeout)
     except BaseException as e:
-        if proc.poll() is None:
-            proc.kill()
-        proc.wait()
+        reap_child(proc, grace_s=0.0)
         log = server_log(proc)
         release_log(proc)
         if isinstance(e, ServerDiedError) and log:
