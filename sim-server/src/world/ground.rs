@@ -14,7 +14,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 /// Texels per side of the periodic texture (256: an index is two bytes, coordinates wrap with a mask).
-const TEXELS: usize = 256;
+pub(super) const TEXELS: usize = 256;
 /// Texel size (m): the texture repeats every 1.024 m.
 const TEXEL_M: f64 = 0.004;
 /// Columns between exact evaluations of the gradient (linear in between: its wavelength is metres).
@@ -43,8 +43,10 @@ struct Shadow {
 /// The ground of one episode.
 #[derive(Clone, Debug, Default)]
 pub struct Ground {
-    /// Signed texture, −127..=127 for −1..1, `TEXELS²`, row-major; None without texture.
-    texture: Option<Box<[i8; TEXELS * TEXELS]>>,
+    /// Signed texture, −127..=127 for −1..1, `TEXELS²`, row-major, stored as the 2 × 2
+    /// neighbourhood of each texel (itself, right, below, below right: one byte each), so a
+    /// bilinear lookup is one read; None without texture.
+    texture: Option<Box<[u32; TEXELS * TEXELS]>>,
     /// Grey levels per texture unit.
     texture_amplitude: f32,
     /// World → texture coordinates (texels): rotation and offset of the texture on the floor.
@@ -75,6 +77,36 @@ fn value_noise(rng: &mut ChaCha8Rng, cells: usize) -> Vec<f32> {
     out
 }
 
+/// The bilinear texture along a row: `tex` as [`neighbourhoods`] makes it, `(tx, ty)` the first
+/// pixel's texel coordinates in 16.16 fixed point, stepping by `(dx, dy)` per pixel; the value
+/// is `base` plus the texel value times `scale` (the portable form of `simd::texture_row`).
+#[inline(always)]
+pub(super) fn texture_span(tex: &[u32; TEXELS * TEXELS], (mut tx, mut ty): (i32, i32), (dx, dy): (i32, i32), base: f32, scale: f32, row: &mut [f32]) {
+    for px in row.iter_mut() {
+        let (ix, iy) = ((tx >> 16) & 0xff, (ty >> 16) & 0xff);
+        let (fx, fy) = ((tx >> 8) & 0xff, (ty >> 8) & 0xff);
+        // The mask proves the index in bounds (no check per texel).
+        let q = tex[((iy << 8) | ix) as usize & (TEXELS * TEXELS - 1)];
+        let [a, b, c, d] = q.to_le_bytes().map(|t| t as i8 as i32);
+        let top = a * (256 - fx) + b * fx;
+        let bottom = c * (256 - fx) + d * fx;
+        *px = base + (top * (256 - fy) + bottom * fy) as f32 * scale;
+        tx = tx.wrapping_add(dx);
+        ty = ty.wrapping_add(dy);
+    }
+}
+
+/// Each texel's 2 × 2 neighbourhood (wrapping): itself, right, below and below right, one byte each.
+fn neighbourhoods(texture: &[i8; TEXELS * TEXELS]) -> Box<[u32; TEXELS * TEXELS]> {
+    let mut out = Box::new([0u32; TEXELS * TEXELS]);
+    let at = |x: usize, y: usize| texture[(y % TEXELS) * TEXELS + x % TEXELS] as u8;
+    for (k, q) in out.iter_mut().enumerate() {
+        let (x, y) = (k % TEXELS, k / TEXELS);
+        *q = u32::from_le_bytes([at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)]);
+    }
+    out
+}
+
 impl Ground {
     /// Draws an episode's ground along `track`.
     pub fn draw(items: &ResolvedGround, track: &Track, rng: &mut ChaCha8Rng) -> Ground {
@@ -94,7 +126,7 @@ impl Ground {
                 let value = 0.4 * coarse[k] + 0.25 * fine[k] + 0.35 * tile;
                 *texel = (value.clamp(-1.0, 1.0) * 127.0).round() as i8;
             }
-            ground.texture = Some(texture);
+            ground.texture = Some(neighbourhoods(&texture));
             ground.texture_amplitude = items.texture_contrast as f32;
             let angle = uniform(rng, 0.0, std::f64::consts::TAU);
             let (s, c) = angle.sin_cos();
@@ -129,6 +161,7 @@ impl Ground {
     }
 
     /// The ground's grey level over a row: `base` plus texture and gradient, per column.
+    #[inline(always)]
     pub fn fill_row(&self, line: &RowLine, base: f32, row: &mut [f32]) {
         let Some(tex) = &self.texture else {
             row.fill(base);
@@ -144,19 +177,14 @@ impl Ground {
         let (mut tx, mut ty) = (fixed(t0.0 - 0.5 + TEXELS as f64 * 4.0), fixed(t0.1 - 0.5 + TEXELS as f64 * 4.0));
         let (dx, dy) = (fixed(ax.dot(&line.step)), fixed(ay.dot(&line.step)));
         let scale = self.texture_amplitude / (127.0 * 65536.0);
-        let mask = TEXELS - 1;
-        for px in row.iter_mut() {
-            let (ix, iy) = ((tx >> 16) as usize & mask, (ty >> 16) as usize & mask);
-            let (ix1, iy1) = ((ix + 1) & mask, (iy + 1) & mask);
-            let (fx, fy) = ((tx >> 8) & 0xff, (ty >> 8) & 0xff);
-            // The mask proves the index in bounds (no check per texel).
-            let at = |x: usize, y: usize| tex[((y << 8) | x) & (TEXELS * TEXELS - 1)] as i32;
-            let top = at(ix, iy) * (256 - fx) + at(ix1, iy) * fx;
-            let bottom = at(ix, iy1) * (256 - fx) + at(ix1, iy1) * fx;
-            *px = base + (top * (256 - fy) + bottom * fy) as f32 * scale;
-            tx = tx.wrapping_add(dx);
-            ty = ty.wrapping_add(dy);
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if super::simd::avx2() {
+            // SAFETY: the CPU has AVX2.
+            done = unsafe { super::simd::texture_row(tex, (tx, ty), (dx, dy), base, scale, row) };
+            (tx, ty) = (tx.wrapping_add(dx.wrapping_mul(done as i32)), ty.wrapping_add(dy.wrapping_mul(done as i32)));
         }
+        texture_span(tex, (tx, ty), (dx, dy), base, scale, &mut row[done..]);
         if let Some((amplitude, k, phase)) = self.gradient {
             // The phase is affine in the column: the knots step by one rotation (exact, no sin per knot).
             let (s0, c0) = (k.dot(&(line.origin + line.step * 0.5)) + phase).sin_cos();
@@ -166,7 +194,7 @@ impl Ground {
                 let (s1, c1) = (s * cd + c * sd, c * cd - s * sd);
                 let (g0, slope) = ((amplitude * s) as f32, (amplitude * (s1 - s) / GRADIENT_STEP as f64) as f32);
                 for (j, px) in chunk.iter_mut().enumerate() {
-                    *px += g0 + slope * j as f32;
+                    *px += g0 + slope * j as i32 as f32; // via i32: converts in vector lanes
                 }
                 (s, c) = (s1, c1);
             }
@@ -174,6 +202,7 @@ impl Ground {
     }
 
     /// Darkens a row under the shadows that reach it (`row` holds the scene's grey levels).
+    #[inline(always)]
     pub fn shade_row(&self, line: &RowLine, row: &mut [f32]) {
         for shadow in &self.shadows {
             // Both strip coordinates are affine in the column: c(u) = c0 + dc·u.
@@ -185,7 +214,7 @@ impl Ground {
             let (a, b) = ((a.floor().max(0.0)) as usize, (b.ceil().min(row.len() as f64)) as usize);
             let inv_pen = 1.0 / shadow.penumbra;
             for (j, px) in row.iter_mut().enumerate().take(b).skip(a) {
-                let w = (w0 + dw * j as f64).abs();
+                let w = (w0 + dw * j as i32 as f64).abs(); // via i32: converts in vector lanes
                 let cover = ((reach - w) * inv_pen).clamp(0.0, 1.0) as f32;
                 *px *= 1.0 - shadow.depth * cover;
             }
@@ -198,11 +227,12 @@ impl Ground {
         let (ax, ay) = self.texture_axes;
         let wrap = |t: f64| (t.floor() as i64).rem_euclid(TEXELS as i64) as usize;
         let (x, y) = (wrap(ax.dot(&p) + self.texture_offset.x), wrap(ay.dot(&p) + self.texture_offset.y));
-        self.texture.as_ref().unwrap()[y * TEXELS + x] as f32 / 127.0
+        self.texture.as_ref().unwrap()[y * TEXELS + x] as u8 as i8 as f32 / 127.0
     }
 }
 
 /// Brightens a row towards white under glare spots (centre, radius, strength).
+#[inline(always)]
 pub fn glare_row(glares: &[(Vec2, f64, f64)], line: &RowLine, row: &mut [f32]) {
     let step2 = line.step.norm_squared();
     for &(centre, radius, strength) in glares {
@@ -218,7 +248,7 @@ pub fn glare_row(glares: &[(Vec2, f64, f64)], line: &RowLine, row: &mut [f32]) {
         let (a, e) = ((-b - q) / step2, (-b + q) / step2);
         let (a, e) = ((a.floor().max(0.0)) as usize, (e.ceil().min(row.len() as f64).max(0.0)) as usize);
         for (j, px) in row.iter_mut().enumerate().take(e).skip(a) {
-            let u = j as f64;
+            let u = j as i32 as f64;
             let d2 = d0 + 2.0 * b * u + step2 * u * u;
             if d2 < r2 {
                 let fall = 1.0 - d2 / r2;

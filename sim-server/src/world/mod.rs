@@ -19,6 +19,7 @@
 pub mod ground;
 pub mod marks;
 pub mod optics;
+mod simd;
 
 use crate::kinematics::Pose;
 use crate::render::{Mark, RenderScratch, Renderer};
@@ -197,39 +198,21 @@ impl EpisodeWorld {
         };
         // The ground is taken at the middle of the exposure.
         let middle = if self.optics.exposure_s > 0.0 { self.renderer.panned_pose(&pose.advance(v, omega, -self.optics.exposure_s / 2.0), pan) } else { poses[0] };
-        let (s, c) = middle.theta.sin_cos();
-        let (position, forward, left) = (Vec2::new(middle.x, middle.y), Vec2::new(c, s), Vec2::new(-s, c));
-        let width = self.renderer.camera().width as usize;
         let lens = self.optics.lens.is_some();
         if lens {
-            scene.resize(len, 0);
+            scene.resize(len + optics::SCENE_SLACK, 0);
         }
         let noise = self.optics.draw_noise(rng);
-        row.resize(width, 0.0);
-        for (i, scan) in self.rows.iter().enumerate() {
-            let span = i * width..(i + 1) * width;
-            match scan {
-                Some(scan) => {
-                    let line = RowLine { origin: position + forward * scan.x + left * (scan.centre_u * scan.metres_per_px), step: -left * scan.metres_per_px };
-                    self.ground.fill_row(&line, self.ground_level, row);
-                    lay_paint(row, &paint[span.clone()], self.line_level);
-                    if has_patches {
-                        lay_paint(row, &patches[span.clone()], self.patch_level);
-                    }
-                    self.ground.shade_row(&line, row);
-                    glare_row(&self.marks.glares, &line, row);
-                }
-                None => row.fill(self.ground_level),
-            }
-            if lens {
-                for (dst, &value) in scene[span].iter_mut().zip(row.iter()) {
-                    *dst = optics::to_level(value + 0.5);
-                }
-            } else {
-                let first = span.start;
-                self.optics.expose_row(row, &mut out[span], noise, first);
-            }
-        }
+        let composer = Composer {
+            rows: &self.rows,
+            ground: &self.ground,
+            glares: &self.marks.glares,
+            optics: &self.optics,
+            levels: (self.ground_level, self.line_level, self.patch_level),
+            width: self.renderer.camera().width as usize,
+        };
+        let target = if lens { &mut scene[..len] } else { &mut out[..] };
+        composer.compose(&middle, paint, has_patches.then_some(&patches[..]), row, target, lens, noise);
         if let Some(map) = &self.optics.lens {
             self.optics.expose_through(map, scene, out, noise);
         }
@@ -237,8 +220,75 @@ impl EpisodeWorld {
     }
 }
 
+/// The per-pixel scene pass of a frame: each row of the ground evaluated from its affine ground
+/// line, the marks laid over it, shadows and glare, then the grey levels (the scene's, for the
+/// lens to resample, or the frame's). Compiled twice, for AVX2 and for the portable target, with
+/// the same arithmetic (`simd`).
+struct Composer<'a> {
+    rows: &'a [Option<Scanline>],
+    ground: &'a Ground,
+    glares: &'a [(Vec2, f64, f64)],
+    optics: &'a Optics,
+    /// Ground, line and patch grey levels.
+    levels: (f32, f32, f32),
+    width: usize,
+}
+
+impl Composer<'_> {
+    #[allow(clippy::too_many_arguments)]
+    fn compose(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: (usize, usize)) {
+        #[cfg(target_arch = "x86_64")]
+        if simd::avx2() {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { self.compose_avx2(pose, paint, patches, row, out, to_scene, noise) };
+        }
+        self.compose_rows(pose, paint, patches, row, out, to_scene, noise)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn compose_avx2(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: (usize, usize)) {
+        self.compose_rows(pose, paint, patches, row, out, to_scene, noise)
+    }
+
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn compose_rows(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: (usize, usize)) {
+        let (s, c) = pose.theta.sin_cos();
+        let (position, forward, left) = (Vec2::new(pose.x, pose.y), Vec2::new(c, s), Vec2::new(-s, c));
+        let (ground_level, line_level, patch_level) = self.levels;
+        let width = self.width;
+        row.resize(width, 0.0);
+        for (i, scan) in self.rows.iter().enumerate() {
+            let span = i * width..(i + 1) * width;
+            match scan {
+                Some(scan) => {
+                    let line = RowLine { origin: position + forward * scan.x + left * (scan.centre_u * scan.metres_per_px), step: -left * scan.metres_per_px };
+                    self.ground.fill_row(&line, ground_level, row);
+                    lay_paint(row, &paint[span.clone()], line_level);
+                    if let Some(patches) = patches {
+                        lay_paint(row, &patches[span.clone()], patch_level);
+                    }
+                    self.ground.shade_row(&line, row);
+                    glare_row(self.glares, &line, row);
+                }
+                None => row.fill(ground_level),
+            }
+            if to_scene {
+                for (dst, &value) in out[span].iter_mut().zip(row.iter()) {
+                    *dst = optics::to_level(value + 0.5);
+                }
+            } else {
+                let first = span.start;
+                self.optics.expose_row(row, &mut out[span], noise, first);
+            }
+        }
+    }
+}
+
 /// `value + (level − value)·coverage` for each pixel of a row (coverage 0..=255).
-#[inline]
+#[inline(always)]
 fn lay_paint(row: &mut [f32], coverage: &[u8], level: f32) {
     for (px, &c) in row.iter_mut().zip(coverage) {
         *px += (level - *px) * (c as f32 * (1.0 / 255.0));

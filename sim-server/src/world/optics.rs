@@ -13,6 +13,8 @@ use std::sync::OnceLock;
 
 /// Read-noise table: standard normal draws (fixed seed), read at a random offset and odd stride per frame.
 const NOISE_LEN: usize = 1 << 16;
+/// Bytes a scene buffer holds past the pinhole rendering, for the lens pass's 4-byte gathers.
+pub const SCENE_SLACK: usize = 4;
 /// Most sub-exposures a blurred frame averages.
 pub const MAX_SUB_EXPOSURES: usize = 4;
 
@@ -30,12 +32,13 @@ fn symmetric(rng: &mut ChaCha8Rng, j: f64) -> f64 {
 }
 
 /// Where each output pixel reads the pinhole rendering: its top-left source pixel and the
-/// bilinear weights (1/256) to the right and down.
+/// bilinear weights (1/256) to the right and down, packed as `fx | fy << 16`.
 #[derive(Clone, Debug, Default)]
 pub struct LensMap {
     source: Vec<u32>,
-    weights: Vec<(u16, u16)>,
+    weights: Vec<u32>,
     source_width: usize,
+    source_height: usize,
 }
 
 impl LensMap {
@@ -44,7 +47,7 @@ impl LensMap {
     pub fn new(camera: &CameraModel, margin: u32) -> LensMap {
         let (w, h) = (camera.width as usize, camera.height as usize);
         let (sw, sh) = (w + 2 * margin as usize, h + 2 * margin as usize);
-        let mut map = LensMap { source: Vec::with_capacity(w * h), weights: Vec::with_capacity(w * h), source_width: sw };
+        let mut map = LensMap { source: Vec::with_capacity(w * h), weights: Vec::with_capacity(w * h), source_width: sw, source_height: sh };
         for i in 0..h {
             for j in 0..w {
                 let (u, v) = camera.undistort(j as f64 + 0.5, i as f64 + 0.5);
@@ -52,17 +55,22 @@ impl LensMap {
                 let (x, y) = ((u + margin as f64 - 0.5).clamp(0.0, (sw - 2) as f64), (v + margin as f64 - 0.5).clamp(0.0, (sh - 2) as f64));
                 let (x0, y0) = (x.floor(), y.floor());
                 map.source.push((y0 as usize * sw + x0 as usize) as u32);
-                map.weights.push((((x - x0) * 256.0).round() as u16, ((y - y0) * 256.0).round() as u16));
+                map.weights.push(((x - x0) * 256.0).round() as u32 | (((y - y0) * 256.0).round() as u32) << 16);
             }
         }
         map
+    }
+
+    /// The size of the pinhole rendering it reads.
+    pub fn scene_len(&self) -> usize {
+        self.source_width * self.source_height
     }
 
     /// The lens's view of `scene` (the pinhole rendering), grey levels per output pixel.
     #[inline]
     pub fn sample(&self, scene: &[u8], k: usize) -> u32 {
         let s = self.source[k] as usize;
-        let (fx, fy) = (self.weights[k].0 as u32, self.weights[k].1 as u32);
+        let (fx, fy) = (self.weights[k] & 0xffff, self.weights[k] >> 16);
         let sw = self.source_width;
         let top = scene[s] as u32 * (256 - fx) + scene[s + 1] as u32 * fx;
         let bottom = scene[s + sw] as u32 * (256 - fx) + scene[s + sw + 1] as u32 * fx;
@@ -186,6 +194,7 @@ impl Optics {
     }
 
     /// [`Optics::expose`] over a row of scene values whose first pixel is the frame's `first`.
+    #[inline(always)]
     pub fn expose_row(&self, row: &[f32], out: &mut [u8], (start, stride): (usize, usize), first: usize) {
         let brightness = self.brightness;
         if self.read_noise == 0.0 {
@@ -207,25 +216,45 @@ impl Optics {
     pub fn expose_through(&self, map: &LensMap, scene: &[u8], out: &mut [u8], (start, stride): (usize, usize)) {
         let (table, brightness, read_noise) = (noise_table(), self.brightness, self.read_noise);
         let sw = map.source_width;
-        let mut at = start;
-        for ((dst, &source), &(fx, fy)) in out.iter_mut().zip(&map.source).zip(&map.weights) {
-            // One bounds check for the 2 × 2 neighbourhood.
-            let quad = &scene[source as usize..source as usize + sw + 2];
-            let (fx, fy) = (fx as u32, fy as u32);
-            let top = quad[0] as u32 * (256 - fx) + quad[1] as u32 * fx;
-            let bottom = quad[sw] as u32 * (256 - fx) + quad[sw + 1] as u32 * fx;
-            let value = (top * (256 - fy) + bottom * fy) as f32 * (1.0 / 65536.0);
-            let noise = if read_noise == 0.0 { 0.0 } else { table[at & (NOISE_LEN - 1)] * read_noise };
-            *dst = to_level(value * brightness + noise + 0.5);
-            at = at.wrapping_add(stride);
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if super::simd::avx2() && scene.len() >= map.scene_len() + SCENE_SLACK {
+            // SAFETY: the CPU has AVX2, and the scene has the slack the gathers read past its end.
+            done = unsafe { super::simd::lens_pass(scene, sw, &map.source, &map.weights, (table, read_noise, start, stride), brightness, out) };
         }
+        let first = (start.wrapping_add(done.wrapping_mul(stride)), stride);
+        lens_span(scene, sw, (&map.source[done..], &map.weights[done..]), (table, read_noise, first), brightness, &mut out[done..]);
     }
 }
 
-/// A non-negative grey level truncated into 0..=255 (`x as u8`, through `i32` so it vectorises).
-#[inline]
+/// The lens pass over a run of output pixels, from the pinhole `scene` (`source_width` wide):
+/// each reads its 2 × 2 source neighbourhood at `source` with the weights `fx | fy << 16` (1/256),
+/// then exposure and read noise, `table[(start + k·stride) & mask]` for the run's k-th pixel
+/// (the portable form of `simd::lens_pass`).
+#[inline(always)]
+pub(super) fn lens_span(scene: &[u8], sw: usize, (source, weights): (&[u32], &[u32]), (table, read_noise, (start, stride)): (&[f32], f32, (usize, usize)), brightness: f32, out: &mut [u8]) {
+    let mask = table.len().max(1) - 1;
+    let mut at = start;
+    for ((dst, &source), &w) in out.iter_mut().zip(source).zip(weights) {
+        // One bounds check for the 2 × 2 neighbourhood.
+        let quad = &scene[source as usize..source as usize + sw + 2];
+        let (fx, fy) = (w & 0xffff, w >> 16);
+        let top = quad[0] as u32 * (256 - fx) + quad[1] as u32 * fx;
+        let bottom = quad[sw] as u32 * (256 - fx) + quad[sw + 1] as u32 * fx;
+        let value = (top * (256 - fy) + bottom * fy) as f32 * (1.0 / 65536.0);
+        let noise = if read_noise == 0.0 { 0.0 } else { table[at & mask] * read_noise };
+        *dst = to_level(value * brightness + noise + 0.5);
+        at = at.wrapping_add(stride);
+    }
+}
+
+/// A non-negative grey level truncated into 0..=255 (`x.clamp(0, 255) as u8`, NaN to 0). Written
+/// as max/min, which never gives NaN, so the conversion needs no saturation and vectorises.
+#[inline(always)]
+#[allow(clippy::manual_clamp)] // clamp keeps NaN, and its conversion would then saturate per lane
 pub fn to_level(x: f32) -> u8 {
-    x.clamp(0.0, 255.0) as i32 as u8
+    // SAFETY: the value is in 0..=255 (max/min return the number when one operand is NaN).
+    unsafe { x.max(0.0).min(255.0).to_int_unchecked::<i32>() as u8 }
 }
 
 #[cfg(test)]

@@ -1,0 +1,192 @@
+//! AVX2 versions of the randomized world's per-pixel loops whose memory reads follow the floor
+//! or the lens rather than the image (gathers), chosen at run time where the CPU has AVX2.
+//!
+//! Each kernel does the same integer and `f32` operations, in the same order, as the portable
+//! loop it stands for (no fused multiply-add), so frames are bit-identical either way; the
+//! tests below and `tests/golden_frames.rs` pin that.
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+/// Whether the AVX2 kernels may run on this CPU (checked once; `LINEFOLLOW_NO_SIMD=1` turns
+/// them off, to compare the two paths or to profile the portable one).
+pub fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *AVX2.get_or_init(|| std::is_x86_feature_detected!("avx2") && std::env::var_os("LINEFOLLOW_NO_SIMD").is_none_or(|v| v.is_empty() || v == "0"))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The bilinear texture over the first `row.len() / 8 * 8` pixels of a row (see
+/// `Ground::fill_row`): `quads[(iy << 8) | ix]` holds the texels (ix, iy), (ix+1, iy), (ix, iy+1),
+/// (ix+1, iy+1) as bytes; `(tx, ty)` are the first pixel's coordinates in 16.16 fixed point,
+/// stepping by `(dx, dy)`. Returns how many pixels it wrote.
+///
+/// # Safety
+/// The CPU must have AVX2 ([`avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub unsafe fn texture_row(quads: &[u32; 1 << 16], (tx, ty): (i32, i32), (dx, dy): (i32, i32), base: f32, scale: f32, row: &mut [f32]) -> usize {
+    let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let mut txv = _mm256_add_epi32(_mm256_set1_epi32(tx), _mm256_mullo_epi32(lanes, _mm256_set1_epi32(dx)));
+    let mut tyv = _mm256_add_epi32(_mm256_set1_epi32(ty), _mm256_mullo_epi32(lanes, _mm256_set1_epi32(dy)));
+    let (stepx, stepy) = (_mm256_set1_epi32(dx.wrapping_mul(8)), _mm256_set1_epi32(dy.wrapping_mul(8)));
+    let (byte, full) = (_mm256_set1_epi32(0xff), _mm256_set1_epi32(256));
+    let (base, scale) = (_mm256_set1_ps(base), _mm256_set1_ps(scale));
+    let n = row.len() / 8 * 8;
+    for chunk in row[..n].chunks_exact_mut(8) {
+        let ix = _mm256_and_si256(_mm256_srai_epi32::<16>(txv), byte);
+        let iy = _mm256_and_si256(_mm256_srai_epi32::<16>(tyv), byte);
+        let index = _mm256_or_si256(_mm256_slli_epi32::<8>(iy), ix);
+        // Every index is below 2^16: in bounds of `quads`.
+        let q = _mm256_i32gather_epi32::<4>(quads.as_ptr() as *const i32, index);
+        let fx = _mm256_and_si256(_mm256_srai_epi32::<8>(txv), byte);
+        let fy = _mm256_and_si256(_mm256_srai_epi32::<8>(tyv), byte);
+        // The four signed texels.
+        let a = _mm256_srai_epi32::<24>(_mm256_slli_epi32::<24>(q));
+        let b = _mm256_srai_epi32::<24>(_mm256_slli_epi32::<16>(q));
+        let c = _mm256_srai_epi32::<24>(_mm256_slli_epi32::<8>(q));
+        let d = _mm256_srai_epi32::<24>(q);
+        let (wx, wy) = (_mm256_sub_epi32(full, fx), _mm256_sub_epi32(full, fy));
+        let top = _mm256_add_epi32(_mm256_mullo_epi32(a, wx), _mm256_mullo_epi32(b, fx));
+        let bottom = _mm256_add_epi32(_mm256_mullo_epi32(c, wx), _mm256_mullo_epi32(d, fx));
+        let value = _mm256_add_epi32(_mm256_mullo_epi32(top, wy), _mm256_mullo_epi32(bottom, fy));
+        let px = _mm256_add_ps(base, _mm256_mul_ps(_mm256_cvtepi32_ps(value), scale));
+        _mm256_storeu_ps(chunk.as_mut_ptr(), px);
+        txv = _mm256_add_epi32(txv, stepx);
+        tyv = _mm256_add_epi32(tyv, stepy);
+    }
+    n
+}
+
+/// The lens pass over the first `out.len() / 8 * 8` output pixels (see `Optics::expose_through`):
+/// for each, the bilinear sample of `scene` at `source` with the weights `fx | fy << 16` in 1/256,
+/// times `brightness`, plus the read noise `table[(start + k·stride) & mask]·read_noise`, then
+/// truncated into 0..=255. Returns how many pixels it wrote.
+///
+/// # Safety
+/// The CPU must have AVX2 ([`avx2`]); every `source[k] + source_width + 1` must index `scene`
+/// with 3 bytes to spare after it (the gathers read 4 bytes at a time).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub unsafe fn lens_pass(scene: &[u8], source_width: usize, source: &[u32], weights: &[u32], noise: (&[f32], f32, usize, usize), brightness: f32, out: &mut [u8]) -> usize {
+    let (table, noise_scale, start, stride) = noise;
+    let noisy = !table.is_empty() && noise_scale != 0.0;
+    debug_assert!(table.len().is_power_of_two());
+    let mask = _mm256_set1_epi32((table.len() - 1) as i32);
+    let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let stride32 = stride as u32 as i32;
+    let mut at = _mm256_add_epi32(_mm256_set1_epi32(start as u32 as i32), _mm256_mullo_epi32(lanes, _mm256_set1_epi32(stride32)));
+    let step = _mm256_set1_epi32(stride32.wrapping_mul(8));
+    let (byte, full, sw) = (_mm256_set1_epi32(0xff), _mm256_set1_epi32(256), _mm256_set1_epi32(source_width as i32));
+    let (scale, brightness, read_noise, half) = (_mm256_set1_ps(1.0 / 65536.0), _mm256_set1_ps(brightness), _mm256_set1_ps(noise_scale), _mm256_set1_ps(0.5));
+    let (zero, top_level) = (_mm256_setzero_ps(), _mm256_set1_ps(255.0));
+    let n = out.len().min(source.len()).min(weights.len()) / 8 * 8;
+    let scene_ptr = scene.as_ptr() as *const i32;
+    for k in (0..n).step_by(8) {
+        let s = _mm256_loadu_si256(source.as_ptr().add(k) as *const __m256i);
+        // (fx, fy) pairs as u16: fx in the low half of each 32-bit lane.
+        let w = _mm256_loadu_si256(weights.as_ptr().add(k) as *const __m256i);
+        let (fx, fy) = (_mm256_and_si256(w, _mm256_set1_epi32(0xffff)), _mm256_srli_epi32::<16>(w));
+        let top = _mm256_i32gather_epi32::<1>(scene_ptr, s);
+        let bottom = _mm256_i32gather_epi32::<1>(scene_ptr, _mm256_add_epi32(s, sw));
+        let (wx, wy) = (_mm256_sub_epi32(full, fx), _mm256_sub_epi32(full, fy));
+        let t = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(top, byte), wx), _mm256_mullo_epi32(_mm256_and_si256(_mm256_srli_epi32::<8>(top), byte), fx));
+        let b = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(bottom, byte), wx), _mm256_mullo_epi32(_mm256_and_si256(_mm256_srli_epi32::<8>(bottom), byte), fx));
+        let value = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_mullo_epi32(t, wy), _mm256_mullo_epi32(b, fy))), scale);
+        let mut x = _mm256_mul_ps(value, brightness);
+        let noise = if !noisy {
+            _mm256_setzero_ps()
+        } else {
+            _mm256_mul_ps(_mm256_i32gather_ps::<4>(table.as_ptr(), _mm256_and_si256(at, mask)), read_noise)
+        };
+        x = _mm256_add_ps(_mm256_add_ps(x, noise), half);
+        at = _mm256_add_epi32(at, step);
+        store_levels(out.as_mut_ptr().add(k), _mm256_min_ps(_mm256_max_ps(x, zero), top_level));
+    }
+    n
+}
+
+/// Eight values already in 0..=255, truncated to bytes and stored.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn store_levels(dst: *mut u8, x: __m256) {
+    let i = _mm256_cvttps_epi32(x);
+    let words = _mm_packus_epi32(_mm256_castsi256_si128(i), _mm256_extracti128_si256::<1>(i));
+    let bytes = _mm_packus_epi16(words, words);
+    _mm_storel_epi64(dst as *mut __m128i, bytes);
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::super::ground::{texture_span, TEXELS};
+    use super::super::optics::{lens_span, SCENE_SLACK};
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Whether this machine can run the kernels; a machine without AVX2 runs the portable loops
+    /// only, and there is nothing to compare.
+    fn has_avx2() -> bool {
+        std::is_x86_feature_detected!("avx2")
+    }
+
+    #[test]
+    fn the_avx2_texture_kernel_gives_the_portable_loops_bits() {
+        if !has_avx2() {
+            eprintln!("no AVX2 on this CPU: the portable loop is the only path");
+            return;
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut quads = Box::new([0u32; TEXELS * TEXELS]);
+        quads.iter_mut().for_each(|q| *q = rng.random());
+        for _ in 0..200 {
+            let len = rng.random_range(0..400usize);
+            let start = (rng.random::<i32>(), rng.random::<i32>());
+            let step = (rng.random_range(-300_000..300_000), rng.random_range(-300_000..300_000));
+            let (base, scale) = (rng.random_range(0.0..255.0f32), rng.random_range(0.0..1e-4f32));
+            let (mut simd, mut portable) = (vec![0.0f32; len], vec![0.0f32; len]);
+            // SAFETY: the CPU has AVX2.
+            let done = unsafe { texture_row(&quads, start, step, base, scale, &mut simd) };
+            assert_eq!(done, len / 8 * 8);
+            let at = (start.0.wrapping_add(step.0.wrapping_mul(done as i32)), start.1.wrapping_add(step.1.wrapping_mul(done as i32)));
+            texture_span(&quads, at, step, base, scale, &mut simd[done..]);
+            texture_span(&quads, start, step, base, scale, &mut portable);
+            assert!(simd.iter().zip(&portable).all(|(a, b)| a.to_bits() == b.to_bits()), "len {len}, start {start:?}, step {step:?}");
+        }
+    }
+
+    #[test]
+    fn the_avx2_lens_kernel_gives_the_portable_loops_bits() {
+        if !has_avx2() {
+            eprintln!("no AVX2 on this CPU: the portable loop is the only path");
+            return;
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        let (sw, sh) = (50usize, 40usize);
+        let mut scene: Vec<u8> = (0..sw * sh + SCENE_SLACK).map(|_| rng.random()).collect();
+        scene[sw * sh..].fill(0);
+        let table: Vec<f32> = (0..1024).map(|_| rng.random_range(-3.0..3.0f32)).collect();
+        for case in 0..200 {
+            let n = rng.random_range(0..300usize);
+            // Sources anywhere the 2 × 2 neighbourhood fits, the last one included.
+            let source: Vec<u32> = (0..n).map(|k| if k == 0 { ((sh - 2) * sw + sw - 2) as u32 } else { (rng.random_range(0..sh - 1) * sw + rng.random_range(0..sw - 1)) as u32 }).collect();
+            let weights: Vec<u32> = (0..n).map(|_| rng.random_range(0..=256u32) | rng.random_range(0..=256u32) << 16).collect();
+            let read_noise = if case % 3 == 0 { 0.0 } else { rng.random_range(0.5..4.0f32) };
+            let (start, stride) = (rng.random_range(0..1024usize), 2 * rng.random_range(0..512usize) + 1);
+            let brightness = rng.random_range(0.5..2.0f32);
+            let (mut simd, mut portable) = (vec![0u8; n], vec![0u8; n]);
+            // SAFETY: the CPU has AVX2 and the scene has its slack.
+            let done = unsafe { lens_pass(&scene, sw, &source, &weights, (&table, read_noise, start, stride), brightness, &mut simd) };
+            assert_eq!(done, n / 8 * 8);
+            let rest = (start.wrapping_add(done * stride), stride);
+            lens_span(&scene[..sw * sh], sw, (&source[done..], &weights[done..]), (&table, read_noise, rest), brightness, &mut simd[done..]);
+            lens_span(&scene[..sw * sh], sw, (&source, &weights), (&table, read_noise, (start, stride)), brightness, &mut portable);
+            assert_eq!(simd, portable, "case {case}");
+        }
+    }
+}
