@@ -56,6 +56,8 @@ pub struct RenderScratch {
     starts: Vec<usize>,
     sub: Vec<(f64, f64)>,
     coverage: Vec<f32>,
+    /// One row at the ground level, for [`Renderer::accumulate_marks`].
+    row: Vec<u8>,
 }
 
 /// The robot's position and axes in the world, computed once per frame.
@@ -103,6 +105,11 @@ impl Renderer {
 
     pub fn camera(&self) -> &CameraModel {
         &self.camera
+    }
+
+    /// The grey level of the ground (outside every band).
+    pub fn ground_level(&self) -> u8 {
+        self.ground_level
     }
 
     pub fn frame_len(&self) -> usize {
@@ -179,15 +186,45 @@ impl Renderer {
     pub fn render_marks(&self, marks: &[Mark], pose: &Pose, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
         assert_eq!(out.len(), self.frame_len(), "frame buffer has the wrong size");
         let frame = PoseFrame::new(pose);
-        scratch.candidates.clear();
-        if let Some((lo, hi)) = self.footprint(&frame) {
-            let near = marks.iter().filter(|m| m.lo.x <= hi.x && m.hi.x >= lo.x && m.lo.y <= hi.y && m.hi.y >= lo.y);
-            scratch.candidates.extend(near.map(|m| m.band.along(-frame.left)));
-        }
-        // Marks are few: no forward-reach pruning (every scanline tests every mark near the frame).
-        scratch.reach.clear();
-        scratch.reach.resize(scratch.candidates.len(), (f64::NEG_INFINITY, f64::INFINITY));
+        self.collect_marks(marks, &frame, scratch);
         self.fill_candidates(&frame, out, scratch)
+    }
+
+    /// Adds the frame [`Self::render_marks`] would draw to `sum` (mod 2^16: start it at the
+    /// ground level times the number of frames summed), touching only the columns the marks
+    /// reach on each row. Returns whether any mark is in the frame.
+    pub fn accumulate_marks(&self, marks: &[Mark], pose: &Pose, sum: &mut [u16], scratch: &mut RenderScratch) -> bool {
+        assert_eq!(sum.len(), self.frame_len(), "sum buffer has the wrong size");
+        let frame = PoseFrame::new(pose);
+        self.collect_marks(marks, &frame, scratch);
+        let visible = self.boundary_intervals(&frame, scratch);
+        let ground = self.ground_level;
+        let mut row = std::mem::take(&mut scratch.row);
+        row.clear();
+        row.resize(self.width, ground);
+        for (i, sums) in sum.chunks_exact_mut(self.width).enumerate() {
+            let Some((lo, hi)) = self.fill_bands(i, &frame, &mut row, scratch) else { continue };
+            // Pixels at the ground level add the ground level: the sum's start accounts for them.
+            for (s, p) in sums[lo..hi].iter_mut().zip(&mut row[lo..hi]) {
+                *s = s.wrapping_add((*p as u16).wrapping_sub(ground as u16));
+                *p = ground;
+            }
+        }
+        scratch.row = row;
+        visible
+    }
+
+    /// The marks whose box meets the frame's ground footprint, each with the range of forward
+    /// distances its box spans (scanlines outside it cannot meet the mark).
+    fn collect_marks(&self, marks: &[Mark], frame: &PoseFrame, scratch: &mut RenderScratch) {
+        scratch.candidates.clear();
+        scratch.reach.clear();
+        if let Some((lo, hi)) = self.footprint(frame) {
+            for m in marks.iter().filter(|m| m.lo.x <= hi.x && m.hi.x >= lo.x && m.lo.y <= hi.y && m.hi.y >= lo.y) {
+                scratch.candidates.push(m.band.along(-frame.left));
+                scratch.reach.push(forward_reach(frame, m.lo, m.hi));
+            }
+        }
     }
 
     /// Renders the view from `pose` into `out` (row-major, `width × height`). Returns whether any
@@ -202,7 +239,19 @@ impl Renderer {
     /// Fills the frame with the ground and the candidate bands (`scratch.candidates`, each with
     /// its forward reach in `scratch.reach`).
     fn fill_candidates(&self, frame: &PoseFrame, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
-        let RenderScratch { candidates, reach, intervals, starts, sub, coverage } = scratch;
+        let visible = self.boundary_intervals(frame, scratch);
+        // One memset for the whole ground, then only the band's pixels per row.
+        out.fill(self.ground_level);
+        for (row, pixels) in out.chunks_exact_mut(self.width).enumerate() {
+            self.fill_bands(row, frame, pixels, scratch);
+        }
+        visible
+    }
+
+    /// The candidate bands' intervals on every pixel-boundary scanline (`scratch.intervals`,
+    /// scanline `v`'s from `scratch.starts[v]`); whether there is any.
+    fn boundary_intervals(&self, frame: &PoseFrame, scratch: &mut RenderScratch) -> bool {
+        let RenderScratch { candidates, reach, intervals, starts, .. } = scratch;
         intervals.clear();
         starts.clear();
         for scan in &self.boundaries {
@@ -212,27 +261,31 @@ impl Renderer {
             }
         }
         starts.push(intervals.len());
-        let visible = !intervals.is_empty();
-        let ground = self.ground_level;
-        // One memset for the whole ground, then only the band's pixels per row.
-        out.fill(ground);
-        for (row, pixels) in out.chunks_exact_mut(self.width).enumerate() {
-            let top = &intervals[starts[row]..starts[row + 1]];
-            let bottom = &intervals[starts[row + 1]..starts[row + 2]];
-            if top.is_empty() && bottom.is_empty() {
-                continue;
-            }
-            let both_ground = self.boundaries[row].is_some() && self.boundaries[row + 1].is_some();
-            if top.len() == bottom.len() && both_ground {
-                let combine = top.len() > 1;
-                for (&(a0, b0), &(a1, b1)) in top.iter().zip(bottom) {
-                    self.fill_trapezoid(pixels, (a0, a1), (b0, b1), combine);
-                }
-            } else {
-                self.fill_supersampled(row, (candidates, reach), frame, pixels, sub, coverage);
-            }
+        !intervals.is_empty()
+    }
+
+    /// Draws the bands on image row `row` into `pixels` (which hold the ground level outside
+    /// them), from [`Self::boundary_intervals`]; returns the columns it may have changed.
+    fn fill_bands(&self, row: usize, frame: &PoseFrame, pixels: &mut [u8], scratch: &mut RenderScratch) -> Option<(usize, usize)> {
+        let RenderScratch { candidates, reach, intervals, starts, sub, coverage, .. } = scratch;
+        let top = &intervals[starts[row]..starts[row + 1]];
+        let bottom = &intervals[starts[row + 1]..starts[row + 2]];
+        if top.is_empty() && bottom.is_empty() {
+            return None;
         }
-        visible
+        let both_ground = self.boundaries[row].is_some() && self.boundaries[row + 1].is_some();
+        if top.len() == bottom.len() && both_ground {
+            let combine = top.len() > 1;
+            for (&(a0, b0), &(a1, b1)) in top.iter().zip(bottom) {
+                self.fill_trapezoid(pixels, (a0, a1), (b0, b1), combine);
+            }
+            // The intervals are sorted and merged: the first starts leftmost, the last ends rightmost.
+            let (first, last) = (top[0].0.min(bottom[0].0), top[top.len() - 1].1.max(bottom[bottom.len() - 1].1));
+            Some((floor_pos(first).min(self.width), ceil_pos(last).min(self.width)))
+        } else {
+            self.fill_supersampled(row, (candidates, reach), frame, pixels, sub, coverage);
+            Some((0, self.width))
+        }
     }
 
     /// Pieces of the track whose band may appear in the frame: a box test against the ground footprint.
@@ -243,14 +296,8 @@ impl Renderer {
             let hw = self.half_width;
             for piece in track.pieces_near(lo, hi, hw) {
                 scratch.candidates.push(Band::with_rays(&piece.prim, hw, piece.rays).along(-frame.left));
-                // The band lies in the piece's box grown by the half-width: its corners bound the
-                // forward distance. The margin covers the rounding of the scanlines' world origins.
-                let (mut near, mut far) = (f64::INFINITY, f64::NEG_INFINITY);
-                for (cx, cy) in [(piece.lo.x - hw, piece.lo.y - hw), (piece.lo.x - hw, piece.hi.y + hw), (piece.hi.x + hw, piece.lo.y - hw), (piece.hi.x + hw, piece.hi.y + hw)] {
-                    let ahead = (Vec2::new(cx, cy) - frame.position).dot(&frame.forward);
-                    (near, far) = (near.min(ahead), far.max(ahead));
-                }
-                scratch.reach.push((near - REACH_MARGIN_M, far + REACH_MARGIN_M));
+                // The band lies in the piece's box grown by the half-width.
+                scratch.reach.push(forward_reach(frame, piece.lo - Vec2::new(hw, hw), piece.hi + Vec2::new(hw, hw)));
             }
         }
     }
@@ -337,6 +384,17 @@ impl Renderer {
             }
         }
     }
+}
+
+/// The range of forward distances (robot frame) of the box `[lo, hi]`: its corners bound it. The
+/// margin covers the rounding of the scanlines' world origins.
+fn forward_reach(frame: &PoseFrame, lo: Vec2, hi: Vec2) -> (f64, f64) {
+    let (mut near, mut far) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (cx, cy) in [(lo.x, lo.y), (lo.x, hi.y), (hi.x, lo.y), (hi.x, hi.y)] {
+        let ahead = (Vec2::new(cx, cy) - frame.position).dot(&frame.forward);
+        (near, far) = (near.min(ahead), far.max(ahead));
+    }
+    (near - REACH_MARGIN_M, far + REACH_MARGIN_M)
 }
 
 /// A straight edge crossing a pixel row: column `e0` at the row's top, `e1` at its bottom.

@@ -300,14 +300,12 @@ fn average_renders(renderer: &Renderer, marks: &[Mark], poses: &[Pose], out: &mu
     if let [pose] = poses {
         return renderer.render_marks(marks, pose, out, scratch);
     }
+    // Every pixel starts at the ground level of every frame; each render adds its marks' difference.
     sum.clear();
-    sum.resize(out.len(), 0);
+    sum.resize(out.len(), renderer.ground_level() as u16 * poses.len() as u16);
     let mut visible = false;
     for pose in poses {
-        visible |= renderer.render_marks(marks, pose, out, scratch);
-        for (s, &p) in sum.iter_mut().zip(out.iter()) {
-            *s += p as u16;
-        }
+        visible |= renderer.accumulate_marks(marks, pose, sum, scratch);
     }
     // A constant divisor per arm: the compiler turns each division into a multiply (vectorised).
     match poses.len() {
