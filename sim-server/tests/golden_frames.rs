@@ -2,7 +2,9 @@
 //! styles, laws (the paper's pans the camera) and sensor settings, hashed frame by frame and record
 //! by record, against hashes taken from the renderer and step as they were before the speed work
 //! (issue 12). The record hashes were renewed once on purpose, when the snapshots and the randomized
-//! world added record fields (the frame hashes are unchanged since). A failure here means a frame or a record changed; if that is ever done on purpose,
+//! world added record fields (the frame hashes are unchanged since). The two `randomization full` rollouts
+//! were renewed once on purpose (issue 11): the read noise is now read from its table in raster
+//! order, so it vectorises (`tests/randomization.rs` pins its statistics). A failure here means a frame or a record changed; if that is ever done on purpose,
 //! the paper-prediction tests must pass and the change be documented before the hashes are renewed
 //! (`LINEFOLLOW_PRINT_GOLDEN=1 cargo test -p sim-server --test golden_frames -- --nocapture`).
 
@@ -52,8 +54,8 @@ fn cases() -> Vec<Case> {
     // The randomized world's frames, pinned before its per-pixel passes were made faster (issue 11).
     let full = |track: &str, res: (u32, u32), law: ReferenceLaw| EnvConfig { randomization: RandomizationConfig::preset(RandomizationPreset::Full), ..config(track, res, law) };
     vec![
-        Case { name: "paper 320x240 kz, randomization full", config: full("paper", (320, 240), ReferenceLaw::Kz), frames_crc: 0xa2f7b760, records_crc: 0x88a5fa09 },
-        Case { name: "random 80x60 section6, randomization full", config: full("random:seed=4", (80, 60), ReferenceLaw::Section6), frames_crc: 0x88e852a4, records_crc: 0xd0bec8b2 },
+        Case { name: "paper 320x240 kz, randomization full", config: full("paper", (320, 240), ReferenceLaw::Kz), frames_crc: 0x7ef8513a, records_crc: 0x2dcccf13 },
+        Case { name: "random 80x60 section6, randomization full", config: full("random:seed=4", (80, 60), ReferenceLaw::Section6), frames_crc: 0x9ef2c93f, records_crc: 0x2f18902a },
         Case { name: "paper 320x240 kz", config: config("paper", (320, 240), ReferenceLaw::Kz), frames_crc: 0xf48ae28f, records_crc: 0x811667a3 },
         Case { name: "paper 320x240 paper law (pan)", config: config("paper", (320, 240), ReferenceLaw::Paper), frames_crc: 0xfc9cd2b2, records_crc: 0x4ce85f9b },
         Case { name: "paper 80x60 paper law, noisy", config: noisy_paper, frames_crc: 0xbba277b5, records_crc: 0xe00b0dde },

@@ -141,3 +141,34 @@ fn bad_values_name_the_field_and_the_range() {
     let e = EnvConfig::from_json(r#"{"randomization": {"line": {"gaps": 1}}}"#).unwrap_err();
     assert!(e.message.contains("unknown field `gaps`"), "{e}");
 }
+
+/// The read noise (the gain item): each frame's noise is the drawn gain's standard deviation,
+/// independent from pixel to pixel and from frame to frame.
+#[test]
+fn read_noise_has_the_gains_spread_and_is_fresh_in_every_pixel_and_frame() {
+    let (clean, _) = run(base(), 6);
+    let mut randomization = RandomizationConfig::default();
+    randomization.camera.gain_jitter_db = Some(12.0);
+    let (noisy, records) = run(EnvConfig { randomization, ..base() }, 6);
+    let frame = 320 * 240;
+    let noise: Vec<Vec<f64>> = noisy.chunks(frame).zip(clean.chunks(frame)).map(|(a, b)| a.iter().zip(b).map(|(&a, &b)| a as f64 - b as f64).collect()).collect();
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    let correlation = |a: &[f64], b: &[f64]| {
+        let (ma, mb) = (mean(a), mean(b));
+        let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+        let var = |x: &[f64], m: f64| x.iter().map(|v| (v - m).powi(2)).sum::<f64>();
+        cov / (var(a, ma) * var(b, mb)).sqrt()
+    };
+    for (k, n) in noise.iter().enumerate() {
+        // Truncating to a grey level adds a uniform rounding error (variance 1/12).
+        let sigma = 10f64.powf(records[k].world_gain_db / 20.0);
+        let expected = (sigma * sigma + 1.0 / 12.0).sqrt();
+        let m = mean(n);
+        let std = (n.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n.len() as f64).sqrt();
+        assert!((std / expected - 1.0).abs() < 0.05, "frame {k}: noise std {std:.3}, gain says {expected:.3}");
+        assert!(correlation(&n[..frame - 1], &n[1..]).abs() < 0.02, "frame {k}: neighbouring pixels' noise is correlated");
+        if k + 1 < noise.len() && records[k + 1].world_gain_db == records[k].world_gain_db {
+            assert!(correlation(n, &noise[k + 1]).abs() < 0.02, "frames {k} and {}: the same noise", k + 1);
+        }
+    }
+}

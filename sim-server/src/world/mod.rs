@@ -236,7 +236,7 @@ struct Composer<'a> {
 
 impl Composer<'_> {
     #[allow(clippy::too_many_arguments)]
-    fn compose(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: (usize, usize)) {
+    fn compose(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
         #[cfg(target_arch = "x86_64")]
         if simd::avx2() {
             // SAFETY: the CPU has AVX2.
@@ -248,13 +248,13 @@ impl Composer<'_> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[allow(clippy::too_many_arguments)]
-    unsafe fn compose_avx2(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: (usize, usize)) {
+    unsafe fn compose_avx2(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
         self.compose_rows(pose, paint, patches, row, out, to_scene, noise)
     }
 
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn compose_rows(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: (usize, usize)) {
+    fn compose_rows(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
         let (s, c) = pose.theta.sin_cos();
         let (position, forward, left) = (Vec2::new(pose.x, pose.y), Vec2::new(c, s), Vec2::new(-s, c));
         let (ground_level, line_level, patch_level) = self.levels;

@@ -11,8 +11,10 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::OnceLock;
 
-/// Read-noise table: standard normal draws (fixed seed), read at a random offset and odd stride per frame.
-const NOISE_LEN: usize = 1 << 16;
+/// Read-noise table: standard normal draws (fixed seed). A frame reads a run of it from a random
+/// offset, one entry per pixel in raster order (contiguous, so it vectorises): a frame of up to
+/// 2^17 pixels (320 × 240 is 76,800) meets no entry twice; a larger one wraps round the table.
+const NOISE_LEN: usize = 1 << 17;
 /// Bytes a scene buffer holds past the pinhole rendering, for the lens pass's 4-byte gathers.
 pub const SCENE_SLACK: usize = 4;
 /// Most sub-exposures a blurred frame averages.
@@ -155,47 +157,65 @@ impl Optics {
         (blur_px.ceil() as usize).clamp(1, MAX_SUB_EXPOSURES)
     }
 
-    /// The per-frame read-noise draw: the table offset and stride.
-    pub fn draw_noise(&self, rng: &mut ChaCha8Rng) -> (usize, usize) {
+    /// The per-frame read-noise draw: where in the table the frame's noise starts.
+    pub fn draw_noise(&self, rng: &mut ChaCha8Rng) -> usize {
         if self.read_noise == 0.0 {
-            return (0, 0);
+            return 0;
         }
-        (rng.random_range(0..NOISE_LEN), 2 * rng.random_range(0..NOISE_LEN / 2) + 1)
+        rng.random_range(0..NOISE_LEN)
+    }
+
+    /// The read noise of the frame's pixels `first..first + n` (`start`: the frame's draw), as
+    /// runs of the noise table, each with its offset in `0..n`: one run, or two where the table
+    /// wraps. Empty when there is no read noise.
+    fn noise_runs(&self, start: usize, first: usize, n: usize) -> impl Iterator<Item = (usize, &'static [f32])> {
+        let table = noise_table();
+        let at = (start + first) % NOISE_LEN;
+        let head = n.min(NOISE_LEN - at);
+        let runs = if self.read_noise == 0.0 { [(0, &table[..0]), (0, &table[..0])] } else { [(0, &table[at..at + head]), (head, &table[..n - head])] };
+        runs.into_iter().filter(|(_, run)| !run.is_empty())
     }
 
     /// Exposure, gain and read noise applied to a rendered frame in place (the frame is the scene:
-    /// no lens). A table per grey level, so a pixel costs one lookup (and one noise read).
-    pub fn expose_frame(&self, frame: &mut [u8], noise: (usize, usize)) {
+    /// no lens).
+    pub fn expose_frame(&self, frame: &mut [u8], noise: usize) {
         if self.brightness == 1.0 && self.read_noise == 0.0 {
             return;
         }
-        if self.read_noise == 0.0 {
-            let table: Vec<u8> = (0..256).map(|p| self.expose(p as f32, noise, 0)).collect();
+        #[cfg(target_arch = "x86_64")]
+        if super::simd::avx2() {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { self.expose_frame_avx2(frame, noise) };
+        }
+        self.expose_frame_portable(frame, noise)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn expose_frame_avx2(&self, frame: &mut [u8], noise: usize) {
+        self.expose_frame_portable(frame, noise)
+    }
+
+    #[inline(always)]
+    fn expose_frame_portable(&self, frame: &mut [u8], noise: usize) {
+        let (brightness, read_noise) = (self.brightness, self.read_noise);
+        if read_noise == 0.0 {
             for px in frame.iter_mut() {
-                *px = table[*px as usize];
+                *px = to_level(*px as f32 * brightness + 0.5);
             }
-        } else {
-            let (table, (start, stride)) = (noise_table(), noise);
-            let (brightness, read_noise) = (self.brightness, self.read_noise);
-            let mut at = start;
-            for px in frame.iter_mut() {
-                *px = to_level(*px as f32 * brightness + table[at & (NOISE_LEN - 1)] * read_noise + 0.5);
-                at = at.wrapping_add(stride);
+            return;
+        }
+        for (offset, run) in self.noise_runs(noise, 0, frame.len()) {
+            for (px, &n) in frame[offset..offset + run.len()].iter_mut().zip(run) {
+                *px = to_level(*px as f32 * brightness + n * read_noise + 0.5);
             }
         }
     }
 
-    /// The grey level of a scene value after exposure, gain and read noise (`k`: the pixel's
-    /// index into the frame's noise draw).
-    #[inline]
-    pub fn expose(&self, value: f32, (start, stride): (usize, usize), k: usize) -> u8 {
-        let noise = if self.read_noise == 0.0 { 0.0 } else { noise_table()[start.wrapping_add(k.wrapping_mul(stride)) & (NOISE_LEN - 1)] * self.read_noise };
-        to_level(value * self.brightness + noise + 0.5)
-    }
-
-    /// [`Optics::expose`] over a row of scene values whose first pixel is the frame's `first`.
+    /// Exposure, gain and read noise over a row of scene values whose first pixel is the frame's
+    /// `first`: `value·brightness + noise + 0.5`, truncated into 0..=255.
     #[inline(always)]
-    pub fn expose_row(&self, row: &[f32], out: &mut [u8], (start, stride): (usize, usize), first: usize) {
+    pub fn expose_row(&self, row: &[f32], out: &mut [u8], noise: usize, first: usize) {
         let brightness = self.brightness;
         if self.read_noise == 0.0 {
             for (dst, &value) in out.iter_mut().zip(row) {
@@ -203,48 +223,55 @@ impl Optics {
             }
             return;
         }
-        let (table, read_noise) = (noise_table(), self.read_noise);
-        let mut at = start.wrapping_add(first.wrapping_mul(stride));
-        for (dst, &value) in out.iter_mut().zip(row) {
-            *dst = to_level(value * brightness + table[at & (NOISE_LEN - 1)] * read_noise + 0.5);
-            at = at.wrapping_add(stride);
+        let read_noise = self.read_noise;
+        for (offset, run) in self.noise_runs(noise, first, row.len()) {
+            let span = offset..offset + run.len();
+            for ((dst, &value), &n) in out[span.clone()].iter_mut().zip(&row[span]).zip(run) {
+                *dst = to_level(value * brightness + n * read_noise + 0.5);
+            }
         }
     }
 
-    /// The frame through the lens: [`LensMap::sample`] of the pinhole `scene` at every output
-    /// pixel, then [`Optics::expose`] (the same arithmetic, with the per-frame constants hoisted).
-    pub fn expose_through(&self, map: &LensMap, scene: &[u8], out: &mut [u8], (start, stride): (usize, usize)) {
-        let (table, brightness, read_noise) = (noise_table(), self.brightness, self.read_noise);
-        let sw = map.source_width;
-        let mut done = 0;
-        #[cfg(target_arch = "x86_64")]
-        if super::simd::avx2() && scene.len() >= map.scene_len() + SCENE_SLACK {
-            // SAFETY: the CPU has AVX2, and the scene has the slack the gathers read past its end.
-            done = unsafe { super::simd::lens_pass(scene, sw, &map.source, &map.weights, (table, read_noise, start, stride), brightness, out) };
+    /// The frame through the lens: each output pixel the bilinear sample of the pinhole `scene`
+    /// at the place [`LensMap`] gives, then exposure, gain and read noise as in [`Self::expose_row`].
+    pub fn expose_through(&self, map: &LensMap, scene: &[u8], out: &mut [u8], noise: usize) {
+        let n = out.len().min(map.source.len());
+        let mut pass = |span: std::ops::Range<usize>, run: &[f32]| {
+            let (source, weights, out) = (&map.source[span.clone()], &map.weights[span.clone()], &mut out[span]);
+            let mut done = 0;
+            #[cfg(target_arch = "x86_64")]
+            if super::simd::avx2() && scene.len() >= map.scene_len() + SCENE_SLACK {
+                // SAFETY: the CPU has AVX2, and the scene has the slack the gathers read past its end.
+                done = unsafe { super::simd::lens_pass(scene, map.source_width, (source, weights), (run, self.read_noise), self.brightness, out) };
+            }
+            let rest = if run.is_empty() { run } else { &run[done..] };
+            lens_span(scene, map.source_width, (&source[done..], &weights[done..]), (rest, self.read_noise), self.brightness, &mut out[done..]);
+        };
+        if self.read_noise == 0.0 {
+            pass(0..n, &[]);
+        } else {
+            for (offset, run) in self.noise_runs(noise, 0, n) {
+                pass(offset..offset + run.len(), run);
+            }
         }
-        let first = (start.wrapping_add(done.wrapping_mul(stride)), stride);
-        lens_span(scene, sw, (&map.source[done..], &map.weights[done..]), (table, read_noise, first), brightness, &mut out[done..]);
     }
 }
 
-/// The lens pass over a run of output pixels, from the pinhole `scene` (`source_width` wide):
-/// each reads its 2 × 2 source neighbourhood at `source` with the weights `fx | fy << 16` (1/256),
-/// then exposure and read noise, `table[(start + k·stride) & mask]` for the run's k-th pixel
-/// (the portable form of `simd::lens_pass`).
+/// The lens pass over a run of output pixels, from the pinhole `scene` (`sw` wide): each reads
+/// its 2 × 2 source neighbourhood at `source` with the weights `fx | fy << 16` (1/256), then
+/// exposure and read noise (`noise[k]·read_noise` for the run's k-th pixel; `noise` is empty
+/// without read noise). The portable form of `simd::lens_pass`.
 #[inline(always)]
-pub(super) fn lens_span(scene: &[u8], sw: usize, (source, weights): (&[u32], &[u32]), (table, read_noise, (start, stride)): (&[f32], f32, (usize, usize)), brightness: f32, out: &mut [u8]) {
-    let mask = table.len().max(1) - 1;
-    let mut at = start;
-    for ((dst, &source), &w) in out.iter_mut().zip(source).zip(weights) {
+pub(super) fn lens_span(scene: &[u8], sw: usize, (source, weights): (&[u32], &[u32]), (noise, read_noise): (&[f32], f32), brightness: f32, out: &mut [u8]) {
+    for (k, ((dst, &source), &w)) in out.iter_mut().zip(source).zip(weights).enumerate() {
         // One bounds check for the 2 × 2 neighbourhood.
         let quad = &scene[source as usize..source as usize + sw + 2];
         let (fx, fy) = (w & 0xffff, w >> 16);
         let top = quad[0] as u32 * (256 - fx) + quad[1] as u32 * fx;
         let bottom = quad[sw] as u32 * (256 - fx) + quad[sw + 1] as u32 * fx;
         let value = (top * (256 - fy) + bottom * fy) as f32 * (1.0 / 65536.0);
-        let noise = if read_noise == 0.0 { 0.0 } else { table[at & mask] * read_noise };
+        let noise = if noise.is_empty() { 0.0 } else { noise[k] * read_noise };
         *dst = to_level(value * brightness + noise + 0.5);
-        at = at.wrapping_add(stride);
     }
 }
 

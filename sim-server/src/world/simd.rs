@@ -62,9 +62,9 @@ pub unsafe fn texture_row(quads: &[u32; 1 << 16], (tx, ty): (i32, i32), (dx, dy)
     n
 }
 
-/// The lens pass over the first `out.len() / 8 * 8` output pixels (see `Optics::expose_through`):
+/// The lens pass over the first `out.len() / 8 * 8` output pixels (see `optics::lens_span`):
 /// for each, the bilinear sample of `scene` at `source` with the weights `fx | fy << 16` in 1/256,
-/// times `brightness`, plus the read noise `table[(start + k·stride) & mask]·read_noise`, then
+/// times `brightness`, plus the read noise `noise[k]·read_noise` (`noise` empty: none), then
 /// truncated into 0..=255. Returns how many pixels it wrote.
 ///
 /// # Safety
@@ -72,23 +72,19 @@ pub unsafe fn texture_row(quads: &[u32; 1 << 16], (tx, ty): (i32, i32), (dx, dy)
 /// with 3 bytes to spare after it (the gathers read 4 bytes at a time).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub unsafe fn lens_pass(scene: &[u8], source_width: usize, source: &[u32], weights: &[u32], noise: (&[f32], f32, usize, usize), brightness: f32, out: &mut [u8]) -> usize {
-    let (table, noise_scale, start, stride) = noise;
-    let noisy = !table.is_empty() && noise_scale != 0.0;
-    debug_assert!(table.len().is_power_of_two());
-    let mask = _mm256_set1_epi32((table.len() - 1) as i32);
-    let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    let stride32 = stride as u32 as i32;
-    let mut at = _mm256_add_epi32(_mm256_set1_epi32(start as u32 as i32), _mm256_mullo_epi32(lanes, _mm256_set1_epi32(stride32)));
-    let step = _mm256_set1_epi32(stride32.wrapping_mul(8));
+pub unsafe fn lens_pass(scene: &[u8], source_width: usize, (source, weights): (&[u32], &[u32]), (noise, read_noise): (&[f32], f32), brightness: f32, out: &mut [u8]) -> usize {
+    let noisy = !noise.is_empty();
     let (byte, full, sw) = (_mm256_set1_epi32(0xff), _mm256_set1_epi32(256), _mm256_set1_epi32(source_width as i32));
-    let (scale, brightness, read_noise, half) = (_mm256_set1_ps(1.0 / 65536.0), _mm256_set1_ps(brightness), _mm256_set1_ps(noise_scale), _mm256_set1_ps(0.5));
+    let (scale, brightness, read_noise, half) = (_mm256_set1_ps(1.0 / 65536.0), _mm256_set1_ps(brightness), _mm256_set1_ps(read_noise), _mm256_set1_ps(0.5));
     let (zero, top_level) = (_mm256_setzero_ps(), _mm256_set1_ps(255.0));
-    let n = out.len().min(source.len()).min(weights.len()) / 8 * 8;
+    let mut n = out.len().min(source.len()).min(weights.len());
+    if noisy {
+        n = n.min(noise.len());
+    }
+    let n = n / 8 * 8;
     let scene_ptr = scene.as_ptr() as *const i32;
     for k in (0..n).step_by(8) {
         let s = _mm256_loadu_si256(source.as_ptr().add(k) as *const __m256i);
-        // (fx, fy) pairs as u16: fx in the low half of each 32-bit lane.
         let w = _mm256_loadu_si256(weights.as_ptr().add(k) as *const __m256i);
         let (fx, fy) = (_mm256_and_si256(w, _mm256_set1_epi32(0xffff)), _mm256_srli_epi32::<16>(w));
         let top = _mm256_i32gather_epi32::<1>(scene_ptr, s);
@@ -97,14 +93,8 @@ pub unsafe fn lens_pass(scene: &[u8], source_width: usize, source: &[u32], weigh
         let t = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(top, byte), wx), _mm256_mullo_epi32(_mm256_and_si256(_mm256_srli_epi32::<8>(top), byte), fx));
         let b = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(bottom, byte), wx), _mm256_mullo_epi32(_mm256_and_si256(_mm256_srli_epi32::<8>(bottom), byte), fx));
         let value = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_mullo_epi32(t, wy), _mm256_mullo_epi32(b, fy))), scale);
-        let mut x = _mm256_mul_ps(value, brightness);
-        let noise = if !noisy {
-            _mm256_setzero_ps()
-        } else {
-            _mm256_mul_ps(_mm256_i32gather_ps::<4>(table.as_ptr(), _mm256_and_si256(at, mask)), read_noise)
-        };
-        x = _mm256_add_ps(_mm256_add_ps(x, noise), half);
-        at = _mm256_add_epi32(at, step);
+        let n = if noisy { _mm256_mul_ps(_mm256_loadu_ps(noise.as_ptr().add(k)), read_noise) } else { _mm256_setzero_ps() };
+        let x = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(value, brightness), n), half);
         store_levels(out.as_mut_ptr().add(k), _mm256_min_ps(_mm256_max_ps(x, zero), top_level));
     }
     n
@@ -170,22 +160,21 @@ mod tests {
         let (sw, sh) = (50usize, 40usize);
         let mut scene: Vec<u8> = (0..sw * sh + SCENE_SLACK).map(|_| rng.random()).collect();
         scene[sw * sh..].fill(0);
-        let table: Vec<f32> = (0..1024).map(|_| rng.random_range(-3.0..3.0f32)).collect();
         for case in 0..200 {
             let n = rng.random_range(0..300usize);
             // Sources anywhere the 2 × 2 neighbourhood fits, the last one included.
             let source: Vec<u32> = (0..n).map(|k| if k == 0 { ((sh - 2) * sw + sw - 2) as u32 } else { (rng.random_range(0..sh - 1) * sw + rng.random_range(0..sw - 1)) as u32 }).collect();
             let weights: Vec<u32> = (0..n).map(|_| rng.random_range(0..=256u32) | rng.random_range(0..=256u32) << 16).collect();
-            let read_noise = if case % 3 == 0 { 0.0 } else { rng.random_range(0.5..4.0f32) };
-            let (start, stride) = (rng.random_range(0..1024usize), 2 * rng.random_range(0..512usize) + 1);
+            let noise: Vec<f32> = if case % 3 == 0 { vec![] } else { (0..n).map(|_| rng.random_range(-3.0..3.0f32)).collect() };
+            let read_noise = rng.random_range(0.5..4.0f32);
             let brightness = rng.random_range(0.5..2.0f32);
             let (mut simd, mut portable) = (vec![0u8; n], vec![0u8; n]);
             // SAFETY: the CPU has AVX2 and the scene has its slack.
-            let done = unsafe { lens_pass(&scene, sw, &source, &weights, (&table, read_noise, start, stride), brightness, &mut simd) };
+            let done = unsafe { lens_pass(&scene, sw, (&source, &weights), (&noise, read_noise), brightness, &mut simd) };
             assert_eq!(done, n / 8 * 8);
-            let rest = (start.wrapping_add(done * stride), stride);
-            lens_span(&scene[..sw * sh], sw, (&source[done..], &weights[done..]), (&table, read_noise, rest), brightness, &mut simd[done..]);
-            lens_span(&scene[..sw * sh], sw, (&source, &weights), (&table, read_noise, (start, stride)), brightness, &mut portable);
+            let rest = if noise.is_empty() { &noise[..] } else { &noise[done..] };
+            lens_span(&scene[..sw * sh], sw, (&source[done..], &weights[done..]), (rest, read_noise), brightness, &mut simd[done..]);
+            lens_span(&scene[..sw * sh], sw, (&source, &weights), (&noise, read_noise), brightness, &mut portable);
             assert_eq!(simd, portable, "case {case}");
         }
     }
