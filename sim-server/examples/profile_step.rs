@@ -1,7 +1,8 @@
 //! Steps one environment under its reference law for a fixed number of steps, for instruction
 //! counts that do not depend on the machine's load:
 //! `valgrind --tool=callgrind target/release/examples/profile_step 80 60 20000` (a fourth argument
-//! `full`: under `randomization="full"`).
+//! `full`: under `randomization="full"`; or an item's name, e.g. `ground.texture_contrast`: that
+//! item alone at its `"full"` value).
 
 use protocol::randomization::{RandomizationConfig, RandomizationPreset};
 use protocol::{CameraModel, EnvConfig};
@@ -9,15 +10,16 @@ use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
 use std::path::Path;
 
 fn main() {
-    const USAGE: &str = "usage: profile_step WIDTH HEIGHT STEPS [full]";
+    const USAGE: &str = "usage: profile_step WIDTH HEIGHT STEPS [full | ITEM]";
     let mut args: Vec<String> = std::env::args().skip(1).collect();
-    let full = args.last().is_some_and(|a| a == "full");
-    if full {
-        args.pop();
-    }
+    let world = if args.len() == 4 { args.pop() } else { None };
+    let randomization = match world.as_deref() {
+        None => RandomizationConfig::default(),
+        Some("full") => RandomizationConfig::preset(RandomizationPreset::Full),
+        Some(item) => RandomizationConfig::each_item_alone().into_iter().find(|(name, _)| name == item).unwrap_or_else(|| panic!("no item {item}")).1,
+    };
     let args: Vec<u64> = args.iter().map(|a| a.parse().expect(USAGE)).collect();
     let [w, h, steps] = args[..] else { panic!("{USAGE}") };
-    let randomization = if full { RandomizationConfig::preset(RandomizationPreset::Full) } else { RandomizationConfig::default() };
     let cfg = EnvConfig { camera: CameraModel::with_resolution(w as u32, h as u32), max_steps: 0, randomization, ..Default::default() };
     let mut env = BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap();
     env.set_reference(Some(&controllers::ControllerSpec::reference(env.config(), None))).unwrap();

@@ -45,15 +45,17 @@ pub unsafe fn texture_row(quads: &[u32; 1 << 16], (tx, ty): (i32, i32), (dx, dy)
         let q = _mm256_i32gather_epi32::<4>(quads.as_ptr() as *const i32, index);
         let fx = _mm256_and_si256(_mm256_srai_epi32::<8>(txv), byte);
         let fy = _mm256_and_si256(_mm256_srai_epi32::<8>(tyv), byte);
-        // The four signed texels.
-        let a = _mm256_srai_epi32::<24>(_mm256_slli_epi32::<24>(q));
-        let b = _mm256_srai_epi32::<24>(_mm256_slli_epi32::<16>(q));
-        let c = _mm256_srai_epi32::<24>(_mm256_slli_epi32::<8>(q));
-        let d = _mm256_srai_epi32::<24>(q);
-        let (wx, wy) = (_mm256_sub_epi32(full, fx), _mm256_sub_epi32(full, fy));
-        let top = _mm256_add_epi32(_mm256_mullo_epi32(a, wx), _mm256_mullo_epi32(b, fx));
-        let bottom = _mm256_add_epi32(_mm256_mullo_epi32(c, wx), _mm256_mullo_epi32(d, fx));
-        let value = _mm256_add_epi32(_mm256_mullo_epi32(top, wy), _mm256_mullo_epi32(bottom, fy));
+        // In 16-bit halves: the texels (a, c) and (b, d) sign-extended, the weights (256 − fx, fx)
+        // twice. Every product and sum of the first stage stays within ±127·256 (the weights sum
+        // to 256), so 16 bits hold them exactly; the second stage's madd adds in 32 bits.
+        let ac = _mm256_srai_epi16::<8>(_mm256_slli_epi16::<8>(q));
+        let bd = _mm256_srai_epi16::<8>(q);
+        let wx = _mm256_sub_epi32(full, fx);
+        let (wx2, fx2) = (_mm256_or_si256(wx, _mm256_slli_epi32::<16>(wx)), _mm256_or_si256(fx, _mm256_slli_epi32::<16>(fx)));
+        // (top, bottom) = (a, c)·(256 − fx) + (b, d)·fx.
+        let top_bottom = _mm256_add_epi16(_mm256_mullo_epi16(ac, wx2), _mm256_mullo_epi16(bd, fx2));
+        // top·(256 − fy) + bottom·fy.
+        let value = _mm256_madd_epi16(top_bottom, _mm256_or_si256(_mm256_sub_epi32(full, fy), _mm256_slli_epi32::<16>(fy)));
         let px = _mm256_add_ps(base, _mm256_mul_ps(_mm256_cvtepi32_ps(value), scale));
         _mm256_storeu_ps(chunk.as_mut_ptr(), px);
         txv = _mm256_add_epi32(txv, stepx);
