@@ -93,6 +93,8 @@ struct Buffers {
     patches: Vec<u8>,
     sum: Vec<u16>,
     scene: Vec<u8>,
+    /// The scene's rows paired for the lens pass.
+    pairs: Vec<u16>,
     row: Vec<f32>,
 }
 
@@ -184,7 +186,7 @@ impl EpisodeWorld {
             vec![self.renderer.panned_pose(pose, pan)]
         };
         let len = self.renderer.frame_len();
-        let Buffers { paint, patches, sum, scene, row } = &mut self.buffers;
+        let Buffers { paint, patches, sum, scene, pairs, row } = &mut self.buffers;
         if self.direct {
             let visible = average_renders(&self.renderer, &self.marks.paint, &poses, out, sum, scratch);
             self.optics.expose_frame(out, self.optics.draw_noise(rng));
@@ -200,7 +202,7 @@ impl EpisodeWorld {
         let middle = if self.optics.exposure_s > 0.0 { self.renderer.panned_pose(&pose.advance(v, omega, -self.optics.exposure_s / 2.0), pan) } else { poses[0] };
         let lens = self.optics.lens.is_some();
         if lens {
-            scene.resize(len + optics::SCENE_SLACK, 0);
+            scene.resize(len, 0);
         }
         let noise = self.optics.draw_noise(rng);
         let composer = Composer {
@@ -214,7 +216,7 @@ impl EpisodeWorld {
         let target = if lens { &mut scene[..len] } else { &mut out[..] };
         composer.compose(&middle, paint, has_patches.then_some(&patches[..]), row, target, lens, noise);
         if let Some(map) = &self.optics.lens {
-            self.optics.expose_through(map, scene, out, noise);
+            self.optics.expose_through(map, scene, pairs, out, noise);
         }
         visible
     }

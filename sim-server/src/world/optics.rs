@@ -15,8 +15,6 @@ use std::sync::OnceLock;
 /// offset, one entry per pixel in raster order (contiguous, so it vectorises): a frame of up to
 /// 2^17 pixels (320 × 240 is 76,800) meets no entry twice; a larger one wraps round the table.
 const NOISE_LEN: usize = 1 << 17;
-/// Bytes a scene buffer holds past the pinhole rendering, for the lens pass's 4-byte gathers.
-pub const SCENE_SLACK: usize = 4;
 /// Most sub-exposures a blurred frame averages.
 pub const MAX_SUB_EXPOSURES: usize = 4;
 
@@ -234,15 +232,25 @@ impl Optics {
 
     /// The frame through the lens: each output pixel the bilinear sample of the pinhole `scene`
     /// at the place [`LensMap`] gives, then exposure, gain and read noise as in [`Self::expose_row`].
-    pub fn expose_through(&self, map: &LensMap, scene: &[u8], out: &mut [u8], noise: usize) {
+    /// `pairs` is scratch space.
+    pub fn expose_through(&self, map: &LensMap, scene: &[u8], pairs: &mut Vec<u16>, out: &mut [u8], noise: usize) {
         let n = out.len().min(map.source.len());
+        assert!(scene.len() >= map.scene_len(), "the scene is smaller than the lens map's source");
+        #[cfg(target_arch = "x86_64")]
+        let simd = super::simd::avx2();
+        #[cfg(target_arch = "x86_64")]
+        if simd {
+            // SAFETY: the CPU has AVX2.
+            unsafe { super::simd::pair_rows(&scene[..map.scene_len()], map.source_width, pairs) };
+        }
         let mut pass = |span: std::ops::Range<usize>, run: &[f32]| {
             let (source, weights, out) = (&map.source[span.clone()], &map.weights[span.clone()], &mut out[span]);
             let mut done = 0;
             #[cfg(target_arch = "x86_64")]
-            if super::simd::avx2() && scene.len() >= map.scene_len() + SCENE_SLACK {
-                // SAFETY: the CPU has AVX2, and the scene has the slack the gathers read past its end.
-                done = unsafe { super::simd::lens_pass(scene, map.source_width, (source, weights), (run, self.read_noise), self.brightness, out) };
+            if simd {
+                // SAFETY: the CPU has AVX2, and `LensMap::new` keeps every source's 2 × 2
+                // neighbourhood inside the scene, whose rows `pairs` pairs.
+                done = unsafe { super::simd::lens_pass(pairs, (source, weights), (run, self.read_noise), self.brightness, out) };
             }
             let rest = if run.is_empty() { run } else { &run[done..] };
             lens_span(scene, map.source_width, (&source[done..], &weights[done..]), (rest, self.read_noise), self.brightness, &mut out[done..]);

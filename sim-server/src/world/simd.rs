@@ -64,19 +64,33 @@ pub unsafe fn texture_row(quads: &[u32; 1 << 16], (tx, ty): (i32, i32), (dx, dy)
     n
 }
 
-/// The lens pass over the first `out.len() / 8 * 8` output pixels (see `optics::lens_span`):
-/// for each, the bilinear sample of `scene` at `source` with the weights `fx | fy << 16` in 1/256,
-/// times `brightness`, plus the read noise `noise[k]·read_noise` (`noise` empty: none), then
-/// truncated into 0..=255. Returns how many pixels it wrote.
+/// Pairs each pixel of the pinhole `scene` (`width` wide) with the one below it,
+/// `pairs[k] = scene[k] | scene[k + width] << 8`, so one 32-bit read at `pairs[k]` holds a
+/// pixel's whole 2 × 2 neighbourhood (the last row pairs with nothing: it is not written).
 ///
 /// # Safety
-/// The CPU must have AVX2 ([`avx2`]); every `source[k] + source_width + 1` must index `scene`
-/// with 3 bytes to spare after it (the gathers read 4 bytes at a time).
+/// The CPU must have AVX2 ([`avx2`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub unsafe fn lens_pass(scene: &[u8], source_width: usize, (source, weights): (&[u32], &[u32]), (noise, read_noise): (&[f32], f32), brightness: f32, out: &mut [u8]) -> usize {
+pub unsafe fn pair_rows(scene: &[u8], width: usize, pairs: &mut Vec<u16>) {
+    let n = scene.len().saturating_sub(width);
+    pairs.clear();
+    pairs.extend(scene[..n].iter().zip(&scene[width..]).map(|(&a, &b)| a as u16 | (b as u16) << 8));
+}
+
+/// The lens pass over the first `out.len() / 8 * 8` output pixels (see `optics::lens_span`):
+/// for each, the bilinear sample of the scene at `source` with the weights `fx | fy << 16` in
+/// 1/256 (read from its [`pair_rows`]), times `brightness`, plus the read noise
+/// `noise[k]·read_noise` (`noise` empty: none), then truncated into 0..=255. Returns how many
+/// pixels it wrote.
+///
+/// # Safety
+/// The CPU must have AVX2 ([`avx2`]); every `source[k] + 1` must index `pairs`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub unsafe fn lens_pass(pairs: &[u16], (source, weights): (&[u32], &[u32]), (noise, read_noise): (&[f32], f32), brightness: f32, out: &mut [u8]) -> usize {
     let noisy = !noise.is_empty();
-    let (byte, full, sw) = (_mm256_set1_epi32(0xff), _mm256_set1_epi32(256), _mm256_set1_epi32(source_width as i32));
+    let (low_bytes, full) = (_mm256_set1_epi16(0xff), _mm256_set1_epi32(256));
     let (scale, brightness, read_noise, half) = (_mm256_set1_ps(1.0 / 65536.0), _mm256_set1_ps(brightness), _mm256_set1_ps(read_noise), _mm256_set1_ps(0.5));
     let (zero, top_level) = (_mm256_setzero_ps(), _mm256_set1_ps(255.0));
     let mut n = out.len().min(source.len()).min(weights.len());
@@ -84,17 +98,21 @@ pub unsafe fn lens_pass(scene: &[u8], source_width: usize, (source, weights): (&
         n = n.min(noise.len());
     }
     let n = n / 8 * 8;
-    let scene_ptr = scene.as_ptr() as *const i32;
+    let pairs_ptr = pairs.as_ptr() as *const i32;
     for k in (0..n).step_by(8) {
         let s = _mm256_loadu_si256(source.as_ptr().add(k) as *const __m256i);
         let w = _mm256_loadu_si256(weights.as_ptr().add(k) as *const __m256i);
         let (fx, fy) = (_mm256_and_si256(w, _mm256_set1_epi32(0xffff)), _mm256_srli_epi32::<16>(w));
-        let top = _mm256_i32gather_epi32::<1>(scene_ptr, s);
-        let bottom = _mm256_i32gather_epi32::<1>(scene_ptr, _mm256_add_epi32(s, sw));
-        let (wx, wy) = (_mm256_sub_epi32(full, fx), _mm256_sub_epi32(full, fy));
-        let t = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(top, byte), wx), _mm256_mullo_epi32(_mm256_and_si256(_mm256_srli_epi32::<8>(top), byte), fx));
-        let b = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_and_si256(bottom, byte), wx), _mm256_mullo_epi32(_mm256_and_si256(_mm256_srli_epi32::<8>(bottom), byte), fx));
-        let value = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_mullo_epi32(t, wy), _mm256_mullo_epi32(b, fy))), scale);
+        // Bytes (p00, p10, p01, p11) per lane: the top row's pair (p00, p01) in the even bytes,
+        // the bottom row's (p10, p11) in the odd ones, as 16-bit halves.
+        let quad = _mm256_i32gather_epi32::<2>(pairs_ptr, s);
+        let (top, bottom) = (_mm256_and_si256(quad, low_bytes), _mm256_and_si256(_mm256_srli_epi16::<8>(quad), low_bytes));
+        // p·(256 − fx) + p'·fx in 32 bits (madd: the pixels and weights fit 16 signed bits).
+        let weights_x = _mm256_or_si256(_mm256_sub_epi32(full, fx), _mm256_slli_epi32::<16>(fx));
+        let (t, b) = (_mm256_cvtepi32_ps(_mm256_madd_epi16(top, weights_x)), _mm256_cvtepi32_ps(_mm256_madd_epi16(bottom, weights_x)));
+        // The second stage in f32: every product and the sum stay below 2^24, so it is exact.
+        let (wy, fyf) = (_mm256_cvtepi32_ps(_mm256_sub_epi32(full, fy)), _mm256_cvtepi32_ps(fy));
+        let value = _mm256_mul_ps(_mm256_add_ps(_mm256_mul_ps(t, wy), _mm256_mul_ps(b, fyf)), scale);
         let n = if noisy { _mm256_mul_ps(_mm256_loadu_ps(noise.as_ptr().add(k)), read_noise) } else { _mm256_setzero_ps() };
         let x = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(value, brightness), n), half);
         store_levels(out.as_mut_ptr().add(k), _mm256_min_ps(_mm256_max_ps(x, zero), top_level));
@@ -116,7 +134,7 @@ unsafe fn store_levels(dst: *mut u8, x: __m256) {
 #[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::super::ground::{texture_span, TEXELS};
-    use super::super::optics::{lens_span, SCENE_SLACK};
+    use super::super::optics::lens_span;
     use super::*;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -160,8 +178,10 @@ mod tests {
         }
         let mut rng = ChaCha8Rng::seed_from_u64(12);
         let (sw, sh) = (50usize, 40usize);
-        let mut scene: Vec<u8> = (0..sw * sh + SCENE_SLACK).map(|_| rng.random()).collect();
-        scene[sw * sh..].fill(0);
+        let scene: Vec<u8> = (0..sw * sh).map(|_| rng.random()).collect();
+        let mut pairs = vec![];
+        // SAFETY: the CPU has AVX2.
+        unsafe { pair_rows(&scene, sw, &mut pairs) };
         for case in 0..200 {
             let n = rng.random_range(0..300usize);
             // Sources anywhere the 2 × 2 neighbourhood fits, the last one included.
@@ -171,12 +191,12 @@ mod tests {
             let read_noise = rng.random_range(0.5..4.0f32);
             let brightness = rng.random_range(0.5..2.0f32);
             let (mut simd, mut portable) = (vec![0u8; n], vec![0u8; n]);
-            // SAFETY: the CPU has AVX2 and the scene has its slack.
-            let done = unsafe { lens_pass(&scene, sw, (&source, &weights), (&noise, read_noise), brightness, &mut simd) };
+            // SAFETY: the CPU has AVX2, and the sources' neighbourhoods are in the scene.
+            let done = unsafe { lens_pass(&pairs, (&source, &weights), (&noise, read_noise), brightness, &mut simd) };
             assert_eq!(done, n / 8 * 8);
             let rest = if noise.is_empty() { &noise[..] } else { &noise[done..] };
-            lens_span(&scene[..sw * sh], sw, (&source[done..], &weights[done..]), (rest, read_noise), brightness, &mut simd[done..]);
-            lens_span(&scene[..sw * sh], sw, (&source, &weights), (&noise, read_noise), brightness, &mut portable);
+            lens_span(&scene, sw, (&source[done..], &weights[done..]), (rest, read_noise), brightness, &mut simd[done..]);
+            lens_span(&scene, sw, (&source, &weights), (&noise, read_noise), brightness, &mut portable);
             assert_eq!(simd, portable, "case {case}");
         }
     }
