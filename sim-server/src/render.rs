@@ -283,8 +283,7 @@ impl Renderer {
             let (first, last) = (top[0].0.min(bottom[0].0), top[top.len() - 1].1.max(bottom[bottom.len() - 1].1));
             Some((floor_pos(first).min(self.width), ceil_pos(last).min(self.width)))
         } else {
-            self.fill_supersampled(row, (candidates, reach), frame, pixels, sub, coverage);
-            Some((0, self.width))
+            Some(self.fill_supersampled(row, (candidates, reach), frame, pixels, sub, coverage))
         }
     }
 
@@ -363,26 +362,40 @@ impl Renderer {
 
     /// Fallback for rows where the band's topology changes: average the 1-D coverage of
     /// `SUBLINES` scanlines inside the row.
-    fn fill_supersampled(&self, row: usize, (candidates, reach): (&[BandAlong], &[(f64, f64)]), frame: &PoseFrame, pixels: &mut [u8], sub: &mut Vec<(f64, f64)>, coverage: &mut Vec<f32>) {
-        coverage.clear();
+    /// Returns the columns it changed.
+    fn fill_supersampled(&self, row: usize, (candidates, reach): (&[BandAlong], &[(f64, f64)]), frame: &PoseFrame, pixels: &mut [u8], sub: &mut Vec<(f64, f64)>, coverage: &mut Vec<f32>) -> (usize, usize) {
+        // `coverage` is all zero between calls: each call clears the columns it used.
         coverage.resize(self.width, 0.0);
         let weight = 1.0 / SUBLINES as f64;
+        let inside = weight as f32;
+        let (mut lo, mut hi) = (self.width, 0);
         for scan in self.sublines[row * SUBLINES..(row + 1) * SUBLINES].iter().flatten() {
             sub.clear();
             self.intervals_on(candidates, reach, scan.x, &Self::world_line(scan, frame), sub);
             for &(a, b) in sub.iter() {
                 let (ja, jb) = (floor_pos(a), ceil_pos(b).min(self.width));
-                for j in ja..jb {
-                    let overlap = (b.min(j as f64 + 1.0) - a.max(j as f64)).max(0.0);
-                    coverage[j] += (overlap * weight) as f32;
+                if ja >= jb {
+                    continue;
+                }
+                (lo, hi) = (lo.min(ja), hi.max(jb));
+                let overlap = |j: usize| ((b.min(j as f64 + 1.0) - a.max(j as f64)).max(0.0) * weight) as f32;
+                coverage[ja] += overlap(ja);
+                if jb - 1 > ja {
+                    // Columns strictly inside the interval are covered whole: overlap 1, exactly.
+                    for c in &mut coverage[ja + 1..jb - 1] {
+                        *c += inside;
+                    }
+                    coverage[jb - 1] += overlap(jb - 1);
                 }
             }
         }
-        for (px, &c) in pixels.iter_mut().zip(coverage.iter()) {
-            if c > 0.0 {
-                *px = self.blend(c as f64);
+        for (px, c) in pixels[lo.min(hi)..hi].iter_mut().zip(&mut coverage[lo.min(hi)..hi]) {
+            if *c > 0.0 {
+                *px = self.blend(*c as f64);
             }
+            *c = 0.0;
         }
+        (lo.min(hi), hi)
     }
 }
 

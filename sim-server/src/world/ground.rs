@@ -213,10 +213,14 @@ impl Ground {
             let Some((a, b)) = slab(w0, dw, reach).and_then(|r| intersect(r, slab(l0, dl, shadow.half_length)?)) else { continue };
             let (a, b) = ((a.floor().max(0.0)) as usize, (b.ceil().min(row.len() as f64)) as usize);
             let inv_pen = 1.0 / shadow.penumbra;
-            for (j, px) in row.iter_mut().enumerate().take(b).skip(a) {
-                let w = (w0 + dw * j as i32 as f64).abs(); // via i32: converts in vector lanes
+            if a >= b {
+                continue;
+            }
+            let depth = shadow.depth;
+            for (k, px) in row[a..b].iter_mut().enumerate() {
+                let w = (w0 + dw * (a + k) as i32 as f64).abs(); // via i32: converts in vector lanes
                 let cover = ((reach - w) * inv_pen).clamp(0.0, 1.0) as f32;
-                *px *= 1.0 - shadow.depth * cover;
+                *px *= 1.0 - depth * cover;
             }
         }
     }
@@ -247,14 +251,17 @@ pub fn glare_row(glares: &[(Vec2, f64, f64)], line: &RowLine, row: &mut [f32]) {
         let q = disc.sqrt();
         let (a, e) = ((-b - q) / step2, (-b + q) / step2);
         let (a, e) = ((a.floor().max(0.0)) as usize, (e.ceil().min(row.len() as f64).max(0.0)) as usize);
-        for (j, px) in row.iter_mut().enumerate().take(e).skip(a) {
-            let u = j as i32 as f64;
+        if a >= e {
+            continue;
+        }
+        for (k, px) in row[a..e].iter_mut().enumerate() {
+            let u = (a + k) as i32 as f64; // via i32: converts in vector lanes
             let d2 = d0 + 2.0 * b * u + step2 * u * u;
-            if d2 < r2 {
-                let fall = 1.0 - d2 / r2;
-                let alpha = (strength * fall * fall) as f32;
-                *px += (255.0 - *px) * alpha;
-            }
+            let fall = 1.0 - d2 / r2;
+            let alpha = (strength * fall * fall) as f32;
+            // A select, not a branch, so it vectorises.
+            let lit = *px + (255.0 - *px) * alpha;
+            *px = if d2 < r2 { lit } else { *px };
         }
     }
 }
