@@ -266,6 +266,7 @@ impl Renderer {
 
     /// Draws the bands on image row `row` into `pixels` (which hold the ground level outside
     /// them), from [`Self::boundary_intervals`]; returns the columns it may have changed.
+    #[inline(always)]
     fn fill_bands(&self, row: usize, frame: &PoseFrame, pixels: &mut [u8], scratch: &mut RenderScratch) -> Option<(usize, usize)> {
         let RenderScratch { candidates, reach, intervals, starts, sub, coverage, .. } = scratch;
         let top = &intervals[starts[row]..starts[row + 1]];
