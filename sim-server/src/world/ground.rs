@@ -160,11 +160,12 @@ impl Ground {
         self.texture.is_some()
     }
 
-    /// The ground's grey level over a row: `base` plus texture and gradient, per column.
+    /// The ground's grey level over a row of `width` pixels: `base` plus texture and gradient,
+    /// per column. `row` may be longer: the texture kernel writes whole vectors into the rest.
     #[inline(always)]
-    pub fn fill_row(&self, line: &RowLine, base: f32, row: &mut [f32]) {
+    pub fn fill_row(&self, line: &RowLine, base: f32, row: &mut [f32], width: usize) {
         let Some(tex) = &self.texture else {
-            row.fill(base);
+            row[..width].fill(base);
             return;
         };
         // Texture coordinates in 16.16 fixed point, wrapped near 0 so a long track cannot overflow
@@ -181,9 +182,10 @@ impl Ground {
         #[cfg(target_arch = "x86_64")]
         if super::simd::avx2() {
             // SAFETY: the CPU has AVX2.
-            done = unsafe { super::simd::texture_row(tex, (tx, ty), (dx, dy), base, scale, row) };
+            done = unsafe { super::simd::texture_row(tex, (tx, ty), (dx, dy), base, scale, row) }.min(width);
             (tx, ty) = (tx.wrapping_add(dx.wrapping_mul(done as i32)), ty.wrapping_add(dy.wrapping_mul(done as i32)));
         }
+        let row = &mut row[..width];
         texture_span(tex, (tx, ty), (dx, dy), base, scale, &mut row[done..]);
         if let Some((amplitude, k, phase)) = self.gradient {
             // The phase is affine in the column: the knots step by one rotation (exact, no sin per knot).
@@ -298,8 +300,8 @@ mod tests {
         let step = Vec2::new(0.0, -0.0015);
         let mut a = vec![0.0f32; 100];
         let mut b = vec![0.0f32; 100];
-        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1), step }, 100.0, &mut a);
-        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1) + step * 20.0, step }, 100.0, &mut b);
+        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1), step }, 100.0, &mut a, 100);
+        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1) + step * 20.0, step }, 100.0, &mut b, 100);
         for j in 0..80 {
             assert!((a[j + 20] - b[j]).abs() < 0.2, "column {j}: {} vs {}", a[j + 20], b[j]);
         }

@@ -261,19 +261,24 @@ impl Composer<'_> {
         let (position, forward, left) = (Vec2::new(pose.x, pose.y), Vec2::new(c, s), Vec2::new(-s, c));
         let (ground_level, line_level, patch_level) = self.levels;
         let width = self.width;
-        row.resize(width, 0.0);
+        // Padded to whole vectors, so the texture kernel needs no scalar tail.
+        row.resize(width.next_multiple_of(8), 0.0);
+        let padded = &mut row[..];
         for (i, scan) in self.rows.iter().enumerate() {
             let span = i * width..(i + 1) * width;
-            match scan {
-                Some(scan) => {
-                    let line = RowLine { origin: position + forward * scan.x + left * (scan.centre_u * scan.metres_per_px), step: -left * scan.metres_per_px };
-                    self.ground.fill_row(&line, ground_level, row);
+            let line = scan.as_ref().map(|scan| RowLine { origin: position + forward * scan.x + left * (scan.centre_u * scan.metres_per_px), step: -left * scan.metres_per_px });
+            if let Some(line) = &line {
+                self.ground.fill_row(line, ground_level, padded, width);
+            }
+            let row = &mut padded[..width];
+            match &line {
+                Some(line) => {
                     lay_paint(row, &paint[span.clone()], line_level);
                     if let Some(patches) = patches {
                         lay_paint(row, &patches[span.clone()], patch_level);
                     }
-                    self.ground.shade_row(&line, row);
-                    glare_row(self.glares, &line, row);
+                    self.ground.shade_row(line, row);
+                    glare_row(self.glares, line, row);
                 }
                 None => row.fill(ground_level),
             }
