@@ -160,12 +160,13 @@ impl Ground {
         self.texture.is_some()
     }
 
-    /// The ground's grey level over a row of `width` pixels: `base` plus texture and gradient,
-    /// per column. `row` may be longer: the texture kernel writes whole vectors into the rest.
+    /// The ground's grey level over the columns `span` of a row: `base` plus texture and
+    /// gradient, per column (the rest of `row` is left as it is). `row` must hold 8 values past
+    /// the span's end: the texture kernel writes whole vectors.
     #[inline(always)]
-    pub fn fill_row(&self, line: &RowLine, base: f32, row: &mut [f32], width: usize) {
+    pub fn fill_row(&self, line: &RowLine, base: f32, row: &mut [f32], span: std::ops::Range<usize>) {
         let Some(tex) = &self.texture else {
-            row[..width].fill(base);
+            row[span].fill(base);
             return;
         };
         // Texture coordinates in 16.16 fixed point, wrapped near 0 so a long track cannot overflow
@@ -175,37 +176,43 @@ impl Ground {
         let wrap = |t: f64| t - (t / TEXELS as f64).floor() * TEXELS as f64;
         let t0 = (wrap(ax.dot(&centre) + self.texture_offset.x), wrap(ay.dot(&centre) + self.texture_offset.y));
         let fixed = |x: f64| (x * 65536.0) as i32;
-        let (mut tx, mut ty) = (fixed(t0.0 - 0.5 + TEXELS as f64 * 4.0), fixed(t0.1 - 0.5 + TEXELS as f64 * 4.0));
+        let (tx, ty) = (fixed(t0.0 - 0.5 + TEXELS as f64 * 4.0), fixed(t0.1 - 0.5 + TEXELS as f64 * 4.0));
         let (dx, dy) = (fixed(ax.dot(&line.step)), fixed(ay.dot(&line.step)));
+        // Column j's coordinates are the first column's plus j steps (wrapping), wherever the span starts.
+        let at = |j: usize| (tx.wrapping_add(dx.wrapping_mul(j as i32)), ty.wrapping_add(dy.wrapping_mul(j as i32)));
         let scale = self.texture_amplitude / (127.0 * 65536.0);
-        let mut done = 0;
+        let mut done = span.start;
         #[cfg(target_arch = "x86_64")]
         if super::simd::avx2() {
+            let whole = (span.end - span.start).next_multiple_of(8);
             // SAFETY: the CPU has AVX2.
-            done = unsafe { super::simd::texture_row(tex, (tx, ty), (dx, dy), base, scale, row) }.min(width);
-            (tx, ty) = (tx.wrapping_add(dx.wrapping_mul(done as i32)), ty.wrapping_add(dy.wrapping_mul(done as i32)));
+            done = (span.start + unsafe { super::simd::texture_row(tex, at(span.start), (dx, dy), base, scale, &mut row[span.start..span.start + whole]) }).min(span.end);
         }
-        let row = &mut row[..width];
-        texture_span(tex, (tx, ty), (dx, dy), base, scale, &mut row[done..]);
+        texture_span(tex, at(done), (dx, dy), base, scale, &mut row[done..span.end]);
         if let Some((amplitude, k, phase)) = self.gradient {
-            // The phase is affine in the column: the knots step by one rotation (exact, no sin per knot).
+            // The phase is affine in the column: the knots step by one rotation (exact, no sin per
+            // knot), every `GRADIENT_STEP` columns from column 0.
             let (s0, c0) = (k.dot(&(line.origin + line.step * 0.5)) + phase).sin_cos();
             let (sd, cd) = (k.dot(&line.step) * GRADIENT_STEP as f64).sin_cos();
             let (mut s, mut c) = (s0, c0);
-            for chunk in row.chunks_mut(GRADIENT_STEP) {
+            for first in (0..span.end).step_by(GRADIENT_STEP) {
                 let (s1, c1) = (s * cd + c * sd, c * cd - s * sd);
-                let (g0, slope) = ((amplitude * s) as f32, (amplitude * (s1 - s) / GRADIENT_STEP as f64) as f32);
-                for (j, px) in chunk.iter_mut().enumerate() {
-                    *px += g0 + slope * j as i32 as f32; // via i32: converts in vector lanes
+                let (lo, hi) = (first.max(span.start), (first + GRADIENT_STEP).min(span.end));
+                if lo < hi {
+                    let (g0, slope) = ((amplitude * s) as f32, (amplitude * (s1 - s) / GRADIENT_STEP as f64) as f32);
+                    for (j, px) in row[lo..hi].iter_mut().enumerate() {
+                        *px += g0 + slope * (lo - first + j) as i32 as f32; // via i32: converts in vector lanes
+                    }
                 }
                 (s, c) = (s1, c1);
             }
         }
     }
 
-    /// Darkens a row under the shadows that reach it (`row` holds the scene's grey levels).
+    /// Darkens the columns `span` of a row under the shadows that reach them (`row` holds the
+    /// scene's grey levels).
     #[inline(always)]
-    pub fn shade_row(&self, line: &RowLine, row: &mut [f32]) {
+    pub fn shade_row(&self, line: &RowLine, row: &mut [f32], span: std::ops::Range<usize>) {
         for shadow in &self.shadows {
             // Both strip coordinates are affine in the column: c(u) = c0 + dc·u.
             let rel = line.origin + line.step * 0.5 - shadow.centre;
@@ -213,7 +220,7 @@ impl Ground {
             let (l0, dl) = (rel.dot(&shadow.along), line.step.dot(&shadow.along));
             let reach = shadow.half_width + shadow.penumbra / 2.0;
             let Some((a, b)) = slab(w0, dw, reach).and_then(|r| intersect(r, slab(l0, dl, shadow.half_length)?)) else { continue };
-            let (a, b) = ((a.floor().max(0.0)) as usize, (b.ceil().min(row.len() as f64)) as usize);
+            let (a, b) = ((a.floor().max(0.0) as usize).max(span.start), (b.ceil().min(row.len() as f64) as usize).min(span.end));
             let inv_pen = 1.0 / shadow.penumbra;
             if a >= b {
                 continue;
@@ -237,9 +244,9 @@ impl Ground {
     }
 }
 
-/// Brightens a row towards white under glare spots (centre, radius, strength).
+/// Brightens the columns `span` of a row towards white under glare spots (centre, radius, strength).
 #[inline(always)]
-pub fn glare_row(glares: &[(Vec2, f64, f64)], line: &RowLine, row: &mut [f32]) {
+pub fn glare_row(glares: &[(Vec2, f64, f64)], line: &RowLine, row: &mut [f32], span: std::ops::Range<usize>) {
     let step2 = line.step.norm_squared();
     for &(centre, radius, strength) in glares {
         // |p(u) − c|² = d0 + 2·b·u + step²·u²: a quadratic in the column.
@@ -252,7 +259,7 @@ pub fn glare_row(glares: &[(Vec2, f64, f64)], line: &RowLine, row: &mut [f32]) {
         }
         let q = disc.sqrt();
         let (a, e) = ((-b - q) / step2, (-b + q) / step2);
-        let (a, e) = ((a.floor().max(0.0)) as usize, (e.ceil().min(row.len() as f64).max(0.0)) as usize);
+        let (a, e) = ((a.floor().max(0.0) as usize).max(span.start), (e.ceil().min(row.len() as f64).max(0.0) as usize).min(span.end));
         if a >= e {
             continue;
         }
@@ -298,14 +305,14 @@ mod tests {
         // Two image rows that see the same ground strip from different places give the same values
         // where they overlap: a row seen from 1 cm further along shows the floor shifted by 1 cm.
         let step = Vec2::new(0.0, -0.0015);
-        let mut a = vec![0.0f32; 100];
-        let mut b = vec![0.0f32; 100];
-        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1), step }, 100.0, &mut a, 100);
-        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1) + step * 20.0, step }, 100.0, &mut b, 100);
+        let mut a = vec![0.0f32; 108];
+        let mut b = vec![0.0f32; 108];
+        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1), step }, 100.0, &mut a, 0..100);
+        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1) + step * 20.0, step }, 100.0, &mut b, 0..100);
         for j in 0..80 {
             assert!((a[j + 20] - b[j]).abs() < 0.2, "column {j}: {} vs {}", a[j + 20], b[j]);
         }
-        let spread = a.iter().fold(0.0f32, |m, &x| m.max((x - 100.0).abs()));
+        let spread = a[..100].iter().fold(0.0f32, |m, &x| m.max((x - 100.0).abs()));
         assert!(spread > 2.0 && spread < 40.0 * 1.5 + 1.0, "spread {spread}");
         assert!(ground.texture_at(Vec2::new(0.3, 0.2)).abs() <= 1.0);
     }
@@ -319,10 +326,10 @@ mod tests {
         // A row along the shadow's width through its centre: dark in the middle, lit far away.
         let line = RowLine { origin: s.centre - s.across * 0.3, step: s.across * 0.002 };
         let mut row = vec![100.0f32; 300];
-        ground.shade_row(&line, &mut row);
+        ground.shade_row(&line, &mut row, 0..300);
         assert!(row[150] < 100.0 * (1.0 - 0.3 * 0.99) && row[0] == 100.0 && row[299] == 100.0, "{} {} {}", row[0], row[150], row[299]);
         let mut row = vec![100.0f32; 300];
-        glare_row(&[(line.origin + line.step * 150.0, 0.05, 1.0)], &line, &mut row);
+        glare_row(&[(line.origin + line.step * 150.0, 0.05, 1.0)], &line, &mut row, 0..300);
         assert!(row[150] > 250.0 && row[0] == 100.0, "{} {}", row[150], row[0]);
     }
 }

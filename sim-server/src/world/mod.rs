@@ -212,6 +212,7 @@ impl EpisodeWorld {
             optics: &self.optics,
             levels: (self.ground_level, self.line_level, self.patch_level),
             width: self.renderer.camera().width as usize,
+            columns: self.optics.lens.as_ref().map(|map| &map.columns_read[..]),
         };
         let target = if lens { &mut scene[..len] } else { &mut out[..] };
         composer.compose(&middle, paint, has_patches.then_some(&patches[..]), row, target, lens, noise);
@@ -234,6 +235,8 @@ struct Composer<'a> {
     /// Ground, line and patch grey levels.
     levels: (f32, f32, f32),
     width: usize,
+    /// Through a lens, the columns of each row it reads (`LensMap::columns_read`).
+    columns: Option<&'a [(u32, u32)]>,
 }
 
 impl Composer<'_> {
@@ -261,27 +264,32 @@ impl Composer<'_> {
         let (position, forward, left) = (Vec2::new(pose.x, pose.y), Vec2::new(c, s), Vec2::new(-s, c));
         let (ground_level, line_level, patch_level) = self.levels;
         let width = self.width;
-        // Padded to whole vectors, so the texture kernel needs no scalar tail.
-        row.resize(width.next_multiple_of(8), 0.0);
+        // 8 values of slack, so the texture kernel writes whole vectors and needs no scalar tail.
+        row.resize(width + 8, 0.0);
         let padded = &mut row[..];
         for (i, scan) in self.rows.iter().enumerate() {
-            let span = i * width..(i + 1) * width;
+            // Through a lens, only the columns it reads (the others are never looked at).
+            let (lo, hi) = self.columns.map_or((0, width), |c| (c[i].0 as usize, c[i].1 as usize));
+            if lo >= hi {
+                continue;
+            }
+            let span = i * width + lo..i * width + hi;
             let line = scan.as_ref().map(|scan| RowLine { origin: position + forward * scan.x + left * (scan.centre_u * scan.metres_per_px), step: -left * scan.metres_per_px });
             if let Some(line) = &line {
-                self.ground.fill_row(line, ground_level, padded, width);
+                self.ground.fill_row(line, ground_level, padded, lo..hi);
             }
-            let row = &mut padded[..width];
             match &line {
                 Some(line) => {
-                    lay_paint(row, &paint[span.clone()], line_level);
+                    lay_paint(&mut padded[lo..hi], &paint[span.clone()], line_level);
                     if let Some(patches) = patches {
-                        lay_paint(row, &patches[span.clone()], patch_level);
+                        lay_paint(&mut padded[lo..hi], &patches[span.clone()], patch_level);
                     }
-                    self.ground.shade_row(line, row);
-                    glare_row(self.glares, line, row);
+                    self.ground.shade_row(line, &mut padded[..width], lo..hi);
+                    glare_row(self.glares, line, &mut padded[..width], lo..hi);
                 }
-                None => row.fill(ground_level),
+                None => padded[lo..hi].fill(ground_level),
             }
+            let row = &padded[lo..hi];
             if to_scene {
                 for (dst, &value) in out[span].iter_mut().zip(row.iter()) {
                     *dst = optics::to_level(value + 0.5);

@@ -39,6 +39,9 @@ pub struct LensMap {
     weights: Vec<u32>,
     source_width: usize,
     source_height: usize,
+    /// For each row of the pinhole rendering, the columns `lo..hi` the lens reads (empty: none),
+    /// so the scene pass can skip the rest.
+    pub columns_read: Vec<(u32, u32)>,
 }
 
 impl LensMap {
@@ -47,7 +50,7 @@ impl LensMap {
     pub fn new(camera: &CameraModel, margin: u32) -> LensMap {
         let (w, h) = (camera.width as usize, camera.height as usize);
         let (sw, sh) = (w + 2 * margin as usize, h + 2 * margin as usize);
-        let mut map = LensMap { source: Vec::with_capacity(w * h), weights: Vec::with_capacity(w * h), source_width: sw, source_height: sh };
+        let mut map = LensMap { source: Vec::with_capacity(w * h), weights: Vec::with_capacity(w * h), source_width: sw, source_height: sh, columns_read: vec![(u32::MAX, 0); sh] };
         for i in 0..h {
             for j in 0..w {
                 let (u, v) = camera.undistort(j as f64 + 0.5, i as f64 + 0.5);
@@ -55,7 +58,16 @@ impl LensMap {
                 let (x, y) = ((u + margin as f64 - 0.5).clamp(0.0, (sw - 2) as f64), (v + margin as f64 - 0.5).clamp(0.0, (sh - 2) as f64));
                 let (x0, y0) = (x.floor(), y.floor());
                 map.source.push((y0 as usize * sw + x0 as usize) as u32);
+                for row in [y0 as usize, y0 as usize + 1] {
+                    let (lo, hi) = &mut map.columns_read[row];
+                    (*lo, *hi) = ((*lo).min(x0 as u32), (*hi).max(x0 as u32 + 2));
+                }
                 map.weights.push(((x - x0) * 256.0).round() as u32 | (((y - y0) * 256.0).round() as u32) << 16);
+            }
+        }
+        for span in &mut map.columns_read {
+            if span.0 > span.1 {
+                *span = (0, 0);
             }
         }
         map
