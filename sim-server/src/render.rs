@@ -190,11 +190,12 @@ impl Renderer {
         self.fill_candidates(&frame, out, scratch)
     }
 
-    /// Adds the frame [`Self::render_marks`] would draw to `sum` (mod 2^16: start it at the
-    /// ground level times the number of frames summed), touching only the columns the marks
-    /// reach on each row. Returns whether any mark is in the frame.
-    pub fn accumulate_marks(&self, marks: &[Mark], pose: &Pose, sum: &mut [u16], scratch: &mut RenderScratch) -> bool {
+    /// Adds the frame [`Self::render_marks`] would draw, less the ground level, to `sum` (mod
+    /// 2^16), touching only the columns the marks reach on each row; `spans[row]` grows to hold
+    /// the columns touched. Returns whether any mark is in the frame.
+    pub fn accumulate_marks(&self, marks: &[Mark], pose: &Pose, sum: &mut [u16], spans: &mut [(u32, u32)], scratch: &mut RenderScratch) -> bool {
         assert_eq!(sum.len(), self.frame_len(), "sum buffer has the wrong size");
+        assert_eq!(spans.len(), self.height, "one span per row");
         let frame = PoseFrame::new(pose);
         self.collect_marks(marks, &frame, scratch);
         let visible = self.boundary_intervals(&frame, scratch);
@@ -204,7 +205,8 @@ impl Renderer {
         row.resize(self.width, ground);
         for (i, sums) in sum.chunks_exact_mut(self.width).enumerate() {
             let Some((lo, hi)) = self.fill_bands(i, &frame, &mut row, scratch) else { continue };
-            // Pixels at the ground level add the ground level: the sum's start accounts for them.
+            let span = &mut spans[i];
+            *span = (span.0.min(lo as u32), span.1.max(hi as u32));
             for (s, p) in sums[lo..hi].iter_mut().zip(&mut row[lo..hi]) {
                 *s = s.wrapping_add((*p as u16).wrapping_sub(ground as u16));
                 *p = ground;

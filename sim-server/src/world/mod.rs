@@ -91,7 +91,7 @@ impl WorldDraws {
 struct Buffers {
     paint: Vec<u8>,
     patches: Vec<u8>,
-    sum: Vec<u16>,
+    sums: Sums,
     scene: Vec<u8>,
     /// The scene's rows paired for the lens pass.
     pairs: Vec<u16>,
@@ -186,17 +186,17 @@ impl EpisodeWorld {
             vec![self.renderer.panned_pose(pose, pan)]
         };
         let len = self.renderer.frame_len();
-        let Buffers { paint, patches, sum, scene, pairs, row } = &mut self.buffers;
+        let Buffers { paint, patches, sums, scene, pairs, row } = &mut self.buffers;
         if self.direct {
-            let visible = average_renders(&self.renderer, &self.marks.paint, &poses, out, sum, scratch);
+            let visible = average_renders(&self.renderer, &self.marks.paint, &poses, out, sums, scratch);
             self.optics.expose_frame(out, self.optics.draw_noise(rng));
             return visible;
         }
         paint.resize(len, 0);
-        let visible = average_renders(&self.renderer, &self.marks.paint, &poses, paint, sum, scratch);
+        let visible = average_renders(&self.renderer, &self.marks.paint, &poses, paint, sums, scratch);
         let has_patches = !self.marks.patches.is_empty() && {
             patches.resize(len, 0);
-            average_renders(&self.renderer, &self.marks.patches, &poses, patches, sum, scratch)
+            average_renders(&self.renderer, &self.marks.patches, &poses, patches, sums, scratch)
         };
         // The ground is taken at the middle of the exposure.
         let middle = if self.optics.exposure_s > 0.0 { self.renderer.panned_pose(&pose.advance(v, omega, -self.optics.exposure_s / 2.0), pan) } else { poses[0] };
@@ -310,32 +310,57 @@ fn lay_paint(row: &mut [f32], coverage: &[u8], level: f32) {
     }
 }
 
+/// Scratch space of [`average_renders`]: the marks' sums less the ground level (all zero between
+/// calls) and the columns touched on each row.
+#[derive(Clone, Debug, Default)]
+struct Sums {
+    sum: Vec<u16>,
+    spans: Vec<(u32, u32)>,
+}
+
 /// Renders `marks` from each pose and averages the frames into `out` (one pose: rendered in place).
-fn average_renders(renderer: &Renderer, marks: &[Mark], poses: &[Pose], out: &mut [u8], sum: &mut Vec<u16>, scratch: &mut RenderScratch) -> bool {
+fn average_renders(renderer: &Renderer, marks: &[Mark], poses: &[Pose], out: &mut [u8], sums: &mut Sums, scratch: &mut RenderScratch) -> bool {
     if let [pose] = poses {
         return renderer.render_marks(marks, pose, out, scratch);
     }
-    // Every pixel starts at the ground level of every frame; each render adds its marks' difference.
-    sum.clear();
-    sum.resize(out.len(), renderer.ground_level() as u16 * poses.len() as u16);
+    let (width, height) = (renderer.camera().width as usize, renderer.camera().height as usize);
+    let Sums { sum, spans } = sums;
+    if sum.len() != out.len() {
+        sum.clear();
+        sum.resize(out.len(), 0);
+    }
+    spans.clear();
+    spans.resize(height, (u32::MAX, 0));
     let mut visible = false;
     for pose in poses {
-        visible |= renderer.accumulate_marks(marks, pose, sum, scratch);
+        visible |= renderer.accumulate_marks(marks, pose, sum, spans, scratch);
     }
-    // A constant divisor per arm: the compiler turns each division into a multiply (vectorised).
-    match poses.len() {
-        2 => mean_of::<2>(out, sum),
-        3 => mean_of::<3>(out, sum),
-        4 => mean_of::<4>(out, sum),
-        n => panic!("{n} sub-exposures: at most {}", optics::MAX_SUB_EXPOSURES),
+    // Every frame holds the ground level outside its marks: the sum of N frames is N times it
+    // plus the marks' differences.
+    let ground = renderer.ground_level();
+    let base = ground as u16 * poses.len() as u16;
+    for ((pixels, sums), &(lo, hi)) in out.chunks_exact_mut(width).zip(sum.chunks_exact_mut(width)).zip(spans.iter()) {
+        pixels.fill(ground);
+        if lo >= hi {
+            continue;
+        }
+        let (pixels, sums) = (&mut pixels[lo as usize..hi as usize], &mut sums[lo as usize..hi as usize]);
+        // A constant divisor per arm: the compiler turns each division into a multiply (vectorised).
+        match poses.len() {
+            2 => mean_of::<2>(pixels, sums, base),
+            3 => mean_of::<3>(pixels, sums, base),
+            4 => mean_of::<4>(pixels, sums, base),
+            n => panic!("{n} sub-exposures: at most {}", optics::MAX_SUB_EXPOSURES),
+        }
     }
     visible
 }
 
-/// `out = round(sum / N)` per pixel.
+/// `out = round((base + sum) / N)` per pixel (mod 2^16: the true sum fits), and `sum` back to 0.
 #[inline]
-fn mean_of<const N: u16>(out: &mut [u8], sum: &[u16]) {
-    for (p, &s) in out.iter_mut().zip(sum) {
-        *p = ((s + N / 2) / N) as u8;
+fn mean_of<const N: u16>(out: &mut [u8], sum: &mut [u16], base: u16) {
+    for (p, s) in out.iter_mut().zip(sum) {
+        *p = ((base.wrapping_add(*s) + N / 2) / N) as u8;
+        *s = 0;
     }
 }
