@@ -260,9 +260,14 @@ impl Optics {
             let mut done = 0;
             #[cfg(target_arch = "x86_64")]
             if simd {
-                // SAFETY: the CPU has AVX2, and `LensMap::new` keeps every source's 2 × 2
-                // neighbourhood inside the scene, whose rows `pairs` pairs.
-                done = unsafe { super::simd::lens_pass(pairs, (source, weights), (run, self.read_noise), self.brightness, out) };
+                // SAFETY: the CPU has AVX2 (and AVX-512 where `avx512` says so), and
+                // `LensMap::new` keeps every source's 2 × 2 neighbourhood inside the scene, whose
+                // rows `pairs` pairs. The 16-lane kernel leaves at most 15 pixels to the 8-lane one.
+                if super::simd::avx512() {
+                    done = unsafe { super::simd::lens_pass_512(pairs, (source, weights), (run, self.read_noise), self.brightness, out) };
+                }
+                let rest = if run.is_empty() { run } else { &run[done..] };
+                done += unsafe { super::simd::lens_pass(pairs, (&source[done..], &weights[done..]), (rest, self.read_noise), self.brightness, &mut out[done..]) };
             }
             let rest = if run.is_empty() { run } else { &run[done..] };
             lens_span(scene, map.source_width, (&source[done..], &weights[done..]), (rest, self.read_noise), self.brightness, &mut out[done..]);

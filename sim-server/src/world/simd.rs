@@ -8,6 +8,19 @@
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
+/// Whether the AVX-512 lens kernel (16 lanes) may run on this CPU (AVX-512 F and BW; checked once,
+/// off with `LINEFOLLOW_NO_SIMD` too). Where it may, it runs before the AVX2 one. (A 16-lane
+/// texture kernel measured no faster than the 8-lane one: it waits on its table reads.)
+pub fn avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        static AVX512: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *AVX512.get_or_init(|| avx2() && std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512bw"))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 /// Whether the AVX2 kernels may run on this CPU (checked once; `LINEFOLLOW_NO_SIMD=1` turns
 /// them off, to compare the two paths or to profile the portable one).
 pub fn avx2() -> bool {
@@ -120,6 +133,43 @@ pub unsafe fn lens_pass(pairs: &[u16], (source, weights): (&[u32], &[u32]), (noi
     n
 }
 
+/// [`lens_pass`] in 16 lanes, over the first `out.len() / 16 * 16` output pixels.
+///
+/// # Safety
+/// The CPU must have AVX-512 F and BW ([`avx512`]); every `source[k] + 1` must index `pairs`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw")]
+pub unsafe fn lens_pass_512(pairs: &[u16], (source, weights): (&[u32], &[u32]), (noise, read_noise): (&[f32], f32), brightness: f32, out: &mut [u8]) -> usize {
+    let noisy = !noise.is_empty();
+    let (low_bytes, low_half, full) = (_mm512_set1_epi16(0xff), _mm512_set1_epi32(0xffff), _mm512_set1_epi32(256));
+    let (scale, brightness, read_noise, half) = (_mm512_set1_ps(1.0 / 65536.0), _mm512_set1_ps(brightness), _mm512_set1_ps(read_noise), _mm512_set1_ps(0.5));
+    let (zero, top_level) = (_mm512_setzero_ps(), _mm512_set1_ps(255.0));
+    let mut n = out.len().min(source.len()).min(weights.len());
+    if noisy {
+        n = n.min(noise.len());
+    }
+    let n = n / 16 * 16;
+    let pairs_ptr = pairs.as_ptr() as *const i32;
+    for k in (0..n).step_by(16) {
+        let s = _mm512_loadu_si512(source.as_ptr().add(k) as *const _);
+        let w = _mm512_loadu_si512(weights.as_ptr().add(k) as *const _);
+        let (fx, fy) = (_mm512_and_si512(w, low_half), _mm512_srli_epi32::<16>(w));
+        // As in `lens_pass`.
+        let quad = _mm512_i32gather_epi32::<2>(s, pairs_ptr);
+        let (top, bottom) = (_mm512_and_si512(quad, low_bytes), _mm512_and_si512(_mm512_srli_epi16::<8>(quad), low_bytes));
+        let weights_x = _mm512_or_si512(_mm512_sub_epi32(full, fx), _mm512_slli_epi32::<16>(fx));
+        let (t, b) = (_mm512_cvtepi32_ps(_mm512_madd_epi16(top, weights_x)), _mm512_cvtepi32_ps(_mm512_madd_epi16(bottom, weights_x)));
+        let (wy, fyf) = (_mm512_cvtepi32_ps(_mm512_sub_epi32(full, fy)), _mm512_cvtepi32_ps(fy));
+        let value = _mm512_mul_ps(_mm512_add_ps(_mm512_mul_ps(t, wy), _mm512_mul_ps(b, fyf)), scale);
+        let n = if noisy { _mm512_mul_ps(_mm512_loadu_ps(noise.as_ptr().add(k)), read_noise) } else { _mm512_setzero_ps() };
+        let x = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(value, brightness), n), half);
+        // In 0..=255 after the clamp: the truncating narrowing to bytes is exact.
+        let levels = _mm512_cvtepi32_epi8(_mm512_cvttps_epi32(_mm512_min_ps(_mm512_max_ps(x, zero), top_level)));
+        _mm_storeu_si128(out.as_mut_ptr().add(k) as *mut __m128i, levels);
+    }
+    n
+}
+
 /// Eight values already in 0..=255, truncated to bytes and stored.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
@@ -198,6 +248,15 @@ mod tests {
             lens_span(&scene, sw, (&source[done..], &weights[done..]), (rest, read_noise), brightness, &mut simd[done..]);
             lens_span(&scene, sw, (&source, &weights), (&noise, read_noise), brightness, &mut portable);
             assert_eq!(simd, portable, "case {case}");
+            if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512bw") {
+                let mut wide = vec![0u8; n];
+                // SAFETY: the CPU has AVX-512 F and BW, and the sources' neighbourhoods are in the scene.
+                let done = unsafe { lens_pass_512(&pairs, (&source, &weights), (&noise, read_noise), brightness, &mut wide) };
+                assert_eq!(done, n / 16 * 16);
+                let rest = if noise.is_empty() { &noise[..] } else { &noise[done..] };
+                lens_span(&scene, sw, (&source[done..], &weights[done..]), (rest, read_noise), brightness, &mut wide[done..]);
+                assert_eq!(wide, portable, "case {case}, 16 lanes");
+            }
         }
     }
 }
