@@ -184,10 +184,23 @@ impl Renderer {
     /// distractors, patches) from `pose` through the very same exact band path, so they are
     /// anti-aliased like the line. Returns whether any of them is in the frame.
     pub fn render_marks(&self, marks: &[Mark], pose: &Pose, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
+        self.render_marks_with_spans(marks, pose, out, None, scratch)
+    }
+
+    /// [`Self::render_marks`], also giving in `spans[row]` the columns of each row the marks
+    /// may cover (outside them the row is at the ground level; empty: none).
+    pub fn render_marks_with_spans(&self, marks: &[Mark], pose: &Pose, out: &mut [u8], spans: Option<&mut [(u32, u32)]>, scratch: &mut RenderScratch) -> bool {
         assert_eq!(out.len(), self.frame_len(), "frame buffer has the wrong size");
         let frame = PoseFrame::new(pose);
         self.collect_marks(marks, &frame, scratch);
-        self.fill_candidates(&frame, out, scratch)
+        let Some(spans) = spans else { return self.fill_candidates(&frame, out, scratch) };
+        assert_eq!(spans.len(), self.height, "one span per row");
+        let visible = self.boundary_intervals(&frame, scratch);
+        out.fill(self.ground_level);
+        for ((row, pixels), span) in out.chunks_exact_mut(self.width).enumerate().zip(spans.iter_mut()) {
+            *span = self.fill_bands(row, &frame, pixels, scratch).map_or((0, 0), |(lo, hi)| (lo as u32, hi as u32));
+        }
+        visible
     }
 
     /// Adds the frame [`Self::render_marks`] would draw, less the ground level, to `sum` (mod

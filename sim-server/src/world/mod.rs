@@ -92,6 +92,9 @@ struct Buffers {
     paint: Vec<u8>,
     patches: Vec<u8>,
     sums: Sums,
+    /// The columns of each row the paint and the patches may cover.
+    paint_spans: Vec<(u32, u32)>,
+    patch_spans: Vec<(u32, u32)>,
     scene: Vec<u8>,
     /// The scene's rows paired for the lens pass.
     pairs: Vec<u16>,
@@ -186,7 +189,7 @@ impl EpisodeWorld {
             vec![self.renderer.panned_pose(pose, pan)]
         };
         let len = self.renderer.frame_len();
-        let Buffers { paint, patches, sums, scene, pairs, row } = &mut self.buffers;
+        let Buffers { paint, patches, sums, paint_spans, patch_spans, scene, pairs, row } = &mut self.buffers;
         if self.direct {
             let visible = average_renders(&self.renderer, &self.marks.paint, &poses, out, sums, scratch);
             self.optics.expose_frame(out, self.optics.draw_noise(rng));
@@ -194,9 +197,12 @@ impl EpisodeWorld {
         }
         paint.resize(len, 0);
         let visible = average_renders(&self.renderer, &self.marks.paint, &poses, paint, sums, scratch);
+        std::mem::swap(paint_spans, &mut sums.spans);
         let has_patches = !self.marks.patches.is_empty() && {
             patches.resize(len, 0);
-            average_renders(&self.renderer, &self.marks.patches, &poses, patches, sums, scratch)
+            let any = average_renders(&self.renderer, &self.marks.patches, &poses, patches, sums, scratch);
+            std::mem::swap(patch_spans, &mut sums.spans);
+            any
         };
         // The ground is taken at the middle of the exposure.
         let middle = if self.optics.exposure_s > 0.0 { self.renderer.panned_pose(&pose.advance(v, omega, -self.optics.exposure_s / 2.0), pan) } else { poses[0] };
@@ -215,7 +221,7 @@ impl EpisodeWorld {
             columns: self.optics.lens.as_ref().map(|map| &map.columns_read[..]),
         };
         let target = if lens { &mut scene[..len] } else { &mut out[..] };
-        composer.compose(&middle, paint, has_patches.then_some(&patches[..]), row, target, lens, noise);
+        composer.compose(&middle, (paint, paint_spans), has_patches.then_some((&patches[..], &patch_spans[..])), row, target, lens, noise);
         if let Some(map) = &self.optics.lens {
             self.optics.expose_through(map, scene, pairs, out, noise);
         }
@@ -241,7 +247,7 @@ struct Composer<'a> {
 
 impl Composer<'_> {
     #[allow(clippy::too_many_arguments)]
-    fn compose(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
+    fn compose(&self, pose: &Pose, paint: Coverage, patches: Option<Coverage>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
         #[cfg(target_arch = "x86_64")]
         if simd::avx2() {
             // SAFETY: the CPU has AVX2.
@@ -253,13 +259,13 @@ impl Composer<'_> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[allow(clippy::too_many_arguments)]
-    unsafe fn compose_avx2(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
+    unsafe fn compose_avx2(&self, pose: &Pose, paint: Coverage, patches: Option<Coverage>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
         self.compose_rows(pose, paint, patches, row, out, to_scene, noise)
     }
 
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn compose_rows(&self, pose: &Pose, paint: &[u8], patches: Option<&[u8]>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
+    fn compose_rows(&self, pose: &Pose, paint: Coverage, patches: Option<Coverage>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
         let (s, c) = pose.theta.sin_cos();
         let (position, forward, left) = (Vec2::new(pose.x, pose.y), Vec2::new(c, s), Vec2::new(-s, c));
         let (ground_level, line_level, patch_level) = self.levels;
@@ -280,9 +286,13 @@ impl Composer<'_> {
             }
             match &line {
                 Some(line) => {
-                    lay_paint(&mut padded[lo..hi], &paint[span.clone()], line_level);
-                    if let Some(patches) = patches {
-                        lay_paint(&mut padded[lo..hi], &patches[span.clone()], patch_level);
+                    let first = i * width;
+                    for ((coverage, spans), level) in [(paint, line_level)].into_iter().chain(patches.map(|p| (p, patch_level))) {
+                        // Only where the marks may cover this row: elsewhere the coverage is 0.
+                        let (a, b) = ((spans[i].0 as usize).max(lo), (spans[i].1 as usize).min(hi));
+                        if a < b {
+                            lay_paint(&mut padded[a..b], &coverage[first + a..first + b], level);
+                        }
                     }
                     self.ground.shade_row(line, &mut padded[..width], lo..hi);
                     glare_row(self.glares, line, &mut padded[..width], lo..hi);
@@ -302,6 +312,9 @@ impl Composer<'_> {
     }
 }
 
+/// A coverage frame (0..=255) and, per row, the columns where it may be non-zero.
+type Coverage<'a> = (&'a [u8], &'a [(u32, u32)]);
+
 /// `value + (level − value)·coverage` for each pixel of a row (coverage 0..=255).
 #[inline(always)]
 fn lay_paint(row: &mut [f32], coverage: &[u8], level: f32) {
@@ -311,20 +324,24 @@ fn lay_paint(row: &mut [f32], coverage: &[u8], level: f32) {
 }
 
 /// Scratch space of [`average_renders`]: the marks' sums less the ground level (all zero between
-/// calls) and the columns touched on each row.
+/// calls) and the columns the marks touched on each row.
 #[derive(Clone, Debug, Default)]
 struct Sums {
     sum: Vec<u16>,
     spans: Vec<(u32, u32)>,
 }
 
-/// Renders `marks` from each pose and averages the frames into `out` (one pose: rendered in place).
+/// Renders `marks` from each pose and averages the frames into `out` (one pose: rendered in
+/// place); `sums.spans` then holds, for each row, the columns the marks may cover (rows without
+/// marks: an empty span).
 fn average_renders(renderer: &Renderer, marks: &[Mark], poses: &[Pose], out: &mut [u8], sums: &mut Sums, scratch: &mut RenderScratch) -> bool {
-    if let [pose] = poses {
-        return renderer.render_marks(marks, pose, out, scratch);
-    }
     let (width, height) = (renderer.camera().width as usize, renderer.camera().height as usize);
     let Sums { sum, spans } = sums;
+    if let [pose] = poses {
+        spans.clear();
+        spans.resize(height, (0, 0));
+        return renderer.render_marks_with_spans(marks, pose, out, Some(spans), scratch);
+    }
     if sum.len() != out.len() {
         sum.clear();
         sum.resize(out.len(), 0);
