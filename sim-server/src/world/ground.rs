@@ -226,11 +226,30 @@ impl Ground {
                 continue;
             }
             let depth = shadow.depth;
-            for (k, px) in row[a..b].iter_mut().enumerate() {
-                let w = (w0 + dw * (a + k) as i32 as f64).abs(); // via i32: converts in vector lanes
-                let cover = ((reach - w) * inv_pen).clamp(0.0, 1.0) as f32;
-                *px *= 1.0 - depth * cover;
+            let penumbra = |row: &mut [f32], first: usize| {
+                for (k, px) in row.iter_mut().enumerate() {
+                    let w = (w0 + dw * (first + k) as i32 as f64).abs(); // via i32: converts in vector lanes
+                    let cover = ((reach - w) * inv_pen).clamp(0.0, 1.0) as f32;
+                    *px *= 1.0 - depth * cover;
+                }
+            };
+            // The umbra, where the cover is 1 for certain: |w| at least a nanometre and a column
+            // inside the penumbra's edge, far above the rounding of w. There the factor is the
+            // same for every pixel.
+            let (umbra_a, umbra_b) = match slab(w0, dw, shadow.half_width - shadow.penumbra / 2.0 - 1e-9) {
+                Some((lo, hi)) => ((lo.ceil() + 1.0).max(a as f64).min(b as f64) as usize, hi.floor().min(b as f64).max(a as f64) as usize),
+                None => (b, b),
+            };
+            if umbra_a >= umbra_b {
+                penumbra(&mut row[a..b], a);
+                continue;
             }
+            penumbra(&mut row[a..umbra_a], a);
+            let factor = 1.0 - depth * 1.0;
+            for px in &mut row[umbra_a..umbra_b] {
+                *px *= factor;
+            }
+            penumbra(&mut row[umbra_b..b], umbra_b);
         }
     }
 
@@ -315,6 +334,46 @@ mod tests {
         let spread = a[..100].iter().fold(0.0f32, |m, &x| m.max((x - 100.0).abs()));
         assert!(spread > 2.0 && spread < 40.0 * 1.5 + 1.0, "spread {spread}");
         assert!(ground.texture_at(Vec2::new(0.3, 0.2)).abs() <= 1.0);
+    }
+
+    #[test]
+    fn the_umbra_shortcut_gives_the_per_pixel_formulas_bits() {
+        // Every shadow's factor evaluated per pixel, as the shortcut must reproduce it.
+        let reference = |ground: &Ground, line: &RowLine, row: &mut [f32]| {
+            for shadow in &ground.shadows {
+                let rel = line.origin + line.step * 0.5 - shadow.centre;
+                let (w0, dw) = (rel.dot(&shadow.across), line.step.dot(&shadow.across));
+                let (l0, dl) = (rel.dot(&shadow.along), line.step.dot(&shadow.along));
+                let reach = shadow.half_width + shadow.penumbra / 2.0;
+                let Some((a, b)) = slab(w0, dw, reach).and_then(|r| intersect(r, slab(l0, dl, shadow.half_length)?)) else { continue };
+                let (a, b) = ((a.floor().max(0.0)) as usize, (b.ceil().min(row.len() as f64)) as usize);
+                for (j, px) in row.iter_mut().enumerate().take(b).skip(a) {
+                    let w = (w0 + dw * j as f64).abs();
+                    let cover = ((reach - w) * (1.0 / shadow.penumbra)).clamp(0.0, 1.0) as f32;
+                    *px *= 1.0 - shadow.depth * cover;
+                }
+            }
+        };
+        let items = ResolvedGround { shadow_rate_per_m: 3.0, shadow_depth: 0.8, ..Default::default() };
+        let ground = Ground::draw(&items, &straight(), &mut ChaCha8Rng::seed_from_u64(9));
+        let mut rng = ChaCha8Rng::seed_from_u64(10);
+        let mut umbra_rows = 0;
+        for _ in 0..3000 {
+            let s = ground.shadows[rng.random_range(0..ground.shadows.len())];
+            // Rows through the shadow at every angle and scale, some almost along its width.
+            let angle: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            let mpp = rng.random_range(0.0002..0.004);
+            let step = Vec2::new(angle.cos(), angle.sin()) * mpp;
+            let origin = s.centre + s.along * rng.random_range(-0.8..0.8) - step * rng.random_range(0.0..300.0);
+            let line = RowLine { origin, step };
+            let base: Vec<f32> = (0..320).map(|_| rng.random_range(20.0..240.0f32)).collect();
+            let (mut fast, mut slow) = (base.clone(), base.clone());
+            ground.shade_row(&line, &mut fast, 0..320);
+            reference(&ground, &line, &mut slow);
+            assert!(fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits()), "origin {origin:?}, step {step:?}");
+            umbra_rows += fast.iter().zip(&base).any(|(f, b)| *f == *b * (1.0 - s.depth)) as usize;
+        }
+        assert!(umbra_rows > 300, "only {umbra_rows} rows crossed an umbra");
     }
 
     #[test]
