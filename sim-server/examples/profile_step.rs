@@ -1,8 +1,9 @@
 //! Steps one environment under its reference law for a fixed number of steps, for instruction
 //! counts that do not depend on the machine's load:
 //! `valgrind --tool=callgrind target/release/examples/profile_step 80 60 20000` (a fourth argument
-//! `full`: under `randomization="full"`; or an item's name, e.g. `ground.texture_contrast`: that
-//! item alone at its `"full"` value).
+//! `full`: under `randomization="full"`; `full-ITEM[,ITEM...]`, e.g. `full-camera.k1_jitter,camera.k2_jitter`:
+//! the full preset with those items off; or an item's name, e.g. `ground.texture_contrast`: that item alone
+//! at its `"full"` value).
 
 use protocol::randomization::{RandomizationConfig, RandomizationPreset};
 use protocol::{CameraModel, EnvConfig};
@@ -16,6 +17,21 @@ fn main() {
     let randomization = match world.as_deref() {
         None => RandomizationConfig::default(),
         Some("full") => RandomizationConfig::preset(RandomizationPreset::Full),
+        Some(item) if item.starts_with("full-") => {
+            // The full preset with some items (family.item, comma-separated) set to 0.
+            let mut cfg = RandomizationConfig::preset(RandomizationPreset::Full);
+            for item in item["full-".len()..].split(',') {
+                let (family, name) = item.split_once('.').expect("full-FAMILY.ITEM[,FAMILY.ITEM...]");
+                let set = match family {
+                    "line" => cfg.line.set(name, 0.0),
+                    "ground" => cfg.ground.set(name, 0.0),
+                    "camera" => cfg.camera.set(name, 0.0),
+                    _ => false,
+                };
+                assert!(set, "no item {family}.{name}");
+            }
+            cfg
+        }
         Some(item) => RandomizationConfig::each_item_alone().into_iter().find(|(name, _)| name == item).unwrap_or_else(|| panic!("no item {item}")).1,
     };
     let args: Vec<u64> = args.iter().map(|a| a.parse().expect(USAGE)).collect();
