@@ -2,7 +2,8 @@
 # Every test of the project, from a fresh clone (this is the README's test command; .ci/run calls it).
 # It installs everything it needs itself (crates by cargo, Python packages into fresh venvs):
 #   1. the Rust toolchain floor: the workspace's rust-version against every locked dependency;
-#   2. the Rust workspace: unit tests, the paper's predictions, determinism, bad input, the reward;
+#   2. the Rust workspace: unit tests, the paper's predictions, determinism, bad input, the reward
+#      (the golden frames twice: with the SIMD kernels and with the portable loops);
 #   3. the criterion benchmark compiles (it is run by hand: `cargo bench -p sim-server`);
 #   4. the Python client's wheel, built once (maturin puts the sim-server binary into it);
 #   5. the stated Python floor (requires-python) against what the package index offers;
@@ -55,6 +56,9 @@ python3 scripts/check_msrv.py
 
 section "2. Rust workspace tests"
 cargo test --workspace --locked
+# The randomized world's SIMD kernels must give the portable loops' bits: the golden frames again
+# with the kernels turned off (the unit tests compare the kernels with the loops directly).
+LINEFOLLOW_NO_SIMD=1 cargo test --workspace --locked --test golden_frames
 
 section "3. criterion benchmark compiles"
 cargo bench -p sim-server --locked --no-run
