@@ -185,8 +185,12 @@ impl Ground {
         #[cfg(target_arch = "x86_64")]
         if super::simd::avx2() {
             let whole = (span.end - span.start).next_multiple_of(8);
+            if super::simd::avx512() {
+                // SAFETY: the CPU has AVX-512 F and BW.
+                done += unsafe { super::simd::texture_row_512(tex, at(done), (dx, dy), base, scale, &mut row[done..span.start + whole]) };
+            }
             // SAFETY: the CPU has AVX2.
-            done = (span.start + unsafe { super::simd::texture_row(tex, at(span.start), (dx, dy), base, scale, &mut row[span.start..span.start + whole]) }).min(span.end);
+            done = (done + unsafe { super::simd::texture_row(tex, at(done), (dx, dy), base, scale, &mut row[done..span.start + whole]) }).min(span.end);
         }
         texture_span(tex, at(done), (dx, dy), base, scale, &mut row[done..span.end]);
         if let Some((amplitude, k, phase)) = self.gradient {

@@ -9,8 +9,7 @@
 use std::arch::x86_64::*;
 
 /// Whether the AVX-512 lens kernel (16 lanes) may run on this CPU (AVX-512 F and BW; checked once,
-/// off with `LINEFOLLOW_NO_SIMD` too). Where it may, it runs before the AVX2 one. (A 16-lane
-/// texture kernel measured no faster than the 8-lane one: it waits on its table reads.)
+/// off with `LINEFOLLOW_NO_SIMD` too). Where it may, its kernels run before the AVX2 ones.
 pub fn avx512() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
@@ -73,6 +72,42 @@ pub unsafe fn texture_row(quads: &[u32; 1 << 16], (tx, ty): (i32, i32), (dx, dy)
         _mm256_storeu_ps(chunk.as_mut_ptr(), px);
         txv = _mm256_add_epi32(txv, stepx);
         tyv = _mm256_add_epi32(tyv, stepy);
+    }
+    n
+}
+
+/// [`texture_row`] in 16 lanes, over the first `row.len() / 16 * 16` pixels.
+///
+/// # Safety
+/// The CPU must have AVX-512 F and BW ([`avx512`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw")]
+pub unsafe fn texture_row_512(quads: &[u32; 1 << 16], (tx, ty): (i32, i32), (dx, dy): (i32, i32), base: f32, scale: f32, row: &mut [f32]) -> usize {
+    let lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    let mut txv = _mm512_add_epi32(_mm512_set1_epi32(tx), _mm512_mullo_epi32(lanes, _mm512_set1_epi32(dx)));
+    let mut tyv = _mm512_add_epi32(_mm512_set1_epi32(ty), _mm512_mullo_epi32(lanes, _mm512_set1_epi32(dy)));
+    let (stepx, stepy) = (_mm512_set1_epi32(dx.wrapping_mul(16)), _mm512_set1_epi32(dy.wrapping_mul(16)));
+    let (byte, full) = (_mm512_set1_epi32(0xff), _mm512_set1_epi32(256));
+    let (base, scale) = (_mm512_set1_ps(base), _mm512_set1_ps(scale));
+    let n = row.len() / 16 * 16;
+    for chunk in row[..n].chunks_exact_mut(16) {
+        // As in `texture_row`.
+        let ix = _mm512_and_si512(_mm512_srai_epi32::<16>(txv), byte);
+        let iy = _mm512_and_si512(_mm512_srai_epi32::<16>(tyv), byte);
+        let index = _mm512_or_si512(_mm512_slli_epi32::<8>(iy), ix);
+        let q = _mm512_i32gather_epi32::<4>(index, quads.as_ptr() as *const i32);
+        let fx = _mm512_and_si512(_mm512_srai_epi32::<8>(txv), byte);
+        let fy = _mm512_and_si512(_mm512_srai_epi32::<8>(tyv), byte);
+        let ac = _mm512_srai_epi16::<8>(_mm512_slli_epi16::<8>(q));
+        let bd = _mm512_srai_epi16::<8>(q);
+        let wx = _mm512_sub_epi32(full, fx);
+        let (wx2, fx2) = (_mm512_or_si512(wx, _mm512_slli_epi32::<16>(wx)), _mm512_or_si512(fx, _mm512_slli_epi32::<16>(fx)));
+        let top_bottom = _mm512_add_epi16(_mm512_mullo_epi16(ac, wx2), _mm512_mullo_epi16(bd, fx2));
+        let value = _mm512_madd_epi16(top_bottom, _mm512_or_si512(_mm512_sub_epi32(full, fy), _mm512_slli_epi32::<16>(fy)));
+        let px = _mm512_add_ps(base, _mm512_mul_ps(_mm512_cvtepi32_ps(value), scale));
+        _mm512_storeu_ps(chunk.as_mut_ptr(), px);
+        txv = _mm512_add_epi32(txv, stepx);
+        tyv = _mm512_add_epi32(tyv, stepy);
     }
     n
 }
@@ -196,7 +231,7 @@ mod tests {
     }
 
     #[test]
-    fn the_avx2_texture_kernel_gives_the_portable_loops_bits() {
+    fn the_avx2_and_avx512_texture_kernels_give_the_portable_loops_bits() {
         if !has_avx2() {
             eprintln!("no AVX2 on this CPU: the portable loop is the only path");
             return;
@@ -217,11 +252,20 @@ mod tests {
             texture_span(&quads, at, step, base, scale, &mut simd[done..]);
             texture_span(&quads, start, step, base, scale, &mut portable);
             assert!(simd.iter().zip(&portable).all(|(a, b)| a.to_bits() == b.to_bits()), "len {len}, start {start:?}, step {step:?}");
+            if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512bw") {
+                let mut wide = vec![0.0f32; len];
+                // SAFETY: the CPU has AVX-512 F and BW.
+                let done = unsafe { texture_row_512(&quads, start, step, base, scale, &mut wide) };
+                assert_eq!(done, len / 16 * 16);
+                let at = (start.0.wrapping_add(step.0.wrapping_mul(done as i32)), start.1.wrapping_add(step.1.wrapping_mul(done as i32)));
+                texture_span(&quads, at, step, base, scale, &mut wide[done..]);
+                assert!(wide.iter().zip(&portable).all(|(a, b)| a.to_bits() == b.to_bits()), "16 lanes: len {len}, start {start:?}, step {step:?}");
+            }
         }
     }
 
     #[test]
-    fn the_avx2_lens_kernel_gives_the_portable_loops_bits() {
+    fn the_avx2_and_avx512_lens_kernels_give_the_portable_loops_bits() {
         if !has_avx2() {
             eprintln!("no AVX2 on this CPU: the portable loop is the only path");
             return;
