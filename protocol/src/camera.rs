@@ -111,6 +111,30 @@ impl Scanline {
     }
 }
 
+/// A camera's radial lens, from [`CameraModel::lens`].
+#[derive(Clone, Copy, Debug)]
+pub struct Lens {
+    centre: (f64, f64),
+    focal_px: f64,
+    /// (k1, k2).
+    k: (f64, f64),
+}
+
+impl Lens {
+    /// See [`CameraModel::undistort`]: the one definition of the lens.
+    #[inline]
+    pub fn undistort(&self, u: f64, v: f64) -> (f64, f64) {
+        let ((cx, cy), f, (k1, k2)) = (self.centre, self.focal_px, self.k);
+        if k1 == 0.0 && k2 == 0.0 {
+            return (u, v);
+        }
+        let (x, y) = ((u - cx) / f, (v - cy) / f);
+        let r2 = x * x + y * y;
+        let scale = 1.0 + k1 * r2 + k2 * r2 * r2;
+        (cx + x * scale * f, cy + y * scale * f)
+    }
+}
+
 impl CameraModel {
     /// A camera of the paper's geometry at another resolution (e.g. 80×60 for learning).
     pub fn with_resolution(width: u32, height: u32) -> Self {
@@ -159,15 +183,14 @@ impl CameraModel {
     /// k1 > 0 is barrel distortion (the image sees wider than the pinhole). Identity without distortion.
     #[inline]
     pub fn undistort(&self, u: f64, v: f64) -> (f64, f64) {
-        if !self.has_lens_distortion() {
-            return (u, v);
-        }
+        self.lens().undistort(u, v)
+    }
+
+    /// The lens with its focal length and centre worked out once, for mapping many points
+    /// ([`Lens::undistort`] is [`Self::undistort`], to the bit).
+    pub fn lens(&self) -> Lens {
         let (cx, cy) = self.centre();
-        let f = self.focal_px();
-        let (x, y) = ((u - cx) / f, (v - cy) / f);
-        let r2 = x * x + y * y;
-        let scale = 1.0 + self.k1 * r2 + self.k2 * r2 * r2;
-        (cx + x * scale * f, cy + y * scale * f)
+        Lens { centre: (cx, cy), focal_px: self.focal_px(), k: (self.k1, self.k2) }
     }
 
     /// The inverse of [`Self::undistort`] (pinhole image → the lens's image), by Newton's method on the radius.

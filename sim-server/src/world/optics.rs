@@ -51,9 +51,10 @@ impl LensMap {
         let (w, h) = (camera.width as usize, camera.height as usize);
         let (sw, sh) = (w + 2 * margin as usize, h + 2 * margin as usize);
         let mut map = LensMap { source: Vec::with_capacity(w * h), weights: Vec::with_capacity(w * h), source_width: sw, source_height: sh, columns_read: vec![(u32::MAX, 0); sh] };
+        let lens = camera.lens();
         for i in 0..h {
             for j in 0..w {
-                let (u, v) = camera.undistort(j as f64 + 0.5, i as f64 + 0.5);
+                let (u, v) = lens.undistort(j as f64 + 0.5, i as f64 + 0.5);
                 // Source pixel centres sit at half-integers of the padded image.
                 let (x, y) = ((u + margin as f64 - 0.5).clamp(0.0, (sw - 2) as f64), (v + margin as f64 - 0.5).clamp(0.0, (sh - 2) as f64));
                 let (x0, y0) = (x.floor(), y.floor());
