@@ -118,16 +118,18 @@ pub struct Lens {
     focal_px: f64,
     /// (k1, k2).
     k: (f64, f64),
+    /// [`CameraModel::has_lens_distortion`]: a pinhole otherwise, mapped as the identity.
+    distorted: bool,
 }
 
 impl Lens {
     /// See [`CameraModel::undistort`]: the one definition of the lens.
     #[inline]
     pub fn undistort(&self, u: f64, v: f64) -> (f64, f64) {
-        let ((cx, cy), f, (k1, k2)) = (self.centre, self.focal_px, self.k);
-        if k1 == 0.0 && k2 == 0.0 {
+        if !self.distorted {
             return (u, v);
         }
+        let ((cx, cy), f, (k1, k2)) = (self.centre, self.focal_px, self.k);
         let (x, y) = ((u - cx) / f, (v - cy) / f);
         let r2 = x * x + y * y;
         let scale = 1.0 + k1 * r2 + k2 * r2 * r2;
@@ -190,7 +192,7 @@ impl CameraModel {
     /// ([`Lens::undistort`] is [`Self::undistort`], to the bit).
     pub fn lens(&self) -> Lens {
         let (cx, cy) = self.centre();
-        Lens { centre: (cx, cy), focal_px: self.focal_px(), k: (self.k1, self.k2) }
+        Lens { centre: (cx, cy), focal_px: self.focal_px(), k: (self.k1, self.k2), distorted: self.has_lens_distortion() }
     }
 
     /// The inverse of [`Self::undistort`] (pinhole image → the lens's image), by Newton's method on the radius.

@@ -8,8 +8,8 @@
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
-/// Whether the AVX-512 lens kernel (16 lanes) may run on this CPU (AVX-512 F and BW; checked once,
-/// off with `LINEFOLLOW_NO_SIMD` too). Where it may, its kernels run before the AVX2 ones.
+/// Whether the AVX-512 kernels (16 lanes: texture and lens) may run on this CPU (AVX-512 F and BW;
+/// checked once, off with `LINEFOLLOW_NO_SIMD` too). Where they may, they run before the AVX2 ones.
 pub fn avx512() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
@@ -230,6 +230,11 @@ mod tests {
         std::is_x86_feature_detected!("avx2")
     }
 
+    /// Whether the 16-lane kernels can run here too (the tests ignore `LINEFOLLOW_NO_SIMD`).
+    fn has_avx512() -> bool {
+        std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512bw")
+    }
+
     #[test]
     fn the_avx2_and_avx512_texture_kernels_give_the_portable_loops_bits() {
         if !has_avx2() {
@@ -252,7 +257,7 @@ mod tests {
             texture_span(&quads, at, step, base, scale, &mut simd[done..]);
             texture_span(&quads, start, step, base, scale, &mut portable);
             assert!(simd.iter().zip(&portable).all(|(a, b)| a.to_bits() == b.to_bits()), "len {len}, start {start:?}, step {step:?}");
-            if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512bw") {
+            if has_avx512() {
                 let mut wide = vec![0.0f32; len];
                 // SAFETY: the CPU has AVX-512 F and BW.
                 let done = unsafe { texture_row_512(&quads, start, step, base, scale, &mut wide) };
@@ -292,7 +297,7 @@ mod tests {
             lens_span(&scene, sw, (&source[done..], &weights[done..]), (rest, read_noise), brightness, &mut simd[done..]);
             lens_span(&scene, sw, (&source, &weights), (&noise, read_noise), brightness, &mut portable);
             assert_eq!(simd, portable, "case {case}");
-            if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512bw") {
+            if has_avx512() {
                 let mut wide = vec![0u8; n];
                 // SAFETY: the CPU has AVX-512 F and BW, and the sources' neighbourhoods are in the scene.
                 let done = unsafe { lens_pass_512(&pairs, (&source, &weights), (&noise, read_noise), brightness, &mut wide) };
