@@ -193,6 +193,14 @@ def test_cem_learns_to_follow_held_out_tracks(tmp_path):
     assert all(r["lost_at_s"] is not None for r in res.select(policy="random"))
 
 
+def test_a_learned_policy_saves_into_a_folder_that_does_not_exist_yet(tmp_path):
+    """`examples/train_cem.py` writes runs/cem.npz, and a fresh clone has no runs/."""
+    policy = LinearPixelPolicy(weights=np.arange(4, dtype=np.float64) / 10, bias=0.5, rows=2, cols=2)
+    path = policy.save(tmp_path / "runs" / "nested" / "cem.npz")
+    loaded = LinearPixelPolicy.load(path)
+    assert np.array_equal(loaded.weights, policy.weights) and loaded.bias == policy.bias
+
+
 def test_sb3_step_semantics_without_sb3():
     """Same-step reset, terminal_observation, TimeLimit.truncated, as SB3's VecEnv wants."""
     steps = SB3Steps(num_envs=3, track="circle:radius=0.8", max_steps=5)

@@ -66,8 +66,11 @@ class LinearPixelPolicy:
         return a[0] if single else a
 
     def save(self, path: Union[str, Path]) -> Path:
-        """Writes an ``.npz`` with the weights and a JSON header (format, grid, training metadata)."""
+        """Writes an ``.npz`` with the weights and a JSON header (format, grid, training metadata),
+        creating the folders it needs."""
         path = Path(path)
+        # A fresh clone has no runs/: training must not end in a missing folder.
+        path.parent.mkdir(parents=True, exist_ok=True)
         header = {"format": FORMAT, "format_version": FORMAT_VERSION, "rows": self.rows, "cols": self.cols, "meta": self.meta}
         with open(path, "wb") as f:
             np.savez(f, weights=self.weights, bias=np.array(self.bias), header=np.array(json.dumps(header)))
