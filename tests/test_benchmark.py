@@ -160,6 +160,15 @@ def test_command_line(tmp_path, capsys):
     assert_is_a_picture(tmp_path / "errors-lighting.png")
 
 
+def test_command_line_without_the_clean_condition_draws_the_trajectories_of_the_first_one(tmp_path):
+    """`--conditions full` alone ran the whole suite and then failed to draw: the trajectories
+    were looked up under "clean"."""
+    assert bench_cli.main(["--policy", "kz", "--tracks", "straight", "--seeds", "1", "--duration", "4", "--conditions", "lighting",
+                           "--out", str(tmp_path), "--quiet", "--plot-track", "straight"]) == 0
+    assert_is_a_picture(tmp_path / "trajectories-straight.png")
+    assert_is_a_picture(tmp_path / "errors-lighting.png")
+
+
 def test_pooling_is_resolution_independent():
     frame = np.zeros((240, 320, 1), np.uint8)
     frame[:, 150:170] = 230

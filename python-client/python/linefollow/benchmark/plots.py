@@ -105,10 +105,14 @@ def top_view(ax: "Axes", centre_line: Optional[np.ndarray], paths: Sequence[Tupl
     ax.grid(color="0.92")
 
 
-def trajectories(results: Results, track: str, path: Union[str, Path], seed: Optional[int] = None, condition: str = "clean") -> Path:
+def trajectories(results: Results, track: str, path: Union[str, Path], seed: Optional[int] = None, condition: Optional[str] = None) -> Path:
     """The path of P for every policy on ``track`` (one seed: the first) over the centre line,
-    with each policy's mean |e| (and when it lost the line) in the legend, below the map."""
+    with each policy's mean |e| (and when it lost the line) in the legend, below the map.
+    ``condition``: by default "clean", or the suite's first condition where clean was not run."""
     seed = results.suite.seeds[0] if seed is None else seed
+    if condition is None:
+        names = [c.name for c in results.suite.conditions]
+        condition = "clean" if "clean" in names or not names else names[0]
     traces = [(p, results.traces.get((p, track, condition, seed))) for p in results.policies()]
     traces = [(p, tr) for p, tr in traces if tr is not None]
     if not traces:
