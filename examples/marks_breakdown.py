@@ -15,11 +15,17 @@ import argparse
 import dataclasses
 import json
 
-KINDS = (("crossings", "crossing_rate_per_m"), ("parallel-lines", "distractor_rate_per_m"), ("patches", "patch_rate_per_m"))
+KINDS = (
+    ("crossings", "crossing_rate_per_m"),
+    ("parallel-lines", "distractor_rate_per_m"),
+    ("patches", "patch_rate_per_m"),
+)
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--policy", action="append", required=True)
     p.add_argument("--seeds", type=int, default=4)
     p.add_argument("--rate", type=float, default=0.5, help="marks of each kind per metre of track")
@@ -29,8 +35,13 @@ def main() -> None:
     from linefollow.benchmark.runner import run_benchmark
     from linefollow.benchmark.suite import DEFAULT_SUITE, Condition
 
-    conditions = tuple(Condition(f"only-{name}", randomization=(("line", ((item, a.rate),)),)) for name, item in KINDS)
-    suite = dataclasses.replace(DEFAULT_SUITE, conditions=conditions, seeds=DEFAULT_SUITE.seeds[: a.seeds])
+    conditions = tuple(
+        Condition(f"only-{name}", randomization=(("line", ((item, a.rate),)),))
+        for name, item in KINDS
+    )
+    suite = dataclasses.replace(
+        DEFAULT_SUITE, conditions=conditions, seeds=DEFAULT_SUITE.seeds[: a.seeds]
+    )
     res = run_benchmark(a.policy, suite, progress=False, keep_traces=False)
     figures = {}
     print(f"| marks ({a.rate}/m, alone) | policy | mean \\|e\\| (mm) | lost |")
@@ -40,7 +51,11 @@ def main() -> None:
             rows = res.select(condition=c.name, policy=policy)
             lost = sum(r["lost_at_s"] is not None for r in rows)
             mean_mm = 1000 * sum(r["mean_abs_error_m"] for r in rows) / len(rows)
-            figures[f"{c.name} {policy}"] = {"mean_abs_error_mm": mean_mm, "lost": lost, "episodes": len(rows)}
+            figures[f"{c.name} {policy}"] = {
+                "mean_abs_error_mm": mean_mm,
+                "lost": lost,
+                "episodes": len(rows),
+            }
             print(f"| {c.name[5:]} | {policy} | {mean_mm:.1f} | {lost}/{len(rows)} |")
     if a.json:
         with open(a.json, "w") as f:

@@ -16,10 +16,17 @@ import numpy as np
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("runs", nargs="+")
     p.add_argument("--out", default="docs/rl-learning-curve.png")
-    p.add_argument("--law-mm", type=float, default=None, help="section 6's mean |e| on the same validation episodes (a reference line)")
+    p.add_argument(
+        "--law-mm",
+        type=float,
+        default=None,
+        help="section 6's mean |e| on the same validation episodes (a reference line)",
+    )
     a = p.parse_args()
     import matplotlib
 
@@ -38,7 +45,15 @@ def main() -> None:
     # a run that went on past the others: its own curve, thin, over the whole run
     for k, (run, c) in enumerate(r for r in zip(a.runs, curves) if len(r[1]) > n):
         tail_steps = [p["env_steps"] for p in c]
-        ax1.plot(tail_steps, [p["mean_abs_error_mm"] for p in c], "-", color=f"C{k + 1}", lw=1, alpha=0.8, label=f"{Path(run).name} alone")
+        ax1.plot(
+            tail_steps,
+            [p["mean_abs_error_mm"] for p in c],
+            "-",
+            color=f"C{k + 1}",
+            lw=1,
+            alpha=0.8,
+            label=f"{Path(run).name} alone",
+        )
         ax2.plot(tail_steps, [p["lost"] for p in c], "-", color=f"C{k + 1}", lw=1, alpha=0.8)
     if a.law_mm:
         ax1.axhline(a.law_mm, color="k", ls="--", lw=1, label="section 6, same episodes")
@@ -46,7 +61,11 @@ def main() -> None:
     ax1.legend()
     ax2.plot(steps, lost.mean(0), "o-", color="C0")
     ax2.fill_between(steps, lost.min(0), lost.max(0), color="C0", alpha=0.25)
-    ax2.set(xlabel="env-steps", ylabel=f"episodes lost (of {eps})", title="validation tracks: episodes lost")
+    ax2.set(
+        xlabel="env-steps",
+        ylabel=f"episodes lost (of {eps})",
+        title="validation tracks: episodes lost",
+    )
     fig.tight_layout()
     fig.savefig(a.out, dpi=110)
     print(a.out)

@@ -29,7 +29,9 @@ def frames_of(condition, seeds, steps: int, track: str):
             obs, info = env.reset(seed=seed)
             for _ in range(steps):
                 omega = info["reference_omega"] if np.isfinite(info["reference_omega"]) else 0.0
-                obs, _, terminated, truncated, info = env.step(np.array([omega / 2.0], dtype=np.float32))  # max_omega = 2 rad/s
+                obs, _, terminated, truncated, info = env.step(
+                    np.array([omega / 2.0], dtype=np.float32)
+                )  # max_omega = 2 rad/s
                 if terminated or truncated:
                     break
             out.append(obs[..., 0])
@@ -39,10 +41,14 @@ def frames_of(condition, seeds, steps: int, track: str):
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--out", default="docs/randomization-grid.png")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])
-    p.add_argument("--steps", type=int, default=40, help="steps after the reset before the frame is taken")
+    p.add_argument(
+        "--steps", type=int, default=40, help="steps after the reset before the frame is taken"
+    )
     p.add_argument("--track", default="paper")
     a = p.parse_args()
     import matplotlib
@@ -52,9 +58,16 @@ def main() -> None:
 
     from linefollow.benchmark.suite import CONDITIONS
 
-    fig, axes = plt.subplots(len(CONDITIONS), len(a.seeds), figsize=(2.2 * len(a.seeds), 1.75 * len(CONDITIONS)), squeeze=False)
+    fig, axes = plt.subplots(
+        len(CONDITIONS),
+        len(a.seeds),
+        figsize=(2.2 * len(a.seeds), 1.75 * len(CONDITIONS)),
+        squeeze=False,
+    )
     for row, condition in zip(axes, CONDITIONS):
-        for col, (ax, frame) in enumerate(zip(row, frames_of(condition, a.seeds, a.steps, a.track))):
+        for col, (ax, frame) in enumerate(
+            zip(row, frames_of(condition, a.seeds, a.steps, a.track))
+        ):
             ax.imshow(frame, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
             ax.set_xticks([])
             ax.set_yticks([])

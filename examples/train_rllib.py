@@ -25,23 +25,39 @@ def _num(x):
 
 def sampling_throughput(algo, steps_per_runner: int) -> float:
     """Env-steps per second sampled by all remote env runners at once (no training)."""
-    algo.env_runner_group.foreach_env_runner(lambda r: r.sample(num_timesteps=256), local_env_runner=False)  # warm up
+    algo.env_runner_group.foreach_env_runner(
+        lambda r: r.sample(num_timesteps=256), local_env_runner=False
+    )  # warm up
     t0 = time.perf_counter()
     counts = algo.env_runner_group.foreach_env_runner(
-        lambda r: sum(len(e) for e in r.sample(num_timesteps=steps_per_runner)), local_env_runner=False)
+        lambda r: sum(len(e) for e in r.sample(num_timesteps=steps_per_runner)),
+        local_env_runner=False,
+    )
     return sum(counts) / (time.perf_counter() - t0)
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--env-runners", type=int, default=2)
     p.add_argument("--envs-per-runner", type=int, default=8)
     p.add_argument("--iterations", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--cluster", action="store_true", help="simulate a 2-node cluster (head + 1 node, 1 CPU each) on this host")
+    p.add_argument(
+        "--cluster",
+        action="store_true",
+        help="simulate a 2-node cluster (head + 1 node, 1 CPU each) on this host",
+    )
     p.add_argument("--address", default=None, help="join a running Ray cluster (e.g. auto)")
-    p.add_argument("--throughput", action="store_true", help="measure sampling with 1 and 2 env runners instead of training")
-    p.add_argument("--throughput-steps", type=int, default=4096, help="env-steps per runner for --throughput")
+    p.add_argument(
+        "--throughput",
+        action="store_true",
+        help="measure sampling with 1 and 2 env runners instead of training",
+    )
+    p.add_argument(
+        "--throughput-steps", type=int, default=4096, help="env-steps per runner for --throughput"
+    )
     a = p.parse_args()
 
     import ray
@@ -64,12 +80,18 @@ def main() -> None:
         if a.throughput:
             out = {}
             for k in (1, 2):
-                algo = ppo_config(num_env_runners=k, num_envs_per_env_runner=a.envs_per_runner, seed=a.seed).build_algo()
+                algo = ppo_config(
+                    num_env_runners=k, num_envs_per_env_runner=a.envs_per_runner, seed=a.seed
+                ).build_algo()
                 out[f"{k}_env_runners"] = round(sampling_throughput(algo, a.throughput_steps), 1)
                 algo.stop()
-            print(json.dumps({"sampling_env_steps_per_s": out, "envs_per_runner": a.envs_per_runner}))
+            print(
+                json.dumps({"sampling_env_steps_per_s": out, "envs_per_runner": a.envs_per_runner})
+            )
             return
-        algo = ppo_config(num_env_runners=a.env_runners, num_envs_per_env_runner=a.envs_per_runner, seed=a.seed).build_algo()
+        algo = ppo_config(
+            num_env_runners=a.env_runners, num_envs_per_env_runner=a.envs_per_runner, seed=a.seed
+        ).build_algo()
         nodes = runner_nodes(algo)
         print(json.dumps({"env_runner_nodes": nodes, "distinct_nodes": len(set(nodes.values()))}))
         for it in range(a.iterations):
@@ -77,10 +99,20 @@ def main() -> None:
             res = algo.train()
             er = res.get("env_runners", {})
             steps = int(er.get("num_env_steps_sampled", 0) or 0)
-            print(json.dumps({"iteration": it + 1, "env_steps": steps, "wall_s": round(time.perf_counter() - t0, 1),
-                              "episode_return_mean": _num(er.get("episode_return_mean"))}))
+            print(
+                json.dumps(
+                    {
+                        "iteration": it + 1,
+                        "env_steps": steps,
+                        "wall_s": round(time.perf_counter() - t0, 1),
+                        "episode_return_mean": _num(er.get("episode_return_mean")),
+                    }
+                )
+            )
             if not steps:
-                raise SystemExit("RLlib sampled 0 env steps: an env runner failed (see the log above)")
+                raise SystemExit(
+                    "RLlib sampled 0 env steps: an env runner failed (see the log above)"
+                )
         algo.stop()
     finally:
         ray.shutdown()

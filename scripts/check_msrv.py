@@ -18,7 +18,7 @@ Version = Tuple[int, ...]
 
 
 def parse(version: str) -> Version:
-    """"1.89" and "1.89.0" are the same minimum."""
+    """ "1.89" and "1.89.0" are the same minimum."""
     parts = [int(p) for p in version.split(".")]
     while len(parts) < 3:
         parts.append(0)
@@ -48,11 +48,17 @@ def check(metadata: Dict[str, Any]) -> Tuple[bool, str]:
     top_text = ".".join(map(str, top))
     too_new = sorted(f"{who} needs {'.'.join(map(str, v))}" for v, who in needs if v > ours)
     if too_new:
-        return False, (f"the workspace declares rust-version {ours_text}, but locked dependencies need up to {top_text}:\n  "
-                       + "\n  ".join(too_new) + f"\nraise rust-version in Cargo.toml (and the README) to {top_text}")
+        return False, (
+            f"the workspace declares rust-version {ours_text}, but locked dependencies need up to {top_text}:\n  "
+            + "\n  ".join(too_new)
+            + f"\nraise rust-version in Cargo.toml (and the README) to {top_text}"
+        )
     at_top = sorted(who for v, who in needs if v == top)
     by = ", ".join(at_top[:3]) + (f" and {len(at_top) - 3} more" if len(at_top) > 3 else "")
-    return True, f"rust-version {ours_text} covers all {len(needs)} locked dependencies that declare one (the newest need: {top_text}, by {by})"
+    return (
+        True,
+        f"rust-version {ours_text} covers all {len(needs)} locked dependencies that declare one (the newest need: {top_text}, by {by})",
+    )
 
 
 def main(argv: List[str]) -> int:
@@ -60,7 +66,12 @@ def main(argv: List[str]) -> int:
         with open(argv[1]) as f:
             metadata = json.load(f)
     else:
-        out = subprocess.run(["cargo", "metadata", "--format-version", "1", "--locked"], check=True, capture_output=True, text=True).stdout
+        out = subprocess.run(
+            ["cargo", "metadata", "--format-version", "1", "--locked"],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
         metadata = json.loads(out)
     ok, report = check(metadata)
     print(("msrv ok: " if ok else "msrv FAILED: ") + report)

@@ -42,9 +42,23 @@ def floor_and_requirements(pyproject: Path) -> Tuple[Tuple[int, int], List[str]]
 def resolves(requirements: List[str], version: Tuple[int, int]) -> Tuple[bool, str]:
     with tempfile.TemporaryDirectory() as target:
         r = subprocess.run(
-            [sys.executable, "-m", "pip", "install", "--quiet", "--dry-run", "--ignore-installed", "--only-binary=:all:",
-             "--python-version", f"{version[0]}.{version[1]}", "--target", target, *requirements],
-            capture_output=True, text=True,
+            [
+                sys.executable,
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--dry-run",
+                "--ignore-installed",
+                "--only-binary=:all:",
+                "--python-version",
+                f"{version[0]}.{version[1]}",
+                "--target",
+                target,
+                *requirements,
+            ],
+            capture_output=True,
+            text=True,
         )
     return r.returncode == 0, (r.stderr.strip().splitlines() or [""])[-1]
 
@@ -56,10 +70,14 @@ def main() -> int:
     ok_below, _ = resolves(reqs, below)
     name = lambda v: f"{v[0]}.{v[1]}"
     if not ok_at:
-        print(f"python floor FAILED: requires-python says >={name(floor)}, but the dependencies do not resolve there: {why_at}")
+        print(
+            f"python floor FAILED: requires-python says >={name(floor)}, but the dependencies do not resolve there: {why_at}"
+        )
         return 1
     if ok_below:
-        print(f"python floor FAILED: the dependencies also resolve on {name(below)}: the real floor is lower than >={name(floor)}")
+        print(
+            f"python floor FAILED: the dependencies also resolve on {name(below)}: the real floor is lower than >={name(floor)}"
+        )
         return 1
     print(f"python floor ok: {' '.join(reqs)} resolve on {name(floor)} and not on {name(below)}")
     return 0

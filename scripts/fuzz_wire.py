@@ -27,14 +27,18 @@ import lf_fuzz  # noqa: E402
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--requests", type=int, default=100_000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--num-envs", type=int, default=3)
     args = ap.parse_args()
     n, name = args.num_envs, f"fuzz-script-{os.getpid()}"
     small = ["--track", "circle:radius=0.8", "--resolution", "80x60"]
-    proc = subprocess.Popen([linefollow.find_server(), "serve", "--name", name, "--num-envs", str(n), *small, "--quiet"])
+    proc = subprocess.Popen(
+        [linefollow.find_server(), "serve", "--name", name, "--num-envs", str(n), *small, "--quiet"]
+    )
     try:
         deadline = time.monotonic() + 10
         while True:
@@ -50,15 +54,21 @@ def main() -> int:
         result["wall_s"] = round(time.monotonic() - t0, 1)
         result["server_alive"] = proc.poll() is None
         good = linefollow.LineFollowVectorEnv(num_envs=n, server_name=name)
-        fresh = linefollow.LineFollowVectorEnv(num_envs=n, track="circle:radius=0.8", width=80, height=60)
+        fresh = linefollow.LineFollowVectorEnv(
+            num_envs=n, track="circle:radius=0.8", width=80, height=60
+        )
         a, _ = good.reset(seed=list(range(n)))
         b, _ = fresh.reset(seed=list(range(n)))
         same = np.array_equal(a, b)
         for _ in range(20):
-            same &= np.array_equal(good.step(np.full((n, 1), 0.3))[0], fresh.step(np.full((n, 1), 0.3))[0])
+            same &= np.array_equal(
+                good.step(np.full((n, 1), 0.3))[0], fresh.step(np.full((n, 1), 0.3))[0]
+            )
         good.close()
         fresh.close()
-        result["well_formed_client_after"] = "same frames as an untouched server" if same else "FRAMES DIFFER"
+        result["well_formed_client_after"] = (
+            "same frames as an untouched server" if same else "FRAMES DIFFER"
+        )
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=10)

@@ -24,7 +24,9 @@ from lf_sandbox import USERS, Sandbox, can_switch_users  # noqa: E402
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--runs", type=int, default=100)
     ap.add_argument("--only", default="", help="comma-separated scenario names (default: all)")
     ap.add_argument("--json", help="write every scenario's full result here")
@@ -36,7 +38,11 @@ def main() -> int:
     import linefollow
 
     box = Sandbox(linefollow.find_server()) if can_switch_users() else None
-    who = f"as user {USERS[0]}" if box else f"as uid {os.geteuid()} (not root: other processes of this user may add files)"
+    who = (
+        f"as user {USERS[0]}"
+        if box
+        else f"as uid {os.geteuid()} (not root: other processes of this user may add files)"
+    )
     print(f"kill loops, {args.runs} runs per scenario, {who}", flush=True)
     print("| scenario | runs | ok | worst figure | s |")
     print("|---|---|---|---|---|")
@@ -44,11 +50,22 @@ def main() -> int:
     try:
         for name in names:
             t0 = time.monotonic()
-            doc = box.scenario(USERS[0], name, str(args.runs), timeout=3600) if box else lf_scenarios.SCENARIOS[name](args.runs)
+            doc = (
+                box.scenario(USERS[0], name, str(args.runs), timeout=3600)
+                if box
+                else lf_scenarios.SCENARIOS[name](args.runs)
+            )
             doc["wall_s"] = round(time.monotonic() - t0, 1)
             results.append(doc)
-            figures = ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in doc.items() if k.startswith(("max_", "next_")))
-            print(f"| {doc['scenario']} | {doc['runs']} | {doc['ok']} | {figures or '-'} | {doc['wall_s']} |", flush=True)
+            figures = ", ".join(
+                f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
+                for k, v in doc.items()
+                if k.startswith(("max_", "next_"))
+            )
+            print(
+                f"| {doc['scenario']} | {doc['runs']} | {doc['ok']} | {figures or '-'} | {doc['wall_s']} |",
+                flush=True,
+            )
             for failure in doc["failures"][:5]:
                 print(f"    run {failure['run']}: {'; '.join(failure['problems'])[:400]}")
             failed |= doc["ok"] != doc["runs"]

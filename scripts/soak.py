@@ -21,7 +21,9 @@ import lf_soak  # noqa: E402
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--env-steps", type=int, default=10_000_000)
     ap.add_argument("--num-envs", type=int, default=64)
     ap.add_argument("--resolution", default="32x24")
@@ -38,12 +40,21 @@ def main() -> int:
             flush=True,
         )
 
-    report = lf_soak.soak(args.env_steps, num_envs=args.num_envs, width=w, height=h, samples=args.samples, progress=progress)
+    report = lf_soak.soak(
+        args.env_steps,
+        num_envs=args.num_envs,
+        width=w,
+        height=h,
+        samples=args.samples,
+        progress=progress,
+    )
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=1))
     summary = {k: v for k, v in report.items() if k != "trace"}
     print(json.dumps(summary, indent=1))
-    print("PASS" if report["flat"] else "FAIL: RSS drifted more than 5 % or fds / shm entries changed")
+    print(
+        "PASS" if report["flat"] else "FAIL: RSS drifted more than 5 % or fds / shm entries changed"
+    )
     return 0 if report["flat"] else 1
 
 

@@ -41,4 +41,6 @@ def shm_snapshot():
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: repeats a fault scenario or soaks (deselect with -m 'not slow')")
+    config.addinivalue_line(
+        "markers", "slow: repeats a fault scenario or soaks (deselect with -m 'not slow')"
+    )

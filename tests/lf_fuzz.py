@@ -32,7 +32,12 @@ class RawClient:
     def __init__(self, name: str, num_envs: int) -> None:
         self.n = num_envs
         names = P.service_names(name)
-        self.node = iox2.NodeBuilder.new().config(iceoryx2_config()).signal_handling_mode(iox2.SignalHandlingMode.Disabled).create(iox2.ServiceType.Ipc)
+        self.node = (
+            iox2.NodeBuilder.new()
+            .config(iceoryx2_config())
+            .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+            .create(iox2.ServiceType.Ipc)
+        )
         svc = lambda key: iox2.ServiceName.new(names[key])  # noqa: E731
         self.step_service = (
             self.node.service_builder(svc("step"))
@@ -41,9 +46,23 @@ class RawClient:
             .response_header(P.ResponseHeader)
             .open()
         )
-        self.client = self.step_service.client_builder().initial_max_slice_len(num_envs + EXTRA_SLOTS).allocation_strategy(iox2.AllocationStrategy.Static).create()
-        self.hello_service = self.node.service_builder(svc("hello")).request_response(iox2.Slice[ctypes.c_uint8], iox2.Slice[ctypes.c_uint8]).open()
-        self.hello = self.hello_service.client_builder().initial_max_slice_len(4096).allocation_strategy(iox2.AllocationStrategy.PowerOfTwo).create()
+        self.client = (
+            self.step_service.client_builder()
+            .initial_max_slice_len(num_envs + EXTRA_SLOTS)
+            .allocation_strategy(iox2.AllocationStrategy.Static)
+            .create()
+        )
+        self.hello_service = (
+            self.node.service_builder(svc("hello"))
+            .request_response(iox2.Slice[ctypes.c_uint8], iox2.Slice[ctypes.c_uint8])
+            .open()
+        )
+        self.hello = (
+            self.hello_service.client_builder()
+            .initial_max_slice_len(4096)
+            .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
+            .create()
+        )
         self.to_server = self.node.service_builder(svc("to_server")).event().open()
         self.notifier = self.to_server.notifier_builder().create()
         self.unread: Any = None
@@ -115,10 +134,24 @@ def _header(version: int, command: int, mode: int, num_envs: int, sequence: int 
 SLOT_SIZE = ctypes.sizeof(P.EnvCommandSlot)
 
 
-def _slots(rng: random.Random, n: int, op: int = P.OP_STEP, omega: float = 0.0, v: float = 0.0, use_v: int = 0) -> bytes:
+def _slots(
+    rng: random.Random,
+    n: int,
+    op: int = P.OP_STEP,
+    omega: float = 0.0,
+    v: float = 0.0,
+    use_v: int = 0,
+) -> bytes:
     out = b""
     for _ in range(n):
-        slot = P.EnvCommandSlot(omega=omega, v=v, seed=rng.getrandbits(64), op=op, has_seed=rng.getrandbits(1), use_v=use_v)
+        slot = P.EnvCommandSlot(
+            omega=omega,
+            v=v,
+            seed=rng.getrandbits(64),
+            op=op,
+            has_seed=rng.getrandbits(1),
+            use_v=use_v,
+        )
         out += bytes(slot)
     return out
 
@@ -137,15 +170,55 @@ def fuzz(name: str, num_envs: int, requests: int, seed: int = 0) -> Dict[str, An
                 return h
 
     cases = {
-        "random header bytes": lambda: (n, random_header(), bytes(rng.getrandbits(8) for _ in range(n * SLOT_SIZE)), True),
-        "unknown command": lambda: (n, _header(v, rng.choice([0, 3, 7, 2**32 - 1]), 2, n), _slots(rng, n), True),
+        "random header bytes": lambda: (
+            n,
+            random_header(),
+            bytes(rng.getrandbits(8) for _ in range(n * SLOT_SIZE)),
+            True,
+        ),
+        "unknown command": lambda: (
+            n,
+            _header(v, rng.choice([0, 3, 7, 2**32 - 1]), 2, n),
+            _slots(rng, n),
+            True,
+        ),
         "unknown op": lambda: (n, ok_header(), _slots(rng, n, op=rng.choice([3, 9, 255])), True),
-        "unknown autoreset mode": lambda: (n, _header(v, P.CMD_APPLY, rng.choice([3, 99, 2**31]), n), _slots(rng, n), True),
-        "wrong env count in the header": lambda: (n, _header(v, P.CMD_APPLY, 2, rng.choice([0, n + 1, n + 7, 2**32 - 1])), _slots(rng, n), True),
-        "wrong number of slots": lambda: (m := rng.choice([k for k in range(0, n + EXTRA_SLOTS + 1) if k != n]), _header(v, P.CMD_APPLY, 2, n), _slots(rng, m), True),
-        "wrong protocol version": lambda: (n, _header(rng.choice([0, v + 1, 999]), P.CMD_APPLY, 2, n), _slots(rng, n), True),
-        "NaN/inf omega": lambda: (n, ok_header(), _slots(rng, n, omega=rng.choice([float("nan"), float("inf"), -float("inf")])), True),
-        "NaN/inf/huge speed": lambda: (n, ok_header(), _slots(rng, n, v=rng.choice([float("nan"), float("inf"), 1e300]), use_v=1), True),
+        "unknown autoreset mode": lambda: (
+            n,
+            _header(v, P.CMD_APPLY, rng.choice([3, 99, 2**31]), n),
+            _slots(rng, n),
+            True,
+        ),
+        "wrong env count in the header": lambda: (
+            n,
+            _header(v, P.CMD_APPLY, 2, rng.choice([0, n + 1, n + 7, 2**32 - 1])),
+            _slots(rng, n),
+            True,
+        ),
+        "wrong number of slots": lambda: (
+            m := rng.choice([k for k in range(0, n + EXTRA_SLOTS + 1) if k != n]),
+            _header(v, P.CMD_APPLY, 2, n),
+            _slots(rng, m),
+            True,
+        ),
+        "wrong protocol version": lambda: (
+            n,
+            _header(rng.choice([0, v + 1, 999]), P.CMD_APPLY, 2, n),
+            _slots(rng, n),
+            True,
+        ),
+        "NaN/inf omega": lambda: (
+            n,
+            ok_header(),
+            _slots(rng, n, omega=rng.choice([float("nan"), float("inf"), -float("inf")])),
+            True,
+        ),
+        "NaN/inf/huge speed": lambda: (
+            n,
+            ok_header(),
+            _slots(rng, n, v=rng.choice([float("nan"), float("inf"), 1e300]), use_v=1),
+            True,
+        ),
     }
     result: Dict[str, Any] = {"requests": 0, "answered_with_error": 0, "cases": {}, "problems": []}
     problems: List[str] = result["problems"]
@@ -155,12 +228,24 @@ def fuzz(name: str, num_envs: int, requests: int, seed: int = 0) -> Dict[str, An
         problems.append(f"a valid reset before the handshake was refused: {msg}")
     names = list(cases)
     for i in range(requests):
-        case = names[i % len(names)] if i < len(names) else rng.choice(names + ["bad handshake", "reply never read"])
+        case = (
+            names[i % len(names)]
+            if i < len(names)
+            else rng.choice(names + ["bad handshake", "reply never read"])
+        )
         result["cases"][case] = result["cases"].get(case, 0) + 1
         result["requests"] += 1
         try:
             if case == "bad handshake":
-                doc = rng.choice([b"\xff\xfe", b"{", b"[]", json.dumps({"protocol_version": 999}).encode(), bytes(rng.getrandbits(8) for _ in range(64))])
+                doc = rng.choice(
+                    [
+                        b"\xff\xfe",
+                        b"{",
+                        b"[]",
+                        json.dumps({"protocol_version": 999}).encode(),
+                        bytes(rng.getrandbits(8) for _ in range(64)),
+                    ]
+                )
                 answer = raw.handshake(doc)
                 if answer.get("ok") is not False or not answer.get("error"):
                     problems.append(f"{case}: answered {answer}")

@@ -28,12 +28,24 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 PACKAGE = ROOT / "python-client" / "python" / "linefollow"
 #: What `import linefollow` needs besides the standard library.
-DEPENDENCIES = ("numpy", "iceoryx2", "flatbuffers", "gymnasium", "farama_notifications", "cloudpickle", "typing_extensions")
+DEPENDENCIES = (
+    "numpy",
+    "iceoryx2",
+    "flatbuffers",
+    "gymnasium",
+    "farama_notifications",
+    "cloudpickle",
+    "typing_extensions",
+)
 USERS = ("lf-test-a", "lf-test-b")
 
 
 def can_switch_users() -> bool:
-    return os.geteuid() == 0 and shutil.which("useradd") is not None and shutil.which("setpriv") is not None
+    return (
+        os.geteuid() == 0
+        and shutil.which("useradd") is not None
+        and shutil.which("setpriv") is not None
+    )
 
 
 def ensure_user(name: str) -> pwd.struct_passwd:
@@ -42,8 +54,14 @@ def ensure_user(name: str) -> pwd.struct_passwd:
         return pwd.getpwnam(name)
     except KeyError:
         pass
-    subprocess.run(["useradd", "--system", "--no-create-home", "--shell", "/usr/sbin/nologin", name], check=False, capture_output=True)
-    return pwd.getpwnam(name)  # raises if useradd failed (a concurrent run may have created it: fine)
+    subprocess.run(
+        ["useradd", "--system", "--no-create-home", "--shell", "/usr/sbin/nologin", name],
+        check=False,
+        capture_output=True,
+    )
+    return pwd.getpwnam(
+        name
+    )  # raises if useradd failed (a concurrent run may have created it: fine)
 
 
 def _copy_module(name: str, dest: Path) -> None:
@@ -70,7 +88,9 @@ class Sandbox:
         self.site.mkdir()
         for dep in DEPENDENCIES:
             _copy_module(dep, self.site)
-        shutil.copytree(PACKAGE, self.site / "linefollow", ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(
+            PACKAGE, self.site / "linefollow", ignore=shutil.ignore_patterns("__pycache__")
+        )
         for helper in ("lf_scenarios.py",):
             shutil.copy2(HERE / helper, self.dir / helper)
         self.server = str(self.dir / "sim-server")
@@ -83,7 +103,12 @@ class Sandbox:
     def _python_for_others(self) -> str:
         """An interpreter of this Python version that an unprivileged user can run."""
         version = f"{sys.version_info.major}.{sys.version_info.minor}"
-        candidates = [f"/usr/bin/python{version}", f"/usr/local/bin/python{version}", sys.executable, os.path.realpath(sys.executable)]
+        candidates = [
+            f"/usr/bin/python{version}",
+            f"/usr/local/bin/python{version}",
+            sys.executable,
+            os.path.realpath(sys.executable),
+        ]
         # The scenarios start child interpreters with sys.executable: that must work too.
         probe = (
             "import subprocess, sys, numpy, iceoryx2, gymnasium; "
@@ -96,7 +121,9 @@ class Sandbox:
             done = self.run(user, [python, "-c", probe], check=False, python=python)
             if done.returncode == 0 and version.replace(".", ", ") in done.stdout:
                 return python
-        raise RuntimeError(f"no Python {version} that user {user} can run with the staged packages (tried {candidates})")
+        raise RuntimeError(
+            f"no Python {version} that user {user} can run with the staged packages (tried {candidates})"
+        )
 
     def env(self) -> dict:
         return {
@@ -109,20 +136,45 @@ class Sandbox:
 
     def command(self, user: str, argv: Sequence[str]) -> List[str]:
         pw = ensure_user(user)
-        return ["setpriv", f"--reuid={pw.pw_uid}", f"--regid={pw.pw_gid}", "--clear-groups", "--", *argv]
+        return [
+            "setpriv",
+            f"--reuid={pw.pw_uid}",
+            f"--regid={pw.pw_gid}",
+            "--clear-groups",
+            "--",
+            *argv,
+        ]
 
     def popen(self, user: str, argv: Sequence[str], **kw) -> subprocess.Popen:
         return subprocess.Popen(self.command(user, argv), env=self.env(), cwd=str(self.dir), **kw)
 
-    def run(self, user: str, argv: Sequence[str], check: bool = True, timeout: float = 600, python: Optional[str] = None) -> subprocess.CompletedProcess:
-        done = subprocess.run(self.command(user, argv), env=self.env(), cwd=str(self.dir), capture_output=True, text=True, timeout=timeout)
+    def run(
+        self,
+        user: str,
+        argv: Sequence[str],
+        check: bool = True,
+        timeout: float = 600,
+        python: Optional[str] = None,
+    ) -> subprocess.CompletedProcess:
+        done = subprocess.run(
+            self.command(user, argv),
+            env=self.env(),
+            cwd=str(self.dir),
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
         if check and done.returncode != 0:
-            raise AssertionError(f"{argv} as {user} exited with {done.returncode}:\n{done.stdout}\n{done.stderr}")
+            raise AssertionError(
+                f"{argv} as {user} exited with {done.returncode}:\n{done.stdout}\n{done.stderr}"
+            )
         return done
 
     def scenario(self, user: str, name: str, *args: str, timeout: float = 600) -> dict:
         """Runs ``lf_scenarios.py NAME ARGS`` as ``user``; returns the JSON document it prints last."""
-        done = self.run(user, [self.python, str(self.dir / "lf_scenarios.py"), name, *args], timeout=timeout)
+        done = self.run(
+            user, [self.python, str(self.dir / "lf_scenarios.py"), name, *args], timeout=timeout
+        )
         return json.loads(done.stdout.strip().splitlines()[-1])
 
     def remove(self) -> None:

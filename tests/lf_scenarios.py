@@ -105,7 +105,9 @@ class Tally:
             self.doc["ok"] += 1
 
 
-def server_killed(runs: int, sig: int = signal.SIGKILL, latency_limit: float = 1.0) -> Dict[str, Any]:
+def server_killed(
+    runs: int, sig: int = signal.SIGKILL, latency_limit: float = 1.0
+) -> Dict[str, Any]:
     """The server gets ``sig`` while the client steps: the client raises within ``latency_limit``;
     ``close()`` leaves nothing behind; a new env starts at once."""
     baseline = warm_baseline()
@@ -156,7 +158,6 @@ def server_killed(runs: int, sig: int = signal.SIGKILL, latency_limit: float = 1
     return tally.doc
 
 
-
 # A child that stays silent this long is hung: every round of a scenario takes a few seconds.
 SILENCE_LIMIT_S = 60.0
 
@@ -185,7 +186,9 @@ class ChildLines:
         try:
             return self.lines.get(timeout=timeout)
         except queue.Empty:
-            raise ChildHung(f"the child said nothing for {timeout:.0f} s; " + self.diagnose()) from None
+            raise ChildHung(
+                f"the child said nothing for {timeout:.0f} s; " + self.diagnose()
+            ) from None
 
     def diagnose(self) -> str:
         pid = self.child.pid
@@ -212,7 +215,9 @@ def _proc_state(pid: int) -> str:
             caught = int(next(line for line in f if line.startswith("SigCgt:")).split()[1], 16)
         # Python catches SIGINT (and faulthandler SIGUSR1), not SIGTERM: a process that catches
         # SIGTERM has had iceoryx2's own signal handler installed, which swallows Ctrl-C.
-        handlers = f"SigCgt {caught:#x}" + (", catches SIGTERM" if caught & (1 << (signal.SIGTERM - 1)) else "")
+        handlers = f"SigCgt {caught:#x}" + (
+            ", catches SIGTERM" if caught & (1 << (signal.SIGTERM - 1)) else ""
+        )
         return f"{stat[stat.rindex(')') + 2]} {wchan} ({stat[stat.index('(') + 1 : stat.rindex(')')]}; {handlers})"
     except OSError as e:
         return f"gone ({e.strerror})"
@@ -229,8 +234,17 @@ def _children(pid: int) -> List[int]:
 def spawn_child(code: str, *args: str) -> "tuple[subprocess.Popen, ChildLines]":
     """A child Python running ``code`` (its stdout read through ``ChildLines``; SIGUSR1 dumps its stacks)."""
     stderr = tempfile.TemporaryFile()
-    prelude = "import faulthandler, signal; faulthandler.register(signal.SIGUSR1, all_threads=True)\n"
-    child = subprocess.Popen([sys.executable, "-c", prelude + code, *args], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=stderr, text=True, env=child_env())
+    prelude = (
+        "import faulthandler, signal; faulthandler.register(signal.SIGUSR1, all_threads=True)\n"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", prelude + code, *args],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=stderr,
+        text=True,
+        env=child_env(),
+    )
     child.stderr_file = stderr  # type: ignore[attr-defined]  # closed by reap()
     return child, ChildLines(child)
 
@@ -282,7 +296,9 @@ def client_killed(runs: int, sig: int = signal.SIGKILL, exit_limit: float = 2.0)
             took = time.monotonic() - t0
             tally.worst("max_server_exit_s", took)
             if took > exit_limit:
-                problems.append(f"server still alive {took:.2f} s after the client's {signal.Signals(sig).name}")
+                problems.append(
+                    f"server still alive {took:.2f} s after the client's {signal.Signals(sig).name}"
+                )
             child.wait(timeout=5)
         finally:
             reap(child)
@@ -298,9 +314,13 @@ def client_killed(runs: int, sig: int = signal.SIGKILL, exit_limit: float = 2.0)
 
 # A child started from a shell's background job inherits SIGINT ignored (POSIX), and Python then
 # installs no KeyboardInterrupt handler: the children that are sent SIGINT install it themselves.
-SIGINT_AS_KEYBOARD_INTERRUPT = "import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+SIGINT_AS_KEYBOARD_INTERRUPT = (
+    "import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+)
 
-CTRL_C_CHILD = SIGINT_AS_KEYBOARD_INTERRUPT + """
+CTRL_C_CHILD = (
+    SIGINT_AS_KEYBOARD_INTERRUPT
+    + """
 import json, sys, numpy as np, linefollow
 runs = int(sys.argv[1])
 envs = linefollow.LineFollowVectorEnv(num_envs=8, track="circle:radius=0.8", width=160, height=120, max_steps=100000)
@@ -341,6 +361,7 @@ while seen < runs:
 envs.close()
 print(json.dumps({"done": True}), flush=True)
 """
+)
 
 
 def ctrl_c(runs: int) -> Dict[str, Any]:
@@ -376,7 +397,9 @@ def ctrl_c(runs: int) -> Dict[str, Any]:
             tally.run(i, judge)
         end = json.loads(lines.next() or "{}")
         if not end.get("done"):
-            tally.doc["failures"].append({"run": runs, "problems": ["the child did not finish cleanly"]})
+            tally.doc["failures"].append(
+                {"run": runs, "problems": ["the child did not finish cleanly"]}
+            )
         child.wait(timeout=10)
     finally:
         reap(child)
@@ -437,14 +460,20 @@ def other_user(server_name: str, owner_uid: int) -> Dict[str, Any]:
     doc["own_env_frames"] = list(obs.shape)
     env.close()
     try:
-        linefollow.LineFollowVectorEnv(num_envs=1, server_name=server_name, connect_timeout=3.0).close()
+        linefollow.LineFollowVectorEnv(
+            num_envs=1, server_name=server_name, connect_timeout=3.0
+        ).close()
         doc["attach"] = "attached"
     except Exception as e:  # noqa: BLE001
         doc["attach"] = f"{type(e).__name__}: {e}"
     theirs = P.namespace(owner_uid)
     # iceoryx2's 16-byte node-id counter (`*.global_mgmt`) is world-writable by design; every
     # other file (the services, the data segments) is the owner's alone.
-    files = [f"/dev/shm/{f}" for f in os.listdir("/dev/shm") if f.startswith(theirs["prefix"]) and not f.endswith(".global_mgmt")]
+    files = [
+        f"/dev/shm/{f}"
+        for f in os.listdir("/dev/shm")
+        if f.startswith(theirs["prefix"]) and not f.endswith(".global_mgmt")
+    ]
     doc["their_files"] = len(files)
     doc["their_modes"] = sorted({oct(os.stat(f).st_mode & 0o777) for f in files})
     doc["their_owners"] = sorted({os.stat(f).st_uid for f in files})

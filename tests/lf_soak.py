@@ -42,9 +42,24 @@ def sample(client: int, server: int) -> Dict[str, int]:
     }
 
 
-def soak(env_steps: int, num_envs: int = 64, width: int = 32, height: int = 24, samples: int = 20, warmup: float = 0.2, progress: Any = None) -> Dict[str, Any]:
+def soak(
+    env_steps: int,
+    num_envs: int = 64,
+    width: int = 32,
+    height: int = 24,
+    samples: int = 20,
+    warmup: float = 0.2,
+    progress: Any = None,
+) -> Dict[str, Any]:
     """Runs ``env_steps`` env-steps (``env_steps / num_envs`` vector steps) with random actions."""
-    envs = gym.make_vec("LineFollow-v1", num_envs=num_envs, vectorization_mode="vector_entry_point", track="circle:radius=0.8", width=width, height=height)
+    envs = gym.make_vec(
+        "LineFollow-v1",
+        num_envs=num_envs,
+        vectorization_mode="vector_entry_point",
+        track="circle:radius=0.8",
+        width=width,
+        height=height,
+    )
     conn = envs.unwrapped._conn if hasattr(envs, "unwrapped") else envs._conn
     client, server = os.getpid(), conn.server_pid
     rng = np.random.default_rng(0)
@@ -57,7 +72,13 @@ def soak(env_steps: int, num_envs: int = 64, width: int = 32, height: int = 24, 
         for i in range(steps):
             envs.step(rng.uniform(-1, 1, size=(num_envs, 1)).astype(np.float32))
             if i % every == 0 or i == steps - 1:
-                trace.append({"env_steps": (i + 1) * num_envs, "t_s": round(time.monotonic() - t0, 2), **sample(client, server)})
+                trace.append(
+                    {
+                        "env_steps": (i + 1) * num_envs,
+                        "t_s": round(time.monotonic() - t0, 2),
+                        **sample(client, server),
+                    }
+                )
                 if progress:
                     progress(trace[-1])
     finally:
@@ -77,7 +98,9 @@ def soak(env_steps: int, num_envs: int = 64, width: int = 32, height: int = 24, 
     for side in ("client", "server"):
         rss = [s[f"{side}_rss"] for s in after]
         report[f"{side}_rss_mb"] = [round(min(rss) / 2**20, 2), round(max(rss) / 2**20, 2)]
-        report[f"{side}_rss_drift"] = max(abs(r - ref[f"{side}_rss"]) for r in rss) / ref[f"{side}_rss"]
+        report[f"{side}_rss_drift"] = (
+            max(abs(r - ref[f"{side}_rss"]) for r in rss) / ref[f"{side}_rss"]
+        )
         report[f"{side}_fds"] = sorted({s[f"{side}_fds"] for s in after})
     report["shm"] = sorted({s["shm"] for s in after})
     report["flat"] = (

@@ -13,7 +13,13 @@ import numpy as np
 import pytest
 
 from linefollow._server import find_server
-from linefollow.benchmark import DEFAULT_SUITE, SUITE_VERSION, episode_metrics, run_benchmark, write_outputs
+from linefollow.benchmark import (
+    DEFAULT_SUITE,
+    SUITE_VERSION,
+    episode_metrics,
+    run_benchmark,
+    write_outputs,
+)
 from linefollow.benchmark import __main__ as bench_cli
 from linefollow.benchmark.report import markdown
 from linefollow.benchmark.suite import CONDITIONS
@@ -24,58 +30,134 @@ from linefollow.learn.sb3_core import SB3Steps
 
 def test_the_suite_is_spelled_out_and_versioned():
     tracks = [t.track for t in DEFAULT_SUITE.tracks]
-    assert tracks[:6] == ["straight", "circle:radius=0.4", "circle:radius=0.6", "circle:radius=1.0", "s-curve", "paper"]
+    assert tracks[:6] == [
+        "straight",
+        "circle:radius=0.4",
+        "circle:radius=0.6",
+        "circle:radius=1.0",
+        "s-curve",
+        "paper",
+    ]
     assert tracks[6:] == [f"random:seed={i}" for i in range(10)]
     assert DEFAULT_SUITE.version == SUITE_VERSION and len(DEFAULT_SUITE.seeds) >= 4
-    assert [c.name for c in CONDITIONS] == ["clean", "sensor-noise", "lighting", "distractors", "gaps", "camera-lens", "latency", "full"]
-    assert "randomization" not in CONDITIONS[0].env_options() and CONDITIONS[-1].env_options()["randomization"] == {"preset": "full"}
+    assert [c.name for c in CONDITIONS] == [
+        "clean",
+        "sensor-noise",
+        "lighting",
+        "distractors",
+        "gaps",
+        "camera-lens",
+        "latency",
+        "full",
+    ]
+    assert "randomization" not in CONDITIONS[0].env_options() and CONDITIONS[-1].env_options()[
+        "randomization"
+    ] == {"preset": "full"}
     assert CONDITIONS[4].env_options()["randomization"]["line"]["gap_rate_per_m"] > 0
     assert CONDITIONS[6].env_options()["randomization"]["robot"]["latency_max_steps"] == 3
-    assert CONDITIONS[1].env_options()["sensor"]["noise_std"] > 0 and CONDITIONS[2].env_options()["sensor"]["ramp_jitter"] > 0
-    assert DEFAULT_SUITE.subset(duration_s=5).version != SUITE_VERSION  # changed numbers, changed version
+    assert (
+        CONDITIONS[1].env_options()["sensor"]["noise_std"] > 0
+        and CONDITIONS[2].env_options()["sensor"]["ramp_jitter"] > 0
+    )
+    assert (
+        DEFAULT_SUITE.subset(duration_s=5).version != SUITE_VERSION
+    )  # changed numbers, changed version
     assert DEFAULT_SUITE.subset(tracks=["paper"]).version == SUITE_VERSION
 
 
 def test_episode_metrics_read_the_final_record():
-    final = {"step": 2, "time": 0.08, "progress": 0.02, "laps": 0.02, "mean_abs_error": 0.02, "rms_error": 0.021,
-             "max_abs_error": 0.03, "effort": 1.0, "mean_speed": 0.2}
+    final = {
+        "step": 2,
+        "time": 0.08,
+        "progress": 0.02,
+        "laps": 0.02,
+        "mean_abs_error": 0.02,
+        "rms_error": 0.021,
+        "max_abs_error": 0.03,
+        "effort": 1.0,
+        "mean_speed": 0.2,
+    }
     m = episode_metrics(final, terminated=True, ideal_progress_m=0.04)
     assert (m["steps"], m["duration_s"], m["progress_m"], m["laps"]) == (2, 0.08, 0.02, 0.02)
-    assert (m["mean_abs_error_m"], m["rms_error_m"], m["max_abs_error_m"], m["effort"], m["mean_speed_m_s"]) == (0.02, 0.021, 0.03, 1.0, 0.2)
+    assert (
+        m["mean_abs_error_m"],
+        m["rms_error_m"],
+        m["max_abs_error_m"],
+        m["effort"],
+        m["mean_speed_m_s"],
+    ) == (0.02, 0.021, 0.03, 1.0, 0.2)
     assert m["completion"] == pytest.approx(0.5) and m["lost_at_s"] == 0.08
     m = episode_metrics({**final, "laps": float("nan")}, terminated=False, ideal_progress_m=0.04)
     assert m["lost_at_s"] is None and m["laps"] is None  # open track, not lost
 
 
 #: The episode figures `sim-server run` writes to metrics.json under the benchmark's names.
-SHARED_METRICS = ("steps", "duration_s", "mean_abs_error_m", "rms_error_m", "max_abs_error_m", "effort", "mean_speed_m_s", "progress_m", "laps")
+SHARED_METRICS = (
+    "steps",
+    "duration_s",
+    "mean_abs_error_m",
+    "rms_error_m",
+    "max_abs_error_m",
+    "effort",
+    "mean_speed_m_s",
+    "progress_m",
+    "laps",
+)
 
 
 def test_run_metrics_and_benchmark_rows_agree(tmp_path):
     """Every law through the vector env (the server's per-frame reference) and `sim-server run
     --controller LAW` with the row's config and seed: one metrics implementation, the same episode,
     so the same figures exactly."""
-    suite = DEFAULT_SUITE.subset(tracks=["paper", "random:seed=4"], seeds=[0, 1], conditions=["sensor-noise"], duration_s=12.0)
+    suite = DEFAULT_SUITE.subset(
+        tracks=["paper", "random:seed=4"],
+        seeds=[0, 1],
+        conditions=["sensor-noise"],
+        duration_s=12.0,
+    )
     res = run_benchmark(["kz", "section6"], suite, progress=False)
     assert len(res.rows) == 2 * 2 * 2
     for i, row in enumerate(res.rows):
         cfg_path = tmp_path / f"config{i}.json"
         cfg_path.write_text(row["env_config"])
         out = tmp_path / f"run{i}"
-        cmd = [find_server(), "run", "--controller", row["policy"], "--config", str(cfg_path), "--seed", str(row["seed"]),
-               "--v0", repr(row["v0"]), "--duration", repr(row["max_steps"] * row["dt"]), "--quiet", "--out", str(out)]
+        cmd = [
+            find_server(),
+            "run",
+            "--controller",
+            row["policy"],
+            "--config",
+            str(cfg_path),
+            "--seed",
+            str(row["seed"]),
+            "--v0",
+            repr(row["v0"]),
+            "--duration",
+            repr(row["max_steps"] * row["dt"]),
+            "--quiet",
+            "--out",
+            str(out),
+        ]
         subprocess.run(cmd, check=True, stdin=subprocess.DEVNULL, capture_output=True)
         results = json.loads((out / "metrics.json").read_text())["results"]
-        assert {k: results[k] for k in SHARED_METRICS} == {k: row[k] for k in SHARED_METRICS}, (row["policy"], row["track"], row["seed"])
+        assert {k: results[k] for k in SHARED_METRICS} == {k: row[k] for k in SHARED_METRICS}, (
+            row["policy"],
+            row["track"],
+            row["seed"],
+        )
     # the seeds are real: different starts, different episodes
-    by_seed = {r["seed"]: r["mean_abs_error_m"] for r in res.select(policy="section6", track="paper")}
+    by_seed = {
+        r["seed"]: r["mean_abs_error_m"] for r in res.select(policy="section6", track="paper")
+    }
     assert by_seed[0] != by_seed[1]
     # and the laws differ
     assert res.select(policy="kz", track="paper", seed=0)[0]["mean_abs_error_m"] != by_seed[0]
 
 
 def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
-    suite = DEFAULT_SUITE.subset(tracks=["circle:radius=0.6", "paper"], seeds=[0, 1], conditions=["clean"], duration_s=20.0)
+    suite = DEFAULT_SUITE.subset(
+        tracks=["circle:radius=0.6", "paper"], seeds=[0, 1], conditions=["clean"], duration_s=20.0
+    )
     res = run_benchmark(["kz", "section6", "random"], suite, progress=False, centre_lines=["paper"])
     paths = write_outputs(res, tmp_path, plot_track="paper")
     assert len(res.rows) == 3 * 2 * 2
@@ -87,7 +169,12 @@ def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
         cfg = json.loads(r["env_config"])
         assert cfg["start"]["lateral_std_m"] == suite.lateral_std_m
         # the server's canonical spelling of the track asked for (every parameter given)
-        assert cfg["track"] == {"circle:radius=0.6": "circle:radius=0.6,clockwise=false", "paper": "paper"}[r["track"]]
+        assert (
+            cfg["track"]
+            == {"circle:radius=0.6": "circle:radius=0.6,clockwise=false", "paper": "paper"}[
+                r["track"]
+            ]
+        )
         assert r["suite_version"] == suite.version and r["condition"] == "clean"
     md = paths["markdown"].read_text()
     for p in ("kz", "section6", "random"):
@@ -95,7 +182,9 @@ def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
     for key in ("errors-clean", "trajectories"):
         assert_is_a_picture(paths[key])
     # The paper's section 6 puts P on the line where k·Z leaves it inside the circle.
-    mean = lambda p: np.mean([r["mean_abs_error_m"] for r in res.select(policy=p, track="circle:radius=0.6")])
+    mean = lambda p: np.mean(
+        [r["mean_abs_error_m"] for r in res.select(policy=p, track="circle:radius=0.6")]
+    )
     assert mean("section6") < 0.5 * mean("kz")
     assert all(r["lost_at_s"] is not None for r in res.select(policy="random"))
     assert all(r["lost_at_s"] is None for r in res.select(policy="kz"))
@@ -136,9 +225,29 @@ def test_without_the_bench_extra_the_benchmark_writes_its_tables_and_says_what_t
     import linefollow
 
     env = dict(os.environ, PYTHONPATH=str(Path(linefollow.__file__).resolve().parents[1]))
-    args = ["--policy", "kz", "--tracks", "straight", "--seeds", "1", "--duration", "2", "--conditions", "clean",
-            "--out", str(tmp_path), "--plot-track", "straight"]
-    done = subprocess.run([sys.executable, "-c", _WITHOUT_BENCH_EXTRA, *args], env=env, capture_output=True, text=True, timeout=300)
+    args = [
+        "--policy",
+        "kz",
+        "--tracks",
+        "straight",
+        "--seeds",
+        "1",
+        "--duration",
+        "2",
+        "--conditions",
+        "clean",
+        "--out",
+        str(tmp_path),
+        "--plot-track",
+        "straight",
+    ]
+    done = subprocess.run(
+        [sys.executable, "-c", _WITHOUT_BENCH_EXTRA, *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     for name in ("results.md", "results.csv", "results.json"):
         assert (tmp_path / name).stat().st_size > 0
@@ -152,8 +261,31 @@ def test_without_the_bench_extra_the_benchmark_writes_its_tables_and_says_what_t
 def test_command_line(tmp_path, capsys):
     assert bench_cli.main(["--list"]) == 0
     assert "random:seed=9" in capsys.readouterr().out
-    assert bench_cli.main(["--policy", "kz", "--policy", "zero", "--tracks", "straight", "--seeds", "1", "--duration", "4", "--conditions", "clean", "lighting",
-                           "--out", str(tmp_path), "--quiet", "--plot-track", "straight"]) == 0
+    assert (
+        bench_cli.main(
+            [
+                "--policy",
+                "kz",
+                "--policy",
+                "zero",
+                "--tracks",
+                "straight",
+                "--seeds",
+                "1",
+                "--duration",
+                "4",
+                "--conditions",
+                "clean",
+                "lighting",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+                "--plot-track",
+                "straight",
+            ]
+        )
+        == 0
+    )
     md = (tmp_path / "results.md").read_text()
     assert "| zero |" in md and "**lighting, whole suite**" in md
     assert_is_a_picture(tmp_path / "trajectories-straight.png")
@@ -163,8 +295,28 @@ def test_command_line(tmp_path, capsys):
 def test_command_line_without_the_clean_condition_draws_the_trajectories_of_the_first_one(tmp_path):
     """`--conditions full` alone ran the whole suite and then failed to draw: the trajectories
     were looked up under "clean"."""
-    assert bench_cli.main(["--policy", "kz", "--tracks", "straight", "--seeds", "1", "--duration", "4", "--conditions", "lighting",
-                           "--out", str(tmp_path), "--quiet", "--plot-track", "straight"]) == 0
+    assert (
+        bench_cli.main(
+            [
+                "--policy",
+                "kz",
+                "--tracks",
+                "straight",
+                "--seeds",
+                "1",
+                "--duration",
+                "4",
+                "--conditions",
+                "lighting",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+                "--plot-track",
+                "straight",
+            ]
+        )
+        == 0
+    )
     assert_is_a_picture(tmp_path / "trajectories-straight.png")
     assert_is_a_picture(tmp_path / "errors-lighting.png")
 
@@ -187,15 +339,21 @@ def test_cem_learns_to_follow_held_out_tracks(tmp_path):
     assert result.env_steps <= 1_000_000, "the training budget no longer fits CI"
     path = result.policy.save(tmp_path / "cem.npz")
     loaded = LinearPixelPolicy.load(path)
-    assert loaded.meta["suite_version"] == SUITE_VERSION and loaded.meta["config"]["tracks"] == list(CEMConfig().tracks)
+    assert loaded.meta["suite_version"] == SUITE_VERSION and loaded.meta["config"][
+        "tracks"
+    ] == list(CEMConfig().tracks)
     probe = np.random.default_rng(0).integers(0, 255, (4, 60, 80, 1), dtype=np.uint8)
     assert np.array_equal(loaded(probe, {}), result.policy(probe, {}))
     held_out = [f"random:seed={i}" for i in range(3)]
     assert not set(held_out) & set(CEMConfig().tracks)
-    suite = DEFAULT_SUITE.subset(tracks=held_out, seeds=[0, 1, 2], conditions=["clean"], duration_s=30.0)
+    suite = DEFAULT_SUITE.subset(
+        tracks=held_out, seeds=[0, 1, 2], conditions=["clean"], duration_s=30.0
+    )
     res = run_benchmark(["kz", str(path), "random"], suite, progress=False)
     print(markdown(res, by="track"))
-    stat = lambda p, k: float(np.mean([r[k] for r in res.select(policy="cem" if p == "cem" else p)]))
+    stat = lambda p, k: float(
+        np.mean([r[k] for r in res.select(policy="cem" if p == "cem" else p)])
+    )
     assert stat("cem", "completion") > stat("random", "completion") + 0.5
     assert stat("cem", "mean_abs_error_m") < 0.7 * stat("random", "mean_abs_error_m")
     assert sum(r["lost_at_s"] is None for r in res.select(policy="cem")) >= 7  # of 9 episodes
@@ -204,7 +362,9 @@ def test_cem_learns_to_follow_held_out_tracks(tmp_path):
 
 def test_a_learned_policy_saves_into_a_folder_that_does_not_exist_yet(tmp_path):
     """`examples/train_cem.py` writes runs/cem.npz, and a fresh clone has no runs/."""
-    policy = LinearPixelPolicy(weights=np.arange(4, dtype=np.float64) / 10, bias=0.5, rows=2, cols=2)
+    policy = LinearPixelPolicy(
+        weights=np.arange(4, dtype=np.float64) / 10, bias=0.5, rows=2, cols=2
+    )
     path = policy.save(tmp_path / "runs" / "nested" / "cem.npz")
     loaded = LinearPixelPolicy.load(path)
     assert np.array_equal(loaded.weights, policy.weights) and loaded.bias == policy.bias
@@ -226,8 +386,12 @@ def test_sb3_step_semantics_without_sb3():
         for i in range(3):
             assert infos[i]["TimeLimit.truncated"] is True and infos[i]["episode"]["l"] == 5
             assert infos[i]["terminal_observation"].shape == (60, 80, 1)
-            assert not np.array_equal(infos[i]["terminal_observation"], last_frame[i])  # it moved on
-        assert not any("terminal_observation" in steps.step(np.zeros((3, 1)))[3][i] for i in range(3))
+            assert not np.array_equal(
+                infos[i]["terminal_observation"], last_frame[i]
+            )  # it moved on
+        assert not any(
+            "terminal_observation" in steps.step(np.zeros((3, 1)))[3][i] for i in range(3)
+        )
     finally:
         steps.close()
     # a failure is not a time limit

@@ -10,19 +10,34 @@ spec.loader.exec_module(check_msrv)
 
 def _metadata(ours, deps):
     members = [f"path+file:///ws/{n}#0.1.0" for n in ("protocol", "sim-server")]
-    packages = [{"id": m, "name": m.split("/")[-1].split("#")[0], "version": "0.1.0", "rust_version": ours} for m in members]
-    packages += [{"id": f"registry+{n}@{v}", "name": n, "version": v, "rust_version": rv} for n, v, rv in deps]
+    packages = [
+        {"id": m, "name": m.split("/")[-1].split("#")[0], "version": "0.1.0", "rust_version": ours}
+        for m in members
+    ]
+    packages += [
+        {"id": f"registry+{n}@{v}", "name": n, "version": v, "rust_version": rv}
+        for n, v, rv in deps
+    ]
     return {"workspace_members": members, "packages": packages}
 
 
 def test_a_dependency_newer_than_the_declared_rust_version_fails_naming_it():
-    ok, report = check_msrv.check(_metadata("1.80", [("iceoryx2", "0.10.0", "1.89"), ("serde", "1.0.0", "1.61"), ("old", "1.0.0", None)]))
+    ok, report = check_msrv.check(
+        _metadata(
+            "1.80",
+            [("iceoryx2", "0.10.0", "1.89"), ("serde", "1.0.0", "1.61"), ("old", "1.0.0", None)],
+        )
+    )
     assert not ok
-    assert "iceoryx2 0.10.0 needs 1.89.0" in report and "serde" not in report and "to 1.89.0" in report
+    assert (
+        "iceoryx2 0.10.0 needs 1.89.0" in report and "serde" not in report and "to 1.89.0" in report
+    )
 
 
 def test_a_declared_rust_version_covering_every_dependency_passes():
-    ok, report = check_msrv.check(_metadata("1.89", [("iceoryx2", "0.10.0", "1.89.0"), ("serde", "1.0.0", "1.61")]))
+    ok, report = check_msrv.check(
+        _metadata("1.89", [("iceoryx2", "0.10.0", "1.89.0"), ("serde", "1.0.0", "1.61")])
+    )
     assert ok and "1.89" in report and "iceoryx2 0.10.0" in report
 
 
@@ -38,7 +53,9 @@ def test_the_workspace_declares_what_its_lock_file_needs():
 def test_the_python_floor_check_expands_the_packages_own_extras(tmp_path):
     # `test = [..., "linefollow[bench]"]` names an extra of this package, which no index serves:
     # the check must resolve the extra's own requirements instead (it failed CI before).
-    spec = importlib.util.spec_from_file_location("check_python_floor", ROOT / "scripts" / "check_python_floor.py")
+    spec = importlib.util.spec_from_file_location(
+        "check_python_floor", ROOT / "scripts" / "check_python_floor.py"
+    )
     floor = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(floor)
     pyproject = tmp_path / "pyproject.toml"

@@ -25,7 +25,9 @@ def test_every_schema_field_is_a_keyword_and_no_path_is_typed_by_hand():
     todo = [((name,), field) for name, field in config.SCHEMA["properties"].items()]
     while todo:
         path, field = todo.pop()
-        if "properties" in field and (len(path) == 1 or path[0] == "randomization"):  # a section, or randomization.line
+        if "properties" in field and (
+            len(path) == 1 or path[0] == "randomization"
+        ):  # a section, or randomization.line
             todo += [(path + (k,), f) for k, f in field["properties"].items()]
         else:
             leaves.add(path)
@@ -51,7 +53,11 @@ def test_docstring_lists_every_keyword_with_default_and_range_before_any_server_
 @pytest.mark.parametrize(
     "kwargs, error, words",
     [
-        (dict(width=2), ValueError, ["invalid `width` (camera.width): 2 is outside the allowed range [8, 4096]"]),
+        (
+            dict(width=2),
+            ValueError,
+            ["invalid `width` (camera.width): 2 is outside the allowed range [8, 4096]"],
+        ),
         (dict(tilt_deg=0.0), ValueError, ["`tilt_deg` (camera.tilt_deg): 0.0", "(0, 90]"]),
         (dict(v0=float("nan")), ValueError, ["v0", "finite"]),
         (dict(v0="fast"), TypeError, ["v0", "number"]),
@@ -60,7 +66,11 @@ def test_docstring_lists_every_keyword_with_default_and_range_before_any_server_
         (dict(random_progress=1), TypeError, ["random_progress", "true or false"]),
         (dict(camera=dict(tilt=40)), TypeError, ["'tilt'", "camera"]),
         (dict(camera=dict(tilt_deg=-1)), ValueError, ["invalid `camera.tilt_deg`: -1"]),
-        (dict(config={"line": {"line_level": 300}}), ValueError, ["`config['line']['line_level']`: 300", "[0, 255]"]),
+        (
+            dict(config={"line": {"line_level": 300}}),
+            ValueError,
+            ["`config['line']['line_level']`: 300", "[0, 255]"],
+        ),
         (dict(config={"speed": 1}), TypeError, ["'speed'", "config="]),
         (dict(resolution=(80,)), TypeError, ["resolution"]),
         (dict(speed=3), TypeError, ["'speed'", "environment options are"]),
@@ -77,16 +87,41 @@ def test_every_section_field_is_also_spelled_with_its_section_prefix():
     for path in config.FLAT.values():
         if len(path) == 2:
             value = config.field_schema(path)["default"]
-            assert config.build_config({f"{path[0]}_{path[1]}": value}) == {path[0]: {path[1]: value}}
+            assert config.build_config({f"{path[0]}_{path[1]}": value}) == {
+                path[0]: {path[1]: value}
+            }
 
 
 def test_old_spellings_and_numpy_scalars_are_accepted():
-    cfg = config.build_config(dict(line_width_m=0.03, max_episode_steps=9, width=np.int64(96), v0=np.float32(0.25), wheel_limits=True))
-    assert cfg == {"line": {"width_m": 0.03}, "max_steps": 9, "camera": {"width": 96}, "v0": 0.25, "wheel_limits": {}}
+    cfg = config.build_config(
+        dict(
+            line_width_m=0.03,
+            max_episode_steps=9,
+            width=np.int64(96),
+            v0=np.float32(0.25),
+            wheel_limits=True,
+        )
+    )
+    assert cfg == {
+        "line": {"width_m": 0.03},
+        "max_steps": 9,
+        "camera": {"width": 96},
+        "v0": 0.25,
+        "wheel_limits": {},
+    }
     assert type(cfg["camera"]["width"]) is int
 
 
-@pytest.mark.parametrize("kwargs", [dict(dt=config.field_schema(("dt",))["minimum"]), dict(max_lateral_m=config.field_schema(("termination", "max_lateral_m"))["minimum"], lateral_offset_m=0.01)])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(dt=config.field_schema(("dt",))["minimum"]),
+        dict(
+            max_lateral_m=config.field_schema(("termination", "max_lateral_m"))["minimum"],
+            lateral_offset_m=0.01,
+        ),
+    ],
+)
 def test_the_reward_is_finite_at_the_smallest_allowed_dt_and_max_lateral(small, kwargs):
     # Found by the fuzz run below: dt=5e-324 gave a NaN reward, max_lateral_m=1e-200 gave -inf.
     env = gym.make("LineFollow-v1", **small, **kwargs)
@@ -124,13 +159,31 @@ _VALUES = st.one_of(
     st.none(),
     st.text(max_size=8),
     st.lists(st.integers(0, 100), max_size=3),
-    st.dictionaries(st.sampled_from(["tilt_deg", "width", "noise_std", "bogus"]), _NUMBERS, max_size=2),
+    st.dictionaries(
+        st.sampled_from(["tilt_deg", "width", "noise_std", "bogus"]), _NUMBERS, max_size=2
+    ),
 )
 _TRACKS = st.one_of(
-    st.sampled_from(["straight", "circle:radius=0.8", "circle:radius=-1", "paper", "s-curve:radius=0.5", "spiral", "circle:radius=x", "missing.json", ""]),
+    st.sampled_from(
+        [
+            "straight",
+            "circle:radius=0.8",
+            "circle:radius=-1",
+            "paper",
+            "s-curve:radius=0.5",
+            "spiral",
+            "circle:radius=x",
+            "missing.json",
+            "",
+        ]
+    ),
     st.text(max_size=12),
 )
-_KEYWORDS = sorted(config.FLAT) + sorted(config.SECTIONS) + ["resolution", "line_width_m", "reward_lateral_weight", "speed", "widht"]
+_KEYWORDS = (
+    sorted(config.FLAT)
+    + sorted(config.SECTIONS)
+    + ["resolution", "line_width_m", "reward_lateral_weight", "speed", "widht"]
+)
 # (max_episode_steps is also gym.make's own keyword, so it is not fuzzed through gym.make.)
 
 
@@ -158,8 +211,12 @@ def keyword_sets(draw):
         if k == "track":
             kwargs[k] = draw(_TRACKS)
         elif k == "resolution":
-            kwargs[k] = draw(st.one_of(st.tuples(st.integers(0, 200), st.integers(0, 200)), _VALUES))
-        elif (k in config.FLAT or k in config.PREFIXED) and draw(st.integers(0, 3)) > 0:  # mostly valid values, so many envs work
+            kwargs[k] = draw(
+                st.one_of(st.tuples(st.integers(0, 200), st.integers(0, 200)), _VALUES)
+            )
+        elif (k in config.FLAT or k in config.PREFIXED) and draw(
+            st.integers(0, 3)
+        ) > 0:  # mostly valid values, so many envs work
             kwargs[k] = draw(_valid(config.FLAT.get(k) or config.PREFIXED[k]))
         else:
             kwargs[k] = draw(_VALUES)
@@ -178,14 +235,25 @@ def _names_a_keyword(message, kwargs):
         if path:
             names.add(".".join(path))
     # Rules between fields: the horizon must stay in the view of the camera that was given.
-    if {"width", "height", "resolution", "camera", "tilt_deg", "hfov_deg", "mount_height_m", "mount_forward_m"} & set(kwargs):
+    if {
+        "width",
+        "height",
+        "resolution",
+        "camera",
+        "tilt_deg",
+        "hfov_deg",
+        "mount_height_m",
+        "mount_forward_m",
+    } & set(kwargs):
         names.add("reference_horizon_m")
     if {"line", "line_level", "ground_level"} & set(kwargs):
         names |= {"line.line_level", "ground_level"}
     return any(n in message for n in names)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
 @given(keyword_sets())
 def test_random_keyword_sets_give_a_working_env_or_an_error_naming_a_keyword(kwargs):
     try:
@@ -207,7 +275,9 @@ def test_random_keyword_sets_give_a_working_env_or_an_error_naming_a_keyword(kwa
 def test_two_spellings_of_one_field_must_agree():
     # reward.version is both `version` and `reward_version` (which the env id sets): a
     # contradiction is refused instead of one of them winning silently.
-    with pytest.raises(ValueError, match=r"`reward_version`='v1' and `version`='v0' both set reward.version"):
+    with pytest.raises(
+        ValueError, match=r"`reward_version`='v1' and `version`='v0' both set reward.version"
+    ):
         gym.make("LineFollow-v1", version="v0", **SMALL)
     with pytest.raises(ValueError, match=r"both set line.width_m"):
         LineFollowEnv(width_m=0.03, line_width_m=0.02, **SMALL)

@@ -18,30 +18,45 @@ from conftest import ROOT, SMALL, shm_files
 #: Every flat keyword of the env: where it must land in the server's EnvConfig, and a valid
 #: non-default value (written out here, not read from linefollow.config, so a wrong mapping fails).
 EVERY_OPTION = {
-    "track": (("track",), "circle:radius=0.6"), "dt": (("dt",), 0.05), "v0": (("v0",), 0.15),
-    "max_steps": (("max_steps",), 77), "reference_horizon_m": (("reference_horizon_m",), 0.3),
+    "track": (("track",), "circle:radius=0.6"),
+    "dt": (("dt",), 0.05),
+    "v0": (("v0",), 0.15),
+    "max_steps": (("max_steps",), 77),
+    "reference_horizon_m": (("reference_horizon_m",), 0.3),
     "reference_law": (("reference_law",), "section6"),
-    "width": (("camera", "width"), 64), "height": (("camera", "height"), 48),
-    "mount_height_m": (("camera", "mount_height_m"), 0.18), "mount_forward_m": (("camera", "mount_forward_m"), 0.15),
-    "tilt_deg": (("camera", "tilt_deg"), 40.0), "hfov_deg": (("camera", "hfov_deg"), 50.0),
+    "width": (("camera", "width"), 64),
+    "height": (("camera", "height"), 48),
+    "mount_height_m": (("camera", "mount_height_m"), 0.18),
+    "mount_forward_m": (("camera", "mount_forward_m"), 0.15),
+    "tilt_deg": (("camera", "tilt_deg"), 40.0),
+    "hfov_deg": (("camera", "hfov_deg"), 50.0),
     "pan": (("camera", "pan"), {"range_deg": 45.0, "rate_deg_s": 90.0}),
-    "width_m": (("line", "width_m"), 0.03), "line_level": (("line", "line_level"), 220),
+    "width_m": (("line", "width_m"), 0.03),
+    "line_level": (("line", "line_level"), 220),
     "ground_level": (("line", "ground_level"), 30),
-    "version": (("reward", "version"), "v0"), "progress_weight": (("reward", "progress_weight"), 2.0),
+    "version": (("reward", "version"), "v0"),
+    "progress_weight": (("reward", "progress_weight"), 2.0),
     "lateral_weight": (("reward", "lateral_weight"), 0.5),
-    "lost_timeout_s": (("termination", "lost_timeout_s"), 0.5), "max_lateral_m": (("termination", "max_lateral_m"), 0.2),
-    "lateral_std_m": (("start", "lateral_std_m"), 0.01), "heading_std_rad": (("start", "heading_std_rad"), 0.05),
-    "random_progress": (("start", "random_progress"), True), "lateral_offset_m": (("start", "lateral_offset_m"), 0.01),
+    "lost_timeout_s": (("termination", "lost_timeout_s"), 0.5),
+    "max_lateral_m": (("termination", "max_lateral_m"), 0.2),
+    "lateral_std_m": (("start", "lateral_std_m"), 0.01),
+    "heading_std_rad": (("start", "heading_std_rad"), 0.05),
+    "random_progress": (("start", "random_progress"), True),
+    "lateral_offset_m": (("start", "lateral_offset_m"), 0.01),
     "heading_offset_rad": (("start", "heading_offset_rad"), 0.02),
-    "noise_std": (("sensor", "noise_std"), 1.0), "gain_jitter": (("sensor", "gain_jitter"), 0.1),
-    "offset_jitter": (("sensor", "offset_jitter"), 2.0), "ramp_jitter": (("sensor", "ramp_jitter"), 3.0),
-    "max_wheel_speed": (("wheel_limits", "max_wheel_speed"), 0.5), "axle_m": (("wheel_limits", "axle_m"), 0.08),
+    "noise_std": (("sensor", "noise_std"), 1.0),
+    "gain_jitter": (("sensor", "gain_jitter"), 0.1),
+    "offset_jitter": (("sensor", "offset_jitter"), 2.0),
+    "ramp_jitter": (("sensor", "ramp_jitter"), 3.0),
+    "max_wheel_speed": (("wheel_limits", "max_wheel_speed"), 0.5),
+    "axle_m": (("wheel_limits", "axle_m"), 0.08),
     "slip": (("randomization", "robot", "slip"), 0.1),
     "speed_noise_std": (("randomization", "robot", "speed_noise_std"), 0.01),
     "omega_noise_std": (("randomization", "robot", "omega_noise_std"), 0.05),
     "latency_min_steps": (("randomization", "robot", "latency_min_steps"), 1),
     "latency_max_steps": (("randomization", "robot", "latency_max_steps"), 2),
-    "k1": (("camera", "k1"), 0.05), "k2": (("camera", "k2"), -0.01),
+    "k1": (("camera", "k1"), 0.05),
+    "k2": (("camera", "k2"), -0.01),
     "preset": (("randomization", "preset"), "full"),
     "width_jitter": (("randomization", "line", "width_jitter"), 0.1),
     "brightness_jitter": (("randomization", "line", "brightness_jitter"), 5.0),
@@ -84,9 +99,15 @@ def test_every_option_is_a_keyword_and_unknown_ones_are_refused():
     finally:
         env.close()
     # the sections as dicts, and resolution=(w, h)
-    env = LineFollowEnv(track="straight", resolution=(40, 30), camera=dict(tilt_deg=42.0), line=dict(width_m=0.025))
+    env = LineFollowEnv(
+        track="straight", resolution=(40, 30), camera=dict(tilt_deg=42.0), line=dict(width_m=0.025)
+    )
     try:
-        assert (env.config["camera"]["width"], env.config["camera"]["height"], env.config["camera"]["tilt_deg"]) == (40, 30, 42.0)
+        assert (
+            env.config["camera"]["width"],
+            env.config["camera"]["height"],
+            env.config["camera"]["tilt_deg"],
+        ) == (40, 30, 42.0)
         assert env.config["line"]["width_m"] == 0.025 and env.observation_space.shape == (30, 40, 1)
     finally:
         env.close()
@@ -103,11 +124,17 @@ def test_missing_binary_lists_where_it_looked(monkeypatch):
     with pytest.raises(linefollow.ServerNotFoundError, match="/nonexistent/sim-server"):
         LineFollowEnv(**SMALL)
     monkeypatch.delenv("LINEFOLLOW_SERVER")
-    monkeypatch.setattr(linefollow._server, "_candidates", lambda: [linefollow._server.Path("/nowhere/sim-server")])
+    monkeypatch.setattr(
+        linefollow._server, "_candidates", lambda: [linefollow._server.Path("/nowhere/sim-server")]
+    )
     monkeypatch.setenv("PATH", "/nowhere-bin")
     with pytest.raises(linefollow.ServerNotFoundError) as e:
         linefollow.find_server()
-    assert "/nowhere/sim-server" in str(e.value) and "PATH" in str(e.value) and "LINEFOLLOW_SERVER" in str(e.value)
+    assert (
+        "/nowhere/sim-server" in str(e.value)
+        and "PATH" in str(e.value)
+        and "LINEFOLLOW_SERVER" in str(e.value)
+    )
 
 
 def test_version_mismatch_names_both_versions(monkeypatch):
@@ -140,7 +167,13 @@ def test_server_killed_while_a_step_waits_raises_within_one_second():
         envs.reset(seed=0)
         pid = envs._conn.server_pid
         os.kill(pid, signal.SIGSTOP)  # the next request is never answered...
-        killer = subprocess.Popen([sys.executable, "-c", f"import os,time,signal; time.sleep(0.3); os.kill({pid}, signal.SIGKILL)"])
+        killer = subprocess.Popen(
+            [
+                sys.executable,
+                "-c",
+                f"import os,time,signal; time.sleep(0.3); os.kill({pid}, signal.SIGKILL)",
+            ]
+        )
         t0 = time.monotonic()
         with pytest.raises(linefollow.ServerDiedError):
             envs.step(np.zeros((1, 1)))  # ...and the server dies while we wait
@@ -166,7 +199,9 @@ CLIENT = textwrap.dedent(
 
 def test_client_killed_server_exits_and_frees_shared_memory(shm_snapshot):
     client = subprocess.Popen(
-        [sys.executable, "-c", CLIENT, str(ROOT / "python-client" / "python")], stdout=subprocess.PIPE, text=True
+        [sys.executable, "-c", CLIENT, str(ROOT / "python-client" / "python")],
+        stdout=subprocess.PIPE,
+        text=True,
     )
     try:
         server_pid = int(client.stdout.readline())
@@ -175,7 +210,9 @@ def test_client_killed_server_exits_and_frees_shared_memory(shm_snapshot):
         client.kill()
         client.wait()
         deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and (process_alive(server_pid) or shm_files() - shm_snapshot):
+        while time.monotonic() < deadline and (
+            process_alive(server_pid) or shm_files() - shm_snapshot
+        ):
             time.sleep(0.05)
         assert not process_alive(server_pid), "server still running 5 s after its client died"
         assert not (shm_files() - shm_snapshot), f"left behind: {shm_files() - shm_snapshot}"
@@ -191,7 +228,19 @@ def _server_bin():
 def test_attach_by_name_and_sigterm_exits_cleanly(shm_snapshot):
     name = f"attach-{os.getpid()}"
     proc = subprocess.Popen(
-        [_server_bin(), "serve", "--name", name, "--num-envs", "2", "--track", "circle:radius=0.8", "--resolution", "80x60", "--quiet"]
+        [
+            _server_bin(),
+            "serve",
+            "--name",
+            name,
+            "--num-envs",
+            "2",
+            "--track",
+            "circle:radius=0.8",
+            "--resolution",
+            "80x60",
+            "--quiet",
+        ]
     )
     try:
         envs = LineFollowVectorEnv(num_envs=2, server_name=name)
@@ -244,17 +293,26 @@ def test_two_servers_side_by_side():
 
 def test_sensor_noise_and_lighting_keywords_reach_the_frames_and_stay_seeded():
     clean = LineFollowEnv(**SMALL)
-    noisy = LineFollowEnv(noise_std=8.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0, **SMALL)
-    again = LineFollowEnv(noise_std=8.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0, **SMALL)
+    noisy = LineFollowEnv(
+        noise_std=8.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0, **SMALL
+    )
+    again = LineFollowEnv(
+        noise_std=8.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0, **SMALL
+    )
     try:
-        assert noisy.config["sensor"] == dict(noise_std=8.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0)
+        assert noisy.config["sensor"] == dict(
+            noise_std=8.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0
+        )
         o_clean, _ = clean.reset(seed=5)
         o_noisy, _ = noisy.reset(seed=5)
         o_again, _ = again.reset(seed=5)
         assert not np.array_equal(o_clean, o_noisy)
         assert np.array_equal(o_noisy, o_again)
         for _ in range(5):
-            a, b = noisy.step(np.array([0.1], np.float32))[0], again.step(np.array([0.1], np.float32))[0]
+            a, b = (
+                noisy.step(np.array([0.1], np.float32))[0],
+                again.step(np.array([0.1], np.float32))[0],
+            )
             assert np.array_equal(a, b)
     finally:
         for e in (clean, noisy, again):

@@ -19,7 +19,9 @@ def test_control_pan_adds_an_action_component_that_turns_the_camera_at_its_rate_
         assert info["pan"] == 0.0
         rate = np.radians(env.config["camera"]["pan"]["rate_deg_s"]) * env.config["dt"]
         obs, _, _, _, info = env.step(np.array([0.0, 1.0]))  # towards the left end of the range
-        assert info["pan"] == pytest.approx(min(rate, np.radians(env.config["camera"]["pan"]["range_deg"])))
+        assert info["pan"] == pytest.approx(
+            min(rate, np.radians(env.config["camera"]["pan"]["range_deg"]))
+        )
         obs_plain, _, _, _, info_plain = plain.step(np.array([0.0]))
         assert info_plain["pan"] == 0.0
         assert not np.array_equal(obs, obs_plain), "the panned camera sees another picture"
@@ -31,7 +33,9 @@ def test_control_pan_adds_an_action_component_that_turns_the_camera_at_its_rate_
 
 
 def test_reference_replays_the_paper_laws_speed_and_pan_around_a_circle_no_fixed_camera_follows():
-    env = LineFollowEnv(track="circle:radius=0.2", reference_law="paper", control_speed=True, control_pan=True)
+    env = LineFollowEnv(
+        track="circle:radius=0.2", reference_law="paper", control_speed=True, control_pan=True
+    )
     try:
         assert env.reference_law == "paper"
         policy = linefollow.policies.Reference(env)
@@ -53,13 +57,17 @@ def test_reference_replays_the_paper_laws_speed_and_pan_around_a_circle_no_fixed
 
 
 def test_the_vector_env_serves_the_paper_law_per_env():
-    envs = LineFollowVectorEnv(num_envs=2, reference_law="paper", control_speed=True, control_pan=True, **SMALL)
+    envs = LineFollowVectorEnv(
+        num_envs=2, reference_law="paper", control_speed=True, control_pan=True, **SMALL
+    )
     try:
         assert envs.single_action_space.shape == (3,)
         policy = linefollow.policies.Reference(envs)
         obs, infos = envs.reset(seed=[1, 2])
         for _ in range(20):
             obs, rewards, terms, truncs, infos = envs.step(policy(obs, infos))
-        assert np.all(np.isfinite(infos["reference_v"])) and np.all(np.isfinite(infos["reference_pan"]))
+        assert np.all(np.isfinite(infos["reference_v"])) and np.all(
+            np.isfinite(infos["reference_pan"])
+        )
     finally:
         envs.close()

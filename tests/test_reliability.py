@@ -51,8 +51,11 @@ def assert_all_ok(doc):
 
 # -- kills and signals ---------------------------------------------------------------------
 
+
 @pytest.mark.slow
-def test_server_sigkill_mid_step_raises_within_a_second_and_close_releases_everything_20_times(sandbox):
+def test_server_sigkill_mid_step_raises_within_a_second_and_close_releases_everything_20_times(
+    sandbox,
+):
     doc = run_scenario(sandbox, "server-sigkill", 20)
     assert_all_ok(doc)
     assert doc["max_latency_s"] < 1.0
@@ -65,13 +68,17 @@ def test_client_sigkill_mid_step_stops_its_server_within_two_seconds_20_times(sa
     assert doc["max_server_exit_s"] < 2.0
 
 
-@pytest.mark.parametrize("name", ["server-sigterm", "server-sigint", "client-sigterm", "client-sigint"])
+@pytest.mark.parametrize(
+    "name", ["server-sigterm", "server-sigint", "client-sigterm", "client-sigint"]
+)
 def test_sigterm_and_sigint_on_either_side_leave_nothing_and_a_new_env_starts(sandbox, name):
     assert_all_ok(run_scenario(sandbox, name, 5))
 
 
 @pytest.mark.slow
-def test_ctrl_c_while_stepping_raises_keyboard_interrupt_and_never_skips_a_transition_20_times(sandbox):
+def test_ctrl_c_while_stepping_raises_keyboard_interrupt_and_never_skips_a_transition_20_times(
+    sandbox,
+):
     doc = run_scenario(sandbox, "ctrl-c", 20)
     assert_all_ok(doc)
     # Most interrupts land in the wait for the reply: those must be refused until reset.
@@ -91,7 +98,9 @@ def test_a_scenario_child_that_goes_silent_is_reported_hung_with_its_python_stac
         assert time.monotonic() - t0 < 30.0
     finally:
         lf_scenarios.reap(child)
-    assert "stuck_in_here" in str(hung.value) and "said nothing for 1 s" in str(hung.value), hung.value
+    assert "stuck_in_here" in str(hung.value) and "said nothing for 1 s" in str(hung.value), (
+        hung.value
+    )
 
 
 def test_a_dead_server_is_noticed_and_close_returns_even_with_popens_waitpid_lock_left_held():
@@ -117,7 +126,9 @@ def test_a_dead_server_is_noticed_and_close_returns_even_with_popens_waitpid_loc
         doc = json.loads(lines.next(timeout=30.0))
     finally:
         lf_scenarios.reap(child)
-    assert doc["raised"] == "ServerDiedError" and doc["noticed_s"] < 2.0 and doc["closed_s"] < 10.0, doc
+    assert (
+        doc["raised"] == "ServerDiedError" and doc["noticed_s"] < 2.0 and doc["closed_s"] < 10.0
+    ), doc
 
 
 def test_a_forked_child_gets_a_clear_error_and_the_parents_env_is_unharmed(sandbox):
@@ -125,6 +136,7 @@ def test_a_forked_child_gets_a_clear_error_and_the_parents_env_is_unharmed(sandb
 
 
 # -- close() -------------------------------------------------------------------------------
+
 
 def test_close_leaves_no_resource_warning():
     with warnings.catch_warnings(record=True) as caught:
@@ -173,7 +185,9 @@ def test_close_stops_its_server_at_once_even_when_a_lost_request_holds_the_only_
     envs = linefollow.LineFollowVectorEnv(num_envs=1, **SMALL)
     envs.reset(seed=0)
     conn, proc = envs._conn, envs._conn.proc
-    lost = conn._send(lambda cmds: cmds.__setitem__("op", P.OP_STEP), P.CMD_APPLY, P.AUTORESET_DISABLED)
+    lost = conn._send(
+        lambda cmds: cmds.__setitem__("op", P.OP_STEP), P.CMD_APPLY, P.AUTORESET_DISABLED
+    )
     t0 = time.monotonic()
     envs.close()
     took = time.monotonic() - t0
@@ -184,18 +198,36 @@ def test_close_stops_its_server_at_once_even_when_a_lost_request_holds_the_only_
 
 # -- other users ---------------------------------------------------------------------------
 
-@pytest.mark.skipif(not can_switch_users(), reason="needs root to create and switch to two unprivileged users")
+
+@pytest.mark.skipif(
+    not can_switch_users(), reason="needs root to create and switch to two unprivileged users"
+)
 def test_two_users_work_side_by_side_and_cannot_read_or_attach_to_each_others_servers(sandbox):
     owner = ensure_user(USERS[0])
     name = f"shared-{os.getpid()}"
     server = sandbox.popen(
         USERS[0],
-        [sandbox.server, "serve", "--name", name, "--num-envs", "1", "--track", "circle:radius=0.8", "--resolution", "80x60", "--quiet"],
+        [
+            sandbox.server,
+            "serve",
+            "--name",
+            name,
+            "--num-envs",
+            "1",
+            "--track",
+            "circle:radius=0.8",
+            "--resolution",
+            "80x60",
+            "--quiet",
+        ],
     )
     try:
         prefix = P.namespace(owner.pw_uid)["prefix"]
         deadline = time.monotonic() + 10
-        while not any(f.startswith(prefix) and f.endswith(".data") for f in os.listdir("/dev/shm")) and time.monotonic() < deadline:
+        while (
+            not any(f.startswith(prefix) and f.endswith(".data") for f in os.listdir("/dev/shm"))
+            and time.monotonic() < deadline
+        ):
             time.sleep(0.02)
         doc = sandbox.scenario(USERS[1], "other-user", name, str(owner.pw_uid))
     finally:
@@ -203,7 +235,11 @@ def test_two_users_work_side_by_side_and_cannot_read_or_attach_to_each_others_se
         status = server.wait(timeout=5)
     assert status == 0
     assert doc["own_env_frames"] == [2, 60, 80, 1], doc  # the second user's own env works
-    assert doc["attach"].startswith("PermissionError") and USERS[0] in doc["attach"] and "your own servers" in doc["attach"], doc
+    assert (
+        doc["attach"].startswith("PermissionError")
+        and USERS[0] in doc["attach"]
+        and "your own servers" in doc["attach"]
+    ), doc
     assert doc["their_files"] > 0 and doc["their_owners"] == [owner.pw_uid], doc
     assert doc["their_modes"] == ["0o600"], doc  # readable by their owner only
     assert doc["readable"] == [], doc
@@ -220,9 +256,22 @@ def test_the_namespace_is_the_same_on_both_sides():
 
 # -- fuzzing -------------------------------------------------------------------------------
 
+
 def _serve(name, num_envs):
     return subprocess.Popen(
-        [linefollow.find_server(), "serve", "--name", name, "--num-envs", str(num_envs), "--track", "circle:radius=0.8", "--resolution", "80x60", "--quiet"]
+        [
+            linefollow.find_server(),
+            "serve",
+            "--name",
+            name,
+            "--num-envs",
+            str(num_envs),
+            "--track",
+            "circle:radius=0.8",
+            "--resolution",
+            "80x60",
+            "--quiet",
+        ]
     )
 
 
@@ -265,6 +314,7 @@ def test_malformed_requests_are_each_refused_and_a_good_client_still_gets_uncorr
 
 
 # -- concurrency ---------------------------------------------------------------------------
+
 
 def test_a_second_client_of_one_server_gets_a_clear_error():
     name = f"busy-{os.getpid()}"
@@ -311,6 +361,7 @@ def test_sixteen_servers_side_by_side_each_env_gets_its_own_frames():
 
 
 # -- soak ----------------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_soak_half_a_million_env_steps_rss_flat_fds_and_shm_constant():

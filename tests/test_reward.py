@@ -21,7 +21,14 @@ V0 = 0.2
 
 def _rewards(env_id, radius, e, steps=10):
     """Rewards of `steps` steps driven on the arc concentric with a `radius` circle at offset e."""
-    env = gym.make(env_id, track=f"circle:radius={radius}", width=80, height=60, lateral_offset_m=e, max_omega=MAX_OMEGA)
+    env = gym.make(
+        env_id,
+        track=f"circle:radius={radius}",
+        width=80,
+        height=60,
+        lateral_offset_m=e,
+        max_omega=MAX_OMEGA,
+    )
     try:
         env.reset(seed=0)
         a = np.array([V0 / (radius - e) / MAX_OMEGA], dtype=np.float32)
@@ -45,7 +52,11 @@ def test_ids_select_the_reward_version():
     # other reward settings leave the id's version alone
     env = gym.make("LineFollow-v0", reward=dict(lateral_weight=2.0), **SMALL)
     try:
-        assert env.unwrapped.config["reward"] == {"version": "v0", "progress_weight": 1.0, "lateral_weight": 2.0}
+        assert env.unwrapped.config["reward"] == {
+            "version": "v0",
+            "progress_weight": 1.0,
+            "lateral_weight": 2.0,
+        }
     finally:
         env.close()
 
@@ -64,9 +75,25 @@ def test_v1_is_highest_on_the_line_and_v0_pays_for_running_inside(radius):
 
 def test_attaching_with_the_wrong_reward_version_is_refused():
     name = f"reward-{os.getpid()}"
-    proc = subprocess.Popen([linefollow.find_server(), "serve", "--name", name, "--num-envs", "1", "--quiet",
-                             "--config-json", json.dumps({"track": "circle:radius=0.8", "camera": {"width": 80, "height": 60},
-                                                          "reward": {"version": "v0"}})])
+    proc = subprocess.Popen(
+        [
+            linefollow.find_server(),
+            "serve",
+            "--name",
+            name,
+            "--num-envs",
+            "1",
+            "--quiet",
+            "--config-json",
+            json.dumps(
+                {
+                    "track": "circle:radius=0.8",
+                    "camera": {"width": 80, "height": 60},
+                    "reward": {"version": "v0"},
+                }
+            ),
+        ]
+    )
     try:
         with pytest.raises(ValueError, match="reward.version 'v0'.*'v1'"):
             gym.make("LineFollow-v1", server_name=name)
@@ -81,8 +108,13 @@ def test_attaching_with_the_wrong_reward_version_is_refused():
 def test_a_config_whose_reward_version_contradicts_the_id_is_refused():
     with pytest.raises(ValueError, match="reward.version 'v0'.*LineFollow-v0"):
         gym.make("LineFollow-v1", config={"reward": {"version": "v0"}}, **SMALL)
-    env = gym.make("LineFollow-v0", config={"reward": {"version": "v0", "lateral_weight": 3.0}}, **SMALL)
+    env = gym.make(
+        "LineFollow-v0", config={"reward": {"version": "v0", "lateral_weight": 3.0}}, **SMALL
+    )
     try:
-        assert env.unwrapped.config["reward"]["version"] == "v0" and env.unwrapped.config["reward"]["lateral_weight"] == 3.0
+        assert (
+            env.unwrapped.config["reward"]["version"] == "v0"
+            and env.unwrapped.config["reward"]["lateral_weight"] == 3.0
+        )
     finally:
         env.close()

@@ -14,8 +14,16 @@ import linefollow.learn
 from linefollow.benchmark.contenders import SB3_HINT, resolve
 from linefollow.benchmark.suite import TRACKS
 from linefollow.learn.ppo_core import (
-    TRAIN_TRACKS, VALIDATION_TRACKS, AgentState, FrameStack, RateLimiter, RowStack, check_disjoint, downsample,
-    episode_starts, peaked_reward,
+    TRAIN_TRACKS,
+    VALIDATION_TRACKS,
+    AgentState,
+    FrameStack,
+    RateLimiter,
+    RowStack,
+    check_disjoint,
+    downsample,
+    episode_starts,
+    peaked_reward,
 )
 
 
@@ -24,7 +32,7 @@ def test_rate_limiter_bounds_each_change_and_reaches_the_target():
     omegas = [lim(np.array([1.0, -0.01])).ravel() * 2.0 for _ in range(100)]
     steps = np.abs(np.diff(np.vstack([[0.0, 0.0], *omegas]), axis=0))
     assert steps.max() <= 0.05 + 1e-6
-    assert omegas[-1] == pytest.approx([2.0, -0.02], abs=1e-6)   # reached, and held
+    assert omegas[-1] == pytest.approx([2.0, -0.02], abs=1e-6)  # reached, and held
     lim.reset(np.array([True, False]))
     assert lim.omega.tolist() == pytest.approx([0.0, -0.02])
 
@@ -32,7 +40,9 @@ def test_rate_limiter_bounds_each_change_and_reaches_the_target():
 def test_rate_limiter_in_rate_mode_applies_the_output_as_the_change_of_omega_bounded_by_max_omega():
     lim = RateLimiter(2, max_omega=0.1, max_rate=0.03, mode="rate")
     assert (lim(np.array([1.0, -0.5])).ravel() * 0.1).tolist() == pytest.approx([0.03, -0.015])
-    assert (lim(np.array([5.0, 0.0])).ravel() * 0.1).tolist() == pytest.approx([0.06, -0.015])  # clipped to ±1
+    assert (lim(np.array([5.0, 0.0])).ravel() * 0.1).tolist() == pytest.approx(
+        [0.06, -0.015]
+    )  # clipped to ±1
     for _ in range(5):
         out = lim(np.array([1.0, -1.0]))
     assert lim.omega.tolist() == pytest.approx([0.1, -0.1]) and np.abs(out).max() <= 1.0
@@ -54,16 +64,22 @@ def test_frame_stack_keeps_the_last_frames_oldest_first_and_the_omega_plane():
     o = fs.push(f(20), np.array([2.0]))
     assert (o[0, ..., 0] == 10).all() and (o[0, ..., 1] == 20).all() and (o[0, ..., 2] == 255).all()
     o2 = fs.push(f(30), np.array([-2.0]))
-    assert (o2[0, ..., 0] == 20).all() and (o2[0, ..., 1] == 30).all() and (o2[0, ..., 2] == 0).all()
+    assert (
+        (o2[0, ..., 0] == 20).all() and (o2[0, ..., 1] == 30).all() and (o2[0, ..., 2] == 0).all()
+    )
     assert (o[0, ..., 1] == 20).all(), "an observation handed out must not change with later frames"
 
 
 def test_row_stack_averages_row_blocks_removes_each_rows_ground_level_and_keeps_the_last_frames():
     rs = RowStack(1, 4, 3, stack=2, max_omega=2.0, row_block=2)
-    frame = np.array([[10, 10, 74], [10, 10, 74], [50, 114, 50], [50, 114, 50]], np.uint8)[None, ..., None]
+    frame = np.array([[10, 10, 74], [10, 10, 74], [50, 114, 50], [50, 114, 50]], np.uint8)[
+        None, ..., None
+    ]
     o = rs.reset(frame, np.array([1.0]))
     assert o.shape == (1, 2 * 2 * 3 + 1) and o.dtype == np.float32
-    assert o[0, :6].tolist() == pytest.approx([0, 0, 1, 0, 1, 0])   # (row − its median) / 64, history = first frame
+    assert o[0, :6].tolist() == pytest.approx(
+        [0, 0, 1, 0, 1, 0]
+    )  # (row − its median) / 64, history = first frame
     assert o[0, 6:12].tolist() == o[0, :6].tolist() and o[0, -1] == pytest.approx(0.5)
     bright = np.clip(frame.astype(int) + 100, 0, 255).astype(np.uint8)
     o2 = rs.push(bright, np.array([-2.0]))
@@ -79,14 +95,18 @@ def test_row_stack_ramp_norm_cancels_a_lighting_gain_offset_and_shadow_ramp_that
     clean = np.full((1, 60, 80, 1), 40.0)
     clean[0, :, 30:34, 0] = 230.0
     u = (np.arange(80) + 0.5) / 80 - 0.5
-    lit = np.clip(0.7 * clean + 10.0 + 60.0 * u[None, None, :, None], 0, 255).round().astype(np.uint8)
+    lit = (
+        np.clip(0.7 * clean + 10.0 + 60.0 * u[None, None, :, None], 0, 255).round().astype(np.uint8)
+    )
     clean = clean.astype(np.uint8)
     ramp, median = RowStack(1, 60, 80, row_norm="ramp"), RowStack(1, 60, 80, row_norm="median")
     assert np.abs(ramp.features(lit) - ramp.features(clean)).max() < 0.02
     assert np.abs(median.features(lit) - median.features(clean)).max() > 0.5
-    assert ramp.features(clean).max() == pytest.approx(2.0)        # the line's peak, whatever the gain
+    assert ramp.features(clean).max() == pytest.approx(2.0)  # the line's peak, whatever the gain
     noise = (40 + np.random.default_rng(0).integers(0, 8, (1, 60, 80, 1))).astype(np.uint8)
-    assert np.abs(ramp.features(noise)).max() < 0.25, "no line in view: noise is not blown up to the line's level"
+    assert np.abs(ramp.features(noise)).max() < 0.25, (
+        "no line in view: noise is not blown up to the line's level"
+    )
     with pytest.raises(ValueError, match="row_norm"):
         RowStack(1, 60, 80, row_norm="mean")
 
@@ -97,11 +117,15 @@ def test_rate_limiter_start_allowance_bounds_an_episodes_first_commands_by_the_s
     assert (lim(np.array([0.5, -0.05])).ravel() * 2.0).tolist() == pytest.approx([0.4, -0.1])
     assert (lim(np.array([0.5, -0.05])).ravel() * 2.0).tolist() == pytest.approx([0.43, -0.1])
     lim.reset(np.array([False, True]))
-    assert (lim(np.array([1.0, 1.0])).ravel() * 2.0).tolist() == pytest.approx([0.46, 0.2]), "only the env that began anew"
+    assert (lim(np.array([1.0, 1.0])).ravel() * 2.0).tolist() == pytest.approx([0.46, 0.2]), (
+        "only the env that began anew"
+    )
     free = RateLimiter(1, max_omega=2.0, max_rate=0.03, start_steps=1, start_rate=float("inf"))
     assert free(np.array([0.25])).ravel()[0] * 2.0 == pytest.approx(0.5)
     held = RateLimiter(1, max_omega=2.0, max_rate=0.03)
-    assert held(np.array([0.25])).ravel()[0] * 2.0 == pytest.approx(0.03), "without it the first command is limited too"
+    assert held(np.array([0.25])).ravel()[0] * 2.0 == pytest.approx(0.03), (
+        "without it the first command is limited too"
+    )
     with pytest.raises(ValueError, match="start_rate"):
         RateLimiter(1, start_steps=3)
 
@@ -115,12 +139,14 @@ def test_peaked_reward_is_the_progress_at_the_line_falls_linearly_and_never_goes
 
 def test_agent_state_restarts_only_the_envs_whose_episode_began():
     agent = AgentState(2, 2, 2, stack=2, max_rate=0.1)
-    frames = lambda a, b: np.stack([np.full((2, 2, 1), a, np.uint8), np.full((2, 2, 1), b, np.uint8)])  # noqa: E731
+    frames = lambda a, b: np.stack(
+        [np.full((2, 2, 1), a, np.uint8), np.full((2, 2, 1), b, np.uint8)]
+    )  # noqa: E731
     agent.observe(frames(1, 1), np.array([True, True]))
     agent.act(np.array([1.0, 1.0]))
     o = agent.observe(frames(2, 9), np.array([False, True]))
-    assert o[0, 0, 0, :2].tolist() == [1, 2]          # env 0 goes on
-    assert o[1, 0, 0, :2].tolist() == [9, 9]          # env 1 starts afresh, history = its first frame
+    assert o[0, 0, 0, :2].tolist() == [1, 2]  # env 0 goes on
+    assert o[1, 0, 0, :2].tolist() == [9, 9]  # env 1 starts afresh, history = its first frame
     assert agent.limiter.omega.tolist() == pytest.approx([0.1, 0.0])
 
 
@@ -133,20 +159,26 @@ def test_downsample_block_averages_and_refuses_a_size_that_does_not_divide():
 
 def test_training_validation_and_suite_tracks_are_disjoint():
     check_disjoint(TRAIN_TRACKS, VALIDATION_TRACKS, [t.track for t in TRACKS])
-    with pytest.raises(ValueError, match="validation and benchmark suite tracks overlap: \\['paper'\\]"):
+    with pytest.raises(
+        ValueError, match="validation and benchmark suite tracks overlap: \\['paper'\\]"
+    ):
         check_disjoint(TRAIN_TRACKS, ["paper"], [t.track for t in TRACKS])
 
 
 def test_the_rate_limit_bounds_the_effort_the_server_measures(small):
     """A bang-bang target through the limiter: the server's effort stays within the limit."""
     n, rate = 4, 0.03
-    envs = gym.make_vec("LineFollow-v1", num_envs=n, autoreset_mode="disabled", max_steps=200, **small)
+    envs = gym.make_vec(
+        "LineFollow-v1", num_envs=n, autoreset_mode="disabled", max_steps=200, **small
+    )
     try:
         agent = AgentState(n, 60, 80, stack=2, max_omega=2.0, max_rate=rate)
         obs, info = envs.reset(seed=list(range(n)))
         for _ in range(200):
             agent.observe(obs, episode_starts(info))
-            obs, _, term, trunc, info = envs.step(agent.act(np.sign(info["reference_omega"]).reshape(n, 1)))
+            obs, _, term, trunc, info = envs.step(
+                agent.act(np.sign(info["reference_omega"]).reshape(n, 1))
+            )
             if (term | trunc).all():
                 break
         assert 0 < float(np.max(info["effort"])) <= rate + 1e-6
@@ -167,11 +199,18 @@ def test_a_zip_model_without_the_sb3_extra_names_the_extra(tmp_path, monkeypatch
 def test_the_benchmark_cli_says_which_extra_a_zip_model_needs(tmp_path):
     model = tmp_path / "ppo.zip"
     model.write_bytes(b"PK")
-    code = ("import sys; sys.modules['torch'] = None; sys.modules['stable_baselines3'] = None\n"
-            "from linefollow.benchmark.__main__ import main\n"
-            f"sys.exit(main(['--policy', {str(model)!r}, '--tracks', 'straight', '--seeds', '1', '--no-plots', '--quiet']))")
+    code = (
+        "import sys; sys.modules['torch'] = None; sys.modules['stable_baselines3'] = None\n"
+        "from linefollow.benchmark.__main__ import main\n"
+        f"sys.exit(main(['--policy', {str(model)!r}, '--tracks', 'straight', '--seeds', '1', '--no-plots', '--quiet']))"
+    )
     env_path = [p for p in sys.path if p]
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                       env={**__import__("os").environ, "PYTHONPATH": ":".join(env_path)})
+    r = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**__import__("os").environ, "PYTHONPATH": ":".join(env_path)},
+    )
     assert r.returncode == 2, r.stderr
     assert SB3_HINT in r.stderr and "Traceback" not in r.stderr

@@ -6,18 +6,34 @@ import pytest
 import gymnasium as gym
 
 from linefollow._server import process_alive
-from linefollow.learn.rllib_core import ENV_NAME, VECTORIZE_MODE, conv_filters, make_env, model_config, runner_seeds
+from linefollow.learn.rllib_core import (
+    ENV_NAME,
+    VECTORIZE_MODE,
+    conv_filters,
+    make_env,
+    model_config,
+    runner_seeds,
+)
 
 SMALL = dict(track="circle:radius=0.8", width=80, height=60)
 
 
 def test_the_creator_takes_rllibs_env_config_and_gives_float_frames_in_0_1():
-    env = make_env({"num_envs": 3, **SMALL})           # RLlib calls it with env_config | {"num_envs": N}
+    env = make_env({"num_envs": 3, **SMALL})  # RLlib calls it with env_config | {"num_envs": N}
     try:
-        assert env.num_envs == 3 and env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+        assert (
+            env.num_envs == 3
+            and env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+        )
         assert env.single_observation_space == gym.spaces.Box(0.0, 1.0, (60, 80, 1), np.float32)
         obs, _ = env.reset(seed=1)
-        assert obs.dtype == np.float32 and obs.shape == (3, 60, 80, 1) and 0.0 <= obs.min() and obs.max() <= 1.0 and obs.max() > 0.5
+        assert (
+            obs.dtype == np.float32
+            and obs.shape == (3, 60, 80, 1)
+            and 0.0 <= obs.min()
+            and obs.max() <= 1.0
+            and obs.max() > 0.5
+        )
         assert env.observation_space.contains(obs)
     finally:
         env.close()
@@ -50,7 +66,7 @@ def test_a_runner_seed_gives_the_frames_of_the_plain_env_with_the_derived_seeds(
     env = make_env({"num_envs": 2, **SMALL, "lateral_std_m": 0.03})
     plain = gym.make_vec("LineFollow-v1", num_envs=2, **SMALL, lateral_std_m=0.03)
     try:
-        obs, _ = env.reset(seed=5)                       # runner seed 5 → env seeds 10, 11
+        obs, _ = env.reset(seed=5)  # runner seed 5 → env seeds 10, 11
         ref, _ = plain.reset(seed=[10, 11])
         assert np.array_equal(np.rint(obs * 255.0).astype(np.uint8), ref)
         assert not np.array_equal(obs[0], obs[1])
@@ -74,7 +90,7 @@ def test_conv_filters_bring_every_resolution_down_to_a_few_cells(w, h):
     filters = conv_filters(w, h)
     for ch, (kh, kw), stride in filters:
         assert ch > 0 and kh == kw and stride >= 1
-        w, h = -(-w // stride), -(-h // stride)          # "same" padding
+        w, h = -(-w // stride), -(-h // stride)  # "same" padding
     assert max(w, h) <= 6
     assert model_config()["conv_filters"] == conv_filters(80, 60)
 

@@ -9,7 +9,9 @@ from conftest import SMALL
 
 
 def test_robot_draws_and_motion_are_reported_in_info_and_are_zero_when_off():
-    on = linefollow.LineFollowEnv(**SMALL, slip=0.3, omega_noise_std=0.1, latency_min_steps=2, latency_max_steps=2)
+    on = linefollow.LineFollowEnv(
+        **SMALL, slip=0.3, omega_noise_std=0.1, latency_min_steps=2, latency_max_steps=2
+    )
     off = linefollow.LineFollowEnv(**SMALL)
     try:
         _, info = on.reset(seed=4)
@@ -34,7 +36,10 @@ def test_a_robot_value_out_of_range_is_refused_naming_the_field():
 
 def test_the_full_preset_turns_the_robot_items_on_and_an_explicit_item_wins():
     draws = []
-    for kw in (dict(randomization="full"), dict(randomization="full", slip=0.0, latency_max_steps=0)):
+    for kw in (
+        dict(randomization="full"),
+        dict(randomization="full", slip=0.0, latency_max_steps=0),
+    ):
         env = linefollow.LineFollowEnv(**SMALL, **kw)
         try:
             slips = []

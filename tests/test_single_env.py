@@ -104,7 +104,9 @@ def test_section6_reference_policy_replays_the_served_law_and_the_info_carries_t
 
 
 def test_bad_reference_law_is_refused_naming_the_field_and_the_choices():
-    with pytest.raises(ValueError, match=r"invalid `reference_law`: 'pid' is not one of 'kz', 'section6'"):
+    with pytest.raises(
+        ValueError, match=r"invalid `reference_law`: 'pid' is not one of 'kz', 'section6'"
+    ):
         LineFollowEnv(reference_law="pid", **SMALL)
     with pytest.raises(ValueError, match="reference_k.*section-6 law sets its own gain"):
         LineFollowEnv(reference_law="section6", reference_k=5.0, **SMALL)

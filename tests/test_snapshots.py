@@ -11,10 +11,19 @@ from conftest import SMALL
 #: Every random item on (sensor noise, lighting, the robot randomization): the round trip must
 #: carry all their draws. The world's randomization keywords join here, one line each.
 RANDOMIZED = dict(
-    noise_std=6.0, gain_jitter=0.2, offset_jitter=10.0, ramp_jitter=20.0,
-    slip=0.2, speed_noise_std=0.01, omega_noise_std=0.1, latency_min_steps=1, latency_max_steps=3,
+    noise_std=6.0,
+    gain_jitter=0.2,
+    offset_jitter=10.0,
+    ramp_jitter=20.0,
+    slip=0.2,
+    speed_noise_std=0.01,
+    omega_noise_std=0.1,
+    latency_min_steps=1,
+    latency_max_steps=3,
     randomization="full",
-    lateral_std_m=0.02, heading_std_rad=0.1, random_progress=True,
+    lateral_std_m=0.02,
+    heading_std_rad=0.1,
+    random_progress=True,
 )
 
 
@@ -59,7 +68,9 @@ def test_single_env_replays_bit_exactly_after_a_restore():
         env.unwrapped.set_state(blob)
         again = replay(env, acts)
         assert_same(first, again, "single env")
-        assert not np.array_equal(replay(env, acts[:1])[0][0], first[0][0]), "the test would pass without a restore"
+        assert not np.array_equal(replay(env, acts[:1])[0][0], first[0][0]), (
+            "the test would pass without a restore"
+        )
     finally:
         env.close()
 
@@ -67,7 +78,15 @@ def test_single_env_replays_bit_exactly_after_a_restore():
 @pytest.mark.parametrize("mode", ["next_step", "same_step"])
 def test_vector_env_replays_across_an_autoreset_after_a_restore(mode):
     # Episodes of 20 steps: the replayed stretch crosses an autoreset.
-    envs = gym.make_vec("LineFollow-v1", num_envs=4, vectorization_mode="vector_entry_point", autoreset_mode=mode, **SMALL, **RANDOMIZED, max_steps=20)
+    envs = gym.make_vec(
+        "LineFollow-v1",
+        num_envs=4,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=mode,
+        **SMALL,
+        **RANDOMIZED,
+        max_steps=20,
+    )
     try:
         envs.reset(seed=10)
         replay(envs, actions(2, 12, (4, 1)))
@@ -94,9 +113,15 @@ def test_restoring_some_envs_replays_those_and_leaves_the_others_going():
         again = replay(envs, acts)
         for t in range(len(acts)):
             for i in (1, 3):
-                assert np.array_equal(first[t][0][i], again[t][0][i]), f"restored env {i} differs at step {t}"
-        assert not np.array_equal(first[0][0][0], again[0][0][0]), "env 0 was not restored but replayed"
-        assert not np.array_equal(first[0][0][2], again[0][0][2]), "env 2 was not restored but replayed"
+                assert np.array_equal(first[t][0][i], again[t][0][i]), (
+                    f"restored env {i} differs at step {t}"
+                )
+        assert not np.array_equal(first[0][0][0], again[0][0][0]), (
+            "env 0 was not restored but replayed"
+        )
+        assert not np.array_equal(first[0][0][2], again[0][0][2]), (
+            "env 2 was not restored but replayed"
+        )
     finally:
         envs.close()
 
@@ -165,7 +190,9 @@ def test_vector_set_state_is_all_or_nothing_and_checks_its_length():
 
 def test_many_envs_snapshots_grow_the_state_channel_and_still_round_trip():
     # 256 snapshots are several times the state channel's first segment (64 KiB) both ways.
-    envs = linefollow.LineFollowVectorEnv(num_envs=256, track="circle:radius=0.8", width=16, height=12)
+    envs = linefollow.LineFollowVectorEnv(
+        num_envs=256, track="circle:radius=0.8", width=16, height=12
+    )
     try:
         envs.reset(seed=0)
         blobs = envs.get_state()

@@ -55,7 +55,9 @@ def test_next_step_autoreset():
 
 
 def test_same_step_autoreset_has_final_obs_and_info():
-    envs = gym.make_vec("LineFollow-v1", num_envs=3, autoreset_mode=AutoresetMode.SAME_STEP, **FAST_END)
+    envs = gym.make_vec(
+        "LineFollow-v1", num_envs=3, autoreset_mode=AutoresetMode.SAME_STEP, **FAST_END
+    )
     try:
         assert envs.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
         envs.reset(seed=1)
@@ -64,7 +66,9 @@ def test_same_step_autoreset_has_final_obs_and_info():
         assert (infos["_final_obs"] == done).all() and (infos["_final_info"] == done).all()
         for i in np.flatnonzero(done):
             assert infos["final_obs"][i].shape == (60, 80, 1)
-            assert not np.array_equal(infos["final_obs"][i], obs[i])  # obs is already the new episode
+            assert not np.array_equal(
+                infos["final_obs"][i], obs[i]
+            )  # obs is already the new episode
             assert infos["final_info"]["step"][i] > 0 and infos["final_info"]["_step"][i]
         assert (infos["step"][done] == 0).all()
         assert all(infos["final_obs"][i] is None for i in np.flatnonzero(~done))
@@ -78,7 +82,7 @@ def test_disabled_autoreset_with_reset_mask():
         envs.reset(seed=[5, 6, 7])
         envs.step(np.zeros((3, 1)))
         envs.step(np.array([[1.0], [0.0], [0.0]]))
-        before, *_ , info_before = envs.step(np.array([[1.0], [0.0], [0.0]]))
+        before, *_, info_before = envs.step(np.array([[1.0], [0.0], [0.0]]))
         mask = np.array([True, False, False])
         obs, infos = envs.reset(options={"reset_mask": mask})
         assert infos["step"][0] == 0
@@ -151,7 +155,9 @@ def test_copy_false_returns_read_only_views_into_shared_memory():
         obs, *_ = envs.step(np.zeros((4, 1)))
         assert not obs.flags.owndata and not obs.flags.writeable
         addr = obs.__array_interface__["data"][0]
-        assert any(lo <= addr and addr + obs.nbytes <= hi for lo, hi in _shm_ranges()), "not inside an iceoryx2 mapping"
+        assert any(lo <= addr and addr + obs.nbytes <= hi for lo, hi in _shm_ranges()), (
+            "not inside an iceoryx2 mapping"
+        )
         with pytest.raises(ValueError):
             obs[0, 0, 0, 0] = 1
         copied = LineFollowVectorEnv(num_envs=4, copy=True, **SMALL)
@@ -172,10 +178,11 @@ def test_copy_false_returns_read_only_views_into_shared_memory():
 def test_views_survive_close_and_pinning_is_bounded(tmp_path):
     # In a subprocess: a segfault must fail the test, not kill pytest.
     import subprocess, sys, textwrap, os
+
     code = textwrap.dedent(
         f"""
         import sys, numpy as np
-        sys.path.insert(0, {str(__import__('pathlib').Path(__file__).resolve().parents[1] / 'python-client' / 'python')!r})
+        sys.path.insert(0, {str(__import__("pathlib").Path(__file__).resolve().parents[1] / "python-client" / "python")!r})
         import linefollow
         envs = linefollow.LineFollowVectorEnv(num_envs=2, copy=False, track="circle:radius=0.8", width=80, height=60)
         kept = [envs.reset(seed=0)[0]]
@@ -229,8 +236,15 @@ def test_send_and_wait_on_two_servers_match_stepping_each_in_turn():
                 e.send_step(x)
             at_once = [e.wait_step() for e in pairs[1]]
             for (o1, r1, t1, u1, rep1, f1), (o2, r2, t2, u2, rep2, f2) in zip(in_turn, at_once):
-                assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(t1, t2) and np.array_equal(u1, u2)
-                assert rep1.records.tobytes() == rep2.records.tobytes()  # bit for bit (NaN fields too)
+                assert (
+                    np.array_equal(o1, o2)
+                    and np.array_equal(r1, r2)
+                    and np.array_equal(t1, t2)
+                    and np.array_equal(u1, u2)
+                )
+                assert (
+                    rep1.records.tobytes() == rep2.records.tobytes()
+                )  # bit for bit (NaN fields too)
                 assert (f1 is None) == (f2 is None)
                 ended += 0 if f1 is None else int(f1.sum())
         assert ended > 0, "no episode ended: the final records were not compared"

@@ -19,7 +19,12 @@ def test_the_shipped_model_loads_and_follows_the_line_smoothly():
     card = json.loads(MODEL.with_suffix(".json").read_text())
     contender = resolve(str(MODEL))
     assert isinstance(contender.binder(None), PPOController)
-    suite = DEFAULT_SUITE.subset(tracks=["straight", "circle:radius=0.6"], seeds=[0, 1], conditions=["clean"], duration_s=20.0)
+    suite = DEFAULT_SUITE.subset(
+        tracks=["straight", "circle:radius=0.6"],
+        seeds=[0, 1],
+        conditions=["clean"],
+        duration_s=20.0,
+    )
     figs = summarize(run_benchmark([contender], suite, progress=False, keep_traces=False).rows)
     assert figs["lost"] == 0
     assert figs["effort"] <= card["recipe"]["max_rate"] + 1e-6
@@ -27,8 +32,14 @@ def test_the_shipped_model_loads_and_follows_the_line_smoothly():
 
 
 def _track_mix(features, **kw):
-    recipe = Recipe(train_tracks=("circle:radius=0.8",), envs_per_track=2, features=features, train_conditions=("clean",),
-                    env=dict(width=80, height=60, max_steps=5, lateral_std_m=0.0, heading_std_rad=0.0), **kw)
+    recipe = Recipe(
+        train_tracks=("circle:radius=0.8",),
+        envs_per_track=2,
+        features=features,
+        train_conditions=("clean",),
+        env=dict(width=80, height=60, max_steps=5, lateral_std_m=0.0, heading_std_rad=0.0),
+        **kw,
+    )
     return TrackMixVecEnv(recipe)
 
 
@@ -47,8 +58,10 @@ def test_the_track_mix_env_hands_sb3_the_last_observation_of_an_ended_episode():
         for i in range(2):
             last = infos[i]["terminal_observation"]
             assert last.shape == (60, 80, 3)
-            assert np.array_equal(last[..., 0], prev[i][..., 1])        # the stack shifted once more
-            assert np.array_equal(nxt[i][..., 0], nxt[i][..., 1])       # the new episode starts with a filled history
+            assert np.array_equal(last[..., 0], prev[i][..., 1])  # the stack shifted once more
+            assert np.array_equal(
+                nxt[i][..., 0], nxt[i][..., 1]
+            )  # the new episode starts with a filled history
     finally:
         venv.close()
 
@@ -75,10 +88,24 @@ def test_the_row_observation_shifts_into_the_terminal_observation_and_restarts_f
 
 def test_the_peaked_training_reward_is_the_env_progress_times_the_lateral_peak():
     start = dict(start=dict(lateral_offset_m=0.01))
-    progress_only = TrackMixVecEnv(Recipe(train_tracks=("circle:radius=0.8",), envs_per_track=2, train_conditions=("clean",), reward_peak_m=0.0,
-                                          env=dict(width=80, height=60, max_steps=50, reward=dict(lateral_weight=0.0), **start)))
-    peaked = TrackMixVecEnv(Recipe(train_tracks=("circle:radius=0.8",), envs_per_track=2, train_conditions=("clean",),
-                                   reward_peak_m=0.05, env=dict(width=80, height=60, max_steps=50, **start)))
+    progress_only = TrackMixVecEnv(
+        Recipe(
+            train_tracks=("circle:radius=0.8",),
+            envs_per_track=2,
+            train_conditions=("clean",),
+            reward_peak_m=0.0,
+            env=dict(width=80, height=60, max_steps=50, reward=dict(lateral_weight=0.0), **start),
+        )
+    )
+    peaked = TrackMixVecEnv(
+        Recipe(
+            train_tracks=("circle:radius=0.8",),
+            envs_per_track=2,
+            train_conditions=("clean",),
+            reward_peak_m=0.05,
+            env=dict(width=80, height=60, max_steps=50, **start),
+        )
+    )
     try:
         for v in (progress_only, peaked):
             v.seed(3)

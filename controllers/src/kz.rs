@@ -22,10 +22,21 @@ pub struct KzParams {
 }
 
 impl KzParams {
-    pub fn new(camera: &CameraModel, k: f64, v0: f64, horizon: Horizon, threshold: u8) -> Result<KzParams, ConfigError> {
+    pub fn new(
+        camera: &CameraModel,
+        k: f64,
+        v0: f64,
+        horizon: Horizon,
+        threshold: u8,
+    ) -> Result<KzParams, ConfigError> {
         ConfigError::check_range("k", k, 0.0, 1e4)?;
         ConfigError::check_range("v0", v0, -5.0, 5.0)?;
-        Ok(KzParams { k, v0, horizon: HorizonRow::resolve(camera, horizon)?, threshold })
+        Ok(KzParams {
+            k,
+            v0,
+            horizon: HorizonRow::resolve(camera, horizon)?,
+            threshold,
+        })
     }
 
     /// The default gain: the paper's critically damped family ϖ = σ²/4, i.e. k = 4·V0/H²
@@ -35,11 +46,24 @@ impl KzParams {
     }
 
     /// The paper's (σ, ϖ) for a circle of radius R: k = V0 / (ϖ R²), H = σ R.
-    pub fn from_sigma_varpi(camera: &CameraModel, sigma: f64, varpi: f64, radius: f64, v0: f64, threshold: u8) -> Result<KzParams, ConfigError> {
+    pub fn from_sigma_varpi(
+        camera: &CameraModel,
+        sigma: f64,
+        varpi: f64,
+        radius: f64,
+        v0: f64,
+        threshold: u8,
+    ) -> Result<KzParams, ConfigError> {
         ConfigError::check_above("sigma", sigma, 0.0, 1.0)?;
         ConfigError::check_above("varpi", varpi, 0.0, 1e3)?;
         ConfigError::check_above("radius", radius, 0.0, 1e4)?;
-        Self::new(camera, v0 / (varpi * radius * radius), v0, Horizon::Metres(sigma * radius), threshold)
+        Self::new(
+            camera,
+            v0 / (varpi * radius * radius),
+            v0,
+            Horizon::Metres(sigma * radius),
+            threshold,
+        )
     }
 
     /// Z measured on `frame`, or None when the horizon row shows no line.
@@ -66,7 +90,12 @@ pub struct KzLaw {
 
 impl KzLaw {
     pub fn new(params: KzParams, camera: &CameraModel, perception: Perception) -> KzLaw {
-        KzLaw { params, width: camera.width as usize, perception, held: HeldMeasurement::default() }
+        KzLaw {
+            params,
+            width: camera.width as usize,
+            perception,
+            held: HeldMeasurement::default(),
+        }
     }
 
     pub fn params(&self) -> &KzParams {
@@ -80,7 +109,11 @@ impl Policy for KzLaw {
             Perception::Image => self.params.measure(obs.frame, self.width),
             Perception::Exact => obs.exact.and_then(|e| e.z),
         };
-        Action { v: self.params.v0, omega: self.params.k * self.held.update(z), pan: None }
+        Action {
+            v: self.params.v0,
+            omega: self.params.k * self.held.update(z),
+            pan: None,
+        }
     }
 
     fn reset(&mut self) {
@@ -129,11 +162,19 @@ mod tests {
         let mut law = KzLaw::new(p, &cam, Perception::Image);
         let mut frame = vec![40u8; 320 * 240];
         frame[120 * 320 + 60..120 * 320 + 70].fill(230);
-        let a = law.act(&Observation { frame: &frame, exact: None, pan: 0.0 });
+        let a = law.act(&Observation {
+            frame: &frame,
+            exact: None,
+            pan: 0.0,
+        });
         let z = law.last_measurement().unwrap();
         assert!(z > 0.0 && (a.omega - 8.0 * z).abs() < 1e-12 && a.v == 0.2);
         frame.fill(40);
-        let lost = law.act(&Observation { frame: &frame, exact: None, pan: 0.0 });
+        let lost = law.act(&Observation {
+            frame: &frame,
+            exact: None,
+            pan: 0.0,
+        });
         assert_eq!(law.last_measurement(), None);
         assert_eq!(lost.omega, a.omega);
     }
@@ -143,6 +184,11 @@ mod tests {
         let cam = CameraModel::default();
         let p = KzParams::from_sigma_varpi(&cam, 0.39, 0.039, 0.8, 0.2, 128).unwrap();
         assert!((p.k - 0.2 / (0.039 * 0.64)).abs() < 1e-12);
-        assert_eq!(KzParams::from_sigma_varpi(&cam, 1.3, 0.1, 0.8, 0.2, 128).unwrap_err().field, "sigma");
+        assert_eq!(
+            KzParams::from_sigma_varpi(&cam, 1.3, 0.1, 0.8, 0.2, 128)
+                .unwrap_err()
+                .field,
+            "sigma"
+        );
     }
 }

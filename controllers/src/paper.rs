@@ -42,7 +42,10 @@ pub struct FocusRule {
 
 impl Default for FocusRule {
     fn default() -> Self {
-        FocusRule { dead_band_px: 8.0, recentre: Recentre::Proportional(0.8) }
+        FocusRule {
+            dead_band_px: 8.0,
+            recentre: Recentre::Proportional(0.8),
+        }
     }
 }
 
@@ -57,7 +60,12 @@ pub struct PaperOptions {
 
 impl Default for PaperOptions {
     fn default() -> Self {
-        PaperOptions { pan: true, speed_modulation: true, width_check: true, adaptive_horizon: true }
+        PaperOptions {
+            pan: true,
+            speed_modulation: true,
+            width_check: true,
+            adaptive_horizon: true,
+        }
     }
 }
 
@@ -115,7 +123,13 @@ pub struct PaperParams {
 
 impl PaperParams {
     /// Rows every `row_step` pixels from the bottom of the image, defaults elsewhere.
-    pub fn new(camera: &CameraModel, v_max: f64, h_max: Horizon, threshold: u8, line_width_m: f64) -> Result<PaperParams, ConfigError> {
+    pub fn new(
+        camera: &CameraModel,
+        v_max: f64,
+        h_max: Horizon,
+        threshold: u8,
+        line_width_m: f64,
+    ) -> Result<PaperParams, ConfigError> {
         ConfigError::check_range("v0", v_max, 0.0, 5.0)?;
         let h_max = HorizonRow::resolve(camera, h_max)?.distance_m();
         let row_step = (camera.height / 60).max(1);
@@ -149,7 +163,9 @@ impl PaperParams {
         ConfigError::check_above("target_sigma", self.target_sigma, 0.0, 1.0)?;
         ConfigError::check_range("pan_dead_band_px", self.focus.dead_band_px, 0.0, 1e4)?;
         match self.focus.recentre {
-            Recentre::Step(a) => ConfigError::check_above("pan_step_deg", a, 0.0, std::f64::consts::PI),
+            Recentre::Step(a) => {
+                ConfigError::check_above("pan_step_deg", a, 0.0, std::f64::consts::PI)
+            }
             Recentre::Proportional(g) => ConfigError::check_above("pan_gain", g, 0.0, 1.0),
         }
     }
@@ -165,7 +181,11 @@ impl PaperParams {
         if !self.options.speed_modulation {
             return self.v_max;
         }
-        let bound = if curvature == 0.0 { f64::INFINITY } else { (self.lateral_accel / curvature.abs()).sqrt() };
+        let bound = if curvature == 0.0 {
+            f64::INFINITY
+        } else {
+            (self.lateral_accel / curvature.abs()).sqrt()
+        };
         bound.clamp(self.v_min, self.v_max)
     }
 
@@ -180,7 +200,12 @@ impl PaperParams {
 
 /// The bright runs `[start, end)` of one row, keeping only those whose width (pixels) lies in
 /// `[min_px, max_px]` when a width window is given (the width check of section 7).
-pub fn bright_runs(pixels: &[u8], threshold: u8, width_px: Option<(f64, f64)>, out: &mut Vec<(usize, usize)>) {
+pub fn bright_runs(
+    pixels: &[u8],
+    threshold: u8,
+    width_px: Option<(f64, f64)>,
+    out: &mut Vec<(usize, usize)>,
+) {
     out.clear();
     let mut j = 0;
     while j < pixels.len() {
@@ -209,7 +234,9 @@ pub fn line_column(pixels: &[u8], threshold: u8, width_px: Option<(f64, f64)>) -
 /// The middle of the run nearest column `near`: where a tight curve crosses a row twice, the
 /// middle of the first and last run lies between the two branches, off the line.
 pub fn nearest_run(runs: &[(usize, usize)], near: f64) -> Option<f64> {
-    runs.iter().map(|&(a, b)| (a + b) as f64 / 2.0).min_by(|x, y| (x - near).abs().total_cmp(&(y - near).abs()))
+    runs.iter()
+        .map(|&(a, b)| (a + b) as f64 / 2.0)
+        .min_by(|x, y| (x - near).abs().total_cmp(&(y - near).abs()))
 }
 
 /// One measured point: its column, its row's centre column and its ground point in the robot
@@ -293,7 +320,12 @@ impl PaperLaw {
         for i in 0..self.params.rows.len() {
             let row = self.params.rows[i];
             let start = row.row as usize * width;
-            bright_runs(&frame[start..start + width], self.params.threshold, self.width_window(&row), &mut self.runs);
+            bright_runs(
+                &frame[start..start + width],
+                self.params.threshold,
+                self.width_window(&row),
+                &mut self.runs,
+            );
             let u = match near {
                 Some(n) => match nearest_run(&self.runs, n) {
                     Some(u) if (u - n).abs() <= max_jump || self.seen.is_empty() => u,
@@ -306,7 +338,12 @@ impl PaperLaw {
             near = Some(u);
             let pan_frame = (row.scanline.x, row.scanline.lateral_at(u));
             let robot = self.camera.pan_to_robot(pan, pan_frame);
-            self.seen.push(Seen { column: u, centre_u: row.scanline.centre_u, robot, pan_frame });
+            self.seen.push(Seen {
+                column: u,
+                centre_u: row.scanline.centre_u,
+                robot,
+                pan_frame,
+            });
         }
         self.start_column = self.seen.first().map(|s| s.column);
     }
@@ -322,7 +359,10 @@ impl PaperLaw {
         }
         let (first, last) = (self.points[0], self.points[self.points.len() - 1]);
         let n = self.points.len() as f64;
-        let (mx, my) = self.points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+        let (mx, my) = self
+            .points
+            .iter()
+            .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
         let (dx, dy) = (last.0 - first.0, last.1 - first.1);
         let side = (dx * (cy - my) - dy * (cx - mx)).signum();
         Some(side / r)
@@ -333,7 +373,12 @@ impl PaperLaw {
     /// never gets that far ahead (a curve tighter than h), its point farthest ahead.
     fn target_near(&self, h: f64) -> Option<Seen> {
         let first_past = self.seen.iter().find(|s| s.robot.0 >= h).copied();
-        first_past.or_else(|| self.seen.iter().copied().max_by(|a, b| a.robot.0.total_cmp(&b.robot.0)))
+        first_past.or_else(|| {
+            self.seen
+                .iter()
+                .copied()
+                .max_by(|a, b| a.robot.0.total_cmp(&b.robot.0))
+        })
     }
 
     /// The focus rule: where the camera should turn so the target stays near the centre column.
@@ -343,7 +388,10 @@ impl PaperLaw {
             self.pan_target = pan;
             return;
         }
-        let bearing = target.pan_frame.1.atan2(target.pan_frame.0 - self.camera.mount_forward_m);
+        let bearing = target
+            .pan_frame
+            .1
+            .atan2(target.pan_frame.0 - self.camera.mount_forward_m);
         self.search_side = if bearing + pan >= 0.0 { 1.0 } else { -1.0 };
         let turn = match self.params.focus.recentre {
             Recentre::Step(a) => a.copysign(bearing),
@@ -392,7 +440,10 @@ impl Policy for PaperLaw {
                 (seen.map(|s| s.robot), None)
             }
             Perception::Exact => match obs.exact {
-                Some(e) => (e.z.map(|z| (self.params.h_max, z)), e.z.map(|_| e.curvature)),
+                Some(e) => (
+                    e.z.map(|z| (self.params.h_max, z)),
+                    e.z.map(|_| e.curvature),
+                ),
                 None => (None, None),
             },
         };
@@ -409,7 +460,8 @@ impl Policy for PaperLaw {
             let slow = self.params.v_min / v.max(1e-9);
             (v, omega) = (v * slow.min(1.0), omega * slow.min(1.0));
         }
-        let pan = (self.params.options.pan && self.perception == Perception::Image).then_some(self.pan_target);
+        let pan = (self.params.options.pan && self.perception == Perception::Image)
+            .then_some(self.pan_target);
         Action { v, omega, pan }
     }
 
@@ -423,11 +475,25 @@ impl Policy for PaperLaw {
     }
 
     fn memory(&self) -> Vec<u8> {
-        crate::memory::encode(&(self.held, self.curvature, self.target, self.pan_target, self.search_side, self.start_column))
+        crate::memory::encode(&(
+            self.held,
+            self.curvature,
+            self.target,
+            self.pan_target,
+            self.search_side,
+            self.start_column,
+        ))
     }
 
     fn set_memory(&mut self, memory: &[u8]) -> Result<(), String> {
-        (self.held, self.curvature, self.target, self.pan_target, self.search_side, self.start_column) = crate::memory::decode(memory)?;
+        (
+            self.held,
+            self.curvature,
+            self.target,
+            self.pan_target,
+            self.search_side,
+            self.start_column,
+        ) = crate::memory::decode(memory)?;
         Ok(())
     }
 
@@ -474,9 +540,17 @@ mod tests {
         row[100..104].fill(230); // the line: 4 px
         row[200..260].fill(230); // a bright object: 60 px
         let plain = line_column(&row, 135, None).unwrap();
-        assert_eq!(plain, (100 + 260) as f64 / 2.0, "without the check the blob drags the point");
+        assert_eq!(
+            plain,
+            (100 + 260) as f64 / 2.0,
+            "without the check the blob drags the point"
+        );
         assert_eq!(line_column(&row, 135, Some((2.0, 12.0))).unwrap(), 102.0);
-        assert_eq!(line_column(&row[..150], 135, Some((6.0, 12.0))), None, "a run too narrow is rejected too");
+        assert_eq!(
+            line_column(&row[..150], 135, Some((6.0, 12.0))),
+            None,
+            "a run too narrow is rejected too"
+        );
     }
 
     #[test]
@@ -487,7 +561,13 @@ mod tests {
         assert!(p.speed(2.5) < p.speed(1.0) && p.speed(1.0) < 0.4);
         assert_eq!(p.speed(1e6), p.v_min);
         assert!((p.speed(2.5) - (0.15f64 / 2.5).sqrt()).abs() < 1e-12);
-        let fixed = PaperParams { options: PaperOptions { speed_modulation: false, ..Default::default() }, ..p.clone() };
+        let fixed = PaperParams {
+            options: PaperOptions {
+                speed_modulation: false,
+                ..Default::default()
+            },
+            ..p.clone()
+        };
         assert_eq!(fixed.speed(2.5), 0.4);
         // σ through the horizon: H·|c| = σ* until the horizon hits its bounds.
         assert!((p.horizon_for(2.5) * 2.5 - 0.7).abs() < 1e-12);
@@ -511,11 +591,47 @@ mod tests {
         let cam = CameraModel::default();
         let p = PaperParams::new(&cam, 0.4, Horizon::Metres(0.3), 135, 0.02).unwrap();
         let bad = |t: PaperTuning| t.apply(p.clone()).unwrap_err().field;
-        assert_eq!(bad(PaperTuning { v_min: Some(0.5), ..Default::default() }), "v_min");
-        assert_eq!(bad(PaperTuning { lateral_accel: Some(-1.0), ..Default::default() }), "lateral_accel");
-        assert_eq!(bad(PaperTuning { target_sigma: Some(1.2), ..Default::default() }), "target_sigma");
-        assert_eq!(bad(PaperTuning { focus: Some(FocusRule { dead_band_px: -1.0, ..Default::default() }), ..Default::default() }), "pan_dead_band_px");
-        assert_eq!(bad(PaperTuning { focus: Some(FocusRule { dead_band_px: 4.0, recentre: Recentre::Proportional(2.0) }), ..Default::default() }), "pan_gain");
+        assert_eq!(
+            bad(PaperTuning {
+                v_min: Some(0.5),
+                ..Default::default()
+            }),
+            "v_min"
+        );
+        assert_eq!(
+            bad(PaperTuning {
+                lateral_accel: Some(-1.0),
+                ..Default::default()
+            }),
+            "lateral_accel"
+        );
+        assert_eq!(
+            bad(PaperTuning {
+                target_sigma: Some(1.2),
+                ..Default::default()
+            }),
+            "target_sigma"
+        );
+        assert_eq!(
+            bad(PaperTuning {
+                focus: Some(FocusRule {
+                    dead_band_px: -1.0,
+                    ..Default::default()
+                }),
+                ..Default::default()
+            }),
+            "pan_dead_band_px"
+        );
+        assert_eq!(
+            bad(PaperTuning {
+                focus: Some(FocusRule {
+                    dead_band_px: 4.0,
+                    recentre: Recentre::Proportional(2.0)
+                }),
+                ..Default::default()
+            }),
+            "pan_gain"
+        );
         assert!(PaperTuning::default().apply(p).is_ok());
     }
 
@@ -523,9 +639,15 @@ mod tests {
     fn wheel_limits_bound_the_commanded_speed() {
         let cam = CameraModel::default();
         let mut p = PaperParams::new(&cam, 0.6, Horizon::Metres(0.3), 135, 0.02).unwrap();
-        p.wheel_limits = Some(WheelLimits { axle_m: 0.074, max_wheel_speed: 0.3 });
+        p.wheel_limits = Some(WheelLimits {
+            axle_m: 0.074,
+            max_wheel_speed: 0.3,
+        });
         let law = PaperLaw::new(p, &cam, Perception::Image);
         let (v, omega) = law.command((0.3, 0.05));
-        assert!(v + 0.5 * 0.074 * omega.abs() <= 0.3 + 1e-12, "v {v} ω {omega}");
+        assert!(
+            v + 0.5 * 0.074 * omega.abs() <= 0.3 + 1e-12,
+            "v {v} ω {omega}"
+        );
     }
 }

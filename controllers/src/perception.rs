@@ -1,7 +1,7 @@
 //! The image processing of section 7 and the geometry that turns a pixel into Z.
 
-use protocol::{CameraModel, ConfigError, Scanline};
 use nalgebra::{Matrix3, Vector3};
+use protocol::{CameraModel, ConfigError, Scanline};
 use serde::Serialize;
 
 /// Where Z comes from.
@@ -107,7 +107,9 @@ pub fn fit_circle(points: &[(f64, f64)]) -> Option<(f64, f64, f64)> {
         return None;
     }
     let n = points.len() as f64;
-    let (mx, my) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
     // The normal equations of the fit, in coordinates centred on the centroid.
     let mut normal = Matrix3::<f64>::zeros();
     let mut rhs = Vector3::<f64>::zeros();
@@ -122,7 +124,9 @@ pub fn fit_circle(points: &[(f64, f64)]) -> Option<(f64, f64, f64)> {
     if lu.u().diagonal().amin() < 1e-15 {
         return Some((mx, my, f64::INFINITY));
     }
-    let Some(sol) = lu.solve(&rhs) else { return Some((mx, my, f64::INFINITY)) };
+    let Some(sol) = lu.solve(&rhs) else {
+        return Some((mx, my, f64::INFINITY));
+    };
     let (d, e, f) = (sol.x, sol.y, sol.z);
     let r2 = d * d / 4.0 + e * e / 4.0 - f;
     if !(r2 > 0.0) || !r2.is_finite() {
@@ -152,15 +156,20 @@ mod tests {
     fn curvature_fit_recovers_a_circle() {
         let r: f64 = 0.8;
         // A left-turning circle tangent to the x axis at x = -0.1 (centre at (-0.1, r)).
-        let pts: Vec<(f64, f64)> = (0..6).map(|i| {
-            let x = 0.2 + 0.07 * i as f64;
-            let dx = x + 0.1;
-            (x, r - (r * r - dx * dx).sqrt())
-        }).collect();
+        let pts: Vec<(f64, f64)> = (0..6)
+            .map(|i| {
+                let x = 0.2 + 0.07 * i as f64;
+                let dx = x + 0.1;
+                (x, r - (r * r - dx * dx).sqrt())
+            })
+            .collect();
         let k = fit_curvature(&pts).unwrap();
         assert!((k - 1.0 / r).abs() < 1e-9, "fitted {k}, true {}", 1.0 / r);
         let mirrored: Vec<(f64, f64)> = pts.iter().map(|&(x, y)| (x, -y)).collect();
-        assert!((fit_curvature(&mirrored).unwrap() + 1.0 / r).abs() < 1e-9, "a right turn is negative");
+        assert!(
+            (fit_curvature(&mirrored).unwrap() + 1.0 / r).abs() < 1e-9,
+            "a right turn is negative"
+        );
         let straight: Vec<(f64, f64)> = (0..5).map(|i| (0.2 + 0.1 * i as f64, 0.03)).collect();
         assert_eq!(fit_curvature(&straight), Some(0.0));
         assert_eq!(fit_curvature(&pts[..2]), None);
@@ -169,7 +178,17 @@ mod tests {
     #[test]
     fn horizon_out_of_range_names_the_field() {
         let cam = CameraModel::default();
-        assert_eq!(HorizonRow::resolve(&cam, Horizon::Row(300)).unwrap_err().field, "horizon_row");
-        assert_eq!(HorizonRow::resolve(&cam, Horizon::Metres(2.0)).unwrap_err().field, "horizon_m");
+        assert_eq!(
+            HorizonRow::resolve(&cam, Horizon::Row(300))
+                .unwrap_err()
+                .field,
+            "horizon_row"
+        );
+        assert_eq!(
+            HorizonRow::resolve(&cam, Horizon::Metres(2.0))
+                .unwrap_err()
+                .field,
+            "horizon_m"
+        );
     }
 }

@@ -29,7 +29,12 @@ pub struct Section6Params {
 }
 
 impl Section6Params {
-    pub fn new(camera: &CameraModel, v0: f64, horizon: Horizon, threshold: u8) -> Result<Section6Params, ConfigError> {
+    pub fn new(
+        camera: &CameraModel,
+        v0: f64,
+        horizon: Horizon,
+        threshold: u8,
+    ) -> Result<Section6Params, ConfigError> {
         ConfigError::check_range("v0", v0, -5.0, 5.0)?;
         let horizon = HorizonRow::resolve(camera, horizon)?;
         // Eight rows spread over the lower 90 % of the image, where the ground is resolved best.
@@ -38,7 +43,14 @@ impl Section6Params {
             .map(|i| Horizon::Row(h - 1 - i * (h * 9 / 10) / 8))
             .map(|r| HorizonRow::resolve(camera, r))
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Section6Params { v0, horizon, threshold, curvature_rows, smoothing: 0.3, max_sigma: 0.95 })
+        Ok(Section6Params {
+            v0,
+            horizon,
+            threshold,
+            curvature_rows,
+            smoothing: 0.3,
+            max_sigma: 0.95,
+        })
     }
 
     /// The gain that puts P on a circle of curvature `c`.
@@ -60,8 +72,19 @@ pub struct Section6Law {
 }
 
 impl Section6Law {
-    pub fn new(params: Section6Params, camera: &CameraModel, perception: Perception) -> Section6Law {
-        Section6Law { params, width: camera.width as usize, perception, held: HeldMeasurement::default(), curvature: 0.0, points: Vec::new() }
+    pub fn new(
+        params: Section6Params,
+        camera: &CameraModel,
+        perception: Perception,
+    ) -> Section6Law {
+        Section6Law {
+            params,
+            width: camera.width as usize,
+            perception,
+            held: HeldMeasurement::default(),
+            curvature: 0.0,
+            points: Vec::new(),
+        }
     }
 
     /// The filtered curvature estimate (1/m).
@@ -83,7 +106,12 @@ impl Section6Law {
 impl Policy for Section6Law {
     fn act(&mut self, obs: &Observation) -> Action {
         let (z, c) = match self.perception {
-            Perception::Image => (self.params.horizon.measure(obs.frame, self.width, self.params.threshold), self.estimate_curvature(obs.frame)),
+            Perception::Image => (
+                self.params
+                    .horizon
+                    .measure(obs.frame, self.width, self.params.threshold),
+                self.estimate_curvature(obs.frame),
+            ),
             Perception::Exact => match obs.exact {
                 Some(e) => (e.z, e.z.map(|_| e.curvature)),
                 None => (None, None),
@@ -93,7 +121,11 @@ impl Policy for Section6Law {
         if let Some(c) = c {
             self.curvature += self.params.smoothing * (c - self.curvature);
         }
-        Action { v: self.params.v0, omega: self.params.gain(self.curvature) * z, pan: None }
+        Action {
+            v: self.params.v0,
+            omega: self.params.gain(self.curvature) * z,
+            pan: None,
+        }
     }
 
     fn reset(&mut self) {

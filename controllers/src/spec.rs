@@ -42,22 +42,46 @@ impl ControllerSpec {
     /// The controller, resolved against the configuration's camera. Errors name the flag and its range.
     pub fn build(&self, cfg: &EnvConfig) -> Result<Box<dyn Policy>, ConfigError> {
         let camera = &cfg.camera;
-        let horizon = self.horizon.unwrap_or(Horizon::Metres(cfg.reference_horizon_m));
+        let horizon = self
+            .horizon
+            .unwrap_or(Horizon::Metres(cfg.reference_horizon_m));
         match self.kind {
             ReferenceLaw::Kz => {
                 let params = match (self.sigma_varpi, self.k) {
-                    (Some(_), Some(_)) => return Err(ConfigError::new("k", "give either k or (sigma, varpi, radius), not both")),
+                    (Some(_), Some(_)) => {
+                        return Err(ConfigError::new(
+                            "k",
+                            "give either k or (sigma, varpi, radius), not both",
+                        ))
+                    }
                     (Some((sigma, varpi, radius)), None) => {
                         if self.horizon.is_some() {
-                            return Err(ConfigError::new("horizon_m", "is set by sigma·radius; do not give it with sigma"));
+                            return Err(ConfigError::new(
+                                "horizon_m",
+                                "is set by sigma·radius; do not give it with sigma",
+                            ));
                         }
-                        KzParams::from_sigma_varpi(camera, sigma, varpi, radius, self.v0, self.threshold)?
+                        KzParams::from_sigma_varpi(
+                            camera,
+                            sigma,
+                            varpi,
+                            radius,
+                            self.v0,
+                            self.threshold,
+                        )?
                     }
                     (None, k) => {
-                        let h = crate::perception::HorizonRow::resolve(camera, horizon)?.distance_m();
+                        let h =
+                            crate::perception::HorizonRow::resolve(camera, horizon)?.distance_m();
                         if k.is_none() && !(self.v0 > 0.0) {
                             // The default gain follows from V0: name the value the user gave.
-                            return Err(ConfigError::new("v0", format!("{} gives no default gain 4·V0/H² (it needs V0 > 0); give k", self.v0)));
+                            return Err(ConfigError::new(
+                                "v0",
+                                format!(
+                                    "{} gives no default gain 4·V0/H² (it needs V0 > 0); give k",
+                                    self.v0
+                                ),
+                            ));
                         }
                         let k = k.unwrap_or_else(|| KzParams::critically_damped_gain(self.v0, h));
                         KzParams::new(camera, k, self.v0, horizon, self.threshold)?
@@ -76,9 +100,14 @@ impl ControllerSpec {
                 if self.k.is_some() || self.sigma_varpi.is_some() {
                     return Err(ConfigError::new("k", "the paper's full system sets its own gain from the curvature; do not give k or sigma/varpi"));
                 }
-                let mut params = PaperParams::new(camera, self.v0, horizon, self.threshold, cfg.line.width_m)?;
+                let mut params =
+                    PaperParams::new(camera, self.v0, horizon, self.threshold, cfg.line.width_m)?;
                 params.wheel_limits = cfg.wheel_limits.clone();
-                Ok(Box::new(PaperLaw::new(self.paper.apply(params)?, camera, self.perception)))
+                Ok(Box::new(PaperLaw::new(
+                    self.paper.apply(params)?,
+                    camera,
+                    self.perception,
+                )))
             }
         }
     }
@@ -90,14 +119,24 @@ mod tests {
 
     #[test]
     fn the_reference_of_a_config_is_its_law_at_its_horizon() {
-        let mut cfg = EnvConfig { reference_horizon_m: 0.3, ..Default::default() };
+        let mut cfg = EnvConfig {
+            reference_horizon_m: 0.3,
+            ..Default::default()
+        };
         for law in ReferenceLaw::ALL {
             cfg.reference_law = law;
             let policy = ControllerSpec::reference(&cfg, None).build(&cfg).unwrap();
             assert_eq!(policy.describe()["controller"], law.name());
-            assert!((policy.horizon_m() - 0.3).abs() < 0.01, "{}", policy.horizon_m());
+            assert!(
+                (policy.horizon_m() - 0.3).abs() < 0.01,
+                "{}",
+                policy.horizon_m()
+            );
         }
-        let e = ControllerSpec::reference(&cfg, Some(5.0)).build(&cfg).err().expect("section 6 with a gain");
+        let e = ControllerSpec::reference(&cfg, Some(5.0))
+            .build(&cfg)
+            .err()
+            .expect("section 6 with a gain");
         assert_eq!(e.field, "k", "section 6 takes no gain");
     }
 }

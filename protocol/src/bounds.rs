@@ -16,12 +16,20 @@ pub struct Bounds {
 impl Bounds {
     /// `[lo, hi]`.
     pub const fn closed(lo: f64, hi: f64) -> Self {
-        Self { lo, hi, lo_open: false }
+        Self {
+            lo,
+            hi,
+            lo_open: false,
+        }
     }
 
     /// `(lo, hi]`: strictly above `lo`.
     pub const fn above(lo: f64, hi: f64) -> Self {
-        Self { lo, hi, lo_open: true }
+        Self {
+            lo,
+            hi,
+            lo_open: true,
+        }
     }
 
     /// The value must be finite and inside; the error names `field` and the range.
@@ -38,13 +46,23 @@ impl Bounds {
     /// Writes the range into a field's schema: `#[schemars(transform = limits::DT.in_schema())]`.
     pub fn in_schema(self) -> impl FnMut(&mut Schema) {
         move |schema: &mut Schema| {
-            let (lo_key, stale) = if self.lo_open { ("exclusiveMinimum", "minimum") } else { ("minimum", "exclusiveMinimum") };
+            let (lo_key, stale) = if self.lo_open {
+                ("exclusiveMinimum", "minimum")
+            } else {
+                ("minimum", "exclusiveMinimum")
+            };
             // An integer field gets integer bounds (`8`, not `8.0`).
             let integer = match schema.get("type") {
                 Some(serde_json::Value::Array(types)) => types.iter().any(|t| t == "integer"), // optional: ["integer", "null"]
                 t => t.and_then(|t| t.as_str()) == Some("integer"),
             };
-            let bound = |x: f64| if integer { serde_json::Value::from(x as i64) } else { x.into() };
+            let bound = |x: f64| {
+                if integer {
+                    serde_json::Value::from(x as i64)
+                } else {
+                    x.into()
+                }
+            };
             schema.remove(stale);
             schema.insert(lo_key.into(), bound(self.lo));
             schema.insert("maximum".into(), bound(self.hi));
@@ -111,7 +129,10 @@ mod tests {
     #[test]
     fn open_and_closed_lower_bounds_differ_at_the_bound() {
         assert!(Bounds::closed(0.0, 1.0).check("x", 0.0).is_ok());
-        assert_eq!(Bounds::above(0.0, 1.0).check("x", 0.0).unwrap_err().field, "x");
+        assert_eq!(
+            Bounds::above(0.0, 1.0).check("x", 0.0).unwrap_err().field,
+            "x"
+        );
         assert!(Bounds::above(0.0, 1.0).check("x", f64::NAN).is_err());
     }
 }

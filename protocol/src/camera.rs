@@ -50,7 +50,17 @@ pub struct CameraModel {
 
 impl Default for CameraModel {
     fn default() -> Self {
-        Self { width: 320, height: 240, mount_height_m: 0.17, mount_forward_m: 0.142, tilt_deg: 45.0, hfov_deg: 60.0, k1: 0.0, k2: 0.0, pan: PanJoint::default() }
+        Self {
+            width: 320,
+            height: 240,
+            mount_height_m: 0.17,
+            mount_forward_m: 0.142,
+            tilt_deg: 45.0,
+            hfov_deg: 60.0,
+            k1: 0.0,
+            k2: 0.0,
+            pan: PanJoint::default(),
+        }
     }
 }
 
@@ -69,7 +79,10 @@ pub struct PanJoint {
 
 impl Default for PanJoint {
     fn default() -> Self {
-        Self { range_deg: 90.0, rate_deg_s: 360.0 }
+        Self {
+            range_deg: 90.0,
+            rate_deg_s: 360.0,
+        }
     }
 }
 
@@ -140,7 +153,11 @@ impl Lens {
 impl CameraModel {
     /// A camera of the paper's geometry at another resolution (e.g. 80×60 for learning).
     pub fn with_resolution(width: u32, height: u32) -> Self {
-        Self { width, height, ..Self::default() }
+        Self {
+            width,
+            height,
+            ..Self::default()
+        }
     }
 
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -192,7 +209,12 @@ impl CameraModel {
     /// ([`Lens::undistort`] is [`Self::undistort`], to the bit).
     pub fn lens(&self) -> Lens {
         let (cx, cy) = self.centre();
-        Lens { centre: (cx, cy), focal_px: self.focal_px(), k: (self.k1, self.k2), distorted: self.has_lens_distortion() }
+        Lens {
+            centre: (cx, cy),
+            focal_px: self.focal_px(),
+            k: (self.k1, self.k2),
+            distorted: self.has_lens_distortion(),
+        }
     }
 
     /// The inverse of [`Self::undistort`] (pinhole image → the lens's image), by Newton's method on the radius.
@@ -229,7 +251,12 @@ impl CameraModel {
             let t = i as f64 / 32.0;
             [(t * w, 0.0), (t * w, h), (0.0, t * h), (w, t * h)]
         });
-        border.map(|(u, v)| { let (a, b) = self.undistort(u, v); (a - u).abs().max((b - v).abs()) }).fold(0.0, f64::max)
+        border
+            .map(|(u, v)| {
+                let (a, b) = self.undistort(u, v);
+                (a - u).abs().max((b - v).abs())
+            })
+            .fold(0.0, f64::max)
     }
 
     /// The pinhole camera of the same pose and focal length, `margin` pixels larger on every
@@ -239,7 +266,14 @@ impl CameraModel {
         let f = self.focal_px();
         let width = self.width + 2 * margin;
         let hfov_deg = (2.0 * ((width as f64 / 2.0) / f).atan()).to_degrees();
-        CameraModel { width, height: self.height + 2 * margin, hfov_deg, k1: 0.0, k2: 0.0, ..self.clone() }
+        CameraModel {
+            width,
+            height: self.height + 2 * margin,
+            hfov_deg,
+            k1: 0.0,
+            k2: 0.0,
+            ..self.clone()
+        }
     }
 
     /// Focal length in pixels.
@@ -266,7 +300,11 @@ impl CameraModel {
         if !(depth > 0.0) || !x.is_finite() || x > max_range_m {
             return None;
         }
-        Some(Scanline { x, metres_per_px: -g[(1, 0)] / w, centre_u: cx })
+        Some(Scanline {
+            x,
+            metres_per_px: -g[(1, 0)] / w,
+            centre_u: cx,
+        })
     }
 
     /// Ground distance ahead of P seen at the centre of image row `row`.
@@ -286,7 +324,9 @@ impl CameraModel {
     /// Errors if that ground line is outside the image.
     pub fn horizon_row(&self, horizon_m: f64) -> Result<u32, ConfigError> {
         let (near, far) = self.ground_coverage();
-        let in_view = self.image_line_of_distance(horizon_m).filter(|v| (0.0..=self.height as f64).contains(v));
+        let in_view = self
+            .image_line_of_distance(horizon_m)
+            .filter(|v| (0.0..=self.height as f64).contains(v));
         match in_view {
             Some(v) => Ok(((v - 0.5).round().max(0.0) as u32).min(self.height - 1)),
             None => Err(ConfigError::new(
@@ -299,10 +339,19 @@ impl CameraModel {
     /// Checks an image row index.
     pub fn check_row(&self, row: u32) -> Result<(), ConfigError> {
         if row >= self.height {
-            return Err(ConfigError::new("horizon_row", format!("{row} is outside the allowed range [0, {}]", self.height - 1)));
+            return Err(ConfigError::new(
+                "horizon_row",
+                format!(
+                    "{row} is outside the allowed range [0, {}]",
+                    self.height - 1
+                ),
+            ));
         }
         if self.row_distance(row).is_none() {
-            return Err(ConfigError::new("horizon_row", format!("row {row} sees the sky, not the ground")));
+            return Err(ConfigError::new(
+                "horizon_row",
+                format!("row {row} sees the sky, not the ground"),
+            ));
         }
         Ok(())
     }
@@ -310,8 +359,12 @@ impl CameraModel {
     /// Nearest and farthest ground distance ahead of P in the image (bottom and top edge);
     /// the far one is infinite when the top of the image sees the sky.
     pub fn ground_coverage(&self) -> (f64, f64) {
-        let near = self.scanline(self.height as f64, f64::INFINITY).map_or(f64::INFINITY, |s| s.x);
-        let far = self.scanline(0.0, f64::INFINITY).map_or(f64::INFINITY, |s| s.x);
+        let near = self
+            .scanline(self.height as f64, f64::INFINITY)
+            .map_or(f64::INFINITY, |s| s.x);
+        let far = self
+            .scanline(0.0, f64::INFINITY)
+            .map_or(f64::INFINITY, |s| s.x);
         (near, far)
     }
 
@@ -322,7 +375,10 @@ impl CameraModel {
         let (w, h) = (self.width as f64, self.height as f64);
         [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]
             .iter()
-            .map(|&(u, v)| self.image_to_ground(u, v).map_or(f64::INFINITY, |(x, y)| x.hypot(y)))
+            .map(|&(u, v)| {
+                self.image_to_ground(u, v)
+                    .map_or(f64::INFINITY, |(x, y)| x.hypot(y))
+            })
             .fold(0.0, f64::max)
     }
 
@@ -381,7 +437,9 @@ impl CameraModel {
     /// when the line is never seen.
     pub fn half_width_with_pan(&self, x: f64, pan_range: f64) -> Option<f64> {
         let steps = (pan_range.to_degrees() * 4.0).ceil().max(0.0) as usize;
-        let pans: Vec<f64> = (0..=steps).map(|i| pan_range * i as f64 / steps.max(1) as f64).collect();
+        let pans: Vec<f64> = (0..=steps)
+            .map(|i| pan_range * i as f64 / steps.max(1) as f64)
+            .collect();
         let seen = |y: f64| pans.iter().any(|&pan| self.sees(pan, (x, y)));
         if !seen(0.0) {
             return None;
@@ -407,9 +465,15 @@ impl CameraModel {
         let (h, d) = (self.mount_height_m, self.mount_forward_m);
         let w_row = [c, 0.0, s * h - c * d];
         Matrix3::new(
-            cx * w_row[0], -f, cx * w_row[2],
-            cy * w_row[0] - f * s, 0.0, cy * w_row[2] + f * (s * d + c * h),
-            w_row[0], w_row[1], w_row[2],
+            cx * w_row[0],
+            -f,
+            cx * w_row[2],
+            cy * w_row[0] - f * s,
+            0.0,
+            cy * w_row[2] + f * (s * d + c * h),
+            w_row[0],
+            w_row[1],
+            w_row[2],
         )
     }
 
@@ -419,7 +483,8 @@ impl CameraModel {
         let (u, v) = self.undistort(u, v);
         let inv = self.homography().try_inverse()?;
         let g = inv * nalgebra::Vector3::new(u, v, 1.0);
-        (g.z.abs() > 1e-15 && self.scanline(v, f64::INFINITY).is_some()).then(|| (g.x / g.z, g.y / g.z))
+        (g.z.abs() > 1e-15 && self.scanline(v, f64::INFINITY).is_some())
+            .then(|| (g.x / g.z, g.y / g.z))
     }
 }
 
@@ -432,10 +497,17 @@ mod tests {
         let cam = CameraModel::default();
         assert!((cam.focal_px() - 277.128).abs() < 1e-3);
         let centre = cam.scanline(120.0, f64::INFINITY).unwrap();
-        assert!((centre.x - 0.312).abs() < 1e-12, "centre line sees {}", centre.x);
+        assert!(
+            (centre.x - 0.312).abs() < 1e-12,
+            "centre line sees {}",
+            centre.x
+        );
         assert!((cam.half_width_at(0.312).unwrap() - 0.139).abs() < 5e-4);
         let (near, far) = cam.ground_coverage();
-        assert!((near - 0.209).abs() < 1e-3 && (far - 0.572).abs() < 1e-3, "{near} {far}");
+        assert!(
+            (near - 0.209).abs() < 1e-3 && (far - 0.572).abs() < 1e-3,
+            "{near} {far}"
+        );
     }
 
     #[test]
@@ -459,7 +531,15 @@ mod tests {
     fn scanlines_match_explicit_ray_casting() {
         // An independent derivation: the ray through pixel (u, v), built from the camera axes in
         // the robot frame (x forward, y left, z up), meets the ground z = 0.
-        let cam = CameraModel { width: 160, height: 120, mount_height_m: 0.2, mount_forward_m: 0.1, tilt_deg: 30.0, hfov_deg: 70.0, ..Default::default() };
+        let cam = CameraModel {
+            width: 160,
+            height: 120,
+            mount_height_m: 0.2,
+            mount_forward_m: 0.1,
+            tilt_deg: 30.0,
+            hfov_deg: 70.0,
+            ..Default::default()
+        };
         let f = cam.focal_px();
         let (s, c) = cam.tilt_deg.to_radians().sin_cos();
         let forward = [c, 0.0, -s];
@@ -467,15 +547,23 @@ mod tests {
         let down = [-s, 0.0, -c];
         for &(u, v) in &[(3.0, 40.0), (80.0, 60.0), (150.5, 119.0)] {
             let (du, dv) = ((u - 80.0) / f, (v - 60.0) / f);
-            let ray: Vec<f64> = (0..3).map(|i| forward[i] + du * right[i] + dv * down[i]).collect();
+            let ray: Vec<f64> = (0..3)
+                .map(|i| forward[i] + du * right[i] + dv * down[i])
+                .collect();
             let t = cam.mount_height_m / -ray[2];
             let (x, y) = (cam.mount_forward_m + t * ray[0], t * ray[1]);
             let line = cam.scanline(v, f64::INFINITY).unwrap();
-            assert!((line.x - x).abs() < 1e-12 && (line.lateral_at(u) - y).abs() < 1e-12, "({u}, {v}): {line:?} vs ({x}, {y})");
+            assert!(
+                (line.x - x).abs() < 1e-12 && (line.lateral_at(u) - y).abs() < 1e-12,
+                "({u}, {v}): {line:?} vs ({x}, {y})"
+            );
         }
         // Above the vanishing line (30° tilt, about 25° vertical half-angle: row 0 looks 5° down, so
         // every row sees the ground); with a 10° tilt the top rows see the sky.
-        let sky = CameraModel { tilt_deg: 10.0, ..CameraModel::default() };
+        let sky = CameraModel {
+            tilt_deg: 10.0,
+            ..CameraModel::default()
+        };
         assert!(sky.scanline(0.0, f64::INFINITY).is_none());
         assert!(sky.scanline(239.0, f64::INFINITY).is_some());
     }
@@ -497,9 +585,23 @@ mod tests {
         let (_, far) = cam.ground_coverage();
         let corner = cam.image_to_ground(0.0, 0.0).unwrap();
         assert_eq!(cam.farthest_visible_m(), corner.0.hypot(corner.1));
-        assert!(cam.farthest_visible_m() > far, "the corners see farther than straight ahead");
-        assert!((cam.farthest_visible_m() - 0.6219).abs() < 1e-4, "{}", cam.farthest_visible_m());
-        assert_eq!(CameraModel { tilt_deg: 10.0, ..cam }.farthest_visible_m(), f64::INFINITY);
+        assert!(
+            cam.farthest_visible_m() > far,
+            "the corners see farther than straight ahead"
+        );
+        assert!(
+            (cam.farthest_visible_m() - 0.6219).abs() < 1e-4,
+            "{}",
+            cam.farthest_visible_m()
+        );
+        assert_eq!(
+            CameraModel {
+                tilt_deg: 10.0,
+                ..cam
+            }
+            .farthest_visible_m(),
+            f64::INFINITY
+        );
     }
 
     #[test]
@@ -526,43 +628,80 @@ mod tests {
         let none = cam.half_width_with_pan(0.312, 0.0).unwrap();
         assert!((none - fixed).abs() < 1e-3, "{none} vs {fixed}");
         let panned = cam.half_width_with_pan(0.312, 45f64.to_radians()).unwrap();
-        assert!(panned > 2.0 * fixed, "panning 45° reaches {panned} m, the fixed camera {fixed} m");
+        assert!(
+            panned > 2.0 * fixed,
+            "panning 45° reaches {panned} m, the fixed camera {fixed} m"
+        );
         // A ground line nearer than the fixed view starts is seen once the camera turns.
-        assert!(cam.half_width_at(0.19).is_some_and(|_| !cam.sees(0.0, (0.19, 0.0))));
-        assert!(cam.half_width_with_pan(0.19, 90f64.to_radians()).is_none(), "straight ahead stays unseen");
+        assert!(cam
+            .half_width_at(0.19)
+            .is_some_and(|_| !cam.sees(0.0, (0.19, 0.0))));
+        assert!(
+            cam.half_width_with_pan(0.19, 90f64.to_radians()).is_none(),
+            "straight ahead stays unseen"
+        );
         assert!(cam.sees(1.0, cam.pan_to_robot(1.0, (0.3, 0.0))));
     }
 
     #[test]
     fn pan_joint_is_rate_limited_and_clamped() {
-        let joint = PanJoint { range_deg: 30.0, rate_deg_s: 100.0 };
+        let joint = PanJoint {
+            range_deg: 30.0,
+            rate_deg_s: 100.0,
+        };
         let step = joint.step(0.0, 1.0, 0.04);
         assert!((step - 4f64.to_radians()).abs() < 1e-12, "{step}");
         assert!((joint.step(0.5, 1.0, 1.0) - 30f64.to_radians()).abs() < 1e-12);
         assert_eq!(joint.step(0.2, 0.2, 0.04), 0.2);
-        let bad = CameraModel { pan: PanJoint { range_deg: 200.0, ..Default::default() }, ..Default::default() };
+        let bad = CameraModel {
+            pan: PanJoint {
+                range_deg: 200.0,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
         assert_eq!(bad.validate().unwrap_err().field, "pan.range_deg");
     }
 
     #[test]
     fn the_lens_maps_both_ways_and_a_folding_lens_is_refused() {
-        let cam = CameraModel { k1: 0.2, k2: -0.05, ..Default::default() };
+        let cam = CameraModel {
+            k1: 0.2,
+            k2: -0.05,
+            ..Default::default()
+        };
         for &(u, v) in &[(0.0, 0.0), (10.5, 200.25), (160.0, 120.0), (319.0, 5.0)] {
             let (a, b) = cam.undistort(u, v);
             let (u2, v2) = cam.distort(a, b);
-            assert!((u2 - u).abs() < 1e-9 && (v2 - v).abs() < 1e-9, "({u}, {v}) -> ({a}, {b}) -> ({u2}, {v2})");
+            assert!(
+                (u2 - u).abs() < 1e-9 && (v2 - v).abs() < 1e-9,
+                "({u}, {v}) -> ({a}, {b}) -> ({u2}, {v2})"
+            );
         }
         let (a, _) = cam.undistort(0.0, 120.0);
-        assert!(a < -1.0, "barrel: the left edge sees beyond the pinhole's left edge ({a})");
+        assert!(
+            a < -1.0,
+            "barrel: the left edge sees beyond the pinhole's left edge ({a})"
+        );
         assert!(cam.lens_margin_px() > 1.0 && CameraModel::default().lens_margin_px() == 0.0);
         assert_eq!(CameraModel::default().undistort(3.25, 7.5), (3.25, 7.5));
         let padded = cam.pinhole_with_margin(10);
-        assert!((padded.focal_px() - cam.focal_px()).abs() < 1e-9 && padded.width == 340 && !padded.has_lens_distortion());
+        assert!(
+            (padded.focal_px() - cam.focal_px()).abs() < 1e-9
+                && padded.width == 340
+                && !padded.has_lens_distortion()
+        );
         // A ground point seen through the lens: image_to_ground undoes the lens.
-        let (x, y) = CameraModel::default().image_to_ground(a, cam.undistort(0.0, 120.0).1).unwrap();
+        let (x, y) = CameraModel::default()
+            .image_to_ground(a, cam.undistort(0.0, 120.0).1)
+            .unwrap();
         let (x2, y2) = cam.image_to_ground(0.0, 120.0).unwrap();
         assert!((x - x2).abs() < 1e-12 && (y - y2).abs() < 1e-12);
-        let folded = CameraModel { k1: -0.5, hfov_deg: 120.0, ..Default::default() };
+        let folded = CameraModel {
+            k1: -0.5,
+            hfov_deg: 120.0,
+            ..Default::default()
+        };
         let e = folded.validate().unwrap_err();
         assert_eq!(e.field, "k1");
         assert!(e.message.contains("folds"), "{e}");
@@ -570,9 +709,15 @@ mod tests {
 
     #[test]
     fn validation_names_the_field() {
-        let cam = CameraModel { tilt_deg: -3.0, ..Default::default() };
+        let cam = CameraModel {
+            tilt_deg: -3.0,
+            ..Default::default()
+        };
         assert_eq!(cam.validate().unwrap_err().field, "tilt_deg");
-        let cam = CameraModel { width: 2, ..Default::default() };
+        let cam = CameraModel {
+            width: 2,
+            ..Default::default()
+        };
         assert_eq!(cam.validate().unwrap_err().field, "width");
     }
 }

@@ -83,7 +83,11 @@ pub enum ReferenceLaw {
 }
 
 impl ReferenceLaw {
-    pub const ALL: [ReferenceLaw; 3] = [ReferenceLaw::Kz, ReferenceLaw::Section6, ReferenceLaw::Paper];
+    pub const ALL: [ReferenceLaw; 3] = [
+        ReferenceLaw::Kz,
+        ReferenceLaw::Section6,
+        ReferenceLaw::Paper,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -111,10 +115,19 @@ impl TryFrom<String> for ReferenceLaw {
 
     /// The spelling of the JSON config; the error names the field and the allowed values.
     fn try_from(name: String) -> Result<Self, String> {
-        Self::ALL.into_iter().find(|law| law.name() == name).ok_or_else(|| {
-            let allowed: Vec<String> = Self::ALL.iter().map(|l| format!("`{}`", l.name())).collect();
-            format!("reference_law `{name}` is not one of {}", allowed.join(", "))
-        })
+        Self::ALL
+            .into_iter()
+            .find(|law| law.name() == name)
+            .ok_or_else(|| {
+                let allowed: Vec<String> = Self::ALL
+                    .iter()
+                    .map(|l| format!("`{}`", l.name()))
+                    .collect();
+                format!(
+                    "reference_law `{name}` is not one of {}",
+                    allowed.join(", ")
+                )
+            })
     }
 }
 
@@ -133,7 +146,11 @@ pub struct LineStyle {
 
 impl Default for LineStyle {
     fn default() -> Self {
-        Self { width_m: 0.02, line_level: 230, ground_level: 40 }
+        Self {
+            width_m: 0.02,
+            line_level: 230,
+            ground_level: 40,
+        }
     }
 }
 
@@ -159,7 +176,10 @@ pub struct WheelLimits {
 
 impl Default for WheelLimits {
     fn default() -> Self {
-        Self { axle_m: 0.074, max_wheel_speed: 0.5 }
+        Self {
+            axle_m: 0.074,
+            max_wheel_speed: 0.5,
+        }
     }
 }
 
@@ -198,7 +218,11 @@ pub struct RewardConfig {
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { version: RewardVersion::V1, progress_weight: 1.0, lateral_weight: 1.0 }
+        Self {
+            version: RewardVersion::V1,
+            progress_weight: 1.0,
+            lateral_weight: 1.0,
+        }
     }
 }
 
@@ -227,7 +251,10 @@ pub struct TerminationConfig {
 
 impl Default for TerminationConfig {
     fn default() -> Self {
-        Self { lost_timeout_s: 1.0, max_lateral_m: 0.25 }
+        Self {
+            lost_timeout_s: 1.0,
+            max_lateral_m: 0.25,
+        }
     }
 }
 
@@ -253,7 +280,13 @@ pub struct StartConfig {
 
 impl Default for StartConfig {
     fn default() -> Self {
-        Self { lateral_offset_m: 0.0, heading_offset_rad: 0.0, lateral_std_m: 0.0, heading_std_rad: 0.0, random_progress: false }
+        Self {
+            lateral_offset_m: 0.0,
+            heading_offset_rad: 0.0,
+            lateral_std_m: 0.0,
+            heading_std_rad: 0.0,
+            random_progress: false,
+        }
     }
 }
 
@@ -281,7 +314,10 @@ pub struct SensorConfig {
 
 impl SensorConfig {
     pub fn is_ideal(&self) -> bool {
-        self.noise_std == 0.0 && self.gain_jitter == 0.0 && self.offset_jitter == 0.0 && self.ramp_jitter == 0.0
+        self.noise_std == 0.0
+            && self.gain_jitter == 0.0
+            && self.offset_jitter == 0.0
+            && self.ramp_jitter == 0.0
     }
 }
 
@@ -291,7 +327,10 @@ impl EnvConfig {
         self.camera.validate().map_err(|e| e.within("camera"))?;
         limits::LINE_WIDTH_M.check("line.width_m", self.line.width_m)?;
         if self.line.line_level == self.line.ground_level {
-            return Err(ConfigError::new("line.line_level", "must differ from line.ground_level"));
+            return Err(ConfigError::new(
+                "line.line_level",
+                "must differ from line.ground_level",
+            ));
         }
         limits::DT.check("dt", self.dt)?;
         limits::V0.check("v0", self.v0)?;
@@ -301,18 +340,27 @@ impl EnvConfig {
         }
         limits::REWARD_WEIGHT.check("reward.progress_weight", self.reward.progress_weight)?;
         limits::REWARD_WEIGHT.check("reward.lateral_weight", self.reward.lateral_weight)?;
-        limits::LOST_TIMEOUT_S.check("termination.lost_timeout_s", self.termination.lost_timeout_s)?;
+        limits::LOST_TIMEOUT_S.check(
+            "termination.lost_timeout_s",
+            self.termination.lost_timeout_s,
+        )?;
         limits::MAX_LATERAL_M.check("termination.max_lateral_m", self.termination.max_lateral_m)?;
-        limits::START_LATERAL_OFFSET_M.check("start.lateral_offset_m", self.start.lateral_offset_m)?;
-        limits::START_HEADING_OFFSET_RAD.check("start.heading_offset_rad", self.start.heading_offset_rad)?;
+        limits::START_LATERAL_OFFSET_M
+            .check("start.lateral_offset_m", self.start.lateral_offset_m)?;
+        limits::START_HEADING_OFFSET_RAD
+            .check("start.heading_offset_rad", self.start.heading_offset_rad)?;
         limits::START_LATERAL_STD_M.check("start.lateral_std_m", self.start.lateral_std_m)?;
         limits::START_HEADING_STD_RAD.check("start.heading_std_rad", self.start.heading_std_rad)?;
         limits::NOISE_STD.check("sensor.noise_std", self.sensor.noise_std)?;
         limits::GAIN_JITTER.check("sensor.gain_jitter", self.sensor.gain_jitter)?;
         limits::GREY_JITTER.check("sensor.offset_jitter", self.sensor.offset_jitter)?;
         limits::GREY_JITTER.check("sensor.ramp_jitter", self.sensor.ramp_jitter)?;
-        self.randomization.robot.validate("randomization.robot", false)?;
-        self.camera.horizon_row(self.reference_horizon_m).map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;
+        self.randomization
+            .robot
+            .validate("randomization.robot", false)?;
+        self.camera
+            .horizon_row(self.reference_horizon_m)
+            .map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;
         self.randomization.validate()?;
         self.check_camera_jitter()
     }
@@ -324,20 +372,47 @@ impl EnvConfig {
         let field = |item: &str| format!("randomization.camera.{item}");
         let refuse = |item: &str, what: String| Err(ConfigError::new(field(item), what));
         if cam.mount_height_m - j.height_jitter_m <= 0.0 {
-            return refuse("height_jitter_m", format!("{} would put the camera at or below the ground (camera.mount_height_m = {})", j.height_jitter_m, cam.mount_height_m));
+            return refuse(
+                "height_jitter_m",
+                format!(
+                    "{} would put the camera at or below the ground (camera.mount_height_m = {})",
+                    j.height_jitter_m, cam.mount_height_m
+                ),
+            );
         }
         if cam.tilt_deg - j.tilt_jitter_deg <= 0.0 || cam.tilt_deg + j.tilt_jitter_deg > 90.0 {
-            return refuse("tilt_jitter_deg", format!("{} takes the tilt out of (0, 90] degrees (camera.tilt_deg = {})", j.tilt_jitter_deg, cam.tilt_deg));
+            return refuse(
+                "tilt_jitter_deg",
+                format!(
+                    "{} takes the tilt out of (0, 90] degrees (camera.tilt_deg = {})",
+                    j.tilt_jitter_deg, cam.tilt_deg
+                ),
+            );
         }
         if cam.hfov_deg - j.hfov_jitter_deg < 1.0 || cam.hfov_deg + j.hfov_jitter_deg > 170.0 {
-            return refuse("hfov_jitter_deg", format!("{} takes the field of view out of [1, 170] degrees (camera.hfov_deg = {})", j.hfov_jitter_deg, cam.hfov_deg));
+            return refuse(
+                "hfov_jitter_deg",
+                format!(
+                    "{} takes the field of view out of [1, 170] degrees (camera.hfov_deg = {})",
+                    j.hfov_jitter_deg, cam.hfov_deg
+                ),
+            );
         }
         if j.k1_jitter > 0.0 || j.k2_jitter > 0.0 {
             for k1 in [cam.k1 - j.k1_jitter, cam.k1 + j.k1_jitter] {
                 for k2 in [cam.k2 - j.k2_jitter, cam.k2 + j.k2_jitter] {
-                    let lens = CameraModel { k1, k2, hfov_deg: cam.hfov_deg + j.hfov_jitter_deg, ..cam.clone() };
+                    let lens = CameraModel {
+                        k1,
+                        k2,
+                        hfov_deg: cam.hfov_deg + j.hfov_jitter_deg,
+                        ..cam.clone()
+                    };
                     if !lens.lens_is_monotonic() {
-                        let item = if j.k1_jitter > 0.0 { "k1_jitter" } else { "k2_jitter" };
+                        let item = if j.k1_jitter > 0.0 {
+                            "k1_jitter"
+                        } else {
+                            "k2_jitter"
+                        };
                         return refuse(item, format!("a lens of k1 = {k1}, k2 = {k2} folds the image over at {} degrees of field of view", lens.hfov_deg));
                     }
                 }
@@ -358,8 +433,10 @@ impl EnvConfig {
     /// Parse a JSON document (unknown keys are errors that name the key).
     pub fn from_json(text: &str) -> Result<Self, ConfigError> {
         let mut de = serde_json::Deserializer::from_str(text);
-        let cfg: EnvConfig = serde_path_to_error::deserialize(&mut de).map_err(ConfigError::from_parse)?;
-        de.end().map_err(|e| ConfigError::new("config", e.to_string()))?;
+        let cfg: EnvConfig =
+            serde_path_to_error::deserialize(&mut de).map_err(ConfigError::from_parse)?;
+        de.end()
+            .map_err(|e| ConfigError::new("config", e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -373,7 +450,9 @@ mod tests {
     fn default_config_is_valid_and_round_trips_through_json() {
         let section6 = EnvConfig::from_json(r#"{"reference_law": "section6"}"#).unwrap();
         assert_eq!(section6.reference_law, ReferenceLaw::Section6);
-        assert!(serde_json::to_string(&section6).unwrap().contains(r#""reference_law":"section6""#));
+        assert!(serde_json::to_string(&section6)
+            .unwrap()
+            .contains(r#""reference_law":"section6""#));
         let cfg = EnvConfig::default();
         cfg.validate().unwrap();
         let text = serde_json::to_string(&cfg).unwrap();
@@ -382,16 +461,25 @@ mod tests {
 
     #[test]
     fn degenerate_dt_and_max_lateral_that_made_the_reward_non_finite_are_refused() {
-        let cfg = EnvConfig { dt: 5e-324, ..Default::default() };
+        let cfg = EnvConfig {
+            dt: 5e-324,
+            ..Default::default()
+        };
         assert_eq!(cfg.validate().unwrap_err().field, "dt");
         let mut cfg = EnvConfig::default();
         cfg.termination.max_lateral_m = 1e-200;
-        assert_eq!(cfg.validate().unwrap_err().field, "termination.max_lateral_m");
+        assert_eq!(
+            cfg.validate().unwrap_err().field,
+            "termination.max_lateral_m"
+        );
     }
 
     #[test]
     fn bad_values_name_their_field() {
-        let cfg = EnvConfig { dt: -0.1, ..Default::default() };
+        let cfg = EnvConfig {
+            dt: -0.1,
+            ..Default::default()
+        };
         assert_eq!(cfg.validate().unwrap_err().field, "dt");
         let mut cfg = EnvConfig::default();
         cfg.camera.hfov_deg = 200.0;
@@ -399,7 +487,11 @@ mod tests {
         let e = EnvConfig::from_json(r#"{"track": "circle:radius=-2"}"#).unwrap_err();
         assert!(e.message.contains("track.radius"), "{e}");
         let e = EnvConfig::from_json(r#"{"reference_law": "pid"}"#).unwrap_err();
-        assert!(e.message.contains("reference_law `pid` is not one of `kz`, `section6`"), "{e}");
+        assert!(
+            e.message
+                .contains("reference_law `pid` is not one of `kz`, `section6`"),
+            "{e}"
+        );
         let e = EnvConfig::from_json(r#"{"speed": 3}"#).unwrap_err();
         assert!(e.message.contains("unknown field `speed`"), "{e}");
     }
@@ -424,7 +516,10 @@ mod tests {
         }
         for (path, field) in leaves {
             let dotted = path.join(".");
-            let integer = field["type"] == "integer" || field["type"].as_array().is_some_and(|t| t.iter().any(|t| t == "integer"));
+            let integer = field["type"] == "integer"
+                || field["type"]
+                    .as_array()
+                    .is_some_and(|t| t.iter().any(|t| t == "integer"));
             let try_value = |v: f64| {
                 let mut doc = serde_json::to_value(EnvConfig::default()).unwrap();
                 let mut node = &mut doc;
@@ -434,26 +529,54 @@ mod tests {
                     }
                     node = &mut node[part];
                 }
-                node[path.last().unwrap().as_str()] = if integer { (v as i64).into() } else { v.into() };
+                node[path.last().unwrap().as_str()] =
+                    if integer { (v as i64).into() } else { v.into() };
                 EnvConfig::from_json(&doc.to_string())
             };
             let is_ours = |r: Result<EnvConfig, ConfigError>| r.is_err_and(|e| e.field == dotted);
             let max = field.get("maximum").and_then(|m| m.as_f64());
             if let Some(max) = max {
-                let above = if integer { max + 1.0 } else { max + max.abs().max(1.0) * 1e-9 };
-                assert!(!is_ours(try_value(max)), "{dotted} = its maximum {max} is refused");
-                assert!(is_ours(try_value(above)), "{dotted} = {above} above the maximum is not refused by name");
+                let above = if integer {
+                    max + 1.0
+                } else {
+                    max + max.abs().max(1.0) * 1e-9
+                };
+                assert!(
+                    !is_ours(try_value(max)),
+                    "{dotted} = its maximum {max} is refused"
+                );
+                assert!(
+                    is_ours(try_value(above)),
+                    "{dotted} = {above} above the maximum is not refused by name"
+                );
                 checked += 1;
             }
-            if let Some(min) = field.get("minimum").and_then(|m| m.as_f64()).filter(|_| max.is_some()) {
-                let below = if integer { min - 1.0 } else { min - min.abs().max(1.0) * 1e-9 };
-                assert!(!is_ours(try_value(min)), "{dotted} = its minimum {min} is refused");
+            if let Some(min) = field
+                .get("minimum")
+                .and_then(|m| m.as_f64())
+                .filter(|_| max.is_some())
+            {
+                let below = if integer {
+                    min - 1.0
+                } else {
+                    min - min.abs().max(1.0) * 1e-9
+                };
+                assert!(
+                    !is_ours(try_value(min)),
+                    "{dotted} = its minimum {min} is refused"
+                );
                 if below >= 0.0 || !integer {
-                    assert!(is_ours(try_value(below)), "{dotted} = {below} below the minimum is not refused by name");
+                    assert!(
+                        is_ours(try_value(below)),
+                        "{dotted} = {below} below the minimum is not refused by name"
+                    );
                 }
             }
             if let Some(min) = field.get("exclusiveMinimum").and_then(|m| m.as_f64()) {
-                assert!(is_ours(try_value(min)), "{dotted} = its exclusive minimum {min} is not refused by name");
+                assert!(
+                    is_ours(try_value(min)),
+                    "{dotted} = its exclusive minimum {min} is not refused by name"
+                );
             }
         }
         assert!(checked >= 40, "only {checked} ranged fields in the schema");

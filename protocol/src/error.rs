@@ -10,7 +10,10 @@ pub struct ConfigError {
 
 impl ConfigError {
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self { field: field.into(), message: message.into() }
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
     }
 
     /// `value` must lie in `[lo, hi]` (either bound may be infinite).
@@ -18,7 +21,10 @@ impl ConfigError {
         if value.is_finite() && value >= lo && value <= hi {
             Ok(())
         } else {
-            Err(Self::new(field, format!("{value} is outside the allowed range [{lo}, {hi}]")))
+            Err(Self::new(
+                field,
+                format!("{value} is outside the allowed range [{lo}, {hi}]"),
+            ))
         }
     }
 
@@ -27,7 +33,10 @@ impl ConfigError {
         if value.is_finite() && value > lo && value <= hi {
             Ok(())
         } else {
-            Err(Self::new(field, format!("{value} is outside the allowed range ({lo}, {hi}]")))
+            Err(Self::new(
+                field,
+                format!("{value} is outside the allowed range ({lo}, {hi}]"),
+            ))
         }
     }
 
@@ -35,7 +44,11 @@ impl ConfigError {
     /// (`line.ground_level`), or `config` when the document as a whole is broken.
     pub fn from_parse<E: fmt::Display>(e: serde_path_to_error::Error<E>) -> Self {
         let path = e.path().to_string();
-        let field = if path == "." || path.is_empty() { "config".to_string() } else { path };
+        let field = if path == "." || path.is_empty() {
+            "config".to_string()
+        } else {
+            path
+        };
         Self::new(field, e.inner().to_string())
     }
 

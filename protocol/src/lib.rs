@@ -12,12 +12,12 @@ pub mod config;
 pub mod error;
 #[cfg(feature = "ipc")]
 pub mod messages;
-pub mod randomization_robot;
 pub mod randomization;
+pub mod randomization_robot;
 pub mod record;
 pub mod track_spec;
 
-pub use camera::{PanJoint, CameraModel, Scanline};
+pub use camera::{CameraModel, PanJoint, Scanline};
 pub use config::{EnvConfig, ReferenceLaw};
 pub use error::ConfigError;
 pub use randomization::{RandomizationConfig, RandomizationPreset, ResolvedWorld};

@@ -95,7 +95,10 @@ pub struct IpcNamespace {
 
 impl IpcNamespace {
     pub fn for_uid(uid: u32) -> Self {
-        Self { root_path: format!("/tmp/iceoryx2-linefollow-{uid}/"), prefix: format!("iox2_lf{uid}_") }
+        Self {
+            root_path: format!("/tmp/iceoryx2-linefollow-{uid}/"),
+            prefix: format!("iox2_lf{uid}_"),
+        }
     }
 }
 
@@ -166,11 +169,24 @@ impl StateEntry {
 
     /// The entries at the start of a state payload and the bytes after them, or why not.
     pub fn split(payload: &[u8], count: usize) -> Result<(Vec<StateEntry>, &[u8]), String> {
-        let table = count.checked_mul(Self::SIZE).filter(|&t| t <= payload.len()).ok_or_else(|| {
-            format!("the payload ({} bytes) is too short for {count} entries of {} bytes", payload.len(), Self::SIZE)
-        })?;
+        let table = count
+            .checked_mul(Self::SIZE)
+            .filter(|&t| t <= payload.len())
+            .ok_or_else(|| {
+                format!(
+                    "the payload ({} bytes) is too short for {count} entries of {} bytes",
+                    payload.len(),
+                    Self::SIZE
+                )
+            })?;
         let word = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-        let entries = payload[..table].chunks_exact(Self::SIZE).map(|c| StateEntry { env: word(&c[..4]), len: word(&c[4..]) }).collect();
+        let entries = payload[..table]
+            .chunks_exact(Self::SIZE)
+            .map(|c| StateEntry {
+                env: word(&c[..4]),
+                len: word(&c[4..]),
+            })
+            .collect();
         Ok((entries, &payload[table..]))
     }
 
@@ -199,7 +215,14 @@ pub struct ResponseHeader {
 
 impl Default for ResponseHeader {
     fn default() -> Self {
-        Self { protocol_version: PROTOCOL_VERSION, status: STATUS_OK, sequence: 0, num_envs: 0, message_len: 0, message: [0; MESSAGE_LEN] }
+        Self {
+            protocol_version: PROTOCOL_VERSION,
+            status: STATUS_OK,
+            sequence: 0,
+            num_envs: 0,
+            message_len: 0,
+            message: [0; MESSAGE_LEN],
+        }
     }
 }
 
@@ -262,7 +285,8 @@ impl ReplyLayout {
         let frames_offset = 0;
         let records_offset = align_up(frames_offset + num_envs * frame_len, REGION_ALIGN);
         let final_frames_offset = align_up(records_offset + num_envs * record_size, REGION_ALIGN);
-        let final_records_offset = align_up(final_frames_offset + num_envs * frame_len, REGION_ALIGN);
+        let final_records_offset =
+            align_up(final_frames_offset + num_envs * frame_len, REGION_ALIGN);
         let flags_offset = align_up(final_records_offset + num_envs * record_size, REGION_ALIGN);
         let total_bytes = align_up(flags_offset + num_envs, REGION_ALIGN);
         Self {
@@ -328,12 +352,20 @@ pub fn record_fields() -> Vec<(&'static str, usize, &'static str)> {
         ("progress", offset_of!(EnvRecord, progress), "<f8"),
         ("curvature", offset_of!(EnvRecord, curvature), "<f8"),
         ("z_exact", offset_of!(EnvRecord, z_exact), "<f8"),
-        ("reference_omega", offset_of!(EnvRecord, reference_omega), "<f8"),
+        (
+            "reference_omega",
+            offset_of!(EnvRecord, reference_omega),
+            "<f8",
+        ),
         ("reference_v", offset_of!(EnvRecord, reference_v), "<f8"),
         ("reference_pan", offset_of!(EnvRecord, reference_pan), "<f8"),
         ("pan", offset_of!(EnvRecord, pan), "<f8"),
         ("time", offset_of!(EnvRecord, time), "<f8"),
-        ("mean_abs_error", offset_of!(EnvRecord, mean_abs_error), "<f8"),
+        (
+            "mean_abs_error",
+            offset_of!(EnvRecord, mean_abs_error),
+            "<f8",
+        ),
         ("rms_error", offset_of!(EnvRecord, rms_error), "<f8"),
         ("max_abs_error", offset_of!(EnvRecord, max_abs_error), "<f8"),
         ("effort", offset_of!(EnvRecord, effort), "<f8"),
@@ -342,23 +374,71 @@ pub fn record_fields() -> Vec<(&'static str, usize, &'static str)> {
         ("v_actual", offset_of!(EnvRecord, v_actual), "<f8"),
         ("omega_actual", offset_of!(EnvRecord, omega_actual), "<f8"),
         ("slip", offset_of!(EnvRecord, slip), "<f8"),
-        ("world_line_width_m", offset_of!(EnvRecord, world_line_width_m), "<f8"),
-        ("world_line_level", offset_of!(EnvRecord, world_line_level), "<f8"),
-        ("world_ground_level", offset_of!(EnvRecord, world_ground_level), "<f8"),
+        (
+            "world_line_width_m",
+            offset_of!(EnvRecord, world_line_width_m),
+            "<f8",
+        ),
+        (
+            "world_line_level",
+            offset_of!(EnvRecord, world_line_level),
+            "<f8",
+        ),
+        (
+            "world_ground_level",
+            offset_of!(EnvRecord, world_ground_level),
+            "<f8",
+        ),
         ("world_gaps", offset_of!(EnvRecord, world_gaps), "<f8"),
-        ("world_crossings", offset_of!(EnvRecord, world_crossings), "<f8"),
-        ("world_distractors", offset_of!(EnvRecord, world_distractors), "<f8"),
+        (
+            "world_crossings",
+            offset_of!(EnvRecord, world_crossings),
+            "<f8",
+        ),
+        (
+            "world_distractors",
+            offset_of!(EnvRecord, world_distractors),
+            "<f8",
+        ),
         ("world_patches", offset_of!(EnvRecord, world_patches), "<f8"),
-        ("world_texture_contrast", offset_of!(EnvRecord, world_texture_contrast), "<f8"),
+        (
+            "world_texture_contrast",
+            offset_of!(EnvRecord, world_texture_contrast),
+            "<f8",
+        ),
         ("world_shadows", offset_of!(EnvRecord, world_shadows), "<f8"),
-        ("world_camera_height_m", offset_of!(EnvRecord, world_camera_height_m), "<f8"),
-        ("world_tilt_deg", offset_of!(EnvRecord, world_tilt_deg), "<f8"),
-        ("world_pan_offset_deg", offset_of!(EnvRecord, world_pan_offset_deg), "<f8"),
-        ("world_hfov_deg", offset_of!(EnvRecord, world_hfov_deg), "<f8"),
+        (
+            "world_camera_height_m",
+            offset_of!(EnvRecord, world_camera_height_m),
+            "<f8",
+        ),
+        (
+            "world_tilt_deg",
+            offset_of!(EnvRecord, world_tilt_deg),
+            "<f8",
+        ),
+        (
+            "world_pan_offset_deg",
+            offset_of!(EnvRecord, world_pan_offset_deg),
+            "<f8",
+        ),
+        (
+            "world_hfov_deg",
+            offset_of!(EnvRecord, world_hfov_deg),
+            "<f8",
+        ),
         ("world_k1", offset_of!(EnvRecord, world_k1), "<f8"),
         ("world_k2", offset_of!(EnvRecord, world_k2), "<f8"),
-        ("world_exposure_ms", offset_of!(EnvRecord, world_exposure_ms), "<f8"),
-        ("world_brightness", offset_of!(EnvRecord, world_brightness), "<f8"),
+        (
+            "world_exposure_ms",
+            offset_of!(EnvRecord, world_exposure_ms),
+            "<f8",
+        ),
+        (
+            "world_brightness",
+            offset_of!(EnvRecord, world_brightness),
+            "<f8",
+        ),
         ("world_gain_db", offset_of!(EnvRecord, world_gain_db), "<f8"),
         ("world_blur_px", offset_of!(EnvRecord, world_blur_px), "<f8"),
         ("step", offset_of!(EnvRecord, step), "<u4"),
@@ -389,7 +469,10 @@ pub fn command_fields() -> Vec<(&'static str, usize, &'static str)> {
 /// Field names, offsets and numpy type codes of [`StateEntry`], for the handshake.
 pub fn state_entry_fields() -> Vec<(&'static str, usize, &'static str)> {
     use std::mem::offset_of;
-    vec![("env", offset_of!(StateEntry, env), "<u4"), ("len", offset_of!(StateEntry, len), "<u4")]
+    vec![
+        ("env", offset_of!(StateEntry, env), "<u4"),
+        ("len", offset_of!(StateEntry, len), "<u4"),
+    ]
 }
 
 /// Sizes of the fixed structs, so the client can check its ctypes mirrors.
@@ -433,7 +516,15 @@ mod tests {
         assert_eq!(std::mem::align_of::<ResponseHeader>(), 8);
         // SAFETY: `type_name` only returns the name set with `#[type_name]`; iceoryx2 marks it
         // unsafe because a wrong name breaks type matching, which this test checks.
-        for name in unsafe { [RequestHeader::type_name(), EnvCommandSlot::type_name(), ResponseHeader::type_name(), ReplyWord::type_name(), StateRequestHeader::type_name()] } {
+        for name in unsafe {
+            [
+                RequestHeader::type_name(),
+                EnvCommandSlot::type_name(),
+                ResponseHeader::type_name(),
+                ReplyWord::type_name(),
+                StateRequestHeader::type_name(),
+            ]
+        } {
             assert!(name.ends_with(&format!("_v{PROTOCOL_VERSION}")), "{name}");
         }
     }
@@ -463,7 +554,10 @@ mod tests {
     fn command_fields_cover_the_slot_without_overlap() {
         let size = std::mem::size_of::<EnvCommandSlot>();
         let width = |code: &str| if code.ends_with('8') { 8 } else { 1 };
-        let mut spans: Vec<(usize, usize)> = command_fields().iter().map(|(_, off, code)| (*off, off + width(code))).collect();
+        let mut spans: Vec<(usize, usize)> = command_fields()
+            .iter()
+            .map(|(_, off, code)| (*off, off + width(code)))
+            .collect();
         spans.sort();
         assert!(spans.windows(2).all(|w| w[0].1 <= w[1].0), "{spans:?}");
         assert!(spans.last().unwrap().1 <= size);
@@ -476,9 +570,17 @@ mod tests {
         StateEntry { env: 3, len: 2 }.write(&mut payload);
         payload.extend([7, 8]);
         let (entries, rest) = StateEntry::split(&payload, 1).unwrap();
-        assert_eq!((entries, rest), (vec![StateEntry { env: 3, len: 2 }], &[7u8, 8][..]));
-        assert!(StateEntry::split(&payload, 2).unwrap_err().contains("too short for 2 entries"));
-        assert!(StateEntry::split(&payload, usize::MAX).is_err(), "an overflowing count is refused, not a panic");
+        assert_eq!(
+            (entries, rest),
+            (vec![StateEntry { env: 3, len: 2 }], &[7u8, 8][..])
+        );
+        assert!(StateEntry::split(&payload, 2)
+            .unwrap_err()
+            .contains("too short for 2 entries"));
+        assert!(
+            StateEntry::split(&payload, usize::MAX).is_err(),
+            "an overflowing count is refused, not a panic"
+        );
     }
 
     #[test]
@@ -488,8 +590,12 @@ mod tests {
         assert_ne!(a.prefix, b.prefix);
         assert!(a.root_path.ends_with('/') && a.root_path.contains("1000"));
         // Neither prefix is the start of the other's, so one user's files are never counted as another's.
-        assert!(!IpcNamespace::for_uid(1).prefix.starts_with(&IpcNamespace::for_uid(10).prefix));
-        assert!(!IpcNamespace::for_uid(10).prefix.starts_with(&IpcNamespace::for_uid(1).prefix));
+        assert!(!IpcNamespace::for_uid(1)
+            .prefix
+            .starts_with(&IpcNamespace::for_uid(10).prefix));
+        assert!(!IpcNamespace::for_uid(10)
+            .prefix
+            .starts_with(&IpcNamespace::for_uid(1).prefix));
     }
 
     #[test]

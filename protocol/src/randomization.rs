@@ -25,7 +25,8 @@ pub enum RandomizationPreset {
 }
 
 impl RandomizationPreset {
-    pub const ALL: [RandomizationPreset; 2] = [RandomizationPreset::None, RandomizationPreset::Full];
+    pub const ALL: [RandomizationPreset; 2] =
+        [RandomizationPreset::None, RandomizationPreset::Full];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -39,7 +40,10 @@ impl std::str::FromStr for RandomizationPreset {
     type Err = String;
 
     fn from_str(name: &str) -> Result<Self, String> {
-        Self::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| format!("randomization preset `{name}` is not one of `none`, `full`"))
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| format!("randomization preset `{name}` is not one of `none`, `full`"))
     }
 }
 
@@ -201,14 +205,23 @@ impl ResolvedWorld {
 }
 
 /// Items that do nothing without a partner (a gap's rate without its length): set together.
-const PARTNERS: &[(&str, &str)] = &[("gap_rate_per_m", "gap_length_m"), ("gap_length_m", "gap_rate_per_m"), ("shadow_rate_per_m", "shadow_depth"), ("shadow_depth", "shadow_rate_per_m")];
+const PARTNERS: &[(&str, &str)] = &[
+    ("gap_rate_per_m", "gap_length_m"),
+    ("gap_length_m", "gap_rate_per_m"),
+    ("shadow_rate_per_m", "shadow_depth"),
+    ("shadow_depth", "shadow_rate_per_m"),
+];
 
 impl RandomizationConfig {
     /// Each item alone at its `"full"` value (with its partner, if it needs one), named
     /// `family.item`: what the tests and the benchmark of each item's cost run.
     pub fn each_item_alone() -> Vec<(String, RandomizationConfig)> {
         let mut out = vec![];
-        let families: [(&str, &[(&str, f64)]); 3] = [("line", LineItems::ITEMS), ("ground", GroundItems::ITEMS), ("camera", CameraItems::ITEMS)];
+        let families: [(&str, &[(&str, f64)]); 3] = [
+            ("line", LineItems::ITEMS),
+            ("ground", GroundItems::ITEMS),
+            ("camera", CameraItems::ITEMS),
+        ];
         for (family, items) in families {
             for &(name, full) in items {
                 let mut cfg = RandomizationConfig::default();
@@ -219,7 +232,10 @@ impl RandomizationConfig {
                 };
                 set(name, full);
                 if let Some(&(_, partner)) = PARTNERS.iter().find(|(a, _)| *a == name) {
-                    let value = items.iter().find(|(n, _)| *n == partner).map_or(0.0, |&(_, v)| v);
+                    let value = items
+                        .iter()
+                        .find(|(n, _)| *n == partner)
+                        .map_or(0.0, |&(_, v)| v);
                     set(partner, value);
                 }
                 out.push((format!("{family}.{name}"), cfg));
@@ -230,12 +246,19 @@ impl RandomizationConfig {
 
     /// The preset `name` with no explicit item.
     pub fn preset(preset: RandomizationPreset) -> RandomizationConfig {
-        RandomizationConfig { preset, ..Default::default() }
+        RandomizationConfig {
+            preset,
+            ..Default::default()
+        }
     }
 
     /// The values in force: explicit items over the preset.
     pub fn world(&self) -> ResolvedWorld {
-        ResolvedWorld { line: self.line.resolve(self.preset), ground: self.ground.resolve(self.preset), camera: self.camera.resolve(self.preset) }
+        ResolvedWorld {
+            line: self.line.resolve(self.preset),
+            ground: self.ground.resolve(self.preset),
+            camera: self.camera.resolve(self.preset),
+        }
     }
 
     /// The robot items in force: explicit items over the preset.
@@ -248,7 +271,10 @@ impl RandomizationConfig {
         self.line.check_ranges()?;
         self.ground.check_ranges()?;
         self.camera.check_ranges()?;
-        self.robot.validate("randomization.robot", self.preset == RandomizationPreset::Full)
+        self.robot.validate(
+            "randomization.robot",
+            self.preset == RandomizationPreset::Full,
+        )
     }
 }
 
@@ -266,9 +292,15 @@ mod tests {
         cfg.line.gap_rate_per_m = Some(0.0);
         cfg.camera.k1_jitter = Some(0.3);
         let world = cfg.world();
-        assert_eq!(world.line.gap_rate_per_m, 0.0, "an explicit 0 turns the item off under the full preset");
+        assert_eq!(
+            world.line.gap_rate_per_m, 0.0,
+            "an explicit 0 turns the item off under the full preset"
+        );
         assert_eq!(world.camera.k1_jitter, 0.3);
-        assert_eq!(world.line.crossing_rate_per_m, LineItems::FULL.crossing_rate_per_m);
+        assert_eq!(
+            world.line.crossing_rate_per_m,
+            LineItems::FULL.crossing_rate_per_m
+        );
         let mut none = RandomizationConfig::default();
         none.ground.texture_contrast = Some(10.0);
         assert_eq!(none.world().ground.texture_contrast, 10.0);
@@ -278,10 +310,20 @@ mod tests {
     #[test]
     fn each_item_alone_turns_on_just_that_item_and_covers_every_item() {
         let alone = RandomizationConfig::each_item_alone();
-        assert_eq!(alone.len(), LineItems::ITEMS.len() + GroundItems::ITEMS.len() + CameraItems::ITEMS.len());
+        assert_eq!(
+            alone.len(),
+            LineItems::ITEMS.len() + GroundItems::ITEMS.len() + CameraItems::ITEMS.len()
+        );
         let (name, gaps) = &alone[3];
         assert_eq!(name, "line.gap_rate_per_m");
-        assert_eq!(gaps.world().line, ResolvedLine { gap_rate_per_m: 0.5, gap_length_m: 0.08, ..Default::default() });
+        assert_eq!(
+            gaps.world().line,
+            ResolvedLine {
+                gap_rate_per_m: 0.5,
+                gap_length_m: 0.08,
+                ..Default::default()
+            }
+        );
         assert!(alone.iter().all(|(_, c)| c.world().any()));
     }
 
@@ -294,8 +336,17 @@ mod tests {
         assert!(e.message.contains("[0, 0.9]"), "{e}");
         let mut cfg = RandomizationConfig::default();
         cfg.camera.exposure_ms = Some(f64::NAN);
-        assert_eq!(cfg.validate().unwrap_err().field, "randomization.camera.exposure_ms");
-        assert_eq!("full".parse::<RandomizationPreset>(), Ok(RandomizationPreset::Full));
-        assert!("most".parse::<RandomizationPreset>().unwrap_err().contains("`none`, `full`"));
+        assert_eq!(
+            cfg.validate().unwrap_err().field,
+            "randomization.camera.exposure_ms"
+        );
+        assert_eq!(
+            "full".parse::<RandomizationPreset>(),
+            Ok(RandomizationPreset::Full)
+        );
+        assert!("most"
+            .parse::<RandomizationPreset>()
+            .unwrap_err()
+            .contains("`none`, `full`"));
     }
 }

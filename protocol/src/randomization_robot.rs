@@ -54,11 +54,21 @@ impl ResolvedRobot {
 
 impl RobotRandomization {
     /// The values of the `"full"` preset.
-    pub const FULL: ResolvedRobot = ResolvedRobot { slip: 0.1, speed_noise_std: 0.01, omega_noise_std: 0.1, latency_min_steps: 0, latency_max_steps: 2 };
+    pub const FULL: ResolvedRobot = ResolvedRobot {
+        slip: 0.1,
+        speed_noise_std: 0.01,
+        omega_noise_std: 0.1,
+        latency_min_steps: 0,
+        latency_max_steps: 2,
+    };
 
     /// Each explicit value over the preset's (`full`: the `"full"` preset, else every item off).
     pub fn resolve(&self, full: bool) -> ResolvedRobot {
-        let base = if full { Self::FULL } else { ResolvedRobot::default() };
+        let base = if full {
+            Self::FULL
+        } else {
+            ResolvedRobot::default()
+        };
         ResolvedRobot {
             slip: self.slip.unwrap_or(base.slip),
             speed_noise_std: self.speed_noise_std.unwrap_or(base.speed_noise_std),
@@ -71,18 +81,39 @@ impl RobotRandomization {
     /// Checks every value given, and the latency range in force, naming fields under `prefix`
     /// (e.g. `randomization.robot`).
     pub fn validate(&self, prefix: &str, full: bool) -> Result<(), ConfigError> {
-        let check = |bounds: crate::bounds::Bounds, item: &str, value: Option<f64>| value.map_or(Ok(()), |v| bounds.check(&format!("{prefix}.{item}"), v));
+        let check = |bounds: crate::bounds::Bounds, item: &str, value: Option<f64>| {
+            value.map_or(Ok(()), |v| bounds.check(&format!("{prefix}.{item}"), v))
+        };
         check(limits::ROBOT_SLIP, "slip", self.slip)?;
-        check(limits::ROBOT_SPEED_NOISE_STD, "speed_noise_std", self.speed_noise_std)?;
-        check(limits::ROBOT_OMEGA_NOISE_STD, "omega_noise_std", self.omega_noise_std)?;
-        check(limits::ROBOT_LATENCY_STEPS, "latency_min_steps", self.latency_min_steps.map(f64::from))?;
-        check(limits::ROBOT_LATENCY_STEPS, "latency_max_steps", self.latency_max_steps.map(f64::from))?;
+        check(
+            limits::ROBOT_SPEED_NOISE_STD,
+            "speed_noise_std",
+            self.speed_noise_std,
+        )?;
+        check(
+            limits::ROBOT_OMEGA_NOISE_STD,
+            "omega_noise_std",
+            self.omega_noise_std,
+        )?;
+        check(
+            limits::ROBOT_LATENCY_STEPS,
+            "latency_min_steps",
+            self.latency_min_steps.map(f64::from),
+        )?;
+        check(
+            limits::ROBOT_LATENCY_STEPS,
+            "latency_max_steps",
+            self.latency_max_steps.map(f64::from),
+        )?;
         let r = self.resolve(full);
         if r.latency_min_steps > r.latency_max_steps {
             // Named after the max: the latency range's upper end is what falls short.
             return Err(ConfigError::new(
                 format!("{prefix}.latency_max_steps"),
-                format!("{} is below {prefix}.latency_min_steps ({}): the range must be min <= max", r.latency_max_steps, r.latency_min_steps),
+                format!(
+                    "{} is below {prefix}.latency_min_steps ({}): the range must be min <= max",
+                    r.latency_max_steps, r.latency_min_steps
+                ),
             ));
         }
         Ok(())
@@ -96,24 +127,51 @@ mod tests {
     #[test]
     fn off_by_default_explicit_values_win_over_the_preset() {
         assert!(RobotRandomization::default().resolve(false).is_off());
-        assert_eq!(RobotRandomization::default().resolve(true), RobotRandomization::FULL);
-        let no_slip = RobotRandomization { slip: Some(0.0), ..Default::default() };
-        assert_eq!(no_slip.resolve(true), ResolvedRobot { slip: 0.0, ..RobotRandomization::FULL });
+        assert_eq!(
+            RobotRandomization::default().resolve(true),
+            RobotRandomization::FULL
+        );
+        let no_slip = RobotRandomization {
+            slip: Some(0.0),
+            ..Default::default()
+        };
+        assert_eq!(
+            no_slip.resolve(true),
+            ResolvedRobot {
+                slip: 0.0,
+                ..RobotRandomization::FULL
+            }
+        );
         RobotRandomization::default().validate("r", true).unwrap();
     }
 
     #[test]
     fn a_reversed_latency_range_or_a_value_out_of_range_names_the_field() {
-        let bad = RobotRandomization { latency_min_steps: Some(3), latency_max_steps: Some(1), ..Default::default() };
+        let bad = RobotRandomization {
+            latency_min_steps: Some(3),
+            latency_max_steps: Some(1),
+            ..Default::default()
+        };
         let e = bad.validate("randomization.robot", false).unwrap_err();
         assert_eq!(e.field, "randomization.robot.latency_max_steps");
         assert!(e.message.contains("min <= max"), "{e}");
         // A min of 3 alone is above the max in force (0 off, 2 under the full preset).
-        let min_only = RobotRandomization { latency_min_steps: Some(3), ..Default::default() };
+        let min_only = RobotRandomization {
+            latency_min_steps: Some(3),
+            ..Default::default()
+        };
         assert!(min_only.validate("r", false).is_err() && min_only.validate("r", true).is_err());
-        let max_only = RobotRandomization { latency_max_steps: Some(3), ..Default::default() };
+        let max_only = RobotRandomization {
+            latency_max_steps: Some(3),
+            ..Default::default()
+        };
         assert!(max_only.validate("r", false).is_ok() && max_only.validate("r", true).is_ok());
-        let e = RobotRandomization { slip: Some(0.9), ..Default::default() }.validate("randomization.robot", false).unwrap_err();
+        let e = RobotRandomization {
+            slip: Some(0.9),
+            ..Default::default()
+        }
+        .validate("randomization.robot", false)
+        .unwrap_err();
         assert_eq!(e.field, "randomization.robot.slip");
     }
 }

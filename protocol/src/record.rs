@@ -117,11 +117,49 @@ impl EnvRecord {
     /// The record's bytes as laid out in memory, for bitwise comparisons (NaN-safe, unlike `==`).
     pub fn to_bytes(&self) -> Vec<u8> {
         let floats = [
-            self.reward, self.x, self.y, self.theta, self.v, self.omega, self.lateral_error,
-            self.progress, self.curvature, self.z_exact, self.reference_omega, self.reference_v, self.reference_pan, self.pan, self.time,
-            self.mean_abs_error, self.rms_error, self.max_abs_error, self.effort, self.mean_speed, self.laps,
-            self.v_actual, self.omega_actual, self.slip,
-            self.world_line_width_m, self.world_line_level, self.world_ground_level, self.world_gaps, self.world_crossings, self.world_distractors, self.world_patches, self.world_texture_contrast, self.world_shadows, self.world_camera_height_m, self.world_tilt_deg, self.world_pan_offset_deg, self.world_hfov_deg, self.world_k1, self.world_k2, self.world_exposure_ms, self.world_brightness, self.world_gain_db, self.world_blur_px,
+            self.reward,
+            self.x,
+            self.y,
+            self.theta,
+            self.v,
+            self.omega,
+            self.lateral_error,
+            self.progress,
+            self.curvature,
+            self.z_exact,
+            self.reference_omega,
+            self.reference_v,
+            self.reference_pan,
+            self.pan,
+            self.time,
+            self.mean_abs_error,
+            self.rms_error,
+            self.max_abs_error,
+            self.effort,
+            self.mean_speed,
+            self.laps,
+            self.v_actual,
+            self.omega_actual,
+            self.slip,
+            self.world_line_width_m,
+            self.world_line_level,
+            self.world_ground_level,
+            self.world_gaps,
+            self.world_crossings,
+            self.world_distractors,
+            self.world_patches,
+            self.world_texture_contrast,
+            self.world_shadows,
+            self.world_camera_height_m,
+            self.world_tilt_deg,
+            self.world_pan_offset_deg,
+            self.world_hfov_deg,
+            self.world_k1,
+            self.world_k2,
+            self.world_exposure_ms,
+            self.world_brightness,
+            self.world_gain_db,
+            self.world_blur_px,
         ];
         let mut out: Vec<u8> = floats.iter().flat_map(|f| f.to_ne_bytes()).collect();
         out.extend(self.step.to_ne_bytes());
@@ -141,6 +179,10 @@ mod tests {
     fn layout_is_fixed() {
         assert_eq!(EnvRecord::SIZE, (24 + 19) * 8 + 3 * 4 + 4);
         assert_eq!(std::mem::align_of::<EnvRecord>(), 8);
-        assert_eq!(EnvRecord::default().to_bytes().len(), EnvRecord::SIZE, "no implicit padding");
+        assert_eq!(
+            EnvRecord::default().to_bytes().len(),
+            EnvRecord::SIZE,
+            "no implicit padding"
+        );
     }
 }

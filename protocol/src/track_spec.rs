@@ -19,11 +19,20 @@ pub enum TrackSpec {
     Circle { radius: f64, clockwise: bool },
     /// Fig. 5: a straight lead-in, an arc turning left, then an arc of the same radius turning
     /// right, joined at an inflection point, then a straight lead-out.
-    SCurve { radius: f64, arc_deg: f64, lead: f64 },
+    SCurve {
+        radius: f64,
+        arc_deg: f64,
+        lead: f64,
+    },
     /// A closed test path in the spirit of Fig. 7 (smallest radius 0.4 m, inflections, straights).
     Paper,
     /// Seeded procedural closed track with a curvature bound and a minimum inflection spacing.
-    Random { seed: u64, min_radius: f64, min_inflection_gap: f64, length: f64 },
+    Random {
+        seed: u64,
+        min_radius: f64,
+        min_inflection_gap: f64,
+        length: f64,
+    },
     /// A user file (JSON or TOML): straight/arc segments or a polyline that is smoothed.
     File { path: String },
 }
@@ -35,20 +44,34 @@ impl Default for TrackSpec {
 }
 
 impl TrackSpec {
-    pub const KINDS: &'static str = "straight, circle, s-curve, paper, random, file:<path> (or a path ending in .json/.toml)";
+    pub const KINDS: &'static str =
+        "straight, circle, s-curve, paper, random, file:<path> (or a path ending in .json/.toml)";
 
     /// Range checks on the parameters (the geometry checks happen when the track is built).
     pub fn validate(&self) -> Result<(), ConfigError> {
         match *self {
-            TrackSpec::Straight { length } => ConfigError::check_above("track.length", length, 0.0, 1e5),
-            TrackSpec::Circle { radius, .. } => ConfigError::check_above("track.radius", radius, 0.0, 1e4),
-            TrackSpec::SCurve { radius, arc_deg, lead } => {
+            TrackSpec::Straight { length } => {
+                ConfigError::check_above("track.length", length, 0.0, 1e5)
+            }
+            TrackSpec::Circle { radius, .. } => {
+                ConfigError::check_above("track.radius", radius, 0.0, 1e4)
+            }
+            TrackSpec::SCurve {
+                radius,
+                arc_deg,
+                lead,
+            } => {
                 ConfigError::check_above("track.radius", radius, 0.0, 1e4)?;
                 ConfigError::check_above("track.arc_deg", arc_deg, 0.0, 360.0)?;
                 ConfigError::check_range("track.lead", lead, 0.0, 1e4)
             }
             TrackSpec::Paper => Ok(()),
-            TrackSpec::Random { min_radius, min_inflection_gap, length, .. } => {
+            TrackSpec::Random {
+                min_radius,
+                min_inflection_gap,
+                length,
+                ..
+            } => {
                 ConfigError::check_above("track.min_radius", min_radius, 0.0, 100.0)?;
                 ConfigError::check_range("track.min_inflection_gap", min_inflection_gap, 0.0, 1e3)?;
                 ConfigError::check_range("track.length", length, 2.0, 1e4)
@@ -69,20 +92,29 @@ fn parse_params(kind: &str, params: &str) -> Result<Vec<(String, String)>, Confi
         .split(',')
         .filter(|p| !p.trim().is_empty())
         .map(|p| {
-            let (k, v) = p
-                .split_once('=')
-                .ok_or_else(|| ConfigError::new("track", format!("`{p}` in `{kind}:{params}` is not of the form key=value")))?;
+            let (k, v) = p.split_once('=').ok_or_else(|| {
+                ConfigError::new(
+                    "track",
+                    format!("`{p}` in `{kind}:{params}` is not of the form key=value"),
+                )
+            })?;
             Ok((k.trim().to_string(), v.trim().to_string()))
         })
         .collect()
 }
 
-fn take_f64(params: &mut Vec<(String, String)>, key: &str, default: f64) -> Result<f64, ConfigError> {
+fn take_f64(
+    params: &mut Vec<(String, String)>,
+    key: &str,
+    default: f64,
+) -> Result<f64, ConfigError> {
     match params.iter().position(|(k, _)| k == key) {
         None => Ok(default),
         Some(i) => {
             let (_, v) = params.remove(i);
-            v.parse().map_err(|_| ConfigError::new(format!("track.{key}"), format!("`{v}` is not a number")))
+            v.parse().map_err(|_| {
+                ConfigError::new(format!("track.{key}"), format!("`{v}` is not a number"))
+            })
         }
     }
 }
@@ -92,7 +124,12 @@ fn take_bool(params: &mut Vec<(String, String)>, key: &str) -> Result<bool, Conf
         None => Ok(false),
         Some(i) => {
             let (_, v) = params.remove(i);
-            v.parse().map_err(|_| ConfigError::new(format!("track.{key}"), format!("`{v}` is not true or false")))
+            v.parse().map_err(|_| {
+                ConfigError::new(
+                    format!("track.{key}"),
+                    format!("`{v}` is not true or false"),
+                )
+            })
         }
     }
 }
@@ -103,18 +140,27 @@ impl FromStr for TrackSpec {
     fn from_str(s: &str) -> Result<Self, ConfigError> {
         let s = s.trim();
         if let Some(path) = s.strip_prefix("file:") {
-            let spec = TrackSpec::File { path: path.to_string() };
+            let spec = TrackSpec::File {
+                path: path.to_string(),
+            };
             spec.validate()?;
             return Ok(spec);
         }
         if s.ends_with(".json") || s.ends_with(".toml") {
-            return Ok(TrackSpec::File { path: s.to_string() });
+            return Ok(TrackSpec::File {
+                path: s.to_string(),
+            });
         }
         let (kind, rest) = s.split_once(':').unwrap_or((s, ""));
         let mut p = parse_params(kind, rest)?;
         let spec = match kind {
-            "straight" => TrackSpec::Straight { length: take_f64(&mut p, "length", 50.0)? },
-            "circle" => TrackSpec::Circle { radius: take_f64(&mut p, "radius", 0.8)?, clockwise: take_bool(&mut p, "clockwise")? },
+            "straight" => TrackSpec::Straight {
+                length: take_f64(&mut p, "length", 50.0)?,
+            },
+            "circle" => TrackSpec::Circle {
+                radius: take_f64(&mut p, "radius", 0.8)?,
+                clockwise: take_bool(&mut p, "clockwise")?,
+            },
             "s-curve" => TrackSpec::SCurve {
                 radius: take_f64(&mut p, "radius", 0.8)?,
                 arc_deg: take_f64(&mut p, "arc_deg", 180.0)?,
@@ -124,7 +170,10 @@ impl FromStr for TrackSpec {
             "random" => {
                 let seed = take_f64(&mut p, "seed", 0.0)?;
                 if seed < 0.0 || seed.fract() != 0.0 || seed > u32::MAX as f64 {
-                    return Err(ConfigError::new("track.seed", format!("{seed} is not an integer in [0, {}]", u32::MAX)));
+                    return Err(ConfigError::new(
+                        "track.seed",
+                        format!("{seed} is not an integer in [0, {}]", u32::MAX),
+                    ));
                 }
                 TrackSpec::Random {
                     seed: seed as u64,
@@ -133,10 +182,18 @@ impl FromStr for TrackSpec {
                     length: take_f64(&mut p, "length", 10.0)?,
                 }
             }
-            other => return Err(ConfigError::new("track", format!("unknown track `{other}`; known: {}", Self::KINDS))),
+            other => {
+                return Err(ConfigError::new(
+                    "track",
+                    format!("unknown track `{other}`; known: {}", Self::KINDS),
+                ))
+            }
         };
         if let Some((k, _)) = p.first() {
-            return Err(ConfigError::new(format!("track.{k}"), format!("unknown parameter for `{kind}`")));
+            return Err(ConfigError::new(
+                format!("track.{k}"),
+                format!("unknown parameter for `{kind}`"),
+            ));
         }
         spec.validate()?;
         Ok(spec)
@@ -147,10 +204,21 @@ impl fmt::Display for TrackSpec {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             TrackSpec::Straight { length } => write!(f, "straight:length={length}"),
-            TrackSpec::Circle { radius, clockwise } => write!(f, "circle:radius={radius},clockwise={clockwise}"),
-            TrackSpec::SCurve { radius, arc_deg, lead } => write!(f, "s-curve:radius={radius},arc_deg={arc_deg},lead={lead}"),
+            TrackSpec::Circle { radius, clockwise } => {
+                write!(f, "circle:radius={radius},clockwise={clockwise}")
+            }
+            TrackSpec::SCurve {
+                radius,
+                arc_deg,
+                lead,
+            } => write!(f, "s-curve:radius={radius},arc_deg={arc_deg},lead={lead}"),
             TrackSpec::Paper => write!(f, "paper"),
-            TrackSpec::Random { seed, min_radius, min_inflection_gap, length } => {
+            TrackSpec::Random {
+                seed,
+                min_radius,
+                min_inflection_gap,
+                length,
+            } => {
                 write!(f, "random:seed={seed},min_radius={min_radius},min_inflection_gap={min_inflection_gap},length={length}")
             }
             TrackSpec::File { path } => write!(f, "file:{path}"),
@@ -192,7 +260,16 @@ mod tests {
 
     #[test]
     fn parses_every_kind_and_round_trips_through_display() {
-        for s in ["straight", "circle:radius=0.6", "circle:radius=1,clockwise=true", "s-curve:radius=0.5", "paper", "random:seed=7", "file:a/b.json", "x.toml"] {
+        for s in [
+            "straight",
+            "circle:radius=0.6",
+            "circle:radius=1,clockwise=true",
+            "s-curve:radius=0.5",
+            "paper",
+            "random:seed=7",
+            "file:a/b.json",
+            "x.toml",
+        ] {
             let spec: TrackSpec = s.parse().unwrap();
             let again: TrackSpec = spec.to_string().parse().unwrap();
             assert_eq!(spec, again, "{s}");
@@ -201,9 +278,18 @@ mod tests {
 
     #[test]
     fn bad_specs_name_the_field() {
-        assert_eq!("circle:radius=-1".parse::<TrackSpec>().unwrap_err().field, "track.radius");
-        assert_eq!("circle:radius=abc".parse::<TrackSpec>().unwrap_err().field, "track.radius");
-        assert_eq!("circle:radus=1".parse::<TrackSpec>().unwrap_err().field, "track.radus");
+        assert_eq!(
+            "circle:radius=-1".parse::<TrackSpec>().unwrap_err().field,
+            "track.radius"
+        );
+        assert_eq!(
+            "circle:radius=abc".parse::<TrackSpec>().unwrap_err().field,
+            "track.radius"
+        );
+        assert_eq!(
+            "circle:radus=1".parse::<TrackSpec>().unwrap_err().field,
+            "track.radus"
+        );
         let e = "spiral".parse::<TrackSpec>().unwrap_err();
         assert_eq!(e.field, "track");
         assert!(e.message.contains("unknown track `spiral`"));

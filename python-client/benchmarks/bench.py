@@ -47,17 +47,44 @@ results: List[Dict[str, Any]] = []
 
 
 def machine() -> Dict[str, Any]:
-    model = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), platform.processor())
-    return {"cpu": model, "cores": os.cpu_count(), "python": sys.version.split()[0], "numpy": np.__version__, "gymnasium": gym.__version__, "load_average": os.getloadavg()}
+    model = next(
+        (l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")),
+        platform.processor(),
+    )
+    return {
+        "cpu": model,
+        "cores": os.cpu_count(),
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "gymnasium": gym.__version__,
+        "load_average": os.getloadavg(),
+    }
 
 
 def repeat(reps: int, measure: Callable[[], float]) -> List[float]:
     return [measure() for _ in range(reps)]
 
 
-def report(section: str, name: str, rates: List[float], unit: str = "env-steps/s", baseline: Optional[float] = None, target: Optional[float] = None, **extra: Any) -> float:
+def report(
+    section: str,
+    name: str,
+    rates: List[float],
+    unit: str = "env-steps/s",
+    baseline: Optional[float] = None,
+    target: Optional[float] = None,
+    **extra: Any,
+) -> float:
     med = statistics.median(rates)
-    row = {"section": section, "name": name, "unit": unit, "median": med, "min": min(rates), "max": max(rates), "reps": rates, **extra}
+    row = {
+        "section": section,
+        "name": name,
+        "unit": unit,
+        "median": med,
+        "min": min(rates),
+        "max": max(rates),
+        "reps": rates,
+        **extra,
+    }
     f = ",.0f" if med >= 100 else ".2f"
     note = f"{med:12{f}} {unit}  [{min(rates):{f}} – {max(rates):{f}}]"
     if baseline:
@@ -85,7 +112,9 @@ def rate_single(env: Any, seconds: float) -> float:
             return n / dt
 
 
-def rate_vector(envs: Any, seconds: float, per_step: Optional[Callable[[Any], Any]] = None) -> float:
+def rate_vector(
+    envs: Any, seconds: float, per_step: Optional[Callable[[Any], Any]] = None
+) -> float:
     a = np.zeros(envs.action_space.shape, np.float32)
     n, t0 = 0, time.perf_counter()
     while True:
@@ -118,10 +147,15 @@ def numpy_baselines(config: Dict[str, Any], secs: float, reps: int, res: str) ->
     env = NumpyLineFollowEnv(config)
     env.reset(seed=0)
     best = max(best, report("numpy", f"{res} single", repeat(reps, lambda: rate_single(env, secs))))
-    for name, cls in (("SyncVectorEnv", gym.vector.SyncVectorEnv), ("AsyncVectorEnv", gym.vector.AsyncVectorEnv)):
+    for name, cls in (
+        ("SyncVectorEnv", gym.vector.SyncVectorEnv),
+        ("AsyncVectorEnv", gym.vector.AsyncVectorEnv),
+    ):
         v = cls([lambda: NumpyLineFollowEnv(config)] * 16)
         v.reset(seed=0)
-        best = max(best, report("numpy", f"{res} {name}(16)", repeat(reps, lambda: rate_vector(v, secs))))
+        best = max(
+            best, report("numpy", f"{res} {name}(16)", repeat(reps, lambda: rate_vector(v, secs)))
+        )
         v.close()
     return best
 
@@ -133,7 +167,7 @@ def vector(n: int, w: int, h: int, **kw: Any) -> Any:
 
 
 def issue_figures(secs: float, reps: int) -> None:
-    for (w, h) in [(320, 240), (80, 60)]:
+    for w, h in [(320, 240), (80, 60)]:
         res = f"{w}x{h}"
         probe = linefollow.LineFollowEnv(track=TRACK, width=w, height=h)
         config = probe.config
@@ -143,20 +177,46 @@ def issue_figures(secs: float, reps: int) -> None:
             env = linefollow.LineFollowEnv(track=TRACK, width=w, height=h, spin_us=spin)
             env.reset(seed=0)
             target = {("320x240", "spin"): 25_000, ("80x60", "block"): 5_000}.get((res, label))
-            report("single", f"{res} LineFollowEnv ({label})", repeat(reps, lambda: rate_single(env, secs)), baseline=best, target=target)
+            report(
+                "single",
+                f"{res} LineFollowEnv ({label})",
+                repeat(reps, lambda: rate_single(env, secs)),
+                baseline=best,
+                target=target,
+            )
             env.close()
         if res == "320x240":
             for copy in (True, False):
                 envs = vector(64, w, h, copy=copy)
-                report("vector", f"{res} make_vec(64, copy={copy})", repeat(reps, lambda: rate_vector(envs, secs)), baseline=best, target=None if copy else 150_000)
+                report(
+                    "vector",
+                    f"{res} make_vec(64, copy={copy})",
+                    repeat(reps, lambda: rate_vector(envs, secs)),
+                    baseline=best,
+                    target=None if copy else 150_000,
+                )
                 if not copy:
                     # A loop that reads every pixel of every frame (sums it).
-                    report("vector", f"{res} make_vec(64, copy=False) + sum frames", repeat(reps, lambda: rate_vector(envs, secs, lambda o: o.sum(dtype=np.uint64))), baseline=best, target=100_000)
+                    report(
+                        "vector",
+                        f"{res} make_vec(64, copy=False) + sum frames",
+                        repeat(
+                            reps, lambda: rate_vector(envs, secs, lambda o: o.sum(dtype=np.uint64))
+                        ),
+                        baseline=best,
+                        target=100_000,
+                    )
                 envs.close()
         else:
             for n in (256, 1024, 4096):
                 envs = vector(n, w, h, copy=False)
-                report("vector", f"{res} make_vec({n}, copy=False)", repeat(reps, lambda: rate_vector(envs, secs)), baseline=best, target=1_000_000)
+                report(
+                    "vector",
+                    f"{res} make_vec({n}, copy=False)",
+                    repeat(reps, lambda: rate_vector(envs, secs)),
+                    baseline=best,
+                    target=1_000_000,
+                )
                 envs.close()
 
 
@@ -171,7 +231,13 @@ def torch_loop(secs: float, reps: int) -> None:
 
     torch.set_num_threads(1)
     w, h = 80, 60
-    policy = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(w * h, 64), torch.nn.Tanh(), torch.nn.Linear(64, 1), torch.nn.Tanh())
+    policy = torch.nn.Sequential(
+        torch.nn.Flatten(),
+        torch.nn.Linear(w * h, 64),
+        torch.nn.Tanh(),
+        torch.nn.Linear(64, 1),
+        torch.nn.Tanh(),
+    )
 
     def run(envs: Any, to_tensor: Callable[[Any], Any]) -> float:
         obs, _ = envs.reset(seed=0)
@@ -189,11 +255,19 @@ def torch_loop(secs: float, reps: int) -> None:
     probe.close()
     for n in (64, 1024):
         envs = vector(n, w, h, copy=True)
-        report("torch", f"80x60 N={n} copy=True, from_numpy().float()", repeat(reps, lambda: run(envs, lambda o: torch.from_numpy(o).float())))
+        report(
+            "torch",
+            f"80x60 N={n} copy=True, from_numpy().float()",
+            repeat(reps, lambda: run(envs, lambda o: torch.from_numpy(o).float())),
+        )
         envs.close()
         envs = vector(n, w, h, copy=False)
         out = empty_batch(envs.observation_space.sample(), dtype=torch.float32)
-        report("torch", f"80x60 N={n} copy=False, tensors.copy_batch", repeat(reps, lambda: run(envs, lambda o: copy_batch(o, out))))
+        report(
+            "torch",
+            f"80x60 N={n} copy=False, tensors.copy_batch",
+            repeat(reps, lambda: run(envs, lambda o: copy_batch(o, out))),
+        )
         # The copy alone: its cost per env-step and its bandwidth.
         obs, _ = envs.reset(seed=0)
 
@@ -204,12 +278,23 @@ def torch_loop(secs: float, reps: int) -> None:
                 k += 1
             return k * obs.nbytes / (time.perf_counter() - t0) / 1e9
 
-        report("torch", f"80x60 N={n} copy_batch alone (uint8 → float32)", repeat(reps, copy_rate), unit="GB/s read")
+        report(
+            "torch",
+            f"80x60 N={n} copy_batch alone (uint8 → float32)",
+            repeat(reps, copy_rate),
+            unit="GB/s read",
+        )
         envs.close()
-        classes = (("SyncVectorEnv", gym.vector.SyncVectorEnv),) + ((("AsyncVectorEnv", gym.vector.AsyncVectorEnv),) if n <= 64 else ())
+        classes = (("SyncVectorEnv", gym.vector.SyncVectorEnv),) + (
+            (("AsyncVectorEnv", gym.vector.AsyncVectorEnv),) if n <= 64 else ()
+        )
         for name, cls in classes:
             v = cls([lambda: NumpyLineFollowEnv(config)] * n)
-            report("torch", f"80x60 N={n} numpy {name}, from_numpy().float()", repeat(reps, lambda: run(v, lambda o: torch.from_numpy(o).float())))
+            report(
+                "torch",
+                f"80x60 N={n} numpy {name}, from_numpy().float()",
+                repeat(reps, lambda: run(v, lambda o: torch.from_numpy(o).float())),
+            )
             v.close()
 
 
@@ -237,18 +322,32 @@ def sb3_rate(secs: float, reps: int) -> None:
 
 
 def sweep(secs: float, reps: int, sizes: List[int], threads: List[int]) -> None:
-    for (w, h) in RESOLUTIONS:
+    for w, h in RESOLUTIONS:
         fl = w * h
         bounds = memset_rates(fl)
         cores = os.cpu_count() or 1
         for kind in ("hot", "cold"):
-            report("bound", f"{w}x{h} memset {kind} x {cores} cores", [bounds[kind] * cores], unit="frames/s", res=f"{w}x{h}", kind=kind)
+            report(
+                "bound",
+                f"{w}x{h} memset {kind} x {cores} cores",
+                [bounds[kind] * cores],
+                unit="frames/s",
+                res=f"{w}x{h}",
+                kind=kind,
+            )
         for t in threads:
             for n in sizes:
                 if n * fl > MAX_BATCH_BYTES:
                     continue
                 envs = vector(n, w, h, copy=False, threads=t)
-                report("sweep", f"{w}x{h} N={n} threads={t or 'all'}", repeat(reps, lambda: rate_vector(envs, secs)), res=f"{w}x{h}", n=n, threads=t)
+                report(
+                    "sweep",
+                    f"{w}x{h} N={n} threads={t or 'all'}",
+                    repeat(reps, lambda: rate_vector(envs, secs)),
+                    res=f"{w}x{h}",
+                    n=n,
+                    threads=t,
+                )
                 envs.close()
 
 
@@ -265,21 +364,47 @@ def plot(path: Path) -> None:
     for i, (w, h) in enumerate(RESOLUTIONS):
         res, colour = f"{w}x{h}", f"C{i}"
         for t, style in ((0, "-"), (1, ":")):
-            rows = sorted((r for r in results if r["section"] == "sweep" and r.get("res") == res and r.get("threads") == t), key=lambda r: r["n"])
+            rows = sorted(
+                (
+                    r
+                    for r in results
+                    if r["section"] == "sweep" and r.get("res") == res and r.get("threads") == t
+                ),
+                key=lambda r: r["n"],
+            )
             if rows:
                 ns = [r["n"] for r in rows]
-                ax.plot(ns, [r["median"] for r in rows], style, marker="o", ms=3, color=colour, label=f"{res} ({'all threads' if t == 0 else '1 thread'})")
-                ax.fill_between(ns, [r["min"] for r in rows], [r["max"] for r in rows], color=colour, alpha=0.15)
+                ax.plot(
+                    ns,
+                    [r["median"] for r in rows],
+                    style,
+                    marker="o",
+                    ms=3,
+                    color=colour,
+                    label=f"{res} ({'all threads' if t == 0 else '1 thread'})",
+                )
+                ax.fill_between(
+                    ns, [r["min"] for r in rows], [r["max"] for r in rows], color=colour, alpha=0.15
+                )
         for r in results:
             if r["section"] == "bound" and r.get("res") == res:
-                ax.axhline(r["median"], color=colour, lw=0.8, ls="--" if r["kind"] == "cold" else "-.", alpha=0.7)
+                ax.axhline(
+                    r["median"],
+                    color=colour,
+                    lw=0.8,
+                    ls="--" if r["kind"] == "cold" else "-.",
+                    alpha=0.7,
+                )
     ax.set_xscale("log", base=2)
     ax.set_yscale("log")
     ax.set_xlabel("N (envs in one server)")
     ax.set_ylabel("env-steps/s (median of repetitions, band: min–max)")
     m = machine()
-    ax.set_title(f"make_vec(N, copy=False) from Python; {m['cores']} cores, shared machine\n"
-                 "dashed: write-bandwidth bound (memset out of cache, all cores); dash-dot: memset in cache", fontsize=9)
+    ax.set_title(
+        f"make_vec(N, copy=False) from Python; {m['cores']} cores, shared machine\n"
+        "dashed: write-bandwidth bound (memset out of cache, all cores); dash-dot: memset in cache",
+        fontsize=9,
+    )
     ax.legend(fontsize=7, ncol=2)
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
@@ -289,7 +414,10 @@ def plot(path: Path) -> None:
 
 def markdown_table(doc: Dict[str, Any]) -> str:
     """The README's table of a results file: every figure but the sweep and the bounds (the plot's)."""
-    rows = ["| section | figure | median | min – max | × numpy | target |", "|---|---|---:|---:|---:|---|"]
+    rows = [
+        "| section | figure | median | min – max | × numpy | target |",
+        "|---|---|---:|---:|---:|---|",
+    ]
     for r in doc["results"]:
         if r["section"] in ("sweep", "bound"):
             continue
@@ -297,19 +425,35 @@ def markdown_table(doc: Dict[str, Any]) -> str:
         fmt = (lambda x: f"{x:.2f}") if gb else (lambda x: f"{x:,.0f}")
         median = fmt(r["median"]) + (" GB/s read" if gb else "")
         x = f"{r['x_numpy']:.1f}" if "x_numpy" in r else ""
-        target = f"≥ {r['target']:,}: {'met' if r['median'] >= r['target'] else 'not met'}" if "target" in r else ""
+        target = (
+            f"≥ {r['target']:,}: {'met' if r['median'] >= r['target'] else 'not met'}"
+            if "target" in r
+            else ""
+        )
         name = re.sub(r"(\d+)x(\d+)", "\\1×\\2", r["name"])
-        rows.append(f"| {r['section']} | {name} | {median} | {fmt(r['min'])} – {fmt(r['max'])} | {x} | {target} |")
+        rows.append(
+            f"| {r['section']} | {name} | {median} | {fmt(r['min'])} – {fmt(r['max'])} | {x} | {target} |"
+        )
     return "\n".join(rows)
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--table", nargs="?", type=Path, const=ROOT / "docs" / "bench_results.json", default=None,
-                   help="print the README's table of a results file (default docs/bench_results.json) and measure nothing")
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--table",
+        nargs="?",
+        type=Path,
+        const=ROOT / "docs" / "bench_results.json",
+        default=None,
+        help="print the README's table of a results file (default docs/bench_results.json) and measure nothing",
+    )
     p.add_argument("--quick", action="store_true", help="0.3 s per repetition and a smaller sweep")
     p.add_argument("--reps", type=int, default=5)
-    p.add_argument("--only", nargs="*", default=["issue", "torch", "sb3", "sweep"], help="sections to run")
+    p.add_argument(
+        "--only", nargs="*", default=["issue", "torch", "sb3", "sweep"], help="sections to run"
+    )
     p.add_argument("--out", type=Path, default=ROOT / "docs", help="where the plot and the JSON go")
     args = p.parse_args()
     if args.table is not None:
@@ -317,7 +461,10 @@ def main() -> None:
         return
     secs = 0.3 if args.quick else 1.0
     start = machine()
-    print(f"# {start['cpu']}, {start['cores']} cores, load average {start['load_average']}, python {start['python']}, numpy {start['numpy']}, gymnasium {start['gymnasium']}", flush=True)
+    print(
+        f"# {start['cpu']}, {start['cores']} cores, load average {start['load_average']}, python {start['python']}, numpy {start['numpy']}, gymnasium {start['gymnasium']}",
+        flush=True,
+    )
     print(f"# {args.reps} repetitions of {secs} s each: median [min – max]", flush=True)
     if "issue" in args.only:
         issue_figures(secs, args.reps)
@@ -330,8 +477,20 @@ def main() -> None:
         sweep(secs / 3, args.reps, sizes, [0, 1])
     args.out.mkdir(parents=True, exist_ok=True)
     end = machine()
-    (args.out / "bench_results.json").write_text(json.dumps({"machine": start, "load_average_end": end["load_average"], "seconds_per_rep": secs, "results": results}, indent=1))
-    print(f"# load average at the end {end['load_average']}; wrote {args.out / 'bench_results.json'}")
+    (args.out / "bench_results.json").write_text(
+        json.dumps(
+            {
+                "machine": start,
+                "load_average_end": end["load_average"],
+                "seconds_per_rep": secs,
+                "results": results,
+            },
+            indent=1,
+        )
+    )
+    print(
+        f"# load average at the end {end['load_average']}; wrote {args.out / 'bench_results.json'}"
+    )
     if "sweep" in args.only:
         plot(args.out / "scaling.png")
 

@@ -27,7 +27,10 @@ class NumpyLineFollowEnv(gym.Env):
         self.dt, self.v0 = float(config["dt"]), float(config["v0"])
         self.radius, self.max_omega = radius, max_omega
         self.half_width = float(config["line"]["width_m"]) / 2
-        self.line_level, self.ground_level = int(config["line"]["line_level"]), int(config["line"]["ground_level"])
+        self.line_level, self.ground_level = (
+            int(config["line"]["line_level"]),
+            int(config["line"]["ground_level"]),
+        )
         self.max_lateral = float(config["termination"]["max_lateral_m"])
         self.max_steps = int(config["max_steps"])
         # Per-row scanlines (protocol::CameraModel::scanline): x ahead of P and metres per pixel.

@@ -18,10 +18,17 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// Total step time and steps, and total reset time and resets, of each case.
-static TOTALS: Mutex<BTreeMap<String, (Duration, u64, Duration, u64)>> = Mutex::new(BTreeMap::new());
+static TOTALS: Mutex<BTreeMap<String, (Duration, u64, Duration, u64)>> =
+    Mutex::new(BTreeMap::new());
 
 fn cases() -> Vec<(String, RandomizationConfig)> {
-    let mut cases = vec![("clean".to_string(), RandomizationConfig::default()), ("full".to_string(), RandomizationConfig::preset(RandomizationPreset::Full))];
+    let mut cases = vec![
+        ("clean".to_string(), RandomizationConfig::default()),
+        (
+            "full".to_string(),
+            RandomizationConfig::preset(RandomizationPreset::Full),
+        ),
+    ];
     cases.extend(RandomizationConfig::each_item_alone());
     cases
 }
@@ -29,9 +36,17 @@ fn cases() -> Vec<(String, RandomizationConfig)> {
 fn steps(c: &mut Criterion) {
     let mut group = c.benchmark_group("randomized_step_320x240");
     for (name, randomization) in cases() {
-        let cfg = EnvConfig { randomization, max_steps: 1000, ..Default::default() };
+        let cfg = EnvConfig {
+            randomization,
+            max_steps: 1000,
+            ..Default::default()
+        };
         let mut env = BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap();
-        env.set_reference(Some(&controllers::ControllerSpec::reference(env.config(), None))).unwrap();
+        env.set_reference(Some(&controllers::ControllerSpec::reference(
+            env.config(),
+            None,
+        )))
+        .unwrap();
         let mut batch = OwnedBatch::new(env);
         batch.apply(&[EnvCommand::Reset { seed: Some(1) }]).unwrap();
         group.bench_function(&name, |b| {
@@ -45,9 +60,19 @@ fn steps(c: &mut Criterion) {
                         resetting += start.elapsed();
                         resets += 1;
                     }
-                    let omega = if r.reference_omega.is_finite() { r.reference_omega } else { 0.0 };
+                    let omega = if r.reference_omega.is_finite() {
+                        r.reference_omega
+                    } else {
+                        0.0
+                    };
                     let start = Instant::now();
-                    batch.apply(&[EnvCommand::Step { omega, v: None, pan: None }]).unwrap();
+                    batch
+                        .apply(&[EnvCommand::Step {
+                            omega,
+                            v: None,
+                            pan: None,
+                        }])
+                        .unwrap();
                     stepping += start.elapsed();
                 }
                 let mut totals = TOTALS.lock().unwrap();
@@ -69,11 +94,25 @@ fn main() {
     benches();
     Criterion::default().configure_from_args().final_summary();
     let totals = TOTALS.lock().unwrap();
-    let mean_us = |name: &str| totals.get(name).map(|(d, n, _, _)| d.as_secs_f64() * 1e6 / *n as f64);
-    let reset_us = |name: &str| totals.get(name).filter(|t| t.3 > 0).map(|(_, _, d, n)| d.as_secs_f64() * 1e6 / *n as f64);
-    let Some(clean) = mean_us("clean") else { return };
+    let mean_us = |name: &str| {
+        totals
+            .get(name)
+            .map(|(d, n, _, _)| d.as_secs_f64() * 1e6 / *n as f64)
+    };
+    let reset_us = |name: &str| {
+        totals
+            .get(name)
+            .filter(|t| t.3 > 0)
+            .map(|(_, _, d, n)| d.as_secs_f64() * 1e6 / *n as f64)
+    };
+    let Some(clean) = mean_us("clean") else {
+        return;
+    };
     println!();
-    println!("{:<36} {:>10} {:>8} {:>12}", "case (320x240, one core)", "us/step", "x clean", "us/reset");
+    println!(
+        "{:<36} {:>10} {:>8} {:>12}",
+        "case (320x240, one core)", "us/step", "x clean", "us/reset"
+    );
     for (name, _) in cases() {
         if let Some(us) = mean_us(&name) {
             let reset = reset_us(&name).map_or("-".to_string(), |r| format!("{r:.0}"));

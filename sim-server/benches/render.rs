@@ -38,7 +38,10 @@ static TOTALS: Mutex<BTreeMap<String, (Duration, u64)>> = Mutex::new(BTreeMap::n
 /// This thread's CPU time: on a shared machine, time spent descheduled is not counted (wall time
 /// there measured the other jobs as much as the code).
 fn thread_cpu_time() -> Duration {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: `ts` is a valid out-pointer; CLOCK_THREAD_CPUTIME_ID exists on every Linux.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
@@ -73,7 +76,11 @@ fn frame(c: &mut Criterion) {
     let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
     // A pose on the first bend, where the line crosses the view as an arc.
     let (p, heading, _) = track.pose_at(1.2);
-    let pose = |i: u64| Pose { x: p.x, y: p.y + (i % 7) as f64 * 1e-4, theta: heading };
+    let pose = |i: u64| Pose {
+        x: p.x,
+        y: p.y + (i % 7) as f64 * 1e-4,
+        theta: heading,
+    };
     let mut pool = vec![1u8; COLD_POOL_BYTES];
     for (w, h) in RESOLUTIONS {
         let res = res_name((w, h));
@@ -84,31 +91,39 @@ fn frame(c: &mut Criterion) {
         let mut scratch = RenderScratch::default();
         let mut group = c.benchmark_group(format!("frame_{res}"));
         group.bench_function("memset_hot", |b| {
-            b.iter_custom(|iters| timed(format!("memset_hot {res}"), iters, |i| {
-                buf.fill(black_box(i as u8));
-                black_box(&buf);
-            }))
+            b.iter_custom(|iters| {
+                timed(format!("memset_hot {res}"), iters, |i| {
+                    buf.fill(black_box(i as u8));
+                    black_box(&buf);
+                })
+            })
         });
         let mut next = 0usize;
         group.bench_function("memset_cold", |b| {
-            b.iter_custom(|iters| timed(format!("memset_cold {res}"), iters, |i| {
-                let frame = &mut pool[next * fl..(next + 1) * fl];
-                next = (next + 1) % frames_in_pool;
-                frame.fill(black_box(i as u8));
-                black_box(frame);
-            }))
+            b.iter_custom(|iters| {
+                timed(format!("memset_cold {res}"), iters, |i| {
+                    let frame = &mut pool[next * fl..(next + 1) * fl];
+                    next = (next + 1) % frames_in_pool;
+                    frame.fill(black_box(i as u8));
+                    black_box(frame);
+                })
+            })
         });
         group.bench_function("render_hot", |b| {
-            b.iter_custom(|iters| timed(format!("render_hot {res}"), iters, |i| {
-                black_box(renderer.render(&track, black_box(&pose(i)), &mut buf, &mut scratch));
-            }))
+            b.iter_custom(|iters| {
+                timed(format!("render_hot {res}"), iters, |i| {
+                    black_box(renderer.render(&track, black_box(&pose(i)), &mut buf, &mut scratch));
+                })
+            })
         });
         group.bench_function("render_cold", |b| {
-            b.iter_custom(|iters| timed(format!("render_cold {res}"), iters, |i| {
-                let frame = &mut pool[next * fl..(next + 1) * fl];
-                next = (next + 1) % frames_in_pool;
-                black_box(renderer.render(&track, black_box(&pose(i)), frame, &mut scratch));
-            }))
+            b.iter_custom(|iters| {
+                timed(format!("render_cold {res}"), iters, |i| {
+                    let frame = &mut pool[next * fl..(next + 1) * fl];
+                    next = (next + 1) % frames_in_pool;
+                    black_box(renderer.render(&track, black_box(&pose(i)), frame, &mut scratch));
+                })
+            })
         });
         group.finish();
     }
@@ -116,27 +131,55 @@ fn frame(c: &mut Criterion) {
 
 /// One env stepped under its own reference law (as `sim-server serve` runs it), reset when it ends.
 fn bench_step(c: &mut Criterion, group: &str, name: String, camera: CameraModel) {
-    let cfg = EnvConfig { camera, max_steps: 0, ..Default::default() };
+    let cfg = EnvConfig {
+        camera,
+        max_steps: 0,
+        ..Default::default()
+    };
     let mut env = BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap();
-    env.set_reference(Some(&controllers::ControllerSpec::reference(env.config(), None))).unwrap();
+    env.set_reference(Some(&controllers::ControllerSpec::reference(
+        env.config(),
+        None,
+    )))
+    .unwrap();
     let mut batch = OwnedBatch::new(env);
     batch.apply(&[EnvCommand::Reset { seed: Some(1) }]).unwrap();
     let mut group = c.benchmark_group(group);
     group.bench_function(name.clone(), |b| {
-        b.iter_custom(|iters| timed(name.clone(), iters, |_| {
-            let r = batch.records[0];
-            let cmd = if r.terminated != 0 { EnvCommand::Reset { seed: Some(1) } } else { EnvCommand::Step { omega: r.reference_omega, v: None, pan: None } };
-            batch.apply(&[cmd]).unwrap();
-        }))
+        b.iter_custom(|iters| {
+            timed(name.clone(), iters, |_| {
+                let r = batch.records[0];
+                let cmd = if r.terminated != 0 {
+                    EnvCommand::Reset { seed: Some(1) }
+                } else {
+                    EnvCommand::Step {
+                        omega: r.reference_omega,
+                        v: None,
+                        pan: None,
+                    }
+                };
+                batch.apply(&[cmd]).unwrap();
+            })
+        })
     });
     group.finish();
 }
 
 fn step(c: &mut Criterion) {
     for res in RESOLUTIONS {
-        bench_step(c, "step", format!("step {}", res_name(res)), CameraModel::with_resolution(res.0, res.1));
+        bench_step(
+            c,
+            "step",
+            format!("step {}", res_name(res)),
+            CameraModel::with_resolution(res.0, res.1),
+        );
     }
-    bench_step(c, "fixed", "step 16x12".into(), CameraModel::with_resolution(16, 12));
+    bench_step(
+        c,
+        "fixed",
+        "step 16x12".into(),
+        CameraModel::with_resolution(16, 12),
+    );
 }
 
 criterion_group! {
@@ -149,14 +192,34 @@ fn main() {
     benches();
     Criterion::default().configure_from_args().final_summary();
     println!();
-    println!("{:>8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9}", "res", "memset", "render", "memset", "render", "ratio", "ratio", "step", "step -");
-    println!("{:>8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9}", "", "hot us", "hot us", "cold us", "cold us", "hot", "cold", "us", "render us");
+    println!(
+        "{:>8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9}",
+        "res", "memset", "render", "memset", "render", "ratio", "ratio", "step", "step -"
+    );
+    println!(
+        "{:>8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9}",
+        "", "hot us", "hot us", "cold us", "cold us", "hot", "cold", "us", "render us"
+    );
     for res in RESOLUTIONS.map(res_name) {
         let m = |what: &str| mean_ns(&format!("{what} {res}")) / 1e3;
-        let (mh, rh, mc, rc, st) = (m("memset_hot"), m("render_hot"), m("memset_cold"), m("render_cold"), m("step"));
-        println!("{res:>8} {mh:>9.3} {rh:>9.3} {mc:>9.3} {rc:>9.3} {:>8.2} {:>8.2} {st:>9.3} {:>9.3}", rh / mh, rc / mc, st - rh);
+        let (mh, rh, mc, rc, st) = (
+            m("memset_hot"),
+            m("render_hot"),
+            m("memset_cold"),
+            m("render_cold"),
+            m("step"),
+        );
+        println!(
+            "{res:>8} {mh:>9.3} {rh:>9.3} {mc:>9.3} {rc:>9.3} {:>8.2} {:>8.2} {st:>9.3} {:>9.3}",
+            rh / mh,
+            rc / mc,
+            st - rh
+        );
     }
     println!();
-    println!("per-env fixed work: the whole step at 16x12 {:.3} us (target <= 0.5)", mean_ns("step 16x12") / 1e3);
+    println!(
+        "per-env fixed work: the whole step at 16x12 {:.3} us (target <= 0.5)",
+        mean_ns("step 16x12") / 1e3
+    );
     println!("targets: render 320x240 <= 3x memset, render 80x60 < 1 us, step 80x60 <= 1.5 us, step 320x240 <= 6 us");
 }

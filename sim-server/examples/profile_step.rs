@@ -21,7 +21,9 @@ fn main() {
             // The full preset with some items (family.item, comma-separated) set to 0.
             let mut cfg = RandomizationConfig::preset(RandomizationPreset::Full);
             for item in item["full-".len()..].split(',') {
-                let (family, name) = item.split_once('.').expect("full-FAMILY.ITEM[,FAMILY.ITEM...]");
+                let (family, name) = item
+                    .split_once('.')
+                    .expect("full-FAMILY.ITEM[,FAMILY.ITEM...]");
                 let set = match family {
                     "line" => cfg.line.set(name, 0.0),
                     "ground" => cfg.ground.set(name, 0.0),
@@ -32,13 +34,30 @@ fn main() {
             }
             cfg
         }
-        Some(item) => RandomizationConfig::each_item_alone().into_iter().find(|(name, _)| name == item).unwrap_or_else(|| panic!("no item {item}")).1,
+        Some(item) => {
+            RandomizationConfig::each_item_alone()
+                .into_iter()
+                .find(|(name, _)| name == item)
+                .unwrap_or_else(|| panic!("no item {item}"))
+                .1
+        }
     };
     let args: Vec<u64> = args.iter().map(|a| a.parse().expect(USAGE)).collect();
-    let [w, h, steps] = args[..] else { panic!("{USAGE}") };
-    let cfg = EnvConfig { camera: CameraModel::with_resolution(w as u32, h as u32), max_steps: 0, randomization, ..Default::default() };
+    let [w, h, steps] = args[..] else {
+        panic!("{USAGE}")
+    };
+    let cfg = EnvConfig {
+        camera: CameraModel::with_resolution(w as u32, h as u32),
+        max_steps: 0,
+        randomization,
+        ..Default::default()
+    };
     let mut env = BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap();
-    env.set_reference(Some(&controllers::ControllerSpec::reference(env.config(), None))).unwrap();
+    env.set_reference(Some(&controllers::ControllerSpec::reference(
+        env.config(),
+        None,
+    )))
+    .unwrap();
     let mut batch = OwnedBatch::new(env);
     batch.apply(&[EnvCommand::Reset { seed: Some(1) }]).unwrap();
     let mut resets = 0;
@@ -48,9 +67,16 @@ fn main() {
             resets += 1;
             EnvCommand::Reset { seed: Some(1) }
         } else {
-            EnvCommand::Step { omega: r.reference_omega, v: None, pan: None }
+            EnvCommand::Step {
+                omega: r.reference_omega,
+                v: None,
+                pan: None,
+            }
         };
         batch.apply(&[cmd]).unwrap();
     }
-    println!("{steps} steps at {w}x{h}, {resets} resets, final progress {:.3} m", batch.records[0].progress);
+    println!(
+        "{steps} steps at {w}x{h}, {resets} resets, final progress {:.3} m",
+        batch.records[0].progress
+    );
 }

@@ -19,7 +19,10 @@ fn check_open(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigErr
     if value.is_finite() && value > lo && value < hi {
         Ok(())
     } else {
-        Err(ConfigError::new(field, format!("{value} is outside the allowed range ({lo}, {hi})")))
+        Err(ConfigError::new(
+            field,
+            format!("{value} is outside the allowed range ({lo}, {hi})"),
+        ))
     }
 }
 
@@ -47,7 +50,9 @@ pub fn section6_varpi(sigma: f64) -> f64 {
 /// `z_max = Z_max(H) / R` for the paper's camera, where `Z_max(H)` is the half-width of the
 /// ground it sees on the line `H` ahead of P. `None` when no such line is in front of it.
 pub fn camera_z_max(horizon_m: f64, radius_m: f64) -> Option<f64> {
-    CameraModel::default().half_width_at(horizon_m).map(|z| z / radius_m)
+    CameraModel::default()
+        .half_width_at(horizon_m)
+        .map(|z| z / radius_m)
 }
 
 /// One eigenvalue of the 2×2 Jacobian.
@@ -74,12 +79,22 @@ impl Physical {
         ConfigError::check_above("horizon_m", horizon_m, 0.0, f64::INFINITY)?;
         ConfigError::check_above("v0", v0, 0.0, f64::INFINITY)?;
         ConfigError::check_above("k", k, 0.0, f64::INFINITY)?;
-        Ok(Self { radius_m, horizon_m, v0, k })
+        Ok(Self {
+            radius_m,
+            horizon_m,
+            v0,
+            k,
+        })
     }
 
     /// The inverse of eq. 7: `H = σ R`, `k = V0 / (ϖ R²)`.
     pub fn from_dimensionless(sigma: f64, varpi: f64, radius_m: f64, v0: f64) -> Self {
-        Self { radius_m, horizon_m: sigma * radius_m, v0, k: v0 / (varpi * radius_m * radius_m) }
+        Self {
+            radius_m,
+            horizon_m: sigma * radius_m,
+            v0,
+            k: v0 / (varpi * radius_m * radius_m),
+        }
     }
 
     /// σ = H / R.
@@ -123,13 +138,20 @@ pub struct PhaseGrid {
 
 impl PhaseGrid {
     pub fn cell_centre(&self, i: usize, j: usize) -> (f64, f64) {
-        (-1.0 + (i as f64 + 0.5) * 2.0 / self.nu as f64, (j as f64 + 0.5) * self.v_max / self.nv as f64)
+        (
+            -1.0 + (i as f64 + 0.5) * 2.0 / self.nu as f64,
+            (j as f64 + 0.5) * self.v_max / self.nv as f64,
+        )
     }
 
     /// The cell holding `(u, v)`, if it is in the grid's box.
     pub fn cell_of(&self, u: f64, v: f64) -> Option<(usize, usize)> {
-        let (fi, fj) = ((u + 1.0) / 2.0 * self.nu as f64, v / self.v_max * self.nv as f64);
-        (fi >= 0.0 && fj >= 0.0 && fi < self.nu as f64 && fj < self.nv as f64).then_some((fi as usize, fj as usize))
+        let (fi, fj) = (
+            (u + 1.0) / 2.0 * self.nu as f64,
+            v / self.v_max * self.nv as f64,
+        );
+        (fi >= 0.0 && fj >= 0.0 && fi < self.nu as f64 && fj < self.nv as f64)
+            .then_some((fi as usize, fj as usize))
     }
 }
 
@@ -145,7 +167,9 @@ pub struct Domain {
 
 impl Domain {
     pub fn contains(&self, u: f64, v: f64) -> bool {
-        self.grid.cell_of(u, v).is_some_and(|(i, j)| self.arrival[j * self.grid.nu + i].is_some())
+        self.grid
+            .cell_of(u, v)
+            .is_some_and(|(i, j)| self.arrival[j * self.grid.nu + i].is_some())
     }
 
     /// Fraction of the box `[−1, 1] × (0, v_max]` in the domain.
@@ -175,7 +199,11 @@ impl CircleAnalysis {
         if let Some(z) = z_max {
             check_open("z_max", z, 0.0, f64::INFINITY)?;
         }
-        Ok(Self { sigma, varpi, z_max })
+        Ok(Self {
+            sigma,
+            varpi,
+            z_max,
+        })
     }
 
     /// From physical parameters; a σ out of range is reported against `horizon_m`, and a
@@ -183,7 +211,10 @@ impl CircleAnalysis {
     pub fn from_physical(p: &Physical, z_max: Option<f64>) -> Result<Self, ConfigError> {
         let sigma = p.sigma();
         check_open("sigma", sigma, 0.0, 1.0).map_err(|e| {
-            ConfigError::new("horizon_m", format!("horizon_m / radius = {sigma} ({})", e.message))
+            ConfigError::new(
+                "horizon_m",
+                format!("horizon_m / radius = {sigma} ({})", e.message),
+            )
         })?;
         let z_max = z_max.or_else(|| camera_z_max(p.horizon_m, p.radius_m));
         Self::new(sigma, p.varpi(), z_max)
@@ -214,7 +245,10 @@ impl CircleAnalysis {
     /// eq. 9: the Jacobian of the field at `(u, v)`, `|u| < 1`.
     pub fn jacobian_at(&self, u: f64, v: f64) -> [[f64; 2]; 2] {
         let r = root(u);
-        [[-u * v / r, r - 2.0 * v], [v - r + u * (u - self.sigma) / r, u - self.sigma]]
+        [
+            [-u * v / r, r - 2.0 * v],
+            [v - r + u * (u - self.sigma) / r, u - self.sigma],
+        ]
     }
 
     /// eq. 10 with the corrected first entry `J11 = −(σ/2)(1 + √(1 + 4ϖ/(1−σ²)))`.
@@ -242,10 +276,25 @@ impl CircleAnalysis {
         let disc = t * t - 4.0 * d;
         if disc < 0.0 {
             let im = (-disc).sqrt() / 2.0;
-            [Eigenvalue { re: t / 2.0, im }, Eigenvalue { re: t / 2.0, im: -im }]
+            [
+                Eigenvalue { re: t / 2.0, im },
+                Eigenvalue {
+                    re: t / 2.0,
+                    im: -im,
+                },
+            ]
         } else {
             let s = disc.sqrt();
-            [Eigenvalue { re: (t + s) / 2.0, im: 0.0 }, Eigenvalue { re: (t - s) / 2.0, im: 0.0 }]
+            [
+                Eigenvalue {
+                    re: (t + s) / 2.0,
+                    im: 0.0,
+                },
+                Eigenvalue {
+                    re: (t - s) / 2.0,
+                    im: 0.0,
+                },
+            ]
         }
     }
 
@@ -271,14 +320,20 @@ impl CircleAnalysis {
         let geometry = u.abs() <= 1.0 && v > 0.0;
         match constraint {
             Constraint::Geometry => geometry,
-            Constraint::GeometryAndVision => geometry && self.z_max.is_some_and(|z| z_of(u, v).abs() <= z),
+            Constraint::GeometryAndVision => {
+                geometry && self.z_max.is_some_and(|z| z_of(u, v).abs() <= z)
+            }
         }
     }
 
     /// Time limit in τ: long enough for the slowest mode to shrink a unit error below 0.1σ
     /// many times over, bounded to keep tiny-ϖ cases finite.
     fn tau_limit(&self) -> f64 {
-        let slow = self.eigenvalues().iter().map(|e| e.re.abs()).fold(f64::INFINITY, f64::min);
+        let slow = self
+            .eigenvalues()
+            .iter()
+            .map(|e| e.re.abs())
+            .fold(f64::INFINITY, f64::min);
         (60.0 / slow).clamp(200.0, 4000.0)
     }
 
@@ -287,12 +342,20 @@ impl CircleAnalysis {
         let k2 = self.field(u + h / 2.0 * k1.0, v + h / 2.0 * k1.1);
         let k3 = self.field(u + h / 2.0 * k2.0, v + h / 2.0 * k2.1);
         let k4 = self.field(u + h * k3.0, v + h * k3.1);
-        (u + h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0), v + h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1))
+        (
+            u + h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
+            v + h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1),
+        )
     }
 
     /// Integrates eq. 6 with RK4 from `start`, calling `visit` on every state (start included),
     /// until the state is within 0.1σ of the equilibrium, breaks `constraint`, or time runs out.
-    pub fn integrate(&self, start: (f64, f64), constraint: Constraint, mut visit: impl FnMut((f64, f64))) -> Outcome {
+    pub fn integrate(
+        &self,
+        start: (f64, f64),
+        constraint: Constraint,
+        mut visit: impl FnMut((f64, f64)),
+    ) -> Outcome {
         let eq = self.equilibrium();
         let radius = ARRIVAL_RADIUS_PER_SIGMA * self.sigma;
         let steps = (self.tau_limit() / DT).ceil() as usize;
@@ -312,7 +375,11 @@ impl CircleAnalysis {
     }
 
     /// The trajectory from `start` (see [`CircleAnalysis::integrate`]), for plotting.
-    pub fn trajectory(&self, start: (f64, f64), constraint: Constraint) -> (Vec<(f64, f64)>, Outcome) {
+    pub fn trajectory(
+        &self,
+        start: (f64, f64),
+        constraint: Constraint,
+    ) -> (Vec<(f64, f64)>, Outcome) {
         let mut points = Vec::new();
         let outcome = self.integrate(start, constraint, |p| points.push(p));
         (points, outcome)
@@ -320,18 +387,35 @@ impl CircleAnalysis {
 
     /// The numerical domain of attraction: cells whose centre's trajectory arrives while
     /// keeping `constraint`. The vision variant needs z_max (error names `z_max`).
-    pub fn domain_of_attraction(&self, grid: PhaseGrid, constraint: Constraint) -> Result<Domain, ConfigError> {
+    pub fn domain_of_attraction(
+        &self,
+        grid: PhaseGrid,
+        constraint: Constraint,
+    ) -> Result<Domain, ConfigError> {
         if constraint == Constraint::GeometryAndVision && self.z_max.is_none() {
-            return Err(ConfigError::new("z_max", "no value given: the domain inside the field of vision needs it"));
+            return Err(ConfigError::new(
+                "z_max",
+                "no value given: the domain inside the field of vision needs it",
+            ));
         }
         let arrival = (0..grid.nu * grid.nv)
             .into_par_iter()
-            .map(|idx| match self.integrate(grid.cell_centre(idx % grid.nu, idx / grid.nu), constraint, |_| {}) {
-                Outcome::Arrived(tau) => Some(tau),
-                _ => None,
+            .map(|idx| {
+                match self.integrate(
+                    grid.cell_centre(idx % grid.nu, idx / grid.nu),
+                    constraint,
+                    |_| {},
+                ) {
+                    Outcome::Arrived(tau) => Some(tau),
+                    _ => None,
+                }
             })
             .collect();
-        Ok(Domain { grid, constraint, arrival })
+        Ok(Domain {
+            grid,
+            constraint,
+            arrival,
+        })
     }
 
     /// Section 5.3's stabilisation angle for an arrival time `tau`: `φ = ϖ τ` (rad, eq. 15).
@@ -353,8 +437,14 @@ mod tests {
         let du = (a.field(u + h, v), a.field(u - h, v));
         let dv = (a.field(u, v + h), a.field(u, v - h));
         [
-            [(du.0 .0 - du.1 .0) / (2.0 * h), (dv.0 .0 - dv.1 .0) / (2.0 * h)],
-            [(du.0 .1 - du.1 .1) / (2.0 * h), (dv.0 .1 - dv.1 .1) / (2.0 * h)],
+            [
+                (du.0 .0 - du.1 .0) / (2.0 * h),
+                (dv.0 .0 - dv.1 .0) / (2.0 * h),
+            ],
+            [
+                (du.0 .1 - du.1 .1) / (2.0 * h),
+                (dv.0 .1 - dv.1 .1) / (2.0 * h),
+            ],
         ]
     }
 
@@ -364,7 +454,10 @@ mod tests {
             let a = CircleAnalysis::new(s, w, None).unwrap();
             let (u, v) = a.equilibrium();
             let (du, dv) = a.field(u, v);
-            assert!(du.abs() < 1e-12 && dv.abs() < 1e-12, "σ={s} ϖ={w}: field {du} {dv}");
+            assert!(
+                du.abs() < 1e-12 && dv.abs() < 1e-12,
+                "σ={s} ϖ={w}: field {du} {dv}"
+            );
         }
     }
 
@@ -373,15 +466,30 @@ mod tests {
         for &(s, w) in &[(0.6, 0.07), (0.2, 0.01), (0.8, 0.5)] {
             let a = CircleAnalysis::new(s, w, None).unwrap();
             let eq = a.equilibrium();
-            let (closed, fd, eq9) = (a.jacobian_at_equilibrium(), finite_difference_jacobian(&a, eq), a.jacobian_at(eq.0, eq.1));
+            let (closed, fd, eq9) = (
+                a.jacobian_at_equilibrium(),
+                finite_difference_jacobian(&a, eq),
+                a.jacobian_at(eq.0, eq.1),
+            );
             for r in 0..2 {
                 for c in 0..2 {
-                    assert!((closed[r][c] - fd[r][c]).abs() < 1e-6, "σ={s} ϖ={w} J{}{}: {} vs {}", r + 1, c + 1, closed[r][c], fd[r][c]);
+                    assert!(
+                        (closed[r][c] - fd[r][c]).abs() < 1e-6,
+                        "σ={s} ϖ={w} J{}{}: {} vs {}",
+                        r + 1,
+                        c + 1,
+                        closed[r][c],
+                        fd[r][c]
+                    );
                     assert!((eq9[r][c] - fd[r][c]).abs() < 1e-6);
                 }
             }
             let misprint = -0.5 * (s + (1.0 + 4.0 * w / (1.0 - s * s)).sqrt());
-            assert!((misprint - fd[0][0]).abs() > 1e-2, "misprint {misprint} agrees with {}", fd[0][0]);
+            assert!(
+                (misprint - fd[0][0]).abs() > 1e-2,
+                "misprint {misprint} agrees with {}",
+                fd[0][0]
+            );
         }
     }
 
@@ -396,7 +504,11 @@ mod tests {
         for i in 1..20 {
             for &w in &[1e-4, 0.01, 0.07, 0.3, 1.0, 10.0] {
                 let a = CircleAnalysis::new(i as f64 / 20.0, w, None).unwrap();
-                assert!(a.trace() < 0.0 && a.determinant() > 0.0 && a.is_stable(), "σ={} ϖ={w}", a.sigma);
+                assert!(
+                    a.trace() < 0.0 && a.determinant() > 0.0 && a.is_stable(),
+                    "σ={} ϖ={w}",
+                    a.sigma
+                );
                 assert!(a.eigenvalues().iter().all(|e| e.re < 0.0));
             }
         }
@@ -411,7 +523,10 @@ mod tests {
             let prod = (l1.re * l2.re - l1.im * l2.im, l1.re * l2.im + l1.im * l2.re);
             assert!((prod.0 - a.determinant()).abs() < 1e-12 && prod.1.abs() < 1e-12);
         }
-        assert!(CircleAnalysis::new(0.6, 0.5, None).unwrap().eigenvalues()[0].im > 0.0, "expected a complex pair");
+        assert!(
+            CircleAnalysis::new(0.6, 0.5, None).unwrap().eigenvalues()[0].im > 0.0,
+            "expected a complex pair"
+        );
     }
 
     #[test]
@@ -427,12 +542,22 @@ mod tests {
     #[test]
     fn on_the_eq12_family_with_the_paper_camera_k_is_4_v0_over_h_squared() {
         let cam = CameraModel::default();
-        let h = cam.scanline(cam.height as f64 / 2.0, f64::INFINITY).unwrap().x;
+        let h = cam
+            .scanline(cam.height as f64 / 2.0, f64::INFINITY)
+            .unwrap()
+            .x;
         for &(r, v0) in &[(0.5, 0.1), (1.0, 0.3), (3.0, 1.2)] {
             let sigma = h / r;
             let p = Physical::from_dimensionless(sigma, sigma * sigma / 4.0, r, v0);
-            assert!((p.k - 4.0 * v0 / (h * h)).abs() < 1e-9 * p.k, "R={r}: k={}", p.k);
-            assert!((p.sigma() - sigma).abs() < 1e-12 && (p.varpi() - sigma * sigma / 4.0).abs() < 1e-12);
+            assert!(
+                (p.k - 4.0 * v0 / (h * h)).abs() < 1e-9 * p.k,
+                "R={r}: k={}",
+                p.k
+            );
+            assert!(
+                (p.sigma() - sigma).abs() < 1e-12
+                    && (p.varpi() - sigma * sigma / 4.0).abs() < 1e-12
+            );
         }
     }
 
@@ -441,8 +566,14 @@ mod tests {
         let p = Physical::new(1.0, 0.312, 0.2, 5.0).unwrap();
         let a = CircleAnalysis::from_physical(&p, None).unwrap();
         assert!((a.sigma - 0.312).abs() < 1e-12 && (a.varpi - 0.04).abs() < 1e-12);
-        assert!((a.z_max.unwrap() - 0.139).abs() < 5e-4, "z_max {:?}", a.z_max);
-        let scaled = CircleAnalysis::from_physical(&Physical::new(2.0, 0.312, 0.2, 5.0).unwrap(), None).unwrap();
+        assert!(
+            (a.z_max.unwrap() - 0.139).abs() < 5e-4,
+            "z_max {:?}",
+            a.z_max
+        );
+        let scaled =
+            CircleAnalysis::from_physical(&Physical::new(2.0, 0.312, 0.2, 5.0).unwrap(), None)
+                .unwrap();
         assert!((scaled.z_max.unwrap() - a.z_max.unwrap() / 2.0).abs() < 1e-12);
     }
 
@@ -466,13 +597,20 @@ mod tests {
         let (u, v) = inflection_jump(eq);
         assert_eq!(u, -a.sigma);
         assert!((z_of(u, v) + z_of(eq.0, eq.1)).abs() < 1e-12);
-        assert!(matches!(a.integrate((u, v), Constraint::Geometry, |_| {}), Outcome::Arrived(_)));
+        assert!(matches!(
+            a.integrate((u, v), Constraint::Geometry, |_| {}),
+            Outcome::Arrived(_)
+        ));
     }
 
     #[test]
     fn inflection_transition_at_sigma_0_7_on_eq12_takes_about_89_degrees() {
         let a = CircleAnalysis::new(0.7, 0.49 / 4.0, None).unwrap();
-        let Outcome::Arrived(tau) = a.integrate(inflection_jump(a.equilibrium()), Constraint::Geometry, |_| {}) else {
+        let Outcome::Arrived(tau) = a.integrate(
+            inflection_jump(a.equilibrium()),
+            Constraint::Geometry,
+            |_| {},
+        ) else {
             panic!("the transition does not converge")
         };
         let degrees = a.angle_of(tau).to_degrees();
@@ -482,7 +620,11 @@ mod tests {
     #[test]
     fn domain_of_attraction_holds_the_equilibrium_and_a_neighbourhood_and_nothing_beyond_u_1() {
         let a = CircleAnalysis::new(0.6, 0.07, Some(0.26)).unwrap();
-        let grid = PhaseGrid { nu: 20, nv: 20, v_max: 2.0 };
+        let grid = PhaseGrid {
+            nu: 20,
+            nv: 20,
+            v_max: 2.0,
+        };
         let d = a.domain_of_attraction(grid, Constraint::Geometry).unwrap();
         let (u, v) = a.equilibrium();
         for (du, dv) in [(0.0, 0.0), (0.1, 0.0), (-0.1, 0.0), (0.0, 0.1), (0.0, -0.1)] {
@@ -491,12 +633,16 @@ mod tests {
         assert!(!d.contains(1.02, v) && !d.contains(-1.02, v) && !d.contains(u, -0.05));
         let f = d.area_fraction();
         assert!(f > 0.05 && f < 1.0, "area fraction {f}");
-        let vision = a.domain_of_attraction(grid, Constraint::GeometryAndVision).unwrap();
+        let vision = a
+            .domain_of_attraction(grid, Constraint::GeometryAndVision)
+            .unwrap();
         assert!(vision.area_fraction() < f);
         for j in 0..grid.nv {
             for i in 0..grid.nu {
                 let (cu, cv) = grid.cell_centre(i, j);
-                assert!(!vision.contains(cu, cv) || (d.contains(cu, cv) && z_of(cu, cv).abs() <= 0.26));
+                assert!(
+                    !vision.contains(cu, cv) || (d.contains(cu, cv) && z_of(cu, cv).abs() <= 0.26)
+                );
             }
         }
     }
@@ -504,13 +650,38 @@ mod tests {
     #[test]
     fn range_errors_name_the_field_and_the_interval() {
         let e = CircleAnalysis::new(1.2, 0.07, None).unwrap_err();
-        assert_eq!(e.to_string(), "invalid `sigma`: 1.2 is outside the allowed range (0, 1)");
-        assert_eq!(CircleAnalysis::new(0.5, 0.0, None).unwrap_err().field, "varpi");
-        assert_eq!(CircleAnalysis::new(0.5, 0.1, Some(-1.0)).unwrap_err().field, "z_max");
+        assert_eq!(
+            e.to_string(),
+            "invalid `sigma`: 1.2 is outside the allowed range (0, 1)"
+        );
+        assert_eq!(
+            CircleAnalysis::new(0.5, 0.0, None).unwrap_err().field,
+            "varpi"
+        );
+        assert_eq!(
+            CircleAnalysis::new(0.5, 0.1, Some(-1.0)).unwrap_err().field,
+            "z_max"
+        );
         assert_eq!(Physical::new(1.0, 0.3, 0.2, -1.0).unwrap_err().field, "k");
         let far = Physical::new(0.2, 0.3, 0.2, 1.0).unwrap();
-        assert_eq!(CircleAnalysis::from_physical(&far, None).unwrap_err().field, "horizon_m");
+        assert_eq!(
+            CircleAnalysis::from_physical(&far, None).unwrap_err().field,
+            "horizon_m"
+        );
         let no_vision = CircleAnalysis::new(0.5, 0.1, None).unwrap();
-        assert_eq!(no_vision.domain_of_attraction(PhaseGrid { nu: 2, nv: 2, v_max: 2.0 }, Constraint::GeometryAndVision).unwrap_err().field, "z_max");
+        assert_eq!(
+            no_vision
+                .domain_of_attraction(
+                    PhaseGrid {
+                        nu: 2,
+                        nv: 2,
+                        v_max: 2.0
+                    },
+                    Constraint::GeometryAndVision
+                )
+                .unwrap_err()
+                .field,
+            "z_max"
+        );
     }
 }

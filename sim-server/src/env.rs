@@ -30,7 +30,11 @@ use std::sync::Arc;
 pub enum EnvCommand {
     /// Advance one control period with angular velocity `omega` (rad/s), speed `v` (m/s, V0 if
     /// None) and the camera's pan joint moving towards `pan` (rad, left positive; None: hold it).
-    Step { omega: f64, v: Option<f64>, pan: Option<f64> },
+    Step {
+        omega: f64,
+        v: Option<f64>,
+        pan: Option<f64>,
+    },
     /// Start a new episode; `Some(seed)` reseeds the environment's RNG, `None` continues its stream.
     Reset { seed: Option<u64> },
     /// Leave the environment, its frame and its record untouched.
@@ -73,16 +77,32 @@ impl World {
         let track = Track::from_spec(&config.track, base_dir)?;
         let renderer = Renderer::new(&config.camera, &config.line);
         let sensor = SensorModel::new(&config.sensor);
-        let reference_reach = config.camera.half_width_at(config.reference_horizon_m).unwrap_or(0.0);
+        let reference_reach = config
+            .camera
+            .half_width_at(config.reference_horizon_m)
+            .unwrap_or(0.0);
         let randomization = config.randomization.world();
         let clean_draws = WorldDraws::clean(&config);
-        Ok(World { config, track, renderer, sensor, randomization, clean_draws, reference_reach })
+        Ok(World {
+            config,
+            track,
+            renderer,
+            sensor,
+            randomization,
+            clean_draws,
+            reference_reach,
+        })
     }
 
     /// The randomized world of one episode, drawn from its own generator seeded by `seed` (the
     /// env's RNG gives the seed at reset; a snapshot keeps it, so restoring rebuilds the same world).
     pub(crate) fn draw_episode_world(&self, seed: u64) -> EpisodeWorld {
-        EpisodeWorld::draw(&self.randomization, &self.config, &self.track, &mut ChaCha8Rng::seed_from_u64(seed))
+        EpisodeWorld::draw(
+            &self.randomization,
+            &self.config,
+            &self.track,
+            &mut ChaCha8Rng::seed_from_u64(seed),
+        )
     }
 
     /// The exact Z at `horizon_m` ahead of P (the crossing of that ground line with the centre line
@@ -100,7 +120,12 @@ impl World {
     }
 
     /// Z, with the ground line it was measured on (origin and unit direction).
-    fn exact_crossing(&self, pose: &Pose, horizon_m: f64, crossings: &mut Vec<f64>) -> (Option<f64>, Vec2, Vec2) {
+    fn exact_crossing(
+        &self,
+        pose: &Pose,
+        horizon_m: f64,
+        crossings: &mut Vec<f64>,
+    ) -> (Option<f64>, Vec2, Vec2) {
         let (s, c) = pose.theta.sin_cos();
         let (forward, left) = (Vec2::new(c, s), Vec2::new(-s, c));
         let origin = Vec2::new(pose.x, pose.y) + forward * horizon_m;
@@ -109,8 +134,16 @@ impl World {
         } else {
             self.config.camera.half_width_at(horizon_m).unwrap_or(0.0)
         };
-        self.track.centre_crossings_within(origin, left, reach, crossings);
-        (crossings.iter().copied().min_by(|a, b| a.abs().total_cmp(&b.abs())), origin, left)
+        self.track
+            .centre_crossings_within(origin, left, reach, crossings);
+        (
+            crossings
+                .iter()
+                .copied()
+                .min_by(|a, b| a.abs().total_cmp(&b.abs())),
+            origin,
+            left,
+        )
     }
 }
 
@@ -185,19 +218,33 @@ impl EnvState {
         }
     }
 
-    fn reset(&mut self, world: &World, seed: Option<u64>, frame: &mut [u8], record: &mut EnvRecord) {
+    fn reset(
+        &mut self,
+        world: &World,
+        seed: Option<u64>,
+        frame: &mut [u8],
+        record: &mut EnvRecord,
+    ) {
         let st = &mut self.state;
         if let Some(seed) = seed {
             st.rng = ChaCha8Rng::seed_from_u64(seed);
         }
         let start = &world.config.start;
-        let s0 = if start.random_progress { st.rng.random::<f64>() * world.track.length() } else { 0.0 };
+        let s0 = if start.random_progress {
+            st.rng.random::<f64>() * world.track.length()
+        } else {
+            0.0
+        };
         let lateral = start.lateral_offset_m + start.lateral_std_m * normal(&mut st.rng);
         let heading_error = start.heading_offset_rad + start.heading_std_rad * normal(&mut st.rng);
         let (p, heading, _) = world.track.pose_at(s0);
         let left = Vec2::new(-heading.sin(), heading.cos());
         let p = p + left * lateral;
-        st.pose = Pose { x: p.x, y: p.y, theta: heading + heading_error };
+        st.pose = Pose {
+            x: p.x,
+            y: p.y,
+            theta: heading + heading_error,
+        };
         st.pan = 0.0;
         st.step = 0;
         st.episode += 1;
@@ -211,7 +258,8 @@ impl EnvState {
         }
         st.stats = EpisodeStats::default();
         st.lighting = world.sensor.draw_lighting(&mut st.rng);
-        st.robot.reset(&world.config.randomization.robot(), &mut st.rng);
+        st.robot
+            .reset(&world.config.randomization.robot(), &mut st.rng);
         st.ended = false;
         // Drawn after everything else, so a clean world consumes the RNG exactly as before: one
         // seed from the env's RNG, the world from a generator of its own (a snapshot keeps the seed).
@@ -220,7 +268,13 @@ impl EnvState {
         self.observe(world, frame, record, (0.0, 0.0), (0.0, 0.0), 0.0);
     }
 
-    fn step(&mut self, world: &World, action: PendingAction, frame: &mut [u8], record: &mut EnvRecord) {
+    fn step(
+        &mut self,
+        world: &World,
+        action: PendingAction,
+        frame: &mut [u8],
+        record: &mut EnvRecord,
+    ) {
         let cfg = &world.config;
         let st = &mut self.state;
         let PendingAction { omega, v, pan } = st.robot.delay(action);
@@ -229,7 +283,9 @@ impl EnvState {
             Some(limits) => apply_wheel_limits(v, omega, limits),
             None => (v, omega),
         };
-        let (v_actual, omega_actual) = st.robot.actuate(&cfg.randomization.robot(), v, omega, &mut st.rng);
+        let (v_actual, omega_actual) =
+            st.robot
+                .actuate(&cfg.randomization.robot(), v, omega, &mut st.rng);
         st.pose = st.pose.advance(v_actual, omega_actual, cfg.dt);
         if let Some(target) = pan {
             st.pan = cfg.camera.pan.step(st.pan, target, cfg.dt);
@@ -238,20 +294,52 @@ impl EnvState {
         st.time = st.step as f64 * cfg.dt;
         let before = st.progress;
         st.stats.observe_step(v, omega);
-        self.observe(world, frame, record, (v, omega), (v_actual, omega_actual), before);
+        self.observe(
+            world,
+            frame,
+            record,
+            (v, omega),
+            (v_actual, omega_actual),
+            before,
+        );
         self.state.ended = record.terminated != 0 || record.truncated != 0;
     }
 
     /// Renders the frame and fills the record for the current pose.
-    fn observe(&mut self, world: &World, frame: &mut [u8], record: &mut EnvRecord, (v, omega): (f64, f64), (v_actual, omega_actual): (f64, f64), progress_before: f64) {
+    fn observe(
+        &mut self,
+        world: &World,
+        frame: &mut [u8],
+        record: &mut EnvRecord,
+        (v, omega): (f64, f64),
+        (v_actual, omega_actual): (f64, f64),
+        progress_before: f64,
+    ) {
         let cfg = &world.config;
         let st = &mut self.state;
         let visible = match &mut self.world {
-            Some(episode) => episode.render(&st.pose, st.pan, (v, omega), frame, &mut self.scratch, &mut st.rng),
-            None => world.renderer.render_panned(&world.track, &st.pose, st.pan, frame, &mut self.scratch),
+            Some(episode) => episode.render(
+                &st.pose,
+                st.pan,
+                (v, omega),
+                frame,
+                &mut self.scratch,
+                &mut st.rng,
+            ),
+            None => world.renderer.render_panned(
+                &world.track,
+                &st.pose,
+                st.pan,
+                frame,
+                &mut self.scratch,
+            ),
         };
-        world.sensor.apply(frame, cfg.camera.width as usize, &st.lighting, &mut st.rng);
-        let projection = world.track.project_near(Vec2::new(st.pose.x, st.pose.y), st.last_piece as usize);
+        world
+            .sensor
+            .apply(frame, cfg.camera.width as usize, &st.lighting, &mut st.rng);
+        let projection = world
+            .track
+            .project_near(Vec2::new(st.pose.x, st.pose.y), st.last_piece as usize);
         st.last_piece = projection.piece as u64;
         let mut ds = projection.s - st.last_s;
         if world.track.is_closed() {
@@ -270,15 +358,35 @@ impl EnvState {
         }
         let lateral = projection.signed_distance;
         st.stats.observe_state(lateral);
-        let terminated = st.lost_for >= cfg.termination.lost_timeout_s - 1e-9 || lateral.abs() > cfg.termination.max_lateral_m;
+        let terminated = st.lost_for >= cfg.termination.lost_timeout_s - 1e-9
+            || lateral.abs() > cfg.termination.max_lateral_m;
         let truncated = cfg.max_steps > 0 && st.step >= cfg.max_steps;
         let bend = projection.curvature * lateral;
-        let reward = if stepped { step_reward(cfg, st.progress - progress_before, (st.last_bend + bend) / 2.0, lateral) } else { 0.0 };
+        let reward = if stepped {
+            step_reward(
+                cfg,
+                st.progress - progress_before,
+                (st.last_bend + bend) / 2.0,
+                lateral,
+            )
+        } else {
+            0.0
+        };
         st.last_bend = bend;
-        let z_exact = world.exact_z(&st.pose, cfg.reference_horizon_m, &mut self.crossings).unwrap_or(f64::NAN);
+        let z_exact = world
+            .exact_z(&st.pose, cfg.reference_horizon_m, &mut self.crossings)
+            .unwrap_or(f64::NAN);
         let reference = match &mut self.reference {
-            Some(law) => law.act(&Observation { frame, exact: None, pan: st.pan }),
-            None => Action { v: f64::NAN, omega: f64::NAN, pan: None },
+            Some(law) => law.act(&Observation {
+                frame,
+                exact: None,
+                pan: st.pan,
+            }),
+            None => Action {
+                v: f64::NAN,
+                omega: f64::NAN,
+                pan: None,
+            },
         };
         let figures = st.stats.figures();
         let d = self.world.as_ref().map_or(&world.clean_draws, |w| &w.draws);
@@ -295,7 +403,11 @@ impl EnvState {
             z_exact,
             reference_omega: reference.omega,
             reference_v: reference.v,
-            reference_pan: reference.pan.unwrap_or(if self.reference.is_some() { st.pan } else { f64::NAN }),
+            reference_pan: reference.pan.unwrap_or(if self.reference.is_some() {
+                st.pan
+            } else {
+                f64::NAN
+            }),
             pan: st.pan,
             time: st.time,
             mean_abs_error: figures.mean_abs_error_m,
@@ -303,7 +415,11 @@ impl EnvState {
             max_abs_error: figures.max_abs_error_m,
             effort: figures.effort,
             mean_speed: figures.mean_speed_m_s,
-            laps: if world.track.is_closed() { st.progress / world.track.length() } else { f64::NAN },
+            laps: if world.track.is_closed() {
+                st.progress / world.track.length()
+            } else {
+                f64::NAN
+            },
             v_actual,
             omega_actual,
             slip: st.robot.slip,
@@ -342,12 +458,22 @@ impl EnvState {
     }
 
     /// Restores a checked snapshot (nothing is changed when the law refuses its memory).
-    fn restore(&mut self, world: &World, state: SimState, law_memory: Option<&[u8]>) -> Result<(), String> {
+    fn restore(
+        &mut self,
+        world: &World,
+        state: SimState,
+        law_memory: Option<&[u8]>,
+    ) -> Result<(), String> {
         match (&mut self.reference, law_memory) {
             (Some(law), Some(memory)) => law.set_memory(memory)?,
             (None, None) => {}
-            (Some(_), None) => return Err("the snapshot has no reference law, this environment has one".into()),
-            (None, Some(_)) => return Err("the snapshot has a reference law's memory, this environment has no reference law".into()),
+            (Some(_), None) => {
+                return Err("the snapshot has no reference law, this environment has one".into())
+            }
+            (None, Some(_)) => return Err(
+                "the snapshot has a reference law's memory, this environment has no reference law"
+                    .into(),
+            ),
         }
         if state.world_seed != self.state.world_seed {
             self.world = state.world_seed.map(|seed| world.draw_episode_world(seed));
@@ -365,7 +491,9 @@ fn step_reward(cfg: &EnvConfig, ds: f64, bend: f64, lateral: f64) -> f64 {
     let w = &cfg.reward;
     match w.version {
         RewardVersion::V0 => w.progress_weight * ds / per_step - w.lateral_weight * e * e,
-        RewardVersion::V1 => w.progress_weight * ds * (1.0 - bend) / per_step - w.lateral_weight * e * e,
+        RewardVersion::V1 => {
+            w.progress_weight * ds * (1.0 - bend) / per_step - w.lateral_weight * e * e
+        }
     }
 }
 
@@ -378,16 +506,28 @@ pub struct BatchEnv {
 
 impl BatchEnv {
     /// `threads` = 0 uses one thread per core.
-    pub fn new(config: EnvConfig, num_envs: usize, threads: usize, base_dir: &Path) -> Result<BatchEnv, ConfigError> {
+    pub fn new(
+        config: EnvConfig,
+        num_envs: usize,
+        threads: usize,
+        base_dir: &Path,
+    ) -> Result<BatchEnv, ConfigError> {
         if !(1..=65536).contains(&num_envs) {
-            return Err(ConfigError::new("num_envs", format!("{num_envs} is outside the allowed range [1, 65536]")));
+            return Err(ConfigError::new(
+                "num_envs",
+                format!("{num_envs} is outside the allowed range [1, 65536]"),
+            ));
         }
         let world = Arc::new(World::new(config, base_dir)?);
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|e| ConfigError::new("threads", e.to_string()))?;
-        Ok(BatchEnv { world, envs: (0..num_envs).map(EnvState::new).collect(), pool })
+        Ok(BatchEnv {
+            world,
+            envs: (0..num_envs).map(EnvState::new).collect(),
+            pool,
+        })
     }
 
     pub fn num_envs(&self) -> usize {
@@ -425,7 +565,10 @@ impl BatchEnv {
     /// run`'s controller, memory reset with the episode). Takes effect from the next reset.
     pub fn set_reference(&mut self, law: Option<&ControllerSpec>) -> Result<(), ConfigError> {
         if law.is_some_and(|l| l.perception != Perception::Image) {
-            return Err(ConfigError::new("perception", "the reference law acts on the rendered frame: use image perception"));
+            return Err(ConfigError::new(
+                "perception",
+                "the reference law acts on the rendered frame: use image perception",
+            ));
         }
         for env in &mut self.envs {
             env.reference = law.map(|l| l.build(&self.world.config)).transpose()?;
@@ -450,28 +593,43 @@ impl BatchEnv {
     pub fn set_states(&mut self, blobs: &[(usize, &[u8])]) -> Result<(), StepError> {
         let context = self.snapshot_context();
         // Entries are named by their env: `states[i]` is the state given for env i.
-        let refuse = |env: usize, message: String| StepError { field: format!("states[{env}]"), message };
+        let refuse = |env: usize, message: String| StepError {
+            field: format!("states[{env}]"),
+            message,
+        };
         let mut decoded = Vec::with_capacity(blobs.len());
         for (i, &(env, blob)) in blobs.iter().enumerate() {
             if env >= self.envs.len() {
-                return Err(refuse(env, format!("is for env {env}, outside [0, {}]", self.envs.len() - 1)));
+                return Err(refuse(
+                    env,
+                    format!("is for env {env}, outside [0, {}]", self.envs.len() - 1),
+                ));
             }
             if blobs[..i].iter().any(|&(e, _)| e == env) {
                 return Err(refuse(env, "is given twice".into()));
             }
-            let (state, law_memory) = crate::snapshot::decode(blob, &context).map_err(|why| refuse(env, format!("cannot be restored: {why}")))?;
-            state.robot.check(&self.world.config.randomization.robot()).map_err(|why| refuse(env, format!("cannot be restored: {why}")))?;
+            let (state, law_memory) = crate::snapshot::decode(blob, &context)
+                .map_err(|why| refuse(env, format!("cannot be restored: {why}")))?;
+            state
+                .robot
+                .check(&self.world.config.randomization.robot())
+                .map_err(|why| refuse(env, format!("cannot be restored: {why}")))?;
             decoded.push((env, state, law_memory));
         }
         // The laws check their memories as they take them: on a refusal, put back what changed.
-        let before: Vec<(SimState, Option<Vec<u8>>)> = decoded.iter().map(|(env, ..)| {
-            let (state, memory) = self.envs[*env].snapshot();
-            (state.clone(), memory)
-        }).collect();
+        let before: Vec<(SimState, Option<Vec<u8>>)> = decoded
+            .iter()
+            .map(|(env, ..)| {
+                let (state, memory) = self.envs[*env].snapshot();
+                (state.clone(), memory)
+            })
+            .collect();
         for (i, (env, state, law_memory)) in decoded.into_iter().enumerate() {
             if let Err(why) = self.envs[env].restore(&self.world, state, law_memory.as_deref()) {
                 for ((env, ..), (state, memory)) in blobs.iter().zip(before).take(i) {
-                    self.envs[*env].restore(&self.world, state, memory.as_deref()).expect("an environment takes back its own state");
+                    self.envs[*env]
+                        .restore(&self.world, state, memory.as_deref())
+                        .expect("an environment takes back its own state");
                 }
                 return Err(refuse(env, format!("cannot be restored: {why}")));
             }
@@ -485,15 +643,26 @@ impl BatchEnv {
     }
 
     fn snapshot_context(&self) -> String {
-        crate::snapshot::context(&self.world.config, self.reference().map(|law| law.describe()))
+        crate::snapshot::context(
+            &self.world.config,
+            self.reference().map(|law| law.describe()),
+        )
     }
 
     /// One command per environment, applied in parallel. Environment i writes
     /// `frames[i·frame_len .. (i+1)·frame_len]` and `records[i]`; `Keep` leaves both untouched.
-    pub fn apply(&mut self, commands: &[EnvCommand], frames: &mut [u8], records: &mut [EnvRecord]) -> Result<(), StepError> {
+    pub fn apply(
+        &mut self,
+        commands: &[EnvCommand],
+        frames: &mut [u8],
+        records: &mut [EnvRecord],
+    ) -> Result<(), StepError> {
         let n = self.envs.len();
         let fl = self.frame_len();
-        let size_error = |field: &str, got: usize, want: usize| StepError { field: field.into(), message: format!("has length {got}, expected {want}") };
+        let size_error = |field: &str, got: usize, want: usize| StepError {
+            field: field.into(),
+            message: format!("has length {got}, expected {want}"),
+        };
         if commands.len() != n {
             return Err(size_error("commands", commands.len(), n));
         }
@@ -505,26 +674,45 @@ impl BatchEnv {
         }
         for (i, cmd) in commands.iter().enumerate() {
             if let EnvCommand::Step { omega, v, pan } = *cmd {
-                if let Some(pan) = pan.filter(|p| !p.is_finite() || p.abs() > std::f64::consts::PI) {
-                    return Err(StepError { field: format!("actions[{i}].pan"), message: format!("{pan} is outside the allowed range [-π, π] rad") });
+                if let Some(pan) = pan.filter(|p| !p.is_finite() || p.abs() > std::f64::consts::PI)
+                {
+                    return Err(StepError {
+                        field: format!("actions[{i}].pan"),
+                        message: format!("{pan} is outside the allowed range [-π, π] rad"),
+                    });
                 }
                 if !omega.is_finite() {
-                    return Err(StepError { field: format!("actions[{i}].omega"), message: format!("{omega} is not a finite number") });
+                    return Err(StepError {
+                        field: format!("actions[{i}].omega"),
+                        message: format!("{omega} is not a finite number"),
+                    });
                 }
                 if let Some(v) = v.filter(|v| !v.is_finite() || v.abs() > 5.0) {
-                    return Err(StepError { field: format!("actions[{i}].v"), message: format!("{v} is outside the allowed range [-5, 5] m/s") });
+                    return Err(StepError {
+                        field: format!("actions[{i}].v"),
+                        message: format!("{v} is outside the allowed range [-5, 5] m/s"),
+                    });
                 }
             }
         }
         let world = &*self.world;
-        let work = |(((env, cmd), frame), record): (((&mut EnvState, &EnvCommand), &mut [u8]), &mut EnvRecord)| match *cmd {
-            EnvCommand::Step { omega, v, pan } => env.step(world, PendingAction { omega, v, pan }, frame, record),
+        let work = |(((env, cmd), frame), record): (
+            ((&mut EnvState, &EnvCommand), &mut [u8]),
+            &mut EnvRecord,
+        )| match *cmd {
+            EnvCommand::Step { omega, v, pan } => {
+                env.step(world, PendingAction { omega, v, pan }, frame, record)
+            }
             EnvCommand::Reset { seed } => env.reset(world, seed, frame, record),
             EnvCommand::Keep => {}
         };
         let envs = &mut self.envs;
         if self.pool.current_num_threads() <= 1 || n == 1 {
-            envs.iter_mut().zip(commands).zip(frames.chunks_exact_mut(fl)).zip(records.iter_mut()).for_each(work);
+            envs.iter_mut()
+                .zip(commands)
+                .zip(frames.chunks_exact_mut(fl))
+                .zip(records.iter_mut())
+                .for_each(work);
         } else {
             self.pool.install(|| {
                 envs.par_iter_mut()
@@ -549,11 +737,16 @@ pub struct OwnedBatch {
 impl OwnedBatch {
     pub fn new(env: BatchEnv) -> OwnedBatch {
         let (n, fl) = (env.num_envs(), env.frame_len());
-        OwnedBatch { env, frames: vec![0; n * fl], records: vec![EnvRecord::default(); n] }
+        OwnedBatch {
+            env,
+            frames: vec![0; n * fl],
+            records: vec![EnvRecord::default(); n],
+        }
     }
 
     pub fn apply(&mut self, commands: &[EnvCommand]) -> Result<(), StepError> {
-        self.env.apply(commands, &mut self.frames, &mut self.records)
+        self.env
+            .apply(commands, &mut self.frames, &mut self.records)
     }
 
     pub fn frame(&self, env: usize) -> &[u8] {
@@ -567,30 +760,74 @@ mod tests {
     use super::*;
 
     fn circle_config() -> EnvConfig {
-        EnvConfig { track: "circle:radius=0.8".parse().unwrap(), max_steps: 50, ..Default::default() }
+        EnvConfig {
+            track: "circle:radius=0.8".parse().unwrap(),
+            max_steps: 50,
+            ..Default::default()
+        }
     }
 
     #[test]
     fn reset_puts_p_on_the_line_at_the_start_with_zero_reward() {
         let mut b = OwnedBatch::new(BatchEnv::new(circle_config(), 2, 1, Path::new(".")).unwrap());
-        b.apply(&[EnvCommand::Reset { seed: Some(1) }, EnvCommand::Keep]).unwrap();
+        b.apply(&[EnvCommand::Reset { seed: Some(1) }, EnvCommand::Keep])
+            .unwrap();
         let r = b.records[0];
         assert!((r.x - 0.8).abs() < 1e-12 && r.y.abs() < 1e-12);
-        assert!(r.lateral_error.abs() < 1e-12 && r.reward == 0.0 && r.line_visible == 1 && r.episode == 1);
-        assert_eq!(b.records[1], EnvRecord::default(), "Keep leaves the record untouched");
-        assert!(b.frame(1).iter().all(|&p| p == 0), "Keep leaves the frame untouched");
+        assert!(
+            r.lateral_error.abs() < 1e-12
+                && r.reward == 0.0
+                && r.line_visible == 1
+                && r.episode == 1
+        );
+        assert_eq!(
+            b.records[1],
+            EnvRecord::default(),
+            "Keep leaves the record untouched"
+        );
+        assert!(
+            b.frame(1).iter().all(|&p| p == 0),
+            "Keep leaves the frame untouched"
+        );
     }
 
     #[test]
     fn nan_action_is_rejected_naming_the_env_and_nothing_changes() {
         let mut b = OwnedBatch::new(BatchEnv::new(circle_config(), 3, 1, Path::new(".")).unwrap());
         b.apply(&[EnvCommand::Reset { seed: Some(0) }; 3]).unwrap();
-        let snapshot = |b: &OwnedBatch| (b.frames.clone(), b.records.iter().flat_map(EnvRecord::to_bytes).collect::<Vec<u8>>());
+        let snapshot = |b: &OwnedBatch| {
+            (
+                b.frames.clone(),
+                b.records
+                    .iter()
+                    .flat_map(EnvRecord::to_bytes)
+                    .collect::<Vec<u8>>(),
+            )
+        };
         let before = snapshot(&b);
-        let bad = [EnvCommand::Step { omega: 0.0, v: None, pan: None }, EnvCommand::Step { omega: 0.0, v: None, pan: None }, EnvCommand::Step { omega: f64::NAN, v: None, pan: None }];
+        let bad = [
+            EnvCommand::Step {
+                omega: 0.0,
+                v: None,
+                pan: None,
+            },
+            EnvCommand::Step {
+                omega: 0.0,
+                v: None,
+                pan: None,
+            },
+            EnvCommand::Step {
+                omega: f64::NAN,
+                v: None,
+                pan: None,
+            },
+        ];
         let e = b.apply(&bad).unwrap_err();
         assert_eq!(e.field, "actions[2].omega");
-        assert!(snapshot(&b) == before, "a rejected batch changed a frame or a record");
+        assert!(
+            snapshot(&b) == before,
+            "a rejected batch changed a frame or a record"
+        );
     }
 
     #[test]
@@ -599,12 +836,41 @@ mod tests {
         b.apply(&[EnvCommand::Reset { seed: Some(0) }; 2]).unwrap();
         let before = b.records.clone();
         for bad in [f64::NAN, 4.0] {
-            let e = b.apply(&[EnvCommand::Step { omega: 0.0, v: None, pan: None }, EnvCommand::Step { omega: 0.0, v: None, pan: Some(bad) }]).unwrap_err();
+            let e = b
+                .apply(&[
+                    EnvCommand::Step {
+                        omega: 0.0,
+                        v: None,
+                        pan: None,
+                    },
+                    EnvCommand::Step {
+                        omega: 0.0,
+                        v: None,
+                        pan: Some(bad),
+                    },
+                ])
+                .unwrap_err();
             assert_eq!(e.field, "actions[1].pan");
             assert!(e.message.contains("[-π, π]"), "{}", e.message);
         }
-        assert!(b.records.iter().zip(&before).all(|(a, b)| a.to_bytes() == b.to_bytes()));
-        b.apply(&[EnvCommand::Step { omega: 0.0, v: None, pan: Some(1.0) }, EnvCommand::Step { omega: 0.0, v: None, pan: None }]).unwrap();
+        assert!(b
+            .records
+            .iter()
+            .zip(&before)
+            .all(|(a, b)| a.to_bytes() == b.to_bytes()));
+        b.apply(&[
+            EnvCommand::Step {
+                omega: 0.0,
+                v: None,
+                pan: Some(1.0),
+            },
+            EnvCommand::Step {
+                omega: 0.0,
+                v: None,
+                pan: None,
+            },
+        ])
+        .unwrap();
         let step = 360f64.to_radians() * circle_config().dt;
         assert!((b.records[0].pan - step).abs() < 1e-12 && b.records[1].pan == 0.0);
     }
@@ -616,7 +882,12 @@ mod tests {
         let mut b = OwnedBatch::new(BatchEnv::new(cfg, 1, 1, Path::new(".")).unwrap());
         b.apply(&[EnvCommand::Reset { seed: Some(0) }]).unwrap();
         for i in 1..=3 {
-            b.apply(&[EnvCommand::Step { omega: 0.25, v: None, pan: None }]).unwrap();
+            b.apply(&[EnvCommand::Step {
+                omega: 0.25,
+                v: None,
+                pan: None,
+            }])
+            .unwrap();
             assert_eq!(b.records[0].truncated == 1, i == 3);
             assert_eq!(b.records[0].terminated, 0);
         }
@@ -627,7 +898,12 @@ mod tests {
         b.apply(&[EnvCommand::Reset { seed: Some(0) }]).unwrap();
         let mut steps = 0;
         while b.records[0].terminated == 0 {
-            b.apply(&[EnvCommand::Step { omega: 0.0, v: None, pan: None }]).unwrap();
+            b.apply(&[EnvCommand::Step {
+                omega: 0.0,
+                v: None,
+                pan: None,
+            }])
+            .unwrap();
             steps += 1;
             assert!(steps < 500);
         }
@@ -638,7 +914,12 @@ mod tests {
     fn following_the_circle_exactly_earns_one_per_step() {
         let mut b = OwnedBatch::new(BatchEnv::new(circle_config(), 1, 1, Path::new(".")).unwrap());
         b.apply(&[EnvCommand::Reset { seed: Some(0) }]).unwrap();
-        b.apply(&[EnvCommand::Step { omega: 0.2 / 0.8, v: None, pan: None }]).unwrap();
+        b.apply(&[EnvCommand::Step {
+            omega: 0.2 / 0.8,
+            v: None,
+            pan: None,
+        }])
+        .unwrap();
         let r = b.records[0];
         assert!(r.lateral_error.abs() < 1e-12);
         assert!((r.reward - 1.0).abs() < 1e-9, "reward {}", r.reward);

@@ -31,7 +31,11 @@ impl Pose {
         let half_turn = 0.5 * omega * dt;
         let chord = v * dt * sinc(half_turn);
         let (s, c) = (self.theta + half_turn).sin_cos();
-        Pose { x: self.x + chord * c, y: self.y + chord * s, theta: self.theta + omega * dt }
+        Pose {
+            x: self.x + chord * c,
+            y: self.y + chord * s,
+            theta: self.theta + omega * dt,
+        }
     }
 }
 
@@ -67,13 +71,24 @@ mod tests {
 
     #[test]
     fn straight_motion_when_omega_is_zero() {
-        let p = Pose { x: 1.0, y: 2.0, theta: 0.3 }.advance(0.5, 0.0, 2.0);
-        assert!((p.x - (1.0 + 0.3f64.cos())).abs() < 1e-15 && (p.y - (2.0 + 0.3f64.sin())).abs() < 1e-15);
+        let p = Pose {
+            x: 1.0,
+            y: 2.0,
+            theta: 0.3,
+        }
+        .advance(0.5, 0.0, 2.0);
+        assert!(
+            (p.x - (1.0 + 0.3f64.cos())).abs() < 1e-15
+                && (p.y - (2.0 + 0.3f64.sin())).abs() < 1e-15
+        );
     }
 
     #[test]
     fn wheel_limits_keep_curvature_and_cap_the_faster_wheel() {
-        let lim = WheelLimits { axle_m: 0.074, max_wheel_speed: 0.2 };
+        let lim = WheelLimits {
+            axle_m: 0.074,
+            max_wheel_speed: 0.2,
+        };
         let (v, w) = apply_wheel_limits(0.2, 4.0, &lim);
         assert!(((v + 0.037 * w) - 0.2).abs() < 1e-12);
         assert!((w / v - 20.0).abs() < 1e-9);

@@ -5,7 +5,11 @@ use sim_server::cli;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "sim-server", version, about = "Vision-based line-following simulator (Coulaud et al., IFAC 2005)")]
+#[command(
+    name = "sim-server",
+    version,
+    about = "Vision-based line-following simulator (Coulaud et al., IFAC 2005)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

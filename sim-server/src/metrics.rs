@@ -38,7 +38,13 @@ pub struct EpisodeFigures {
 impl EpisodeFigures {
     /// The figures an environment wrote into its record.
     pub fn of_record(r: &EnvRecord) -> EpisodeFigures {
-        EpisodeFigures { mean_abs_error_m: r.mean_abs_error, rms_error_m: r.rms_error, max_abs_error_m: r.max_abs_error, effort: r.effort, mean_speed_m_s: r.mean_speed }
+        EpisodeFigures {
+            mean_abs_error_m: r.mean_abs_error,
+            rms_error_m: r.rms_error,
+            max_abs_error_m: r.max_abs_error,
+            effort: r.effort,
+            mean_speed_m_s: r.mean_speed,
+        }
     }
 }
 
@@ -68,8 +74,16 @@ impl EpisodeStats {
             mean_abs_error_m: self.sum_abs_error / states,
             rms_error_m: (self.sum_sq_error / states).sqrt(),
             max_abs_error_m: self.max_abs_error,
-            effort: if self.steps > 1 { self.sum_abs_delta_omega / (self.steps - 1) as f64 } else { 0.0 },
-            mean_speed_m_s: if self.steps > 0 { self.sum_speed / self.steps as f64 } else { 0.0 },
+            effort: if self.steps > 1 {
+                self.sum_abs_delta_omega / (self.steps - 1) as f64
+            } else {
+                0.0
+            },
+            mean_speed_m_s: if self.steps > 0 {
+                self.sum_speed / self.steps as f64
+            } else {
+                0.0
+            },
         }
     }
 }

@@ -71,7 +71,11 @@ struct PoseFrame {
 impl PoseFrame {
     fn new(pose: &Pose) -> PoseFrame {
         let (s, c) = pose.theta.sin_cos();
-        PoseFrame { position: Vec2::new(pose.x, pose.y), forward: Vec2::new(c, s), left: Vec2::new(-s, c) }
+        PoseFrame {
+            position: Vec2::new(pose.x, pose.y),
+            forward: Vec2::new(c, s),
+            left: Vec2::new(-s, c),
+        }
     }
 }
 
@@ -86,10 +90,16 @@ struct WorldLine {
 impl Renderer {
     pub fn new(camera: &CameraModel, line: &LineStyle) -> Renderer {
         let height = camera.height as usize;
-        let boundaries = (0..=height).map(|v| camera.scanline(v as f64, MAX_RANGE_M)).collect();
+        let boundaries = (0..=height)
+            .map(|v| camera.scanline(v as f64, MAX_RANGE_M))
+            .collect();
         let weight = 1.0 / SUBLINES as f64;
         let sublines = (0..height)
-            .flat_map(|row| (0..SUBLINES).map(move |k| camera.scanline(row as f64 + (k as f64 + 0.5) * weight, MAX_RANGE_M)))
+            .flat_map(|row| {
+                (0..SUBLINES).map(move |k| {
+                    camera.scanline(row as f64 + (k as f64 + 0.5) * weight, MAX_RANGE_M)
+                })
+            })
             .collect();
         Renderer {
             camera: camera.clone(),
@@ -119,7 +129,9 @@ impl Renderer {
     #[inline]
     fn world_line(scan: &Scanline, frame: &PoseFrame) -> WorldLine {
         WorldLine {
-            origin: frame.position + frame.forward * scan.x + frame.left * (scan.centre_u * scan.metres_per_px),
+            origin: frame.position
+                + frame.forward * scan.x
+                + frame.left * (scan.centre_u * scan.metres_per_px),
             dir: -frame.left,
             metres_per_px: scan.metres_per_px,
         }
@@ -127,7 +139,14 @@ impl Renderer {
 
     /// Band intervals along `line` (at forward distance `x`), in image columns clipped to
     /// [0, width], sorted and merged.
-    fn intervals_on(&self, candidates: &[BandAlong], reach: &[(f64, f64)], x: f64, line: &WorldLine, out: &mut Vec<(f64, f64)>) {
+    fn intervals_on(
+        &self,
+        candidates: &[BandAlong],
+        reach: &[(f64, f64)],
+        x: f64,
+        line: &WorldLine,
+        out: &mut Vec<(f64, f64)>,
+    ) {
         let start = out.len();
         let w = self.width as f64;
         let inv = 1.0 / line.metres_per_px;
@@ -163,7 +182,14 @@ impl Renderer {
     /// Renders the view of the camera panned by `pan` (rad, left positive): the unpanned camera's
     /// view from the pose of the panned ground frame (`CameraModel::pan_frame_origin`), so every
     /// pixel↔ground fact stays in `protocol::camera`. At `pan == 0` this is exactly [`Self::render`].
-    pub fn render_panned(&self, track: &Track, pose: &Pose, pan: f64, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
+    pub fn render_panned(
+        &self,
+        track: &Track,
+        pose: &Pose,
+        pan: f64,
+        out: &mut [u8],
+        scratch: &mut RenderScratch,
+    ) -> bool {
         if pan == 0.0 {
             return self.render(track, pose, out, scratch);
         }
@@ -177,28 +203,57 @@ impl Renderer {
         }
         let (ox, oy) = self.camera.pan_frame_origin(pan);
         let (s, c) = pose.theta.sin_cos();
-        Pose { x: pose.x + c * ox - s * oy, y: pose.y + s * ox + c * oy, theta: pose.theta + pan }
+        Pose {
+            x: pose.x + c * ox - s * oy,
+            y: pose.y + s * ox + c * oy,
+            theta: pose.theta + pan,
+        }
     }
 
     /// Renders painted marks other than the track's line (`crate::world`: worn line, crossings,
     /// distractors, patches) from `pose` through the very same exact band path, so they are
     /// anti-aliased like the line. Returns whether any of them is in the frame.
-    pub fn render_marks(&self, marks: &[Mark], pose: &Pose, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
+    pub fn render_marks(
+        &self,
+        marks: &[Mark],
+        pose: &Pose,
+        out: &mut [u8],
+        scratch: &mut RenderScratch,
+    ) -> bool {
         self.render_marks_with_spans(marks, pose, out, None, scratch)
     }
 
     /// [`Self::render_marks`], also giving in `spans[row]` the columns of each row the marks
     /// may cover (outside them the row is at the ground level; empty: none).
-    pub fn render_marks_with_spans(&self, marks: &[Mark], pose: &Pose, out: &mut [u8], spans: Option<&mut [(u32, u32)]>, scratch: &mut RenderScratch) -> bool {
-        assert_eq!(out.len(), self.frame_len(), "frame buffer has the wrong size");
+    pub fn render_marks_with_spans(
+        &self,
+        marks: &[Mark],
+        pose: &Pose,
+        out: &mut [u8],
+        spans: Option<&mut [(u32, u32)]>,
+        scratch: &mut RenderScratch,
+    ) -> bool {
+        assert_eq!(
+            out.len(),
+            self.frame_len(),
+            "frame buffer has the wrong size"
+        );
         let frame = PoseFrame::new(pose);
         self.collect_marks(marks, &frame, scratch);
-        let Some(spans) = spans else { return self.fill_candidates(&frame, out, scratch) };
+        let Some(spans) = spans else {
+            return self.fill_candidates(&frame, out, scratch);
+        };
         assert_eq!(spans.len(), self.height, "one span per row");
         let visible = self.boundary_intervals(&frame, scratch);
         out.fill(self.ground_level);
-        for ((row, pixels), span) in out.chunks_exact_mut(self.width).enumerate().zip(spans.iter_mut()) {
-            *span = self.fill_bands(row, &frame, pixels, scratch).map_or((0, 0), |(lo, hi)| (lo as u32, hi as u32));
+        for ((row, pixels), span) in out
+            .chunks_exact_mut(self.width)
+            .enumerate()
+            .zip(spans.iter_mut())
+        {
+            *span = self
+                .fill_bands(row, &frame, pixels, scratch)
+                .map_or((0, 0), |(lo, hi)| (lo as u32, hi as u32));
         }
         visible
     }
@@ -206,7 +261,14 @@ impl Renderer {
     /// Adds the frame [`Self::render_marks`] would draw, less the ground level, to `sum` (mod
     /// 2^16), touching only the columns the marks reach on each row; `spans[row]` grows to hold
     /// the columns touched. Returns whether any mark is in the frame.
-    pub fn accumulate_marks(&self, marks: &[Mark], pose: &Pose, sum: &mut [u16], spans: &mut [(u32, u32)], scratch: &mut RenderScratch) -> bool {
+    pub fn accumulate_marks(
+        &self,
+        marks: &[Mark],
+        pose: &Pose,
+        sum: &mut [u16],
+        spans: &mut [(u32, u32)],
+        scratch: &mut RenderScratch,
+    ) -> bool {
         assert_eq!(sum.len(), self.frame_len(), "sum buffer has the wrong size");
         assert_eq!(spans.len(), self.height, "one span per row");
         let frame = PoseFrame::new(pose);
@@ -217,7 +279,9 @@ impl Renderer {
         row.clear();
         row.resize(self.width, ground);
         for (i, sums) in sum.chunks_exact_mut(self.width).enumerate() {
-            let Some((lo, hi)) = self.fill_bands(i, &frame, &mut row, scratch) else { continue };
+            let Some((lo, hi)) = self.fill_bands(i, &frame, &mut row, scratch) else {
+                continue;
+            };
             let span = &mut spans[i];
             *span = (span.0.min(lo as u32), span.1.max(hi as u32));
             for (s, p) in sums[lo..hi].iter_mut().zip(&mut row[lo..hi]) {
@@ -235,7 +299,10 @@ impl Renderer {
         scratch.candidates.clear();
         scratch.reach.clear();
         if let Some((lo, hi)) = self.footprint(frame) {
-            for m in marks.iter().filter(|m| m.lo.x <= hi.x && m.hi.x >= lo.x && m.lo.y <= hi.y && m.hi.y >= lo.y) {
+            for m in marks
+                .iter()
+                .filter(|m| m.lo.x <= hi.x && m.hi.x >= lo.x && m.lo.y <= hi.y && m.hi.y >= lo.y)
+            {
                 scratch.candidates.push(m.band.along(-frame.left));
                 scratch.reach.push(forward_reach(frame, m.lo, m.hi));
             }
@@ -244,8 +311,18 @@ impl Renderer {
 
     /// Renders the view from `pose` into `out` (row-major, `width × height`). Returns whether any
     /// part of the line is in the frame.
-    pub fn render(&self, track: &Track, pose: &Pose, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
-        assert_eq!(out.len(), self.frame_len(), "frame buffer has the wrong size");
+    pub fn render(
+        &self,
+        track: &Track,
+        pose: &Pose,
+        out: &mut [u8],
+        scratch: &mut RenderScratch,
+    ) -> bool {
+        assert_eq!(
+            out.len(),
+            self.frame_len(),
+            "frame buffer has the wrong size"
+        );
         let frame = PoseFrame::new(pose);
         self.collect_candidates(track, &frame, scratch);
         self.fill_candidates(&frame, out, scratch)
@@ -253,7 +330,12 @@ impl Renderer {
 
     /// Fills the frame with the ground and the candidate bands (`scratch.candidates`, each with
     /// its forward reach in `scratch.reach`).
-    fn fill_candidates(&self, frame: &PoseFrame, out: &mut [u8], scratch: &mut RenderScratch) -> bool {
+    fn fill_candidates(
+        &self,
+        frame: &PoseFrame,
+        out: &mut [u8],
+        scratch: &mut RenderScratch,
+    ) -> bool {
         let visible = self.boundary_intervals(frame, scratch);
         // One memset for the whole ground, then only the band's pixels per row.
         out.fill(self.ground_level);
@@ -266,13 +348,25 @@ impl Renderer {
     /// The candidate bands' intervals on every pixel-boundary scanline (`scratch.intervals`,
     /// scanline `v`'s from `scratch.starts[v]`); whether there is any.
     fn boundary_intervals(&self, frame: &PoseFrame, scratch: &mut RenderScratch) -> bool {
-        let RenderScratch { candidates, reach, intervals, starts, .. } = scratch;
+        let RenderScratch {
+            candidates,
+            reach,
+            intervals,
+            starts,
+            ..
+        } = scratch;
         intervals.clear();
         starts.clear();
         for scan in &self.boundaries {
             starts.push(intervals.len());
             if let (Some(scan), false) = (scan, candidates.is_empty()) {
-                self.intervals_on(candidates, reach, scan.x, &Self::world_line(scan, frame), intervals);
+                self.intervals_on(
+                    candidates,
+                    reach,
+                    scan.x,
+                    &Self::world_line(scan, frame),
+                    intervals,
+                );
             }
         }
         starts.push(intervals.len());
@@ -282,8 +376,22 @@ impl Renderer {
     /// Draws the bands on image row `row` into `pixels` (which hold the ground level outside
     /// them), from [`Self::boundary_intervals`]; returns the columns it may have changed.
     #[inline(always)]
-    fn fill_bands(&self, row: usize, frame: &PoseFrame, pixels: &mut [u8], scratch: &mut RenderScratch) -> Option<(usize, usize)> {
-        let RenderScratch { candidates, reach, intervals, starts, sub, coverage, .. } = scratch;
+    fn fill_bands(
+        &self,
+        row: usize,
+        frame: &PoseFrame,
+        pixels: &mut [u8],
+        scratch: &mut RenderScratch,
+    ) -> Option<(usize, usize)> {
+        let RenderScratch {
+            candidates,
+            reach,
+            intervals,
+            starts,
+            sub,
+            coverage,
+            ..
+        } = scratch;
         let top = &intervals[starts[row]..starts[row + 1]];
         let bottom = &intervals[starts[row + 1]..starts[row + 2]];
         if top.is_empty() && bottom.is_empty() {
@@ -296,8 +404,14 @@ impl Renderer {
                 self.fill_trapezoid(pixels, (a0, a1), (b0, b1), combine);
             }
             // The intervals are sorted and merged: the first starts leftmost, the last ends rightmost.
-            let (first, last) = (top[0].0.min(bottom[0].0), top[top.len() - 1].1.max(bottom[bottom.len() - 1].1));
-            Some((floor_pos(first).min(self.width), ceil_pos(last).min(self.width)))
+            let (first, last) = (
+                top[0].0.min(bottom[0].0),
+                top[top.len() - 1].1.max(bottom[bottom.len() - 1].1),
+            );
+            Some((
+                floor_pos(first).min(self.width),
+                ceil_pos(last).min(self.width),
+            ))
         } else {
             Some(self.fill_supersampled(row, (candidates, reach), frame, pixels, sub, coverage))
         }
@@ -310,9 +424,15 @@ impl Renderer {
         if let Some((lo, hi)) = self.footprint(frame) {
             let hw = self.half_width;
             for piece in track.pieces_near(lo, hi, hw) {
-                scratch.candidates.push(Band::with_rays(&piece.prim, hw, piece.rays).along(-frame.left));
+                scratch
+                    .candidates
+                    .push(Band::with_rays(&piece.prim, hw, piece.rays).along(-frame.left));
                 // The band lies in the piece's box grown by the half-width.
-                scratch.reach.push(forward_reach(frame, piece.lo - Vec2::new(hw, hw), piece.hi + Vec2::new(hw, hw)));
+                scratch.reach.push(forward_reach(
+                    frame,
+                    piece.lo - Vec2::new(hw, hw),
+                    piece.hi + Vec2::new(hw, hw),
+                ));
             }
         }
     }
@@ -322,7 +442,13 @@ impl Renderer {
         let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
         let mut hi = -lo;
         let w = self.width as f64;
-        for scan in self.boundaries.iter().flatten().step_by(self.height.max(1)).chain(self.boundaries.iter().flatten().last()) {
+        for scan in self
+            .boundaries
+            .iter()
+            .flatten()
+            .step_by(self.height.max(1))
+            .chain(self.boundaries.iter().flatten().last())
+        {
             let line = Self::world_line(scan, frame);
             for u in [0.0, w] {
                 let p = line.origin + line.dir * (u * line.metres_per_px);
@@ -344,14 +470,31 @@ impl Renderer {
     /// edge from `b0` to `b1`, with exact area coverage of each edge pixel. `combine` is set when
     /// other bands may share pixels of this row.
     #[inline]
-    fn fill_trapezoid(&self, pixels: &mut [u8], (a0, a1): (f64, f64), (b0, b1): (f64, f64), combine: bool) {
+    fn fill_trapezoid(
+        &self,
+        pixels: &mut [u8],
+        (a0, a1): (f64, f64),
+        (b0, b1): (f64, f64),
+        combine: bool,
+    ) {
         let w = self.width;
         let (left, right) = (Edge::new(a0, a1), Edge::new(b0, b1));
-        let (l_first, l_full, r_first, r_full) = (left.first.min(w), left.full.min(w), right.first.min(w), right.full.min(w));
+        let (l_first, l_full, r_first, r_full) = (
+            left.first.min(w),
+            left.full.min(w),
+            right.first.min(w),
+            right.full.min(w),
+        );
         let bright = self.line_level > self.ground_level;
         let put = |px: &mut u8, cov: f64| {
             let value = self.blend(cov);
-            *px = if !combine { value } else if bright { (*px).max(value) } else { (*px).min(value) };
+            *px = if !combine {
+                value
+            } else if bright {
+                (*px).max(value)
+            } else {
+                (*px).min(value)
+            };
         };
         // Columns touched by the left edge only, by both edges (a band narrower than the edges'
         // spread), wholly inside, and touched by the right edge only.
@@ -369,7 +512,10 @@ impl Renderer {
             fill_run(&mut pixels[both_end..inside_end], self.line_level);
         }
         let right_start = inside_end.max(l_full);
-        for (j, px) in pixels[right_start..r_full.max(right_start)].iter_mut().enumerate() {
+        for (j, px) in pixels[right_start..r_full.max(right_start)]
+            .iter_mut()
+            .enumerate()
+        {
             let j = right_start + j;
             let cov = if j < l_full { left.right_of(j) } else { 1.0 } - right.right_of(j);
             put(px, cov);
@@ -379,22 +525,40 @@ impl Renderer {
     /// Fallback for rows where the band's topology changes: average the 1-D coverage of
     /// `SUBLINES` scanlines inside the row.
     /// Returns the columns it changed.
-    fn fill_supersampled(&self, row: usize, (candidates, reach): (&[BandAlong], &[(f64, f64)]), frame: &PoseFrame, pixels: &mut [u8], sub: &mut Vec<(f64, f64)>, coverage: &mut Vec<f32>) -> (usize, usize) {
+    fn fill_supersampled(
+        &self,
+        row: usize,
+        (candidates, reach): (&[BandAlong], &[(f64, f64)]),
+        frame: &PoseFrame,
+        pixels: &mut [u8],
+        sub: &mut Vec<(f64, f64)>,
+        coverage: &mut Vec<f32>,
+    ) -> (usize, usize) {
         // `coverage` is all zero between calls: each call clears the columns it used.
         coverage.resize(self.width, 0.0);
         let weight = 1.0 / SUBLINES as f64;
         let inside = weight as f32;
         let (mut lo, mut hi) = (self.width, 0);
-        for scan in self.sublines[row * SUBLINES..(row + 1) * SUBLINES].iter().flatten() {
+        for scan in self.sublines[row * SUBLINES..(row + 1) * SUBLINES]
+            .iter()
+            .flatten()
+        {
             sub.clear();
-            self.intervals_on(candidates, reach, scan.x, &Self::world_line(scan, frame), sub);
+            self.intervals_on(
+                candidates,
+                reach,
+                scan.x,
+                &Self::world_line(scan, frame),
+                sub,
+            );
             for &(a, b) in sub.iter() {
                 let (ja, jb) = (floor_pos(a), ceil_pos(b).min(self.width));
                 if ja >= jb {
                     continue;
                 }
                 (lo, hi) = (lo.min(ja), hi.max(jb));
-                let overlap = |j: usize| ((b.min(j as f64 + 1.0) - a.max(j as f64)).max(0.0) * weight) as f32;
+                let overlap =
+                    |j: usize| ((b.min(j as f64 + 1.0) - a.max(j as f64)).max(0.0) * weight) as f32;
                 coverage[ja] += overlap(ja);
                 if jb - 1 > ja {
                     // Columns strictly inside the interval are covered whole: overlap 1, exactly.
@@ -405,7 +569,10 @@ impl Renderer {
                 }
             }
         }
-        for (px, c) in pixels[lo.min(hi)..hi].iter_mut().zip(&mut coverage[lo.min(hi)..hi]) {
+        for (px, c) in pixels[lo.min(hi)..hi]
+            .iter_mut()
+            .zip(&mut coverage[lo.min(hi)..hi])
+        {
             if *c > 0.0 {
                 *px = self.blend(*c as f64);
             }
@@ -477,8 +644,18 @@ impl Edge {
         let (first, full) = (floor_pos(e0.min(e1)), ceil_pos(e0.max(e1)));
         // Within one pixel column the area is a trapezoid and needs no 1/d (see `right_of`);
         // an edge over two or more columns has e0 ≠ e1.
-        let inv_d = if full <= first + 1 { 0.0 } else { 1.0 / (e1 - e0) };
-        Edge { e0, e1, inv_d, first, full }
+        let inv_d = if full <= first + 1 {
+            0.0
+        } else {
+            1.0 / (e1 - e0)
+        };
+        Edge {
+            e0,
+            e1,
+            inv_d,
+            first,
+            full,
+        }
     }
 
     /// Fraction of pixel column `j` (the unit square `[j, j+1] × [0, 1]`) right of the edge:
@@ -523,16 +700,29 @@ mod tests {
         for n in 0..40 {
             let mut row = [7u8; 48];
             fill_run(&mut row[3..3 + n], 200);
-            assert!(row[..3].iter().chain(&row[3 + n..]).all(|&p| p == 7) && row[3..3 + n].iter().all(|&p| p == 200), "length {n}");
+            assert!(
+                row[..3].iter().chain(&row[3 + n..]).all(|&p| p == 7)
+                    && row[3..3 + n].iter().all(|&p| p == 200),
+                "length {n}"
+            );
         }
     }
 
     #[test]
     fn edge_coverage_is_exact_for_slanted_and_vertical_edges() {
         assert!((right_of_edge(0, 0.5, 0.5) - 0.5).abs() < 1e-12);
-        assert!((right_of_edge(2, 2.2, 2.6) - 0.6).abs() < 1e-12, "trapezoid inside one column");
-        assert!((right_of_edge(2, 2.5, 3.5) - 0.125).abs() < 1e-12, "edge across two columns");
-        assert!((right_of_edge(3, 2.5, 3.5) - 0.875).abs() < 1e-12, "edge across two columns");
+        assert!(
+            (right_of_edge(2, 2.2, 2.6) - 0.6).abs() < 1e-12,
+            "trapezoid inside one column"
+        );
+        assert!(
+            (right_of_edge(2, 2.5, 3.5) - 0.125).abs() < 1e-12,
+            "edge across two columns"
+        );
+        assert!(
+            (right_of_edge(3, 2.5, 3.5) - 0.875).abs() < 1e-12,
+            "edge across two columns"
+        );
         // An edge from the top-left corner to the bottom-right corner leaves half the pixel on each side.
         assert!((right_of_edge(3, 3.0, 4.0) - 0.5).abs() < 1e-12);
         assert!((right_of_edge(3, 0.0, 1.0) - 1.0).abs() < 1e-12);
@@ -545,12 +735,20 @@ mod tests {
         // out of the unpanned view to the left, and panning left by ψ brings it in at the column
         // the camera model predicts through `robot_to_pan`.
         let cam = CameraModel::default();
-        let track = Track::from_spec(&"straight".parse().unwrap(), std::path::Path::new(".")).unwrap();
+        let track =
+            Track::from_spec(&"straight".parse().unwrap(), std::path::Path::new(".")).unwrap();
         let r = Renderer::new(&cam, &LineStyle::default());
-        let pose = Pose { x: 0.5, y: -0.3, theta: 0.0 };
+        let pose = Pose {
+            x: 0.5,
+            y: -0.3,
+            theta: 0.0,
+        };
         let mut out = vec![0u8; r.frame_len()];
         let mut scratch = RenderScratch::default();
-        assert!(!r.render(&track, &pose, &mut out, &mut scratch), "the line starts out of view");
+        assert!(
+            !r.render(&track, &pose, &mut out, &mut scratch),
+            "the line starts out of view"
+        );
         let pan = 0.8f64;
         assert!(r.render_panned(&track, &pose, pan, &mut out, &mut scratch));
         let (s, c) = pan.sin_cos();
@@ -569,13 +767,20 @@ mod tests {
             let (rx, ry) = cam.pan_to_robot(pan, (scan.x, y));
             assert!((ry - 0.3).abs() < 1e-12 && rx > 0.0);
             let expected_u = scan.centre_u - y / scan.metres_per_px;
-            assert!((u - expected_u).abs() < 1.0, "row {row}: line at column {u}, camera model says {expected_u}");
+            assert!(
+                (u - expected_u).abs() < 1.0,
+                "row {row}: line at column {u}, camera model says {expected_u}"
+            );
             checked += 1;
         }
         assert!(checked > 50, "only {checked} rows see the line");
         // Pan 0 renders exactly the unpanned frame.
         let mut a = vec![0u8; r.frame_len()];
-        let near = Pose { x: 0.5, y: -0.05, theta: 0.1 };
+        let near = Pose {
+            x: 0.5,
+            y: -0.05,
+            theta: 0.1,
+        };
         r.render(&track, &near, &mut out, &mut scratch);
         r.render_panned(&track, &near, 0.0, &mut a, &mut scratch);
         assert_eq!(a, out);
@@ -585,15 +790,30 @@ mod tests {
     fn straight_line_ahead_is_centred_and_as_wide_as_the_camera_predicts() {
         let cam = CameraModel::default();
         let track = builtin::straight(10.0).unwrap();
-        let frame = render(&track, Pose { x: 0.0, y: 0.0, theta: 0.0 }, &cam);
+        let frame = render(
+            &track,
+            Pose {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.0,
+            },
+            &cam,
+        );
         let row = 120;
         let line = &frame[row * 320..(row + 1) * 320];
         let scan = cam.scanline(row as f64 + 0.5, f64::INFINITY).unwrap();
         let expected_px = 0.02 / scan.metres_per_px;
         let (g, l) = (40.0, 230.0);
         let covered: f64 = line.iter().map(|&p| (p as f64 - g) / (l - g)).sum();
-        assert!((covered - expected_px).abs() < 0.05, "covered {covered} px, expected {expected_px}");
-        let centroid: f64 = line.iter().enumerate().map(|(j, &p)| (j as f64 + 0.5) * (p as f64 - g)).sum::<f64>()
+        assert!(
+            (covered - expected_px).abs() < 0.05,
+            "covered {covered} px, expected {expected_px}"
+        );
+        let centroid: f64 = line
+            .iter()
+            .enumerate()
+            .map(|(j, &p)| (j as f64 + 0.5) * (p as f64 - g))
+            .sum::<f64>()
             / line.iter().map(|&p| p as f64 - g).sum::<f64>();
         assert!((centroid - 160.0).abs() < 1e-3, "centroid {centroid}");
     }
@@ -602,15 +822,39 @@ mod tests {
     fn sub_pixel_lateral_moves_change_the_image_continuously() {
         let cam = CameraModel::default();
         let track = builtin::straight(10.0).unwrap();
-        let base = render(&track, Pose { x: 0.0, y: 0.0, theta: 0.0 }, &cam);
+        let base = render(
+            &track,
+            Pose {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.0,
+            },
+            &cam,
+        );
         // The finest ground resolution is at the bottom row: a move of `step` shifts the edges by
         // at most step/mpp pixels there, so no pixel may change by more than that fraction of the contrast.
         let mpp = cam.scanline(240.0, f64::INFINITY).unwrap().metres_per_px;
         for step in [0.0001, 0.00002] {
-            let moved = render(&track, Pose { x: 0.0, y: step, theta: 0.0 }, &cam);
-            let diff = base.iter().zip(&moved).map(|(&a, &b)| (a as i32 - b as i32).abs()).max().unwrap();
+            let moved = render(
+                &track,
+                Pose {
+                    x: 0.0,
+                    y: step,
+                    theta: 0.0,
+                },
+                &cam,
+            );
+            let diff = base
+                .iter()
+                .zip(&moved)
+                .map(|(&a, &b)| (a as i32 - b as i32).abs())
+                .max()
+                .unwrap();
             let bound = (190.0 * step / mpp).ceil() as i32 + 1;
-            assert!(diff > 0 && diff <= bound, "a {step} m move changed a pixel by {diff} levels (bound {bound})");
+            assert!(
+                diff > 0 && diff <= bound,
+                "a {step} m move changed a pixel by {diff} levels (bound {bound})"
+            );
         }
     }
 
@@ -620,7 +864,16 @@ mod tests {
         let track = builtin::straight(10.0).unwrap();
         let r = Renderer::new(&cam, &LineStyle::default());
         let mut out = vec![0; r.frame_len()];
-        let visible = r.render(&track, &Pose { x: 0.0, y: 1.0, theta: 0.0 }, &mut out, &mut RenderScratch::default());
+        let visible = r.render(
+            &track,
+            &Pose {
+                x: 0.0,
+                y: 1.0,
+                theta: 0.0,
+            },
+            &mut out,
+            &mut RenderScratch::default(),
+        );
         assert!(!visible);
         assert!(out.iter().all(|&p| p == 40));
     }
@@ -630,19 +883,31 @@ mod tests {
         // The line crosses the view at about 11°: each row's centroid must sit where the homography puts it.
         let cam = CameraModel::default();
         let track = builtin::straight(10.0).unwrap();
-        let pose = Pose { x: 0.0, y: -0.05, theta: 0.2 };
+        let pose = Pose {
+            x: 0.0,
+            y: -0.05,
+            theta: 0.2,
+        };
         let frame = render(&track, pose, &cam);
         for row in [30usize, 120, 200] {
             let line = &frame[row * 320..(row + 1) * 320];
             let w: f64 = line.iter().map(|&p| p as f64 - 40.0).sum();
-            let centroid: f64 = line.iter().enumerate().map(|(j, &p)| (j as f64 + 0.5) * (p as f64 - 40.0)).sum::<f64>() / w;
+            let centroid: f64 = line
+                .iter()
+                .enumerate()
+                .map(|(j, &p)| (j as f64 + 0.5) * (p as f64 - 40.0))
+                .sum::<f64>()
+                / w;
             let scan = cam.scanline(row as f64 + 0.5, f64::INFINITY).unwrap();
             // Ground line x = scan.x in the robot frame meets the world line y = 0 at lateral y_r:
             let (s, c) = pose.theta.sin_cos();
             // world y = pose.y + x s + y_r c = 0
             let y_r = -(pose.y + scan.x * s) / c;
             let expected = scan.centre_u - y_r / scan.metres_per_px; // the image column of lateral y_r
-            assert!((centroid - expected).abs() < 0.1, "row {row}: {centroid} vs {expected}");
+            assert!(
+                (centroid - expected).abs() < 0.1,
+                "row {row}: {centroid} vs {expected}"
+            );
         }
     }
 }

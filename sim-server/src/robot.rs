@@ -19,7 +19,11 @@ pub struct PendingAction {
 
 impl PendingAction {
     /// What the actuators do before the first action arrives: V0, straight ahead, pan held.
-    pub const IDLE: PendingAction = PendingAction { omega: 0.0, v: None, pan: None };
+    pub const IDLE: PendingAction = PendingAction {
+        omega: 0.0,
+        v: None,
+        pan: None,
+    };
 }
 
 /// One robot's draws for the episode and the actions not yet applied.
@@ -36,14 +40,21 @@ pub struct RobotState {
 impl RobotState {
     /// Draws a new episode's slip and latency; the queue starts full of idle actions.
     pub fn reset(&mut self, cfg: &ResolvedRobot, rng: &mut ChaCha8Rng) {
-        self.slip = if cfg.slip > 0.0 { cfg.slip * rng.random::<f64>() } else { 0.0 };
+        self.slip = if cfg.slip > 0.0 {
+            cfg.slip * rng.random::<f64>()
+        } else {
+            0.0
+        };
         self.latency = if cfg.latency_max_steps > cfg.latency_min_steps {
             rng.random_range(cfg.latency_min_steps..=cfg.latency_max_steps)
         } else {
             cfg.latency_min_steps
         };
         self.queue.clear();
-        self.queue.extend(std::iter::repeat_n(PendingAction::IDLE, self.latency as usize));
+        self.queue.extend(std::iter::repeat_n(
+            PendingAction::IDLE,
+            self.latency as usize,
+        ));
     }
 
     /// The action the actuators apply in this period: `action` joins the queue, the oldest leaves it.
@@ -56,7 +67,13 @@ impl RobotState {
     }
 
     /// The motion (V, ω) the robot makes for the applied command, after slip and noise.
-    pub fn actuate(&self, cfg: &ResolvedRobot, v: f64, omega: f64, rng: &mut ChaCha8Rng) -> (f64, f64) {
+    pub fn actuate(
+        &self,
+        cfg: &ResolvedRobot,
+        v: f64,
+        omega: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> (f64, f64) {
         let grip = 1.0 - self.slip;
         let (mut v, mut omega) = (grip * v, grip * omega);
         if cfg.speed_noise_std > 0.0 || cfg.omega_noise_std > 0.0 {
@@ -70,7 +87,11 @@ impl RobotState {
     pub fn check(&self, cfg: &ResolvedRobot) -> Result<(), String> {
         let range = cfg.latency_min_steps..=cfg.latency_max_steps;
         if !range.contains(&self.latency) || self.queue.len() != self.latency as usize {
-            return Err(format!("latency {} with {} queued actions does not fit latency {range:?}", self.latency, self.queue.len()));
+            return Err(format!(
+                "latency {} with {} queued actions does not fit latency {range:?}",
+                self.latency,
+                self.queue.len()
+            ));
         }
         if !(0.0..=cfg.slip).contains(&self.slip) {
             return Err(format!("slip {} is outside [0, {}]", self.slip, cfg.slip));
@@ -85,15 +106,25 @@ mod tests {
     use rand::SeedableRng;
 
     fn action(omega: f64) -> PendingAction {
-        PendingAction { omega, v: None, pan: None }
+        PendingAction {
+            omega,
+            v: None,
+            pan: None,
+        }
     }
 
     #[test]
     fn an_action_applies_latency_periods_late_after_idle_ones() {
-        let cfg = ResolvedRobot { latency_min_steps: 2, latency_max_steps: 2, ..Default::default() };
+        let cfg = ResolvedRobot {
+            latency_min_steps: 2,
+            latency_max_steps: 2,
+            ..Default::default()
+        };
         let mut robot = RobotState::default();
         robot.reset(&cfg, &mut ChaCha8Rng::seed_from_u64(0));
-        let applied: Vec<f64> = (1..=4).map(|i| robot.delay(action(i as f64)).omega).collect();
+        let applied: Vec<f64> = (1..=4)
+            .map(|i| robot.delay(action(i as f64)).omega)
+            .collect();
         assert_eq!(applied, vec![0.0, 0.0, 1.0, 2.0]);
         robot.check(&cfg).unwrap();
     }
@@ -112,17 +143,25 @@ mod tests {
 
     #[test]
     fn slip_scales_the_motion_and_noise_has_its_spread() {
-        let cfg = ResolvedRobot { slip: 0.4, omega_noise_std: 0.1, ..Default::default() };
+        let cfg = ResolvedRobot {
+            slip: 0.4,
+            omega_noise_std: 0.1,
+            ..Default::default()
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut robot = RobotState::default();
         robot.reset(&cfg, &mut rng);
         assert!(robot.slip > 0.0 && robot.slip <= 0.4);
-        let omegas: Vec<f64> = (0..4000).map(|_| robot.actuate(&cfg, 0.2, 1.0, &mut rng)).map(|(v, w)| {
-            assert_eq!(v, 0.2 * (1.0 - robot.slip), "no speed noise configured");
-            w
-        }).collect();
+        let omegas: Vec<f64> = (0..4000)
+            .map(|_| robot.actuate(&cfg, 0.2, 1.0, &mut rng))
+            .map(|(v, w)| {
+                assert_eq!(v, 0.2 * (1.0 - robot.slip), "no speed noise configured");
+                w
+            })
+            .collect();
         let mean = omegas.iter().sum::<f64>() / omegas.len() as f64;
-        let std = (omegas.iter().map(|w| (w - mean).powi(2)).sum::<f64>() / omegas.len() as f64).sqrt();
+        let std =
+            (omegas.iter().map(|w| (w - mean).powi(2)).sum::<f64>() / omegas.len() as f64).sqrt();
         assert!((mean - (1.0 - robot.slip)).abs() < 0.01, "mean {mean}");
         assert!((std - 0.1).abs() < 0.01, "std {std}");
     }

@@ -66,9 +66,16 @@ pub fn run_closed_loop(
     let mut ending = Ending::Completed;
     for i in 0..=steps {
         let pose = batch.env.pose(0);
-        let exact = batch.env.world().exact_view(&pose, policy.horizon_m(), &mut crossings);
+        let exact = batch
+            .env
+            .world()
+            .exact_view(&pose, policy.horizon_m(), &mut crossings);
         let pan = batch.env.pan(0);
-        let action = policy.act(&Observation { frame: batch.frame(0), exact: Some(exact), pan });
+        let action = policy.act(&Observation {
+            frame: batch.frame(0),
+            exact: Some(exact),
+            pan,
+        });
         let r = batch.records[0];
         samples.push(Sample {
             t: r.time,
@@ -95,10 +102,19 @@ pub fn run_closed_loop(
         if i == steps {
             break;
         }
-        batch.apply(&[EnvCommand::Step { omega: action.omega, v: Some(action.v), pan: action.pan }])?;
+        batch.apply(&[EnvCommand::Step {
+            omega: action.omega,
+            v: Some(action.v),
+            pan: action.pan,
+        }])?;
         on_step(i);
     }
-    Ok(RunOutput { samples, ending, last_record: batch.records[0], frames })
+    Ok(RunOutput {
+        samples,
+        ending,
+        last_record: batch.records[0],
+        frames,
+    })
 }
 
 /// Summary statistics of a run (the `results` of `metrics.json`).
@@ -143,7 +159,10 @@ impl Summary {
             progress_m: r.progress,
             laps: Some(r.laps).filter(|l| !l.is_nan()),
             steady_mean_lateral_error_m: steady.iter().map(|s| s.lateral_error).sum::<f64>() / ns,
-            steady_max_abs_lateral_error_m: steady.iter().map(|s| s.lateral_error.abs()).fold(0.0, f64::max),
+            steady_max_abs_lateral_error_m: steady
+                .iter()
+                .map(|s| s.lateral_error.abs())
+                .fold(0.0, f64::max),
             line_lost_count: lost_count,
             line_lost_steps: samples.iter().filter(|s| s.z_measured.is_nan()).count(),
         }

@@ -39,7 +39,9 @@ struct Body {
 }
 
 fn config() -> impl bincode::config::Config {
-    bincode::config::standard().with_fixed_int_encoding().with_limit::<MAX_BLOB>()
+    bincode::config::standard()
+        .with_fixed_int_encoding()
+        .with_limit::<MAX_BLOB>()
 }
 
 /// What a state belongs to: the effective configuration and the reference law's parameters.
@@ -49,8 +51,22 @@ pub fn context(config: &EnvConfig, reference: Option<serde_json::Value>) -> Stri
 
 /// The blob of one environment's state.
 pub(crate) fn encode(context: &str, state: &SimState, law_memory: Option<Vec<u8>>) -> Vec<u8> {
-    let body = bincode::encode_to_vec(Body { context: context.to_owned(), state: state.clone(), law_memory }, config()).expect("a state always encodes");
-    let header = BlobHeader { magic: MAGIC, format: SNAPSHOT_FORMAT, protocol: PROTOCOL_VERSION, body_len: body.len() as u32, body_crc: crc32fast::hash(&body) };
+    let body = bincode::encode_to_vec(
+        Body {
+            context: context.to_owned(),
+            state: state.clone(),
+            law_memory,
+        },
+        config(),
+    )
+    .expect("a state always encodes");
+    let header = BlobHeader {
+        magic: MAGIC,
+        format: SNAPSHOT_FORMAT,
+        protocol: PROTOCOL_VERSION,
+        body_len: body.len() as u32,
+        body_crc: crc32fast::hash(&body),
+    };
     let mut blob = bincode::encode_to_vec(header, config()).expect("the header always encodes");
     debug_assert_eq!(blob.len(), HEADER_LEN);
     blob.extend(body);
@@ -60,40 +76,66 @@ pub(crate) fn encode(context: &str, state: &SimState, law_memory: Option<Vec<u8>
 /// The state and law memory of a blob taken in `context`, or why it cannot be restored here.
 pub(crate) fn decode(blob: &[u8], context: &str) -> Result<(SimState, Option<Vec<u8>>), String> {
     if blob.len() < HEADER_LEN || blob[..MAGIC.len()] != MAGIC {
-        return Err(if blob.len() >= MAGIC.len() && blob[..MAGIC.len()] == MAGIC {
-            format!("it is truncated: {} bytes, shorter than the {HEADER_LEN}-byte header", blob.len())
-        } else {
-            format!("it is not a linefollow state snapshot ({} bytes that do not start with the snapshot magic)", blob.len())
-        });
+        return Err(
+            if blob.len() >= MAGIC.len() && blob[..MAGIC.len()] == MAGIC {
+                format!(
+                    "it is truncated: {} bytes, shorter than the {HEADER_LEN}-byte header",
+                    blob.len()
+                )
+            } else {
+                format!("it is not a linefollow state snapshot ({} bytes that do not start with the snapshot magic)", blob.len())
+            },
+        );
     }
-    let (header, _): (BlobHeader, usize) = bincode::decode_from_slice(&blob[..HEADER_LEN], config()).map_err(|e| format!("its header does not decode: {e}"))?;
+    let (header, _): (BlobHeader, usize) =
+        bincode::decode_from_slice(&blob[..HEADER_LEN], config())
+            .map_err(|e| format!("its header does not decode: {e}"))?;
     if header.format != SNAPSHOT_FORMAT {
-        return Err(format!("it has snapshot format version {}, this server reads version {SNAPSHOT_FORMAT}", header.format));
+        return Err(format!(
+            "it has snapshot format version {}, this server reads version {SNAPSHOT_FORMAT}",
+            header.format
+        ));
     }
     if header.protocol != PROTOCOL_VERSION {
         return Err(format!("it was taken by a server of protocol version {}, this server speaks protocol version {PROTOCOL_VERSION}", header.protocol));
     }
     let body = &blob[HEADER_LEN..];
     if body.len() != header.body_len as usize {
-        let how = if body.len() < header.body_len as usize { "truncated" } else { "too long" };
-        return Err(format!("it is {how}: its body has {} bytes, its header says {}", body.len(), header.body_len));
+        let how = if body.len() < header.body_len as usize {
+            "truncated"
+        } else {
+            "too long"
+        };
+        return Err(format!(
+            "it is {how}: its body has {} bytes, its header says {}",
+            body.len(),
+            header.body_len
+        ));
     }
     if crc32fast::hash(body) != header.body_crc {
         return Err("it is corrupt: its checksum does not match its contents".into());
     }
-    let (decoded, used): (Body, usize) = bincode::decode_from_slice(body, config()).map_err(|e| format!("it is corrupt: {e}"))?;
+    let (decoded, used): (Body, usize) =
+        bincode::decode_from_slice(body, config()).map_err(|e| format!("it is corrupt: {e}"))?;
     if used != body.len() {
-        return Err(format!("it is corrupt: {} bytes after its end", body.len() - used));
+        return Err(format!(
+            "it is corrupt: {} bytes after its end",
+            body.len() - used
+        ));
     }
     if decoded.context != context {
-        return Err(format!("it was taken with another configuration: {}", differences(&decoded.context, context)));
+        return Err(format!(
+            "it was taken with another configuration: {}",
+            differences(&decoded.context, context)
+        ));
     }
     Ok((decoded.state, decoded.law_memory))
 }
 
 /// The leaves that differ between two contexts, as `path: A in the snapshot, B here`.
 fn differences(snapshot: &str, here: &str) -> String {
-    let parse = |t: &str| serde_json::from_str::<serde_json::Value>(t).unwrap_or(serde_json::Value::Null);
+    let parse =
+        |t: &str| serde_json::from_str::<serde_json::Value>(t).unwrap_or(serde_json::Value::Null);
     let mut found = Vec::new();
     collect_differences(&parse(snapshot), &parse(here), "", &mut found);
     if found.is_empty() {
@@ -108,7 +150,12 @@ fn differences(snapshot: &str, here: &str) -> String {
     text
 }
 
-fn collect_differences(a: &serde_json::Value, b: &serde_json::Value, path: &str, out: &mut Vec<String>) {
+fn collect_differences(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    path: &str,
+    out: &mut Vec<String>,
+) {
     use serde_json::Value::Object;
     match (a, b) {
         (Object(x), Object(y)) => {
@@ -116,9 +163,18 @@ fn collect_differences(a: &serde_json::Value, b: &serde_json::Value, path: &str,
             keys.sort();
             keys.dedup();
             for key in keys {
-                let here = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+                let here = if path.is_empty() {
+                    key.clone()
+                } else {
+                    format!("{path}.{key}")
+                };
                 let null = serde_json::Value::Null;
-                collect_differences(x.get(key).unwrap_or(&null), y.get(key).unwrap_or(&null), &here, out);
+                collect_differences(
+                    x.get(key).unwrap_or(&null),
+                    y.get(key).unwrap_or(&null),
+                    &here,
+                    out,
+                );
             }
         }
         _ if a != b => {
@@ -141,16 +197,35 @@ mod tests {
         cfg.camera.width = 80;
         cfg.dt = 0.02;
         let text = differences(&a, &context(&cfg, None));
-        assert!(text.contains("camera.width is 320 in the snapshot, 80 here"), "{text}");
-        assert!(text.contains("dt is 0.04 in the snapshot, 0.02 here"), "{text}");
-        let law = differences(&a, &context(&EnvConfig::default(), Some(serde_json::json!({"controller": "kz"}))));
-        assert!(law.contains("reference_law is null in the snapshot"), "{law}");
+        assert!(
+            text.contains("camera.width is 320 in the snapshot, 80 here"),
+            "{text}"
+        );
+        assert!(
+            text.contains("dt is 0.04 in the snapshot, 0.02 here"),
+            "{text}"
+        );
+        let law = differences(
+            &a,
+            &context(
+                &EnvConfig::default(),
+                Some(serde_json::json!({"controller": "kz"})),
+            ),
+        );
+        assert!(
+            law.contains("reference_law is null in the snapshot"),
+            "{law}"
+        );
     }
 
     #[test]
     fn garbage_and_short_blobs_are_refused_with_a_reason() {
-        assert!(decode(b"", "c").unwrap_err().contains("not a linefollow state snapshot"));
-        assert!(decode(&[0xff; 100], "c").unwrap_err().contains("not a linefollow state snapshot"));
+        assert!(decode(b"", "c")
+            .unwrap_err()
+            .contains("not a linefollow state snapshot"));
+        assert!(decode(&[0xff; 100], "c")
+            .unwrap_err()
+            .contains("not a linefollow state snapshot"));
         assert!(decode(&MAGIC, "c").unwrap_err().contains("truncated"));
     }
 }

@@ -3,8 +3,14 @@
 use std::process::Command;
 
 fn run(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_sim-server")).args(args).output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+    let out = Command::new(env!("CARGO_BIN_EXE_sim-server"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 fn temp_file(name: &str, text: &str) -> String {
@@ -19,19 +25,35 @@ fn temp_file(name: &str, text: &str) -> String {
 fn unknown_track_lists_the_known_ones() {
     let (code, err) = run(&["run", "--quiet", "--track", "spiral", "--duration", "1"]);
     assert_eq!(code, 2);
-    assert!(err.contains("`track`") && err.contains("unknown track `spiral`") && err.contains("circle"), "{err}");
+    assert!(
+        err.contains("`track`") && err.contains("unknown track `spiral`") && err.contains("circle"),
+        "{err}"
+    );
 }
 
 #[test]
 fn negative_radius_names_the_field_and_the_range() {
-    let (code, err) = run(&["run", "--quiet", "--track", "circle:radius=-0.5", "--duration", "1"]);
+    let (code, err) = run(&[
+        "run",
+        "--quiet",
+        "--track",
+        "circle:radius=-0.5",
+        "--duration",
+        "1",
+    ]);
     assert_eq!(code, 2);
-    assert!(err.contains("track.radius") && err.contains("(0, 10000]"), "{err}");
+    assert!(
+        err.contains("track.radius") && err.contains("(0, 10000]"),
+        "{err}"
+    );
 }
 
 #[test]
 fn malformed_track_file_names_the_line() {
-    let path = temp_file("broken.json", "{\n  \"closed\": false,\n  \"segments\": [ {\"straight\": 1.0}, \n");
+    let path = temp_file(
+        "broken.json",
+        "{\n  \"closed\": false,\n  \"segments\": [ {\"straight\": 1.0}, \n",
+    );
     let (code, err) = run(&["run", "--quiet", "--track", &path, "--duration", "1"]);
     assert_eq!(code, 2);
     assert!(err.contains("track.path") && err.contains("line"), "{err}");
@@ -39,20 +61,32 @@ fn malformed_track_file_names_the_line() {
 
 #[test]
 fn too_curved_track_file_names_the_segment_and_the_bound() {
-    let path = temp_file("tight.json", r#"{"closed": false, "segments": [{"straight": 1.0}, {"arc": {"radius": 0.01, "angle_deg": 90}}]}"#);
+    let path = temp_file(
+        "tight.json",
+        r#"{"closed": false, "segments": [{"straight": 1.0}, {"arc": {"radius": 0.01, "angle_deg": 90}}]}"#,
+    );
     let (code, err) = run(&["run", "--quiet", "--track", &path, "--duration", "1"]);
     assert_eq!(code, 2);
-    assert!(err.contains("track.segments[1].radius") && err.contains("0.05"), "{err}");
+    assert!(
+        err.contains("track.segments[1].radius") && err.contains("0.05"),
+        "{err}"
+    );
 }
 
 #[test]
 fn horizon_outside_the_image_names_the_visible_range() {
     let (code, err) = run(&["run", "--quiet", "--horizon-m", "0.1", "--duration", "1"]);
     assert_eq!(code, 2);
-    assert!(err.contains("horizon_m") && err.contains("0.2093 m to 0.5717 m"), "{err}");
+    assert!(
+        err.contains("horizon_m") && err.contains("0.2093 m to 0.5717 m"),
+        "{err}"
+    );
     let (code, err) = run(&["run", "--quiet", "--horizon-row", "240", "--duration", "1"]);
     assert_eq!(code, 2);
-    assert!(err.contains("horizon_row") && err.contains("[0, 239]"), "{err}");
+    assert!(
+        err.contains("horizon_row") && err.contains("[0, 239]"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -65,9 +99,24 @@ fn analyse_rejects_sigma_outside_zero_one() {
 #[test]
 fn nan_action_is_refused_by_the_environment() {
     use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
-    let mut b = OwnedBatch::new(BatchEnv::new(Default::default(), 2, 1, std::path::Path::new(".")).unwrap());
+    let mut b = OwnedBatch::new(
+        BatchEnv::new(Default::default(), 2, 1, std::path::Path::new(".")).unwrap(),
+    );
     b.apply(&[EnvCommand::Reset { seed: Some(0) }; 2]).unwrap();
-    let err = b.apply(&[EnvCommand::Step { omega: 0.1, v: None, pan: None }, EnvCommand::Step { omega: f64::NAN, v: None, pan: None }]).unwrap_err();
+    let err = b
+        .apply(&[
+            EnvCommand::Step {
+                omega: 0.1,
+                v: None,
+                pan: None,
+            },
+            EnvCommand::Step {
+                omega: f64::NAN,
+                v: None,
+                pan: None,
+            },
+        ])
+        .unwrap_err();
     assert_eq!(err.field, "actions[1].omega");
     assert!(err.to_string().contains("not a finite number"));
 }
@@ -76,15 +125,28 @@ fn nan_action_is_refused_by_the_environment() {
 fn a_run_too_long_for_memory_names_duration_dt_and_the_limit() {
     let (code, err) = run(&["run", "--quiet", "--duration", "1e6", "--dt", "1e-6"]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("`duration`") && err.contains("dt") && err.contains("10000000 steps"), "{err}");
+    assert!(
+        err.contains("`duration`") && err.contains("dt") && err.contains("10000000 steps"),
+        "{err}"
+    );
     assert!(!err.contains("memory allocation"), "{err}");
 }
 
 #[test]
 fn kept_frames_beyond_the_memory_limit_name_frames_every() {
-    let (code, err) = run(&["run", "--quiet", "--duration", "100000", "--frames-every", "1"]);
+    let (code, err) = run(&[
+        "run",
+        "--quiet",
+        "--duration",
+        "100000",
+        "--frames-every",
+        "1",
+    ]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("`frames_every`") && err.contains("GB"), "{err}");
+    assert!(
+        err.contains("`frames_every`") && err.contains("GB"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -98,19 +160,31 @@ fn negative_numbers_reach_the_range_check() {
     ] {
         let (code, err) = run(&["run", "--quiet", flag, value]);
         assert_eq!(code, 2, "{flag} {value}: {err}");
-        assert!(!err.contains("unexpected argument"), "{flag} {value}: {err}");
-        assert!(err.contains(field) && err.contains(range), "{flag} {value}: {err}");
+        assert!(
+            !err.contains("unexpected argument"),
+            "{flag} {value}: {err}"
+        );
+        assert!(
+            err.contains(field) && err.contains(range),
+            "{flag} {value}: {err}"
+        );
     }
     let (code, err) = run(&["run", "--quiet", "--lighting", "-1", "0", "0"]);
     assert_eq!(code, 2);
-    assert!(err.contains("`sensor.gain_jitter`") && err.contains("[0, 0.9]"), "{err}");
+    assert!(
+        err.contains("`sensor.gain_jitter`") && err.contains("[0, 0.9]"),
+        "{err}"
+    );
 }
 
 #[test]
 fn a_negative_v0_without_k_names_v0_not_the_derived_gain() {
     let (code, err) = run(&["run", "--quiet", "--v0", "-1", "--duration", "1"]);
     assert_eq!(code, 2);
-    assert!(err.contains("invalid `v0`") && !err.contains("`k`"), "{err}");
+    assert!(
+        err.contains("invalid `v0`") && !err.contains("`k`"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -120,8 +194,18 @@ fn the_first_field_named_is_the_one_the_user_gave() {
     assert!(err.contains("invalid `v0`") && err.contains("NaN"), "{err}");
     let (code, err) = run(&["run", "--quiet", "--resolution", "0x0"]);
     assert_eq!(code, 2);
-    assert!(err.contains("invalid `camera.width`") && err.contains("[8, 4096]"), "{err}");
-    let (code, err) = run(&["serve", "--name", "bad-res", "--quiet", "--resolution", "80x0"]);
+    assert!(
+        err.contains("invalid `camera.width`") && err.contains("[8, 4096]"),
+        "{err}"
+    );
+    let (code, err) = run(&[
+        "serve",
+        "--name",
+        "bad-res",
+        "--quiet",
+        "--resolution",
+        "80x0",
+    ]);
     assert_eq!(code, 2);
     assert!(err.contains("invalid `camera.height`"), "{err}");
 }
@@ -129,12 +213,26 @@ fn the_first_field_named_is_the_one_the_user_gave() {
 #[test]
 fn track_and_resolution_are_parsed_like_every_other_flag() {
     // clap's own error format: the flag, the value and why.
-    let (code, err) = run(&["serve", "--name", "bad-track", "--track", "circle:radius=abc"]);
+    let (code, err) = run(&[
+        "serve",
+        "--name",
+        "bad-track",
+        "--track",
+        "circle:radius=abc",
+    ]);
     assert_eq!(code, 2);
-    assert!(err.contains("invalid value 'circle:radius=abc' for '--track <TRACK>'") && err.contains("track.radius"), "{err}");
+    assert!(
+        err.contains("invalid value 'circle:radius=abc' for '--track <TRACK>'")
+            && err.contains("track.radius"),
+        "{err}"
+    );
     let (code, err) = run(&["run", "--resolution", "160"]);
     assert_eq!(code, 2);
-    assert!(err.contains("invalid value '160' for '--resolution <RESOLUTION>'") && err.contains("WIDTHxHEIGHT"), "{err}");
+    assert!(
+        err.contains("invalid value '160' for '--resolution <RESOLUTION>'")
+            && err.contains("WIDTHxHEIGHT"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -7,7 +7,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("linefollow-cli-config-{}-{tag}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "linefollow-cli-config-{}-{tag}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -25,11 +28,24 @@ fn run_with(dir: &Path, file: &Value, args: &[&str]) -> (Value, Vec<f64>) {
         .args(args)
         .output()
         .unwrap();
-    assert!(status.status.success(), "run {args:?} failed: {}", String::from_utf8_lossy(&status.stderr));
-    let metrics: Value = serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert!(
+        status.status.success(),
+        "run {args:?} failed: {}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let metrics: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     let mut csv = csv::Reader::from_path(out.join("trajectory.csv")).unwrap();
-    let v_col = csv.headers().unwrap().iter().position(|h| h == "v").unwrap();
-    let speeds = csv.records().map(|r| r.unwrap()[v_col].parse().unwrap()).collect();
+    let v_col = csv
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "v")
+        .unwrap();
+    let speeds = csv
+        .records()
+        .map(|r| r.unwrap()[v_col].parse().unwrap())
+        .collect();
     (metrics, speeds)
 }
 
@@ -46,21 +62,77 @@ struct Case {
 
 fn cases() -> Vec<Case> {
     vec![
-        Case { flag: &["--track", "circle:radius=1.5"], file: json!({"track": "circle:radius=0.9"}), pointer: "/track", file_value: json!("circle:radius=0.9,clockwise=false"), flag_value: json!("circle:radius=1.5,clockwise=false") },
-        Case { flag: &["--v0", "0.15"], file: json!({"v0": 0.35}), pointer: "/v0", file_value: json!(0.35), flag_value: json!(0.15) },
-        Case { flag: &["--dt", "0.05"], file: json!({"dt": 0.02}), pointer: "/dt", file_value: json!(0.02), flag_value: json!(0.05) },
-        Case { flag: &["--resolution", "96x72"], file: json!({"camera": {"width": 160, "height": 120}}), pointer: "/camera", file_value: json!([160, 120]), flag_value: json!([96, 72]) },
-        Case { flag: &["--start-offset-m", "-0.01"], file: json!({"start": {"lateral_offset_m": 0.02}}), pointer: "/start/lateral_offset_m", file_value: json!(0.02), flag_value: json!(-0.01) },
-        Case { flag: &["--start-heading-deg", "-3"], file: json!({"start": {"heading_offset_rad": 0.1}}), pointer: "/start/heading_offset_rad", file_value: json!(0.1), flag_value: json!(-3f64.to_radians()) },
-        Case { flag: &["--max-wheel-speed", "0.4"], file: json!({"wheel_limits": {"axle_m": 0.1, "max_wheel_speed": 0.3}}), pointer: "/wheel_limits", file_value: json!({"axle_m": 0.1, "max_wheel_speed": 0.3}), flag_value: json!({"axle_m": 0.1, "max_wheel_speed": 0.4}) },
-        Case { flag: &["--noise-std", "2"], file: json!({"sensor": {"noise_std": 5.0}}), pointer: "/sensor/noise_std", file_value: json!(5.0), flag_value: json!(2.0) },
-        Case { flag: &["--lighting", "0.1", "2", "3"], file: json!({"sensor": {"gain_jitter": 0.2, "offset_jitter": 4.0, "ramp_jitter": 6.0}}), pointer: "/sensor", file_value: json!([0.2, 4.0, 6.0]), flag_value: json!([0.1, 2.0, 3.0]) },
+        Case {
+            flag: &["--track", "circle:radius=1.5"],
+            file: json!({"track": "circle:radius=0.9"}),
+            pointer: "/track",
+            file_value: json!("circle:radius=0.9,clockwise=false"),
+            flag_value: json!("circle:radius=1.5,clockwise=false"),
+        },
+        Case {
+            flag: &["--v0", "0.15"],
+            file: json!({"v0": 0.35}),
+            pointer: "/v0",
+            file_value: json!(0.35),
+            flag_value: json!(0.15),
+        },
+        Case {
+            flag: &["--dt", "0.05"],
+            file: json!({"dt": 0.02}),
+            pointer: "/dt",
+            file_value: json!(0.02),
+            flag_value: json!(0.05),
+        },
+        Case {
+            flag: &["--resolution", "96x72"],
+            file: json!({"camera": {"width": 160, "height": 120}}),
+            pointer: "/camera",
+            file_value: json!([160, 120]),
+            flag_value: json!([96, 72]),
+        },
+        Case {
+            flag: &["--start-offset-m", "-0.01"],
+            file: json!({"start": {"lateral_offset_m": 0.02}}),
+            pointer: "/start/lateral_offset_m",
+            file_value: json!(0.02),
+            flag_value: json!(-0.01),
+        },
+        Case {
+            flag: &["--start-heading-deg", "-3"],
+            file: json!({"start": {"heading_offset_rad": 0.1}}),
+            pointer: "/start/heading_offset_rad",
+            file_value: json!(0.1),
+            flag_value: json!(-3f64.to_radians()),
+        },
+        Case {
+            flag: &["--max-wheel-speed", "0.4"],
+            file: json!({"wheel_limits": {"axle_m": 0.1, "max_wheel_speed": 0.3}}),
+            pointer: "/wheel_limits",
+            file_value: json!({"axle_m": 0.1, "max_wheel_speed": 0.3}),
+            flag_value: json!({"axle_m": 0.1, "max_wheel_speed": 0.4}),
+        },
+        Case {
+            flag: &["--noise-std", "2"],
+            file: json!({"sensor": {"noise_std": 5.0}}),
+            pointer: "/sensor/noise_std",
+            file_value: json!(5.0),
+            flag_value: json!(2.0),
+        },
+        Case {
+            flag: &["--lighting", "0.1", "2", "3"],
+            file: json!({"sensor": {"gain_jitter": 0.2, "offset_jitter": 4.0, "ramp_jitter": 6.0}}),
+            pointer: "/sensor",
+            file_value: json!([0.2, 4.0, 6.0]),
+            flag_value: json!([0.1, 2.0, 3.0]),
+        },
     ]
 }
 
 /// The value at `pointer`, in the shape the cases compare (resolution and lighting as lists).
 fn pick(cfg: &Value, pointer: &str) -> Value {
-    let v = cfg.pointer(pointer).unwrap_or_else(|| panic!("no {pointer} in {cfg}"));
+    let v = cfg
+        .pointer(pointer)
+        .unwrap_or_else(|| panic!("no {pointer} in {cfg}"));
     match pointer {
         "/camera" => json!([v["width"], v["height"]]),
         "/sensor" => json!([v["gain_jitter"], v["offset_jitter"], v["ramp_jitter"]]),
@@ -74,14 +146,33 @@ fn run_keeps_each_file_value_unless_its_flag_is_given() {
     let cases = cases();
     for case in &cases {
         let (m, _) = run_with(&dir, &case.file, &[]);
-        assert_eq!(pick(&m["environment"], case.pointer), case.file_value, "{:?} absent: the file's value must be kept", case.flag);
+        assert_eq!(
+            pick(&m["environment"], case.pointer),
+            case.file_value,
+            "{:?} absent: the file's value must be kept",
+            case.flag
+        );
         let (m, _) = run_with(&dir, &case.file, case.flag);
-        assert_eq!(pick(&m["environment"], case.pointer), case.flag_value, "{:?} given: the flag must win", case.flag);
+        assert_eq!(
+            pick(&m["environment"], case.pointer),
+            case.flag_value,
+            "{:?} given: the flag must win",
+            case.flag
+        );
         // Every other flag-reachable value stays at the file's (here: the default) value.
-        for other in cases.iter().filter(|o| o.pointer != case.pointer && !(o.pointer.starts_with(case.pointer) || case.pointer.starts_with(o.pointer))) {
+        for other in cases.iter().filter(|o| {
+            o.pointer != case.pointer
+                && !(o.pointer.starts_with(case.pointer) || case.pointer.starts_with(o.pointer))
+        }) {
             let default = serde_json::to_value(protocol::EnvConfig::default()).unwrap();
             if other.pointer != "/wheel_limits" {
-                assert_eq!(pick(&m["environment"], other.pointer), pick(&default, other.pointer), "{:?} changed {}", case.flag, other.pointer);
+                assert_eq!(
+                    pick(&m["environment"], other.pointer),
+                    pick(&default, other.pointer),
+                    "{:?} changed {}",
+                    case.flag,
+                    other.pointer
+                );
             }
         }
     }
@@ -91,10 +182,19 @@ fn run_keeps_each_file_value_unless_its_flag_is_given() {
 fn run_drives_at_the_effective_v0_and_reports_it() {
     let dir = temp_dir("v0");
     let (m, speeds) = run_with(&dir, &json!({"v0": 0.35}), &[]);
-    assert_eq!((m["v0"].clone(), m["environment"]["v0"].clone()), (json!(0.35), json!(0.35)));
-    assert!(speeds.iter().all(|&v| v == 0.35), "the controller drove at {speeds:?}, not the file's 0.35");
+    assert_eq!(
+        (m["v0"].clone(), m["environment"]["v0"].clone()),
+        (json!(0.35), json!(0.35))
+    );
+    assert!(
+        speeds.iter().all(|&v| v == 0.35),
+        "the controller drove at {speeds:?}, not the file's 0.35"
+    );
     let (m, speeds) = run_with(&dir, &json!({"v0": 0.35}), &["--v0", "0.15"]);
-    assert_eq!((m["v0"].clone(), m["environment"]["v0"].clone()), (json!(0.15), json!(0.15)));
+    assert_eq!(
+        (m["v0"].clone(), m["environment"]["v0"].clone()),
+        (json!(0.15), json!(0.15))
+    );
     assert!(speeds.iter().all(|&v| v == 0.15), "{speeds:?}");
 }
 
@@ -119,9 +219,22 @@ fn served(dir: &Path, file: &Value, flags: &[&str]) -> Value {
 #[test]
 fn serve_keeps_each_file_value_unless_its_flag_is_given() {
     let dir = temp_dir("serve");
-    for case in cases().iter().filter(|c| ["--track", "--resolution"].contains(&c.flag[0])) {
-        assert_eq!(pick(&served(&dir, &case.file, &[]), case.pointer), case.file_value, "{:?} absent", case.flag);
-        assert_eq!(pick(&served(&dir, &case.file, case.flag), case.pointer), case.flag_value, "{:?} given", case.flag);
+    for case in cases()
+        .iter()
+        .filter(|c| ["--track", "--resolution"].contains(&c.flag[0]))
+    {
+        assert_eq!(
+            pick(&served(&dir, &case.file, &[]), case.pointer),
+            case.file_value,
+            "{:?} absent",
+            case.flag
+        );
+        assert_eq!(
+            pick(&served(&dir, &case.file, case.flag), case.pointer),
+            case.flag_value,
+            "{:?} given",
+            case.flag
+        );
     }
 }
 
@@ -130,16 +243,31 @@ fn serve_keeps_each_file_value_unless_its_flag_is_given() {
 #[test]
 fn randomization_flag_sets_the_preset_and_the_files_items_win() {
     let dir = temp_dir("randomization");
-    let file = json!({"track": "circle:radius=0.8", "randomization": {"camera": {"k1_jitter": 0.0}}});
+    let file =
+        json!({"track": "circle:radius=0.8", "randomization": {"camera": {"k1_jitter": 0.0}}});
     let (metrics, _) = run_with(&dir, &file, &["--randomization", "full"]);
     assert_eq!(metrics["environment"]["randomization"]["preset"], "full");
     let world = &metrics["world"];
-    assert!(world["line_width_m"].as_f64().unwrap() != 0.02 && world["tilt_deg"].as_f64().unwrap() != 45.0, "{world}");
-    assert_eq!(world["k1"], 0.0, "the file's k1_jitter = 0 wins over the preset: {world}");
+    assert!(
+        world["line_width_m"].as_f64().unwrap() != 0.02
+            && world["tilt_deg"].as_f64().unwrap() != 45.0,
+        "{world}"
+    );
+    assert_eq!(
+        world["k1"], 0.0,
+        "the file's k1_jitter = 0 wins over the preset: {world}"
+    );
     let (clean, _) = run_with(&dir, &json!({"track": "circle:radius=0.8"}), &[]);
     assert_eq!(clean["world"]["line_width_m"], 0.02);
     assert_eq!(clean["world"]["gaps"], 0.0);
-    let bad = Command::new(env!("CARGO_BIN_EXE_sim-server")).args(["run", "--quiet", "--randomization", "most"]).output().unwrap();
-    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("`none`, `full`"), "{}", String::from_utf8_lossy(&bad.stderr));
+    let bad = Command::new(env!("CARGO_BIN_EXE_sim-server"))
+        .args(["run", "--quiet", "--randomization", "most"])
+        .output()
+        .unwrap();
+    assert!(
+        !bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("`none`, `full`"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

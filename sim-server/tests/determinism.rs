@@ -6,12 +6,21 @@ use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
 use std::path::Path;
 
 fn config() -> EnvConfig {
-    let mut cfg = EnvConfig { track: "random:seed=4".parse().unwrap(), max_steps: 60, ..Default::default() };
+    let mut cfg = EnvConfig {
+        track: "random:seed=4".parse().unwrap(),
+        max_steps: 60,
+        ..Default::default()
+    };
     cfg.start.lateral_std_m = 0.02;
     cfg.start.heading_std_rad = 0.1;
     cfg.start.random_progress = true;
     // Noise and lighting draw from the same per-env RNG: they must reproduce too.
-    cfg.sensor = protocol::config::SensorConfig { noise_std: 6.0, gain_jitter: 0.2, offset_jitter: 10.0, ramp_jitter: 20.0 };
+    cfg.sensor = protocol::config::SensorConfig {
+        noise_std: 6.0,
+        gain_jitter: 0.2,
+        offset_jitter: 10.0,
+        ramp_jitter: 20.0,
+    };
     cfg
 }
 
@@ -28,18 +37,33 @@ fn rollout(seeds: &[u64], threads: usize, steps: usize) -> Vec<(Vec<u8>, Vec<u8>
     let mut history = vec![(Vec::new(), Vec::new()); n];
     let record = |b: &OwnedBatch, history: &mut Vec<(Vec<u8>, Vec<u8>)>| {
         for i in 0..n {
-            history[i].0.extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
+            history[i]
+                .0
+                .extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
             history[i].1.extend(EnvRecord::to_bytes(&b.records[i]));
         }
     };
-    let resets: Vec<EnvCommand> = seeds.iter().map(|&s| EnvCommand::Reset { seed: Some(s) }).collect();
+    let resets: Vec<EnvCommand> = seeds
+        .iter()
+        .map(|&s| EnvCommand::Reset { seed: Some(s) })
+        .collect();
     b.apply(&resets).unwrap();
     record(&b, &mut history);
     for _ in 0..steps {
         let commands: Vec<EnvCommand> = b
             .records
             .iter()
-            .map(|r| if r.terminated != 0 || r.truncated != 0 { EnvCommand::Reset { seed: None } } else { EnvCommand::Step { omega: r.reference_omega, v: None, pan: None } })
+            .map(|r| {
+                if r.terminated != 0 || r.truncated != 0 {
+                    EnvCommand::Reset { seed: None }
+                } else {
+                    EnvCommand::Step {
+                        omega: r.reference_omega,
+                        v: None,
+                        pan: None,
+                    }
+                }
+            })
             .collect();
         b.apply(&commands).unwrap();
         record(&b, &mut history);
@@ -52,7 +76,10 @@ fn same_seed_twice_gives_bit_identical_frames_and_records() {
     let a = rollout(&[7, 8], 2, 150);
     let b = rollout(&[7, 8], 2, 150);
     assert!(a == b, "two runs with the same seeds differ");
-    assert!(a[0] != a[1], "different seeds should give different episodes");
+    assert!(
+        a[0] != a[1],
+        "different seeds should give different episodes"
+    );
 }
 
 #[test]
@@ -61,7 +88,10 @@ fn batch_of_one_matches_every_env_of_a_batch_of_eight_on_four_threads() {
     let batch = rollout(&seeds, 4, 150);
     for (i, &seed) in seeds.iter().enumerate() {
         let single = rollout(&[seed], 1, 150);
-        assert!(single[0] == batch[i], "env {i} (seed {seed}) differs between a batch of 1 and a batch of 8");
+        assert!(
+            single[0] == batch[i],
+            "env {i} (seed {seed}) differs between a batch of 1 and a batch of 8"
+        );
     }
 }
 

@@ -14,9 +14,16 @@ use sim_server::track::{file, Track};
 use std::path::Path;
 
 fn config() -> Config {
-    let cases = std::env::var("FUZZ_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(2000);
+    let cases = std::env::var("FUZZ_CASES")
+        .ok()
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(2000);
     // Failures become named regression tests below, not files in the tree.
-    Config { cases, failure_persistence: None, ..Config::default() }
+    Config {
+        cases,
+        failure_persistence: None,
+        ..Config::default()
+    }
 }
 
 /// Numbers users and random bytes produce: ordinary, extreme, negative zero, huge integers.
@@ -38,17 +45,40 @@ fn number() -> impl Strategy<Value = Value> {
 fn value() -> impl Strategy<Value = Value> {
     let leaf = prop_oneof![4 => number(), 1 => any::<bool>().prop_map(Value::from), 1 => ".{0,12}".prop_map(Value::from), 1 => Just(Value::Null)];
     leaf.prop_recursive(2, 8, 3, |inner| {
-        prop_oneof![prop::collection::vec(inner.clone(), 0..3).prop_map(Value::from), prop::collection::btree_map("[a-z_]{1,8}", inner, 0..3).prop_map(|m| json!(m))]
+        prop_oneof![
+            prop::collection::vec(inner.clone(), 0..3).prop_map(Value::from),
+            prop::collection::btree_map("[a-z_]{1,8}", inner, 0..3).prop_map(|m| json!(m))
+        ]
     })
 }
 
 /// A track name: a known kind with random parameters, or noise.
 fn track_name() -> impl Strategy<Value = String> {
-    let kind = prop::sample::select(vec!["straight", "circle", "s-curve", "paper", "random", "file", "spiral", ""]);
-    let key = prop::sample::select(vec!["length", "radius", "clockwise", "arc_deg", "lead", "seed", "min_radius", "min_inflection_gap", "bogus"]);
-    let param = (key, prop_oneof![number().prop_map(|n| n.to_string()), ".{0,6}"]).prop_map(|(k, v)| format!("{k}={v}"));
+    let kind = prop::sample::select(vec![
+        "straight", "circle", "s-curve", "paper", "random", "file", "spiral", "",
+    ]);
+    let key = prop::sample::select(vec![
+        "length",
+        "radius",
+        "clockwise",
+        "arc_deg",
+        "lead",
+        "seed",
+        "min_radius",
+        "min_inflection_gap",
+        "bogus",
+    ]);
+    let param = (
+        key,
+        prop_oneof![number().prop_map(|n| n.to_string()), ".{0,6}"],
+    )
+        .prop_map(|(k, v)| format!("{k}={v}"));
     prop_oneof![
-        (kind, prop::collection::vec(param, 0..3)).prop_map(|(k, p)| if p.is_empty() { k.to_string() } else { format!("{k}:{}", p.join(",")) }),
+        (kind, prop::collection::vec(param, 0..3)).prop_map(|(k, p)| if p.is_empty() {
+            k.to_string()
+        } else {
+            format!("{k}:{}", p.join(","))
+        }),
         ".{0,24}",
     ]
 }
@@ -65,7 +95,10 @@ fn mutated_config() -> impl Strategy<Value = Value> {
     }
     paths.push(vec!["wheel_limits".into(), "max_wheel_speed".into()]);
     paths.push(vec!["unknown_key".into()]);
-    let edit = (prop::sample::select(paths), prop_oneof![3 => value(), 1 => track_name().prop_map(Value::from)]);
+    let edit = (
+        prop::sample::select(paths),
+        prop_oneof![3 => value(), 1 => track_name().prop_map(Value::from)],
+    );
     prop::collection::vec(edit, 1..4).prop_map(move |edits| {
         let mut doc = defaults.clone();
         for (path, v) in edits {
@@ -89,7 +122,11 @@ fn track_file() -> impl Strategy<Value = Value> {
         (number(), number()).prop_map(|(r, a)| json!({"arc": {"radius": r, "angle_deg": a}})),
         value(),
     ];
-    let vertex = prop_oneof![(-20.0f64..20.0, -20.0f64..20.0).prop_map(|(x, y)| json!([x, y])), (number(), number()).prop_map(|(x, y)| json!([x, y])), value()];
+    let vertex = prop_oneof![
+        (-20.0f64..20.0, -20.0f64..20.0).prop_map(|(x, y)| json!([x, y])),
+        (number(), number()).prop_map(|(x, y)| json!([x, y])),
+        value()
+    ];
     (
         any::<bool>(),
         prop::option::of(prop::collection::vec(segment, 0..12)),
@@ -99,21 +136,26 @@ fn track_file() -> impl Strategy<Value = Value> {
         prop::option::of(number()),
         prop::option::of((number(), number(), number())),
     )
-        .prop_map(|(closed, segments, polyline, fillet, min_radius, clearance, start)| {
-            let mut doc = json!({"closed": closed});
-            let mut put = |k: &str, v: Option<Value>| {
-                if let Some(v) = v {
-                    doc[k] = v;
-                }
-            };
-            put("segments", segments.map(Value::from));
-            put("polyline", polyline.map(Value::from));
-            put("fillet_radius", fillet);
-            put("min_radius", min_radius);
-            put("clearance", clearance);
-            put("start", start.map(|(x, y, h)| json!({"x": x, "y": y, "heading_deg": h})));
-            doc
-        })
+        .prop_map(
+            |(closed, segments, polyline, fillet, min_radius, clearance, start)| {
+                let mut doc = json!({"closed": closed});
+                let mut put = |k: &str, v: Option<Value>| {
+                    if let Some(v) = v {
+                        doc[k] = v;
+                    }
+                };
+                put("segments", segments.map(Value::from));
+                put("polyline", polyline.map(Value::from));
+                put("fillet_radius", fillet);
+                put("min_radius", min_radius);
+                put("clearance", clearance);
+                put(
+                    "start",
+                    start.map(|(x, y, h)| json!({"x": x, "y": y, "heading_deg": h})),
+                );
+                doc
+            },
+        )
 }
 
 /// Builds the track a valid configuration names, as the server would (files resolve nowhere).
@@ -168,7 +210,11 @@ proptest! {
 
 #[test]
 fn an_astronomically_long_track_file_is_refused_naming_the_limit() {
-    let e = file::from_text(r#"{"segments": [{"straight": 1e300}, {"arc": {"radius": 1, "angle_deg": 90}}]}"#, Path::new("long.json")).unwrap_err();
+    let e = file::from_text(
+        r#"{"segments": [{"straight": 1e300}, {"arc": {"radius": 1, "angle_deg": 90}}]}"#,
+        Path::new("long.json"),
+    )
+    .unwrap_err();
     assert_eq!(e.field, "track");
     assert!(e.message.contains("1e5 m"), "{e}");
 }
@@ -179,5 +225,9 @@ fn a_clearance_too_fine_for_the_track_is_refused_naming_clearance() {
     assert_eq!(e.field, "track.clearance");
     assert!(e.message.contains("give 0 (no check) or at least"), "{e}");
     // 0 still turns the check off.
-    assert!(file::from_text(r#"{"clearance": 0, "segments": [{"straight": 2}]}"#, Path::new("off.json")).is_ok());
+    assert!(file::from_text(
+        r#"{"clearance": 0, "segments": [{"straight": 2}]}"#,
+        Path::new("off.json")
+    )
+    .is_ok());
 }

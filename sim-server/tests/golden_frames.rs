@@ -25,7 +25,13 @@ struct Case {
 const ENVS: usize = 3;
 
 fn config(track: &str, (w, h): (u32, u32), law: ReferenceLaw) -> EnvConfig {
-    let mut cfg = EnvConfig { track: track.parse().unwrap(), camera: CameraModel::with_resolution(w, h), max_steps: 120, reference_law: law, ..Default::default() };
+    let mut cfg = EnvConfig {
+        track: track.parse().unwrap(),
+        camera: CameraModel::with_resolution(w, h),
+        max_steps: 120,
+        reference_law: law,
+        ..Default::default()
+    };
     cfg.start.lateral_std_m = 0.015;
     cfg.start.heading_std_rad = 0.15;
     cfg.start.random_progress = true;
@@ -33,13 +39,22 @@ fn config(track: &str, (w, h): (u32, u32), law: ReferenceLaw) -> EnvConfig {
 }
 
 fn noisy() -> SensorConfig {
-    SensorConfig { noise_std: 6.0, gain_jitter: 0.2, offset_jitter: 10.0, ramp_jitter: 20.0 }
+    SensorConfig {
+        noise_std: 6.0,
+        gain_jitter: 0.2,
+        offset_jitter: 10.0,
+        ramp_jitter: 20.0,
+    }
 }
 
 fn cases() -> Vec<Case> {
     let example = concat!(env!("CARGO_MANIFEST_DIR"), "/tracks/example.json");
     let mut dark = config("circle:radius=0.6", (320, 240), ReferenceLaw::Section6);
-    dark.line = LineStyle { width_m: 0.05, line_level: 25, ground_level: 200 };
+    dark.line = LineStyle {
+        width_m: 0.05,
+        line_level: 25,
+        ground_level: 200,
+    };
     let mut low_camera = config("s-curve:radius=0.5", (160, 120), ReferenceLaw::Kz);
     // A shallow tilt puts the horizon inside the image: sky rows and the band's far end.
     low_camera.camera.tilt_deg = 20.0;
@@ -52,18 +67,71 @@ fn cases() -> Vec<Case> {
     let mut wide_file = config(example, (80, 60), ReferenceLaw::Kz);
     wide_file.line.width_m = 0.12;
     // The randomized world's frames, pinned before its per-pixel passes were made faster (issue 11).
-    let full = |track: &str, res: (u32, u32), law: ReferenceLaw| EnvConfig { randomization: RandomizationConfig::preset(RandomizationPreset::Full), ..config(track, res, law) };
+    let full = |track: &str, res: (u32, u32), law: ReferenceLaw| EnvConfig {
+        randomization: RandomizationConfig::preset(RandomizationPreset::Full),
+        ..config(track, res, law)
+    };
     vec![
-        Case { name: "paper 320x240 kz, randomization full", config: full("paper", (320, 240), ReferenceLaw::Kz), frames_crc: 0x7ef8513a, records_crc: 0x2dcccf13 },
-        Case { name: "random 80x60 section6, randomization full", config: full("random:seed=4", (80, 60), ReferenceLaw::Section6), frames_crc: 0x9ef2c93f, records_crc: 0x2f18902a },
-        Case { name: "paper 320x240 kz", config: config("paper", (320, 240), ReferenceLaw::Kz), frames_crc: 0xf48ae28f, records_crc: 0x811667a3 },
-        Case { name: "paper 320x240 paper law (pan)", config: config("paper", (320, 240), ReferenceLaw::Paper), frames_crc: 0xfc9cd2b2, records_crc: 0x4ce85f9b },
-        Case { name: "paper 80x60 paper law, noisy", config: noisy_paper, frames_crc: 0xbba277b5, records_crc: 0xe00b0dde },
-        Case { name: "random 160x120 section6, noisy", config: noisy_random, frames_crc: 0x78e14ce4, records_crc: 0x5d3ea2e5 },
-        Case { name: "circle 320x240 dark wide line", config: dark, frames_crc: 0x0dd903c4, records_crc: 0x848eb592 },
-        Case { name: "s-curve 160x120 horizon in view", config: low_camera, frames_crc: 0xd569a882, records_crc: 0x62524c67 },
-        Case { name: "file track 80x60 wide line", config: wide_file, frames_crc: 0x09888199, records_crc: 0x63c6e1c6 },
-        Case { name: "straight 640x480 kz", config: config("straight", (640, 480), ReferenceLaw::Kz), frames_crc: 0x619900fe, records_crc: 0xf024d339 },
+        Case {
+            name: "paper 320x240 kz, randomization full",
+            config: full("paper", (320, 240), ReferenceLaw::Kz),
+            frames_crc: 0x7ef8513a,
+            records_crc: 0x2dcccf13,
+        },
+        Case {
+            name: "random 80x60 section6, randomization full",
+            config: full("random:seed=4", (80, 60), ReferenceLaw::Section6),
+            frames_crc: 0x9ef2c93f,
+            records_crc: 0x2f18902a,
+        },
+        Case {
+            name: "paper 320x240 kz",
+            config: config("paper", (320, 240), ReferenceLaw::Kz),
+            frames_crc: 0xf48ae28f,
+            records_crc: 0x811667a3,
+        },
+        Case {
+            name: "paper 320x240 paper law (pan)",
+            config: config("paper", (320, 240), ReferenceLaw::Paper),
+            frames_crc: 0xfc9cd2b2,
+            records_crc: 0x4ce85f9b,
+        },
+        Case {
+            name: "paper 80x60 paper law, noisy",
+            config: noisy_paper,
+            frames_crc: 0xbba277b5,
+            records_crc: 0xe00b0dde,
+        },
+        Case {
+            name: "random 160x120 section6, noisy",
+            config: noisy_random,
+            frames_crc: 0x78e14ce4,
+            records_crc: 0x5d3ea2e5,
+        },
+        Case {
+            name: "circle 320x240 dark wide line",
+            config: dark,
+            frames_crc: 0x0dd903c4,
+            records_crc: 0x848eb592,
+        },
+        Case {
+            name: "s-curve 160x120 horizon in view",
+            config: low_camera,
+            frames_crc: 0xd569a882,
+            records_crc: 0x62524c67,
+        },
+        Case {
+            name: "file track 80x60 wide line",
+            config: wide_file,
+            frames_crc: 0x09888199,
+            records_crc: 0x63c6e1c6,
+        },
+        Case {
+            name: "straight 640x480 kz",
+            config: config("straight", (640, 480), ReferenceLaw::Kz),
+            frames_crc: 0x619900fe,
+            records_crc: 0xf024d339,
+        },
     ]
 }
 
@@ -78,8 +146,13 @@ struct Seen {
 }
 
 fn rollout(cfg: &EnvConfig, steps: usize, seen: &mut Seen) -> (u32, u32) {
-    let mut env = BatchEnv::new(cfg.clone(), ENVS, 2, Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
-    env.set_reference(Some(&controllers::ControllerSpec::reference(env.config(), None))).unwrap();
+    let mut env =
+        BatchEnv::new(cfg.clone(), ENVS, 2, Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
+    env.set_reference(Some(&controllers::ControllerSpec::reference(
+        env.config(),
+        None,
+    )))
+    .unwrap();
     let mut b = OwnedBatch::new(env);
     let (mut frames, mut records) = (crc32fast::Hasher::new(), crc32fast::Hasher::new());
     let mut absorb = |b: &OwnedBatch| {
@@ -91,7 +164,14 @@ fn rollout(cfg: &EnvConfig, steps: usize, seen: &mut Seen) -> (u32, u32) {
             seen.ended |= r.terminated != 0 || r.truncated != 0;
         }
     };
-    b.apply(&(0..ENVS as u64).map(|i| EnvCommand::Reset { seed: Some(100 + i) }).collect::<Vec<_>>()).unwrap();
+    b.apply(
+        &(0..ENVS as u64)
+            .map(|i| EnvCommand::Reset {
+                seed: Some(100 + i),
+            })
+            .collect::<Vec<_>>(),
+    )
+    .unwrap();
     absorb(&b);
     for k in 0..steps {
         let commands: Vec<EnvCommand> = b
@@ -104,7 +184,11 @@ fn rollout(cfg: &EnvConfig, steps: usize, seen: &mut Seen) -> (u32, u32) {
                 } else {
                     let weave = 0.6 * ((k as f64) * 0.11 + i as f64).sin();
                     let pan = r.reference_pan.is_finite().then_some(r.reference_pan);
-                    EnvCommand::Step { omega: r.reference_omega + weave, v: r.reference_v.is_finite().then_some(r.reference_v), pan }
+                    EnvCommand::Step {
+                        omega: r.reference_omega + weave,
+                        v: r.reference_v.is_finite().then_some(r.reference_v),
+                        pan,
+                    }
                 }
             })
             .collect();
@@ -120,15 +204,29 @@ fn frames_and_records_are_bit_identical_to_the_pre_speed_work_code() {
     let mut failures = Vec::new();
     let mut seen = Seen::default();
     for case in cases() {
-        let steps = if case.config.camera.width > 320 { 60 } else { 300 };
+        let steps = if case.config.camera.width > 320 {
+            60
+        } else {
+            300
+        };
         let (frames, records) = rollout(&case.config, steps, &mut seen);
         if print {
-            println!("{:?}: frames_crc: {frames:#010x}, records_crc: {records:#010x}", case.name);
+            println!(
+                "{:?}: frames_crc: {frames:#010x}, records_crc: {records:#010x}",
+                case.name
+            );
         }
         if (frames, records) != (case.frames_crc, case.records_crc) {
             failures.push(format!("{}: frames {frames:#010x} (golden {:#010x}), records {records:#010x} (golden {:#010x})", case.name, case.frames_crc, case.records_crc));
         }
     }
-    assert!(seen.panned && seen.line_lost && seen.ended, "the rollouts no longer pan the camera, lose the line and end episodes");
-    assert!(failures.is_empty(), "output changed:\n{}", failures.join("\n"));
+    assert!(
+        seen.panned && seen.line_lost && seen.ended,
+        "the rollouts no longer pan the camera, lose the line and end episodes"
+    );
+    assert!(
+        failures.is_empty(),
+        "output changed:\n{}",
+        failures.join("\n")
+    );
 }

@@ -11,16 +11,37 @@ use std::path::Path;
 const THRESHOLD: u8 = 135;
 
 fn config(track: &str) -> EnvConfig {
-    EnvConfig { track: track.parse().unwrap(), ..Default::default() }
+    EnvConfig {
+        track: track.parse().unwrap(),
+        ..Default::default()
+    }
 }
 
 fn kz(k: f64, v0: f64, horizon_m: f64, perception: Perception) -> ControllerSpec {
-    ControllerSpec { kind: ControllerKind::Kz, v0, k: Some(k), horizon: Some(Horizon::Metres(horizon_m)), sigma_varpi: None, threshold: THRESHOLD, perception, paper: Default::default() }
+    ControllerSpec {
+        kind: ControllerKind::Kz,
+        v0,
+        k: Some(k),
+        horizon: Some(Horizon::Metres(horizon_m)),
+        sigma_varpi: None,
+        threshold: THRESHOLD,
+        perception,
+        paper: Default::default(),
+    }
 }
 
 /// A law with `sim-server run`'s defaults: V0 = 0.2 m/s, H = 0.25 m, image perception (k·Z: k = 4·V0/H²).
 fn default_law(kind: ControllerKind) -> ControllerSpec {
-    ControllerSpec { kind, v0: 0.2, k: None, horizon: Some(Horizon::Metres(0.25)), sigma_varpi: None, threshold: THRESHOLD, perception: Perception::Image, paper: Default::default() }
+    ControllerSpec {
+        kind,
+        v0: 0.2,
+        k: None,
+        horizon: Some(Horizon::Metres(0.25)),
+        sigma_varpi: None,
+        threshold: THRESHOLD,
+        perception: Perception::Image,
+        paper: Default::default(),
+    }
 }
 
 /// 2.2 laps of the paper track under `kind` with its defaults.
@@ -37,7 +58,10 @@ fn run(cfg: EnvConfig, spec: &ControllerSpec, seconds: f64) -> (RunOutput, f64) 
     let mut policy = spec.build(&cfg).unwrap();
     let horizon = policy.horizon_m();
     let steps = (seconds / cfg.dt).round() as usize;
-    (run_closed_loop(cfg, Path::new("."), policy.as_mut(), steps, 1, None, |_| {}).unwrap(), horizon)
+    (
+        run_closed_loop(cfg, Path::new("."), policy.as_mut(), steps, 1, None, |_| {}).unwrap(),
+        horizon,
+    )
 }
 
 /// (R, H, V0, ϖ/σ², start): σ = H/R from 0.2 to 0.75, ϖ from σ²/8 to 2σ², gains from ϖ = V0/(kR²).
@@ -85,16 +109,27 @@ fn circle_steady_states(perception: Perception) -> Vec<(f64, f64, f64, f64, f64)
 fn circle_equilibrium_radius_matches_vbar_r_within_half_a_millimetre_with_exact_perception() {
     let cases = circle_steady_states(Perception::Exact);
     let sigmas: Vec<f64> = cases.iter().map(|c| c.1).collect();
-    assert!(sigmas.iter().cloned().fold(1.0, f64::min) < 0.21 && sigmas.iter().cloned().fold(0.0, f64::max) > 0.74);
+    assert!(
+        sigmas.iter().cloned().fold(1.0, f64::min) < 0.21
+            && sigmas.iter().cloned().fold(0.0, f64::max) > 0.74
+    );
     for (r, sigma, varpi, predicted, worst) in cases {
-        assert!(worst < 0.5e-3, "R={r} σ={sigma:.3} ϖ={varpi:.4}: |OP| off the prediction {predicted:.5} by {:.3} mm", worst * 1e3);
+        assert!(
+            worst < 0.5e-3,
+            "R={r} σ={sigma:.3} ϖ={varpi:.4}: |OP| off the prediction {predicted:.5} by {:.3} mm",
+            worst * 1e3
+        );
     }
 }
 
 #[test]
 fn circle_equilibrium_radius_matches_vbar_r_within_three_millimetres_with_image_perception() {
     for (r, sigma, varpi, predicted, worst) in circle_steady_states(Perception::Image) {
-        assert!(worst < 3e-3, "R={r} σ={sigma:.3} ϖ={varpi:.4}: |OP| off the prediction {predicted:.5} by {:.3} mm", worst * 1e3);
+        assert!(
+            worst < 3e-3,
+            "R={r} σ={sigma:.3} ϖ={varpi:.4}: |OP| off the prediction {predicted:.5} by {:.3} mm",
+            worst * 1e3
+        );
     }
 }
 
@@ -102,14 +137,34 @@ fn circle_equilibrium_radius_matches_vbar_r_within_three_millimetres_with_image_
 fn section6_law_holds_p_within_three_millimetres_on_circles_from_0_6_m() {
     for r in [0.6, 0.8, 1.2, 2.0] {
         let spec = default_law(ControllerKind::Section6);
-        let (out, _) = run(config(&format!("circle:radius={r}")), &spec, 3.0 * std::f64::consts::TAU * r / 0.2);
+        let (out, _) = run(
+            config(&format!("circle:radius={r}")),
+            &spec,
+            3.0 * std::f64::consts::TAU * r / 0.2,
+        );
         let steady = &out.samples[out.samples.len() * 3 / 4..];
-        let worst = steady.iter().map(|s| s.lateral_error.abs()).fold(0.0, f64::max);
-        eprintln!("section 6, R={r}: steady |lateral error| up to {:.3} mm", worst * 1e3);
-        assert!(worst < 3e-3, "R={r}: steady |lateral error| up to {:.2} mm", worst * 1e3);
+        let worst = steady
+            .iter()
+            .map(|s| s.lateral_error.abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "section 6, R={r}: steady |lateral error| up to {:.3} mm",
+            worst * 1e3
+        );
+        assert!(
+            worst < 3e-3,
+            "R={r}: steady |lateral error| up to {:.2} mm",
+            worst * 1e3
+        );
         // The basic law at the same horizon would sit far inside: the improvement is real.
-        let basic = CircleAnalysis::new(0.25 / r, 0.25f64.powi(2) / (4.0 * r * r), None).unwrap().steady_lateral_error(r).abs();
-        assert!(worst < basic / 3.0, "R={r}: {worst} vs the basic law's {basic}");
+        let basic = CircleAnalysis::new(0.25 / r, 0.25f64.powi(2) / (4.0 * r * r), None)
+            .unwrap()
+            .steady_lateral_error(r)
+            .abs();
+        assert!(
+            worst < basic / 3.0,
+            "R={r}: {worst} vs the basic law's {basic}"
+        );
     }
 }
 
@@ -120,20 +175,37 @@ fn s_curve_robot_leaves_the_first_arc_equilibrium_and_settles_on_the_second() {
     let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
     let k = 4.0 * v0 / (h * h);
     let (out, horizon) = run(cfg, &kz(k, v0, h, Perception::Exact), track.length() / v0);
-    let expected = CircleAnalysis::new(horizon / r, v0 / (k * r * r), None).unwrap().steady_lateral_error(r).abs();
+    let expected = CircleAnalysis::new(horizon / r, v0 / (k * r * r), None)
+        .unwrap()
+        .steady_lateral_error(r)
+        .abs();
     let arc = std::f64::consts::PI * r;
     let (end_first, end_second) = (0.3 + arc, 0.3 + 2.0 * arc);
     // Just before each arc ends (by the time the horizon reaches the next piece), P sits at that arc's
     // equilibrium: inside a left turn (left, positive) on the first, inside a right turn on the second.
     let near = |s_end: f64| {
-        let window: Vec<f64> = out.samples.iter().filter(|s| s.progress > s_end - 0.45 && s.progress < s_end - 0.35).map(|s| s.lateral_error).collect();
+        let window: Vec<f64> = out
+            .samples
+            .iter()
+            .filter(|s| s.progress > s_end - 0.45 && s.progress < s_end - 0.35)
+            .map(|s| s.lateral_error)
+            .collect();
         assert!(!window.is_empty());
         window.iter().sum::<f64>() / window.len() as f64
     };
     let (first, second) = (near(end_first), near(end_second));
-    eprintln!("s-curve: predicted ±{expected:.5} m, first arc {first:.5} m, second arc {second:.5} m");
-    assert!((first - expected).abs() < 0.5e-3, "first arc: {first} vs {expected}");
-    assert!((second + expected).abs() < 0.5e-3, "second arc: {second} vs {}", -expected);
+    eprintln!(
+        "s-curve: predicted ±{expected:.5} m, first arc {first:.5} m, second arc {second:.5} m"
+    );
+    assert!(
+        (first - expected).abs() < 0.5e-3,
+        "first arc: {first} vs {expected}"
+    );
+    assert!(
+        (second + expected).abs() < 0.5e-3,
+        "second arc: {second} vs {}",
+        -expected
+    );
 }
 
 #[test]
@@ -143,7 +215,11 @@ fn paper_track_basic_law_runs_laps_without_losing_the_line() {
     assert_eq!(out.ending, Ending::Completed);
     assert_eq!(summary.line_lost_count, 0);
     assert!(summary.laps.unwrap() > 2.0, "laps {:?}", summary.laps);
-    assert!(summary.episode.max_abs_error_m < 0.06, "max error {}", summary.episode.max_abs_error_m);
+    assert!(
+        summary.episode.max_abs_error_m < 0.06,
+        "max error {}",
+        summary.episode.max_abs_error_m
+    );
 }
 
 #[test]
@@ -151,18 +227,34 @@ fn paper_track_section6_law_keeps_p_within_three_centimetres() {
     let (_, summary) = paper_track_laps(ControllerKind::Section6);
     eprintln!("paper track, section 6: {summary:?}");
     assert_eq!(summary.line_lost_count, 0);
-    assert!(summary.episode.max_abs_error_m < 0.03, "max error {}", summary.episode.max_abs_error_m);
+    assert!(
+        summary.episode.max_abs_error_m < 0.03,
+        "max error {}",
+        summary.episode.max_abs_error_m
+    );
 }
 
 #[test]
 fn kz_law_still_tracks_a_circle_under_sensor_noise_and_lighting_changes() {
     let mut cfg = config("circle:radius=0.8");
-    cfg.sensor = protocol::config::SensorConfig { noise_std: 12.0, gain_jitter: 0.3, offset_jitter: 20.0, ramp_jitter: 40.0 };
+    cfg.sensor = protocol::config::SensorConfig {
+        noise_std: 12.0,
+        gain_jitter: 0.3,
+        offset_jitter: 20.0,
+        ramp_jitter: 40.0,
+    };
     let (h, v0) = (0.3, 0.2);
     let k = 4.0 * v0 / (h * h);
-    let (clean, horizon) = run(config("circle:radius=0.8"), &kz(k, v0, h, Perception::Image), 60.0);
+    let (clean, horizon) = run(
+        config("circle:radius=0.8"),
+        &kz(k, v0, h, Perception::Image),
+        60.0,
+    );
     let (noisy, _) = run(cfg, &kz(k, v0, h, Perception::Image), 60.0);
-    let predicted = CircleAnalysis::new(horizon / 0.8, v0 / (k * 0.64), None).unwrap().steady_lateral_error(0.8).abs();
+    let predicted = CircleAnalysis::new(horizon / 0.8, v0 / (k * 0.64), None)
+        .unwrap()
+        .steady_lateral_error(0.8)
+        .abs();
     let steady_mean = |out: &RunOutput| {
         let tail = &out.samples[out.samples.len() * 3 / 4..];
         tail.iter().map(|s| s.lateral_error).sum::<f64>() / tail.len() as f64
@@ -170,7 +262,14 @@ fn kz_law_still_tracks_a_circle_under_sensor_noise_and_lighting_changes() {
     assert_eq!(noisy.ending, Ending::Completed);
     let (c, n) = (steady_mean(&clean), steady_mean(&noisy));
     eprintln!("noise: predicted {predicted:.5}, clean {c:.5}, noisy {n:.5}");
-    assert!((n - predicted).abs() < 3e-3, "noisy steady error {n} vs predicted {predicted}");
+    assert!(
+        (n - predicted).abs() < 3e-3,
+        "noisy steady error {n} vs predicted {predicted}"
+    );
     // The noise must actually reach the image: the frames differ from the clean run's.
-    assert!(noisy.samples.iter().zip(&clean.samples).any(|(a, b)| a.z_measured != b.z_measured));
+    assert!(noisy
+        .samples
+        .iter()
+        .zip(&clean.samples)
+        .any(|(a, b)| a.z_measured != b.z_measured));
 }

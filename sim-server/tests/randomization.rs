@@ -7,7 +7,11 @@ use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
 use std::path::Path;
 
 fn base() -> EnvConfig {
-    EnvConfig { track: "circle:radius=0.8".parse().unwrap(), max_steps: 0, ..Default::default() }
+    EnvConfig {
+        track: "circle:radius=0.8".parse().unwrap(),
+        max_steps: 0,
+        ..Default::default()
+    }
 }
 
 /// Frames and records of `steps` steps turning a little faster than the circle (so the line moves
@@ -21,7 +25,12 @@ fn run(cfg: EnvConfig, steps: usize) -> (Vec<u8>, Vec<EnvRecord>) {
         frames.extend_from_slice(b.frame(0));
         records.push(b.records[0]);
         for _ in 0..steps {
-            b.apply(&[EnvCommand::Step { omega: 0.3, v: None, pan: None }]).unwrap();
+            b.apply(&[EnvCommand::Step {
+                omega: 0.3,
+                v: None,
+                pan: None,
+            }])
+            .unwrap();
             frames.extend_from_slice(b.frame(0));
             records.push(b.records[0]);
         }
@@ -36,7 +45,12 @@ fn every_item_changes_the_frames_when_on() {
     for (name, mut randomization) in RandomizationConfig::each_item_alone() {
         // Marks a few per metre, so some are in view within the run.
         let world = randomization.world();
-        for (rate, on) in [("gap_rate_per_m", world.line.gap_rate_per_m), ("crossing_rate_per_m", world.line.crossing_rate_per_m), ("distractor_rate_per_m", world.line.distractor_rate_per_m), ("patch_rate_per_m", world.line.patch_rate_per_m)] {
+        for (rate, on) in [
+            ("gap_rate_per_m", world.line.gap_rate_per_m),
+            ("crossing_rate_per_m", world.line.crossing_rate_per_m),
+            ("distractor_rate_per_m", world.line.distractor_rate_per_m),
+            ("patch_rate_per_m", world.line.patch_rate_per_m),
+        ] {
             if on > 0.0 {
                 randomization.line.set(rate, 5.0);
             }
@@ -44,11 +58,27 @@ fn every_item_changes_the_frames_when_on() {
         if world.ground.shadow_rate_per_m > 0.0 {
             randomization.ground.set("shadow_rate_per_m", 5.0);
         }
-        let (frames, records) = run(EnvConfig { randomization, ..base() }, 40);
-        let changed = frames.chunks(320 * 240).zip(clean.chunks(320 * 240)).filter(|(a, b)| a != b).count();
+        let (frames, records) = run(
+            EnvConfig {
+                randomization,
+                ..base()
+            },
+            40,
+        );
+        let changed = frames
+            .chunks(320 * 240)
+            .zip(clean.chunks(320 * 240))
+            .filter(|(a, b)| a != b)
+            .count();
         assert!(changed > 0, "{name}: no frame changed");
         // The robot's motion is the same (the commands are): only what it sees differs.
-        assert!(records.iter().zip(&clean_records).all(|(a, b)| a.x == b.x && a.lateral_error == b.lateral_error), "{name}: the motion changed");
+        assert!(
+            records
+                .iter()
+                .zip(&clean_records)
+                .all(|(a, b)| a.x == b.x && a.lateral_error == b.lateral_error),
+            "{name}: the motion changed"
+        );
     }
 }
 
@@ -60,16 +90,48 @@ fn items_off_explicitly_or_by_preset_give_bit_identical_frames_and_records() {
     let mut zero = RandomizationConfig::preset(RandomizationPreset::Full);
     let doc = serde_json::to_value(LineItems::default()).unwrap();
     // 0, not 0.0: the robot's latency items are integers.
-    let zeros = |v: &serde_json::Value| v.as_object().unwrap().keys().map(|k| (k.clone(), serde_json::json!(0))).collect::<serde_json::Map<_, _>>();
+    let zeros = |v: &serde_json::Value| {
+        v.as_object()
+            .unwrap()
+            .keys()
+            .map(|k| (k.clone(), serde_json::json!(0)))
+            .collect::<serde_json::Map<_, _>>()
+    };
     zero.line = serde_json::from_value(zeros(&doc).into()).unwrap();
-    zero.ground = serde_json::from_value(zeros(&serde_json::to_value(GroundItems::default()).unwrap()).into()).unwrap();
-    zero.camera = serde_json::from_value(zeros(&serde_json::to_value(CameraItems::default()).unwrap()).into()).unwrap();
-    zero.robot = serde_json::from_value(zeros(&serde_json::to_value(protocol::randomization_robot::RobotRandomization::default()).unwrap()).into()).unwrap();
+    zero.ground = serde_json::from_value(
+        zeros(&serde_json::to_value(GroundItems::default()).unwrap()).into(),
+    )
+    .unwrap();
+    zero.camera = serde_json::from_value(
+        zeros(&serde_json::to_value(CameraItems::default()).unwrap()).into(),
+    )
+    .unwrap();
+    zero.robot = serde_json::from_value(
+        zeros(
+            &serde_json::to_value(protocol::randomization_robot::RobotRandomization::default())
+                .unwrap(),
+        )
+        .into(),
+    )
+    .unwrap();
     assert!(!zero.world().any() && zero.robot().is_off());
     for randomization in [RandomizationConfig::default(), zero] {
-        let (frames, records) = run(EnvConfig { randomization, ..base() }, 30);
+        let (frames, records) = run(
+            EnvConfig {
+                randomization,
+                ..base()
+            },
+            30,
+        );
         assert!(frames == clean, "frames differ with every item off");
-        assert!(records.iter().flat_map(EnvRecord::to_bytes).collect::<Vec<u8>>() == clean_bytes, "records differ with every item off");
+        assert!(
+            records
+                .iter()
+                .flat_map(EnvRecord::to_bytes)
+                .collect::<Vec<u8>>()
+                == clean_bytes,
+            "records differ with every item off"
+        );
     }
     assert_eq!(clean_records[0].world_line_width_m, 0.02);
     assert_eq!(clean_records[0].world_gaps, 0.0);
@@ -79,12 +141,30 @@ fn items_off_explicitly_or_by_preset_give_bit_identical_frames_and_records() {
 fn the_draws_are_reported_in_the_records() {
     let mut randomization = RandomizationConfig::preset(RandomizationPreset::Full);
     randomization.line.crossing_rate_per_m = Some(2.0);
-    let (_, records) = run(EnvConfig { randomization, ..base() }, 10);
+    let (_, records) = run(
+        EnvConfig {
+            randomization,
+            ..base()
+        },
+        10,
+    );
     let r = records[3];
-    assert!(r.world_line_width_m != 0.02 && (0.014..=0.026).contains(&r.world_line_width_m), "{}", r.world_line_width_m);
-    assert!(r.world_crossings >= 1.0 && r.world_k1 != 0.0 && r.world_tilt_deg != 45.0 && r.world_blur_px > 0.0);
+    assert!(
+        r.world_line_width_m != 0.02 && (0.014..=0.026).contains(&r.world_line_width_m),
+        "{}",
+        r.world_line_width_m
+    );
+    assert!(
+        r.world_crossings >= 1.0
+            && r.world_k1 != 0.0
+            && r.world_tilt_deg != 45.0
+            && r.world_blur_px > 0.0
+    );
     assert!(records[0].world_blur_px == 0.0, "no motion at the reset");
-    assert!(records[11].world_k1 != r.world_k1, "a new episode draws a new world");
+    assert!(
+        records[11].world_k1 != r.world_k1,
+        "a new episode draws a new world"
+    );
 }
 
 /// The full preset: N = 1 gives, bit for bit, what each env of a batch of 8 on 4 threads gives.
@@ -92,25 +172,52 @@ fn the_draws_are_reported_in_the_records() {
 fn full_randomization_is_deterministic_for_one_env_against_eight() {
     let seeds = [3u64, 1, 4, 1, 5, 9, 2, 6];
     let cfg = || {
-        let mut cfg = EnvConfig { track: "random:seed=4".parse().unwrap(), max_steps: 25, randomization: RandomizationConfig::preset(RandomizationPreset::Full), ..Default::default() };
+        let mut cfg = EnvConfig {
+            track: "random:seed=4".parse().unwrap(),
+            max_steps: 25,
+            randomization: RandomizationConfig::preset(RandomizationPreset::Full),
+            ..Default::default()
+        };
         cfg.start.random_progress = true;
         cfg
     };
     let rollout = |seeds: &[u64], threads: usize| {
         let n = seeds.len();
         let mut env = BatchEnv::new(cfg(), n, threads, Path::new(".")).unwrap();
-        env.set_reference(Some(&controllers::ControllerSpec::reference(env.config(), Some(12.0)))).unwrap();
+        env.set_reference(Some(&controllers::ControllerSpec::reference(
+            env.config(),
+            Some(12.0),
+        )))
+        .unwrap();
         let mut b = OwnedBatch::new(env);
         let mut history = vec![(Vec::new(), Vec::new()); n];
-        b.apply(&seeds.iter().map(|&s| EnvCommand::Reset { seed: Some(s) }).collect::<Vec<_>>()).unwrap();
+        b.apply(
+            &seeds
+                .iter()
+                .map(|&s| EnvCommand::Reset { seed: Some(s) })
+                .collect::<Vec<_>>(),
+        )
+        .unwrap();
         for _ in 0..60 {
             for i in 0..n {
                 history[i].0.extend_from_slice(b.frame(i));
                 history[i].1.extend(b.records[i].to_bytes());
             }
-            let commands: Vec<EnvCommand> = b.records.iter().map(|r| {
-                if r.terminated != 0 || r.truncated != 0 { EnvCommand::Reset { seed: None } } else { EnvCommand::Step { omega: r.reference_omega, v: None, pan: None } }
-            }).collect();
+            let commands: Vec<EnvCommand> = b
+                .records
+                .iter()
+                .map(|r| {
+                    if r.terminated != 0 || r.truncated != 0 {
+                        EnvCommand::Reset { seed: None }
+                    } else {
+                        EnvCommand::Step {
+                            omega: r.reference_omega,
+                            v: None,
+                            pan: None,
+                        }
+                    }
+                })
+                .collect();
             b.apply(&commands).unwrap();
         }
         history
@@ -118,26 +225,53 @@ fn full_randomization_is_deterministic_for_one_env_against_eight() {
     let batch = rollout(&seeds, 4);
     for (i, &seed) in seeds.iter().enumerate() {
         let single = rollout(&[seed], 1);
-        assert!(single[0] == batch[i], "env {i} (seed {seed}) differs between N = 1 and N = 8");
+        assert!(
+            single[0] == batch[i],
+            "env {i} (seed {seed}) differs between N = 1 and N = 8"
+        );
     }
-    assert!(batch[0] != batch[2], "different seeds should give different worlds");
+    assert!(
+        batch[0] != batch[2],
+        "different seeds should give different worlds"
+    );
 }
 
 #[test]
 fn bad_values_name_the_field_and_the_range() {
     for (doc, field, range) in [
-        (r#"{"randomization": {"line": {"width_jitter": 2}}}"#, "randomization.line.width_jitter", "[0, 0.9]"),
-        (r#"{"randomization": {"ground": {"shadow_depth": -0.1}}}"#, "randomization.ground.shadow_depth", "[0, 1]"),
-        (r#"{"randomization": {"camera": {"gain_jitter_db": 41}}}"#, "randomization.camera.gain_jitter_db", "[0, 40]"),
+        (
+            r#"{"randomization": {"line": {"width_jitter": 2}}}"#,
+            "randomization.line.width_jitter",
+            "[0, 0.9]",
+        ),
+        (
+            r#"{"randomization": {"ground": {"shadow_depth": -0.1}}}"#,
+            "randomization.ground.shadow_depth",
+            "[0, 1]",
+        ),
+        (
+            r#"{"randomization": {"camera": {"gain_jitter_db": 41}}}"#,
+            "randomization.camera.gain_jitter_db",
+            "[0, 40]",
+        ),
         (r#"{"camera": {"k1": 0.7}}"#, "camera.k1", "[-0.5, 0.5]"),
-        (r#"{"camera": {"tilt_deg": 80}, "randomization": {"camera": {"tilt_jitter_deg": 20}}}"#, "randomization.camera.tilt_jitter_deg", "(0, 90]"),
+        (
+            r#"{"camera": {"tilt_deg": 80}, "randomization": {"camera": {"tilt_jitter_deg": 20}}}"#,
+            "randomization.camera.tilt_jitter_deg",
+            "(0, 90]",
+        ),
     ] {
         let e = EnvConfig::from_json(doc).unwrap_err();
         assert_eq!(e.field, field, "{doc}: {e}");
         assert!(e.message.contains(range), "{doc}: {e}");
     }
     let e = EnvConfig::from_json(r#"{"randomization": {"preset": "most"}}"#).unwrap_err();
-    assert!(e.field == "randomization.preset" && e.message.contains("none") && e.message.contains("full"), "{e}");
+    assert!(
+        e.field == "randomization.preset"
+            && e.message.contains("none")
+            && e.message.contains("full"),
+        "{e}"
+    );
     let e = EnvConfig::from_json(r#"{"randomization": {"line": {"gaps": 1}}}"#).unwrap_err();
     assert!(e.message.contains("unknown field `gaps`"), "{e}");
 }
@@ -149,9 +283,24 @@ fn read_noise_has_the_gains_spread_and_is_fresh_in_every_pixel_and_frame() {
     let (clean, _) = run(base(), 6);
     let mut randomization = RandomizationConfig::default();
     randomization.camera.gain_jitter_db = Some(12.0);
-    let (noisy, records) = run(EnvConfig { randomization, ..base() }, 6);
+    let (noisy, records) = run(
+        EnvConfig {
+            randomization,
+            ..base()
+        },
+        6,
+    );
     let frame = 320 * 240;
-    let noise: Vec<Vec<f64>> = noisy.chunks(frame).zip(clean.chunks(frame)).map(|(a, b)| a.iter().zip(b).map(|(&a, &b)| a as f64 - b as f64).collect()).collect();
+    let noise: Vec<Vec<f64>> = noisy
+        .chunks(frame)
+        .zip(clean.chunks(frame))
+        .map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .map(|(&a, &b)| a as f64 - b as f64)
+                .collect()
+        })
+        .collect();
     let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
     let correlation = |a: &[f64], b: &[f64]| {
         let (ma, mb) = (mean(a), mean(b));
@@ -165,10 +314,20 @@ fn read_noise_has_the_gains_spread_and_is_fresh_in_every_pixel_and_frame() {
         let expected = (sigma * sigma + 1.0 / 12.0).sqrt();
         let m = mean(n);
         let std = (n.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n.len() as f64).sqrt();
-        assert!((std / expected - 1.0).abs() < 0.05, "frame {k}: noise std {std:.3}, gain says {expected:.3}");
-        assert!(correlation(&n[..frame - 1], &n[1..]).abs() < 0.02, "frame {k}: neighbouring pixels' noise is correlated");
+        assert!(
+            (std / expected - 1.0).abs() < 0.05,
+            "frame {k}: noise std {std:.3}, gain says {expected:.3}"
+        );
+        assert!(
+            correlation(&n[..frame - 1], &n[1..]).abs() < 0.02,
+            "frame {k}: neighbouring pixels' noise is correlated"
+        );
         if k + 1 < noise.len() && records[k + 1].world_gain_db == records[k].world_gain_db {
-            assert!(correlation(n, &noise[k + 1]).abs() < 0.02, "frames {k} and {}: the same noise", k + 1);
+            assert!(
+                correlation(n, &noise[k + 1]).abs() < 0.02,
+                "frames {k} and {}: the same noise",
+                k + 1
+            );
         }
     }
 }

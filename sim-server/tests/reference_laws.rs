@@ -20,10 +20,20 @@ struct RunCommand {
 const STEPS: usize = 600;
 
 fn config(law: ReferenceLaw) -> EnvConfig {
-    let mut cfg = EnvConfig { track: "paper".parse().unwrap(), reference_law: law, max_steps: 0, ..Default::default() };
+    let mut cfg = EnvConfig {
+        track: "paper".parse().unwrap(),
+        reference_law: law,
+        max_steps: 0,
+        ..Default::default()
+    };
     cfg.start.lateral_std_m = 0.02;
     cfg.start.heading_std_rad = 0.1;
-    cfg.sensor = protocol::config::SensorConfig { noise_std: 10.0, gain_jitter: 0.2, offset_jitter: 10.0, ramp_jitter: 30.0 };
+    cfg.sensor = protocol::config::SensorConfig {
+        noise_std: 10.0,
+        gain_jitter: 0.2,
+        offset_jitter: 10.0,
+        ramp_jitter: 30.0,
+    };
     cfg
 }
 
@@ -31,17 +41,30 @@ fn config(law: ReferenceLaw) -> EnvConfig {
 /// the ω of every state and the last record.
 fn served(cfg: &EnvConfig, at: usize) -> (Vec<f64>, protocol::EnvRecord) {
     let mut env = BatchEnv::new(cfg.clone(), 3, 2, Path::new(".")).unwrap();
-    env.set_reference(Some(&ControllerSpec::reference(cfg, None))).unwrap();
+    env.set_reference(Some(&ControllerSpec::reference(cfg, None)))
+        .unwrap();
     let mut b = OwnedBatch::new(env);
     let mut seeds = [SEED + 10, SEED + 20, SEED + 30];
     seeds[at] = SEED;
-    b.apply(&seeds.map(|s| EnvCommand::Reset { seed: Some(s) })).unwrap();
+    b.apply(&seeds.map(|s| EnvCommand::Reset { seed: Some(s) }))
+        .unwrap();
     let mut omegas = vec![b.records[at].reference_omega];
     for _ in 0..STEPS {
         // The law's V and pan too (the paper law modulates both; the others ask for V0 and hold the pan).
-        let commands: Vec<EnvCommand> = b.records.iter().map(|r| EnvCommand::Step { omega: r.reference_omega, v: Some(r.reference_v), pan: Some(r.reference_pan) }).collect();
+        let commands: Vec<EnvCommand> = b
+            .records
+            .iter()
+            .map(|r| EnvCommand::Step {
+                omega: r.reference_omega,
+                v: Some(r.reference_v),
+                pan: Some(r.reference_pan),
+            })
+            .collect();
         b.apply(&commands).unwrap();
-        assert_eq!(b.records[at].terminated, 0, "the law lost the line: pick an easier case");
+        assert_eq!(
+            b.records[at].terminated, 0,
+            "the law lost the line: pick an easier case"
+        );
         omegas.push(b.records[at].reference_omega);
     }
     (omegas, b.records[at])
@@ -52,16 +75,41 @@ fn served_reference_omega_equals_run_controller_omega_bit_for_bit() {
     for law in ReferenceLaw::ALL {
         let cfg = config(law);
         // `sim-server run --controller LAW` with its defaults, as the command line resolves them.
-        let args = RunCommand::try_parse_from(["run", "--controller", law.name()]).unwrap().args;
+        let args = RunCommand::try_parse_from(["run", "--controller", law.name()])
+            .unwrap()
+            .args;
         let mut policy = args.controller_spec(&cfg).build(&cfg).unwrap();
-        let run = run_closed_loop(cfg.clone(), Path::new("."), policy.as_mut(), STEPS, SEED, None, |_| {}).unwrap();
+        let run = run_closed_loop(
+            cfg.clone(),
+            Path::new("."),
+            policy.as_mut(),
+            STEPS,
+            SEED,
+            None,
+            |_| {},
+        )
+        .unwrap();
         let run_omegas: Vec<u64> = run.samples.iter().map(|s| s.omega.to_bits()).collect();
         let (served_omegas, last) = served(&cfg, 1);
         let served_omegas: Vec<u64> = served_omegas.iter().map(|w| w.to_bits()).collect();
         assert_eq!(run_omegas.len(), STEPS + 1);
-        let first_difference = run_omegas.iter().zip(&served_omegas).position(|(a, b)| a != b);
-        assert_eq!(first_difference, None, "{}: the served ω departs from run's", law.name());
-        assert!(served_omegas.iter().any(|&w| f64::from_bits(w).abs() > 0.05), "{}: the law must actually steer", law.name());
+        let first_difference = run_omegas
+            .iter()
+            .zip(&served_omegas)
+            .position(|(a, b)| a != b);
+        assert_eq!(
+            first_difference,
+            None,
+            "{}: the served ω departs from run's",
+            law.name()
+        );
+        assert!(
+            served_omegas
+                .iter()
+                .any(|&w| f64::from_bits(w).abs() > 0.05),
+            "{}: the law must actually steer",
+            law.name()
+        );
         // The same episode, so the same figures in run's summary and in the served record.
         assert_eq!(Summary::of(&run).episode, EpisodeFigures::of_record(&last));
         assert_eq!(Summary::of(&run).progress_m, last.progress);
@@ -72,5 +120,8 @@ fn served_reference_omega_equals_run_controller_omega_bit_for_bit() {
 fn the_two_laws_serve_different_omegas() {
     let (kz, _) = served(&config(ReferenceLaw::Kz), 0);
     let (s6, _) = served(&config(ReferenceLaw::Section6), 0);
-    assert!(kz.iter().zip(&s6).any(|(a, b)| a != b), "reference_law changed nothing");
+    assert!(
+        kz.iter().zip(&s6).any(|(a, b)| a != b),
+        "reference_law changed nothing"
+    );
 }

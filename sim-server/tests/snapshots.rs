@@ -11,13 +11,29 @@ use std::path::Path;
 /// Every random item on: sensor noise, lighting, and the robot randomization. (The world's
 /// randomization items join here, one line each, so the round trip covers them too.)
 fn randomized(mut cfg: EnvConfig) -> EnvConfig {
-    cfg.sensor = SensorConfig { noise_std: 6.0, gain_jitter: 0.2, offset_jitter: 10.0, ramp_jitter: 20.0 };
-    cfg.randomization.robot = RobotRandomization { slip: Some(0.2), speed_noise_std: Some(0.01), omega_noise_std: Some(0.1), latency_min_steps: Some(1), latency_max_steps: Some(3) };
+    cfg.sensor = SensorConfig {
+        noise_std: 6.0,
+        gain_jitter: 0.2,
+        offset_jitter: 10.0,
+        ramp_jitter: 20.0,
+    };
+    cfg.randomization.robot = RobotRandomization {
+        slip: Some(0.2),
+        speed_noise_std: Some(0.01),
+        omega_noise_std: Some(0.1),
+        latency_min_steps: Some(1),
+        latency_max_steps: Some(3),
+    };
     cfg
 }
 
 fn config(law: ReferenceLaw) -> EnvConfig {
-    let mut cfg = EnvConfig { track: "random:seed=4".parse().unwrap(), max_steps: 50, reference_law: law, ..Default::default() };
+    let mut cfg = EnvConfig {
+        track: "random:seed=4".parse().unwrap(),
+        max_steps: 50,
+        reference_law: law,
+        ..Default::default()
+    };
     (cfg.camera.width, cfg.camera.height) = (80, 60);
     cfg.start.lateral_std_m = 0.02;
     cfg.start.heading_std_rad = 0.1;
@@ -30,7 +46,14 @@ fn batch(cfg: EnvConfig, n: usize) -> OwnedBatch {
     let law = ControllerSpec::reference(env.config(), None);
     env.set_reference(Some(&law)).unwrap();
     let mut b = OwnedBatch::new(env);
-    b.apply(&(0..n as u64).map(|s| EnvCommand::Reset { seed: Some(100 + s) }).collect::<Vec<_>>()).unwrap();
+    b.apply(
+        &(0..n as u64)
+            .map(|s| EnvCommand::Reset {
+                seed: Some(100 + s),
+            })
+            .collect::<Vec<_>>(),
+    )
+    .unwrap();
     b
 }
 
@@ -46,12 +69,18 @@ fn run(b: &mut OwnedBatch, steps: usize) -> Vec<(Vec<u8>, Vec<u8>)> {
             .iter()
             .map(|r| match r.terminated != 0 || r.truncated != 0 {
                 true => EnvCommand::Reset { seed: None },
-                false => EnvCommand::Step { omega: r.reference_omega, v: Some(r.reference_v), pan: Some(r.reference_pan) },
+                false => EnvCommand::Step {
+                    omega: r.reference_omega,
+                    v: Some(r.reference_v),
+                    pan: Some(r.reference_pan),
+                },
             })
             .collect();
         b.apply(&commands).unwrap();
         for i in 0..n {
-            history[i].0.extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
+            history[i]
+                .0
+                .extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
             history[i].1.extend(EnvRecord::to_bytes(&b.records[i]));
         }
     }
@@ -83,10 +112,16 @@ fn a_restored_batch_replays_bit_exactly_under_every_reference_law() {
         restore(&mut b, &blobs, &records, &[0, 1, 2, 3]);
         let again = run(&mut b, 45);
         for i in 0..4 {
-            assert!(first[i] == again[i], "{law:?}: env {i} does not replay after the restore");
+            assert!(
+                first[i] == again[i],
+                "{law:?}: env {i} does not replay after the restore"
+            );
         }
         let later = run(&mut b, 45);
-        assert!(later[0] != first[0], "{law:?}: the test would pass without a restore");
+        assert!(
+            later[0] != first[0],
+            "{law:?}: the test would pass without a restore"
+        );
     }
 }
 
@@ -98,10 +133,20 @@ fn restoring_only_some_envs_replays_them_and_leaves_the_others_going() {
     let first = run(&mut b, 30);
     let untouched = [b.env.get_state(0), b.env.get_state(2)];
     restore(&mut b, &blobs, &records, &[1, 3]);
-    assert_eq!([b.env.get_state(0), b.env.get_state(2)], untouched, "an env that was not named changed");
+    assert_eq!(
+        [b.env.get_state(0), b.env.get_state(2)],
+        untouched,
+        "an env that was not named changed"
+    );
     let again = run(&mut b, 30);
-    assert!(again[1] == first[1] && again[3] == first[3], "a restored env does not replay");
-    assert!(again[0] != first[0] && again[2] != first[2], "an env that was not restored replayed");
+    assert!(
+        again[1] == first[1] && again[3] == first[3],
+        "a restored env does not replay"
+    );
+    assert!(
+        again[0] != first[0] && again[2] != first[2],
+        "an env that was not restored replayed"
+    );
 }
 
 #[test]
@@ -113,11 +158,17 @@ fn a_snapshot_moves_to_another_env_and_to_a_single_env_batch() {
     // Env 0's state in env 2 of the same batch, and in a batch of one: env 0's continuation.
     b.env.set_states(&[(2, &blobs[0])]).unwrap();
     b.records[2] = records[0];
-    assert!(run(&mut b, 25)[2] == first[0], "env 0's snapshot does not replay in env 2");
+    assert!(
+        run(&mut b, 25)[2] == first[0],
+        "env 0's snapshot does not replay in env 2"
+    );
     let mut single = batch(config(ReferenceLaw::Section6), 1);
     single.env.set_states(&[(0, &blobs[0])]).unwrap();
     single.records[0] = records[0];
-    assert!(run(&mut single, 25)[0] == first[0], "env 0's snapshot does not replay in a batch of one");
+    assert!(
+        run(&mut single, 25)[0] == first[0],
+        "env 0's snapshot does not replay in a batch of one"
+    );
 }
 
 fn refusal(b: &mut OwnedBatch, blobs: &[(usize, &[u8])]) -> String {
@@ -150,7 +201,10 @@ fn truncated_corrupt_and_foreign_blobs_are_refused_naming_why_and_change_nothing
         (&protocol[..], "protocol version"),
     ] {
         let msg = refusal(&mut b, &[(1, blob)]);
-        assert!(msg.contains("states[1]") && msg.contains(why), "expected `{why}`: {msg}");
+        assert!(
+            msg.contains("states[1]") && msg.contains(why),
+            "expected `{why}`: {msg}"
+        );
     }
     // A good blob with a bad one: neither is applied.
     let msg = refusal(&mut b, &[(0, &good), (1, cut)]);
@@ -166,7 +220,10 @@ fn a_blob_from_another_configuration_or_law_is_refused_naming_the_difference() {
     let mut small = config(ReferenceLaw::Kz);
     small.camera.width = 64;
     let msg = refusal(&mut ours, &[(0, &theirs(small))]);
-    assert!(msg.contains("camera.width is 64 in the snapshot, 80 here"), "{msg}");
+    assert!(
+        msg.contains("camera.width is 64 in the snapshot, 80 here"),
+        "{msg}"
+    );
     let mut track = config(ReferenceLaw::Kz);
     track.track = "circle:radius=0.8".parse().unwrap();
     let msg = refusal(&mut ours, &[(0, &theirs(track))]);
@@ -174,7 +231,16 @@ fn a_blob_from_another_configuration_or_law_is_refused_naming_the_difference() {
     let msg = refusal(&mut ours, &[(0, &theirs(config(ReferenceLaw::Paper)))]);
     assert!(msg.contains("reference_law"), "{msg}");
     let mut no_law = BatchEnv::new(config(ReferenceLaw::Kz), 1, 1, Path::new(".")).unwrap();
-    no_law.apply(&[EnvCommand::Reset { seed: Some(1) }], &mut vec![0; 80 * 60], &mut [EnvRecord::default()]).unwrap();
+    no_law
+        .apply(
+            &[EnvCommand::Reset { seed: Some(1) }],
+            &mut vec![0; 80 * 60],
+            &mut [EnvRecord::default()],
+        )
+        .unwrap();
     let msg = refusal(&mut ours, &[(0, &no_law.get_state(0))]);
-    assert!(msg.contains("reference_law is null in the snapshot"), "{msg}");
+    assert!(
+        msg.contains("reference_law is null in the snapshot"),
+        "{msg}"
+    );
 }

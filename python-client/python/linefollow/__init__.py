@@ -14,7 +14,14 @@ shared memory.
 
 from gymnasium.envs.registration import register
 
-from ._client import ProtocolMismatchError, ServerBusyError, ServerDiedError, ServerError, SnapshotError, StepInterruptedError
+from ._client import (
+    ProtocolMismatchError,
+    ServerBusyError,
+    ServerDiedError,
+    ServerError,
+    SnapshotError,
+    StepInterruptedError,
+)
 from ._protocol import PROTOCOL_VERSION
 from ._server import ServerNotFoundError, find_server
 from .env import LineFollowEnv

@@ -29,7 +29,14 @@ import numpy as np
 import iceoryx2 as iox2
 
 from . import _protocol as P
-from ._server import child_running, process_alive, reap_child, release_log, server_log, servers_named
+from ._server import (
+    child_running,
+    process_alive,
+    reap_child,
+    release_log,
+    server_log,
+    servers_named,
+)
 
 
 class ServerDiedError(RuntimeError):
@@ -66,7 +73,18 @@ _WAIT_SLICE = iox2.Duration.from_millis(20)
 _SETTLE_S = 1.0
 _LIVE: "weakref.WeakSet[Connection]" = weakref.WeakSet()
 #: Every iceoryx2 attribute of a Connection, in the order close() drops them (ports, services, node).
-_IOX2_ATTRS = ("_listener", "_notifier", "_client", "_state_client", "_step_service", "_state_service", "_hello_service", "_to_server", "_to_client", "_node")
+_IOX2_ATTRS = (
+    "_listener",
+    "_notifier",
+    "_client",
+    "_state_client",
+    "_step_service",
+    "_state_service",
+    "_hello_service",
+    "_to_server",
+    "_to_client",
+    "_node",
+)
 
 
 @atexit.register
@@ -107,7 +125,9 @@ def iceoryx2_config() -> Any:
     except FileNotFoundError:
         owner = uid
     if owner != uid:
-        raise PermissionError(f"the iceoryx2 directory {root} belongs to uid {owner}, not to this user (uid {uid}): remove it, it is not this user's")
+        raise PermissionError(
+            f"the iceoryx2 directory {root} belongs to uid {owner}, not to this user (uid {uid}): remove it, it is not this user's"
+        )
     config = iox2.config.default()
     config.global_cfg.root_path = iox2.Path.new(root)
     config.global_cfg.prefix = iox2.FileName.new(ns["prefix"])
@@ -187,7 +207,9 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 def _blob_bytes(blob: Any, where: int) -> bytes:
     """A snapshot as bytes (bytes, bytearray or memoryview); anything else is the caller's mistake."""
     if not isinstance(blob, (bytes, bytearray, memoryview)):
-        raise TypeError(f"state {where} must be the bytes get_state() returned, got {type(blob).__name__}")
+        raise TypeError(
+            f"state {where} must be the bytes get_state() returned, got {type(blob).__name__}"
+        )
     return bytes(blob)
 
 
@@ -205,7 +227,9 @@ class Connection:
         connect_timeout: seconds to wait for the server's services to appear.
     """
 
-    def __init__(self, name: str, proc: Any = None, spin_us: int = 0, connect_timeout: float = 20.0) -> None:
+    def __init__(
+        self, name: str, proc: Any = None, spin_us: int = 0, connect_timeout: float = 20.0
+    ) -> None:
         self.name = name
         self.proc = proc
         self.spin_s = max(0, int(spin_us)) / 1e6
@@ -257,8 +281,16 @@ class Connection:
                     .request_response(iox2.Slice[ctypes.c_uint8], iox2.Slice[ctypes.c_uint8])
                     .open()
                 )
-                self._to_server = self._node.service_builder(iox2.ServiceName.new(self.names["to_server"])).event().open()
-                self._to_client = self._node.service_builder(iox2.ServiceName.new(self.names["to_client"])).event().open()
+                self._to_server = (
+                    self._node.service_builder(iox2.ServiceName.new(self.names["to_server"]))
+                    .event()
+                    .open()
+                )
+                self._to_client = (
+                    self._node.service_builder(iox2.ServiceName.new(self.names["to_client"]))
+                    .event()
+                    .open()
+                )
                 break
             except Exception as e:
                 if not _does_not_exist(e):
@@ -267,7 +299,9 @@ class Connection:
                     why = other_users_server(self.name) if self.proc is None else None
                     if why:
                         raise PermissionError(why) from None
-                    raise TimeoutError(f"no linefollow server named {self.name!r} appeared within {connect_timeout} s ({e})") from None
+                    raise TimeoutError(
+                        f"no linefollow server named {self.name!r} appeared within {connect_timeout} s ({e})"
+                    ) from None
                 time.sleep(0.005)
         self._notifier = self._to_server.notifier_builder().create()
         try:
@@ -285,16 +319,29 @@ class Connection:
         )
 
     def _handshake(self) -> dict:
-        client = self._hello_service.client_builder().initial_max_slice_len(4096).allocation_strategy(iox2.AllocationStrategy.PowerOfTwo).create()
+        client = (
+            self._hello_service.client_builder()
+            .initial_max_slice_len(4096)
+            .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
+            .create()
+        )
         try:
-            doc = json.dumps({"protocol_version": P.PROTOCOL_VERSION, "client_pid": os.getpid(), "client": "linefollow (python)"}).encode()
+            doc = json.dumps(
+                {
+                    "protocol_version": P.PROTOCOL_VERSION,
+                    "client_pid": os.getpid(),
+                    "client": "linefollow (python)",
+                }
+            ).encode()
             request = client.loan_slice_uninit(len(doc))
             ctypes.memmove(request.payload_ptr, doc, len(doc))
             pending = request.assume_init().send()
             try:
                 self._notifier.notify_with_custom_event_id(self._ev_hello)
                 response = self._wait(pending, deadline=time.monotonic() + 20.0)
-                text = ctypes.string_at(response.payload_ptr, response.payload().len()).decode("utf-8")
+                text = ctypes.string_at(response.payload_ptr, response.payload().len()).decode(
+                    "utf-8"
+                )
                 response.delete()
             finally:
                 pending.delete()
@@ -312,15 +359,21 @@ class Connection:
                 )
             raise ServerError(f"server {self.name!r} refused the connection: {error}")
         if server_version != P.PROTOCOL_VERSION:
-            raise ProtocolMismatchError(f"server {self.name!r} speaks protocol version {server_version}, this client speaks protocol version {P.PROTOCOL_VERSION}")
+            raise ProtocolMismatchError(
+                f"server {self.name!r} speaks protocol version {server_version}, this client speaks protocol version {P.PROTOCOL_VERSION}"
+            )
         sizes = reply["sizes"]
         for key, size in P.SIZES.items():
             if sizes.get(key) != size:
-                raise ProtocolMismatchError(f"layout mismatch for {key}: server {sizes.get(key)} bytes, client {size} bytes")
+                raise ProtocolMismatchError(
+                    f"layout mismatch for {key}: server {sizes.get(key)} bytes, client {size} bytes"
+                )
         # The ctypes mirror's constants must be the server's (protocol/src/messages.rs is the source).
         for key, value in reply.get("constants", {}).items():
             if getattr(P, key, None) != value:
-                raise ProtocolMismatchError(f"wire constant {key}: server {value}, client {getattr(P, key, None)}")
+                raise ProtocolMismatchError(
+                    f"wire constant {key}: server {value}, client {getattr(P, key, None)}"
+                )
         return reply
 
     def _setup_step(self) -> None:
@@ -348,11 +401,21 @@ class Connection:
             .response_header(P.ResponseHeader)
             .open()
         )
-        self.state_entry_dtype = P.struct_dtype(h["state_entry_fields"], int(h["sizes"]["state_entry"]))
+        self.state_entry_dtype = P.struct_dtype(
+            h["state_entry_fields"], int(h["sizes"]["state_entry"])
+        )
         try:
-            self._client = self._step_service.client_builder().initial_max_slice_len(n).allocation_strategy(iox2.AllocationStrategy.Static).create()
+            self._client = (
+                self._step_service.client_builder()
+                .initial_max_slice_len(n)
+                .allocation_strategy(iox2.AllocationStrategy.Static)
+                .create()
+            )
             self._state_client = (
-                self._state_service.client_builder().initial_max_slice_len(1 << 16).allocation_strategy(iox2.AllocationStrategy.PowerOfTwo).create()
+                self._state_service.client_builder()
+                .initial_max_slice_len(1 << 16)
+                .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
+                .create()
             )
         except iox2.ClientCreateError as e:
             raise ServerBusyError(self._busy_message(e)) from None
@@ -438,7 +501,11 @@ class Connection:
         view = self._cmd_cache.get(ptr)
         if view is None:
             size = self.command_dtype.itemsize * self.num_envs
-            view = np.frombuffer((ctypes.c_uint8 * size).from_address(ptr), dtype=self.command_dtype, count=self.num_envs)
+            view = np.frombuffer(
+                (ctypes.c_uint8 * size).from_address(ptr),
+                dtype=self.command_dtype,
+                count=self.num_envs,
+            )
             self._cmd_cache[ptr] = view
         return view
 
@@ -456,9 +523,15 @@ class Connection:
         fl = self.frame_len
         rs = int(lay["record_size"])
         frames = raw[lay["frames_offset"] : lay["frames_offset"] + n * fl].reshape(n, h, w, 1)
-        records = raw[lay["records_offset"] : lay["records_offset"] + n * rs].view(self.record_dtype)
-        final_frames = raw[lay["final_frames_offset"] : lay["final_frames_offset"] + n * fl].reshape(n, h, w, 1)
-        final_records = raw[lay["final_records_offset"] : lay["final_records_offset"] + n * rs].view(self.record_dtype)
+        records = raw[lay["records_offset"] : lay["records_offset"] + n * rs].view(
+            self.record_dtype
+        )
+        final_frames = raw[
+            lay["final_frames_offset"] : lay["final_frames_offset"] + n * fl
+        ].reshape(n, h, w, 1)
+        final_records = raw[
+            lay["final_records_offset"] : lay["final_records_offset"] + n * rs
+        ].view(self.record_dtype)
         flags = raw[lay["flags_offset"] : lay["flags_offset"] + n]
         views = tuple(_readonly(v) for v in (frames, records, final_frames, final_records, flags))
         if lease is None:
@@ -473,7 +546,11 @@ class Connection:
         try:
             cmds = self._commands_view(request.payload_ptr)
             fill(cmds)
-            if self._needs_reset and command == P.CMD_APPLY and not (cmds["op"] == P.OP_RESET).all():
+            if (
+                self._needs_reset
+                and command == P.CMD_APPLY
+                and not (cmds["op"] == P.OP_RESET).all()
+            ):
                 raise StepInterruptedError(
                     "the previous step was interrupted (KeyboardInterrupt) after its request was sent: the server "
                     "executed it but its result was never returned, so continuing would silently skip a transition. "
@@ -504,7 +581,10 @@ class Connection:
         try:
             while True:
                 response = self._wait(pending, deadline)
-                if P.ResponseHeader.from_address(response.user_header_ptr).sequence == self._sequence:
+                if (
+                    P.ResponseHeader.from_address(response.user_header_ptr).sequence
+                    == self._sequence
+                ):
                     break
                 response.delete()
         except (ServerDiedError, TimeoutError):
@@ -516,7 +596,9 @@ class Connection:
         pending.delete()
         return response
 
-    def request(self, fill: Callable[[np.ndarray], None], autoreset_mode: int, keep: bool = False) -> Reply:
+    def request(
+        self, fill: Callable[[np.ndarray], None], autoreset_mode: int, keep: bool = False
+    ) -> Reply:
         """Sends one request whose per-env commands ``fill`` writes, and returns the reply's views.
 
         With ``keep=False`` the views are valid until the next request (the response is released
@@ -526,7 +608,9 @@ class Connection:
         self.begin_request(fill, autoreset_mode, keep)
         return self.end_request()
 
-    def begin_request(self, fill: Callable[[np.ndarray], None], autoreset_mode: int, keep: bool = False) -> None:
+    def begin_request(
+        self, fill: Callable[[np.ndarray], None], autoreset_mode: int, keep: bool = False
+    ) -> None:
         """:meth:`request`'s first half: sends the request and returns at once, so a caller with
         several servers can keep them all busy; :meth:`end_request` waits for the reply. Until
         then the request is the connection's unanswered one: a request begun and never ended is
@@ -585,7 +669,9 @@ class Connection:
         entries["len"] = [len(b) for _, b in pairs]
         self._state_request(P.CMD_SET_STATE, entries, b"".join(b for _, b in pairs))
         if len(pairs) == self.num_envs:
-            self._needs_reset = False  # every env is in a state its caller holds: nothing was skipped
+            self._needs_reset = (
+                False  # every env is in a state its caller holds: nothing was skipped
+            )
 
     def _state_request(self, command: int, entries: np.ndarray, blobs: bytes) -> bytes:
         """Sends one state request and returns its reply's payload (raises on a refusal)."""
@@ -638,11 +724,15 @@ class Connection:
             self._release()
 
     def _ask_server_to_exit(self) -> None:
-        if self._unanswered is not None:  # its reply is not wanted any more (a late one is told apart)
+        if (
+            self._unanswered is not None
+        ):  # its reply is not wanted any more (a late one is told apart)
             self._unanswered.delete()
             self._unanswered = None
         try:
-            pending = self._send(lambda cmds: cmds.__setitem__("op", P.OP_KEEP), P.CMD_CLOSE, P.AUTORESET_DISABLED)
+            pending = self._send(
+                lambda cmds: cmds.__setitem__("op", P.OP_KEEP), P.CMD_CLOSE, P.AUTORESET_DISABLED
+            )
             self._receive(pending, deadline=time.monotonic() + 2.0).delete()
         except Exception:
             # The close request did not go through (the server died, or a request lost to an

@@ -101,6 +101,7 @@ def child_running(proc: "subprocess.Popen[bytes]") -> bool:
 def reap_child(proc: "subprocess.Popen[bytes]", grace_s: float) -> None:
     """Gives the server ``grace_s`` to exit, kills it otherwise, and reaps it; always bounded,
     even when Popen's waitpid lock was left held (see :func:`child_running`)."""
+
     def exited_within(seconds: float) -> bool:
         deadline = time.monotonic() + seconds
         while child_running(proc):
@@ -179,7 +180,7 @@ def servers_named(name: str) -> List[Tuple[int, int]]:
         if b"serve" not in argv:
             continue
         names = {argv[i + 1] for i, a in enumerate(argv[:-1]) if a == b"--name"}
-        names |= {a[len(b"--name="):] for a in argv if a.startswith(b"--name=")}
+        names |= {a[len(b"--name=") :] for a in argv if a.startswith(b"--name=")}
         if name.encode() in names:
             found.append((int(entry), uid))
     return found

@@ -31,7 +31,13 @@ def open_connection(
 ) -> Connection:
     """Starts a server of ``num_envs`` envs (or attaches to ``server_name``) and connects."""
     if server_name is not None:
-        return attach(server_name, num_envs, spin_us=spin_us, connect_timeout=connect_timeout, config_kwargs=config_kwargs)
+        return attach(
+            server_name,
+            num_envs,
+            spin_us=spin_us,
+            connect_timeout=connect_timeout,
+            config_kwargs=config_kwargs,
+        )
     _check_num_envs(num_envs)
     return spawn(
         num_envs,
@@ -49,7 +55,14 @@ def _check_num_envs(num_envs: Any) -> None:
         raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
 
 
-def attach(server_name: str, num_envs: int, *, spin_us: int, connect_timeout: float, config_kwargs: Dict[str, Any]) -> Connection:
+def attach(
+    server_name: str,
+    num_envs: int,
+    *,
+    spin_us: int,
+    connect_timeout: float,
+    config_kwargs: Dict[str, Any],
+) -> Connection:
     """Connects to a running server of this user, which keeps running after ``close()``."""
     # The env id's reward version (set by the registration) must match the server's.
     reward_version = config_kwargs.pop("reward_version", None)
@@ -66,19 +79,34 @@ def attach(server_name: str, num_envs: int, *, spin_us: int, connect_timeout: fl
     served = conn.config.get("reward", {}).get("version")
     if reward_version is not None and served != reward_version:
         conn.close(shutdown=False)
-        raise ValueError(f"server {server_name!r} computes reward.version {served!r}, this env id asks for {reward_version!r}")
+        raise ValueError(
+            f"server {server_name!r} computes reward.version {served!r}, this env id asks for {reward_version!r}"
+        )
     conn.owns_server = False
     return conn
 
 
-def _server_args(name: str, num_envs: int, threads: int, spin_us: int, config: Dict[str, Any], reference_k: Union[float, str, None]) -> List[str]:
+def _server_args(
+    name: str,
+    num_envs: int,
+    threads: int,
+    spin_us: int,
+    config: Dict[str, Any],
+    reference_k: Union[float, str, None],
+) -> List[str]:
     args = [
-        "--name", name,
-        "--num-envs", str(int(num_envs)),
-        "--threads", str(int(threads)),
-        "--client-pid", str(os.getpid()),
-        "--spin-us", str(int(spin_us)),
-        "--config-json", json.dumps(config),
+        "--name",
+        name,
+        "--num-envs",
+        str(int(num_envs)),
+        "--threads",
+        str(int(threads)),
+        "--client-pid",
+        str(os.getpid()),
+        "--spin-us",
+        str(int(spin_us)),
+        "--config-json",
+        json.dumps(config),
         "--quiet",
     ]
     if reference_k is None:
@@ -112,7 +140,9 @@ def spawn(
         release_log(proc)
         if isinstance(e, ServerDiedError) and log:
             # The server refused to start: most often a bad option, named by its field.
-            raise ValueError(f"the linefollow server refused the options: {log.replace('error: ', '')}") from None
+            raise ValueError(
+                f"the linefollow server refused the options: {log.replace('error: ', '')}"
+            ) from None
         raise
     conn.owns_server = True
     return conn
@@ -122,12 +152,21 @@ class ActionMap:
     """[-1, 1] actions → (ω, V, ψ): ω = a₀·max_omega; V = (a₁ + 1)/2·max_speed with ``control_speed``;
     with ``control_pan`` the last component is the camera pan to move to, ψ = a·(the pan joint's range)."""
 
-    def __init__(self, config: Dict[str, Any], control_speed: bool, max_omega: float, max_speed: Optional[float], control_pan: bool = False) -> None:
+    def __init__(
+        self,
+        config: Dict[str, Any],
+        control_speed: bool,
+        max_omega: float,
+        max_speed: Optional[float],
+        control_pan: bool = False,
+    ) -> None:
         if not (np.isfinite(max_omega) and max_omega > 0):
             raise ValueError(f"max_omega must be a positive number of rad/s, got {max_omega!r}")
         self.control_speed = bool(control_speed)
         self.max_omega = float(max_omega)
-        self.max_speed = float(max_speed) if max_speed is not None else 2.0 * abs(float(config["v0"]))
+        self.max_speed = (
+            float(max_speed) if max_speed is not None else 2.0 * abs(float(config["v0"]))
+        )
         self.control_pan = bool(control_pan)
         self.max_pan = float(np.radians(config["camera"]["pan"]["range_deg"]))
         self.dim = 1 + self.control_speed + self.control_pan
@@ -173,19 +212,61 @@ class ActionMap:
 
 
 #: The record's ``world_*`` fields: what the episode's randomized world drew (``randomization``).
-WORLD_INFO_FIELDS = tuple("world_" + k for k in (
-    "line_width_m", "line_level", "ground_level", "gaps", "crossings", "distractors", "patches", "texture_contrast",
-    "shadows", "camera_height_m", "tilt_deg", "pan_offset_deg", "hfov_deg", "k1", "k2", "exposure_ms", "brightness",
-    "gain_db", "blur_px",
-))
+WORLD_INFO_FIELDS = tuple(
+    "world_" + k
+    for k in (
+        "line_width_m",
+        "line_level",
+        "ground_level",
+        "gaps",
+        "crossings",
+        "distractors",
+        "patches",
+        "texture_contrast",
+        "shadows",
+        "camera_height_m",
+        "tilt_deg",
+        "pan_offset_deg",
+        "hfov_deg",
+        "k1",
+        "k2",
+        "exposure_ms",
+        "brightness",
+        "gain_db",
+        "blur_px",
+    )
+)
 
 INFO_FIELDS = (
-    "x", "y", "theta", "v", "omega", "lateral_error", "progress", "curvature",
-    "z_exact", "reference_omega", "reference_v", "reference_pan", "pan", "time", "step", "episode", "line_visible",
+    "x",
+    "y",
+    "theta",
+    "v",
+    "omega",
+    "lateral_error",
+    "progress",
+    "curvature",
+    "z_exact",
+    "reference_omega",
+    "reference_v",
+    "reference_pan",
+    "pan",
+    "time",
+    "step",
+    "episode",
+    "line_visible",
     # the episode's figures so far, kept by the server (sim-server/src/metrics.rs)
-    "mean_abs_error", "rms_error", "max_abs_error", "effort", "mean_speed", "laps",
+    "mean_abs_error",
+    "rms_error",
+    "max_abs_error",
+    "effort",
+    "mean_speed",
+    "laps",
     # the robot randomization: the motion actually made, the episode's slip and latency
-    "v_actual", "omega_actual", "slip", "latency_steps",
+    "v_actual",
+    "omega_actual",
+    "slip",
+    "latency_steps",
     # the randomized world in force (protocol/src/randomization.rs; the configured values where an item is off)
     *WORLD_INFO_FIELDS,
 )
@@ -206,7 +287,9 @@ def _picker(dtype: Any) -> Any:
     """Picks the single env's info fields out of a record's ``tolist()`` values (built once per dtype)."""
     pick = _PICKERS.get(dtype)
     if pick is None:
-        pick = _PICKERS[dtype] = operator.itemgetter(*(dtype.names.index(k) for k in SINGLE_INFO_FIELDS))
+        pick = _PICKERS[dtype] = operator.itemgetter(
+            *(dtype.names.index(k) for k in SINGLE_INFO_FIELDS)
+        )
     return pick
 
 

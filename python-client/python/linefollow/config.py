@@ -28,16 +28,22 @@ from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 #: The JSON schema of ``EnvConfig``, as ``sim-server schema`` prints it.
-SCHEMA: Dict[str, Any] = json.loads(Path(__file__).with_name("config_schema.json").read_text(encoding="utf-8"))
+SCHEMA: Dict[str, Any] = json.loads(
+    Path(__file__).with_name("config_schema.json").read_text(encoding="utf-8")
+)
 
 
 def _is_section(field: Mapping[str, Any]) -> bool:
     types = field.get("type")
-    return "properties" in field and (types == "object" or isinstance(types, list) and "object" in types)
+    return "properties" in field and (
+        types == "object" or isinstance(types, list) and "object" in types
+    )
 
 
 #: Section name → its schema (``camera``, ``line``, ..., ``wheel_limits``, ``randomization``).
-SECTIONS: Dict[str, Dict[str, Any]] = {k: f for k, f in SCHEMA["properties"].items() if _is_section(f)}
+SECTIONS: Dict[str, Dict[str, Any]] = {
+    k: f for k, f in SCHEMA["properties"].items() if _is_section(f)
+}
 
 
 #: Sections whose sub-sections are walked into, so each item is a keyword of its own
@@ -58,10 +64,14 @@ FLAT: Dict[str, Tuple[str, ...]] = {}
 for _name, _field in SCHEMA["properties"].items():
     for _path in _leaves((_name,), _field):
         if _path[-1] in FLAT or _path[-1] in SECTIONS:
-            raise RuntimeError(f"config_schema.json: the keyword {_path[-1]!r} would name two fields")
+            raise RuntimeError(
+                f"config_schema.json: the keyword {_path[-1]!r} would name two fields"
+            )
         FLAT[_path[-1]] = _path
 #: Every section field is also spelled ``<section>_<field>`` (``line_width_m``, ``reward_version``).
-PREFIXED: Dict[str, Tuple[str, ...]] = {f"{p[0]}_{p[1]}": p for p in FLAT.values() if len(p) == 2 and f"{p[0]}_{p[1]}" not in FLAT}
+PREFIXED: Dict[str, Tuple[str, ...]] = {
+    f"{p[0]}_{p[1]}": p for p in FLAT.values() if len(p) == 2 and f"{p[0]}_{p[1]}" not in FLAT
+}
 #: Spellings of earlier versions → today's keyword.
 OLD_SPELLINGS = {"max_episode_steps": "max_steps"}
 #: Keywords that are not fields of EnvConfig.
@@ -113,10 +123,16 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
             return None
         kind = next((k for k in kind if k != "null"), None)
     doc = field.get("description", "").split("\n")[0]
-    choices = field.get("enum") or [c["const"] for c in field.get("oneOf", []) if "const" in c] or None
+    choices = (
+        field.get("enum") or [c["const"] for c in field.get("oneOf", []) if "const" in c] or None
+    )
     if choices is not None:
-        if value not in choices or isinstance(value, bool) != any(isinstance(c, bool) for c in choices):
-            raise ValueError(f"invalid {name}: {value!r} is not one of {', '.join(map(repr, choices))} ({doc})")
+        if value not in choices or isinstance(value, bool) != any(
+            isinstance(c, bool) for c in choices
+        ):
+            raise ValueError(
+                f"invalid {name}: {value!r} is not one of {', '.join(map(repr, choices))} ({doc})"
+            )
         return value
     if kind == "boolean":
         if not isinstance(value, bool):
@@ -124,11 +140,15 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
         return value
     if kind == "string":
         if not isinstance(value, str):
-            raise TypeError(f"invalid {name}: must be a string, got {type(value).__name__} {value!r} ({doc})")
+            raise TypeError(
+                f"invalid {name}: must be a string, got {type(value).__name__} {value!r} ({doc})"
+            )
         return value
     if kind in ("number", "integer"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise TypeError(f"invalid {name}: must be a{'n integer' if kind == 'integer' else ' number'}, got {type(value).__name__} {value!r} ({doc})")
+            raise TypeError(
+                f"invalid {name}: must be a{'n integer' if kind == 'integer' else ' number'}, got {type(value).__name__} {value!r} ({doc})"
+            )
         if not math.isfinite(value):
             raise ValueError(f"invalid {name}: {value!r} is not a finite number ({doc})")
         if kind == "integer":
@@ -136,12 +156,16 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
                 raise TypeError(f"invalid {name}: must be an integer, got {value!r} ({doc})")
             value = int(value)
         if not _in_range(field, value):
-            raise ValueError(f"invalid {name}: {value!r} is outside the allowed range {_range_text(field)} ({doc})")
+            raise ValueError(
+                f"invalid {name}: {value!r} is outside the allowed range {_range_text(field)} ({doc})"
+            )
         return value
     return value  # a type the schema does not spell out here: the server checks it
 
 
-def _check_section(name: str, section: str, value: Any, schema: Optional[Mapping[str, Any]] = None) -> Optional[Dict[str, Any]]:
+def _check_section(
+    name: str, section: str, value: Any, schema: Optional[Mapping[str, Any]] = None
+) -> Optional[Dict[str, Any]]:
     schema = SECTIONS[section] if schema is None else schema
     if section == "randomization" and isinstance(value, str):
         value = {"preset": value}  # randomization="full": the preset alone
@@ -156,11 +180,18 @@ def _check_section(name: str, section: str, value: Any, schema: Optional[Mapping
     out = {}
     for key, v in value.items():
         if key not in schema["properties"]:
-            raise TypeError(f"unknown key {key!r} in {name}=; {section} settings are: {', '.join(schema['properties'])}")
+            raise TypeError(
+                f"unknown key {key!r} in {name}=; {section} settings are: {', '.join(schema['properties'])}"
+            )
         label = f"`{section}.{key}`" if name == section else f"`{name}[{key!r}]`"
         field = schema["properties"][key]
         if _is_section(field):
-            out[key] = _check_section(label.strip("`") if name == section else f"{name}[{key!r}]", f"{section}.{key}", v, field)
+            out[key] = _check_section(
+                label.strip("`") if name == section else f"{name}[{key!r}]",
+                f"{section}.{key}",
+                v,
+                field,
+            )
         else:
             out[key] = check_value(label, field, v)
     return out
@@ -175,7 +206,9 @@ def _check_document(doc: Mapping[str, Any]) -> Dict[str, Any]:
         elif key in SCHEMA["properties"]:
             out[key] = check_value(f"`config['{key}']`", SCHEMA["properties"][key], value)
         else:
-            raise TypeError(f"unknown key {key!r} in config=; EnvConfig fields are: {', '.join(SCHEMA['properties'])}")
+            raise TypeError(
+                f"unknown key {key!r} in config=; EnvConfig fields are: {', '.join(SCHEMA['properties'])}"
+            )
     return out
 
 
@@ -204,10 +237,14 @@ def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
         # The env id sets reward_version; a config= that says otherwise is a contradiction, not an override.
         asked, given = options.get("reward_version"), (cfg.get("reward") or {}).get("version")
         if asked is not None and given is not None and asked != given:
-            raise ValueError(f"config= has reward.version {given!r} but reward_version is {asked!r} "
-                             f"(reward_version comes from the env id: use LineFollow-{given} for reward {given!r})")
+            raise ValueError(
+                f"config= has reward.version {given!r} but reward_version is {asked!r} "
+                f"(reward_version comes from the env id: use LineFollow-{given} for reward {given!r})"
+            )
     unknown = []
-    given_by: Dict[Tuple[str, ...], Tuple[str, Any]] = {}  # path → (keyword, value) of the flat keywords
+    given_by: Dict[
+        Tuple[str, ...], Tuple[str, Any]
+    ] = {}  # path → (keyword, value) of the flat keywords
     for key, value in options.items():
         if key == "config":
             continue
@@ -215,7 +252,11 @@ def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
             if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
                 raise TypeError(f"resolution must be a (width, height) pair, got {value!r}")
             for part, v in zip(("width", "height"), value):
-                _set(cfg, ("camera", part), check_value(f"`resolution` (camera.{part})", field_schema(("camera", part)), v))
+                _set(
+                    cfg,
+                    ("camera", part),
+                    check_value(f"`resolution` (camera.{part})", field_schema(("camera", part)), v),
+                )
             continue
         key = OLD_SPELLINGS.get(key, key)
         if key in SECTIONS:
@@ -234,12 +275,16 @@ def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
         # Two spellings of one field (``version`` and ``reward_version``) must agree: neither wins silently.
         if path in given_by and given_by[path][1] != checked:
             other, before = given_by[path]
-            raise ValueError(f"`{other}`={before!r} and `{key}`={checked!r} both set {'.'.join(path)}: give one")
+            raise ValueError(
+                f"`{other}`={before!r} and `{key}`={checked!r} both set {'.'.join(path)}: give one"
+            )
         given_by[path] = (key, checked)
         _set(cfg, path, checked)
     if unknown:
         known = sorted([*FLAT, *SECTIONS, *OTHER_KEYWORDS, *OLD_SPELLINGS]) + ["<section>_<field>"]
-        raise TypeError(f"unknown keyword argument(s) {', '.join(map(repr, sorted(unknown)))}; environment options are: {', '.join(known)}")
+        raise TypeError(
+            f"unknown keyword argument(s) {', '.join(map(repr, sorted(unknown)))}; environment options are: {', '.join(known)}"
+        )
     return cfg
 
 
@@ -261,14 +306,25 @@ def _describe(keyword: str, field: Mapping[str, Any]) -> str:
 
 def keywords_doc() -> str:
     """The list of environment keywords, with types, defaults, ranges and docs (reST)."""
-    lines: List[str] = ["Environment options (from ``config_schema.json``, as ``sim-server schema`` prints it):", ""]
+    lines: List[str] = [
+        "Environment options (from ``config_schema.json``, as ``sim-server schema`` prints it):",
+        "",
+    ]
     for name, field in SCHEMA["properties"].items():
         if name not in SECTIONS:
             lines.append(_describe(name, field))
     for name, section in SECTIONS.items():
-        lines += ["", f"``{name}=dict(...)``, or each of its fields as a keyword: {' '.join(section.get('description', '').split())}", ""]
+        lines += [
+            "",
+            f"``{name}=dict(...)``, or each of its fields as a keyword: {' '.join(section.get('description', '').split())}",
+            "",
+        ]
         lines += [_describe(path[-1], field_schema(path)) for path in _leaves((name,), section)]
-    lines += ["", "Also: each section field as ``<section>_<field>`` (``line_width_m``), ``resolution=(width, height)``, "
-              "``config=dict(...)`` (a whole EnvConfig document); old spellings: "
-              + ", ".join(f"``{old}`` (``{new}``)" for old, new in OLD_SPELLINGS.items()) + "."]
+    lines += [
+        "",
+        "Also: each section field as ``<section>_<field>`` (``line_width_m``), ``resolution=(width, height)``, "
+        "``config=dict(...)`` (a whole EnvConfig document); old spellings: "
+        + ", ".join(f"``{old}`` (``{new}``)" for old, new in OLD_SPELLINGS.items())
+        + ".",
+    ]
     return "\n".join(lines)

@@ -134,7 +134,9 @@ class LineFollowEnv(gym.Env):
             self._trail.append((float(rec["x"]), float(rec["y"]), float(rec["theta"])))
         return obs, rec
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None) -> Tuple[np.ndarray, Dict[str, Any]]:
+    def reset(
+        self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
+    ) -> Tuple[np.ndarray, Dict[str, Any]]:
         super().reset(seed=seed)
         if options:
             raise ValueError(f"LineFollowEnv.reset takes no options, got {sorted(options)}")
@@ -153,8 +155,18 @@ class LineFollowEnv(gym.Env):
     @guard_transition
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
         a = self._actions.check(action, 1, batched=False)
-        obs, rec = self._finish(self._conn_or_raise().request(lambda cmds: self._actions.fill(cmds, a), P.AUTORESET_DISABLED))
-        return obs, float(rec["reward"]), bool(rec["terminated"]), bool(rec["truncated"]), record_info(rec)
+        obs, rec = self._finish(
+            self._conn_or_raise().request(
+                lambda cmds: self._actions.fill(cmds, a), P.AUTORESET_DISABLED
+            )
+        )
+        return (
+            obs,
+            float(rec["reward"]),
+            bool(rec["terminated"]),
+            bool(rec["truncated"]),
+            record_info(rec),
+        )
 
     def get_state(self) -> bytes:
         """The whole state of the environment (pose, RNG, counters, the episode's draws, the
@@ -189,4 +201,6 @@ class LineFollowEnv(gym.Env):
 
 
 # The keyword list comes from the shipped schema, at import: help(gym.make(...)) needs no server.
-LineFollowEnv.__doc__ = (LineFollowEnv.__doc__ or "").rstrip() + "\n\n" + textwrap.indent(keywords_doc(), "    ") + "\n"
+LineFollowEnv.__doc__ = (
+    (LineFollowEnv.__doc__ or "").rstrip() + "\n\n" + textwrap.indent(keywords_doc(), "    ") + "\n"
+)

@@ -28,7 +28,9 @@ class Reference:
         base = getattr(env, "unwrapped", env)
         self.law = getattr(base, "reference_law", None)
         if self.law is None:
-            raise ValueError("the env was created with reference_k=None: it reports no reference_omega")
+            raise ValueError(
+                "the env was created with reference_k=None: it reports no reference_omega"
+            )
         self._actions = base._actions
         self._batched = hasattr(base, "num_envs") and hasattr(base, "single_action_space")
         self._v0 = float(base.config["v0"])
@@ -51,7 +53,9 @@ class Reference:
             # The pan the law asks for; a law that does not pan holds the camera where it is.
             pan = np.atleast_1d(np.asarray(info.get("reference_pan", np.nan), dtype=np.float64))
             now = np.atleast_1d(np.asarray(info.get("pan", 0.0), dtype=np.float64))
-            a[:, -1] = np.clip(np.where(np.isfinite(pan), pan, now) / self._actions.max_pan, -1.0, 1.0)
+            a[:, -1] = np.clip(
+                np.where(np.isfinite(pan), pan, now) / self._actions.max_pan, -1.0, 1.0
+            )
         return a if self._batched else a[0]
 
 
@@ -70,7 +74,9 @@ class KZ(Reference):
     def __init__(self, env: Any, k: Optional[float] = None) -> None:
         super().__init__(env)
         if self.law != "kz":
-            raise ValueError(f"the env serves reference_law={self.law!r}, not 'kz': use linefollow.policies.Reference")
+            raise ValueError(
+                f"the env serves reference_law={self.law!r}, not 'kz': use linefollow.policies.Reference"
+            )
         self.reference_k = float(getattr(env, "unwrapped", env).reference_k)
         self.k = float(k) if k is not None else self.reference_k
 

@@ -8,7 +8,12 @@ import gymnasium as gym
 import numpy as np
 
 
-def top_view(centre_line: np.ndarray, trail: Sequence[Tuple[float, float, float]], size: int, span_m: float = 1.5) -> np.ndarray:
+def top_view(
+    centre_line: np.ndarray,
+    trail: Sequence[Tuple[float, float, float]],
+    size: int,
+    span_m: float = 1.5,
+) -> np.ndarray:
     """A ``size``×``size`` RGB top view centred on the robot, ``span_m`` metres across.
 
     ``centre_line`` is the track's centre line as (n, 2) points, sent by the server in the
@@ -47,7 +52,9 @@ def top_view(centre_line: np.ndarray, trail: Sequence[Tuple[float, float, float]
     return img
 
 
-def compose(frame: np.ndarray, centre_line: np.ndarray, trail: List[Tuple[float, float, float]]) -> np.ndarray:
+def compose(
+    frame: np.ndarray, centre_line: np.ndarray, trail: List[Tuple[float, float, float]]
+) -> np.ndarray:
     """Camera frame (grey, H×W) as RGB, then the H×H top view to its right."""
     grey = frame.reshape(frame.shape[0], frame.shape[1])
     cam = np.repeat(grey[:, :, None], 3, axis=2)
@@ -59,7 +66,12 @@ def centre_line_of(hello: Mapping[str, Any]) -> np.ndarray:
     return np.asarray(hello.get("track_centre_line", []), dtype=np.float64).reshape(-1, 2)
 
 
-def render_rgb(render_mode: Optional[str], frame: Optional[np.ndarray], centre_line: np.ndarray, trail: List[Tuple[float, float, float]]) -> Optional[np.ndarray]:
+def render_rgb(
+    render_mode: Optional[str],
+    frame: Optional[np.ndarray],
+    centre_line: np.ndarray,
+    trail: List[Tuple[float, float, float]],
+) -> Optional[np.ndarray]:
     """What ``render()`` returns for both envs: the composed view, or None (with a warning) without a render mode."""
     if render_mode is None:
         gym.logger.warn("render() called without render_mode='rgb_array'")

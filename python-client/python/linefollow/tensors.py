@@ -31,7 +31,9 @@ def _layouts(shape: Tuple[int, ...]) -> Tuple[Tuple[int, ...], ...]:
     return ((n, h, w, c), (n, c, h, w), (n, h, w))
 
 
-def empty_batch(observations: Any, dtype: Any = None, pin_memory: bool = False, channels_first: bool = False) -> Any:
+def empty_batch(
+    observations: Any, dtype: Any = None, pin_memory: bool = False, channels_first: bool = False
+) -> Any:
     """A tensor to copy batches of ``observations`` (shape ``(N, H, W, 1)``) into, allocated once:
     ``(N, H, W, 1)``, or ``(N, 1, H, W)`` with ``channels_first``; ``dtype`` defaults to
     ``torch.uint8``. ``pin_memory`` puts it in page-locked memory (needs an accelerator)."""
@@ -40,7 +42,9 @@ def empty_batch(observations: Any, dtype: Any = None, pin_memory: bool = False, 
     shape = (n, c, h, w) if channels_first else (n, h, w, c)
     dtype = torch.uint8 if dtype is None else dtype
     if pin_memory and not torch.cuda.is_available():
-        raise ValueError("pin_memory=True needs an accelerator (torch.cuda.is_available() is False): use pin_memory=False")
+        raise ValueError(
+            "pin_memory=True needs an accelerator (torch.cuda.is_available() is False): use pin_memory=False"
+        )
     return torch.empty(shape, dtype=dtype, pin_memory=bool(pin_memory))
 
 
@@ -55,18 +59,26 @@ def copy_batch(observations: np.ndarray, out: Any, scale: float = 1.0) -> Any:
     if not isinstance(out, torch.Tensor):
         raise TypeError(f"out must be a torch.Tensor, got {type(out).__name__}")
     if obs.dtype != np.uint8 or obs.ndim != 4:
-        raise ValueError(f"observations must be a (N, H, W, 1) uint8 batch, got {obs.dtype} of shape {obs.shape}")
+        raise ValueError(
+            f"observations must be a (N, H, W, 1) uint8 batch, got {obs.dtype} of shape {obs.shape}"
+        )
     shape = tuple(out.shape)
     if shape not in _layouts(obs.shape):
         allowed = " or ".join(str(s) for s in _layouts(obs.shape))
-        raise ValueError(f"out has shape {shape}; for observations of shape {obs.shape} it must be {allowed}")
+        raise ValueError(
+            f"out has shape {shape}; for observations of shape {obs.shape} it must be {allowed}"
+        )
     if out.device.type != "cpu":
-        raise ValueError(f"out is on {out.device}: copy into a CPU tensor (pin it for a fast .to('{out.device}', non_blocking=True))")
+        raise ValueError(
+            f"out is on {out.device}: copy into a CPU tensor (pin it for a fast .to('{out.device}', non_blocking=True))"
+        )
     if not out.is_contiguous():
         raise ValueError("out must be contiguous (allocate it with linefollow.tensors.empty_batch)")
     name = str(out.dtype).removeprefix("torch.")
     if name not in _DTYPES:
-        raise ValueError(f"out has dtype {out.dtype}; allowed: {', '.join('torch.' + d for d in _DTYPES)}")
+        raise ValueError(
+            f"out has dtype {out.dtype}; allowed: {', '.join('torch.' + d for d in _DTYPES)}"
+        )
     if scale != 1.0 and name == "uint8":
         raise ValueError(f"scale={scale} needs a floating-point out (out is torch.uint8)")
     target = out.numpy()  # the tensor's own memory, writable: no warning, no shared-memory alias

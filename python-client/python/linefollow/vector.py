@@ -27,9 +27,15 @@ def _mode(value: Union[str, AutoresetMode]) -> AutoresetMode:
     if isinstance(value, AutoresetMode):
         return value
     try:
-        return AutoresetMode(str(value).lower()) if str(value).lower() in {m.value for m in AutoresetMode} else AutoresetMode[str(value).upper()]
+        return (
+            AutoresetMode(str(value).lower())
+            if str(value).lower() in {m.value for m in AutoresetMode}
+            else AutoresetMode[str(value).upper()]
+        )
     except KeyError:
-        raise ValueError(f"autoreset_mode must be one of {[m.name for m in AutoresetMode]}, got {value!r}") from None
+        raise ValueError(
+            f"autoreset_mode must be one of {[m.name for m in AutoresetMode]}, got {value!r}"
+        ) from None
 
 
 class LineFollowVectorEnv(VectorEnv):
@@ -66,7 +72,11 @@ class LineFollowVectorEnv(VectorEnv):
     and top view), and every keyword of :class:`linefollow.LineFollowEnv`.
     """
 
-    metadata: Dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 25, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata: Dict[str, Any] = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 25,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
 
     def __init__(
         self,
@@ -92,7 +102,11 @@ class LineFollowVectorEnv(VectorEnv):
         self.render_mode = render_mode
         cfg = self._conn.config
         self.config: Dict[str, Any] = cfg
-        self.metadata = {**self.metadata, "render_fps": 1.0 / float(cfg["dt"]), "autoreset_mode": mode}
+        self.metadata = {
+            **self.metadata,
+            "render_fps": 1.0 / float(cfg["dt"]),
+            "autoreset_mode": mode,
+        }
         self._actions = ActionMap(cfg, control_speed, max_omega, max_speed, control_pan)
         h, w = self._conn.height, self._conn.width
         self.single_observation_space = spaces.Box(0, 255, (h, w, 1), np.uint8)
@@ -130,7 +144,10 @@ class LineFollowVectorEnv(VectorEnv):
 
     # -- API ---------------------------------------------------------------------------------
     def reset(
-        self, *, seed: Optional[Union[int, Sequence[Optional[int]]]] = None, options: Optional[Dict[str, Any]] = None
+        self,
+        *,
+        seed: Optional[Union[int, Sequence[Optional[int]]]] = None,
+        options: Optional[Dict[str, Any]] = None,
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
         n = self.num_envs
         if seed is None:
@@ -152,7 +169,9 @@ class LineFollowVectorEnv(VectorEnv):
             if self.autoreset_mode != AutoresetMode.DISABLED:
                 raise ValueError("options['reset_mask'] is only for autoreset_mode=DISABLED")
             if not isinstance(mask, np.ndarray) or mask.shape != (n,) or mask.dtype != np.bool_:
-                raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape ({n},)")
+                raise ValueError(
+                    f"options['reset_mask'] must be a bool numpy array of shape ({n},)"
+                )
             if not mask.any():
                 raise ValueError("options['reset_mask'] must contain at least one True value")
         if options:
@@ -181,13 +200,17 @@ class LineFollowVectorEnv(VectorEnv):
         return obs, infos
 
     @guard_transition
-    def step(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Dict[str, Any]]:
+    def step(
+        self, actions: Any
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Dict[str, Any]]:
         obs, rewards, terminations, truncations, reply, final = self._step_outcome(actions)
         infos = self._infos(reply.records)
         if final is not None:
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(final):
-                final_obs[i] = np.array(reply.final_frames[i]) if self.copy else reply.final_frames[i]
+                final_obs[i] = (
+                    np.array(reply.final_frames[i]) if self.copy else reply.final_frames[i]
+                )
             infos["final_obs"] = final_obs
             infos["_final_obs"] = final
             infos["final_info"] = self._infos(reply.final_records, final)
@@ -195,7 +218,9 @@ class LineFollowVectorEnv(VectorEnv):
         return obs, rewards, terminations, truncations, infos
 
     @guard_transition
-    def step_records(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
+    def step_records(
+        self, actions: Any
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
         """:meth:`step` without its info dicts, for adapters that build their own (the SB3 one
         builds one dict per env from the records, not 40-odd arrays): ``(obs, rewards,
         terminated, truncated, reply, final)``. ``reply.records`` is the step's record array;
@@ -208,9 +233,13 @@ class LineFollowVectorEnv(VectorEnv):
         """:meth:`step_records` in two halves, so that one process can keep several servers busy at
         once: this sends the actions and returns; :meth:`wait_step` returns the step's outcome."""
         a = self._actions.check(actions, self.num_envs, batched=True)
-        self._conn_or_raise().begin_request(lambda cmds: self._actions.fill(cmds, a), self._mode, keep=not self.copy)
+        self._conn_or_raise().begin_request(
+            lambda cmds: self._actions.fill(cmds, a), self._mode, keep=not self.copy
+        )
 
-    def wait_step(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
+    def wait_step(
+        self,
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
         """The outcome of the step :meth:`send_step` sent (as :meth:`step_records`)."""
         conn = self._conn_or_raise()
         try:
@@ -222,11 +251,15 @@ class LineFollowVectorEnv(VectorEnv):
             conn._needs_reset = True
             raise
 
-    def _step_outcome(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
+    def _step_outcome(
+        self, actions: Any
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
         self.send_step(actions)
         return self._outcome(self._conn_or_raise().end_request())
 
-    def _outcome(self, reply: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
+    def _outcome(
+        self, reply: Any
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
         rec = reply.records
         rewards = rec["reward"].astype(np.float64)
         terminations = rec["terminated"].astype(bool)
@@ -262,7 +295,9 @@ class LineFollowVectorEnv(VectorEnv):
         not fit raises :class:`linefollow.SnapshotError` naming its index and what differs, and no env changes."""
         states = list(states)
         if len(states) != self.num_envs:
-            raise ValueError(f"set_state needs {self.num_envs} states (None for an env to leave), got {len(states)}")
+            raise ValueError(
+                f"set_state needs {self.num_envs} states (None for an env to leave), got {len(states)}"
+            )
         pairs = [(i, s) for i, s in enumerate(states) if s is not None]
         if pairs:
             self._conn_or_raise().set_states(pairs)
@@ -273,7 +308,12 @@ class LineFollowVectorEnv(VectorEnv):
         return centre_line_of(self._conn_or_raise().hello)
 
     def render(self) -> Optional[np.ndarray]:
-        return render_rgb(self.render_mode, None if self._last_obs is None else self._last_obs[0], self.track_centre_line, self._trail)
+        return render_rgb(
+            self.render_mode,
+            None if self._last_obs is None else self._last_obs[0],
+            self.track_centre_line,
+            self._trail,
+        )
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._conn is not None:

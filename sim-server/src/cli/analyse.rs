@@ -7,7 +7,10 @@
 //! `z_max_with_pan`, and the domain of attraction that keeps the line in view under it.
 
 use super::CliResult;
-use crate::analysis::{camera_z_max, inflection_jump, CircleAnalysis, Constraint, Eigenvalue, Outcome, PhaseGrid, Physical};
+use crate::analysis::{
+    camera_z_max, inflection_jump, CircleAnalysis, Constraint, Eigenvalue, Outcome, PhaseGrid,
+    Physical,
+};
 use crate::plot::phase_plane::phase_plane_png;
 use protocol::{CameraModel, ConfigError};
 use serde::Serialize;
@@ -62,9 +65,15 @@ fn required(field: &str, value: Option<f64>, mode: &str) -> Result<f64, ConfigEr
 fn resolve(args: &AnalyseArgs) -> Result<Inputs, ConfigError> {
     let physical_mode = args.horizon_m.is_some() || args.k.is_some();
     if physical_mode {
-        for (field, given) in [("sigma", args.sigma.is_some()), ("varpi", args.varpi.is_some())] {
+        for (field, given) in [
+            ("sigma", args.sigma.is_some()),
+            ("varpi", args.varpi.is_some()),
+        ] {
             if given {
-                return Err(ConfigError::new(field, "cannot be combined with --horizon-m/--k: give σ and ϖ, or R, H, V0 and k"));
+                return Err(ConfigError::new(
+                    field,
+                    "cannot be combined with --horizon-m/--k: give σ and ϖ, or R, H, V0 and k",
+                ));
             }
         }
         let mode = "with --horizon-m/--k (give --radius, --horizon-m, --v0 and --k)";
@@ -75,28 +84,52 @@ fn resolve(args: &AnalyseArgs) -> Result<Inputs, ConfigError> {
             required("k", args.k, mode)?,
         )?;
         let analysis = CircleAnalysis::from_physical(&p, args.z_max)?;
-        return Ok(Inputs { analysis, radius_m: p.radius_m, physical: Some(p), z_max_given: args.z_max.is_some() });
+        return Ok(Inputs {
+            analysis,
+            radius_m: p.radius_m,
+            physical: Some(p),
+            z_max_given: args.z_max.is_some(),
+        });
     }
     let mode = "(give --sigma and --varpi, or --radius, --horizon-m, --v0 and --k)";
-    let (sigma, varpi) = (required("sigma", args.sigma, mode)?, required("varpi", args.varpi, mode)?);
+    let (sigma, varpi) = (
+        required("sigma", args.sigma, mode)?,
+        required("varpi", args.varpi, mode)?,
+    );
     let radius_m = args.radius.unwrap_or(1.0);
     ConfigError::check_above("radius", radius_m, 0.0, f64::INFINITY)?;
     if let Some(v0) = args.v0 {
         ConfigError::check_above("v0", v0, 0.0, f64::INFINITY)?;
     }
     CircleAnalysis::new(sigma, varpi, args.z_max)?; // reports σ, ϖ and z_max before the camera is consulted
-    let z_max = args.z_max.or_else(|| camera_z_max(sigma * radius_m, radius_m));
+    let z_max = args
+        .z_max
+        .or_else(|| camera_z_max(sigma * radius_m, radius_m));
     let analysis = CircleAnalysis::new(sigma, varpi, z_max)?;
-    let physical = args.v0.map(|v0| Physical::from_dimensionless(sigma, varpi, radius_m, v0));
-    Ok(Inputs { analysis, radius_m, physical, z_max_given: args.z_max.is_some() })
+    let physical = args
+        .v0
+        .map(|v0| Physical::from_dimensionless(sigma, varpi, radius_m, v0));
+    Ok(Inputs {
+        analysis,
+        radius_m,
+        physical,
+        z_max_given: args.z_max.is_some(),
+    })
 }
 
 fn phase_grid(args: &AnalyseArgs) -> Result<PhaseGrid, ConfigError> {
     if !(2..=2000).contains(&args.grid) {
-        return Err(ConfigError::new("grid", format!("{} is outside the allowed range [2, 2000]", args.grid)));
+        return Err(ConfigError::new(
+            "grid",
+            format!("{} is outside the allowed range [2, 2000]", args.grid),
+        ));
     }
     ConfigError::check_above("v_max", args.v_max, 0.0, 100.0)?;
-    Ok(PhaseGrid { nu: args.grid, nv: args.grid, v_max: args.v_max })
+    Ok(PhaseGrid {
+        nu: args.grid,
+        nv: args.grid,
+        v_max: args.v_max,
+    })
 }
 
 #[derive(Serialize)]
@@ -184,12 +217,21 @@ struct Report {
 
 /// Validates the arguments, runs the analysis and, with `--plot`, writes the phase plane.
 fn analyse(args: &AnalyseArgs) -> Result<Report, Box<dyn std::error::Error>> {
-    let Inputs { analysis: a, radius_m, physical, z_max_given } = resolve(args)?;
+    let Inputs {
+        analysis: a,
+        radius_m,
+        physical,
+        z_max_given,
+    } = resolve(args)?;
     let grid = phase_grid(args)?;
     let domain = a.domain_of_attraction(grid, Constraint::Geometry)?;
-    let vision = a.z_max.map(|_| a.domain_of_attraction(grid, Constraint::GeometryAndVision)).transpose()?;
+    let vision = a
+        .z_max
+        .map(|_| a.domain_of_attraction(grid, Constraint::GeometryAndVision))
+        .transpose()?;
     if let Some(path) = &args.plot {
-        phase_plane_png(path, &a, &domain, vision.as_ref()).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        phase_plane_png(path, &a, &domain, vision.as_ref())
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     }
     let degrees = |tau: f64| a.angle_of(tau).to_degrees();
     let jump = inflection_jump(a.equilibrium());
@@ -200,9 +242,18 @@ fn analyse(args: &AnalyseArgs) -> Result<Report, Box<dyn std::error::Error>> {
     let horizon_m = a.sigma * radius_m;
     let camera = CameraModel::default();
     let in_image = CameraModel::default().horizon_row(horizon_m).is_ok();
-    let z_max_with_pan = if z_max_given || !in_image { None } else { camera.half_width_with_pan(horizon_m, camera.pan.range_deg.to_radians()).map(|z| z / radius_m) };
+    let z_max_with_pan = if z_max_given || !in_image {
+        None
+    } else {
+        camera
+            .half_width_with_pan(horizon_m, camera.pan.range_deg.to_radians())
+            .map(|z| z / radius_m)
+    };
     let vision_with_pan = z_max_with_pan
-        .map(|z| CircleAnalysis::new(a.sigma, a.varpi, Some(z)).and_then(|p| p.domain_of_attraction(grid, Constraint::GeometryAndVision)))
+        .map(|z| {
+            CircleAnalysis::new(a.sigma, a.varpi, Some(z))
+                .and_then(|p| p.domain_of_attraction(grid, Constraint::GeometryAndVision))
+        })
         .transpose()?;
     Ok(Report {
         inputs: InputsReport {
@@ -228,7 +279,10 @@ fn analyse(args: &AnalyseArgs) -> Result<Report, Box<dyn std::error::Error>> {
         horizon_in_camera_image: CameraModel::default().horizon_row(horizon_m).is_ok(),
         margin_ms: a.margin(),
         section6_varpi: crate::analysis::section6_varpi(a.sigma),
-        checks: Checks { sigma_below_0_7: a.sigma < 0.7, varpi_within_eq12: a.satisfies_eq12() },
+        checks: Checks {
+            sigma_below_0_7: a.sigma < 0.7,
+            varpi_within_eq12: a.satisfies_eq12(),
+        },
         inflection: Transition {
             jump_state: jump.into(),
             converges: transition_tau.is_some(),
@@ -241,7 +295,10 @@ fn analyse(args: &AnalyseArgs) -> Result<Report, Box<dyn std::error::Error>> {
             area_fraction_in_vision: vision.as_ref().map(|d| d.area_fraction()),
             area_fraction_in_vision_with_pan: vision_with_pan.as_ref().map(|d| d.area_fraction()),
             max_stabilisation_angle_deg: domain.max_arrival_tau().map(degrees),
-            max_stabilisation_angle_in_vision_deg: vision.as_ref().and_then(|d| d.max_arrival_tau()).map(degrees),
+            max_stabilisation_angle_in_vision_deg: vision
+                .as_ref()
+                .and_then(|d| d.max_arrival_tau())
+                .map(degrees),
         },
     })
 }
@@ -264,33 +321,54 @@ mod tests {
     }
 
     fn parse(line: &str) -> AnalyseArgs {
-        Cli::try_parse_from(std::iter::once("analyse").chain(line.split_whitespace())).unwrap().args
+        Cli::try_parse_from(std::iter::once("analyse").chain(line.split_whitespace()))
+            .unwrap()
+            .args
     }
 
     fn error_of(line: &str) -> String {
-        analyse(&parse(line)).err().expect("expected an error").to_string()
+        analyse(&parse(line))
+            .err()
+            .expect("expected an error")
+            .to_string()
     }
 
     #[test]
     fn argument_errors_name_the_field_and_the_allowed_range() {
-        assert_eq!(error_of("--sigma 1.2 --varpi 0.07"), "invalid `sigma`: 1.2 is outside the allowed range (0, 1)");
-        assert!(error_of("--sigma 0.6 --varpi -0.1").starts_with("invalid `varpi`: -0.1 is outside"));
+        assert_eq!(
+            error_of("--sigma 1.2 --varpi 0.07"),
+            "invalid `sigma`: 1.2 is outside the allowed range (0, 1)"
+        );
+        assert!(
+            error_of("--sigma 0.6 --varpi -0.1").starts_with("invalid `varpi`: -0.1 is outside")
+        );
         assert!(error_of("--sigma 0.6").starts_with("invalid `varpi`: no value given"));
         assert!(error_of("--sigma 0.6 --varpi 0.07 --z-max 0").starts_with("invalid `z_max`"));
         assert!(error_of("--sigma 0.6 --varpi 0.07 --radius 0").starts_with("invalid `radius`"));
         assert!(error_of("--sigma 0.6 --varpi 0.07 --grid 1").starts_with("invalid `grid`"));
-        assert!(error_of("--radius 1 --horizon-m 0.3 --v0 0.2").starts_with("invalid `k`: no value given"));
-        assert!(error_of("--radius 1 --horizon-m 0.3 --v0 0.2 --k -2").starts_with("invalid `k`: -2 is outside"));
-        assert!(error_of("--radius 0.2 --horizon-m 0.3 --v0 0.2 --k 2").starts_with("invalid `horizon_m`"));
-        assert!(error_of("--sigma 0.6 --radius 1 --horizon-m 0.3 --v0 0.2 --k 2").starts_with("invalid `sigma`: cannot be combined"));
+        assert!(error_of("--radius 1 --horizon-m 0.3 --v0 0.2")
+            .starts_with("invalid `k`: no value given"));
+        assert!(error_of("--radius 1 --horizon-m 0.3 --v0 0.2 --k -2")
+            .starts_with("invalid `k`: -2 is outside"));
+        assert!(error_of("--radius 0.2 --horizon-m 0.3 --v0 0.2 --k 2")
+            .starts_with("invalid `horizon_m`"));
+        assert!(
+            error_of("--sigma 0.6 --radius 1 --horizon-m 0.3 --v0 0.2 --k 2")
+                .starts_with("invalid `sigma`: cannot be combined")
+        );
     }
 
     #[test]
     fn fig4_report_has_the_paper_equilibrium_and_is_stable() {
         let r = analyse(&parse("--sigma 0.6 --varpi 0.07 --grid 12")).unwrap();
-        assert_eq!(format!("{:.2} {:.2}", r.equilibrium.u, r.equilibrium.v), "0.60 0.88");
+        assert_eq!(
+            format!("{:.2} {:.2}", r.equilibrium.u, r.equilibrium.v),
+            "0.60 0.88"
+        );
         assert!(r.stable && r.checks.sigma_below_0_7 && r.checks.varpi_within_eq12); // 0.07 ≤ 0.6²/4 = 0.09
-        assert!((r.op_distance_m - r.equilibrium.v).abs() < 1e-12 && r.steady_lateral_error_m < 0.0);
+        assert!(
+            (r.op_distance_m - r.equilibrium.v).abs() < 1e-12 && r.steady_lateral_error_m < 0.0
+        );
         assert_eq!(r.inputs.z_max_source, "camera");
         assert!(r.margin_ms.is_some() && r.domain_of_attraction.area_fraction > 0.0);
         let json = serde_json::to_value(&r).unwrap();
@@ -302,24 +380,50 @@ mod tests {
         // R = 0.5 m, H = 0.3 m: a horizon inside the paper camera's image.
         let r = analyse(&parse("--sigma 0.6 --varpi 0.07 --radius 0.5 --grid 16")).unwrap();
         assert!(r.horizon_in_camera_image && r.pan_range_deg == 90.0);
-        assert!(r.z_max_with_pan.unwrap() > 1.5 * r.z_max.unwrap(), "{:?} vs {:?}", r.z_max_with_pan, r.z_max);
+        assert!(
+            r.z_max_with_pan.unwrap() > 1.5 * r.z_max.unwrap(),
+            "{:?} vs {:?}",
+            r.z_max_with_pan,
+            r.z_max
+        );
         let d = &r.domain_of_attraction;
-        let (fixed, panned) = (d.area_fraction_in_vision.unwrap(), d.area_fraction_in_vision_with_pan.unwrap());
-        assert!(panned > fixed && panned <= d.area_fraction + 1e-12, "{panned} vs {fixed} (all {})", d.area_fraction);
+        let (fixed, panned) = (
+            d.area_fraction_in_vision.unwrap(),
+            d.area_fraction_in_vision_with_pan.unwrap(),
+        );
+        assert!(
+            panned > fixed && panned <= d.area_fraction + 1e-12,
+            "{panned} vs {fixed} (all {})",
+            d.area_fraction
+        );
     }
 
     #[test]
     fn plot_flag_writes_the_phase_plane_png() {
-        let file = std::env::temp_dir().join(format!("sim-server-analyse-{}.png", std::process::id()));
-        analyse(&parse(&format!("--sigma 0.3 --varpi 0.02 --grid 6 --plot {}", file.display()))).unwrap();
+        let file =
+            std::env::temp_dir().join(format!("sim-server-analyse-{}.png", std::process::id()));
+        analyse(&parse(&format!(
+            "--sigma 0.3 --varpi 0.02 --grid 6 --plot {}",
+            file.display()
+        )))
+        .unwrap();
         let img = image::open(&file).unwrap();
         std::fs::remove_file(&file).ok();
-        assert_eq!((img.width(), img.height()), (crate::plot::phase_plane::WIDTH, crate::plot::phase_plane::HEIGHT));
+        assert_eq!(
+            (img.width(), img.height()),
+            (
+                crate::plot::phase_plane::WIDTH,
+                crate::plot::phase_plane::HEIGHT
+            )
+        );
     }
 
     #[test]
     fn physical_inputs_are_converted_to_sigma_and_varpi() {
-        let r = analyse(&parse("--radius 1.5 --horizon-m 0.312 --v0 0.2 --k 4 --grid 8")).unwrap();
+        let r = analyse(&parse(
+            "--radius 1.5 --horizon-m 0.312 --v0 0.2 --k 4 --grid 8",
+        ))
+        .unwrap();
         assert!((r.inputs.sigma - 0.208).abs() < 1e-12);
         assert!((r.inputs.varpi - 0.2 / (4.0 * 2.25)).abs() < 1e-12);
         assert!(r.horizon_in_camera_image && r.inputs.k == Some(4.0));

@@ -5,7 +5,9 @@ use super::{parse_seed, CliResult, Resolution};
 use crate::runner::{run_closed_loop, Sample, Summary};
 use crate::track::Track;
 use clap::ValueEnum;
-use controllers::{ControllerSpec, FocusRule, Horizon, PaperOptions, PaperTuning, Perception, Recentre};
+use controllers::{
+    ControllerSpec, FocusRule, Horizon, PaperOptions, PaperTuning, Perception, Recentre,
+};
 use protocol::{CameraModel, ConfigError, EnvConfig, ReferenceLaw, TrackSpec};
 use serde_json::json;
 use std::fs;
@@ -161,7 +163,10 @@ pub struct PaperArgs {
 impl PaperArgs {
     pub fn tuning(&self) -> PaperTuning {
         let default = FocusRule::default();
-        let focus = (self.pan_dead_band_px.is_some() || self.pan_step_deg.is_some() || self.pan_gain.is_some()).then(|| FocusRule {
+        let focus = (self.pan_dead_band_px.is_some()
+            || self.pan_step_deg.is_some()
+            || self.pan_gain.is_some())
+        .then(|| FocusRule {
             dead_band_px: self.pan_dead_band_px.unwrap_or(default.dead_band_px),
             recentre: match (self.pan_step_deg, self.pan_gain) {
                 (Some(deg), _) => Recentre::Step(deg.to_radians()),
@@ -217,7 +222,11 @@ impl RunArgs {
             cfg.dt = dt;
         }
         if let Some(res) = self.resolution {
-            cfg.camera = CameraModel { width: res.width, height: res.height, ..cfg.camera };
+            cfg.camera = CameraModel {
+                width: res.width,
+                height: res.height,
+                ..cfg.camera
+            };
         }
         if let Some(off) = self.start_offset_m {
             cfg.start.lateral_offset_m = off;
@@ -228,13 +237,20 @@ impl RunArgs {
         if let Some(max) = self.max_wheel_speed {
             // The file's axle (or the default one) is kept: the flag sets the speed only.
             let limits = cfg.wheel_limits.take().unwrap_or_default();
-            cfg.wheel_limits = Some(protocol::config::WheelLimits { max_wheel_speed: max, ..limits });
+            cfg.wheel_limits = Some(protocol::config::WheelLimits {
+                max_wheel_speed: max,
+                ..limits
+            });
         }
         if let Some(std) = self.noise_std {
             cfg.sensor.noise_std = std;
         }
         if let Some(l) = &self.lighting {
-            (cfg.sensor.gain_jitter, cfg.sensor.offset_jitter, cfg.sensor.ramp_jitter) = (l[0], l[1], l[2]);
+            (
+                cfg.sensor.gain_jitter,
+                cfg.sensor.offset_jitter,
+                cfg.sensor.ramp_jitter,
+            ) = (l[0], l[1], l[2]);
         }
         if let Some(preset) = self.randomization {
             cfg.randomization.preset = preset;
@@ -269,9 +285,13 @@ impl RunArgs {
         let steps = steps as usize;
         if let Some(every) = self.frames_every.or(self.gif.then_some(5)) {
             if every == 0 {
-                return Err(ConfigError::new("frames_every", "0 is outside the allowed range [1, steps]"));
+                return Err(ConfigError::new(
+                    "frames_every",
+                    "0 is outside the allowed range [1, steps]",
+                ));
             }
-            let bytes = (steps / every + 1) as f64 * cfg.camera.width as f64 * cfg.camera.height as f64;
+            let bytes =
+                (steps / every + 1) as f64 * cfg.camera.width as f64 * cfg.camera.height as f64;
             if bytes > MAX_FRAME_BYTES as f64 {
                 return Err(ConfigError::new(
                     "frames_every",
@@ -291,9 +311,18 @@ impl RunArgs {
             },
             v0: cfg.v0,
             k: self.k,
-            horizon: self.horizon_m.map(Horizon::Metres).or(self.horizon_row.map(Horizon::Row)),
-            sigma_varpi: self.sigma.zip(self.varpi).zip(self.radius).map(|((s, w), r)| (s, w, r)),
-            threshold: self.threshold.unwrap_or_else(|| cfg.line.midpoint_threshold()),
+            horizon: self
+                .horizon_m
+                .map(Horizon::Metres)
+                .or(self.horizon_row.map(Horizon::Row)),
+            sigma_varpi: self
+                .sigma
+                .zip(self.varpi)
+                .zip(self.radius)
+                .map(|((s, w), r)| (s, w, r)),
+            threshold: self
+                .threshold
+                .unwrap_or_else(|| cfg.line.midpoint_threshold()),
             perception: match self.perception {
                 PerceptionArg::Image => Perception::Image,
                 PerceptionArg::Exact => Perception::Exact,
@@ -313,25 +342,46 @@ pub fn main(args: RunArgs) -> CliResult {
     let steps = args.step_count(&cfg)?;
     let frames_every = args.frames_every.or(args.gif.then_some(5));
 
-    let bar = if args.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(steps as u64) };
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(steps as u64)
+    };
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} simulating [{bar:40}] {pos}/{len} steps ({per_sec}, eta {eta})")
-            .unwrap()
-            .progress_chars("=> "),
+        indicatif::ProgressStyle::with_template(
+            "{spinner} simulating [{bar:40}] {pos}/{len} steps ({per_sec}, eta {eta})",
+        )
+        .unwrap()
+        .progress_chars("=> "),
     );
     let started = std::time::Instant::now();
-    let output = run_closed_loop(cfg.clone(), base_dir, policy.as_mut(), steps, args.seed, frames_every, |i| {
-        if i % 64 == 0 {
-            bar.set_position(i as u64);
-        }
-    })?;
+    let output = run_closed_loop(
+        cfg.clone(),
+        base_dir,
+        policy.as_mut(),
+        steps,
+        args.seed,
+        frames_every,
+        |i| {
+            if i % 64 == 0 {
+                bar.set_position(i as u64);
+            }
+        },
+    )?;
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
 
-    fs::create_dir_all(&args.out).map_err(|e| format!("cannot create --out {}: {e}", args.out.display()))?;
+    fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create --out {}: {e}", args.out.display()))?;
     let summary = Summary::of(&output);
     let controller = policy.describe();
-    let paper = paper_parameters(&cfg.track, &track, policy.horizon_m(), controller.get("k").and_then(|k| k.as_f64()), cfg.v0);
+    let paper = paper_parameters(
+        &cfg.track,
+        &track,
+        policy.horizon_m(),
+        controller.get("k").and_then(|k| k.as_f64()),
+        cfg.v0,
+    );
     let metrics = json!({
         "track": cfg.track.to_string(),
         "track_length_m": track.length(),
@@ -356,16 +406,52 @@ pub fn main(args: RunArgs) -> CliResult {
         "steps_per_second": summary.steps as f64 / wall.max(1e-9),
     });
     let metrics_path = args.out.join("metrics.json");
-    fs::write(&metrics_path, serde_json::to_string_pretty(&metrics)? + "\n")?;
+    fs::write(
+        &metrics_path,
+        serde_json::to_string_pretty(&metrics)? + "\n",
+    )?;
     write_csv(&args.out.join("trajectory.csv"), &output.samples)?;
     let path: Vec<(f64, f64)> = output.samples.iter().map(|s| (s.x, s.y)).collect();
-    let centre: Vec<(f64, f64)> = track.sample_centre_line(0.01).iter().map(|p| (p.x, p.y)).collect();
-    let title = format!("{} - {} (seed {})", cfg.track, controller["controller"].as_str().unwrap_or("?"), args.seed);
-    crate::plot::top_view_png(&args.out.join("trajectory.png"), &title, &centre, track.is_closed(), &[("P (rear axle)", &path, [200, 30, 30])])?;
+    let centre: Vec<(f64, f64)> = track
+        .sample_centre_line(0.01)
+        .iter()
+        .map(|p| (p.x, p.y))
+        .collect();
+    let title = format!(
+        "{} - {} (seed {})",
+        cfg.track,
+        controller["controller"].as_str().unwrap_or("?"),
+        args.seed
+    );
+    crate::plot::top_view_png(
+        &args.out.join("trajectory.png"),
+        &title,
+        &centre,
+        track.is_closed(),
+        &[("P (rear axle)", &path, [200, 30, 30])],
+    )?;
     let speeds: Vec<f64> = output.samples.iter().map(|s| s.v).collect();
-    crate::plot::charts::top_view_by_value_png(&args.out.join("speed.png"), &format!("{title}: speed"), &centre, track.is_closed(), &path, &speeds, "m/s")?;
-    let err: Vec<(f64, f64)> = output.samples.iter().map(|s| (s.t, s.lateral_error * 100.0)).collect();
-    crate::plot::line_chart_png(&args.out.join("lateral_error.png"), "lateral error of P", "time (s)", "error (cm)", &[("lateral error", &err, [30, 30, 200])])?;
+    crate::plot::charts::top_view_by_value_png(
+        &args.out.join("speed.png"),
+        &format!("{title}: speed"),
+        &centre,
+        track.is_closed(),
+        &path,
+        &speeds,
+        "m/s",
+    )?;
+    let err: Vec<(f64, f64)> = output
+        .samples
+        .iter()
+        .map(|s| (s.t, s.lateral_error * 100.0))
+        .collect();
+    crate::plot::line_chart_png(
+        &args.out.join("lateral_error.png"),
+        "lateral error of P",
+        "time (s)",
+        "error (cm)",
+        &[("lateral error", &err, [30, 30, 200])],
+    )?;
     if frames_every.is_some() {
         write_frames(&args.out, &cfg.camera, &output.frames, args.gif)?;
     }
@@ -389,10 +475,18 @@ pub fn main(args: RunArgs) -> CliResult {
 
 /// σ = H/R and ϖ = V0/(kR²) where they are defined: for the circle's radius, else for the track's
 /// smallest radius; on a circle with a fixed gain also the paper's prediction of the steady state.
-fn paper_parameters(spec: &TrackSpec, track: &Track, horizon_m: f64, k: Option<f64>, v0: f64) -> serde_json::Value {
+fn paper_parameters(
+    spec: &TrackSpec,
+    track: &Track,
+    horizon_m: f64,
+    k: Option<f64>,
+    v0: f64,
+) -> serde_json::Value {
     // `left` is +1 when the circle's inside is left of the travel direction (anticlockwise).
     let (radius, on_circle, left) = match spec {
-        TrackSpec::Circle { radius, clockwise } => (*radius, true, if *clockwise { -1.0 } else { 1.0 }),
+        TrackSpec::Circle { radius, clockwise } => {
+            (*radius, true, if *clockwise { -1.0 } else { 1.0 })
+        }
         _ => (track.min_radius(), false, 1.0),
     };
     if !radius.is_finite() {
@@ -403,7 +497,10 @@ fn paper_parameters(spec: &TrackSpec, track: &Track, horizon_m: f64, k: Option<f
     if let Some(k) = k {
         let varpi = v0 / (k * radius * radius);
         doc["varpi"] = json!(varpi);
-        if let (true, Ok(a)) = (on_circle, crate::analysis::CircleAnalysis::new(sigma, varpi, None)) {
+        if let (true, Ok(a)) = (
+            on_circle,
+            crate::analysis::CircleAnalysis::new(sigma, varpi, None),
+        ) {
             doc["predicted_op_distance_m"] = json!(a.op_distance(radius));
             // In the records' convention (positive left of the line): P inside by R − |OP|.
             doc["predicted_lateral_error_m"] = json!(-left * a.steady_lateral_error(radius));
@@ -422,12 +519,18 @@ fn write_csv(path: &Path, samples: &[Sample]) -> Result<(), Box<dyn std::error::
     Ok(())
 }
 
-fn write_frames(out: &Path, camera: &CameraModel, frames: &[(usize, Vec<u8>)], gif: bool) -> CliResult {
+fn write_frames(
+    out: &Path,
+    camera: &CameraModel,
+    frames: &[(usize, Vec<u8>)],
+    gif: bool,
+) -> CliResult {
     let dir = out.join("frames");
     fs::create_dir_all(&dir)?;
     let (w, h) = (camera.width, camera.height);
     for (step, data) in frames {
-        let img = image::GrayImage::from_raw(w, h, data.clone()).ok_or("frame has the wrong size")?;
+        let img =
+            image::GrayImage::from_raw(w, h, data.clone()).ok_or("frame has the wrong size")?;
         img.save(dir.join(format!("frame_{step:06}.png")))?;
     }
     if gif {
@@ -437,7 +540,12 @@ fn write_frames(out: &Path, camera: &CameraModel, frames: &[(usize, Vec<u8>)], g
         for (_, data) in frames {
             let rgba: Vec<u8> = data.iter().flat_map(|&g| [g, g, g, 255]).collect();
             let img = image::RgbaImage::from_raw(w, h, rgba).ok_or("frame has the wrong size")?;
-            enc.encode_frame(image::Frame::from_parts(img, 0, 0, image::Delay::from_numer_denom_ms(200, 1)))?;
+            enc.encode_frame(image::Frame::from_parts(
+                img,
+                0,
+                0,
+                image::Delay::from_numer_denom_ms(200, 1),
+            ))?;
         }
     }
     Ok(())

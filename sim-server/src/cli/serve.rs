@@ -50,7 +50,9 @@ pub struct ServeArgs {
 }
 
 /// The effective configuration of `serve` (file or JSON, then the flag overrides), validated.
-pub fn effective_config(args: &ServeArgs) -> Result<(EnvConfig, PathBuf), Box<dyn std::error::Error>> {
+pub fn effective_config(
+    args: &ServeArgs,
+) -> Result<(EnvConfig, PathBuf), Box<dyn std::error::Error>> {
     let cwd = std::env::current_dir()?;
     let (mut cfg, base_dir) = match (&args.config_json, &args.config) {
         (Some(text), _) => (EnvConfig::from_json(text)?, cwd),
@@ -61,7 +63,11 @@ pub fn effective_config(args: &ServeArgs) -> Result<(EnvConfig, PathBuf), Box<dy
         cfg.track = track.clone();
     }
     if let Some(res) = args.resolution {
-        cfg.camera = CameraModel { width: res.width, height: res.height, ..cfg.camera };
+        cfg.camera = CameraModel {
+            width: res.width,
+            height: res.height,
+            ..cfg.camera
+        };
     }
     cfg.validate()?;
     Ok((cfg, base_dir))
@@ -71,8 +77,19 @@ pub fn main(args: ServeArgs) -> CliResult {
     let (cfg, base_dir) = effective_config(&args)?;
     let reference = (!args.no_reference).then(|| ControllerSpec::reference(&cfg, args.reference_k));
     let mut env = BatchEnv::new(cfg, args.num_envs, args.threads, &base_dir)?;
-    env.set_reference(reference.as_ref()).map_err(|e| if e.field == "k" { ConfigError::new("reference_k", e.message) } else { e })?;
-    let opts = ServeOptions { name: args.name.clone(), spin: Duration::from_micros(args.spin_us), client_pid: args.client_pid, verbose: !args.quiet };
+    env.set_reference(reference.as_ref()).map_err(|e| {
+        if e.field == "k" {
+            ConfigError::new("reference_k", e.message)
+        } else {
+            e
+        }
+    })?;
+    let opts = ServeOptions {
+        name: args.name.clone(),
+        spin: Duration::from_micros(args.spin_us),
+        client_pid: args.client_pid,
+        verbose: !args.quiet,
+    };
     let why = service::serve(env, &opts)?;
     if !args.quiet {
         match why {

@@ -6,7 +6,8 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-pub type Chart<'a> = ChartContext<'a, BitMapBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+pub type Chart<'a> =
+    ChartContext<'a, BitMapBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// Font sizes in output pixels.
 pub const TITLE_SIZE: u32 = 24;
@@ -32,7 +33,12 @@ pub struct Axes<'s> {
 
 /// The output height that shows `x × y` at equal aspect in a chart `width` wide (legend
 /// panel excluded), clamped to `[min_h, max_h]`.
-pub fn equal_aspect_height(width: u32, x: (f64, f64), y: (f64, f64), (min_h, max_h): (u32, u32)) -> u32 {
+pub fn equal_aspect_height(
+    width: u32,
+    x: (f64, f64),
+    y: (f64, f64),
+    (min_h, max_h): (u32, u32),
+) -> u32 {
     let plot_w = width.saturating_sub(2 * MARGIN + Y_LABEL_AREA) as f64;
     let (x, y) = (nonempty(x), nonempty(y));
     let plot_h = plot_w * (y.1 - y.0) / (x.1 - x.0);
@@ -40,16 +46,31 @@ pub fn equal_aspect_height(width: u32, x: (f64, f64), y: (f64, f64), (min_h, max
 }
 
 /// Draws the title and the axes on `area` and returns the chart, ready for data.
-pub fn draw_axes<'a>(area: &Area<'a>, axes: &Axes<'_>) -> Result<Chart<'a>, Box<dyn std::error::Error>> {
+pub fn draw_axes<'a>(
+    area: &Area<'a>,
+    axes: &Axes<'_>,
+) -> Result<Chart<'a>, Box<dyn std::error::Error>> {
     let (title_strip, area) = area.split_vertically(px(TITLE_H));
-    let centre = ((title_strip.dim_in_pixel().0 / 2) as i32, px(TITLE_H / 2) as i32);
-    title_strip.draw(&Text::new(axes.title, centre, text(TITLE_SIZE).pos(Pos::new(HPos::Center, VPos::Center))))?;
+    let centre = (
+        (title_strip.dim_in_pixel().0 / 2) as i32,
+        px(TITLE_H / 2) as i32,
+    );
+    title_strip.draw(&Text::new(
+        axes.title,
+        centre,
+        text(TITLE_SIZE).pos(Pos::new(HPos::Center, VPos::Center)),
+    ))?;
     let (mut x, mut y) = (nonempty(axes.x), nonempty(axes.y));
     if axes.equal_aspect {
         let (w, h) = area.dim_in_pixel();
-        let plot = (w.saturating_sub(px(2 * MARGIN + Y_LABEL_AREA)) as f64, h.saturating_sub(px(2 * MARGIN + X_LABEL_AREA)) as f64);
+        let plot = (
+            w.saturating_sub(px(2 * MARGIN + Y_LABEL_AREA)) as f64,
+            h.saturating_sub(px(2 * MARGIN + X_LABEL_AREA)) as f64,
+        );
         let per_px = ((x.1 - x.0) / plot.0).max((y.1 - y.0) / plot.1);
-        let widen = |(lo, hi): (f64, f64), n: f64| ((lo + hi - per_px * n) / 2.0, (lo + hi + per_px * n) / 2.0);
+        let widen = |(lo, hi): (f64, f64), n: f64| {
+            ((lo + hi - per_px * n) / 2.0, (lo + hi + per_px * n) / 2.0)
+        };
         (x, y) = (widen(x, plot.0), widen(y, plot.1));
     }
     let mut chart = ChartBuilder::on(&area)
@@ -80,7 +101,11 @@ fn tick_label(v: f64) -> String {
     let v = if v == 0.0 { 0.0 } else { v };
     let s = format!("{v:.3}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".to_string() } else { s.to_string() }
+    if s == "-0" {
+        "0".to_string()
+    } else {
+        s.to_string()
+    }
 }
 
 /// A degenerate or reversed range would divide by zero: give it some width.

@@ -23,7 +23,11 @@ pub struct Entry {
 }
 
 pub fn entry(label: &str, colour: RGBColor, swatch: Swatch) -> Entry {
-    Entry { label: label.to_string(), colour, swatch }
+    Entry {
+        label: label.to_string(),
+        colour,
+        swatch,
+    }
 }
 
 const SWATCH_W: u32 = 34;
@@ -32,12 +36,22 @@ const PAD: u32 = 12;
 
 /// The output width of a panel that fits every label.
 pub fn panel_width(area: &Area<'_>, entries: &[Entry]) -> u32 {
-    let widest = entries.iter().map(|e| area.estimate_text_size(&e.label, &text(LABEL_SIZE)).map_or(0, |s| s.0)).max().unwrap_or(0);
+    let widest = entries
+        .iter()
+        .map(|e| {
+            area.estimate_text_size(&e.label, &text(LABEL_SIZE))
+                .map_or(0, |s| s.0)
+        })
+        .max()
+        .unwrap_or(0);
     widest / SUPERSAMPLE + SWATCH_W + 3 * PAD
 }
 
 /// Splits a panel for `entries` off the right of `area`, draws them there and returns the rest.
-pub fn split_off<'a>(area: &Area<'a>, entries: &[Entry]) -> Result<Area<'a>, Box<dyn std::error::Error>> {
+pub fn split_off<'a>(
+    area: &Area<'a>,
+    entries: &[Entry],
+) -> Result<Area<'a>, Box<dyn std::error::Error>> {
     if entries.is_empty() {
         return Ok(area.clone());
     }
@@ -64,10 +78,17 @@ fn draw(panel: &Area<'_>, entries: &[Entry]) -> DrawResult {
             Swatch::Cross => panel.draw(&Cross::new(((x0 + x1) / 2, y), px(6) as i32, line(3)))?,
             Swatch::Patch => {
                 let h = px(8) as i32;
-                panel.draw(&Rectangle::new([(x0, y - h), (x1, y + h)], e.colour.filled()))?
+                panel.draw(&Rectangle::new(
+                    [(x0, y - h), (x1, y + h)],
+                    e.colour.filled(),
+                ))?
             }
         }
-        panel.draw(&Text::new(e.label.clone(), (x1 + px(PAD) as i32, y), label_style.clone()))?;
+        panel.draw(&Text::new(
+            e.label.clone(),
+            (x1 + px(PAD) as i32, y),
+            label_style.clone(),
+        ))?;
     }
     Ok(())
 }

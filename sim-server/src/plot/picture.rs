@@ -38,7 +38,12 @@ pub fn text(size: u32) -> TextStyle<'static> {
 fn register_embedded_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
-        for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic, FontStyle::Oblique] {
+        for style in [
+            FontStyle::Normal,
+            FontStyle::Bold,
+            FontStyle::Italic,
+            FontStyle::Oblique,
+        ] {
             if register_font(FONT, style, FONT_BYTES).is_err() {
                 panic!("the embedded font is not a TrueType font");
             }
@@ -48,17 +53,24 @@ fn register_embedded_font() {
 
 /// Draws a `width × height` picture with `draw` (on a white area [`SUPERSAMPLE`] times larger)
 /// and writes it to `path` as PNG.
-pub fn write_png(path: &Path, (width, height): (u32, u32), draw: impl FnOnce(&Area<'_>) -> DrawResult) -> io::Result<()> {
+pub fn write_png(
+    path: &Path,
+    (width, height): (u32, u32),
+    draw: impl FnOnce(&Area<'_>) -> DrawResult,
+) -> io::Result<()> {
     register_embedded_font();
     let (w, h) = (px(width), px(height));
     let mut buffer = vec![255u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buffer, (w, h)).into_drawing_area();
         draw(&root).map_err(|e| io::Error::other(e.to_string()))?;
-        root.present().map_err(|e| io::Error::other(e.to_string()))?;
+        root.present()
+            .map_err(|e| io::Error::other(e.to_string()))?;
     }
     let large = RgbImage::from_raw(w, h, buffer).expect("the buffer is w × h × 3 bytes");
-    resize(&large, width, height, FilterType::Triangle).save_with_format(path, image::ImageFormat::Png).map_err(io::Error::other)
+    resize(&large, width, height, FilterType::Triangle)
+        .save_with_format(path, image::ImageFormat::Png)
+        .map_err(io::Error::other)
 }
 
 /// An `[r, g, b]` as a plotters colour.
@@ -70,7 +82,11 @@ pub fn rgb([r, g, b]: [u8; 3]) -> RGBColor {
 /// not darken where they overlap by a pixel).
 pub fn blend(colour: RGBColor, alpha: f64, under: RGBColor) -> RGBColor {
     let mix = |a: u8, b: u8| (a as f64 * alpha + b as f64 * (1.0 - alpha)).round() as u8;
-    RGBColor(mix(colour.0, under.0), mix(colour.1, under.1), mix(colour.2, under.2))
+    RGBColor(
+        mix(colour.0, under.0),
+        mix(colour.1, under.1),
+        mix(colour.2, under.2),
+    )
 }
 
 #[cfg(test)]
@@ -81,7 +97,8 @@ pub mod test_support {
 
     /// Writes a picture with `write` to a temporary file and decodes it.
     pub fn tmp_png(name: &str, write: impl FnOnce(&Path) -> std::io::Result<()>) -> RgbImage {
-        let file = std::env::temp_dir().join(format!("sim-server-plot-{}-{name}.png", std::process::id()));
+        let file =
+            std::env::temp_dir().join(format!("sim-server-plot-{}-{name}.png", std::process::id()));
         write(&file).unwrap();
         let img = image::open(&file).unwrap().to_rgb8();
         std::fs::remove_file(&file).ok();
@@ -90,7 +107,9 @@ pub mod test_support {
 
     /// Pixels within `tol` of `colour` on every channel.
     pub fn near_count(img: &RgbImage, colour: [u8; 3], tol: u8) -> usize {
-        img.pixels().filter(|p| p.0.iter().zip(colour).all(|(&a, b)| a.abs_diff(b) <= tol)).count()
+        img.pixels()
+            .filter(|p| p.0.iter().zip(colour).all(|(&a, b)| a.abs_diff(b) <= tol))
+            .count()
     }
 
     pub fn colour_count(img: &RgbImage) -> usize {
@@ -116,13 +135,20 @@ mod tests {
         let img = test_support::tmp_png("text", |file| {
             write_png(file, (200, 60), |root| {
                 root.fill(&WHITE)?;
-                root.draw(&Text::new("σ = 0.39, ϖ", (px(10) as i32, px(20) as i32), text(20)))?;
+                root.draw(&Text::new(
+                    "σ = 0.39, ϖ",
+                    (px(10) as i32, px(20) as i32),
+                    text(20),
+                ))?;
                 Ok(())
             })
         });
         assert_eq!((img.width(), img.height()), (200, 60));
         let dark = test_support::near_count(&img, [0, 0, 0], 60);
         assert!(dark > 50, "no text drawn ({dark} dark pixels)");
-        assert!(test_support::colour_count(&img) > 10, "text without grey levels");
+        assert!(
+            test_support::colour_count(&img) > 10,
+            "text without grey levels"
+        );
     }
 }

@@ -8,7 +8,13 @@ use protocol::PROTOCOL_VERSION;
 pub const HELLO_MAX_BYTES: usize = 1 << 16;
 
 /// The document a well-formed handshake is answered with.
-pub fn document(env: &BatchEnv, layout: &ReplyLayout, names: &ServiceNames, namespace: &IpcNamespace, max_borrowed: usize) -> serde_json::Value {
+pub fn document(
+    env: &BatchEnv,
+    layout: &ReplyLayout,
+    names: &ServiceNames,
+    namespace: &IpcNamespace,
+    max_borrowed: usize,
+) -> serde_json::Value {
     // The track's centre line for the client's top view, from the one track model (≤ 1000 points, 0.1 mm).
     let track = env.track();
     let centre_line: Vec<[f64; 2]> = track
@@ -45,8 +51,14 @@ pub fn document(env: &BatchEnv, layout: &ReplyLayout, names: &ServiceNames, name
 
 /// The server's answer to a handshake request.
 pub fn reply(doc: &serde_json::Value, request: &[u8]) -> String {
-    let refuse = |msg: String| serde_json::json!({"ok": false, "protocol_version": PROTOCOL_VERSION, "error": msg}).to_string();
-    let parsed: serde_json::Value = match std::str::from_utf8(request).ok().and_then(|t| serde_json::from_str(t).ok()) {
+    let refuse = |msg: String| {
+        serde_json::json!({"ok": false, "protocol_version": PROTOCOL_VERSION, "error": msg})
+            .to_string()
+    };
+    let parsed: serde_json::Value = match std::str::from_utf8(request)
+        .ok()
+        .and_then(|t| serde_json::from_str(t).ok())
+    {
         Some(v) => v,
         None => return refuse("the handshake request is not a JSON document".into()),
     };
@@ -67,12 +79,21 @@ mod tests {
     #[test]
     fn handshake_refuses_another_version_naming_both() {
         let doc = serde_json::json!({"ok": true, "protocol_version": PROTOCOL_VERSION});
-        let ok: serde_json::Value = serde_json::from_str(&reply(&doc, format!(r#"{{"protocol_version": {PROTOCOL_VERSION}}}"#).as_bytes())).unwrap();
+        let ok: serde_json::Value = serde_json::from_str(&reply(
+            &doc,
+            format!(r#"{{"protocol_version": {PROTOCOL_VERSION}}}"#).as_bytes(),
+        ))
+        .unwrap();
         assert_eq!(ok["ok"], true);
-        let refused: serde_json::Value = serde_json::from_str(&reply(&doc, br#"{"protocol_version": 7}"#)).unwrap();
+        let refused: serde_json::Value =
+            serde_json::from_str(&reply(&doc, br#"{"protocol_version": 7}"#)).unwrap();
         assert_eq!(refused["ok"], false);
         let msg = refused["error"].as_str().unwrap();
-        assert!(msg.contains(&format!("protocol version {PROTOCOL_VERSION}")) && msg.contains("protocol version 7"), "{msg}");
+        assert!(
+            msg.contains(&format!("protocol version {PROTOCOL_VERSION}"))
+                && msg.contains("protocol version 7"),
+            "{msg}"
+        );
         let garbage: serde_json::Value = serde_json::from_str(&reply(&doc, b"\xff")).unwrap();
         assert_eq!(garbage["ok"], false);
     }

@@ -14,7 +14,11 @@ pub struct Watch {
 
 impl Watch {
     pub fn new(pid: Option<u32>) -> Self {
-        Self { pid, parent_at_start: std::os::unix::process::parent_id(), last: Instant::now() }
+        Self {
+            pid,
+            parent_at_start: std::os::unix::process::parent_id(),
+            last: Instant::now(),
+        }
     }
 
     /// `Some(reason)` once the watched process is gone (checked at most every 20 ms).
@@ -39,7 +43,9 @@ pub fn process_alive(pid: u32) -> bool {
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
         Ok(stat) => {
             // `pid (comm) S ...`: the state follows the last `)` (comm may contain `)`).
-            let state = stat.rsplit_once(')').and_then(|(_, rest)| rest.trim_start().chars().next());
+            let state = stat
+                .rsplit_once(')')
+                .and_then(|(_, rest)| rest.trim_start().chars().next());
             !matches!(state, Some('Z') | Some('X') | Some('x'))
         }
         Err(_) => {
@@ -47,7 +53,12 @@ pub fn process_alive(pid: u32) -> bool {
                 false
             } else {
                 // No procfs (not Linux): fall back to the `kill -0` semantics of the shell.
-                std::process::Command::new("kill").args(["-0", &pid.to_string()]).stderr(std::process::Stdio::null()).status().map(|s| s.success()).unwrap_or(true)
+                std::process::Command::new("kill")
+                    .args(["-0", &pid.to_string()])
+                    .stderr(std::process::Stdio::null())
+                    .status()
+                    .map(|s| s.success())
+                    .unwrap_or(true)
             }
         }
     }

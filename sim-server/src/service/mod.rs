@@ -57,7 +57,11 @@ const EXIT_CLEANUP_LIMIT: Duration = Duration::from_millis(1000);
 /// Creates the services and serves until closed; returns why it stopped.
 pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxError> {
     if opts.name.is_empty() || opts.name.contains('/') {
-        return Err(format!("--name `{}` must be non-empty and contain no `/`", opts.name).into());
+        return Err(format!(
+            "--name `{}` must be non-empty and contain no `/`",
+            opts.name
+        )
+        .into());
     }
     if std::env::var_os("IOX2_LOG_LEVEL").is_none() {
         set_log_level(LogLevel::Error);
@@ -72,7 +76,14 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
     let ports = Ports::open(&config, &names, &opts.name, layout.words())?;
     let hello_doc = hello::document(&env, &layout, &names, &namespace, MAX_BORROWED_REPLIES);
     if opts.verbose {
-        eprintln!("sim-server: serving `{}`: {} envs at {}x{} (pid {})", opts.name, env.num_envs(), cam.width, cam.height, std::process::id());
+        eprintln!(
+            "sim-server: serving `{}`: {} envs at {}x{} (pid {})",
+            opts.name,
+            env.num_envs(),
+            cam.width,
+            cam.height,
+            std::process::id()
+        );
     }
     let why = serve_loop(&ports, &mut env, StepState::new(layout), &hello_doc, opts);
     let client_gone = matches!(why, Ok(ExitReason::ClientGone(_)));
@@ -85,13 +96,24 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
 /// threads still hold the node's lock, so iceoryx2 still sees the node alive (and while it is
 /// registered our services outlive us). After the client's death, wait briefly until no node of
 /// one of our clients is left; otherwise until no node is dead.
-fn clean_dead_nodes_before_exit(ports: &Ports, config: &Config, names: &ServiceNames, client_gone: bool) {
+fn clean_dead_nodes_before_exit(
+    ports: &Ports,
+    config: &Config,
+    names: &ServiceNames,
+    client_gone: bool,
+) {
     let until = Instant::now() + EXIT_CLEANUP_LIMIT;
     loop {
-        ports.node.blocking_cleanup_dead_nodes(Duration::from_millis(100));
+        ports
+            .node
+            .blocking_cleanup_dead_nodes(Duration::from_millis(100));
         let mut waiting_for = 0;
         let _ = Node::<ipc::Service>::list(config, |state| {
-            let ours = |view: &dyn NodeView| view.details().as_ref().is_some_and(|d| d.name().as_str().starts_with(&names.client_node_prefix));
+            let ours = |view: &dyn NodeView| {
+                view.details()
+                    .as_ref()
+                    .is_some_and(|d| d.name().as_str().starts_with(&names.client_node_prefix))
+            };
             waiting_for += match &state {
                 NodeState::Dead(_) => 1,
                 NodeState::Alive(view) if client_gone && ours(view) => 1,
@@ -107,7 +129,13 @@ fn clean_dead_nodes_before_exit(ports: &Ports, config: &Config, names: &ServiceN
 }
 
 /// Answers requests until a close, a signal or the client's death.
-fn serve_loop(ports: &Ports, env: &mut BatchEnv, mut state: StepState, hello_doc: &serde_json::Value, opts: &ServeOptions) -> Result<ExitReason, BoxError> {
+fn serve_loop(
+    ports: &Ports,
+    env: &mut BatchEnv,
+    mut state: StepState,
+    hello_doc: &serde_json::Value,
+    opts: &ServeOptions,
+) -> Result<ExitReason, BoxError> {
     let mut watch = liveness::Watch::new(opts.client_pid);
     let mut last_cleanup = Instant::now();
     loop {
@@ -122,14 +150,20 @@ fn serve_loop(ports: &Ports, env: &mut BatchEnv, mut state: StepState, hello_doc
             continue;
         }
         if let Some(active) = ports.state.receive()? {
-            reply_or_log(state::handle(env, &mut state, &active).map(|()| Outcome::Continue), opts);
+            reply_or_log(
+                state::handle(env, &mut state, &active).map(|()| Outcome::Continue),
+                opts,
+            );
             drop(active);
             ports.notify(EVENT_STATE)?;
             continue;
         }
         if let Some(active) = ports.hello.receive()? {
             let text = hello::reply(hello_doc, active.payload());
-            let sent = active.loan_slice_uninit(text.len()).map_err(BoxError::from).and_then(|r| Ok(r.write_from_slice(text.as_bytes()).send()?));
+            let sent = active
+                .loan_slice_uninit(text.len())
+                .map_err(BoxError::from)
+                .and_then(|r| Ok(r.write_from_slice(text.as_bytes()).send()?));
             reply_or_log(sent.map(|()| Outcome::Continue), opts);
             drop(active);
             ports.notify(EVENT_HELLO)?;
@@ -141,7 +175,10 @@ fn serve_loop(ports: &Ports, env: &mut BatchEnv, mut state: StepState, hello_doc
         }
         // 3. Block on the event in short slices; drain stale notifications first so none is lost.
         ports.listener.try_wait(|_| {})?;
-        if ports.step.has_requests()? || ports.hello.has_requests()? || ports.state.has_requests()? {
+        if ports.step.has_requests()?
+            || ports.hello.has_requests()?
+            || ports.state.has_requests()?
+        {
             continue;
         }
         let _ = ports.listener.timed_wait(|_| {}, WAIT_SLICE);

@@ -31,9 +31,11 @@ pub fn config_for(ns: &IpcNamespace) -> Result<Config, String> {
         }
     }
     let mut config = Config::default();
-    let root = iceoryx2::prelude::Path::new(ns.root_path.as_bytes()).map_err(|e| format!("bad iceoryx2 root path {}: {e:?}", ns.root_path))?;
+    let root = iceoryx2::prelude::Path::new(ns.root_path.as_bytes())
+        .map_err(|e| format!("bad iceoryx2 root path {}: {e:?}", ns.root_path))?;
     config.global.set_root_path(&root);
-    config.global.prefix = FileName::new(ns.prefix.as_bytes()).map_err(|e| format!("bad iceoryx2 prefix {}: {e:?}", ns.prefix))?;
+    config.global.prefix = FileName::new(ns.prefix.as_bytes())
+        .map_err(|e| format!("bad iceoryx2 prefix {}: {e:?}", ns.prefix))?;
     Ok(config)
 }
 
@@ -52,7 +54,10 @@ mod tests {
     #[test]
     fn another_users_root_directory_is_refused_naming_its_owner() {
         // `/` belongs to root: as root the check passes, as anyone else it must name uid 0.
-        let ns = IpcNamespace { root_path: "/".into(), prefix: "iox2_test_".into() };
+        let ns = IpcNamespace {
+            root_path: "/".into(),
+            prefix: "iox2_test_".into(),
+        };
         match config_for(&ns) {
             Ok(_) => assert_eq!(effective_uid(), 0),
             Err(e) => assert!(e.contains("belongs to uid 0"), "{e}"),

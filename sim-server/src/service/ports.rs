@@ -24,7 +24,13 @@ pub struct Ports {
     pub listener: Listener<ipc::Service>,
     pub notifier: Notifier<ipc::Service>,
     _services: (
-        request_response::PortFactory<ipc::Service, [EnvCommandSlot], RequestHeader, [ReplyWord], ResponseHeader>,
+        request_response::PortFactory<
+            ipc::Service,
+            [EnvCommandSlot],
+            RequestHeader,
+            [ReplyWord],
+            ResponseHeader,
+        >,
         request_response::PortFactory<ipc::Service, [u8], (), [u8], ()>,
         request_response::PortFactory<ipc::Service, [u8], StateRequestHeader, [u8], ResponseHeader>,
         event::PortFactory<ipc::Service>,
@@ -39,17 +45,29 @@ fn service_name(s: &str) -> Result<ServiceName, BoxError> {
 
 impl Ports {
     /// Creates the node in `config`'s namespace, then the services of `names`.
-    pub fn open(config: &Config, names: &ServiceNames, instance: &str, reply_words: usize) -> Result<Self, BoxError> {
-        let node_name = NodeName::new(&names.server_node).map_err(|e| format!("bad node name: {e:?}"))?;
+    pub fn open(
+        config: &Config,
+        names: &ServiceNames,
+        instance: &str,
+        reply_words: usize,
+    ) -> Result<Self, BoxError> {
+        let node_name =
+            NodeName::new(&names.server_node).map_err(|e| format!("bad node name: {e:?}"))?;
         let node = NodeBuilder::new()
             .name(&node_name)
             .config(config)
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
-            .map_err(|e| format!("cannot create the iceoryx2 node under {}: {e:?}", config.global.root_path()))?;
+            .map_err(|e| {
+                format!(
+                    "cannot create the iceoryx2 node under {}: {e:?}",
+                    config.global.root_path()
+                )
+            })?;
         // Makes a pending SIGTERM visible at once (without it SIGTERM kills the server uncleaned),
         // and removes what crashed runs of this user left behind.
-        node.wait(std::time::Duration::ZERO).map_err(|_| "terminated while starting")?;
+        node.wait(std::time::Duration::ZERO)
+            .map_err(|_| "terminated while starting")?;
         node.try_cleanup_dead_nodes();
 
         let hello_service = node
@@ -69,7 +87,11 @@ impl Ports {
             .allocation_strategy(AllocationStrategy::Static)
             .max_loaned_responses_per_request(1)
             .create()
-            .map_err(|e| format!("cannot serve `{instance}` (is another server of that name running?): {e:?}"))?;
+            .map_err(|e| {
+                format!(
+                    "cannot serve `{instance}` (is another server of that name running?): {e:?}"
+                )
+            })?;
 
         let step_service = node
             .service_builder(&service_name(&names.step)?)
@@ -127,12 +149,27 @@ impl Ports {
         let to_client = event(&names.to_client)?;
         let listener = to_server.listener_builder().create()?;
         let notifier = to_client.notifier_builder().create()?;
-        Ok(Self { step, hello, state, listener, notifier, _services: (step_service, hello_service, state_service, to_server, to_client), node })
+        Ok(Self {
+            step,
+            hello,
+            state,
+            listener,
+            notifier,
+            _services: (
+                step_service,
+                hello_service,
+                state_service,
+                to_server,
+                to_client,
+            ),
+            node,
+        })
     }
 
     /// Wakes the client.
     pub fn notify(&self, id: usize) -> Result<(), BoxError> {
-        self.notifier.notify_with_custom_event_id(EventId::new(id))?;
+        self.notifier
+            .notify_with_custom_event_id(EventId::new(id))?;
         Ok(())
     }
 }

@@ -11,7 +11,8 @@ use protocol::messages::*;
 use protocol::{EnvRecord, PROTOCOL_VERSION};
 use std::mem::MaybeUninit;
 
-pub type StepRequest = ActiveRequest<ipc::Service, [EnvCommandSlot], RequestHeader, [ReplyWord], ResponseHeader>;
+pub type StepRequest =
+    ActiveRequest<ipc::Service, [EnvCommandSlot], RequestHeader, [ReplyWord], ResponseHeader>;
 type ReplyBuffer = ResponseMutUninit<ipc::Service, [MaybeUninit<ReplyWord>], ResponseHeader>;
 pub type BoxError = Box<dyn std::error::Error>;
 
@@ -63,10 +64,18 @@ impl StepState {
     }
 
     /// Answers one step request (errors are those of loaning or sending the reply).
-    pub fn handle(&mut self, env: &mut BatchEnv, active: &StepRequest) -> Result<Outcome, BoxError> {
+    pub fn handle(
+        &mut self,
+        env: &mut BatchEnv,
+        active: &StepRequest,
+    ) -> Result<Outcome, BoxError> {
         let header = *active.user_header();
         let mut reply = active.loan_slice_uninit(self.layout.words())?;
-        *reply.user_header_mut() = ResponseHeader { sequence: header.sequence, num_envs: self.layout.num_envs as u32, ..Default::default() };
+        *reply.user_header_mut() = ResponseHeader {
+            sequence: header.sequence,
+            num_envs: self.layout.num_envs as u32,
+            ..Default::default()
+        };
         let outcome = match self.check(&header, active.payload().len()) {
             Err(why) => refuse(&mut reply, &why),
             Ok(CMD_CLOSE) => Outcome::Close,
@@ -90,13 +99,21 @@ impl StepState {
             return Err(format!("request of protocol version {} sent to a server of protocol version {PROTOCOL_VERSION}", header.protocol_version));
         }
         if header.num_envs as usize != n || slots != n {
-            return Err(format!("request for {} envs ({slots} slots) sent to a server of {n} envs", header.num_envs));
+            return Err(format!(
+                "request for {} envs ({slots} slots) sent to a server of {n} envs",
+                header.num_envs
+            ));
         }
         match header.command {
             CMD_CLOSE => Ok(CMD_CLOSE),
             CMD_APPLY if header.autoreset_mode <= AUTORESET_DISABLED => Ok(CMD_APPLY),
-            CMD_APPLY => Err(format!("unknown autoreset mode {} (allowed: 0..={AUTORESET_DISABLED})", header.autoreset_mode)),
-            other => Err(format!("unknown command {other} (allowed: {CMD_APPLY} apply, {CMD_CLOSE} close)")),
+            CMD_APPLY => Err(format!(
+                "unknown autoreset mode {} (allowed: 0..={AUTORESET_DISABLED})",
+                header.autoreset_mode
+            )),
+            other => Err(format!(
+                "unknown command {other} (allowed: {CMD_APPLY} apply, {CMD_CLOSE} close)"
+            )),
         }
     }
 
@@ -126,7 +143,13 @@ impl StepState {
     }
 
     /// Runs a checked request into the reply buffer.
-    fn apply(&mut self, env: &mut BatchEnv, mode: u32, slots: &[EnvCommandSlot], reply: &mut ReplyBuffer) -> Result<(), String> {
+    fn apply(
+        &mut self,
+        env: &mut BatchEnv,
+        mode: u32,
+        slots: &[EnvCommandSlot],
+        reply: &mut ReplyBuffer,
+    ) -> Result<(), String> {
         let any_keep = self.decode(mode, slots)?;
         let base = reply.payload_mut().as_mut_ptr() as *mut u8;
         // SAFETY: `base` is the start of this request's reply payload: `layout.words()` ReplyWords,
@@ -134,12 +157,20 @@ impl StepState {
         // else touches `reply` while the slices in `out` live (they end with this function). That
         // is what `regions` requires.
         let out = unsafe { regions(&self.layout, base) };
-        env.apply(&self.commands, out.frames, out.records).map_err(|e| e.to_string())?;
+        env.apply(&self.commands, out.frames, out.records)
+            .map_err(|e| e.to_string())?;
         if any_keep {
             self.copy_kept_envs(base, out.frames, out.records);
         }
-        if self.finish_episodes(mode, &mut *out.frames, &mut *out.records, out.final_frames, out.final_records) {
-            env.apply(&self.second, out.frames, out.records).map_err(|e| e.to_string())?;
+        if self.finish_episodes(
+            mode,
+            &mut *out.frames,
+            &mut *out.records,
+            out.final_frames,
+            out.final_records,
+        ) {
+            env.apply(&self.second, out.frames, out.records)
+                .map_err(|e| e.to_string())?;
         }
         out.flags.copy_from_slice(&self.flags);
         self.last_reply = Some(base as *const u8);
@@ -149,7 +180,9 @@ impl StepState {
     /// A kept env shows what the last reply showed: copy it across from that buffer (when the
     /// pool handed out the same buffer again, there is nothing to do).
     fn copy_kept_envs(&self, base: *mut u8, frames: &mut [u8], records: &mut [EnvRecord]) {
-        let Some(prev) = self.last_reply.filter(|&p| p != base as *const u8) else { return };
+        let Some(prev) = self.last_reply.filter(|&p| p != base as *const u8) else {
+            return;
+        };
         let (l, fl) = (&self.layout, self.layout.frame_len);
         for (i, cmd) in self.commands.iter().enumerate() {
             if *cmd == EnvCommand::Keep {
@@ -159,7 +192,11 @@ impl StepState {
                 // use is `base`, a different one), so reading env i's frame and its record (an
                 // 8-aligned, plain-old-data EnvRecord) from it races with nothing.
                 unsafe {
-                    std::ptr::copy_nonoverlapping(prev.add(l.frames_offset + i * fl), frames.as_mut_ptr().add(i * fl), fl);
+                    std::ptr::copy_nonoverlapping(
+                        prev.add(l.frames_offset + i * fl),
+                        frames.as_mut_ptr().add(i * fl),
+                        fl,
+                    );
                     records[i] = *(prev.add(l.records_offset) as *const EnvRecord).add(i);
                 }
             }
@@ -168,7 +205,14 @@ impl StepState {
 
     /// Autoreset bookkeeping after the step; returns whether envs must be reset in this request
     /// (SAME_STEP: their last frame and record are kept in the final regions first).
-    fn finish_episodes(&mut self, mode: u32, frames: &mut [u8], records: &mut [EnvRecord], final_frames: &mut [u8], final_records: &mut [EnvRecord]) -> bool {
+    fn finish_episodes(
+        &mut self,
+        mode: u32,
+        frames: &mut [u8],
+        records: &mut [EnvRecord],
+        final_frames: &mut [u8],
+        final_records: &mut [EnvRecord],
+    ) -> bool {
         let fl = self.layout.frame_len;
         let mut any_final = false;
         for i in 0..self.layout.num_envs {
@@ -177,9 +221,12 @@ impl StepState {
             self.second[i] = EnvCommand::Keep;
             match self.commands[i] {
                 EnvCommand::Reset { .. } => self.pending_reset[i] = false,
-                EnvCommand::Step { .. } if mode == AUTORESET_NEXT_STEP => self.pending_reset[i] = done,
+                EnvCommand::Step { .. } if mode == AUTORESET_NEXT_STEP => {
+                    self.pending_reset[i] = done
+                }
                 EnvCommand::Step { .. } if mode == AUTORESET_SAME_STEP && done => {
-                    final_frames[i * fl..(i + 1) * fl].copy_from_slice(&frames[i * fl..(i + 1) * fl]);
+                    final_frames[i * fl..(i + 1) * fl]
+                        .copy_from_slice(&frames[i * fl..(i + 1) * fl]);
                     final_records[i] = records[i];
                     self.flags[i] |= FLAG_FINAL;
                     self.second[i] = EnvCommand::Reset { seed: None };
@@ -215,9 +262,18 @@ unsafe fn regions<'a>(layout: &ReplyLayout, base: *mut u8) -> Regions<'a> {
     unsafe {
         Regions {
             frames: std::slice::from_raw_parts_mut(base.add(layout.frames_offset), n * fl),
-            records: std::slice::from_raw_parts_mut(base.add(layout.records_offset) as *mut EnvRecord, n),
-            final_frames: std::slice::from_raw_parts_mut(base.add(layout.final_frames_offset), n * fl),
-            final_records: std::slice::from_raw_parts_mut(base.add(layout.final_records_offset) as *mut EnvRecord, n),
+            records: std::slice::from_raw_parts_mut(
+                base.add(layout.records_offset) as *mut EnvRecord,
+                n,
+            ),
+            final_frames: std::slice::from_raw_parts_mut(
+                base.add(layout.final_frames_offset),
+                n * fl,
+            ),
+            final_records: std::slice::from_raw_parts_mut(
+                base.add(layout.final_records_offset) as *mut EnvRecord,
+                n,
+            ),
             flags: std::slice::from_raw_parts_mut(base.add(layout.flags_offset), n),
         }
     }

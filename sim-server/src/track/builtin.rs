@@ -10,24 +10,51 @@ pub fn build(spec: &TrackSpec, base_dir: &Path) -> Result<Track, ConfigError> {
     match *spec {
         TrackSpec::Straight { length } => straight(length),
         TrackSpec::Circle { radius, clockwise } => circle(radius, clockwise),
-        TrackSpec::SCurve { radius, arc_deg, lead } => s_curve(radius, arc_deg, lead),
+        TrackSpec::SCurve {
+            radius,
+            arc_deg,
+            lead,
+        } => s_curve(radius, arc_deg, lead),
         TrackSpec::Paper => paper(),
-        TrackSpec::Random { seed, min_radius, min_inflection_gap, length } => {
-            random::build(&random::RandomTrackParams { seed, min_radius, min_inflection_gap, length })
-        }
+        TrackSpec::Random {
+            seed,
+            min_radius,
+            min_inflection_gap,
+            length,
+        } => random::build(&random::RandomTrackParams {
+            seed,
+            min_radius,
+            min_inflection_gap,
+            length,
+        }),
         TrackSpec::File { ref path } => file::load(&base_dir.join(path)),
     }
 }
 
 /// From the origin along +x.
 pub fn straight(length: f64) -> Result<Track, ConfigError> {
-    Track::new(vec![Primitive::Line { start: Vec2::zeros(), dir: Vec2::x(), length }], false)
+    Track::new(
+        vec![Primitive::Line {
+            start: Vec2::zeros(),
+            dir: Vec2::x(),
+            length,
+        }],
+        false,
+    )
 }
 
 /// Centred on the origin, starting at (R, 0) heading +y (anticlockwise) or −y (clockwise).
 pub fn circle(radius: f64, clockwise: bool) -> Result<Track, ConfigError> {
     let sweep = if clockwise { -TAU } else { TAU };
-    Track::new(vec![Primitive::Arc { centre: Vec2::zeros(), radius, start_angle: 0.0, sweep }], true)
+    Track::new(
+        vec![Primitive::Arc {
+            centre: Vec2::zeros(),
+            radius,
+            start_angle: 0.0,
+            sweep,
+        }],
+        true,
+    )
 }
 
 /// Shortest lead-out after an S-curve, so the robot's recovery after the second arc is visible.
@@ -42,7 +69,9 @@ pub fn s_curve(radius: f64, arc_deg: f64, lead: f64) -> Result<Track, ConfigErro
     if lead > 0.0 {
         t.straight(lead);
     }
-    t.arc(radius, sweep).arc(radius, -sweep).straight(lead.max(MIN_S_CURVE_LEAD_OUT));
+    t.arc(radius, sweep)
+        .arc(radius, -sweep)
+        .straight(lead.max(MIN_S_CURVE_LEAD_OUT));
     Track::new(t.into_primitives(), false)
 }
 
@@ -73,10 +102,17 @@ pub fn paper() -> Result<Track, ConfigError> {
         ((-dent_x, dent_mid), PAPER_MIN_RADIUS),
         ((-x, dent_lo), SHOULDER),
     ];
-    let vertices: Vec<Vec2> = vertices_and_radii.iter().map(|&((vx, vy), _)| Vec2::new(vx, vy)).collect();
+    let vertices: Vec<Vec2> = vertices_and_radii
+        .iter()
+        .map(|&((vx, vy), _)| Vec2::new(vx, vy))
+        .collect();
     let radii: Vec<f64> = vertices_and_radii.iter().map(|&(_, r)| r).collect();
-    let prims = fillet_polygon(&vertices, &radii, true)
-        .map_err(|e| ConfigError::new("track", format!("the paper track's polygon does not fillet: {e:?}")))?;
+    let prims = fillet_polygon(&vertices, &radii, true).map_err(|e| {
+        ConfigError::new(
+            "track",
+            format!("the paper track's polygon does not fillet: {e:?}"),
+        )
+    })?;
     Track::new(prims, true)
 }
 
@@ -102,13 +138,18 @@ mod tests {
             ("tracks/example-polyline.toml", true),
         ];
         for (spec, closed) in kinds {
-            let track = Track::from_spec(&spec.parse().unwrap(), dir).unwrap_or_else(|e| panic!("{spec}: {e}"));
+            let track = Track::from_spec(&spec.parse().unwrap(), dir)
+                .unwrap_or_else(|e| panic!("{spec}: {e}"));
             assert_eq!(track.is_closed(), closed, "{spec}");
             let pieces = track.pieces();
             for w in pieces.windows(2) {
                 let (end, h_end) = w[0].prim.end_pose();
                 let (start, h_start) = w[1].prim.start_pose();
-                assert!((end - start).norm() < 1e-9 && crate::track::geometry::wrap_pi(h_end - h_start).abs() < 1e-9, "{spec}");
+                assert!(
+                    (end - start).norm() < 1e-9
+                        && crate::track::geometry::wrap_pi(h_end - h_start).abs() < 1e-9,
+                    "{spec}"
+                );
             }
         }
     }
@@ -116,7 +157,11 @@ mod tests {
     #[test]
     fn circle_starts_at_r_0_heading_plus_y_when_anticlockwise() {
         let (p, h, k) = circle(0.8, false).unwrap().pose_at(0.0);
-        assert!((p - Vec2::new(0.8, 0.0)).norm() < 1e-12 && (h - std::f64::consts::FRAC_PI_2).abs() < 1e-12 && k > 0.0);
+        assert!(
+            (p - Vec2::new(0.8, 0.0)).norm() < 1e-12
+                && (h - std::f64::consts::FRAC_PI_2).abs() < 1e-12
+                && k > 0.0
+        );
     }
 
     #[test]
@@ -131,7 +176,10 @@ mod tests {
         assert!((inflections[0] - (lead + arc)).abs() < 1e-12);
         let (end, heading, _) = track.pose_at(track.length());
         assert!(heading.abs() < 1e-12, "leaves heading +x again");
-        assert!((end - Vec2::new(lead + 2.0 * radius + 1.0, 2.0 * radius)).norm() < 1e-12, "{end:?}");
+        assert!(
+            (end - Vec2::new(lead + 2.0 * radius + 1.0, 2.0 * radius)).norm() < 1e-12,
+            "{end:?}"
+        );
     }
 
     #[test]
@@ -140,10 +188,16 @@ mod tests {
         assert_eq!(track.min_radius(), PAPER_MIN_RADIUS);
         assert!((8.0..=15.0).contains(&track.length()), "{}", track.length());
         let (p, h, k) = track.pose_at(0.0);
-        assert!(p.norm() < 1e-12 && h.abs() < 1e-12 && k == 0.0, "starts at the origin on a straight");
+        assert!(
+            p.norm() < 1e-12 && h.abs() < 1e-12 && k == 0.0,
+            "starts at the origin on a straight"
+        );
         let inflections = track.inflection_points();
         assert_eq!(inflections.len(), 4, "{inflections:?}");
-        let gaps = inflections.windows(2).map(|w| w[1] - w[0]).chain([inflections[0] + track.length() - inflections[3]]);
+        let gaps = inflections
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .chain([inflections[0] + track.length() - inflections[3]]);
         for gap in gaps {
             assert!(gap > 0.75, "inflections {inflections:?}");
         }

@@ -29,9 +29,13 @@ pub const MAX_CLEARANCE_SAMPLES: f64 = 1e7;
 fn check_size(prims: &[Primitive], clearance: f64) -> Result<(), ConfigError> {
     let length: f64 = prims.iter().map(Primitive::length).sum();
     if !(length <= MAX_LENGTH) {
-        return Err(ConfigError::new("track", format!("is {length:e} m long, more than the limit of {MAX_LENGTH:e} m")));
+        return Err(ConfigError::new(
+            "track",
+            format!("is {length:e} m long, more than the limit of {MAX_LENGTH:e} m"),
+        ));
     }
-    if clearance > 0.0 && length / super::validate::sampling_step(clearance) > MAX_CLEARANCE_SAMPLES {
+    if clearance > 0.0 && length / super::validate::sampling_step(clearance) > MAX_CLEARANCE_SAMPLES
+    {
         let finest = length / MAX_CLEARANCE_SAMPLES * 4.0;
         return Err(ConfigError::new(
             "track.clearance",
@@ -81,7 +85,9 @@ struct ArcSegment {
 
 /// Reads, checks and builds the track in `path` (JSON or TOML by extension).
 pub fn load(path: &Path) -> Result<Track, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::new("track.path", format!("cannot read {}: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        ConfigError::new("track.path", format!("cannot read {}: {e}", path.display()))
+    })?;
     from_text(&text, path)
 }
 
@@ -113,7 +119,10 @@ struct Label {
 
 impl Label {
     fn plain(key: String) -> Self {
-        Self { described: key.clone(), key }
+        Self {
+            described: key.clone(),
+            key,
+        }
     }
 }
 
@@ -125,17 +134,28 @@ fn build(file: &TrackFile) -> Result<Track, ConfigError> {
     let chain = match (&file.segments, &file.polyline) {
         (Some(segments), None) => {
             if file.fillet_radius.is_some() {
-                return Err(ConfigError::new("track.fillet_radius", "only applies to a `polyline` track"));
+                return Err(ConfigError::new(
+                    "track.fillet_radius",
+                    "only applies to a `polyline` track",
+                ));
             }
             segments_chain(segments, file.start.as_ref(), file.closed, min_radius)?
         }
         (None, Some(polyline)) => {
             if file.start.is_some() {
-                return Err(ConfigError::new("track.start", "only applies to a `segments` track: a polyline starts at its first vertex"));
+                return Err(ConfigError::new(
+                    "track.start",
+                    "only applies to a `segments` track: a polyline starts at its first vertex",
+                ));
             }
             polyline_chain(polyline, file.fillet_radius, file.closed, min_radius)?
         }
-        _ => return Err(ConfigError::new("track", "a track file needs exactly one of `segments` or `polyline`")),
+        _ => {
+            return Err(ConfigError::new(
+                "track",
+                "a track file needs exactly one of `segments` or `polyline`",
+            ))
+        }
     };
     check_size(&chain.prims, clearance)?;
     if clearance > 0.0 {
@@ -152,13 +172,24 @@ fn build(file: &TrackFile) -> Result<Track, ConfigError> {
     Track::new(chain.prims, file.closed)
 }
 
-fn segments_chain(segments: &[Segment], start: Option<&StartPose>, closed: bool, min_radius: f64) -> Result<Labelled, ConfigError> {
-    let start = start.map_or_else(|| (Vec2::zeros(), 0.0), |s| (Vec2::new(s.x, s.y), s.heading_deg.to_radians()));
+fn segments_chain(
+    segments: &[Segment],
+    start: Option<&StartPose>,
+    closed: bool,
+    min_radius: f64,
+) -> Result<Labelled, ConfigError> {
+    let start = start.map_or_else(
+        || (Vec2::zeros(), 0.0),
+        |s| (Vec2::new(s.x, s.y), s.heading_deg.to_radians()),
+    );
     if !(start.0.x.is_finite() && start.0.y.is_finite() && start.1.is_finite()) {
         return Err(ConfigError::new("track.start", "must be finite"));
     }
     if segments.is_empty() {
-        return Err(ConfigError::new("track.segments", "is empty: a track needs at least one segment"));
+        return Err(ConfigError::new(
+            "track.segments",
+            "is empty: a track needs at least one segment",
+        ));
     }
     let mut turtle = Turtle::new(start.0, start.1);
     for (i, segment) in segments.iter().enumerate() {
@@ -171,10 +202,16 @@ fn segments_chain(segments: &[Segment], start: Option<&StartPose>, closed: bool,
             Segment::Arc(ArcSegment { radius, angle_deg }) => {
                 positive(&format!("{key}.radius"), radius)?;
                 if radius < min_radius {
-                    return Err(ConfigError::new(format!("{key}.radius"), format!("{radius} m is below the minimum radius {min_radius} m")));
+                    return Err(ConfigError::new(
+                        format!("{key}.radius"),
+                        format!("{radius} m is below the minimum radius {min_radius} m"),
+                    ));
                 }
                 if !(angle_deg.is_finite() && angle_deg != 0.0 && angle_deg.abs() <= 360.0) {
-                    return Err(ConfigError::new(format!("{key}.angle_deg"), format!("{angle_deg} must be non-zero and within [-360, 360]")));
+                    return Err(ConfigError::new(
+                        format!("{key}.angle_deg"),
+                        format!("{angle_deg} must be non-zero and within [-360, 360]"),
+                    ));
                 }
                 turtle.arc(radius, angle_deg.to_radians());
             }
@@ -195,25 +232,55 @@ fn segments_chain(segments: &[Segment], start: Option<&StartPose>, closed: bool,
             ),
         ));
     }
-    Ok(Labelled { prims: turtle.into_primitives(), labels: (0..segments.len()).map(|i| Label::plain(format!("track.segments[{i}]"))).collect() })
+    Ok(Labelled {
+        prims: turtle.into_primitives(),
+        labels: (0..segments.len())
+            .map(|i| Label::plain(format!("track.segments[{i}]")))
+            .collect(),
+    })
 }
 
-fn polyline_chain(points: &[[f64; 2]], fillet_radius: Option<f64>, closed: bool, min_radius: f64) -> Result<Labelled, ConfigError> {
+fn polyline_chain(
+    points: &[[f64; 2]],
+    fillet_radius: Option<f64>,
+    closed: bool,
+    min_radius: f64,
+) -> Result<Labelled, ConfigError> {
     let mut vertices: Vec<Vec2> = points.iter().map(|&[x, y]| Vec2::new(x, y)).collect();
-    if let Some(i) = vertices.iter().position(|v| !(v.x.is_finite() && v.y.is_finite())) {
-        return Err(ConfigError::new(format!("track.polyline[{i}]"), "must be finite"));
+    if let Some(i) = vertices
+        .iter()
+        .position(|v| !(v.x.is_finite() && v.y.is_finite()))
+    {
+        return Err(ConfigError::new(
+            format!("track.polyline[{i}]"),
+            "must be finite",
+        ));
     }
-    if closed && vertices.len() > 1 && (vertices[0] - vertices[vertices.len() - 1]).norm() < JOINT_TOLERANCE {
+    if closed
+        && vertices.len() > 1
+        && (vertices[0] - vertices[vertices.len() - 1]).norm() < JOINT_TOLERANCE
+    {
         vertices.pop(); // A closed polyline may repeat its first vertex at the end.
     }
     let needed = if closed { 3 } else { 2 };
     if vertices.len() < needed {
-        return Err(ConfigError::new("track.polyline", format!("has {} distinct vertices, needs at least {needed}", vertices.len())));
+        return Err(ConfigError::new(
+            "track.polyline",
+            format!(
+                "has {} distinct vertices, needs at least {needed}",
+                vertices.len()
+            ),
+        ));
     }
-    let radius = fillet_radius.ok_or_else(|| ConfigError::new("track.fillet_radius", "is required for a polyline track"))?;
+    let radius = fillet_radius.ok_or_else(|| {
+        ConfigError::new("track.fillet_radius", "is required for a polyline track")
+    })?;
     positive("track.fillet_radius", radius)?;
     if radius < min_radius {
-        return Err(ConfigError::new("track.fillet_radius", format!("{radius} m is below the minimum radius {min_radius} m")));
+        return Err(ConfigError::new(
+            "track.fillet_radius",
+            format!("{radius} m is below the minimum radius {min_radius} m"),
+        ));
     }
     let prims = fillet_polygon(&vertices, &vec![radius; vertices.len()], closed).map_err(|e| match e {
         FilletError::RepeatedVertex { vertex } => ConfigError::new(format!("track.polyline[{vertex}]"), "repeats the previous vertex"),
@@ -223,7 +290,10 @@ fn polyline_chain(points: &[[f64; 2]], fillet_radius: Option<f64>, closed: bool,
             format!("a fillet of radius {radius} m does not fit between its neighbours; the largest that fits is {largest_radius:.4} m"),
         ),
     })?;
-    let labels = prims.iter().map(|p| polyline_label(p, &vertices, closed)).collect();
+    let labels = prims
+        .iter()
+        .map(|p| polyline_label(p, &vertices, closed))
+        .collect();
     Ok(Labelled { prims, labels })
 }
 
@@ -231,20 +301,39 @@ fn polyline_chain(points: &[[f64; 2]], fillet_radius: Option<f64>, closed: bool,
 /// rounds, or the edge a straight lies on.
 fn polyline_label(prim: &Primitive, vertices: &[Vec2], closed: bool) -> Label {
     let n = vertices.len();
-    let nearest = |items: usize, distance: &dyn Fn(usize) -> f64| (0..items).min_by(|&a, &b| distance(a).total_cmp(&distance(b))).unwrap_or(0);
+    let nearest = |items: usize, distance: &dyn Fn(usize) -> f64| {
+        (0..items)
+            .min_by(|&a, &b| distance(a).total_cmp(&distance(b)))
+            .unwrap_or(0)
+    };
     match *prim {
         Primitive::Arc { centre, .. } => {
-            let key = format!("track.polyline[{}]", nearest(n, &|i| (vertices[i] - centre).norm()));
-            Label { described: format!("the fillet at {key}"), key }
+            let key = format!(
+                "track.polyline[{}]",
+                nearest(n, &|i| (vertices[i] - centre).norm())
+            );
+            Label {
+                described: format!("the fillet at {key}"),
+                key,
+            }
         }
         Primitive::Line { start, dir, length } => {
             let middle = start + dir * (length / 2.0);
             let on_edge = |i: usize| {
                 let (a, b) = (vertices[i], vertices[(i + 1) % n]);
-                Primitive::Line { start: a, dir: (b - a).normalize(), length: (b - a).norm() }.foot(middle).distance
+                Primitive::Line {
+                    start: a,
+                    dir: (b - a).normalize(),
+                    length: (b - a).norm(),
+                }
+                .foot(middle)
+                .distance
             };
             let edge = nearest(if closed { n } else { n - 1 }, &on_edge);
-            Label { key: format!("track.polyline[{edge}]"), described: format!("the edge track.polyline[{edge}]–[{}]", (edge + 1) % n) }
+            Label {
+                key: format!("track.polyline[{edge}]"),
+                described: format!("the edge track.polyline[{edge}]–[{}]", (edge + 1) % n),
+            }
         }
     }
 }
@@ -289,15 +378,25 @@ mod tests {
     fn json_and_toml_segments_give_the_same_track() {
         let json = r#"{"start": {"x": 1, "heading_deg": 90}, "segments": [{"straight": 1.0}, {"arc": {"radius": 0.5, "angle_deg": -90}}]}"#;
         let toml = "start = { x = 1, heading_deg = 90 }\n[[segments]]\nstraight = 1.0\n[[segments]]\narc = { radius = 0.5, angle_deg = -90 }\n";
-        let (a, b) = (from_text("a.json", json).unwrap(), from_text("a.toml", toml).unwrap());
+        let (a, b) = (
+            from_text("a.json", json).unwrap(),
+            from_text("a.toml", toml).unwrap(),
+        );
         assert_eq!(a, b);
         let (end, heading, _) = a.pose_at(a.length());
-        assert!((end - Vec2::new(1.5, 1.5)).norm() < 1e-12 && heading.abs() < 1e-12, "{end:?}");
+        assert!(
+            (end - Vec2::new(1.5, 1.5)).norm() < 1e-12 && heading.abs() < 1e-12,
+            "{end:?}"
+        );
     }
 
     #[test]
     fn malformed_json_names_the_line() {
-        let e = from_text("bad.json", "{\n  \"segments\": [\n    {\"straight\": 1.0,}\n  ]\n}").unwrap_err();
+        let e = from_text(
+            "bad.json",
+            "{\n  \"segments\": [\n    {\"straight\": 1.0,}\n  ]\n}",
+        )
+        .unwrap_err();
         assert_eq!(e.field, "track.path");
         assert!(e.message.contains("line 3"), "{}", e.message);
     }
@@ -311,9 +410,21 @@ mod tests {
 
     #[test]
     fn unknown_keys_are_named() {
-        let e = from_text("a.json", r#"{"segments": [{"straight": 1.0}], "colour": "white"}"#).unwrap_err();
-        assert!(e.message.contains("unknown field `colour`"), "{}", e.message);
-        let e = from_text("a.toml", "[[segments]]\narc = { radius = 0.5, angle = 90 }\n").unwrap_err();
+        let e = from_text(
+            "a.json",
+            r#"{"segments": [{"straight": 1.0}], "colour": "white"}"#,
+        )
+        .unwrap_err();
+        assert!(
+            e.message.contains("unknown field `colour`"),
+            "{}",
+            e.message
+        );
+        let e = from_text(
+            "a.toml",
+            "[[segments]]\narc = { radius = 0.5, angle = 90 }\n",
+        )
+        .unwrap_err();
         assert!(e.message.contains("unknown field `angle`"), "{}", e.message);
     }
 
@@ -333,7 +444,13 @@ mod tests {
         assert_eq!(e.field, "track.segments[3].radius");
         assert_eq!(e.message, "0.03 m is below the minimum radius 0.05 m");
         let e = from_text("a.json", &format!("{segs}, \"min_radius\": 0.6}}")).unwrap_err();
-        assert_eq!((e.field.as_str(), e.message.as_str()), ("track.segments[1].radius", "0.5 m is below the minimum radius 0.6 m"));
+        assert_eq!(
+            (e.field.as_str(), e.message.as_str()),
+            (
+                "track.segments[1].radius",
+                "0.5 m is below the minimum radius 0.6 m"
+            )
+        );
     }
 
     #[test]
@@ -363,14 +480,26 @@ mod tests {
         let hook = "closed = true\npolyline = [[0, 0], [4, 0], [4, 2], [0.2, 2], [0.2, 0.5], [3, 0.5], [3, 1.0]]\nfillet_radius = 0.05\n";
         let e = from_text("hook.toml", hook).unwrap_err();
         assert_eq!(e.field, "track.polyline[4]");
-        assert!(e.message.contains("of the edge track.polyline[6]–[0]"), "{}", e.message);
+        assert!(
+            e.message.contains("of the edge track.polyline[6]–[0]"),
+            "{}",
+            e.message
+        );
     }
 
     #[test]
     fn open_polyline_fillet_too_big_names_the_vertex_and_the_largest_radius() {
-        let e = from_text("p.toml", "polyline = [[0, 0], [2, 0], [2, 1], [3, 1]]\nfillet_radius = 0.8\n").unwrap_err();
+        let e = from_text(
+            "p.toml",
+            "polyline = [[0, 0], [2, 0], [2, 1], [3, 1]]\nfillet_radius = 0.8\n",
+        )
+        .unwrap_err();
         assert_eq!(e.field, "track.polyline[1]");
-        assert!(e.message.contains("largest that fits is 0.5000 m"), "{}", e.message);
+        assert!(
+            e.message.contains("largest that fits is 0.5000 m"),
+            "{}",
+            e.message
+        );
     }
 
     #[test]

@@ -56,14 +56,24 @@ impl Track {
     /// (G1); a closed track must also end where and how it starts. Arcs are split into quarter turns.
     pub fn new(primitives: Vec<Primitive>, closed: bool) -> Result<Track, ConfigError> {
         if primitives.is_empty() {
-            return Err(ConfigError::new("track.segments", "is empty: a track needs at least one segment"));
+            return Err(ConfigError::new(
+                "track.segments",
+                "is empty: a track needs at least one segment",
+            ));
         }
         for (i, p) in primitives.iter().enumerate() {
             if !(p.length() > 0.0 && p.length().is_finite()) {
-                return Err(ConfigError::new(format!("track.segments[{i}]"), format!("length {} must be > 0", p.length())));
+                return Err(ConfigError::new(
+                    format!("track.segments[{i}]"),
+                    format!("length {} must be > 0", p.length()),
+                ));
             }
         }
-        let check_joint = |i: usize, a: &Primitive, b: &Primitive, what: &str| -> Result<(), ConfigError> {
+        let check_joint = |i: usize,
+                           a: &Primitive,
+                           b: &Primitive,
+                           what: &str|
+         -> Result<(), ConfigError> {
             let (pa, ha) = a.end_pose();
             let (pb, hb) = b.start_pose();
             let gap = (pa - pb).norm();
@@ -77,19 +87,42 @@ impl Track {
             Ok(())
         };
         for i in 1..primitives.len() {
-            check_joint(i, &primitives[i - 1], &primitives[i], "does not start where the previous segment ends")?;
+            check_joint(
+                i,
+                &primitives[i - 1],
+                &primitives[i],
+                "does not start where the previous segment ends",
+            )?;
         }
         if closed {
-            check_joint(0, primitives.last().unwrap(), &primitives[0], "a closed track must end where and how it starts")?;
+            check_joint(
+                0,
+                primitives.last().unwrap(),
+                &primitives[0],
+                "a closed track must end where and how it starts",
+            )?;
         }
         let mut pieces = Vec::new();
         let mut s = 0.0;
-        for prim in primitives.into_iter().flat_map(Primitive::split_quarter_turns) {
+        for prim in primitives
+            .into_iter()
+            .flat_map(Primitive::split_quarter_turns)
+        {
             let (lo, hi) = prim.bounding_box(0.0);
-            pieces.push(Piece { prim, s0: s, lo, hi, rays: prim.wedge_rays() });
+            pieces.push(Piece {
+                prim,
+                s0: s,
+                lo,
+                hi,
+                rays: prim.wedge_rays(),
+            });
             s += prim.length();
         }
-        Ok(Track { pieces, closed, length: s })
+        Ok(Track {
+            pieces,
+            closed,
+            length: s,
+        })
     }
 
     /// Builds a named track; relative file paths are resolved against `base_dir`.
@@ -112,7 +145,11 @@ impl Track {
 
     /// Point, heading and curvature at arc length `s` (wrapped on closed tracks, clamped otherwise).
     pub fn pose_at(&self, s: f64) -> (Vec2, f64, f64) {
-        let s = if self.closed { s.rem_euclid(self.length) } else { s.clamp(0.0, self.length) };
+        let s = if self.closed {
+            s.rem_euclid(self.length)
+        } else {
+            s.clamp(0.0, self.length)
+        };
         let i = self.pieces.partition_point(|p| p.s0 <= s).saturating_sub(1);
         let piece = &self.pieces[i];
         let (p, h) = piece.prim.pose_at((s - piece.s0).min(piece.prim.length()));
@@ -127,7 +164,12 @@ impl Track {
     /// Nearest point of the centre line to `p`, trying piece `hint` first (the last answer for a
     /// moving robot): its distance then prunes almost every other piece by its bounding box.
     pub fn project_near(&self, p: Vec2, hint: usize) -> Projection {
-        let mut best = Projection { s: 0.0, signed_distance: f64::INFINITY, curvature: 0.0, piece: 0 };
+        let mut best = Projection {
+            s: 0.0,
+            signed_distance: f64::INFINITY,
+            curvature: 0.0,
+            piece: 0,
+        };
         let mut best_d = f64::INFINITY;
         let hint = hint.min(self.pieces.len() - 1);
         let order = std::iter::once(hint).chain((0..self.pieces.len()).filter(move |&i| i != hint));
@@ -142,7 +184,12 @@ impl Track {
             let foot = piece.prim.foot(p);
             if foot.distance < best_d {
                 best_d = foot.distance;
-                best = Projection { s: piece.s0 + foot.along, signed_distance: foot.signed, curvature: piece.prim.curvature(), piece: i };
+                best = Projection {
+                    s: piece.s0 + foot.along,
+                    signed_distance: foot.signed,
+                    curvature: piece.prim.curvature(),
+                    piece: i,
+                };
             }
         }
         best
@@ -150,9 +197,17 @@ impl Track {
 
     /// Calls `f` for each piece whose band (half-width `half_width`) may meet the box `[lo, hi]`.
     #[inline]
-    pub fn pieces_near<'a>(&'a self, lo: Vec2, hi: Vec2, half_width: f64) -> impl Iterator<Item = &'a Piece> + 'a {
+    pub fn pieces_near<'a>(
+        &'a self,
+        lo: Vec2,
+        hi: Vec2,
+        half_width: f64,
+    ) -> impl Iterator<Item = &'a Piece> + 'a {
         self.pieces.iter().filter(move |p| {
-            p.lo.x - half_width <= hi.x && p.hi.x + half_width >= lo.x && p.lo.y - half_width <= hi.y && p.hi.y + half_width >= lo.y
+            p.lo.x - half_width <= hi.x
+                && p.hi.x + half_width >= lo.x
+                && p.lo.y - half_width <= hi.y
+                && p.hi.y + half_width >= lo.y
         })
     }
 
@@ -178,7 +233,11 @@ impl Track {
             .filter(|p| p.prim.curvature() != 0.0)
             .map(|p| (p.prim.curvature().signum(), p.s0, p.s0 + p.prim.length()))
             .collect();
-        let mut points: Vec<f64> = turns.windows(2).filter(|w| w[0].0 != w[1].0).map(|w| (w[0].2 + w[1].1) / 2.0).collect();
+        let mut points: Vec<f64> = turns
+            .windows(2)
+            .filter(|w| w[0].0 != w[1].0)
+            .map(|w| (w[0].2 + w[1].1) / 2.0)
+            .collect();
         if let (true, Some(first), Some(last)) = (self.closed, turns.first(), turns.last()) {
             if first.0 != last.0 {
                 points.push(((last.2 + first.1 + self.length) / 2.0).rem_euclid(self.length));
@@ -192,7 +251,9 @@ impl Track {
     /// closed track's polyline closes), for plots.
     pub fn sample_centre_line(&self, step_m: f64) -> Vec<Vec2> {
         let n = (self.length / step_m.max(1e-6)).ceil().max(1.0) as usize;
-        (0..=n).map(|i| self.pose_at(self.length * i as f64 / n as f64).0).collect()
+        (0..=n)
+            .map(|i| self.pose_at(self.length * i as f64 / n as f64).0)
+            .collect()
     }
 
     /// Where the line `origin + t·dir` (`dir` unit) crosses the centre line for `|t| ≤ reach`:
@@ -217,15 +278,28 @@ mod tests {
 
     #[test]
     fn joints_that_do_not_meet_name_the_segment() {
-        let a = Primitive::Line { start: Vec2::zeros(), dir: Vec2::x(), length: 1.0 };
-        let b = Primitive::Line { start: Vec2::new(1.0, 0.1), dir: Vec2::x(), length: 1.0 };
+        let a = Primitive::Line {
+            start: Vec2::zeros(),
+            dir: Vec2::x(),
+            length: 1.0,
+        };
+        let b = Primitive::Line {
+            start: Vec2::new(1.0, 0.1),
+            dir: Vec2::x(),
+            length: 1.0,
+        };
         let e = Track::new(vec![a, b], false).unwrap_err();
         assert_eq!(e.field, "track.segments[1]");
     }
 
     #[test]
     fn projection_on_a_circle_gives_arc_length_and_inside_is_left() {
-        let circle = Primitive::Arc { centre: Vec2::zeros(), radius: 1.0, start_angle: -std::f64::consts::FRAC_PI_2, sweep: std::f64::consts::TAU };
+        let circle = Primitive::Arc {
+            centre: Vec2::zeros(),
+            radius: 1.0,
+            start_angle: -std::f64::consts::FRAC_PI_2,
+            sweep: std::f64::consts::TAU,
+        };
         let t = Track::new(vec![circle], true).unwrap();
         assert_eq!(t.pieces().len(), 4);
         let pr = t.project(Vec2::new(0.9, 0.0));
@@ -233,6 +307,8 @@ mod tests {
         assert!((pr.signed_distance - 0.1).abs() < 1e-12);
         assert!((pr.curvature - 1.0).abs() < 1e-12);
         let (p, h, _) = t.pose_at(std::f64::consts::PI);
-        assert!((p - Vec2::new(0.0, 1.0)).norm() < 1e-12 && (h - std::f64::consts::PI).abs() < 1e-12);
+        assert!(
+            (p - Vec2::new(0.0, 1.0)).norm() < 1e-12 && (h - std::f64::consts::PI).abs() < 1e-12
+        );
     }
 }

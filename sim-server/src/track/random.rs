@@ -68,11 +68,17 @@ fn candidate(rng: &mut ChaCha8Rng, params: &RandomTrackParams) -> Option<Track> 
         .map(|k| {
             let angle = slot * (k as f64 + rng.random_range(-0.3..0.3));
             // Some corners pulled well inside their neighbours make the concave bends.
-            let radius = if rng.random::<f64>() < DENT_PROBABILITY { rng.random_range(0.4..0.6) } else { rng.random_range(0.95..1.25) };
+            let radius = if rng.random::<f64>() < DENT_PROBABILITY {
+                rng.random_range(0.4..0.6)
+            } else {
+                rng.random_range(0.95..1.25)
+            };
             Vec2::new(angle.cos(), angle.sin()) * radius
         })
         .collect();
-    let wanted_radii: Vec<f64> = (0..corners).map(|_| params.min_radius * rng.random_range(1.0..2.5)).collect();
+    let wanted_radii: Vec<f64> = (0..corners)
+        .map(|_| params.min_radius * rng.random_range(1.0..2.5))
+        .collect();
     let shape = starting_on_the_longest_edge(shape);
     let mut scale = params.length / TAU;
     let mut track = None;
@@ -84,15 +90,21 @@ fn candidate(rng: &mut ChaCha8Rng, params: &RandomTrackParams) -> Option<Track> 
     }
     let track = track?;
     let length_ok = (track.length() / params.length - 1.0).abs() <= LENGTH_TOLERANCE;
-    (length_ok && inflections_spaced(&track, params.min_inflection_gap) && track_clearance(&track, camera_clearance()).is_none())
-        .then_some(track)
+    (length_ok
+        && inflections_spaced(&track, params.min_inflection_gap)
+        && track_clearance(&track, camera_clearance()).is_none())
+    .then_some(track)
 }
 
 /// Rotates the vertex list so that edge 0 → 1, where a closed fillet chain starts, is the longest:
 /// the robot then starts on the longest straight.
 fn starting_on_the_longest_edge(mut shape: Vec<Vec2>) -> Vec<Vec2> {
     let n = shape.len();
-    let longest = (0..n).max_by(|&a, &b| (shape[(a + 1) % n] - shape[a]).norm().total_cmp(&(shape[(b + 1) % n] - shape[b]).norm()));
+    let longest = (0..n).max_by(|&a, &b| {
+        (shape[(a + 1) % n] - shape[a])
+            .norm()
+            .total_cmp(&(shape[(b + 1) % n] - shape[b]).norm())
+    });
     shape.rotate_left(longest.unwrap_or(0));
     shape
 }
@@ -103,7 +115,11 @@ fn fillet_fitted(vertices: &[Vec2], wanted_radii: &[f64], min_radius: f64) -> Op
     let n = vertices.len();
     let radii: Vec<f64> = (0..n)
         .map(|i| {
-            let (prev, here, next) = (vertices[(i + n - 1) % n], vertices[i], vertices[(i + 1) % n]);
+            let (prev, here, next) = (
+                vertices[(i + n - 1) % n],
+                vertices[i],
+                vertices[(i + 1) % n],
+            );
             let turn = turn_angle(here - prev, next - here);
             let room = MAX_EDGE_SHARE * (here - prev).norm().min((next - here).norm());
             let largest = room / tangent_length(1.0, turn);
@@ -119,8 +135,15 @@ fn fillet_fitted(vertices: &[Vec2], wanted_radii: &[f64], min_radius: f64) -> Op
 /// Consecutive inflection points (cyclically) at least `gap` apart along the track.
 fn inflections_spaced(track: &Track, gap: f64) -> bool {
     let points = track.inflection_points();
-    let wrap = points.first().zip(points.last()).map(|(first, last)| first + track.length() - last);
-    points.windows(2).map(|w| w[1] - w[0]).chain(wrap.filter(|_| points.len() > 1)).all(|d| d >= gap)
+    let wrap = points
+        .first()
+        .zip(points.last())
+        .map(|(first, last)| first + track.length() - last);
+    points
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .chain(wrap.filter(|_| points.len() > 1))
+        .all(|d| d >= gap)
 }
 
 #[cfg(test)]
@@ -128,7 +151,12 @@ mod tests {
     use super::*;
 
     fn params(seed: u64) -> RandomTrackParams {
-        RandomTrackParams { seed, min_radius: 0.4, min_inflection_gap: 0.75, length: 10.0 }
+        RandomTrackParams {
+            seed,
+            min_radius: 0.4,
+            min_inflection_gap: 0.75,
+            length: 10.0,
+        }
     }
 
     #[test]
@@ -153,30 +181,72 @@ mod tests {
             let p = params(seed);
             let track = build(&p).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
             assert!(track.is_closed());
-            assert_eq!(track.pose_at(0.0).2, 0.0, "seed {seed}: starts on a straight");
-            assert!(track.min_radius() >= p.min_radius, "seed {seed}: radius {}", track.min_radius());
-            assert!(inflections_spaced(&track, p.min_inflection_gap), "seed {seed}: {:?}", track.inflection_points());
-            assert_eq!(track_clearance(&track, camera_clearance()), None, "seed {seed}");
-            assert!((track.length() / p.length - 1.0).abs() <= 0.3, "seed {seed}: length {}", track.length());
+            assert_eq!(
+                track.pose_at(0.0).2,
+                0.0,
+                "seed {seed}: starts on a straight"
+            );
+            assert!(
+                track.min_radius() >= p.min_radius,
+                "seed {seed}: radius {}",
+                track.min_radius()
+            );
+            assert!(
+                inflections_spaced(&track, p.min_inflection_gap),
+                "seed {seed}: {:?}",
+                track.inflection_points()
+            );
+            assert_eq!(
+                track_clearance(&track, camera_clearance()),
+                None,
+                "seed {seed}"
+            );
+            assert!(
+                (track.length() / p.length - 1.0).abs() <= 0.3,
+                "seed {seed}: length {}",
+                track.length()
+            );
             with_inflections += usize::from(!track.inflection_points().is_empty());
         }
-        assert!(with_inflections >= 15, "only {with_inflections} of 30 random tracks have inflection points");
+        assert!(
+            with_inflections >= 15,
+            "only {with_inflections} of 30 random tracks have inflection points"
+        );
     }
 
     #[test]
     fn impossible_bounds_give_a_clear_error() {
-        let e = build(&RandomTrackParams { seed: 1, min_radius: 3.0, min_inflection_gap: 0.75, length: 5.0 }).unwrap_err();
+        let e = build(&RandomTrackParams {
+            seed: 1,
+            min_radius: 3.0,
+            min_inflection_gap: 0.75,
+            length: 5.0,
+        })
+        .unwrap_err();
         assert_eq!(e.field, "track");
-        assert!(e.message.contains("min_radius 3 m") && e.message.contains("attempts"), "{}", e.message);
+        assert!(
+            e.message.contains("min_radius 3 m") && e.message.contains("attempts"),
+            "{}",
+            e.message
+        );
     }
 
     #[test]
     fn other_lengths_and_radii_also_build() {
         for (min_radius, length) in [(0.3, 6.0), (0.6, 20.0), (0.4, 40.0)] {
             for seed in 0..5 {
-                let p = RandomTrackParams { seed, min_radius, min_inflection_gap: 0.75, length };
+                let p = RandomTrackParams {
+                    seed,
+                    min_radius,
+                    min_inflection_gap: 0.75,
+                    length,
+                };
                 let track = build(&p).unwrap_or_else(|e| panic!("{p:?}: {e}"));
-                assert!(track.min_radius() >= min_radius && (track.length() / length - 1.0).abs() <= 0.3, "{p:?}");
+                assert!(
+                    track.min_radius() >= min_radius
+                        && (track.length() / length - 1.0).abs() <= 0.3,
+                    "{p:?}"
+                );
             }
         }
     }

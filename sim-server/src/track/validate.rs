@@ -33,15 +33,29 @@ pub fn sampling_step(clearance: f64) -> f64 {
 
 /// The closest approach closer than `clearance` between unrelated parts of the chain `prims`
 /// (cyclic when `closed`), or `None` if there is none.
-pub fn closest_unrelated_approach(prims: &[Primitive], closed: bool, clearance: f64) -> Option<CloseApproach> {
-    let starts: Vec<f64> = prims.iter().scan(0.0, |s, p| Some(std::mem::replace(s, *s + p.length()))).collect();
+pub fn closest_unrelated_approach(
+    prims: &[Primitive],
+    closed: bool,
+    clearance: f64,
+) -> Option<CloseApproach> {
+    let starts: Vec<f64> = prims
+        .iter()
+        .scan(0.0, |s, p| Some(std::mem::replace(s, *s + p.length())))
+        .collect();
     let total: f64 = prims.iter().map(Primitive::length).sum();
     let related_within = related_arc_length(min_radius(prims), clearance);
     let chain_gap = |a: f64, b: f64| {
         let d = (a - b).abs();
-        if closed { d.min(total - d) } else { d }
+        if closed {
+            d.min(total - d)
+        } else {
+            d
+        }
     };
-    let boxes: Vec<(Vec2, Vec2)> = prims.iter().map(|p| p.bounding_box(clearance / 2.0)).collect();
+    let boxes: Vec<(Vec2, Vec2)> = prims
+        .iter()
+        .map(|p| p.bounding_box(clearance / 2.0))
+        .collect();
     let step = sampling_step(clearance);
     let mut worst: Option<CloseApproach> = None;
     for (i, a) in prims.iter().enumerate() {
@@ -54,14 +68,20 @@ pub fn closest_unrelated_approach(prims: &[Primitive], closed: bool, clearance: 
                 let along = a.length() * k as f64 / samples as f64;
                 let (p, _) = a.pose_at(along);
                 let foot = b.foot(p);
-                if foot.distance >= clearance || worst.is_some_and(|w| w.distance <= foot.distance) {
+                if foot.distance >= clearance || worst.is_some_and(|w| w.distance <= foot.distance)
+                {
                     continue;
                 }
                 if chain_gap(starts[i] + along, starts[j] + foot.along) <= related_within {
                     continue;
                 }
                 let (first, second) = (i.min(j), i.max(j));
-                worst = Some(CloseApproach { first, second, distance: foot.distance, at: p });
+                worst = Some(CloseApproach {
+                    first,
+                    second,
+                    distance: foot.distance,
+                    at: p,
+                });
             }
         }
     }
@@ -111,14 +131,20 @@ mod tests {
     fn a_tight_circle_is_not_flagged_against_itself() {
         let mut t = Turtle::new(Vec2::zeros(), 0.0);
         t.arc(0.4, PI).arc(0.4, PI);
-        assert_eq!(closest_unrelated_approach(&t.into_primitives(), true, 0.6), None);
+        assert_eq!(
+            closest_unrelated_approach(&t.into_primitives(), true, 0.6),
+            None
+        );
     }
 
     #[test]
     fn a_figure_eight_crossing_names_the_two_crossing_straights() {
         // Two diagonals crossing at the middle, joined by semicircles-ish 270° arcs.
         let mut t = Turtle::new(Vec2::zeros(), PI / 4.0);
-        t.straight(2.0).arc(0.5, 1.5 * PI).straight(2.0).arc(0.5, -1.5 * PI);
+        t.straight(2.0)
+            .arc(0.5, 1.5 * PI)
+            .straight(2.0)
+            .arc(0.5, -1.5 * PI);
         let prims = t.into_primitives();
         let hit = closest_unrelated_approach(&prims, false, 0.02).expect("the diagonals cross");
         assert_eq!((hit.first, hit.second), (0, 2));
@@ -128,10 +154,18 @@ mod tests {
     #[test]
     fn parallel_legs_of_a_hairpin_closer_than_the_clearance_are_flagged() {
         let mut t = Turtle::new(Vec2::zeros(), 0.0);
-        t.straight(2.0).arc(0.2, FRAC_PI_2).arc(0.2, FRAC_PI_2).straight(2.0);
+        t.straight(2.0)
+            .arc(0.2, FRAC_PI_2)
+            .arc(0.2, FRAC_PI_2)
+            .straight(2.0);
         let prims = t.into_primitives();
-        assert_eq!(closest_unrelated_approach(&prims, false, 0.3), None, "0.4 m apart is enough for 0.3");
-        let hit = closest_unrelated_approach(&prims, false, 0.6).expect("0.4 m apart is too close for 0.6");
+        assert_eq!(
+            closest_unrelated_approach(&prims, false, 0.3),
+            None,
+            "0.4 m apart is enough for 0.3"
+        );
+        let hit = closest_unrelated_approach(&prims, false, 0.6)
+            .expect("0.4 m apart is too close for 0.6");
         assert_eq!((hit.first, hit.second), (0, 3));
         assert!((hit.distance - 0.4).abs() < 1e-9);
     }

@@ -60,14 +60,22 @@ pub struct Ground {
 
 /// Periodic value noise: `cells` lattice cells across the texture, smoothstep-interpolated.
 fn value_noise(rng: &mut ChaCha8Rng, cells: usize) -> Vec<f32> {
-    let lattice: Vec<f32> = (0..cells * cells).map(|_| 2.0 * rng.random::<f32>() - 1.0).collect();
+    let lattice: Vec<f32> = (0..cells * cells)
+        .map(|_| 2.0 * rng.random::<f32>() - 1.0)
+        .collect();
     let per_cell = TEXELS / cells;
     let mut out = vec![0.0; TEXELS * TEXELS];
     let smooth = |t: f32| t * t * (3.0 - 2.0 * t);
     for i in 0..TEXELS {
-        let (ci, fi) = (i / per_cell, smooth((i % per_cell) as f32 / per_cell as f32));
+        let (ci, fi) = (
+            i / per_cell,
+            smooth((i % per_cell) as f32 / per_cell as f32),
+        );
         for j in 0..TEXELS {
-            let (cj, fj) = (j / per_cell, smooth((j % per_cell) as f32 / per_cell as f32));
+            let (cj, fj) = (
+                j / per_cell,
+                smooth((j % per_cell) as f32 / per_cell as f32),
+            );
             let at = |a: usize, b: usize| lattice[(a % cells) * cells + b % cells];
             let top = at(ci, cj) + (at(ci, cj + 1) - at(ci, cj)) * fj;
             let bottom = at(ci + 1, cj) + (at(ci + 1, cj + 1) - at(ci + 1, cj)) * fj;
@@ -81,7 +89,14 @@ fn value_noise(rng: &mut ChaCha8Rng, cells: usize) -> Vec<f32> {
 /// pixel's texel coordinates in 16.16 fixed point, stepping by `(dx, dy)` per pixel; the value
 /// is `base` plus the texel value times `scale` (the portable form of `simd::texture_row`).
 #[inline(always)]
-pub(super) fn texture_span(tex: &[u32; TEXELS * TEXELS], (mut tx, mut ty): (i32, i32), (dx, dy): (i32, i32), base: f32, scale: f32, row: &mut [f32]) {
+pub(super) fn texture_span(
+    tex: &[u32; TEXELS * TEXELS],
+    (mut tx, mut ty): (i32, i32),
+    (dx, dy): (i32, i32),
+    base: f32,
+    scale: f32,
+    row: &mut [f32],
+) {
     for px in row.iter_mut() {
         let (ix, iy) = ((tx >> 16) & 0xff, (ty >> 16) & 0xff);
         let (fx, fy) = ((tx >> 8) & 0xff, (ty >> 8) & 0xff);
@@ -117,12 +132,19 @@ impl Ground {
             // Floor tiles: n × n per period, each a little lighter or darker, with dark grout.
             let tiles = rng.random_range(4..=8usize);
             let tile_texels = TEXELS / tiles;
-            let tile_shade: Vec<f32> = (0..tiles * tiles).map(|_| 0.4 * (2.0 * rng.random::<f32>() - 1.0)).collect();
+            let tile_shade: Vec<f32> = (0..tiles * tiles)
+                .map(|_| 0.4 * (2.0 * rng.random::<f32>() - 1.0))
+                .collect();
             let mut texture = Box::new([0i8; TEXELS * TEXELS]);
             for (k, texel) in texture.iter_mut().enumerate() {
                 let (i, j) = (k / TEXELS, k % TEXELS);
                 let grout = i % tile_texels < 2 || j % tile_texels < 2;
-                let tile = if grout { -1.0 } else { tile_shade[(i / tile_texels).min(tiles - 1) * tiles + (j / tile_texels).min(tiles - 1)] };
+                let tile = if grout {
+                    -1.0
+                } else {
+                    tile_shade[(i / tile_texels).min(tiles - 1) * tiles
+                        + (j / tile_texels).min(tiles - 1)]
+                };
                 let value = 0.4 * coarse[k] + 0.25 * fine[k] + 0.35 * tile;
                 *texel = (value.clamp(-1.0, 1.0) * 127.0).round() as i8;
             }
@@ -131,10 +153,17 @@ impl Ground {
             let angle = uniform(rng, 0.0, std::f64::consts::TAU);
             let (s, c) = angle.sin_cos();
             ground.texture_axes = (Vec2::new(c, s) / TEXEL_M, Vec2::new(-s, c) / TEXEL_M);
-            ground.texture_offset = Vec2::new(uniform(rng, 0.0, TEXELS as f64), uniform(rng, 0.0, TEXELS as f64));
+            ground.texture_offset = Vec2::new(
+                uniform(rng, 0.0, TEXELS as f64),
+                uniform(rng, 0.0, TEXELS as f64),
+            );
             let direction = uniform(rng, 0.0, std::f64::consts::TAU);
             let wavelength = uniform(rng, 2.0, 5.0);
-            ground.gradient = Some((0.5 * items.texture_contrast, Vec2::new(direction.cos(), direction.sin()) * (std::f64::consts::TAU / wavelength), uniform(rng, 0.0, std::f64::consts::TAU)));
+            ground.gradient = Some((
+                0.5 * items.texture_contrast,
+                Vec2::new(direction.cos(), direction.sin()) * (std::f64::consts::TAU / wavelength),
+                uniform(rng, 0.0, std::f64::consts::TAU),
+            ));
         }
         if items.shadow_depth > 0.0 {
             for s in poisson_positions(rng, items.shadow_rate_per_m, track.length()) {
@@ -164,7 +193,13 @@ impl Ground {
     /// gradient, per column (the rest of `row` is left as it is). `row` must hold 8 values past
     /// the span's end: the texture kernel writes whole vectors.
     #[inline(always)]
-    pub fn fill_row(&self, line: &RowLine, base: f32, row: &mut [f32], span: std::ops::Range<usize>) {
+    pub fn fill_row(
+        &self,
+        line: &RowLine,
+        base: f32,
+        row: &mut [f32],
+        span: std::ops::Range<usize>,
+    ) {
         let Some(tex) = &self.texture else {
             row[span].fill(base);
             return;
@@ -174,12 +209,23 @@ impl Ground {
         let (ax, ay) = self.texture_axes;
         let centre = line.origin + line.step * 0.5;
         let wrap = |t: f64| t - (t / TEXELS as f64).floor() * TEXELS as f64;
-        let t0 = (wrap(ax.dot(&centre) + self.texture_offset.x), wrap(ay.dot(&centre) + self.texture_offset.y));
+        let t0 = (
+            wrap(ax.dot(&centre) + self.texture_offset.x),
+            wrap(ay.dot(&centre) + self.texture_offset.y),
+        );
         let fixed = |x: f64| (x * 65536.0) as i32;
-        let (tx, ty) = (fixed(t0.0 - 0.5 + TEXELS as f64 * 4.0), fixed(t0.1 - 0.5 + TEXELS as f64 * 4.0));
+        let (tx, ty) = (
+            fixed(t0.0 - 0.5 + TEXELS as f64 * 4.0),
+            fixed(t0.1 - 0.5 + TEXELS as f64 * 4.0),
+        );
         let (dx, dy) = (fixed(ax.dot(&line.step)), fixed(ay.dot(&line.step)));
         // Column j's coordinates are the first column's plus j steps (wrapping), wherever the span starts.
-        let at = |j: usize| (tx.wrapping_add(dx.wrapping_mul(j as i32)), ty.wrapping_add(dy.wrapping_mul(j as i32)));
+        let at = |j: usize| {
+            (
+                tx.wrapping_add(dx.wrapping_mul(j as i32)),
+                ty.wrapping_add(dy.wrapping_mul(j as i32)),
+            )
+        };
         let scale = self.texture_amplitude / (127.0 * 65536.0);
         let mut done = span.start;
         #[cfg(target_arch = "x86_64")]
@@ -187,12 +233,39 @@ impl Ground {
             let whole = (span.end - span.start).next_multiple_of(8);
             if super::simd::avx512() {
                 // SAFETY: the CPU has AVX-512 F and BW.
-                done += unsafe { super::simd::texture_row_512(tex, at(done), (dx, dy), base, scale, &mut row[done..span.start + whole]) };
+                done += unsafe {
+                    super::simd::texture_row_512(
+                        tex,
+                        at(done),
+                        (dx, dy),
+                        base,
+                        scale,
+                        &mut row[done..span.start + whole],
+                    )
+                };
             }
             // SAFETY: the CPU has AVX2.
-            done = (done + unsafe { super::simd::texture_row(tex, at(done), (dx, dy), base, scale, &mut row[done..span.start + whole]) }).min(span.end);
+            done = (done
+                + unsafe {
+                    super::simd::texture_row(
+                        tex,
+                        at(done),
+                        (dx, dy),
+                        base,
+                        scale,
+                        &mut row[done..span.start + whole],
+                    )
+                })
+            .min(span.end);
         }
-        texture_span(tex, at(done), (dx, dy), base, scale, &mut row[done..span.end]);
+        texture_span(
+            tex,
+            at(done),
+            (dx, dy),
+            base,
+            scale,
+            &mut row[done..span.end],
+        );
         if let Some((amplitude, k, phase)) = self.gradient {
             // The phase is affine in the column: the knots step by one rotation (exact, no sin per
             // knot), every `GRADIENT_STEP` columns from column 0.
@@ -203,7 +276,10 @@ impl Ground {
                 let (s1, c1) = (s * cd + c * sd, c * cd - s * sd);
                 let (lo, hi) = (first.max(span.start), (first + GRADIENT_STEP).min(span.end));
                 if lo < hi {
-                    let (g0, slope) = ((amplitude * s) as f32, (amplitude * (s1 - s) / GRADIENT_STEP as f64) as f32);
+                    let (g0, slope) = (
+                        (amplitude * s) as f32,
+                        (amplitude * (s1 - s) / GRADIENT_STEP as f64) as f32,
+                    );
                     for (j, px) in row[lo..hi].iter_mut().enumerate() {
                         *px += g0 + slope * (lo - first + j) as i32 as f32; // via i32: converts in vector lanes
                     }
@@ -223,8 +299,15 @@ impl Ground {
             let (w0, dw) = (rel.dot(&shadow.across), line.step.dot(&shadow.across));
             let (l0, dl) = (rel.dot(&shadow.along), line.step.dot(&shadow.along));
             let reach = shadow.half_width + shadow.penumbra / 2.0;
-            let Some((a, b)) = slab(w0, dw, reach).and_then(|r| intersect(r, slab(l0, dl, shadow.half_length)?)) else { continue };
-            let (a, b) = ((a.floor().max(0.0) as usize).max(span.start), (b.ceil().min(row.len() as f64) as usize).min(span.end));
+            let Some((a, b)) =
+                slab(w0, dw, reach).and_then(|r| intersect(r, slab(l0, dl, shadow.half_length)?))
+            else {
+                continue;
+            };
+            let (a, b) = (
+                (a.floor().max(0.0) as usize).max(span.start),
+                (b.ceil().min(row.len() as f64) as usize).min(span.end),
+            );
             let inv_pen = 1.0 / shadow.penumbra;
             if a >= b {
                 continue;
@@ -240,10 +323,14 @@ impl Ground {
             // The umbra, where the cover is 1 for certain: |w| at least a nanometre and a column
             // inside the penumbra's edge, far above the rounding of w. There the factor is the
             // same for every pixel.
-            let (umbra_a, umbra_b) = match slab(w0, dw, shadow.half_width - shadow.penumbra / 2.0 - 1e-9) {
-                Some((lo, hi)) => ((lo.ceil() + 1.0).max(a as f64).min(b as f64) as usize, hi.floor().min(b as f64).max(a as f64) as usize),
-                None => (b, b),
-            };
+            let (umbra_a, umbra_b) =
+                match slab(w0, dw, shadow.half_width - shadow.penumbra / 2.0 - 1e-9) {
+                    Some((lo, hi)) => (
+                        (lo.ceil() + 1.0).max(a as f64).min(b as f64) as usize,
+                        hi.floor().min(b as f64).max(a as f64) as usize,
+                    ),
+                    None => (b, b),
+                };
             if umbra_a >= umbra_b {
                 penumbra(&mut row[a..b], a);
                 continue;
@@ -262,14 +349,22 @@ impl Ground {
     fn texture_at(&self, p: Vec2) -> f32 {
         let (ax, ay) = self.texture_axes;
         let wrap = |t: f64| (t.floor() as i64).rem_euclid(TEXELS as i64) as usize;
-        let (x, y) = (wrap(ax.dot(&p) + self.texture_offset.x), wrap(ay.dot(&p) + self.texture_offset.y));
+        let (x, y) = (
+            wrap(ax.dot(&p) + self.texture_offset.x),
+            wrap(ay.dot(&p) + self.texture_offset.y),
+        );
         self.texture.as_ref().unwrap()[y * TEXELS + x] as u8 as i8 as f32 / 127.0
     }
 }
 
 /// Brightens the columns `span` of a row towards white under glare spots (centre, radius, strength).
 #[inline(always)]
-pub fn glare_row(glares: &[(Vec2, f64, f64)], line: &RowLine, row: &mut [f32], span: std::ops::Range<usize>) {
+pub fn glare_row(
+    glares: &[(Vec2, f64, f64)],
+    line: &RowLine,
+    row: &mut [f32],
+    span: std::ops::Range<usize>,
+) {
     let step2 = line.step.norm_squared();
     for &(centre, radius, strength) in glares {
         // |p(u) − c|² = d0 + 2·b·u + step²·u²: a quadratic in the column.
@@ -282,7 +377,10 @@ pub fn glare_row(glares: &[(Vec2, f64, f64)], line: &RowLine, row: &mut [f32], s
         }
         let q = disc.sqrt();
         let (a, e) = ((-b - q) / step2, (-b + q) / step2);
-        let (a, e) = ((a.floor().max(0.0) as usize).max(span.start), (e.ceil().min(row.len() as f64).max(0.0) as usize).min(span.end));
+        let (a, e) = (
+            (a.floor().max(0.0) as usize).max(span.start),
+            (e.ceil().min(row.len() as f64).max(0.0) as usize).min(span.end),
+        );
         if a >= e {
             continue;
         }
@@ -318,24 +416,54 @@ mod tests {
     use rand::SeedableRng;
 
     fn straight() -> Track {
-        Track::from_spec(&"straight:length=10".parse().unwrap(), std::path::Path::new(".")).unwrap()
+        Track::from_spec(
+            &"straight:length=10".parse().unwrap(),
+            std::path::Path::new("."),
+        )
+        .unwrap()
     }
 
     #[test]
     fn the_texture_is_fixed_on_the_floor_not_on_the_screen() {
-        let items = ResolvedGround { texture_contrast: 40.0, ..Default::default() };
+        let items = ResolvedGround {
+            texture_contrast: 40.0,
+            ..Default::default()
+        };
         let ground = Ground::draw(&items, &straight(), &mut ChaCha8Rng::seed_from_u64(2));
         // Two image rows that see the same ground strip from different places give the same values
         // where they overlap: a row seen from 1 cm further along shows the floor shifted by 1 cm.
         let step = Vec2::new(0.0, -0.0015);
         let mut a = vec![0.0f32; 108];
         let mut b = vec![0.0f32; 108];
-        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1), step }, 100.0, &mut a, 0..100);
-        ground.fill_row(&RowLine { origin: Vec2::new(1.0, 0.1) + step * 20.0, step }, 100.0, &mut b, 0..100);
+        ground.fill_row(
+            &RowLine {
+                origin: Vec2::new(1.0, 0.1),
+                step,
+            },
+            100.0,
+            &mut a,
+            0..100,
+        );
+        ground.fill_row(
+            &RowLine {
+                origin: Vec2::new(1.0, 0.1) + step * 20.0,
+                step,
+            },
+            100.0,
+            &mut b,
+            0..100,
+        );
         for j in 0..80 {
-            assert!((a[j + 20] - b[j]).abs() < 0.2, "column {j}: {} vs {}", a[j + 20], b[j]);
+            assert!(
+                (a[j + 20] - b[j]).abs() < 0.2,
+                "column {j}: {} vs {}",
+                a[j + 20],
+                b[j]
+            );
         }
-        let spread = a[..100].iter().fold(0.0f32, |m, &x| m.max((x - 100.0).abs()));
+        let spread = a[..100]
+            .iter()
+            .fold(0.0f32, |m, &x| m.max((x - 100.0).abs()));
         assert!(spread > 2.0 && spread < 40.0 * 1.5 + 1.0, "spread {spread}");
         assert!(ground.texture_at(Vec2::new(0.3, 0.2)).abs() <= 1.0);
     }
@@ -349,8 +477,15 @@ mod tests {
                 let (w0, dw) = (rel.dot(&shadow.across), line.step.dot(&shadow.across));
                 let (l0, dl) = (rel.dot(&shadow.along), line.step.dot(&shadow.along));
                 let reach = shadow.half_width + shadow.penumbra / 2.0;
-                let Some((a, b)) = slab(w0, dw, reach).and_then(|r| intersect(r, slab(l0, dl, shadow.half_length)?)) else { continue };
-                let (a, b) = ((a.floor().max(0.0)) as usize, (b.ceil().min(row.len() as f64)) as usize);
+                let Some((a, b)) = slab(w0, dw, reach)
+                    .and_then(|r| intersect(r, slab(l0, dl, shadow.half_length)?))
+                else {
+                    continue;
+                };
+                let (a, b) = (
+                    (a.floor().max(0.0)) as usize,
+                    (b.ceil().min(row.len() as f64)) as usize,
+                );
                 for (j, px) in row.iter_mut().enumerate().take(b).skip(a) {
                     let w = (w0 + dw * j as f64).abs();
                     let cover = ((reach - w) * (1.0 / shadow.penumbra)).clamp(0.0, 1.0) as f32;
@@ -358,7 +493,11 @@ mod tests {
                 }
             }
         };
-        let items = ResolvedGround { shadow_rate_per_m: 3.0, shadow_depth: 0.8, ..Default::default() };
+        let items = ResolvedGround {
+            shadow_rate_per_m: 3.0,
+            shadow_depth: 0.8,
+            ..Default::default()
+        };
         let ground = Ground::draw(&items, &straight(), &mut ChaCha8Rng::seed_from_u64(9));
         let mut rng = ChaCha8Rng::seed_from_u64(10);
         let mut umbra_rows = 0;
@@ -368,31 +507,63 @@ mod tests {
             let angle: f64 = rng.random_range(0.0..std::f64::consts::TAU);
             let mpp = rng.random_range(0.0002..0.004);
             let step = Vec2::new(angle.cos(), angle.sin()) * mpp;
-            let origin = s.centre + s.along * rng.random_range(-0.8..0.8) - step * rng.random_range(0.0..300.0);
+            let origin = s.centre + s.along * rng.random_range(-0.8..0.8)
+                - step * rng.random_range(0.0..300.0);
             let line = RowLine { origin, step };
             let base: Vec<f32> = (0..320).map(|_| rng.random_range(20.0..240.0f32)).collect();
             let (mut fast, mut slow) = (base.clone(), base.clone());
             ground.shade_row(&line, &mut fast, 0..320);
             reference(&ground, &line, &mut slow);
-            assert!(fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits()), "origin {origin:?}, step {step:?}");
-            umbra_rows += fast.iter().zip(&base).any(|(f, b)| *f == *b * (1.0 - s.depth)) as usize;
+            assert!(
+                fast.iter()
+                    .zip(&slow)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "origin {origin:?}, step {step:?}"
+            );
+            umbra_rows += fast
+                .iter()
+                .zip(&base)
+                .any(|(f, b)| *f == *b * (1.0 - s.depth)) as usize;
         }
         assert!(umbra_rows > 300, "only {umbra_rows} rows crossed an umbra");
     }
 
     #[test]
     fn a_shadow_darkens_only_inside_its_strip_and_a_glare_brightens_towards_white() {
-        let items = ResolvedGround { shadow_rate_per_m: 1.0, shadow_depth: 1.0, ..Default::default() };
+        let items = ResolvedGround {
+            shadow_rate_per_m: 1.0,
+            shadow_depth: 1.0,
+            ..Default::default()
+        };
         let ground = Ground::draw(&items, &straight(), &mut ChaCha8Rng::seed_from_u64(7));
         assert!(ground.shadow_count > 3);
         let s = ground.shadows[0];
         // A row along the shadow's width through its centre: dark in the middle, lit far away.
-        let line = RowLine { origin: s.centre - s.across * 0.3, step: s.across * 0.002 };
+        let line = RowLine {
+            origin: s.centre - s.across * 0.3,
+            step: s.across * 0.002,
+        };
         let mut row = vec![100.0f32; 300];
         ground.shade_row(&line, &mut row, 0..300);
-        assert!(row[150] < 100.0 * (1.0 - 0.3 * 0.99) && row[0] == 100.0 && row[299] == 100.0, "{} {} {}", row[0], row[150], row[299]);
+        assert!(
+            row[150] < 100.0 * (1.0 - 0.3 * 0.99) && row[0] == 100.0 && row[299] == 100.0,
+            "{} {} {}",
+            row[0],
+            row[150],
+            row[299]
+        );
         let mut row = vec![100.0f32; 300];
-        glare_row(&[(line.origin + line.step * 150.0, 0.05, 1.0)], &line, &mut row, 0..300);
-        assert!(row[150] > 250.0 && row[0] == 100.0, "{} {}", row[150], row[0]);
+        glare_row(
+            &[(line.origin + line.step * 150.0, 0.05, 1.0)],
+            &line,
+            &mut row,
+            0..300,
+        );
+        assert!(
+            row[150] > 250.0 && row[0] == 100.0,
+            "{} {}",
+            row[150],
+            row[0]
+        );
     }
 }

@@ -28,7 +28,11 @@ pub struct Marks {
 
 fn mark(prim: &Primitive, half_width: f64) -> Mark {
     let (lo, hi) = prim.bounding_box(half_width);
-    Mark { band: Band::new(prim, half_width), lo, hi }
+    Mark {
+        band: Band::new(prim, half_width),
+        lo,
+        hi,
+    }
 }
 
 /// Arc lengths of a Poisson process of `rate` per metre on `[0, length)`.
@@ -58,13 +62,27 @@ fn sub_primitive(prim: &Primitive, a: f64, b: f64, offset: f64) -> Option<Primit
     match *prim {
         Primitive::Line { start, dir, .. } => {
             let normal = Vec2::new(-dir.y, dir.x);
-            Some(Primitive::Line { start: start + dir * a + normal * offset, dir, length: b - a })
+            Some(Primitive::Line {
+                start: start + dir * a + normal * offset,
+                dir,
+                length: b - a,
+            })
         }
-        Primitive::Arc { centre, radius, start_angle, sweep } => {
+        Primitive::Arc {
+            centre,
+            radius,
+            start_angle,
+            sweep,
+        } => {
             // The centre is on the left of a left turn: moving left shrinks its radius.
             let turn = sweep.signum();
             let r = radius - turn * offset;
-            (r > 1e-6).then(|| Primitive::Arc { centre, radius: r, start_angle: start_angle + turn * a / radius, sweep: turn * (b - a) / radius })
+            (r > 1e-6).then(|| Primitive::Arc {
+                centre,
+                radius: r,
+                start_angle: start_angle + turn * a / radius,
+                sweep: turn * (b - a) / radius,
+            })
         }
     }
 }
@@ -95,7 +113,12 @@ pub fn track_run(track: &Track, s0: f64, s1: f64, offset: f64) -> Vec<Primitive>
 
 impl Marks {
     /// Draws an episode's marks along `track` for a line of half-width `half_width`.
-    pub fn draw(items: &ResolvedLine, track: &Track, half_width: f64, rng: &mut ChaCha8Rng) -> Marks {
+    pub fn draw(
+        items: &ResolvedLine,
+        track: &Track,
+        half_width: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> Marks {
         let length = track.length();
         let mut marks = Marks::default();
         // The line, minus its worn gaps.
@@ -108,12 +131,20 @@ impl Marks {
         let mut from = 0.0;
         for &(a, b) in &gaps {
             if a > from {
-                marks.paint.extend(track_run(track, from, a, 0.0).iter().map(|p| mark(p, half_width)));
+                marks.paint.extend(
+                    track_run(track, from, a, 0.0)
+                        .iter()
+                        .map(|p| mark(p, half_width)),
+                );
             }
             from = from.max(b);
         }
         if from < length {
-            marks.paint.extend(track_run(track, from, length, 0.0).iter().map(|p| mark(p, half_width)));
+            marks.paint.extend(
+                track_run(track, from, length, 0.0)
+                    .iter()
+                    .map(|p| mark(p, half_width)),
+            );
         }
         // Crossing lines, and junction stubs that start on the line.
         for s in poisson_positions(rng, items.crossing_rate_per_m, length) {
@@ -126,7 +157,14 @@ impl Marks {
                 1 => (p, dir, len / 2.0),
                 _ => (p, -dir, len / 2.0),
             };
-            marks.paint.push(mark(&Primitive::Line { start, dir, length: len }, half_width));
+            marks.paint.push(mark(
+                &Primitive::Line {
+                    start,
+                    dir,
+                    length: len,
+                },
+                half_width,
+            ));
             marks.crossings += 1;
         }
         // Parallel distractor lines beside the line.
@@ -134,7 +172,11 @@ impl Marks {
             let run = uniform(rng, 0.3, 1.5);
             let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
             let offset = side * uniform(rng, 0.05, 0.15);
-            marks.paint.extend(track_run(track, s, s + run, offset).iter().map(|p| mark(p, half_width)));
+            marks.paint.extend(
+                track_run(track, s, s + run, offset)
+                    .iter()
+                    .map(|p| mark(p, half_width)),
+            );
             marks.distractors += 1;
         }
         // White patches near the line: a paper sheet, a tape strip or a glare spot.
@@ -148,11 +190,20 @@ impl Marks {
                 0 => (uniform(rng, 0.15, 0.3), uniform(rng, 0.1, 0.21)),
                 1 => (uniform(rng, 0.1, 0.4), uniform(rng, 0.02, 0.05)),
                 _ => {
-                    marks.glares.push((centre, uniform(rng, 0.03, 0.1), uniform(rng, 0.5, 1.0)));
+                    marks
+                        .glares
+                        .push((centre, uniform(rng, 0.03, 0.1), uniform(rng, 0.5, 1.0)));
                     continue;
                 }
             };
-            marks.patches.push(mark(&Primitive::Line { start: centre - dir * (along / 2.0), dir, length: along }, across / 2.0));
+            marks.patches.push(mark(
+                &Primitive::Line {
+                    start: centre - dir * (along / 2.0),
+                    dir,
+                    length: along,
+                },
+                across / 2.0,
+            ));
         }
         marks
     }
@@ -165,7 +216,11 @@ mod tests {
 
     #[test]
     fn a_run_of_the_track_follows_its_centre_line_at_the_offset() {
-        let track = Track::from_spec(&"circle:radius=0.8".parse().unwrap(), std::path::Path::new(".")).unwrap();
+        let track = Track::from_spec(
+            &"circle:radius=0.8".parse().unwrap(),
+            std::path::Path::new("."),
+        )
+        .unwrap();
         let length = track.length();
         // Across the closing point, 5 cm to the left (inside the anticlockwise circle).
         let run = track_run(&track, length - 0.2, length + 0.3, 0.05);
@@ -180,14 +235,35 @@ mod tests {
 
     #[test]
     fn gaps_cut_the_painted_line_and_nothing_is_drawn_at_rate_zero() {
-        let track = Track::from_spec(&"straight:length=10".parse().unwrap(), std::path::Path::new(".")).unwrap();
+        let track = Track::from_spec(
+            &"straight:length=10".parse().unwrap(),
+            std::path::Path::new("."),
+        )
+        .unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         let off = Marks::draw(&ResolvedLine::default(), &track, 0.01, &mut rng);
-        assert_eq!((off.paint.len(), off.patches.len(), off.gaps, off.crossings), (1, 0, 0, 0));
-        let items = ResolvedLine { gap_rate_per_m: 2.0, gap_length_m: 0.1, ..Default::default() };
+        assert_eq!(
+            (off.paint.len(), off.patches.len(), off.gaps, off.crossings),
+            (1, 0, 0, 0)
+        );
+        let items = ResolvedLine {
+            gap_rate_per_m: 2.0,
+            gap_length_m: 0.1,
+            ..Default::default()
+        };
         let worn = Marks::draw(&items, &track, 0.01, &mut rng);
         assert!(worn.gaps > 5 && worn.paint.len() >= 2, "{} gaps", worn.gaps);
-        let painted: f64 = worn.paint.iter().map(|m| match m.band { Band::Rect { length, .. } => length, _ => 0.0 }).sum();
-        assert!(painted < 10.0 - 0.03 && painted > 10.0 - worn.gaps as f64 * 0.1 - 1e-9, "painted {painted} m");
+        let painted: f64 = worn
+            .paint
+            .iter()
+            .map(|m| match m.band {
+                Band::Rect { length, .. } => length,
+                _ => 0.0,
+            })
+            .sum();
+        assert!(
+            painted < 10.0 - 0.03 && painted > 10.0 - worn.gaps as f64 * 0.1 - 1e-9,
+            "painted {painted} m"
+        );
     }
 }

@@ -65,7 +65,27 @@ pub struct WorldDraws {
 impl WorldDraws {
     /// The draws a record reports (its `world_*` fields): `metrics.json`'s `world`.
     pub fn of_record(r: &EnvRecord) -> WorldDraws {
-        WorldDraws { line_width_m: r.world_line_width_m, line_level: r.world_line_level, ground_level: r.world_ground_level, gaps: r.world_gaps, crossings: r.world_crossings, distractors: r.world_distractors, patches: r.world_patches, texture_contrast: r.world_texture_contrast, shadows: r.world_shadows, camera_height_m: r.world_camera_height_m, tilt_deg: r.world_tilt_deg, pan_offset_deg: r.world_pan_offset_deg, hfov_deg: r.world_hfov_deg, k1: r.world_k1, k2: r.world_k2, exposure_ms: r.world_exposure_ms, brightness: r.world_brightness, gain_db: r.world_gain_db, blur_px: r.world_blur_px }
+        WorldDraws {
+            line_width_m: r.world_line_width_m,
+            line_level: r.world_line_level,
+            ground_level: r.world_ground_level,
+            gaps: r.world_gaps,
+            crossings: r.world_crossings,
+            distractors: r.world_distractors,
+            patches: r.world_patches,
+            texture_contrast: r.world_texture_contrast,
+            shadows: r.world_shadows,
+            camera_height_m: r.world_camera_height_m,
+            tilt_deg: r.world_tilt_deg,
+            pan_offset_deg: r.world_pan_offset_deg,
+            hfov_deg: r.world_hfov_deg,
+            k1: r.world_k1,
+            k2: r.world_k2,
+            exposure_ms: r.world_exposure_ms,
+            brightness: r.world_brightness,
+            gain_db: r.world_gain_db,
+            blur_px: r.world_blur_px,
+        }
     }
 
     /// The clean world's values: the configured line and camera, nothing added.
@@ -127,34 +147,90 @@ fn clamp_level(x: f64) -> f64 {
 
 impl EpisodeWorld {
     /// Draws an episode's world (`items`: the resolved items, at least one on).
-    pub fn draw(items: &ResolvedWorld, config: &EnvConfig, track: &Track, rng: &mut ChaCha8Rng) -> EpisodeWorld {
+    pub fn draw(
+        items: &ResolvedWorld,
+        config: &EnvConfig,
+        track: &Track,
+        rng: &mut ChaCha8Rng,
+    ) -> EpisodeWorld {
         let optics = Optics::draw(&items.camera, &config.camera, rng);
         let line = &items.line;
-        let width = config.line.width_m * if line.width_jitter > 0.0 { uniform(rng, 1.0 - line.width_jitter, 1.0 + line.width_jitter) } else { 1.0 };
-        let (l, g) = (config.line.line_level as f64, config.line.ground_level as f64);
-        let contrast = if line.contrast_jitter > 0.0 { uniform(rng, 1.0 - line.contrast_jitter, 1.0 + line.contrast_jitter) } else { 1.0 };
-        let shift = if line.brightness_jitter > 0.0 { uniform(rng, -line.brightness_jitter, line.brightness_jitter) } else { 0.0 };
+        let width = config.line.width_m
+            * if line.width_jitter > 0.0 {
+                uniform(rng, 1.0 - line.width_jitter, 1.0 + line.width_jitter)
+            } else {
+                1.0
+            };
+        let (l, g) = (
+            config.line.line_level as f64,
+            config.line.ground_level as f64,
+        );
+        let contrast = if line.contrast_jitter > 0.0 {
+            uniform(rng, 1.0 - line.contrast_jitter, 1.0 + line.contrast_jitter)
+        } else {
+            1.0
+        };
+        let shift = if line.brightness_jitter > 0.0 {
+            uniform(rng, -line.brightness_jitter, line.brightness_jitter)
+        } else {
+            0.0
+        };
         let mid = (l + g) / 2.0;
-        let (line_level, ground_level) = (clamp_level(mid + (l - mid) * contrast + shift), clamp_level(mid + (g - mid) * contrast + shift));
+        let (line_level, ground_level) = (
+            clamp_level(mid + (l - mid) * contrast + shift),
+            clamp_level(mid + (g - mid) * contrast + shift),
+        );
         let marks = Marks::draw(line, track, width / 2.0, rng);
-        let patch_level = if marks.patches.is_empty() { 255.0 } else { uniform(rng, 210.0, 255.0) };
+        let patch_level = if marks.patches.is_empty() {
+            255.0
+        } else {
+            uniform(rng, 210.0, 255.0)
+        };
         let ground = Ground::draw(&items.ground, track, rng);
         let render_camera = optics.camera.pinhole_with_margin(optics.margin);
-        let direct = optics.lens.is_none() && marks.patches.is_empty() && marks.glares.is_empty() && !ground.has_texture() && ground.shadow_count == 0;
+        let direct = optics.lens.is_none()
+            && marks.patches.is_empty()
+            && marks.glares.is_empty()
+            && !ground.has_texture()
+            && ground.shadow_count == 0;
         let levels = if direct {
             // Grey levels as u8, like the clean renderer's (line and ground stay distinct).
             let (lu, gu) = (line_level.round() as u8, ground_level.round() as u8);
-            (lu, if gu == lu { if lu > 0 { lu - 1 } else { 1 } } else { gu })
+            (
+                lu,
+                if gu == lu {
+                    if lu > 0 {
+                        lu - 1
+                    } else {
+                        1
+                    }
+                } else {
+                    gu
+                },
+            )
         } else {
             (255, 0)
         };
-        let renderer = Renderer::new(&render_camera, &LineStyle { width_m: width, line_level: levels.0, ground_level: levels.1 });
-        let rows = (0..render_camera.height).map(|i| render_camera.scanline(i as f64 + 0.5, MAX_RANGE_M)).collect();
+        let renderer = Renderer::new(
+            &render_camera,
+            &LineStyle {
+                width_m: width,
+                line_level: levels.0,
+                ground_level: levels.1,
+            },
+        );
+        let rows = (0..render_camera.height)
+            .map(|i| render_camera.scanline(i as f64 + 0.5, MAX_RANGE_M))
+            .collect();
         let cam = &optics.camera;
         let draws = WorldDraws {
             line_width_m: width,
             line_level: if direct { levels.0 as f64 } else { line_level },
-            ground_level: if direct { levels.1 as f64 } else { ground_level },
+            ground_level: if direct {
+                levels.1 as f64
+            } else {
+                ground_level
+            },
             gaps: marks.gaps as f64,
             crossings: marks.crossings as f64,
             distractors: marks.distractors as f64,
@@ -172,40 +248,102 @@ impl EpisodeWorld {
             gain_db: optics.gain_db,
             blur_px: 0.0,
         };
-        EpisodeWorld { draws, optics, marks, ground, line_level: line_level as f32, ground_level: ground_level as f32, patch_level: patch_level as f32, renderer, direct, rows, buffers: Buffers::default() }
+        EpisodeWorld {
+            draws,
+            optics,
+            marks,
+            ground,
+            line_level: line_level as f32,
+            ground_level: ground_level as f32,
+            patch_level: patch_level as f32,
+            renderer,
+            direct,
+            rows,
+            buffers: Buffers::default(),
+        }
     }
 
     /// The frame seen from `pose` with the pan joint at `pan`, moving at (v, ω); returns whether
     /// any painted line (the track's, a crossing or a distractor) is in the rendered view (with a
     /// lens: the margin-enlarged pinhole view). `rng` gives the frame's read noise.
-    pub fn render(&mut self, pose: &Pose, pan: f64, (v, omega): (f64, f64), out: &mut [u8], scratch: &mut RenderScratch, rng: &mut ChaCha8Rng) -> bool {
+    pub fn render(
+        &mut self,
+        pose: &Pose,
+        pan: f64,
+        (v, omega): (f64, f64),
+        out: &mut [u8],
+        scratch: &mut RenderScratch,
+        rng: &mut ChaCha8Rng,
+    ) -> bool {
         let blur = self.optics.blur_px(v, omega);
         self.draws.blur_px = blur;
-        let count = if self.optics.exposure_s > 0.0 { Optics::sub_exposure_count(blur) } else { 1 };
+        let count = if self.optics.exposure_s > 0.0 {
+            Optics::sub_exposure_count(blur)
+        } else {
+            1
+        };
         let pan = pan + self.optics.pan_offset;
         let poses: Vec<Pose> = if self.optics.exposure_s > 0.0 {
-            self.optics.sub_exposures(pose, v, omega, count).map(|p| self.renderer.panned_pose(&p, pan)).collect()
+            self.optics
+                .sub_exposures(pose, v, omega, count)
+                .map(|p| self.renderer.panned_pose(&p, pan))
+                .collect()
         } else {
             vec![self.renderer.panned_pose(pose, pan)]
         };
         let len = self.renderer.frame_len();
-        let Buffers { paint, patches, sums, paint_spans, patch_spans, scene, pairs, row } = &mut self.buffers;
+        let Buffers {
+            paint,
+            patches,
+            sums,
+            paint_spans,
+            patch_spans,
+            scene,
+            pairs,
+            row,
+        } = &mut self.buffers;
         if self.direct {
-            let visible = average_renders(&self.renderer, &self.marks.paint, &poses, out, sums, scratch);
+            let visible = average_renders(
+                &self.renderer,
+                &self.marks.paint,
+                &poses,
+                out,
+                sums,
+                scratch,
+            );
             self.optics.expose_frame(out, self.optics.draw_noise(rng));
             return visible;
         }
         paint.resize(len, 0);
-        let visible = average_renders(&self.renderer, &self.marks.paint, &poses, paint, sums, scratch);
+        let visible = average_renders(
+            &self.renderer,
+            &self.marks.paint,
+            &poses,
+            paint,
+            sums,
+            scratch,
+        );
         std::mem::swap(paint_spans, &mut sums.spans);
         let has_patches = !self.marks.patches.is_empty() && {
             patches.resize(len, 0);
-            let any = average_renders(&self.renderer, &self.marks.patches, &poses, patches, sums, scratch);
+            let any = average_renders(
+                &self.renderer,
+                &self.marks.patches,
+                &poses,
+                patches,
+                sums,
+                scratch,
+            );
             std::mem::swap(patch_spans, &mut sums.spans);
             any
         };
         // The ground is taken at the middle of the exposure.
-        let middle = if self.optics.exposure_s > 0.0 { self.renderer.panned_pose(&pose.advance(v, omega, -self.optics.exposure_s / 2.0), pan) } else { poses[0] };
+        let middle = if self.optics.exposure_s > 0.0 {
+            self.renderer
+                .panned_pose(&pose.advance(v, omega, -self.optics.exposure_s / 2.0), pan)
+        } else {
+            poses[0]
+        };
         let lens = self.optics.lens.is_some();
         if lens {
             scene.resize(len, 0);
@@ -220,8 +358,20 @@ impl EpisodeWorld {
             width: self.renderer.camera().width as usize,
             columns: self.optics.lens.as_ref().map(|map| &map.columns_read[..]),
         };
-        let target = if lens { &mut scene[..len] } else { &mut out[..] };
-        composer.compose(&middle, (paint, paint_spans), has_patches.then_some((&patches[..], &patch_spans[..])), row, target, lens, noise);
+        let target = if lens {
+            &mut scene[..len]
+        } else {
+            &mut out[..]
+        };
+        composer.compose(
+            &middle,
+            (paint, paint_spans),
+            has_patches.then_some((&patches[..], &patch_spans[..])),
+            row,
+            target,
+            lens,
+            noise,
+        );
         if let Some(map) = &self.optics.lens {
             self.optics.expose_through(map, scene, pairs, out, noise);
         }
@@ -247,7 +397,16 @@ struct Composer<'a> {
 
 impl Composer<'_> {
     #[allow(clippy::too_many_arguments)]
-    fn compose(&self, pose: &Pose, paint: Coverage, patches: Option<Coverage>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
+    fn compose(
+        &self,
+        pose: &Pose,
+        paint: Coverage,
+        patches: Option<Coverage>,
+        row: &mut Vec<f32>,
+        out: &mut [u8],
+        to_scene: bool,
+        noise: usize,
+    ) {
         #[cfg(target_arch = "x86_64")]
         if simd::avx2() {
             // SAFETY: the CPU has AVX2.
@@ -259,15 +418,34 @@ impl Composer<'_> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[allow(clippy::too_many_arguments)]
-    unsafe fn compose_avx2(&self, pose: &Pose, paint: Coverage, patches: Option<Coverage>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
+    unsafe fn compose_avx2(
+        &self,
+        pose: &Pose,
+        paint: Coverage,
+        patches: Option<Coverage>,
+        row: &mut Vec<f32>,
+        out: &mut [u8],
+        to_scene: bool,
+        noise: usize,
+    ) {
         self.compose_rows(pose, paint, patches, row, out, to_scene, noise)
     }
 
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn compose_rows(&self, pose: &Pose, paint: Coverage, patches: Option<Coverage>, row: &mut Vec<f32>, out: &mut [u8], to_scene: bool, noise: usize) {
+    fn compose_rows(
+        &self,
+        pose: &Pose,
+        paint: Coverage,
+        patches: Option<Coverage>,
+        row: &mut Vec<f32>,
+        out: &mut [u8],
+        to_scene: bool,
+        noise: usize,
+    ) {
         let (s, c) = pose.theta.sin_cos();
-        let (position, forward, left) = (Vec2::new(pose.x, pose.y), Vec2::new(c, s), Vec2::new(-s, c));
+        let (position, forward, left) =
+            (Vec2::new(pose.x, pose.y), Vec2::new(c, s), Vec2::new(-s, c));
         let (ground_level, line_level, patch_level) = self.levels;
         let width = self.width;
         // 8 values of slack, so the texture kernel writes whole vectors and needs no scalar tail.
@@ -275,19 +453,27 @@ impl Composer<'_> {
         let padded = &mut row[..];
         for (i, scan) in self.rows.iter().enumerate() {
             // Through a lens, only the columns it reads (the others are never looked at).
-            let (lo, hi) = self.columns.map_or((0, width), |c| (c[i].0 as usize, c[i].1 as usize));
+            let (lo, hi) = self
+                .columns
+                .map_or((0, width), |c| (c[i].0 as usize, c[i].1 as usize));
             if lo >= hi {
                 continue;
             }
             let span = i * width + lo..i * width + hi;
-            let line = scan.as_ref().map(|scan| RowLine { origin: position + forward * scan.x + left * (scan.centre_u * scan.metres_per_px), step: -left * scan.metres_per_px });
+            let line = scan.as_ref().map(|scan| RowLine {
+                origin: position + forward * scan.x + left * (scan.centre_u * scan.metres_per_px),
+                step: -left * scan.metres_per_px,
+            });
             if let Some(line) = &line {
                 self.ground.fill_row(line, ground_level, padded, lo..hi);
             }
             match &line {
                 Some(line) => {
                     let first = i * width;
-                    for ((coverage, spans), level) in [(paint, line_level)].into_iter().chain(patches.map(|p| (p, patch_level))) {
+                    for ((coverage, spans), level) in [(paint, line_level)]
+                        .into_iter()
+                        .chain(patches.map(|p| (p, patch_level)))
+                    {
                         // Only where the marks may cover this row: elsewhere the coverage is 0.
                         let (a, b) = ((spans[i].0 as usize).max(lo), (spans[i].1 as usize).min(hi));
                         if a < b {
@@ -334,8 +520,18 @@ struct Sums {
 /// Renders `marks` from each pose and averages the frames into `out` (one pose: rendered in
 /// place); `sums.spans` then holds, for each row, the columns the marks may cover (rows without
 /// marks: an empty span).
-fn average_renders(renderer: &Renderer, marks: &[Mark], poses: &[Pose], out: &mut [u8], sums: &mut Sums, scratch: &mut RenderScratch) -> bool {
-    let (width, height) = (renderer.camera().width as usize, renderer.camera().height as usize);
+fn average_renders(
+    renderer: &Renderer,
+    marks: &[Mark],
+    poses: &[Pose],
+    out: &mut [u8],
+    sums: &mut Sums,
+    scratch: &mut RenderScratch,
+) -> bool {
+    let (width, height) = (
+        renderer.camera().width as usize,
+        renderer.camera().height as usize,
+    );
     let Sums { sum, spans } = sums;
     if let [pose] = poses {
         spans.clear();
@@ -356,12 +552,19 @@ fn average_renders(renderer: &Renderer, marks: &[Mark], poses: &[Pose], out: &mu
     // plus the marks' differences.
     let ground = renderer.ground_level();
     let base = ground as u16 * poses.len() as u16;
-    for ((pixels, sums), &(lo, hi)) in out.chunks_exact_mut(width).zip(sum.chunks_exact_mut(width)).zip(spans.iter()) {
+    for ((pixels, sums), &(lo, hi)) in out
+        .chunks_exact_mut(width)
+        .zip(sum.chunks_exact_mut(width))
+        .zip(spans.iter())
+    {
         pixels.fill(ground);
         if lo >= hi {
             continue;
         }
-        let (pixels, sums) = (&mut pixels[lo as usize..hi as usize], &mut sums[lo as usize..hi as usize]);
+        let (pixels, sums) = (
+            &mut pixels[lo as usize..hi as usize],
+            &mut sums[lo as usize..hi as usize],
+        );
         // A constant divisor per arm: the compiler turns each division into a multiply (vectorised).
         match poses.len() {
             2 => mean_of::<2>(pixels, sums, base),

@@ -22,13 +22,19 @@ fn noise_table() -> &'static [f32] {
     static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
     TABLE.get_or_init(|| {
         let mut rng = ChaCha8Rng::seed_from_u64(0x0be1_7ead);
-        (0..NOISE_LEN).map(|_| standard_normal(&mut rng) as f32).collect()
+        (0..NOISE_LEN)
+            .map(|_| standard_normal(&mut rng) as f32)
+            .collect()
     })
 }
 
 /// `[−j, j]` uniformly; no draw at all when the item is off.
 fn symmetric(rng: &mut ChaCha8Rng, j: f64) -> f64 {
-    if j > 0.0 { uniform(rng, -j, j) } else { 0.0 }
+    if j > 0.0 {
+        uniform(rng, -j, j)
+    } else {
+        0.0
+    }
 }
 
 /// Where each output pixel reads the pinhole rendering: its top-left source pixel and the
@@ -50,20 +56,31 @@ impl LensMap {
     pub fn new(camera: &CameraModel, margin: u32) -> LensMap {
         let (w, h) = (camera.width as usize, camera.height as usize);
         let (sw, sh) = (w + 2 * margin as usize, h + 2 * margin as usize);
-        let mut map = LensMap { source: Vec::with_capacity(w * h), weights: Vec::with_capacity(w * h), source_width: sw, source_height: sh, columns_read: vec![(u32::MAX, 0); sh] };
+        let mut map = LensMap {
+            source: Vec::with_capacity(w * h),
+            weights: Vec::with_capacity(w * h),
+            source_width: sw,
+            source_height: sh,
+            columns_read: vec![(u32::MAX, 0); sh],
+        };
         let lens = camera.lens();
         for i in 0..h {
             for j in 0..w {
                 let (u, v) = lens.undistort(j as f64 + 0.5, i as f64 + 0.5);
                 // Source pixel centres sit at half-integers of the padded image.
-                let (x, y) = ((u + margin as f64 - 0.5).clamp(0.0, (sw - 2) as f64), (v + margin as f64 - 0.5).clamp(0.0, (sh - 2) as f64));
+                let (x, y) = (
+                    (u + margin as f64 - 0.5).clamp(0.0, (sw - 2) as f64),
+                    (v + margin as f64 - 0.5).clamp(0.0, (sh - 2) as f64),
+                );
                 let (x0, y0) = (x.floor(), y.floor());
                 map.source.push((y0 as usize * sw + x0 as usize) as u32);
                 for row in [y0 as usize, y0 as usize + 1] {
                     let (lo, hi) = &mut map.columns_read[row];
                     (*lo, *hi) = ((*lo).min(x0 as u32), (*hi).max(x0 as u32 + 2));
                 }
-                map.weights.push(((x - x0) * 256.0).round() as u32 | (((y - y0) * 256.0).round() as u32) << 16);
+                map.weights.push(
+                    ((x - x0) * 256.0).round() as u32 | (((y - y0) * 256.0).round() as u32) << 16,
+                );
             }
         }
         for span in &mut map.columns_read {
@@ -119,10 +136,20 @@ impl Optics {
         let pan_offset = symmetric(rng, items.pan_offset_jitter_deg).to_radians();
         camera.k1 += symmetric(rng, items.k1_jitter);
         camera.k2 += symmetric(rng, items.k2_jitter);
-        let margin = if camera.has_lens_distortion() { camera.lens_margin_px().ceil() as u32 + 2 } else { 0 };
-        let lens = camera.has_lens_distortion().then(|| LensMap::new(&camera, margin));
+        let margin = if camera.has_lens_distortion() {
+            camera.lens_margin_px().ceil() as u32 + 2
+        } else {
+            0
+        };
+        let lens = camera
+            .has_lens_distortion()
+            .then(|| LensMap::new(&camera, margin));
         let stops = symmetric(rng, items.exposure_jitter_stops);
-        let gain_db = if items.gain_jitter_db > 0.0 { uniform(rng, 0.0, items.gain_jitter_db) } else { 0.0 };
+        let gain_db = if items.gain_jitter_db > 0.0 {
+            uniform(rng, 0.0, items.gain_jitter_db)
+        } else {
+            0.0
+        };
         let gain = 10f64.powf(gain_db / 20.0);
         Optics {
             camera,
@@ -133,7 +160,11 @@ impl Optics {
             // The auto-exposure keeps the brightness at any gain: the gain shows in the noise only.
             brightness: 2f64.powf(stops) as f32,
             gain_db,
-            read_noise: if items.gain_jitter_db > 0.0 { gain as f32 } else { 0.0 },
+            read_noise: if items.gain_jitter_db > 0.0 {
+                gain as f32
+            } else {
+                0.0
+            },
         }
     }
 
@@ -149,18 +180,30 @@ impl Optics {
             return 0.0;
         }
         let h = self.camera.height as f64;
-        let row_m = match (self.camera.scanline(h - 1.0, f64::INFINITY), self.camera.scanline(h, f64::INFINITY)) {
+        let row_m = match (
+            self.camera.scanline(h - 1.0, f64::INFINITY),
+            self.camera.scanline(h, f64::INFINITY),
+        ) {
             (Some(a), Some(b)) => (a.x - b.x).max(1e-9),
             _ => f64::INFINITY,
         };
-        (v.abs() * self.exposure_s / row_m).max(omega.abs() * self.exposure_s * self.camera.focal_px())
+        (v.abs() * self.exposure_s / row_m)
+            .max(omega.abs() * self.exposure_s * self.camera.focal_px())
     }
 
     /// The poses of the sub-exposures of a frame taken at `pose` moving at (v, ω): the exposure
     /// is the `exposure_s` before the frame, sampled at the middles of `count` equal parts.
-    pub fn sub_exposures(&self, pose: &Pose, v: f64, omega: f64, count: usize) -> impl Iterator<Item = Pose> + '_ {
+    pub fn sub_exposures(
+        &self,
+        pose: &Pose,
+        v: f64,
+        omega: f64,
+        count: usize,
+    ) -> impl Iterator<Item = Pose> + '_ {
         let pose = *pose;
-        (0..count).map(move |k| pose.advance(v, omega, -self.exposure_s * (k as f64 + 0.5) / count as f64))
+        (0..count).map(move |k| {
+            pose.advance(v, omega, -self.exposure_s * (k as f64 + 0.5) / count as f64)
+        })
     }
 
     /// How many sub-exposures a frame blurred by `blur_px` needs (one per pixel of blur, at most `MAX_SUB_EXPOSURES`).
@@ -179,11 +222,20 @@ impl Optics {
     /// The read noise of the frame's pixels `first..first + n` (`start`: the frame's draw), as
     /// runs of the noise table, each with its offset in `0..n`: one run, or two where the table
     /// wraps. Empty when there is no read noise.
-    fn noise_runs(&self, start: usize, first: usize, n: usize) -> impl Iterator<Item = (usize, &'static [f32])> {
+    fn noise_runs(
+        &self,
+        start: usize,
+        first: usize,
+        n: usize,
+    ) -> impl Iterator<Item = (usize, &'static [f32])> {
         let table = noise_table();
         let at = (start + first) % NOISE_LEN;
         let head = n.min(NOISE_LEN - at);
-        let runs = if self.read_noise == 0.0 { [(0, &table[..0]), (0, &table[..0])] } else { [(0, &table[at..at + head]), (head, &table[..n - head])] };
+        let runs = if self.read_noise == 0.0 {
+            [(0, &table[..0]), (0, &table[..0])]
+        } else {
+            [(0, &table[at..at + head]), (head, &table[..n - head])]
+        };
         runs.into_iter().filter(|(_, run)| !run.is_empty())
     }
 
@@ -246,9 +298,19 @@ impl Optics {
     /// The frame through the lens: each output pixel the bilinear sample of the pinhole `scene`
     /// at the place [`LensMap`] gives, then exposure, gain and read noise as in [`Self::expose_row`].
     /// `pairs` is scratch space.
-    pub fn expose_through(&self, map: &LensMap, scene: &[u8], pairs: &mut Vec<u16>, out: &mut [u8], noise: usize) {
+    pub fn expose_through(
+        &self,
+        map: &LensMap,
+        scene: &[u8],
+        pairs: &mut Vec<u16>,
+        out: &mut [u8],
+        noise: usize,
+    ) {
         let n = out.len().min(map.source.len());
-        assert!(scene.len() >= map.scene_len(), "the scene is smaller than the lens map's source");
+        assert!(
+            scene.len() >= map.scene_len(),
+            "the scene is smaller than the lens map's source"
+        );
         #[cfg(target_arch = "x86_64")]
         let simd = super::simd::avx2();
         #[cfg(target_arch = "x86_64")]
@@ -257,7 +319,11 @@ impl Optics {
             unsafe { super::simd::pair_rows(&scene[..map.scene_len()], map.source_width, pairs) };
         }
         let mut pass = |span: std::ops::Range<usize>, run: &[f32]| {
-            let (source, weights, out) = (&map.source[span.clone()], &map.weights[span.clone()], &mut out[span]);
+            let (source, weights, out) = (
+                &map.source[span.clone()],
+                &map.weights[span.clone()],
+                &mut out[span],
+            );
             let mut done = 0;
             #[cfg(target_arch = "x86_64")]
             if simd {
@@ -265,13 +331,36 @@ impl Optics {
                 // `LensMap::new` keeps every source's 2 × 2 neighbourhood inside the scene, whose
                 // rows `pairs` pairs. The 16-lane kernel leaves at most 15 pixels to the 8-lane one.
                 if super::simd::avx512() {
-                    done = unsafe { super::simd::lens_pass_512(pairs, (source, weights), (run, self.read_noise), self.brightness, out) };
+                    done = unsafe {
+                        super::simd::lens_pass_512(
+                            pairs,
+                            (source, weights),
+                            (run, self.read_noise),
+                            self.brightness,
+                            out,
+                        )
+                    };
                 }
                 let rest = if run.is_empty() { run } else { &run[done..] };
-                done += unsafe { super::simd::lens_pass(pairs, (&source[done..], &weights[done..]), (rest, self.read_noise), self.brightness, &mut out[done..]) };
+                done += unsafe {
+                    super::simd::lens_pass(
+                        pairs,
+                        (&source[done..], &weights[done..]),
+                        (rest, self.read_noise),
+                        self.brightness,
+                        &mut out[done..],
+                    )
+                };
             }
             let rest = if run.is_empty() { run } else { &run[done..] };
-            lens_span(scene, map.source_width, (&source[done..], &weights[done..]), (rest, self.read_noise), self.brightness, &mut out[done..]);
+            lens_span(
+                scene,
+                map.source_width,
+                (&source[done..], &weights[done..]),
+                (rest, self.read_noise),
+                self.brightness,
+                &mut out[done..],
+            );
         };
         if self.read_noise == 0.0 {
             pass(0..n, &[]);
@@ -288,7 +377,14 @@ impl Optics {
 /// exposure and read noise (`noise[k]·read_noise` for the run's k-th pixel; `noise` is empty
 /// without read noise). The portable form of `simd::lens_pass`.
 #[inline(always)]
-pub(super) fn lens_span(scene: &[u8], sw: usize, (source, weights): (&[u32], &[u32]), (noise, read_noise): (&[f32], f32), brightness: f32, out: &mut [u8]) {
+pub(super) fn lens_span(
+    scene: &[u8],
+    sw: usize,
+    (source, weights): (&[u32], &[u32]),
+    (noise, read_noise): (&[f32], f32),
+    brightness: f32,
+    out: &mut [u8],
+) {
     for (k, ((dst, &source), &w)) in out.iter_mut().zip(source).zip(weights).enumerate() {
         // One bounds check for the 2 × 2 neighbourhood.
         let quad = &scene[source as usize..source as usize + sw + 2];
@@ -296,7 +392,11 @@ pub(super) fn lens_span(scene: &[u8], sw: usize, (source, weights): (&[u32], &[u
         let top = quad[0] as u32 * (256 - fx) + quad[1] as u32 * fx;
         let bottom = quad[sw] as u32 * (256 - fx) + quad[sw + 1] as u32 * fx;
         let value = (top * (256 - fy) + bottom * fy) as f32 * (1.0 / 65536.0);
-        let noise = if noise.is_empty() { 0.0 } else { noise[k] * read_noise };
+        let noise = if noise.is_empty() {
+            0.0
+        } else {
+            noise[k] * read_noise
+        };
         *dst = to_level(value * brightness + noise + 0.5);
     }
 }
@@ -316,30 +416,56 @@ mod tests {
 
     #[test]
     fn the_lens_map_reads_the_pinhole_rendering_where_the_camera_model_says() {
-        let camera = CameraModel { k1: 0.2, ..CameraModel::with_resolution(80, 60) };
+        let camera = CameraModel {
+            k1: 0.2,
+            ..CameraModel::with_resolution(80, 60)
+        };
         let margin = camera.lens_margin_px().ceil() as u32 + 2;
         let map = LensMap::new(&camera, margin);
         // A scene whose grey level is its column: the lens's view of pixel (j, i) reads the column
         // undistort puts it at, shifted by the margin.
         let sw = 80 + 2 * margin as usize;
-        let scene: Vec<u8> = (0..sw * (60 + 2 * margin as usize)).map(|k| (k % sw) as u8).collect();
+        let scene: Vec<u8> = (0..sw * (60 + 2 * margin as usize))
+            .map(|k| (k % sw) as u8)
+            .collect();
         for &(j, i) in &[(0usize, 0usize), (40, 30), (79, 10)] {
             let got = map.sample(&scene, i * 80 + j) as f64 / 65536.0;
             let (u, _) = camera.undistort(j as f64 + 0.5, i as f64 + 0.5);
-            assert!((got - (u + margin as f64 - 0.5)).abs() < 0.01, "({j}, {i}): {got} vs {}", u + margin as f64 - 0.5);
+            assert!(
+                (got - (u + margin as f64 - 0.5)).abs() < 0.01,
+                "({j}, {i}): {got} vs {}",
+                u + margin as f64 - 0.5
+            );
         }
     }
 
     #[test]
     fn blur_grows_with_speed_and_turn_rate_and_is_zero_without_exposure() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let optics = Optics::draw(&ResolvedCamera { exposure_ms: 10.0, ..Default::default() }, &CameraModel::default(), &mut rng);
+        let optics = Optics::draw(
+            &ResolvedCamera {
+                exposure_ms: 10.0,
+                ..Default::default()
+            },
+            &CameraModel::default(),
+            &mut rng,
+        );
         assert!(optics.is_identity());
-        assert!(optics.blur_px(0.4, 0.0) > optics.blur_px(0.2, 0.0) && optics.blur_px(0.2, 0.0) > 1.0);
+        assert!(
+            optics.blur_px(0.4, 0.0) > optics.blur_px(0.2, 0.0) && optics.blur_px(0.2, 0.0) > 1.0
+        );
         assert!((optics.blur_px(0.0, 1.0) - 0.01 * optics.camera.focal_px()).abs() < 1e-9);
-        let still = Optics::draw(&ResolvedCamera::default(), &CameraModel::default(), &mut rng);
+        let still = Optics::draw(
+            &ResolvedCamera::default(),
+            &CameraModel::default(),
+            &mut rng,
+        );
         assert_eq!(still.blur_px(1.0, 1.0), 0.0);
-        let poses: Vec<Pose> = optics.sub_exposures(&Pose::default(), 0.2, 0.0, 2).collect();
-        assert!((poses[0].x + 0.2 * 0.0025).abs() < 1e-12 && (poses[1].x + 0.2 * 0.0075).abs() < 1e-12);
+        let poses: Vec<Pose> = optics
+            .sub_exposures(&Pose::default(), 0.2, 0.0, 2)
+            .collect();
+        assert!(
+            (poses[0].x + 0.2 * 0.0025).abs() < 1e-12 && (poses[1].x + 0.2 * 0.0075).abs() < 1e-12
+        );
     }
 }

@@ -21,19 +21,50 @@ import sys
 from pathlib import Path
 from typing import Dict, Optional, Sequence, Union
 
-from .contenders import Contender, from_callable, from_file, kz, paper, random_policy, resolve, section6
+from .contenders import (
+    Contender,
+    from_callable,
+    from_file,
+    kz,
+    paper,
+    random_policy,
+    resolve,
+    section6,
+)
 from .metrics import Trace, episode_metrics
 from .runner import Results, run_benchmark
 from .suite import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION, TRACKS, Condition, Suite, TrackCase
 
 __all__ = [
-    "CONDITIONS", "DEFAULT_SUITE", "SUITE_VERSION", "TRACKS", "Condition", "Contender",
-    "Results", "Suite", "Trace", "TrackCase", "episode_metrics", "from_callable", "from_file", "kz",
-    "paper", "random_policy", "resolve", "run_benchmark", "section6", "write_outputs",
+    "CONDITIONS",
+    "DEFAULT_SUITE",
+    "SUITE_VERSION",
+    "TRACKS",
+    "Condition",
+    "Contender",
+    "Results",
+    "Suite",
+    "Trace",
+    "TrackCase",
+    "episode_metrics",
+    "from_callable",
+    "from_file",
+    "kz",
+    "paper",
+    "random_policy",
+    "resolve",
+    "run_benchmark",
+    "section6",
+    "write_outputs",
 ]
 
 
-def write_outputs(results: Results, out: Union[str, Path], plot_track: Optional[str] = "paper", pictures: bool = True) -> Dict[str, Path]:
+def write_outputs(
+    results: Results,
+    out: Union[str, Path],
+    plot_track: Optional[str] = "paper",
+    pictures: bool = True,
+) -> Dict[str, Path]:
     """Writes ``results.md``, ``results.csv``, ``results.json`` and (with ``pictures``, and
     matplotlib from the ``bench`` extra) the PNGs ``errors-<condition>.png`` and
     ``trajectories-<track>.png`` under ``out``; returns the paths by kind. Without matplotlib it
@@ -49,13 +80,20 @@ def write_outputs(results: Results, out: Union[str, Path], plot_track: Optional[
     paths["csv"] = report.write_csv(results.rows, out / "results.csv")
     paths["json"] = report.write_json(results, out / "results.json")
     if pictures and results.traces and not plots.available():
-        print(f"linefollow.benchmark: no pictures, they need matplotlib: {plots.INSTALL_HINT}", file=sys.stderr)
+        print(
+            f"linefollow.benchmark: no pictures, they need matplotlib: {plots.INSTALL_HINT}",
+            file=sys.stderr,
+        )
     elif pictures and results.traces:
         for cond in results.suite.conditions:
-            paths[f"errors-{cond.name}"] = plots.error_boxes(results, out / f"errors-{cond.name}.png", cond.name)
+            paths[f"errors-{cond.name}"] = plots.error_boxes(
+                results, out / f"errors-{cond.name}.png", cond.name
+            )
         tracks = [t.track for t in results.suite.tracks]
         if plot_track is not None:
             track = plot_track if plot_track in tracks else tracks[0]
             safe = track.replace(":", "-").replace("=", "").replace(",", "-").replace("/", "-")
-            paths["trajectories"] = plots.trajectories(results, track, out / f"trajectories-{safe}.png")
+            paths["trajectories"] = plots.trajectories(
+                results, track, out / f"trajectories-{safe}.png"
+            )
     return paths

@@ -12,14 +12,35 @@ from .suite import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION
 
 
 def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m linefollow.benchmark", description=f"Benchmark line-following policies on suite v{SUITE_VERSION}.")
-    p.add_argument("--policy", action="append", default=None,
-                   help="kz, section6, paper, random, zero, or a saved policy file (.npz, or a PPO model .zip with the sb3 extra); repeat it (default: kz, section6, paper, random)")
-    p.add_argument("--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)")
-    p.add_argument("--tracks", nargs="+", default=None, help="only these tracks (default: the whole suite)")
-    p.add_argument("--conditions", nargs="+", default=None, help=f"only these conditions ({', '.join(c.name for c in CONDITIONS)})")
+    p = argparse.ArgumentParser(
+        prog="python -m linefollow.benchmark",
+        description=f"Benchmark line-following policies on suite v{SUITE_VERSION}.",
+    )
+    p.add_argument(
+        "--policy",
+        action="append",
+        default=None,
+        help="kz, section6, paper, random, zero, or a saved policy file (.npz, or a PPO model .zip with the sb3 extra); repeat it (default: kz, section6, paper, random)",
+    )
+    p.add_argument(
+        "--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)"
+    )
+    p.add_argument(
+        "--tracks", nargs="+", default=None, help="only these tracks (default: the whole suite)"
+    )
+    p.add_argument(
+        "--conditions",
+        nargs="+",
+        default=None,
+        help=f"only these conditions ({', '.join(c.name for c in CONDITIONS)})",
+    )
     p.add_argument("--seeds", type=int, default=None, help="only the first N seeds of the suite")
-    p.add_argument("--duration", type=float, default=None, help="episode length in seconds (default: the suite's)")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="episode length in seconds (default: the suite's)",
+    )
     p.add_argument("--plot-track", default="paper", help="track of the trajectory picture")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -40,13 +61,21 @@ def main(argv: Optional[List[str]] = None) -> int:
     policies = a.policy or ["kz", "section6", "paper", "random"]
     t0 = time.perf_counter()
     try:
-        res = run_benchmark(policies, suite, progress=not a.quiet, centre_lines=[] if a.no_plots else [a.plot_track])
-    except ImportError as exc:  # a policy needs an extra (e.g. sb3 for a .zip): say which, no traceback
+        res = run_benchmark(
+            policies, suite, progress=not a.quiet, centre_lines=[] if a.no_plots else [a.plot_track]
+        )
+    except (
+        ImportError
+    ) as exc:  # a policy needs an extra (e.g. sb3 for a .zip): say which, no traceback
         print(f"python -m linefollow.benchmark: {exc}", file=sys.stderr)
         return 2
     paths = write_outputs(res, a.out, plot_track=a.plot_track, pictures=not a.no_plots)
     print((paths["markdown"]).read_text())
-    print(f"{len(res.rows)} episodes in {time.perf_counter() - t0:.1f} s; wrote " + ", ".join(str(p) for p in paths.values()), file=sys.stderr)
+    print(
+        f"{len(res.rows)} episodes in {time.perf_counter() - t0:.1f} s; wrote "
+        + ", ".join(str(p) for p in paths.values()),
+        file=sys.stderr,
+    )
     return 0
 
 

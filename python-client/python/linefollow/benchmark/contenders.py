@@ -33,8 +33,13 @@ class Contender:
 def kz(k: Optional[float] = None) -> Contender:
     """ω = k·Z on the suite's horizon row (default k = 4·V0/H², the paper's critically damped choice)."""
     return Contender(
-        "kz", lambda envs: KZ(envs, k=k),
-        {"law": "k·Z (paper, section 4)", "k": "4·V0/H²" if k is None else k, "route": "the server's reference_omega"},
+        "kz",
+        lambda envs: KZ(envs, k=k),
+        {
+            "law": "k·Z (paper, section 4)",
+            "k": "4·V0/H²" if k is None else k,
+            "route": "the server's reference_omega",
+        },
         {"reference_law": "kz"},
     )
 
@@ -42,7 +47,8 @@ def kz(k: Optional[float] = None) -> Contender:
 def section6() -> Contender:
     """The curvature-adaptive gain of section 6 (Rust ``controllers::Section6Law``)."""
     return Contender(
-        "section6", Reference,
+        "section6",
+        Reference,
         {"law": "section 6: k(c) = V0(1+√(1−H²c²))/H²", "route": "the server's reference_omega"},
         {"reference_law": "section6"},
     )
@@ -52,8 +58,12 @@ def paper() -> Contender:
     """The paper's full system (Rust ``controllers::PaperLaw``): section 6 with camera pan, speed
     modulation, adaptive horizon and the width check; it drives V and the pan as well as ω."""
     return Contender(
-        "paper", Reference,
-        {"law": "sections 6-8: pan, speed from the curvature, adaptive horizon, width check", "route": "the server's reference_omega, reference_v, reference_pan"},
+        "paper",
+        Reference,
+        {
+            "law": "sections 6-8: pan, speed from the curvature, adaptive horizon, width check",
+            "route": "the server's reference_omega, reference_v, reference_pan",
+        },
         {"reference_law": "paper", "control_speed": True, "control_pan": True},
     )
 
@@ -74,16 +84,29 @@ class RandomActions:
 
 
 def random_policy(seed: int = 0) -> Contender:
-    return Contender("random", lambda envs: RandomActions(envs, seed), {"law": "uniform random actions", "seed": seed})
+    return Contender(
+        "random",
+        lambda envs: RandomActions(envs, seed),
+        {"law": "uniform random actions", "seed": seed},
+    )
 
 
 def straight_policy() -> Contender:
-    return Contender("zero", lambda envs: (lambda obs, inf: np.zeros(envs.action_space.shape, np.float32)), {"law": "ω = 0"})
+    return Contender(
+        "zero",
+        lambda envs: lambda obs, inf: np.zeros(envs.action_space.shape, np.float32),
+        {"law": "ω = 0"},
+    )
 
 
 def from_callable(policy: Callable[..., np.ndarray], name: Optional[str] = None) -> Contender:
     """Any batched callable ``policy(obs, info) -> actions (N, dim)``."""
-    label = name or getattr(policy, "name", None) or getattr(policy, "__name__", None) or type(policy).__name__
+    label = (
+        name
+        or getattr(policy, "name", None)
+        or getattr(policy, "__name__", None)
+        or type(policy).__name__
+    )
     desc: Dict[str, Any] = {"law": "callable", "type": type(policy).__name__}
     meta = getattr(policy, "meta", None)
     if meta:
@@ -125,12 +148,18 @@ def resolve(spec: Any) -> Contender:
         return spec
     if isinstance(spec, (str, Path)):
         s = str(spec)
-        named: Dict[str, Callable[[], Contender]] = {**LAWS, "random": random_policy, "zero": straight_policy}
+        named: Dict[str, Callable[[], Contender]] = {
+            **LAWS,
+            "random": random_policy,
+            "zero": straight_policy,
+        }
         if s in named:
             return named[s]()
         if Path(s).is_file():
             return from_sb3_file(s) if s.endswith(".zip") else from_file(s)
-        raise ValueError(f"unknown policy {s!r}: give one of {sorted(named)} or the path of a saved policy (.npz, or a PPO .zip)")
+        raise ValueError(
+            f"unknown policy {s!r}: give one of {sorted(named)} or the path of a saved policy (.npz, or a PPO .zip)"
+        )
     if callable(spec):
         return from_callable(spec)
     raise TypeError(f"cannot benchmark {spec!r}: give a name, a file, a contender or a callable")

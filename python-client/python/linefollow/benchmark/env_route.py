@@ -48,16 +48,24 @@ def run_episodes(
     """
     n = len(seeds)
     envs = gym.make_vec(
-        "LineFollow-v1", num_envs=n, autoreset_mode="disabled", max_omega=max_omega, **{**env_options, "max_steps": int(max_steps)}
+        "LineFollow-v1",
+        num_envs=n,
+        autoreset_mode="disabled",
+        max_omega=max_omega,
+        **{**env_options, "max_steps": int(max_steps)},
     )
     try:
         policy = bind(envs)
         obs, info = envs.reset(seed=[int(s) for s in seeds])
-        cols: Dict[str, List[np.ndarray]] = {k: [np.asarray(info[k], dtype=np.float64)] for k in _FIELDS}
+        cols: Dict[str, List[np.ndarray]] = {
+            k: [np.asarray(info[k], dtype=np.float64)] for k in _FIELDS
+        }
         done = np.zeros(n, dtype=bool)
         end = np.full(n, max_steps, dtype=np.int64)
         terminated = np.zeros(n, dtype=bool)
-        final: List[Dict[str, float]] = [{k: float(info[k][i]) for k in FINAL_FIELDS} for i in range(n)]
+        final: List[Dict[str, float]] = [
+            {k: float(info[k][i]) for k in FINAL_FIELDS} for i in range(n)
+        ]
         step = 0
         while not done.all() and step < max_steps:
             actions = np.asarray(policy(obs, info))
@@ -111,7 +119,13 @@ def track_info(env_options: Mapping[str, Any]) -> TrackInfo:
 
     def read(envs: Any) -> TrackInfo:
         ref = envs.reference
-        return TrackInfo(str(envs.config["track"]), envs.track_length_m, bool(envs.track_closed), float(ref["horizon_m"]), float(ref["k"]))
+        return TrackInfo(
+            str(envs.config["track"]),
+            envs.track_length_m,
+            bool(envs.track_closed),
+            float(ref["horizon_m"]),
+            float(ref["k"]),
+        )
 
     return _handshake({**env_options, "reference_law": "kz"}, read)
 

@@ -50,7 +50,9 @@ class Trace:
     final: Dict[str, float] = field(default_factory=dict)
 
 
-def episode_metrics(final: Mapping[str, Any], *, terminated: bool, ideal_progress_m: float) -> Dict[str, Any]:
+def episode_metrics(
+    final: Mapping[str, Any], *, terminated: bool, ideal_progress_m: float
+) -> Dict[str, Any]:
     """The metrics of one episode (SI units) from its final record ``final``.
 
     - from the server (``EpisodeStats``): ``mean_abs_error_m``, ``rms_error_m``, ``max_abs_error_m``

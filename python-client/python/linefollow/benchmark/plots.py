@@ -66,12 +66,25 @@ def error_boxes(results: Results, path: Union[str, Path], condition: str = "clea
     policies = results.policies()
     data = []
     for p in policies:
-        errs = [np.abs(tr.lateral_error) for (pol, _, cond, _), tr in results.traces.items() if pol == p and cond == condition]
-        data.append(np.maximum(np.concatenate(errs) * 1e3, _FLOOR_MM) if errs else np.array([np.nan]))
+        errs = [
+            np.abs(tr.lateral_error)
+            for (pol, _, cond, _), tr in results.traces.items()
+            if pol == p and cond == condition
+        ]
+        data.append(
+            np.maximum(np.concatenate(errs) * 1e3, _FLOOR_MM) if errs else np.array([np.nan])
+        )
     fig = _figure(7.2, 4.4)
     ax = fig.add_subplot()
     colours = _colours(len(policies))
-    boxes = ax.boxplot(data, whis=(5, 95), showfliers=False, widths=0.5, patch_artist=True, medianprops={"color": "black"})
+    boxes = ax.boxplot(
+        data,
+        whis=(5, 95),
+        showfliers=False,
+        widths=0.5,
+        patch_artist=True,
+        medianprops={"color": "black"},
+    )
     for patch, colour in zip(boxes["boxes"], colours):
         patch.set_facecolor((*colour[:3], 0.35))
         patch.set_edgecolor(colour)
@@ -86,15 +99,31 @@ def error_boxes(results: Results, path: Union[str, Path], condition: str = "clea
     ax.set_ylabel("|lateral error| (mm)")
     ax.set_title(f"|lateral error| per policy, {condition}")
     ax.grid(axis="y", which="major", color="0.88")
-    ax.set_xlabel("box: quartiles · whiskers: 5–95 % · dot: max · number: median (mm)", fontsize=9, color="0.35")
+    ax.set_xlabel(
+        "box: quartiles · whiskers: 5–95 % · dot: max · number: median (mm)",
+        fontsize=9,
+        color="0.35",
+    )
     return _save(fig, path)
 
 
-def top_view(ax: "Axes", centre_line: Optional[np.ndarray], paths: Sequence[Tuple[str, np.ndarray, np.ndarray]]) -> None:
+def top_view(
+    ax: "Axes",
+    centre_line: Optional[np.ndarray],
+    paths: Sequence[Tuple[str, np.ndarray, np.ndarray]],
+) -> None:
     """The one top view: the centre line as a wide grey band, each ``(label, x, y)`` path as a
     line ending in a dot, equal aspect, metres on both axes."""
     if centre_line is not None and len(centre_line):
-        ax.plot(centre_line[:, 0], centre_line[:, 1], color=CENTRE_LINE_GREY, linewidth=6, solid_capstyle="round", label="centre line", zorder=1)
+        ax.plot(
+            centre_line[:, 0],
+            centre_line[:, 1],
+            color=CENTRE_LINE_GREY,
+            linewidth=6,
+            solid_capstyle="round",
+            label="centre line",
+            zorder=1,
+        )
     for (label, x, y), colour in zip(paths, _colours(len(paths))):
         ax.plot(x, y, color=colour, linewidth=1.4, label=label, zorder=2)
         if len(x):
@@ -105,7 +134,13 @@ def top_view(ax: "Axes", centre_line: Optional[np.ndarray], paths: Sequence[Tupl
     ax.grid(color="0.92")
 
 
-def trajectories(results: Results, track: str, path: Union[str, Path], seed: Optional[int] = None, condition: Optional[str] = None) -> Path:
+def trajectories(
+    results: Results,
+    track: str,
+    path: Union[str, Path],
+    seed: Optional[int] = None,
+    condition: Optional[str] = None,
+) -> Path:
     """The path of P for every policy on ``track`` (one seed: the first) over the centre line,
     with each policy's mean |e| (and when it lost the line) in the legend, below the map.
     ``condition``: by default "clean", or the suite's first condition where clean was not run."""
@@ -120,7 +155,9 @@ def trajectories(results: Results, track: str, path: Union[str, Path], seed: Opt
     labels = []
     for p, tr in traces:
         lost = f", lost at {tr.t[-1]:.1f} s" if tr.terminated and len(tr.t) else ""
-        labels.append((f"{p}: mean |e| {np.mean(np.abs(tr.lateral_error)) * 1e3:.1f} mm{lost}", tr.x, tr.y))
+        labels.append(
+            (f"{p}: mean |e| {np.mean(np.abs(tr.lateral_error)) * 1e3:.1f} mm{lost}", tr.x, tr.y)
+        )
     fig = _figure(6.4, 7.4)
     ax = fig.add_subplot()
     top_view(ax, results.centre_lines.get(track), labels)

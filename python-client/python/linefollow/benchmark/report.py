@@ -32,7 +32,9 @@ def _summary(rows: Sequence[Dict[str, Any]]) -> List[str]:
     laps = [r["laps"] for r in rows if r["laps"] is not None]
     cells.insert(4, f"{np.mean(laps):.2f}" if laps else "–")
     lost = [r["lost_at_s"] for r in rows if r["lost_at_s"] is not None]
-    cells.insert(5, f"{len(lost)}/{len(rows)}" + (f" (median {np.median(lost):.1f} s)" if lost else ""))
+    cells.insert(
+        5, f"{len(lost)}/{len(rows)}" + (f" (median {np.median(lost):.1f} s)" if lost else "")
+    )
     return cells
 
 
@@ -51,12 +53,23 @@ def markdown(results: Results, by: str = "track_group") -> str:
         "",
     ]
     for cond in [c.name for c in s.conditions]:
-        out += [f"**{cond}, whole suite**", "", "| policy | " + " | ".join(headers) + " |", "|---" * (len(headers) + 1) + "|"]
+        out += [
+            f"**{cond}, whole suite**",
+            "",
+            "| policy | " + " | ".join(headers) + " |",
+            "|---" * (len(headers) + 1) + "|",
+        ]
         for p in results.policies():
             rows = results.select(policy=p, condition=cond)
             if rows:
                 out.append(f"| {p} | " + " | ".join(_summary(rows)) + " |")
-        out += ["", f"**{cond}, by {by.replace('_', ' ')}**", "", f"| {by.replace('_', ' ')} | policy | " + " | ".join(headers) + " |", "|---" * (len(headers) + 2) + "|"]
+        out += [
+            "",
+            f"**{cond}, by {by.replace('_', ' ')}**",
+            "",
+            f"| {by.replace('_', ' ')} | policy | " + " | ".join(headers) + " |",
+            "|---" * (len(headers) + 2) + "|",
+        ]
         groups: Dict[str, None] = {}
         for r in results.rows:
             groups.setdefault(r[by], None)
@@ -66,9 +79,11 @@ def markdown(results: Results, by: str = "track_group") -> str:
                 if rows:
                     out.append(f"| {g} | {p} | " + " | ".join(_summary(rows)) + " |")
         out.append("")
-    out.append("e: lateral error of P; completion: progress / (V0 × episode length); lost: episodes that "
-               f"terminated (line out of view for {default_of('termination.lost_timeout_s'):g} s or "
-               f"|e| > {default_of('termination.max_lateral_m'):g} m), with the median time.")
+    out.append(
+        "e: lateral error of P; completion: progress / (V0 × episode length); lost: episodes that "
+        f"terminated (line out of view for {default_of('termination.lost_timeout_s'):g} s or "
+        f"|e| > {default_of('termination.max_lateral_m'):g} m), with the median time."
+    )
     return "\n".join(out) + "\n"
 
 

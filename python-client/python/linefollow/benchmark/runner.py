@@ -66,22 +66,48 @@ def run_benchmark(
                 options = suite.env_options(case.track, max_steps, cond)
                 for c in contenders:
                     bar.set_description(f"{c.name} {case.track}")
-                    traces, config = env_route.run_episodes(c.binder, {**options, **c.env_options}, suite.seeds, max_steps, suite.max_omega)
+                    traces, config = env_route.run_episodes(
+                        c.binder,
+                        {**options, **c.env_options},
+                        suite.seeds,
+                        max_steps,
+                        suite.max_omega,
+                    )
                     for seed, tr in zip(suite.seeds, traces):
-                        m = episode_metrics(tr.final, terminated=tr.terminated, ideal_progress_m=ideal)
-                        res.rows.append({
-                            "suite_version": suite.version, "policy": c.name,
-                            "policy_config": json.dumps(c.description, sort_keys=True, default=str),
-                            "track": case.track, "track_group": case.group, "track_length_m": info.length_m, "closed": info.closed,
-                            "condition": cond.name, "sensor_noise_std": cond.sensor_noise_std, "gain_jitter": cond.gain_jitter,
-                            "offset_jitter": cond.offset_jitter, "ramp_jitter": cond.ramp_jitter,
-                            "seed": int(seed), "max_steps": max_steps, "dt": suite.dt, "v0": suite.v0,
-                            "width": suite.width, "height": suite.height, "lateral_std_m": suite.lateral_std_m,
-                            "heading_std_rad": suite.heading_std_rad, "max_omega": suite.max_omega,
-                            "horizon_m": info.horizon_m, "kz_gain": info.kz_gain,
-                            "env_config": json.dumps(config, sort_keys=True),
-                            **m,
-                        })
+                        m = episode_metrics(
+                            tr.final, terminated=tr.terminated, ideal_progress_m=ideal
+                        )
+                        res.rows.append(
+                            {
+                                "suite_version": suite.version,
+                                "policy": c.name,
+                                "policy_config": json.dumps(
+                                    c.description, sort_keys=True, default=str
+                                ),
+                                "track": case.track,
+                                "track_group": case.group,
+                                "track_length_m": info.length_m,
+                                "closed": info.closed,
+                                "condition": cond.name,
+                                "sensor_noise_std": cond.sensor_noise_std,
+                                "gain_jitter": cond.gain_jitter,
+                                "offset_jitter": cond.offset_jitter,
+                                "ramp_jitter": cond.ramp_jitter,
+                                "seed": int(seed),
+                                "max_steps": max_steps,
+                                "dt": suite.dt,
+                                "v0": suite.v0,
+                                "width": suite.width,
+                                "height": suite.height,
+                                "lateral_std_m": suite.lateral_std_m,
+                                "heading_std_rad": suite.heading_std_rad,
+                                "max_omega": suite.max_omega,
+                                "horizon_m": info.horizon_m,
+                                "kz_gain": info.kz_gain,
+                                "env_config": json.dumps(config, sort_keys=True),
+                                **m,
+                            }
+                        )
                         if keep_traces:
                             res.traces[(c.name, case.track, cond.name, int(seed))] = tr
                     bar.update(len(suite.seeds))

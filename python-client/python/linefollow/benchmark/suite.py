@@ -42,39 +42,89 @@ class Condition:
 
     def env_options(self) -> Dict[str, Any]:
         """Environment keywords for this condition."""
-        opts: Dict[str, Any] = {"sensor": dict(noise_std=self.sensor_noise_std, gain_jitter=self.gain_jitter,
-                                               offset_jitter=self.offset_jitter, ramp_jitter=self.ramp_jitter)}
+        opts: Dict[str, Any] = {
+            "sensor": dict(
+                noise_std=self.sensor_noise_std,
+                gain_jitter=self.gain_jitter,
+                offset_jitter=self.offset_jitter,
+                ramp_jitter=self.ramp_jitter,
+            )
+        }
         if self.randomization:
-            opts["randomization"] = {k: dict(v) if isinstance(v, tuple) else v for k, v in self.randomization}
+            opts["randomization"] = {
+                k: dict(v) if isinstance(v, tuple) else v for k, v in self.randomization
+            }
         return opts
 
 
 CLEAN = Condition("clean", note="the rendered frame as is")
-SENSOR_NOISE = Condition("sensor-noise", sensor_noise_std=20.0, note="Gaussian pixel noise, σ = 20 grey levels")
+SENSOR_NOISE = Condition(
+    "sensor-noise", sensor_noise_std=20.0, note="Gaussian pixel noise, σ = 20 grey levels"
+)
 LIGHTING = Condition(
-    "lighting", gain_jitter=0.3, offset_jitter=20.0, ramp_jitter=60.0,
+    "lighting",
+    gain_jitter=0.3,
+    offset_jitter=20.0,
+    ramp_jitter=60.0,
     note="per-episode gain 1 ± 0.3, offset ± 20, shadow ramp ± 60 grey levels",
 )
 DISTRACTORS = Condition(
-    "distractors", randomization=(("line", (("crossing_rate_per_m", 0.5), ("distractor_rate_per_m", 0.5), ("patch_rate_per_m", 0.5))),),
+    "distractors",
+    randomization=(
+        (
+            "line",
+            (
+                ("crossing_rate_per_m", 0.5),
+                ("distractor_rate_per_m", 0.5),
+                ("patch_rate_per_m", 0.5),
+            ),
+        ),
+    ),
     note="other white objects in view (section 7): crossing lines and junctions, parallel lines, paper, tape and glare, 0.5 of each per metre",
 )
 GAPS = Condition(
-    "gaps", randomization=(("line", (("gap_rate_per_m", 1.0), ("gap_length_m", 0.1))),),
+    "gaps",
+    randomization=(("line", (("gap_rate_per_m", 1.0), ("gap_length_m", 0.1))),),
     note="a worn line: 1 gap per metre, each 3-10 cm long",
 )
 CAMERA_LENS = Condition(
-    "camera-lens", randomization=(("camera", (("height_jitter_m", 0.01), ("tilt_jitter_deg", 3.0), ("pan_offset_jitter_deg", 3.0),
-                                              ("hfov_jitter_deg", 3.0), ("k1_jitter", 0.1), ("k2_jitter", 0.02))),),
+    "camera-lens",
+    randomization=(
+        (
+            "camera",
+            (
+                ("height_jitter_m", 0.01),
+                ("tilt_jitter_deg", 3.0),
+                ("pan_offset_jitter_deg", 3.0),
+                ("hfov_jitter_deg", 3.0),
+                ("k1_jitter", 0.1),
+                ("k2_jitter", 0.02),
+            ),
+        ),
+    ),
     note="the camera mounted a little off (height ± 1 cm, tilt, pan and field of view ± 3°) with a distorting lens (k1 ± 0.1, k2 ± 0.02)",
 )
 LATENCY = Condition(
-    "latency", randomization=(("robot", (("latency_min_steps", 1), ("latency_max_steps", 3))),),
+    "latency",
+    randomization=(("robot", (("latency_min_steps", 1), ("latency_max_steps", 3))),),
     note="the action applies 1-3 control periods late (40-120 ms, drawn per episode)",
 )
-FULL = Condition("full", randomization=(("preset", "full"),), note='randomization="full": every item of the randomized world at its moderate value')
+FULL = Condition(
+    "full",
+    randomization=(("preset", "full"),),
+    note='randomization="full": every item of the randomized world at its moderate value',
+)
 #: Every condition of the suite, in order.
-CONDITIONS: Tuple[Condition, ...] = (CLEAN, SENSOR_NOISE, LIGHTING, DISTRACTORS, GAPS, CAMERA_LENS, LATENCY, FULL)
+CONDITIONS: Tuple[Condition, ...] = (
+    CLEAN,
+    SENSOR_NOISE,
+    LIGHTING,
+    DISTRACTORS,
+    GAPS,
+    CAMERA_LENS,
+    LATENCY,
+    FULL,
+)
 
 
 @dataclass(frozen=True)
@@ -145,12 +195,17 @@ class Suite:
         """Episode length in steps on a track of this length."""
         steps = int(round(self.duration_s / self.dt))
         if not closed:
-            steps = min(steps, int((length_m - self.open_track_margin_m) / (abs(self.v0) * self.dt)))
+            steps = min(
+                steps, int((length_m - self.open_track_margin_m) / (abs(self.v0) * self.dt))
+            )
         return max(steps, 1)
 
     def subset(
-        self, tracks: Optional[Sequence[str]] = None, seeds: Optional[Sequence[int]] = None,
-        conditions: Optional[Sequence[str]] = None, **changes: Any,
+        self,
+        tracks: Optional[Sequence[str]] = None,
+        seeds: Optional[Sequence[int]] = None,
+        conditions: Optional[Sequence[str]] = None,
+        **changes: Any,
     ) -> "Suite":
         """A smaller (or changed) suite; its rows still say exactly what ran."""
         s = self

@@ -27,7 +27,11 @@ class CEMConfig:
     """The training budget and set-up (stored in the saved policy)."""
 
     #: Training tracks: none of them is in the benchmark suite (held out: all suite tracks).
-    tracks: Tuple[str, ...] = ("random:seed=1000", "random:seed=1001", "circle:radius=0.5,clockwise=true")
+    tracks: Tuple[str, ...] = (
+        "random:seed=1000",
+        "random:seed=1001",
+        "circle:radius=0.5,clockwise=true",
+    )
     iterations: int = 20
     population: int = 24
     elite: int = 6
@@ -65,7 +69,16 @@ def _batched_actions(features: np.ndarray, thetas: np.ndarray, per: int) -> np.n
     return a[:, None]
 
 
-def _returns(envs: Any, thetas: np.ndarray, per: int, seeds: List[int], steps: int, rows: int, cols: int, effort_weight: float) -> Tuple[np.ndarray, int]:
+def _returns(
+    envs: Any,
+    thetas: np.ndarray,
+    per: int,
+    seeds: List[int],
+    steps: int,
+    rows: int,
+    cols: int,
+    effort_weight: float,
+) -> Tuple[np.ndarray, int]:
     """Mean return (minus the effort penalty) per candidate on its ``per`` episodes, and the env-steps spent."""
     n = envs.num_envs
     obs, _ = envs.reset(seed=seeds)
@@ -87,7 +100,11 @@ def _returns(envs: Any, thetas: np.ndarray, per: int, seeds: List[int], steps: i
     return total.reshape(-1, per).mean(axis=1), used
 
 
-def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], None]] = None, stamp: Optional[Dict[str, Any]] = None) -> CEMResult:
+def train_cem(
+    config: CEMConfig = CEMConfig(),
+    log: Optional[Callable[[str], None]] = None,
+    stamp: Optional[Dict[str, Any]] = None,
+) -> CEMResult:
     """Trains a linear pixel policy; returns it with the per-iteration history. ``stamp`` is added
     to the saved policy's metadata (e.g. the benchmark suite version it is meant for)."""
     log = log or (lambda s: print(s, file=sys.stderr))
@@ -101,9 +118,18 @@ def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], Non
     started = time.perf_counter()
     envs_list = [
         gym.make_vec(
-            "LineFollow-v1", num_envs=n, autoreset_mode="disabled", track=t, width=c.width, height=c.height,
-            max_steps=c.episode_steps, max_omega=c.max_omega, lateral_std_m=c.lateral_std_m,
-            heading_std_rad=c.heading_std_rad, random_progress=True, reference_k=None,
+            "LineFollow-v1",
+            num_envs=n,
+            autoreset_mode="disabled",
+            track=t,
+            width=c.width,
+            height=c.height,
+            max_steps=c.episode_steps,
+            max_omega=c.max_omega,
+            lateral_std_m=c.lateral_std_m,
+            heading_std_rad=c.heading_std_rad,
+            random_progress=True,
+            reference_k=None,
             lateral_weight=c.lateral_weight,
         )
         for t in c.tracks
@@ -118,8 +144,12 @@ def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], Non
             score = np.zeros(c.population)
             for k, envs in enumerate(envs_list):
                 base = 100_000 * it + 1000 * k
-                seeds = [base + j for _ in range(c.population) for j in range(per)]  # same seeds for every candidate
-                ret, used = _returns(envs, thetas, per, seeds, c.episode_steps, c.rows, c.cols, c.effort_weight)
+                seeds = [
+                    base + j for _ in range(c.population) for j in range(per)
+                ]  # same seeds for every candidate
+                ret, used = _returns(
+                    envs, thetas, per, seeds, c.episode_steps, c.rows, c.cols, c.effort_weight
+                )
                 score += ret / len(envs_list)
                 env_steps += used
             order = np.argsort(score)[::-1]
@@ -128,14 +158,29 @@ def train_cem(config: CEMConfig = CEMConfig(), log: Optional[Callable[[str], Non
                 best_score, best_theta = float(score[order[0]]), thetas[order[0]].copy()
             mean = elite.mean(axis=0)
             std = np.maximum(elite.std(axis=0), c.min_std)
-            row = {"iteration": it, "best": float(score[order[0]]), "mean_of_elite": float(score[order[: c.elite]].mean()), "score_of_mean": float(score[0])}
+            row = {
+                "iteration": it,
+                "best": float(score[order[0]]),
+                "mean_of_elite": float(score[order[: c.elite]].mean()),
+                "score_of_mean": float(score[0]),
+            }
             history.append(row)
-            log(f"cem {it + 1}/{c.iterations}: best {row['best']:.1f}, elite {row['mean_of_elite']:.1f}, mean policy {row['score_of_mean']:.1f} (mean return per episode of {c.episode_steps} steps; at most about 1 per step)")
+            log(
+                f"cem {it + 1}/{c.iterations}: best {row['best']:.1f}, elite {row['mean_of_elite']:.1f}, mean policy {row['score_of_mean']:.1f} (mean return per episode of {c.episode_steps} steps; at most about 1 per step)"
+            )
     finally:
         for envs in envs_list:
             envs.close()
     wall = time.perf_counter() - started
     # The policy is the final mean (the average of the last elite), not the best single draw.
-    meta = {**(stamp or {}), "trainer": "cem", "config": asdict(c), "wall_s": wall, "env_steps": env_steps, "best_score": best_score, "history": history}
+    meta = {
+        **(stamp or {}),
+        "trainer": "cem",
+        "config": asdict(c),
+        "wall_s": wall,
+        "env_steps": env_steps,
+        "best_score": best_score,
+        "history": history,
+    }
     policy = LinearPixelPolicy.from_vector(mean, c.rows, c.cols, meta)
     return CEMResult(policy, history, wall, env_steps)

@@ -52,7 +52,9 @@ class LinearPixelPolicy:
         return self.rows * self.cols + 1
 
     @staticmethod
-    def from_vector(theta: np.ndarray, rows: int, cols: int, meta: Optional[Dict[str, Any]] = None) -> "LinearPixelPolicy":
+    def from_vector(
+        theta: np.ndarray, rows: int, cols: int, meta: Optional[Dict[str, Any]] = None
+    ) -> "LinearPixelPolicy":
         theta = np.asarray(theta, dtype=np.float64)
         return LinearPixelPolicy(theta[:-1].copy(), float(theta[-1]), rows, cols, dict(meta or {}))
 
@@ -71,9 +73,20 @@ class LinearPixelPolicy:
         path = Path(path)
         # A fresh clone has no runs/: training must not end in a missing folder.
         path.parent.mkdir(parents=True, exist_ok=True)
-        header = {"format": FORMAT, "format_version": FORMAT_VERSION, "rows": self.rows, "cols": self.cols, "meta": self.meta}
+        header = {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "rows": self.rows,
+            "cols": self.cols,
+            "meta": self.meta,
+        }
         with open(path, "wb") as f:
-            np.savez(f, weights=self.weights, bias=np.array(self.bias), header=np.array(json.dumps(header)))
+            np.savez(
+                f,
+                weights=self.weights,
+                bias=np.array(self.bias),
+                header=np.array(json.dumps(header)),
+            )
         return path
 
     @staticmethod
@@ -82,5 +95,13 @@ class LinearPixelPolicy:
         with np.load(path, allow_pickle=False) as z:
             header = json.loads(str(z["header"]))
             if header.get("format") != FORMAT or header.get("format_version") != FORMAT_VERSION:
-                raise ValueError(f"{path} is not a {FORMAT} v{FORMAT_VERSION} file (header {header})")
-            return LinearPixelPolicy(np.array(z["weights"], dtype=np.float64), float(z["bias"]), int(header["rows"]), int(header["cols"]), header.get("meta", {}))
+                raise ValueError(
+                    f"{path} is not a {FORMAT} v{FORMAT_VERSION} file (header {header})"
+                )
+            return LinearPixelPolicy(
+                np.array(z["weights"], dtype=np.float64),
+                float(z["bias"]),
+                int(header["rows"]),
+                int(header["cols"]),
+                header.get("meta", {}),
+            )

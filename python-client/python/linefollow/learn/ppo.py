@@ -43,9 +43,19 @@ try:
     from stable_baselines3.common.vec_env import VecNormalize
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 except ImportError as exc:  # the message names the extra
-    raise ImportError(f"linefollow.learn.ppo needs stable-baselines3 and torch: pip install 'linefollow[sb3]' ({exc})") from exc
+    raise ImportError(
+        f"linefollow.learn.ppo needs stable-baselines3 and torch: pip install 'linefollow[sb3]' ({exc})"
+    ) from exc
 
-from .ppo_core import TRAIN_TRACKS, VALIDATION_TRACKS, AgentState, downsample, episode_starts, peaked_reward, summarize
+from .ppo_core import (
+    TRAIN_TRACKS,
+    VALIDATION_TRACKS,
+    AgentState,
+    downsample,
+    episode_starts,
+    peaked_reward,
+    summarize,
+)
 from .sb3_core import SB3Steps
 
 
@@ -104,8 +114,16 @@ class Recipe:
     eval_duration_s: float = 20.0
     #: stop (keeping the best model) after this many seconds of training; 0: no limit
     max_wall_s: float = 0.0
-    env: Dict[str, Any] = field(default_factory=lambda: dict(
-        width=80, height=60, max_steps=750, lateral_std_m=0.02, heading_std_rad=0.1, random_progress=True))
+    env: Dict[str, Any] = field(
+        default_factory=lambda: dict(
+            width=80,
+            height=60,
+            max_steps=750,
+            lateral_std_m=0.02,
+            heading_std_rad=0.1,
+            random_progress=True,
+        )
+    )
 
 
 class TrackMixVecEnv(VecEnv):
@@ -118,8 +136,11 @@ class TrackMixVecEnv(VecEnv):
         env = dict(recipe.env)
         if recipe.reward_peak_m > 0:
             env["reward"] = dict(env.get("reward", {}), lateral_weight=0.0)
-        self.parts = [SB3Steps(recipe.envs_per_track, track=t, threads=1, **env, **c.env_options())
-                      for t in recipe.train_tracks for c in conditions]
+        self.parts = [
+            SB3Steps(recipe.envs_per_track, track=t, threads=1, **env, **c.env_options())
+            for t in recipe.train_tracks
+            for c in conditions
+        ]
         n = sum(p.num_envs for p in self.parts)
         self.agent = AgentState.from_recipe(n, _recipe_dict(recipe))
         if recipe.features == "frames":
@@ -156,12 +177,16 @@ class TrackMixVecEnv(VecEnv):
         infos: List[Dict[str, Any]] = [d for o in outs for d in o[3]]
         if self.recipe.reward_peak_m > 0:
             # infos of a done env describe the step that ended it (SB3Steps), as the reward does
-            rewards = peaked_reward(rewards, np.array([d["lateral_error"] for d in infos]), self.recipe.reward_peak_m)
+            rewards = peaked_reward(
+                rewards, np.array([d["lateral_error"] for d in infos]), self.recipe.reward_peak_m
+            )
         before = self.agent.frames.buf.copy()
         obs = self.agent.observe(frames, dones)
         for i in np.flatnonzero(dones):
             # the last observation of the episode, as the agent would have seen it
-            infos[i]["terminal_observation"] = self.agent.frames.last_with(before[i], infos[i]["terminal_observation"])
+            infos[i]["terminal_observation"] = self.agent.frames.last_with(
+                before[i], infos[i]["terminal_observation"]
+            )
         return obs, rewards, dones, infos
 
     def close(self) -> None:
@@ -172,9 +197,13 @@ class TrackMixVecEnv(VecEnv):
         return [getattr(self, attr_name) for _ in self._idx(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-        raise AttributeError(f"cannot set {attr_name!r}: the environments' configuration is fixed when the servers start")
+        raise AttributeError(
+            f"cannot set {attr_name!r}: the environments' configuration is fixed when the servers start"
+        )
 
-    def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> List[Any]:
+    def env_method(
+        self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
+    ) -> List[Any]:
         raise NotImplementedError(f"env_method({method_name!r}): the environments live in servers")
 
     def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> List[bool]:
@@ -216,17 +245,23 @@ def load(path: Union[str, Path], name: Optional[str] = None) -> PPOController:
     path = Path(path)
     recipe_path = path.with_suffix(".json")
     if not recipe_path.is_file():
-        raise FileNotFoundError(f"{recipe_path}: the recipe of {path.name} (stack, rate limit) must sit beside it")
+        raise FileNotFoundError(
+            f"{recipe_path}: the recipe of {path.name} (stack, rate limit) must sit beside it"
+        )
     recipe = json.loads(recipe_path.read_text())["recipe"]
     # the recipe's thread count (1): torch's default, one per core, spins on busy cores (35× slower, measured)
     torch.set_num_threads(int(recipe.get("torch_threads", 1)))
     data, params, _ = load_from_zip_file(str(path), device="cpu")
-    policy = data["policy_class"](data["observation_space"], data["action_space"], lambda _: 0.0, **data["policy_kwargs"])
+    policy = data["policy_class"](
+        data["observation_space"], data["action_space"], lambda _: 0.0, **data["policy_kwargs"]
+    )
     missing, unexpected = policy.load_state_dict(params["policy"], strict=False)
     # a shipped model may leave out the value network (evaluation never reads it); nothing else
     absent = [k for k in missing if not _is_value_part(k)]
     if absent or unexpected:
-        raise ValueError(f"{path.name}: the weights do not fit its policy (missing {absent}, unexpected {unexpected})")
+        raise ValueError(
+            f"{path.name}: the weights do not fit its policy (missing {absent}, unexpected {unexpected})"
+        )
     policy.set_training_mode(False)
     return PPOController(policy, recipe, name or path.stem)
 
@@ -262,23 +297,36 @@ def validation_suite(recipe: Recipe):
     """The validation set as a benchmark suite at the training resolution (clean condition)."""
     from ..benchmark.suite import DEFAULT_SUITE
 
-    return replace(DEFAULT_SUITE, version=f"{DEFAULT_SUITE.version}+validation",
-                   tracks=tuple(DEFAULT_SUITE.subset(tracks=VALIDATION_TRACKS).tracks), seeds=tuple(range(recipe.eval_seeds)),
-                   conditions=_conditions(recipe.eval_conditions), width=recipe.env["width"], height=recipe.env["height"], duration_s=recipe.eval_duration_s)
+    return replace(
+        DEFAULT_SUITE,
+        version=f"{DEFAULT_SUITE.version}+validation",
+        tracks=tuple(DEFAULT_SUITE.subset(tracks=VALIDATION_TRACKS).tracks),
+        seeds=tuple(range(recipe.eval_seeds)),
+        conditions=_conditions(recipe.eval_conditions),
+        width=recipe.env["width"],
+        height=recipe.env["height"],
+        duration_s=recipe.eval_duration_s,
+    )
 
 
 def law_figures(suite: Any) -> Dict[str, Dict[str, float]]:
     """k·Z's and section 6's figures on the validation episodes (the curve's reference lines)."""
     from ..benchmark import contenders, run_benchmark
 
-    res = run_benchmark([contenders.kz(), contenders.section6()], suite, progress=False, keep_traces=False)
-    return {name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")}
+    res = run_benchmark(
+        [contenders.kz(), contenders.section6()], suite, progress=False, keep_traces=False
+    )
+    return {
+        name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")
+    }
 
 
 def evaluate(controller: PPOController, suite: Any) -> Dict[str, float]:
     from ..benchmark import from_callable, run_benchmark
 
-    res = run_benchmark([from_callable(controller, "ppo")], suite, progress=False, keep_traces=False)
+    res = run_benchmark(
+        [from_callable(controller, "ppo")], suite, progress=False, keep_traces=False
+    )
     return summarize(res.rows)
 
 
@@ -334,23 +382,41 @@ def _conditions(names: Sequence[str]) -> Tuple[Any, ...]:
 def _policy(recipe: Recipe) -> Tuple[str, Dict[str, Any]]:
     """SB3's policy class name and keywords for the recipe's observation."""
     if recipe.features == "frames":
-        return "CnnPolicy", dict(share_features_extractor=False, log_std_init=recipe.log_std_init,
-                                 features_extractor_kwargs=dict(features_dim=recipe.features_dim))
+        return "CnnPolicy", dict(
+            share_features_extractor=False,
+            log_std_init=recipe.log_std_init,
+            features_extractor_kwargs=dict(features_dim=recipe.features_dim),
+        )
     arch = list(recipe.net_arch)
-    return "MlpPolicy", dict(net_arch=dict(pi=arch, vf=list(arch)), log_std_init=recipe.log_std_init)
+    return "MlpPolicy", dict(
+        net_arch=dict(pi=arch, vf=list(arch)), log_std_init=recipe.log_std_init
+    )
 
 
 def write_recipe(path: Path, recipe: Recipe, figures: Dict[str, Any]) -> None:
     import stable_baselines3
 
-    path.write_text(json.dumps({
-        "recipe": _recipe_dict(recipe), "validation_tracks": list(VALIDATION_TRACKS), "validation": figures,
-        "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
-                     "gymnasium": gym.__version__, "numpy": np.__version__},
-    }, indent=1))
+    path.write_text(
+        json.dumps(
+            {
+                "recipe": _recipe_dict(recipe),
+                "validation_tracks": list(VALIDATION_TRACKS),
+                "validation": figures,
+                "versions": {
+                    "stable_baselines3": stable_baselines3.__version__,
+                    "torch": torch.__version__,
+                    "gymnasium": gym.__version__,
+                    "numpy": np.__version__,
+                },
+            },
+            indent=1,
+        )
+    )
 
 
-def train(out: Union[str, Path], recipe: Optional[Recipe] = None, log: Any = None, verbose: int = 0) -> Dict[str, Any]:
+def train(
+    out: Union[str, Path], recipe: Optional[Recipe] = None, log: Any = None, verbose: int = 0
+) -> Dict[str, Any]:
     """Trains one PPO agent; writes ``best.zip`` + ``best.json`` (the best validation model),
     ``last.zip`` and ``curve.json`` (env-steps → validation figures) under ``out``."""
     import sys
@@ -373,9 +439,20 @@ def train(out: Union[str, Path], recipe: Optional[Recipe] = None, log: Any = Non
     lr0 = recipe.learning_rate
     learning_rate = (lambda remaining: lr0 * remaining) if recipe.lr_schedule == "linear" else lr0
     model = PPO(
-        policy, venv, n_steps=recipe.n_steps, batch_size=recipe.batch_size, n_epochs=recipe.n_epochs,
-        learning_rate=learning_rate, gamma=recipe.gamma, gae_lambda=recipe.gae_lambda, clip_range=recipe.clip_range,
-        ent_coef=recipe.ent_coef, target_kl=recipe.target_kl, seed=recipe.seed, device="cpu", verbose=verbose,
+        policy,
+        venv,
+        n_steps=recipe.n_steps,
+        batch_size=recipe.batch_size,
+        n_epochs=recipe.n_epochs,
+        learning_rate=learning_rate,
+        gamma=recipe.gamma,
+        gae_lambda=recipe.gae_lambda,
+        clip_range=recipe.clip_range,
+        ent_coef=recipe.ent_coef,
+        target_kl=recipe.target_kl,
+        seed=recipe.seed,
+        device="cpu",
+        verbose=verbose,
         policy_kwargs=policy_kwargs,
     )
     cb = ValidationCallback(recipe, out, log)
@@ -388,6 +465,11 @@ def train(out: Union[str, Path], recipe: Optional[Recipe] = None, log: Any = Non
     finally:
         venv.close()
     model.save(out / "last")
-    summary = {"wall_s": round(time.time() - t0, 1), "env_steps": int(model.num_timesteps), "best": cb.best, "curve": cb.curve}
+    summary = {
+        "wall_s": round(time.time() - t0, 1),
+        "env_steps": int(model.num_timesteps),
+        "best": cb.best,
+        "curve": cb.curve,
+    }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     return summary

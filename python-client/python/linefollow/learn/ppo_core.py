@@ -36,19 +36,27 @@ import numpy as np
 #: (right), and an S-curve of 0.4 m, 120° each way. None of them is a suite or validation track.
 TRAIN_TRACKS: Tuple[str, ...] = (
     *(f"random:seed={1000 + i}" for i in range(4)),
-    "circle:radius=0.35", "circle:radius=0.45,clockwise=true", "circle:radius=0.75,clockwise=true",
+    "circle:radius=0.35",
+    "circle:radius=0.45,clockwise=true",
+    "circle:radius=0.75,clockwise=true",
     "s-curve:radius=0.4,arc_deg=120",
 )
 #: Validation tracks, for keeping the best model: disjoint from the training tracks and the suite
 #: (a right-then-left S-curve of 0.5 m, 150°, so that choosing the best model looks at tight bends too).
 VALIDATION_TRACKS: Tuple[str, ...] = (
-    "circle:radius=0.5", "s-curve:radius=0.5,arc_deg=150", *(f"random:seed={2000 + i}" for i in range(3)))
+    "circle:radius=0.5",
+    "s-curve:radius=0.5,arc_deg=150",
+    *(f"random:seed={2000 + i}" for i in range(3)),
+)
 
 
 def check_disjoint(train: Sequence[str], validation: Sequence[str], suite: Sequence[str]) -> None:
     """Raises ValueError naming any track shared by two of the three sets."""
-    for a_name, a, b_name, b in (("training", train, "validation", validation), ("training", train, "suite", suite),
-                                 ("validation", validation, "suite", suite)):
+    for a_name, a, b_name, b in (
+        ("training", train, "validation", validation),
+        ("training", train, "suite", suite),
+        ("validation", validation, "suite", suite),
+    ):
         shared = sorted(set(a) & set(b))
         if shared:
             raise ValueError(f"{a_name} and {suite_name(b_name)} tracks overlap: {shared}")
@@ -81,11 +89,17 @@ class RateLimiter:
         if self.mode not in ("target", "rate"):
             raise ValueError(f"action mode must be 'target' or 'rate', got {self.mode!r}")
         if not (self.max_rate > 0 and np.isfinite(self.max_rate)):
-            raise ValueError(f"max_rate must be a finite number > 0 (rad/s per step), got {self.max_rate!r}")
+            raise ValueError(
+                f"max_rate must be a finite number > 0 (rad/s per step), got {self.max_rate!r}"
+            )
         if not (self.max_omega > 0 and np.isfinite(self.max_omega)):
-            raise ValueError(f"max_omega must be a finite number > 0 (rad/s), got {self.max_omega!r}")
+            raise ValueError(
+                f"max_omega must be a finite number > 0 (rad/s), got {self.max_omega!r}"
+            )
         if self.start_steps < 0 or (self.start_steps > 0 and not self.start_rate > 0):
-            raise ValueError(f"start_steps must be >= 0 and start_rate > 0 (rad/s per step), got {self.start_steps!r}, {self.start_rate!r}")
+            raise ValueError(
+                f"start_steps must be >= 0 and start_rate > 0 (rad/s per step), got {self.start_steps!r}, {self.start_rate!r}"
+            )
         self.omega = np.zeros(self.num_envs, dtype=np.float64)
         #: commands given so far in each env's episode
         self.age = np.zeros(self.num_envs, dtype=np.int64)
@@ -119,7 +133,9 @@ class FrameStack:
     (``reset(mask, frames)``) the history is filled with the first frame.
     """
 
-    def __init__(self, num_envs: int, height: int, width: int, stack: int = 2, max_omega: float = 2.0) -> None:
+    def __init__(
+        self, num_envs: int, height: int, width: int, stack: int = 2, max_omega: float = 2.0
+    ) -> None:
         if stack < 1:
             raise ValueError(f"stack must be >= 1 frame, got {stack}")
         self.stack = stack
@@ -135,7 +151,9 @@ class FrameStack:
         g = (np.asarray(omega, dtype=np.float64) / self.max_omega + 1.0) * 127.5
         return np.clip(np.rint(g), 0, 255).astype(np.uint8)
 
-    def reset(self, frames: np.ndarray, omega: np.ndarray, mask: Optional[np.ndarray] = None) -> np.ndarray:
+    def reset(
+        self, frames: np.ndarray, omega: np.ndarray, mask: Optional[np.ndarray] = None
+    ) -> np.ndarray:
         idx = slice(None) if mask is None else np.flatnonzero(mask)
         f = np.asarray(frames)[idx, ..., 0]
         self.buf[idx, ..., : self.stack] = f[..., None]
@@ -178,8 +196,16 @@ class RowStack:
     SCALE = 64.0
     ROW_NORMS = ("median", "ramp")
 
-    def __init__(self, num_envs: int, height: int, width: int, stack: int = 2, max_omega: float = 2.0,
-                 row_block: int = 4, row_norm: str = "median") -> None:
+    def __init__(
+        self,
+        num_envs: int,
+        height: int,
+        width: int,
+        stack: int = 2,
+        max_omega: float = 2.0,
+        row_block: int = 4,
+        row_norm: str = "median",
+    ) -> None:
         if stack < 1:
             raise ValueError(f"stack must be >= 1 frame, got {stack}")
         if row_block < 1 or height % row_block:
@@ -217,7 +243,9 @@ class RowStack:
         peak = np.maximum(r.max(axis=(1, 2)), self.SCALE)[:, None, None]
         return (2.0 * r / peak).reshape(n, self.per_frame)
 
-    def reset(self, frames: np.ndarray, omega: np.ndarray, mask: Optional[np.ndarray] = None) -> np.ndarray:
+    def reset(
+        self, frames: np.ndarray, omega: np.ndarray, mask: Optional[np.ndarray] = None
+    ) -> np.ndarray:
         idx = np.arange(len(self.buf)) if mask is None else np.flatnonzero(mask)
         f = self.features(np.asarray(frames)[idx])
         self.buf[idx, :-1] = np.tile(f, (1, self.stack))
@@ -249,9 +277,20 @@ class AgentState:
     :meth:`act` on the network's targets.
     """
 
-    def __init__(self, num_envs: int, height: int = 60, width: int = 80, stack: int = 2,
-                 max_omega: float = 2.0, max_rate: float = 0.03, features: str = "frames", action: str = "target",
-                 row_block: int = 4, start: Tuple[int, float] = (0, 0.0), row_norm: str = "median") -> None:
+    def __init__(
+        self,
+        num_envs: int,
+        height: int = 60,
+        width: int = 80,
+        stack: int = 2,
+        max_omega: float = 2.0,
+        max_rate: float = 0.03,
+        features: str = "frames",
+        action: str = "target",
+        row_block: int = 4,
+        start: Tuple[int, float] = (0, 0.0),
+        row_norm: str = "median",
+    ) -> None:
         self.limiter = RateLimiter(num_envs, max_omega, max_rate, action, *start)
         if features == "frames":
             self.frames: Any = FrameStack(num_envs, height, width, stack, max_omega)
@@ -265,9 +304,19 @@ class AgentState:
         """The agent of a saved recipe (recipes older than the ``features``/``action``/``start_*``/
         ``row_norm`` keys: frames, target, no start allowance, median)."""
         start = (recipe.get("start_steps", 0), recipe.get("start_rate", 0.0))
-        return cls(num_envs, recipe["env"]["height"], recipe["env"]["width"], recipe["stack"], recipe["max_omega"],
-                   recipe["max_rate"], recipe.get("features", "frames"), recipe.get("action", "target"),
-                   recipe.get("row_block", 4), start, recipe.get("row_norm", "median"))
+        return cls(
+            num_envs,
+            recipe["env"]["height"],
+            recipe["env"]["width"],
+            recipe["stack"],
+            recipe["max_omega"],
+            recipe["max_rate"],
+            recipe.get("features", "frames"),
+            recipe.get("action", "target"),
+            recipe.get("row_block", 4),
+            start,
+            recipe.get("row_norm", "median"),
+        )
 
     def observe(self, frames: np.ndarray, starts: Optional[np.ndarray] = None) -> np.ndarray:
         out = self.frames.push(frames, self.limiter.omega)
@@ -290,7 +339,13 @@ def downsample(obs: np.ndarray, width: int = 80, height: int = 60) -> np.ndarray
     if h % height or w % width:
         raise ValueError(f"a {w}×{h} frame does not block-average to {width}×{height}")
     fy, fx = h // height, w // width
-    return obs[..., 0].reshape(n, height, fy, width, fx).mean(axis=(2, 4)).round().astype(np.uint8)[..., None]
+    return (
+        obs[..., 0]
+        .reshape(n, height, fy, width, fx)
+        .mean(axis=(2, 4))
+        .round()
+        .astype(np.uint8)[..., None]
+    )
 
 
 def peaked_reward(progress: np.ndarray, lateral_error_m: np.ndarray, peak_m: float) -> np.ndarray:
@@ -305,7 +360,9 @@ def peaked_reward(progress: np.ndarray, lateral_error_m: np.ndarray, peak_m: flo
     if not (peak_m > 0 and np.isfinite(peak_m)):
         raise ValueError(f"reward peak_m must be a finite number > 0 (m), got {peak_m!r}")
     e = np.abs(np.asarray(lateral_error_m, dtype=np.float64))
-    return (np.asarray(progress, dtype=np.float64) * np.maximum(0.0, 1.0 - e / peak_m)).astype(np.float32)
+    return (np.asarray(progress, dtype=np.float64) * np.maximum(0.0, 1.0 - e / peak_m)).astype(
+        np.float32
+    )
 
 
 def episode_starts(info: Dict[str, Any]) -> np.ndarray:

@@ -16,7 +16,9 @@ try:
     from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
     from ray.tune.registry import register_env
 except ImportError as exc:
-    raise ImportError(f"linefollow.learn.rllib needs Ray RLlib and torch: pip install 'ray[rllib]' torch ({exc})") from exc
+    raise ImportError(
+        f"linefollow.learn.rllib needs Ray RLlib and torch: pip install 'ray[rllib]' torch ({exc})"
+    ) from exc
 
 from .rllib_core import ENV_NAME, VECTORIZE_MODE, make_env, model_config
 
@@ -28,22 +30,46 @@ def register() -> str:
 
 
 def ppo_config(
-    num_env_runners: int = 2, num_envs_per_env_runner: int = 8, env_config: Optional[Mapping[str, Any]] = None,
-    seed: int = 0, rollout_fragment_length: int = 128, num_epochs: int = 4, minibatch_size: int = 256,
+    num_env_runners: int = 2,
+    num_envs_per_env_runner: int = 8,
+    env_config: Optional[Mapping[str, Any]] = None,
+    seed: int = 0,
+    rollout_fragment_length: int = 128,
+    num_epochs: int = 4,
+    minibatch_size: int = 256,
 ) -> PPOConfig:
     """RLlib PPO on the native vector env: one server per env runner, conv filters for its frames."""
-    env_config = {"track": "random:seed=1000", "width": 80, "height": 60, "max_steps": 750,
-                  "random_progress": True, **dict(env_config or {})}
+    env_config = {
+        "track": "random:seed=1000",
+        "width": 80,
+        "height": 60,
+        "max_steps": 750,
+        "random_progress": True,
+        **dict(env_config or {}),
+    }
     train_batch = max(1, num_env_runners) * num_envs_per_env_runner * rollout_fragment_length
     return (
         PPOConfig()
         .environment(register(), env_config=env_config)
-        .env_runners(num_env_runners=num_env_runners, num_envs_per_env_runner=num_envs_per_env_runner,
-                     gym_env_vectorize_mode=VECTORIZE_MODE, rollout_fragment_length=rollout_fragment_length,
-                     num_cpus_per_env_runner=1)
-        .training(train_batch_size_per_learner=train_batch, minibatch_size=min(minibatch_size, train_batch), num_epochs=num_epochs,
-                  lr=3e-4, gamma=0.99)
-        .rl_module(model_config=DefaultModelConfig(**model_config(env_config["width"], env_config["height"])))
+        .env_runners(
+            num_env_runners=num_env_runners,
+            num_envs_per_env_runner=num_envs_per_env_runner,
+            gym_env_vectorize_mode=VECTORIZE_MODE,
+            rollout_fragment_length=rollout_fragment_length,
+            num_cpus_per_env_runner=1,
+        )
+        .training(
+            train_batch_size_per_learner=train_batch,
+            minibatch_size=min(minibatch_size, train_batch),
+            num_epochs=num_epochs,
+            lr=3e-4,
+            gamma=0.99,
+        )
+        .rl_module(
+            model_config=DefaultModelConfig(
+                **model_config(env_config["width"], env_config["height"])
+            )
+        )
         .debugging(seed=seed)
     )
 
@@ -53,5 +79,6 @@ def runner_nodes(algo: Any) -> Dict[int, str]:
     import ray
 
     ids = algo.env_runner_group.foreach_env_runner(
-        lambda r: (r.worker_index, ray.get_runtime_context().get_node_id()), local_env_runner=False)
+        lambda r: (r.worker_index, ray.get_runtime_context().get_node_id()), local_env_runner=False
+    )
     return dict(ids)

@@ -40,7 +40,9 @@ class ScaledFrames(VectorObservationWrapper):
         super().__init__(env)
         shape = env.single_observation_space.shape
         self.single_observation_space = spaces.Box(0.0, 1.0, shape, np.float32)
-        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, env.num_envs)
+        self.observation_space = gym.vector.utils.batch_space(
+            self.single_observation_space, env.num_envs
+        )
 
     def observations(self, observations: np.ndarray) -> np.ndarray:
         return np.asarray(observations, dtype=np.float32) * np.float32(1.0 / 255.0)
@@ -49,11 +51,18 @@ class ScaledFrames(VectorObservationWrapper):
 class RunnerSeeds(gym.vector.VectorWrapper):
     """``reset(seed=s)`` (one int, RLlib's ``config.seed + worker_index``) → env i gets ``s·N + i``."""
 
-    def reset(self, *, seed: Optional[Union[int, Sequence[Optional[int]]]] = None, options: Optional[Dict[str, Any]] = None):
+    def reset(
+        self,
+        *,
+        seed: Optional[Union[int, Sequence[Optional[int]]]] = None,
+        options: Optional[Dict[str, Any]] = None,
+    ):
         return self.env.reset(seed=runner_seeds(seed, self.num_envs), options=options)
 
 
-def runner_seeds(seed: Optional[Union[int, Sequence[Optional[int]]]], num_envs: int) -> Optional[Union[List[int], Sequence[Optional[int]]]]:
+def runner_seeds(
+    seed: Optional[Union[int, Sequence[Optional[int]]]], num_envs: int
+) -> Optional[Union[List[int], Sequence[Optional[int]]]]:
     """One int → ``[seed·num_envs + i]``; a list or None passes through."""
     if seed is None or not isinstance(seed, (int, np.integer)):
         return seed
@@ -70,7 +79,9 @@ def make_env(env_config: Mapping[str, Any]) -> gym.vector.VectorEnv:
     options.setdefault("width", 80)
     options.setdefault("height", 60)
     options.setdefault("threads", 1)  # a runner per core: one stepping thread per server
-    venv = gym.make_vec("LineFollow-v1", num_envs=num_envs, autoreset_mode=AutoresetMode.NEXT_STEP, **options)
+    venv = gym.make_vec(
+        "LineFollow-v1", num_envs=num_envs, autoreset_mode=AutoresetMode.NEXT_STEP, **options
+    )
     return ScaledFrames(RunnerSeeds(venv))
 
 
@@ -78,9 +89,14 @@ def conv_filters(width: int, height: int) -> List[List[Any]]:
     """RLlib ``conv_filters`` (``[channels, [kh, kw], stride]``) that take a ``width × height`` frame
     to a few cells: RLlib has no default CNN for the env's resolutions (only 42², 64², 84², 10²)."""
     if width < 16 or height < 16:
-        raise ValueError(f"frames of {width}×{height} are too small for the CNN: width and height must be >= 16")
+        raise ValueError(
+            f"frames of {width}×{height} are too small for the CNN: width and height must be >= 16"
+        )
     filters: List[List[Any]] = [[16, [8, 8], 4], [32, [4, 4], 2]]
-    w, h = -(-width // 8), -(-height // 8)  # RLlib's new-stack CNN pads "same": sides shrink by the strides
+    w, h = (
+        -(-width // 8),
+        -(-height // 8),
+    )  # RLlib's new-stack CNN pads "same": sides shrink by the strides
     while max(w, h) > 6:
         filters.append([64, [3, 3], 2])
         w, h = -(-w // 2), -(-h // 2)
@@ -90,5 +106,9 @@ def conv_filters(width: int, height: int) -> List[List[Any]]:
 
 def model_config(width: int = 80, height: int = 60) -> Dict[str, Any]:
     """Keywords of RLlib's ``DefaultModelConfig`` for the env's frames."""
-    return {"conv_filters": conv_filters(width, height), "conv_activation": "relu", "head_fcnet_hiddens": [256],
-            "vf_share_layers": False}
+    return {
+        "conv_filters": conv_filters(width, height),
+        "conv_activation": "relu",
+        "head_fcnet_hiddens": [256],
+        "vf_share_layers": False,
+    }

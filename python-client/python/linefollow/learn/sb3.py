@@ -14,7 +14,12 @@ from __future__ import annotations
 from typing import Any, Iterable, List, Optional, Sequence, Type, Union
 
 import numpy as np
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import (
+    VecEnv,
+    VecEnvIndices,
+    VecEnvObs,
+    VecEnvStepReturn,
+)
 
 import gymnasium as gym
 
@@ -28,7 +33,9 @@ class LineFollowSB3VecEnv(VecEnv):
     def __init__(self, num_envs: int = 8, **env_kwargs: Any) -> None:
         self._steps = SB3Steps(num_envs, **env_kwargs)
         self._actions: Optional[np.ndarray] = None
-        super().__init__(self._steps.num_envs, self._steps.observation_space, self._steps.action_space)
+        super().__init__(
+            self._steps.num_envs, self._steps.observation_space, self._steps.action_space
+        )
 
     # -- the VecEnv API ------------------------------------------------------------------------
     def reset(self) -> VecEnvObs:
@@ -67,10 +74,22 @@ class LineFollowSB3VecEnv(VecEnv):
         return [value for _ in self._indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError(f"cannot set {attr_name!r}: the environments' configuration is fixed when the server starts")
+        raise AttributeError(
+            f"cannot set {attr_name!r}: the environments' configuration is fixed when the server starts"
+        )
 
-    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> List[Any]:
-        raise NotImplementedError(f"env_method({method_name!r}): the environments live in one server; there are no per-env objects")
+    def env_method(
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> List[Any]:
+        raise NotImplementedError(
+            f"env_method({method_name!r}): the environments live in one server; there are no per-env objects"
+        )
 
-    def env_is_wrapped(self, wrapper_class: Type[gym.Wrapper], indices: VecEnvIndices = None) -> List[bool]:
+    def env_is_wrapped(
+        self, wrapper_class: Type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> List[bool]:
         return [False for _ in self._indices(indices)]

@@ -35,7 +35,9 @@ class SB3Steps:
     def __init__(self, num_envs: int = 8, **env_kwargs: Any) -> None:
         env_kwargs.setdefault("width", 80)
         env_kwargs.setdefault("height", 60)
-        self.venv: LineFollowVectorEnv = gym.make_vec("LineFollow-v1", num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
+        self.venv: LineFollowVectorEnv = gym.make_vec(
+            "LineFollow-v1", num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs
+        )
         self.num_envs = self.venv.num_envs
         self.observation_space = self.venv.single_observation_space
         self.action_space = self.venv.single_action_space
@@ -55,7 +57,9 @@ class SB3Steps:
         self._len[:] = 0
         return obs
 
-    def step(self, actions: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray, List[Dict[str, Any]]]:
+    def step(
+        self, actions: np.ndarray
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, List[Dict[str, Any]]]:
         self.send(actions)
         return self.wait()
 
