@@ -17,7 +17,6 @@ import numpy as np
 
 def frames_of(condition, seeds, steps: int, track: str):
     import gymnasium as gym
-
     import linefollow  # noqa: F401  (registers the envs)
     from linefollow.benchmark.suite import DEFAULT_SUITE
 
@@ -55,7 +54,6 @@ def main() -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
     from linefollow.benchmark.suite import CONDITIONS
 
     fig, axes = plt.subplots(

@@ -61,7 +61,6 @@ def main() -> None:
     a = p.parse_args()
 
     import ray
-
     from linefollow.learn.rllib import ppo_config, runner_nodes
 
     cluster = None

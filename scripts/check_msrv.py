@@ -12,9 +12,9 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any
 
-Version = Tuple[int, ...]
+Version = tuple[int, ...]
 
 
 def parse(version: str) -> Version:
@@ -25,11 +25,11 @@ def parse(version: str) -> Version:
     return tuple(parts)
 
 
-def check(metadata: Dict[str, Any]) -> Tuple[bool, str]:
+def check(metadata: dict[str, Any]) -> tuple[bool, str]:
     """(ok, report) for one `cargo metadata` document."""
     members = set(metadata["workspace_members"])
-    declared: Dict[str, Optional[str]] = {}
-    needs: List[Tuple[Version, str]] = []
+    declared: dict[str, str | None] = {}
+    needs: list[tuple[Version, str]] = []
     for p in metadata["packages"]:
         if p["id"] in members:
             declared[p["name"]] = p.get("rust_version")
@@ -61,7 +61,7 @@ def check(metadata: Dict[str, Any]) -> Tuple[bool, str]:
     )
 
 
-def main(argv: List[str]) -> int:
+def main(argv: list[str]) -> int:
     if len(argv) > 1:
         with open(argv[1]) as f:
             metadata = json.load(f)

@@ -14,23 +14,23 @@ import re
 import subprocess
 import sys
 import tempfile
-import tomllib
 from pathlib import Path
-from typing import List, Tuple
+
+import tomllib
 
 PYPROJECT = Path(__file__).resolve().parents[1] / "python-client" / "pyproject.toml"
 
 
-def floor_and_requirements(pyproject: Path) -> Tuple[Tuple[int, int], List[str]]:
+def floor_and_requirements(pyproject: Path) -> tuple[tuple[int, int], list[str]]:
     project = tomllib.loads(pyproject.read_text())["project"]
     m = re.fullmatch(r">=\s*3\.(\d+)", project["requires-python"].strip())
     if not m:
         raise SystemExit(f"requires-python must read '>=3.X', got {project['requires-python']!r}")
     extras = project["optional-dependencies"]
 
-    def expand(extra: str) -> List[str]:
+    def expand(extra: str) -> list[str]:
         # An extra may name the package's own extras (`linefollow[bench]`): those are not on the index.
-        out: List[str] = []
+        out: list[str] = []
         for req in extras.get(extra, []):
             own = re.fullmatch(rf"{re.escape(project['name'])}\[([^\]]+)\]", req.strip())
             out += [r for e in own.group(1).split(",") for r in expand(e.strip())] if own else [req]
@@ -39,7 +39,7 @@ def floor_and_requirements(pyproject: Path) -> Tuple[Tuple[int, int], List[str]]
     return (3, int(m.group(1))), list(project["dependencies"]) + expand("test")
 
 
-def resolves(requirements: List[str], version: Tuple[int, int]) -> Tuple[bool, str]:
+def resolves(requirements: list[str], version: tuple[int, int]) -> tuple[bool, str]:
     with tempfile.TemporaryDirectory() as target:
         r = subprocess.run(
             [

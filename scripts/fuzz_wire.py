@@ -20,10 +20,9 @@ TESTS = Path(__file__).resolve().parents[1] / "tests"
 sys.path.insert(0, str(TESTS))
 sys.path.insert(0, str(TESTS.parent / "python-client" / "python"))
 
-import numpy as np  # noqa: E402
-
-import linefollow  # noqa: E402
 import lf_fuzz  # noqa: E402
+import linefollow  # noqa: E402
+import numpy as np  # noqa: E402
 
 
 def main() -> int:

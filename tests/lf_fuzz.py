@@ -15,10 +15,9 @@ import json
 import random
 import struct
 import time
-from typing import Any, Dict, List
+from typing import Any
 
 import iceoryx2 as iox2
-
 from linefollow import _protocol as P
 from linefollow._client import iceoryx2_config
 
@@ -90,7 +89,7 @@ class RawClient:
         finally:
             pending.delete()
 
-    def handshake(self, doc: bytes) -> Dict[str, Any]:
+    def handshake(self, doc: bytes) -> dict[str, Any]:
         request = self.hello.loan_slice_uninit(len(doc))
         ctypes.memmove(request.payload_ptr, doc, len(doc))
         pending = request.assume_init().send()
@@ -156,7 +155,7 @@ def _slots(
     return out
 
 
-def fuzz(name: str, num_envs: int, requests: int, seed: int = 0) -> Dict[str, Any]:
+def fuzz(name: str, num_envs: int, requests: int, seed: int = 0) -> dict[str, Any]:
     """Sends ``requests`` malformed requests; returns the counts per case and every problem."""
     rng = random.Random(seed)
     raw = RawClient(name, num_envs)
@@ -220,8 +219,8 @@ def fuzz(name: str, num_envs: int, requests: int, seed: int = 0) -> Dict[str, An
             True,
         ),
     }
-    result: Dict[str, Any] = {"requests": 0, "answered_with_error": 0, "cases": {}, "problems": []}
-    problems: List[str] = result["problems"]
+    result: dict[str, Any] = {"requests": 0, "answered_with_error": 0, "cases": {}, "problems": []}
+    problems: list[str] = result["problems"]
     # A step request before any handshake, and a valid one, are answered like any other.
     status, msg = raw.step(n, _header(v, P.CMD_APPLY, 2, n), _slots(rng, n, op=P.OP_RESET))
     if status != P.STATUS_OK:

@@ -21,8 +21,8 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import List, Optional, Sequence
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -134,7 +134,7 @@ class Sandbox:
             "HOME": str(self.dir),
         }
 
-    def command(self, user: str, argv: Sequence[str]) -> List[str]:
+    def command(self, user: str, argv: Sequence[str]) -> list[str]:
         pw = ensure_user(user)
         return [
             "setpriv",
@@ -154,7 +154,7 @@ class Sandbox:
         argv: Sequence[str],
         check: bool = True,
         timeout: float = 600,
-        python: Optional[str] = None,
+        python: str | None = None,
     ) -> subprocess.CompletedProcess:
         done = subprocess.run(
             self.command(user, argv),

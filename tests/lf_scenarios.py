@@ -21,8 +21,9 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Set
+from typing import Any
 
 if __name__ == "__main__" and "linefollow" not in sys.modules:
     try:
@@ -30,16 +31,15 @@ if __name__ == "__main__" and "linefollow" not in sys.modules:
     except ImportError:  # from the source tree
         sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python-client" / "python"))
 
-import numpy as np
-
 import linefollow
+import numpy as np
 from linefollow import _protocol as P
 from linefollow._server import process_alive
 
 SMALL = dict(track="circle:radius=0.8", width=80, height=60)
 
 
-def child_env() -> Dict[str, str]:
+def child_env() -> dict[str, str]:
     """The environment of a child Python: it imports the same linefollow as this process."""
     env = dict(os.environ)
     here = str(Path(linefollow.__file__).resolve().parents[1])
@@ -75,7 +75,7 @@ def warm_baseline() -> set:
     return own_files()
 
 
-def start_env_at_once(baseline: set) -> Dict[str, Any]:
+def start_env_at_once(baseline: set) -> dict[str, Any]:
     """A new env after a fault: how long it takes to start and reset, and what it leaves."""
     t0 = time.monotonic()
     env = linefollow.LineFollowVectorEnv(num_envs=2, **SMALL)
@@ -89,7 +89,7 @@ class Tally:
     """Counts of outcomes and the worst figures over the runs of one scenario."""
 
     def __init__(self, name: str, runs: int) -> None:
-        self.doc: Dict[str, Any] = {"scenario": name, "runs": runs, "ok": 0, "failures": []}
+        self.doc: dict[str, Any] = {"scenario": name, "runs": runs, "ok": 0, "failures": []}
 
     def worst(self, key: str, value: float) -> None:
         self.doc[key] = max(self.doc.get(key, 0.0), value)
@@ -97,7 +97,7 @@ class Tally:
     def count(self, key: str) -> None:
         self.doc[key] = self.doc.get(key, 0) + 1
 
-    def run(self, i: int, body: Callable[[], List[str]]) -> None:
+    def run(self, i: int, body: Callable[[], list[str]]) -> None:
         problems = body()
         if problems:
             self.doc["failures"].append({"run": i, "problems": problems})
@@ -107,19 +107,19 @@ class Tally:
 
 def server_killed(
     runs: int, sig: int = signal.SIGKILL, latency_limit: float = 1.0
-) -> Dict[str, Any]:
+) -> dict[str, Any]:
     """The server gets ``sig`` while the client steps: the client raises within ``latency_limit``;
     ``close()`` leaves nothing behind; a new env starts at once."""
     baseline = warm_baseline()
     tally = Tally(f"server {signal.Signals(sig).name}", runs)
     rng = random.Random(0)
 
-    def one() -> List[str]:
+    def one() -> list[str]:
         problems = []
         env = linefollow.LineFollowVectorEnv(num_envs=2, **SMALL)
         env.reset(seed=0)
         pid = env._conn.server_pid
-        killed_at: List[float] = []
+        killed_at: list[float] = []
 
         def kill() -> None:
             time.sleep(rng.uniform(0.005, 0.05))
@@ -170,7 +170,7 @@ class ChildLines:
 
     def __init__(self, child: subprocess.Popen) -> None:
         self.child = child
-        self.lines: "queue.Queue[str]" = queue.Queue()
+        self.lines: queue.Queue[str] = queue.Queue()
         threading.Thread(target=self._pump, daemon=True).start()
 
     def _pump(self) -> None:
@@ -223,7 +223,7 @@ def _proc_state(pid: int) -> str:
         return f"gone ({e.strerror})"
 
 
-def _children(pid: int) -> List[int]:
+def _children(pid: int) -> list[int]:
     try:
         with open(f"/proc/{pid}/task/{pid}/children") as f:
             return [int(c) for c in f.read().split()]
@@ -231,7 +231,7 @@ def _children(pid: int) -> List[int]:
         return []
 
 
-def spawn_child(code: str, *args: str) -> "tuple[subprocess.Popen, ChildLines]":
+def spawn_child(code: str, *args: str) -> tuple[subprocess.Popen, ChildLines]:
     """A child Python running ``code`` (its stdout read through ``ChildLines``; SIGUSR1 dumps its stacks)."""
     stderr = tempfile.TemporaryFile()
     prelude = (
@@ -259,7 +259,7 @@ def reap(child: subprocess.Popen) -> None:
         child.stderr_file.close()
 
 
-def restart_problems(baseline: Set[str], tally: "Tally") -> List[str]:
+def restart_problems(baseline: set[str], tally: Tally) -> list[str]:
     """A new env must start at once after a fault and leave nothing behind when closed."""
     again = start_env_at_once(baseline)
     tally.worst("max_restart_s", again["start_s"])
@@ -276,14 +276,14 @@ while True:
 """
 
 
-def client_killed(runs: int, sig: int = signal.SIGKILL, exit_limit: float = 2.0) -> Dict[str, Any]:
+def client_killed(runs: int, sig: int = signal.SIGKILL, exit_limit: float = 2.0) -> dict[str, Any]:
     """The client process gets ``sig`` mid-step: its server exits within ``exit_limit`` and the
     namespace returns to its baseline; a new env starts at once."""
     baseline = warm_baseline()
     tally = Tally(f"client {signal.Signals(sig).name}", runs)
     rng = random.Random(1)
 
-    def one() -> List[str]:
+    def one() -> list[str]:
         problems = []
         child, lines = spawn_child(SIGINT_AS_KEYBOARD_INTERRUPT + CLIENT_LOOP)
         try:
@@ -364,7 +364,7 @@ print(json.dumps({"done": True}), flush=True)
 )
 
 
-def ctrl_c(runs: int) -> Dict[str, Any]:
+def ctrl_c(runs: int) -> dict[str, Any]:
     """SIGINT lands while a child steps: it raises KeyboardInterrupt (never iceoryx2's
     ListenerWaitError), and the next step either continues without a gap or is refused until reset."""
     tally = Tally("client SIGINT (Ctrl-C) in a step loop", runs)
@@ -382,7 +382,7 @@ def ctrl_c(runs: int) -> Dict[str, Any]:
                 return tally.doc
             doc = json.loads(line) if line else {"error": "the child died"}
 
-            def judge(doc: Dict[str, Any] = doc) -> List[str]:
+            def judge(doc: dict[str, Any] = doc) -> list[str]:
                 if "error" in doc:
                     return [doc["error"]]
                 tally.count(f"next_{doc['next']}")
@@ -417,7 +417,7 @@ def _touch_inherited(env: Any, queue: Any) -> None:
     env.close()  # must not touch the parent's ports
 
 
-def forked_child(runs: int) -> Dict[str, Any]:
+def forked_child(runs: int) -> dict[str, Any]:
     """A child forked by multiprocessing touches the parent's env: a clear error; the parent's env
     goes on giving the same frames as an untouched env of the same seed."""
     tally = Tally("forked child uses an inherited env", runs)
@@ -429,7 +429,7 @@ def forked_child(runs: int) -> Dict[str, Any]:
     try:
         for i in range(runs):
 
-            def one() -> List[str]:
+            def one() -> list[str]:
                 queue = ctx.Queue()
                 p = ctx.Process(target=_touch_inherited, args=(env, queue))
                 p.start()
@@ -449,11 +449,11 @@ def forked_child(runs: int) -> Dict[str, Any]:
     return tally.doc
 
 
-def other_user(server_name: str, owner_uid: int) -> Dict[str, Any]:
+def other_user(server_name: str, owner_uid: int) -> dict[str, Any]:
     """Run by a second user while ``owner_uid`` serves ``server_name``: this user's own env works,
     attaching to the other's server is refused with a message that says whose it is, and none of
     the other user's shared memory or iceoryx2 records can be read."""
-    doc: Dict[str, Any] = {"uid": os.geteuid()}
+    doc: dict[str, Any] = {"uid": os.geteuid()}
     env = linefollow.LineFollowVectorEnv(num_envs=2, **SMALL)
     obs, _ = env.reset(seed=0)
     env.step(np.zeros((2, 1)))
@@ -494,7 +494,7 @@ def other_user(server_name: str, owner_uid: int) -> Dict[str, Any]:
     return doc
 
 
-SCENARIOS: Dict[str, Callable[[int], Dict[str, Any]]] = {
+SCENARIOS: dict[str, Callable[[int], dict[str, Any]]] = {
     "server-sigkill": lambda n: server_killed(n, signal.SIGKILL),
     "server-sigterm": lambda n: server_killed(n, signal.SIGTERM),
     "server-sigint": lambda n: server_killed(n, signal.SIGINT),

@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Any, Dict, List
+from typing import Any
 
 import gymnasium as gym
-import numpy as np
-
 import linefollow  # noqa: F401 - registers the env ids
+import numpy as np
 from linefollow import _protocol as P
 
 
@@ -32,7 +31,7 @@ def shm_entries() -> int:
     return sum(1 for f in os.listdir("/dev/shm") if f.startswith(prefix))
 
 
-def sample(client: int, server: int) -> Dict[str, int]:
+def sample(client: int, server: int) -> dict[str, int]:
     return {
         "client_rss": rss_bytes(client),
         "server_rss": rss_bytes(server),
@@ -50,7 +49,7 @@ def soak(
     samples: int = 20,
     warmup: float = 0.2,
     progress: Any = None,
-) -> Dict[str, Any]:
+) -> dict[str, Any]:
     """Runs ``env_steps`` env-steps (``env_steps / num_envs`` vector steps) with random actions."""
     envs = gym.make_vec(
         "LineFollow-v1",
@@ -65,7 +64,7 @@ def soak(
     rng = np.random.default_rng(0)
     steps = max(1, env_steps // num_envs)
     every = max(1, steps // samples)
-    trace: List[Dict[str, Any]] = []
+    trace: list[dict[str, Any]] = []
     envs.reset(seed=0)
     t0 = time.monotonic()
     try:
@@ -86,7 +85,7 @@ def soak(
     wall = time.monotonic() - t0
     after = trace[int(len(trace) * warmup) :] or trace[-1:]
     ref = after[0]
-    report: Dict[str, Any] = {
+    report: dict[str, Any] = {
         "env_steps": steps * num_envs,
         "num_envs": num_envs,
         "resolution": f"{width}x{height}",

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from linefollow._server import find_server
 from linefollow.benchmark import (
     DEFAULT_SUITE,

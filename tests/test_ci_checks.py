@@ -1,6 +1,7 @@
 """The CI checks of scripts/: the Rust minimum version against the locked dependencies."""
 
 import importlib.util
+
 from conftest import ROOT
 
 spec = importlib.util.spec_from_file_location("check_msrv", ROOT / "scripts" / "check_msrv.py")

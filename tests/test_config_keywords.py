@@ -9,14 +9,13 @@ import json
 import math
 
 import gymnasium as gym
+import linefollow
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings, strategies as st
-
-import linefollow
-from linefollow import LineFollowEnv
 from conftest import SMALL
-from linefollow import config
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+from linefollow import LineFollowEnv, config
 from linefollow.benchmark.suite import Suite
 
 

@@ -5,15 +5,13 @@ import sys
 import textwrap
 import time
 
-import numpy as np
-import pytest
-
 import linefollow
 import linefollow._protocol as proto
+import numpy as np
+import pytest
+from conftest import ROOT, SMALL, shm_files
 from linefollow import LineFollowEnv, LineFollowVectorEnv
 from linefollow._server import process_alive
-from conftest import ROOT, SMALL, shm_files
-
 
 #: Every flat keyword of the env: where it must land in the server's EnvConfig, and a valid
 #: non-default value (written out here, not read from linefollow.config, so a wrong mapping fails).

@@ -1,12 +1,11 @@
 """The paper's full system through the Python client: the pan as an action component and the
 ``paper`` reference law replayed with its speed and pan (issue 10)."""
 
+import linefollow
 import numpy as np
 import pytest
-
-import linefollow
-from linefollow import LineFollowEnv, LineFollowVectorEnv
 from conftest import SMALL
+from linefollow import LineFollowEnv, LineFollowVectorEnv
 
 
 def test_control_pan_adds_an_action_component_that_turns_the_camera_at_its_rate_limit():

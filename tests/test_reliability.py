@@ -15,13 +15,12 @@ import subprocess
 import time
 import warnings
 
-import numpy as np
-import pytest
-
-import linefollow
 import lf_fuzz
 import lf_scenarios
 import lf_soak
+import linefollow
+import numpy as np
+import pytest
 from conftest import SMALL
 from lf_sandbox import USERS, Sandbox, can_switch_users, ensure_user
 from linefollow import _protocol as P

@@ -6,13 +6,11 @@ read from the server as a user gets them."""
 import json
 import os
 import subprocess
-import time
 
 import gymnasium as gym
+import linefollow
 import numpy as np
 import pytest
-
-import linefollow
 from conftest import SMALL
 
 MAX_OMEGA = 4.0

@@ -4,13 +4,10 @@ message for a .zip model without the sb3 extra; none of this needs torch."""
 import subprocess
 import sys
 
+import gymnasium as gym
+import linefollow.learn
 import numpy as np
 import pytest
-
-import gymnasium as gym
-
-import linefollow.learn
-
 from linefollow.benchmark.contenders import SB3_HINT, resolve
 from linefollow.benchmark.suite import TRACKS
 from linefollow.learn.ppo_core import (

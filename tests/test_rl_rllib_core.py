@@ -1,10 +1,8 @@
 """The RLlib env creator without ray or torch: what RLlib's new stack needs from it."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
-
-import gymnasium as gym
-
 from linefollow._server import process_alive
 from linefollow.learn.rllib_core import (
     ENV_NAME,

@@ -1,10 +1,9 @@
 """The robot randomization through the Python env: the keyword reaches the server, and the
 episode's draws and the motion actually made are in ``info``."""
 
+import linefollow
 import numpy as np
 import pytest
-
-import linefollow
 from conftest import SMALL
 
 

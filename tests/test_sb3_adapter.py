@@ -2,9 +2,8 @@
 the step that ended the episode (SB3's VecEnv convention), not of the reset after it."""
 
 import numpy as np
-
-from linefollow.learn.sb3_core import SB3Steps
 from linefollow._session import SINGLE_INFO_FIELDS
+from linefollow.learn.sb3_core import SB3Steps
 
 
 def test_infos_carry_every_env_info_key_including_curvature():

@@ -1,11 +1,10 @@
+import gymnasium as gym
+import linefollow
 import numpy as np
 import pytest
-import gymnasium as gym
-from gymnasium.utils.env_checker import check_env
-
-import linefollow
-from linefollow import LineFollowEnv
 from conftest import SMALL
+from gymnasium.utils.env_checker import check_env
+from linefollow import LineFollowEnv
 
 
 @pytest.mark.parametrize("env_id", ["LineFollow-v1", "LineFollow-v0"])

@@ -2,10 +2,9 @@
 vector env restore an environment bit-exactly; a blob that does not fit raises and changes nothing."""
 
 import gymnasium as gym
+import linefollow
 import numpy as np
 import pytest
-
-import linefollow
 from conftest import SMALL
 
 #: Every random item on (sensor noise, lighting, the robot randomization): the round trip must

@@ -1,14 +1,12 @@
 import re
 
+import gymnasium as gym
 import linefollow
-
 import numpy as np
 import pytest
-import gymnasium as gym
-from gymnasium.vector import AutoresetMode
-
-from linefollow import LineFollowEnv, LineFollowVectorEnv
 from conftest import SMALL
+from gymnasium.vector import AutoresetMode
+from linefollow import LineFollowEnv, LineFollowVectorEnv
 
 # Episodes end fast: a tight lateral bound and a hard turn.
 FAST_END = dict(SMALL, max_lateral_m=0.03)
@@ -177,7 +175,9 @@ def test_copy_false_returns_read_only_views_into_shared_memory():
 
 def test_views_survive_close_and_pinning_is_bounded(tmp_path):
     # In a subprocess: a segfault must fail the test, not kill pytest.
-    import subprocess, sys, textwrap, os
+    import subprocess
+    import sys
+    import textwrap
 
     code = textwrap.dedent(
         f"""

@@ -3,9 +3,8 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.wrappers import vector as vw
-
 from conftest import SMALL
+from gymnasium.wrappers import vector as vw
 
 # Episodes end within a few dozen steps: a tight lateral bound and a hard turn.
 FAST_END = dict(SMALL, max_lateral_m=0.03)

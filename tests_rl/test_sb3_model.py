@@ -5,10 +5,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from linefollow.benchmark import DEFAULT_SUITE, run_benchmark
 from linefollow.benchmark.contenders import resolve
-from linefollow.learn.ppo import Recipe, TrackMixVecEnv, PPOController
+from linefollow.learn.ppo import PPOController, Recipe, TrackMixVecEnv
 from linefollow.learn.ppo_core import summarize
 
 ROOT = Path(__file__).resolve().parents[1]

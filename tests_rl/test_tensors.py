@@ -2,11 +2,10 @@
 
 import warnings
 
+import linefollow
 import numpy as np
 import pytest
 import torch
-
-import linefollow
 from linefollow.tensors import copy_batch, empty_batch
 
 SMALL = dict(track="circle:radius=0.8", width=80, height=60)

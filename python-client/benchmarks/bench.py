@@ -22,12 +22,12 @@ import re
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional
-
-import numpy as np
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -43,10 +43,10 @@ RESOLUTIONS = [(80, 60), (160, 120), (320, 240), (640, 480)]
 #: The sweep skips batches whose frames alone would exceed this (the reply is one shared buffer).
 MAX_BATCH_BYTES = 256 << 20
 
-results: List[Dict[str, Any]] = []
+results: list[dict[str, Any]] = []
 
 
-def machine() -> Dict[str, Any]:
+def machine() -> dict[str, Any]:
     model = next(
         (l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")),
         platform.processor(),
@@ -61,17 +61,17 @@ def machine() -> Dict[str, Any]:
     }
 
 
-def repeat(reps: int, measure: Callable[[], float]) -> List[float]:
+def repeat(reps: int, measure: Callable[[], float]) -> list[float]:
     return [measure() for _ in range(reps)]
 
 
 def report(
     section: str,
     name: str,
-    rates: List[float],
+    rates: list[float],
     unit: str = "env-steps/s",
-    baseline: Optional[float] = None,
-    target: Optional[float] = None,
+    baseline: float | None = None,
+    target: float | None = None,
     **extra: Any,
 ) -> float:
     med = statistics.median(rates)
@@ -112,9 +112,7 @@ def rate_single(env: Any, seconds: float) -> float:
             return n / dt
 
 
-def rate_vector(
-    envs: Any, seconds: float, per_step: Optional[Callable[[Any], Any]] = None
-) -> float:
+def rate_vector(envs: Any, seconds: float, per_step: Callable[[Any], Any] | None = None) -> float:
     a = np.zeros(envs.action_space.shape, np.float32)
     n, t0 = 0, time.perf_counter()
     while True:
@@ -128,7 +126,7 @@ def rate_vector(
             return n / dt
 
 
-def memset_rates(frame_len: int) -> Dict[str, float]:
+def memset_rates(frame_len: int) -> dict[str, float]:
     """Frames per second one core could write at memset speed: filling 1 MiB over and over (in
     cache) and 512 MiB once (out of cache: the write bandwidth). Large fills, so that numpy's call
     overhead does not count."""
@@ -142,7 +140,7 @@ def memset_rates(frame_len: int) -> Dict[str, float]:
     return out
 
 
-def numpy_baselines(config: Dict[str, Any], secs: float, reps: int, res: str) -> float:
+def numpy_baselines(config: dict[str, Any], secs: float, reps: int, res: str) -> float:
     best = 0.0
     env = NumpyLineFollowEnv(config)
     env.reset(seed=0)
@@ -321,7 +319,7 @@ def sb3_rate(secs: float, reps: int) -> None:
     venv.close()
 
 
-def sweep(secs: float, reps: int, sizes: List[int], threads: List[int]) -> None:
+def sweep(secs: float, reps: int, sizes: list[int], threads: list[int]) -> None:
     for w, h in RESOLUTIONS:
         fl = w * h
         bounds = memset_rates(fl)
@@ -412,7 +410,7 @@ def plot(path: Path) -> None:
     print(f"wrote {path}")
 
 
-def markdown_table(doc: Dict[str, Any]) -> str:
+def markdown_table(doc: dict[str, Any]) -> str:
     """The README's table of a results file: every figure but the sweep and the bounds (the plot's)."""
     rows = [
         "| section | figure | median | min – max | × numpy | target |",

@@ -10,18 +10,17 @@ does area coverage), so this baseline does less work per frame than the server.
 from __future__ import annotations
 
 import math
-from typing import Any, Dict, Optional
-
-import numpy as np
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 
 
 class NumpyLineFollowEnv(gym.Env):
     metadata = {"render_modes": [], "render_fps": 25}
 
-    def __init__(self, config: Dict[str, Any], radius: float = 0.8, max_omega: float = 2.0) -> None:
+    def __init__(self, config: dict[str, Any], radius: float = 0.8, max_omega: float = 2.0) -> None:
         cam = config["camera"]
         self.w, self.h = int(cam["width"]), int(cam["height"])
         self.dt, self.v0 = float(config["dt"]), float(config["v0"])
@@ -55,7 +54,7 @@ class NumpyLineFollowEnv(gym.Env):
         frame = np.where(on_line, self.line_level, self.ground_level).astype(np.uint8)
         return frame[:, :, None]
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.pose = np.array([self.radius, 0.0, math.pi / 2])
         self.steps = 0

@@ -14,6 +14,7 @@ shared memory.
 
 from gymnasium.envs.registration import register
 
+from . import policies
 from ._client import (
     ProtocolMismatchError,
     ServerBusyError,
@@ -26,7 +27,6 @@ from ._protocol import PROTOCOL_VERSION
 from ._server import ServerNotFoundError, find_server
 from .env import LineFollowEnv
 from .vector import LineFollowVectorEnv
-from . import policies
 
 __all__ = [
     "LineFollowEnv",

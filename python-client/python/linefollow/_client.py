@@ -22,11 +22,11 @@ import os
 import pwd
 import time
 import weakref
-from typing import Any, Callable, Dict, List, Optional
-
-import numpy as np
+from collections.abc import Callable
+from typing import Any
 
 import iceoryx2 as iox2
+import numpy as np
 
 from . import _protocol as P
 from ._server import (
@@ -71,7 +71,7 @@ if "IOX2_LOG_LEVEL" not in os.environ:
 _WAIT_SLICE = iox2.Duration.from_millis(20)
 #: How long the reply of an interrupted request is waited for before it is given up.
 _SETTLE_S = 1.0
-_LIVE: "weakref.WeakSet[Connection]" = weakref.WeakSet()
+_LIVE: weakref.WeakSet[Connection] = weakref.WeakSet()
 #: Every iceoryx2 attribute of a Connection, in the order close() drops them (ports, services, node).
 _IOX2_ATTRS = (
     "_listener",
@@ -141,7 +141,7 @@ def _user_name(uid: int) -> str:
         return f"uid {uid}"
 
 
-def other_users_server(name: str) -> Optional[str]:
+def other_users_server(name: str) -> str | None:
     """Why ``name`` cannot be attached to when it is only another user's server (else None)."""
     mine = os.geteuid()
     found = servers_named(name)
@@ -235,12 +235,12 @@ class Connection:
         self.spin_s = max(0, int(spin_us)) / 1e6
         self.closed = False
         self._owner_pid = os.getpid()
-        self._forked_from: Optional[int] = None
+        self._forked_from: int | None = None
         self._sequence = 0
         self._state_sequence = 0
-        self._leases: List["weakref.ref[_Lease]"] = []
-        self._views_cache: Dict[int, tuple] = {}
-        self._cmd_cache: Dict[int, np.ndarray] = {}
+        self._leases: list[weakref.ref[_Lease]] = []
+        self._views_cache: dict[int, tuple] = {}
+        self._cmd_cache: dict[int, np.ndarray] = {}
         #: A sent request whose reply was never taken (its wait was interrupted).
         self._unanswered: Any = None
         self._keep_reply = False
@@ -457,7 +457,7 @@ class Connection:
             if "Interrupt" not in str(e) and "Interrupt" not in repr(e):
                 raise
 
-    def _wait(self, pending: Any, deadline: Optional[float] = None) -> Any:
+    def _wait(self, pending: Any, deadline: float | None = None) -> Any:
         response = pending.receive()
         if response is not None:
             return response
@@ -509,7 +509,7 @@ class Connection:
             self._cmd_cache[ptr] = view
         return view
 
-    def _reply_views(self, ptr: int, lease: Optional[_Lease]) -> tuple:
+    def _reply_views(self, ptr: int, lease: _Lease | None) -> tuple:
         if lease is None:
             cached = self._views_cache.get(ptr)
             if cached is not None:
@@ -574,7 +574,7 @@ class Connection:
             raise
         return pending
 
-    def _receive(self, pending: Any, deadline: Optional[float] = None) -> Any:
+    def _receive(self, pending: Any, deadline: float | None = None) -> Any:
         """Waits for the reply to the request just sent (``self._sequence``) and releases the
         pending response; an interrupted wait keeps it for ``_settle_interrupted``. A reply that
         carries another sequence number answers an earlier, interrupted request: dropped."""
@@ -652,7 +652,7 @@ class Connection:
         return Reply(*views, lease)
 
     # -- state snapshots -----------------------------------------------------------------------
-    def get_states(self, envs: List[int]) -> List[bytes]:
+    def get_states(self, envs: list[int]) -> list[bytes]:
         """The opaque state snapshot of each env in ``envs``, made by the server."""
         entries = np.zeros(len(envs), dtype=self.state_entry_dtype)
         entries["env"] = envs
@@ -661,7 +661,7 @@ class Connection:
         ends = np.cumsum(got["len"].astype(np.int64)) + got.nbytes
         return [payload[int(end - size) : int(end)] for end, size in zip(ends, got["len"])]
 
-    def set_states(self, pairs: List[tuple]) -> None:
+    def set_states(self, pairs: list[tuple]) -> None:
         """Restores env i from its blob for each ``(i, blob)``: all or nothing (:class:`SnapshotError`)."""
         pairs = [(i, _blob_bytes(blob, where)) for where, (i, blob) in enumerate(pairs)]
         entries = np.zeros(len(pairs), dtype=self.state_entry_dtype)

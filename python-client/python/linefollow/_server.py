@@ -9,8 +9,8 @@ import sys
 import sysconfig
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import List, Optional, Sequence, Tuple
 
 BINARY = "sim-server"
 ENV_VAR = "LINEFOLLOW_SERVER"
@@ -20,8 +20,8 @@ class ServerNotFoundError(FileNotFoundError):
     """No ``sim-server`` binary was found; the message lists every place that was searched."""
 
 
-def _candidates() -> List[Path]:
-    out: List[Path] = []
+def _candidates() -> list[Path]:
+    out: list[Path] = []
     # 1. Bundled in the wheel (maturin `bindings = "bin"` installs it among the scripts).
     for scheme_dir in {sysconfig.get_path("scripts"), str(Path(sys.executable).parent)}:
         if scheme_dir:
@@ -40,14 +40,14 @@ def _candidates() -> List[Path]:
     return unique
 
 
-def find_server(explicit: Optional[str] = None) -> str:
+def find_server(explicit: str | None = None) -> str:
     """Path of the server binary.
 
     Looks at, in order: ``explicit`` (the ``server_path=`` keyword), the ``LINEFOLLOW_SERVER``
     environment variable, the binary bundled with this package, the workspace's
     ``target/release/sim-server``, and ``PATH``. Raises :class:`ServerNotFoundError` listing them.
     """
-    looked: List[str] = []
+    looked: list[str] = []
     for label, value in (("server_path=", explicit), (f"${ENV_VAR}", os.environ.get(ENV_VAR))):
         if value:
             if os.path.isfile(value) and os.access(value, os.X_OK):
@@ -69,7 +69,7 @@ def find_server(explicit: Optional[str] = None) -> str:
     )
 
 
-def spawn_server(binary: str, args: Sequence[str]) -> "subprocess.Popen[bytes]":
+def spawn_server(binary: str, args: Sequence[str]) -> subprocess.Popen[bytes]:
     """Starts the server; its stderr goes to a temporary file (read back when it fails)."""
     log = tempfile.TemporaryFile()
     proc = subprocess.Popen(
@@ -83,7 +83,7 @@ def spawn_server(binary: str, args: Sequence[str]) -> "subprocess.Popen[bytes]":
     return proc
 
 
-def child_running(proc: "subprocess.Popen[bytes]") -> bool:
+def child_running(proc: subprocess.Popen[bytes]) -> bool:
     """Whether our server child still runs, asked of the kernel without reaping it.
 
     Not ``Popen.poll()``: a KeyboardInterrupt that lands inside it, between taking Popen's waitpid
@@ -98,7 +98,7 @@ def child_running(proc: "subprocess.Popen[bytes]") -> bool:
         return False
 
 
-def reap_child(proc: "subprocess.Popen[bytes]", grace_s: float) -> None:
+def reap_child(proc: subprocess.Popen[bytes], grace_s: float) -> None:
     """Gives the server ``grace_s`` to exit, kills it otherwise, and reaps it; always bounded,
     even when Popen's waitpid lock was left held (see :func:`child_running`)."""
 
@@ -124,7 +124,7 @@ def reap_child(proc: "subprocess.Popen[bytes]", grace_s: float) -> None:
             pass
 
 
-def release_log(proc: "subprocess.Popen[bytes]") -> None:
+def release_log(proc: subprocess.Popen[bytes]) -> None:
     """Closes the server's stderr file (once the server has exited and its log was read)."""
     log = getattr(proc, "_linefollow_log", None)
     if log is not None:
@@ -132,7 +132,7 @@ def release_log(proc: "subprocess.Popen[bytes]") -> None:
         log.close()
 
 
-def server_log(proc: "subprocess.Popen[bytes]", limit: int = 4000) -> str:
+def server_log(proc: subprocess.Popen[bytes], limit: int = 4000) -> str:
     log = getattr(proc, "_linefollow_log", None)
     if log is None:
         return ""
@@ -163,11 +163,11 @@ def process_alive(pid: int) -> bool:
             return True
 
 
-def servers_named(name: str) -> List[Tuple[int, int]]:
+def servers_named(name: str) -> list[tuple[int, int]]:
     """``(pid, uid)`` of every running ``sim-server serve --name NAME`` on this machine, whoever
     runs it (``/proc/PID/cmdline`` is readable by everyone), to tell a user whose attach finds
     nothing that the server of that name is another user's."""
-    found: List[Tuple[int, int]] = []
+    found: list[tuple[int, int]] = []
     for entry in os.listdir("/proc") if os.path.isdir("/proc") else ():
         if not entry.isdigit():
             continue

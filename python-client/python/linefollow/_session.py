@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import json
+import operator
 import os
 import secrets
-import operator
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import Any
 
 import numpy as np
 
@@ -21,11 +21,11 @@ _counter = 0
 def open_connection(
     num_envs: int,
     *,
-    server_name: Optional[str] = None,
-    server_path: Optional[str] = None,
+    server_name: str | None = None,
+    server_path: str | None = None,
     spin_us: int = 0,
     threads: int = 0,
-    reference_k: Union[float, str, None] = "auto",
+    reference_k: float | str | None = "auto",
     connect_timeout: float = 20.0,
     **config_kwargs: Any,
 ) -> Connection:
@@ -61,7 +61,7 @@ def attach(
     *,
     spin_us: int,
     connect_timeout: float,
-    config_kwargs: Dict[str, Any],
+    config_kwargs: dict[str, Any],
 ) -> Connection:
     """Connects to a running server of this user, which keeps running after ``close()``."""
     # The env id's reward version (set by the registration) must match the server's.
@@ -91,9 +91,9 @@ def _server_args(
     num_envs: int,
     threads: int,
     spin_us: int,
-    config: Dict[str, Any],
-    reference_k: Union[float, str, None],
-) -> List[str]:
+    config: dict[str, Any],
+    reference_k: float | str | None,
+) -> list[str]:
     args = [
         "--name",
         name,
@@ -119,12 +119,12 @@ def _server_args(
 def spawn(
     num_envs: int,
     *,
-    server_path: Optional[str],
+    server_path: str | None,
     spin_us: int,
     threads: int,
-    reference_k: Union[float, str, None],
+    reference_k: float | str | None,
     connect_timeout: float,
-    config: Dict[str, Any],
+    config: dict[str, Any],
 ) -> Connection:
     """Starts a private server (a unique name, watching this process) and connects to it."""
     binary = find_server(server_path)
@@ -154,10 +154,10 @@ class ActionMap:
 
     def __init__(
         self,
-        config: Dict[str, Any],
+        config: dict[str, Any],
         control_speed: bool,
         max_omega: float,
-        max_speed: Optional[float],
+        max_speed: float | None,
         control_pan: bool = False,
     ) -> None:
         if not (np.isfinite(max_omega) and max_omega > 0):
@@ -280,7 +280,7 @@ VECTOR_INFO_KEYS = tuple((k, "episode_index" if k == "episode" else k) for k in 
 SINGLE_INFO_FIELDS = tuple(k for k in INFO_FIELDS if k != "episode")
 
 
-_PICKERS: Dict[Any, Any] = {}
+_PICKERS: dict[Any, Any] = {}
 
 
 def _picker(dtype: Any) -> Any:
@@ -293,18 +293,18 @@ def _picker(dtype: Any) -> Any:
     return pick
 
 
-def _info_of(values: tuple, pick: Any) -> Dict[str, Any]:
+def _info_of(values: tuple, pick: Any) -> dict[str, Any]:
     info = dict(zip(SINGLE_INFO_FIELDS, pick(values)))
     info["line_visible"] = bool(info["line_visible"])
     return info
 
 
-def record_infos(records: np.ndarray) -> List[Dict[str, Any]]:
+def record_infos(records: np.ndarray) -> list[dict[str, Any]]:
     """:func:`record_info` of every record of a batch, from one ``tolist()`` of the whole array."""
     pick = _picker(records.dtype)
     return [_info_of(values, pick) for values in records.tolist()]
 
 
-def record_info(rec: np.void) -> Dict[str, Any]:
+def record_info(rec: np.void) -> dict[str, Any]:
     """The single env's info: Python scalars, read in one ``tolist()`` (not one ``.item()`` per key)."""
     return _info_of(rec.tolist(), _picker(rec.dtype))

@@ -24,11 +24,12 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Tuple
+from typing import Any
 
 #: The JSON schema of ``EnvConfig``, as ``sim-server schema`` prints it.
-SCHEMA: Dict[str, Any] = json.loads(
+SCHEMA: dict[str, Any] = json.loads(
     Path(__file__).with_name("config_schema.json").read_text(encoding="utf-8")
 )
 
@@ -41,7 +42,7 @@ def _is_section(field: Mapping[str, Any]) -> bool:
 
 
 #: Section name → its schema (``camera``, ``line``, ..., ``wheel_limits``, ``randomization``).
-SECTIONS: Dict[str, Dict[str, Any]] = {
+SECTIONS: dict[str, dict[str, Any]] = {
     k: f for k, f in SCHEMA["properties"].items() if _is_section(f)
 }
 
@@ -51,7 +52,7 @@ SECTIONS: Dict[str, Dict[str, Any]] = {
 NESTED_SECTIONS = ("randomization",)
 
 
-def _leaves(path: Tuple[str, ...], field: Mapping[str, Any]) -> List[Tuple[str, ...]]:
+def _leaves(path: tuple[str, ...], field: Mapping[str, Any]) -> list[tuple[str, ...]]:
     """The keyword paths under ``field``: its fields, walking into the sub-sections of
     :data:`NESTED_SECTIONS` (``randomization.line.gap_rate_per_m``)."""
     if not _is_section(field) or (len(path) > 1 and path[0] not in NESTED_SECTIONS):
@@ -60,7 +61,7 @@ def _leaves(path: Tuple[str, ...], field: Mapping[str, Any]) -> List[Tuple[str, 
 
 
 #: Flat keyword → path in EnvConfig (a leaf's own name: ``gap_rate_per_m`` for ``randomization.line.gap_rate_per_m``).
-FLAT: Dict[str, Tuple[str, ...]] = {}
+FLAT: dict[str, tuple[str, ...]] = {}
 for _name, _field in SCHEMA["properties"].items():
     for _path in _leaves((_name,), _field):
         if _path[-1] in FLAT or _path[-1] in SECTIONS:
@@ -69,7 +70,7 @@ for _name, _field in SCHEMA["properties"].items():
             )
         FLAT[_path[-1]] = _path
 #: Every section field is also spelled ``<section>_<field>`` (``line_width_m``, ``reward_version``).
-PREFIXED: Dict[str, Tuple[str, ...]] = {
+PREFIXED: dict[str, tuple[str, ...]] = {
     f"{p[0]}_{p[1]}": p for p in FLAT.values() if len(p) == 2 and f"{p[0]}_{p[1]}" not in FLAT
 }
 #: Spellings of earlier versions → today's keyword.
@@ -79,7 +80,7 @@ OTHER_KEYWORDS = ("config", "resolution")
 _UINT_MAX = {"uint8": 2**8 - 1, "uint16": 2**16 - 1, "uint32": 2**32 - 1, "uint64": 2**64 - 1}
 
 
-def field_schema(path: Tuple[str, ...]) -> Dict[str, Any]:
+def field_schema(path: tuple[str, ...]) -> dict[str, Any]:
     """The schema of the field at ``path`` (``("camera", "width")``)."""
     node = SCHEMA
     for part in path:
@@ -92,7 +93,7 @@ def default_of(dotted: str) -> Any:
     return field_schema(tuple(dotted.split(".")))["default"]
 
 
-def _range_text(field: Mapping[str, Any]) -> Optional[str]:
+def _range_text(field: Mapping[str, Any]) -> str | None:
     lo_open = "exclusiveMinimum" in field
     lo = field.get("exclusiveMinimum", field.get("minimum"))
     hi = field.get("maximum", _UINT_MAX.get(field.get("format", "")))
@@ -164,8 +165,8 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
 
 
 def _check_section(
-    name: str, section: str, value: Any, schema: Optional[Mapping[str, Any]] = None
-) -> Optional[Dict[str, Any]]:
+    name: str, section: str, value: Any, schema: Mapping[str, Any] | None = None
+) -> dict[str, Any] | None:
     schema = SECTIONS[section] if schema is None else schema
     if section == "randomization" and isinstance(value, str):
         value = {"preset": value}  # randomization="full": the preset alone
@@ -197,9 +198,9 @@ def _check_section(
     return out
 
 
-def _check_document(doc: Mapping[str, Any]) -> Dict[str, Any]:
+def _check_document(doc: Mapping[str, Any]) -> dict[str, Any]:
     """A whole ``config=`` document, checked key by key."""
-    out: Dict[str, Any] = {}
+    out: dict[str, Any] = {}
     for key, value in doc.items():
         if key in SECTIONS:
             out[key] = _check_section(f"config['{key}']", key, value)
@@ -212,7 +213,7 @@ def _check_document(doc: Mapping[str, Any]) -> Dict[str, Any]:
     return out
 
 
-def _set(cfg: Dict[str, Any], path: Tuple[str, ...], value: Any) -> None:
+def _set(cfg: dict[str, Any], path: tuple[str, ...], value: Any) -> None:
     node = cfg
     for part in path[:-1]:
         if node.get(part) is None:
@@ -221,9 +222,9 @@ def _set(cfg: Dict[str, Any], path: Tuple[str, ...], value: Any) -> None:
     node[path[-1]] = value
 
 
-def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
+def build_config(options: Mapping[str, Any]) -> dict[str, Any]:
     """The EnvConfig document (only the keys given; the server fills in its defaults)."""
-    cfg: Dict[str, Any] = {}
+    cfg: dict[str, Any] = {}
     base = options.get("config")
     if base is not None:
         if isinstance(base, str):
@@ -242,8 +243,8 @@ def build_config(options: Mapping[str, Any]) -> Dict[str, Any]:
                 f"(reward_version comes from the env id: use LineFollow-{given} for reward {given!r})"
             )
     unknown = []
-    given_by: Dict[
-        Tuple[str, ...], Tuple[str, Any]
+    given_by: dict[
+        tuple[str, ...], tuple[str, Any]
     ] = {}  # path → (keyword, value) of the flat keywords
     for key, value in options.items():
         if key == "config":
@@ -306,7 +307,7 @@ def _describe(keyword: str, field: Mapping[str, Any]) -> str:
 
 def keywords_doc() -> str:
     """The list of environment keywords, with types, defaults, ranges and docs (reST)."""
-    lines: List[str] = [
+    lines: list[str] = [
         "Environment options (from ``config_schema.json``, as ``sim-server schema`` prints it):",
         "",
     ]

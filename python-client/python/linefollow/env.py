@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import textwrap
-from typing import Any, Dict, List, Optional, Tuple
-
-import numpy as np
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 
 from . import _protocol as P
-from ._session import ActionMap, open_connection, record_info
 from ._client import guard_transition
+from ._session import ActionMap, open_connection, record_info
 from .config import keywords_doc
 from .render import centre_line_of, render_rgb
 
@@ -92,14 +91,14 @@ class LineFollowEnv(gym.Env):
     - ``threads`` (0: one per core), ``reference_k`` (default ``"auto"``: 4·V0/H² at ``reference_horizon_m``, as ``sim-server run`` uses; ``None``: no reference), ``server_path``, ``connect_timeout``.
     """
 
-    metadata: Dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 25}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 25}
 
     def __init__(
         self,
-        render_mode: Optional[str] = None,
+        render_mode: str | None = None,
         control_speed: bool = False,
         max_omega: float = 2.0,
-        max_speed: Optional[float] = None,
+        max_speed: float | None = None,
         control_pan: bool = False,
         **kwargs: Any,
     ) -> None:
@@ -109,7 +108,7 @@ class LineFollowEnv(gym.Env):
         self._conn = None
         self._conn = open_connection(1, **kwargs)
         cfg = self._conn.config
-        self.config: Dict[str, Any] = cfg
+        self.config: dict[str, Any] = cfg
         self.metadata = {**self.metadata, "render_fps": 1.0 / float(cfg["dt"])}
         self._actions = ActionMap(cfg, control_speed, max_omega, max_speed, control_pan)
         h, w = self._conn.height, self._conn.width
@@ -117,14 +116,14 @@ class LineFollowEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (self._actions.dim,), np.float32)
         self.reference_k = self._conn.hello.get("reference_k")
         #: The served reference law's parameters as the server built it (None: no reference).
-        self.reference: Optional[Dict[str, Any]] = self._conn.hello.get("reference")
+        self.reference: dict[str, Any] | None = self._conn.hello.get("reference")
         self.reference_law = None if self.reference is None else self.reference["controller"]
         self.track_length_m = float(self._conn.hello["track_length_m"])
         self.track_closed = bool(self._conn.hello["track_closed"])
-        self._frame: Optional[np.ndarray] = None
-        self._trail: List[Tuple[float, float, float]] = []
+        self._frame: np.ndarray | None = None
+        self._trail: list[tuple[float, float, float]] = []
 
-    def _finish(self, reply: Any) -> Tuple[np.ndarray, np.void]:
+    def _finish(self, reply: Any) -> tuple[np.ndarray, np.void]:
         obs = np.array(reply.frames[0])  # fresh copy: gymnasium wants new observation objects
         # The record's bytes, copied as bytes: numpy's copy of a 49-field structured scalar builds a
         # field-by-field transfer each time (about 15 µs, a third of the client's step).
@@ -135,8 +134,8 @@ class LineFollowEnv(gym.Env):
         return obs, rec
 
     def reset(
-        self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
-    ) -> Tuple[np.ndarray, Dict[str, Any]]:
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         if options:
             raise ValueError(f"LineFollowEnv.reset takes no options, got {sorted(options)}")
@@ -153,7 +152,7 @@ class LineFollowEnv(gym.Env):
         return obs, record_info(rec)
 
     @guard_transition
-    def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = self._actions.check(action, 1, batched=False)
         obs, rec = self._finish(
             self._conn_or_raise().request(
@@ -186,7 +185,7 @@ class LineFollowEnv(gym.Env):
         """The track's centre line as ``(M, 2)`` world points (m), sent by the server at connect."""
         return centre_line_of(self._conn_or_raise().hello)
 
-    def render(self) -> Optional[np.ndarray]:
+    def render(self) -> np.ndarray | None:
         return render_rgb(self.render_mode, self._frame, self.track_centre_line, self._trail)
 
     def _conn_or_raise(self) -> Any:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Dict, Optional
+from typing import Any
 
 import numpy as np
 
@@ -35,7 +35,7 @@ class Reference:
         self._batched = hasattr(base, "num_envs") and hasattr(base, "single_action_space")
         self._v0 = float(base.config["v0"])
 
-    def omega(self, info: Dict[str, Any]) -> np.ndarray:
+    def omega(self, info: dict[str, Any]) -> np.ndarray:
         """ω (rad/s) of the law for each env in ``info``."""
         return np.asarray(info["reference_omega"], dtype=np.float64)
 
@@ -71,7 +71,7 @@ class KZ(Reference):
         k: gain in rad/s per metre of Z (default: the env's ``reference_k``).
     """
 
-    def __init__(self, env: Any, k: Optional[float] = None) -> None:
+    def __init__(self, env: Any, k: float | None = None) -> None:
         super().__init__(env)
         if self.law != "kz":
             raise ValueError(
@@ -80,6 +80,6 @@ class KZ(Reference):
         self.reference_k = float(getattr(env, "unwrapped", env).reference_k)
         self.k = float(k) if k is not None else self.reference_k
 
-    def omega(self, info: Dict[str, Any]) -> np.ndarray:
+    def omega(self, info: dict[str, Any]) -> np.ndarray:
         w = super().omega(info)
         return w if self.k == self.reference_k else w * (self.k / self.reference_k)

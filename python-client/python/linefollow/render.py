@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any, List, Mapping, Optional, Sequence, Tuple
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -10,7 +11,7 @@ import numpy as np
 
 def top_view(
     centre_line: np.ndarray,
-    trail: Sequence[Tuple[float, float, float]],
+    trail: Sequence[tuple[float, float, float]],
     size: int,
     span_m: float = 1.5,
 ) -> np.ndarray:
@@ -24,7 +25,7 @@ def top_view(
     x0, y0, th = trail[-1]
     scale = size / span_m
 
-    def to_px(p: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    def to_px(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         c = ((p[:, 0] - x0) * scale + size / 2).astype(int)
         r = (size / 2 - (p[:, 1] - y0) * scale).astype(int)
         ok = (c >= 0) & (c < size) & (r >= 0) & (r < size)
@@ -53,7 +54,7 @@ def top_view(
 
 
 def compose(
-    frame: np.ndarray, centre_line: np.ndarray, trail: List[Tuple[float, float, float]]
+    frame: np.ndarray, centre_line: np.ndarray, trail: list[tuple[float, float, float]]
 ) -> np.ndarray:
     """Camera frame (grey, H×W) as RGB, then the H×H top view to its right."""
     grey = frame.reshape(frame.shape[0], frame.shape[1])
@@ -67,11 +68,11 @@ def centre_line_of(hello: Mapping[str, Any]) -> np.ndarray:
 
 
 def render_rgb(
-    render_mode: Optional[str],
-    frame: Optional[np.ndarray],
+    render_mode: str | None,
+    frame: np.ndarray | None,
     centre_line: np.ndarray,
-    trail: List[Tuple[float, float, float]],
-) -> Optional[np.ndarray]:
+    trail: list[tuple[float, float, float]],
+) -> np.ndarray | None:
     """What ``render()`` returns for both envs: the composed view, or None (with a warning) without a render mode."""
     if render_mode is None:
         gym.logger.warn("render() called without render_mode='rgb_array'")

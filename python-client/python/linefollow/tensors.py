@@ -10,7 +10,7 @@ linefollow never imports it, and these functions name it when it is missing.
 
 from __future__ import annotations
 
-from typing import Any, Tuple
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +26,7 @@ def _torch() -> Any:
     return torch
 
 
-def _layouts(shape: Tuple[int, ...]) -> Tuple[Tuple[int, ...], ...]:
+def _layouts(shape: tuple[int, ...]) -> tuple[tuple[int, ...], ...]:
     n, h, w, c = shape
     return ((n, h, w, c), (n, c, h, w), (n, h, w))
 

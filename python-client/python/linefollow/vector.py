@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
-
-import numpy as np
+from collections.abc import Sequence
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _protocol as P
-from ._session import VECTOR_INFO_KEYS, ActionMap, open_connection
 from ._client import guard_transition
+from ._session import VECTOR_INFO_KEYS, ActionMap, open_connection
 from .render import centre_line_of, render_rgb
 
 _MODES = {
@@ -23,7 +23,7 @@ _MODES = {
 }
 
 
-def _mode(value: Union[str, AutoresetMode]) -> AutoresetMode:
+def _mode(value: str | AutoresetMode) -> AutoresetMode:
     if isinstance(value, AutoresetMode):
         return value
     try:
@@ -72,7 +72,7 @@ class LineFollowVectorEnv(VectorEnv):
     and top view), and every keyword of :class:`linefollow.LineFollowEnv`.
     """
 
-    metadata: Dict[str, Any] = {
+    metadata: dict[str, Any] = {
         "render_modes": ["rgb_array"],
         "render_fps": 25,
         "autoreset_mode": AutoresetMode.NEXT_STEP,
@@ -81,12 +81,12 @@ class LineFollowVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        autoreset_mode: Union[str, AutoresetMode] = AutoresetMode.NEXT_STEP,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         copy: bool = True,
-        render_mode: Optional[str] = None,
+        render_mode: str | None = None,
         control_speed: bool = False,
         max_omega: float = 2.0,
-        max_speed: Optional[float] = None,
+        max_speed: float | None = None,
         control_pan: bool = False,
         **kwargs: Any,
     ) -> None:
@@ -101,7 +101,7 @@ class LineFollowVectorEnv(VectorEnv):
         self.copy = bool(copy)
         self.render_mode = render_mode
         cfg = self._conn.config
-        self.config: Dict[str, Any] = cfg
+        self.config: dict[str, Any] = cfg
         self.metadata = {
             **self.metadata,
             "render_fps": 1.0 / float(cfg["dt"]),
@@ -115,12 +115,12 @@ class LineFollowVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.reference_k = self._conn.hello.get("reference_k")
         #: The served reference law's parameters as the server built it (None: no reference).
-        self.reference: Optional[Dict[str, Any]] = self._conn.hello.get("reference")
+        self.reference: dict[str, Any] | None = self._conn.hello.get("reference")
         self.reference_law = None if self.reference is None else self.reference["controller"]
         self.track_length_m = float(self._conn.hello["track_length_m"])
         self.track_closed = bool(self._conn.hello["track_closed"])
-        self._last_obs: Optional[np.ndarray] = None
-        self._trail: List[Tuple[float, float, float]] = []
+        self._last_obs: np.ndarray | None = None
+        self._trail: list[tuple[float, float, float]] = []
         self._ones = np.ones(self.num_envs, dtype=bool)
 
     # -- helpers -----------------------------------------------------------------------------
@@ -129,10 +129,10 @@ class LineFollowVectorEnv(VectorEnv):
             raise RuntimeError("this LineFollowVectorEnv is closed")
         return self._conn
 
-    def _infos(self, records: np.ndarray, mask: Optional[np.ndarray] = None) -> Dict[str, Any]:
+    def _infos(self, records: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
         # One fresh mask per call, shared by the keys of this info dict.
         m = self._ones.copy() if mask is None else mask.copy()
-        infos: Dict[str, Any] = {}
+        infos: dict[str, Any] = {}
         for field, key in VECTOR_INFO_KEYS:
             col = records[field]
             infos[key] = col.astype(bool) if key == "line_visible" else col.copy()
@@ -146,12 +146,12 @@ class LineFollowVectorEnv(VectorEnv):
     def reset(
         self,
         *,
-        seed: Optional[Union[int, Sequence[Optional[int]]]] = None,
-        options: Optional[Dict[str, Any]] = None,
-    ) -> Tuple[np.ndarray, Dict[str, Any]]:
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         n = self.num_envs
         if seed is None:
-            seeds: List[Optional[int]] = [None] * n
+            seeds: list[int | None] = [None] * n
         elif isinstance(seed, (int, np.integer)):
             if seed < 0:
                 raise ValueError(f"seed must be a non-negative integer, got {seed}")
@@ -189,7 +189,7 @@ class LineFollowVectorEnv(VectorEnv):
             self._trail = []
         return self._finish(reply)
 
-    def _finish(self, reply: Any) -> Tuple[np.ndarray, Dict[str, Any]]:
+    def _finish(self, reply: Any) -> tuple[np.ndarray, dict[str, Any]]:
         obs = self._obs(reply.frames)
         self._last_obs = obs
         infos = self._infos(reply.records)
@@ -202,7 +202,7 @@ class LineFollowVectorEnv(VectorEnv):
     @guard_transition
     def step(
         self, actions: Any
-    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Dict[str, Any]]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         obs, rewards, terminations, truncations, reply, final = self._step_outcome(actions)
         infos = self._infos(reply.records)
         if final is not None:
@@ -220,7 +220,7 @@ class LineFollowVectorEnv(VectorEnv):
     @guard_transition
     def step_records(
         self, actions: Any
-    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, np.ndarray | None]:
         """:meth:`step` without its info dicts, for adapters that build their own (the SB3 one
         builds one dict per env from the records, not 40-odd arrays): ``(obs, rewards,
         terminated, truncated, reply, final)``. ``reply.records`` is the step's record array;
@@ -239,7 +239,7 @@ class LineFollowVectorEnv(VectorEnv):
 
     def wait_step(
         self,
-    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, np.ndarray | None]:
         """The outcome of the step :meth:`send_step` sent (as :meth:`step_records`)."""
         conn = self._conn_or_raise()
         try:
@@ -253,13 +253,13 @@ class LineFollowVectorEnv(VectorEnv):
 
     def _step_outcome(
         self, actions: Any
-    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, np.ndarray | None]:
         self.send_step(actions)
         return self._outcome(self._conn_or_raise().end_request())
 
     def _outcome(
         self, reply: Any
-    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, Optional[np.ndarray]]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Any, np.ndarray | None]:
         rec = reply.records
         rewards = rec["reward"].astype(np.float64)
         terminations = rec["terminated"].astype(bool)
@@ -285,11 +285,11 @@ class LineFollowVectorEnv(VectorEnv):
                 truncations[idx] = fin["truncated"][idx].astype(bool)
         return obs, rewards, terminations, truncations, reply, final
 
-    def get_state(self) -> List[bytes]:
+    def get_state(self) -> list[bytes]:
         """One opaque snapshot per env (see :meth:`linefollow.LineFollowEnv.get_state`)."""
         return self._conn_or_raise().get_states(list(range(self.num_envs)))
 
-    def set_state(self, states: Sequence[Optional[bytes]]) -> None:
+    def set_state(self, states: Sequence[bytes | None]) -> None:
         """Restores env i from ``states[i]`` (``None``: leave env i as it is). Snapshots of any env
         with the same configuration fit, a single env's too. All or nothing: a snapshot that does
         not fit raises :class:`linefollow.SnapshotError` naming its index and what differs, and no env changes."""
@@ -307,7 +307,7 @@ class LineFollowVectorEnv(VectorEnv):
         """The track's centre line as ``(M, 2)`` world points (m), sent by the server at connect."""
         return centre_line_of(self._conn_or_raise().hello)
 
-    def render(self) -> Optional[np.ndarray]:
+    def render(self) -> np.ndarray | None:
         return render_rgb(
             self.render_mode,
             None if self._last_obs is None else self._last_obs[0],

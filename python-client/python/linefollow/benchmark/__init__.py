@@ -18,8 +18,9 @@ callable ``policy(obs, info) -> actions`` on batched observations. All run throu
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Dict, Optional, Sequence, Union
+from typing import Dict, Optional, Union
 
 from .contenders import (
     Contender,
@@ -61,10 +62,10 @@ __all__ = [
 
 def write_outputs(
     results: Results,
-    out: Union[str, Path],
-    plot_track: Optional[str] = "paper",
+    out: str | Path,
+    plot_track: str | None = "paper",
     pictures: bool = True,
-) -> Dict[str, Path]:
+) -> dict[str, Path]:
     """Writes ``results.md``, ``results.csv``, ``results.json`` and (with ``pictures``, and
     matplotlib from the ``bench`` extra) the PNGs ``errors-<condition>.png`` and
     ``trajectories-<track>.png`` under ``out``; returns the paths by kind. Without matplotlib it
@@ -73,7 +74,7 @@ def write_outputs(
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    paths: Dict[str, Path] = {}
+    paths: dict[str, Path] = {}
     md = out / "results.md"
     md.write_text(report.markdown(results))
     paths["markdown"] = md

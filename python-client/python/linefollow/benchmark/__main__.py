@@ -5,13 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import List, Optional
 
 from . import run_benchmark, write_outputs
 from .suite import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION
 
 
-def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(
         prog="python -m linefollow.benchmark",
         description=f"Benchmark line-following policies on suite v{SUITE_VERSION}.",
@@ -48,7 +47,7 @@ def parse_args(argv: Optional[List[str]] = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     a = parse_args(argv)
     suite = DEFAULT_SUITE
     if a.list:

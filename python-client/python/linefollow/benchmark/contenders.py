@@ -8,9 +8,10 @@ joins the benchmark by joining :class:`protocol::config::ReferenceLaw` and :data
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, Optional, Union
+from typing import Any
 
 import numpy as np
 
@@ -26,11 +27,11 @@ class Contender:
 
     name: str
     binder: Binder
-    description: Dict[str, Any] = field(default_factory=dict)
-    env_options: Dict[str, Any] = field(default_factory=dict)
+    description: dict[str, Any] = field(default_factory=dict)
+    env_options: dict[str, Any] = field(default_factory=dict)
 
 
-def kz(k: Optional[float] = None) -> Contender:
+def kz(k: float | None = None) -> Contender:
     """ω = k·Z on the suite's horizon row (default k = 4·V0/H², the paper's critically damped choice)."""
     return Contender(
         "kz",
@@ -69,7 +70,7 @@ def paper() -> Contender:
 
 
 #: The paper's laws by name (the server's ``reference_law`` values).
-LAWS: Dict[str, Callable[[], Contender]] = {"kz": kz, "section6": section6, "paper": paper}
+LAWS: dict[str, Callable[[], Contender]] = {"kz": kz, "section6": section6, "paper": paper}
 
 
 class RandomActions:
@@ -99,7 +100,7 @@ def straight_policy() -> Contender:
     )
 
 
-def from_callable(policy: Callable[..., np.ndarray], name: Optional[str] = None) -> Contender:
+def from_callable(policy: Callable[..., np.ndarray], name: str | None = None) -> Contender:
     """Any batched callable ``policy(obs, info) -> actions (N, dim)``."""
     label = (
         name
@@ -107,18 +108,18 @@ def from_callable(policy: Callable[..., np.ndarray], name: Optional[str] = None)
         or getattr(policy, "__name__", None)
         or type(policy).__name__
     )
-    desc: Dict[str, Any] = {"law": "callable", "type": type(policy).__name__}
+    desc: dict[str, Any] = {"law": "callable", "type": type(policy).__name__}
     meta = getattr(policy, "meta", None)
     if meta:
         desc["meta"] = _short_meta(meta)
     return Contender(str(label), lambda envs: policy, desc)
 
 
-def _short_meta(meta: Dict[str, Any]) -> Dict[str, Any]:
+def _short_meta(meta: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in meta.items() if k != "history"}
 
 
-def from_file(path: Union[str, Path], name: Optional[str] = None) -> Contender:
+def from_file(path: str | Path, name: str | None = None) -> Contender:
     """A saved :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``)."""
     policy = LinearPixelPolicy.load(path)
     c = from_callable(policy, name or Path(path).stem)
@@ -130,7 +131,7 @@ def from_file(path: Union[str, Path], name: Optional[str] = None) -> Contender:
 SB3_HINT = "benchmarking a stable-baselines3 model (.zip) needs the sb3 extra: pip install 'linefollow[sb3]' (torch, about 3 GB)"
 
 
-def from_sb3_file(path: Union[str, Path], name: Optional[str] = None) -> Contender:
+def from_sb3_file(path: str | Path, name: str | None = None) -> Contender:
     """A PPO model saved by :mod:`linefollow.learn.ppo` (``.zip``, its recipe in the ``.json`` beside it)."""
     try:
         from ..learn import ppo
@@ -148,7 +149,7 @@ def resolve(spec: Any) -> Contender:
         return spec
     if isinstance(spec, (str, Path)):
         s = str(spec)
-        named: Dict[str, Callable[[], Contender]] = {
+        named: dict[str, Callable[[], Contender]] = {
             **LAWS,
             "random": random_policy,
             "zero": straight_policy,

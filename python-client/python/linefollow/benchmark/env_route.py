@@ -5,17 +5,17 @@ laws replay the server's per-frame reference (``reference_law``)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
-
-import numpy as np
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from .metrics import FINAL_FIELDS, Trace
 
 #: A batched policy: (observations (N, H, W, 1) uint8, infos dict of arrays) → actions (N, dim) in [-1, 1].
-BatchPolicy = Callable[[np.ndarray, Dict[str, Any]], np.ndarray]
+BatchPolicy = Callable[[np.ndarray, dict[str, Any]], np.ndarray]
 #: Something that makes a :data:`BatchPolicy` for an open vector env (it may read ``envs.config``).
 Binder = Callable[[Any], BatchPolicy]
 
@@ -39,8 +39,8 @@ def run_episodes(
     seeds: Sequence[int],
     max_steps: int,
     max_omega: float = 2.0,
-    on_step: Optional[Callable[[int], None]] = None,
-) -> Tuple[List[Trace], Dict[str, Any]]:
+    on_step: Callable[[int], None] | None = None,
+) -> tuple[list[Trace], dict[str, Any]]:
     """One episode per seed, all in one vector env; returns the traces and the env's effective config.
 
     Autoreset is disabled: each env runs until it terminates or truncates (``max_steps``), then
@@ -57,13 +57,13 @@ def run_episodes(
     try:
         policy = bind(envs)
         obs, info = envs.reset(seed=[int(s) for s in seeds])
-        cols: Dict[str, List[np.ndarray]] = {
+        cols: dict[str, list[np.ndarray]] = {
             k: [np.asarray(info[k], dtype=np.float64)] for k in _FIELDS
         }
         done = np.zeros(n, dtype=bool)
         end = np.full(n, max_steps, dtype=np.int64)
         terminated = np.zeros(n, dtype=bool)
-        final: List[Dict[str, float]] = [
+        final: list[dict[str, float]] = [
             {k: float(info[k][i]) for k in FINAL_FIELDS} for i in range(n)
         ]
         step = 0

@@ -10,8 +10,9 @@ episode was lost.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Dict, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -47,12 +48,12 @@ class Trace:
     v: np.ndarray
     terminated: bool
     #: The final record's values of :data:`FINAL_FIELDS`.
-    final: Dict[str, float] = field(default_factory=dict)
+    final: dict[str, float] = field(default_factory=dict)
 
 
 def episode_metrics(
     final: Mapping[str, Any], *, terminated: bool, ideal_progress_m: float
-) -> Dict[str, Any]:
+) -> dict[str, Any]:
     """The metrics of one episode (SI units) from its final record ``final``.
 
     - from the server (``EpisodeStats``): ``mean_abs_error_m``, ``rms_error_m``, ``max_abs_error_m``

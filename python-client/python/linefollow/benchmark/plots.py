@@ -7,8 +7,9 @@ figures are left alone."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -37,7 +38,7 @@ def available() -> bool:
     return True
 
 
-def _figure(width_in: float, height_in: float) -> "Figure":
+def _figure(width_in: float, height_in: float) -> Figure:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -52,13 +53,13 @@ def _colours(n: int) -> list:
     return [colormaps["tab10"](i % 10) for i in range(n)]
 
 
-def _save(fig: "Figure", path: Union[str, Path]) -> Path:
+def _save(fig: Figure, path: str | Path) -> Path:
     path = Path(path)
     fig.savefig(path, format="png")
     return path
 
 
-def error_boxes(results: Results, path: Union[str, Path], condition: str = "clean") -> Path:
+def error_boxes(results: Results, path: str | Path, condition: str = "clean") -> Path:
     """Box plot of |lateral error| (every step of every episode, pooled) per policy on a log axis:
     box = quartiles, whiskers = 5th and 95th percentiles, dot = maximum, number = median."""
     from matplotlib.ticker import FuncFormatter
@@ -108,9 +109,9 @@ def error_boxes(results: Results, path: Union[str, Path], condition: str = "clea
 
 
 def top_view(
-    ax: "Axes",
-    centre_line: Optional[np.ndarray],
-    paths: Sequence[Tuple[str, np.ndarray, np.ndarray]],
+    ax: Axes,
+    centre_line: np.ndarray | None,
+    paths: Sequence[tuple[str, np.ndarray, np.ndarray]],
 ) -> None:
     """The one top view: the centre line as a wide grey band, each ``(label, x, y)`` path as a
     line ending in a dot, equal aspect, metres on both axes."""
@@ -137,9 +138,9 @@ def top_view(
 def trajectories(
     results: Results,
     track: str,
-    path: Union[str, Path],
-    seed: Optional[int] = None,
-    condition: Optional[str] = None,
+    path: str | Path,
+    seed: int | None = None,
+    condition: str | None = None,
 ) -> Path:
     """The path of P for every policy on ``track`` (one seed: the first) over the centre line,
     with each policy's mean |e| (and when it lost the line) in the legend, below the map.

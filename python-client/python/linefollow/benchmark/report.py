@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, Dict, Iterable, List, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -23,7 +24,7 @@ _COLUMNS = (
 )
 
 
-def _summary(rows: Sequence[Dict[str, Any]]) -> List[str]:
+def _summary(rows: Sequence[dict[str, Any]]) -> list[str]:
     cells = []
     for _, key, scale, fmt in _COLUMNS:
         cells.append(fmt.format(float(np.mean([r[key] for r in rows])) * scale))
@@ -70,7 +71,7 @@ def markdown(results: Results, by: str = "track_group") -> str:
             f"| {by.replace('_', ' ')} | policy | " + " | ".join(headers) + " |",
             "|---" * (len(headers) + 2) + "|",
         ]
-        groups: Dict[str, None] = {}
+        groups: dict[str, None] = {}
         for r in results.rows:
             groups.setdefault(r[by], None)
         for g in groups:
@@ -87,9 +88,9 @@ def markdown(results: Results, by: str = "track_group") -> str:
     return "\n".join(out) + "\n"
 
 
-def write_csv(rows: Iterable[Dict[str, Any]], path: Path) -> Path:
+def write_csv(rows: Iterable[dict[str, Any]], path: Path) -> Path:
     rows = list(rows)
-    keys: Dict[str, None] = {}
+    keys: dict[str, None] = {}
     for r in rows:
         for k in r:
             keys.setdefault(k, None)

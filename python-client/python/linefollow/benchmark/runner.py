@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any
 
 import numpy as np
 
@@ -20,19 +21,19 @@ class Results:
     """Rows (one per episode: the full configuration and the metrics) and the traces behind them."""
 
     suite: Suite
-    rows: List[Dict[str, Any]] = field(default_factory=list)
+    rows: list[dict[str, Any]] = field(default_factory=list)
     #: (policy, track, condition, seed) → trace
-    traces: Dict[Tuple[str, str, str, int], Trace] = field(default_factory=dict)
+    traces: dict[tuple[str, str, str, int], Trace] = field(default_factory=dict)
     #: track → its centre line (an (M, 2) array), for the pictures
-    centre_lines: Dict[str, np.ndarray] = field(default_factory=dict)
+    centre_lines: dict[str, np.ndarray] = field(default_factory=dict)
 
-    def policies(self) -> List[str]:
-        seen: Dict[str, None] = {}
+    def policies(self) -> list[str]:
+        seen: dict[str, None] = {}
         for r in self.rows:
             seen.setdefault(r["policy"], None)
         return list(seen)
 
-    def select(self, **where: Any) -> List[Dict[str, Any]]:
+    def select(self, **where: Any) -> list[dict[str, Any]]:
         return [r for r in self.rows if all(r.get(k) == v for k, v in where.items())]
 
 
@@ -49,7 +50,7 @@ def run_benchmark(
     or callables (see :func:`linefollow.benchmark.contenders.resolve`), all run through the
     vector env.
     """
-    contenders: List[Contender] = [resolve(p) for p in policies]
+    contenders: list[Contender] = [resolve(p) for p in policies]
     names = [c.name for c in contenders]
     if len(set(names)) != len(names):
         raise ValueError(f"policy names must be unique, got {names}")

@@ -7,8 +7,9 @@ results of different versions are not comparable.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any
 
 from ..config import default_of
 
@@ -37,12 +38,12 @@ class Condition:
     gain_jitter: float = 0.0
     offset_jitter: float = 0.0
     ramp_jitter: float = 0.0
-    randomization: Tuple[Tuple[str, Any], ...] = ()
+    randomization: tuple[tuple[str, Any], ...] = ()
     note: str = ""
 
-    def env_options(self) -> Dict[str, Any]:
+    def env_options(self) -> dict[str, Any]:
         """Environment keywords for this condition."""
-        opts: Dict[str, Any] = {
+        opts: dict[str, Any] = {
             "sensor": dict(
                 noise_std=self.sensor_noise_std,
                 gain_jitter=self.gain_jitter,
@@ -115,7 +116,7 @@ FULL = Condition(
     note='randomization="full": every item of the randomized world at its moderate value',
 )
 #: Every condition of the suite, in order.
-CONDITIONS: Tuple[Condition, ...] = (
+CONDITIONS: tuple[Condition, ...] = (
     CLEAN,
     SENSOR_NOISE,
     LIGHTING,
@@ -135,7 +136,7 @@ class TrackCase:
     group: str
 
 
-TRACKS: Tuple[TrackCase, ...] = (
+TRACKS: tuple[TrackCase, ...] = (
     TrackCase("straight", "straight"),
     TrackCase("circle:radius=0.4", "circle"),
     TrackCase("circle:radius=0.6", "circle"),
@@ -158,9 +159,9 @@ class Suite:
     """
 
     version: str = SUITE_VERSION
-    tracks: Tuple[TrackCase, ...] = TRACKS
-    seeds: Tuple[int, ...] = tuple(range(8))
-    conditions: Tuple[Condition, ...] = CONDITIONS
+    tracks: tuple[TrackCase, ...] = TRACKS
+    seeds: tuple[int, ...] = tuple(range(8))
+    conditions: tuple[Condition, ...] = CONDITIONS
     duration_s: float = 60.0
     dt: float = default_of("dt")
     v0: float = default_of("v0")
@@ -172,11 +173,11 @@ class Suite:
     #: Horizon of the built-in laws (m ahead of P); k·Z uses k = 4·V0/H² at the row's effective H.
     horizon_m: float = default_of("reference_horizon_m")
     open_track_margin_m: float = 0.6
-    extra_env: Tuple[Tuple[str, Any], ...] = field(default_factory=tuple)
+    extra_env: tuple[tuple[str, Any], ...] = field(default_factory=tuple)
 
-    def env_options(self, track: str, max_steps: int, condition: Condition) -> Dict[str, Any]:
+    def env_options(self, track: str, max_steps: int, condition: Condition) -> dict[str, Any]:
         """The keywords of ``gym.make_vec("LineFollow-v1", ...)`` for one track of this suite."""
-        opts: Dict[str, Any] = dict(
+        opts: dict[str, Any] = dict(
             track=track,
             width=self.width,
             height=self.height,
@@ -202,11 +203,11 @@ class Suite:
 
     def subset(
         self,
-        tracks: Optional[Sequence[str]] = None,
-        seeds: Optional[Sequence[int]] = None,
-        conditions: Optional[Sequence[str]] = None,
+        tracks: Sequence[str] | None = None,
+        seeds: Sequence[int] | None = None,
+        conditions: Sequence[str] | None = None,
         **changes: Any,
-    ) -> "Suite":
+    ) -> Suite:
         """A smaller (or changed) suite; its rows still say exactly what ran."""
         s = self
         if conditions is not None:
@@ -223,7 +224,7 @@ class Suite:
         # anything but a subset of tracks and seeds changes the numbers: say so in the version
         return replace(s, version=f"{self.version}+custom", **changes) if changes else s
 
-    def describe(self) -> Dict[str, Any]:
+    def describe(self) -> dict[str, Any]:
         """A JSON-ready description of the suite."""
         d = asdict(self)
         d["tracks"] = [t.track for t in self.tracks]

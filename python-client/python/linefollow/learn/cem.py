@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
-
-import numpy as np
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from .learned import LinearPixelPolicy, pool
 
@@ -27,7 +27,7 @@ class CEMConfig:
     """The training budget and set-up (stored in the saved policy)."""
 
     #: Training tracks: none of them is in the benchmark suite (held out: all suite tracks).
-    tracks: Tuple[str, ...] = (
+    tracks: tuple[str, ...] = (
         "random:seed=1000",
         "random:seed=1001",
         "circle:radius=0.5,clockwise=true",
@@ -57,7 +57,7 @@ class CEMConfig:
 @dataclass
 class CEMResult:
     policy: LinearPixelPolicy
-    history: List[Dict[str, float]] = field(default_factory=list)
+    history: list[dict[str, float]] = field(default_factory=list)
     wall_s: float = 0.0
     env_steps: int = 0
 
@@ -73,12 +73,12 @@ def _returns(
     envs: Any,
     thetas: np.ndarray,
     per: int,
-    seeds: List[int],
+    seeds: list[int],
     steps: int,
     rows: int,
     cols: int,
     effort_weight: float,
-) -> Tuple[np.ndarray, int]:
+) -> tuple[np.ndarray, int]:
     """Mean return (minus the effort penalty) per candidate on its ``per`` episodes, and the env-steps spent."""
     n = envs.num_envs
     obs, _ = envs.reset(seed=seeds)
@@ -102,8 +102,8 @@ def _returns(
 
 def train_cem(
     config: CEMConfig = CEMConfig(),
-    log: Optional[Callable[[str], None]] = None,
-    stamp: Optional[Dict[str, Any]] = None,
+    log: Callable[[str], None] | None = None,
+    stamp: dict[str, Any] | None = None,
 ) -> CEMResult:
     """Trains a linear pixel policy; returns it with the per-iteration history. ``stamp`` is added
     to the saved policy's metadata (e.g. the benchmark suite version it is meant for)."""
@@ -134,7 +134,7 @@ def train_cem(
         )
         for t in c.tracks
     ]
-    history: List[Dict[str, float]] = []
+    history: list[dict[str, float]] = []
     env_steps = 0
     best_theta, best_score = mean.copy(), -np.inf
     try:

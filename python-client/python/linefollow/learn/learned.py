@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, Optional, Union
+from typing import Any
 
 import numpy as np
 
@@ -45,7 +45,7 @@ class LinearPixelPolicy:
     bias: float = 0.0
     rows: int = 3
     cols: int = 16
-    meta: Dict[str, Any] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
 
     @property
     def num_params(self) -> int:
@@ -53,8 +53,8 @@ class LinearPixelPolicy:
 
     @staticmethod
     def from_vector(
-        theta: np.ndarray, rows: int, cols: int, meta: Optional[Dict[str, Any]] = None
-    ) -> "LinearPixelPolicy":
+        theta: np.ndarray, rows: int, cols: int, meta: dict[str, Any] | None = None
+    ) -> LinearPixelPolicy:
         theta = np.asarray(theta, dtype=np.float64)
         return LinearPixelPolicy(theta[:-1].copy(), float(theta[-1]), rows, cols, dict(meta or {}))
 
@@ -67,7 +67,7 @@ class LinearPixelPolicy:
         a = np.tanh(f @ self.weights + self.bias).astype(np.float32)[:, None]
         return a[0] if single else a
 
-    def save(self, path: Union[str, Path]) -> Path:
+    def save(self, path: str | Path) -> Path:
         """Writes an ``.npz`` with the weights and a JSON header (format, grid, training metadata),
         creating the folders it needs."""
         path = Path(path)
@@ -90,7 +90,7 @@ class LinearPixelPolicy:
         return path
 
     @staticmethod
-    def load(path: Union[str, Path]) -> "LinearPixelPolicy":
+    def load(path: str | Path) -> LinearPixelPolicy:
         """Reads a file written by :meth:`save`; refuses other formats."""
         with np.load(path, allow_pickle=False) as z:
             header = json.loads(str(z["header"]))

@@ -25,15 +25,14 @@ What it does and why (figures of every attempt in ``docs/rl.md``):
 from __future__ import annotations
 
 import json
-import os
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
-
-import numpy as np
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 
 try:
@@ -65,7 +64,7 @@ class Recipe:
 
     timesteps: int = 1_200_000
     seed: int = 0
-    train_tracks: Tuple[str, ...] = TRAIN_TRACKS
+    train_tracks: tuple[str, ...] = TRAIN_TRACKS
     #: envs per (track, condition) server: 8 tracks × 3 conditions × 1 = 24 envs
     envs_per_track: int = 1
     stack: int = 2
@@ -97,16 +96,16 @@ class Recipe:
     start_steps: int = 1
     start_rate: float = 4.0
     #: hidden layers of the MLP policy and value networks ("rows" only)
-    net_arch: Tuple[int, ...] = (256, 256)
+    net_arch: tuple[int, ...] = (256, 256)
     #: −2: exploration std 0.135 × max_omega (0 or −1 settled at 25–35 mm; −3 lost most validation episodes)
     log_std_init: float = -2.0
     #: benchmark conditions the training servers render (one server per track and condition)
-    train_conditions: Tuple[str, ...] = ("clean", "lighting", "sensor-noise")
+    train_conditions: tuple[str, ...] = ("clean", "lighting", "sensor-noise")
     #: 0: the env's reward; > 0: :func:`~linefollow.learn.ppo_core.peaked_reward` with this peak (m),
     #: the env then run with ``reward.lateral_weight = 0`` (its reward is the progress term alone)
     reward_peak_m: float = 0.05
     #: benchmark conditions of the validation runs
-    eval_conditions: Tuple[str, ...] = ("clean", "lighting")
+    eval_conditions: tuple[str, ...] = ("clean", "lighting")
     #: 1: with 2 threads on 2 busy cores torch's OpenMP spins (a CNN forward pass 35× slower, measured)
     torch_threads: int = 1
     eval_every: int = 60_000
@@ -114,7 +113,7 @@ class Recipe:
     eval_duration_s: float = 20.0
     #: stop (keeping the best model) after this many seconds of training; 0: no limit
     max_wall_s: float = 0.0
-    env: Dict[str, Any] = field(
+    env: dict[str, Any] = field(
         default_factory=lambda: dict(
             width=80,
             height=60,
@@ -148,7 +147,7 @@ class TrackMixVecEnv(VecEnv):
         else:
             obs_space = spaces.Box(-np.inf, np.inf, self.agent.frames.shape, np.float32)
         super().__init__(n, obs_space, spaces.Box(-1.0, 1.0, (1,), np.float32))
-        self._targets: Optional[np.ndarray] = None
+        self._targets: np.ndarray | None = None
 
     def reset(self) -> np.ndarray:
         seed = self._seeds[0] if self._seeds and self._seeds[0] is not None else self.recipe.seed
@@ -174,7 +173,7 @@ class TrackMixVecEnv(VecEnv):
         frames = np.concatenate([o[0] for o in outs])
         rewards = np.concatenate([o[1] for o in outs])
         dones = np.concatenate([o[2] for o in outs])
-        infos: List[Dict[str, Any]] = [d for o in outs for d in o[3]]
+        infos: list[dict[str, Any]] = [d for o in outs for d in o[3]]
         if self.recipe.reward_peak_m > 0:
             # infos of a done env describe the step that ended it (SB3Steps), as the reward does
             rewards = peaked_reward(
@@ -193,7 +192,7 @@ class TrackMixVecEnv(VecEnv):
         for p in self.parts:
             p.close()
 
-    def get_attr(self, attr_name: str, indices: Any = None) -> List[Any]:
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
         return [getattr(self, attr_name) for _ in self._idx(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
@@ -203,13 +202,13 @@ class TrackMixVecEnv(VecEnv):
 
     def env_method(
         self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any
-    ) -> List[Any]:
+    ) -> list[Any]:
         raise NotImplementedError(f"env_method({method_name!r}): the environments live in servers")
 
-    def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> List[bool]:
+    def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> list[bool]:
         return [False for _ in self._idx(indices)]
 
-    def _idx(self, indices: Any) -> List[int]:
+    def _idx(self, indices: Any) -> list[int]:
         if indices is None:
             return list(range(self.num_envs))
         return [indices] if isinstance(indices, int) else list(indices)
@@ -219,15 +218,15 @@ class PPOController:
     """A trained PPO network + the agent's frame stack and rate limiter, as a benchmark policy:
     ``policy(obs (N, H, W, 1), info) -> actions (N, 1)`` (320×240 frames are block-averaged to 80×60)."""
 
-    def __init__(self, model: Any, recipe: Dict[str, Any], name: str = "ppo") -> None:
+    def __init__(self, model: Any, recipe: dict[str, Any], name: str = "ppo") -> None:
         # model: a PPO model or its policy (both have predict(obs, deterministic=True))
         self.model = model
         self.recipe = recipe
         self.__name__ = name
         self.meta = {"recipe": recipe}
-        self._agent: Optional[AgentState] = None
+        self._agent: AgentState | None = None
 
-    def __call__(self, obs: np.ndarray, info: Dict[str, Any]) -> np.ndarray:
+    def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         r = self.recipe
         h, w = r["env"]["height"], r["env"]["width"]
         if self._agent is None or self._agent.limiter.num_envs != len(obs):
@@ -237,7 +236,7 @@ class PPOController:
         return self._agent.act(targets)
 
 
-def load(path: Union[str, Path], name: Optional[str] = None) -> PPOController:
+def load(path: str | Path, name: str | None = None) -> PPOController:
     """A saved model (``.zip``, with or without its optimizer state; its recipe is in the ``.json``
     beside it) as a benchmark policy. Only the policy network is rebuilt: evaluation needs nothing else."""
     from stable_baselines3.common.save_util import load_from_zip_file
@@ -271,7 +270,7 @@ def _is_value_part(key: str) -> bool:
     return key.startswith(("value_net.", "mlp_extractor.value_net.", "vf_features_extractor."))
 
 
-def strip_for_shipping(src: Union[str, Path], dst: Union[str, Path]) -> Path:
+def strip_for_shipping(src: str | Path, dst: str | Path) -> Path:
     """Copies a saved model without what evaluation never reads: the optimizer state and the value
     network (together about half to two thirds of the file). :func:`load` accepts it; training
     cannot resume from it (keep the original for that)."""
@@ -309,7 +308,7 @@ def validation_suite(recipe: Recipe):
     )
 
 
-def law_figures(suite: Any) -> Dict[str, Dict[str, float]]:
+def law_figures(suite: Any) -> dict[str, dict[str, float]]:
     """k·Z's and section 6's figures on the validation episodes (the curve's reference lines)."""
     from ..benchmark import contenders, run_benchmark
 
@@ -321,7 +320,7 @@ def law_figures(suite: Any) -> Dict[str, Dict[str, float]]:
     }
 
 
-def evaluate(controller: PPOController, suite: Any) -> Dict[str, float]:
+def evaluate(controller: PPOController, suite: Any) -> dict[str, float]:
     from ..benchmark import from_callable, run_benchmark
 
     res = run_benchmark(
@@ -337,8 +336,8 @@ class ValidationCallback(BaseCallback):
         super().__init__()
         self.recipe, self.out, self.log = recipe, out, log
         self.suite = validation_suite(recipe)
-        self.curve: List[Dict[str, float]] = []
-        self.best: Optional[Tuple[int, float]] = None
+        self.curve: list[dict[str, float]] = []
+        self.best: tuple[int, float] | None = None
         self.next_eval = recipe.eval_every
         self.t0 = time.time()
 
@@ -361,14 +360,14 @@ class ValidationCallback(BaseCallback):
         print(json.dumps({"eval": figs, "best": self.best}), file=self.log, flush=True)
 
 
-def _recipe_dict(recipe: Recipe) -> Dict[str, Any]:
+def _recipe_dict(recipe: Recipe) -> dict[str, Any]:
     d = asdict(recipe)
     for k in ("train_tracks", "net_arch", "train_conditions", "eval_conditions"):
         d[k] = list(d[k])
     return d
 
 
-def _conditions(names: Sequence[str]) -> Tuple[Any, ...]:
+def _conditions(names: Sequence[str]) -> tuple[Any, ...]:
     """Benchmark conditions by name (ValueError naming the known ones)."""
     from ..benchmark.suite import CONDITIONS
 
@@ -379,7 +378,7 @@ def _conditions(names: Sequence[str]) -> Tuple[Any, ...]:
     return tuple(by_name[n] for n in names)
 
 
-def _policy(recipe: Recipe) -> Tuple[str, Dict[str, Any]]:
+def _policy(recipe: Recipe) -> tuple[str, dict[str, Any]]:
     """SB3's policy class name and keywords for the recipe's observation."""
     if recipe.features == "frames":
         return "CnnPolicy", dict(
@@ -393,7 +392,7 @@ def _policy(recipe: Recipe) -> Tuple[str, Dict[str, Any]]:
     )
 
 
-def write_recipe(path: Path, recipe: Recipe, figures: Dict[str, Any]) -> None:
+def write_recipe(path: Path, recipe: Recipe, figures: dict[str, Any]) -> None:
     import stable_baselines3
 
     path.write_text(
@@ -415,8 +414,8 @@ def write_recipe(path: Path, recipe: Recipe, figures: Dict[str, Any]) -> None:
 
 
 def train(
-    out: Union[str, Path], recipe: Optional[Recipe] = None, log: Any = None, verbose: int = 0
-) -> Dict[str, Any]:
+    out: str | Path, recipe: Recipe | None = None, log: Any = None, verbose: int = 0
+) -> dict[str, Any]:
     """Trains one PPO agent; writes ``best.zip`` + ``best.json`` (the best validation model),
     ``last.zip`` and ``curve.json`` (env-steps → validation figures) under ``out``."""
     import sys

@@ -25,8 +25,9 @@ Two observations (``features``):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +35,7 @@ import numpy as np
 #: both ways, since recipe 2, trained on random tracks alone, lost every paper-track episode at its
 #: 0.4 m right-hand dent and some on the 0.4 m circle: circles of 0.35 m (left), 0.45 m and 0.75 m
 #: (right), and an S-curve of 0.4 m, 120° each way. None of them is a suite or validation track.
-TRAIN_TRACKS: Tuple[str, ...] = (
+TRAIN_TRACKS: tuple[str, ...] = (
     *(f"random:seed={1000 + i}" for i in range(4)),
     "circle:radius=0.35",
     "circle:radius=0.45,clockwise=true",
@@ -43,7 +44,7 @@ TRAIN_TRACKS: Tuple[str, ...] = (
 )
 #: Validation tracks, for keeping the best model: disjoint from the training tracks and the suite
 #: (a right-then-left S-curve of 0.5 m, 150°, so that choosing the best model looks at tight bends too).
-VALIDATION_TRACKS: Tuple[str, ...] = (
+VALIDATION_TRACKS: tuple[str, ...] = (
     "circle:radius=0.5",
     "s-curve:radius=0.5,arc_deg=150",
     *(f"random:seed={2000 + i}" for i in range(3)),
@@ -104,7 +105,7 @@ class RateLimiter:
         #: commands given so far in each env's episode
         self.age = np.zeros(self.num_envs, dtype=np.int64)
 
-    def reset(self, mask: Optional[np.ndarray] = None) -> None:
+    def reset(self, mask: np.ndarray | None = None) -> None:
         if mask is None:
             self.omega[:] = 0.0
             self.age[:] = 0
@@ -143,7 +144,7 @@ class FrameStack:
         self.buf = np.zeros((num_envs, height, width, stack + 1), dtype=np.uint8)
 
     @property
-    def shape(self) -> Tuple[int, int, int]:
+    def shape(self) -> tuple[int, int, int]:
         return tuple(self.buf.shape[1:])  # type: ignore[return-value]
 
     def omega_plane(self, omega: np.ndarray) -> np.ndarray:
@@ -152,7 +153,7 @@ class FrameStack:
         return np.clip(np.rint(g), 0, 255).astype(np.uint8)
 
     def reset(
-        self, frames: np.ndarray, omega: np.ndarray, mask: Optional[np.ndarray] = None
+        self, frames: np.ndarray, omega: np.ndarray, mask: np.ndarray | None = None
     ) -> np.ndarray:
         idx = slice(None) if mask is None else np.flatnonzero(mask)
         f = np.asarray(frames)[idx, ..., 0]
@@ -225,7 +226,7 @@ class RowStack:
         self.buf = np.zeros((num_envs, stack * self.per_frame + 1), dtype=np.float32)
 
     @property
-    def shape(self) -> Tuple[int]:
+    def shape(self) -> tuple[int]:
         return (self.buf.shape[1],)
 
     def features(self, frames: np.ndarray) -> np.ndarray:
@@ -244,7 +245,7 @@ class RowStack:
         return (2.0 * r / peak).reshape(n, self.per_frame)
 
     def reset(
-        self, frames: np.ndarray, omega: np.ndarray, mask: Optional[np.ndarray] = None
+        self, frames: np.ndarray, omega: np.ndarray, mask: np.ndarray | None = None
     ) -> np.ndarray:
         idx = np.arange(len(self.buf)) if mask is None else np.flatnonzero(mask)
         f = self.features(np.asarray(frames)[idx])
@@ -288,7 +289,7 @@ class AgentState:
         features: str = "frames",
         action: str = "target",
         row_block: int = 4,
-        start: Tuple[int, float] = (0, 0.0),
+        start: tuple[int, float] = (0, 0.0),
         row_norm: str = "median",
     ) -> None:
         self.limiter = RateLimiter(num_envs, max_omega, max_rate, action, *start)
@@ -300,7 +301,7 @@ class AgentState:
             raise ValueError(f"features must be 'frames' or 'rows', got {features!r}")
 
     @classmethod
-    def from_recipe(cls, num_envs: int, recipe: Dict[str, Any]) -> "AgentState":
+    def from_recipe(cls, num_envs: int, recipe: dict[str, Any]) -> AgentState:
         """The agent of a saved recipe (recipes older than the ``features``/``action``/``start_*``/
         ``row_norm`` keys: frames, target, no start allowance, median)."""
         start = (recipe.get("start_steps", 0), recipe.get("start_rate", 0.0))
@@ -318,7 +319,7 @@ class AgentState:
             recipe.get("row_norm", "median"),
         )
 
-    def observe(self, frames: np.ndarray, starts: Optional[np.ndarray] = None) -> np.ndarray:
+    def observe(self, frames: np.ndarray, starts: np.ndarray | None = None) -> np.ndarray:
         out = self.frames.push(frames, self.limiter.omega)
         if starts is not None and np.any(starts):
             # an episode that just began has no history: fill it with its first frame, ω = 0
@@ -365,12 +366,12 @@ def peaked_reward(progress: np.ndarray, lateral_error_m: np.ndarray, peak_m: flo
     )
 
 
-def episode_starts(info: Dict[str, Any]) -> np.ndarray:
+def episode_starts(info: dict[str, Any]) -> np.ndarray:
     """Envs whose record is the first of an episode (``step == 0``)."""
     return np.asarray(info["step"]) == 0
 
 
-def summarize(rows: List[Dict[str, Any]]) -> Dict[str, float]:
+def summarize(rows: list[dict[str, Any]]) -> dict[str, float]:
     """Mean |e| (mm), episodes lost, effort (rad/s per step) over benchmark rows."""
     return {
         "mean_abs_error_mm": 1000.0 * float(np.mean([r["mean_abs_error_m"] for r in rows])),

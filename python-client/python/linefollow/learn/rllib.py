@@ -9,7 +9,8 @@ linefollow (Ray pins gymnasium 1.2.2, which linefollow supports). The torch- and
 
 from __future__ import annotations
 
-from typing import Any, Dict, Mapping, Optional
+from collections.abc import Mapping
+from typing import Any
 
 try:
     from ray.rllib.algorithms.ppo import PPOConfig
@@ -32,7 +33,7 @@ def register() -> str:
 def ppo_config(
     num_env_runners: int = 2,
     num_envs_per_env_runner: int = 8,
-    env_config: Optional[Mapping[str, Any]] = None,
+    env_config: Mapping[str, Any] | None = None,
     seed: int = 0,
     rollout_fragment_length: int = 128,
     num_epochs: int = 4,
@@ -74,7 +75,7 @@ def ppo_config(
     )
 
 
-def runner_nodes(algo: Any) -> Dict[int, str]:
+def runner_nodes(algo: Any) -> dict[int, str]:
     """Remote env runner index → the Ray node it runs on."""
     import ray
 

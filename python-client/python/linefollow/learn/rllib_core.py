@@ -19,11 +19,11 @@ name unique: pid, counter and random suffix) with three adaptations RLlib needs:
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
-
-import numpy as np
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorObservationWrapper
 
@@ -54,15 +54,15 @@ class RunnerSeeds(gym.vector.VectorWrapper):
     def reset(
         self,
         *,
-        seed: Optional[Union[int, Sequence[Optional[int]]]] = None,
-        options: Optional[Dict[str, Any]] = None,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
     ):
         return self.env.reset(seed=runner_seeds(seed, self.num_envs), options=options)
 
 
 def runner_seeds(
-    seed: Optional[Union[int, Sequence[Optional[int]]]], num_envs: int
-) -> Optional[Union[List[int], Sequence[Optional[int]]]]:
+    seed: int | Sequence[int | None] | None, num_envs: int
+) -> list[int] | Sequence[int | None] | None:
     """One int → ``[seed·num_envs + i]``; a list or None passes through."""
     if seed is None or not isinstance(seed, (int, np.integer)):
         return seed
@@ -85,14 +85,14 @@ def make_env(env_config: Mapping[str, Any]) -> gym.vector.VectorEnv:
     return ScaledFrames(RunnerSeeds(venv))
 
 
-def conv_filters(width: int, height: int) -> List[List[Any]]:
+def conv_filters(width: int, height: int) -> list[list[Any]]:
     """RLlib ``conv_filters`` (``[channels, [kh, kw], stride]``) that take a ``width × height`` frame
     to a few cells: RLlib has no default CNN for the env's resolutions (only 42², 64², 84², 10²)."""
     if width < 16 or height < 16:
         raise ValueError(
             f"frames of {width}×{height} are too small for the CNN: width and height must be >= 16"
         )
-    filters: List[List[Any]] = [[16, [8, 8], 4], [32, [4, 4], 2]]
+    filters: list[list[Any]] = [[16, [8, 8], 4], [32, [4, 4], 2]]
     w, h = (
         -(-width // 8),
         -(-height // 8),
@@ -104,7 +104,7 @@ def conv_filters(width: int, height: int) -> List[List[Any]]:
     return filters
 
 
-def model_config(width: int = 80, height: int = 60) -> Dict[str, Any]:
+def model_config(width: int = 80, height: int = 60) -> dict[str, Any]:
     """Keywords of RLlib's ``DefaultModelConfig`` for the env's frames."""
     return {
         "conv_filters": conv_filters(width, height),

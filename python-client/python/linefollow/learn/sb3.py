@@ -11,8 +11,9 @@ Written against SB3 2.x's documented ``VecEnv`` API; not run in this repository'
 
 from __future__ import annotations
 
-from typing import Any, Iterable, List, Optional, Sequence, Type, Union
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnv,
@@ -20,8 +21,6 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvObs,
     VecEnvStepReturn,
 )
-
-import gymnasium as gym
 
 from .sb3_core import SB3Steps
 
@@ -32,7 +31,7 @@ class LineFollowSB3VecEnv(VecEnv):
 
     def __init__(self, num_envs: int = 8, **env_kwargs: Any) -> None:
         self._steps = SB3Steps(num_envs, **env_kwargs)
-        self._actions: Optional[np.ndarray] = None
+        self._actions: np.ndarray | None = None
         super().__init__(
             self._steps.num_envs, self._steps.observation_space, self._steps.action_space
         )
@@ -61,14 +60,14 @@ class LineFollowSB3VecEnv(VecEnv):
     def close(self) -> None:
         self._steps.close()
 
-    def _indices(self, indices: VecEnvIndices) -> List[int]:
+    def _indices(self, indices: VecEnvIndices) -> list[int]:
         if indices is None:
             return list(range(self.num_envs))
         if isinstance(indices, int):
             return [indices]
         return list(indices)
 
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> List[Any]:
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         # one server holds every env: attributes are shared (render_mode, config, ...)
         value = getattr(self._steps.venv, attr_name)
         return [value for _ in self._indices(indices)]
@@ -84,12 +83,12 @@ class LineFollowSB3VecEnv(VecEnv):
         *method_args: Any,
         indices: VecEnvIndices = None,
         **method_kwargs: Any,
-    ) -> List[Any]:
+    ) -> list[Any]:
         raise NotImplementedError(
             f"env_method({method_name!r}): the environments live in one server; there are no per-env objects"
         )
 
     def env_is_wrapped(
-        self, wrapper_class: Type[gym.Wrapper], indices: VecEnvIndices = None
-    ) -> List[bool]:
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
         return [False for _ in self._indices(indices)]

@@ -11,11 +11,10 @@ the same step and ships the final frame and record). :mod:`linefollow.learn.sb3`
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional, Sequence, Tuple
-
-import numpy as np
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from .._session import record_infos
@@ -41,11 +40,11 @@ class SB3Steps:
         self.num_envs = self.venv.num_envs
         self.observation_space = self.venv.single_observation_space
         self.action_space = self.venv.single_action_space
-        self._seeds: List[Optional[int]] = [None] * self.num_envs
+        self._seeds: list[int | None] = [None] * self.num_envs
         self._ret = np.zeros(self.num_envs)
         self._len = np.zeros(self.num_envs, dtype=np.int64)
 
-    def seed(self, seed: Optional[int]) -> List[Optional[int]]:
+    def seed(self, seed: int | None) -> list[int | None]:
         """Seeds for the next ``reset`` (env i gets ``seed + i``), as SB3's ``VecEnv.seed``."""
         self._seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
         return list(self._seeds)
@@ -59,7 +58,7 @@ class SB3Steps:
 
     def step(
         self, actions: np.ndarray
-    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, List[Dict[str, Any]]]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         self.send(actions)
         return self.wait()
 
@@ -68,7 +67,7 @@ class SB3Steps:
         goes on (e.g. sends to other servers); :meth:`wait` returns what :meth:`step` would."""
         self.venv.send_step(np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1))
 
-    def wait(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray, List[Dict[str, Any]]]:
+    def wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         obs, rewards, term, trunc, reply, final = self.venv.wait_step()
         dones = term | trunc
         self._ret += rewards
