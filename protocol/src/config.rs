@@ -5,7 +5,7 @@ use crate::bounds::limits;
 use crate::camera::CameraModel;
 use crate::error::ConfigError;
 use crate::randomization::RandomizationConfig;
-use crate::track_spec::TrackSpec;
+use crate::track_spec::Tracks;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -14,8 +14,9 @@ use serde::{Deserialize, Serialize};
 pub struct EnvConfig {
     /// The track the robot follows: `straight[:length=L]`, `circle:radius=R[,clockwise=true]`,
     /// `s-curve:radius=R[,arc_deg=A,lead=L]`, `paper`, `random:seed=N[,min_radius=R,min_inflection_gap=G,length=L]`,
-    /// `file:PATH` or a path ending in `.json`/`.toml`.
-    pub track: TrackSpec,
+    /// `file:PATH` or a path ending in `.json`/`.toml`; `random` without a seed draws a new random
+    /// track at every reset from the env's RNG. A list of these: env i runs `track[i % len]`.
+    pub track: Tracks,
     /// The camera: resolution, mounting and field of view.
     pub camera: CameraModel,
     /// The painted line and the ground.
@@ -50,7 +51,7 @@ pub struct EnvConfig {
 impl Default for EnvConfig {
     fn default() -> Self {
         Self {
-            track: TrackSpec::default(),
+            track: Tracks::default(),
             camera: CameraModel::default(),
             line: LineStyle::default(),
             dt: 1.0 / 25.0,

@@ -49,7 +49,18 @@ impl ConfigError {
         } else {
             path
         };
-        Self::new(field, e.inner().to_string())
+        let message = e.inner().to_string();
+        // A value that parses through a checked type (a track name) fails with that type's own
+        // error, which names the field within the value (`track[2].radius`): keep that name.
+        if let Some((inner, rest)) = message
+            .strip_prefix("invalid `")
+            .and_then(|m| m.split_once("`: "))
+        {
+            if inner.starts_with(field.as_str()) {
+                return Self::new(inner, rest.trim_end_matches(&[' ', '\n'][..]).to_string());
+            }
+        }
+        Self::new(field, message)
     }
 
     /// Prefix the field path, so nested validators can report `env.camera.width`.

@@ -22,8 +22,8 @@ pub use config::{EnvConfig, ReferenceLaw};
 pub use error::ConfigError;
 pub use randomization::{RandomizationConfig, RandomizationPreset, ResolvedWorld};
 pub use record::EnvRecord;
-pub use track_spec::TrackSpec;
+pub use track_spec::{TrackSpec, Tracks, MAX_TRACK_SEED};
 
 /// Version of everything that crosses a process boundary (layouts, command codes, config schema).
 /// Bump it on any change: a client and a server of different versions refuse each other.
-pub const PROTOCOL_VERSION: u32 = 5;
+pub const PROTOCOL_VERSION: u32 = 6;

@@ -441,6 +441,8 @@ pub fn record_fields() -> Vec<(&'static str, usize, &'static str)> {
         ),
         ("world_gain_db", offset_of!(EnvRecord, world_gain_db), "<f8"),
         ("world_blur_px", offset_of!(EnvRecord, world_blur_px), "<f8"),
+        ("track_seed", offset_of!(EnvRecord, track_seed), "<i8"),
+        ("track_index", offset_of!(EnvRecord, track_index), "<i8"),
         ("step", offset_of!(EnvRecord, step), "<u4"),
         ("episode", offset_of!(EnvRecord, episode), "<u4"),
         ("latency_steps", offset_of!(EnvRecord, latency_steps), "<u4"),

@@ -96,6 +96,11 @@ pub struct EnvRecord {
     pub world_gain_db: f64,
     /// Motion blur of this frame (pixels).
     pub world_blur_px: f64,
+    /// The seed of this episode's track when it is random (`random:seed=K`'s K, or the seed a
+    /// `random` track without a seed drew at the reset); -1 for other tracks.
+    pub track_seed: i64,
+    /// The entry of the configured track list this episode runs (env i: `i % len`; 0 for one track).
+    pub track_index: i64,
     /// Steps since the reset.
     pub step: u32,
     /// Resets since the environment was created.
@@ -162,6 +167,8 @@ impl EnvRecord {
             self.world_blur_px,
         ];
         let mut out: Vec<u8> = floats.iter().flat_map(|f| f.to_ne_bytes()).collect();
+        out.extend(self.track_seed.to_ne_bytes());
+        out.extend(self.track_index.to_ne_bytes());
         out.extend(self.step.to_ne_bytes());
         out.extend(self.episode.to_ne_bytes());
         out.extend(self.latency_steps.to_ne_bytes());
@@ -177,7 +184,7 @@ mod tests {
 
     #[test]
     fn layout_is_fixed() {
-        assert_eq!(EnvRecord::SIZE, (24 + 19) * 8 + 3 * 4 + 4);
+        assert_eq!(EnvRecord::SIZE, (24 + 19 + 2) * 8 + 3 * 4 + 4);
         assert_eq!(std::mem::align_of::<EnvRecord>(), 8);
         assert_eq!(
             EnvRecord::default().to_bytes().len(),

@@ -3,7 +3,11 @@
 //! String form (command line, Python keywords, config files):
 //! `straight`, `straight:length=20`, `circle:radius=0.8`, `circle:radius=0.8,clockwise=true`,
 //! `s-curve:radius=0.8,arc_deg=180`, `paper`, `random:seed=3`, `random:seed=3,min_radius=0.5`,
+//! `random` (no seed: a new random track drawn at every reset from the env's RNG),
 //! `file:tracks/my.json`, or a bare path ending in `.json` or `.toml`.
+//!
+//! [`Tracks`] is the configuration's `track`: one spec for every environment, or a list of them,
+//! environment i running `track[i % len]`.
 
 use crate::error::ConfigError;
 use serde::{Deserialize, Serialize};
@@ -26,9 +30,10 @@ pub enum TrackSpec {
     },
     /// A closed test path in the spirit of Fig. 7 (smallest radius 0.4 m, inflections, straights).
     Paper,
-    /// Seeded procedural closed track with a curvature bound and a minimum inflection spacing.
+    /// Seeded procedural closed track with a curvature bound and a minimum inflection spacing;
+    /// without a seed, a new one is drawn at every reset from the env's RNG.
     Random {
-        seed: u64,
+        seed: Option<u64>,
         min_radius: f64,
         min_inflection_gap: f64,
         length: f64,
@@ -37,6 +42,10 @@ pub enum TrackSpec {
     File { path: String },
 }
 
+/// Largest seed of a random track (`random:seed=N`); the seeds drawn per episode lie in
+/// `[0, MAX_TRACK_SEED]` too, so `random:seed=<drawn seed>,...` rebuilds a drawn track.
+pub const MAX_TRACK_SEED: u64 = u32::MAX as u64;
+
 impl Default for TrackSpec {
     fn default() -> Self {
         TrackSpec::Paper
@@ -44,6 +53,11 @@ impl Default for TrackSpec {
 }
 
 impl TrackSpec {
+    /// A random track without a seed: each episode draws its own.
+    pub fn is_per_episode(&self) -> bool {
+        matches!(self, TrackSpec::Random { seed: None, .. })
+    }
+
     pub const KINDS: &'static str =
         "straight, circle, s-curve, paper, random, file:<path> (or a path ending in .json/.toml)";
 
@@ -168,15 +182,21 @@ impl FromStr for TrackSpec {
             },
             "paper" => TrackSpec::Paper,
             "random" => {
-                let seed = take_f64(&mut p, "seed", 0.0)?;
-                if seed < 0.0 || seed.fract() != 0.0 || seed > u32::MAX as f64 {
-                    return Err(ConfigError::new(
-                        "track.seed",
-                        format!("{seed} is not an integer in [0, {}]", u32::MAX),
-                    ));
-                }
+                let seed = match p.iter().any(|(k, _)| k == "seed") {
+                    false => None,
+                    true => {
+                        let seed = take_f64(&mut p, "seed", 0.0)?;
+                        if seed < 0.0 || seed.fract() != 0.0 || seed > MAX_TRACK_SEED as f64 {
+                            return Err(ConfigError::new(
+                                "track.seed",
+                                format!("{seed} is not an integer in [0, {MAX_TRACK_SEED}]"),
+                            ));
+                        }
+                        Some(seed as u64)
+                    }
+                };
                 TrackSpec::Random {
-                    seed: seed as u64,
+                    seed,
                     min_radius: take_f64(&mut p, "min_radius", 0.4)?,
                     min_inflection_gap: take_f64(&mut p, "min_inflection_gap", 0.75)?,
                     length: take_f64(&mut p, "length", 10.0)?,
@@ -219,7 +239,11 @@ impl fmt::Display for TrackSpec {
                 min_inflection_gap,
                 length,
             } => {
-                write!(f, "random:seed={seed},min_radius={min_radius},min_inflection_gap={min_inflection_gap},length={length}")
+                write!(f, "random:")?;
+                if let Some(seed) = seed {
+                    write!(f, "seed={seed},")?;
+                }
+                write!(f, "min_radius={min_radius},min_inflection_gap={min_inflection_gap},length={length}")
             }
             TrackSpec::File { path } => write!(f, "file:{path}"),
         }
@@ -251,6 +275,179 @@ impl TryFrom<String> for TrackSpec {
 impl From<TrackSpec> for String {
     fn from(t: TrackSpec) -> String {
         t.to_string()
+    }
+}
+
+/// Most entries of a track list (as many as a batch has environments).
+pub const MAX_TRACKS: usize = 65536;
+
+/// The configuration's `track`: one track for every environment, or a list where environment i
+/// runs `track[i % len]`. Written as a string or as a list of strings; a list keeps its form
+/// through serialization.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Tracks {
+    One(TrackSpec),
+    List(Vec<TrackSpec>),
+}
+
+impl Default for Tracks {
+    fn default() -> Self {
+        Tracks::One(TrackSpec::default())
+    }
+}
+
+impl From<TrackSpec> for Tracks {
+    fn from(spec: TrackSpec) -> Self {
+        Tracks::One(spec)
+    }
+}
+
+impl From<Vec<TrackSpec>> for Tracks {
+    fn from(specs: Vec<TrackSpec>) -> Self {
+        Tracks::List(specs)
+    }
+}
+
+impl Tracks {
+    /// Every entry, in order (one for a single track).
+    pub fn specs(&self) -> &[TrackSpec] {
+        match self {
+            Tracks::One(spec) => std::slice::from_ref(spec),
+            Tracks::List(specs) => specs,
+        }
+    }
+
+    /// The first entry (the one track, or env 0's).
+    pub fn first(&self) -> &TrackSpec {
+        &self.specs()[0]
+    }
+
+    /// The entry environment `env` runs: `track[env % len]`.
+    pub fn index_for_env(&self, env: usize) -> usize {
+        env % self.specs().len().max(1)
+    }
+
+    /// The name of entry `i` in errors: `track` for a single track, `track[i]` in a list.
+    pub fn field_of(&self, i: usize) -> String {
+        match self {
+            Tracks::One(_) => "track".into(),
+            Tracks::List(_) => format!("track[{i}]"),
+        }
+    }
+
+    /// An error about entry `i` (its field `track.x`) renamed to that entry (`track[i].x`).
+    pub fn name_entry(&self, i: usize, mut e: ConfigError) -> ConfigError {
+        if let Some(rest) = e.field.strip_prefix("track") {
+            e.field = format!("{}{rest}", self.field_of(i));
+        }
+        e
+    }
+
+    /// Range checks of every entry (errors name the entry: `track[2].radius`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if let Tracks::List(specs) = self {
+            if specs.is_empty() {
+                return Err(ConfigError::new(
+                    "track",
+                    "is an empty list: give one track or a list of at least one",
+                ));
+            }
+            if specs.len() > MAX_TRACKS {
+                return Err(ConfigError::new(
+                    "track",
+                    format!(
+                        "is a list of {} tracks, more than the limit of {MAX_TRACKS}",
+                        specs.len()
+                    ),
+                ));
+            }
+        }
+        for (i, spec) in self.specs().iter().enumerate() {
+            spec.validate().map_err(|e| self.name_entry(i, e))?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for Tracks {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Tracks::One(spec) => write!(f, "{spec}"),
+            Tracks::List(specs) => {
+                let names: Vec<String> = specs.iter().map(TrackSpec::to_string).collect();
+                write!(f, "[{}]", names.join(", "))
+            }
+        }
+    }
+}
+
+/// The command line's `--track NAME`: one track.
+impl FromStr for Tracks {
+    type Err = ConfigError;
+    fn from_str(s: &str) -> Result<Self, ConfigError> {
+        s.parse().map(Tracks::One)
+    }
+}
+
+impl<'de> Deserialize<'de> for Tracks {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = Tracks;
+
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "a track name or a list of track names")
+            }
+
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<Tracks, E> {
+                s.parse().map(Tracks::One).map_err(E::custom)
+            }
+
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Tracks, A::Error> {
+                let mut specs = Vec::new();
+                while let Some(name) = seq.next_element::<String>()? {
+                    let i = specs.len();
+                    if i == MAX_TRACKS {
+                        return Err(serde::de::Error::custom(ConfigError::new(
+                            "track",
+                            format!("has more than the limit of {MAX_TRACKS} tracks"),
+                        )));
+                    }
+                    let spec = name.parse::<TrackSpec>().map_err(|e| {
+                        serde::de::Error::custom(Tracks::List(vec![]).name_entry(i, e))
+                    })?;
+                    specs.push(spec);
+                }
+                let tracks = Tracks::List(specs);
+                tracks.validate().map_err(serde::de::Error::custom)?;
+                Ok(tracks)
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
+}
+
+/// In the schema a track is its string form, or a list of them.
+impl schemars::JsonSchema for Tracks {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Tracks".into()
+    }
+
+    fn inline_schema() -> bool {
+        true
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "type": ["string", "array"],
+            "items": { "type": "string" },
+            "minItems": 1,
+            "maxItems": MAX_TRACKS,
+        })
     }
 }
 

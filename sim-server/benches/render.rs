@@ -73,7 +73,7 @@ fn res_name((w, h): (u32, u32)) -> String {
 
 fn frame(c: &mut Criterion) {
     let cfg = EnvConfig::default();
-    let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
+    let track = Track::from_spec(cfg.track.first(), Path::new(".")).unwrap();
     // A pose on the first bend, where the line crosses the view as an arc.
     let (p, heading, _) = track.pose_at(1.2);
     let pose = |i: u64| Pose {

@@ -1,4 +1,6 @@
-//! The batched environment: N independent robots on one track, stepped together on a thread pool.
+//! The batched environment: N independent robots, stepped together on a thread pool. Each runs
+//! its own track: entry `i % len` of the configured list, built once and shared, or, for a random
+//! track without a seed, its own track drawn at every reset from the env's RNG.
 //!
 //! Each environment owns its state and its seeded RNG, and writes its frame and its
 //! [`EnvRecord`] straight into the caller's buffers (shared memory, for the server): nothing is
@@ -13,11 +15,12 @@ use crate::metrics::EpisodeStats;
 use crate::render::{RenderScratch, Renderer};
 use crate::robot::{PendingAction, RobotState};
 use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
+use crate::track::random::{self, RandomTrackParams};
 use crate::track::{Track, Vec2};
 use crate::world::{EpisodeWorld, WorldDraws};
 use controllers::{Action, ControllerSpec, ExactView, Observation, Perception, Policy};
 use protocol::config::RewardVersion;
-use protocol::{ConfigError, EnvConfig, EnvRecord, ResolvedWorld};
+use protocol::{ConfigError, EnvConfig, EnvRecord, ResolvedWorld, TrackSpec};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -56,11 +59,121 @@ impl fmt::Display for StepError {
 
 impl std::error::Error for StepError {}
 
+/// Seeds drawn for one episode's random track before the batch falls back to its checked track.
+const MAX_TRACK_DRAWS: usize = 16;
+
+/// One entry of the configured track list, ready to run.
+#[derive(Clone, Debug)]
+pub enum BatchTrack {
+    /// Built once; every episode runs it (`seed`: the seed of a `random:seed=K` track).
+    Fixed {
+        track: Arc<Track>,
+        seed: Option<u64>,
+    },
+    /// A random track without a seed: each episode draws a seed from the env's RNG and builds
+    /// the track of that seed. `checked` is the track of seed 0, built at start to check that the
+    /// bounds give tracks at all; an episode runs it if [`MAX_TRACK_DRAWS`] seeds in a row give none.
+    PerEpisode {
+        params: RandomTrackParams,
+        checked: Arc<Track>,
+    },
+}
+
+impl BatchTrack {
+    fn new(spec: &TrackSpec, base_dir: &Path) -> Result<BatchTrack, ConfigError> {
+        Ok(match *spec {
+            TrackSpec::Random {
+                seed: None,
+                min_radius,
+                min_inflection_gap,
+                length,
+            } => {
+                let params = RandomTrackParams {
+                    seed: 0,
+                    min_radius,
+                    min_inflection_gap,
+                    length,
+                };
+                BatchTrack::PerEpisode {
+                    params,
+                    checked: Arc::new(random::build(&params)?),
+                }
+            }
+            TrackSpec::Random { seed, .. } => BatchTrack::Fixed {
+                track: Arc::new(Track::from_spec(spec, base_dir)?),
+                seed,
+            },
+            _ => BatchTrack::Fixed {
+                track: Arc::new(Track::from_spec(spec, base_dir)?),
+                seed: None,
+            },
+        })
+    }
+
+    /// The track an environment holds before its first reset.
+    fn initial(&self) -> (Option<u64>, Arc<Track>) {
+        match self {
+            BatchTrack::Fixed { track, seed } => (*seed, track.clone()),
+            BatchTrack::PerEpisode { params, checked } => (Some(params.seed), checked.clone()),
+        }
+    }
+
+    /// The track of a new episode (a per-episode track draws its seed from `rng`).
+    fn draw(&self, rng: &mut ChaCha8Rng) -> (Option<u64>, Arc<Track>) {
+        match self {
+            BatchTrack::Fixed { .. } => self.initial(),
+            BatchTrack::PerEpisode { params, .. } => (0..MAX_TRACK_DRAWS)
+                .find_map(|_| {
+                    let seed = u64::from(rng.random::<u32>());
+                    let track = random::build(&RandomTrackParams { seed, ..*params }).ok()?;
+                    Some((Some(seed), Arc::new(track)))
+                })
+                .unwrap_or_else(|| self.initial()),
+        }
+    }
+
+    /// The track of seed `seed` (a snapshot's), or why it cannot be had.
+    fn rebuild(&self, seed: Option<u64>) -> Result<Arc<Track>, String> {
+        match (self, seed) {
+            (BatchTrack::Fixed { track, seed: own }, _) if *own == seed => Ok(track.clone()),
+            (BatchTrack::PerEpisode { params, checked }, Some(seed)) => {
+                if seed == params.seed {
+                    return Ok(checked.clone());
+                }
+                random::build(&RandomTrackParams { seed, ..*params })
+                    .map(Arc::new)
+                    .map_err(|e| format!("its random track of seed {seed} does not build: {e}"))
+            }
+            _ => Err(format!(
+                "its track seed {seed:?} does not fit this track entry ({})",
+                match self {
+                    BatchTrack::Fixed { seed, .. } => format!("a fixed track of seed {seed:?}"),
+                    BatchTrack::PerEpisode { .. } => "a random track drawn per episode".into(),
+                }
+            )),
+        }
+    }
+
+    /// Whether each episode draws its own track.
+    pub fn per_episode(&self) -> bool {
+        matches!(self, BatchTrack::PerEpisode { .. })
+    }
+
+    /// The fixed track (None for one drawn per episode).
+    pub fn fixed(&self) -> Option<&Track> {
+        match self {
+            BatchTrack::Fixed { track, .. } => Some(track),
+            BatchTrack::PerEpisode { .. } => None,
+        }
+    }
+}
+
 /// The geometry shared by all environments of a batch.
 #[derive(Debug)]
 pub struct World {
     pub config: EnvConfig,
-    pub track: Track,
+    /// The configured tracks, in the order of `config.track`: env i runs entry `i % len`.
+    pub tracks: Vec<BatchTrack>,
     pub renderer: Renderer,
     pub sensor: SensorModel,
     /// The randomization items in force (explicit items over the preset).
@@ -74,7 +187,20 @@ pub struct World {
 impl World {
     pub fn new(config: EnvConfig, base_dir: &Path) -> Result<World, ConfigError> {
         config.validate()?;
-        let track = Track::from_spec(&config.track, base_dir)?;
+        // An entry named again shares the track built for its first mention.
+        let mut first_of: std::collections::HashMap<String, usize> = Default::default();
+        let mut tracks: Vec<BatchTrack> = Vec::with_capacity(config.track.specs().len());
+        for (i, spec) in config.track.specs().iter().enumerate() {
+            let name = spec.to_string();
+            let built = match first_of.get(&name) {
+                Some(&j) => tracks[j].clone(),
+                None => {
+                    BatchTrack::new(spec, base_dir).map_err(|e| config.track.name_entry(i, e))?
+                }
+            };
+            first_of.entry(name).or_insert(i);
+            tracks.push(built);
+        }
         let renderer = Renderer::new(&config.camera, &config.line);
         let sensor = SensorModel::new(&config.sensor);
         let reference_reach = config
@@ -85,7 +211,7 @@ impl World {
         let clean_draws = WorldDraws::clean(&config);
         Ok(World {
             config,
-            track,
+            tracks,
             renderer,
             sensor,
             randomization,
@@ -96,32 +222,45 @@ impl World {
 
     /// The randomized world of one episode, drawn from its own generator seeded by `seed` (the
     /// env's RNG gives the seed at reset; a snapshot keeps it, so restoring rebuilds the same world).
-    pub(crate) fn draw_episode_world(&self, seed: u64) -> EpisodeWorld {
+    pub(crate) fn draw_episode_world(&self, seed: u64, track: &Track) -> EpisodeWorld {
         EpisodeWorld::draw(
             &self.randomization,
             &self.config,
-            &self.track,
+            track,
             &mut ChaCha8Rng::seed_from_u64(seed),
         )
     }
 
-    /// The exact Z at `horizon_m` ahead of P (the crossing of that ground line with the centre line
-    /// nearest the robot's axis, within the camera's view) and the curvature there.
-    pub fn exact_view(&self, pose: &Pose, horizon_m: f64, crossings: &mut Vec<f64>) -> ExactView {
-        let (z, origin, left) = self.exact_crossing(pose, horizon_m, crossings);
-        let curvature = z.map_or(0.0, |t| self.track.project(origin + left * t).curvature);
+    /// The exact Z at `horizon_m` ahead of P on `track` (the crossing of that ground line with the
+    /// centre line nearest the robot's axis, within the camera's view) and the curvature there.
+    pub fn exact_view(
+        &self,
+        track: &Track,
+        pose: &Pose,
+        horizon_m: f64,
+        crossings: &mut Vec<f64>,
+    ) -> ExactView {
+        let (z, origin, left) = self.exact_crossing(track, pose, horizon_m, crossings);
+        let curvature = z.map_or(0.0, |t| track.project(origin + left * t).curvature);
         ExactView { z, curvature }
     }
 
     /// The exact Z alone (what every record carries): [`Self::exact_view`] without the curvature,
     /// whose projection costs more than the crossing itself.
-    pub fn exact_z(&self, pose: &Pose, horizon_m: f64, crossings: &mut Vec<f64>) -> Option<f64> {
-        self.exact_crossing(pose, horizon_m, crossings).0
+    pub fn exact_z(
+        &self,
+        track: &Track,
+        pose: &Pose,
+        horizon_m: f64,
+        crossings: &mut Vec<f64>,
+    ) -> Option<f64> {
+        self.exact_crossing(track, pose, horizon_m, crossings).0
     }
 
     /// Z, with the ground line it was measured on (origin and unit direction).
     fn exact_crossing(
         &self,
+        track: &Track,
         pose: &Pose,
         horizon_m: f64,
         crossings: &mut Vec<f64>,
@@ -134,8 +273,7 @@ impl World {
         } else {
             self.config.camera.half_width_at(horizon_m).unwrap_or(0.0)
         };
-        self.track
-            .centre_crossings_within(origin, left, reach, crossings);
+        track.centre_crossings_within(origin, left, reach, crossings);
         (
             crossings
                 .iter()
@@ -156,6 +294,10 @@ pub struct EnvState {
     /// This episode's randomized world (None: every item off, the clean renderer draws the frame),
     /// drawn from `state.world_seed`.
     world: Option<EpisodeWorld>,
+    /// The track of this episode (`state.track_index` and `state.track_seed` name it).
+    track: Arc<Track>,
+    /// The entry of the track list this environment runs at each reset (its index modulo the length).
+    home_track: usize,
     scratch: RenderScratch,
     crossings: Vec<f64>,
 }
@@ -188,10 +330,17 @@ pub(crate) struct SimState {
     /// The seed this episode's randomized world was drawn from (None: every item off). The world
     /// itself (`EnvState::world`) is rebuilt from it when a snapshot is restored.
     pub(crate) world_seed: Option<u64>,
+    /// The entry of the track list this episode runs.
+    pub(crate) track_index: u32,
+    /// The seed of this episode's track when it is random (drawn at the reset for a random track
+    /// without a seed); the track (`EnvState::track`) is rebuilt from it when a snapshot is restored.
+    pub(crate) track_seed: Option<u64>,
 }
 
 impl EnvState {
-    fn new(index: usize) -> EnvState {
+    fn new(index: usize, world: &World) -> EnvState {
+        let home_track = world.config.track.index_for_env(index);
+        let (track_seed, track) = world.tracks[home_track].initial();
         EnvState {
             state: SimState {
                 pose: Pose::default(),
@@ -210,9 +359,13 @@ impl EnvState {
                 robot: RobotState::default(),
                 ended: false,
                 world_seed: None,
+                track_index: home_track as u32,
+                track_seed,
             },
             reference: None,
             world: None,
+            track,
+            home_track,
             scratch: RenderScratch::default(),
             crossings: Vec::new(),
         }
@@ -229,15 +382,20 @@ impl EnvState {
         if let Some(seed) = seed {
             st.rng = ChaCha8Rng::seed_from_u64(seed);
         }
+        // A track drawn per episode takes the first draw of the episode; a fixed track draws nothing.
+        let entry = &world.tracks[self.home_track];
+        (st.track_seed, self.track) = entry.draw(&mut st.rng);
+        st.track_index = self.home_track as u32;
+        let track = &*self.track;
         let start = &world.config.start;
         let s0 = if start.random_progress {
-            st.rng.random::<f64>() * world.track.length()
+            st.rng.random::<f64>() * track.length()
         } else {
             0.0
         };
         let lateral = start.lateral_offset_m + start.lateral_std_m * normal(&mut st.rng);
         let heading_error = start.heading_offset_rad + start.heading_std_rad * normal(&mut st.rng);
-        let (p, heading, _) = world.track.pose_at(s0);
+        let (p, heading, _) = track.pose_at(s0);
         let left = Vec2::new(-heading.sin(), heading.cos());
         let p = p + left * lateral;
         st.pose = Pose {
@@ -250,7 +408,7 @@ impl EnvState {
         st.episode += 1;
         st.time = 0.0;
         st.progress = 0.0;
-        let start = world.track.project(p);
+        let start = track.project(p);
         (st.last_s, st.last_piece) = (start.s, start.piece as u64);
         st.lost_for = 0.0;
         if let Some(law) = &mut self.reference {
@@ -264,7 +422,9 @@ impl EnvState {
         // Drawn after everything else, so a clean world consumes the RNG exactly as before: one
         // seed from the env's RNG, the world from a generator of its own (a snapshot keeps the seed).
         st.world_seed = world.randomization.any().then(|| st.rng.random::<u64>());
-        self.world = st.world_seed.map(|seed| world.draw_episode_world(seed));
+        self.world = st
+            .world_seed
+            .map(|seed| world.draw_episode_world(seed, track));
         self.observe(world, frame, record, (0.0, 0.0), (0.0, 0.0), 0.0);
     }
 
@@ -317,6 +477,7 @@ impl EnvState {
     ) {
         let cfg = &world.config;
         let st = &mut self.state;
+        let track = &*self.track;
         let visible = match &mut self.world {
             Some(episode) => episode.render(
                 &st.pose,
@@ -326,28 +487,23 @@ impl EnvState {
                 &mut self.scratch,
                 &mut st.rng,
             ),
-            None => world.renderer.render_panned(
-                &world.track,
-                &st.pose,
-                st.pan,
-                frame,
-                &mut self.scratch,
-            ),
+            None => world
+                .renderer
+                .render_panned(track, &st.pose, st.pan, frame, &mut self.scratch),
         };
         world
             .sensor
             .apply(frame, cfg.camera.width as usize, &st.lighting, &mut st.rng);
-        let projection = world
-            .track
-            .project_near(Vec2::new(st.pose.x, st.pose.y), st.last_piece as usize);
+        let projection =
+            track.project_near(Vec2::new(st.pose.x, st.pose.y), st.last_piece as usize);
         st.last_piece = projection.piece as u64;
         let mut ds = projection.s - st.last_s;
-        if world.track.is_closed() {
-            let half = world.track.length() / 2.0;
+        if track.is_closed() {
+            let half = track.length() / 2.0;
             if ds > half {
-                ds -= world.track.length();
+                ds -= track.length();
             } else if ds < -half {
-                ds += world.track.length();
+                ds += track.length();
             }
         }
         st.last_s = projection.s;
@@ -374,7 +530,12 @@ impl EnvState {
         };
         st.last_bend = bend;
         let z_exact = world
-            .exact_z(&st.pose, cfg.reference_horizon_m, &mut self.crossings)
+            .exact_z(
+                track,
+                &st.pose,
+                cfg.reference_horizon_m,
+                &mut self.crossings,
+            )
             .unwrap_or(f64::NAN);
         let reference = match &mut self.reference {
             Some(law) => law.act(&Observation {
@@ -415,8 +576,8 @@ impl EnvState {
             max_abs_error: figures.max_abs_error_m,
             effort: figures.effort,
             mean_speed: figures.mean_speed_m_s,
-            laps: if world.track.is_closed() {
-                st.progress / world.track.length()
+            laps: if track.is_closed() {
+                st.progress / track.length()
             } else {
                 f64::NAN
             },
@@ -442,6 +603,8 @@ impl EnvState {
             world_brightness: d.brightness,
             world_gain_db: d.gain_db,
             world_blur_px: d.blur_px,
+            track_seed: st.track_seed.map_or(-1, |seed| seed as i64),
+            track_index: i64::from(st.track_index),
             step: st.step,
             episode: st.episode,
             latency_steps: st.robot.latency,
@@ -475,9 +638,29 @@ impl EnvState {
                     .into(),
             ),
         }
-        if state.world_seed != self.state.world_seed {
-            self.world = state.world_seed.map(|seed| world.draw_episode_world(seed));
+        let same_track = (state.track_index, state.track_seed)
+            == (self.state.track_index, self.state.track_seed);
+        let track = if same_track {
+            self.track.clone()
+        } else {
+            world
+                .tracks
+                .get(state.track_index as usize)
+                .ok_or_else(|| {
+                    format!(
+                        "it runs track entry {}, this configuration has {}",
+                        state.track_index,
+                        world.tracks.len()
+                    )
+                })?
+                .rebuild(state.track_seed)?
+        };
+        if !same_track || state.world_seed != self.state.world_seed {
+            self.world = state
+                .world_seed
+                .map(|seed| world.draw_episode_world(seed, &track));
         }
+        self.track = track;
         self.state = state;
         Ok(())
     }
@@ -519,15 +702,12 @@ impl BatchEnv {
             ));
         }
         let world = Arc::new(World::new(config, base_dir)?);
+        let envs = (0..num_envs).map(|i| EnvState::new(i, &world)).collect();
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|e| ConfigError::new("threads", e.to_string()))?;
-        Ok(BatchEnv {
-            world,
-            envs: (0..num_envs).map(EnvState::new).collect(),
-            pool,
-        })
+        Ok(BatchEnv { world, envs, pool })
     }
 
     pub fn num_envs(&self) -> usize {
@@ -542,8 +722,23 @@ impl BatchEnv {
         &self.world
     }
 
-    pub fn track(&self) -> &Track {
-        &self.world.track
+    /// The track environment `env` runs this episode.
+    pub fn track(&self, env: usize) -> &Track {
+        &self.envs[env].track
+    }
+
+    /// The entry of the track list environment `env` runs this episode, and the seed of its
+    /// track when it is random.
+    pub fn track_of(&self, env: usize) -> (usize, Option<u64>) {
+        let st = &self.envs[env].state;
+        (st.track_index as usize, st.track_seed)
+    }
+
+    /// The exact view of environment `env` at `horizon_m` on its own track.
+    pub fn exact_view(&self, env: usize, horizon_m: f64, crossings: &mut Vec<f64>) -> ExactView {
+        let e = &self.envs[env];
+        self.world
+            .exact_view(&e.track, &e.state.pose, horizon_m, crossings)
     }
 
     /// Bytes of one frame (`width × height`, row-major 8-bit grey).

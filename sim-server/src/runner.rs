@@ -3,6 +3,7 @@
 
 use crate::env::{BatchEnv, EnvCommand, OwnedBatch};
 use crate::metrics::EpisodeFigures;
+use crate::track::Track;
 use controllers::{Observation, Policy};
 use protocol::{EnvConfig, EnvRecord};
 use serde::Serialize;
@@ -42,6 +43,8 @@ pub struct RunOutput {
     pub last_record: EnvRecord,
     /// Frames kept on request (every `keep_frames_every` steps), with their step index.
     pub frames: Vec<(usize, Vec<u8>)>,
+    /// The track the run ran (a random track without a seed: the one the reset drew).
+    pub track: Track,
 }
 
 /// Runs `policy` for `steps` control periods from a reset with `seed`. Stops early when the
@@ -65,11 +68,7 @@ pub fn run_closed_loop(
     let mut crossings = Vec::new();
     let mut ending = Ending::Completed;
     for i in 0..=steps {
-        let pose = batch.env.pose(0);
-        let exact = batch
-            .env
-            .world()
-            .exact_view(&pose, policy.horizon_m(), &mut crossings);
+        let exact = batch.env.exact_view(0, policy.horizon_m(), &mut crossings);
         let pan = batch.env.pan(0);
         let action = policy.act(&Observation {
             frame: batch.frame(0),
@@ -114,6 +113,7 @@ pub fn run_closed_loop(
         ending,
         last_record: batch.records[0],
         frames,
+        track: batch.env.track(0).clone(),
     })
 }
 

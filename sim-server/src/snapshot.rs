@@ -15,7 +15,7 @@ use protocol::{EnvConfig, PROTOCOL_VERSION};
 /// The first bytes of every blob.
 pub const MAGIC: [u8; 8] = *b"LFSNAP\0\x01";
 /// Version of the blob's layout; bump it when `SimState` or the body change.
-pub const SNAPSHOT_FORMAT: u32 = 1;
+pub const SNAPSHOT_FORMAT: u32 = 2;
 /// No blob is larger (a garbage length field must not make the decoder allocate gigabytes).
 const MAX_BLOB: usize = 1 << 20;
 
@@ -175,6 +175,11 @@ fn collect_differences(
                     &here,
                     out,
                 );
+            }
+        }
+        (serde_json::Value::Array(x), serde_json::Value::Array(y)) if x.len() == y.len() => {
+            for (i, (x, y)) in x.iter().zip(y).enumerate() {
+                collect_differences(x, y, &format!("{path}[{i}]"), out);
             }
         }
         _ if a != b => {

@@ -160,7 +160,7 @@ fn track_file() -> impl Strategy<Value = Value> {
 
 /// Builds the track a valid configuration names, as the server would (files resolve nowhere).
 fn build_named_track(cfg: &protocol::EnvConfig) {
-    let _ = Track::from_spec(&cfg.track, Path::new("/nonexistent"));
+    let _ = Track::from_spec(cfg.track.first(), Path::new("/nonexistent"));
 }
 
 proptest! {

@@ -47,7 +47,7 @@ fn default_law(kind: ControllerKind) -> ControllerSpec {
 /// 2.2 laps of the paper track under `kind` with its defaults.
 fn paper_track_laps(kind: ControllerKind) -> (RunOutput, Summary) {
     let cfg = config("paper");
-    let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
+    let track = Track::from_spec(cfg.track.first(), Path::new(".")).unwrap();
     let (out, _) = run(cfg, &default_law(kind), 2.2 * track.length() / 0.2);
     let summary = Summary::of(&out);
     (out, summary)
@@ -172,7 +172,7 @@ fn section6_law_holds_p_within_three_millimetres_on_circles_from_0_6_m() {
 fn s_curve_robot_leaves_the_first_arc_equilibrium_and_settles_on_the_second() {
     let (r, h, v0) = (0.8, 0.3, 0.2);
     let cfg = config(&format!("s-curve:radius={r},arc_deg=180,lead=0.3"));
-    let track = Track::from_spec(&cfg.track, Path::new(".")).unwrap();
+    let track = Track::from_spec(cfg.track.first(), Path::new(".")).unwrap();
     let k = 4.0 * v0 / (h * h);
     let (out, horizon) = run(cfg, &kz(k, v0, h, Perception::Exact), track.length() / v0);
     let expected = CircleAnalysis::new(horizon / r, v0 / (k * r * r), None)

@@ -178,7 +178,7 @@ fn speed_modulation_laps_faster_than_section6_at_its_fastest_good_speed_with_no_
         max_wheel_speed: 2.0,
         ..Default::default()
     });
-    let length = Track::from_spec(&cfg.track, Path::new("."))
+    let length = Track::from_spec(cfg.track.first(), Path::new("."))
         .unwrap()
         .length();
     // The sweep: section 6 at constant V0, up in 0.1 m/s steps from 0.8 m/s, over three laps, until

@@ -244,3 +244,58 @@ fn a_blob_from_another_configuration_or_law_is_refused_naming_the_difference() {
         "{msg}"
     );
 }
+
+/// A track list with a random track drawn per episode: env 0 and env 3 draw theirs, env 1 runs a circle.
+fn tracks_config() -> EnvConfig {
+    EnvConfig {
+        track: serde_json::from_str(
+            r#"["random:min_radius=0.5,length=12", "circle:radius=0.6", "paper"]"#,
+        )
+        .unwrap(),
+        ..config(ReferenceLaw::Kz)
+    }
+}
+
+#[test]
+fn a_snapshot_restores_the_episodes_track_drawn_per_episode_or_from_a_list() {
+    let mut b = batch(tracks_config(), 4);
+    run(&mut b, 20);
+    let (blobs, records) = (states(&b), b.records.clone());
+    // 45 steps cross the episode end at 50: env 0 and env 3 draw their next track.
+    let first = run(&mut b, 45);
+    let drawn = b.records[0].track_seed;
+    restore(&mut b, &blobs, &records, &[0, 1, 2, 3]);
+    assert_ne!(
+        b.records[0].track_seed, drawn,
+        "the restore would be untested"
+    );
+    assert!(
+        run(&mut b, 45) == first,
+        "a batch on a track list does not replay after the restore"
+    );
+    // Env 0's episode (its drawn track) in env 1, whose own entry is the circle, and in a batch of one.
+    let mut other = batch(tracks_config(), 2);
+    other.env.set_states(&[(1, &blobs[0])]).unwrap();
+    other.records[1] = records[0];
+    assert_eq!(
+        other.env.track_of(1),
+        (0, Some(records[0].track_seed as u64)),
+        "env 1 does not run the snapshot's track"
+    );
+    let moved = run(&mut other, 25);
+    let mut again = batch(tracks_config(), 4);
+    restore(&mut again, &blobs, &records, &[0]);
+    assert!(
+        moved[1] == run(&mut again, 25)[0],
+        "env 0's snapshot on its drawn track does not replay in env 1"
+    );
+    // Another list is another configuration: refused, naming the entry that differs.
+    let mut cfg = tracks_config();
+    cfg.track = serde_json::from_str(
+        r#"["random:min_radius=0.5,length=12", "circle:radius=0.7", "paper"]"#,
+    )
+    .unwrap();
+    let mut theirs = batch(cfg, 1);
+    let msg = refusal(&mut theirs, &[(0, &blobs[0])]);
+    assert!(msg.contains("track[1] is"), "{msg}");
+}

@@ -269,6 +269,9 @@ INFO_FIELDS = (
     "latency_steps",
     # the randomized world in force (protocol/src/randomization.rs; the configured values where an item is off)
     *WORLD_INFO_FIELDS,
+    # the episode's track: its entry in the track list, and its seed when it is random (else -1)
+    "track_index",
+    "track_seed",
 )
 
 

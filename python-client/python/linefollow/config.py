@@ -123,6 +123,20 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
         if value is None:
             return None
         kind = next((k for k in kind if k != "null"), None)
+    if isinstance(kind, list) and "array" in kind:
+        # One value or a list of them (``track``: one name, or one per env modulo the length).
+        if not isinstance(value, (str, bytes, Mapping)) and hasattr(value, "__iter__"):
+            items = list(value)
+            if not items:
+                raise ValueError(f"invalid {name}: the list is empty: give at least one")
+            if len(items) > field.get("maxItems", len(items)):
+                limit = field["maxItems"]
+                raise ValueError(
+                    f"invalid {name}: a list of {len(items)}, over the limit of {limit}"
+                )
+            item = {**field["items"], "description": field.get("description", "")}
+            return [check_value(f"{name}[{i}]", item, v) for i, v in enumerate(items)]
+        kind = next((k for k in kind if k != "array"), None)
     doc = field.get("description", "").split("\n")[0]
     choices = (
         field.get("enum") or [c["const"] for c in field.get("oneOf", []) if "const" in c] or None

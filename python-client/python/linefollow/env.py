@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import textwrap
 from typing import Any
 
@@ -108,6 +109,15 @@ class LineFollowEnv(gym.Env):
         self._conn = None
         self._conn = open_connection(1, **kwargs)
         cfg = self._conn.config
+        if isinstance(cfg["track"], list) and len(cfg["track"]) > 1:
+            n = len(cfg["track"])
+            self.close()
+            raise ValueError(
+                f"invalid `track`: a list of {n} tracks, but this is one environment, which "
+                "would run track[0] only: give one track, or use the vector env "
+                "(gym.make_vec('LineFollow-v1', num_envs=N, track=[...]) or "
+                "LineFollowVectorEnv), where env i runs track[i % len]"
+            )
         self.config: dict[str, Any] = cfg
         self.metadata = {**self.metadata, "render_fps": 1.0 / float(cfg["dt"])}
         self._actions = ActionMap(cfg, control_speed, max_omega, max_speed, control_pan)
@@ -118,7 +128,8 @@ class LineFollowEnv(gym.Env):
         #: The served reference law's parameters as the server built it (None: no reference).
         self.reference: dict[str, Any] | None = self._conn.hello.get("reference")
         self.reference_law = None if self.reference is None else self.reference["controller"]
-        self.track_length_m = float(self._conn.hello["track_length_m"])
+        #: The track's length (m); NaN when each episode draws its own (``track="random"``).
+        self.track_length_m = float(self._conn.hello["track_length_m"] or math.nan)
         self.track_closed = bool(self._conn.hello["track_closed"])
         self._frame: np.ndarray | None = None
         self._trail: list[tuple[float, float, float]] = []

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -117,7 +118,11 @@ class LineFollowVectorEnv(VectorEnv):
         #: The served reference law's parameters as the server built it (None: no reference).
         self.reference: dict[str, Any] | None = self._conn.hello.get("reference")
         self.reference_law = None if self.reference is None else self.reference["controller"]
-        self.track_length_m = float(self._conn.hello["track_length_m"])
+        #: Env 0's track's length (m); NaN when each episode draws its own (``track="random"``).
+        self.track_length_m = float(self._conn.hello["track_length_m"] or math.nan)
+        #: The track list's entries (env i runs entry i % len): name, ``per_episode``,
+        #: ``length_m`` (None when drawn per episode) and ``closed``.
+        self.tracks: list[dict[str, Any]] = list(self._conn.hello["tracks"])
         self.track_closed = bool(self._conn.hello["track_closed"])
         self._last_obs: np.ndarray | None = None
         self._trail: list[tuple[float, float, float]] = []

@@ -38,8 +38,8 @@ pub enum PerceptionArg {
 /// Numbers may be negative on the command line, so the range check (not the parser) reports them.
 #[derive(clap::Args, Debug, Clone)]
 pub struct RunArgs {
-    /// Track: straight, circle:radius=R, s-curve:radius=R, paper, random:seed=N, or a .json/.toml
-    /// file [default: the --config file's track, else paper].
+    /// Track: straight, circle:radius=R, s-curve:radius=R, paper, random:seed=N (random: one drawn
+    /// from the run's seed), or a .json/.toml file [default: the --config file's track, else paper].
     #[arg(long)]
     pub track: Option<TrackSpec>,
     /// Environment configuration file (JSON or TOML, the schema of `sim-server schema`); the flags below override it.
@@ -213,7 +213,7 @@ impl RunArgs {
             None => (EnvConfig::default(), PathBuf::from(".")),
         };
         if let Some(track) = &self.track {
-            cfg.track = track.clone();
+            cfg.track = track.clone().into();
         }
         if let Some(v0) = self.v0 {
             cfg.v0 = v0;
@@ -264,6 +264,17 @@ impl RunArgs {
         // The configuration first: its errors name the field the user gave, before the
         // controller (built from it) reports a consequence under another name.
         cfg.validate()?;
+        if cfg.track.specs().len() > 1 {
+            return Err(ConfigError::new(
+                "track",
+                format!(
+                    "is a list of {} tracks; a run drives one environment on one track: give one \
+                     (--track, or a one-entry list); a list is for a batch (`serve`), where env i runs track[i % len]",
+                    cfg.track.specs().len()
+                ),
+            )
+            .into());
+        }
         ConfigError::check_above("duration", self.duration, 0.0, 1e6)?;
         Ok((cfg, base_dir))
     }
@@ -338,7 +349,6 @@ pub fn main(args: RunArgs) -> CliResult {
     let mut policy = args.controller_spec(&cfg).build(&cfg)?;
     // The per-step exact Z of the records is measured at the controller's own horizon.
     cfg.reference_horizon_m = policy.horizon_m();
-    let track = Track::from_spec(&cfg.track, base_dir)?;
     let steps = args.step_count(&cfg)?;
     let frames_every = args.frames_every.or(args.gif.then_some(5));
 
@@ -370,20 +380,24 @@ pub fn main(args: RunArgs) -> CliResult {
     )?;
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
+    let track = &output.track;
+    let spec = cfg.track.first();
 
     fs::create_dir_all(&args.out)
         .map_err(|e| format!("cannot create --out {}: {e}", args.out.display()))?;
     let summary = Summary::of(&output);
     let controller = policy.describe();
     let paper = paper_parameters(
-        &cfg.track,
-        &track,
+        spec,
+        track,
         policy.horizon_m(),
         controller.get("k").and_then(|k| k.as_f64()),
         cfg.v0,
     );
     let metrics = json!({
-        "track": cfg.track.to_string(),
+        "track": spec.to_string(),
+        // The seed of the random track run (drawn by the reset when the spec has none), else null.
+        "track_seed": Some(output.last_record.track_seed).filter(|&s| s >= 0),
         "track_length_m": track.length(),
         "track_closed": track.is_closed(),
         "track_min_radius_m": Some(track.min_radius()).filter(|r| r.is_finite()),
@@ -419,7 +433,7 @@ pub fn main(args: RunArgs) -> CliResult {
         .collect();
     let title = format!(
         "{} - {} (seed {})",
-        cfg.track,
+        spec,
         controller["controller"].as_str().unwrap_or("?"),
         args.seed
     );
@@ -459,7 +473,7 @@ pub fn main(args: RunArgs) -> CliResult {
     writeln!(
         stdout,
         "{}: {} steps, mean |e| {:.2} mm, rms {:.2} mm, max {:.2} mm, progress {:.2} m{}, line lost {} times ({:?}); wrote {}",
-        cfg.track,
+        spec,
         summary.steps,
         summary.episode.mean_abs_error_m * 1e3,
         summary.episode.rms_error_m * 1e3,

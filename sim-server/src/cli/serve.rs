@@ -25,9 +25,10 @@ pub struct ServeArgs {
     /// The environment configuration as a JSON or TOML file.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Override the track (`circle:radius=0.8`, `paper`, ...).
+    /// Override the track (`circle:radius=0.8`, `paper`, `random` for one drawn per episode, ...);
+    /// given more than once, a list: env i runs the (i mod count)-th.
     #[arg(long)]
-    pub track: Option<TrackSpec>,
+    pub track: Vec<TrackSpec>,
     /// Override the camera resolution WIDTHxHEIGHT, e.g. 80x60 (the camera geometry is kept).
     #[arg(long)]
     pub resolution: Option<Resolution>,
@@ -59,8 +60,10 @@ pub fn effective_config(
         (None, Some(path)) => super::load_config_file(path)?,
         (None, None) => (EnvConfig::default(), cwd),
     };
-    if let Some(track) = &args.track {
-        cfg.track = track.clone();
+    match args.track.as_slice() {
+        [] => {}
+        [one] => cfg.track = one.clone().into(),
+        many => cfg.track = many.to_vec().into(),
     }
     if let Some(res) = args.resolution {
         cfg.camera = CameraModel {

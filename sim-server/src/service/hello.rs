@@ -4,7 +4,7 @@ use crate::env::BatchEnv;
 use protocol::messages::*;
 use protocol::PROTOCOL_VERSION;
 
-/// Largest handshake document (bytes).
+/// Room for a handshake document (bytes); a longer one (a long track list) gets what it needs.
 pub const HELLO_MAX_BYTES: usize = 1 << 16;
 
 /// The document a well-formed handshake is answered with.
@@ -15,12 +15,32 @@ pub fn document(
     namespace: &IpcNamespace,
     max_borrowed: usize,
 ) -> serde_json::Value {
-    // The track's centre line for the client's top view, from the one track model (≤ 1000 points, 0.1 mm).
-    let track = env.track();
-    let centre_line: Vec<[f64; 2]> = track
-        .sample_centre_line((track.length() / 1000.0).max(0.02))
+    // Env 0's track's centre line for the client's top view, from the one track model (≤ 1000
+    // points, 0.1 mm); none when env 0's track is drawn per episode.
+    let tracks = &env.world().tracks;
+    let first = tracks[0].fixed();
+    let centre_line: Vec<[f64; 2]> = first.map_or_else(Vec::new, |track| {
+        track
+            .sample_centre_line((track.length() / 1000.0).max(0.02))
+            .iter()
+            .map(|p| [(p.x * 1e4).round() / 1e4, (p.y * 1e4).round() / 1e4])
+            .collect()
+    });
+    // Every entry of the track list: env i runs entry i % len.
+    let entries: Vec<serde_json::Value> = env
+        .config()
+        .track
+        .specs()
         .iter()
-        .map(|p| [(p.x * 1e4).round() / 1e4, (p.y * 1e4).round() / 1e4])
+        .zip(tracks)
+        .map(|(spec, t)| {
+            serde_json::json!({
+                "track": spec.to_string(),
+                "per_episode": t.per_episode(),
+                "length_m": t.fixed().map(|t| t.length()),
+                "closed": t.fixed().is_none_or(|t| t.is_closed()),
+            })
+        })
         .collect();
     // The reference law's parameters as built (law, effective horizon, gain), or null without one.
     let reference = env.reference().map(|law| law.describe());
@@ -33,7 +53,8 @@ pub fn document(
         "config": env.config(),
         "reference_k": reference.as_ref().and_then(|r| r.get("k")),
         "reference": reference,
-        "track_length_m": track.length(),
+        "track_length_m": first.map(|t| t.length()),
+        "tracks": entries,
         "schema": protocol::EnvConfig::json_schema(),
         "layout": layout,
         "record_fields": record_fields(),
@@ -45,7 +66,7 @@ pub fn document(
         "namespace": namespace,
         "max_borrowed_replies": max_borrowed,
         "track_centre_line": centre_line,
-        "track_closed": track.is_closed(),
+        "track_closed": first.is_none_or(|t| t.is_closed()),
     })
 }
 

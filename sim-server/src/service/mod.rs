@@ -73,8 +73,10 @@ pub fn serve(mut env: BatchEnv, opts: &ServeOptions) -> Result<ExitReason, BoxEr
 
     let namespace = namespace::current();
     let config = namespace::config_for(&namespace)?;
-    let ports = Ports::open(&config, &names, &opts.name, layout.words())?;
     let hello_doc = hello::document(&env, &layout, &names, &namespace, MAX_BORROWED_REPLIES);
+    // A long track list makes a long handshake: room for it (and for a refusal) in every case.
+    let hello_bytes = hello::HELLO_MAX_BYTES.max(hello_doc.to_string().len() + 1024);
+    let ports = Ports::open(&config, &names, &opts.name, layout.words(), hello_bytes)?;
     if opts.verbose {
         eprintln!(
             "sim-server: serving `{}`: {} envs at {}x{} (pid {})",

@@ -1,7 +1,6 @@
 //! The iceoryx2 node, services and ports of one server instance, with every limit set in code
 //! (the defaults reserve gigabytes). Fields drop in declaration order: ports, services, node.
 
-use super::hello::HELLO_MAX_BYTES;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::server::Server;
@@ -44,12 +43,14 @@ fn service_name(s: &str) -> Result<ServiceName, BoxError> {
 }
 
 impl Ports {
-    /// Creates the node in `config`'s namespace, then the services of `names`.
+    /// Creates the node in `config`'s namespace, then the services of `names` (handshake
+    /// replies up to `hello_bytes` long).
     pub fn open(
         config: &Config,
         names: &ServiceNames,
         instance: &str,
         reply_words: usize,
+        hello_bytes: usize,
     ) -> Result<Self, BoxError> {
         let node_name =
             NodeName::new(&names.server_node).map_err(|e| format!("bad node name: {e:?}"))?;
@@ -83,7 +84,7 @@ impl Ports {
             .open_or_create()?;
         let hello = hello_service
             .server_builder()
-            .initial_max_slice_len(HELLO_MAX_BYTES)
+            .initial_max_slice_len(hello_bytes)
             .allocation_strategy(AllocationStrategy::Static)
             .max_loaned_responses_per_request(1)
             .create()

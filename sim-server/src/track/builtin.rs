@@ -16,8 +16,12 @@ pub fn build(spec: &TrackSpec, base_dir: &Path) -> Result<Track, ConfigError> {
             lead,
         } => s_curve(radius, arc_deg, lead),
         TrackSpec::Paper => paper(),
+        TrackSpec::Random { seed: None, .. } => Err(ConfigError::new(
+            "track.seed",
+            "is not given: such a random track is drawn per episode by the batch (`env::World`)",
+        )),
         TrackSpec::Random {
-            seed,
+            seed: Some(seed),
             min_radius,
             min_inflection_gap,
             length,
