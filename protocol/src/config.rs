@@ -486,7 +486,11 @@ mod tests {
         cfg.camera.hfov_deg = 200.0;
         assert_eq!(cfg.validate().unwrap_err().field, "camera.hfov_deg");
         let e = EnvConfig::from_json(r#"{"track": "circle:radius=-2"}"#).unwrap_err();
-        assert!(e.message.contains("track.radius"), "{e}");
+        assert_eq!(e.field, "track.radius", "{e}");
+        assert!(
+            e.message.starts_with("-2 is outside the allowed range"),
+            "{e}"
+        );
         let e = EnvConfig::from_json(r#"{"reference_law": "pid"}"#).unwrap_err();
         assert!(
             e.message

@@ -2,7 +2,8 @@
 //! styles, laws (the paper's pans the camera) and sensor settings, hashed frame by frame and record
 //! by record, against hashes taken from the renderer and step as they were before the speed work
 //! (issue 12). The record hashes were renewed once on purpose, when the snapshots and the randomized
-//! world added record fields (the frame hashes are unchanged since). The two `randomization full` rollouts
+//! world added record fields (the frame hashes are unchanged since); the track fields
+//! (`track_seed`, `track_index`) are left out of the hash and checked apart. The two `randomization full` rollouts
 //! were renewed once on purpose (issue 11): the read noise is now read from its table in raster
 //! order, so it vectorises (`tests/randomization.rs` pins its statistics). A failure here means a frame or a record changed; if that is ever done on purpose,
 //! the paper-prediction tests must pass and the change be documented before the hashes are renewed
@@ -158,7 +159,17 @@ fn rollout(cfg: &EnvConfig, steps: usize, seen: &mut Seen) -> (u32, u32) {
     let mut absorb = |b: &OwnedBatch| {
         frames.update(&b.frames);
         for r in &b.records {
-            records.update(&EnvRecord::to_bytes(r));
+            // The record as it was before the track fields: one track, so they are known.
+            let bytes = EnvRecord::to_bytes(r);
+            let at = std::mem::offset_of!(EnvRecord, track_seed);
+            records.update(&bytes[..at]);
+            records.update(&bytes[at + 16..]);
+            assert_eq!(r.track_index, 0);
+            let seed = match cfg.track.first() {
+                protocol::TrackSpec::Random { seed: Some(s), .. } => *s as i64,
+                _ => -1,
+            };
+            assert_eq!(r.track_seed, seed);
             seen.panned |= r.pan != 0.0;
             seen.line_lost |= r.line_visible == 0;
             seen.ended |= r.terminated != 0 || r.truncated != 0;
