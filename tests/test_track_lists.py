@@ -78,7 +78,7 @@ def test_bad_entries_are_named_by_their_index():
     with pytest.raises(ValueError, match=r"empty"):
         build_config(dict(track=[]))
     assert build_config(dict(track=("paper", "straight"))) == {"track": ["paper", "straight"]}
-    with pytest.raises(RuntimeError, match=r"track\[2\]\.radius.*outside the allowed range"):
+    with pytest.raises(ValueError, match=r"track\[2\]\.radius.*outside the allowed range"):
         LineFollowVectorEnv(
             num_envs=3, track=["paper", "circle:radius=1", "circle:radius=-1"], **SMALL
         )
