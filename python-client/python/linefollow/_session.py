@@ -13,13 +13,15 @@ import numpy as np
 from . import _protocol as P
 from ._client import Connection, ServerDiedError
 from ._server import find_server, reap_child, release_log, server_log, spawn_server
-from .config import build_config
+from .config import build_config, is_keyword, unknown_keywords_error
 
 _counter = 0
 
 
 def open_connection(
     num_envs: int,
+    owner: str,
+    /,
     *,
     server_name: str | None = None,
     server_path: str | None = None,
@@ -29,7 +31,11 @@ def open_connection(
     connect_timeout: float = 20.0,
     **config_kwargs: Any,
 ) -> Connection:
-    """Starts a server of ``num_envs`` envs (or attaches to ``server_name``) and connects."""
+    """Starts a server of ``num_envs`` envs (or attaches to ``server_name``) and connects; ``owner``
+    (the env's class name) speaks in the errors for unknown keywords."""
+    unknown = [k for k in config_kwargs if not is_keyword(k)]
+    if unknown:
+        raise unknown_keywords_error(owner, unknown)
     if server_name is not None:
         return attach(
             server_name,
@@ -46,7 +52,7 @@ def open_connection(
         threads=threads,
         reference_k=reference_k,
         connect_timeout=connect_timeout,
-        config=build_config(config_kwargs),
+        config=build_config(config_kwargs, owner),
     )
 
 

@@ -15,7 +15,9 @@ their checks and messages, and the list in the environment's docstring all come 
 - ``resolution=(w, h)`` sets ``camera.width`` and ``camera.height``; the old spelling
   ``max_episode_steps`` is still accepted.
 
-Unknown keywords and values of the wrong type raise ``TypeError``, values outside the schema's
+Unknown keywords raise ``TypeError`` in Python's own words (``LineFollowEnv.__init__() got an
+unexpected keyword argument 'frameskip'``, which libraries such as TorchRL match), then the list of
+the options; values of the wrong type raise ``TypeError`` too, values outside the schema's
 range ``ValueError``, each naming the keyword; rules between fields (the line and the ground of
 the same grey, a horizon the camera cannot see) are checked by the server, which names the field.
 """
@@ -222,8 +224,9 @@ def _set(cfg: dict[str, Any], path: tuple[str, ...], value: Any) -> None:
     node[path[-1]] = value
 
 
-def build_config(options: Mapping[str, Any]) -> dict[str, Any]:
-    """The EnvConfig document (only the keys given; the server fills in its defaults)."""
+def build_config(options: Mapping[str, Any], owner: str = "LineFollowEnv") -> dict[str, Any]:
+    """The EnvConfig document (only the keys given; the server fills in its defaults). Keywords
+    that are no option raise :func:`unknown_keywords_error` in the words of ``owner``'s ``__init__``."""
     cfg: dict[str, Any] = {}
     base = options.get("config")
     if base is not None:
@@ -282,11 +285,26 @@ def build_config(options: Mapping[str, Any]) -> dict[str, Any]:
         given_by[path] = (key, checked)
         _set(cfg, path, checked)
     if unknown:
-        known = sorted([*FLAT, *SECTIONS, *OTHER_KEYWORDS, *OLD_SPELLINGS]) + ["<section>_<field>"]
-        raise TypeError(
-            f"unknown keyword argument(s) {', '.join(map(repr, sorted(unknown)))}; environment options are: {', '.join(known)}"
-        )
+        raise unknown_keywords_error(owner, unknown)
     return cfg
+
+
+def is_keyword(key: str) -> bool:
+    """Whether ``key`` is an environment option (a field, a section, an old spelling, ...)."""
+    key = OLD_SPELLINGS.get(key, key)
+    return key in FLAT or key in PREFIXED or key in SECTIONS or key in OTHER_KEYWORDS
+
+
+def unknown_keywords_error(owner: str, unknown: list[str]) -> TypeError:
+    """The ``TypeError`` for keywords that are no option, in Python's own wording for the first
+    (``LineFollowEnv.__init__() got an unexpected keyword argument 'frameskip'``: libraries match
+    it), then the others and the list of the options."""
+    known = sorted([*FLAT, *SECTIONS, *OTHER_KEYWORDS, *OLD_SPELLINGS]) + ["<section>_<field>"]
+    others = f" (and {', '.join(map(repr, unknown[1:]))})" if len(unknown) > 1 else ""
+    return TypeError(
+        f"{owner}.__init__() got an unexpected keyword argument {unknown[0]!r}{others}; "
+        f"environment options are: {', '.join(known)}"
+    )
 
 
 def _describe(keyword: str, field: Mapping[str, Any]) -> str:

@@ -106,7 +106,7 @@ class LineFollowEnv(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
         self._conn = None
-        self._conn = open_connection(1, **kwargs)
+        self._conn = open_connection(1, "LineFollowEnv", **kwargs)
         cfg = self._conn.config
         self.config: dict[str, Any] = cfg
         self.metadata = {**self.metadata, "render_fps": 1.0 / float(cfg["dt"])}

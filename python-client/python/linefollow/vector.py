@@ -94,7 +94,7 @@ class LineFollowVectorEnv(VectorEnv):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self._conn = None
         mode = _mode(autoreset_mode)
-        self._conn = open_connection(int(num_envs), **kwargs)
+        self._conn = open_connection(int(num_envs), "LineFollowVectorEnv", **kwargs)
         self.num_envs = self._conn.num_envs
         self.autoreset_mode = mode
         self._mode = _MODES[mode]
