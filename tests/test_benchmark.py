@@ -70,6 +70,7 @@ def test_episode_metrics_read_the_final_record():
         "time": 0.08,
         "progress": 0.02,
         "laps": 0.02,
+        "laps_valid": 1.0,
         "mean_abs_error": 0.02,
         "rms_error": 0.021,
         "max_abs_error": 0.03,
@@ -86,7 +87,9 @@ def test_episode_metrics_read_the_final_record():
         m["mean_speed_m_s"],
     ) == (0.02, 0.021, 0.03, 1.0, 0.2)
     assert m["completion"] == pytest.approx(0.5) and m["lost_at_s"] == 0.08
-    m = episode_metrics({**final, "laps": float("nan")}, terminated=False, ideal_progress_m=0.04)
+    m = episode_metrics(
+        {**final, "laps": 0.0, "laps_valid": 0.0}, terminated=False, ideal_progress_m=0.04
+    )
     assert m["lost_at_s"] is None and m["laps"] is None  # open track, not lost
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import operator
 import os
 import secrets
@@ -286,6 +287,45 @@ VECTOR_INFO_KEYS = tuple((k, "episode_index" if k == "episode" else k) for k in 
 SINGLE_INFO_FIELDS = tuple(k for k in INFO_FIELDS if k != "episode")
 
 
+#: Info fields that do not always exist, each with the boolean info key that says whether it does
+#: (the same key for the reference law's three): Z at the reference horizon (not when the horizon
+#: misses the line), the laps (closed tracks only) and the reference law's command (none with
+#: ``reference_k=None``). Where one does not exist, its value is :data:`MISSING`, never NaN.
+OPTIONAL_INFO = {
+    "z_exact": "z_exact_valid",
+    "laps": "laps_valid",
+    "reference_omega": "reference_valid",
+    "reference_v": "reference_valid",
+    "reference_pan": "reference_valid",
+}
+#: The value of an info field that does not exist (see :data:`OPTIONAL_INFO`).
+MISSING = 0.0
+
+
+def vector_infos(records: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
+    """The vector env's info dict of a batch of records: one array per key, with ``mask`` as
+    every key's ``_key``. Integers are int64, ``line_visible`` is bool, and the fields of
+    :data:`OPTIONAL_INFO` are :data:`MISSING` where their boolean says they do not exist."""
+    infos: dict[str, Any] = {}
+    for field, key in VECTOR_INFO_KEYS:
+        col = records[field]
+        if key == "line_visible":
+            value = col.astype(bool)
+        elif col.dtype.kind in "iu":
+            value = col.astype(np.int64)
+        elif field in OPTIONAL_INFO:
+            ok = np.isfinite(col)
+            flag = OPTIONAL_INFO[field]
+            infos[flag] = ok & infos[flag] if flag in infos else ok
+            infos[f"_{flag}"] = mask
+            value = np.where(ok, col, MISSING)
+        else:
+            value = col.copy()
+        infos[key] = value
+        infos[f"_{key}"] = mask
+    return infos
+
+
 _PICKERS: dict[Any, Any] = {}
 
 
@@ -302,6 +342,12 @@ def _picker(dtype: Any) -> Any:
 def _info_of(values: tuple, pick: Any) -> dict[str, Any]:
     info = dict(zip(SINGLE_INFO_FIELDS, pick(values)))
     info["line_visible"] = bool(info["line_visible"])
+    # as vector_infos does, for Python scalars (the integers are Python ints already)
+    for field, flag in OPTIONAL_INFO.items():
+        ok = math.isfinite(info[field])
+        info[flag] = ok and info.get(flag, True)
+        if not ok:
+            info[field] = MISSING
     return info
 
 

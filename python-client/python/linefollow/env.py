@@ -76,6 +76,15 @@ class LineFollowEnv(gym.Env):
     command applied (after the latency), ``v_actual``/``omega_actual`` the motion made (after slip
     and noise), ``slip`` and ``latency_steps`` the episode's draws.
 
+    Every value is finite and of one type per key: floats, Python ints (``step``,
+    ``latency_steps``; int64 in the vector env's arrays, ``episode_index`` too) and bools
+    (``line_visible`` and the three below). A quantity that does not exist reads ``0.0``, with a
+    boolean beside it that says whether it does: ``z_exact_valid`` (False when the horizon misses
+    the line), ``laps_valid`` (False on open tracks; :attr:`track_closed`) and
+    ``reference_valid`` (False for ``reference_omega``, ``reference_v`` and ``reference_pan``
+    with ``reference_k=None``). The raw records of
+    :meth:`linefollow.LineFollowVectorEnv.step_records` keep NaN there.
+
     ## State snapshots
     :meth:`get_state` returns the env's whole state as opaque bytes, :meth:`set_state` restores it
     bit-exactly (``env.unwrapped.get_state()`` through gymnasium's wrappers).

@@ -13,7 +13,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import _protocol as P
 from ._client import guard_transition
-from ._session import VECTOR_INFO_KEYS, ActionMap, open_connection
+from ._session import ActionMap, open_connection, vector_infos
 from .render import centre_line_of, render_rgb
 
 _MODES = {
@@ -44,7 +44,9 @@ class LineFollowVectorEnv(VectorEnv):
     Spaces are the single env's, batched: observations ``(N, H, W, 1) uint8``, actions ``(N, 1)``
     (``(N, 2)`` with ``control_speed``) in [-1, 1] (clipped). Rewards ``(N,) float64``,
     terminations and truncations ``(N,) bool`` (never folded together); infos are dicts of arrays
-    with a boolean mask ``_key`` per key.
+    with a boolean mask ``_key`` per key: the single env's keys (see its docstring: all finite,
+    ``z_exact_valid``, ``laps_valid``, ``reference_valid``) and ``episode_index``, integers as
+    int64, ``line_visible`` and the ``*_valid`` keys as bool, the rest float64.
 
     ## Autoreset (``autoreset_mode``, also in ``metadata["autoreset_mode"]``)
     - ``NEXT_STEP`` (default): the step after an episode ended resets that env instead (its action
@@ -131,13 +133,7 @@ class LineFollowVectorEnv(VectorEnv):
 
     def _infos(self, records: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
         # One fresh mask per call, shared by the keys of this info dict.
-        m = self._ones.copy() if mask is None else mask.copy()
-        infos: dict[str, Any] = {}
-        for field, key in VECTOR_INFO_KEYS:
-            col = records[field]
-            infos[key] = col.astype(bool) if key == "line_visible" else col.copy()
-            infos[f"_{key}"] = m
-        return infos
+        return vector_infos(records, self._ones.copy() if mask is None else mask.copy())
 
     def _obs(self, frames: np.ndarray) -> np.ndarray:
         return np.array(frames) if self.copy else frames

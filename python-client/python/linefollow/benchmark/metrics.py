@@ -9,7 +9,6 @@ episode was lost.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,7 +24,7 @@ FIGURES = {
     "mean_speed": "mean_speed_m_s",
 }
 #: Record fields an episode's result is read from.
-FINAL_FIELDS = ("step", "time", "progress", "laps", *FIGURES)
+FINAL_FIELDS = ("step", "time", "progress", "laps", "laps_valid", *FIGURES)
 
 
 @dataclass
@@ -63,13 +62,12 @@ def episode_metrics(
     - ``lost_at_s``: time at which the episode terminated (the line lost for good), None if never.
     """
     progress = float(final["progress"])
-    laps = float(final["laps"])
     return {
         "steps": int(final["step"]),
         "duration_s": float(final["time"]),
         **{key: float(final[f]) for f, key in FIGURES.items()},
         "progress_m": progress,
         "completion": progress / ideal_progress_m if ideal_progress_m > 0 else float("nan"),
-        "laps": None if math.isnan(laps) else laps,
+        "laps": float(final["laps"]) if final["laps_valid"] else None,
         "lost_at_s": float(final["time"]) if terminated else None,
     }
