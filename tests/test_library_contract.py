@@ -240,3 +240,64 @@ def test_missing_quantities_are_zero_with_a_boolean_beside_them_single_env_too()
         assert type(info["z_exact_valid"]) is bool and type(info["laps_valid"]) is bool
     finally:
         env.close()
+
+
+def test_vector_call_get_attr_and_set_attr_follow_gymnasiums_vector_envs():
+    envs = gym.make_vec("LineFollow-v1", num_envs=3, render_mode="rgb_array", **SMALL)
+    sync = gym.make_vec(
+        "LineFollow-v1", num_envs=3, vectorization_mode="sync", render_mode="rgb_array", **SMALL
+    )
+    try:
+        for e in (envs, sync):
+            e.reset(seed=0)
+        for name in ("render_mode", "track_length_m", "reference_law", "observation_space"):
+            got, want = envs.get_attr(name), sync.get_attr(name)
+            assert isinstance(got, tuple) and len(got) == 3, (name, got)
+            assert got == want, (name, got, want)
+        assert envs.call("render_mode") == ("rgb_array",) * 3  # an attribute: its values
+        states = envs.call("get_state")
+        assert isinstance(states, tuple) and len(states) == 3
+        assert all(isinstance(s, bytes) for s in states)
+        envs.set_attr("my_tag", "a")
+        assert envs.get_attr("my_tag") == ("a", "a", "a")
+        envs.set_attr("my_tag", ["b", "b", "b"])
+        assert envs.get_attr("my_tag") == ("b", "b", "b")
+        with pytest.raises(ValueError, match="3 environments"):
+            envs.set_attr("my_tag", ["b", "b"])
+        with pytest.raises(ValueError, match="my_tag"):
+            envs.set_attr("my_tag", ["a", "b", "c"])  # one configuration: one value for all
+        with pytest.raises(ValueError, match="spaces"):
+            envs.set_attr("observation_space", envs.single_observation_space)
+        with pytest.raises(AttributeError, match="no_such_thing"):
+            envs.get_attr("no_such_thing")
+        with pytest.raises(AttributeError, match="no_such_thing"):
+            envs.call("no_such_thing")
+        with pytest.raises(NotImplementedError, match="step"):
+            envs.call("step", envs.action_space.sample())  # a batch method, not a per-env one
+    finally:
+        envs.close()
+        sync.close()
+
+
+def test_vector_render_gives_each_envs_camera_frame_as_rgb_and_call_render_works():
+    envs = gym.make_vec("LineFollow-v1", num_envs=3, render_mode="rgb_array", **SMALL)
+    try:
+        obs, _ = envs.reset(seed=0)
+        obs, *_ = envs.step(envs.action_space.sample())
+        frames = envs.render()
+        assert isinstance(frames, tuple) and len(frames) == 3  # a sequence, like Sync's
+        stack = np.stack(frames)
+        assert stack.shape == (3, 60, 80, 3) and stack.dtype == np.uint8
+        assert (stack == obs).all()  # grey repeated into R, G and B
+        called = envs.call("render")  # skrl's trainer
+        assert len(called) == 3 and all((a == b).all() for a, b in zip(called, frames, strict=True))
+    finally:
+        envs.close()
+    # without a render mode: gymnasium's warning and one None per env, as Sync gives
+    envs = gym.make_vec("LineFollow-v1", num_envs=2, **SMALL)
+    try:
+        envs.reset(seed=0)
+        assert envs.render() is None
+        assert envs.call("render") == (None, None)
+    finally:
+        envs.close()

@@ -14,7 +14,7 @@ from gymnasium.vector.utils import batch_space
 from . import _protocol as P
 from ._client import guard_transition
 from ._session import ActionMap, open_connection, vector_infos
-from .render import centre_line_of, render_rgb
+from .render import centre_line_of
 
 _MODES = {
     AutoresetMode.NEXT_STEP: P.AUTORESET_NEXT_STEP,
@@ -38,6 +38,23 @@ def _mode(value: str | AutoresetMode) -> AutoresetMode:
         ) from None
 
 
+#: Each env's name for an attribute the vector env has batched (``get_attr("observation_space")``).
+_PER_ENV_NAMES = {
+    "observation_space": "single_observation_space",
+    "action_space": "single_action_space",
+}
+#: The methods whose result is one value per env (for :meth:`LineFollowVectorEnv.call`).
+_PER_ENV_METHODS = ("get_state",)
+
+
+def _same(a: Any, b: Any) -> bool:
+    """``a == b``, for values whose ``==`` is elementwise (numpy arrays) too."""
+    try:
+        return bool(np.all(a == b))
+    except (TypeError, ValueError):
+        return False
+
+
 class LineFollowVectorEnv(VectorEnv):
     """N line-following robots stepped together by one server (see :class:`linefollow.LineFollowEnv`).
 
@@ -47,6 +64,15 @@ class LineFollowVectorEnv(VectorEnv):
     with a boolean mask ``_key`` per key: the single env's keys (see its docstring: all finite,
     ``z_exact_valid``, ``laps_valid``, ``reference_valid``) and ``episode_index``, integers as
     int64, ``line_visible`` and the ``*_valid`` keys as bool, the rest float64.
+
+    ## Rendering, ``call``, ``get_attr``, ``set_attr``
+    With ``render_mode="rgb_array"``, :meth:`render` returns each env's camera frame as RGB, a
+    tuple of N ``(H, W, 3) uint8`` arrays (``np.stack`` it for ``(N, H, W, 3)``); there is no top
+    view (the single env's render has one). ``call``, ``get_attr`` and ``set_attr`` answer as
+    gymnasium's Sync/AsyncVectorEnv do, a tuple of N per-env results, for a batch whose envs
+    share one configuration: ``call("render")`` is :meth:`render`'s frames, ``call("get_state")``
+    the N snapshots, an attribute its one value N times (``observation_space`` and
+    ``action_space`` are each env's); ``set_attr`` takes one value or N equal ones.
 
     ## Autoreset (``autoreset_mode``, also in ``metadata["autoreset_mode"]``)
     - ``NEXT_STEP`` (default): the step after an episode ended resets that env instead (its action
@@ -70,8 +96,8 @@ class LineFollowVectorEnv(VectorEnv):
     raises: copy what you keep (``np.array(obs)``).
 
     ## Arguments
-    ``num_envs``, ``autoreset_mode``, ``copy``, ``render_mode`` (``"rgb_array"``: env 0's camera
-    and top view), and every keyword of :class:`linefollow.LineFollowEnv`.
+    ``num_envs``, ``autoreset_mode``, ``copy``, ``render_mode`` (``"rgb_array"``: the N camera
+    frames as RGB), and every keyword of :class:`linefollow.LineFollowEnv`.
     """
 
     metadata: dict[str, Any] = {
@@ -122,7 +148,6 @@ class LineFollowVectorEnv(VectorEnv):
         self.track_length_m = float(self._conn.hello["track_length_m"])
         self.track_closed = bool(self._conn.hello["track_closed"])
         self._last_obs: np.ndarray | None = None
-        self._trail: list[tuple[float, float, float]] = []
         self._ones = np.ones(self.num_envs, dtype=bool)
 
     # -- helpers -----------------------------------------------------------------------------
@@ -181,17 +206,12 @@ class LineFollowVectorEnv(VectorEnv):
             cmds["seed"] = vals
 
         reply = self._conn_or_raise().request(fill, self._mode, keep=not self.copy)
-        if mask[0] and self.render_mode is not None:
-            self._trail = []
         return self._finish(reply)
 
     def _finish(self, reply: Any) -> tuple[np.ndarray, dict[str, Any]]:
         obs = self._obs(reply.frames)
         self._last_obs = obs
         infos = self._infos(reply.records)
-        if self.render_mode is not None:
-            r = reply.records[0]
-            self._trail.append((float(r["x"]), float(r["y"]), float(r["theta"])))
         self._last_reply = reply
         return obs, infos
 
@@ -260,13 +280,8 @@ class LineFollowVectorEnv(VectorEnv):
         rewards = rec["reward"].astype(np.float64)
         terminations = rec["terminated"].astype(bool)
         truncations = rec["truncated"].astype(bool)
-        if self.render_mode is not None and reply.flags[0] & P.FLAG_RESET:
-            self._trail = []
         obs = self._obs(reply.frames)
         self._last_obs = obs
-        if self.render_mode is not None:
-            r = rec[0]
-            self._trail.append((float(r["x"]), float(r["y"]), float(r["theta"])))
         self._last_reply = reply
         final = None
         if self._mode == P.AUTORESET_SAME_STEP:
@@ -303,13 +318,78 @@ class LineFollowVectorEnv(VectorEnv):
         """The track's centre line as ``(M, 2)`` world points (m), sent by the server at connect."""
         return centre_line_of(self._conn_or_raise().hello)
 
-    def render(self) -> np.ndarray | None:
-        return render_rgb(
-            self.render_mode,
-            None if self._last_obs is None else self._last_obs[0],
-            self.track_centre_line,
-            self._trail,
-        )
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """Each env's camera frame as RGB: a tuple of N ``(H, W, 3) uint8`` arrays (the grey
+        frame in R, G and B; ``np.stack`` makes it ``(N, H, W, 3)``), a sequence like
+        Sync/AsyncVectorEnv's, which gymnasium's vector ``RecordVideo`` and ``HumanRendering``
+        take. No top view: the single env's ``render()`` has one. None (with gymnasium's warning)
+        without ``render_mode``."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode='rgb_array'")
+            return None
+        if self._last_obs is None:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        return tuple(np.repeat(np.asarray(self._last_obs), 3, axis=-1))
+
+    def _attr(self, name: str) -> Any:
+        # The per-env spelling of the spaces, as a sub-env of Sync/AsyncVectorEnv has them.
+        try:
+            return getattr(self, _PER_ENV_NAMES.get(name, name))
+        except AttributeError:
+            raise AttributeError(
+                f"{type(self).__name__} (and each of its envs) has no attribute {name!r}"
+            ) from None
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Each env's result of its method ``name`` (or its attribute, if not callable), as a tuple
+        of N, like Sync/AsyncVectorEnv's ``call``. The N envs are one batch in one server, with one
+        configuration, so: ``call("render")`` is :meth:`render`'s N frames (N ``None`` without a
+        render mode); the per-env methods of this class (``get_state``) give their N results; an
+        attribute gives its one value N times (see :meth:`get_attr`). Other methods act on the
+        whole batch, not on one env: they raise ``NotImplementedError`` (``call("step")``: use
+        ``step``)."""
+        if name == "render":
+            frames = self.render()
+            return (None,) * self.num_envs if frames is None else frames
+        if name in _PER_ENV_METHODS:
+            return tuple(getattr(self, name)(*args, **kwargs))
+        value = self._attr(name)
+        if callable(value):
+            raise NotImplementedError(
+                f"call({name!r}): {type(self).__name__} runs its envs as one batch, so only the "
+                f"per-env methods can be called ({', '.join(['render', *_PER_ENV_METHODS])}); "
+                f"call envs.{name}(...) on the batch"
+            )
+        return (value,) * self.num_envs
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Each env's attribute ``name``, as a tuple of N (Sync/AsyncVectorEnv's ``get_attr``). The
+        envs share one configuration, so the N values are this vector env's one value;
+        ``observation_space`` and ``action_space`` are each env's (``single_observation_space``,
+        ``single_action_space``). A missing attribute raises ``AttributeError``."""
+        return (self._attr(name),) * self.num_envs
+
+    def set_attr(self, name: str, values: list[Any] | tuple[Any, ...] | Any) -> None:
+        """Sets attribute ``name`` of the envs: ``values`` is one value for all, or a list or tuple
+        of N (Sync/AsyncVectorEnv's ``set_attr``), which must then be N times the same value (the
+        envs share their attributes; a different value per env raises ``ValueError``). It sets a
+        Python attribute only: the server's configuration is fixed when it starts."""
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(
+                "Values must be a list or tuple with length equal to the number of environments. "
+                f"Got `{len(values)}` values for {self.num_envs} environments."
+            )
+        if name in _PER_ENV_NAMES or name in _PER_ENV_NAMES.values():
+            raise ValueError(f"set_attr({name!r}): the spaces are fixed by the server")
+        first = values[0]
+        if any(v is not first and not _same(v, first) for v in values[1:]):
+            raise ValueError(
+                f"set_attr({name!r}): the {self.num_envs} envs of one {type(self).__name__} share "
+                f"their attributes, so the values must be equal, got {list(values)!r}"
+            )
+        setattr(self, name, first)
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._conn is not None:
