@@ -1,4 +1,4 @@
-"""The benchmark (issue #4) end to end against the real server: suite, routes, metrics, reports,
+"""The benchmark end to end against the real server: suite, routes, metrics, reports,
 the numpy CEM learner, and the SB3 step semantics (without SB3)."""
 
 import csv

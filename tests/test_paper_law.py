@@ -1,5 +1,5 @@
 """The paper's full system through the Python client: the pan as an action component and the
-``paper`` reference law replayed with its speed and pan (issue 10)."""
+``paper`` reference law replayed with its speed and pan."""
 
 import linefollow
 import numpy as np

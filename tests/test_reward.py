@@ -67,7 +67,7 @@ def test_v1_is_highest_on_the_line_and_v0_pays_for_running_inside(radius):
     assert np.allclose(on_line["v0"], 1.0) and np.allclose(on_line["v1"], 1.0)
     assert (inside["v1"] < on_line["v1"]).all() and (outside < on_line["v1"]).all()
     assert (inside["v0"] > on_line["v0"]).all()  # the v0 reward's flaw, kept for old results
-    # v0 as the issue measured it: 0.4 m circle, 45 mm inside: 1.094 per step
+    # v0 on a 0.4 m circle, 45 mm inside: 1.094 per step
     assert np.allclose(inside["v0"], radius / (radius - 0.045) - (0.045 / 0.25) ** 2, atol=1e-6)
 
 

@@ -1,4 +1,4 @@
-//! The randomized world (issue 11): what may change from episode to episode (or frame to frame),
+//! The randomized world: what may change from episode to episode (or frame to frame),
 //! each item off by default, each drawn from the environment's own seeded RNG.
 //!
 //! Every item is an `Option`: `None` takes the preset's value (`preset = "none"`: off, `"full"`:

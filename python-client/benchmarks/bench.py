@@ -1,5 +1,5 @@
 """Env-steps per second of the linefollow envs, next to a pure-numpy env and the memory bounds,
-all measured in this run (issue 12's figures).
+all measured in this run.
 
     python python-client/benchmarks/bench.py            # every figure, 5 repetitions (~10 minutes)
     python python-client/benchmarks/bench.py --quick    # shorter repetitions, a smaller sweep

@@ -1,10 +1,9 @@
 //! Speed work must not change a pixel: closed-loop rollouts on several tracks, resolutions, line
 //! styles, laws (the paper's pans the camera) and sensor settings, hashed frame by frame and record
-//! by record, against hashes taken from the renderer and step as they were before the speed work
-//! (issue 12). The record hashes were renewed once on purpose, when the snapshots and the randomized
-//! world added record fields (the frame hashes are unchanged since). The two `randomization full` rollouts
-//! were renewed once on purpose (issue 11): the read noise is now read from its table in raster
-//! order, so it vectorises (`tests/randomization.rs` pins its statistics). A failure here means a frame or a record changed; if that is ever done on purpose,
+//! by record, against pinned hashes (CHANGELOG.md records when and why each was renewed; the two
+//! `randomization full` rollouts pin the read noise read from its table in raster order,
+//! `tests/randomization.rs` pins its statistics). A failure here means a frame or a record
+//! changed; if that is ever done on purpose,
 //! the paper-prediction tests must pass and the change be documented before the hashes are renewed
 //! (`LINEFOLLOW_PRINT_GOLDEN=1 cargo test -p sim-server --test golden_frames -- --nocapture`).
 
@@ -66,7 +65,7 @@ fn cases() -> Vec<Case> {
     noisy_paper.sensor = noisy();
     let mut wide_file = config(example, (80, 60), ReferenceLaw::Kz);
     wide_file.line.width_m = 0.12;
-    // The randomized world's frames, pinned before its per-pixel passes were made faster (issue 11).
+    // The randomized world's frames, full preset.
     let full = |track: &str, res: (u32, u32), law: ReferenceLaw| EnvConfig {
         randomization: RandomizationConfig::preset(RandomizationPreset::Full),
         ..config(track, res, law)

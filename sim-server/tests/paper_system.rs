@@ -1,4 +1,4 @@
-//! The paper's full experimental system (issue 10): camera pan, speed modulation, adaptive
+//! The paper's full experimental system: camera pan, speed modulation, adaptive
 //! horizon and width check, on the rendered 320×240 image in clean conditions.
 
 use controllers::perception::Horizon;

@@ -118,7 +118,7 @@ fn v1_progress_term_is_the_robots_own_distance_at_any_offset() {
 
 #[test]
 fn v0_reward_still_pays_for_running_inside_a_curve() {
-    // The figures of issue 9: 45 mm inside a 0.4 m circle earns 1.094 per step against 1.0 on the line.
+    // The v0 reward's flaw: 45 mm inside a 0.4 m circle earns 1.094 per step against 1.0 on the line.
     let inside = rewards_at(RewardVersion::V0, "circle:radius=0.4", 2.5, 0.045);
     let on_line = rewards_at(RewardVersion::V0, "circle:radius=0.4", 2.5, 0.0);
     let expected = 0.4 / (0.4 - 0.045) - (0.045f64 / 0.25).powi(2);

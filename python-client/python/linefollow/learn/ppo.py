@@ -1,18 +1,19 @@
 """The PPO recipe: stable-baselines3 PPO on the camera's pixels (needs ``pip install linefollow[sb3]``).
 
-What it does and why (figures of every attempt in ``docs/rl.md``):
+What it does and why (the measured runs are in the docs' RL page, ``docs/rl.md``):
 
 - observation (:class:`~linefollow.learn.ppo_core.AgentState`): by default ``"rows"``, the 80×60
-  frame as 15 row bands (each minus its median, so a lighting offset cancels) for the last 2
-  frames, plus the applied ω, into an MLP policy (256, 256) with a separate value MLP; or
+  frame as 15 row bands (each minus the line through its two halves' medians and scaled by the
+  frame's contrast, so a lighting offset, gain and shadow ramp cancel) for the last 2 frames, plus
+  the applied ω, into an MLP policy (256, 256) with a separate value MLP; or
   ``"frames"``, 2 stacked frames + an ω plane into SB3's CnnPolicy (≈ 4× slower to train here);
 - the network proposes a target ω; the action-rate limit (0.03 rad/s per step, part of the
   controller in training and evaluation) moves the applied ω towards it, so the effort is bounded;
 - training reward: the env's progress term × max(0, 1 − |e| / 5 cm)
   (:func:`~linefollow.learn.ppo_core.peaked_reward`): the env's (e / 0.25 m)² is too flat near the
   line to pay for millimetres; ``VecNormalize(norm_obs=False, norm_reward=True)``;
-- ``target_kl`` stops an update that moves the policy too far (an untuned run collapsed in one
-  update); the learning rate decays linearly to 0;
+- ``target_kl`` stops an update that moves the policy too far (without it one update can
+  collapse the policy); the learning rate decays linearly to 0;
 - training on :data:`~linefollow.learn.ppo_core.TRAIN_TRACKS` × the suite's clean, lighting and
   sensor-noise conditions (one server each); every ``eval_every`` env-steps the deterministic
   policy runs on the VALIDATION tracks (disjoint from training and from the suite; clean and
@@ -87,17 +88,18 @@ class Recipe:
     #: the network's output: "target" (a target ω, rate-limited) or "rate" (Δω itself)
     action: str = "target"
     row_block: int = 4
-    #: "rows" only: how a band's ground is taken out, "median" or "ramp" (``ppo_core.RowStack``;
-    #: recipe 3's "median" lost 16/128 episodes under lighting, "ramp" 1/128)
+    #: "rows" only: how a band's ground is taken out, "median" (an offset cancels) or "ramp" (an
+    #: offset, a gain and a shadow ramp cancel) (``ppo_core.RowStack``)
     row_norm: str = "ramp"
     #: the rate limit of an episode's first ``start_steps`` commands (``ppo_core.RateLimiter``):
     #: 1 command under 4 rad/s (2 × max_omega: no limit), so a robot put down on a tight bend
-    #: turns at once (recipe 3 lost 2/128 clean episodes on the 0.4 m circle just after the start)
+    #: turns at once
     start_steps: int = 1
     start_rate: float = 4.0
     #: hidden layers of the MLP policy and value networks ("rows" only)
     net_arch: tuple[int, ...] = (256, 256)
-    #: −2: exploration std 0.135 × max_omega (0 or −1 settled at 25–35 mm; −3 lost most validation episodes)
+    #: log of the initial exploration std: −2 is 0.135 × max_omega (a wider std settles far from the
+    #: line, a narrower one loses the line in validation)
     log_std_init: float = -2.0
     #: benchmark conditions the training servers render (one server per track and condition)
     train_conditions: tuple[str, ...] = ("clean", "lighting", "sensor-noise")
@@ -106,7 +108,8 @@ class Recipe:
     reward_peak_m: float = 0.05
     #: benchmark conditions of the validation runs
     eval_conditions: tuple[str, ...] = ("clean", "lighting")
-    #: 1: with 2 threads on 2 busy cores torch's OpenMP spins (a CNN forward pass 35× slower, measured)
+    #: torch's thread count: with more threads than free cores torch's OpenMP spins (a CNN forward
+    #: pass is then 35× slower)
     torch_threads: int = 1
     eval_every: int = 60_000
     eval_seeds: int = 2

@@ -6,7 +6,7 @@ a target ω in [-1, 1] (× ``max_omega``) and the limiter moves the applied comm
 most ``max_rate`` per step; with ``action="rate"`` the network's output in [-1, 1] is the change
 of ω itself (× ``max_rate``). Either way the limiter is part of the controller, in training and in
 evaluation alike, so the effort |Δω| is bounded by ``max_rate`` by design (the laws' effort is
-≈ 0.003 rad/s; the issue's bound is 0.03), except for an episode's first ``start_steps`` commands,
+≈ 0.003 rad/s; the default bound is 0.03), except for an episode's first ``start_steps`` commands,
 bounded by ``start_rate`` (the first command is not a change: the env's effort does not count it).
 The environment and its reward are not changed.
 
@@ -31,10 +31,10 @@ from typing import Any
 
 import numpy as np
 
-#: Training tracks (recipe 3): four random tracks (the suite uses random:seed=0..9) and tight bends
-#: both ways, since recipe 2, trained on random tracks alone, lost every paper-track episode at its
-#: 0.4 m right-hand dent and some on the 0.4 m circle: circles of 0.35 m (left), 0.45 m and 0.75 m
-#: (right), and an S-curve of 0.4 m, 120° each way. None of them is a suite or validation track.
+#: Training tracks: four random tracks (the suite uses random:seed=0..9) and tight bends both ways
+#: (random tracks alone do not teach the paper track's 0.4 m right-hand dent): circles of 0.35 m
+#: (left), 0.45 m and 0.75 m (right), and an S-curve of 0.4 m, 120° each way. None of them is a
+#: suite or validation track.
 TRAIN_TRACKS: tuple[str, ...] = (
     *(f"random:seed={1000 + i}" for i in range(4)),
     "circle:radius=0.35",
@@ -302,8 +302,9 @@ class AgentState:
 
     @classmethod
     def from_recipe(cls, num_envs: int, recipe: dict[str, Any]) -> AgentState:
-        """The agent of a saved recipe (recipes older than the ``features``/``action``/``start_*``/
-        ``row_norm`` keys: frames, target, no start allowance, median)."""
+        """The agent of a saved recipe; a key the file lacks takes its original default
+        (``features`` frames, ``action`` target, ``start_*`` no start allowance, ``row_norm``
+        median)."""
         start = (recipe.get("start_steps", 0), recipe.get("start_rate", 0.0))
         return cls(
             num_envs,
@@ -350,13 +351,14 @@ def downsample(obs: np.ndarray, width: int = 80, height: int = 60) -> np.ndarray
 
 
 def peaked_reward(progress: np.ndarray, lateral_error_m: np.ndarray, peak_m: float) -> np.ndarray:
-    """The training reward of the ``"peaked"`` recipe: the env's progress term (its reward with
-    ``lateral_weight = 0``) times ``max(0, 1 − |e| / peak_m)``.
+    """The peaked training reward (``Recipe.reward_peak_m`` > 0): the env's progress term (its
+    reward with ``lateral_weight = 0``) times ``max(0, 1 − |e| / peak_m)``.
 
     Why not the env's square: inside ``max_lateral_m = 0.25`` m, ``(e / 0.25)²`` is 0.0003 at 4.5 mm
     and 0.02 at 35 mm against a progress of 1 per step, so PPO is paid for staying in view, not for
-    precision (it settled at ≈ 35 mm). This one has slope ``1/peak_m`` at e = 0 (precision pays from
-    the first millimetre) and is never negative, so ending an episode early never pays.
+    precision (it settles about 35 mm from the line). This one has slope ``1/peak_m`` at e = 0
+    (precision pays from the first millimetre) and is never negative, so ending an episode early
+    never pays.
     """
     if not (peak_m > 0 and np.isfinite(peak_m)):
         raise ValueError(f"reward peak_m must be a finite number > 0 (m), got {peak_m!r}")
