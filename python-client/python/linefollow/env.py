@@ -19,18 +19,30 @@ from .render import centre_line_of, render_rgb
 class LineFollowEnv(gym.Env):
     """A unicycle robot with a downward-tilted camera follows a painted line (Coulaud et al., 2005).
 
+    ## Description
+    The environment reproduces the system of "Vision-based line following" by Coulaud, Campion,
+    Bastin and De Wan (IFAC 2005): a unicycle robot (constant speed ``v0`` unless the agent controls
+    it) carries a monochrome camera, 17 cm high, tilted 45° down, 320×240 by default, and follows a
+    white line painted on a dark ground. The agent sees only the camera frame and sets the turn
+    rate ω. The paper's proportional law ω = k·Z (Z the line's lateral offset on one image row, the
+    horizon) and its curvature-adaptive successors are served as reference laws on the very frame
+    the agent sees (``info["reference_omega"]``, :class:`linefollow.policies.Reference`). Tracks are
+    built of straight and circular pieces (``track="paper"``, ``"circle:radius=0.8"``,
+    ``"s-curve"``, ``"random:seed=3"``, a JSON or TOML file); the world can be randomized
+    (``randomization="full"``: distractors, worn gaps, lighting, texture, shadows, the lens, motion
+    blur, latency), each item drawn from the env's seeded RNG.
+
     The simulation runs in a Rust server (``sim-server serve``) reached through iceoryx2 shared
     memory; the server starts with the environment and stops with :meth:`close` (or at
-    interpreter exit). ``gym.make_vec("LineFollow-v1", num_envs=N)`` steps N robots in ONE server
-    (:class:`linefollow.LineFollowVectorEnv`).
+    interpreter exit). The same seed gives bit-identical frames and infos.
 
     ## Action Space
     ``Box(-1, 1, (1,), float32)``: the angular velocity ω = a·``max_omega`` (rad/s). With
     ``control_speed=True``, ``Box(-1, 1, (2,))``: the second component sets the forward speed
     V = (a₁ + 1)/2·``max_speed``. With ``control_pan=True`` one more, last, component turns the
     camera (section 7.1 of the paper): the pan joint moves towards ψ = a·``camera.pan.range_deg``
-    at its rate limit (``info["pan"]`` is its angle, rad). Actions outside [-1, 1] are clipped; NaN or infinite actions,
-    a wrong shape or a non-numeric dtype raise.
+    at its rate limit (``info["pan"]`` is its angle, rad). Actions outside [-1, 1] are clipped;
+    NaN or infinite actions, a wrong shape or a non-numeric dtype raise.
 
     ## Observation Space
     ``Box(0, 255, (height, width, 1), uint8)``: the camera frame, 8-bit grey, row-major (the line
@@ -46,7 +58,8 @@ class LineFollowEnv(gym.Env):
     ``LineFollow-v0`` (``reward_version="v0"``) keeps the original reward,
     ``progress_weight·Δs/(v0·dt) − lateral_weight·(e/max_lateral_m)²``, which pays for running
     inside a curve (45 mm inside a 0.4 m circle: 1.094 per step, 1.0 on the line): use it only to
-    reproduce old results. Both are computed by the server (``reward`` in ``protocol/src/config.rs``).
+    reproduce old results. Both are computed by the server (``reward`` in
+    ``protocol/src/config.rs``).
 
     ## Starting State
     The start of the track, perturbed laterally by N(0, ``lateral_std_m``) and in heading by
@@ -60,19 +73,20 @@ class LineFollowEnv(gym.Env):
 
     ## Info
     ``x, y, theta, v, omega, lateral_error, progress, curvature, z_exact, reference_omega,
-    reference_v, reference_pan, pan, time,
-    step, line_visible`` (the vector env adds ``episode_index``, the env's episode counter), and the
-    episode's figures so far (``mean_abs_error, rms_error, max_abs_error, effort, mean_speed, laps``;
-    see :mod:`linefollow.benchmark.metrics`), and what the episode's randomized world drew
+    reference_v, reference_pan, pan, time, step, line_visible`` (the vector env adds
+    ``episode_index``, the env's episode counter), and the episode's figures so far
+    (``mean_abs_error, rms_error, max_abs_error, effort, mean_speed, laps``; see
+    :mod:`linefollow.benchmark.metrics`), and what the episode's randomized world drew
     (``world_*``: line width and grey levels, counts of gaps, crossings, distractors, patches and
     shadows, texture contrast, the camera's height, tilt, pan offset, field of view, k1, k2,
     exposure, brightness, gain, and the frame's motion blur in pixels; the configured values where
     ``randomization`` leaves an item off). ``reference_omega`` is the ω of the paper's law chosen
-    by ``reference_law`` (``"kz"``, gain ``reference_k``, ``"section6"`` or ``"paper"``) on this very frame,
-    computed by the server, ``reference_v``/``reference_pan`` its speed and the pan it asks for
-    (see :class:`linefollow.policies.Reference`); ``pan`` is the camera's pan angle (rad).
+    by ``reference_law`` (``"kz"``, gain ``reference_k``, ``"section6"`` or ``"paper"``) on this
+    very frame, computed by the server, ``reference_v``/``reference_pan`` its speed and the pan it
+    asks for (see :class:`linefollow.policies.Reference`); ``pan`` is the camera's pan angle (rad).
     With the robot randomization (keywords ``slip=..., speed_noise_std=..., omega_noise_std=...,
-    latency_min_steps=..., latency_max_steps=...``, or ``randomization=dict(robot=dict(...))``, all off by default; the ``"full"`` preset turns them on too): ``v``/``omega`` are the
+    latency_min_steps=..., latency_max_steps=...``, or ``randomization=dict(robot=dict(...))``,
+    all off by default; the ``"full"`` preset turns them on too): ``v``/``omega`` are the
     command applied (after the latency), ``v_actual``/``omega_actual`` the motion made (after slip
     and noise), ``slip`` and ``latency_steps`` the episode's draws.
 
@@ -82,13 +96,31 @@ class LineFollowEnv(gym.Env):
 
     ## Arguments
     - ``render_mode``: ``None`` or ``"rgb_array"`` (the camera view and a top view, side by side).
-    - ``control_speed`` (False), ``control_pan`` (False), ``max_omega`` (2.0 rad/s), ``max_speed`` (2·v0).
+    - ``control_speed`` (False), ``control_pan`` (False), ``max_omega`` (2.0 rad/s),
+      ``max_speed`` (2·v0).
     - Environment options, as keywords: the list below, built from the configuration schema the
-      package ships (:mod:`linefollow.config`), e.g. ``track="circle:radius=0.8"``, ``resolution=(80, 60)``,
-      ``camera=dict(tilt_deg=40)``, ``lateral_weight=2``, or a whole ``config=dict(...)``.
+      package ships (:mod:`linefollow.config`), e.g. ``track="circle:radius=0.8"``,
+      ``resolution=(80, 60)``, ``camera=dict(tilt_deg=40)``, ``lateral_weight=2``, or a whole
+      ``config=dict(...)``.
     - ``server_name``: attach to a running ``sim-server serve --name NAME --num-envs 1`` instead.
     - ``spin_us`` (0): busy-poll this many µs for replies before blocking (faster, burns a core).
-    - ``threads`` (0: one per core), ``reference_k`` (default ``"auto"``: 4·V0/H² at ``reference_horizon_m``, as ``sim-server run`` uses; ``None``: no reference), ``server_path``, ``connect_timeout``.
+    - ``threads`` (0: one per core), ``reference_k`` (default ``"auto"``: 4·V0/H² at
+      ``reference_horizon_m``, as ``sim-server run`` uses; ``None``: no reference),
+      ``server_path``, ``connect_timeout``.
+
+    ## Vectorized environment
+    ``gym.make_vec("LineFollow-v1", num_envs=N)`` (``vectorization_mode="vector_entry_point"``,
+    the default for this id) steps N robots in ONE server, :class:`linefollow.LineFollowVectorEnv`,
+    with gymnasium's autoreset modes and ``copy=False`` zero-copy views; env i of a batch gives the
+    frames of a single env with the same seed.
+
+    ## Version History
+    - v1: the reward's progress term is the robot's own distance along the line's direction,
+      ``Δs·(1 − κ·e)``, so the line is the reward's maximum on every curve (the default). Later
+      additions within v1 leave its default episodes unchanged: the randomized world, the robot
+      randomization, the camera pan and state snapshots are all off or unused by default.
+    - v0: the original reward, progress along the centre line ``Δs``, which pays for running inside
+      a curve; kept to reproduce old results (``reward_version="v0"``).
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 25}
@@ -200,6 +232,8 @@ class LineFollowEnv(gym.Env):
 
 
 # The keyword list comes from the shipped schema, at import: help(gym.make(...)) needs no server.
+# It closes the Arguments section, before the template's last two sections.
+_doc, _sep, _tail = (LineFollowEnv.__doc__ or "").partition("    ## Vectorized environment\n")
 LineFollowEnv.__doc__ = (
-    (LineFollowEnv.__doc__ or "").rstrip() + "\n\n" + textwrap.indent(keywords_doc(), "    ") + "\n"
+    _doc.rstrip() + "\n\n" + textwrap.indent(keywords_doc(), "    ") + "\n\n" + _sep + _tail
 )
