@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Every test of the project, from a fresh clone (this is the README's test command; .ci/run calls it).
 # It installs everything it needs itself (crates by cargo, Python packages into fresh venvs):
+# --8<-- [start:steps]
 #   1. the Rust toolchain floor: the workspace's rust-version against every locked dependency;
 #   2. the Rust workspace: unit tests, the paper's predictions, determinism, bad input, the reward
 #      (the golden frames twice: with the SIMD kernels and with the portable loops);
@@ -9,6 +10,7 @@
 #   5. the stated Python floor (requires-python) against what the package index offers;
 #   6. pytest end to end against the real server, once per supported gymnasium: the newest
 #      (in .venv) and 1.2.2, the oldest supported (Ray RLlib pins it; in .venv-gym1.2.2).
+# --8<-- [end:steps]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
