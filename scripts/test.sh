@@ -9,7 +9,8 @@
 #   4. the Python client's wheel, built once (maturin puts the sim-server binary into it);
 #   5. the stated Python floor (requires-python) against what the package index offers;
 #   6. pytest end to end against the real server, once per supported gymnasium: the newest
-#      (in .venv) and 1.2.2, the oldest supported (Ray RLlib pins it; in .venv-gym1.2.2).
+#      (in .venv) and 1.2.2, the oldest supported (Ray RLlib pins it; in .venv-gym1.2.2);
+#   7. the docs site: `mkdocs build --strict` (warnings, broken links included, fail it).
 # --8<-- [end:steps]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -84,5 +85,11 @@ run_pytest .venv/bin/python tests
 section "6b. pytest, gymnasium 1.2.2 (.venv-gym1.2.2)"
 make_venv .venv-gym1.2.2 "gymnasium==1.2.2"
 run_pytest .venv-gym1.2.2/bin/python tests
+
+section "7. docs site (mkdocs build --strict, in .venv-docs)"
+python3 -m venv --clear .venv-docs
+.venv-docs/bin/python -m pip install --quiet --upgrade pip
+.venv-docs/bin/python -m pip install --quiet -r docs/requirements.txt
+NO_MKDOCS_2_WARNING=1 .venv-docs/bin/mkdocs build --strict --site-dir "$WHEELS/site"
 
 section "all tests passed"
