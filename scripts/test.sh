@@ -6,11 +6,13 @@
 #   2. the Rust workspace: unit tests, the paper's predictions, determinism, bad input, the reward
 #      (the golden frames twice: with the SIMD kernels and with the portable loops);
 #   3. the criterion benchmark compiles (it is run by hand: `cargo bench -p sim-server`);
-#   4. the Python client's wheel, built once (maturin puts the sim-server binary into it);
+#   4. the Python client's wheel, built once (maturin puts the sim-server binary into it, and
+#      tags it manylinux after its auditwheel check), and its sdist;
 #   5. the stated Python floor (requires-python) against what the package index offers;
 #   6. pytest end to end against the real server, once per supported gymnasium: the newest
 #      (in .venv) and 1.2.2, the oldest supported (Ray RLlib pins it; in .venv-gym1.2.2);
-#   7. the docs site: `mkdocs build --strict` (warnings, broken links included, fail it).
+#   7. the wheel installed into a fresh venv and stepped with no cargo or rustc on PATH;
+#   8. the docs site: `mkdocs build --strict` (warnings, broken links included, fail it).
 # --8<-- [end:steps]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -71,9 +73,24 @@ WHEELS=$(mktemp -d)
 trap 'rm -rf "$WHEELS"' EXIT
 python3 -m venv --clear .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip wheel --quiet --no-deps --wheel-dir "$WHEELS" ./python-client
+# maturin's PEP 517 hook builds for this machine alone (tag `linux`) unless told otherwise, so that
+# a build from the sdist works on any glibc; the distributable wheel asks for the platform tag
+# that python-client/pyproject.toml declares (`compatibility`), and maturin's auditwheel check
+# fails the build if the binary needs more than that tag allows.
+TAG=$(python3 -c 'import tomllib; print(tomllib.load(open("python-client/pyproject.toml", "rb"))["tool"]["maturin"]["compatibility"])')
+.venv/bin/python -m pip wheel --quiet --no-deps --wheel-dir "$WHEELS" \
+    --config-settings=build-args="--compatibility $TAG" ./python-client
 WHEEL=$(ls "$WHEELS"/linefollow-*.whl)
 echo "built $(basename "$WHEEL")"
+# The sdist builds from source: it must carry the whole Cargo workspace the binary needs.
+.venv/bin/python -m pip install --quiet "maturin>=1.5,<2"
+(cd python-client && ../.venv/bin/maturin sdist --out "$WHEELS" 2>&1 | tail -1)
+SDIST=$(ls "$WHEELS"/linefollow-*.tar.gz)
+tar -tzf "$SDIST" > "$WHEELS/sdist-files"
+for f in Cargo.toml Cargo.lock protocol/src/lib.rs controllers/src/lib.rs sim-server/Cargo.toml; do
+    grep -Eq "^linefollow-[^/]+/$f\$" "$WHEELS/sdist-files" || { echo "the sdist lacks $f" >&2; exit 1; }
+done
+echo "built $(basename "$SDIST")"
 
 section "5. Python floor (requires-python vs the package index)"
 .venv/bin/python scripts/check_python_floor.py
@@ -86,7 +103,10 @@ section "6b. pytest, gymnasium 1.2.2 (.venv-gym1.2.2)"
 make_venv .venv-gym1.2.2 "gymnasium==1.2.2"
 run_pytest .venv-gym1.2.2/bin/python tests
 
-section "7. docs site (mkdocs build --strict, in .venv-docs)"
+section "7. the wheel without a Rust toolchain (.venv-norust)"
+scripts/check_wheel_without_rust.sh "$WHEEL"
+
+section "8. docs site (mkdocs build --strict, in .venv-docs)"
 python3 -m venv --clear .venv-docs
 .venv-docs/bin/python -m pip install --quiet --upgrade pip
 .venv-docs/bin/python -m pip install --quiet -r docs/requirements.txt

@@ -31,3 +31,13 @@ def test_the_readmes_quick_start_runs_and_follows_the_line():
     assert printed, out.getvalue()
     # k·Z settles inside a 0.8 m circle, a few centimetres from the line, never lost in 10 s
     assert 0.0 < abs(float(printed.group(1))) < 60.0
+
+
+def test_the_install_lines_name_the_wheels_declared_platform_tag():
+    pyproject = (ROOT / "python-client" / "pyproject.toml").read_text()
+    tag = re.search(r'^compatibility = "(manylinux_[0-9_]+)"$', pyproject, re.M)
+    assert tag, "python-client/pyproject.toml declares no manylinux compatibility"
+    for page in ("README.md", "docs/getting-started.md", "python-client/README.md"):
+        text = (ROOT / page).read_text()
+        assert f'--compatibility {tag.group(1)}"' in text, page
+        assert f"{tag.group(1)}_x86_64.whl" in text, page
