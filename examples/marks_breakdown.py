@@ -32,8 +32,8 @@ def main() -> None:
     p.add_argument("--json", default=None, help="also write the figures here")
     a = p.parse_args()
 
-    from linefollow.benchmark.runner import run_benchmark
-    from linefollow.benchmark.suite import DEFAULT_SUITE, Condition
+    from linefollow.evaluation import run_suite as run_benchmark
+    from linefollow.evaluation.suite import DEFAULT_SUITE, Condition
 
     conditions = tuple(
         Condition(f"only-{name}", randomization=(("line", ((item, a.rate),)),))

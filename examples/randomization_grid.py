@@ -4,7 +4,7 @@
 
 Each frame is what the robot's camera sees a few steps after a seeded reset on the paper track,
 driven by the paper's k·Z law (the server's reference law), under the condition's settings
-(``linefollow.benchmark.suite.CONDITIONS``: the clean world, sensor noise, lighting, then the
+(``linefollow.evaluation.suite.CONDITIONS``: the clean world, sensor noise, lighting, then the
 randomized world's distractors, gaps, camera-lens and full).
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 def frames_of(condition, seeds, steps: int, track: str):
     import gymnasium as gym
     import linefollow  # noqa: F401  (registers the envs)
-    from linefollow.benchmark.suite import DEFAULT_SUITE
+    from linefollow.evaluation.suite import DEFAULT_SUITE
 
     opts = DEFAULT_SUITE.env_options(track, max_steps=0, condition=condition)
     env = gym.make("LineFollow-v1", **opts)
@@ -54,7 +54,7 @@ def main() -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from linefollow.benchmark.suite import CONDITIONS
+    from linefollow.evaluation.suite import CONDITIONS
 
     fig, axes = plt.subplots(
         len(CONDITIONS),

@@ -21,7 +21,7 @@ from linefollow.benchmark import (
 )
 from linefollow.benchmark import __main__ as bench_cli
 from linefollow.benchmark.report import markdown
-from linefollow.benchmark.suite import CONDITIONS
+from linefollow.evaluation.suite import CONDITIONS
 from linefollow.learn.cem import CEMConfig, train_cem
 from linefollow.learn.learned import LinearPixelPolicy, pool
 from linefollow.learn.sb3_core import SB3Steps

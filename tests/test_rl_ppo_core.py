@@ -8,8 +8,8 @@ import gymnasium as gym
 import linefollow.learn
 import numpy as np
 import pytest
-from linefollow.benchmark.contenders import SB3_HINT, resolve
-from linefollow.benchmark.suite import TRACKS
+from linefollow.benchmark.loaders import SB3_HINT, resolve
+from linefollow.evaluation.suite import TRACKS
 from linefollow.learn.ppo_core import (
     TRAIN_TRACKS,
     VALIDATION_TRACKS,

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from linefollow.benchmark import DEFAULT_SUITE, run_benchmark
-from linefollow.benchmark.contenders import resolve
+from linefollow.benchmark import resolve
 from linefollow.learn.ppo import PPOController, Recipe, TrackMixVecEnv
 from linefollow.learn.ppo_core import summarize
 

@@ -20,21 +20,28 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Dict, Optional, Union
+from typing import Any
 
-from .contenders import (
+from ..evaluation import (
+    CONDITIONS,
+    DEFAULT_SUITE,
+    SUITE_VERSION,
+    TRACKS,
+    Condition,
     Contender,
+    Results,
+    Suite,
+    Trace,
+    TrackCase,
+    episode_metrics,
     from_callable,
-    from_file,
     kz,
     paper,
     random_policy,
-    resolve,
+    run_suite,
     section6,
 )
-from .metrics import Trace, episode_metrics
-from .runner import Results, run_benchmark
-from .suite import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION, TRACKS, Condition, Suite, TrackCase
+from .loaders import from_file, from_sb3_file, resolve
 
 __all__ = [
     "CONDITIONS",
@@ -50,6 +57,7 @@ __all__ = [
     "episode_metrics",
     "from_callable",
     "from_file",
+    "from_sb3_file",
     "kz",
     "paper",
     "random_policy",
@@ -58,6 +66,13 @@ __all__ = [
     "section6",
     "write_outputs",
 ]
+
+
+def run_benchmark(policies: Sequence[Any], suite: Suite = DEFAULT_SUITE, **options: Any) -> Results:
+    """Evaluates every policy on every track × seed × condition of ``suite``: names, saved policy
+    files (``.npz``, a PPO ``.zip``), contenders or callables (see :func:`resolve`); ``options``
+    as :func:`linefollow.evaluation.run_suite` (``progress``, ``keep_traces``, ``centre_lines``)."""
+    return run_suite([resolve(p) for p in policies], suite, **options)
 
 
 def write_outputs(

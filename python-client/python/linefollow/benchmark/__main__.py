@@ -7,7 +7,7 @@ import sys
 import time
 
 from . import run_benchmark, write_outputs
-from .suite import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION
+from ..evaluation import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

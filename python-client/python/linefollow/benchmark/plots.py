@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .runner import Results
+from ..evaluation import Results
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes

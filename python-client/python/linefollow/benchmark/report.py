@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..config import default_of
-from .runner import Results
+from ..evaluation import Results
 
 #: Columns of the summary table: (header, metric, scale, format).
 _COLUMNS = (

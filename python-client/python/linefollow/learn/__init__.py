@@ -1,3 +1,4 @@
 """The learners: a linear policy on pooled pixels trained by CEM (numpy only) and the
-stable-baselines3 VecEnv (needs the ``sb3`` extra). The benchmark imports these; they never
-import the benchmark."""
+stable-baselines3 VecEnv (needs the ``sb3`` extra). They validate on :mod:`linefollow.evaluation`
+and never import :mod:`linefollow.benchmark`, which sits above them (its loaders read their saved
+policies)."""

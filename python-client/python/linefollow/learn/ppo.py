@@ -294,7 +294,7 @@ def strip_for_shipping(src: str | Path, dst: str | Path) -> Path:
 
 def validation_suite(recipe: Recipe):
     """The validation set as a benchmark suite at the training resolution (clean condition)."""
-    from ..benchmark.suite import DEFAULT_SUITE
+    from ..evaluation import DEFAULT_SUITE
 
     return replace(
         DEFAULT_SUITE,
@@ -310,22 +310,18 @@ def validation_suite(recipe: Recipe):
 
 def law_figures(suite: Any) -> dict[str, dict[str, float]]:
     """k·Z's and section 6's figures on the validation episodes (the curve's reference lines)."""
-    from ..benchmark import contenders, run_benchmark
+    from ..evaluation import kz, run_suite, section6
 
-    res = run_benchmark(
-        [contenders.kz(), contenders.section6()], suite, progress=False, keep_traces=False
-    )
+    res = run_suite([kz(), section6()], suite, progress=False, keep_traces=False)
     return {
         name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")
     }
 
 
 def evaluate(controller: PPOController, suite: Any) -> dict[str, float]:
-    from ..benchmark import from_callable, run_benchmark
+    from ..evaluation import from_callable, run_suite
 
-    res = run_benchmark(
-        [from_callable(controller, "ppo")], suite, progress=False, keep_traces=False
-    )
+    res = run_suite([from_callable(controller, "ppo")], suite, progress=False, keep_traces=False)
     return summarize(res.rows)
 
 
@@ -369,7 +365,7 @@ def _recipe_dict(recipe: Recipe) -> dict[str, Any]:
 
 def _conditions(names: Sequence[str]) -> tuple[Any, ...]:
     """Benchmark conditions by name (ValueError naming the known ones)."""
-    from ..benchmark.suite import CONDITIONS
+    from ..evaluation import CONDITIONS
 
     by_name = {c.name: c for c in CONDITIONS}
     unknown = [n for n in names if n not in by_name]
@@ -425,7 +421,7 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     log = log or sys.stdout
     torch.set_num_threads(recipe.torch_threads)
-    from ..benchmark.suite import DEFAULT_SUITE
+    from ..evaluation import DEFAULT_SUITE
     from .ppo_core import check_disjoint
 
     check_disjoint(recipe.train_tracks, VALIDATION_TRACKS, [t.track for t in DEFAULT_SUITE.tracks])

@@ -1,4 +1,4 @@
-"""What can be benchmarked: the paper's laws, saved learned policies and any callable.
+"""What can be evaluated: the paper's laws, random and zero actions, and any callable.
 
 Every contender runs through the native vector env on the same frames: a learned policy or a
 callable acts on the observations; the paper's laws replay the ω the server computes on each
@@ -10,14 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..learn.learned import LinearPixelPolicy
 from ..policies import KZ, Reference
-from .env_route import Binder
+from .episodes import Binder
 
 
 @dataclass
@@ -119,47 +117,26 @@ def _short_meta(meta: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in meta.items() if k != "history"}
 
 
-def from_file(path: str | Path, name: str | None = None) -> Contender:
-    """A saved :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``)."""
-    policy = LinearPixelPolicy.load(path)
-    c = from_callable(policy, name or Path(path).stem)
-    c.description["file"] = str(path)
-    return c
-
-
-#: What a user without the sb3 extra is told when asked to benchmark a PPO model.
-SB3_HINT = "benchmarking a stable-baselines3 model (.zip) needs the sb3 extra: pip install 'linefollow[sb3]' (torch, about 3 GB)"
-
-
-def from_sb3_file(path: str | Path, name: str | None = None) -> Contender:
-    """A PPO model saved by :mod:`linefollow.learn.ppo` (``.zip``, its recipe in the ``.json`` beside it)."""
-    try:
-        from ..learn import ppo
-    except ImportError as exc:
-        raise ImportError(f"{SB3_HINT} ({exc})") from exc
-    c = from_callable(ppo.load(path, name), name or Path(path).stem)
-    c.description["file"] = str(path)
-    return c
+#: Every contender that has a name.
+NAMED: dict[str, Callable[[], Contender]] = {
+    **LAWS,
+    "random": random_policy,
+    "zero": straight_policy,
+}
 
 
 def resolve(spec: Any) -> Contender:
-    """A contender from a name (``kz``, ``section6``, ``random``, ``zero``), a file path, a
+    """A contender from a name (``kz``, ``section6``, ``paper``, ``random``, ``zero``), a
     contender, or a callable."""
     if isinstance(spec, Contender):
         return spec
-    if isinstance(spec, (str, Path)):
-        s = str(spec)
-        named: dict[str, Callable[[], Contender]] = {
-            **LAWS,
-            "random": random_policy,
-            "zero": straight_policy,
-        }
-        if s in named:
-            return named[s]()
-        if Path(s).is_file():
-            return from_sb3_file(s) if s.endswith(".zip") else from_file(s)
+    if isinstance(spec, str):
+        s = spec
+        if s in NAMED:
+            return NAMED[s]()
         raise ValueError(
-            f"unknown policy {s!r}: give one of {sorted(named)} or the path of a saved policy (.npz, or a PPO .zip)"
+            f"unknown policy {s!r}: give one of {sorted(NAMED)}"
+            " (a saved policy file is loaded by linefollow.benchmark)"
         )
     if callable(spec):
         return from_callable(spec)

@@ -1,4 +1,4 @@
-"""Running contenders over the suite: one vector env per (track, condition) and contender."""
+"""Running contenders over a suite: one vector env per (track, condition) and contender."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from . import env_route
+from . import episodes
 from .contenders import Contender, resolve
 from .metrics import Trace, episode_metrics
 from .progress import Progress
@@ -37,7 +37,7 @@ class Results:
         return [r for r in self.rows if all(r.get(k) == v for k, v in where.items())]
 
 
-def run_benchmark(
+def run_suite(
     policies: Sequence[Any],
     suite: Suite = DEFAULT_SUITE,
     progress: bool = True,
@@ -46,9 +46,9 @@ def run_benchmark(
 ) -> Results:
     """Evaluates every policy on every track × seed × condition of ``suite``.
 
-    ``policies``: names (``kz``, ``section6``, ``random``, ...), saved policy files, contenders
-    or callables (see :func:`linefollow.benchmark.contenders.resolve`), all run through the
-    vector env.
+    ``policies``: names (``kz``, ``section6``, ``random``, ...), contenders or callables (see
+    :func:`linefollow.evaluation.contenders.resolve`), all run through the vector env; saved
+    policy files go through :func:`linefollow.benchmark.run_benchmark`.
     """
     contenders: list[Contender] = [resolve(p) for p in policies]
     names = [c.name for c in contenders]
@@ -60,14 +60,14 @@ def run_benchmark(
     bar = Progress(total, "benchmark", enabled=progress)
     try:
         for case in suite.tracks:
-            info = env_route.track_info(suite.env_options(case.track, 1, conditions[0]))
+            info = episodes.track_info(suite.env_options(case.track, 1, conditions[0]))
             max_steps = suite.max_steps(info.length_m, info.closed)
             ideal = abs(suite.v0) * max_steps * suite.dt
             for cond in conditions:
                 options = suite.env_options(case.track, max_steps, cond)
                 for c in contenders:
                     bar.set_description(f"{c.name} {case.track}")
-                    traces, config = env_route.run_episodes(
+                    traces, config = episodes.run_episodes(
                         c.binder,
                         {**options, **c.env_options},
                         suite.seeds,
@@ -113,7 +113,7 @@ def run_benchmark(
                             res.traces[(c.name, case.track, cond.name, int(seed))] = tr
                     bar.update(len(suite.seeds))
                 if case.track in centre_lines and case.track not in res.centre_lines:
-                    res.centre_lines[case.track] = env_route.track_centre_line(options)
+                    res.centre_lines[case.track] = episodes.track_centre_line(options)
     finally:
         bar.close()
     return res

@@ -1,0 +1,51 @@
+"""Saved policies as contenders: a :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``)
+or a PPO model (``.zip``, with the ``sb3`` extra). These sit above :mod:`linefollow.learn`, which
+sits above :mod:`linefollow.evaluation`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ..evaluation import contenders
+from ..evaluation.contenders import Contender, from_callable
+from ..learn.learned import LinearPixelPolicy
+
+
+def from_file(path: str | Path, name: str | None = None) -> Contender:
+    """A saved :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``)."""
+    policy = LinearPixelPolicy.load(path)
+    c = from_callable(policy, name or Path(path).stem)
+    c.description["file"] = str(path)
+    return c
+
+
+#: What a user without the sb3 extra is told when asked to benchmark a PPO model.
+SB3_HINT = "benchmarking a stable-baselines3 model (.zip) needs the sb3 extra: pip install 'linefollow[sb3]' (torch, about 3 GB)"
+
+
+def from_sb3_file(path: str | Path, name: str | None = None) -> Contender:
+    """A PPO model saved by :mod:`linefollow.learn.ppo` (``.zip``, its recipe in the ``.json`` beside it)."""
+    try:
+        from ..learn import ppo
+    except ImportError as exc:
+        raise ImportError(f"{SB3_HINT} ({exc})") from exc
+    c = from_callable(ppo.load(path, name), name or Path(path).stem)
+    c.description["file"] = str(path)
+    return c
+
+
+def resolve(spec: Any) -> Contender:
+    """A contender from a law's name, a saved policy file (``.npz``, or a PPO ``.zip``), a
+    contender or a callable (names and callables as :func:`linefollow.evaluation.contenders.resolve`)."""
+    if isinstance(spec, (str, Path)):
+        s = str(spec)
+        if s in contenders.NAMED:
+            return contenders.NAMED[s]()
+        if Path(s).is_file():
+            return from_sb3_file(s) if s.endswith(".zip") else from_file(s)
+        raise ValueError(
+            f"unknown policy {s!r}: give one of {sorted(contenders.NAMED)} or the path of a saved"
+            " policy (.npz, or a PPO .zip)"
+        )
+    return contenders.resolve(spec)
