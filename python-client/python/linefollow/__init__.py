@@ -14,17 +14,20 @@ shared memory.
 
 from gymnasium.envs.registration import register
 
-from . import policies
-from ._client import (
+from importlib.metadata import PackageNotFoundError, version
+
+from . import errors, policies
+from ._protocol import PROTOCOL_VERSION
+from ._server import find_server
+from .errors import (
     ProtocolMismatchError,
     ServerBusyError,
     ServerDiedError,
     ServerError,
+    ServerNotFoundError,
     SnapshotError,
     StepInterruptedError,
 )
-from ._protocol import PROTOCOL_VERSION
-from ._server import ServerNotFoundError, find_server
 from .env import LineFollowEnv
 from .vector import LineFollowVectorEnv
 
@@ -39,10 +42,15 @@ __all__ = [
     "StepInterruptedError",
     "ServerNotFoundError",
     "PROTOCOL_VERSION",
+    "errors",
     "find_server",
     "policies",
 ]
-__version__ = "0.1.0"
+
+try:  # the installed distribution's version (maturin takes it from the workspace's Cargo.toml)
+    __version__ = version("linefollow")
+except PackageNotFoundError:  # imported from a source tree that was never installed
+    __version__ = "0+unknown"
 
 #: The env ids and their reward versions (``reward.version`` in EnvConfig; see CHANGELOG.md).
 #: v1 (the default): the line is the reward's maximum on every curve; v0: the original reward,

@@ -29,6 +29,14 @@ import iceoryx2 as iox2
 import numpy as np
 
 from . import _protocol as P
+from .errors import (
+    ProtocolMismatchError,
+    ServerBusyError,
+    ServerDiedError,
+    ServerError,
+    SnapshotError,
+    StepInterruptedError,
+)
 from ._server import (
     child_running,
     process_alive,
@@ -37,32 +45,6 @@ from ._server import (
     server_log,
     servers_named,
 )
-
-
-class ServerDiedError(RuntimeError):
-    """The simulation server exited or was killed."""
-
-
-class ProtocolMismatchError(RuntimeError):
-    """Client and server speak different protocol versions (the message names both)."""
-
-
-class ServerError(RuntimeError):
-    """The server refused a request (the message says why; nothing was changed)."""
-
-
-class SnapshotError(ValueError):
-    """A state snapshot cannot be restored here (the message says why: another configuration,
-    version, a truncated or corrupt blob); no environment was changed."""
-
-
-class ServerBusyError(RuntimeError):
-    """The server already serves another client (one client per server)."""
-
-
-class StepInterruptedError(RuntimeError):
-    """A request was interrupted (Ctrl-C) after it was sent: the server executed it, its reply was
-    dropped, and only a reset can continue without a silently skipped transition."""
 
 
 if "IOX2_LOG_LEVEL" not in os.environ:

@@ -12,12 +12,10 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from .errors import ServerNotFoundError
+
 BINARY = "sim-server"
 ENV_VAR = "LINEFOLLOW_SERVER"
-
-
-class ServerNotFoundError(FileNotFoundError):
-    """No ``sim-server`` binary was found; the message lists every place that was searched."""
 
 
 def _candidates() -> list[Path]:
