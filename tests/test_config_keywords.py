@@ -7,6 +7,10 @@ keyword sets against the real server: each either works or raises a clear error 
 
 import json
 import math
+import subprocess
+import sys
+import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import linefollow
@@ -16,7 +20,9 @@ from conftest import SMALL
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from linefollow import LineFollowEnv, config
-from linefollow.benchmark.suite import Suite
+from linefollow.evaluation.suite import Suite
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_every_schema_field_is_a_keyword_and_no_path_is_typed_by_hand():
@@ -82,25 +88,59 @@ def test_bad_keywords_are_refused_by_name_with_the_schema_range(kwargs, error, w
         assert w in str(e.value), str(e.value)
 
 
-def test_every_section_field_is_also_spelled_with_its_section_prefix():
+def test_every_section_field_is_also_spelled_with_its_section_prefix_which_is_deprecated():
     for path in config.FLAT.values():
         if len(path) == 2:
             value = config.field_schema(path)["default"]
-            assert config.build_config({f"{path[0]}_{path[1]}": value}) == {
-                path[0]: {path[1]: value}
-            }
+            keyword = f"{path[0]}_{path[1]}"
+            if keyword in config.ENV_ID_KEYWORDS:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("error")
+                    assert config.build_config({keyword: value}) == {path[0]: {path[1]: value}}
+                continue
+            with pytest.warns(
+                DeprecationWarning, match=f"`{keyword}` is deprecated.*use `{path[1]}`"
+            ):
+                assert config.build_config({keyword: value}) == {path[0]: {path[1]: value}}
+
+
+def test_todays_spellings_do_not_warn():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        config.build_config(dict(width_m=0.03, max_steps=9, width=96, camera=dict(height=60)))
+
+
+def test_the_typed_keywords_are_generated_from_the_schema_and_up_to_date():
+    from linefollow import keywords
+
+    typed = keywords.ConfigKeywords.__annotations__
+    assert set(config.FLAT) | set(config.SECTIONS) | {"config", "resolution"} == set(typed)
+    assert not set(config.PREFIXED) & set(typed), "deprecated spellings are not typed"
+    if not (ROOT / "scripts" / "gen_keywords.py").exists():
+        pytest.skip("the generator is in the source tree")
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "gen_keywords.py"), "--check"],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 0, run.stderr
 
 
 def test_old_spellings_and_numpy_scalars_are_accepted():
-    cfg = config.build_config(
-        dict(
-            line_width_m=0.03,
-            max_episode_steps=9,
-            width=np.int64(96),
-            v0=np.float32(0.25),
-            wheel_limits=True,
+    with pytest.warns(DeprecationWarning) as caught:
+        cfg = config.build_config(
+            dict(
+                line_width_m=0.03,
+                max_episode_steps=9,
+                width=np.int64(96),
+                v0=np.float32(0.25),
+                wheel_limits=True,
+            )
         )
-    )
+    assert sorted(str(w.message).split("`")[1] for w in caught) == [
+        "line_width_m",
+        "max_episode_steps",
+    ]
     assert cfg == {
         "line": {"width_m": 0.03},
         "max_steps": 9,

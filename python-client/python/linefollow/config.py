@@ -9,11 +9,14 @@ their checks and messages, and the list in the environment's docstring all come 
   ``reward.lateral_weight``);
 - a section can be given whole as a dict (``camera=dict(tilt_deg=40)``; ``wheel_limits=None`` is
   the ideal unicycle), or the whole configuration as ``config=dict(...)`` (or a JSON string);
-- a section's field is also spelled ``<section>_<field>`` (``line_width_m``, ``reward_lateral_weight``);
+- a section's field is also spelled ``<section>_<field>`` (``line_width_m``), a spelling that is
+  deprecated (a ``DeprecationWarning``) but for ``reward_version``, which the env id sets;
 - a section's sub-sections are walked into: ``gap_rate_per_m`` is ``randomization.line.gap_rate_per_m``,
   and ``randomization="full"`` is ``randomization=dict(preset="full")`` (explicit items win over the preset);
 - ``resolution=(w, h)`` sets ``camera.width`` and ``camera.height``; the old spelling
-  ``max_episode_steps`` is still accepted.
+  ``max_episode_steps`` is deprecated too.
+
+:mod:`linefollow.keywords` (generated from the schema) types every keyword for editors.
 
 Unknown keywords and values of the wrong type raise ``TypeError``, values outside the schema's
 range ``ValueError``, each naming the keyword; rules between fields (the line and the ground of
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -73,8 +77,12 @@ for _name, _field in SCHEMA["properties"].items():
 PREFIXED: dict[str, tuple[str, ...]] = {
     f"{p[0]}_{p[1]}": p for p in FLAT.values() if len(p) == 2 and f"{p[0]}_{p[1]}" not in FLAT
 }
-#: Spellings of earlier versions → today's keyword.
+#: Spellings of earlier versions → today's keyword (accepted with a DeprecationWarning).
 OLD_SPELLINGS = {"max_episode_steps": "max_steps"}
+#: The one ``<section>_<field>`` spelling that is not deprecated: the env id sets it.
+ENV_ID_KEYWORDS = ("reward_version",)
+#: Until which version the deprecated spellings are accepted.
+DEPRECATED_UNTIL = "0.3"
 #: Keywords that are not fields of EnvConfig.
 OTHER_KEYWORDS = ("config", "resolution")
 _UINT_MAX = {"uint8": 2**8 - 1, "uint16": 2**16 - 1, "uint32": 2**32 - 1, "uint64": 2**64 - 1}
@@ -222,6 +230,24 @@ def _set(cfg: dict[str, Any], path: tuple[str, ...], value: Any) -> None:
     node[path[-1]] = value
 
 
+def _current_spelling(key: str) -> str:
+    """``key`` as today's keyword; an old or ``<section>_<field>`` spelling warns (it goes in
+    version :data:`DEPRECATED_UNTIL`)."""
+    new = OLD_SPELLINGS.get(key)
+    if new is None and key in PREFIXED and key not in ENV_ID_KEYWORDS:
+        new = PREFIXED[key][-1]
+        if FLAT.get(new) != PREFIXED[key]:
+            return key  # its own name is taken by another field: this spelling stays
+    if new is None:
+        return key
+    warnings.warn(
+        f"the keyword `{key}` is deprecated and goes in linefollow {DEPRECATED_UNTIL}: use `{new}`",
+        DeprecationWarning,
+        stacklevel=4,
+    )
+    return new
+
+
 def build_config(options: Mapping[str, Any]) -> dict[str, Any]:
     """The EnvConfig document (only the keys given; the server fills in its defaults)."""
     cfg: dict[str, Any] = {}
@@ -259,7 +285,7 @@ def build_config(options: Mapping[str, Any]) -> dict[str, Any]:
                     check_value(f"`resolution` (camera.{part})", field_schema(("camera", part)), v),
                 )
             continue
-        key = OLD_SPELLINGS.get(key, key)
+        key = _current_spelling(key)
         if key in SECTIONS:
             section = _check_section(key, key, value)
             if section is None or not isinstance(cfg.get(key), dict):
@@ -323,8 +349,9 @@ def keywords_doc() -> str:
         lines += [_describe(path[-1], field_schema(path)) for path in _leaves((name,), section)]
     lines += [
         "",
-        "Also: each section field as ``<section>_<field>`` (``line_width_m``), ``resolution=(width, height)``, "
-        "``config=dict(...)`` (a whole EnvConfig document); old spellings: "
+        "Also: ``resolution=(width, height)`` and ``config=dict(...)`` (a whole EnvConfig "
+        f"document). Deprecated (accepted with a warning until {DEPRECATED_UNTIL}): each section "
+        "field as ``<section>_<field>`` (``line_width_m``: use ``width_m``), and "
         + ", ".join(f"``{old}`` (``{new}``)" for old, new in OLD_SPELLINGS.items())
         + ".",
     ]

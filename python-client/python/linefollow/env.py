@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import textwrap
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -14,6 +14,11 @@ from ._client import guard_transition
 from ._session import ActionMap, open_connection, record_info
 from .config import keywords_doc
 from .render import centre_line_of, render_rgb
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
+
+    from .keywords import EnvKeywords
 
 
 class LineFollowEnv(gym.Env):
@@ -63,7 +68,7 @@ class LineFollowEnv(gym.Env):
     reference_v, reference_pan, pan, time,
     step, line_visible`` (the vector env adds ``episode_index``, the env's episode counter), and the
     episode's figures so far (``mean_abs_error, rms_error, max_abs_error, effort, mean_speed, laps``;
-    see :mod:`linefollow.benchmark.metrics`), and what the episode's randomized world drew
+    see :mod:`linefollow.evaluation.metrics`), and what the episode's randomized world drew
     (``world_*``: line width and grey levels, counts of gaps, crossings, distractors, patches and
     shadows, texture contrast, the camera's height, tilt, pan offset, field of view, k1, k2,
     exposure, brightness, gain, and the frame's motion blur in pixels; the configured values where
@@ -100,7 +105,7 @@ class LineFollowEnv(gym.Env):
         max_omega: float = 2.0,
         max_speed: float | None = None,
         control_pan: bool = False,
-        **kwargs: Any,
+        **kwargs: Unpack[EnvKeywords],
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")

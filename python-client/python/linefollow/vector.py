@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -15,6 +15,11 @@ from . import _protocol as P
 from ._client import guard_transition
 from ._session import VECTOR_INFO_KEYS, ActionMap, open_connection
 from .render import centre_line_of, render_rgb
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
+
+    from .keywords import EnvKeywords
 
 _MODES = {
     AutoresetMode.NEXT_STEP: P.AUTORESET_NEXT_STEP,
@@ -88,7 +93,7 @@ class LineFollowVectorEnv(VectorEnv):
         max_omega: float = 2.0,
         max_speed: float | None = None,
         control_pan: bool = False,
-        **kwargs: Any,
+        **kwargs: Unpack[EnvKeywords],
     ) -> None:
         if render_mode is not None and render_mode != "rgb_array":
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
