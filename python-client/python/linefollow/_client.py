@@ -214,6 +214,8 @@ class Connection:
     ) -> None:
         self.name = name
         self.proc = proc
+        #: whether closing this connection stops the server (False when attached to one)
+        self.owns_server = True
         self.spin_s = max(0, int(spin_us)) / 1e6
         self.closed = False
         self._owner_pid = os.getpid()
@@ -483,21 +485,22 @@ class Connection:
         view = self._cmd_cache.get(ptr)
         if view is None:
             size = self.command_dtype.itemsize * self.num_envs
+            block: Any = (ctypes.c_uint8 * size).from_address(ptr)
             view = np.frombuffer(
-                (ctypes.c_uint8 * size).from_address(ptr),
+                block,
                 dtype=self.command_dtype,
                 count=self.num_envs,
             )
             self._cmd_cache[ptr] = view
         return view
 
-    def _reply_views(self, ptr: int, lease: _Lease | None) -> tuple:
+    def _reply_views(self, ptr: int, lease: _Lease | None) -> tuple[Any, Any, Any, Any, Any]:
         if lease is None:
             cached = self._views_cache.get(ptr)
             if cached is not None:
                 return cached
         lay, n, h, w = self.layout, self.num_envs, self.height, self.width
-        buf = (ctypes.c_uint8 * int(lay["total_bytes"])).from_address(ptr)
+        buf: Any = (ctypes.c_uint8 * int(lay["total_bytes"])).from_address(ptr)
         if lease is not None:
             buf._iox2_lease = lease  # the views' base chain keeps the response alive
         raw = np.frombuffer(buf, dtype=np.uint8)
@@ -515,7 +518,13 @@ class Connection:
             lay["final_records_offset"] : lay["final_records_offset"] + n * rs
         ].view(self.record_dtype)
         flags = raw[lay["flags_offset"] : lay["flags_offset"] + n]
-        views = tuple(_readonly(v) for v in (frames, records, final_frames, final_records, flags))
+        views = (
+            _readonly(frames),
+            _readonly(records),
+            _readonly(final_frames),
+            _readonly(final_records),
+            _readonly(flags),
+        )
         if lease is None:
             if len(self._views_cache) > 64:
                 self._views_cache.clear()

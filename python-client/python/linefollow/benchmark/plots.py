@@ -149,8 +149,8 @@ def trajectories(
     if condition is None:
         names = [c.name for c in results.suite.conditions]
         condition = "clean" if "clean" in names or not names else names[0]
-    traces = [(p, results.traces.get((p, track, condition, seed))) for p in results.policies()]
-    traces = [(p, tr) for p, tr in traces if tr is not None]
+    found = [(p, results.traces.get((p, track, condition, seed))) for p in results.policies()]
+    traces = [(p, tr) for p, tr in found if tr is not None]
     if not traces:
         raise ValueError(f"no traces of {track!r}, seed {seed}, {condition}")
     labels = []

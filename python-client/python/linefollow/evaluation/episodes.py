@@ -47,7 +47,7 @@ def run_episodes(
     its later steps are ignored; the batch stops when every env is done.
     """
     n = len(seeds)
-    envs = gym.make_vec(
+    envs: Any = gym.make_vec(  # a LineFollowVectorEnv: per-env seeds, .config
         "LineFollow-v1",
         num_envs=n,
         autoreset_mode="disabled",
@@ -73,8 +73,8 @@ def run_episodes(
             step += 1
             for k in _FIELDS:
                 cols[k].append(np.asarray(info[k], dtype=np.float64))
-            for i in np.flatnonzero(~done):
-                final[i] = {k: float(info[k][i]) for k in FINAL_FIELDS}
+            for j in np.flatnonzero(~done):
+                final[j] = {k: float(info[k][j]) for k in FINAL_FIELDS}
             new = (term | trunc) & ~done
             end[new] = step
             terminated[new & term] = True

@@ -143,7 +143,7 @@ class TrackMixVecEnv(VecEnv):
         n = sum(p.num_envs for p in self.parts)
         self.agent = AgentState.from_recipe(n, _recipe_dict(recipe))
         if recipe.features == "frames":
-            obs_space = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
+            obs_space: spaces.Box = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
         else:
             obs_space = spaces.Box(-np.inf, np.inf, self.agent.frames.shape, np.float32)
         super().__init__(n, obs_space, spaces.Box(-1.0, 1.0, (1,), np.float32))
@@ -156,7 +156,7 @@ class TrackMixVecEnv(VecEnv):
             p.seed(int(seed) + 1000 * k)
             frames.append(p.reset())
         self._reset_seeds()
-        self.reset_infos = [{} for _ in range(self.num_envs)]
+        self.reset_infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         return self.agent.observe(np.concatenate(frames), np.ones(self.num_envs, dtype=bool))
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -333,7 +333,7 @@ class ValidationCallback(BaseCallback):
         self.recipe, self.out, self.log = recipe, out, log
         self.suite = validation_suite(recipe)
         self.curve: list[dict[str, float]] = []
-        self.best: tuple[int, float] | None = None
+        self.best: tuple[float, float] | None = None
         self.next_eval = recipe.eval_every
         self.t0 = time.time()
 

@@ -57,7 +57,9 @@ class RunnerSeeds(gym.vector.VectorWrapper):
         seed: int | Sequence[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ):
-        return self.env.reset(seed=runner_seeds(seed, self.num_envs), options=options)
+        # gymnasium's vector envs take one seed per env; VectorEnv.reset's annotation says int
+        seeds: Any = runner_seeds(seed, self.num_envs)
+        return self.env.reset(seed=seeds, options=options)
 
 
 def runner_seeds(

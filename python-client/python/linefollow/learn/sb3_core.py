@@ -34,7 +34,7 @@ class SB3Steps:
     def __init__(self, num_envs: int = 8, **env_kwargs: Any) -> None:
         env_kwargs.setdefault("width", 80)
         env_kwargs.setdefault("height", 60)
-        self.venv: LineFollowVectorEnv = gym.make_vec(
+        self.venv: LineFollowVectorEnv = gym.make_vec(  # type: ignore[assignment]
             "LineFollow-v1", num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs
         )
         self.num_envs = self.venv.num_envs
