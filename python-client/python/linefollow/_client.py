@@ -29,6 +29,14 @@ import iceoryx2 as iox2
 import numpy as np
 
 from . import _protocol as P
+from .errors import (
+    ProtocolMismatchError,
+    ServerBusyError,
+    ServerDiedError,
+    ServerError,
+    SnapshotError,
+    StepInterruptedError,
+)
 from ._server import (
     child_running,
     process_alive,
@@ -37,32 +45,6 @@ from ._server import (
     server_log,
     servers_named,
 )
-
-
-class ServerDiedError(RuntimeError):
-    """The simulation server exited or was killed."""
-
-
-class ProtocolMismatchError(RuntimeError):
-    """Client and server speak different protocol versions (the message names both)."""
-
-
-class ServerError(RuntimeError):
-    """The server refused a request (the message says why; nothing was changed)."""
-
-
-class SnapshotError(ValueError):
-    """A state snapshot cannot be restored here (the message says why: another configuration,
-    version, a truncated or corrupt blob); no environment was changed."""
-
-
-class ServerBusyError(RuntimeError):
-    """The server already serves another client (one client per server)."""
-
-
-class StepInterruptedError(RuntimeError):
-    """A request was interrupted (Ctrl-C) after it was sent: the server executed it, its reply was
-    dropped, and only a reset can continue without a silently skipped transition."""
 
 
 if "IOX2_LOG_LEVEL" not in os.environ:
@@ -232,6 +214,8 @@ class Connection:
     ) -> None:
         self.name = name
         self.proc = proc
+        #: whether closing this connection stops the server (False when attached to one)
+        self.owns_server = True
         self.spin_s = max(0, int(spin_us)) / 1e6
         self.closed = False
         self._owner_pid = os.getpid()
@@ -501,21 +485,22 @@ class Connection:
         view = self._cmd_cache.get(ptr)
         if view is None:
             size = self.command_dtype.itemsize * self.num_envs
+            block: Any = (ctypes.c_uint8 * size).from_address(ptr)
             view = np.frombuffer(
-                (ctypes.c_uint8 * size).from_address(ptr),
+                block,
                 dtype=self.command_dtype,
                 count=self.num_envs,
             )
             self._cmd_cache[ptr] = view
         return view
 
-    def _reply_views(self, ptr: int, lease: _Lease | None) -> tuple:
+    def _reply_views(self, ptr: int, lease: _Lease | None) -> tuple[Any, Any, Any, Any, Any]:
         if lease is None:
             cached = self._views_cache.get(ptr)
             if cached is not None:
                 return cached
         lay, n, h, w = self.layout, self.num_envs, self.height, self.width
-        buf = (ctypes.c_uint8 * int(lay["total_bytes"])).from_address(ptr)
+        buf: Any = (ctypes.c_uint8 * int(lay["total_bytes"])).from_address(ptr)
         if lease is not None:
             buf._iox2_lease = lease  # the views' base chain keeps the response alive
         raw = np.frombuffer(buf, dtype=np.uint8)
@@ -533,7 +518,13 @@ class Connection:
             lay["final_records_offset"] : lay["final_records_offset"] + n * rs
         ].view(self.record_dtype)
         flags = raw[lay["flags_offset"] : lay["flags_offset"] + n]
-        views = tuple(_readonly(v) for v in (frames, records, final_frames, final_records, flags))
+        views = (
+            _readonly(frames),
+            _readonly(records),
+            _readonly(final_frames),
+            _readonly(final_records),
+            _readonly(flags),
+        )
         if lease is None:
             if len(self._views_cache) > 64:
                 self._views_cache.clear()

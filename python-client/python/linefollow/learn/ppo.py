@@ -146,7 +146,7 @@ class TrackMixVecEnv(VecEnv):
         n = sum(p.num_envs for p in self.parts)
         self.agent = AgentState.from_recipe(n, _recipe_dict(recipe))
         if recipe.features == "frames":
-            obs_space = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
+            obs_space: spaces.Box = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
         else:
             obs_space = spaces.Box(-np.inf, np.inf, self.agent.frames.shape, np.float32)
         super().__init__(n, obs_space, spaces.Box(-1.0, 1.0, (1,), np.float32))
@@ -159,7 +159,7 @@ class TrackMixVecEnv(VecEnv):
             p.seed(int(seed) + 1000 * k)
             frames.append(p.reset())
         self._reset_seeds()
-        self.reset_infos = [{} for _ in range(self.num_envs)]
+        self.reset_infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         return self.agent.observe(np.concatenate(frames), np.ones(self.num_envs, dtype=bool))
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -297,7 +297,7 @@ def strip_for_shipping(src: str | Path, dst: str | Path) -> Path:
 
 def validation_suite(recipe: Recipe):
     """The validation set as a benchmark suite at the training resolution (clean condition)."""
-    from ..benchmark.suite import DEFAULT_SUITE
+    from ..evaluation import DEFAULT_SUITE
 
     return replace(
         DEFAULT_SUITE,
@@ -313,22 +313,18 @@ def validation_suite(recipe: Recipe):
 
 def law_figures(suite: Any) -> dict[str, dict[str, float]]:
     """k·Z's and section 6's figures on the validation episodes (the curve's reference lines)."""
-    from ..benchmark import contenders, run_benchmark
+    from ..evaluation import kz, run_suite, section6
 
-    res = run_benchmark(
-        [contenders.kz(), contenders.section6()], suite, progress=False, keep_traces=False
-    )
+    res = run_suite([kz(), section6()], suite, progress=False, keep_traces=False)
     return {
         name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")
     }
 
 
 def evaluate(controller: PPOController, suite: Any) -> dict[str, float]:
-    from ..benchmark import from_callable, run_benchmark
+    from ..evaluation import from_callable, run_suite
 
-    res = run_benchmark(
-        [from_callable(controller, "ppo")], suite, progress=False, keep_traces=False
-    )
+    res = run_suite([from_callable(controller, "ppo")], suite, progress=False, keep_traces=False)
     return summarize(res.rows)
 
 
@@ -340,7 +336,7 @@ class ValidationCallback(BaseCallback):
         self.recipe, self.out, self.log = recipe, out, log
         self.suite = validation_suite(recipe)
         self.curve: list[dict[str, float]] = []
-        self.best: tuple[int, float] | None = None
+        self.best: tuple[float, float] | None = None
         self.next_eval = recipe.eval_every
         self.t0 = time.time()
 
@@ -372,7 +368,7 @@ def _recipe_dict(recipe: Recipe) -> dict[str, Any]:
 
 def _conditions(names: Sequence[str]) -> tuple[Any, ...]:
     """Benchmark conditions by name (ValueError naming the known ones)."""
-    from ..benchmark.suite import CONDITIONS
+    from ..evaluation import CONDITIONS
 
     by_name = {c.name: c for c in CONDITIONS}
     unknown = [n for n in names if n not in by_name]
@@ -428,7 +424,7 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     log = log or sys.stdout
     torch.set_num_threads(recipe.torch_threads)
-    from ..benchmark.suite import DEFAULT_SUITE
+    from ..evaluation import DEFAULT_SUITE
     from .ppo_core import check_disjoint
 
     check_disjoint(recipe.train_tracks, VALIDATION_TRACKS, [t.track for t in DEFAULT_SUITE.tracks])
