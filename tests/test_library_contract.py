@@ -297,7 +297,9 @@ def test_vector_render_gives_each_envs_camera_frame_as_rgb_and_call_render_works
     envs = gym.make_vec("LineFollow-v1", num_envs=2, **SMALL)
     try:
         envs.reset(seed=0)
-        assert envs.render() is None
-        assert envs.call("render") == (None, None)
+        with pytest.warns(UserWarning, match="render_mode"):
+            assert envs.render() is None
+        with pytest.warns(UserWarning, match="render_mode"):
+            assert envs.call("render") == (None, None)
     finally:
         envs.close()
