@@ -129,7 +129,7 @@ pub fn fit_circle(points: &[(f64, f64)]) -> Option<(f64, f64, f64)> {
     };
     let (d, e, f) = (sol.x, sol.y, sol.z);
     let r2 = d * d / 4.0 + e * e / 4.0 - f;
-    if !(r2 > 0.0) || !r2.is_finite() {
+    if r2.is_nan() || r2 <= 0.0 || !r2.is_finite() {
         return Some((mx, my, f64::INFINITY));
     }
     Some((mx - d / 2.0, my - e / 2.0, r2.sqrt()))

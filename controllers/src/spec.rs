@@ -73,7 +73,7 @@ impl ControllerSpec {
                     (None, k) => {
                         let h =
                             crate::perception::HorizonRow::resolve(camera, horizon)?.distance_m();
-                        if k.is_none() && !(self.v0 > 0.0) {
+                        if k.is_none() && (self.v0.is_nan() || self.v0 <= 0.0) {
                             // The default gain follows from V0: name the value the user gave.
                             return Err(ConfigError::new(
                                 "v0",

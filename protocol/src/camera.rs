@@ -297,7 +297,7 @@ impl CameraModel {
         let x = (g[(0, 0)] * cx + g[(0, 1)] * v + g[(0, 2)]) / w;
         // The ray must hit the ground in front of the camera (depth > 0), not behind it.
         let depth = self.homography()[(2, 0)] * x + self.homography()[(2, 2)];
-        if !(depth > 0.0) || !x.is_finite() || x > max_range_m {
+        if depth.is_nan() || depth <= 0.0 || !x.is_finite() || x > max_range_m {
             return None;
         }
         Some(Scanline {

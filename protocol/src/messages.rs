@@ -546,7 +546,7 @@ mod tests {
             for (off, _) in regions {
                 assert_eq!(off % REGION_ALIGN, 0);
             }
-            assert!(l.flags_offset + n <= l.total_bytes && l.total_bytes % 8 == 0);
+            assert!(l.flags_offset + n <= l.total_bytes && l.total_bytes.is_multiple_of(8));
         }
     }
 

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub enum TrackSpec {
     /// A straight line from the origin along +x.
@@ -25,6 +25,7 @@ pub enum TrackSpec {
         lead: f64,
     },
     /// A closed test path in the spirit of Fig. 7 (smallest radius 0.4 m, inflections, straights).
+    #[default]
     Paper,
     /// Seeded procedural closed track with a curvature bound and a minimum inflection spacing.
     Random {
@@ -35,12 +36,6 @@ pub enum TrackSpec {
     },
     /// A user file (JSON or TOML): straight/arc segments or a polyline that is smoothed.
     File { path: String },
-}
-
-impl Default for TrackSpec {
-    fn default() -> Self {
-        TrackSpec::Paper
-    }
 }
 
 impl TrackSpec {

@@ -18,7 +18,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run a controller headless on a track; write metrics.json, trajectory.csv and trajectory.png.
-    Run(cli::run::RunArgs),
+    Run(Box<cli::run::RunArgs>),
     /// Equilibrium, Jacobian, margins and the phase plane of the closed loop on a circle (JSON).
     Analyse(cli::analyse::AnalyseArgs),
     /// Serve a batch of environments over iceoryx2 shared memory.
@@ -31,7 +31,7 @@ fn main() -> ExitCode {
     let parsed = Cli::parse();
     let result = match parsed.command {
         None => cli::run::main(cli::run::default_args()),
-        Some(Command::Run(args)) => cli::run::main(args),
+        Some(Command::Run(args)) => cli::run::main(*args),
         Some(Command::Analyse(args)) => cli::analyse::main(args),
         Some(Command::Serve(args)) => cli::serve::main(args),
         Some(Command::Schema) => cli::schema::main(),

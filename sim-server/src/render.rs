@@ -611,10 +611,10 @@ struct Edge {
 #[inline]
 fn fill_run(run: &mut [u8], value: u8) {
     let n = run.len();
-    if n >= 8 && n <= 16 {
+    if (8..=16).contains(&n) {
         run[..8].copy_from_slice(&[value; 8]);
         run[n - 8..].copy_from_slice(&[value; 8]);
-    } else if n >= 4 && n < 8 {
+    } else if (4..8).contains(&n) {
         run[..4].copy_from_slice(&[value; 4]);
         run[n - 4..].copy_from_slice(&[value; 4]);
     } else if n > 0 && n < 4 {

@@ -36,11 +36,9 @@ fn rollout(seeds: &[u64], threads: usize, steps: usize) -> Vec<(Vec<u8>, Vec<u8>
     let fl = b.env.frame_len();
     let mut history = vec![(Vec::new(), Vec::new()); n];
     let record = |b: &OwnedBatch, history: &mut Vec<(Vec<u8>, Vec<u8>)>| {
-        for i in 0..n {
-            history[i]
-                .0
-                .extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
-            history[i].1.extend(EnvRecord::to_bytes(&b.records[i]));
+        for (i, (frames, records)) in history.iter_mut().enumerate() {
+            frames.extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
+            records.extend(EnvRecord::to_bytes(&b.records[i]));
         }
     };
     let resets: Vec<EnvCommand> = seeds

@@ -226,7 +226,7 @@ fn speed_modulation_laps_faster_than_section6_at_its_fastest_good_speed_with_no_
             (a.min(s.v), b.max(s.v))
         });
     assert!(
-        vmax > 1.8 && vmin < 1.2 && vmin >= 0.2 - 1e-9,
+        vmax > 1.8 && (0.2 - 1e-9..1.2).contains(&vmin),
         "speeds {vmin}..{vmax}"
     );
 }

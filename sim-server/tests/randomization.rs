@@ -199,9 +199,9 @@ fn full_randomization_is_deterministic_for_one_env_against_eight() {
         )
         .unwrap();
         for _ in 0..60 {
-            for i in 0..n {
-                history[i].0.extend_from_slice(b.frame(i));
-                history[i].1.extend(b.records[i].to_bytes());
+            for (i, (frames, records)) in history.iter_mut().enumerate() {
+                frames.extend_from_slice(b.frame(i));
+                records.extend(b.records[i].to_bytes());
             }
             let commands: Vec<EnvCommand> = b
                 .records

@@ -77,11 +77,9 @@ fn run(b: &mut OwnedBatch, steps: usize) -> Vec<(Vec<u8>, Vec<u8>)> {
             })
             .collect();
         b.apply(&commands).unwrap();
-        for i in 0..n {
-            history[i]
-                .0
-                .extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
-            history[i].1.extend(EnvRecord::to_bytes(&b.records[i]));
+        for (i, (frames, records)) in history.iter_mut().enumerate() {
+            frames.extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
+            records.extend(EnvRecord::to_bytes(&b.records[i]));
         }
     }
     history

@@ -17,25 +17,29 @@ pub const MAX_BORROWED_REPLIES: usize = 4;
 /// The state service's first reply segment (bytes); it grows (powers of two) for larger batches.
 pub const STATE_INITIAL_BYTES: usize = 1 << 16;
 
+/// The service factories behind the ports, kept alive as long as the ports: step, hello, state,
+/// and the two event services.
+type Services = (
+    request_response::PortFactory<
+        ipc::Service,
+        [EnvCommandSlot],
+        RequestHeader,
+        [ReplyWord],
+        ResponseHeader,
+    >,
+    request_response::PortFactory<ipc::Service, [u8], (), [u8], ()>,
+    request_response::PortFactory<ipc::Service, [u8], StateRequestHeader, [u8], ResponseHeader>,
+    event::PortFactory<ipc::Service>,
+    event::PortFactory<ipc::Service>,
+);
+
 pub struct Ports {
     pub step: Server<ipc::Service, [EnvCommandSlot], RequestHeader, [ReplyWord], ResponseHeader>,
     pub hello: Server<ipc::Service, [u8], (), [u8], ()>,
     pub state: Server<ipc::Service, [u8], StateRequestHeader, [u8], ResponseHeader>,
     pub listener: Listener<ipc::Service>,
     pub notifier: Notifier<ipc::Service>,
-    _services: (
-        request_response::PortFactory<
-            ipc::Service,
-            [EnvCommandSlot],
-            RequestHeader,
-            [ReplyWord],
-            ResponseHeader,
-        >,
-        request_response::PortFactory<ipc::Service, [u8], (), [u8], ()>,
-        request_response::PortFactory<ipc::Service, [u8], StateRequestHeader, [u8], ResponseHeader>,
-        event::PortFactory<ipc::Service>,
-        event::PortFactory<ipc::Service>,
-    ),
+    _services: Services,
     pub node: Node<ipc::Service>,
 }
 

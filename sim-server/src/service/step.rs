@@ -180,7 +180,10 @@ impl StepState {
     /// A kept env shows what the last reply showed: copy it across from that buffer (when the
     /// pool handed out the same buffer again, there is nothing to do).
     fn copy_kept_envs(&self, base: *mut u8, frames: &mut [u8], records: &mut [EnvRecord]) {
-        let Some(prev) = self.last_reply.filter(|&p| p != base as *const u8) else {
+        let Some(prev) = self
+            .last_reply
+            .filter(|&p| !std::ptr::eq(p, base as *const u8))
+        else {
             return;
         };
         let (l, fl) = (&self.layout, self.layout.frame_len);

@@ -28,7 +28,7 @@ pub const MAX_CLEARANCE_SAMPLES: f64 = 1e7;
 /// check would sample it for ever (a 1e300 m straight, a 1e-300 m clearance).
 fn check_size(prims: &[Primitive], clearance: f64) -> Result<(), ConfigError> {
     let length: f64 = prims.iter().map(Primitive::length).sum();
-    if !(length <= MAX_LENGTH) {
+    if length.is_nan() || length > MAX_LENGTH {
         return Err(ConfigError::new(
             "track",
             format!("is {length:e} m long, more than the limit of {MAX_LENGTH:e} m"),
