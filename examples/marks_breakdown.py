@@ -1,6 +1,7 @@
 """Which painted mark breaks which controller: the suite's `distractors` condition taken apart.
 
-    python examples/marks_breakdown.py --policy section6 --policy kz --policy models/ppo_linefollow.zip
+    python examples/marks_breakdown.py --policy section6 --policy kz \
+        --policy models/ppo_linefollow.zip
 
 The `distractors` condition puts three kinds of marks in view at 0.5 per metre each: lines
 crossing the track (and junction stubs), parallel lines 5-15 cm beside it, and white patches

@@ -1,9 +1,11 @@
 """The PPO learning curve over training seeds: env-steps → validation mean |e| and episodes lost.
 
-    python examples/plot_ppo_curve.py runs/ppo-s0 runs/ppo-s1 runs/ppo-s2 --out docs/rl-learning-curve.png
+    python examples/plot_ppo_curve.py runs/ppo-s0 runs/ppo-s1 runs/ppo-s2 \
+        --out docs/rl-learning-curve.png
 
 Reads each run's curve.json (written by linefollow.learn.ppo every evaluation); draws the mean
-over seeds and the min–max band, on the env-steps every seed reached (a run that went on longer is drawn on its own as well).
+over seeds and the min–max band, on the env-steps every seed reached (a run that went on longer is
+drawn on its own as well).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""A grid of camera frames from each condition of the benchmark suite (rows) and a few seeds (columns).
+"""A grid of camera frames from each condition of the benchmark suite (rows) and a few seeds
+(columns).
 
     python examples/randomization_grid.py --out docs/randomization-grid.png
 

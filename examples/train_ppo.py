@@ -1,6 +1,7 @@
 """Train the PPO recipe (:mod:`linefollow.learn.ppo`) on 80×60 camera frames.
 
-Needs the optional extra: ``pip install "./python-client[sb3]"`` (torch is about 3 GB; not part of CI).
+Needs the optional extra: ``pip install "./python-client[sb3]"`` (torch is about 3 GB; not part of
+CI).
 
     python examples/train_ppo.py --timesteps 300000 --seed 0 --out runs/ppo-s0
     python -m linefollow.benchmark --policy kz --policy section6 --policy runs/ppo-s0/best.zip

@@ -1,10 +1,11 @@
 """Ray RLlib PPO (new API stack) on the native vector env: one sim server per env runner.
 
-Needs ``pip install "ray[rllib]" torch ./python-client`` (Ray pins gymnasium 1.2.2; linefollow supports it).
+Needs ``pip install "ray[rllib]" torch ./python-client`` (Ray pins gymnasium 1.2.2; linefollow
+supports it).
 
     python examples/train_rllib.py --env-runners 2 --envs-per-runner 8 --iterations 2
-    python examples/train_rllib.py --cluster --iterations 2     # a 2-node Ray cluster simulated on this host
-    python examples/train_rllib.py --throughput                 # sampling env-steps/s with 1 and 2 env runners
+    python examples/train_rllib.py --cluster --iterations 2  # a 2-node Ray cluster on this host
+    python examples/train_rllib.py --throughput  # sampling env-steps/s with 1 and 2 env runners
 
 On real machines: install the wheel (with ray[rllib] and torch) on every node, start
 ``ray start --head`` on one and ``ray start --address=HEAD:6379`` on the others, then run this

@@ -49,7 +49,8 @@ def check(metadata: dict[str, Any]) -> tuple[bool, str]:
     too_new = sorted(f"{who} needs {'.'.join(map(str, v))}" for v, who in needs if v > ours)
     if too_new:
         return False, (
-            f"the workspace declares rust-version {ours_text}, but locked dependencies need up to {top_text}:\n  "
+            f"the workspace declares rust-version {ours_text}, but locked dependencies need up to "
+            f"{top_text}:\n  "
             + "\n  ".join(too_new)
             + f"\nraise rust-version in Cargo.toml (and the README) to {top_text}"
         )
@@ -57,7 +58,8 @@ def check(metadata: dict[str, Any]) -> tuple[bool, str]:
     by = ", ".join(at_top[:3]) + (f" and {len(at_top) - 3} more" if len(at_top) > 3 else "")
     return (
         True,
-        f"rust-version {ours_text} covers all {len(needs)} locked dependencies that declare one (the newest need: {top_text}, by {by})",
+        f"rust-version {ours_text} covers all {len(needs)} locked dependencies that declare one "
+        f"(the newest need: {top_text}, by {by})",
     )
 
 

@@ -29,7 +29,8 @@ def floor_and_requirements(pyproject: Path) -> tuple[tuple[int, int], list[str]]
     extras = project["optional-dependencies"]
 
     def expand(extra: str) -> list[str]:
-        # An extra may name the package's own extras (`linefollow[bench]`): those are not on the index.
+        # An extra may name the package's own extras (`linefollow[bench]`): those are not on the
+        # index.
         out: list[str] = []
         for req in extras.get(extra, []):
             own = re.fullmatch(rf"{re.escape(project['name'])}\[([^\]]+)\]", req.strip())
@@ -68,15 +69,20 @@ def main() -> int:
     below = (floor[0], floor[1] - 1)
     ok_at, why_at = resolves(reqs, floor)
     ok_below, _ = resolves(reqs, below)
-    name = lambda v: f"{v[0]}.{v[1]}"
+
+    def name(v):
+        return f"{v[0]}.{v[1]}"
+
     if not ok_at:
         print(
-            f"python floor FAILED: requires-python says >={name(floor)}, but the dependencies do not resolve there: {why_at}"
+            f"python floor FAILED: requires-python says >={name(floor)}, but the dependencies do "
+            f"not resolve there: {why_at}"
         )
         return 1
     if ok_below:
         print(
-            f"python floor FAILED: the dependencies also resolve on {name(below)}: the real floor is lower than >={name(floor)}"
+            f"python floor FAILED: the dependencies also resolve on {name(below)}: the real floor "
+            f"is lower than >={name(floor)}"
         )
         return 1
     print(f"python floor ok: {' '.join(reqs)} resolve on {name(floor)} and not on {name(below)}")

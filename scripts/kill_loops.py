@@ -63,7 +63,8 @@ def main() -> int:
                 if k.startswith(("max_", "next_"))
             )
             print(
-                f"| {doc['scenario']} | {doc['runs']} | {doc['ok']} | {figures or '-'} | {doc['wall_s']} |",
+                f"| {doc['scenario']} | {doc['runs']} | {doc['ok']} | {figures or '-'} | "
+                f"{doc['wall_s']} |",
                 flush=True,
             )
             for failure in doc["failures"][:5]:

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Soak: 10 million env-steps through make_vec(64), sampling RSS, open fds and /dev/shm on both sides.
+"""Soak: 10 million env-steps through make_vec(64), sampling RSS, open fds and /dev/shm on both
+sides.
 
     nice python scripts/soak.py [--env-steps 10000000] [--num-envs 64] [--resolution 32x24]
 
@@ -35,8 +36,10 @@ def main() -> int:
 
     def progress(s):
         print(
-            f"{s['env_steps']:>10} env-steps {s['t_s']:>7.1f} s  client RSS {s['client_rss'] / 2**20:7.2f} MB fds {s['client_fds']}"
-            f"  server RSS {s['server_rss'] / 2**20:7.2f} MB fds {s['server_fds']}  /dev/shm {s['shm']}",
+            f"{s['env_steps']:>10} env-steps {s['t_s']:>7.1f} s  client RSS "
+            f"{s['client_rss'] / 2**20:7.2f} MB fds {s['client_fds']}"
+            f"  server RSS {s['server_rss'] / 2**20:7.2f} MB fds {s['server_fds']}  /dev/shm "
+            f"{s['shm']}",
             flush=True,
         )
 

@@ -129,7 +129,8 @@ def _header(version: int, command: int, mode: int, num_envs: int, sequence: int 
     return struct.pack("<IIIIQ", version, command, mode, num_envs, sequence)
 
 
-#: One env's command slot, from the client's ctypes mirror of ``EnvCommandSlot`` (no layout typed here).
+#: One env's command slot, from the client's ctypes mirror of ``EnvCommandSlot`` (no layout typed
+#: here).
 SLOT_SIZE = ctypes.sizeof(P.EnvCommandSlot)
 
 

@@ -112,7 +112,8 @@ class Sandbox:
         # The scenarios start child interpreters with sys.executable: that must work too.
         probe = (
             "import subprocess, sys, numpy, iceoryx2, gymnasium; "
-            "subprocess.run([sys.executable, '-c', 'import numpy'], check=True); print(sys.version_info[:2])"
+            "subprocess.run([sys.executable, '-c', 'import numpy'], check=True); "
+            "print(sys.version_info[:2])"
         )
         user = ensure_user(USERS[0]).pw_name
         for python in candidates:
@@ -122,7 +123,8 @@ class Sandbox:
             if done.returncode == 0 and version.replace(".", ", ") in done.stdout:
                 return python
         raise RuntimeError(
-            f"no Python {version} that user {user} can run with the staged packages (tried {candidates})"
+            f"no Python {version} that user {user} can run with the staged packages (tried "
+            f"{candidates})"
         )
 
     def env(self) -> dict:
@@ -171,7 +173,8 @@ class Sandbox:
         return done
 
     def scenario(self, user: str, name: str, *args: str, timeout: float = 600) -> dict:
-        """Runs ``lf_scenarios.py NAME ARGS`` as ``user``; returns the JSON document it prints last."""
+        """Runs ``lf_scenarios.py NAME ARGS`` as ``user``; returns the JSON document it prints
+        last."""
         done = self.run(
             user, [self.python, str(self.dir / "lf_scenarios.py"), name, *args], timeout=timeout
         )

@@ -165,7 +165,8 @@ SILENCE_LIMIT_S = 60.0
 class ChildLines:
     """A scenario child's stdout, line by line, never waited on forever: a child silent for
     ``SILENCE_LIMIT_S`` is reported as hung, with its threads' Python stacks (the child registers
-    ``faulthandler`` on SIGUSR1 and writes its stderr to ``child.stderr_file``), its kernel state and its
+    ``faulthandler`` on SIGUSR1 and writes its stderr to ``child.stderr_file``), its kernel state
+    and its
     children's (its server's)."""
 
     def __init__(self, child: subprocess.Popen) -> None:
@@ -218,7 +219,9 @@ def _proc_state(pid: int) -> str:
         handlers = f"SigCgt {caught:#x}" + (
             ", catches SIGTERM" if caught & (1 << (signal.SIGTERM - 1)) else ""
         )
-        return f"{stat[stat.rindex(')') + 2]} {wchan} ({stat[stat.index('(') + 1 : stat.rindex(')')]}; {handlers})"
+        state = stat[stat.rindex(")") + 2]
+        command = stat[stat.index("(") + 1 : stat.rindex(")")]
+        return f"{state} {wchan} ({command}; {handlers})"
     except OSError as e:
         return f"gone ({e.strerror})"
 
@@ -232,7 +235,8 @@ def _children(pid: int) -> list[int]:
 
 
 def spawn_child(code: str, *args: str) -> tuple[subprocess.Popen, ChildLines]:
-    """A child Python running ``code`` (its stdout read through ``ChildLines``; SIGUSR1 dumps its stacks)."""
+    """A child Python running ``code`` (its stdout read through ``ChildLines``; SIGUSR1 dumps its
+    stacks)."""
     stderr = tempfile.TemporaryFile()
     prelude = (
         "import faulthandler, signal; faulthandler.register(signal.SIGUSR1, all_threads=True)\n"
@@ -323,7 +327,8 @@ CTRL_C_CHILD = (
     + """
 import json, sys, numpy as np, linefollow
 runs = int(sys.argv[1])
-envs = linefollow.LineFollowVectorEnv(num_envs=8, track="circle:radius=0.8", width=160, height=120, max_steps=100000)
+envs = linefollow.LineFollowVectorEnv(num_envs=8, track="circle:radius=0.8", width=160, height=120,
+max_steps=100000)
 _, info = envs.reset(seed=0)
 last = int(info["step"][0])
 print(json.dumps({"ready": True}), flush=True)
@@ -349,7 +354,8 @@ while seen < runs:
     try:
         _, _, _, _, info = envs.step(np.zeros((8, 1)))
         now = int(info["step"][0])
-        outcome = {"next": "continued", "gap": now != expected, "last": delivered, "now": now, "after_return": delivered != last}
+        outcome = {"next": "continued", "gap": now != expected, "last": delivered, "now": now,
+        "after_return": delivered != last}
         last = now
     except linefollow.StepInterruptedError as e:
         outcome = {"next": "refused", "says_reset": "reset()" in str(e)}
@@ -366,7 +372,8 @@ print(json.dumps({"done": True}), flush=True)
 
 def ctrl_c(runs: int) -> dict[str, Any]:
     """SIGINT lands while a child steps: it raises KeyboardInterrupt (never iceoryx2's
-    ListenerWaitError), and the next step either continues without a gap or is refused until reset."""
+    ListenerWaitError), and the next step either continues without a gap or is refused until
+    reset."""
     tally = Tally("client SIGINT (Ctrl-C) in a step loop", runs)
     child, lines = spawn_child(CTRL_C_CHILD, str(runs))
     rng = random.Random(2)

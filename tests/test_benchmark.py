@@ -180,10 +180,13 @@ def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
         assert f"| {p} |" in md
     for key in ("errors-clean", "trajectories"):
         assert_is_a_picture(paths[key])
+
     # The paper's section 6 puts P on the line where k·Z leaves it inside the circle.
-    mean = lambda p: np.mean(
-        [r["mean_abs_error_m"] for r in res.select(policy=p, track="circle:radius=0.6")]
-    )
+    def mean(p):
+        return np.mean(
+            [r["mean_abs_error_m"] for r in res.select(policy=p, track="circle:radius=0.6")]
+        )
+
     assert mean("section6") < 0.5 * mean("kz")
     assert all(r["lost_at_s"] is not None for r in res.select(policy="random"))
     assert all(r["lost_at_s"] is None for r in res.select(policy="kz"))
@@ -350,9 +353,10 @@ def test_cem_learns_to_follow_held_out_tracks(tmp_path):
     )
     res = run_benchmark(["kz", str(path), "random"], suite, progress=False)
     print(markdown(res, by="track"))
-    stat = lambda p, k: float(
-        np.mean([r[k] for r in res.select(policy="cem" if p == "cem" else p)])
-    )
+
+    def stat(p, k):
+        return float(np.mean([r[k] for r in res.select(policy="cem" if p == "cem" else p)]))
+
     assert stat("cem", "completion") > stat("random", "completion") + 0.5
     assert stat("cem", "mean_abs_error_m") < 0.7 * stat("random", "mean_abs_error_m")
     assert sum(r["lost_at_s"] is None for r in res.select(policy="cem")) >= 7  # of 9 episodes

@@ -62,7 +62,8 @@ def test_the_python_floor_check_expands_the_packages_own_extras(tmp_path):
     pyproject = tmp_path / "pyproject.toml"
     pyproject.write_text(
         '[project]\nname = "linefollow"\nrequires-python = ">=3.10"\ndependencies = ["numpy"]\n'
-        '[project.optional-dependencies]\ntest = ["pytest", "linefollow[bench,plots]"]\nbench = ["tqdm"]\nplots = ["matplotlib"]\n'
+        '[project.optional-dependencies]\ntest = ["pytest", "linefollow[bench,plots]"]\nbench = '
+        '["tqdm"]\nplots = ["matplotlib"]\n'
     )
     version, reqs = floor.floor_and_requirements(pyproject)
     assert version == (3, 10)

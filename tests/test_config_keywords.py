@@ -48,7 +48,7 @@ def test_docstring_lists_every_keyword_with_default_and_range_before_any_server_
     doc = linefollow.LineFollowEnv.__doc__
     for keyword, path in config.FLAT.items():
         field = config.field_schema(path)
-        line = next((l for l in doc.splitlines() if l.strip().startswith(f"- ``{keyword}``")), None)
+        line = next((x for x in doc.splitlines() if x.strip().startswith(f"- ``{keyword}``")), None)
         assert line is not None, f"{keyword} is missing from the docstring"
         assert f"default {json.dumps(field['default'])}" in line, line
     assert "``hfov_deg`` (number, default 60.0, [1, 170])" in doc

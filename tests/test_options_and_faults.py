@@ -186,7 +186,8 @@ CLIENT = textwrap.dedent(
     import sys, time, numpy as np
     sys.path.insert(0, sys.argv[1])
     import linefollow
-    envs = linefollow.LineFollowVectorEnv(num_envs=4, track="circle:radius=0.8", width=80, height=60)
+    envs = linefollow.LineFollowVectorEnv(num_envs=4, track="circle:radius=0.8", width=80,
+    height=60)
     envs.reset(seed=0)
     envs.step(np.zeros((4, 1)))
     print(envs._conn.server_pid, flush=True)

@@ -22,7 +22,8 @@ def test_version_is_the_installed_distributions_and_the_workspaces():
         installed = importlib.metadata.version("linefollow")
     except importlib.metadata.PackageNotFoundError:
         pytest.skip(
-            "linefollow is imported from the source tree, not installed (the test command installs it)"
+            "linefollow is imported from the source tree, not installed (the test command installs "
+            "it)"
         )
     assert linefollow.__version__ == installed == workspace_version()
 

@@ -87,7 +87,10 @@ def test_ctrl_c_while_stepping_raises_keyboard_interrupt_and_never_skips_a_trans
 def test_a_scenario_child_that_goes_silent_is_reported_hung_with_its_python_stack():
     # The scenarios read their children's lines through ChildLines: a hung child must fail the
     # scenario with a diagnosis, not block it until pytest's own timeout.
-    code = "print('ready', flush=True)\nimport time\ndef stuck_in_here():\n    time.sleep(120)\nstuck_in_here()\n"
+    code = (
+        "print('ready', flush=True)\nimport time\n"
+        "def stuck_in_here():\n    time.sleep(120)\nstuck_in_here()\n"
+    )
     child, lines = lf_scenarios.spawn_child(code)
     try:
         assert lines.next() == "ready\n"
@@ -108,7 +111,8 @@ def test_a_dead_server_is_noticed_and_close_returns_even_with_popens_waitpid_loc
     # so that a regression fails here instead of hanging the suite.
     code = (
         "import json, os, signal, time, numpy as np, linefollow\n"
-        "env = linefollow.LineFollowVectorEnv(num_envs=2, track='circle:radius=0.8', width=80, height=60)\n"
+        "env = linefollow.LineFollowVectorEnv(num_envs=2, track='circle:radius=0.8', width=80, "
+        "height=60)\n"
         "env.reset(seed=0)\n"
         "env._conn.proc._waitpid_lock.acquire()  # as an interrupted poll() leaves it\n"
         "os.kill(env._conn.proc.pid, signal.SIGKILL)\n"
@@ -118,7 +122,8 @@ def test_a_dead_server_is_noticed_and_close_returns_even_with_popens_waitpid_loc
         "except Exception as e: raised = type(e).__name__\n"
         "noticed = time.monotonic() - t0\n"
         "env.close()\n"
-        "print(json.dumps({'raised': raised, 'noticed_s': noticed, 'closed_s': time.monotonic() - t0}), flush=True)\n"
+        "print(json.dumps({'raised': raised, 'noticed_s': noticed, 'closed_s': time.monotonic() - "
+        "t0}), flush=True)\n"
     )
     child, lines = lf_scenarios.spawn_child(code)
     try:

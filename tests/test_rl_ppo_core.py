@@ -88,7 +88,7 @@ def test_row_stack_averages_row_blocks_removes_each_rows_ground_level_and_keeps_
         RowStack(1, 5, 3, row_block=2)
 
 
-def test_row_stack_ramp_norm_cancels_a_lighting_gain_offset_and_shadow_ramp_that_the_median_leaves():
+def test_row_stack_ramp_norm_cancels_a_gain_offset_and_shadow_ramp_that_the_median_leaves():
     clean = np.full((1, 60, 80, 1), 40.0)
     clean[0, :, 30:34, 0] = 230.0
     u = (np.arange(80) + 0.5) / 80 - 0.5
@@ -108,7 +108,7 @@ def test_row_stack_ramp_norm_cancels_a_lighting_gain_offset_and_shadow_ramp_that
         RowStack(1, 60, 80, row_norm="mean")
 
 
-def test_rate_limiter_start_allowance_bounds_an_episodes_first_commands_by_the_start_rate_then_the_rate():
+def test_rate_limiter_bounds_an_episodes_first_commands_by_the_start_rate_then_the_rate():
     lim = RateLimiter(2, max_omega=2.0, max_rate=0.03, start_steps=2, start_rate=0.2)
     assert (lim(np.array([0.5, -0.05])).ravel() * 2.0).tolist() == pytest.approx([0.2, -0.1])
     assert (lim(np.array([0.5, -0.05])).ravel() * 2.0).tolist() == pytest.approx([0.4, -0.1])
@@ -136,9 +136,10 @@ def test_peaked_reward_is_the_progress_at_the_line_falls_linearly_and_never_goes
 
 def test_agent_state_restarts_only_the_envs_whose_episode_began():
     agent = AgentState(2, 2, 2, stack=2, max_rate=0.1)
-    frames = lambda a, b: np.stack(
-        [np.full((2, 2, 1), a, np.uint8), np.full((2, 2, 1), b, np.uint8)]
-    )  # noqa: E731
+
+    def frames(a, b):
+        return np.stack([np.full((2, 2, 1), a, np.uint8), np.full((2, 2, 1), b, np.uint8)])
+
     agent.observe(frames(1, 1), np.array([True, True]))
     agent.act(np.array([1.0, 1.0]))
     o = agent.observe(frames(2, 9), np.array([False, True]))
@@ -199,7 +200,8 @@ def test_the_benchmark_cli_says_which_extra_a_zip_model_needs(tmp_path):
     code = (
         "import sys; sys.modules['torch'] = None; sys.modules['stable_baselines3'] = None\n"
         "from linefollow.benchmark.__main__ import main\n"
-        f"sys.exit(main(['--policy', {str(model)!r}, '--tracks', 'straight', '--seeds', '1', '--no-plots', '--quiet']))"
+        f"sys.exit(main(['--policy', {str(model)!r}, '--tracks', 'straight', '--seeds', '1', "
+        "'--no-plots', '--quiet']))"
     )
     env_path = [p for p in sys.path if p]
     r = subprocess.run(

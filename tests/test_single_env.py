@@ -76,7 +76,7 @@ def test_kz_reference_policy_follows_the_circle():
         env.close()
 
 
-def test_section6_reference_policy_replays_the_served_law_and_the_info_carries_the_episode_figures():
+def test_section6_reference_replays_the_served_law_and_the_info_carries_the_episode_figures():
     env = LineFollowEnv(reference_law="section6", **SMALL)
     try:
         assert env.reference_law == "section6" and env.reference_k is None

@@ -1,5 +1,6 @@
 """State snapshots through the real server: ``get_state``/``set_state`` on the single and the
-vector env restore an environment bit-exactly; a blob that does not fit raises and changes nothing."""
+vector env restore an environment bit-exactly; a blob that does not fit raises and changes
+nothing."""
 
 import gymnasium as gym
 import linefollow

@@ -178,13 +178,17 @@ def test_views_survive_close_and_pinning_is_bounded(tmp_path):
     import subprocess
     import sys
     import textwrap
+    from pathlib import Path
 
+    source = str(Path(__file__).resolve().parents[1] / "python-client" / "python")
     code = textwrap.dedent(
         f"""
         import sys, numpy as np
-        sys.path.insert(0, {str(__import__("pathlib").Path(__file__).resolve().parents[1] / "python-client" / "python")!r})
+        sys.path.insert(0, {source!r})
         import linefollow
-        envs = linefollow.LineFollowVectorEnv(num_envs=2, copy=False, track="circle:radius=0.8", width=80, height=60)
+        envs = linefollow.LineFollowVectorEnv(
+            num_envs=2, copy=False, track="circle:radius=0.8", width=80, height=60
+        )
         kept = [envs.reset(seed=0)[0]]
         kept.append(envs.step(np.zeros((2, 1)))[0])
         total = int(kept[0].sum()) + int(kept[1].sum())

@@ -5,8 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from linefollow.benchmark import DEFAULT_SUITE, run_benchmark
-from linefollow.benchmark import resolve
+from linefollow.benchmark import DEFAULT_SUITE, resolve, run_benchmark
 from linefollow.learn.ppo import PPOController, Recipe, TrackMixVecEnv
 from linefollow.learn.ppo_core import summarize
 

@@ -12,13 +12,14 @@ The simulation runs in the Rust ``sim-server`` (bundled in the wheel), reached t
 shared memory.
 """
 
-from gymnasium.envs.registration import register
-
 from importlib.metadata import PackageNotFoundError, version
+
+from gymnasium.envs.registration import register
 
 from . import errors, policies
 from ._protocol import PROTOCOL_VERSION
 from ._server import find_server
+from .env import LineFollowEnv
 from .errors import (
     ProtocolMismatchError,
     ServerBusyError,
@@ -28,7 +29,6 @@ from .errors import (
     SnapshotError,
     StepInterruptedError,
 )
-from .env import LineFollowEnv
 from .vector import LineFollowVectorEnv
 
 __all__ = [

@@ -29,14 +29,6 @@ import iceoryx2 as iox2
 import numpy as np
 
 from . import _protocol as P
-from .errors import (
-    ProtocolMismatchError,
-    ServerBusyError,
-    ServerDiedError,
-    ServerError,
-    SnapshotError,
-    StepInterruptedError,
-)
 from ._server import (
     child_running,
     process_alive,
@@ -45,7 +37,14 @@ from ._server import (
     server_log,
     servers_named,
 )
-
+from .errors import (
+    ProtocolMismatchError,
+    ServerBusyError,
+    ServerDiedError,
+    ServerError,
+    SnapshotError,
+    StepInterruptedError,
+)
 
 if "IOX2_LOG_LEVEL" not in os.environ:
     iox2.set_log_level(iox2.LogLevel.Error)
@@ -54,7 +53,8 @@ _WAIT_SLICE = iox2.Duration.from_millis(20)
 #: How long the reply of an interrupted request is waited for before it is given up.
 _SETTLE_S = 1.0
 _LIVE: weakref.WeakSet[Connection] = weakref.WeakSet()
-#: Every iceoryx2 attribute of a Connection, in the order close() drops them (ports, services, node).
+#: Every iceoryx2 attribute of a Connection, in the order close() drops them (ports, services,
+#: node).
 _IOX2_ATTRS = (
     "_listener",
     "_notifier",
@@ -108,7 +108,8 @@ def iceoryx2_config() -> Any:
         owner = uid
     if owner != uid:
         raise PermissionError(
-            f"the iceoryx2 directory {root} belongs to uid {owner}, not to this user (uid {uid}): remove it, it is not this user's"
+            f"the iceoryx2 directory {root} belongs to uid {owner}, not to this user (uid {uid}): "
+            "remove it, it is not this user's"
         )
     config = iox2.config.default()
     config.global_cfg.root_path = iox2.Path.new(root)
@@ -131,8 +132,10 @@ def other_users_server(name: str) -> str | None:
         return None
     pid, uid = found[0]
     return (
-        f"the linefollow server {name!r} (pid {pid}) belongs to user {_user_name(uid)} (uid {uid}), not to you "
-        f"({_user_name(mine)}, uid {mine}): a server's shared memory is readable only by its owner, so you can attach "
+        f"the linefollow server {name!r} (pid {pid}) belongs to user {_user_name(uid)} (uid "
+        f"{uid}), not to you "
+        f"({_user_name(mine)}, uid {mine}): a server's shared memory is readable only by its "
+        "owner, so you can attach "
         "only to your own servers; start one of your own (leave out server_name)"
     )
 
@@ -187,7 +190,8 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 def _blob_bytes(blob: Any, where: int) -> bytes:
-    """A snapshot as bytes (bytes, bytearray or memoryview); anything else is the caller's mistake."""
+    """A snapshot as bytes (bytes, bytearray or memoryview); anything else is the caller's
+    mistake."""
     if not isinstance(blob, (bytes, bytearray, memoryview)):
         raise TypeError(
             f"state {where} must be the bytes get_state() returned, got {type(blob).__name__}"
@@ -204,7 +208,8 @@ class Connection:
 
     Args:
         name: the server instance's ``--name``.
-        proc: the server's ``Popen`` when this client started it (its exit is then detected at once).
+        proc: the server's ``Popen`` when this client started it (its exit is then detected at
+        once).
         spin_us: busy-poll this long for a reply before blocking.
         connect_timeout: seconds to wait for the server's services to appear.
     """
@@ -284,7 +289,8 @@ class Connection:
                     if why:
                         raise PermissionError(why) from None
                     raise TimeoutError(
-                        f"no linefollow server named {self.name!r} appeared within {connect_timeout} s ({e})"
+                        f"no linefollow server named {self.name!r} appeared within "
+                        f"{connect_timeout} s ({e})"
                     ) from None
                 time.sleep(0.005)
         self._notifier = self._to_server.notifier_builder().create()
@@ -298,7 +304,8 @@ class Connection:
 
     def _busy_message(self, e: Exception) -> str:
         return (
-            f"the linefollow server {self.name!r} already serves another client ({e}); a server serves one client at a "
+            f"the linefollow server {self.name!r} already serves another client ({e}); a server "
+            "serves one client at a "
             "time: close that env first, or start a server of your own (leave out server_name)"
         )
 
@@ -339,12 +346,14 @@ class Connection:
             error = reply.get("error", "refused")
             if server_version != P.PROTOCOL_VERSION:
                 raise ProtocolMismatchError(
-                    f"server {self.name!r} speaks protocol version {server_version}, this client speaks protocol version {P.PROTOCOL_VERSION}: {error}"
+                    f"server {self.name!r} speaks protocol version {server_version}, this client "
+                    f"speaks protocol version {P.PROTOCOL_VERSION}: {error}"
                 )
             raise ServerError(f"server {self.name!r} refused the connection: {error}")
         if server_version != P.PROTOCOL_VERSION:
             raise ProtocolMismatchError(
-                f"server {self.name!r} speaks protocol version {server_version}, this client speaks protocol version {P.PROTOCOL_VERSION}"
+                f"server {self.name!r} speaks protocol version {server_version}, this client "
+                f"speaks protocol version {P.PROTOCOL_VERSION}"
             )
         sizes = reply["sizes"]
         for key, size in P.SIZES.items():
@@ -352,7 +361,8 @@ class Connection:
                 raise ProtocolMismatchError(
                     f"layout mismatch for {key}: server {sizes.get(key)} bytes, client {size} bytes"
                 )
-        # The ctypes mirror's constants must be the server's (protocol/src/messages.rs is the source).
+        # The ctypes mirror's constants must be the server's (protocol/src/messages.rs is the
+        # source).
         for key, value in reply.get("constants", {}).items():
             if getattr(P, key, None) != value:
                 raise ProtocolMismatchError(
@@ -425,16 +435,20 @@ class Connection:
     def _check_usable(self) -> None:
         if self._forked_from is not None or os.getpid() != self._owner_pid:
             raise RuntimeError(
-                f"this linefollow environment belongs to process {self._owner_pid}; this process ({os.getpid()}) "
-                "inherited it through fork() and cannot use it (its shared-memory ports are the parent's): "
-                "create a new environment in this process (or use the 'spawn'/'forkserver' start method)"
+                f"this linefollow environment belongs to process {self._owner_pid}; this process "
+                f"({os.getpid()}) "
+                "inherited it through fork() and cannot use it (its shared-memory ports are the "
+                "parent's): "
+                "create a new environment in this process (or use the 'spawn'/'forkserver' start "
+                "method)"
             )
         if self.closed:
             raise RuntimeError("this linefollow environment is closed")
 
     def _listen(self) -> None:
         """One wait slice. Ctrl-C interrupts the wait: return, so that Python's own handler raises
-        KeyboardInterrupt at once (iceoryx2 would report it as ``ListenerWaitError: InterruptSignal``)."""
+        KeyboardInterrupt at once (iceoryx2 would report it as ``ListenerWaitError:
+        InterruptSignal``)."""
         try:
             self._listener.timed_wait(_WAIT_SLICE)
         except iox2.ListenerWaitError as e:
@@ -543,8 +557,10 @@ class Connection:
                 and not (cmds["op"] == P.OP_RESET).all()
             ):
                 raise StepInterruptedError(
-                    "the previous step was interrupted (KeyboardInterrupt) after its request was sent: the server "
-                    "executed it but its result was never returned, so continuing would silently skip a transition. "
+                    "the previous step was interrupted (KeyboardInterrupt) after its request was "
+                    "sent: the server "
+                    "executed it but its result was never returned, so continuing would silently "
+                    "skip a transition. "
                     "Call reset() before stepping again."
                 )
             header = P.RequestHeader.from_address(request.user_header_ptr)
@@ -611,8 +627,10 @@ class Connection:
             self._leases = [r for r in self._leases if r() is not None]
             if len(self._leases) >= self.max_borrowed - 1:
                 raise RuntimeError(
-                    f"{len(self._leases)} observations returned with copy=False are still referenced; they pin "
-                    f"shared-memory buffers (at most {self.max_borrowed - 1}). Copy what you keep (np.array(obs)) "
+                    f"{len(self._leases)} observations returned with copy=False are still "
+                    "referenced; they pin "
+                    f"shared-memory buffers (at most {self.max_borrowed - 1}). Copy what you keep "
+                    "(np.array(obs)) "
                     "or use copy=True."
                 )
         self._check_server()
@@ -621,7 +639,8 @@ class Connection:
         self._keep_reply = keep
 
     def end_request(self) -> Reply:
-        """:meth:`request`'s second half: waits for the reply of the request :meth:`begin_request` sent."""
+        """:meth:`request`'s second half: waits for the reply of the request :meth:`begin_request`
+        sent."""
         pending, self._unanswered = self._unanswered, None
         if pending is None:
             raise RuntimeError("end_request() without a request begun")
@@ -653,7 +672,8 @@ class Connection:
         return [payload[int(end - size) : int(end)] for end, size in zip(ends, got["len"])]
 
     def set_states(self, pairs: list[tuple]) -> None:
-        """Restores env i from its blob for each ``(i, blob)``: all or nothing (:class:`SnapshotError`)."""
+        """Restores env i from its blob for each ``(i, blob)``: all or nothing
+        (:class:`SnapshotError`)."""
         pairs = [(i, _blob_bytes(blob, where)) for where, (i, blob) in enumerate(pairs)]
         entries = np.zeros(len(pairs), dtype=self.state_entry_dtype)
         entries["env"] = [i for i, _ in pairs]
@@ -748,7 +768,8 @@ class Connection:
             if obj is not None and hasattr(obj, "delete") and not (attr == "_client" and pinned):
                 obj.delete()
             if attr == "_node" and node is not None:
-                # A server killed with SIGKILL leaves its files: remove them now, not at the next start.
+                # A server killed with SIGKILL leaves its files: remove them now, not at the next
+                # start.
                 node.try_cleanup_dead_nodes()
         del node
         gc.collect()

@@ -85,7 +85,8 @@ class EnvCommandSlot(ctypes.Structure):
 
 class StateRequestHeader(ctypes.Structure):
     """Header of a state (snapshot) request (``protocol::messages::StateRequestHeader``); the
-    payload is ``count`` state entries (dtype from the handshake's ``state_entry_fields``), then the blobs."""
+    payload is ``count`` state entries (dtype from the handshake's ``state_entry_fields``), then
+    the blobs."""
 
     _fields_ = [
         ("protocol_version", ctypes.c_uint32),

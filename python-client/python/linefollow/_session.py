@@ -12,9 +12,9 @@ import numpy as np
 
 from . import _protocol as P
 from ._client import Connection
-from .errors import ServerDiedError
 from ._server import find_server, reap_child, release_log, server_log, spawn_server
 from .config import build_config
+from .errors import ServerDiedError
 
 _counter = 0
 

@@ -8,7 +8,8 @@ import numpy as np
 
 
 class Reference:
-    """Replays the server's reference law (``reference_law="kz"``, ``"section6"`` or ``"paper"``) as a policy.
+    """Replays the server's reference law (``reference_law="kz"``, ``"section6"`` or ``"paper"``)
+    as a policy.
 
     The server runs the law's Rust controller on the very frame the agent sees (the same code as
     ``sim-server run --controller LAW``, with its lost-line rule) and returns its ω as
@@ -19,7 +20,8 @@ class Reference:
 
     Args:
         env: a :class:`~linefollow.LineFollowEnv` or :class:`~linefollow.LineFollowVectorEnv`
-            (wrappers are unwrapped) created with a reference law (``reference_k=None`` turns it off).
+            (wrappers are unwrapped) created with a reference law (``reference_k=None`` turns it
+            off).
 
     Call it with the latest ``info``: ``action = policy(info)`` (or ``policy(obs, info)``).
     """
@@ -64,7 +66,8 @@ class KZ(Reference):
 
     Z is measured by the server on the horizon row ``reference_horizon_m`` (holding the last Z
     while the line is lost) and returned as ``info["reference_omega"] = reference_k·Z``; this
-    policy rescales it to its own gain ``k``. The env must serve ``reference_law="kz"`` (the default).
+    policy rescales it to its own gain ``k``. The env must serve ``reference_law="kz"`` (the
+    default).
 
     Args:
         env: as for :class:`Reference`.
@@ -75,7 +78,8 @@ class KZ(Reference):
         super().__init__(env)
         if self.law != "kz":
             raise ValueError(
-                f"the env serves reference_law={self.law!r}, not 'kz': use linefollow.policies.Reference"
+                f"the env serves reference_law={self.law!r}, not 'kz': use "
+                "linefollow.policies.Reference"
             )
         self.reference_k = float(getattr(env, "unwrapped", env).reference_k)
         self.k = float(k) if k is not None else self.reference_k

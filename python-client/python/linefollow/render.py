@@ -73,7 +73,8 @@ def render_rgb(
     centre_line: np.ndarray,
     trail: list[tuple[float, float, float]],
 ) -> np.ndarray | None:
-    """What ``render()`` returns for both envs: the composed view, or None (with a warning) without a render mode."""
+    """What ``render()`` returns for both envs: the composed view, or None (with a warning) without
+    a render mode."""
     if render_mode is None:
         gym.logger.warn("render() called without render_mode='rgb_array'")
         return None

@@ -6,13 +6,16 @@ Python::
     res = run_benchmark(["kz", "section6", "random", "cem.npz", my_callable], DEFAULT_SUITE)
     write_outputs(res, "runs/bench")        # results.md, results.csv, results.json, PNGs
 
-Command line: ``python -m linefollow.benchmark --policy kz --policy section6 --policy cem.npz --out runs/bench``.
+Command line: ``python -m linefollow.benchmark --policy kz --policy section6 --policy cem.npz --out
+runs/bench``.
 
 A policy is a name (``kz``: ω = k·Z with k = 4·V0/H²; ``section6``: the curvature-adaptive law of
 section 6; ``paper``: the full system of sections 6-8, which drives V and the camera pan too; all
 three replay the server's per-frame reference law, the code of ``sim-server run``;
-``random``; ``zero``), a saved :class:`linefollow.learn.learned.LinearPixelPolicy` (``.npz``), or any
-callable ``policy(obs, info) -> actions`` on batched observations. All run through the same vector env.
+``random``; ``zero``), a saved :class:`linefollow.learn.learned.LinearPixelPolicy` (``.npz``), or
+any
+callable ``policy(obs, info) -> actions`` on batched observations. All run through the same vector
+env.
 """
 
 from __future__ import annotations

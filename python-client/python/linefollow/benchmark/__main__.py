@@ -6,8 +6,8 @@ import argparse
 import sys
 import time
 
-from . import run_benchmark, write_outputs
 from ..evaluation import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION
+from . import run_benchmark, write_outputs
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -19,7 +19,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--policy",
         action="append",
         default=None,
-        help="kz, section6, paper, random, zero, or a saved policy file (.npz, or a PPO model .zip with the sb3 extra); repeat it (default: kz, section6, paper, random)",
+        help="kz, section6, paper, random, zero, or a saved policy file (.npz, or a PPO model .zip"
+        " with the sb3 extra); repeat it (default: kz, section6, paper, random)",
     )
     p.add_argument(
         "--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)"

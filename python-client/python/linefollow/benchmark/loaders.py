@@ -21,11 +21,15 @@ def from_file(path: str | Path, name: str | None = None) -> Contender:
 
 
 #: What a user without the sb3 extra is told when asked to benchmark a PPO model.
-SB3_HINT = "benchmarking a stable-baselines3 model (.zip) needs the sb3 extra: pip install 'linefollow[sb3]' (torch, about 3 GB)"
+SB3_HINT = (
+    "benchmarking a stable-baselines3 model (.zip) needs the sb3 extra:"
+    " pip install 'linefollow[sb3]' (torch, about 3 GB)"
+)
 
 
 def from_sb3_file(path: str | Path, name: str | None = None) -> Contender:
-    """A PPO model saved by :mod:`linefollow.learn.ppo` (``.zip``, its recipe in the ``.json`` beside it)."""
+    """A PPO model saved by :mod:`linefollow.learn.ppo` (``.zip``, its recipe in the ``.json``
+    beside it)."""
     try:
         from ..learn import ppo
     except ImportError as exc:
@@ -37,7 +41,8 @@ def from_sb3_file(path: str | Path, name: str | None = None) -> Contender:
 
 def resolve(spec: Any) -> Contender:
     """A contender from a law's name, a saved policy file (``.npz``, or a PPO ``.zip``), a
-    contender or a callable (names and callables as :func:`linefollow.evaluation.contenders.resolve`)."""
+    contender or a callable (names and callables as
+    :func:`linefollow.evaluation.contenders.resolve`)."""
     if isinstance(spec, (str, Path)):
         s = str(spec)
         if s in contenders.NAMED:

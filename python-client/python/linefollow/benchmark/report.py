@@ -49,7 +49,8 @@ def markdown(results: Results, by: str = "track_group") -> str:
     out = [
         f"Suite v{s.version}: {len(s.tracks)} tracks × {len(s.seeds)} seeds, {s.width}×{s.height}, "
         f"{s.duration_s:g} s episodes (open tracks: shorter, see max_steps), start perturbation "
-        f"σ_lat = {s.lateral_std_m * 1e3:g} mm, σ_θ = {s.heading_std_rad:g} rad, V0 = {s.v0:g} m/s.",
+        f"σ_lat = {s.lateral_std_m * 1e3:g} mm, σ_θ = {s.heading_std_rad:g} rad, V0 = {s.v0:g} "
+        "m/s.",
         "Conditions run: " + ", ".join(c.name for c in s.conditions) + ".",
         "",
     ]

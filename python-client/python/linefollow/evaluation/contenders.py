@@ -30,7 +30,8 @@ class Contender:
 
 
 def kz(k: float | None = None) -> Contender:
-    """ω = k·Z on the suite's horizon row (default k = 4·V0/H², the paper's critically damped choice)."""
+    """ω = k·Z on the suite's horizon row (default k = 4·V0/H², the paper's critically damped
+    choice)."""
     return Contender(
         "kz",
         lambda envs: KZ(envs, k=k),

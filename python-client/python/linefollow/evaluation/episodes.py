@@ -14,7 +14,8 @@ import numpy as np
 
 from .metrics import FINAL_FIELDS, Trace
 
-#: A batched policy: (observations (N, H, W, 1) uint8, infos dict of arrays) → actions (N, dim) in [-1, 1].
+#: A batched policy: (observations (N, H, W, 1) uint8, infos dict of arrays) → actions (N, dim) in
+#: [-1, 1].
 BatchPolicy = Callable[[np.ndarray, dict[str, Any]], np.ndarray]
 #: Something that makes a :data:`BatchPolicy` for an open vector env (it may read ``envs.config``).
 Binder = Callable[[Any], BatchPolicy]
@@ -41,7 +42,8 @@ def run_episodes(
     max_omega: float = 2.0,
     on_step: Callable[[int], None] | None = None,
 ) -> tuple[list[Trace], dict[str, Any]]:
-    """One episode per seed, all in one vector env; returns the traces and the env's effective config.
+    """One episode per seed, all in one vector env; returns the traces and the env's effective
+    config.
 
     Autoreset is disabled: each env runs until it terminates or truncates (``max_steps``), then
     its later steps are ignored; the batch stops when every env is done.

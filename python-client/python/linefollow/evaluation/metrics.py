@@ -58,8 +58,10 @@ def episode_metrics(
 
     - from the server (``EpisodeStats``): ``mean_abs_error_m``, ``rms_error_m``, ``max_abs_error_m``
       (|lateral error of P| over s₀…s_T), ``effort`` (mean |Δω| between consecutive applied
-      commands, rad/s per step), ``mean_speed_m_s``, ``progress_m``, ``laps`` (closed tracks, else None);
-    - ``completion``: progress / ``ideal_progress_m`` (an ideal follower at v0 over the episode length);
+      commands, rad/s per step), ``mean_speed_m_s``, ``progress_m``, ``laps`` (closed tracks, else
+      None);
+    - ``completion``: progress / ``ideal_progress_m`` (an ideal follower at v0 over the
+      episode length);
     - ``lost_at_s``: time at which the episode terminated (the line lost for good), None if never.
     """
     progress = float(final["progress"])

@@ -16,7 +16,8 @@ from ..config import default_of
 #: Version of the suite below; stored with every result row and every saved learned policy.
 #: "2": the envs are LineFollow-v1 (reward v1, whose maximum is the line), so learners trained
 #: for the suite are trained on another reward than under "1".
-#: "3": the randomized-world conditions (distractors, gaps, camera-lens, full), where the laws can fail.
+#: "3": the randomized-world conditions (distractors, gaps, camera-lens, full), where the laws can
+#: fail.
 SUITE_VERSION = "3"
 
 
@@ -81,7 +82,8 @@ DISTRACTORS = Condition(
             ),
         ),
     ),
-    note="other white objects in view (section 7): crossing lines and junctions, parallel lines, paper, tape and glare, 0.5 of each per metre",
+    note="other white objects in view (section 7): crossing lines and junctions, parallel lines,"
+    " paper, tape and glare, 0.5 of each per metre",
 )
 GAPS = Condition(
     "gaps",
@@ -103,7 +105,8 @@ CAMERA_LENS = Condition(
             ),
         ),
     ),
-    note="the camera mounted a little off (height ± 1 cm, tilt, pan and field of view ± 3°) with a distorting lens (k1 ± 0.1, k2 ± 0.02)",
+    note="the camera mounted a little off (height ± 1 cm, tilt, pan and field of view ± 3°) with a"
+    " distorting lens (k1 ± 0.1, k2 ± 0.02)",
 )
 LATENCY = Condition(
     "latency",

@@ -1,4 +1,5 @@
-"""Training :class:`~linefollow.learn.learned.LinearPixelPolicy` by the cross-entropy method (numpy only).
+"""Training :class:`~linefollow.learn.learned.LinearPixelPolicy` by the cross-entropy method (numpy
+only).
 
 Each iteration draws ``population`` parameter vectors from a diagonal Gaussian, runs every
 candidate on ``episodes_per_track`` episodes of each training track (all candidates of a track
@@ -79,7 +80,8 @@ def _returns(
     cols: int,
     effort_weight: float,
 ) -> tuple[np.ndarray, int]:
-    """Mean return (minus the effort penalty) per candidate on its ``per`` episodes, and the env-steps spent."""
+    """Mean return (minus the effort penalty) per candidate on its ``per`` episodes, and the
+    env-steps spent."""
     n = envs.num_envs
     obs, _ = envs.reset(seed=seeds)
     total = np.zeros(n)
@@ -136,7 +138,7 @@ def train_cem(
     ]
     history: list[dict[str, float]] = []
     env_steps = 0
-    best_theta, best_score = mean.copy(), -np.inf
+    best_score = -np.inf
     try:
         for it in range(c.iterations):
             thetas = mean + std * rng.standard_normal((c.population, dim))
@@ -155,7 +157,7 @@ def train_cem(
             order = np.argsort(score)[::-1]
             elite = thetas[order[: c.elite]]
             if score[order[0]] > best_score:
-                best_score, best_theta = float(score[order[0]]), thetas[order[0]].copy()
+                best_score = float(score[order[0]])
             mean = elite.mean(axis=0)
             std = np.maximum(elite.std(axis=0), c.min_std)
             row = {
@@ -166,7 +168,9 @@ def train_cem(
             }
             history.append(row)
             log(
-                f"cem {it + 1}/{c.iterations}: best {row['best']:.1f}, elite {row['mean_of_elite']:.1f}, mean policy {row['score_of_mean']:.1f} (mean return per episode of {c.episode_steps} steps; at most about 1 per step)"
+                f"cem {it + 1}/{c.iterations}: best {row['best']:.1f}, elite "
+                f"{row['mean_of_elite']:.1f}, mean policy {row['score_of_mean']:.1f} (mean return "
+                f"per episode of {c.episode_steps} steps; at most about 1 per step)"
             )
     finally:
         for envs in envs_list:

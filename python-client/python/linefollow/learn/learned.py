@@ -20,7 +20,8 @@ FORMAT_VERSION = 1
 
 
 def pool(frames: np.ndarray, rows: int, cols: int) -> np.ndarray:
-    """Mean grey level (in [0, 1]) of each cell of a ``rows × cols`` grid: (N, H, W[, 1]) → (N, rows·cols)."""
+    """Mean grey level (in [0, 1]) of each cell of a ``rows × cols`` grid: (N, H, W[, 1]) → (N,
+    rows·cols)."""
     f = np.asarray(frames)
     if f.ndim == 4:
         f = f[..., 0]

@@ -1,4 +1,5 @@
-"""The PPO recipe: stable-baselines3 PPO on the camera's pixels (needs ``pip install linefollow[sb3]``).
+"""The PPO recipe: stable-baselines3 PPO on the camera's pixels (needs ``pip install
+linefollow[sb3]``).
 
 What it does and why (the measured runs are in the docs' RL page, ``docs/rl.md``):
 
@@ -44,7 +45,8 @@ try:
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 except ImportError as exc:  # the message names the extra
     raise ImportError(
-        f"linefollow.learn.ppo needs stable-baselines3 and torch: pip install 'linefollow[sb3]' ({exc})"
+        "linefollow.learn.ppo needs stable-baselines3 and torch: pip install 'linefollow[sb3]' "
+        f"({exc})"
     ) from exc
 
 from .ppo_core import (
@@ -75,7 +77,8 @@ class Recipe:
     batch_size: int = 512
     n_epochs: int = 10
     learning_rate: float = 3e-4
-    #: "constant", or "linear": decays to 0 at ``timesteps`` (finer steps late, when precision is what is left)
+    #: "constant", or "linear": decays to 0 at ``timesteps`` (finer steps late, when precision is
+    #: what is left)
     lr_schedule: str = "linear"
     gamma: float = 0.99
     gae_lambda: float = 0.95
@@ -103,7 +106,8 @@ class Recipe:
     log_std_init: float = -2.0
     #: benchmark conditions the training servers render (one server per track and condition)
     train_conditions: tuple[str, ...] = ("clean", "lighting", "sensor-noise")
-    #: 0: the env's reward; > 0: :func:`~linefollow.learn.ppo_core.peaked_reward` with this peak (m),
+    #: 0: the env's reward; > 0: :func:`~linefollow.learn.ppo_core.peaked_reward` with this peak
+    #: (m),
     #: the env then run with ``reward.lateral_weight = 0`` (its reward is the progress term alone)
     reward_peak_m: float = 0.05
     #: benchmark conditions of the validation runs
@@ -200,7 +204,8 @@ class TrackMixVecEnv(VecEnv):
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
         raise AttributeError(
-            f"cannot set {attr_name!r}: the environments' configuration is fixed when the servers start"
+            f"cannot set {attr_name!r}: the environments' configuration is fixed when the servers "
+            "start"
         )
 
     def env_method(
@@ -219,7 +224,8 @@ class TrackMixVecEnv(VecEnv):
 
 class PPOController:
     """A trained PPO network + the agent's frame stack and rate limiter, as a benchmark policy:
-    ``policy(obs (N, H, W, 1), info) -> actions (N, 1)`` (320×240 frames are block-averaged to 80×60)."""
+    ``policy(obs (N, H, W, 1), info) -> actions (N, 1)`` (320×240 frames are block-averaged to
+    80×60)."""
 
     def __init__(self, model: Any, recipe: dict[str, Any], name: str = "ppo") -> None:
         # model: a PPO model or its policy (both have predict(obs, deterministic=True))
@@ -241,7 +247,8 @@ class PPOController:
 
 def load(path: str | Path, name: str | None = None) -> PPOController:
     """A saved model (``.zip``, with or without its optimizer state; its recipe is in the ``.json``
-    beside it) as a benchmark policy. Only the policy network is rebuilt: evaluation needs nothing else."""
+    beside it) as a benchmark policy. Only the policy network is rebuilt: evaluation needs nothing
+    else."""
     from stable_baselines3.common.save_util import load_from_zip_file
 
     path = Path(path)
@@ -251,7 +258,8 @@ def load(path: str | Path, name: str | None = None) -> PPOController:
             f"{recipe_path}: the recipe of {path.name} (stack, rate limit) must sit beside it"
         )
     recipe = json.loads(recipe_path.read_text())["recipe"]
-    # the recipe's thread count (1): torch's default, one per core, spins on busy cores (35× slower, measured)
+    # the recipe's thread count (1): torch's default, one per core, spins on busy cores (35× slower,
+    # measured)
     torch.set_num_threads(int(recipe.get("torch_threads", 1)))
     data, params, _ = load_from_zip_file(str(path), device="cpu")
     policy = data["policy_class"](
@@ -262,7 +270,8 @@ def load(path: str | Path, name: str | None = None) -> PPOController:
     absent = [k for k in missing if not _is_value_part(k)]
     if absent or unexpected:
         raise ValueError(
-            f"{path.name}: the weights do not fit its policy (missing {absent}, unexpected {unexpected})"
+            f"{path.name}: the weights do not fit its policy (missing {absent}, unexpected "
+            f"{unexpected})"
         )
     policy.set_training_mode(False)
     return PPOController(policy, recipe, name or path.stem)
@@ -329,7 +338,8 @@ def evaluate(controller: PPOController, suite: Any) -> dict[str, float]:
 
 
 class ValidationCallback(BaseCallback):
-    """Every ``every`` env-steps: the validation figures; saves the best model (fewest lost, then mean |e|)."""
+    """Every ``every`` env-steps: the validation figures; saves the best model (fewest lost, then
+    mean |e|)."""
 
     def __init__(self, recipe: Recipe, out: Path, log: Any) -> None:
         super().__init__()

@@ -43,7 +43,8 @@ TRAIN_TRACKS: tuple[str, ...] = (
     "s-curve:radius=0.4,arc_deg=120",
 )
 #: Validation tracks, for keeping the best model: disjoint from the training tracks and the suite
-#: (a right-then-left S-curve of 0.5 m, 150°, so that choosing the best model looks at tight bends too).
+#: (a right-then-left S-curve of 0.5 m, 150°, so that choosing the best model looks at tight bends
+#: too).
 VALIDATION_TRACKS: tuple[str, ...] = (
     "circle:radius=0.5",
     "s-curve:radius=0.5,arc_deg=150",
@@ -71,7 +72,8 @@ def suite_name(name: str) -> str:
 class RateLimiter:
     """Applied ω moves towards the policy's target by at most ``max_rate`` rad/s per step.
 
-    ``omega`` is the applied command per env (rad/s); :meth:`reset` sets it (to 0 at an episode start).
+    ``omega`` is the applied command per env (rad/s); :meth:`reset` sets it (to 0 at an episode
+    start).
     For the first ``start_steps`` commands of an episode the bound is ``start_rate`` instead: a
     robot put down at rest on a tight bend needs its ω within a few periods, as the laws give it
     (``start_rate = inf``, ``start_steps = 1``: the first command is the target itself). The env's
@@ -99,7 +101,8 @@ class RateLimiter:
             )
         if self.start_steps < 0 or (self.start_steps > 0 and not self.start_rate > 0):
             raise ValueError(
-                f"start_steps must be >= 0 and start_rate > 0 (rad/s per step), got {self.start_steps!r}, {self.start_rate!r}"
+                "start_steps must be >= 0 and start_rate > 0 (rad/s per step), got "
+                f"{self.start_steps!r}, {self.start_rate!r}"
             )
         self.omega = np.zeros(self.num_envs, dtype=np.float64)
         #: commands given so far in each env's episode
@@ -162,7 +165,8 @@ class FrameStack:
         return self.buf.copy()
 
     def _shift_in(self, buf: np.ndarray, frames: np.ndarray) -> None:
-        """Drops the oldest frame of ``buf`` (N, H, W, stack + 1) and appends ``frames`` (N, H, W, 1)."""
+        """Drops the oldest frame of ``buf`` (N, H, W, stack + 1) and appends ``frames`` (N, H, W,
+        1)."""
         buf[..., : self.stack - 1] = buf[..., 1 : self.stack]
         buf[..., self.stack - 1] = np.asarray(frames)[..., 0]
 
@@ -230,7 +234,8 @@ class RowStack:
         return (self.buf.shape[1],)
 
     def features(self, frames: np.ndarray) -> np.ndarray:
-        """(N, H, W, 1) uint8 → (N, rows · W) float32: block-averaged rows minus their median, / SCALE."""
+        """(N, H, W, 1) uint8 → (N, rows · W) float32: block-averaged rows minus their median, /
+        SCALE."""
         f = np.asarray(frames, dtype=np.float32)[..., 0]
         n = f.shape[0]
         r = f.reshape(n, self.rows, self.row_block, self.width).mean(axis=2)
@@ -265,7 +270,8 @@ class RowStack:
         return self.buf.copy()
 
     def last_with(self, before: np.ndarray, frame: np.ndarray) -> np.ndarray:
-        """The observation one env would have had after ``before`` (its row of buf) and ``frame``."""
+        """The observation one env would have had after ``before`` (its row of buf) and
+        ``frame``."""
         out = before[None].copy()
         self._shift_in(out, np.asarray(frame)[None])
         return out[0]

@@ -39,7 +39,8 @@ def ppo_config(
     num_epochs: int = 4,
     minibatch_size: int = 256,
 ) -> PPOConfig:
-    """RLlib PPO on the native vector env: one server per env runner, conv filters for its frames."""
+    """RLlib PPO on the native vector env: one server per env runner, conv filters for its
+    frames."""
     env_config = {
         "track": "random:seed=1000",
         "width": 80,

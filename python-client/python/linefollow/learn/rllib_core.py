@@ -49,7 +49,8 @@ class ScaledFrames(VectorObservationWrapper):
 
 
 class RunnerSeeds(gym.vector.VectorWrapper):
-    """``reset(seed=s)`` (one int, RLlib's ``config.seed + worker_index``) → env i gets ``s·N + i``."""
+    """``reset(seed=s)`` (one int, RLlib's ``config.seed + worker_index``): env i gets
+    ``s·N + i``."""
 
     def reset(
         self,
@@ -88,7 +89,8 @@ def make_env(env_config: Mapping[str, Any]) -> gym.vector.VectorEnv:
 
 
 def conv_filters(width: int, height: int) -> list[list[Any]]:
-    """RLlib ``conv_filters`` (``[channels, [kh, kw], stride]``) that take a ``width × height`` frame
+    """RLlib ``conv_filters`` (``[channels, [kh, kw], stride]``) that take a ``width × height``
+    frame
     to a few cells: RLlib has no default CNN for the env's resolutions (only 42², 64², 84², 10²)."""
     if width < 16 or height < 16:
         raise ValueError(

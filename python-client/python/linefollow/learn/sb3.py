@@ -1,4 +1,5 @@
-"""A stable-baselines3 ``VecEnv`` over the native vector env (needs ``pip install linefollow[sb3]``).
+"""A stable-baselines3 ``VecEnv`` over the native vector env (needs ``pip install
+linefollow[sb3]``).
 
 This module imports stable-baselines3 (and so torch) when it is imported; ``import linefollow``
 never imports it. The step semantics live in :mod:`linefollow.learn.sb3_core` (tested without SB3).
@@ -74,7 +75,8 @@ class LineFollowSB3VecEnv(VecEnv):
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         raise AttributeError(
-            f"cannot set {attr_name!r}: the environments' configuration is fixed when the server starts"
+            f"cannot set {attr_name!r}: the environments' configuration is fixed when the server "
+            "starts"
         )
 
     def env_method(
@@ -85,7 +87,8 @@ class LineFollowSB3VecEnv(VecEnv):
         **method_kwargs: Any,
     ) -> list[Any]:
         raise NotImplementedError(
-            f"env_method({method_name!r}): the environments live in one server; there are no per-env objects"
+            f"env_method({method_name!r}): the environments live in one server; there are no "
+            "per-env objects"
         )
 
     def env_is_wrapped(

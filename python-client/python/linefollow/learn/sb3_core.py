@@ -1,4 +1,5 @@
-"""The torch-free half of the stable-baselines3 adapter: SB3's step semantics on the native vector env.
+"""The torch-free half of the stable-baselines3 adapter: SB3's step semantics on the native vector
+env.
 
 SB3's ``VecEnv`` resets an environment inside the step that ended its episode and returns the
 new episode's first observation, with the last one in ``infos[i]["terminal_observation"]``;
@@ -26,7 +27,8 @@ class SB3Steps:
 
     ``step`` returns ``(obs, rewards float32 (N,), dones bool (N,), infos list of N dicts)``;
     each dict has the single env's info keys; that of an env whose episode just ended describes
-    the step that ended it (not the reset after it) and carries ``terminal_observation`` (its last frame),
+    the step that ended it (not the reset after it) and carries ``terminal_observation`` (its last
+    frame),
     ``TimeLimit.truncated`` and ``episode`` = ``{"r": return, "l": length}`` (what SB3's
     ``Monitor`` would report).
     """
