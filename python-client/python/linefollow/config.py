@@ -252,7 +252,8 @@ def _current_spelling(key: str) -> str:
 
 def build_config(options: Mapping[str, Any], owner: str = "LineFollowEnv") -> dict[str, Any]:
     """The EnvConfig document (only the keys given; the server fills in its defaults). Keywords
-    that are no option raise :func:`unknown_keywords_error` in the words of ``owner``'s ``__init__``."""
+    that are no option raise :func:`unknown_keywords_error`, in the words of ``owner``'s
+    ``__init__``."""
     cfg: dict[str, Any] = {}
     base = options.get("config")
     if base is not None:
