@@ -43,7 +43,8 @@ def empty_batch(
     dtype = torch.uint8 if dtype is None else dtype
     if pin_memory and not torch.cuda.is_available():
         raise ValueError(
-            "pin_memory=True needs an accelerator (torch.cuda.is_available() is False): use pin_memory=False"
+            "pin_memory=True needs an accelerator (torch.cuda.is_available() is False): use "
+            "pin_memory=False"
         )
     return torch.empty(shape, dtype=dtype, pin_memory=bool(pin_memory))
 
@@ -70,7 +71,8 @@ def copy_batch(observations: np.ndarray, out: Any, scale: float = 1.0) -> Any:
         )
     if out.device.type != "cpu":
         raise ValueError(
-            f"out is on {out.device}: copy into a CPU tensor (pin it for a fast .to('{out.device}', non_blocking=True))"
+            f"out is on {out.device}: copy into a CPU tensor (pin it for a fast "
+            f".to('{out.device}', non_blocking=True))"
         )
     if not out.is_contiguous():
         raise ValueError("out must be contiguous (allocate it with linefollow.tensors.empty_batch)")

@@ -1,4 +1,5 @@
-"""The native vector env: ``gym.make_vec("LineFollow-v1", num_envs=N)`` steps N robots in ONE server."""
+"""The native vector env: ``gym.make_vec("LineFollow-v1", num_envs=N)`` steps N robots in ONE
+server."""
 
 from __future__ import annotations
 
@@ -61,7 +62,8 @@ def _same(a: Any, b: Any) -> bool:
 
 
 class LineFollowVectorEnv(VectorEnv):
-    """N line-following robots stepped together by one server (see :class:`linefollow.LineFollowEnv`).
+    """N line-following robots stepped together by one server (see
+    :class:`linefollow.LineFollowEnv`).
 
     Spaces are the single env's, batched: observations ``(N, H, W, 1) uint8``, actions ``(N, 1)``
     (``(N, 2)`` with ``control_speed``) in [-1, 1] (clipped). Rewards ``(N,) float64``,
@@ -247,7 +249,8 @@ class LineFollowVectorEnv(VectorEnv):
         terminated, truncated, reply, final)``. ``reply.records`` is the step's record array;
         in ``SAME_STEP`` mode ``final`` masks the envs whose episode ended in this step (their
         outcome is in the arrays, their last frame and record in ``reply.final_frames`` and
-        ``reply.final_records``), else it is None. The reply's arrays are valid until the next step."""
+        ``reply.final_records``), else it is None. The reply's arrays are valid until the next
+        step."""
         return self._step_outcome(actions)
 
     def send_step(self, actions: Any) -> None:
@@ -308,11 +311,13 @@ class LineFollowVectorEnv(VectorEnv):
     def set_state(self, states: Sequence[bytes | None]) -> None:
         """Restores env i from ``states[i]`` (``None``: leave env i as it is). Snapshots of any env
         with the same configuration fit, a single env's too. All or nothing: a snapshot that does
-        not fit raises :class:`linefollow.SnapshotError` naming its index and what differs, and no env changes."""
+        not fit raises :class:`linefollow.SnapshotError` naming its index and what differs, and no
+        env changes."""
         states = list(states)
         if len(states) != self.num_envs:
             raise ValueError(
-                f"set_state needs {self.num_envs} states (None for an env to leave), got {len(states)}"
+                f"set_state needs {self.num_envs} states (None for an env to leave), got "
+                f"{len(states)}"
             )
         pairs = [(i, s) for i, s in enumerate(states) if s is not None]
         if pairs:
