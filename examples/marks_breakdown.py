@@ -1,6 +1,7 @@
 """Which painted mark breaks which controller: the suite's `distractors` condition taken apart.
 
-    python examples/marks_breakdown.py --policy section6 --policy kz --policy models/ppo_linefollow.zip
+    python examples/marks_breakdown.py --policy section6 --policy kz \
+        --policy models/ppo_linefollow.zip
 
 The `distractors` condition puts three kinds of marks in view at 0.5 per metre each: lines
 crossing the track (and junction stubs), parallel lines 5-15 cm beside it, and white patches
@@ -32,8 +33,8 @@ def main() -> None:
     p.add_argument("--json", default=None, help="also write the figures here")
     a = p.parse_args()
 
-    from linefollow.benchmark.runner import run_benchmark
-    from linefollow.benchmark.suite import DEFAULT_SUITE, Condition
+    from linefollow.evaluation import run_suite as run_benchmark
+    from linefollow.evaluation.suite import DEFAULT_SUITE, Condition
 
     conditions = tuple(
         Condition(f"only-{name}", randomization=(("line", ((item, a.rate),)),))

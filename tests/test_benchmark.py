@@ -1,4 +1,4 @@
-"""The benchmark (issue #4) end to end against the real server: suite, routes, metrics, reports,
+"""The benchmark end to end against the real server: suite, routes, metrics, reports,
 the numpy CEM learner, and the SB3 step semantics (without SB3)."""
 
 import csv
@@ -21,7 +21,7 @@ from linefollow.benchmark import (
 )
 from linefollow.benchmark import __main__ as bench_cli
 from linefollow.benchmark.report import markdown
-from linefollow.benchmark.suite import CONDITIONS
+from linefollow.evaluation.suite import CONDITIONS
 from linefollow.learn.cem import CEMConfig, train_cem
 from linefollow.learn.learned import LinearPixelPolicy, pool
 from linefollow.learn.sb3_core import SB3Steps
@@ -70,6 +70,7 @@ def test_episode_metrics_read_the_final_record():
         "time": 0.08,
         "progress": 0.02,
         "laps": 0.02,
+        "laps_valid": 1.0,
         "mean_abs_error": 0.02,
         "rms_error": 0.021,
         "max_abs_error": 0.03,
@@ -86,7 +87,9 @@ def test_episode_metrics_read_the_final_record():
         m["mean_speed_m_s"],
     ) == (0.02, 0.021, 0.03, 1.0, 0.2)
     assert m["completion"] == pytest.approx(0.5) and m["lost_at_s"] == 0.08
-    m = episode_metrics({**final, "laps": float("nan")}, terminated=False, ideal_progress_m=0.04)
+    m = episode_metrics(
+        {**final, "laps": 0.0, "laps_valid": 0.0}, terminated=False, ideal_progress_m=0.04
+    )
     assert m["lost_at_s"] is None and m["laps"] is None  # open track, not lost
 
 
@@ -180,10 +183,13 @@ def test_benchmark_writes_table_csv_json_and_pictures(tmp_path):
         assert f"| {p} |" in md
     for key in ("errors-clean", "trajectories"):
         assert_is_a_picture(paths[key])
+
     # The paper's section 6 puts P on the line where k·Z leaves it inside the circle.
-    mean = lambda p: np.mean(
-        [r["mean_abs_error_m"] for r in res.select(policy=p, track="circle:radius=0.6")]
-    )
+    def mean(p):
+        return np.mean(
+            [r["mean_abs_error_m"] for r in res.select(policy=p, track="circle:radius=0.6")]
+        )
+
     assert mean("section6") < 0.5 * mean("kz")
     assert all(r["lost_at_s"] is not None for r in res.select(policy="random"))
     assert all(r["lost_at_s"] is None for r in res.select(policy="kz"))
@@ -350,9 +356,10 @@ def test_cem_learns_to_follow_held_out_tracks(tmp_path):
     )
     res = run_benchmark(["kz", str(path), "random"], suite, progress=False)
     print(markdown(res, by="track"))
-    stat = lambda p, k: float(
-        np.mean([r[k] for r in res.select(policy="cem" if p == "cem" else p)])
-    )
+
+    def stat(p, k):
+        return float(np.mean([r[k] for r in res.select(policy="cem" if p == "cem" else p)]))
+
     assert stat("cem", "completion") > stat("random", "completion") + 0.5
     assert stat("cem", "mean_abs_error_m") < 0.7 * stat("random", "mean_abs_error_m")
     assert sum(r["lost_at_s"] is None for r in res.select(policy="cem")) >= 7  # of 9 episodes

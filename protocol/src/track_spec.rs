@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub enum TrackSpec {
     /// A straight line from the origin along +x.
@@ -29,6 +29,7 @@ pub enum TrackSpec {
         lead: f64,
     },
     /// A closed test path in the spirit of Fig. 7 (smallest radius 0.4 m, inflections, straights).
+    #[default]
     Paper,
     /// Seeded procedural closed track with a curvature bound and a minimum inflection spacing;
     /// without a seed, a new one is drawn at every reset from the env's RNG.
@@ -45,12 +46,6 @@ pub enum TrackSpec {
 /// Largest seed of a random track (`random:seed=N`); the seeds drawn per episode lie in
 /// `[0, MAX_TRACK_SEED]` too, so `random:seed=<drawn seed>,...` rebuilds a drawn track.
 pub const MAX_TRACK_SEED: u64 = u32::MAX as u64;
-
-impl Default for TrackSpec {
-    fn default() -> Self {
-        TrackSpec::Paper
-    }
-}
 
 impl TrackSpec {
     /// A random track without a seed: each episode draws its own.

@@ -1,4 +1,4 @@
-//! The paper's full experimental system (issue 10): camera pan, speed modulation, adaptive
+//! The paper's full experimental system: camera pan, speed modulation, adaptive
 //! horizon and width check, on the rendered 320×240 image in clean conditions.
 
 use controllers::perception::Horizon;
@@ -226,7 +226,7 @@ fn speed_modulation_laps_faster_than_section6_at_its_fastest_good_speed_with_no_
             (a.min(s.v), b.max(s.v))
         });
     assert!(
-        vmax > 1.8 && vmin < 1.2 && vmin >= 0.2 - 1e-9,
+        vmax > 1.8 && (0.2 - 1e-9..1.2).contains(&vmin),
         "speeds {vmin}..{vmax}"
     );
 }

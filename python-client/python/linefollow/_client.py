@@ -37,33 +37,14 @@ from ._server import (
     server_log,
     servers_named,
 )
-
-
-class ServerDiedError(RuntimeError):
-    """The simulation server exited or was killed."""
-
-
-class ProtocolMismatchError(RuntimeError):
-    """Client and server speak different protocol versions (the message names both)."""
-
-
-class ServerError(RuntimeError):
-    """The server refused a request (the message says why; nothing was changed)."""
-
-
-class SnapshotError(ValueError):
-    """A state snapshot cannot be restored here (the message says why: another configuration,
-    version, a truncated or corrupt blob); no environment was changed."""
-
-
-class ServerBusyError(RuntimeError):
-    """The server already serves another client (one client per server)."""
-
-
-class StepInterruptedError(RuntimeError):
-    """A request was interrupted (Ctrl-C) after it was sent: the server executed it, its reply was
-    dropped, and only a reset can continue without a silently skipped transition."""
-
+from .errors import (
+    ProtocolMismatchError,
+    ServerBusyError,
+    ServerDiedError,
+    ServerError,
+    SnapshotError,
+    StepInterruptedError,
+)
 
 if "IOX2_LOG_LEVEL" not in os.environ:
     iox2.set_log_level(iox2.LogLevel.Error)
@@ -72,7 +53,8 @@ _WAIT_SLICE = iox2.Duration.from_millis(20)
 #: How long the reply of an interrupted request is waited for before it is given up.
 _SETTLE_S = 1.0
 _LIVE: weakref.WeakSet[Connection] = weakref.WeakSet()
-#: Every iceoryx2 attribute of a Connection, in the order close() drops them (ports, services, node).
+#: Every iceoryx2 attribute of a Connection, in the order close() drops them (ports, services,
+#: node).
 _IOX2_ATTRS = (
     "_listener",
     "_notifier",
@@ -126,7 +108,8 @@ def iceoryx2_config() -> Any:
         owner = uid
     if owner != uid:
         raise PermissionError(
-            f"the iceoryx2 directory {root} belongs to uid {owner}, not to this user (uid {uid}): remove it, it is not this user's"
+            f"the iceoryx2 directory {root} belongs to uid {owner}, not to this user (uid {uid}): "
+            "remove it, it is not this user's"
         )
     config = iox2.config.default()
     config.global_cfg.root_path = iox2.Path.new(root)
@@ -149,8 +132,10 @@ def other_users_server(name: str) -> str | None:
         return None
     pid, uid = found[0]
     return (
-        f"the linefollow server {name!r} (pid {pid}) belongs to user {_user_name(uid)} (uid {uid}), not to you "
-        f"({_user_name(mine)}, uid {mine}): a server's shared memory is readable only by its owner, so you can attach "
+        f"the linefollow server {name!r} (pid {pid}) belongs to user {_user_name(uid)} (uid "
+        f"{uid}), not to you "
+        f"({_user_name(mine)}, uid {mine}): a server's shared memory is readable only by its "
+        "owner, so you can attach "
         "only to your own servers; start one of your own (leave out server_name)"
     )
 
@@ -205,7 +190,8 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 def _blob_bytes(blob: Any, where: int) -> bytes:
-    """A snapshot as bytes (bytes, bytearray or memoryview); anything else is the caller's mistake."""
+    """A snapshot as bytes (bytes, bytearray or memoryview); anything else is the caller's
+    mistake."""
     if not isinstance(blob, (bytes, bytearray, memoryview)):
         raise TypeError(
             f"state {where} must be the bytes get_state() returned, got {type(blob).__name__}"
@@ -222,7 +208,8 @@ class Connection:
 
     Args:
         name: the server instance's ``--name``.
-        proc: the server's ``Popen`` when this client started it (its exit is then detected at once).
+        proc: the server's ``Popen`` when this client started it (its exit is then detected at
+        once).
         spin_us: busy-poll this long for a reply before blocking.
         connect_timeout: seconds to wait for the server's services to appear.
     """
@@ -232,6 +219,8 @@ class Connection:
     ) -> None:
         self.name = name
         self.proc = proc
+        #: whether closing this connection stops the server (False when attached to one)
+        self.owns_server = True
         self.spin_s = max(0, int(spin_us)) / 1e6
         self.closed = False
         self._owner_pid = os.getpid()
@@ -300,7 +289,8 @@ class Connection:
                     if why:
                         raise PermissionError(why) from None
                     raise TimeoutError(
-                        f"no linefollow server named {self.name!r} appeared within {connect_timeout} s ({e})"
+                        f"no linefollow server named {self.name!r} appeared within "
+                        f"{connect_timeout} s ({e})"
                     ) from None
                 time.sleep(0.005)
         self._notifier = self._to_server.notifier_builder().create()
@@ -314,7 +304,8 @@ class Connection:
 
     def _busy_message(self, e: Exception) -> str:
         return (
-            f"the linefollow server {self.name!r} already serves another client ({e}); a server serves one client at a "
+            f"the linefollow server {self.name!r} already serves another client ({e}); a server "
+            "serves one client at a "
             "time: close that env first, or start a server of your own (leave out server_name)"
         )
 
@@ -355,12 +346,14 @@ class Connection:
             error = reply.get("error", "refused")
             if server_version != P.PROTOCOL_VERSION:
                 raise ProtocolMismatchError(
-                    f"server {self.name!r} speaks protocol version {server_version}, this client speaks protocol version {P.PROTOCOL_VERSION}: {error}"
+                    f"server {self.name!r} speaks protocol version {server_version}, this client "
+                    f"speaks protocol version {P.PROTOCOL_VERSION}: {error}"
                 )
             raise ServerError(f"server {self.name!r} refused the connection: {error}")
         if server_version != P.PROTOCOL_VERSION:
             raise ProtocolMismatchError(
-                f"server {self.name!r} speaks protocol version {server_version}, this client speaks protocol version {P.PROTOCOL_VERSION}"
+                f"server {self.name!r} speaks protocol version {server_version}, this client "
+                f"speaks protocol version {P.PROTOCOL_VERSION}"
             )
         sizes = reply["sizes"]
         for key, size in P.SIZES.items():
@@ -368,7 +361,8 @@ class Connection:
                 raise ProtocolMismatchError(
                     f"layout mismatch for {key}: server {sizes.get(key)} bytes, client {size} bytes"
                 )
-        # The ctypes mirror's constants must be the server's (protocol/src/messages.rs is the source).
+        # The ctypes mirror's constants must be the server's (protocol/src/messages.rs is the
+        # source).
         for key, value in reply.get("constants", {}).items():
             if getattr(P, key, None) != value:
                 raise ProtocolMismatchError(
@@ -441,16 +435,20 @@ class Connection:
     def _check_usable(self) -> None:
         if self._forked_from is not None or os.getpid() != self._owner_pid:
             raise RuntimeError(
-                f"this linefollow environment belongs to process {self._owner_pid}; this process ({os.getpid()}) "
-                "inherited it through fork() and cannot use it (its shared-memory ports are the parent's): "
-                "create a new environment in this process (or use the 'spawn'/'forkserver' start method)"
+                f"this linefollow environment belongs to process {self._owner_pid}; this process "
+                f"({os.getpid()}) "
+                "inherited it through fork() and cannot use it (its shared-memory ports are the "
+                "parent's): "
+                "create a new environment in this process (or use the 'spawn'/'forkserver' start "
+                "method)"
             )
         if self.closed:
             raise RuntimeError("this linefollow environment is closed")
 
     def _listen(self) -> None:
         """One wait slice. Ctrl-C interrupts the wait: return, so that Python's own handler raises
-        KeyboardInterrupt at once (iceoryx2 would report it as ``ListenerWaitError: InterruptSignal``)."""
+        KeyboardInterrupt at once (iceoryx2 would report it as ``ListenerWaitError:
+        InterruptSignal``)."""
         try:
             self._listener.timed_wait(_WAIT_SLICE)
         except iox2.ListenerWaitError as e:
@@ -501,21 +499,22 @@ class Connection:
         view = self._cmd_cache.get(ptr)
         if view is None:
             size = self.command_dtype.itemsize * self.num_envs
+            block: Any = (ctypes.c_uint8 * size).from_address(ptr)
             view = np.frombuffer(
-                (ctypes.c_uint8 * size).from_address(ptr),
+                block,
                 dtype=self.command_dtype,
                 count=self.num_envs,
             )
             self._cmd_cache[ptr] = view
         return view
 
-    def _reply_views(self, ptr: int, lease: _Lease | None) -> tuple:
+    def _reply_views(self, ptr: int, lease: _Lease | None) -> tuple[Any, Any, Any, Any, Any]:
         if lease is None:
             cached = self._views_cache.get(ptr)
             if cached is not None:
                 return cached
         lay, n, h, w = self.layout, self.num_envs, self.height, self.width
-        buf = (ctypes.c_uint8 * int(lay["total_bytes"])).from_address(ptr)
+        buf: Any = (ctypes.c_uint8 * int(lay["total_bytes"])).from_address(ptr)
         if lease is not None:
             buf._iox2_lease = lease  # the views' base chain keeps the response alive
         raw = np.frombuffer(buf, dtype=np.uint8)
@@ -533,7 +532,13 @@ class Connection:
             lay["final_records_offset"] : lay["final_records_offset"] + n * rs
         ].view(self.record_dtype)
         flags = raw[lay["flags_offset"] : lay["flags_offset"] + n]
-        views = tuple(_readonly(v) for v in (frames, records, final_frames, final_records, flags))
+        views = (
+            _readonly(frames),
+            _readonly(records),
+            _readonly(final_frames),
+            _readonly(final_records),
+            _readonly(flags),
+        )
         if lease is None:
             if len(self._views_cache) > 64:
                 self._views_cache.clear()
@@ -552,8 +557,10 @@ class Connection:
                 and not (cmds["op"] == P.OP_RESET).all()
             ):
                 raise StepInterruptedError(
-                    "the previous step was interrupted (KeyboardInterrupt) after its request was sent: the server "
-                    "executed it but its result was never returned, so continuing would silently skip a transition. "
+                    "the previous step was interrupted (KeyboardInterrupt) after its request was "
+                    "sent: the server "
+                    "executed it but its result was never returned, so continuing would silently "
+                    "skip a transition. "
                     "Call reset() before stepping again."
                 )
             header = P.RequestHeader.from_address(request.user_header_ptr)
@@ -620,8 +627,10 @@ class Connection:
             self._leases = [r for r in self._leases if r() is not None]
             if len(self._leases) >= self.max_borrowed - 1:
                 raise RuntimeError(
-                    f"{len(self._leases)} observations returned with copy=False are still referenced; they pin "
-                    f"shared-memory buffers (at most {self.max_borrowed - 1}). Copy what you keep (np.array(obs)) "
+                    f"{len(self._leases)} observations returned with copy=False are still "
+                    "referenced; they pin "
+                    f"shared-memory buffers (at most {self.max_borrowed - 1}). Copy what you keep "
+                    "(np.array(obs)) "
                     "or use copy=True."
                 )
         self._check_server()
@@ -630,7 +639,8 @@ class Connection:
         self._keep_reply = keep
 
     def end_request(self) -> Reply:
-        """:meth:`request`'s second half: waits for the reply of the request :meth:`begin_request` sent."""
+        """:meth:`request`'s second half: waits for the reply of the request :meth:`begin_request`
+        sent."""
         pending, self._unanswered = self._unanswered, None
         if pending is None:
             raise RuntimeError("end_request() without a request begun")
@@ -662,7 +672,8 @@ class Connection:
         return [payload[int(end - size) : int(end)] for end, size in zip(ends, got["len"])]
 
     def set_states(self, pairs: list[tuple]) -> None:
-        """Restores env i from its blob for each ``(i, blob)``: all or nothing (:class:`SnapshotError`)."""
+        """Restores env i from its blob for each ``(i, blob)``: all or nothing
+        (:class:`SnapshotError`)."""
         pairs = [(i, _blob_bytes(blob, where)) for where, (i, blob) in enumerate(pairs)]
         entries = np.zeros(len(pairs), dtype=self.state_entry_dtype)
         entries["env"] = [i for i, _ in pairs]
@@ -757,7 +768,8 @@ class Connection:
             if obj is not None and hasattr(obj, "delete") and not (attr == "_client" and pinned):
                 obj.delete()
             if attr == "_node" and node is not None:
-                # A server killed with SIGKILL leaves its files: remove them now, not at the next start.
+                # A server killed with SIGKILL leaves its files: remove them now, not at the next
+                # start.
                 node.try_cleanup_dead_nodes()
         del node
         gc.collect()

@@ -1,18 +1,20 @@
-"""The PPO recipe: stable-baselines3 PPO on the camera's pixels (needs ``pip install linefollow[sb3]``).
+"""The PPO recipe: stable-baselines3 PPO on the camera's pixels (needs ``pip install
+linefollow[sb3]``).
 
-What it does and why (figures of every attempt in ``docs/rl.md``):
+What it does and why (the measured runs are in the docs' RL page, ``docs/rl.md``):
 
 - observation (:class:`~linefollow.learn.ppo_core.AgentState`): by default ``"rows"``, the 80×60
-  frame as 15 row bands (each minus its median, so a lighting offset cancels) for the last 2
-  frames, plus the applied ω, into an MLP policy (256, 256) with a separate value MLP; or
+  frame as 15 row bands (each minus the line through its two halves' medians and scaled by the
+  frame's contrast, so a lighting offset, gain and shadow ramp cancel) for the last 2 frames, plus
+  the applied ω, into an MLP policy (256, 256) with a separate value MLP; or
   ``"frames"``, 2 stacked frames + an ω plane into SB3's CnnPolicy (≈ 4× slower to train here);
 - the network proposes a target ω; the action-rate limit (0.03 rad/s per step, part of the
   controller in training and evaluation) moves the applied ω towards it, so the effort is bounded;
 - training reward: the env's progress term × max(0, 1 − |e| / 5 cm)
   (:func:`~linefollow.learn.ppo_core.peaked_reward`): the env's (e / 0.25 m)² is too flat near the
   line to pay for millimetres; ``VecNormalize(norm_obs=False, norm_reward=True)``;
-- ``target_kl`` stops an update that moves the policy too far (an untuned run collapsed in one
-  update); the learning rate decays linearly to 0;
+- ``target_kl`` stops an update that moves the policy too far (without it one update can
+  collapse the policy); the learning rate decays linearly to 0;
 - training on :data:`~linefollow.learn.ppo_core.TRAIN_TRACKS` × the suite's clean, lighting and
   sensor-noise conditions (one server each); every ``eval_every`` env-steps the deterministic
   policy runs on the VALIDATION tracks (disjoint from training and from the suite; clean and
@@ -43,7 +45,8 @@ try:
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 except ImportError as exc:  # the message names the extra
     raise ImportError(
-        f"linefollow.learn.ppo needs stable-baselines3 and torch: pip install 'linefollow[sb3]' ({exc})"
+        "linefollow.learn.ppo needs stable-baselines3 and torch: pip install 'linefollow[sb3]' "
+        f"({exc})"
     ) from exc
 
 from .ppo_core import (
@@ -74,7 +77,8 @@ class Recipe:
     batch_size: int = 512
     n_epochs: int = 10
     learning_rate: float = 3e-4
-    #: "constant", or "linear": decays to 0 at ``timesteps`` (finer steps late, when precision is what is left)
+    #: "constant", or "linear": decays to 0 at ``timesteps`` (finer steps late, when precision is
+    #: what is left)
     lr_schedule: str = "linear"
     gamma: float = 0.99
     gae_lambda: float = 0.95
@@ -87,26 +91,29 @@ class Recipe:
     #: the network's output: "target" (a target ω, rate-limited) or "rate" (Δω itself)
     action: str = "target"
     row_block: int = 4
-    #: "rows" only: how a band's ground is taken out, "median" or "ramp" (``ppo_core.RowStack``;
-    #: recipe 3's "median" lost 16/128 episodes under lighting, "ramp" 1/128)
+    #: "rows" only: how a band's ground is taken out, "median" (an offset cancels) or "ramp" (an
+    #: offset, a gain and a shadow ramp cancel) (``ppo_core.RowStack``)
     row_norm: str = "ramp"
     #: the rate limit of an episode's first ``start_steps`` commands (``ppo_core.RateLimiter``):
     #: 1 command under 4 rad/s (2 × max_omega: no limit), so a robot put down on a tight bend
-    #: turns at once (recipe 3 lost 2/128 clean episodes on the 0.4 m circle just after the start)
+    #: turns at once
     start_steps: int = 1
     start_rate: float = 4.0
     #: hidden layers of the MLP policy and value networks ("rows" only)
     net_arch: tuple[int, ...] = (256, 256)
-    #: −2: exploration std 0.135 × max_omega (0 or −1 settled at 25–35 mm; −3 lost most validation episodes)
+    #: log of the initial exploration std: −2 is 0.135 × max_omega (a wider std settles far from the
+    #: line, a narrower one loses the line in validation)
     log_std_init: float = -2.0
     #: benchmark conditions the training servers render (one server per track and condition)
     train_conditions: tuple[str, ...] = ("clean", "lighting", "sensor-noise")
-    #: 0: the env's reward; > 0: :func:`~linefollow.learn.ppo_core.peaked_reward` with this peak (m),
+    #: 0: the env's reward; > 0: :func:`~linefollow.learn.ppo_core.peaked_reward` with this peak
+    #: (m),
     #: the env then run with ``reward.lateral_weight = 0`` (its reward is the progress term alone)
     reward_peak_m: float = 0.05
     #: benchmark conditions of the validation runs
     eval_conditions: tuple[str, ...] = ("clean", "lighting")
-    #: 1: with 2 threads on 2 busy cores torch's OpenMP spins (a CNN forward pass 35× slower, measured)
+    #: torch's thread count: with more threads than free cores torch's OpenMP spins (a CNN forward
+    #: pass is then 35× slower)
     torch_threads: int = 1
     eval_every: int = 60_000
     eval_seeds: int = 2
@@ -143,7 +150,7 @@ class TrackMixVecEnv(VecEnv):
         n = sum(p.num_envs for p in self.parts)
         self.agent = AgentState.from_recipe(n, _recipe_dict(recipe))
         if recipe.features == "frames":
-            obs_space = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
+            obs_space: spaces.Box = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
         else:
             obs_space = spaces.Box(-np.inf, np.inf, self.agent.frames.shape, np.float32)
         super().__init__(n, obs_space, spaces.Box(-1.0, 1.0, (1,), np.float32))
@@ -156,7 +163,7 @@ class TrackMixVecEnv(VecEnv):
             p.seed(int(seed) + 1000 * k)
             frames.append(p.reset())
         self._reset_seeds()
-        self.reset_infos = [{} for _ in range(self.num_envs)]
+        self.reset_infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         return self.agent.observe(np.concatenate(frames), np.ones(self.num_envs, dtype=bool))
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -197,7 +204,8 @@ class TrackMixVecEnv(VecEnv):
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
         raise AttributeError(
-            f"cannot set {attr_name!r}: the environments' configuration is fixed when the servers start"
+            f"cannot set {attr_name!r}: the environments' configuration is fixed when the servers "
+            "start"
         )
 
     def env_method(
@@ -216,7 +224,8 @@ class TrackMixVecEnv(VecEnv):
 
 class PPOController:
     """A trained PPO network + the agent's frame stack and rate limiter, as a benchmark policy:
-    ``policy(obs (N, H, W, 1), info) -> actions (N, 1)`` (320×240 frames are block-averaged to 80×60)."""
+    ``policy(obs (N, H, W, 1), info) -> actions (N, 1)`` (320×240 frames are block-averaged to
+    80×60)."""
 
     def __init__(self, model: Any, recipe: dict[str, Any], name: str = "ppo") -> None:
         # model: a PPO model or its policy (both have predict(obs, deterministic=True))
@@ -238,7 +247,8 @@ class PPOController:
 
 def load(path: str | Path, name: str | None = None) -> PPOController:
     """A saved model (``.zip``, with or without its optimizer state; its recipe is in the ``.json``
-    beside it) as a benchmark policy. Only the policy network is rebuilt: evaluation needs nothing else."""
+    beside it) as a benchmark policy. Only the policy network is rebuilt: evaluation needs nothing
+    else."""
     from stable_baselines3.common.save_util import load_from_zip_file
 
     path = Path(path)
@@ -248,7 +258,8 @@ def load(path: str | Path, name: str | None = None) -> PPOController:
             f"{recipe_path}: the recipe of {path.name} (stack, rate limit) must sit beside it"
         )
     recipe = json.loads(recipe_path.read_text())["recipe"]
-    # the recipe's thread count (1): torch's default, one per core, spins on busy cores (35× slower, measured)
+    # the recipe's thread count (1): torch's default, one per core, spins on busy cores (35× slower,
+    # measured)
     torch.set_num_threads(int(recipe.get("torch_threads", 1)))
     data, params, _ = load_from_zip_file(str(path), device="cpu")
     policy = data["policy_class"](
@@ -259,7 +270,8 @@ def load(path: str | Path, name: str | None = None) -> PPOController:
     absent = [k for k in missing if not _is_value_part(k)]
     if absent or unexpected:
         raise ValueError(
-            f"{path.name}: the weights do not fit its policy (missing {absent}, unexpected {unexpected})"
+            f"{path.name}: the weights do not fit its policy (missing {absent}, unexpected "
+            f"{unexpected})"
         )
     policy.set_training_mode(False)
     return PPOController(policy, recipe, name or path.stem)
@@ -294,7 +306,7 @@ def strip_for_shipping(src: str | Path, dst: str | Path) -> Path:
 
 def validation_suite(recipe: Recipe):
     """The validation set as a benchmark suite at the training resolution (clean condition)."""
-    from ..benchmark.suite import DEFAULT_SUITE
+    from ..evaluation import DEFAULT_SUITE
 
     return replace(
         DEFAULT_SUITE,
@@ -310,34 +322,31 @@ def validation_suite(recipe: Recipe):
 
 def law_figures(suite: Any) -> dict[str, dict[str, float]]:
     """k·Z's and section 6's figures on the validation episodes (the curve's reference lines)."""
-    from ..benchmark import contenders, run_benchmark
+    from ..evaluation import kz, run_suite, section6
 
-    res = run_benchmark(
-        [contenders.kz(), contenders.section6()], suite, progress=False, keep_traces=False
-    )
+    res = run_suite([kz(), section6()], suite, progress=False, keep_traces=False)
     return {
         name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")
     }
 
 
 def evaluate(controller: PPOController, suite: Any) -> dict[str, float]:
-    from ..benchmark import from_callable, run_benchmark
+    from ..evaluation import from_callable, run_suite
 
-    res = run_benchmark(
-        [from_callable(controller, "ppo")], suite, progress=False, keep_traces=False
-    )
+    res = run_suite([from_callable(controller, "ppo")], suite, progress=False, keep_traces=False)
     return summarize(res.rows)
 
 
 class ValidationCallback(BaseCallback):
-    """Every ``every`` env-steps: the validation figures; saves the best model (fewest lost, then mean |e|)."""
+    """Every ``every`` env-steps: the validation figures; saves the best model (fewest lost, then
+    mean |e|)."""
 
     def __init__(self, recipe: Recipe, out: Path, log: Any) -> None:
         super().__init__()
         self.recipe, self.out, self.log = recipe, out, log
         self.suite = validation_suite(recipe)
         self.curve: list[dict[str, float]] = []
-        self.best: tuple[int, float] | None = None
+        self.best: tuple[float, float] | None = None
         self.next_eval = recipe.eval_every
         self.t0 = time.time()
 
@@ -369,7 +378,7 @@ def _recipe_dict(recipe: Recipe) -> dict[str, Any]:
 
 def _conditions(names: Sequence[str]) -> tuple[Any, ...]:
     """Benchmark conditions by name (ValueError naming the known ones)."""
-    from ..benchmark.suite import CONDITIONS
+    from ..evaluation import CONDITIONS
 
     by_name = {c.name: c for c in CONDITIONS}
     unknown = [n for n in names if n not in by_name]
@@ -425,7 +434,7 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     log = log or sys.stdout
     torch.set_num_threads(recipe.torch_threads)
-    from ..benchmark.suite import DEFAULT_SUITE
+    from ..evaluation import DEFAULT_SUITE
     from .ppo_core import check_disjoint
 
     check_disjoint(recipe.train_tracks, VALIDATION_TRACKS, [t.track for t in DEFAULT_SUITE.tracks])

@@ -49,7 +49,8 @@ class ScaledFrames(VectorObservationWrapper):
 
 
 class RunnerSeeds(gym.vector.VectorWrapper):
-    """``reset(seed=s)`` (one int, RLlib's ``config.seed + worker_index``) → env i gets ``s·N + i``."""
+    """``reset(seed=s)`` (one int, RLlib's ``config.seed + worker_index``): env i gets
+    ``s·N + i``."""
 
     def reset(
         self,
@@ -57,7 +58,9 @@ class RunnerSeeds(gym.vector.VectorWrapper):
         seed: int | Sequence[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ):
-        return self.env.reset(seed=runner_seeds(seed, self.num_envs), options=options)
+        # gymnasium's vector envs take one seed per env; VectorEnv.reset's annotation says int
+        seeds: Any = runner_seeds(seed, self.num_envs)
+        return self.env.reset(seed=seeds, options=options)
 
 
 def runner_seeds(
@@ -86,7 +89,8 @@ def make_env(env_config: Mapping[str, Any]) -> gym.vector.VectorEnv:
 
 
 def conv_filters(width: int, height: int) -> list[list[Any]]:
-    """RLlib ``conv_filters`` (``[channels, [kh, kw], stride]``) that take a ``width × height`` frame
+    """RLlib ``conv_filters`` (``[channels, [kh, kw], stride]``) that take a ``width × height``
+    frame
     to a few cells: RLlib has no default CNN for the env's resolutions (only 42², 64², 84², 10²)."""
     if width < 16 or height < 16:
         raise ValueError(
