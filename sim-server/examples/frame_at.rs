@@ -14,7 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         track: track_spec.parse()?,
         ..Default::default()
     };
-    let track = Track::from_spec(&cfg.track, Path::new("."))?;
+    let track = Track::from_spec(cfg.track.first(), Path::new("."))?;
     let renderer = Renderer::new(&cfg.camera, &cfg.line);
     let (p, heading, _) = track.pose_at(s);
     let mut frame = vec![0; renderer.frame_len()];

@@ -167,8 +167,8 @@ fn rollout(cfg: &EnvConfig, seeds: &[u64], threads: usize, steps: usize) -> Vec<
     b.apply(&resets).unwrap();
     let mut history = vec![Vec::new(); n];
     for step in 0..=steps {
-        for i in 0..n {
-            history[i].extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
+        for (i, seen) in history.iter_mut().enumerate() {
+            seen.extend_from_slice(&b.frames[i * fl..(i + 1) * fl]);
             assert_eq!(
                 b.records[i].track_index as usize,
                 cfg.track.index_for_env(i)
@@ -177,7 +177,7 @@ fn rollout(cfg: &EnvConfig, seeds: &[u64], threads: usize, steps: usize) -> Vec<
                 track_index: 0,
                 ..b.records[i]
             };
-            history[i].extend(record.to_bytes());
+            seen.extend(record.to_bytes());
         }
         if step == steps {
             break;
