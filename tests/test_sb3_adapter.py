@@ -2,17 +2,22 @@
 the step that ended the episode (SB3's VecEnv convention), not of the reset after it."""
 
 import numpy as np
-from linefollow._session import SINGLE_INFO_FIELDS
+from linefollow import LineFollowEnv
 from linefollow.learn.sb3_core import SB3Steps
 
 
 def test_infos_carry_every_env_info_key_including_curvature():
+    env = LineFollowEnv(track="circle:radius=0.8", width=80, height=60)
+    try:
+        _, env_info = env.reset(seed=0)
+    finally:
+        env.close()
     steps = SB3Steps(num_envs=2, track="circle:radius=0.8", max_steps=50)
     try:
         steps.reset()
         _, _, _, infos = steps.step(np.zeros((2, 1)))
         for info in infos:
-            assert set(SINGLE_INFO_FIELDS) <= set(info)
+            assert set(env_info) <= set(info)
             assert abs(info["curvature"] - 1 / 0.8) < 1e-9
             assert info["step"] == 1
     finally:

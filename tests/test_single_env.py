@@ -123,3 +123,24 @@ def test_top_view_draws_the_servers_track_for_any_track_kind():
         assert track_px > 20, "the paper track's centre line is missing from the top view"
     finally:
         env.close()
+
+
+def test_info_carries_every_record_field_of_the_handshake_but_the_steps_own_returns():
+    # The record's field list is written once (protocol/src/record.rs); the info follows it.
+    from linefollow._session import NOT_INFO
+
+    env = LineFollowEnv(**SMALL)
+    try:
+        _, info = env.reset(seed=0)
+        names = set(env._conn.record_dtype.names)
+        assert {"world_blur_px", "world_line_width_m", "latency_steps"} <= names
+        assert names - set(NOT_INFO) - {"episode"} <= set(info)
+        assert not set(NOT_INFO) & set(info)
+        vec = linefollow.LineFollowVectorEnv(num_envs=2, **SMALL)
+        try:
+            _, vinfo = vec.reset(seed=0)
+            assert names - set(NOT_INFO) - {"episode"} | {"episode_index"} <= set(vinfo)
+        finally:
+            vec.close()
+    finally:
+        env.close()

@@ -14,9 +14,10 @@ use crate::render::{RenderScratch, Renderer};
 use crate::robot::{PendingAction, RobotState};
 use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
 use crate::track::{Track, Vec2};
-use crate::world::{EpisodeWorld, WorldDraws};
+use crate::world::EpisodeWorld;
 use controllers::{Action, ControllerSpec, ExactView, Observation, Perception, Policy};
 use protocol::config::RewardVersion;
+use protocol::record::WorldDraws;
 use protocol::{ConfigError, EnvConfig, EnvRecord, ResolvedWorld};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -423,25 +424,7 @@ impl EnvState {
             v_actual,
             omega_actual,
             slip: st.robot.slip,
-            world_line_width_m: d.line_width_m,
-            world_line_level: d.line_level,
-            world_ground_level: d.ground_level,
-            world_gaps: d.gaps,
-            world_crossings: d.crossings,
-            world_distractors: d.distractors,
-            world_patches: d.patches,
-            world_texture_contrast: d.texture_contrast,
-            world_shadows: d.shadows,
-            world_camera_height_m: d.camera_height_m,
-            world_tilt_deg: d.tilt_deg,
-            world_pan_offset_deg: d.pan_offset_deg,
-            world_hfov_deg: d.hfov_deg,
-            world_k1: d.k1,
-            world_k2: d.k2,
-            world_exposure_ms: d.exposure_ms,
-            world_brightness: d.brightness,
-            world_gain_db: d.gain_db,
-            world_blur_px: d.blur_px,
+            world: *d,
             step: st.step,
             episode: st.episode,
             latency_steps: st.robot.latency,

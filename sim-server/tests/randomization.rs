@@ -133,8 +133,8 @@ fn items_off_explicitly_or_by_preset_give_bit_identical_frames_and_records() {
             "records differ with every item off"
         );
     }
-    assert_eq!(clean_records[0].world_line_width_m, 0.02);
-    assert_eq!(clean_records[0].world_gaps, 0.0);
+    assert_eq!(clean_records[0].world.line_width_m, 0.02);
+    assert_eq!(clean_records[0].world.gaps, 0.0);
 }
 
 #[test]
@@ -150,19 +150,19 @@ fn the_draws_are_reported_in_the_records() {
     );
     let r = records[3];
     assert!(
-        r.world_line_width_m != 0.02 && (0.014..=0.026).contains(&r.world_line_width_m),
+        r.world.line_width_m != 0.02 && (0.014..=0.026).contains(&r.world.line_width_m),
         "{}",
-        r.world_line_width_m
+        r.world.line_width_m
     );
     assert!(
-        r.world_crossings >= 1.0
-            && r.world_k1 != 0.0
-            && r.world_tilt_deg != 45.0
-            && r.world_blur_px > 0.0
+        r.world.crossings >= 1.0
+            && r.world.k1 != 0.0
+            && r.world.tilt_deg != 45.0
+            && r.world.blur_px > 0.0
     );
-    assert!(records[0].world_blur_px == 0.0, "no motion at the reset");
+    assert!(records[0].world.blur_px == 0.0, "no motion at the reset");
     assert!(
-        records[11].world_k1 != r.world_k1,
+        records[11].world.k1 != r.world.k1,
         "a new episode draws a new world"
     );
 }
@@ -310,7 +310,7 @@ fn read_noise_has_the_gains_spread_and_is_fresh_in_every_pixel_and_frame() {
     };
     for (k, n) in noise.iter().enumerate() {
         // Truncating to a grey level adds a uniform rounding error (variance 1/12).
-        let sigma = 10f64.powf(records[k].world_gain_db / 20.0);
+        let sigma = 10f64.powf(records[k].world.gain_db / 20.0);
         let expected = (sigma * sigma + 1.0 / 12.0).sqrt();
         let m = mean(n);
         let std = (n.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n.len() as f64).sqrt();
@@ -322,7 +322,7 @@ fn read_noise_has_the_gains_spread_and_is_fresh_in_every_pixel_and_frame() {
             correlation(&n[..frame - 1], &n[1..]).abs() < 0.02,
             "frame {k}: neighbouring pixels' noise is correlated"
         );
-        if k + 1 < noise.len() && records[k + 1].world_gain_db == records[k].world_gain_db {
+        if k + 1 < noise.len() && records[k + 1].world.gain_db == records[k].world.gain_db {
             assert!(
                 correlation(n, &noise[k + 1]).abs() < 0.02,
                 "frames {k} and {}: the same noise",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import operator
@@ -219,73 +220,31 @@ class ActionMap:
             cmds["use_pan"] = 0
 
 
-#: The record's ``world_*`` fields: what the episode's randomized world drew (``randomization``).
-WORLD_INFO_FIELDS = tuple(
-    "world_" + k
-    for k in (
-        "line_width_m",
-        "line_level",
-        "ground_level",
-        "gaps",
-        "crossings",
-        "distractors",
-        "patches",
-        "texture_contrast",
-        "shadows",
-        "camera_height_m",
-        "tilt_deg",
-        "pan_offset_deg",
-        "hfov_deg",
-        "k1",
-        "k2",
-        "exposure_ms",
-        "brightness",
-        "gain_db",
-        "blur_px",
-    )
-)
-
-INFO_FIELDS = (
-    "x",
-    "y",
-    "theta",
-    "v",
-    "omega",
-    "lateral_error",
-    "progress",
-    "curvature",
-    "z_exact",
-    "reference_omega",
-    "reference_v",
-    "reference_pan",
-    "pan",
-    "time",
-    "step",
-    "episode",
-    "line_visible",
-    # the episode's figures so far, kept by the server (sim-server/src/metrics.rs)
-    "mean_abs_error",
-    "rms_error",
-    "max_abs_error",
-    "effort",
-    "mean_speed",
-    "laps",
-    # the robot randomization: the motion actually made, the episode's slip and latency
-    "v_actual",
-    "omega_actual",
-    "slip",
-    "latency_steps",
-    # the randomized world in force (protocol/src/randomization.rs; the configured values where an item is off)
-    *WORLD_INFO_FIELDS,
-)
+#: Record fields that are not info: the step's own return values.
+NOT_INFO = ("reward", "terminated", "truncated")
 
 
-#: Record field → the vector env's info key. The episode counter is ``episode_index``: gymnasium
-#: reserves ``episode`` for RecordEpisodeStatistics (and CleanRL-style ``info["episode"]["r"]``).
-VECTOR_INFO_KEYS = tuple((k, "episode_index" if k == "episode" else k) for k in INFO_FIELDS)
+@functools.cache
+def info_fields(dtype: np.dtype) -> tuple[str, ...]:
+    """The record's fields that the info carries, in the record's order: every field of the
+    handshake's table (the record's one field list, ``protocol/src/record.rs``) but the step's
+    return values."""
+    return tuple(k for k in dtype.names or () if k not in NOT_INFO)
 
-#: The single env's info leaves out the episode counter: gymnasium wants equal infos for equal seeds.
-SINGLE_INFO_FIELDS = tuple(k for k in INFO_FIELDS if k != "episode")
+
+@functools.cache
+def vector_info_keys(dtype: np.dtype) -> tuple[tuple[str, str], ...]:
+    """Record field → the vector env's info key. The episode counter is ``episode_index``:
+    gymnasium reserves ``episode`` for RecordEpisodeStatistics (and CleanRL-style
+    ``info["episode"]["r"]``)."""
+    return tuple((k, "episode_index" if k == "episode" else k) for k in info_fields(dtype))
+
+
+@functools.cache
+def single_info_fields(dtype: np.dtype) -> tuple[str, ...]:
+    """The single env's info fields: no episode counter (gymnasium wants equal infos for equal
+    seeds)."""
+    return tuple(k for k in info_fields(dtype) if k != "episode")
 
 
 #: Info fields that do not always exist, each with the boolean info key that says whether it does
@@ -308,7 +267,7 @@ def vector_infos(records: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
     every key's ``_key``. Integers are int64, ``line_visible`` is bool, and the fields of
     :data:`OPTIONAL_INFO` are :data:`MISSING` where their boolean says they do not exist."""
     infos: dict[str, Any] = {}
-    for field, key in VECTOR_INFO_KEYS:
+    for field, key in vector_info_keys(records.dtype):
         col = records[field]
         if key == "line_visible":
             value = col.astype(bool)
@@ -327,21 +286,17 @@ def vector_infos(records: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
     return infos
 
 
-_PICKERS: dict[Any, Any] = {}
+@functools.cache
+def _picker(dtype: np.dtype) -> tuple[tuple[str, ...], Any]:
+    """The single env's info fields and what picks them out of a record's ``tolist()`` values
+    (built once per dtype)."""
+    names = single_info_fields(dtype)
+    return names, operator.itemgetter(*(dtype.names.index(k) for k in names))
 
 
-def _picker(dtype: Any) -> Any:
-    """Picks the single env's info fields out of a record's ``tolist()`` values (built once per dtype)."""
-    pick = _PICKERS.get(dtype)
-    if pick is None:
-        pick = _PICKERS[dtype] = operator.itemgetter(
-            *(dtype.names.index(k) for k in SINGLE_INFO_FIELDS)
-        )
-    return pick
-
-
-def _info_of(values: tuple, pick: Any) -> dict[str, Any]:
-    info = dict(zip(SINGLE_INFO_FIELDS, pick(values)))
+def _info_of(values: Any, pick: tuple[tuple[str, ...], Any]) -> dict[str, Any]:
+    names, getter = pick
+    info = dict(zip(names, getter(values), strict=True))
     info["line_visible"] = bool(info["line_visible"])
     # as vector_infos does, for Python scalars (the integers are Python ints already)
     for field, flag in OPTIONAL_INFO.items():

@@ -401,7 +401,7 @@ pub fn main(args: RunArgs) -> CliResult {
         "robot_draws": { "slip": output.last_record.slip, "latency_steps": output.last_record.latency_steps },
         "ending": output.ending,
         "results": summary,
-        "world": crate::world::WorldDraws::of_record(&output.last_record),
+        "world": output.last_record.world,
         "wall_time_s": wall,
         "steps_per_second": summary.steps as f64 / wall.max(1e-9),
     });

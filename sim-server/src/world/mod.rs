@@ -28,83 +28,12 @@ use ground::{glare_row, Ground, RowLine};
 use marks::{uniform, Marks};
 use optics::Optics;
 use protocol::config::LineStyle;
-use protocol::{EnvConfig, EnvRecord, ResolvedWorld, Scanline};
+use protocol::record::WorldDraws;
+use protocol::{EnvConfig, ResolvedWorld, Scanline};
 use rand_chacha::ChaCha8Rng;
 
 /// Ground farther than this is not drawn (as in the renderer).
 const MAX_RANGE_M: f64 = 30.0;
-
-/// What an episode drew, as the records report it (`world_*`): the values in force, the
-/// configured ones where an item is off.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
-pub struct WorldDraws {
-    pub line_width_m: f64,
-    pub line_level: f64,
-    pub ground_level: f64,
-    pub gaps: f64,
-    pub crossings: f64,
-    pub distractors: f64,
-    /// Paper sheets, tape strips and glare spots.
-    pub patches: f64,
-    pub texture_contrast: f64,
-    pub shadows: f64,
-    pub camera_height_m: f64,
-    pub tilt_deg: f64,
-    pub pan_offset_deg: f64,
-    pub hfov_deg: f64,
-    pub k1: f64,
-    pub k2: f64,
-    pub exposure_ms: f64,
-    /// Brightness multiplier of the exposure error (2^stops).
-    pub brightness: f64,
-    pub gain_db: f64,
-    /// Motion blur of the last frame (pixels).
-    pub blur_px: f64,
-}
-
-impl WorldDraws {
-    /// The draws a record reports (its `world_*` fields): `metrics.json`'s `world`.
-    pub fn of_record(r: &EnvRecord) -> WorldDraws {
-        WorldDraws {
-            line_width_m: r.world_line_width_m,
-            line_level: r.world_line_level,
-            ground_level: r.world_ground_level,
-            gaps: r.world_gaps,
-            crossings: r.world_crossings,
-            distractors: r.world_distractors,
-            patches: r.world_patches,
-            texture_contrast: r.world_texture_contrast,
-            shadows: r.world_shadows,
-            camera_height_m: r.world_camera_height_m,
-            tilt_deg: r.world_tilt_deg,
-            pan_offset_deg: r.world_pan_offset_deg,
-            hfov_deg: r.world_hfov_deg,
-            k1: r.world_k1,
-            k2: r.world_k2,
-            exposure_ms: r.world_exposure_ms,
-            brightness: r.world_brightness,
-            gain_db: r.world_gain_db,
-            blur_px: r.world_blur_px,
-        }
-    }
-
-    /// The clean world's values: the configured line and camera, nothing added.
-    pub fn clean(config: &EnvConfig) -> WorldDraws {
-        let cam = &config.camera;
-        WorldDraws {
-            line_width_m: config.line.width_m,
-            line_level: config.line.line_level as f64,
-            ground_level: config.line.ground_level as f64,
-            camera_height_m: cam.mount_height_m,
-            tilt_deg: cam.tilt_deg,
-            hfov_deg: cam.hfov_deg,
-            k1: cam.k1,
-            k2: cam.k2,
-            brightness: 1.0,
-            ..Default::default()
-        }
-    }
-}
 
 /// Reusable per-frame buffers.
 #[derive(Clone, Debug, Default)]
