@@ -87,7 +87,7 @@ def test_several_unknown_keywords_name_the_first_given_in_pythons_form():
 
 
 #: The record's integer fields under their info names.
-INTEGER_INFOS = {"step", "episode_index", "latency_steps"}
+INTEGER_INFOS = {"step", "episode_index", "latency_steps", "track_index", "track_seed"}
 
 
 def _run_until_done(envs, limit=300):
