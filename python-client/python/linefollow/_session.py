@@ -77,7 +77,8 @@ def attach(
     reward_version = config_kwargs.pop("reward_version", None)
     if config_kwargs:
         raise TypeError(
-            f"server_name={server_name!r} attaches to a running server, whose configuration is fixed; "
+            f"server_name={server_name!r} attaches to a running server, whose configuration is "
+            "fixed; "
             f"drop {sorted(config_kwargs)}"
         )
     conn = Connection(server_name, proc=None, spin_us=spin_us, connect_timeout=connect_timeout)
@@ -89,7 +90,8 @@ def attach(
     if reward_version is not None and served != reward_version:
         conn.close(shutdown=False)
         raise ValueError(
-            f"server {server_name!r} computes reward.version {served!r}, this env id asks for {reward_version!r}"
+            f"server {server_name!r} computes reward.version {served!r}, this env id asks for "
+            f"{reward_version!r}"
         )
     conn.owns_server = False
     return conn
@@ -158,8 +160,9 @@ def spawn(
 
 
 class ActionMap:
-    """[-1, 1] actions → (ω, V, ψ): ω = a₀·max_omega; V = (a₁ + 1)/2·max_speed with ``control_speed``;
-    with ``control_pan`` the last component is the camera pan to move to, ψ = a·(the pan joint's range)."""
+    """[-1, 1] actions → (ω, V, ψ): ω = a₀·max_omega; V = (a₁ + 1)/2·max_speed with
+    ``control_speed``; with ``control_pan`` the last component is the camera pan to move to,
+    ψ = a·(the pan joint's range)."""
 
     def __init__(
         self,
@@ -202,7 +205,8 @@ class ActionMap:
             i, j = np.argwhere(~np.isfinite(a))[0]
             where = f"env {i}, " if batched else ""
             raise ValueError(f"action is not finite ({where}component {j}: {a[i, j]})")
-        # np.clip's own overhead is twice this on the few values of a step (the same results: no NaN here).
+        # np.clip's own overhead is twice this on the few values of a step (the same results: no NaN
+        # here).
         return np.minimum(np.maximum(a, -1.0), 1.0)
 
     def fill(self, cmds: np.ndarray, a: np.ndarray) -> None:
@@ -291,7 +295,8 @@ def _picker(dtype: np.dtype) -> tuple[tuple[str, ...], Any]:
     """The single env's info fields and what picks them out of a record's ``tolist()`` values
     (built once per dtype)."""
     names = single_info_fields(dtype)
-    return names, operator.itemgetter(*(dtype.names.index(k) for k in names))
+    order = dtype.names or ()
+    return names, operator.itemgetter(*(order.index(k) for k in names))
 
 
 def _info_of(values: Any, pick: tuple[tuple[str, ...], Any]) -> dict[str, Any]:
@@ -314,5 +319,6 @@ def record_infos(records: np.ndarray) -> list[dict[str, Any]]:
 
 
 def record_info(rec: np.void) -> dict[str, Any]:
-    """The single env's info: Python scalars, read in one ``tolist()`` (not one ``.item()`` per key)."""
+    """The single env's info: Python scalars, read in one ``tolist()`` (not one ``.item()`` per
+    key)."""
     return _info_of(rec.tolist(), _picker(rec.dtype))

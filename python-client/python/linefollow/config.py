@@ -11,8 +11,9 @@ their checks and messages, and the list in the environment's docstring all come 
   the ideal unicycle), or the whole configuration as ``config=dict(...)`` (or a JSON string);
 - a section's field is also spelled ``<section>_<field>`` (``line_width_m``), a spelling that is
   deprecated (a ``DeprecationWarning``) but for ``reward_version``, which the env id sets;
-- a section's sub-sections are walked into: ``gap_rate_per_m`` is ``randomization.line.gap_rate_per_m``,
-  and ``randomization="full"`` is ``randomization=dict(preset="full")`` (explicit items win over the preset);
+- a section's sub-sections are walked into: ``gap_rate_per_m`` is
+  ``randomization.line.gap_rate_per_m``, and ``randomization="full"`` is
+  ``randomization=dict(preset="full")`` (explicit items win over the preset);
 - ``resolution=(w, h)`` sets ``camera.width`` and ``camera.height``; the old spelling
   ``max_episode_steps`` is deprecated too.
 
@@ -66,7 +67,8 @@ def _leaves(path: tuple[str, ...], field: Mapping[str, Any]) -> list[tuple[str, 
     return [leaf for k, f in field["properties"].items() for leaf in _leaves(path + (k,), f)]
 
 
-#: Flat keyword → path in EnvConfig (a leaf's own name: ``gap_rate_per_m`` for ``randomization.line.gap_rate_per_m``).
+#: Flat keyword → path in EnvConfig (a leaf's own name: ``gap_rate_per_m`` for
+#: ``randomization.line.gap_rate_per_m``).
 FLAT: dict[str, tuple[str, ...]] = {}
 for _name, _field in SCHEMA["properties"].items():
     for _path in _leaves((_name,), _field):
@@ -110,7 +112,9 @@ def _range_text(field: Mapping[str, Any]) -> str | None:
     if lo is None and hi is None:
         return None
     fmt = (lambda x: repr(x)) if field.get("type") == "integer" else (lambda x: f"{x:g}")
-    return f"{'(' if lo_open else '['}{'-inf' if lo is None else fmt(lo)}, {'inf' if hi is None else fmt(hi)}]"
+    low = "-inf" if lo is None else fmt(lo)
+    high = "inf" if hi is None else fmt(hi)
+    return f"{'(' if lo_open else '['}{low}, {high}]"
 
 
 def _in_range(field: Mapping[str, Any], x: float) -> bool:
@@ -172,7 +176,8 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
     if kind in ("number", "integer"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise TypeError(
-                f"invalid {name}: must be a{'n integer' if kind == 'integer' else ' number'}, got {type(value).__name__} {value!r} ({doc})"
+                f"invalid {name}: must be a{'n integer' if kind == 'integer' else ' number'}, got "
+                f"{type(value).__name__} {value!r} ({doc})"
             )
         if not math.isfinite(value):
             raise ValueError(f"invalid {name}: {value!r} is not a finite number ({doc})")
@@ -182,7 +187,8 @@ def check_value(name: str, field: Mapping[str, Any], value: Any) -> Any:
             value = int(value)
         if not _in_range(field, value):
             raise ValueError(
-                f"invalid {name}: {value!r} is outside the allowed range {_range_text(field)} ({doc})"
+                f"invalid {name}: {value!r} is outside the allowed range {_range_text(field)} "
+                f"({doc})"
             )
         return value
     return value  # a type the schema does not spell out here: the server checks it
@@ -206,7 +212,8 @@ def _check_section(
     for key, v in value.items():
         if key not in schema["properties"]:
             raise TypeError(
-                f"unknown key {key!r} in {name}=; {section} settings are: {', '.join(schema['properties'])}"
+                f"unknown key {key!r} in {name}=; {section} settings are: "
+                f"{', '.join(schema['properties'])}"
             )
         label = f"`{section}.{key}`" if name == section else f"`{name}[{key!r}]`"
         field = schema["properties"][key]
@@ -232,7 +239,8 @@ def _check_document(doc: Mapping[str, Any]) -> dict[str, Any]:
             out[key] = check_value(f"`config['{key}']`", SCHEMA["properties"][key], value)
         else:
             raise TypeError(
-                f"unknown key {key!r} in config=; EnvConfig fields are: {', '.join(SCHEMA['properties'])}"
+                f"unknown key {key!r} in config=; EnvConfig fields are: "
+                f"{', '.join(SCHEMA['properties'])}"
             )
     return out
 
@@ -279,12 +287,14 @@ def build_config(options: Mapping[str, Any], owner: str = "LineFollowEnv") -> di
         if not isinstance(base, Mapping):
             raise TypeError("config= must be a dict (or a JSON string) of EnvConfig")
         cfg = _check_document(base)
-        # The env id sets reward_version; a config= that says otherwise is a contradiction, not an override.
+        # The env id sets reward_version; a config= that says otherwise is a contradiction, not an
+        # override.
         asked, given = options.get("reward_version"), (cfg.get("reward") or {}).get("version")
         if asked is not None and given is not None and asked != given:
             raise ValueError(
                 f"config= has reward.version {given!r} but reward_version is {asked!r} "
-                f"(reward_version comes from the env id: use LineFollow-{given} for reward {given!r})"
+                f"(reward_version comes from the env id: use LineFollow-{given} for reward "
+                f"{given!r})"
             )
     unknown = []
     given_by: dict[
@@ -317,7 +327,8 @@ def build_config(options: Mapping[str, Any], owner: str = "LineFollowEnv") -> di
             continue
         label = f"`{key}`" if len(path) == 1 else f"`{key}` ({'.'.join(path)})"
         checked = check_value(label, field_schema(path), value)
-        # Two spellings of one field (``version`` and ``reward_version``) must agree: neither wins silently.
+        # Two spellings of one field (``version`` and ``reward_version``) must agree: neither wins
+        # silently.
         if path in given_by and given_by[path][1] != checked:
             other, before = given_by[path]
             raise ValueError(
@@ -376,7 +387,8 @@ def keywords_doc() -> str:
     for name, section in SECTIONS.items():
         lines += [
             "",
-            f"``{name}=dict(...)``, or each of its fields as a keyword: {' '.join(section.get('description', '').split())}",
+            f"``{name}=dict(...)``, or each of its fields as a keyword: "
+            f"{' '.join(section.get('description', '').split())}",
             "",
         ]
         lines += [_describe(path[-1], field_schema(path)) for path in _leaves((name,), section)]
