@@ -1,0 +1,103 @@
+"""PufferLib (pufferlib-core): the native PufferEnv (linefollow.pufferlib) through
+``pufferlib.vector.make`` and a short PuffeRL run (needs pufferlib-core, which pins its own torch:
+scripts/test-rl.sh runs this in .venv-puffer, CI does not)."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pufferlib")
+torch = pytest.importorskip("torch")
+
+import pufferlib  # noqa: E402
+import pufferlib.models  # noqa: E402
+import pufferlib.vector  # noqa: E402
+from linefollow import LineFollowVectorEnv  # noqa: E402
+from linefollow.pufferlib import LineFollowEnv  # noqa: E402
+
+SMALL = dict(track="circle:radius=0.8", width=80, height=60)
+
+#: PufferLib's train defaults (its config/default.ini, which the core wheel does not ship),
+#: shortened to 2,048 steps, on the CPU, with Adam (Muon needs heavyball).
+TRAIN = dict(
+    seed=0,
+    torch_deterministic=True,
+    cpu_offload=False,
+    device="cpu",
+    optimizer="adam",
+    precision="float32",
+    total_timesteps=2048,
+    learning_rate=3e-4,
+    anneal_lr=True,
+    gamma=0.99,
+    gae_lambda=0.95,
+    update_epochs=1,
+    clip_coef=0.2,
+    vf_coef=2.0,
+    vf_clip_coef=0.2,
+    max_grad_norm=1.5,
+    ent_coef=0.001,
+    adam_beta1=0.95,
+    adam_beta2=0.999,
+    adam_eps=1e-12,
+    checkpoint_interval=200,
+    batch_size="auto",
+    bptt_horizon=32,
+    minibatch_size=256,
+    max_minibatch_size=32768,
+    compile=False,
+    compile_mode="default",
+    compile_fullgraph=False,
+    vtrace_rho_clip=1.0,
+    vtrace_c_clip=1.0,
+    prio_alpha=0.8,
+    prio_beta0=0.2,
+    use_rnn=False,
+    env="LineFollow-v1",
+)
+
+
+def test_the_native_env_writes_pufferlibs_buffers_with_the_vector_envs_frames():
+    vecenv = pufferlib.vector.make(LineFollowEnv, env_kwargs=dict(num_envs=4, max_steps=5, **SMALL))
+    ref = LineFollowVectorEnv(num_envs=4, autoreset_mode="same_step", max_steps=5, **SMALL)
+    try:
+        assert isinstance(vecenv, pufferlib.PufferEnv) and vecenv.num_agents == 4
+        obs_buf = vecenv.observations
+        vecenv.async_reset(3)
+        obs, _ = ref.reset(seed=3)
+        assert np.array_equal(vecenv.observations, obs)
+        actions = np.linspace(-1, 1, 4, dtype=np.float32).reshape(4, 1)
+        ended = []
+        for _ in range(6):
+            vecenv.send(actions)
+            o, r, d, t, _, infos, _, _ = vecenv.recv()
+            obs, rr, dd, tt, _ = ref.step(actions)
+            assert o is obs_buf, "written in place into PufferLib's buffer"
+            assert np.array_equal(o, obs) and np.allclose(r, rr) and (d == dd).all()
+            assert (t == tt).all()
+            ended += infos
+        assert len(ended) == 1 and ended[0]["episode_length"] == 5
+    finally:
+        vecenv.close()
+        ref.close()
+
+
+def test_puffer_rl_trains_on_the_native_env(tmp_path):
+    from pufferlib.pufferl import PuffeRL
+
+    torch.manual_seed(0)
+    vecenv = pufferlib.vector.make(
+        LineFollowEnv, env_kwargs=dict(num_envs=16, max_steps=50, **SMALL)
+    )
+    policy = pufferlib.models.Default(vecenv.driver_env, hidden_size=64)
+    before = [p.detach().clone() for p in policy.parameters()]
+    trainer = PuffeRL(dict(TRAIN, data_dir=str(tmp_path)), vecenv, policy)
+    try:
+        stats = {}
+        while trainer.global_step < TRAIN["total_timesteps"]:
+            stats.update(trainer.evaluate())
+            trainer.train()
+    finally:
+        trainer.close()
+    assert trainer.global_step >= 2048 and trainer.epoch >= 4
+    assert stats["episode_length"] and np.isfinite(trainer.losses["policy_loss"])
+    assert any(not torch.equal(p, b) for p, b in zip(policy.parameters(), before, strict=True))
