@@ -69,7 +69,9 @@ def test_native_env_passes_check_env_specs_and_its_rollout_keeps_each_steps_fram
     try:
         check_env_specs(env, seed=0)
         env.set_seed(1)
+        sent = env._batch.venv._conn._sequence
         data = env.rollout(25, break_when_any_done=False)
+        assert env._batch.venv._conn._sequence - sent == 26, "a reset, then one request a step"
         assert data.batch_size == torch.Size([4, 25])
         assert data["pixels"].dtype == torch.uint8
         assert_episode_ends_keep_their_last_frame(data)

@@ -133,15 +133,18 @@ class LineFollowEnv(EnvBase):
                 mask = r.reshape(n).cpu().numpy()
         seed, self._seed = self._seed, None
         reply = self._batch.reset(mask, seed=seed)
+        rows = None if mask is None or mask.all() else np.flatnonzero(mask)
+        return self._out(self._first(reply, rows))
+
+    def _first(self, reply: Any, rows: np.ndarray | None) -> dict[str, torch.Tensor]:
+        """The fields after a reset: every env's (``rows=None``) or the ``rows`` envs' only (TorchRL
+        takes just the reset envs' entries of a partial reset; the others keep theirs)."""
         pixels = torch.empty(self._frame_shape, dtype=torch.uint8)
-        px = pixels.numpy()
-        if mask is None or mask.all():
-            np.copyto(px, reply.frames)
+        if rows is None:
+            np.copyto(pixels.numpy(), reply.frames)
         else:
-            # TorchRL takes only the reset envs' entries (the others keep theirs): copy just those
-            idx = np.flatnonzero(mask)
-            px[idx] = reply.frames[idx]
-        flags = torch.zeros((n, 1), dtype=torch.bool)
+            pixels.numpy()[rows] = reply.frames[rows]
+        flags = torch.zeros((self.num_envs, 1), dtype=torch.bool)
         fields = {
             "pixels": pixels,
             "done": flags,
@@ -150,12 +153,28 @@ class LineFollowEnv(EnvBase):
         }
         if self._info_dtypes:
             self._infos(fields, reply.records)
-        return self._out(fields)
+        return fields
+
+    def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """The reset after a step that ended episodes (``step_and_maybe_reset``, the collectors):
+        the server reset those envs inside the step, and the step's reply holds every env's
+        current frame, so the next observation is one copy of it, with no request and without
+        the generic masked merge of a partial reset. Any other case takes TorchRL's own path."""
+        done = tensordict.get("done", None)
+        if done is None or not done.any():
+            return tensordict
+        batch = self._batch
+        if batch.reply is None or not np.array_equal(done.reshape(-1).cpu().numpy(), batch.pending):
+            return super().maybe_reset(tensordict)
+        batch.pending[:] = False
+        # new tensors (update replaces entries): the step's ("next", ...) ones stay as they are
+        tensordict.update(self._out(self._first(batch.reply, None)))
+        return tensordict
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         n = self.num_envs
         action = tensordict.get("action")
-        actions = action.detach().to("cpu", torch.float64).numpy()
+        actions = action.detach().cpu().numpy()
         reward = torch.empty((n, 1), dtype=torch.float32)
         terminated = torch.empty((n, 1), dtype=torch.bool)
         truncated = torch.empty((n, 1), dtype=torch.bool)
