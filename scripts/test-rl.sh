@@ -1,25 +1,120 @@
 #!/usr/bin/env bash
-# The RL extras' tests, outside CI (torch and ray are large): SB3 in one venv, Ray RLlib in another
-# (Ray pins gymnasium 1.2.2). Loads the shipped PPO model and evaluates it briefly, runs 2 RLlib
-# iterations. Usage: scripts/test-rl.sh   (venvs in .venv-sb3 and .venv-rllib, created if missing)
-set -euo pipefail
+# Each RL library's documented first use of the env (make it, check it, collect 2,000 steps, a few
+# PPO updates), outside CI (torch and ray are large), in one venv per set of pins that agree:
+#   .venv-torchrl  torch with TorchRL, Tianshou, skrl, stable-baselines3 (and the CleanRL pattern)
+#   .venv-puffer   pufferlib-core (it pins its own torch)
+#   .venv-rllib    Ray RLlib (it pins gymnasium 1.2.2)
+# Each venv is created if missing. Every section runs; a summary with the versions ends the output
+# and the exit status is non-zero if any section failed.
+# Usage: scripts/test-rl.sh [SECTION ...]   (sections: torchrl tianshou skrl sb3 cleanrl puffer rllib)
+set -uo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release -p sim-server
+cargo build --release -p sim-server || exit 1
 export LINEFOLLOW_SERVER="$PWD/target/release/sim-server" PYTHONPATH="$PWD/python-client/python"
-[ -x .venv-sb3/bin/python ] || { python3 -m venv .venv-sb3; .venv-sb3/bin/pip install -q "stable-baselines3>=2.3,<3" "gymnasium>=1.4,<2" numpy iceoryx2==0.10.0 pytest; }
-[ -x .venv-rllib/bin/python ] || { python3 -m venv .venv-rllib; .venv-rllib/bin/pip install -q "ray[rllib]" torch iceoryx2==0.10.0 pytest; }
+COMMON=("gymnasium>=1.4,<2" numpy iceoryx2==0.10.0 pytest)
+
+venv() {  # venv DIR PACKAGE...: creates DIR with the packages unless it exists
+  local dir=$1
+  shift
+  [ -x "$dir/bin/python" ] && return 0
+  python3 -m venv "$dir" && "$dir/bin/pip" install -q "$@" || { rm -rf "$dir"; return 1; }
+}
+
+versions() {  # versions DIR PACKAGE...: one line, the interpreter's and each package's version
+  local dir=$1
+  shift
+  "$dir/bin/python" - "$dir" "$@" <<'EOF'
+import sys
+from importlib import metadata as m
+
+def v(p):
+    try:
+        return f"{p}=={m.version(p)}"
+    except m.PackageNotFoundError:
+        return f"{p} missing"
+
+print(sys.argv[1], "python", sys.version.split()[0], *(v(p) for p in sys.argv[2:]))
+EOF
+}
+
+SECTIONS=("$@")
+[ ${#SECTIONS[@]} -eq 0 ] && SECTIONS=(torchrl tianshou skrl sb3 cleanrl puffer rllib)
+declare -A RESULT
+run() {  # run NAME COMMAND...: one section, its outcome kept for the summary
+  local name=$1
+  shift
+  echo "== $name"
+  local t0=$SECONDS
+  if "$@"; then RESULT[$name]="passed ($((SECONDS - t0)) s)"; else RESULT[$name]="FAILED"; fi
+}
+
+PYTEST=(-m pytest -q -p no:cacheprovider)
+TORCH_PKGS=(torch torchrl tensordict tianshou skrl stable-baselines3)
+needs_torch=0
+for s in "${SECTIONS[@]}"; do case $s in torchrl | tianshou | skrl | sb3 | cleanrl) needs_torch=1 ;; esac; done
+if [ $needs_torch = 1 ]; then
+  venv .venv-torchrl torch "torchrl>=0.14" tensordict "tianshou>=2" "skrl>=2" \
+    "stable-baselines3>=2.3,<3" "${COMMON[@]}" || echo "test-rl: could not create .venv-torchrl"
+fi
+
+sb3() {
+  .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_sb3_first_use.py tests_rl/test_sb3_model.py \
+    tests_rl/test_tensors.py || return 1
+  echo "-- the benchmark CLI on the shipped model (1 seed, 2 tracks, clean)"
+  .venv-torchrl/bin/python -m linefollow.benchmark --policy models/ppo_linefollow.zip \
+    --tracks straight circle:radius=0.6 --conditions clean --seeds 1 --no-plots --quiet \
+    --out runs/test-rl-benchmark || return 1
+  echo "-- the benchmark CLI on the published recipe-7 model (1 seed, 1 track, clean)"
+  .venv-torchrl/bin/python -m linefollow.benchmark --policy models/ppo_linefollow_recipe7.zip \
+    --tracks circle:radius=0.6 --conditions clean --seeds 1 --no-plots --quiet \
+    --out runs/test-rl-benchmark-recipe7
+}
+
+puffer() {
+  venv .venv-puffer "pufferlib-core>=3.0.23" "${COMMON[@]}" || return 1
+  .venv-puffer/bin/python "${PYTEST[@]}" tests_rl/test_pufferlib.py
+}
+
+rllib() {
+  venv .venv-rllib "ray[rllib]" torch iceoryx2==0.10.0 pytest || return 1
+  echo "-- 2 PPO iterations, 2 env runners x 8 envs"
+  local out
+  out=$(.venv-rllib/bin/python examples/train_rllib.py --env-runners 2 --envs-per-runner 8 \
+    --iterations 2 2>&1)
+  local rc=$?
+  grep -E '^\{|Error' <<<"$out"
+  return $rc
+}
+
 date -u
-for v in .venv-sb3 .venv-rllib; do
-  $v/bin/python -c "import sys, importlib.metadata as m; print('$v', sys.version.split()[0], *(f'{p}=={m.version(p)}' for p in ('torch','gymnasium','numpy') + (('stable-baselines3',) if 'sb3' in '$v' else ('ray',))))"
+for s in "${SECTIONS[@]}"; do
+  case $s in
+    torchrl) run "TorchRL: native env, GymEnv by id, GymWrapper(make_vec(same_step))" \
+      .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_torchrl.py ;;
+    tianshou) run "Tianshou: PPO on DummyVectorEnv of gym.make" \
+      .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_tianshou.py ;;
+    skrl) run "skrl: PPO, SequentialTrainer defaults, native vector env" \
+      .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_skrl.py ;;
+    sb3) run "SB3: check_env, make_vec_env + PPO CnnPolicy, the adapter, the shipped models" sb3 ;;
+    cleanrl) run "CleanRL-style: make_vec / SyncVectorEnv + RecordEpisodeStatistics, PPO" \
+      .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_cleanrl_style.py ;;
+    puffer) run "PufferLib: native PufferEnv, PuffeRL" puffer ;;
+    rllib) run "RLlib: PPO, new API stack, native vector env" rllib ;;
+    *) echo "test-rl: unknown section $s (torchrl tianshou skrl sb3 cleanrl puffer rllib)"; exit 2 ;;
+  esac
 done
-echo "== SB3: the shipped model"
-.venv-sb3/bin/python -m pytest -q -p no:cacheprovider tests_rl
-echo "== SB3: the benchmark CLI on the shipped model (1 seed, 2 tracks, clean)"
-.venv-sb3/bin/python -m linefollow.benchmark --policy models/ppo_linefollow.zip --tracks straight circle:radius=0.6 \
-  --conditions clean --seeds 1 --no-plots --quiet --out runs/test-rl-benchmark
-echo "== SB3: the benchmark CLI on the published recipe-7 model (1 seed, 1 track, clean)"
-.venv-sb3/bin/python -m linefollow.benchmark --policy models/ppo_linefollow_recipe7.zip --tracks circle:radius=0.6 \
-  --conditions clean --seeds 1 --no-plots --quiet --out runs/test-rl-benchmark-recipe7
-echo "== RLlib: 2 PPO iterations, 2 env runners x 8 envs"
-.venv-rllib/bin/python examples/train_rllib.py --env-runners 2 --envs-per-runner 8 --iterations 2 2>&1 | grep -E '^\{|Error'
+
+echo "== summary ($(date -u '+%Y-%m-%d %H:%M UTC'))"
+[ -x .venv-torchrl/bin/python ] && versions .venv-torchrl "${TORCH_PKGS[@]}" gymnasium numpy
+[ -x .venv-puffer/bin/python ] && versions .venv-puffer pufferlib-core torch gymnasium numpy
+[ -x .venv-rllib/bin/python ] && versions .venv-rllib ray torch gymnasium numpy
+failed=0
+for name in "${!RESULT[@]}"; do
+  echo "${RESULT[$name]}: $name"
+done | sort
+for name in "${!RESULT[@]}"; do [ "${RESULT[$name]}" = FAILED ] && failed=1; done
+if [ $failed = 1 ]; then
+  echo "test-rl: some sections failed"
+  exit 1
+fi
 echo "test-rl: all passed"
