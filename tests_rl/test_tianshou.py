@@ -40,7 +40,8 @@ def test_ppo_on_a_dummy_vector_env_of_gym_make_envs_collects_and_updates():
         preprocess_net=Net(state_shape=shape, hidden_sizes=[64], activation=nn.Tanh)
     )
 
-    def dist(loc, scale):
+    def dist(loc_scale):
+        loc, scale = loc_scale
         return Independent(Normal(loc, scale), 1)
 
     policy = ProbabilisticActorPolicy(
