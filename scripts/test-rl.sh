@@ -48,7 +48,7 @@ run() {  # run NAME COMMAND...: one section, its outcome kept for the summary
   if "$@"; then RESULT[$name]="passed ($((SECONDS - t0)) s)"; else RESULT[$name]="FAILED"; fi
 }
 
-PYTEST=(-m pytest -q -p no:cacheprovider)
+PYTEST=(-m pytest -q -p no:cacheprovider --disable-warnings)
 TORCH_PKGS=(torch torchrl tensordict tianshou skrl stable-baselines3)
 needs_torch=0
 for s in "${SECTIONS[@]}"; do case $s in torchrl | tianshou | skrl | sb3 | cleanrl) needs_torch=1 ;; esac; done

@@ -168,7 +168,8 @@ class LineFollowEnv(EnvBase):
             return super().maybe_reset(tensordict)
         batch.pending[:] = False
         # new tensors (update replaces entries): the step's ("next", ...) ones stay as they are
-        tensordict.update(self._out(self._first(batch.reply, None)))
+        fields = self._first(batch.reply, None)
+        tensordict.update(fields if self._cpu else self._out(fields))
         return tensordict
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
