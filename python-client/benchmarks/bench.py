@@ -561,8 +561,14 @@ def clients(secs: float, reps: int, sizes: list[int]) -> None:
             built.append((name, obj, run))
         rates: dict[str, list[float]] = {name: [] for name, _, _ in built}
         for _ in range(reps):
-            for name, obj, run in built:
-                rates[name].append(run(obj, secs))
+            for name, obj, run in list(built):
+                try:
+                    rates[name].append(run(obj, secs))
+                except Exception as e:  # failed later on (an episode end, say): a finding too
+                    why = f"{type(e).__name__}: {e}"
+                    print(f"clients    N={n} {name}: failed: {why}"[:300], flush=True)
+                    results.append({"section": "clients", "name": name, "n": n, "failed": why})
+                    built.remove((name, obj, run))
         raw = rates[built[0][0]]
         for name, obj, _ in built:
             ratios = [r / b for r, b in zip(rates[name], raw, strict=True)]
