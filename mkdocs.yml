@@ -25,6 +25,7 @@ nav:
       - The randomized world: randomization.md
       - The reduced run: benchmark-world.md
   - RL:
+      - Use it from your RL library: rl-libraries.md
       - Libraries and training: rl.md
       - The shipped models: models.md
   - Performance: performance.md
