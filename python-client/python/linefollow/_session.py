@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 import operator
 import os
 import secrets
@@ -13,7 +15,7 @@ import numpy as np
 from . import _protocol as P
 from ._client import Connection
 from ._server import find_server, reap_child, release_log, server_log, spawn_server
-from .config import build_config
+from .config import build_config, is_keyword, unknown_keywords_error
 from .errors import ServerDiedError
 
 _counter = 0
@@ -21,6 +23,8 @@ _counter = 0
 
 def open_connection(
     num_envs: int,
+    owner: str,
+    /,
     *,
     server_name: str | None = None,
     server_path: str | None = None,
@@ -30,7 +34,11 @@ def open_connection(
     connect_timeout: float = 20.0,
     **config_kwargs: Any,
 ) -> Connection:
-    """Starts a server of ``num_envs`` envs (or attaches to ``server_name``) and connects."""
+    """Starts a server of ``num_envs`` envs (or attaches to ``server_name``) and connects; ``owner``
+    (the env's class name) speaks in the errors for unknown keywords."""
+    unknown = [k for k in config_kwargs if not is_keyword(k)]
+    if unknown:
+        raise unknown_keywords_error(owner, unknown)
     if server_name is not None:
         return attach(
             server_name,
@@ -47,7 +55,7 @@ def open_connection(
         threads=threads,
         reference_k=reference_k,
         connect_timeout=connect_timeout,
-        config=build_config(config_kwargs),
+        config=build_config(config_kwargs, owner),
     )
 
 
@@ -212,91 +220,90 @@ class ActionMap:
             cmds["use_pan"] = 0
 
 
-#: The record's ``world_*`` fields: what the episode's randomized world drew (``randomization``).
-WORLD_INFO_FIELDS = tuple(
-    "world_" + k
-    for k in (
-        "line_width_m",
-        "line_level",
-        "ground_level",
-        "gaps",
-        "crossings",
-        "distractors",
-        "patches",
-        "texture_contrast",
-        "shadows",
-        "camera_height_m",
-        "tilt_deg",
-        "pan_offset_deg",
-        "hfov_deg",
-        "k1",
-        "k2",
-        "exposure_ms",
-        "brightness",
-        "gain_db",
-        "blur_px",
-    )
-)
-
-INFO_FIELDS = (
-    "x",
-    "y",
-    "theta",
-    "v",
-    "omega",
-    "lateral_error",
-    "progress",
-    "curvature",
-    "z_exact",
-    "reference_omega",
-    "reference_v",
-    "reference_pan",
-    "pan",
-    "time",
-    "step",
-    "episode",
-    "line_visible",
-    # the episode's figures so far, kept by the server (sim-server/src/metrics.rs)
-    "mean_abs_error",
-    "rms_error",
-    "max_abs_error",
-    "effort",
-    "mean_speed",
-    "laps",
-    # the robot randomization: the motion actually made, the episode's slip and latency
-    "v_actual",
-    "omega_actual",
-    "slip",
-    "latency_steps",
-    # the randomized world in force (protocol/src/randomization.rs; the configured values where an item is off)
-    *WORLD_INFO_FIELDS,
-)
+#: Record fields that are not info: the step's own return values.
+NOT_INFO = ("reward", "terminated", "truncated")
 
 
-#: Record field → the vector env's info key. The episode counter is ``episode_index``: gymnasium
-#: reserves ``episode`` for RecordEpisodeStatistics (and CleanRL-style ``info["episode"]["r"]``).
-VECTOR_INFO_KEYS = tuple((k, "episode_index" if k == "episode" else k) for k in INFO_FIELDS)
-
-#: The single env's info leaves out the episode counter: gymnasium wants equal infos for equal seeds.
-SINGLE_INFO_FIELDS = tuple(k for k in INFO_FIELDS if k != "episode")
-
-
-_PICKERS: dict[Any, Any] = {}
+@functools.cache
+def info_fields(dtype: np.dtype) -> tuple[str, ...]:
+    """The record's fields that the info carries, in the record's order: every field of the
+    handshake's table (the record's one field list, ``protocol/src/record.rs``) but the step's
+    return values."""
+    return tuple(k for k in dtype.names or () if k not in NOT_INFO)
 
 
-def _picker(dtype: Any) -> Any:
-    """Picks the single env's info fields out of a record's ``tolist()`` values (built once per dtype)."""
-    pick = _PICKERS.get(dtype)
-    if pick is None:
-        pick = _PICKERS[dtype] = operator.itemgetter(
-            *(dtype.names.index(k) for k in SINGLE_INFO_FIELDS)
-        )
-    return pick
+@functools.cache
+def vector_info_keys(dtype: np.dtype) -> tuple[tuple[str, str], ...]:
+    """Record field → the vector env's info key. The episode counter is ``episode_index``:
+    gymnasium reserves ``episode`` for RecordEpisodeStatistics (and CleanRL-style
+    ``info["episode"]["r"]``)."""
+    return tuple((k, "episode_index" if k == "episode" else k) for k in info_fields(dtype))
 
 
-def _info_of(values: tuple, pick: Any) -> dict[str, Any]:
-    info = dict(zip(SINGLE_INFO_FIELDS, pick(values)))
+@functools.cache
+def single_info_fields(dtype: np.dtype) -> tuple[str, ...]:
+    """The single env's info fields: no episode counter (gymnasium wants equal infos for equal
+    seeds)."""
+    return tuple(k for k in info_fields(dtype) if k != "episode")
+
+
+#: Info fields that do not always exist, each with the boolean info key that says whether it does
+#: (the same key for the reference law's three): Z at the reference horizon (not when the horizon
+#: misses the line), the laps (closed tracks only) and the reference law's command (none with
+#: ``reference_k=None``). Where one does not exist, its value is :data:`MISSING`, never NaN.
+OPTIONAL_INFO = {
+    "z_exact": "z_exact_valid",
+    "laps": "laps_valid",
+    "reference_omega": "reference_valid",
+    "reference_v": "reference_valid",
+    "reference_pan": "reference_valid",
+}
+#: The value of an info field that does not exist (see :data:`OPTIONAL_INFO`).
+MISSING = 0.0
+
+
+def vector_infos(records: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
+    """The vector env's info dict of a batch of records: one array per key, with ``mask`` as
+    every key's ``_key``. Integers are int64, ``line_visible`` is bool, and the fields of
+    :data:`OPTIONAL_INFO` are :data:`MISSING` where their boolean says they do not exist."""
+    infos: dict[str, Any] = {}
+    for field, key in vector_info_keys(records.dtype):
+        col = records[field]
+        if key == "line_visible":
+            value = col.astype(bool)
+        elif col.dtype.kind in "iu":
+            value = col.astype(np.int64)
+        elif field in OPTIONAL_INFO:
+            ok = np.isfinite(col)
+            flag = OPTIONAL_INFO[field]
+            infos[flag] = ok & infos[flag] if flag in infos else ok
+            infos[f"_{flag}"] = mask
+            value = np.where(ok, col, MISSING)
+        else:
+            value = col.copy()
+        infos[key] = value
+        infos[f"_{key}"] = mask
+    return infos
+
+
+@functools.cache
+def _picker(dtype: np.dtype) -> tuple[tuple[str, ...], Any]:
+    """The single env's info fields and what picks them out of a record's ``tolist()`` values
+    (built once per dtype)."""
+    names = single_info_fields(dtype)
+    return names, operator.itemgetter(*(dtype.names.index(k) for k in names))
+
+
+def _info_of(values: Any, pick: tuple[tuple[str, ...], Any]) -> dict[str, Any]:
+    names, getter = pick
+    info = dict(zip(names, getter(values), strict=True))
     info["line_visible"] = bool(info["line_visible"])
+    # as vector_infos does, for Python scalars (the integers are Python ints already)
+    for field, flag in OPTIONAL_INFO.items():
+        ok = math.isfinite(info[field])
+        info[flag] = ok and info.get(flag, True)
+        if not ok:
+            info[field] = MISSING
     return info
 
 
