@@ -4,8 +4,8 @@ all measured in this run.
     python python-client/benchmarks/bench.py            # every figure, 5 repetitions (~10 minutes)
     python python-client/benchmarks/bench.py --quick    # shorter repetitions, a smaller sweep
     python python-client/benchmarks/bench.py --table    # the README's table of docs/bench_results.json
-    python python-client/benchmarks/bench.py --clients  # the RL libraries' ways in beside the raw env
-    python python-client/benchmarks/bench.py --clients-table   # docs/bench_clients.json as a table
+    python python-client/benchmarks/bench.py --clients  # RL libraries beside the raw env
+    python python-client/benchmarks/bench.py --clients-table  # docs/bench_clients.json
 
 Each figure is measured 5 times (``--reps``): the median, and the spread as min–max. Ratios to
 the numpy baseline and to the bounds come from the same run, so they hold on a loaded machine
