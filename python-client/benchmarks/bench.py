@@ -790,8 +790,8 @@ def main() -> None:
     p.add_argument(
         "--clients",
         action="store_true",
-        help="only the RL clients beside the raw vector env (N=64 and 1024, 80x60, random actions); "
-        "adds this run to docs/bench_clients.json",
+        help="only the RL clients beside the raw vector env (N=64 and 1024, 80x60, random "
+        "actions); adds this run to docs/bench_clients.json",
     )
     p.add_argument(
         "--clients-table",
