@@ -1,11 +1,11 @@
 """Env-steps per second of the linefollow envs, next to a pure-numpy env and the memory bounds,
 all measured in this run.
 
-    python python-client/benchmarks/bench.py            # every figure, 5 repetitions (~10 minutes)
-    python python-client/benchmarks/bench.py --quick    # shorter repetitions, a smaller sweep
-    python python-client/benchmarks/bench.py --table    # the README's table of docs/bench_results.json
-    python python-client/benchmarks/bench.py --clients  # RL libraries beside the raw env
-    python python-client/benchmarks/bench.py --clients-table  # docs/bench_clients.json
+    python python-client/perf/bench.py            # every figure, 5 repetitions (~10 minutes)
+    python python-client/perf/bench.py --quick    # shorter repetitions, a smaller sweep
+    python python-client/perf/bench.py --table    # the README's table of docs/bench_results.json
+    python python-client/perf/bench.py --clients  # RL libraries beside the raw env
+    python python-client/perf/bench.py --clients-table  # docs/bench_clients.json
 
 Each figure is measured 5 times (``--reps``): the median, and the spread as min–max. Ratios to
 the numpy baseline and to the bounds come from the same run, so they hold on a loaded machine
@@ -38,7 +38,7 @@ try:
 except ImportError:
     sys.path.insert(0, str(ROOT / "python-client" / "python"))
     import linefollow
-from numpy_env import NumpyLineFollowEnv
+from numpy_env import NumpyLineFollowEnv  # noqa: E402 - the pure-numpy env beside this script
 
 TRACK = "circle:radius=0.8"
 RESOLUTIONS = [(80, 60), (160, 120), (320, 240), (640, 480)]
@@ -50,7 +50,7 @@ results: list[dict[str, Any]] = []
 
 def machine() -> dict[str, Any]:
     model = next(
-        (l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")),
+        (x.split(":", 1)[1].strip() for x in open("/proc/cpuinfo") if x.startswith("model name")),
         platform.processor(),
     )
     return {
@@ -745,7 +745,8 @@ def plot(path: Path) -> None:
 
 
 def markdown_table(doc: dict[str, Any]) -> str:
-    """The README's table of a results file: every figure but the sweep and the bounds (the plot's)."""
+    """The README's table of a results file: every figure but the sweep and the bounds (the
+    plot's)."""
     rows = [
         "| section | figure | median | min – max | × numpy | target |",
         "|---|---|---:|---:|---:|---|",
@@ -764,7 +765,8 @@ def markdown_table(doc: dict[str, Any]) -> str:
         )
         name = re.sub(r"(\d+)x(\d+)", "\\1×\\2", r["name"])
         rows.append(
-            f"| {r['section']} | {name} | {median} | {fmt(r['min'])} – {fmt(r['max'])} | {x} | {target} |"
+            f"| {r['section']} | {name} | {median} | {fmt(r['min'])} – {fmt(r['max'])} | {x} | "
+            f"{target} |"
         )
     return "\n".join(rows)
 
@@ -779,7 +781,8 @@ def main() -> None:
         type=Path,
         const=ROOT / "docs" / "bench_results.json",
         default=None,
-        help="print the README's table of a results file (default docs/bench_results.json) and measure nothing",
+        help="print the README's table of a results file (default docs/bench_results.json) and"
+        " measure nothing",
     )
     p.add_argument("--quick", action="store_true", help="0.3 s per repetition and a smaller sweep")
     p.add_argument("--reps", type=int, default=5)
@@ -811,7 +814,8 @@ def main() -> None:
     secs = 0.3 if args.quick else 1.0
     start = machine()
     print(
-        f"# {start['cpu']}, {start['cores']} cores, load average {start['load_average']}, python {start['python']}, numpy {start['numpy']}, gymnasium {start['gymnasium']}",
+        f"# {start['cpu']}, {start['cores']} cores, load average {start['load_average']}, python "
+        f"{start['python']}, numpy {start['numpy']}, gymnasium {start['gymnasium']}",
         flush=True,
     )
     print(f"# {args.reps} repetitions of {secs} s each: median [min – max]", flush=True)
