@@ -2,6 +2,8 @@
 # Every test of the project, from a fresh clone (this is the README's test command; .ci/run calls it).
 # It installs everything it needs itself (crates by cargo, Python packages into fresh venvs):
 # --8<-- [start:steps]
+#   0. the gates: cargo fmt, cargo clippy -D warnings (ruff format, ruff check and mypy come with
+#      the first venv, in 6a);
 #   1. the Rust toolchain floor: the workspace's rust-version against every locked dependency;
 #   2. the Rust workspace: unit tests, the paper's predictions, determinism, bad input, the reward
 #      (the golden frames twice: with the SIMD kernels and with the portable loops);
@@ -56,6 +58,10 @@ make_venv() {
     "$dir/bin/python" -c 'import gymnasium, linefollow, sys; print("python", sys.version.split()[0], "gymnasium", gymnasium.__version__, "linefollow", linefollow.__version__)'
 }
 
+section "0. Gates: cargo fmt --check, cargo clippy -D warnings"
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
 section "1. Rust toolchain floor (rust-version vs Cargo.lock)"
 python3 scripts/check_msrv.py
 
@@ -97,6 +103,12 @@ section "5. Python floor (requires-python vs the package index)"
 
 section "6a. pytest, newest gymnasium (.venv)"
 make_venv .venv
+# The Python gates, configured in the root pyproject.toml (mypy needs the package's dependencies,
+# which this venv has). The versions are pinned so that a new release cannot fail an old commit.
+.venv/bin/python -m pip install --quiet "ruff==0.17.8" "mypy==2.5.0"
+.venv/bin/ruff format --check .
+.venv/bin/ruff check .
+.venv/bin/mypy
 run_pytest .venv/bin/python tests
 
 section "6b. pytest, gymnasium 1.2.2 (.venv-gym1.2.2)"
