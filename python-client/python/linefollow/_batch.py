@@ -14,6 +14,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from . import _protocol as P
+from ._session import per_env_seeds
 from .vector import LineFollowVectorEnv
 
 
@@ -70,19 +71,8 @@ class Batch:
         again unless a seed is given for them; when that leaves none, nothing is sent."""
         n = self.num_envs
         mask = self._all if mask is None else np.asarray(mask, dtype=bool).reshape(n)
-        if seed is None:
-            seeds: list[int | None] = [None] * n
-        elif isinstance(seed, (int, np.integer)):
-            if seed < 0:
-                raise ValueError(f"seed must be a non-negative integer, got {seed}")
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed needs {n} entries (one per env), got {len(seeds)}")
+        seeds = per_env_seeds(seed, n)
         has = np.array([s is not None for s in seeds], dtype=bool)
-        if any(s is not None and s < 0 for s in seeds):
-            raise ValueError(f"seeds must be non-negative integers, got {seeds}")
         todo = mask & (~self.pending | has)
         self.pending &= ~mask
         if not todo.any() and self.reply is not None:

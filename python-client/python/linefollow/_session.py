@@ -8,6 +8,7 @@ import math
 import operator
 import os
 import secrets
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -57,6 +58,23 @@ def open_connection(
         connect_timeout=connect_timeout,
         config=build_config(config_kwargs, owner),
     )
+
+
+def per_env_seeds(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
+    """One seed per env (``None``: the env's own stream): an int gives env i ``seed + i``, a
+    sequence one per env. ValueError for a negative seed or a sequence of another length."""
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, (int, np.integer)):
+        if seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed}")
+        return [int(seed) + i for i in range(n)]
+    seeds = list(seed)
+    if len(seeds) != n:
+        raise ValueError(f"seed needs {n} entries (one per env), got {len(seeds)}")
+    if any(s is not None and s < 0 for s in seeds):
+        raise ValueError(f"seeds must be non-negative integers, got {seeds}")
+    return seeds
 
 
 def _check_num_envs(num_envs: Any) -> None:

@@ -15,7 +15,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import _protocol as P
 from ._client import guard_transition
-from ._session import ActionMap, open_connection, vector_infos
+from ._session import ActionMap, open_connection, per_env_seeds, vector_infos
 from .render import centre_line_of
 
 if TYPE_CHECKING:
@@ -183,16 +183,7 @@ class LineFollowVectorEnv(VectorEnv):
         options: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
         n = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * n
-        elif isinstance(seed, (int, np.integer)):
-            if seed < 0:
-                raise ValueError(f"seed must be a non-negative integer, got {seed}")
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"reset(seed=list) needs {n} seeds, got {len(seeds)}")
+        seeds = per_env_seeds(seed, n)
         if isinstance(seed, (int, np.integer)):
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(int(seed))
         mask = self._ones

@@ -25,48 +25,16 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..evaluation import (
-    CONDITIONS,
-    DEFAULT_SUITE,
-    SUITE_VERSION,
-    TRACKS,
-    Condition,
-    Contender,
-    Results,
-    Suite,
-    Trace,
-    TrackCase,
-    episode_metrics,
-    from_callable,
-    kz,
-    paper,
-    random_policy,
-    run_suite,
-    section6,
-)
+from .. import evaluation
+from ..evaluation import *  # noqa: F403 - the benchmark's API is the evaluation core's and more
+from ..evaluation import DEFAULT_SUITE, Results, Suite, run_suite
 from .loaders import from_file, from_sb3_file, resolve
 
 __all__ = [
-    "CONDITIONS",
-    "DEFAULT_SUITE",
-    "SUITE_VERSION",
-    "TRACKS",
-    "Condition",
-    "Contender",
-    "Results",
-    "Suite",
-    "Trace",
-    "TrackCase",
-    "episode_metrics",
-    "from_callable",
+    *evaluation.__all__,
     "from_file",
     "from_sb3_file",
-    "kz",
-    "paper",
-    "random_policy",
-    "resolve",
     "run_benchmark",
-    "section6",
     "write_outputs",
 ]
 
