@@ -17,12 +17,13 @@ import time
 from pathlib import Path
 
 TESTS = Path(__file__).resolve().parents[1] / "tests"
-sys.path.insert(0, str(TESTS))
-sys.path.insert(0, str(TESTS.parent / "python-client" / "python"))
+# the fault-injection helpers are the package tests/faults; linefollow comes from the venv or
+# from the source tree
+sys.path[:0] = [str(TESTS), str(TESTS.parent / "python-client" / "python")]
 
-import lf_fuzz  # noqa: E402
 import linefollow  # noqa: E402
 import numpy as np  # noqa: E402
+from faults import fuzz  # noqa: E402
 
 
 def main() -> int:
@@ -42,14 +43,14 @@ def main() -> int:
         deadline = time.monotonic() + 10
         while True:
             try:
-                lf_fuzz.RawClient(name, n).close()
+                fuzz.RawClient(name, n).close()
                 break
             except Exception:
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.02)
         t0 = time.monotonic()
-        result = lf_fuzz.fuzz(name, n, args.requests, seed=args.seed)
+        result = fuzz.fuzz(name, n, args.requests, seed=args.seed)
         result["wall_s"] = round(time.monotonic() - t0, 1)
         result["server_alive"] = proc.poll() is None
         good = linefollow.LineFollowVectorEnv(num_envs=n, server_name=name)

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Kill loops: every fault scenario of tests/lf_scenarios.py, 100 runs each (``--runs``).
+"""Kill loops: every fault scenario of tests/scenarios.py, 100 runs each (``--runs``).
 
     python scripts/kill_loops.py [--runs 100] [--only server-sigkill,ctrl-c] [--json out.json]
 
@@ -16,11 +16,12 @@ import time
 from pathlib import Path
 
 TESTS = Path(__file__).resolve().parents[1] / "tests"
-sys.path.insert(0, str(TESTS))
-sys.path.insert(0, str(TESTS.parent / "python-client" / "python"))
+# the fault-injection helpers are the package tests/faults; linefollow comes from the venv or
+# from the source tree
+sys.path[:0] = [str(TESTS), str(TESTS.parent / "python-client" / "python")]
 
-import lf_scenarios  # noqa: E402
-from lf_sandbox import USERS, Sandbox, can_switch_users  # noqa: E402
+from faults import scenarios  # noqa: E402
+from faults.sandbox import USERS, Sandbox, can_switch_users  # noqa: E402
 
 
 def main() -> int:
@@ -31,10 +32,10 @@ def main() -> int:
     ap.add_argument("--only", default="", help="comma-separated scenario names (default: all)")
     ap.add_argument("--json", help="write every scenario's full result here")
     args = ap.parse_args()
-    names = [n for n in args.only.split(",") if n] or list(lf_scenarios.SCENARIOS)
-    unknown = sorted(set(names) - set(lf_scenarios.SCENARIOS))
+    names = [n for n in args.only.split(",") if n] or list(scenarios.SCENARIOS)
+    unknown = sorted(set(names) - set(scenarios.SCENARIOS))
     if unknown:
-        ap.error(f"unknown scenarios {unknown}; known: {sorted(lf_scenarios.SCENARIOS)}")
+        ap.error(f"unknown scenarios {unknown}; known: {sorted(scenarios.SCENARIOS)}")
     import linefollow
 
     box = Sandbox(linefollow.find_server()) if can_switch_users() else None
@@ -53,7 +54,7 @@ def main() -> int:
             doc = (
                 box.scenario(USERS[0], name, str(args.runs), timeout=3600)
                 if box
-                else lf_scenarios.SCENARIOS[name](args.runs)
+                else scenarios.SCENARIOS[name](args.runs)
             )
             doc["wall_s"] = round(time.monotonic() - t0, 1)
             results.append(doc)

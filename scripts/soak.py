@@ -15,10 +15,11 @@ import sys
 from pathlib import Path
 
 TESTS = Path(__file__).resolve().parents[1] / "tests"
-sys.path.insert(0, str(TESTS))
-sys.path.insert(0, str(TESTS.parent / "python-client" / "python"))
+# the fault-injection helpers are the package tests/faults; linefollow comes from the venv or
+# from the source tree
+sys.path[:0] = [str(TESTS), str(TESTS.parent / "python-client" / "python")]
 
-import lf_soak  # noqa: E402
+from faults import soak  # noqa: E402
 
 
 def main() -> int:
@@ -43,7 +44,7 @@ def main() -> int:
             flush=True,
         )
 
-    report = lf_soak.soak(
+    report = soak.soak(
         args.env_steps,
         num_envs=args.num_envs,
         width=w,

@@ -2,7 +2,7 @@
 requests, several clients and servers, and a soak.
 
 When the tests run as root (CI), the fault scenarios run as an unprivileged test user (see
-lf_sandbox.py): its iceoryx2 namespace is its own, so the files counted are the scenario's alone
+faults/sandbox.py): its iceoryx2 namespace is its own, so the files counted are the scenario's alone
 whatever else runs on the machine, and the per-user namespace is exercised by a real user.
 The long forms are scripts/kill_loops.py, scripts/soak.py and scripts/fuzz_wire.py.
 """
@@ -15,14 +15,12 @@ import subprocess
 import time
 import warnings
 
-import lf_fuzz
-import lf_scenarios
-import lf_soak
 import linefollow
 import numpy as np
 import pytest
 from conftest import SMALL
-from lf_sandbox import USERS, Sandbox, can_switch_users, ensure_user
+from faults import fuzz, scenarios, soak
+from faults.sandbox import USERS, Sandbox, can_switch_users, ensure_user
 from linefollow import _protocol as P
 
 
@@ -40,7 +38,7 @@ def run_scenario(sandbox, name, runs):
     """The scenario as the first test user when we are root, else as ourselves."""
     if sandbox is not None:
         return sandbox.scenario(USERS[0], name, str(runs))
-    return lf_scenarios.SCENARIOS[name](runs)
+    return scenarios.SCENARIOS[name](runs)
 
 
 def assert_all_ok(doc):
@@ -91,15 +89,15 @@ def test_a_scenario_child_that_goes_silent_is_reported_hung_with_its_python_stac
         "print('ready', flush=True)\nimport time\n"
         "def stuck_in_here():\n    time.sleep(120)\nstuck_in_here()\n"
     )
-    child, lines = lf_scenarios.spawn_child(code)
+    child, lines = scenarios.spawn_child(code)
     try:
         assert lines.next() == "ready\n"
         t0 = time.monotonic()
-        with pytest.raises(lf_scenarios.ChildHung) as hung:
+        with pytest.raises(scenarios.ChildHung) as hung:
             lines.next(timeout=1.0)
         assert time.monotonic() - t0 < 30.0
     finally:
-        lf_scenarios.reap(child)
+        scenarios.reap(child)
     assert "stuck_in_here" in str(hung.value) and "said nothing for 1 s" in str(hung.value), (
         hung.value
     )
@@ -125,11 +123,11 @@ def test_a_dead_server_is_noticed_and_close_returns_even_with_popens_waitpid_loc
         "print(json.dumps({'raised': raised, 'noticed_s': noticed, 'closed_s': time.monotonic() - "
         "t0}), flush=True)\n"
     )
-    child, lines = lf_scenarios.spawn_child(code)
+    child, lines = scenarios.spawn_child(code)
     try:
         doc = json.loads(lines.next(timeout=30.0))
     finally:
-        lf_scenarios.reap(child)
+        scenarios.reap(child)
     assert (
         doc["raised"] == "ServerDiedError" and doc["noticed_s"] < 2.0 and doc["closed_s"] < 10.0
     ), doc
@@ -155,7 +153,7 @@ def test_close_leaves_no_resource_warning():
 
 
 def test_a_copy_false_view_kept_after_close_stays_readable_and_its_memory_goes_with_it():
-    baseline = lf_scenarios.warm_baseline()
+    baseline = scenarios.warm_baseline()
     envs = linefollow.LineFollowVectorEnv(num_envs=2, copy=False, **SMALL)
     obs, _ = envs.reset(seed=0)
     expected = np.array(obs)
@@ -165,11 +163,11 @@ def test_a_copy_false_view_kept_after_close_stays_readable_and_its_memory_goes_w
     assert int(obs.sum()) == int(expected.sum())
     del obs
     gc.collect()
-    assert lf_scenarios.settle(baseline, 2.0) == set()
+    assert scenarios.settle(baseline, 2.0) == set()
 
 
 def test_close_after_the_server_was_killed_releases_the_client_and_the_dead_servers_files():
-    baseline = lf_scenarios.warm_baseline()
+    baseline = scenarios.warm_baseline()
     envs = linefollow.LineFollowVectorEnv(num_envs=2, **SMALL)
     envs.reset(seed=0)
     os.kill(envs._conn.server_pid, signal.SIGKILL)
@@ -179,7 +177,7 @@ def test_close_after_the_server_was_killed_releases_the_client_and_the_dead_serv
     envs.close()
     # Even with the exception (and its traceback) still referenced, nothing is left.
     assert caught.value is not None
-    assert lf_scenarios.own_files() - baseline == set()
+    assert scenarios.own_files() - baseline == set()
 
 
 def test_close_stops_its_server_at_once_even_when_a_lost_request_holds_the_only_slot():
@@ -283,7 +281,7 @@ def _wait_for_services(name):
     deadline = time.monotonic() + 10
     while time.monotonic() < deadline:
         try:
-            return lf_fuzz.RawClient(name, 3)
+            return fuzz.RawClient(name, 3)
         except Exception:  # noqa: BLE001 - not up yet
             time.sleep(0.02)
     raise TimeoutError(name)
@@ -294,7 +292,7 @@ def test_malformed_requests_are_each_refused_and_a_good_client_still_gets_uncorr
     proc = _serve(name, 3)
     try:
         _wait_for_services(name).close()
-        result = lf_fuzz.fuzz(name, 3, requests=500, seed=1)
+        result = fuzz.fuzz(name, 3, requests=500, seed=1)
         assert not result["problems"], result
         assert result["requests"] == 500 and result["answered_with_error"] >= 400, result
         assert len(result["cases"]) == 11, result
@@ -369,7 +367,7 @@ def test_sixteen_servers_side_by_side_each_env_gets_its_own_frames():
 
 @pytest.mark.slow
 def test_soak_half_a_million_env_steps_rss_flat_fds_and_shm_constant():
-    report = lf_soak.soak(500_000, num_envs=64, width=32, height=24, samples=20)
+    report = soak.soak(500_000, num_envs=64, width=32, height=24, samples=20)
     summary = {k: v for k, v in report.items() if k != "trace"}
     assert report["env_steps"] >= 499_000
     assert report["client_rss_drift"] <= 0.05 and report["server_rss_drift"] <= 0.05, summary

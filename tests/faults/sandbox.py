@@ -25,7 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
+ROOT = HERE.parents[1]
 PACKAGE = ROOT / "python-client" / "python" / "linefollow"
 #: What `import linefollow` needs besides the standard library.
 DEPENDENCIES = (
@@ -91,7 +91,7 @@ class Sandbox:
         shutil.copytree(
             PACKAGE, self.site / "linefollow", ignore=shutil.ignore_patterns("__pycache__")
         )
-        for helper in ("lf_scenarios.py",):
+        for helper in ("scenarios.py",):
             shutil.copy2(HERE / helper, self.dir / helper)
         self.server = str(self.dir / "sim-server")
         shutil.copy2(server_binary, self.server)
@@ -173,10 +173,10 @@ class Sandbox:
         return done
 
     def scenario(self, user: str, name: str, *args: str, timeout: float = 600) -> dict:
-        """Runs ``lf_scenarios.py NAME ARGS`` as ``user``; returns the JSON document it prints
+        """Runs ``scenarios.py NAME ARGS`` as ``user``; returns the JSON document it prints
         last."""
         done = self.run(
-            user, [self.python, str(self.dir / "lf_scenarios.py"), name, *args], timeout=timeout
+            user, [self.python, str(self.dir / "scenarios.py"), name, *args], timeout=timeout
         )
         return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -186,7 +186,6 @@ class Sandbox:
 
 def remove_namespace(uid: int) -> None:
     """Deletes what a test user's iceoryx2 namespace holds (between test sessions)."""
-    sys.path.insert(0, str(PACKAGE.parent))
     from linefollow import _protocol as P
 
     ns = P.namespace(uid)

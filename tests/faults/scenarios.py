@@ -2,7 +2,8 @@
 
 Used by tests/test_reliability.py (a few runs, as an unprivileged user when the tests run as
 root, so that the files counted belong to the scenario alone) and by scripts/kill_loops.py (100
-runs). Run as ``python lf_scenarios.py NAME [RUNS]``: prints one JSON document.
+runs). Run as ``python scenarios.py NAME [RUNS]`` (with ``linefollow`` importable, as in a
+sandbox): prints one JSON document.
 
 Files are counted in this user's iceoryx2 namespace only: ``/dev/shm/<prefix>*`` and the node and
 service records under its root path.
@@ -24,12 +25,6 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
-
-if __name__ == "__main__" and "linefollow" not in sys.modules:
-    try:
-        import linefollow  # noqa: F401
-    except ImportError:  # from the source tree
-        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python-client" / "python"))
 
 import linefollow
 import numpy as np
