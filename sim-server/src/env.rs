@@ -45,6 +45,22 @@ pub enum EnvCommand {
     Keep,
 }
 
+impl EnvCommand {
+    /// The closed loop on the served reference law's ω: a reset where the record's episode
+    /// ended, else a step at its `reference_omega` (speed V0, the pan held).
+    pub fn follow_reference(r: &EnvRecord) -> EnvCommand {
+        if r.terminated != 0 || r.truncated != 0 {
+            EnvCommand::Reset { seed: None }
+        } else {
+            EnvCommand::Step {
+                omega: r.reference_omega,
+                v: None,
+                pan: None,
+            }
+        }
+    }
+}
+
 /// A bad command, reported before any environment is changed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepError {

@@ -48,21 +48,8 @@ fn rollout(seeds: &[u64], threads: usize, steps: usize) -> Vec<(Vec<u8>, Vec<u8>
     b.apply(&resets).unwrap();
     record(&b, &mut history);
     for _ in 0..steps {
-        let commands: Vec<EnvCommand> = b
-            .records
-            .iter()
-            .map(|r| {
-                if r.terminated != 0 || r.truncated != 0 {
-                    EnvCommand::Reset { seed: None }
-                } else {
-                    EnvCommand::Step {
-                        omega: r.reference_omega,
-                        v: None,
-                        pan: None,
-                    }
-                }
-            })
-            .collect();
+        let commands: Vec<EnvCommand> =
+            b.records.iter().map(EnvCommand::follow_reference).collect();
         b.apply(&commands).unwrap();
         record(&b, &mut history);
     }

@@ -203,21 +203,8 @@ fn full_randomization_is_deterministic_for_one_env_against_eight() {
                 frames.extend_from_slice(b.frame(i));
                 records.extend(b.records[i].to_bytes());
             }
-            let commands: Vec<EnvCommand> = b
-                .records
-                .iter()
-                .map(|r| {
-                    if r.terminated != 0 || r.truncated != 0 {
-                        EnvCommand::Reset { seed: None }
-                    } else {
-                        EnvCommand::Step {
-                            omega: r.reference_omega,
-                            v: None,
-                            pan: None,
-                        }
-                    }
-                })
-                .collect();
+            let commands: Vec<EnvCommand> =
+                b.records.iter().map(EnvCommand::follow_reference).collect();
             b.apply(&commands).unwrap();
         }
         history
