@@ -19,8 +19,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--policy",
         action="append",
         default=None,
-        help="kz, section6, paper, random, zero, or a saved policy file (.npz, or a PPO model .zip"
-        " with the sb3 extra); repeat it (default: kz, section6, paper, random)",
+        help="kz, section6, paper, random, zero, or a saved policy file (.npz; a .pt agent of"
+        " linefollow.learn.train with the train extra; a PPO model .zip with the sb3 extra);"
+        " repeat it (default: kz, section6, paper, random)",
     )
     p.add_argument(
         "--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)"

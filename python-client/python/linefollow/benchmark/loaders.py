@@ -1,5 +1,6 @@
-"""Saved policies as contenders: a :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``)
-or a PPO model (``.zip``, with the ``sb3`` extra). These sit above :mod:`linefollow.learn`, which
+"""Saved policies as contenders: a :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``),
+an agent of ``python -m linefollow.learn.train`` (``.pt``, with torch: the ``train`` extra) or a
+PPO model (``.zip``, with the ``sb3`` extra). These sit above :mod:`linefollow.learn`, which
 sits above :mod:`linefollow.evaluation`."""
 
 from __future__ import annotations
@@ -39,8 +40,26 @@ def from_sb3_file(path: str | Path, name: str | None = None) -> Contender:
     return c
 
 
+#: What a user without torch is told when asked to benchmark a ``.pt`` agent.
+TORCH_HINT = (
+    "benchmarking an agent of linefollow.learn.train (.pt) needs torch:"
+    " pip install 'linefollow[train]'"
+)
+
+
+def from_torch_file(path: str | Path, name: str | None = None) -> Contender:
+    """An agent saved by :mod:`linefollow.learn.train` (``.pt``; torch only)."""
+    try:
+        from ..learn import torch_agent
+    except ImportError as exc:
+        raise ImportError(f"{TORCH_HINT} ({exc})") from exc
+    c = from_callable(torch_agent.load(path, name), name or Path(path).stem)
+    c.description["file"] = str(path)
+    return c
+
+
 def resolve(spec: Any) -> Contender:
-    """A contender from a law's name, a saved policy file (``.npz``, or a PPO ``.zip``), a
+    """A contender from a law's name, a saved policy file (``.npz``, ``.pt`` or a PPO ``.zip``), a
     contender or a callable (names and callables as
     :func:`linefollow.evaluation.contenders.resolve`)."""
     if isinstance(spec, (str, Path)):
@@ -48,9 +67,11 @@ def resolve(spec: Any) -> Contender:
         if s in contenders.NAMED:
             return contenders.NAMED[s]()
         if Path(s).is_file():
-            return from_sb3_file(s) if s.endswith(".zip") else from_file(s)
+            if s.endswith(".zip"):
+                return from_sb3_file(s)
+            return from_torch_file(s) if s.endswith(".pt") else from_file(s)
         raise ValueError(
             f"unknown policy {s!r}: give one of {sorted(contenders.NAMED)} or the path of a saved"
-            " policy (.npz, or a PPO .zip)"
+            " policy (.npz, a .pt agent, or a PPO .zip)"
         )
     return contenders.resolve(spec)

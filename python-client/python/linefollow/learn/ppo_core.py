@@ -186,8 +186,10 @@ class FrameStack:
 class RowStack:
     """The ``"rows"`` observation: ``stack`` frames as row bands, oldest first, then ω / max_omega.
 
-    ``frames`` (N, H, W, 1) uint8 in; ``(N, stack · H/row_block · W + 1)`` float32 out. At an
-    episode start (``reset(mask, frames)``) the history is filled with the first frame.
+    ``frames`` (N, H, W, 1) uint8 in; ``(N, stack · H/row_block · W/col_block + 1)`` float32
+    out. At an episode start (``reset(mask, frames)``) the history is filled with the first frame.
+    ``col_block`` > 1 averages each band's columns in blocks too (a smaller input: the renderer's
+    pixels are area averages, so the line's sub-pixel position survives as grey levels).
 
     ``row_norm`` says how a band's ground is taken out:
     - ``"median"``: minus the band's median grey level, / SCALE (a lighting offset cancels);
@@ -210,11 +212,16 @@ class RowStack:
         max_omega: float = 2.0,
         row_block: int = 4,
         row_norm: str = "median",
+        col_block: int = 1,
     ) -> None:
         if stack < 1:
             raise ValueError(f"stack must be >= 1 frame, got {stack}")
         if row_block < 1 or height % row_block:
             raise ValueError(f"row_block must divide the frame height {height}, got {row_block}")
+        if col_block < 1 or width % col_block:
+            raise ValueError(f"col_block must divide the frame width {width}, got {col_block}")
+        self.col_block = col_block
+        width //= col_block
         if row_norm not in self.ROW_NORMS:
             raise ValueError(f"row_norm must be one of {self.ROW_NORMS}, got {row_norm!r}")
         if row_norm == "ramp" and width < 4:
@@ -234,11 +241,12 @@ class RowStack:
         return (self.buf.shape[1],)
 
     def features(self, frames: np.ndarray) -> np.ndarray:
-        """(N, H, W, 1) uint8 → (N, rows · W) float32: block-averaged rows minus their median, /
-        SCALE."""
+        """(N, H, W, 1) uint8 → (N, rows · W / col_block) float32: block-averaged rows (and
+        columns, ``col_block`` > 1) with their ground taken out (``row_norm``)."""
         f = np.asarray(frames, dtype=np.float32)[..., 0]
         n = f.shape[0]
-        r = f.reshape(n, self.rows, self.row_block, self.width).mean(axis=2)
+        cb = self.col_block
+        r = f.reshape(n, self.rows, self.row_block, self.width, cb).mean(axis=(2, 4))
         if self.row_norm == "median":
             r -= np.median(r, axis=2, keepdims=True)
             return (r / self.SCALE).reshape(n, self.per_frame)
@@ -297,12 +305,15 @@ class AgentState:
         row_block: int = 4,
         start: tuple[int, float] = (0, 0.0),
         row_norm: str = "median",
+        col_block: int = 1,
     ) -> None:
         self.limiter = RateLimiter(num_envs, max_omega, max_rate, action, *start)
         if features == "frames":
             self.frames: Any = FrameStack(num_envs, height, width, stack, max_omega)
         elif features == "rows":
-            self.frames = RowStack(num_envs, height, width, stack, max_omega, row_block, row_norm)
+            self.frames = RowStack(
+                num_envs, height, width, stack, max_omega, row_block, row_norm, col_block
+            )
         else:
             raise ValueError(f"features must be 'frames' or 'rows', got {features!r}")
 
@@ -324,15 +335,20 @@ class AgentState:
             recipe.get("row_block", 4),
             start,
             recipe.get("row_norm", "median"),
+            recipe.get("col_block", 1),
         )
 
     def observe(self, frames: np.ndarray, starts: np.ndarray | None = None) -> np.ndarray:
         out = self.frames.push(frames, self.limiter.omega)
         if starts is not None and np.any(starts):
-            # an episode that just began has no history: fill it with its first frame, ω = 0
-            self.limiter.reset(starts)
-            out = self.frames.reset(frames, self.limiter.omega, starts)
+            out = self.restart(frames, starts)
         return out
+
+    def restart(self, frames: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        """Begins the episodes of ``starts``: an episode that just began has no history, so it is
+        filled with its first frame (``frames``, every env's), and its applied ω is 0."""
+        self.limiter.reset(starts)
+        return self.frames.reset(frames, self.limiter.omega, starts)
 
     def act(self, targets: np.ndarray) -> np.ndarray:
         return self.limiter(targets)

@@ -1,0 +1,134 @@
+"""The agent of :mod:`linefollow.learn.train` in plain torch: its networks, its file (``.pt``) and
+the benchmark controller that loads it (torch only: no TorchRL, no SB3).
+
+The controller is the network plus :class:`~linefollow.learn.ppo_core.AgentState` (the row bands
+of the last frames, the applied ω and the action-rate limit), the same object in training and in
+evaluation, so what is evaluated is what was trained.
+
+The file is ``torch.save`` of a dict of tensors and strings only, read back with
+``weights_only=True`` (no pickled code): ``format``, ``format_version``, ``recipe`` (JSON: every
+setting the agent needs) and ``actor`` (the policy network's weights).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+try:
+    import torch
+    from torch import nn
+except ImportError as exc:  # the message names the extra
+    raise ImportError(
+        f"linefollow.learn.torch_agent needs torch: pip install 'linefollow[train]' ({exc})"
+    ) from exc
+
+from .ppo_core import AgentState, downsample, episode_starts
+
+FORMAT = "linefollow-torch-agent"
+FORMAT_VERSION = 1
+
+
+def mlp(inputs: int, hidden: Sequence[int], outputs: int) -> nn.Sequential:
+    """tanh MLP; the last layer's weights start small (a near-zero first policy and value)."""
+    layers: list[nn.Module] = []
+    width = inputs
+    for h in hidden:
+        layers += [nn.Linear(width, h), nn.Tanh()]
+        width = h
+    last = nn.Linear(width, outputs)
+    nn.init.orthogonal_(last.weight, 0.01)
+    nn.init.zeros_(last.bias)
+    return nn.Sequential(*layers, last)
+
+
+class Actor(nn.Module):
+    """Observation → (loc, scale) of a Gaussian over the target action; the scale is one learned
+    parameter (state-independent, as SB3's and CleanRL's PPO)."""
+
+    def __init__(self, inputs: int, hidden: Sequence[int], log_std_init: float = -2.0) -> None:
+        super().__init__()
+        self.body = mlp(inputs, hidden, 1)
+        self.log_std = nn.Parameter(torch.full((1,), float(log_std_init)))
+
+    def forward(self, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        loc = self.body(observation)
+        return loc, self.log_std.exp().expand_as(loc)
+
+
+class Critic(nn.Module):
+    def __init__(self, inputs: int, hidden: Sequence[int]) -> None:
+        super().__init__()
+        self.body = mlp(inputs, hidden, 1)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        out: torch.Tensor = self.body(observation)
+        return out
+
+
+def input_size(recipe: dict[str, Any]) -> int:
+    """The length of the agent's observation for a recipe (row bands × stack + the applied ω)."""
+    agent = AgentState.from_recipe(1, recipe)
+    return int(agent.frames.shape[0])
+
+
+def save(path: str | Path, actor: Actor, recipe: dict[str, Any], meta: dict[str, Any]) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()}
+    torch.save(
+        {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "recipe": json.dumps(recipe),
+            "meta": json.dumps(meta),
+            "actor": state,
+        },
+        path,
+    )
+    return path
+
+
+class TorchController:
+    """A saved agent as a benchmark policy: ``policy(obs (N, H, W, 1), info) -> actions (N, 1)``
+    (320×240 frames are block-averaged to the recipe's 80×60). Deterministic: the Gaussian's
+    mean."""
+
+    def __init__(self, actor: Actor, recipe: dict[str, Any], name: str = "agent") -> None:
+        self.actor = actor.eval()
+        self.recipe = recipe
+        self.__name__ = name
+        self.meta: dict[str, Any] = {"recipe": recipe}
+        self._agent: AgentState | None = None
+
+    def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        r = self.recipe
+        h, w = r["env"]["height"], r["env"]["width"]
+        if self._agent is None or self._agent.limiter.num_envs != len(obs):
+            self._agent = AgentState.from_recipe(len(obs), r)
+        o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
+        with torch.no_grad():
+            loc, _ = self.actor(torch.from_numpy(o))
+        return self._agent.act(loc.numpy())
+
+
+def load(path: str | Path, name: str | None = None) -> TorchController:
+    """A file written by :func:`save` as a benchmark policy; refuses other formats."""
+    path = Path(path)
+    data = torch.load(path, map_location="cpu", weights_only=True)
+    if (
+        not isinstance(data, dict)
+        or data.get("format") != FORMAT
+        or data.get("format_version") != FORMAT_VERSION
+    ):
+        raise ValueError(f"{path} is not a {FORMAT} v{FORMAT_VERSION} file")
+    recipe = json.loads(data["recipe"])
+    actor = Actor(input_size(recipe), recipe["net_arch"])
+    actor.load_state_dict(data["actor"])
+    controller = TorchController(actor, recipe, name or path.stem)
+    controller.meta["training"] = json.loads(data.get("meta", "{}"))
+    return controller

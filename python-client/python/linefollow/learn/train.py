@@ -1,0 +1,568 @@
+"""PPO at the env's speed: one server, many tracks, TorchRL's loss and advantage (needs
+``pip install 'linefollow[train]'``).
+
+    python -m linefollow.learn.train --out runs/train [--max-wall-s 120] [--seed 0] [--device cpu]
+
+What it does:
+
+- one server of ``num_envs`` robots (:class:`linefollow.torchrl.LineFollowEnv`, same-step
+  autoreset) runs every training track at once: env i runs ``train_tracks[i % len]``, where
+  ``"random"`` draws a new random track at every reset and the fixed tracks are tight bends both
+  ways (:data:`TRAIN_TRACKS`), none of them a validation, suite or held-out track;
+- the agent is :class:`~linefollow.learn.ppo_core.AgentState` (row bands of the last 2 frames,
+  columns pooled by ``col_block``, the applied ω, the action-rate limit) and a small tanh MLP
+  (:mod:`~linefollow.learn.torch_agent`); the network proposes a target ω, the limiter applies it;
+- the reward is the env's progress term × max(0, 1 − |e| / 5 cm)
+  (:func:`~linefollow.learn.ppo_core.peaked_reward`), scaled by ``reward_scale``;
+- advantages by TorchRL's :class:`~torchrl.objectives.value.GAE`, the update by its
+  :class:`~torchrl.objectives.ClipPPOLoss` (clipped objective, value loss, entropy bonus), Adam
+  with a learning rate decaying linearly over ``timesteps``;
+- every ``eval_every`` env-steps the deterministic policy runs on :data:`VALIDATION_TRACKS`
+  (clean, 80×60); the best so far (fewest lost, then lowest mean |e|) is written to
+  ``best.pt``, and a copy of each new best to ``checkpoints/`` with its wall time, from which
+  :mod:`linefollow.learn.skill` measures the time to skill.
+
+It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt`` loads it),
+``curve.json`` and ``curve.png`` (validation figures against env-steps and wall time),
+``summary.json`` (rates, the cost per env-step of the network and of the env) and ``laws.json``
+(section 6 and k·Z on the validation episodes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+try:
+    import torch
+    from tensordict import TensorDict
+    from tensordict.nn import TensorDictModule
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+    from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
+    from torchrl.objectives import ClipPPOLoss
+    from torchrl.objectives.value import GAE
+except ImportError as exc:  # the message names the extra
+    raise ImportError(
+        f"linefollow.learn.train needs torch and torchrl: pip install 'linefollow[train]' ({exc})"
+    ) from exc
+
+from . import torch_agent
+from .ppo_core import AgentState, check_disjoint, peaked_reward, summarize
+
+#: Training tracks: per-episode random tracks (half the envs) and tight bends both ways, which
+#: random tracks alone rarely hold. None of them is a suite, validation or held-out track.
+TRAIN_TRACKS: tuple[str, ...] = (
+    "random",
+    "circle:radius=0.35",
+    "random",
+    "circle:radius=0.45,clockwise=true",
+    "random",
+    "s-curve:radius=0.4,arc_deg=120",
+    "random",
+    "circle:radius=0.75,clockwise=true",
+)
+#: Validation tracks (choosing the best model): disjoint from training, the suite and held-out.
+VALIDATION_TRACKS: tuple[str, ...] = (
+    "circle:radius=0.5",
+    "s-curve:radius=0.5,arc_deg=150",
+    *(f"random:seed={2000 + i}" for i in range(3)),
+)
+#: Held-out tracks: used by no training, validation or suite run; reported, never tuned on.
+HELD_OUT_TRACKS: tuple[str, ...] = (
+    "circle:radius=0.38,clockwise=true",
+    "circle:radius=0.8",
+    "s-curve:radius=0.45,arc_deg=100",
+    "s-curve:radius=0.6,arc_deg=170",
+    *(f"random:seed={5000 + i}" for i in range(6)),
+)
+
+
+@dataclass
+class TrainRecipe:
+    """Every setting of a training run (saved with the model)."""
+
+    seed: int = 0
+    #: env-steps of the learning-rate schedule (the run stops there or at ``max_wall_s``)
+    timesteps: int = 3_000_000
+    max_wall_s: float = 0.0
+    num_envs: int = 256
+    #: env-steps per env per update
+    rollout: int = 32
+    epochs: int = 4
+    minibatch: int = 2048
+    learning_rate: float = 1e-3
+    gamma: float = 0.98
+    gae_lambda: float = 0.95
+    clip_epsilon: float = 0.2
+    entropy_coef: float = 0.0
+    value_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    reward_scale: float = 0.1
+    reward_peak_m: float = 0.05
+    net_arch: tuple[int, ...] = (64, 64)
+    log_std_init: float = -1.5
+    stack: int = 2
+    row_block: int = 4
+    col_block: int = 4
+    row_norm: str = "ramp"
+    features: str = "rows"
+    action: str = "target"
+    max_rate: float = 0.03
+    max_omega: float = 2.0
+    start_steps: int = 1
+    start_rate: float = 4.0
+    train_tracks: tuple[str, ...] = TRAIN_TRACKS
+    eval_every: int = 200_000
+    eval_seeds: int = 2
+    eval_duration_s: float = 20.0
+    #: torch's threads (the server waits while torch computes and vice versa: they share cores)
+    torch_threads: int = 2
+    device: str = "cpu"
+    env: dict[str, Any] = field(
+        default_factory=lambda: dict(
+            width=80,
+            height=60,
+            max_steps=750,
+            lateral_std_m=0.02,
+            heading_std_rad=0.1,
+            random_progress=True,
+        )
+    )
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        for k in ("net_arch", "train_tracks"):
+            d[k] = list(d[k])
+        return d
+
+
+def make_env(recipe: TrainRecipe) -> Any:
+    from ..torchrl import LineFollowEnv
+
+    env = dict(recipe.env)
+    env["reward"] = dict(env.get("reward", {}), lateral_weight=0.0)  # the progress term alone
+    n = recipe.num_envs
+    tracks = [recipe.train_tracks[i % len(recipe.train_tracks)] for i in range(n)]
+    return LineFollowEnv(num_envs=n, track=tracks, info_keys=("lateral_error",), **env)
+
+
+def make_modules(recipe: TrainRecipe, device: torch.device) -> tuple[Any, Any, torch_agent.Actor]:
+    """TorchRL's actor (a Gaussian over the target action) and critic over ``"observation"``."""
+    d = torch_agent.input_size(recipe.as_dict())
+    net = torch_agent.Actor(d, recipe.net_arch, recipe.log_std_init).to(device)
+    actor = ProbabilisticActor(
+        TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        distribution_class=IndependentNormal,
+        return_log_prob=True,
+    )
+    critic = ValueOperator(
+        torch_agent.Critic(d, recipe.net_arch).to(device), in_keys=["observation"]
+    )
+    return actor, critic, net
+
+
+class Rollouts:
+    """Steps the env with the agent and keeps ``rollout`` steps of every env in preallocated
+    tensors, laid out ``[N, T]`` as TorchRL's value estimators read them."""
+
+    def __init__(self, recipe: TrainRecipe, env: Any, device: torch.device) -> None:
+        self.recipe, self.env, self.device = recipe, env, device
+        n, t = recipe.num_envs, recipe.rollout
+        self.agent = AgentState.from_recipe(n, recipe.as_dict())
+        d = self.agent.frames.shape[0]
+        env.set_seed(recipe.seed)
+        root = env.reset()
+        self.obs = self.agent.observe(root["pixels"].numpy(), np.ones(n, dtype=bool))
+        z = dict(dtype=torch.float32)
+        self.data = TensorDict(
+            {
+                "observation": torch.zeros(n, t, d, **z),
+                "action": torch.zeros(n, t, 1, **z),
+                "action_log_prob": torch.zeros(n, t, **z),
+                "next": TensorDict(
+                    {
+                        "observation": torch.zeros(n, t, d, **z),
+                        "reward": torch.zeros(n, t, 1, **z),
+                        "done": torch.zeros(n, t, 1, dtype=torch.bool),
+                        "terminated": torch.zeros(n, t, 1, dtype=torch.bool),
+                    },
+                    batch_size=[n, t],
+                ),
+            },
+            batch_size=[n, t],
+        )
+        #: finished episodes since the last report: (return, length, lost)
+        self.episode_return = np.zeros(n)
+        self.finished: list[float] = []
+        self.env_s = 0.0
+
+    def collect(self, actor: Any, log_prob_key: str) -> TensorDict:
+        r, env, data = self.recipe, self.env, self.data
+        n = r.num_envs
+        step_td = TensorDict({"action": torch.zeros(n, 1)}, batch_size=[n])
+        for t in range(r.rollout):
+            obs = torch.from_numpy(self.obs)
+            # sampled actions (a ProbabilisticActor acts deterministically unless told otherwise)
+            with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+                out = actor(TensorDict({"observation": obs.to(self.device)}, batch_size=[n]))
+            target = out["action"].cpu()
+            applied = self.agent.act(target.numpy())
+            step_td["action"] = torch.from_numpy(applied)
+            t0 = time.perf_counter()
+            stepped, root = env.step_and_maybe_reset(step_td)
+            self.env_s += time.perf_counter() - t0
+            nxt = stepped["next"]
+            done = nxt["done"].reshape(n).numpy()
+            reward = peaked_reward(
+                nxt["reward"].reshape(n).numpy(),
+                nxt["lateral_error"].reshape(n).numpy(),
+                r.reward_peak_m,
+            )
+            # the next observation: the step's frame pushed in (an ended episode's last frame)
+            next_obs = self.agent.observe(nxt["pixels"].numpy())
+            data["observation"][:, t] = obs
+            data["action"][:, t] = target
+            data["action_log_prob"][:, t] = out[log_prob_key].cpu().reshape(n)
+            data["next", "observation"][:, t] = torch.from_numpy(next_obs)
+            data["next", "reward"][:, t, 0] = torch.from_numpy(reward * r.reward_scale)
+            data["next", "done"][:, t] = nxt["done"]
+            data["next", "terminated"][:, t] = nxt["terminated"]
+            self.episode_return += reward
+            if done.any():
+                self.finished += list(self.episode_return[done])
+                self.episode_return[done] = 0.0
+                # the new episodes' first frames (the server reset them inside the step)
+                next_obs = self.agent.restart(root["pixels"].numpy(), done)
+            self.obs = next_obs
+        return data
+
+
+def validation_suite(recipe: TrainRecipe, tracks: tuple[str, ...] = VALIDATION_TRACKS) -> Any:
+    """The validation set as a benchmark suite at the training resolution (clean condition)."""
+    from ..evaluation import CONDITIONS, DEFAULT_SUITE
+    from ..evaluation.suite import TrackCase
+
+    return replace(
+        DEFAULT_SUITE,
+        version=f"{DEFAULT_SUITE.version}+validation",
+        tracks=tuple(TrackCase(t, "validation") for t in tracks),
+        seeds=tuple(range(recipe.eval_seeds)),
+        conditions=tuple(c for c in CONDITIONS if c.name == "clean"),
+        width=recipe.env["width"],
+        height=recipe.env["height"],
+        duration_s=recipe.eval_duration_s,
+    )
+
+
+def evaluate(policy: Any, suite: Any, name: str = "agent") -> dict[str, float]:
+    from ..evaluation import from_callable, run_suite
+
+    res = run_suite([from_callable(policy, name)], suite, progress=False, keep_traces=False)
+    return summarize(res.rows)
+
+
+def law_figures(suite: Any) -> dict[str, dict[str, float]]:
+    from ..evaluation import kz, run_suite, section6
+
+    res = run_suite([kz(), section6()], suite, progress=False, keep_traces=False)
+    return {
+        name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")
+    }
+
+
+def compute_cost(recipe: TrainRecipe, device: torch.device, repeats: int = 3) -> dict[str, float]:
+    """The network's cost per env-step, measured alone on random inputs: the rollout's forward
+    pass (actor + critic, batch ``num_envs``) and the update (``epochs`` passes of forward and
+    backward over minibatches), in µs per env-step. Their sum bounds the training rate."""
+    actor, critic, _ = make_modules(recipe, device)
+    loss = ClipPPOLoss(actor, critic, clip_epsilon=recipe.clip_epsilon, normalize_advantage=True)
+    opt = torch.optim.Adam(loss.parameters(), lr=1e-4)
+    n, t = recipe.num_envs, recipe.rollout
+    d = torch_agent.input_size(recipe.as_dict())
+    obs = torch.randn(n, d, device=device)
+    fwd = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        with torch.no_grad():
+            for _ in range(t):
+                actor(TensorDict({"observation": obs}, batch_size=[n]))
+                critic(TensorDict({"observation": obs}, batch_size=[n]))
+        _sync(device)
+        fwd.append((time.perf_counter() - t0) / (n * t))
+    batch = TensorDict(
+        {
+            "observation": torch.randn(recipe.minibatch, d, device=device),
+            "action": torch.randn(recipe.minibatch, 1, device=device) * 0.1,
+            "action_log_prob": torch.zeros(recipe.minibatch, device=device),
+            "advantage": torch.randn(recipe.minibatch, 1, device=device),
+            "value_target": torch.randn(recipe.minibatch, 1, device=device),
+        },
+        batch_size=[recipe.minibatch],
+    )
+    upd = []
+    steps = max(1, recipe.epochs * n * t // recipe.minibatch)
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            out = loss(batch)
+            total = out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", 0.0)
+            opt.zero_grad()
+            total.backward()
+            opt.step()
+        _sync(device)
+        upd.append((time.perf_counter() - t0) / (n * t))
+    f, u = 1e6 * min(fwd), 1e6 * min(upd)
+    return {"forward_us": f, "update_us": u, "bound_steps_per_s": 1e6 / (f + u)}
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+
+
+class Trainer:
+    def __init__(self, recipe: TrainRecipe, out: Path, log: Any = None) -> None:
+        self.recipe, self.out, self.log = recipe, out, log or sys.stdout
+        from ..evaluation import DEFAULT_SUITE
+
+        suite_tracks = [t.track for t in DEFAULT_SUITE.tracks]
+        check_disjoint(recipe.train_tracks, VALIDATION_TRACKS, suite_tracks)
+        check_disjoint(recipe.train_tracks, HELD_OUT_TRACKS, suite_tracks)
+        check_disjoint(VALIDATION_TRACKS, HELD_OUT_TRACKS, [])
+        if recipe.device == "cuda" and not torch.cuda.is_available():
+            raise RuntimeError("--device cuda: torch sees no CUDA device here")
+        self.device = torch.device(recipe.device)
+        torch.manual_seed(recipe.seed)
+        torch.set_num_threads(recipe.torch_threads)
+        self.actor, self.critic, self.net = make_modules(recipe, self.device)
+        self.loss = ClipPPOLoss(
+            self.actor,
+            self.critic,
+            clip_epsilon=recipe.clip_epsilon,
+            entropy_coeff=recipe.entropy_coef,
+            critic_coeff=recipe.value_coef,
+            normalize_advantage=True,
+        )
+        self.log_prob_key = self.loss.tensor_keys.sample_log_prob
+        self.gae = GAE(
+            gamma=recipe.gamma,
+            lmbda=recipe.gae_lambda,
+            value_network=self.critic,
+            average_gae=False,
+        )
+        self.opt = torch.optim.Adam(self.loss.parameters(), lr=recipe.learning_rate)
+        self.suite = validation_suite(recipe)
+        self.curve: list[dict[str, Any]] = []
+        self.best: tuple[int, float] | None = None
+        self.env_steps = 0
+        self.update_s = 0.0
+
+    def run(self) -> dict[str, Any]:
+        r, out = self.recipe, self.out
+        (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+        t_start = time.perf_counter()
+        env = make_env(r)
+        try:
+            rollouts = Rollouts(r, env, self.device)
+            next_eval = r.eval_every
+            while self.env_steps < r.timesteps:
+                if r.max_wall_s and time.perf_counter() - t_start > r.max_wall_s:
+                    break
+                frac = 1.0 - self.env_steps / r.timesteps
+                for g in self.opt.param_groups:
+                    g["lr"] = r.learning_rate * frac
+                data = rollouts.collect(self.actor, self.log_prob_key)
+                self.env_steps += r.num_envs * r.rollout
+                t0 = time.perf_counter()
+                self.update(data)
+                self.update_s += time.perf_counter() - t0
+                if self.env_steps >= next_eval:
+                    next_eval += r.eval_every
+                    self.validate(time.perf_counter() - t_start, rollouts)
+            if not self.curve or self.curve[-1]["env_steps"] < self.env_steps:
+                self.validate(time.perf_counter() - t_start, rollouts)
+            env_s = rollouts.env_s
+        finally:
+            env.close()
+        wall = time.perf_counter() - t_start
+        summary = {
+            "wall_s": round(wall, 1),
+            "env_steps": self.env_steps,
+            "train_steps_per_s": round(self.env_steps / wall),
+            "env_share": round(env_s / wall, 3),
+            "update_share": round(self.update_s / wall, 3),
+            "best": self.best,
+            "curve": self.curve,
+        }
+        (out / "summary.json").write_text(json.dumps(summary, indent=1))
+        plot_curve(out)
+        return summary
+
+    def update(self, data: TensorDict) -> None:
+        r = self.recipe
+        dev = self.device
+        data = data.to(dev) if dev.type != "cpu" else data
+        with torch.no_grad():
+            self.gae(data)
+        flat = data.reshape(-1)
+        n = flat.shape[0]
+        for _ in range(r.epochs):
+            perm = torch.randperm(n, device=dev)
+            for i in range(0, n, r.minibatch):
+                mb = flat[perm[i : i + r.minibatch]]
+                out = self.loss(mb)
+                total = out["loss_objective"] + out["loss_critic"]
+                if "loss_entropy" in out.keys():
+                    total = total + out["loss_entropy"]
+                self.opt.zero_grad()
+                total.backward()
+                torch.nn.utils.clip_grad_norm_(self.loss.parameters(), r.max_grad_norm)
+                self.opt.step()
+
+    def controller(self) -> torch_agent.TorchController:
+        actor = torch_agent.Actor(
+            torch_agent.input_size(self.recipe.as_dict()), self.recipe.net_arch
+        )
+        actor.load_state_dict({k: v.cpu() for k, v in self.net.state_dict().items()})
+        return torch_agent.TorchController(actor, self.recipe.as_dict())
+
+    def validate(self, wall_s: float, rollouts: Rollouts) -> None:
+        figs: dict[str, Any] = dict(evaluate(self.controller(), self.suite))
+        returns = rollouts.finished[-200:]
+        rollouts.finished = []
+        figs.update(
+            env_steps=self.env_steps,
+            wall_s=round(wall_s, 1),
+            train_return=round(float(np.mean(returns)), 2) if returns else None,
+        )
+        self.curve.append(figs)
+        key = (figs["lost"], figs["mean_abs_error_mm"])
+        meta = {"validation": figs, "validation_tracks": list(VALIDATION_TRACKS)}
+        meta["versions"] = _versions()
+        if self.best is None or key < self.best:
+            self.best = key
+            torch_agent.save(self.out / "best.pt", self.net, self.recipe.as_dict(), meta)
+            ck = self.out / "checkpoints" / f"best-{self.env_steps:09d}.pt"
+            torch_agent.save(ck, self.net, self.recipe.as_dict(), meta)
+        (self.out / "curve.json").write_text(json.dumps(self.curve, indent=1))
+        print(json.dumps({"eval": figs, "best": self.best}), file=self.log, flush=True)
+
+
+def _versions() -> dict[str, str]:
+    import torchrl
+
+    from .. import __version__
+
+    return {"linefollow": __version__, "torch": torch.__version__, "torchrl": torchrl.__version__}
+
+
+def plot_curve(out: Path) -> Path | None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    curve = json.loads((out / "curve.json").read_text())
+    laws = json.loads((out / "laws.json").read_text()) if (out / "laws.json").is_file() else {}
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
+    t = [c["wall_s"] for c in curve]
+    ax[0].plot(t, [c["mean_abs_error_mm"] for c in curve], "o-", label="agent")
+    for name, f in laws.items():
+        ax[0].axhline(f["mean_abs_error_mm"], ls="--", color="grey" if name == "kz" else "k")
+        ax[0].annotate(name, (t[0] if t else 0, f["mean_abs_error_mm"]))
+    ax[0].set(xlabel="training wall time (s)", ylabel="validation mean |e| (mm)", yscale="log")
+    ax[1].plot(t, [c["lost"] for c in curve], "o-")
+    ax[1].set(xlabel="training wall time (s)", ylabel=f"validation lost (of {curve[0]['episodes']})")
+    fig.tight_layout()
+    path = out / "curve.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def train(out: str | Path, recipe: TrainRecipe | None = None, log: Any = None) -> dict[str, Any]:
+    """Trains one agent under ``out`` (see the module's docstring for what it writes)."""
+    recipe = recipe or TrainRecipe()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(recipe, out, log)
+    cost = compute_cost(recipe, trainer.device)
+    (out / "laws.json").write_text(json.dumps(law_figures(trainer.suite), indent=1))
+    print(
+        f"network {list(recipe.net_arch)} on {torch_agent.input_size(recipe.as_dict())} inputs:"
+        f" forward {cost['forward_us']:.1f} µs + update {cost['update_us']:.1f} µs per env-step"
+        f" (bound {cost['bound_steps_per_s']:,.0f} env-steps/s)",
+        file=trainer.log,
+        flush=True,
+    )
+    summary = trainer.run()
+    summary["network"] = cost
+    env_us = 1e6 * summary["env_share"] * summary["wall_s"] / max(1, summary["env_steps"])
+    summary["env_us_per_step"] = round(env_us, 2)
+    summary["recipe"] = recipe.as_dict()
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    print(
+        f"trained {summary['env_steps']:,} env-steps in {summary['wall_s']} s"
+        f" ({summary['train_steps_per_s']:,} env-steps/s; env {env_us:.1f} µs per env-step,"
+        f" {100 * summary['env_share']:.0f}% of the wall time); best {summary['best']}",
+        file=trainer.log,
+        flush=True,
+    )
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m linefollow.learn.train",
+        description="Train a PPO line follower on one server of many tracks (TorchRL's "
+        "ClipPPOLoss and GAE). Writes DIR/best.pt, curve.json, curve.png and summary.json.",
+    )
+    p.add_argument("--out", required=True, help="the run's folder")
+    p.add_argument("--max-wall-s", type=float, default=0.0, help="stop after S seconds (0: none)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    p.add_argument("--timesteps", type=int, default=TrainRecipe.timesteps)
+    p.add_argument("--num-envs", type=int, default=TrainRecipe.num_envs)
+    p.add_argument(
+        "--net-arch",
+        default=",".join(map(str, TrainRecipe.net_arch)),
+        help="hidden layer widths, comma-separated",
+    )
+    p.add_argument("--col-block", type=int, default=TrainRecipe.col_block)
+    p.add_argument("--eval-every", type=int, default=TrainRecipe.eval_every)
+    a = p.parse_args(argv)
+    if a.seed < 0:
+        p.error(f"--seed must be >= 0, got {a.seed}")
+    if a.max_wall_s < 0 or not math.isfinite(a.max_wall_s):
+        p.error(f"--max-wall-s must be a finite number >= 0, got {a.max_wall_s}")
+    try:
+        arch = tuple(int(x) for x in a.net_arch.split(",") if x)
+    except ValueError:
+        p.error(f"--net-arch must be comma-separated integers, got {a.net_arch!r}")
+    recipe = TrainRecipe(
+        seed=a.seed,
+        max_wall_s=a.max_wall_s,
+        device=a.device,
+        timesteps=a.timesteps,
+        num_envs=a.num_envs,
+        net_arch=arch,
+        col_block=a.col_block,
+        eval_every=a.eval_every,
+    )
+    train(a.out, recipe)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
