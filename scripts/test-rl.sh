@@ -6,7 +6,8 @@
 #   .venv-rllib    Ray RLlib (it pins gymnasium 1.2.2)
 # Each venv is created if missing. Every section runs; a summary with the versions ends the output
 # and the exit status is non-zero if any section failed.
-# Usage: scripts/test-rl.sh [SECTION ...]   (sections: torchrl tianshou skrl sb3 cleanrl puffer rllib)
+# Usage: scripts/test-rl.sh [SECTION ...]
+#   (sections: torchrl tianshou skrl sb3 cleanrl puffer rllib train)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -p sim-server || exit 1
@@ -38,7 +39,7 @@ EOF
 }
 
 SECTIONS=("$@")
-[ ${#SECTIONS[@]} -eq 0 ] && SECTIONS=(torchrl tianshou skrl sb3 cleanrl puffer rllib)
+[ ${#SECTIONS[@]} -eq 0 ] && SECTIONS=(torchrl tianshou skrl sb3 cleanrl puffer rllib train)
 declare -A RESULT
 run() {  # run NAME COMMAND...: one section, its outcome kept for the summary
   local name=$1
@@ -51,7 +52,9 @@ run() {  # run NAME COMMAND...: one section, its outcome kept for the summary
 PYTEST=(-m pytest -q -p no:cacheprovider --disable-warnings)
 TORCH_PKGS=(torch torchrl tensordict tianshou skrl stable-baselines3)
 needs_torch=0
-for s in "${SECTIONS[@]}"; do case $s in torchrl | tianshou | skrl | sb3 | cleanrl) needs_torch=1 ;; esac; done
+for s in "${SECTIONS[@]}"; do
+  case $s in torchrl | tianshou | skrl | sb3 | cleanrl | train) needs_torch=1 ;; esac
+done
 if [ $needs_torch = 1 ]; then
   venv .venv-torchrl torch "torchrl>=0.14" tensordict "tianshou>=2" "skrl>=2" \
     "stable-baselines3>=2.3,<3" "${COMMON[@]}" || echo "test-rl: could not create .venv-torchrl"
@@ -100,7 +103,10 @@ for s in "${SECTIONS[@]}"; do
       .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_cleanrl_style.py ;;
     puffer) run "PufferLib: native PufferEnv, PuffeRL" puffer ;;
     rllib) run "RLlib: PPO, new API stack, native vector env" rllib ;;
-    *) echo "test-rl: unknown section $s (torchrl tianshou skrl sb3 cleanrl puffer rllib)"; exit 2 ;;
+    train) run "linefollow.learn.train: a short run, its best.pt in the benchmark, time to skill" \
+      .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_train.py ;;
+    *) echo "test-rl: unknown section $s (torchrl tianshou skrl sb3 cleanrl puffer rllib train)"
+      exit 2 ;;
   esac
 done
 

@@ -6,6 +6,7 @@ all measured in this run.
     python python-client/perf/bench.py --table    # the README's table of docs/bench_results.json
     python python-client/perf/bench.py --clients  # RL libraries beside the raw env
     python python-client/perf/bench.py --clients-table  # docs/bench_clients.json
+    python python-client/perf/bench.py --training  # SB3 recipe 4 beside linefollow.learn.train
 
 Each figure is measured 5 times (``--reps``): the median, and the spread as min–max. Ratios to
 the numpy baseline and to the bounds come from the same run, so they hold on a loaded machine
@@ -319,6 +320,80 @@ def sb3_rate(secs: float, reps: int) -> None:
 
     report("sb3", "80x60 LineFollowSB3VecEnv(4) step rate", repeat(reps, measure))
     venv.close()
+
+
+def training(secs: float) -> None:
+    """Training env-steps/s, side by side in one run: SB3 recipe 4 (linefollow.learn.ppo, 24
+    one-env servers) and linefollow.learn.train (one server of 1,024 envs), each timed over whole
+    updates after a warm-up one, with no validation; the new path's network alone (forward +
+    update on random inputs: its compute bound) and the env's share of its wall time."""
+    rows = []
+    try:
+        import torch
+
+        from linefollow.learn import ppo
+
+        torch.set_num_threads(1)  # recipe 4's setting (its 24 servers share the cores)
+        model, venv = ppo.build(ppo.Recipe())
+        per_update = model.n_steps * model.n_envs
+        model.learn(total_timesteps=per_update)  # warm-up: the first rollout and update
+        t0, done = time.perf_counter(), 0
+        while time.perf_counter() - t0 < secs or done == 0:
+            model.learn(total_timesteps=per_update, reset_num_timesteps=False)
+            done += per_update
+        sb3 = done / (time.perf_counter() - t0)
+        venv.close()
+        rows.append(("SB3 PPO recipe 4 (24 servers x 1 env, MLP 256-256)", sb3))
+        print(f"training   sb3 recipe 4: {sb3:,.0f} env-steps/s", flush=True)
+    except ImportError as e:
+        print(f"training   sb3 skipped: {e}")
+        sb3 = None
+    try:
+        from linefollow.learn import train as lt
+    except ImportError as e:
+        print(f"training   linefollow.learn.train skipped: {e}")
+        return
+    import tempfile
+
+    recipe = lt.TrainRecipe(eval_every=10**12)
+    trainer = lt.Trainer(recipe, Path(tempfile.mkdtemp()))
+    cost = lt.compute_cost(recipe, trainer.device)
+    env = lt.make_env(recipe)
+    try:
+        ro = lt.Rollouts(recipe, env, trainer.device)
+        trainer.update(ro.collect(trainer.actor, trainer.log_prob_key))  # warm-up
+        ro.env_s, done, t0 = 0.0, 0, time.perf_counter()
+        while time.perf_counter() - t0 < secs or done == 0:
+            trainer.update(ro.collect(trainer.actor, trainer.log_prob_key))
+            done += recipe.num_envs * recipe.rollout
+        wall = time.perf_counter() - t0
+    finally:
+        env.close()
+    new = done / wall
+    arch = "-".join(map(str, recipe.net_arch))
+    name = f"linefollow.learn.train (1 server x {recipe.num_envs} envs, MLP {arch})"
+    print(f"training   {name}: {new:,.0f} env-steps/s", flush=True)
+    bound = cost["bound_steps_per_s"]
+    print("\n| training path | env-steps/s | × SB3 recipe 4 |\n|---|---|---|")
+    for label, rate in [*rows, (name, new)]:
+        ratio = f"{rate / sb3:.1f}×" if sb3 else "n/a"
+        print(f"| {label} | {rate:,.0f} | {ratio} |")
+    print(
+        f"\nthe new path's network alone: forward {cost['forward_us']:.1f} µs + update"
+        f" {cost['update_us']:.1f} µs per env-step, a compute bound of {bound:,.0f} env-steps/s;"
+        f" training runs at {100 * new / bound:.0f}% of it; the env (server and adapter) is"
+        f" {100 * ro.env_s / wall:.0f}% of the wall time ({1e6 * ro.env_s / done:.1f} µs per"
+        " env-step)"
+    )
+    results.append(
+        {
+            "section": "training",
+            "sb3_recipe4_steps_per_s": sb3,
+            "train_steps_per_s": new,
+            "compute_bound_steps_per_s": bound,
+            "env_share": ro.env_s / wall,
+        }
+    )
 
 
 #: Each native adapter's target: this share of the raw native vector env's rate, same run.
@@ -797,6 +872,12 @@ def main() -> None:
         "actions); adds this run to docs/bench_clients.json",
     )
     p.add_argument(
+        "--training",
+        action="store_true",
+        help="only the training rates: SB3 recipe 4 beside linefollow.learn.train, the new"
+        " path's compute bound and the env's share (needs the sb3 and train extras)",
+    )
+    p.add_argument(
         "--clients-table",
         nargs="?",
         type=Path,
@@ -819,6 +900,9 @@ def main() -> None:
         flush=True,
     )
     print(f"# {args.reps} repetitions of {secs} s each: median [min – max]", flush=True)
+    if args.training:
+        training(20.0 * secs)
+        return
     if args.clients:
         clients(secs, args.reps, [64, 1024])
         args.out.mkdir(parents=True, exist_ok=True)

@@ -438,11 +438,35 @@ def train(
     from .ppo_core import check_disjoint
 
     check_disjoint(recipe.train_tracks, VALIDATION_TRACKS, [t.track for t in DEFAULT_SUITE.tracks])
+    model, venv = build(recipe, verbose)
+    cb = ValidationCallback(recipe, out, log)
+    (out / "laws.json").write_text(json.dumps(law_figures(cb.suite), indent=1))
+    t0 = time.time()
+    try:
+        model.learn(total_timesteps=recipe.timesteps, callback=cb)
+        if not cb.curve or cb.curve[-1]["env_steps"] < model.num_timesteps:
+            cb.run_eval()
+    finally:
+        venv.close()
+    model.save(out / "last")
+    summary = {
+        "wall_s": round(time.time() - t0, 1),
+        "env_steps": int(model.num_timesteps),
+        "best": cb.best,
+        "curve": cb.curve,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def build(recipe: Recipe, verbose: int = 0) -> tuple[Any, VecNormalize]:
+    """The recipe's PPO model and its environment (the servers are started; close the env)."""
     raw = TrackMixVecEnv(recipe)
     raw.seed(recipe.seed)
     venv = VecNormalize(raw, norm_obs=False, norm_reward=True, gamma=recipe.gamma)
     policy, policy_kwargs = _policy(recipe)
     if recipe.lr_schedule not in ("constant", "linear"):
+        venv.close()
         raise ValueError(f"lr_schedule must be 'constant' or 'linear', got {recipe.lr_schedule!r}")
     lr0 = recipe.learning_rate
     learning_rate = (lambda remaining: lr0 * remaining) if recipe.lr_schedule == "linear" else lr0
@@ -463,21 +487,4 @@ def train(
         verbose=verbose,
         policy_kwargs=policy_kwargs,
     )
-    cb = ValidationCallback(recipe, out, log)
-    (out / "laws.json").write_text(json.dumps(law_figures(cb.suite), indent=1))
-    t0 = time.time()
-    try:
-        model.learn(total_timesteps=recipe.timesteps, callback=cb)
-        if not cb.curve or cb.curve[-1]["env_steps"] < model.num_timesteps:
-            cb.run_eval()
-    finally:
-        venv.close()
-    model.save(out / "last")
-    summary = {
-        "wall_s": round(time.time() - t0, 1),
-        "env_steps": int(model.num_timesteps),
-        "best": cb.best,
-        "curve": cb.curve,
-    }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    return summary
+    return model, venv

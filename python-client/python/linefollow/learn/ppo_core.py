@@ -243,16 +243,14 @@ class RowStack:
     def features(self, frames: np.ndarray) -> np.ndarray:
         """(N, H, W, 1) uint8 → (N, rows · W / col_block) float32: block-averaged rows (and
         columns, ``col_block`` > 1) with their ground taken out (``row_norm``)."""
-        f = np.asarray(frames, dtype=np.float32)[..., 0]
-        n = f.shape[0]
-        cb = self.col_block
-        r = f.reshape(n, self.rows, self.row_block, self.width, cb).mean(axis=(2, 4))
+        r = block_mean(np.asarray(frames)[..., 0], self.row_block, self.col_block)
+        n = r.shape[0]
         if self.row_norm == "median":
-            r -= np.median(r, axis=2, keepdims=True)
+            r -= median_last(r)
             return (r / self.SCALE).reshape(n, self.per_frame)
         half = self.width // 2
-        left = np.median(r[..., :half], axis=2, keepdims=True)
-        right = np.median(r[..., self.width - half :], axis=2, keepdims=True)
+        left = median_last(r[..., :half])
+        right = median_last(r[..., self.width - half :])
         r -= left + (right - left) * self._ramp_weight
         peak = np.maximum(r.max(axis=(1, 2)), self.SCALE)[:, None, None]
         return (2.0 * r / peak).reshape(n, self.per_frame)
@@ -283,6 +281,33 @@ class RowStack:
         out = before[None].copy()
         self._shift_in(out, np.asarray(frame)[None])
         return out[0]
+
+
+def block_mean(frames: np.ndarray, row_block: int, col_block: int) -> np.ndarray:
+    """(N, H, W) uint8 → (N, H/row_block, W/col_block) float32 block means, by strided sums (each
+    sum of grey levels is exact in float32, so this is bit-identical to ``mean(axis=(2, 4))`` of
+    the 5-D reshape, and several times faster)."""
+    n, h, w = frames.shape
+    x = frames.reshape(n, h // row_block, row_block, w)
+    r = x[:, :, 0].astype(np.float32)
+    for i in range(1, row_block):
+        r += x[:, :, i]
+    if col_block > 1:
+        c = r[..., 0::col_block].copy()
+        for j in range(1, col_block):
+            c += r[..., j::col_block]
+        r = c
+    r /= np.float32(row_block * col_block)
+    return r
+
+
+def median_last(x: np.ndarray) -> np.ndarray:
+    """``np.median(x, axis=-1, keepdims=True)`` (the same bits) by one partition."""
+    k = x.shape[-1]
+    if k % 2:
+        return np.partition(x, k // 2, axis=-1)[..., k // 2 : k // 2 + 1]
+    p = np.partition(x, (k // 2 - 1, k // 2), axis=-1)
+    return (p[..., k // 2 - 1 : k // 2] + p[..., k // 2 : k // 2 + 1]) / np.float32(2)
 
 
 class AgentState:

@@ -42,8 +42,12 @@ def figures(policy: Any, suite: Any, name: str) -> dict[str, Any]:
     return summarize([r for r in res.rows if r["policy"] == name])
 
 
-def time_to_skill(run: Path, reference: dict[str, Any], log: Any) -> dict[str, Any]:
-    """The first checkpoint of ``run`` that is as good as ``reference`` on the clean suite."""
+def time_to_skill(
+    run: Path, reference: dict[str, Any], log: Any, suite: Any = None
+) -> dict[str, Any]:
+    """The first checkpoint of ``run`` that is as good as ``reference`` (mean |e| no larger, none
+    lost) on ``suite`` (by default the clean suite)."""
+    suite = suite or clean_suite()
     checkpoints = sorted((run / "checkpoints").glob("best-*.pt"))
     if not checkpoints:
         raise FileNotFoundError(f"{run}/checkpoints holds no best-*.pt: is it a training run?")
@@ -51,7 +55,7 @@ def time_to_skill(run: Path, reference: dict[str, Any], log: Any) -> dict[str, A
     for ck in checkpoints:
         ctl = torch_agent.load(ck, "agent")
         wall = ctl.meta["training"]["validation"]["wall_s"]
-        f = figures(from_callable(ctl, "agent"), clean_suite(), "agent")
+        f = figures(from_callable(ctl, "agent"), suite, "agent")
         f.update(checkpoint=ck.name, wall_s=wall)
         tried.append(f)
         print(json.dumps(f), file=log, flush=True)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -93,6 +94,8 @@ class TrainRecipe:
     #: env-steps of the learning-rate schedule (the run stops there or at ``max_wall_s``)
     timesteps: int = 3_000_000
     max_wall_s: float = 0.0
+    #: 256 × 32 beat 1,024 × 8 to the same validation error in about half the wall time (one run
+    #: each), though 1,024 × 8 steps 35% more env-steps/s
     num_envs: int = 256
     #: env-steps per env per update
     rollout: int = 32
@@ -136,6 +139,35 @@ class TrainRecipe:
             random_progress=True,
         )
     )
+
+    def __post_init__(self) -> None:
+        positive = (
+            "timesteps",
+            "num_envs",
+            "rollout",
+            "epochs",
+            "minibatch",
+            "eval_every",
+            "eval_seeds",
+            "torch_threads",
+        )
+        for name in positive:
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"TrainRecipe.{name} must be an integer >= 1, got {v!r}")
+        for name in ("learning_rate", "reward_scale", "reward_peak_m", "max_rate", "max_omega"):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ValueError(f"TrainRecipe.{name} must be a finite number > 0, got {v!r}")
+        if not (0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
+            raise ValueError(
+                f"TrainRecipe.gamma must be in (0, 1] and gae_lambda in [0, 1], got "
+                f"{self.gamma!r}, {self.gae_lambda!r}"
+            )
+        if self.device not in ("cpu", "cuda"):
+            raise ValueError(f"TrainRecipe.device must be 'cpu' or 'cuda', got {self.device!r}")
+        if not self.net_arch or min(self.net_arch) < 1:
+            raise ValueError(f"TrainRecipe.net_arch must be widths >= 1, got {self.net_arch!r}")
 
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -182,68 +214,79 @@ class Rollouts:
         env.set_seed(recipe.seed)
         root = env.reset()
         self.obs = self.agent.observe(root["pixels"].numpy(), np.ones(n, dtype=bool))
-        z = dict(dtype=torch.float32)
-        self.data = TensorDict(
-            {
-                "observation": torch.zeros(n, t, d, **z),
-                "action": torch.zeros(n, t, 1, **z),
-                "action_log_prob": torch.zeros(n, t, **z),
-                "next": TensorDict(
-                    {
-                        "observation": torch.zeros(n, t, d, **z),
-                        "reward": torch.zeros(n, t, 1, **z),
-                        "done": torch.zeros(n, t, 1, dtype=torch.bool),
-                        "terminated": torch.zeros(n, t, 1, dtype=torch.bool),
-                    },
-                    batch_size=[n, t],
-                ),
-            },
-            batch_size=[n, t],
-        )
-        #: finished episodes since the last report: (return, length, lost)
+        self.observation = torch.zeros(n, t, d)
+        self.next_observation = torch.zeros(n, t, d)
+        self.action = torch.zeros(n, t, 1)
+        self.log_prob = torch.zeros(n, t)
+        self.reward = torch.zeros(n, t, 1)
+        self.done = torch.zeros(n, t, 1, dtype=torch.bool)
+        self.terminated = torch.zeros(n, t, 1, dtype=torch.bool)
+        # numpy views of the same memory: the loop writes through them (no tensor indexing)
+        self._np = {
+            k: getattr(self, k).numpy()
+            for k in ("observation", "next_observation", "action", "log_prob", "reward")
+        }
+        self._step_td = TensorDict({"action": torch.zeros(n, 1)}, batch_size=[n])
         self.episode_return = np.zeros(n)
+        #: returns of the episodes finished since the last validation
         self.finished: list[float] = []
+        #: seconds spent in the env's step (the server and the adapter)
         self.env_s = 0.0
 
     def collect(self, actor: Any, log_prob_key: str) -> TensorDict:
-        r, env, data = self.recipe, self.env, self.data
+        r, env, a = self.recipe, self.env, self._np
         n = r.num_envs
-        step_td = TensorDict({"action": torch.zeros(n, 1)}, batch_size=[n])
+        step_td = self._step_td
         for t in range(r.rollout):
-            obs = torch.from_numpy(self.obs)
+            obs = self.obs
+            a["observation"][:, t] = obs
             # sampled actions (a ProbabilisticActor acts deterministically unless told otherwise)
             with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
-                out = actor(TensorDict({"observation": obs.to(self.device)}, batch_size=[n]))
-            target = out["action"].cpu()
-            applied = self.agent.act(target.numpy())
-            step_td["action"] = torch.from_numpy(applied)
+                o = torch.from_numpy(obs)
+                out = actor(TensorDict({"observation": o.to(self.device)}, batch_size=[n]))
+            target = out["action"].cpu().numpy()
+            a["action"][:, t] = target
+            a["log_prob"][:, t] = out[log_prob_key].cpu().numpy().reshape(n)
+            step_td.set("action", torch.from_numpy(self.agent.act(target)))
             t0 = time.perf_counter()
             stepped, root = env.step_and_maybe_reset(step_td)
             self.env_s += time.perf_counter() - t0
             nxt = stepped["next"]
-            done = nxt["done"].reshape(n).numpy()
+            done_t = nxt["done"]
             reward = peaked_reward(
-                nxt["reward"].reshape(n).numpy(),
-                nxt["lateral_error"].reshape(n).numpy(),
-                r.reward_peak_m,
+                nxt["reward"].numpy()[:, 0], nxt["lateral_error"].numpy()[:, 0], r.reward_peak_m
             )
             # the next observation: the step's frame pushed in (an ended episode's last frame)
             next_obs = self.agent.observe(nxt["pixels"].numpy())
-            data["observation"][:, t] = obs
-            data["action"][:, t] = target
-            data["action_log_prob"][:, t] = out[log_prob_key].cpu().reshape(n)
-            data["next", "observation"][:, t] = torch.from_numpy(next_obs)
-            data["next", "reward"][:, t, 0] = torch.from_numpy(reward * r.reward_scale)
-            data["next", "done"][:, t] = nxt["done"]
-            data["next", "terminated"][:, t] = nxt["terminated"]
+            a["next_observation"][:, t] = next_obs
+            a["reward"][:, t, 0] = reward * r.reward_scale
+            self.done[:, t] = done_t
+            self.terminated[:, t] = nxt["terminated"]
             self.episode_return += reward
+            done = done_t.numpy()[:, 0]
             if done.any():
                 self.finished += list(self.episode_return[done])
                 self.episode_return[done] = 0.0
                 # the new episodes' first frames (the server reset them inside the step)
                 next_obs = self.agent.restart(root["pixels"].numpy(), done)
             self.obs = next_obs
-        return data
+        return TensorDict(
+            {
+                "observation": self.observation,
+                "action": self.action,
+                log_prob_key: self.log_prob,
+                "next": TensorDict(
+                    {
+                        "observation": self.next_observation,
+                        "reward": self.reward,
+                        "done": self.done,
+                        "terminated": self.terminated,
+                    },
+                    batch_size=[n, r.rollout],
+                ),
+            },
+            batch_size=[n, r.rollout],
+        )
 
 
 def validation_suite(recipe: TrainRecipe, tracks: tuple[str, ...] = VALIDATION_TRACKS) -> Any:
@@ -330,8 +373,13 @@ def _sync(device: torch.device) -> None:
 
 
 class Trainer:
-    def __init__(self, recipe: TrainRecipe, out: Path, log: Any = None) -> None:
+    """``started``: the ``time.perf_counter()`` that wall times count from (the command's start)."""
+
+    def __init__(
+        self, recipe: TrainRecipe, out: Path, log: Any = None, started: float | None = None
+    ) -> None:
         self.recipe, self.out, self.log = recipe, out, log or sys.stdout
+        self.started = time.perf_counter() if started is None else started
         from ..evaluation import DEFAULT_SUITE
 
         suite_tracks = [t.track for t in DEFAULT_SUITE.tracks]
@@ -369,7 +417,7 @@ class Trainer:
     def run(self) -> dict[str, Any]:
         r, out = self.recipe, self.out
         (out / "checkpoints").mkdir(parents=True, exist_ok=True)
-        t_start = time.perf_counter()
+        t_start = self.started
         env = make_env(r)
         try:
             rollouts = Rollouts(r, env, self.device)
@@ -483,7 +531,9 @@ def plot_curve(out: Path) -> Path | None:
         ax[0].annotate(name, (t[0] if t else 0, f["mean_abs_error_mm"]))
     ax[0].set(xlabel="training wall time (s)", ylabel="validation mean |e| (mm)", yscale="log")
     ax[1].plot(t, [c["lost"] for c in curve], "o-")
-    ax[1].set(xlabel="training wall time (s)", ylabel=f"validation lost (of {curve[0]['episodes']})")
+    ax[1].set(
+        xlabel="training wall time (s)", ylabel=f"validation lost (of {curve[0]['episodes']})"
+    )
     fig.tight_layout()
     path = out / "curve.png"
     fig.savefig(path, dpi=100)
@@ -491,12 +541,18 @@ def plot_curve(out: Path) -> Path | None:
     return path
 
 
-def train(out: str | Path, recipe: TrainRecipe | None = None, log: Any = None) -> dict[str, Any]:
-    """Trains one agent under ``out`` (see the module's docstring for what it writes)."""
+def train(
+    out: str | Path,
+    recipe: TrainRecipe | None = None,
+    log: Any = None,
+    started: float | None = None,
+) -> dict[str, Any]:
+    """Trains one agent under ``out`` (see the module's docstring for what it writes). Wall times
+    (and ``max_wall_s``) count from ``started`` (a ``time.perf_counter()``; default: now)."""
     recipe = recipe or TrainRecipe()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    trainer = Trainer(recipe, out, log)
+    trainer = Trainer(recipe, out, log, started)
     cost = compute_cost(recipe, trainer.device)
     (out / "laws.json").write_text(json.dumps(law_figures(trainer.suite), indent=1))
     print(
@@ -520,6 +576,17 @@ def train(out: str | Path, recipe: TrainRecipe | None = None, log: Any = None) -
         flush=True,
     )
     return summary
+
+
+def process_started() -> float:
+    """This process's start as a ``time.perf_counter()`` value (Linux: ``/proc``), so that wall
+    times count from the command, the interpreter's start and the imports of torch included."""
+    with open("/proc/self/stat") as f:
+        after_name = f.read().rsplit(")", 1)[1].split()
+    start_ticks = int(after_name[19])  # field 22 of proc(5): starttime, in clock ticks after boot
+    with open("/proc/uptime") as f:
+        uptime = float(f.read().split()[0])
+    return time.perf_counter() - (uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -550,17 +617,21 @@ def main(argv: list[str] | None = None) -> int:
         arch = tuple(int(x) for x in a.net_arch.split(",") if x)
     except ValueError:
         p.error(f"--net-arch must be comma-separated integers, got {a.net_arch!r}")
-    recipe = TrainRecipe(
-        seed=a.seed,
-        max_wall_s=a.max_wall_s,
-        device=a.device,
-        timesteps=a.timesteps,
-        num_envs=a.num_envs,
-        net_arch=arch,
-        col_block=a.col_block,
-        eval_every=a.eval_every,
-    )
-    train(a.out, recipe)
+    try:
+        recipe = TrainRecipe(
+            seed=a.seed,
+            max_wall_s=a.max_wall_s,
+            device=a.device,
+            timesteps=a.timesteps,
+            num_envs=a.num_envs,
+            net_arch=arch,
+            col_block=a.col_block,
+            eval_every=a.eval_every,
+        )
+        train(a.out, recipe, started=process_started())
+    except (ValueError, RuntimeError) as exc:
+        print(f"python -m linefollow.learn.train: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 

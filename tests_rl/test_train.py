@@ -1,0 +1,99 @@
+"""linefollow.learn.train end to end on a short run: what it writes, the agent in the benchmark,
+time to skill on its checkpoints (needs torch and torchrl: scripts/test-rl.sh runs this)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("torchrl")
+
+from linefollow.benchmark.loaders import resolve  # noqa: E402
+from linefollow.evaluation import DEFAULT_SUITE, run_suite  # noqa: E402
+from linefollow.learn import skill, torch_agent  # noqa: E402
+from linefollow.learn.train import TrainRecipe, train  # noqa: E402
+
+SHORT = dict(
+    timesteps=16_384,
+    num_envs=64,
+    rollout=16,
+    eval_every=8_192,
+    eval_seeds=1,
+    eval_duration_s=4.0,
+    torch_threads=1,
+)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("train")
+    summary = train(out, TrainRecipe(**SHORT))
+    return out, summary
+
+
+def test_a_short_run_writes_best_curve_and_summary_with_its_costs(run):
+    out, summary = run
+    assert (out / "best.pt").is_file()
+    curve = json.loads((out / "curve.json").read_text())
+    assert [c["env_steps"] for c in curve] == [8_192, 16_384]
+    assert summary["env_steps"] == 16_384
+    assert summary["network"]["forward_us"] > 0 and summary["network"]["update_us"] > 0
+    assert 0 < summary["env_share"] < 1
+    assert len(list((out / "checkpoints").glob("best-*.pt"))) >= 1
+
+
+def test_the_best_agent_loads_in_the_benchmark_and_drives(run):
+    out, _ = run
+    c = resolve(str(out / "best.pt"))
+    suite = DEFAULT_SUITE.subset(
+        tracks=["circle:radius=0.6"], seeds=[0], conditions=["clean"], duration_s=2.0
+    )
+    rows = run_suite([c], suite, progress=False, keep_traces=False).rows
+    assert len(rows) == 1 and np.isfinite(rows[0]["mean_abs_error_m"])
+    assert c.description["file"].endswith("best.pt")
+
+
+def test_the_agent_file_holds_no_pickled_code_and_other_files_are_refused(run, tmp_path):
+    out, _ = run
+    data = torch.load(out / "best.pt", weights_only=True)  # raises on anything but tensors/str
+    assert data["format"] == torch_agent.FORMAT
+    bad = tmp_path / "bad.pt"
+    torch.save({"format": "something-else"}, bad)
+    with pytest.raises(ValueError, match="is not a linefollow-torch-agent"):
+        torch_agent.load(bad)
+
+
+def test_the_same_seed_gives_the_same_first_update(tmp_path):
+    recipe = TrainRecipe(**{**SHORT, "timesteps": 1024, "eval_every": 10**9})
+    weights = []
+    for k in range(2):
+        train(tmp_path / str(k), recipe)
+        weights.append(torch.load(tmp_path / str(k) / "best.pt", weights_only=True)["actor"])
+    assert all(torch.equal(weights[0][name], weights[1][name]) for name in weights[0])
+
+
+def test_time_to_skill_is_the_wall_time_of_the_first_checkpoint_that_passes(run):
+    out, _ = run
+    suite = DEFAULT_SUITE.subset(
+        tracks=["circle:radius=0.6"], seeds=[0], conditions=["clean"], duration_s=2.0
+    )
+    easy = skill.time_to_skill(out, {"mean_abs_error_mm": 1e9}, sys.stdout, suite)
+    first = sorted((out / "checkpoints").glob("best-*.pt"))[0]
+    wall = torch_agent.load(first).meta["training"]["validation"]["wall_s"]
+    assert easy["time_to_skill_s"] == wall and easy["at"]["checkpoint"] == first.name
+    never = skill.time_to_skill(out, {"mean_abs_error_mm": 0.0}, sys.stdout, suite)
+    assert never["time_to_skill_s"] is None and len(never["tried"]) >= 1
+
+
+def test_the_command_line_refuses_cuda_without_a_device_and_a_negative_seed(tmp_path):
+    cmd = [sys.executable, "-m", "linefollow.learn.train", "--out", str(tmp_path)]
+    bad_seed = subprocess.run([*cmd, "--seed", "-1"], capture_output=True, text=True)
+    assert bad_seed.returncode == 2 and "--seed must be >= 0" in bad_seed.stderr
+    if not torch.cuda.is_available():
+        r = subprocess.run(
+            [*cmd, "--device", "cuda", "--timesteps", "1"], capture_output=True, text=True
+        )
+        assert r.returncode != 0 and "no CUDA device" in r.stderr
