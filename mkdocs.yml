@@ -26,6 +26,7 @@ nav:
       - The reduced run: benchmark-world.md
   - RL:
       - Use it from your RL library: rl-libraries.md
+      - Training at the env's speed: training.md
       - Libraries and training: rl.md
       - The shipped models: models.md
   - Performance: performance.md

@@ -8,7 +8,7 @@ import gymnasium as gym
 import linefollow.learn
 import numpy as np
 import pytest
-from linefollow.benchmark.loaders import SB3_HINT, resolve
+from linefollow.benchmark.loaders import SB3_HINT, TORCH_HINT, resolve
 from linefollow.evaluation.suite import TRACKS
 from linefollow.learn.ppo_core import (
     TRAIN_TRACKS,
@@ -17,9 +17,11 @@ from linefollow.learn.ppo_core import (
     FrameStack,
     RateLimiter,
     RowStack,
+    block_mean,
     check_disjoint,
     downsample,
     episode_starts,
+    median_last,
     peaked_reward,
 )
 
@@ -194,6 +196,17 @@ def test_a_zip_model_without_the_sb3_extra_names_the_extra(tmp_path, monkeypatch
         resolve(str(model))
 
 
+def test_a_pt_agent_without_torch_names_the_train_extra(tmp_path, monkeypatch):
+    model = tmp_path / "best.pt"
+    model.write_bytes(b"PK")
+    monkeypatch.setitem(sys.modules, "torch", None)  # as if torch were not installed
+    monkeypatch.delitem(sys.modules, "linefollow.learn.torch_agent", raising=False)
+    monkeypatch.delattr(linefollow.learn, "torch_agent", raising=False)
+    with pytest.raises(ImportError, match=r"linefollow\[train\]") as e:
+        resolve(str(model))
+    assert TORCH_HINT in str(e.value)
+
+
 def test_the_benchmark_cli_says_which_extra_a_zip_model_needs(tmp_path):
     model = tmp_path / "ppo.zip"
     model.write_bytes(b"PK")
@@ -213,3 +226,43 @@ def test_the_benchmark_cli_says_which_extra_a_zip_model_needs(tmp_path):
     )
     assert r.returncode == 2, r.stderr
     assert SB3_HINT in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    "h,w,rb,cb", [(60, 80, 4, 1), (60, 80, 4, 4), (60, 80, 3, 5), (240, 320, 4, 1)]
+)
+def test_block_mean_and_median_last_give_the_bits_of_numpys_mean_and_median(h, w, rb, cb):
+    f = np.random.default_rng(h + cb).integers(0, 256, (9, h, w), dtype=np.uint8)
+    ref = np.asarray(f, dtype=np.float32).reshape(9, h // rb, rb, w // cb, cb).mean(axis=(2, 4))
+    got = block_mean(f, rb, cb)
+    assert got.dtype == np.float32 and np.array_equal(got, ref)
+    for k in (7, 10, got.shape[-1]):
+        x = got[..., :k]
+        assert np.array_equal(median_last(x), np.median(x, axis=-1, keepdims=True))
+
+
+def test_row_bands_pooled_by_col_block_average_each_bands_columns():
+    frames = np.random.default_rng(3).integers(0, 256, (2, 60, 80, 1), dtype=np.uint8)
+    fine = RowStack(2, 60, 80, row_norm="median")
+    pooled = RowStack(2, 60, 80, row_norm="median", col_block=4)
+    assert pooled.shape == (2 * 15 * 20 + 1,)
+    bands = np.asarray(frames, np.float32)[..., 0].reshape(2, 15, 4, 20, 4).mean(axis=(2, 4))
+    want = (bands - np.median(bands, axis=2, keepdims=True)) / RowStack.SCALE
+    assert np.array_equal(pooled.features(frames), want.reshape(2, 300))
+    assert fine.features(frames).shape == (2, 15 * 80)
+    with pytest.raises(ValueError, match="col_block must divide the frame width 80"):
+        RowStack(1, 60, 80, col_block=3)
+
+
+def test_agent_restart_begins_only_the_given_episodes_with_their_first_frame():
+    agent = AgentState(2, 60, 80, features="rows", row_norm="median", col_block=4)
+    a = np.full((2, 60, 80, 1), 10, np.uint8)
+    a[:, :, 40:44] = 200
+    agent.observe(a, np.array([True, True]))
+    agent.act(np.array([1.0, 1.0]))
+    b = np.roll(a, 8, axis=2)
+    before = agent.frames.buf.copy()
+    out = agent.restart(b, np.array([False, True]))
+    assert np.array_equal(out[0], before[0]) and agent.limiter.omega[0] > 0
+    per = agent.frames.per_frame
+    assert np.array_equal(out[1, :per], out[1, per : 2 * per]) and agent.limiter.omega[1] == 0

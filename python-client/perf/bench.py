@@ -330,7 +330,6 @@ def training(secs: float) -> None:
     rows = []
     try:
         import torch
-
         from linefollow.learn import ppo
 
         torch.set_num_threads(1)  # recipe 4's setting (its 24 servers share the cores)

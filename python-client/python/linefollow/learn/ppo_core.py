@@ -387,14 +387,9 @@ def downsample(obs: np.ndarray, width: int = 80, height: int = 60) -> np.ndarray
         return obs
     if h % height or w % width:
         raise ValueError(f"a {w}×{h} frame does not block-average to {width}×{height}")
-    fy, fx = h // height, w // width
-    return (
-        obs[..., 0]
-        .reshape(n, height, fy, width, fx)
-        .mean(axis=(2, 4))
-        .round()
-        .astype(np.uint8)[..., None]
-    )
+    # block_mean: the bits of .mean(axis=(2, 4)) of the 5-D reshape, several times faster
+    means = block_mean(obs[..., 0], h // height, w // width)
+    return np.rint(means, out=means).astype(np.uint8)[..., None]
 
 
 def peaked_reward(progress: np.ndarray, lateral_error_m: np.ndarray, peak_m: float) -> np.ndarray:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import sys
 from pathlib import Path
@@ -74,10 +75,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"section 6 on the clean suite: {json.dumps(ref)}", file=log, flush=True)
     results = [time_to_skill(run, ref, log) for run in a.runs]
     out: dict[str, Any] = {"section6_clean": ref, "runs": results}
-    times = [r["time_to_skill_s"] for r in results]
-    reached = [t for t in times if t is not None]
-    out["median_s"] = statistics.median(reached) if len(reached) == len(times) else None
-    out["worst_s"] = max(reached) if len(reached) == len(times) else None
+    # a run that never got there counts as slower than every run that did
+    times = [math.inf if r["time_to_skill_s"] is None else r["time_to_skill_s"] for r in results]
+    median, worst = statistics.median(times), max(times)
+    out["median_s"] = None if math.isinf(median) else median
+    out["worst_s"] = None if math.isinf(worst) else worst
     if a.held_out:
         ref_h = figures(section6(), held_out_suite(), "section6")
         out["section6_held_out"] = ref_h
@@ -100,7 +102,28 @@ def main(argv: list[str] | None = None) -> int:
             file=log,
         )
     print(f"| section 6 | | {ref['mean_abs_error_mm']:.2f} | {ref['lost']} |", file=log)
-    print(f"median {out['median_s']} s, worst {out['worst_s']} s", file=log)
+
+    def said(t: float | None) -> str:
+        return "not reached" if t is None else f"{t:.0f} s"
+
+    print(f"median {said(out['median_s'])}, worst {said(out['worst_s'])}", file=log)
+    if a.held_out:
+        n = out["section6_held_out"]["episodes"]
+        print(
+            f"\n| held-out tracks, clean ({n} episodes) | mean abs e (mm) | × section 6 | lost |",
+            file=log,
+        )
+        print("|---|---|---|---|", file=log)
+        for f in out["held_out"]:
+            print(
+                f"| {f['run']} | {f['mean_abs_error_mm']:.2f} | {f['ratio_to_section6']:.2f} |"
+                f" {f['lost']} |",
+                file=log,
+            )
+        ref_h = out["section6_held_out"]
+        print(
+            f"| section 6 | {ref_h['mean_abs_error_mm']:.2f} | 1.00 | {ref_h['lost']} |", file=log
+        )
     (a.runs[0] / "skill.json").write_text(json.dumps(out, indent=1))
     return 0
 

@@ -181,9 +181,13 @@ def make_env(recipe: TrainRecipe) -> Any:
 
     env = dict(recipe.env)
     env["reward"] = dict(env.get("reward", {}), lateral_weight=0.0)  # the progress term alone
-    n = recipe.num_envs
-    tracks = [recipe.train_tracks[i % len(recipe.train_tracks)] for i in range(n)]
-    return LineFollowEnv(num_envs=n, track=tracks, info_keys=("lateral_error",), **env)
+    # env i runs train_tracks[i % len], "random" entries a new track at every reset
+    return LineFollowEnv(
+        num_envs=recipe.num_envs,
+        track=list(recipe.train_tracks),
+        info_keys=("lateral_error",),
+        **env,
+    )
 
 
 def make_modules(recipe: TrainRecipe, device: torch.device) -> tuple[Any, Any, torch_agent.Actor]:
@@ -461,12 +465,16 @@ class Trainer:
         data = data.to(dev) if dev.type != "cpu" else data
         with torch.no_grad():
             self.gae(data)
-        flat = data.reshape(-1)
+        # only what the loss reads: each minibatch is a gather, and the next observations and
+        # values would double its bytes
+        keys = ("observation", "action", self.log_prob_key, "advantage", "value_target")
+        flat = data.select(*keys).reshape(-1)
         n = flat.shape[0]
         for _ in range(r.epochs):
-            perm = torch.randperm(n, device=dev)
+            # one gather per epoch; the minibatches are then slices of it (views, no copies)
+            shuffled = flat[torch.randperm(n, device=dev)]
             for i in range(0, n, r.minibatch):
-                mb = flat[perm[i : i + r.minibatch]]
+                mb = shuffled[i : i + r.minibatch]
                 out = self.loss(mb)
                 total = out["loss_objective"] + out["loss_critic"]
                 if "loss_entropy" in out.keys():
