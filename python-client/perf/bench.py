@@ -901,6 +901,10 @@ def main() -> None:
     print(f"# {args.reps} repetitions of {secs} s each: median [min – max]", flush=True)
     if args.training:
         training(20.0 * secs)
+        args.out.mkdir(parents=True, exist_ok=True)
+        path = args.out / "bench_training.json"
+        path.write_text(json.dumps({"machine": start, "results": results}, indent=1))
+        print(f"# wrote {path}")
         return
     if args.clients:
         clients(secs, args.reps, [64, 1024])
