@@ -13,18 +13,26 @@ from ..evaluation.contenders import Contender, from_callable
 from ..learn.learned import LinearPixelPolicy
 
 
-def from_file(path: str | Path, name: str | None = None) -> Contender:
-    """A saved :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``)."""
-    policy = LinearPixelPolicy.load(path)
+def _contender(policy: Any, path: str | Path, name: str | None) -> Contender:
     c = from_callable(policy, name or Path(path).stem)
     c.description["file"] = str(path)
     return c
+
+
+def from_file(path: str | Path, name: str | None = None) -> Contender:
+    """A saved :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``)."""
+    return _contender(LinearPixelPolicy.load(path), path, name)
 
 
 #: What a user without the sb3 extra is told when asked to benchmark a PPO model.
 SB3_HINT = (
     "benchmarking a stable-baselines3 model (.zip) needs the sb3 extra:"
     " pip install 'linefollow[sb3]' (torch, about 3 GB)"
+)
+#: What a user without torch is told when asked to benchmark a ``.pt`` agent.
+TORCH_HINT = (
+    "benchmarking an agent of linefollow.learn.train (.pt) needs torch:"
+    " pip install 'linefollow[train]'"
 )
 
 
@@ -35,16 +43,7 @@ def from_sb3_file(path: str | Path, name: str | None = None) -> Contender:
         from ..learn import ppo
     except ImportError as exc:
         raise ImportError(f"{SB3_HINT} ({exc})") from exc
-    c = from_callable(ppo.load(path, name), name or Path(path).stem)
-    c.description["file"] = str(path)
-    return c
-
-
-#: What a user without torch is told when asked to benchmark a ``.pt`` agent.
-TORCH_HINT = (
-    "benchmarking an agent of linefollow.learn.train (.pt) needs torch:"
-    " pip install 'linefollow[train]'"
-)
+    return _contender(ppo.load(path, name), path, name)
 
 
 def from_torch_file(path: str | Path, name: str | None = None) -> Contender:
@@ -53,9 +52,7 @@ def from_torch_file(path: str | Path, name: str | None = None) -> Contender:
         from ..learn import torch_agent
     except ImportError as exc:
         raise ImportError(f"{TORCH_HINT} ({exc})") from exc
-    c = from_callable(torch_agent.load(path, name), name or Path(path).stem)
-    c.description["file"] = str(path)
-    return c
+    return _contender(torch_agent.load(path, name), path, name)
 
 
 def resolve(spec: Any) -> Contender:

@@ -51,10 +51,10 @@ except ImportError as exc:  # the message names the extra
 
 from .ppo_core import (
     TRAIN_TRACKS,
+    TRAINING_ENV,
     VALIDATION_TRACKS,
     AgentState,
-    downsample,
-    episode_starts,
+    RecipeController,
     peaked_reward,
     summarize,
 )
@@ -120,16 +120,7 @@ class Recipe:
     eval_duration_s: float = 20.0
     #: stop (keeping the best model) after this many seconds of training; 0: no limit
     max_wall_s: float = 0.0
-    env: dict[str, Any] = field(
-        default_factory=lambda: dict(
-            width=80,
-            height=60,
-            max_steps=750,
-            lateral_std_m=0.02,
-            heading_std_rad=0.1,
-            random_progress=True,
-        )
-    )
+    env: dict[str, Any] = field(default_factory=lambda: dict(TRAINING_ENV))
 
 
 class TrackMixVecEnv(VecEnv):
@@ -222,27 +213,18 @@ class TrackMixVecEnv(VecEnv):
         return [indices] if isinstance(indices, int) else list(indices)
 
 
-class PPOController:
-    """A trained PPO network + the agent's frame stack and rate limiter, as a benchmark policy:
-    ``policy(obs (N, H, W, 1), info) -> actions (N, 1)`` (320×240 frames are block-averaged to
-    80×60)."""
+class PPOController(RecipeController):
+    """A trained PPO network + the agent's frame stack and rate limiter, as a benchmark policy
+    (:class:`~linefollow.learn.ppo_core.RecipeController`)."""
 
     def __init__(self, model: Any, recipe: dict[str, Any], name: str = "ppo") -> None:
+        super().__init__(recipe, name)
         # model: a PPO model or its policy (both have predict(obs, deterministic=True))
         self.model = model
-        self.recipe = recipe
-        self.__name__ = name
-        self.meta = {"recipe": recipe}
-        self._agent: AgentState | None = None
 
-    def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        r = self.recipe
-        h, w = r["env"]["height"], r["env"]["width"]
-        if self._agent is None or self._agent.limiter.num_envs != len(obs):
-            self._agent = AgentState.from_recipe(len(obs), r)
-        o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
-        targets, _ = self.model.predict(o, deterministic=True)
-        return self._agent.act(targets)
+    def targets(self, observations: np.ndarray) -> np.ndarray:
+        targets, _ = self.model.predict(observations, deterministic=True)
+        return np.asarray(targets)
 
 
 def load(path: str | Path, name: str | None = None) -> PPOController:

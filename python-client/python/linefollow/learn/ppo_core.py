@@ -52,6 +52,19 @@ VALIDATION_TRACKS: tuple[str, ...] = (
 )
 
 
+#: The training episodes' env keywords, shared by the SB3 recipe and linefollow.learn.train:
+#: 80×60 frames, 30 s episodes, a start 2 cm and 0.1 rad off (standard deviations) anywhere on the
+#: track.
+TRAINING_ENV: dict[str, Any] = dict(
+    width=80,
+    height=60,
+    max_steps=750,
+    lateral_std_m=0.02,
+    heading_std_rad=0.1,
+    random_progress=True,
+)
+
+
 def check_disjoint(train: Sequence[str], validation: Sequence[str], suite: Sequence[str]) -> None:
     """Raises ValueError naming any track shared by two of the three sets."""
     for a_name, a, b_name, b in (
@@ -377,6 +390,30 @@ class AgentState:
 
     def act(self, targets: np.ndarray) -> np.ndarray:
         return self.limiter(targets)
+
+
+class RecipeController:
+    """A trained network and the agent of its recipe (:class:`AgentState`: the observation and
+    the rate limit) as a benchmark policy: ``policy(obs (N, H, W, 1), info) -> actions (N, 1)``
+    (320×240 frames are block-averaged to the recipe's 80×60). Subclasses give
+    :meth:`targets`, the network's deterministic output for a batch of observations."""
+
+    def __init__(self, recipe: dict[str, Any], name: str) -> None:
+        self.recipe = recipe
+        self.__name__ = name
+        self.meta: dict[str, Any] = {"recipe": recipe}
+        self._agent: AgentState | None = None
+
+    def targets(self, observations: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        r = self.recipe
+        h, w = r["env"]["height"], r["env"]["width"]
+        if self._agent is None or self._agent.limiter.num_envs != len(obs):
+            self._agent = AgentState.from_recipe(len(obs), r)
+        o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
+        return self._agent.act(self.targets(o))
 
 
 def downsample(obs: np.ndarray, width: int = 80, height: int = 60) -> np.ndarray:

@@ -27,7 +27,7 @@ except ImportError as exc:  # the message names the extra
         f"linefollow.learn.torch_agent needs torch: pip install 'linefollow[train]' ({exc})"
     ) from exc
 
-from .ppo_core import AgentState, downsample, episode_starts
+from .ppo_core import AgentState, RecipeController
 
 FORMAT = "linefollow-torch-agent"
 FORMAT_VERSION = 1
@@ -93,27 +93,19 @@ def save(path: str | Path, actor: Actor, recipe: dict[str, Any], meta: dict[str,
     return path
 
 
-class TorchController:
-    """A saved agent as a benchmark policy: ``policy(obs (N, H, W, 1), info) -> actions (N, 1)``
-    (320×240 frames are block-averaged to the recipe's 80×60). Deterministic: the Gaussian's
-    mean."""
+class TorchController(RecipeController):
+    """A saved agent as a benchmark policy (:class:`~linefollow.learn.ppo_core.RecipeController`):
+    deterministic, the Gaussian's mean."""
 
     def __init__(self, actor: Actor, recipe: dict[str, Any], name: str = "agent") -> None:
+        super().__init__(recipe, name)
         self.actor = actor.eval()
-        self.recipe = recipe
-        self.__name__ = name
-        self.meta: dict[str, Any] = {"recipe": recipe}
-        self._agent: AgentState | None = None
 
-    def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        r = self.recipe
-        h, w = r["env"]["height"], r["env"]["width"]
-        if self._agent is None or self._agent.limiter.num_envs != len(obs):
-            self._agent = AgentState.from_recipe(len(obs), r)
-        o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
+    def targets(self, observations: np.ndarray) -> np.ndarray:
         with torch.no_grad():
-            loc, _ = self.actor(torch.from_numpy(o))
-        return self._agent.act(loc.numpy())
+            loc, _ = self.actor(torch.from_numpy(observations))
+        out: np.ndarray = loc.numpy()
+        return out
 
 
 def load(path: str | Path, name: str | None = None) -> TorchController:

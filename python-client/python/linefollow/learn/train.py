@@ -56,7 +56,17 @@ except ImportError as exc:  # the message names the extra
     ) from exc
 
 from . import torch_agent
-from .ppo_core import AgentState, check_disjoint, peaked_reward, summarize
+
+# the validation tracks (choosing the best model) are the SB3 recipe's: disjoint from training,
+# the suite and the held-out tracks
+from .ppo_core import (
+    TRAINING_ENV,
+    VALIDATION_TRACKS,
+    AgentState,
+    check_disjoint,
+    peaked_reward,
+    summarize,
+)
 
 #: Training tracks: per-episode random tracks (half the envs) and tight bends both ways, which
 #: random tracks alone rarely hold. None of them is a suite, validation or held-out track.
@@ -69,12 +79,6 @@ TRAIN_TRACKS: tuple[str, ...] = (
     "s-curve:radius=0.4,arc_deg=120",
     "random",
     "circle:radius=0.75,clockwise=true",
-)
-#: Validation tracks (choosing the best model): disjoint from training, the suite and held-out.
-VALIDATION_TRACKS: tuple[str, ...] = (
-    "circle:radius=0.5",
-    "s-curve:radius=0.5,arc_deg=150",
-    *(f"random:seed={2000 + i}" for i in range(3)),
 )
 #: Held-out tracks: used by no training, validation or suite run; reported, never tuned on.
 HELD_OUT_TRACKS: tuple[str, ...] = (
@@ -129,16 +133,7 @@ class TrainRecipe:
     #: torch's threads (the server waits while torch computes and vice versa: they share cores)
     torch_threads: int = 2
     device: str = "cpu"
-    env: dict[str, Any] = field(
-        default_factory=lambda: dict(
-            width=80,
-            height=60,
-            max_steps=750,
-            lateral_std_m=0.02,
-            heading_std_rad=0.1,
-            random_progress=True,
-        )
-    )
+    env: dict[str, Any] = field(default_factory=lambda: dict(TRAINING_ENV))
 
     def __post_init__(self) -> None:
         positive = (
