@@ -34,17 +34,7 @@ fn main() {
     let (start, mut steps) = (Instant::now(), 0u64);
     while start.elapsed().as_secs_f64() < secs {
         commands.clear();
-        commands.extend(batch.records.iter().map(|r| {
-            if r.terminated != 0 {
-                EnvCommand::Reset { seed: None }
-            } else {
-                EnvCommand::Step {
-                    omega: r.reference_omega,
-                    v: None,
-                    pan: None,
-                }
-            }
-        }));
+        commands.extend(batch.records.iter().map(EnvCommand::follow_reference));
         batch.apply(&commands).unwrap();
         steps += 1;
     }

@@ -28,8 +28,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -49,14 +48,18 @@ except ImportError as exc:  # the message names the extra
         f"({exc})"
     ) from exc
 
+from ..evaluation import from_callable
+from . import ppo_core
 from .ppo_core import (
     TRAIN_TRACKS,
     TRAINING_ENV,
     VALIDATION_TRACKS,
     AgentState,
     RecipeController,
+    conditions_named,
+    figures,
+    law_figures,
     peaked_reward,
-    summarize,
 )
 from .sb3_core import SB3Steps
 
@@ -129,7 +132,7 @@ class TrackMixVecEnv(VecEnv):
 
     def __init__(self, recipe: Recipe) -> None:
         self.recipe = recipe
-        conditions = _conditions(recipe.train_conditions)
+        conditions = conditions_named(recipe.train_conditions)
         env = dict(recipe.env)
         if recipe.reward_peak_m > 0:
             env["reward"] = dict(env.get("reward", {}), lateral_weight=0.0)
@@ -286,37 +289,16 @@ def strip_for_shipping(src: str | Path, dst: str | Path) -> Path:
     return dst
 
 
-def validation_suite(recipe: Recipe):
-    """The validation set as a benchmark suite at the training resolution (clean condition)."""
-    from ..evaluation import DEFAULT_SUITE
-
-    return replace(
-        DEFAULT_SUITE,
-        version=f"{DEFAULT_SUITE.version}+validation",
-        tracks=tuple(DEFAULT_SUITE.subset(tracks=VALIDATION_TRACKS).tracks),
-        seeds=tuple(range(recipe.eval_seeds)),
-        conditions=_conditions(recipe.eval_conditions),
-        width=recipe.env["width"],
-        height=recipe.env["height"],
-        duration_s=recipe.eval_duration_s,
+def validation_suite(recipe: Recipe) -> Any:
+    """The validation set as a benchmark suite at the training resolution (the recipe's
+    ``eval_conditions``)."""
+    return ppo_core.validation_suite(
+        recipe.eval_seeds,
+        recipe.eval_conditions,
+        recipe.env["width"],
+        recipe.env["height"],
+        recipe.eval_duration_s,
     )
-
-
-def law_figures(suite: Any) -> dict[str, dict[str, float]]:
-    """k·Z's and section 6's figures on the validation episodes (the curve's reference lines)."""
-    from ..evaluation import kz, run_suite, section6
-
-    res = run_suite([kz(), section6()], suite, progress=False, keep_traces=False)
-    return {
-        name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")
-    }
-
-
-def evaluate(controller: PPOController, suite: Any) -> dict[str, float]:
-    from ..evaluation import from_callable, run_suite
-
-    res = run_suite([from_callable(controller, "ppo")], suite, progress=False, keep_traces=False)
-    return summarize(res.rows)
 
 
 class ValidationCallback(BaseCallback):
@@ -339,7 +321,8 @@ class ValidationCallback(BaseCallback):
         return not (self.recipe.max_wall_s and time.time() - self.t0 > self.recipe.max_wall_s)
 
     def run_eval(self) -> None:
-        figs = evaluate(PPOController(self.model, _recipe_dict(self.recipe)), self.suite)
+        controller = PPOController(self.model, _recipe_dict(self.recipe))
+        figs = figures(from_callable(controller, "ppo"), self.suite)
         figs.update(env_steps=int(self.num_timesteps), wall_s=round(time.time() - self.t0, 1))
         self.curve.append(figs)
         key = (figs["lost"], figs["mean_abs_error_mm"])
@@ -356,17 +339,6 @@ def _recipe_dict(recipe: Recipe) -> dict[str, Any]:
     for k in ("train_tracks", "net_arch", "train_conditions", "eval_conditions"):
         d[k] = list(d[k])
     return d
-
-
-def _conditions(names: Sequence[str]) -> tuple[Any, ...]:
-    """Benchmark conditions by name (ValueError naming the known ones)."""
-    from ..evaluation import CONDITIONS
-
-    by_name = {c.name: c for c in CONDITIONS}
-    unknown = [n for n in names if n not in by_name]
-    if unknown:
-        raise ValueError(f"unknown condition(s) {unknown}: known are {sorted(by_name)}")
-    return tuple(by_name[n] for n in names)
 
 
 def _policy(recipe: Recipe) -> tuple[str, dict[str, Any]]:

@@ -460,3 +460,52 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, float]:
         "episodes": len(rows),
         "effort": float(np.mean([r["effort"] for r in rows])),
     }
+
+
+def conditions_named(names: Sequence[str]) -> tuple[Any, ...]:
+    """Benchmark conditions by name (ValueError naming the known ones)."""
+    from ..evaluation import CONDITIONS
+
+    by_name = {c.name: c for c in CONDITIONS}
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        raise ValueError(f"unknown condition(s) {unknown}: known are {sorted(by_name)}")
+    return tuple(by_name[n] for n in names)
+
+
+def validation_suite(
+    seeds: int, conditions: Sequence[str], width: int, height: int, duration_s: float
+) -> Any:
+    """:data:`VALIDATION_TRACKS` as a benchmark suite at the training resolution: ``seeds``
+    seeds under the named conditions, episodes of ``duration_s``."""
+    from dataclasses import replace
+
+    from ..evaluation import DEFAULT_SUITE
+
+    return replace(
+        DEFAULT_SUITE,
+        version=f"{DEFAULT_SUITE.version}+validation",
+        tracks=tuple(DEFAULT_SUITE.subset(tracks=VALIDATION_TRACKS).tracks),
+        seeds=tuple(range(seeds)),
+        conditions=conditions_named(conditions),
+        width=width,
+        height=height,
+        duration_s=duration_s,
+    )
+
+
+def figures(contender: Any, suite: Any) -> dict[str, float]:
+    """:func:`summarize` of one contender (a contender, a law's name or a callable) on ``suite``."""
+    from ..evaluation import run_suite
+
+    return summarize(run_suite([contender], suite, progress=False, keep_traces=False).rows)
+
+
+def law_figures(suite: Any) -> dict[str, dict[str, float]]:
+    """k·Z's and section 6's figures on ``suite`` (the learning curves' reference lines)."""
+    from ..evaluation import kz, run_suite, section6
+
+    res = run_suite([kz(), section6()], suite, progress=False, keep_traces=False)
+    return {
+        name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")
+    }

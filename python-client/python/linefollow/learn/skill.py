@@ -23,9 +23,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..evaluation import DEFAULT_SUITE, from_callable, run_suite, section6
+from ..evaluation import DEFAULT_SUITE, from_callable, section6
 from . import torch_agent
-from .ppo_core import summarize
+from .ppo_core import figures
 
 
 def clean_suite() -> Any:
@@ -36,11 +36,6 @@ def held_out_suite() -> Any:
     from .train import HELD_OUT_TRACKS
 
     return clean_suite().subset(tracks=list(HELD_OUT_TRACKS))
-
-
-def figures(policy: Any, suite: Any, name: str) -> dict[str, Any]:
-    res = run_suite([policy], suite, progress=False, keep_traces=False)
-    return summarize([r for r in res.rows if r["policy"] == name])
 
 
 def time_to_skill(
@@ -56,7 +51,7 @@ def time_to_skill(
     for ck in checkpoints:
         ctl = torch_agent.load(ck, "agent")
         wall = ctl.meta["training"]["validation"]["wall_s"]
-        f = figures(from_callable(ctl, "agent"), suite, "agent")
+        f: dict[str, Any] = dict(figures(from_callable(ctl, "agent"), suite))
         f.update(checkpoint=ck.name, wall_s=wall)
         tried.append(f)
         print(json.dumps(f), file=log, flush=True)
@@ -71,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--held-out", action="store_true", help="also the held-out tracks")
     a = p.parse_args(argv)
     log = sys.stdout
-    ref = figures(section6(), clean_suite(), "section6")
+    ref = figures(section6(), clean_suite())
     print(f"section 6 on the clean suite: {json.dumps(ref)}", file=log, flush=True)
     results = [time_to_skill(run, ref, log) for run in a.runs]
     out: dict[str, Any] = {"section6_clean": ref, "runs": results}
@@ -81,12 +76,12 @@ def main(argv: list[str] | None = None) -> int:
     out["median_s"] = None if math.isinf(median) else median
     out["worst_s"] = None if math.isinf(worst) else worst
     if a.held_out:
-        ref_h = figures(section6(), held_out_suite(), "section6")
+        ref_h = figures(section6(), held_out_suite())
         out["section6_held_out"] = ref_h
         out["held_out"] = []
         for run in a.runs:
             ctl = torch_agent.load(run / "best.pt", "agent")
-            f = figures(from_callable(ctl, "agent"), held_out_suite(), "agent")
+            f: dict[str, Any] = dict(figures(from_callable(ctl, "agent"), held_out_suite()))
             f["ratio_to_section6"] = f["mean_abs_error_mm"] / ref_h["mean_abs_error_mm"]
             f["run"] = str(run)
             out["held_out"].append(f)

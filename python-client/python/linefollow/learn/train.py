@@ -36,7 +36,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -55,17 +55,19 @@ except ImportError as exc:  # the message names the extra
         f"linefollow.learn.train needs torch and torchrl: pip install 'linefollow[train]' ({exc})"
     ) from exc
 
-from . import torch_agent
-
 # the validation tracks (choosing the best model) are the SB3 recipe's: disjoint from training,
 # the suite and the held-out tracks
+from ..evaluation import from_callable
+from . import torch_agent
 from .ppo_core import (
     TRAINING_ENV,
     VALIDATION_TRACKS,
     AgentState,
     check_disjoint,
+    figures,
+    law_figures,
     peaked_reward,
-    summarize,
+    validation_suite,
 )
 
 #: Training tracks: per-episode random tracks (half the envs) and tight bends both ways, which
@@ -288,39 +290,6 @@ class Rollouts:
         )
 
 
-def validation_suite(recipe: TrainRecipe, tracks: tuple[str, ...] = VALIDATION_TRACKS) -> Any:
-    """The validation set as a benchmark suite at the training resolution (clean condition)."""
-    from ..evaluation import CONDITIONS, DEFAULT_SUITE
-    from ..evaluation.suite import TrackCase
-
-    return replace(
-        DEFAULT_SUITE,
-        version=f"{DEFAULT_SUITE.version}+validation",
-        tracks=tuple(TrackCase(t, "validation") for t in tracks),
-        seeds=tuple(range(recipe.eval_seeds)),
-        conditions=tuple(c for c in CONDITIONS if c.name == "clean"),
-        width=recipe.env["width"],
-        height=recipe.env["height"],
-        duration_s=recipe.eval_duration_s,
-    )
-
-
-def evaluate(policy: Any, suite: Any, name: str = "agent") -> dict[str, float]:
-    from ..evaluation import from_callable, run_suite
-
-    res = run_suite([from_callable(policy, name)], suite, progress=False, keep_traces=False)
-    return summarize(res.rows)
-
-
-def law_figures(suite: Any) -> dict[str, dict[str, float]]:
-    from ..evaluation import kz, run_suite, section6
-
-    res = run_suite([kz(), section6()], suite, progress=False, keep_traces=False)
-    return {
-        name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")
-    }
-
-
 def compute_cost(recipe: TrainRecipe, device: torch.device, repeats: int = 3) -> dict[str, float]:
     """The network's cost per env-step, measured alone on random inputs: the rollout's forward
     pass (actor + critic, batch ``num_envs``) and the update (``epochs`` passes of forward and
@@ -407,11 +376,16 @@ class Trainer:
             average_gae=False,
         )
         self.opt = torch.optim.Adam(self.loss.parameters(), lr=recipe.learning_rate)
-        self.suite = validation_suite(recipe)
+        e = recipe.env
+        self.suite = validation_suite(
+            recipe.eval_seeds, ("clean",), e["width"], e["height"], recipe.eval_duration_s
+        )
         self.curve: list[dict[str, Any]] = []
         self.best: tuple[int, float] | None = None
         self.env_steps = 0
         self.update_s = 0.0
+        #: the packages of this run, saved with every checkpoint
+        self.versions = _versions()
 
     def run(self) -> dict[str, Any]:
         r, out = self.recipe, self.out
@@ -450,8 +424,6 @@ class Trainer:
             "best": self.best,
             "curve": self.curve,
         }
-        (out / "summary.json").write_text(json.dumps(summary, indent=1))
-        plot_curve(out)
         return summary
 
     def update(self, data: TensorDict) -> None:
@@ -487,7 +459,7 @@ class Trainer:
         return torch_agent.TorchController(actor, self.recipe.as_dict())
 
     def validate(self, wall_s: float, rollouts: Rollouts) -> None:
-        figs: dict[str, Any] = dict(evaluate(self.controller(), self.suite))
+        figs: dict[str, Any] = dict(figures(from_callable(self.controller(), "agent"), self.suite))
         returns = rollouts.finished[-200:]
         rollouts.finished = []
         figs.update(
@@ -498,7 +470,7 @@ class Trainer:
         self.curve.append(figs)
         key = (figs["lost"], figs["mean_abs_error_mm"])
         meta = {"validation": figs, "validation_tracks": list(VALIDATION_TRACKS)}
-        meta["versions"] = _versions()
+        meta["versions"] = self.versions
         if self.best is None or key < self.best:
             self.best = key
             torch_agent.save(self.out / "best.pt", self.net, self.recipe.as_dict(), meta)
@@ -571,6 +543,7 @@ def train(
     summary["env_us_per_step"] = round(env_us, 2)
     summary["recipe"] = recipe.as_dict()
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    plot_curve(out)
     print(
         f"trained {summary['env_steps']:,} env-steps in {summary['wall_s']} s"
         f" ({summary['train_steps_per_s']:,} env-steps/s; env {env_us:.1f} µs per env-step,"
