@@ -412,3 +412,23 @@ def test_sb3_step_semantics_without_sb3():
         assert infos[i]["TimeLimit.truncated"] is False and "terminal_observation" in infos[i]
     finally:
         steps.close()
+
+
+def test_the_exact_perception_rows_see_through_distractors_where_the_image_law_does_not():
+    suite = DEFAULT_SUITE.subset(
+        tracks=["paper"], seeds=(0, 1), conditions=["clean", "distractors"], duration_s=20
+    )
+    res = run_benchmark(["section6", "paper-exact"], suite, progress=False, keep_traces=False)
+
+    def errors(policy, condition):
+        return [r["mean_abs_error_m"] for r in res.select(policy=policy, condition=condition)]
+
+    # Exact perception reads the true line: the distractors change no figure at all.
+    assert errors("paper-exact", "distractors") == errors("paper-exact", "clean")
+    assert all(r["lost_at_s"] is None for r in res.select(policy="paper-exact"))
+    # The frame-reading law is pulled off by them (the control: the distractors are in view).
+    assert errors("section6", "distractors") != errors("section6", "clean")
+    row = res.select(policy="paper-exact")[0]
+    assert json.loads(row["env_config"])["reference_perception"] == "exact"
+    image_row = res.select(policy="section6")[0]
+    assert json.loads(image_row["env_config"])["reference_perception"] == "image"

@@ -1,18 +1,9 @@
 //! The image processing of section 7 and the geometry that turns a pixel into Z.
 
 use nalgebra::{Matrix3, Vector3};
+/// Where Z comes from (defined in the protocol: the configuration names it for the reference law).
+pub use protocol::Perception;
 use protocol::{CameraModel, ConfigError, Scanline};
-use serde::Serialize;
-
-/// Where Z comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Perception {
-    /// Threshold the horizon row of the camera frame (the paper's method).
-    Image,
-    /// Take Z from the true geometry, to tell control error from image-processing error.
-    Exact,
-}
 
 /// How the horizon is given: as a ground distance ahead of P or as an image row.
 #[derive(Clone, Copy, Debug, PartialEq)]

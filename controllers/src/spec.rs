@@ -24,8 +24,8 @@ pub struct ControllerSpec {
 }
 
 impl ControllerSpec {
-    /// The reference law of `cfg` as the server computes it: on the rendered frame, at
-    /// `reference_horizon_m`, speed V0, the midpoint threshold, gain `k` (k·Z only; default 4·V0/H²).
+    /// The reference law of `cfg` as the server computes it: on the rendered frame (or the true
+    /// geometry, `reference_perception = "exact"`), at `reference_horizon_m`, speed V0, the midpoint threshold, gain `k` (k·Z only; default 4·V0/H²).
     pub fn reference(cfg: &EnvConfig, k: Option<f64>) -> ControllerSpec {
         ControllerSpec {
             kind: cfg.reference_law,
@@ -34,7 +34,7 @@ impl ControllerSpec {
             horizon: Some(Horizon::Metres(cfg.reference_horizon_m)),
             sigma_varpi: None,
             threshold: cfg.line.midpoint_threshold(),
-            perception: Perception::Image,
+            perception: cfg.reference_perception,
             paper: PaperTuning::default(),
         }
     }

@@ -44,6 +44,10 @@ pub struct EnvConfig {
     pub reference_horizon_m: f64,
     /// The paper's law whose ω on every frame the records carry (`reference_omega`).
     pub reference_law: ReferenceLaw,
+    /// Where the reference law takes Z (and the curvature) from: `image`, the rendered frame as the
+    /// paper's camera would, or `exact`, the true line at its horizon (it sees through every
+    /// distractor, gap and lens: a teacher and a ceiling for learned controllers).
+    pub reference_perception: Perception,
     /// The randomized world: a preset (`"none"`, `"full"`) and per-item values that win over it.
     pub randomization: RandomizationConfig,
 }
@@ -64,6 +68,7 @@ impl Default for EnvConfig {
             sensor: SensorConfig::default(),
             reference_horizon_m: 0.25,
             reference_law: ReferenceLaw::default(),
+            reference_perception: Perception::default(),
             randomization: RandomizationConfig::default(),
         }
     }
@@ -129,6 +134,51 @@ impl TryFrom<String> for ReferenceLaw {
                     allowed.join(", ")
                 )
             })
+    }
+}
+
+/// Where a law takes Z from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase", try_from = "String")]
+pub enum Perception {
+    /// Threshold the horizon row of the camera frame (the paper's method).
+    #[default]
+    Image,
+    /// Take Z from the true geometry, to tell control error from image-processing error.
+    Exact,
+}
+
+impl Perception {
+    pub const ALL: [Perception; 2] = [Perception::Image, Perception::Exact];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Perception::Image => "image",
+            Perception::Exact => "exact",
+        }
+    }
+}
+
+/// By hand, as [`ReferenceLaw`]'s: the allowed values stay in the schema.
+impl JsonSchema for Perception {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Perception".into()
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        let names: Vec<&str> = Self::ALL.iter().map(|p| p.name()).collect();
+        schemars::json_schema!({ "type": "string", "enum": names })
+    }
+}
+
+impl TryFrom<String> for Perception {
+    type Error = String;
+
+    fn try_from(name: String) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| format!("reference_perception `{name}` is not one of `image`, `exact`"))
     }
 }
 

@@ -18,7 +18,7 @@ pub mod record;
 pub mod track_spec;
 
 pub use camera::{CameraModel, PanJoint, Scanline};
-pub use config::{EnvConfig, ReferenceLaw};
+pub use config::{EnvConfig, Perception, ReferenceLaw};
 pub use error::ConfigError;
 pub use randomization::{RandomizationConfig, RandomizationPreset, ResolvedWorld};
 pub use record::EnvRecord;

@@ -555,11 +555,17 @@ impl EnvState {
             )
             .unwrap_or(f64::NAN);
         let reference = match &mut self.reference {
-            Some(law) => law.act(&Observation {
-                frame,
-                exact: None,
-                pan: st.pan,
-            }),
+            Some(law) => {
+                // An exact-perception law reads the true line at its own (maybe adaptive) horizon.
+                let exact = (cfg.reference_perception == Perception::Exact).then(|| {
+                    world.exact_view(track, &st.pose, law.horizon_m(), &mut self.crossings)
+                });
+                law.act(&Observation {
+                    frame,
+                    exact,
+                    pan: st.pan,
+                })
+            }
             None => Action {
                 v: f64::NAN,
                 omega: f64::NAN,
@@ -758,10 +764,15 @@ impl BatchEnv {
     /// each environment running its own copy of the law (built by the same code as `sim-server
     /// run`'s controller, memory reset with the episode). Takes effect from the next reset.
     pub fn set_reference(&mut self, law: Option<&ControllerSpec>) -> Result<(), ConfigError> {
-        if law.is_some_and(|l| l.perception != Perception::Image) {
+        // The law is given the exact view when the configuration says so (see `observe`).
+        if let Some(l) = law.filter(|l| l.perception != self.world.config.reference_perception) {
             return Err(ConfigError::new(
                 "perception",
-                "the reference law acts on the rendered frame: use image perception",
+                format!(
+                    "the reference law's perception `{}` differs from the configuration's reference_perception `{}`",
+                    l.perception.name(),
+                    self.world.config.reference_perception.name()
+                ),
             ));
         }
         for env in &mut self.envs {

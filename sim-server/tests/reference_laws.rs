@@ -3,7 +3,7 @@
 
 use clap::Parser;
 use controllers::ControllerSpec;
-use protocol::{EnvConfig, ReferenceLaw};
+use protocol::{EnvConfig, Perception, ReferenceLaw};
 use sim_server::cli::run::RunArgs;
 use sim_server::env::{BatchEnv, EnvCommand, OwnedBatch};
 use sim_server::metrics::EpisodeFigures;
@@ -20,9 +20,14 @@ struct RunCommand {
 const STEPS: usize = 600;
 
 fn config(law: ReferenceLaw) -> EnvConfig {
+    config_perceiving(law, Perception::Image)
+}
+
+fn config_perceiving(law: ReferenceLaw, perception: Perception) -> EnvConfig {
     let mut cfg = EnvConfig {
         track: "paper".parse().unwrap(),
         reference_law: law,
+        reference_perception: perception,
         max_steps: 0,
         ..Default::default()
     };
@@ -40,6 +45,13 @@ fn config(law: ReferenceLaw) -> EnvConfig {
 /// Environment `at` of a batch of three (the others on other seeds), driven by its served reference ω:
 /// the ω of every state and the last record.
 fn served(cfg: &EnvConfig, at: usize) -> (Vec<f64>, protocol::EnvRecord) {
+    let (omegas, last, lost) = served_until_lost(cfg, at);
+    assert!(!lost, "the law lost the line: pick an easier case");
+    (omegas, last)
+}
+
+/// As [`served`], stopping where env `at` loses the line (the flag says whether it did).
+fn served_until_lost(cfg: &EnvConfig, at: usize) -> (Vec<f64>, protocol::EnvRecord, bool) {
     let mut env = BatchEnv::new(cfg.clone(), 3, 2, Path::new(".")).unwrap();
     env.set_reference(Some(&ControllerSpec::reference(cfg, None)))
         .unwrap();
@@ -61,23 +73,32 @@ fn served(cfg: &EnvConfig, at: usize) -> (Vec<f64>, protocol::EnvRecord) {
             })
             .collect();
         b.apply(&commands).unwrap();
-        assert_eq!(
-            b.records[at].terminated, 0,
-            "the law lost the line: pick an easier case"
-        );
+        if b.records[at].terminated != 0 {
+            return (omegas, b.records[at], true);
+        }
         omegas.push(b.records[at].reference_omega);
     }
-    (omegas, b.records[at])
+    (omegas, b.records[at], false)
 }
 
 #[test]
 fn served_reference_omega_equals_run_controller_omega_bit_for_bit() {
-    for law in ReferenceLaw::ALL {
-        let cfg = config(law);
-        // `sim-server run --controller LAW` with its defaults, as the command line resolves them.
-        let args = RunCommand::try_parse_from(["run", "--controller", law.name()])
-            .unwrap()
-            .args;
+    for (law, perception) in ReferenceLaw::ALL
+        .into_iter()
+        .flat_map(|law| Perception::ALL.map(|p| (law, p)))
+    {
+        let cfg = config_perceiving(law, perception);
+        // `sim-server run --controller LAW --perception P` with its defaults, as the command line
+        // resolves them.
+        let args = RunCommand::try_parse_from([
+            "run",
+            "--controller",
+            law.name(),
+            "--perception",
+            perception.name(),
+        ])
+        .unwrap()
+        .args;
         let mut policy = args.controller_spec(&cfg).build(&cfg).unwrap();
         let run = run_closed_loop(
             cfg.clone(),
@@ -100,8 +121,9 @@ fn served_reference_omega_equals_run_controller_omega_bit_for_bit() {
         assert_eq!(
             first_difference,
             None,
-            "{}: the served ω departs from run's",
-            law.name()
+            "{} ({}): the served ω departs from run's",
+            law.name(),
+            perception.name()
         );
         assert!(
             served_omegas
@@ -124,4 +146,32 @@ fn the_two_laws_serve_different_omegas() {
         kz.iter().zip(&s6).any(|(a, b)| a != b),
         "reference_law changed nothing"
     );
+}
+
+/// The same config under white patches, crossing and parallel lines (suite v3's `distractors`).
+fn with_distractors(mut cfg: EnvConfig) -> EnvConfig {
+    cfg.randomization.line.crossing_rate_per_m = Some(0.5);
+    cfg.randomization.line.distractor_rate_per_m = Some(0.5);
+    cfg.randomization.line.patch_rate_per_m = Some(0.5);
+    cfg
+}
+
+#[test]
+fn exact_perception_reference_is_blind_to_distractors_and_image_perception_is_not() {
+    for law in ReferenceLaw::ALL {
+        let exact = config_perceiving(law, Perception::Exact);
+        let (clean, _) = served(&exact, 0);
+        let (distracted, _) = served(&with_distractors(exact), 0);
+        assert_eq!(
+            clean.iter().map(|w| w.to_bits()).collect::<Vec<_>>(),
+            distracted.iter().map(|w| w.to_bits()).collect::<Vec<_>>(),
+            "{}: exact perception saw the distractors",
+            law.name()
+        );
+    }
+    // The control: the frame-reading law does see them, so the distractors are in view.
+    let image = config(ReferenceLaw::Section6);
+    let (clean, _) = served(&image, 0);
+    let (distracted, _, lost) = served_until_lost(&with_distractors(image), 0);
+    assert!(lost || clean.iter().zip(&distracted).any(|(a, b)| a != b));
 }

@@ -167,6 +167,12 @@ class ConfigKeywords(TypedDict, total=False):
     """reference_law: The paper's law whose ω on every frame the records carry
     (`reference_omega`).
     """
+    reference_perception: Literal["image", "exact"]
+    """reference_perception: Where the reference law takes Z (and the curvature) from: `image`,
+    the rendered frame as the paper's camera would, or `exact`, the true line at its horizon
+    (it sees through every distractor, gap and lens: a teacher and a ceiling for learned
+    controllers).
+    """
     shadow_depth: float | None
     """randomization.ground.shadow_depth: Largest darkening of a shadow (fraction of the light;
     each drawn in [0.3, 1]× this; full: 0.5).

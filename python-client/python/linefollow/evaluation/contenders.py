@@ -68,8 +68,24 @@ def paper() -> Contender:
     )
 
 
+def exact(law: Callable[[], Contender]) -> Contender:
+    """A law with exact perception (``reference_perception="exact"``): Z and the curvature from
+    the true line at its horizon, so no distractor, gap or lens fools it. ``exact(paper)`` is the
+    suite's ceiling row (what control alone can do); ``exact(section6)`` at constant V0 is the
+    teacher of :mod:`linefollow.learn.pixel`."""
+    c = law()
+    c.name = f"{c.name}-exact"
+    c.description = {**c.description, "perception": "exact: Z from the true line, not the frame"}
+    c.env_options = {**c.env_options, "reference_perception": "exact"}
+    return c
+
+
 #: The paper's laws by name (the server's ``reference_law`` values).
 LAWS: dict[str, Callable[[], Contender]] = {"kz": kz, "section6": section6, "paper": paper}
+#: The laws with exact perception, by name (``paper-exact``, ...).
+EXACT_LAWS: dict[str, Callable[[], Contender]] = {
+    f"{name}-exact": (lambda law=law: exact(law)) for name, law in LAWS.items()
+}
 
 
 class RandomActions:
@@ -121,13 +137,15 @@ def _short_meta(meta: dict[str, Any]) -> dict[str, Any]:
 #: Every contender that has a name.
 NAMED: dict[str, Callable[[], Contender]] = {
     **LAWS,
+    **EXACT_LAWS,
     "random": random_policy,
     "zero": straight_policy,
 }
 
 
 def resolve(spec: Any) -> Contender:
-    """A contender from a name (``kz``, ``section6``, ``paper``, ``random``, ``zero``), a
+    """A contender from a name (``kz``, ``section6``, ``paper``, their ``-exact`` variants,
+    ``random``, ``zero``), a
     contender, or a callable."""
     if isinstance(spec, Contender):
         return spec
