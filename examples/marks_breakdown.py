@@ -31,17 +31,23 @@ def main() -> None:
     p.add_argument("--seeds", type=int, default=4)
     p.add_argument("--rate", type=float, default=0.5, help="marks of each kind per metre of track")
     p.add_argument("--json", default=None, help="also write the figures here")
+    p.add_argument("--tracks", nargs="+", default=None, help="only these suite tracks")
+    p.add_argument("--duration", type=float, default=None, help="episode length (s)")
     a = p.parse_args()
 
-    from linefollow.evaluation import run_suite as run_benchmark
+    # the benchmark's run (not the evaluation core's): it loads saved policy files too
+    from linefollow.benchmark import run_benchmark
     from linefollow.evaluation.suite import DEFAULT_SUITE, Condition
 
     conditions = tuple(
         Condition(f"only-{name}", randomization=(("line", ((item, a.rate),)),))
         for name, item in KINDS
     )
+    changes = {} if a.duration is None else {"duration_s": a.duration}
     suite = dataclasses.replace(
-        DEFAULT_SUITE, conditions=conditions, seeds=DEFAULT_SUITE.seeds[: a.seeds]
+        DEFAULT_SUITE.subset(tracks=a.tracks, **changes),
+        conditions=conditions,
+        seeds=DEFAULT_SUITE.seeds[: a.seeds],
     )
     res = run_benchmark(a.policy, suite, progress=False, keep_traces=False)
     figures = {}

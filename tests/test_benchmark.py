@@ -432,3 +432,23 @@ def test_the_exact_perception_rows_see_through_distractors_where_the_image_law_d
     assert json.loads(row["env_config"])["reference_perception"] == "exact"
     image_row = res.select(policy="section6")[0]
     assert json.loads(image_row["env_config"])["reference_perception"] == "image"
+
+
+def test_the_marks_breakdown_example_takes_a_saved_policy_file(tmp_path):
+    """examples/marks_breakdown.py --policy FILE: it used the evaluation core's run, which knows
+    only the laws' names, so a saved model (its documented use) was refused."""
+    rng = np.random.default_rng(0)
+    policy = LinearPixelPolicy(weights=rng.normal(0, 0.01, 4), bias=0.0, rows=2, cols=2)
+    path = policy.save(tmp_path / "lin.npz")
+    script = Path(__file__).resolve().parents[1] / "examples" / "marks_breakdown.py"
+    out = subprocess.run(
+        [sys.executable, str(script), "--policy", "section6", "--policy", str(path)]
+        + ["--seeds", "1", "--tracks", "straight", "--duration", "4"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=dict(os.environ),
+    )
+    assert out.returncode == 0, out.stderr
+    for kind in ("crossings", "parallel-lines", "patches"):
+        assert f"| {kind} | lin | " in out.stdout and f"| {kind} | section6 | " in out.stdout
