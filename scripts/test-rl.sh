@@ -7,7 +7,7 @@
 # Each venv is created if missing. Every section runs; a summary with the versions ends the output
 # and the exit status is non-zero if any section failed.
 # Usage: scripts/test-rl.sh [SECTION ...]
-#   (sections: torchrl tianshou skrl sb3 cleanrl puffer rllib train)
+#   (sections: torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -p sim-server || exit 1
@@ -39,7 +39,7 @@ EOF
 }
 
 SECTIONS=("$@")
-[ ${#SECTIONS[@]} -eq 0 ] && SECTIONS=(torchrl tianshou skrl sb3 cleanrl puffer rllib train)
+[ ${#SECTIONS[@]} -eq 0 ] && SECTIONS=(torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel)
 declare -A RESULT
 run() {  # run NAME COMMAND...: one section, its outcome kept for the summary
   local name=$1
@@ -53,7 +53,7 @@ PYTEST=(-m pytest -q -p no:cacheprovider --disable-warnings)
 TORCH_PKGS=(torch torchrl tensordict tianshou skrl stable-baselines3)
 needs_torch=0
 for s in "${SECTIONS[@]}"; do
-  case $s in torchrl | tianshou | skrl | sb3 | cleanrl | train) needs_torch=1 ;; esac
+  case $s in torchrl | tianshou | skrl | sb3 | cleanrl | train | pixel) needs_torch=1 ;; esac
 done
 if [ $needs_torch = 1 ]; then
   venv .venv-torchrl torch "torchrl>=0.14" tensordict "tianshou>=2" "skrl>=2" \
@@ -105,7 +105,9 @@ for s in "${SECTIONS[@]}"; do
     rllib) run "RLlib: PPO, new API stack, native vector env" rllib ;;
     train) run "linefollow.learn.train: a short run, its best.pt in the benchmark, time to skill" \
       .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_train.py ;;
-    *) echo "test-rl: unknown section $s (torchrl tianshou skrl sb3 cleanrl puffer rllib train)"
+    pixel) run "linefollow.learn.pixel: a short DAgger run, the pixel agent in the benchmark" \
+      .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_pixel.py ;;
+    *) echo "test-rl: unknown section $s (torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel)"
       exit 2 ;;
   esac
 done

@@ -452,3 +452,21 @@ def test_the_marks_breakdown_example_takes_a_saved_policy_file(tmp_path):
     assert out.returncode == 0, out.stderr
     for kind in ("crossings", "parallel-lines", "patches"):
         assert f"| {kind} | lin | " in out.stdout and f"| {kind} | section6 | " in out.stdout
+
+
+def test_conditions_run_in_processes_give_the_rows_of_one_process():
+    suite = DEFAULT_SUITE.subset(
+        tracks=["straight", "circle:radius=0.6"],
+        seeds=(0, 1),
+        conditions=["clean", "lighting", "distractors"],
+        duration_s=3,
+    )
+    one = run_benchmark(["kz", "zero"], suite, progress=False, keep_traces=False).rows
+    many = bench_cli.run_in_processes(["kz", "zero"], suite, jobs=2).rows
+
+    def key(r):
+        return (r["policy"], r["track"], r["condition"], r["seed"])
+
+    assert len(many) == len(one) == 2 * 2 * 2 * 3
+    assert sorted(many, key=key) == sorted(one, key=key)
+    assert bench_cli.main(["--jobs", "0", "--policy", "kz"]) == 2

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import multiprocessing
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
-from ..evaluation import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION
+from ..evaluation import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION, Results, Suite
 from . import run_benchmark, write_outputs
+from .loaders import TORCH_HINT
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -21,7 +26,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=None,
         help="kz, section6, paper, random, zero, or a saved policy file (.npz; a .pt agent of"
         " linefollow.learn.train with the train extra; a PPO model .zip with the sb3 extra);"
-        " repeat it (default: kz, section6, paper, random)",
+        " repeat it (default: kz, section6, paper, paper-exact, models/pixel_agent.pt where"
+        " torch is installed, random)",
     )
     p.add_argument(
         "--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)"
@@ -42,11 +48,55 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=None,
         help="episode length in seconds (default: the suite's)",
     )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="run the conditions in this many processes at once (tables only: no pictures)",
+    )
     p.add_argument("--plot-track", default="paper", help="track of the trajectory picture")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--list", action="store_true", help="print the suite and exit")
     return p.parse_args(argv)
+
+
+#: The default learned contender, where the command runs from a clone (``models/`` is not in the
+#: wheel).
+PIXEL_AGENT = Path("models/pixel_agent.pt")
+
+
+def default_policies() -> list[str]:
+    """The laws, their exact-perception ceiling, random actions and, where torch is installed and
+    the file is at hand, the shipped pixel agent (otherwise stderr says why it is left out)."""
+    policies = ["kz", "section6", "paper", "paper-exact", "random"]
+    if not PIXEL_AGENT.is_file():
+        print(
+            f"python -m linefollow.benchmark: no {PIXEL_AGENT} here (run from a clone of the"
+            " repository for the default learned contender)",
+            file=sys.stderr,
+        )
+    elif importlib.util.find_spec("torch") is None:
+        print(
+            f"python -m linefollow.benchmark: {PIXEL_AGENT} left out: {TORCH_HINT}", file=sys.stderr
+        )
+    else:
+        policies.insert(4, str(PIXEL_AGENT))
+    return policies
+
+
+def _run_conditions(policies: list[str], suite: Suite) -> list[dict[str, object]]:
+    return run_benchmark(policies, suite, progress=False, keep_traces=False).rows
+
+
+def run_in_processes(policies: list[str], suite: Suite, jobs: int) -> Results:
+    """Every condition in a process of its own, ``jobs`` at once (each starts its own servers;
+    an episode's row is the same whichever process runs it), merged in the suite's order."""
+    context = multiprocessing.get_context("spawn")  # no fork of a process holding servers
+    parts = [suite.subset(conditions=[c.name]) for c in suite.conditions]
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        rows = list(pool.map(_run_conditions, [policies] * len(parts), parts))
+    return Results(suite, rows=[r for part in rows for r in part])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,12 +109,21 @@ def main(argv: list[str] | None = None) -> int:
     changes = {} if a.duration is None else {"duration_s": a.duration}
     seeds = None if a.seeds is None else suite.seeds[: a.seeds]
     suite = suite.subset(tracks=a.tracks, seeds=seeds, conditions=a.conditions, **changes)
-    policies = a.policy or ["kz", "section6", "paper", "random"]
+    policies = a.policy or default_policies()
+    if a.jobs < 1:
+        print(f"python -m linefollow.benchmark: --jobs must be >= 1, got {a.jobs}", file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     try:
-        res = run_benchmark(
-            policies, suite, progress=not a.quiet, centre_lines=[] if a.no_plots else [a.plot_track]
-        )
+        if a.jobs > 1:
+            res = run_in_processes(policies, suite, a.jobs)
+        else:
+            res = run_benchmark(
+                policies,
+                suite,
+                progress=not a.quiet,
+                centre_lines=[] if a.no_plots else [a.plot_track],
+            )
     except (
         ImportError
     ) as exc:  # a policy needs an extra (e.g. sb3 for a .zip): say which, no traceback

@@ -70,13 +70,56 @@ class Critic(nn.Module):
         return out
 
 
+class PixelNet(nn.Module):
+    """The raw-pixel agent of :mod:`linefollow.learn.pixel`: the frame stack ``(N, H, W, stack +
+    1) uint8`` (the last channel, the ω plane, is not read: a student that sees its own command
+    learns to copy it) → (loc, scale) of the target action, as :class:`Actor`.
+
+    Each frame is normalized by its own mean and spread (a lighting gain and offset cancel), then
+    a 4×4 stride-4 convolution (patches of the frame), two 3×3 stride-2 ones and a hidden layer.
+    """
+
+    def __init__(
+        self, stack: int, channels: Sequence[int], hidden: int, height: int, width: int
+    ) -> None:
+        super().__init__()
+        self.stack = stack
+        layers: list[nn.Module] = []
+        c_in = stack
+        for i, c in enumerate(channels):
+            layers += [
+                nn.Conv2d(c_in, c, 4, 4) if i == 0 else nn.Conv2d(c_in, c, 3, 2, 1),
+                nn.ReLU(),
+            ]
+            c_in = c
+        self.convs = nn.Sequential(*layers, nn.Flatten())
+        flat = int(self.convs(torch.zeros(1, stack, height, width)).shape[1])
+        self.head = nn.Sequential(nn.Linear(flat, hidden), nn.ReLU(), nn.Linear(hidden, 1))
+        nn.init.zeros_(self.head[-1].bias)
+
+    @classmethod
+    def from_recipe(cls, recipe: dict[str, Any]) -> PixelNet:
+        e = recipe["env"]
+        return cls(recipe["stack"], recipe["channels"], recipe["hidden"], e["height"], e["width"])
+
+    def forward(self, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        x = observation[..., : self.stack].permute(0, 3, 1, 2).contiguous().float()
+        # by hand: x.std(dim=(2, 3)) is several times slower on the CPU
+        flat = x.flatten(2)
+        centred = flat - flat.mean(dim=2, keepdim=True)
+        spread = centred.square().mean(dim=2, keepdim=True).sqrt()
+        # + 4 grey levels: a frame of noise alone (no line in view) is not blown up
+        loc = self.head(self.convs((centred / (spread + 4.0)).view_as(x)))
+        return loc, torch.zeros_like(loc)
+
+
 def input_size(recipe: dict[str, Any]) -> int:
     """The length of the agent's observation for a recipe (row bands × stack + the applied ω)."""
     agent = AgentState.from_recipe(1, recipe)
     return int(agent.frames.shape[0])
 
 
-def save(path: str | Path, actor: Actor, recipe: dict[str, Any], meta: dict[str, Any]) -> Path:
+def save(path: str | Path, actor: nn.Module, recipe: dict[str, Any], meta: dict[str, Any]) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().clone() for k, v in actor.state_dict().items()}
@@ -97,7 +140,7 @@ class TorchController(RecipeController):
     """A saved agent as a benchmark policy (:class:`~linefollow.learn.ppo_core.RecipeController`):
     deterministic, the Gaussian's mean."""
 
-    def __init__(self, actor: Actor, recipe: dict[str, Any], name: str = "agent") -> None:
+    def __init__(self, actor: nn.Module, recipe: dict[str, Any], name: str = "agent") -> None:
         super().__init__(recipe, name)
         self.actor = actor.eval()
 
@@ -119,7 +162,11 @@ def load(path: str | Path, name: str | None = None) -> TorchController:
     ):
         raise ValueError(f"{path} is not a {FORMAT} v{FORMAT_VERSION} file")
     recipe = json.loads(data["recipe"])
-    actor = Actor(input_size(recipe), recipe["net_arch"])
+    actor: nn.Module
+    if recipe.get("network") == "cnn":
+        actor = PixelNet.from_recipe(recipe)
+    else:
+        actor = Actor(input_size(recipe), recipe["net_arch"])
     actor.load_state_dict(data["actor"])
     controller = TorchController(actor, recipe, name or path.stem)
     controller.meta["training"] = json.loads(data.get("meta", "{}"))

@@ -1,0 +1,489 @@
+"""A line follower on raw pixels, distilled from a privileged teacher with DAgger (needs
+``pip install 'linefollow[train]'``).
+
+    python -m linefollow.learn.pixel --out runs/pixel [--max-wall-s 1800] [--seed 0]
+
+Why distillation, not PPO from scratch: the simulator knows the true line, so a teacher that
+cannot be fooled is free. The teacher is section 6 with exact perception (``reference_law =
+"section6"``, ``reference_perception = "exact"``): Z and the curvature from the true line at its
+horizon, at constant V0, the student's own action space. The server serves its ω on every frame
+(``info["reference_omega"]``), on the frame the student sees, so every visited state is labelled
+for free: DAgger (Ross et al. 2011) trains the student on the states its own mistakes lead to.
+Behaviour cloning alone would only see the teacher's states, and the first PPO-on-pixels recipe
+of this project (SB3, a CNN) ran 20-38 mm from the line.
+
+What it does:
+- two servers of ``num_envs`` robots each, every env on ``TRAIN_TRACKS[i % 8]`` (per-episode random
+  tracks and tight bends) of :mod:`linefollow.learn.train`: one in the randomized world at its
+  ``full`` preset with the white objects of section 7 denser than the suite's ``distractors``
+  (crossing lines, parallel lines and patches, ``distractor_rate`` per metre each), one in a mild
+  world (lighting changes, pixel noise, the same white objects);
+- at each episode start an env is driven by the teacher with probability β (1 at first, to 0 over
+  ``beta_steps`` env-steps), by the student otherwise; both go through the same rate limiter;
+- every frame goes into a buffer with the teacher's ω; the student (:class:`PixelNet`: the last
+  ``stack`` 80×60 frames, each normalized by its own mean and spread, a small CNN) is fitted to
+  it by a Huber loss, ``updates_per_step`` minibatches per step of the envs, Adam with a learning
+  rate decaying linearly over the run's wall time (``max_wall_s``) to a tenth;
+- every ``eval_every`` env-steps the student runs :data:`VALIDATION_TRACKS` under ``clean`` and
+  ``distractors`` (80×60, 2 seeds × 20 s); the best (fewest lost, then lowest mean |e|) is
+  ``best.pt``.
+
+It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt``, torch only),
+``checkpoints/``, ``curve.json``, ``curve.png``, ``laws.json`` and ``summary.json`` (env-steps,
+wall time, the versions, the network's inference cost per frame at batch 1 and 256).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+try:
+    import torch
+except ImportError as exc:  # the message names the extra
+    raise ImportError(
+        f"linefollow.learn.pixel needs torch: pip install 'linefollow[train]' ({exc})"
+    ) from exc
+
+from ..evaluation import from_callable
+from . import torch_agent
+from .ppo_core import (
+    TRAINING_ENV,
+    VALIDATION_TRACKS,
+    AgentState,
+    check_disjoint,
+    validation_suite,
+)
+from .train import HELD_OUT_TRACKS, TRAIN_TRACKS, _versions, plot_curve, process_started
+
+#: The teacher: section 6 reading the true line (the server serves its ω per frame).
+TEACHER = {"reference_law": "section6", "reference_perception": "exact"}
+
+
+@dataclass
+class PixelRecipe:
+    """Every setting of a run (saved with the model)."""
+
+    seed: int = 0
+    max_wall_s: float = 1800.0
+    #: env-steps at most (the run stops there or at ``max_wall_s``)
+    timesteps: int = 5_000_000
+    #: robots per server (two servers: the full world and the mild one)
+    num_envs: int = 32
+    #: white objects per metre of each kind (crossing lines, parallel lines, patches) in training
+    distractor_rate: float = 0.7
+    stack: int = 2
+    channels: tuple[int, ...] = (16, 32, 32)
+    hidden: int = 64
+    learning_rate: float = 1e-3
+    batch: int = 128
+    updates_per_step: int = 1
+    buffer: int = 150_000
+    #: env-steps over which the teacher's share of episodes goes from 1 to 0
+    beta_steps: int = 200_000
+    huber_delta: float = 0.05
+    max_rate: float = 0.03
+    max_omega: float = 2.0
+    start_steps: int = 1
+    start_rate: float = 4.0
+    train_tracks: tuple[str, ...] = TRAIN_TRACKS
+    eval_every: int = 250_000
+    eval_seeds: int = 2
+    eval_duration_s: float = 20.0
+    torch_threads: int = 1
+    server_threads: int = 1
+    env: dict[str, Any] = field(default_factory=lambda: dict(TRAINING_ENV))
+
+    def __post_init__(self) -> None:
+        for name in (
+            "timesteps",
+            "num_envs",
+            "stack",
+            "hidden",
+            "batch",
+            "buffer",
+            "beta_steps",
+            "eval_every",
+            "eval_seeds",
+            "torch_threads",
+            "server_threads",
+        ):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"PixelRecipe.{name} must be an integer >= 1, got {v!r}")
+        for name in ("learning_rate", "huber_delta", "max_rate", "max_omega"):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ValueError(f"PixelRecipe.{name} must be a finite number > 0, got {v!r}")
+        if not self.channels or min(self.channels) < 1:
+            raise ValueError(f"PixelRecipe.channels must be widths >= 1, got {self.channels!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["channels"] = list(self.channels)
+        d["train_tracks"] = list(self.train_tracks)
+        # what the benchmark's loader reads (torch_agent.load)
+        d.update(network="cnn", features="frames", action="target")
+        return d
+
+
+def worlds(recipe: PixelRecipe) -> list[dict[str, Any]]:
+    """The two training worlds' env keywords (besides the tracks and the teacher)."""
+    r = recipe.distractor_rate
+    white = dict(crossing_rate_per_m=r, distractor_rate_per_m=r, patch_rate_per_m=r)
+    lighting = dict(gain_jitter=0.3, offset_jitter=20.0, ramp_jitter=60.0)
+    return [
+        dict(randomization=dict(preset="full", line=white), sensor=dict(noise_std=8.0, **lighting)),
+        dict(randomization=dict(line=white), sensor=dict(noise_std=5.0, **lighting)),
+    ]
+
+
+class Buffer:
+    """The last ``size`` observations (the frame stack, uint8) with the teacher's target."""
+
+    def __init__(self, size: int, shape: tuple[int, ...]) -> None:
+        self.obs = np.zeros((size, *shape), dtype=np.uint8)
+        self.target = np.zeros((size, 1), dtype=np.float32)
+        self.size, self.count, self.at = size, 0, 0
+
+    def add(self, obs: np.ndarray, target: np.ndarray) -> None:
+        n = len(obs)
+        idx = (self.at + np.arange(n)) % self.size
+        self.obs[idx] = obs
+        self.target[idx, 0] = target
+        self.at = (self.at + n) % self.size
+        self.count = min(self.size, self.count + n)
+
+    def sample(self, rng: np.random.Generator, n: int) -> tuple[torch.Tensor, torch.Tensor]:
+        idx = rng.integers(0, self.count, n)
+        return torch.from_numpy(self.obs[idx]), torch.from_numpy(self.target[idx])
+
+
+class Fleet:
+    """The training servers, stepped one after the other, each with its agent (frame stack and
+    rate limiter), the observation it is at, the teacher's ω on that observation, and which of
+    its envs the teacher drives this episode."""
+
+    def __init__(self, recipe: PixelRecipe) -> None:
+        from ..vector import LineFollowVectorEnv
+
+        self.recipe = recipe
+        self.rng = np.random.default_rng(recipe.seed)
+        n = recipe.num_envs
+        self.envs: list[Any] = []
+        self.agents: list[AgentState] = []
+        self.obs: list[np.ndarray] = []
+        self.labels: list[np.ndarray] = []
+        self.teacher: list[np.ndarray] = []
+        for i, world in enumerate(worlds(recipe)):
+            env = LineFollowVectorEnv(
+                num_envs=n,
+                autoreset_mode="same_step",
+                track=list(recipe.train_tracks),
+                threads=recipe.server_threads,
+                **TEACHER,
+                **recipe.env,
+                **world,
+            )
+            self.envs.append(env)
+            frames, info = env.reset(seed=recipe.seed * 1000 + 100 * i)
+            agent = AgentState.from_recipe(n, recipe.as_dict())
+            self.agents.append(agent)
+            self.obs.append(agent.observe(frames, np.ones(n, dtype=bool)))
+            self.labels.append(teacher_target(info, recipe.max_omega))
+            self.teacher.append(np.ones(n, dtype=bool))
+        #: seconds in the envs' steps (the servers and the client)
+        self.env_s = 0.0
+        self.episodes = 0
+        self.lost = 0
+
+    def step(self, student: np.ndarray, beta: float) -> None:
+        """One step of every server: ``student`` is the student's target for every env (the
+        servers' envs one after the other); an env the teacher drives takes the teacher's."""
+        n = self.recipe.num_envs
+        for k, env in enumerate(self.envs):
+            target = np.where(self.teacher[k], self.labels[k], student[k * n : (k + 1) * n, 0])
+            action = self.agents[k].act(target[:, None])
+            t0 = time.perf_counter()
+            frames, _, terminated, truncated, info = env.step(action)
+            self.env_s += time.perf_counter() - t0
+            starts = np.asarray(info["step"]) == 0
+            self.obs[k] = self.agents[k].observe(frames, starts)
+            self.labels[k] = teacher_target(info, self.recipe.max_omega)
+            done = terminated | truncated
+            if done.any():
+                self.episodes += int(done.sum())
+                self.lost += int(terminated.sum())
+                self.teacher[k][done] = self.rng.random(int(done.sum())) < beta
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+
+def teacher_target(info: dict[str, Any], max_omega: float) -> np.ndarray:
+    """The teacher's ω on each env's current frame as a target action in [-1, 1] (0 where the
+    law served none)."""
+    w = np.nan_to_num(np.asarray(info["reference_omega"], dtype=np.float64), nan=0.0)
+    return np.clip(w / max_omega, -1.0, 1.0)
+
+
+def inference_cost(
+    net: torch.nn.Module, recipe: dict[str, Any], repeats: int = 20
+) -> dict[str, float]:
+    """CPU time of the network per frame (µs) at batch 1 and 256, with the current thread count
+    (the frame stack and the limiter are not counted: numpy, a few µs)."""
+    e = recipe["env"]
+    out = {}
+    with torch.no_grad():
+        for batch in (1, 256):
+            x = torch.randint(0, 255, (batch, e["height"], e["width"], recipe["stack"] + 1))
+            x = x.to(torch.uint8)
+            net(x)
+            reps = repeats if batch > 1 else 20 * repeats
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                net(x)
+            out[f"batch_{batch}_us_per_frame"] = round(
+                1e6 * (time.perf_counter() - t0) / reps / batch, 1
+            )
+    return out
+
+
+class Trainer:
+    """``started``: the ``time.perf_counter()`` that wall times count from (the command's start)."""
+
+    def __init__(
+        self, recipe: PixelRecipe, out: Path, log: Any = None, started: float | None = None
+    ) -> None:
+        from ..evaluation import DEFAULT_SUITE
+
+        self.recipe, self.out, self.log = recipe, out, log or sys.stdout
+        self.started = time.perf_counter() if started is None else started
+        suite_tracks = [t.track for t in DEFAULT_SUITE.tracks]
+        check_disjoint(recipe.train_tracks, VALIDATION_TRACKS, suite_tracks)
+        check_disjoint(recipe.train_tracks, HELD_OUT_TRACKS, suite_tracks)
+        torch.manual_seed(recipe.seed)
+        torch.set_num_threads(recipe.torch_threads)
+        self.rng = np.random.default_rng(recipe.seed + 1)
+        self.net = torch_agent.PixelNet.from_recipe(recipe.as_dict())
+        self.opt = torch.optim.Adam(self.net.parameters(), lr=recipe.learning_rate)
+        e = recipe.env
+        self.suite = validation_suite(
+            recipe.eval_seeds,
+            ("clean", "distractors"),
+            e["width"],
+            e["height"],
+            recipe.eval_duration_s,
+        )
+        self.curve: list[dict[str, Any]] = []
+        self.best: tuple[int, float] | None = None
+        self.env_steps = 0
+        self.update_s = 0.0
+        self.versions = _versions()
+
+    def run(self) -> dict[str, Any]:
+        r, out = self.recipe, self.out
+        (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+        fleet = Fleet(r)
+        try:
+            buffer = Buffer(r.buffer, fleet.obs[0].shape[1:])
+            next_eval = r.eval_every
+            losses: list[float] = []
+            while self.env_steps < r.timesteps:
+                elapsed = time.perf_counter() - self.started
+                if elapsed > r.max_wall_s:
+                    break
+                # the run is bounded by its wall time: the learning rate decays over it, to 10%
+                for g in self.opt.param_groups:
+                    g["lr"] = r.learning_rate * max(0.1, 1.0 - elapsed / r.max_wall_s)
+                obs = np.concatenate(fleet.obs)
+                buffer.add(obs, np.concatenate(fleet.labels))
+                with torch.no_grad():
+                    student, _ = self.net(torch.from_numpy(obs))
+                beta = max(0.0, 1.0 - self.env_steps / r.beta_steps)
+                fleet.step(student.numpy(), beta)
+                self.env_steps += len(obs)
+                t0 = time.perf_counter()
+                for _ in range(r.updates_per_step):
+                    losses.append(self.update(*buffer.sample(self.rng, r.batch)))
+                self.update_s += time.perf_counter() - t0
+                if self.env_steps >= next_eval:
+                    next_eval += r.eval_every
+                    self.validate(fleet, beta, losses)
+                    losses = []
+            self.validate(fleet, 0.0, losses)
+            env_s = fleet.env_s
+        finally:
+            fleet.close()
+        wall = time.perf_counter() - self.started
+        return {
+            "wall_s": round(wall, 1),
+            "env_steps": self.env_steps,
+            "train_steps_per_s": round(self.env_steps / wall),
+            "env_share": round(env_s / wall, 3),
+            "update_share": round(self.update_s / wall, 3),
+            "best": self.best,
+            "curve": self.curve,
+        }
+
+    def update(self, obs: torch.Tensor, target: torch.Tensor) -> float:
+        loc, _ = self.net(obs)
+        loss = torch.nn.functional.huber_loss(loc, target, delta=self.recipe.huber_delta)
+        self.opt.zero_grad()
+        loss.backward()
+        self.opt.step()
+        return float(loss.detach())
+
+    def controller(self) -> torch_agent.TorchController:
+        net = torch_agent.PixelNet.from_recipe(self.recipe.as_dict())
+        net.load_state_dict(self.net.state_dict())
+        return torch_agent.TorchController(net, self.recipe.as_dict())
+
+    def validate(self, fleet: Fleet, beta: float, losses: list[float]) -> None:
+        wall_s = time.perf_counter() - self.started
+        res = figures_by_condition(self.controller(), self.suite)
+        figs: dict[str, Any] = {
+            "env_steps": self.env_steps,
+            "wall_s": round(wall_s, 1),
+            "beta": round(beta, 3),
+            "loss": round(float(np.mean(losses)), 6) if losses else None,
+            "train_episodes": fleet.episodes,
+            "train_lost": fleet.lost,
+            **res,
+            "lost": sum(v["lost"] for v in res.values()),
+            "mean_abs_error_mm": float(np.mean([v["mean_abs_error_mm"] for v in res.values()])),
+            "episodes": sum(v["episodes"] for v in res.values()),
+        }
+        self.curve.append(figs)
+        key = (figs["lost"], figs["mean_abs_error_mm"])
+        meta = {
+            "env_steps": self.env_steps,
+            "wall_s": round(wall_s, 1),
+            "validation": figs,
+            "versions": self.versions,
+            "teacher": TEACHER,
+        }
+        if self.best is None or key < self.best:
+            self.best = key
+            torch_agent.save(self.out / "best.pt", self.net, self.recipe.as_dict(), meta)
+            torch_agent.save(
+                self.out / "checkpoints" / f"best-{self.env_steps:09d}.pt",
+                self.net,
+                self.recipe.as_dict(),
+                meta,
+            )
+        (self.out / "curve.json").write_text(json.dumps(self.curve, indent=1))
+        c, d = res["clean"], res["distractors"]
+        print(
+            f"{self.env_steps:>9,} env-steps {wall_s:7.1f} s β {beta:.2f}"
+            f" loss {figs['loss']}: clean {c['mean_abs_error_mm']:.2f} mm, {c['lost']} lost;"
+            f" distractors {d['mean_abs_error_mm']:.2f} mm, {d['lost']} lost"
+            f" (training episodes: {fleet.episodes} ended, {fleet.lost} terminated; an open"
+            " track's end terminates)",
+            file=self.log,
+            flush=True,
+        )
+
+
+def figures_by_condition(controller: Any, suite: Any) -> dict[str, dict[str, float]]:
+    """Mean |e|, lost and effort of a controller on ``suite``, per condition."""
+    from ..evaluation import run_suite
+    from .ppo_core import summarize
+
+    contender = controller if isinstance(controller, str) else from_callable(controller, "agent")
+    rows = run_suite([contender], suite, progress=False, keep_traces=False).rows
+    return {
+        c.name: summarize([r for r in rows if r["condition"] == c.name]) for c in suite.conditions
+    }
+
+
+def train(
+    out: str | Path,
+    recipe: PixelRecipe | None = None,
+    log: Any = None,
+    started: float | None = None,
+) -> dict[str, Any]:
+    """Trains one pixel agent under ``out`` (see the module's docstring)."""
+    recipe = recipe or PixelRecipe()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(recipe, out, log, started)
+    laws = {}
+    for name in ("section6", "paper", "section6-exact"):
+        by = figures_by_condition(name, trainer.suite)
+        laws[name] = {
+            "mean_abs_error_mm": float(np.mean([v["mean_abs_error_mm"] for v in by.values()])),
+            "lost": sum(v["lost"] for v in by.values()),
+            "by_condition": by,
+        }
+    (out / "laws.json").write_text(json.dumps(laws, indent=1))
+    cost = inference_cost(trainer.net, recipe.as_dict())
+    print(
+        f"PixelNet {list(recipe.channels)}+{recipe.hidden}:"
+        f" {sum(p.numel() for p in trainer.net.parameters()):,} parameters;"
+        f" inference {cost['batch_1_us_per_frame']} µs per frame at batch 1,"
+        f" {cost['batch_256_us_per_frame']} at 256 ({recipe.torch_threads} thread)",
+        file=trainer.log,
+        flush=True,
+    )
+    summary = trainer.run()
+    summary["inference"] = cost
+    summary["recipe"] = recipe.as_dict()
+    summary["versions"] = trainer.versions
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    plot_curve(out)
+    print(
+        f"trained {summary['env_steps']:,} env-steps in {summary['wall_s']} s"
+        f" ({summary['train_steps_per_s']:,} env-steps/s, env {100 * summary['env_share']:.0f}%"
+        f" of the wall time); best {summary['best']}",
+        file=trainer.log,
+        flush=True,
+    )
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m linefollow.learn.pixel",
+        description="Train a line follower on raw 80×60 frames by DAgger from section 6 with"
+        " exact perception. Writes DIR/best.pt, curve.json, curve.png and summary.json.",
+    )
+    p.add_argument("--out", required=True, help="the run's folder")
+    p.add_argument("--max-wall-s", type=float, default=PixelRecipe.max_wall_s)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--timesteps", type=int, default=PixelRecipe.timesteps)
+    p.add_argument("--num-envs", type=int, default=PixelRecipe.num_envs)
+    p.add_argument("--eval-every", type=int, default=PixelRecipe.eval_every)
+    p.add_argument("--torch-threads", type=int, default=PixelRecipe.torch_threads)
+    a = p.parse_args(argv)
+    if a.seed < 0:
+        p.error(f"--seed must be >= 0, got {a.seed}")
+    if not (a.max_wall_s > 0 and math.isfinite(a.max_wall_s)):
+        p.error(f"--max-wall-s must be a finite number > 0, got {a.max_wall_s}")
+    try:
+        recipe = PixelRecipe(
+            seed=a.seed,
+            max_wall_s=a.max_wall_s,
+            timesteps=a.timesteps,
+            num_envs=a.num_envs,
+            eval_every=a.eval_every,
+            torch_threads=a.torch_threads,
+        )
+        train(a.out, recipe, started=process_started())
+    except (ValueError, RuntimeError) as exc:
+        print(f"python -m linefollow.learn.pixel: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,107 @@
+"""linefollow.learn.pixel (the raw-pixel agent, DAgger from the exact-perception teacher) on a
+short run: what it writes, the agent in the benchmark, the network's invariances (needs torch:
+scripts/test-rl.sh runs this)."""
+
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("torchrl")
+
+from linefollow.benchmark.loaders import resolve  # noqa: E402
+from linefollow.evaluation import DEFAULT_SUITE, run_suite  # noqa: E402
+from linefollow.learn import pixel, torch_agent  # noqa: E402
+
+SHORT = dict(
+    timesteps=4_096,
+    num_envs=8,
+    eval_every=2_048,
+    eval_seeds=1,
+    eval_duration_s=4.0,
+    beta_steps=2_048,
+    buffer=4_096,
+    batch=32,
+)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pixel")
+    summary = pixel.train(out, pixel.PixelRecipe(**SHORT))
+    return out, summary
+
+
+def test_a_short_run_writes_best_curve_summary_and_the_inference_cost(run):
+    out, summary = run
+    assert (out / "best.pt").is_file() and (out / "laws.json").is_file()
+    curve = json.loads((out / "curve.json").read_text())
+    # the servers step 2 × 8 envs at a time: validations at the first multiples past 2,048
+    assert [c["env_steps"] for c in curve] == [2_048, 4_096, 4_096]
+    assert curve[0]["beta"] == 0.0 and set(curve[0]) >= {"clean", "distractors", "loss"}
+    assert summary["env_steps"] == 4_096
+    assert summary["inference"]["batch_1_us_per_frame"] > 0
+    assert summary["inference"]["batch_256_us_per_frame"] > 0
+    laws = json.loads((out / "laws.json").read_text())
+    # the teacher reads the true line: the distractors change nothing for it
+    t = laws["section6-exact"]["by_condition"]
+    assert t["clean"]["mean_abs_error_mm"] == t["distractors"]["mean_abs_error_mm"]
+
+
+def test_the_pixel_agent_loads_in_the_benchmark_with_torch_alone_and_drives(run):
+    out, _ = run
+    c = resolve(str(out / "best.pt"))
+    assert isinstance(c.binder(None).actor, torch_agent.PixelNet)
+    suite = DEFAULT_SUITE.subset(
+        tracks=["circle:radius=0.6"], seeds=[0], conditions=["clean"], duration_s=2.0
+    )
+    rows = run_suite([c], suite, progress=False, keep_traces=False).rows  # 320×240, block-averaged
+    assert len(rows) == 1 and np.isfinite(rows[0]["mean_abs_error_m"])
+    assert rows[0]["effort"] <= 0.03 + 1e-9  # the rate limit is part of the controller
+
+
+def test_the_network_ignores_the_command_plane_and_a_lighting_gain_and_offset():
+    recipe = pixel.PixelRecipe().as_dict()
+    torch.manual_seed(0)
+    net = torch_agent.PixelNet.from_recipe(recipe)
+    rng = np.random.default_rng(0)
+    frames = rng.integers(40, 160, (4, 60, 80, 3)).astype(np.uint8)
+    frames[..., 30:34, :2] = 230  # a line
+    base, _ = net(torch.from_numpy(frames))
+    other = frames.copy()
+    other[..., 2] = 255 - other[..., 2]
+    assert torch.equal(net(torch.from_numpy(other))[0], base)
+    # gain 0.5 and offset +60 (kept in 0..255 and exact in uint8: even levels)
+    lit = (frames & 0xFE) // 2 + 60
+    half = (frames & 0xFE).astype(np.uint8)
+    a, _ = net(torch.from_numpy(lit.astype(np.uint8)))
+    b, _ = net(torch.from_numpy(half))
+    assert torch.allclose(a, b, atol=0.05 * float(b.abs().max()) + 1e-4)
+
+
+def test_the_buffer_keeps_the_last_entries_and_samples_only_filled_ones():
+    buf = pixel.Buffer(5, (2, 2, 1))
+    buf.add(np.full((3, 2, 2, 1), 1, np.uint8), np.array([0.1, 0.2, 0.3]))
+    obs, target = buf.sample(np.random.default_rng(0), 100)
+    assert buf.count == 3 and set(target[:, 0].tolist()) <= {
+        np.float32(0.1),
+        np.float32(0.2),
+        np.float32(0.3),
+    }
+    buf.add(np.full((4, 2, 2, 1), 2, np.uint8), np.array([0.4, 0.5, 0.6, 0.7]))
+    assert buf.count == 5 and buf.at == 2
+    kept = sorted(np.round(buf.target[:, 0], 3).tolist())
+    assert kept == [0.3, 0.4, 0.5, 0.6, 0.7]
+
+
+def test_the_teacher_target_is_the_served_omega_scaled_clipped_and_zero_where_none():
+    info = {"reference_omega": np.array([1.0, -5.0, np.nan])}
+    assert pixel.teacher_target(info, 2.0).tolist() == [0.5, -1.0, 0.0]
+
+
+def test_bad_recipes_name_the_field():
+    with pytest.raises(ValueError, match="PixelRecipe.batch"):
+        pixel.PixelRecipe(batch=0)
+    with pytest.raises(ValueError, match="PixelRecipe.channels"):
+        pixel.PixelRecipe(channels=())
