@@ -8,6 +8,7 @@ joins the benchmark by joining :class:`protocol::config::ReferenceLaw` and :data
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -84,7 +85,7 @@ def exact(law: Callable[[], Contender]) -> Contender:
 LAWS: dict[str, Callable[[], Contender]] = {"kz": kz, "section6": section6, "paper": paper}
 #: The laws with exact perception, by name (``paper-exact``, ...).
 EXACT_LAWS: dict[str, Callable[[], Contender]] = {
-    f"{name}-exact": (lambda law=law: exact(law)) for name, law in LAWS.items()
+    f"{name}-exact": functools.partial(exact, law) for name, law in LAWS.items()
 }
 
 

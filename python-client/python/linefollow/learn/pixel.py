@@ -65,7 +65,7 @@ from .ppo_core import (
 from .train import HELD_OUT_TRACKS, TRAIN_TRACKS, _versions, plot_curve, process_started
 
 #: The teacher: section 6 reading the true line (the server serves its ω per frame).
-TEACHER = {"reference_law": "section6", "reference_perception": "exact"}
+TEACHER: dict[str, Any] = {"reference_law": "section6", "reference_perception": "exact"}
 
 
 @dataclass
