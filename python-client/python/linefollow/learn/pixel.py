@@ -320,7 +320,8 @@ class Trainer:
                     next_eval += r.eval_every
                     self.validate(fleet, beta, losses)
                     losses = []
-            self.validate(fleet, 0.0, losses)
+            if not self.curve or self.curve[-1]["env_steps"] < self.env_steps:
+                self.validate(fleet, 0.0, losses)
             env_s = fleet.env_s
         finally:
             fleet.close()
