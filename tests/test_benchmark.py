@@ -17,6 +17,7 @@ from linefollow.benchmark import (
     SUITE_VERSION,
     episode_metrics,
     run_benchmark,
+    run_in_processes,
     write_outputs,
 )
 from linefollow.benchmark import __main__ as bench_cli
@@ -462,7 +463,7 @@ def test_conditions_run_in_processes_give_the_rows_of_one_process():
         duration_s=3,
     )
     one = run_benchmark(["kz", "zero"], suite, progress=False, keep_traces=False).rows
-    many = bench_cli.run_in_processes(["kz", "zero"], suite, jobs=2).rows
+    many = run_in_processes(["kz", "zero"], suite, jobs=2).rows
 
     def key(r):
         return (r["policy"], r["track"], r["condition"], r["seed"])
@@ -470,3 +471,20 @@ def test_conditions_run_in_processes_give_the_rows_of_one_process():
     assert len(many) == len(one) == 2 * 2 * 2 * 3
     assert sorted(many, key=key) == sorted(one, key=key)
     assert bench_cli.main(["--jobs", "0", "--policy", "kz"]) == 2
+
+
+def test_the_command_line_runs_conditions_in_processes(tmp_path):
+    """``python -m linefollow.benchmark --jobs 2``: the worker processes must find the function
+    they run (a function of ``__main__`` is not found by a spawned process)."""
+    out = subprocess.run(
+        [sys.executable, "-m", "linefollow.benchmark", "--jobs", "2", "--policy", "kz"]
+        + ["--tracks", "straight", "--seeds", "1", "--duration", "2", "--quiet"]
+        + ["--conditions", "clean", "lighting", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=dict(os.environ),
+    )
+    assert out.returncode == 0, out.stderr
+    rows = list(csv.DictReader((tmp_path / "results.csv").open()))
+    assert sorted(r["condition"] for r in rows) == ["clean", "lighting"]

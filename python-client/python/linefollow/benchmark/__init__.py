@@ -20,8 +20,10 @@ env.
 
 from __future__ import annotations
 
+import multiprocessing
 import sys
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +37,7 @@ __all__ = [
     "from_file",
     "from_sb3_file",
     "run_benchmark",
+    "run_in_processes",
     "write_outputs",
 ]
 
@@ -44,6 +47,21 @@ def run_benchmark(policies: Sequence[Any], suite: Suite = DEFAULT_SUITE, **optio
     files (``.npz``, a PPO ``.zip``), contenders or callables (see :func:`resolve`); ``options``
     as :func:`linefollow.evaluation.run_suite` (``progress``, ``keep_traces``, ``centre_lines``)."""
     return run_suite([resolve(p) for p in policies], suite, **options)
+
+
+def _run_conditions(policies: Sequence[Any], suite: Suite) -> list[dict[str, Any]]:
+    return run_benchmark(policies, suite, progress=False, keep_traces=False).rows
+
+
+def run_in_processes(policies: Sequence[Any], suite: Suite, jobs: int) -> Results:
+    """Every condition in a process of its own (policies given by name or file: they cross the
+    process boundary), ``jobs`` at once (each starts its own servers;
+    an episode's row is the same whichever process runs it), merged in the suite's order."""
+    context = multiprocessing.get_context("spawn")  # no fork of a process holding servers
+    parts = [suite.subset(conditions=[c.name]) for c in suite.conditions]
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        rows = list(pool.map(_run_conditions, [policies] * len(parts), parts))
+    return Results(suite, rows=[r for part in rows for r in part])
 
 
 def write_outputs(

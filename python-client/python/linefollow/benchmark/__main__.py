@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import multiprocessing
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from ..evaluation import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION, Results, Suite
-from . import run_benchmark, write_outputs
+from ..evaluation import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION
+from . import run_benchmark, run_in_processes, write_outputs
 from .loaders import TORCH_HINT
 
 
@@ -83,20 +81,6 @@ def default_policies() -> list[str]:
     else:
         policies.insert(4, str(PIXEL_AGENT))
     return policies
-
-
-def _run_conditions(policies: list[str], suite: Suite) -> list[dict[str, object]]:
-    return run_benchmark(policies, suite, progress=False, keep_traces=False).rows
-
-
-def run_in_processes(policies: list[str], suite: Suite, jobs: int) -> Results:
-    """Every condition in a process of its own, ``jobs`` at once (each starts its own servers;
-    an episode's row is the same whichever process runs it), merged in the suite's order."""
-    context = multiprocessing.get_context("spawn")  # no fork of a process holding servers
-    parts = [suite.subset(conditions=[c.name]) for c in suite.conditions]
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-        rows = list(pool.map(_run_conditions, [policies] * len(parts), parts))
-    return Results(suite, rows=[r for part in rows for r in part])
 
 
 def main(argv: list[str] | None = None) -> int:
