@@ -105,3 +105,23 @@ def test_bad_recipes_name_the_field():
         pixel.PixelRecipe(batch=0)
     with pytest.raises(ValueError, match="PixelRecipe.channels"):
         pixel.PixelRecipe(channels=())
+
+
+def test_the_controller_runs_its_network_on_one_thread_and_restores_the_callers():
+    seen = []
+
+    class Probe(torch.nn.Module):
+        def forward(self, obs):
+            seen.append(torch.get_num_threads())
+            return torch.zeros(len(obs), 1), torch.zeros(len(obs), 1)
+
+    recipe = pixel.PixelRecipe().as_dict()
+    controller = torch_agent.TorchController(Probe(), recipe)
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        frames = np.zeros((3, 60, 80, 1), np.uint8)
+        controller(frames, {"step": np.zeros(3, int)})
+        assert seen == [1] and torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)

@@ -138,15 +138,30 @@ def save(path: str | Path, actor: nn.Module, recipe: dict[str, Any], meta: dict[
 
 class TorchController(RecipeController):
     """A saved agent as a benchmark policy (:class:`~linefollow.learn.ppo_core.RecipeController`):
-    deterministic, the Gaussian's mean."""
+    deterministic, the Gaussian's mean.
 
-    def __init__(self, actor: nn.Module, recipe: dict[str, Any], name: str = "agent") -> None:
+    The network runs on ``threads`` torch threads (default 1), the caller's setting restored
+    after each call: on a batch of a few envs with the server busy on the same cores, two threads
+    made a 20 s episode of the pixel agent 77 s instead of 4.7 s on the 2-core machine.
+    """
+
+    def __init__(
+        self, actor: nn.Module, recipe: dict[str, Any], name: str = "agent", threads: int = 1
+    ) -> None:
         super().__init__(recipe, name)
         self.actor = actor.eval()
+        self.threads = threads
 
     def targets(self, observations: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            loc, _ = self.actor(torch.from_numpy(observations))
+        before = torch.get_num_threads()
+        if before != self.threads:
+            torch.set_num_threads(self.threads)
+        try:
+            with torch.no_grad():
+                loc, _ = self.actor(torch.from_numpy(observations))
+        finally:
+            if before != self.threads:
+                torch.set_num_threads(before)
         out: np.ndarray = loc.numpy()
         return out
 
