@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -488,3 +489,33 @@ def test_the_command_line_runs_conditions_in_processes(tmp_path):
     assert out.returncode == 0, out.stderr
     rows = list(csv.DictReader((tmp_path / "results.csv").open()))
     assert sorted(r["condition"] for r in rows) == ["clean", "lighting"]
+
+
+def test_killing_the_command_ends_its_worker_processes():
+    """``--jobs``: a pool's workers outlived a killed parent, each still stepping its servers."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "linefollow.benchmark", "--jobs", "2", "--policy", "kz"]
+        + ["--tracks", "straight", "--quiet", "--no-plots", "--out", "/dev/null/none"],
+        env=dict(os.environ),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+    def children():
+        path = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+        return [int(c) for c in path.read_text().split()] if path.exists() else []
+
+    deadline = time.monotonic() + 60
+    while len(children()) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    workers = [c for c in children() if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text()]
+    assert len(workers) == 2, "the pool's workers did not start"
+    proc.kill()
+    proc.wait()
+    deadline = time.monotonic() + 30
+    while any(Path(f"/proc/{w}").exists() for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    alive = [w for w in workers if Path(f"/proc/{w}").exists()]
+    for w in alive:
+        os.kill(w, 9)
+    assert not alive, "worker processes outlived the killed command"

@@ -21,7 +21,10 @@ env.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import sys
+import threading
+import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -49,6 +52,18 @@ def run_benchmark(policies: Sequence[Any], suite: Suite = DEFAULT_SUITE, **optio
     return run_suite([resolve(p) for p in policies], suite, **options)
 
 
+def _exit_with_parent(parent: int) -> None:
+    """A worker's watch: a process pool's workers outlive a parent that is killed, each still
+    stepping its servers; this ends the worker once its parent is gone."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def _run_conditions(policies: Sequence[Any], suite: Suite) -> list[dict[str, Any]]:
     return run_benchmark(policies, suite, progress=False, keep_traces=False).rows
 
@@ -59,7 +74,12 @@ def run_in_processes(policies: Sequence[Any], suite: Suite, jobs: int) -> Result
     an episode's row is the same whichever process runs it), merged in the suite's order."""
     context = multiprocessing.get_context("spawn")  # no fork of a process holding servers
     parts = [suite.subset(conditions=[c.name]) for c in suite.conditions]
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+    with ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=context,
+        initializer=_exit_with_parent,
+        initargs=(os.getpid(),),
+    ) as pool:
         rows = list(pool.map(_run_conditions, [policies] * len(parts), parts))
     return Results(suite, rows=[r for part in rows for r in part])
 
