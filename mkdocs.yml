@@ -27,6 +27,7 @@ nav:
   - RL:
       - Use it from your RL library: rl-libraries.md
       - Training at the env's speed: training.md
+      - The pixel agent: pixel-agent.md
       - Libraries and training: rl.md
       - The shipped models: models.md
   - Performance: performance.md
