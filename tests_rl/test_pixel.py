@@ -37,9 +37,10 @@ def test_a_short_run_writes_best_curve_summary_and_the_inference_cost(run):
     out, summary = run
     assert (out / "best.pt").is_file() and (out / "laws.json").is_file()
     curve = json.loads((out / "curve.json").read_text())
-    # the servers step 2 × 8 envs at a time: validations at the first multiples past 2,048
-    assert [c["env_steps"] for c in curve] == [2_048, 4_096, 4_096]
-    assert curve[0]["beta"] == 0.0 and set(curve[0]) >= {"clean", "distractors", "loss"}
+    # every 2,048 env-steps (2 servers × 8 envs a step), the last not repeated at the stop
+    assert [c["env_steps"] for c in curve] == [2_048, 4_096]
+    # β reaches 0 at beta_steps (the first validation logs the last step's, 16 env-steps before)
+    assert curve[0]["beta"] < 0.01 and set(curve[0]) >= {"clean", "distractors", "loss"}
     assert summary["env_steps"] == 4_096
     assert summary["inference"]["batch_1_us_per_frame"] > 0
     assert summary["inference"]["batch_256_us_per_frame"] > 0
@@ -91,8 +92,9 @@ def test_the_buffer_keeps_the_last_entries_and_samples_only_filled_ones():
     }
     buf.add(np.full((4, 2, 2, 1), 2, np.uint8), np.array([0.4, 0.5, 0.6, 0.7]))
     assert buf.count == 5 and buf.at == 2
-    kept = sorted(np.round(buf.target[:, 0], 3).tolist())
-    assert kept == [0.3, 0.4, 0.5, 0.6, 0.7]
+    kept = sorted(buf.target[:, 0].tolist())
+    assert np.allclose(kept, [0.3, 0.4, 0.5, 0.6, 0.7])
+    assert sorted(buf.obs[:, 0, 0, 0].tolist()) == [1, 2, 2, 2, 2]
 
 
 def test_the_teacher_target_is_the_served_omega_scaled_clipped_and_zero_where_none():
