@@ -30,10 +30,16 @@ def main() -> None:
         curve = json.loads((run / "curve.json").read_text())
         t = [c["wall_s"] / 60 for c in curve]
         for j, cond in enumerate(conditions):
-            ax[0, j].plot(t, [c[cond]["mean_abs_error_mm"] for c in curve], "o-", ms=3, label=run.name)
+            ax[0, j].plot(
+                t, [c[cond]["mean_abs_error_mm"] for c in curve], "o-", ms=3, label=run.name
+            )
             ax[1, j].plot(t, [c[cond]["lost"] for c in curve], "o-", ms=3, label=run.name)
     laws = json.loads((a.runs[0] / "laws.json").read_text())
-    styles = {"section6": ("k", "--"), "paper": ("grey", ":"), "section6-exact": ("tab:green", "-.")}
+    styles = {
+        "section6": ("k", "--"),
+        "paper": ("grey", ":"),
+        "section6-exact": ("tab:green", "-."),
+    }
     for j, cond in enumerate(conditions):
         for name, (color, ls) in styles.items():
             f = laws[name]["by_condition"][cond]
