@@ -22,6 +22,7 @@ EVERY_OPTION = {
     "max_steps": (("max_steps",), 77),
     "reference_horizon_m": (("reference_horizon_m",), 0.3),
     "reference_law": (("reference_law",), "section6"),
+    "reference_perception": (("reference_perception",), "exact"),
     "width": (("camera", "width"), 64),
     "height": (("camera", "height"), 48),
     "mount_height_m": (("camera", "mount_height_m"), 0.18),

@@ -57,12 +57,10 @@ from ..evaluation import from_callable
 from . import torch_agent
 from .ppo_core import (
     TRAINING_ENV,
-    VALIDATION_TRACKS,
     AgentState,
-    check_disjoint,
     validation_suite,
 )
-from .train import HELD_OUT_TRACKS, TRAIN_TRACKS, _versions, plot_curve, process_started
+from .train import TRAIN_TRACKS, _versions, check_track_sets, plot_curve, process_started
 
 #: The teacher: section 6 reading the true line (the server serves its ω per frame).
 TEACHER: dict[str, Any] = {"reference_law": "section6", "reference_perception": "exact"}
@@ -264,13 +262,9 @@ class Trainer:
     def __init__(
         self, recipe: PixelRecipe, out: Path, log: Any = None, started: float | None = None
     ) -> None:
-        from ..evaluation import DEFAULT_SUITE
-
         self.recipe, self.out, self.log = recipe, out, log or sys.stdout
         self.started = time.perf_counter() if started is None else started
-        suite_tracks = [t.track for t in DEFAULT_SUITE.tracks]
-        check_disjoint(recipe.train_tracks, VALIDATION_TRACKS, suite_tracks)
-        check_disjoint(recipe.train_tracks, HELD_OUT_TRACKS, suite_tracks)
+        check_track_sets(recipe.train_tracks)
         torch.manual_seed(recipe.seed)
         torch.set_num_threads(recipe.torch_threads)
         self.rng = np.random.default_rng(recipe.seed + 1)

@@ -36,6 +36,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -340,6 +341,17 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize()
 
 
+def check_track_sets(train_tracks: Sequence[str]) -> None:
+    """Raises ValueError naming any track shared by two of the training, validation, held-out
+    and suite sets."""
+    from ..evaluation import DEFAULT_SUITE
+
+    suite_tracks = [t.track for t in DEFAULT_SUITE.tracks]
+    check_disjoint(train_tracks, VALIDATION_TRACKS, suite_tracks)
+    check_disjoint(train_tracks, HELD_OUT_TRACKS, suite_tracks)
+    check_disjoint(VALIDATION_TRACKS, HELD_OUT_TRACKS, [])
+
+
 class Trainer:
     """``started``: the ``time.perf_counter()`` that wall times count from (the command's start)."""
 
@@ -348,12 +360,7 @@ class Trainer:
     ) -> None:
         self.recipe, self.out, self.log = recipe, out, log or sys.stdout
         self.started = time.perf_counter() if started is None else started
-        from ..evaluation import DEFAULT_SUITE
-
-        suite_tracks = [t.track for t in DEFAULT_SUITE.tracks]
-        check_disjoint(recipe.train_tracks, VALIDATION_TRACKS, suite_tracks)
-        check_disjoint(recipe.train_tracks, HELD_OUT_TRACKS, suite_tracks)
-        check_disjoint(VALIDATION_TRACKS, HELD_OUT_TRACKS, [])
+        check_track_sets(recipe.train_tracks)
         if recipe.device == "cuda" and not torch.cuda.is_available():
             raise RuntimeError("--device cuda: torch sees no CUDA device here")
         self.device = torch.device(recipe.device)
