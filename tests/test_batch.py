@@ -9,6 +9,7 @@ import pytest
 from conftest import ROOT, SMALL
 from linefollow import LineFollowVectorEnv
 from linefollow._batch import Batch
+from linefollow.errors import StepInterruptedError
 
 
 def _outcome(n):
@@ -98,6 +99,40 @@ def test_bad_arguments_name_what_is_wrong():
             b.reset(seed=[1, 2, 3])
     finally:
         b.close()
+
+
+def test_a_step_in_two_halves_equals_one_step_and_an_interrupted_wait_refuses_the_next_step():
+    b, whole = Batch(3, **SMALL), Batch(3, **SMALL)
+    try:
+        b.reset(seed=5)
+        whole.reset(seed=5)
+        a = np.array([[0.2], [-0.4], [0.9]], np.float32)
+        out, out_whole = _outcome(3), _outcome(3)
+        b.begin_step(a)
+        reply, final = b.end_step(*out)
+        reply_whole, final_whole = whole.step(a, *out_whole)
+        assert final is None and final_whole is None
+        assert np.array_equal(np.asarray(reply.frames), np.asarray(reply_whole.frames))
+        for x, y in zip(out, out_whole, strict=True):
+            assert np.array_equal(x, y)
+        # interrupted while the reply is out: the caller never saw that transition
+        conn = b.venv._conn
+        b.begin_step(a)
+
+        def interrupted(*args, **kwargs):
+            raise KeyboardInterrupt
+
+        real, conn._receive = conn._receive, interrupted
+        with pytest.raises(KeyboardInterrupt):
+            b.end_step(*out)
+        conn._receive = real
+        with pytest.raises(StepInterruptedError):
+            b.step(a, *out)
+        b.reset(seed=5)
+        b.step(a, *out)
+    finally:
+        b.close()
+        whole.close()
 
 
 # A child process in which torch, torchrl and pufferlib cannot be imported.

@@ -167,3 +167,60 @@ def test_gymwrapper_of_make_vec_same_step_rolls_out_and_collects_across_episode_
         collector.shutdown()
     finally:
         env.close()
+
+
+class _Generic(LineFollowEnv):
+    """The native env with its fast path turned off: EnvBase's own step, step_mdp and reset."""
+
+    def _plain(self, tensordict):
+        return False
+
+
+def _assert_same_tensordict(a, b, where):
+    keys = set(a.keys(True, True))
+    assert keys == set(b.keys(True, True)), f"{where}: keys differ"
+    for k in keys:
+        x, y = a.get(k), b.get(k)
+        assert x.dtype == y.dtype and x.shape == y.shape, f"{where}: {k} {x.dtype}{tuple(x.shape)}"
+        assert torch.equal(x, y), f"{where}: {k} differs"
+
+
+@pytest.mark.parametrize("n, steps", [(4, 40), (256, 12)])  # 256 frames: the two-thread copy
+def test_the_fast_step_matches_envbase_step(n, steps):
+    """step_and_maybe_reset and step on the plain path give what EnvBase's generic path gives
+    (the same keys, dtypes, shapes and values), across episode ends, with info keys and a policy's
+    extra root key, and never share a tensor between a step's next and the following root."""
+    info = ("step", "lateral_error", "line_visible")
+    kw = dict(num_envs=n, max_steps=7, info_keys=info, **SMALL)
+    fast, generic = LineFollowEnv(**kw), _Generic(**kw)
+    rng = np.random.default_rng(3)
+    actions = torch.from_numpy(rng.uniform(-1, 1, (steps, n, 1)).astype("f4"))
+    try:
+        for env in (fast, generic):
+            env.set_seed(9)
+        tds = [fast.reset(), generic.reset()]
+        ends = 0
+        for i in range(steps):
+            for td in tds:
+                td.set("action", actions[i])
+                td.set("sample_log_prob", torch.full((n,), float(i)))
+            (s1, n1), (s2, n2) = (
+                fast.step_and_maybe_reset(tds[0]),
+                generic.step_and_maybe_reset(tds[1]),
+            )
+            _assert_same_tensordict(s1, s2, f"step {i}")
+            _assert_same_tensordict(n1, n2, f"following root {i}")
+            ended = s1["next", "done"].any()
+            ends += int(ended)
+            if ended:
+                assert n1["pixels"].data_ptr() != s1["next", "pixels"].data_ptr()
+                assert not n1["done"].any()
+            tds = [n1, n2]
+        assert ends >= 1, "the run should cross episode ends"
+        # step alone (rollout with break_when_any_done uses it)
+        for td in tds:
+            td.set("action", actions[0])
+        _assert_same_tensordict(fast.step(tds[0]), generic.step(tds[1]), "step")
+    finally:
+        fast.close()
+        generic.close()

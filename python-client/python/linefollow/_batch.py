@@ -99,20 +99,38 @@ class Batch:
         numeric or bool dtype) and returns ``(reply, final)``: ``final`` masks the envs whose
         episode ended in this step (None when none did); their outcome is that of the episode that
         ended."""
+        self.begin_step(actions)
+        return self.end_step(rewards, terminated, truncated)
+
+    def begin_step(self, actions: Any) -> None:
+        """:meth:`step`'s first half: checks and sends the actions and returns at once, so that the
+        caller can prepare its buffers while the server steps; :meth:`end_step` waits."""
         if self.reply is None:
             raise RuntimeError("reset() before the first step()")
         conn = self._conn
         a = self.venv._actions.check(actions, self.num_envs, batched=True)
         sent = conn._sequence
         try:
-            reply = conn.request(
-                lambda cmds: self.venv._actions.fill(cmds, a), P.AUTORESET_SAME_STEP
-            )
+            conn.begin_request(lambda cmds: self.venv._actions.fill(cmds, a), P.AUTORESET_SAME_STEP)
         except Exception:
             raise
         except BaseException:
             if conn._sequence != sent:
                 conn._needs_reset = True  # the transition was lost: refuse to step until a reset
+            raise
+
+    def end_step(
+        self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray
+    ) -> tuple[Any, np.ndarray | None]:
+        """:meth:`step`'s second half: waits for the step :meth:`begin_step` sent (as
+        :meth:`step`)."""
+        conn = self._conn
+        try:
+            reply = conn.end_request()
+        except Exception:
+            raise
+        except BaseException:
+            conn._needs_reset = True  # interrupted while its request was out
             raise
         self.reply = reply
         rec = reply.records

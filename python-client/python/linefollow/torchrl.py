@@ -21,6 +21,12 @@ partial reset: one request, the other envs keep their episode. Each call copies 
 from shared memory into new tensors, in one batched copy (no per-env Python loop); new ones each
 step, because TorchRL's ``rollout`` keeps every step's tensors.
 
+``step`` and ``step_and_maybe_reset`` (what ``rollout`` and the collectors call) take a fast path
+in the plain case (a CPU TensorDict of the env's batch, no partial step, no hooks): the step's
+output tensors and TorchRL's ``step_mdp`` are made while the server steps, and EnvBase's generic
+checks, which the outputs pass by construction, are skipped. The outputs are EnvBase's own, key
+for key (``tests_rl/test_torchrl.py::test_the_fast_step_matches_envbase_step``).
+
 Seeds: ``set_seed(s)`` then ``reset()`` gives env i the seed ``s + i``, like gymnasium's vector
 envs, so the same seed gives the same frames whatever N.
 """
@@ -28,6 +34,7 @@ envs, so the same seed gives the same frames whatever N.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -45,6 +52,36 @@ except ImportError as e:
 from ._batch import Batch
 
 __all__ = ["LineFollowEnv"]
+
+
+def _new_td(fields: dict[str, torch.Tensor], batch_size: torch.Size) -> TensorDictBase:
+    """A TensorDict of fields made here, whose shapes are right by construction: without
+    tensordict's per-entry checks where its version has the unchecked constructor."""
+    unchecked = getattr(TensorDict, "_new_unsafe", None)
+    if unchecked is not None:
+        return unchecked(fields, batch_size=batch_size)
+    return TensorDict(fields, batch_size=batch_size)
+
+
+#: From this many bytes on, a frame batch's two copies (after a step that ended episodes) run
+#: on two threads: the server is idle then, each copy is memory-bound and numpy's copy releases
+#: the GIL. Below it (N = 64 at 80×60: 300 KB) handing a copy to a thread costs more than it saves
+#: (measured with python-client/perf/bench.py --clients).
+_TWO_THREADS_BYTES = 1 << 20
+_copier: list[ThreadPoolExecutor] = []  # one thread for every env of the process, made on demand
+
+
+def _copy_twice(src: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
+    """Copies ``src`` into both ``a`` and ``b``."""
+    if src.nbytes < _TWO_THREADS_BYTES:
+        np.copyto(a, src)
+        np.copyto(b, a)  # from the copy just made, in cache
+        return
+    if not _copier:
+        _copier.append(ThreadPoolExecutor(1, thread_name_prefix="linefollow-copy"))
+    job = _copier[0].submit(np.copyto, b, src)
+    np.copyto(a, src)
+    job.result()
 
 
 def _info_dtype(field: str, np_dtype: np.dtype) -> torch.dtype:
@@ -106,6 +143,9 @@ class LineFollowEnv(EnvBase):
             device=self.device,
         )
         self._seed: int | None = None
+        # the new episodes' frames after a step that ended some (a list: EnvBase is a Module,
+        # whose attribute assignment costs a step's worth of microseconds)
+        self._first_pixels: list[torch.Tensor | None] = [None]
         self._cpu = self.device is None or self.device.type == "cpu"
 
     # -- EnvBase --------------------------------------------------------------------------------
@@ -115,7 +155,7 @@ class LineFollowEnv(EnvBase):
         self._seed = seed  # used by the next reset: env i gets seed + i
 
     def _out(self, fields: dict[str, torch.Tensor]) -> TensorDictBase:
-        td = TensorDict(fields, batch_size=self.batch_size)
+        td = _new_td(fields, self.batch_size)
         return td if self._cpu else td.to(self.device, non_blocking=True)
 
     def _infos(self, fields: dict[str, torch.Tensor], records: np.ndarray) -> None:
@@ -132,6 +172,7 @@ class LineFollowEnv(EnvBase):
             if r is not None:
                 mask = r.reshape(n).cpu().numpy()
         seed, self._seed = self._seed, None
+        self._first_pixels[0] = None
         reply = self._batch.reset(mask, seed=seed)
         rows = None if mask is None or mask.all() else np.flatnonzero(mask)
         return self._out(self._first(reply, rows))
@@ -144,13 +185,15 @@ class LineFollowEnv(EnvBase):
             np.copyto(pixels.numpy(), reply.frames)
         else:
             pixels.numpy()[rows] = reply.frames[rows]
-        flags = torch.zeros((self.num_envs, 1), dtype=torch.bool)
-        fields = {
-            "pixels": pixels,
-            "done": flags,
-            "terminated": flags.clone(),
-            "truncated": flags.clone(),
-        }
+        return self._first_fields(pixels, reply)
+
+    def _first_fields(
+        self, pixels: torch.Tensor, reply: Any, zeros: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
+        if zeros is None:
+            zeros = torch.zeros((3, self.num_envs, 1), dtype=torch.bool)
+        done, terminated, truncated = zeros.unbind(0)
+        fields = {"pixels": pixels, "done": done, "terminated": terminated, "truncated": truncated}
         if self._info_dtypes:
             self._infos(fields, reply.records)
         return fields
@@ -164,45 +207,171 @@ class LineFollowEnv(EnvBase):
         if done is None or not done.any():
             return tensordict
         batch = self._batch
-        if batch.reply is None or not np.array_equal(done.reshape(-1).cpu().numpy(), batch.pending):
+        if batch.reply is None or not np.array_equal(
+            done.reshape(-1).numpy(force=True), batch.pending
+        ):
             return super().maybe_reset(tensordict)
         batch.pending[:] = False
-        # new tensors (update replaces entries): the step's ("next", ...) ones stay as they are
-        fields = self._first(batch.reply, None)
-        tensordict.update(fields if self._cpu else self._out(fields))
+        # new tensors (update replaces entries): the step's ("next", ...) ones stay as they are;
+        # the step left the new episodes' frames ready, copied from shared memory once
+        pixels, self._first_pixels[0] = self._first_pixels[0], None
+        fields = (
+            self._first(batch.reply, None)
+            if pixels is None
+            else self._first_fields(pixels, batch.reply)
+        )
+        if not self._cpu:
+            tensordict.update(self._out(fields))
+        elif type(tensordict) is TensorDict and not tensordict.is_locked:
+            for key, value in fields.items():  # shapes and device right by construction
+                tensordict._set_str(key, value, validated=True, inplace=False)
+        else:
+            tensordict.update(fields)
         return tensordict
 
-    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        n = self.num_envs
-        action = tensordict.get("action")
-        actions = action.detach().cpu().numpy()
-        reward = torch.empty((n, 1), dtype=torch.float32)
-        terminated = torch.empty((n, 1), dtype=torch.bool)
-        truncated = torch.empty((n, 1), dtype=torch.bool)
-        reply, final = self._batch.step(
-            actions, reward.numpy()[:, 0], terminated.numpy()[:, 0], truncated.numpy()[:, 0]
+    def _plain(self, tensordict: TensorDictBase) -> bool:
+        """Whether ``step`` on ``tensordict`` is the plain case, where EnvBase's generic checks and
+        completions have nothing to do: a TensorDict of the env's batch size on the CPU, no partial
+        step (``"_step"``), no preset ``"next"``, and no hooks, compilation or native autoreset set
+        on the env. Everything else takes EnvBase's own path."""
+        d = self.__dict__
+        if not (self._cpu and type(tensordict) is TensorDict):
+            return False
+        keys = tensordict.keys()
+        return (
+            tensordict.batch_size == self.batch_size
+            and tensordict.device == self.device
+            and "_step" not in keys
+            and "next" not in keys
+            and self._post_step_mdp_hooks is None
+            and d.get("_compiled_step_and_maybe_reset") is None
+            and not d.get("_torchrl_native_autoreset", False)
         )
-        pixels = torch.empty(self._frame_shape, dtype=torch.uint8)
-        px = pixels.numpy()
-        np.copyto(px, reply.frames)
+
+    def step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """EnvBase's ``step``; in the plain case (:meth:`_plain`) without its generic checks and
+        done completion, which ``_step``'s output passes by construction (every done key, the
+        reward's ``(N, 1)``, the specs' dtypes: ``test_the_fast_step_matches_envbase_step``)."""
+        if not self._plain(tensordict):
+            return super().step(tensordict)
+        fields = self._send(tensordict)
+        try:
+            tensordict._set_str("next", self._out(fields), validated=True, inplace=False)
+        except BaseException:
+            self._abandon()
+            raise
+        self._receive(fields, tensordict)
+        return tensordict
+
+    def step_and_maybe_reset(
+        self, tensordict: TensorDictBase
+    ) -> tuple[TensorDictBase, TensorDictBase]:
+        """EnvBase's ``step_and_maybe_reset`` (what the collectors and ``rollout`` call), with the
+        same outputs. In the plain case the step's output tensors, ``"next"`` and the following
+        root (TorchRL's own ``step_mdp``, which only moves references) are made while the server
+        steps; the reply then fills the tensors, and the envs whose episode ended get their new
+        first frame, which the server made inside the step, with no reset request."""
+        if not self._plain(tensordict):
+            return super().step_and_maybe_reset(tensordict)
+        fields = self._send(tensordict)
+        try:
+            tensordict._set_str("next", self._out(fields), validated=True, inplace=False)
+            following = self._step_mdp(tensordict)
+            # a reset's tensors, in case an episode ends (at N = 64 and random actions, one step
+            # in two): made now, they cost nothing of the step's time
+            spare = torch.empty(self._frame_shape, dtype=torch.uint8)
+            zeros = torch.zeros((3, self.num_envs, 1), dtype=torch.bool)
+        except BaseException:
+            self._abandon()
+            raise
+        pixels = self._receive(fields, tensordict, spare)
+        if pixels is None:  # no episode ended in this step: nothing to reset
+            return tensordict, following
+        # maybe_reset's fast case, known to hold here: the done envs are those the server reset
+        # inside this step (Batch.step's pending mask)
+        self._first_pixels[0] = None
+        self._batch.pending[:] = False
+        for key, value in self._first_fields(pixels, self._batch.reply, zeros).items():
+            following._set_str(key, value, validated=True, inplace=False)
+        return tensordict, following
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        fields = self._send(tensordict)
+        self._receive(fields, None)
+        return self._out(fields)
+
+    # -- a step in two halves: send, allocate while the server steps, then fill ----------------
+    def _send(self, tensordict: TensorDictBase) -> dict[str, torch.Tensor]:
+        """Sends the step's actions and returns the step's output tensors, allocated while the
+        server steps and filled by :meth:`_receive`."""
+        n = self.num_envs
+        self._batch.begin_step(tensordict.get("action").numpy(force=True))
+        try:
+            # terminated, truncated, done: three tensors in one allocation
+            terminated, truncated, done = torch.empty((3, n, 1), dtype=torch.bool).unbind(0)
+            fields = {
+                "pixels": torch.empty(self._frame_shape, dtype=torch.uint8),
+                "reward": torch.empty((n, 1), dtype=torch.float32),
+                "done": done,
+                "terminated": terminated,
+                "truncated": truncated,
+            }
+            for k, dt in self._info_dtypes.items():
+                fields[k] = torch.empty((n, 1), dtype=dt)
+        except BaseException:
+            self._abandon()
+            raise
+        return fields
+
+    def _abandon(self) -> None:
+        """After a failure between :meth:`_send` and :meth:`_receive`: the step's reply is never
+        read, so the env refuses to step until a reset (as after an interrupted step)."""
+        self._batch.venv._conn_or_raise()._needs_reset = True
+
+    def _receive(
+        self,
+        fields: dict[str, torch.Tensor],
+        tensordict: TensorDictBase | None,
+        spare: torch.Tensor | None = None,
+    ) -> torch.Tensor | None:
+        """Waits for the step :meth:`_send` sent and fills ``fields`` from its reply. Returns the
+        new episodes' first frames when some episode ended (else None; in ``spare`` where given),
+        also kept for :meth:`maybe_reset`. On failure ``"next"`` is taken out of ``tensordict``
+        again."""
+        try:
+            reply, final = self._batch.end_step(
+                fields["reward"].numpy()[:, 0],
+                fields["terminated"].numpy()[:, 0],
+                fields["truncated"].numpy()[:, 0],
+            )
+        except BaseException:
+            if tensordict is not None:
+                tensordict.pop("next", None)
+            raise
+        np.logical_or(
+            fields["terminated"].numpy(), fields["truncated"].numpy(), out=fields["done"].numpy()
+        )
+        px = fields["pixels"].numpy()
         records = reply.records
-        if final is not None:
-            # the episodes that ended: their last frame (the server has reset them already)
+        first = None
+        if final is None:
+            np.copyto(px, reply.frames)  # the one read of the frames from shared memory
+        else:
+            # the episodes that ended: their last frame (the server has reset them already); the
+            # frames as they are now are the new episodes' first ones, which maybe_reset takes
+            # (numpy's copies, not clone(): torch would spread one over its threads, which then
+            # spin on the cores the server steps on)
+            first = torch.empty(self._frame_shape, dtype=torch.uint8) if spare is None else spare
+            _copy_twice(reply.frames, px, first.numpy())
             idx = np.flatnonzero(final)
             px[idx] = reply.final_frames[idx]
             if self._info_dtypes:
                 records = records.copy()
                 records[idx] = reply.final_records[idx]
-        fields = {
-            "pixels": pixels,
-            "reward": reward,
-            "done": terminated | truncated,
-            "terminated": terminated,
-            "truncated": truncated,
-        }
-        if self._info_dtypes:
-            self._infos(fields, records)
-        return self._out(fields)
+        for k in self._info_dtypes:
+            np.copyto(fields[k].numpy()[:, 0], records[k], casting="unsafe")
+        self._first_pixels[0] = first
+        return first
 
     def close(self, *, raise_if_closed: bool = True) -> None:
         if "_batch" in self.__dict__:
