@@ -519,3 +519,45 @@ def test_killing_the_command_ends_its_worker_processes():
     for w in alive:
         os.kill(w, 9)
     assert not alive, "worker processes outlived the killed command"
+
+
+def _toward_the_bright_pixels(obs, info):
+    """A deterministic policy on the frames: steer toward the bright pixels' mean column."""
+    rows = obs[:, -40:, :, 0].astype(np.float64)
+    w = rows.shape[-1]
+    weight = np.maximum(rows - rows.mean(axis=(1, 2), keepdims=True), 0.0).sum(axis=1)
+    col = (weight * np.arange(w)).sum(axis=1) / np.maximum(weight.sum(axis=1), 1e-9)
+    return np.clip((w / 2 - col) / (w / 2), -1, 1)[:, None].astype(np.float32)
+
+
+def test_one_server_per_condition_gives_each_episode_what_a_server_of_its_own_gives():
+    """The suite runs every track × seed of a condition in one server (a track list, the longest
+    episode's limit); each episode, on an open track with a shorter limit too, is the one a
+    server of that track alone runs, bit for bit, and its row's env_config is its own."""
+    from linefollow.evaluation import episodes
+    from linefollow.evaluation.contenders import resolve
+
+    suite = DEFAULT_SUITE.subset(
+        tracks=["s-curve", "circle:radius=0.6"], seeds=(0, 3), conditions=["gaps"], duration_s=32
+    )
+    res = run_benchmark(["kz", _toward_the_bright_pixels], suite, progress=False)
+    limits = {r["track"]: r["max_steps"] for r in res.rows}
+    assert limits["s-curve"] < limits["circle:radius=0.6"], "the open track ends earlier"
+    cond = suite.conditions[0]
+    for policy in ("kz", _toward_the_bright_pixels):
+        c = resolve(policy)
+        for track, limit in limits.items():
+            options = {**suite.env_options(track, limit, cond), **c.env_options}
+            alone, _ = episodes.run_episodes(
+                c.binder, options, list(suite.seeds), limit, suite.max_omega
+            )
+            for seed, tr in zip(suite.seeds, alone, strict=True):
+                batched = res.traces[(c.name, track, cond.name, seed)]
+                assert batched.final == tr.final, (c.name, track, seed)
+                assert batched.terminated == tr.terminated
+                assert np.array_equal(batched.lateral_error, tr.lateral_error)
+                assert np.array_equal(batched.omega, tr.omega)
+            row = res.select(policy=c.name, track=track)[0]
+            own = json.loads(row["env_config"])
+            assert own["max_steps"] == limit
+            assert own["track"].split(":")[0] == track.split(":")[0]

@@ -1,4 +1,5 @@
-"""Running a policy on many seeds at once through the native vector env (one server per track).
+"""Running a policy on many seeds at once through the native vector env (one server for a list of
+tracks).
 
 Every contender runs this way: learned policies and callables act on the frames, the paper's
 laws replay the server's per-frame reference (``reference_law``)."""
@@ -38,23 +39,29 @@ def run_episodes(
     bind: Binder,
     env_options: Mapping[str, Any],
     seeds: Sequence[int],
-    max_steps: int,
+    max_steps: int | Sequence[int],
     max_omega: float = 2.0,
     on_step: Callable[[int], None] | None = None,
 ) -> tuple[list[Trace], dict[str, Any]]:
     """One episode per seed, all in one vector env; returns the traces and the env's effective
-    config.
+    config. ``env_options["track"]`` may be a list (env i runs entry i), and ``max_steps`` one
+    limit per env.
 
-    Autoreset is disabled: each env runs until it terminates or truncates (``max_steps``), then
-    its later steps are ignored; the batch stops when every env is done.
+    Autoreset is disabled: each env runs until it terminates or reaches its ``max_steps`` (the
+    server's limit is the largest), then its later steps are ignored; the batch stops when every
+    env is done. An env's trace is the same as in a batch of its own: the envs do not interact.
     """
     n = len(seeds)
+    limits = np.broadcast_to(np.asarray(max_steps, dtype=np.int64), (n,)).copy()
+    if (limits < 1).any():
+        raise ValueError(f"max_steps must be at least 1 for every env, got {limits.min()}")
+    longest = int(limits.max())
     envs: Any = gym.make_vec(  # a LineFollowVectorEnv: per-env seeds, .config
         "LineFollow-v1",
         num_envs=n,
         autoreset_mode="disabled",
         max_omega=max_omega,
-        **{**env_options, "max_steps": int(max_steps)},
+        **{**env_options, "max_steps": longest},
     )
     try:
         policy = bind(envs)
@@ -63,13 +70,13 @@ def run_episodes(
             k: [np.asarray(info[k], dtype=np.float64)] for k in _FIELDS
         }
         done = np.zeros(n, dtype=bool)
-        end = np.full(n, max_steps, dtype=np.int64)
+        end = limits.copy()
         terminated = np.zeros(n, dtype=bool)
         final: list[dict[str, float]] = [
             {k: float(info[k][i]) for k in FINAL_FIELDS} for i in range(n)
         ]
         step = 0
-        while not done.all() and step < max_steps:
+        while not done.all() and step < longest:
             actions = np.asarray(policy(obs, info))
             obs, _, term, trunc, info = envs.step(actions)
             step += 1
@@ -77,7 +84,7 @@ def run_episodes(
                 cols[k].append(np.asarray(info[k], dtype=np.float64))
             for j in np.flatnonzero(~done):
                 final[j] = {k: float(info[k][j]) for k in FINAL_FIELDS}
-            new = (term | trunc) & ~done
+            new = (term | trunc | (step >= limits)) & ~done
             end[new] = step
             terminated[new & term] = True
             done |= new

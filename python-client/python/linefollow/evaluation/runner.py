@@ -1,4 +1,5 @@
-"""Running contenders over a suite: one vector env per (track, condition) and contender."""
+"""Running contenders over a suite: one vector env per condition and contender, whose envs run
+every track × seed of the suite (a track list)."""
 
 from __future__ import annotations
 
@@ -56,64 +57,69 @@ def run_suite(
         raise ValueError(f"policy names must be unique, got {names}")
     conditions = suite.conditions
     res = Results(suite)
-    total = len(contenders) * len(suite.tracks) * len(conditions) * len(suite.seeds)
+    seeds = list(suite.seeds)
+    total = len(contenders) * len(suite.tracks) * len(conditions) * len(seeds)
     bar = Progress(total, "benchmark", enabled=progress)
+    cases = list(suite.tracks)
+    infos = [episodes.track_info(suite.env_options(case.track, 1, conditions[0])) for case in cases]
+    limits = [suite.max_steps(info.length_m, info.closed) for info in infos]
+    # one server per (condition, contender): env k·S + j runs track k with seed j
+    per_env = [(k, seed) for k in range(len(cases)) for seed in seeds]
+    tracks = [cases[k].track for k, _ in per_env]
     try:
-        for case in suite.tracks:
-            info = episodes.track_info(suite.env_options(case.track, 1, conditions[0]))
-            max_steps = suite.max_steps(info.length_m, info.closed)
-            ideal = abs(suite.v0) * max_steps * suite.dt
-            for cond in conditions:
-                options = suite.env_options(case.track, max_steps, cond)
-                for c in contenders:
-                    bar.set_description(f"{c.name} {case.track}")
-                    traces, config = episodes.run_episodes(
-                        c.binder,
-                        {**options, **c.env_options},
-                        suite.seeds,
-                        max_steps,
-                        suite.max_omega,
+        for cond in conditions:
+            options = {**suite.env_options(cases[0].track, max(limits), cond), "track": tracks}
+            for c in contenders:
+                bar.set_description(f"{c.name} {cond.name}")
+                traces, config = episodes.run_episodes(
+                    c.binder,
+                    {**options, **c.env_options},
+                    [seed for _, seed in per_env],
+                    [limits[k] for k, _ in per_env],
+                    suite.max_omega,
+                )
+                for i, ((k, seed), tr) in enumerate(zip(per_env, traces, strict=True)):
+                    case, info, max_steps = cases[k], infos[k], limits[k]
+                    ideal = abs(suite.v0) * max_steps * suite.dt
+                    m = episode_metrics(tr.final, terminated=tr.terminated, ideal_progress_m=ideal)
+                    # the env's own configuration: its entry of the track list, its limit
+                    own = {**config, "track": config["track"][i], "max_steps": max_steps}
+                    res.rows.append(
+                        {
+                            "suite_version": suite.version,
+                            "policy": c.name,
+                            "policy_config": json.dumps(c.description, sort_keys=True, default=str),
+                            "track": case.track,
+                            "track_group": case.group,
+                            "track_length_m": info.length_m,
+                            "closed": info.closed,
+                            "condition": cond.name,
+                            "sensor_noise_std": cond.sensor_noise_std,
+                            "gain_jitter": cond.gain_jitter,
+                            "offset_jitter": cond.offset_jitter,
+                            "ramp_jitter": cond.ramp_jitter,
+                            "seed": int(seed),
+                            "max_steps": max_steps,
+                            "dt": suite.dt,
+                            "v0": suite.v0,
+                            "width": suite.width,
+                            "height": suite.height,
+                            "lateral_std_m": suite.lateral_std_m,
+                            "heading_std_rad": suite.heading_std_rad,
+                            "max_omega": suite.max_omega,
+                            "horizon_m": info.horizon_m,
+                            "kz_gain": info.kz_gain,
+                            "env_config": json.dumps(own, sort_keys=True),
+                            **m,
+                        }
                     )
-                    for seed, tr in zip(suite.seeds, traces):
-                        m = episode_metrics(
-                            tr.final, terminated=tr.terminated, ideal_progress_m=ideal
-                        )
-                        res.rows.append(
-                            {
-                                "suite_version": suite.version,
-                                "policy": c.name,
-                                "policy_config": json.dumps(
-                                    c.description, sort_keys=True, default=str
-                                ),
-                                "track": case.track,
-                                "track_group": case.group,
-                                "track_length_m": info.length_m,
-                                "closed": info.closed,
-                                "condition": cond.name,
-                                "sensor_noise_std": cond.sensor_noise_std,
-                                "gain_jitter": cond.gain_jitter,
-                                "offset_jitter": cond.offset_jitter,
-                                "ramp_jitter": cond.ramp_jitter,
-                                "seed": int(seed),
-                                "max_steps": max_steps,
-                                "dt": suite.dt,
-                                "v0": suite.v0,
-                                "width": suite.width,
-                                "height": suite.height,
-                                "lateral_std_m": suite.lateral_std_m,
-                                "heading_std_rad": suite.heading_std_rad,
-                                "max_omega": suite.max_omega,
-                                "horizon_m": info.horizon_m,
-                                "kz_gain": info.kz_gain,
-                                "env_config": json.dumps(config, sort_keys=True),
-                                **m,
-                            }
-                        )
-                        if keep_traces:
-                            res.traces[(c.name, case.track, cond.name, int(seed))] = tr
-                    bar.update(len(suite.seeds))
-                if case.track in centre_lines and case.track not in res.centre_lines:
-                    res.centre_lines[case.track] = episodes.track_centre_line(options)
+                    if keep_traces:
+                        res.traces[(c.name, case.track, cond.name, int(seed))] = tr
+                bar.update(len(per_env))
+        for case in cases:
+            if case.track in centre_lines and case.track not in res.centre_lines:
+                options = suite.env_options(case.track, 1, conditions[0])
+                res.centre_lines[case.track] = episodes.track_centre_line(options)
     finally:
         bar.close()
     return res
