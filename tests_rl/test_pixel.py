@@ -107,6 +107,17 @@ def test_bad_recipes_name_the_field():
         pixel.PixelRecipe(batch=0)
     with pytest.raises(ValueError, match="PixelRecipe.channels"):
         pixel.PixelRecipe(channels=())
+    with pytest.raises(ValueError, match="PixelRecipe.gap_rate"):
+        pixel.PixelRecipe(gap_rate=-1.0)
+    with pytest.raises(ValueError, match="PixelRecipe.eval_conditions.*'fog'"):
+        pixel.PixelRecipe(eval_conditions=("clean", "fog"))
+
+
+def test_both_training_worlds_have_gaps_in_the_line():
+    recipe = pixel.PixelRecipe(gap_rate=1.5, gap_length_m=0.08)
+    for world in pixel.worlds(recipe):
+        line = world["randomization"]["line"]
+        assert line["gap_rate_per_m"] == 1.5 and line["gap_length_m"] == 0.08
 
 
 def test_the_controller_runs_its_network_on_one_thread_and_restores_the_callers():

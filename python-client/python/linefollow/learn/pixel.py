@@ -17,16 +17,17 @@ What it does:
   tracks and tight bends) of :mod:`linefollow.learn.train`: one in the randomized world at its
   ``full`` preset with the white objects of section 7 denser than the suite's ``distractors``
   (crossing lines, parallel lines and patches, ``distractor_rate`` per metre each), one in a mild
-  world (lighting changes, pixel noise, the same white objects);
+  world (lighting changes, pixel noise, the same white objects); both with gaps in the line
+  (``gap_rate`` per metre, up to ``gap_length_m`` long);
 - at each episode start an env is driven by the teacher with probability β (1 at first, to 0 over
   ``beta_steps`` env-steps), by the student otherwise; both go through the same rate limiter;
 - every frame goes into a buffer with the teacher's ω; the student (:class:`PixelNet`: the last
   ``stack`` 80×60 frames, each normalized by its own mean and spread, a small CNN) is fitted to
   it by a Huber loss, ``updates_per_step`` minibatches per step of the envs, Adam with a learning
   rate decaying linearly over the run's wall time (``max_wall_s``) to a tenth;
-- every ``eval_every`` env-steps the student runs :data:`VALIDATION_TRACKS` under ``clean`` and
-  ``distractors`` (80×60, 2 seeds × 20 s); the best (fewest lost, then lowest mean |e|) is
-  ``best.pt``.
+- every ``eval_every`` env-steps the student runs :data:`VALIDATION_TRACKS` under
+  ``eval_conditions`` (``clean``, ``distractors``, ``gaps``; 80×60, 2 seeds × 20 s); the best
+  (fewest lost, then lowest mean |e|) is ``best.pt``.
 
 It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt``, torch only),
 ``checkpoints/``, ``curve.json``, ``curve.png``, ``laws.json`` and ``summary.json`` (env-steps,
@@ -54,6 +55,7 @@ except ImportError as exc:  # the message names the extra
     ) from exc
 
 from ..evaluation import from_callable
+from ..evaluation.suite import CONDITIONS
 from . import torch_agent
 from .ppo_core import (
     TRAINING_ENV,
@@ -78,6 +80,10 @@ class PixelRecipe:
     num_envs: int = 32
     #: white objects per metre of each kind (crossing lines, parallel lines, patches) in training
     distractor_rate: float = 0.7
+    #: gaps in the line per metre in both training worlds, and their longest length (the full
+    #: preset's own gaps are rarer; the first recipe, without these, lost episodes in gaps)
+    gap_rate: float = 1.0
+    gap_length_m: float = 0.1
     stack: int = 2
     channels: tuple[int, ...] = (16, 32, 32)
     hidden: int = 64
@@ -95,6 +101,9 @@ class PixelRecipe:
     train_tracks: tuple[str, ...] = TRAIN_TRACKS
     eval_every: int = 250_000
     eval_seeds: int = 2
+    #: the validation's conditions (the best model has the fewest lost over them, then the lowest
+    #: mean |e|)
+    eval_conditions: tuple[str, ...] = ("clean", "distractors", "gaps")
     eval_duration_s: float = 20.0
     torch_threads: int = 1
     server_threads: int = 1
@@ -123,11 +132,22 @@ class PixelRecipe:
                 raise ValueError(f"PixelRecipe.{name} must be a finite number > 0, got {v!r}")
         if not self.channels or min(self.channels) < 1:
             raise ValueError(f"PixelRecipe.channels must be widths >= 1, got {self.channels!r}")
+        for name in ("gap_rate", "gap_length_m", "distractor_rate"):
+            v = getattr(self, name)
+            if not (v >= 0 and math.isfinite(v)):
+                raise ValueError(f"PixelRecipe.{name} must be a finite number >= 0, got {v!r}")
+        known = {c.name for c in CONDITIONS}
+        if not self.eval_conditions or not set(self.eval_conditions) <= known:
+            raise ValueError(
+                f"PixelRecipe.eval_conditions must name conditions of {sorted(known)}, got "
+                f"{self.eval_conditions!r}"
+            )
 
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["channels"] = list(self.channels)
         d["train_tracks"] = list(self.train_tracks)
+        d["eval_conditions"] = list(self.eval_conditions)
         # what the benchmark's loader reads (torch_agent.load)
         d.update(network="cnn", features="frames", action="target")
         return d
@@ -136,7 +156,13 @@ class PixelRecipe:
 def worlds(recipe: PixelRecipe) -> list[dict[str, Any]]:
     """The two training worlds' env keywords (besides the tracks and the teacher)."""
     r = recipe.distractor_rate
-    white = dict(crossing_rate_per_m=r, distractor_rate_per_m=r, patch_rate_per_m=r)
+    white = dict(
+        crossing_rate_per_m=r,
+        distractor_rate_per_m=r,
+        patch_rate_per_m=r,
+        gap_rate_per_m=recipe.gap_rate,
+        gap_length_m=recipe.gap_length_m,
+    )
     lighting = dict(gain_jitter=0.3, offset_jitter=20.0, ramp_jitter=60.0)
     return [
         dict(randomization=dict(preset="full", line=white), sensor=dict(noise_std=8.0, **lighting)),
@@ -273,7 +299,7 @@ class Trainer:
         e = recipe.env
         self.suite = validation_suite(
             recipe.eval_seeds,
-            ("clean", "distractors"),
+            recipe.eval_conditions,
             e["width"],
             e["height"],
             recipe.eval_duration_s,
@@ -377,11 +403,12 @@ class Trainer:
                 meta,
             )
         (self.out / "curve.json").write_text(json.dumps(self.curve, indent=1))
-        c, d = res["clean"], res["distractors"]
+        each = "; ".join(
+            f"{name} {v['mean_abs_error_mm']:.2f} mm, {v['lost']} lost" for name, v in res.items()
+        )
         print(
             f"{self.env_steps:>9,} env-steps {wall_s:7.1f} s β {beta:.2f}"
-            f" loss {figs['loss']}: clean {c['mean_abs_error_mm']:.2f} mm, {c['lost']} lost;"
-            f" distractors {d['mean_abs_error_mm']:.2f} mm, {d['lost']} lost"
+            f" loss {figs['loss']}: {each}"
             f" (training episodes: {fleet.episodes} ended, {fleet.lost} terminated; an open"
             " track's end terminates)",
             file=self.log,
