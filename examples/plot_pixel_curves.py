@@ -1,6 +1,7 @@
 """Learning curves of pixel-agent runs (``python -m linefollow.learn.pixel``) side by side: the
-validation mean |e| and episodes lost under clean and distractors against wall time, with the
-laws on the same episodes (each run's ``laws.json``). Needs matplotlib.
+validation mean |e| and episodes lost under each validation condition (the recipe's
+``eval_conditions``) against wall time, with the laws on the same episodes (each run's
+``laws.json``). Needs matplotlib.
 
     python examples/plot_pixel_curves.py runs/pixel/seed0 runs/pixel/seed1 runs/pixel/seed2 \
         --out docs/pixel-learning-curves.png
@@ -24,8 +25,10 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    conditions = ("clean", "distractors")
-    fig, ax = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+    laws = json.loads((a.runs[0] / "laws.json").read_text())
+    conditions = list(laws["section6"]["by_condition"])
+    k = len(conditions)
+    fig, ax = plt.subplots(2, k, figsize=(5.5 * k, 6), sharex=True, squeeze=False)
     for run in a.runs:
         curve = json.loads((run / "curve.json").read_text())
         t = [c["wall_s"] / 60 for c in curve]
@@ -34,7 +37,6 @@ def main() -> None:
                 t, [c[cond]["mean_abs_error_mm"] for c in curve], "o-", ms=3, label=run.name
             )
             ax[1, j].plot(t, [c[cond]["lost"] for c in curve], "o-", ms=3, label=run.name)
-    laws = json.loads((a.runs[0] / "laws.json").read_text())
     styles = {
         "section6": ("k", "--"),
         "paper": ("grey", ":"),

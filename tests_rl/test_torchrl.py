@@ -224,3 +224,33 @@ def test_the_fast_step_matches_envbase_step(n, steps):
     finally:
         fast.close()
         generic.close()
+
+
+def test_a_failure_while_the_server_steps_refuses_the_next_step_until_a_reset(monkeypatch):
+    """The fast path makes its tensors after sending the actions: a failure there leaves no
+    half-made "next" behind, and the env, whose reply was never read, steps again only after a
+    reset (as after an interrupted step)."""
+    import linefollow.torchrl as adapter
+    from linefollow.errors import StepInterruptedError
+
+    env = LineFollowEnv(num_envs=2, **SMALL)
+    try:
+        td = env.reset()
+        td.set("action", torch.zeros(2, 1))
+
+        def failing(*args, **kwargs):
+            raise MemoryError("no memory for the reset's tensors")
+
+        with monkeypatch.context() as m:
+            m.setattr(adapter.torch, "zeros", failing)
+            with pytest.raises(MemoryError):
+                env.step_and_maybe_reset(td)
+        assert "next" not in td.keys()
+        with pytest.raises(StepInterruptedError):
+            env.step_and_maybe_reset(td)
+        td = env.reset()
+        td.set("action", torch.zeros(2, 1))
+        stepped, following = env.step_and_maybe_reset(td)
+        assert stepped["next", "pixels"].shape == (2, 60, 80, 1)
+    finally:
+        env.close()

@@ -258,6 +258,7 @@ class LineFollowEnv(EnvBase):
         try:
             tensordict._set_str("next", self._out(fields), validated=True, inplace=False)
         except BaseException:
+            tensordict.pop("next", None)  # its tensors were never filled
             self._abandon()
             raise
         self._receive(fields, tensordict)
@@ -278,10 +279,11 @@ class LineFollowEnv(EnvBase):
             tensordict._set_str("next", self._out(fields), validated=True, inplace=False)
             following = self._step_mdp(tensordict)
             # a reset's tensors, in case an episode ends (at N = 64 and random actions, one step
-            # in two): made now, they cost nothing of the step's time
+            # in two), made while the server steps
             spare = torch.empty(self._frame_shape, dtype=torch.uint8)
             zeros = torch.zeros((3, self.num_envs, 1), dtype=torch.bool)
         except BaseException:
+            tensordict.pop("next", None)  # its tensors were never filled
             self._abandon()
             raise
         pixels = self._receive(fields, tensordict, spare)
