@@ -3,6 +3,7 @@ short run: what it writes, the agent in the benchmark, the network's invariances
 scripts/test-rl.sh runs this)."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,8 @@ pytest.importorskip("torchrl")
 from linefollow.benchmark.loaders import resolve  # noqa: E402
 from linefollow.evaluation import DEFAULT_SUITE, run_suite  # noqa: E402
 from linefollow.learn import pixel, torch_agent  # noqa: E402
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
 
 SHORT = dict(
     timesteps=4_096,
@@ -113,11 +116,25 @@ def test_bad_recipes_name_the_field():
         pixel.PixelRecipe(eval_conditions=("clean", "fog"))
 
 
-def test_both_training_worlds_have_gaps_in_the_line():
+def test_a_gap_rate_adds_gaps_to_both_training_worlds_and_none_keeps_the_shipped_recipes():
     recipe = pixel.PixelRecipe(gap_rate=1.5, gap_length_m=0.08)
     for world in pixel.worlds(recipe):
         line = world["randomization"]["line"]
         assert line["gap_rate_per_m"] == 1.5 and line["gap_length_m"] == 0.08
+    for world in pixel.worlds(pixel.PixelRecipe()):
+        assert "gap_rate_per_m" not in world["randomization"]["line"]
+    # the defaults are the shipped agent's recipe (its file predates the gap fields)
+    shipped = torch_agent.load(MODELS / "pixel_agent.pt").recipe
+    defaults = pixel.PixelRecipe(seed=shipped["seed"], max_wall_s=shipped["max_wall_s"]).as_dict()
+    assert {k: defaults[k] for k in shipped if k in defaults} == {
+        k: v for k, v in shipped.items() if k in defaults
+    }
+    assert (
+        list(
+            shipped["eval_conditions"] if "eval_conditions" in shipped else ["clean", "distractors"]
+        )
+        == defaults["eval_conditions"]
+    )
 
 
 def test_the_controller_runs_its_network_on_one_thread_and_restores_the_callers():

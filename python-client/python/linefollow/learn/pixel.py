@@ -17,8 +17,8 @@ What it does:
   tracks and tight bends) of :mod:`linefollow.learn.train`: one in the randomized world at its
   ``full`` preset with the white objects of section 7 denser than the suite's ``distractors``
   (crossing lines, parallel lines and patches, ``distractor_rate`` per metre each), one in a mild
-  world (lighting changes, pixel noise, the same white objects); both with gaps in the line
-  (``gap_rate`` per metre, up to ``gap_length_m`` long);
+  world (lighting changes, pixel noise, the same white objects); ``gap_rate`` > 0 adds gaps in
+  the line to both (up to ``gap_length_m`` long);
 - at each episode start an env is driven by the teacher with probability β (1 at first, to 0 over
   ``beta_steps`` env-steps), by the student otherwise; both go through the same rate limiter;
 - every frame goes into a buffer with the teacher's ω; the student (:class:`PixelNet`: the last
@@ -26,8 +26,8 @@ What it does:
   it by a Huber loss, ``updates_per_step`` minibatches per step of the envs, Adam with a learning
   rate decaying linearly over the run's wall time (``max_wall_s``) to a tenth;
 - every ``eval_every`` env-steps the student runs :data:`VALIDATION_TRACKS` under
-  ``eval_conditions`` (``clean``, ``distractors``, ``gaps``; 80×60, 2 seeds × 20 s); the best
-  (fewest lost, then lowest mean |e|) is ``best.pt``.
+  ``eval_conditions`` (``clean`` and ``distractors``; 80×60, 2 seeds × 20 s); the best (fewest
+  lost, then lowest mean |e|) is ``best.pt``.
 
 It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt``, torch only),
 ``checkpoints/``, ``curve.json``, ``curve.png``, ``laws.json`` and ``summary.json`` (env-steps,
@@ -80,9 +80,10 @@ class PixelRecipe:
     num_envs: int = 32
     #: white objects per metre of each kind (crossing lines, parallel lines, patches) in training
     distractor_rate: float = 0.7
-    #: gaps in the line per metre in both training worlds, and their longest length (the full
-    #: preset's own gaps are rarer; the first recipe, without these, lost episodes in gaps)
-    gap_rate: float = 1.0
+    #: gaps in the line per metre added to both training worlds, and their longest length (0:
+    #: none added, the full world keeping its preset's own, rarer ones: the shipped agent's
+    #: recipe; ``--gap-rate 1`` is the second recipe of docs/pixel-agent.md)
+    gap_rate: float = 0.0
     gap_length_m: float = 0.1
     stack: int = 2
     channels: tuple[int, ...] = (16, 32, 32)
@@ -103,7 +104,7 @@ class PixelRecipe:
     eval_seeds: int = 2
     #: the validation's conditions (the best model has the fewest lost over them, then the lowest
     #: mean |e|)
-    eval_conditions: tuple[str, ...] = ("clean", "distractors", "gaps")
+    eval_conditions: tuple[str, ...] = ("clean", "distractors")
     eval_duration_s: float = 20.0
     torch_threads: int = 1
     server_threads: int = 1
@@ -156,13 +157,11 @@ class PixelRecipe:
 def worlds(recipe: PixelRecipe) -> list[dict[str, Any]]:
     """The two training worlds' env keywords (besides the tracks and the teacher)."""
     r = recipe.distractor_rate
-    white = dict(
-        crossing_rate_per_m=r,
-        distractor_rate_per_m=r,
-        patch_rate_per_m=r,
-        gap_rate_per_m=recipe.gap_rate,
-        gap_length_m=recipe.gap_length_m,
+    white: dict[str, float] = dict(
+        crossing_rate_per_m=r, distractor_rate_per_m=r, patch_rate_per_m=r
     )
+    if recipe.gap_rate > 0:
+        white.update(gap_rate_per_m=recipe.gap_rate, gap_length_m=recipe.gap_length_m)
     lighting = dict(gain_jitter=0.3, offset_jitter=20.0, ramp_jitter=60.0)
     return [
         dict(randomization=dict(preset="full", line=white), sensor=dict(noise_std=8.0, **lighting)),
@@ -486,6 +485,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--num-envs", type=int, default=PixelRecipe.num_envs)
     p.add_argument("--eval-every", type=int, default=PixelRecipe.eval_every)
     p.add_argument("--torch-threads", type=int, default=PixelRecipe.torch_threads)
+    p.add_argument(
+        "--gap-rate",
+        type=float,
+        default=PixelRecipe.gap_rate,
+        help="gaps per metre added to both training worlds (0: none added)",
+    )
+    p.add_argument(
+        "--eval-conditions",
+        nargs="+",
+        default=list(PixelRecipe.eval_conditions),
+        help="the validation's conditions",
+    )
     a = p.parse_args(argv)
     if a.seed < 0:
         p.error(f"--seed must be >= 0, got {a.seed}")
@@ -499,6 +510,8 @@ def main(argv: list[str] | None = None) -> int:
             num_envs=a.num_envs,
             eval_every=a.eval_every,
             torch_threads=a.torch_threads,
+            gap_rate=a.gap_rate,
+            eval_conditions=tuple(a.eval_conditions),
         )
         train(a.out, recipe, started=process_started())
     except (ValueError, RuntimeError) as exc:
