@@ -159,10 +159,16 @@ class LineFollowEnv(EnvBase):
         return td if self._cpu else td.to(self.device, non_blocking=True)
 
     def _infos(self, fields: dict[str, torch.Tensor], records: np.ndarray) -> None:
-        for k, dt in self._info_dtypes.items():
-            t = torch.empty((self.num_envs, 1), dtype=dt)
-            np.copyto(t.numpy()[:, 0], records[k], casting="unsafe")
-            fields[k] = t
+        fields.update(self._info_tensors())
+        self._fill_infos(fields, records)
+
+    def _info_tensors(self) -> dict[str, torch.Tensor]:
+        """New ``(N, 1)`` tensors for the ``info_keys``, to be filled by :meth:`_fill_infos`."""
+        return {k: torch.empty((self.num_envs, 1), dtype=dt) for k, dt in self._info_dtypes.items()}
+
+    def _fill_infos(self, fields: dict[str, torch.Tensor], records: np.ndarray) -> None:
+        for k in self._info_dtypes:
+            np.copyto(fields[k].numpy()[:, 0], records[k], casting="unsafe")
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
         n = self.num_envs
@@ -222,12 +228,19 @@ class LineFollowEnv(EnvBase):
         )
         if not self._cpu:
             tensordict.update(self._out(fields))
-        elif type(tensordict) is TensorDict and not tensordict.is_locked:
-            for key, value in fields.items():  # shapes and device right by construction
+        else:
+            self._put(tensordict, fields)
+        return tensordict
+
+    @staticmethod
+    def _put(tensordict: TensorDictBase, fields: dict[str, torch.Tensor]) -> None:
+        """Sets CPU ``fields`` (new tensors) into ``tensordict``: straight into a plain
+        TensorDict, their shapes and device right by construction; by ``update`` otherwise."""
+        if type(tensordict) is TensorDict and not tensordict.is_locked:
+            for key, value in fields.items():
                 tensordict._set_str(key, value, validated=True, inplace=False)
         else:
             tensordict.update(fields)
-        return tensordict
 
     def _plain(self, tensordict: TensorDictBase) -> bool:
         """Whether ``step`` on ``tensordict`` is the plain case, where EnvBase's generic checks and
@@ -293,8 +306,7 @@ class LineFollowEnv(EnvBase):
         # inside this step (Batch.step's pending mask)
         self._first_pixels[0] = None
         self._batch.pending[:] = False
-        for key, value in self._first_fields(pixels, self._batch.reply, zeros).items():
-            following._set_str(key, value, validated=True, inplace=False)
+        self._put(following, self._first_fields(pixels, self._batch.reply, zeros))
         return tensordict, following
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -318,8 +330,7 @@ class LineFollowEnv(EnvBase):
                 "terminated": terminated,
                 "truncated": truncated,
             }
-            for k, dt in self._info_dtypes.items():
-                fields[k] = torch.empty((n, 1), dtype=dt)
+            fields.update(self._info_tensors())
         except BaseException:
             self._abandon()
             raise
@@ -370,8 +381,7 @@ class LineFollowEnv(EnvBase):
             if self._info_dtypes:
                 records = records.copy()
                 records[idx] = reply.final_records[idx]
-        for k in self._info_dtypes:
-            np.copyto(fields[k].numpy()[:, 0], records[k], casting="unsafe")
+        self._fill_infos(fields, records)
         self._first_pixels[0] = first
         return first
 
