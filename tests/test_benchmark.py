@@ -505,10 +505,21 @@ def test_killing_the_command_ends_its_worker_processes():
         path = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
         return [int(c) for c in path.read_text().split()] if path.exists() else []
 
+    def workers_now():
+        # the pool's workers only (the parent may also run a resource tracker or a server)
+        found = []
+        for c in children():
+            try:
+                if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text():
+                    found.append(c)
+            except FileNotFoundError:  # ended meanwhile
+                pass
+        return found
+
     deadline = time.monotonic() + 60
-    while len(children()) < 2 and time.monotonic() < deadline:
+    while len(workers_now()) < 2 and time.monotonic() < deadline:
         time.sleep(0.2)
-    workers = [c for c in children() if "spawn_main" in Path(f"/proc/{c}/cmdline").read_text()]
+    workers = workers_now()
     assert len(workers) == 2, "the pool's workers did not start"
     proc.kill()
     proc.wait()
