@@ -362,6 +362,34 @@ def test_sixteen_servers_side_by_side_each_env_gets_its_own_frames():
             env.close()
 
 
+def cpu_seconds(pid):
+    """User + system CPU time of a process so far (proc(5): fields 14 and 15, in clock ticks)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def test_idle_servers_use_almost_no_cpu_however_many_run_side_by_side():
+    # Each server used to clean up dead nodes every 500 ms, a scan of every node on the machine:
+    # 24 idle servers (the SB3 recipe's) took half a core (0.50 cores measured), 24 times one's
+    # share. A server started by its client leaves that to the exits and closes; ~0.05 now.
+    servers = [linefollow.LineFollowVectorEnv(num_envs=1, **SMALL) for _ in range(24)]
+    try:
+        for env in servers:
+            env.reset(seed=0)
+        pids = [env._conn.server_pid for env in servers]
+        time.sleep(0.5)
+        before, t0 = sum(map(cpu_seconds, pids)), time.perf_counter()
+        time.sleep(4.0)
+        cores = (sum(map(cpu_seconds, pids)) - before) / (time.perf_counter() - t0)
+        assert cores < 0.15, f"24 idle servers used {cores:.2f} cores"
+        for env in servers:  # and they still serve
+            env.step(np.zeros((1, 1)))
+    finally:
+        for env in servers:
+            env.close()
+
+
 # -- soak ----------------------------------------------------------------------------------
 
 

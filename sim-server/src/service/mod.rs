@@ -6,7 +6,7 @@
 //!
 //! Waiting: spin on the request queue for `spin` (optional), then block on the `to_server`
 //! event in short slices; between slices the server checks SIGTERM/SIGINT, the client's process
-//! (`client_pid`) and cleans dead iceoryx2 nodes. It exits on `CMD_CLOSE`, a signal, or the death
+//! (`client_pid`) and, when no client started it, cleans dead iceoryx2 nodes. It exits on `CMD_CLOSE`, a signal, or the death
 //! of the client it was started for, and drops every port and service on the way out, so its
 //! shared memory disappears. Every file lives in this user's namespace (`namespace.rs`).
 
@@ -49,7 +49,10 @@ pub enum ExitReason {
 
 /// Length of one blocking wait; between waits the server checks signals and its client.
 const WAIT_SLICE: Duration = Duration::from_millis(50);
-/// How often dead nodes (crashed clients) are cleaned up while serving.
+/// How often a server started alone cleans up dead nodes (crashed clients) while serving, so a
+/// killed client's port never blocks the next one. A server started by its client leaves that to
+/// its exit and the clients' `close()`: each cleanup scans every node on the machine, and N idle
+/// servers scanning N nodes twice a second took half a core at N = 24.
 const CLEANUP_EVERY: Duration = Duration::from_millis(500);
 /// How long an exiting server keeps trying to clean up after dead clients.
 const EXIT_CLEANUP_LIMIT: Duration = Duration::from_millis(1000);
@@ -190,7 +193,7 @@ fn serve_loop(
         if let Some(why) = watch.client_gone() {
             return Ok(ExitReason::ClientGone(why));
         }
-        if last_cleanup.elapsed() > CLEANUP_EVERY {
+        if opts.client_pid.is_none() && last_cleanup.elapsed() > CLEANUP_EVERY {
             ports.node.try_cleanup_dead_nodes();
             last_cleanup = Instant::now();
         }
