@@ -97,3 +97,59 @@ def test_the_command_line_refuses_cuda_without_a_device_and_a_negative_seed(tmp_
             [*cmd, "--device", "cuda", "--timesteps", "1"], capture_output=True, text=True
         )
         assert r.returncode != 0 and "no CUDA device" in r.stderr
+
+
+def test_state_values_give_the_advantages_of_gae_calling_the_critic_on_every_observation():
+    from linefollow.learn.train import make_modules, state_values
+    from tensordict import TensorDict
+    from torchrl.objectives.value import GAE
+
+    recipe = TrainRecipe(**SHORT)
+    _, critic, _ = make_modules(recipe, torch.device("cpu"))
+    torch.manual_seed(0)
+    n, t, d = 6, 9, torch_agent.input_size(recipe.as_dict())
+    obs = torch.randn(n, t + 1, d)
+    done = torch.rand(n, t, 1) < 0.2
+    terminated = done & (torch.rand(n, t, 1) < 0.5)
+    # a step's next observation is the following one's observation, but where an episode ended
+    nxt = obs[:, 1:].clone()
+    nxt[done[..., 0]] = torch.randn(int(done.sum()), d)
+    data = TensorDict(
+        {
+            "observation": obs[:, :t],
+            "next": {
+                "observation": nxt,
+                "reward": torch.randn(n, t, 1),
+                "done": done,
+                "terminated": terminated,
+            },
+        },
+        batch_size=[n, t],
+    )
+    kw = dict(gamma=0.98, lmbda=0.95, average_gae=False)
+    with torch.no_grad():
+        expected = GAE(value_network=critic, **kw)(data.clone())
+        got = data.clone()
+        state_values(critic.module, got)
+        GAE(value_network=None, **kw)(got)
+    for key in ("advantage", "value_target"):
+        torch.testing.assert_close(got[key], expected[key], rtol=1e-5, atol=1e-6)
+    assert done.any() and (~done).any()
+
+
+def test_the_rollout_log_probability_is_the_one_the_loss_computes(tmp_path):
+    from linefollow.learn.train import Rollouts, Trainer, make_env
+    from torchrl.modules import IndependentNormal
+
+    recipe = TrainRecipe(**{**SHORT, "rollout": 4})
+    trainer = Trainer(recipe, tmp_path)
+    env = make_env(recipe)
+    try:
+        data = Rollouts(recipe, env, trainer.device).collect(trainer.net)
+    finally:
+        env.close()
+    with torch.no_grad():
+        loc, scale = trainer.net(data["observation"])
+    expected = IndependentNormal(loc, scale).log_prob(data["action"])
+    torch.testing.assert_close(data["action_log_prob"], expected, rtol=1e-5, atol=1e-5)
+    assert data["action"].std() > 0  # sampled, not the mean

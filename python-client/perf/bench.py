@@ -322,75 +322,97 @@ def sb3_rate(secs: float, reps: int) -> None:
     venv.close()
 
 
-def training(secs: float) -> None:
+def training(secs: float, rounds: int = 3) -> None:
     """Training env-steps/s, side by side in one run: SB3 recipe 4 (linefollow.learn.ppo, 24
-    one-env servers) and linefollow.learn.train (one server of 1,024 envs), each timed over whole
-    updates after a warm-up one, with no validation; the new path's network alone (forward +
-    update on random inputs: its compute bound) and the env's share of its wall time."""
-    rows = []
+    one-env servers) and linefollow.learn.train (one server of 256 envs), each timed over whole
+    updates after a warm-up one, with no validation, in ``rounds`` alternating turns of ``secs /
+    rounds`` each (this machine's speed drifts by 20 % within minutes: alternating puts both paths
+    under the same drift); the new path's network alone (forward + update on random inputs: its
+    compute bound, measured before each of its turns) and the env's share of its wall time."""
+    import tempfile
+
     try:
         import torch
         from linefollow.learn import ppo
-
-        torch.set_num_threads(1)  # recipe 4's setting (its 24 servers share the cores)
-        model, venv = ppo.build(ppo.Recipe())
-        per_update = model.n_steps * model.n_envs
-        model.learn(total_timesteps=per_update)  # warm-up: the first rollout and update
-        t0, done = time.perf_counter(), 0
-        while time.perf_counter() - t0 < secs or done == 0:
-            model.learn(total_timesteps=per_update, reset_num_timesteps=False)
-            done += per_update
-        sb3 = done / (time.perf_counter() - t0)
-        venv.close()
-        rows.append(("SB3 PPO recipe 4 (24 servers x 1 env, MLP 256-256)", sb3))
-        print(f"training   sb3 recipe 4: {sb3:,.0f} env-steps/s", flush=True)
-    except ImportError as e:
-        print(f"training   sb3 skipped: {e}")
-        sb3 = None
-    try:
         from linefollow.learn import train as lt
     except ImportError as e:
-        print(f"training   linefollow.learn.train skipped: {e}")
+        print(f"training   skipped: {e}")
         return
-    import tempfile
 
+    def sb3_turn(model: Any, per_update: int) -> tuple[int, float]:
+        torch.set_num_threads(1)  # recipe 4's setting (its 24 servers share the cores)
+        t0, done = time.perf_counter(), 0
+        while time.perf_counter() - t0 < secs / rounds or done == 0:
+            model.learn(total_timesteps=per_update, reset_num_timesteps=False)
+            done += per_update
+        return done, time.perf_counter() - t0
+
+    def new_turn(trainer: Any, ro: Any, recipe: Any) -> tuple[int, float, float]:
+        torch.set_num_threads(recipe.torch_threads)
+        env_before, t0, done = ro.env_s, time.perf_counter(), 0
+        while time.perf_counter() - t0 < secs / rounds or done == 0:
+            trainer.update(ro.collect(trainer.net))
+            done += recipe.num_envs * recipe.rollout
+        return done, time.perf_counter() - t0, ro.env_s - env_before
+
+    torch.set_num_threads(1)
+    model, venv = ppo.build(ppo.Recipe())
+    per_update = model.n_steps * model.n_envs
+    model.learn(total_timesteps=per_update)  # warm-up: the first rollout and update
     recipe = lt.TrainRecipe(eval_every=10**12)
     trainer = lt.Trainer(recipe, Path(tempfile.mkdtemp()))
-    cost = lt.compute_cost(recipe, trainer.device)
     env = lt.make_env(recipe)
+    sb3_done = sb3_wall = new_done = new_wall = env_s = 0.0
+    costs = []
     try:
         ro = lt.Rollouts(recipe, env, trainer.device)
-        trainer.update(ro.collect(trainer.actor, trainer.log_prob_key))  # warm-up
-        ro.env_s, done, t0 = 0.0, 0, time.perf_counter()
-        while time.perf_counter() - t0 < secs or done == 0:
-            trainer.update(ro.collect(trainer.actor, trainer.log_prob_key))
-            done += recipe.num_envs * recipe.rollout
-        wall = time.perf_counter() - t0
+        trainer.update(ro.collect(trainer.net))  # warm-up
+        for k in range(rounds):
+            d, w = sb3_turn(model, per_update)
+            sb3_done, sb3_wall = sb3_done + d, sb3_wall + w
+            torch.set_num_threads(recipe.torch_threads)  # as in training (the SB3 turn set 1)
+            costs.append(lt.compute_cost(recipe, trainer.device))
+            d, w, e = new_turn(trainer, ro, recipe)
+            new_done, new_wall, env_s = new_done + d, new_wall + w, env_s + e
+            print(
+                f"training   round {k + 1}: sb3 recipe 4 {sb3_done / sb3_wall:,.0f}, the new path"
+                f" {new_done / new_wall:,.0f} env-steps/s (so far)",
+                flush=True,
+            )
     finally:
         env.close()
-    new = done / wall
+        venv.close()
+    sb3, new = sb3_done / sb3_wall, new_done / new_wall
+    forward = statistics.median(c["forward_us"] for c in costs)
+    update = statistics.median(c["update_us"] for c in costs)
+    bound = 1e6 / (forward + update)
     arch = "-".join(map(str, recipe.net_arch))
-    name = f"linefollow.learn.train (1 server x {recipe.num_envs} envs, MLP {arch})"
-    print(f"training   {name}: {new:,.0f} env-steps/s", flush=True)
-    bound = cost["bound_steps_per_s"]
+    rows = [
+        ("SB3 PPO recipe 4 (24 servers x 1 env, MLP 256-256)", sb3),
+        (f"linefollow.learn.train (1 server x {recipe.num_envs} envs, MLP {arch})", new),
+    ]
     print("\n| training path | env-steps/s | × SB3 recipe 4 |\n|---|---|---|")
-    for label, rate in [*rows, (name, new)]:
-        ratio = f"{rate / sb3:.1f}×" if sb3 else "n/a"
-        print(f"| {label} | {rate:,.0f} | {ratio} |")
+    for label, rate in rows:
+        print(f"| {label} | {rate:,.0f} | {rate / sb3:.1f}× |")
     print(
-        f"\nthe new path's network alone: forward {cost['forward_us']:.1f} µs + update"
-        f" {cost['update_us']:.1f} µs per env-step, a compute bound of {bound:,.0f} env-steps/s;"
-        f" training runs at {100 * new / bound:.0f}% of it; the env (server and adapter) is"
-        f" {100 * ro.env_s / wall:.0f}% of the wall time ({1e6 * ro.env_s / done:.1f} µs per"
+        f"\nthe new path's network alone (median of {rounds}): forward {forward:.1f} µs + update"
+        f" {update:.1f} µs per env-step, a compute bound of {bound:,.0f} env-steps/s; training"
+        f" runs at {100 * new / bound:.0f}% of it; the env (server and adapter) is"
+        f" {100 * env_s / new_wall:.0f}% of the wall time ({1e6 * env_s / new_done:.1f} µs per"
         " env-step)"
     )
     results.append(
         {
             "section": "training",
+            "rounds": rounds,
+            "seconds_per_path": secs,
             "sb3_recipe4_steps_per_s": sb3,
             "train_steps_per_s": new,
+            "forward_us": forward,
+            "update_us": update,
             "compute_bound_steps_per_s": bound,
-            "env_share": ro.env_s / wall,
+            "env_share": env_s / new_wall,
+            "env_us_per_step": 1e6 * env_s / new_done,
         }
     )
 
@@ -900,7 +922,7 @@ def main() -> None:
     )
     print(f"# {args.reps} repetitions of {secs} s each: median [min – max]", flush=True)
     if args.training:
-        training(20.0 * secs)
+        training(30.0 * secs)
         args.out.mkdir(parents=True, exist_ok=True)
         path = args.out / "bench_training.json"
         path.write_text(json.dumps({"machine": start, "results": results}, indent=1))

@@ -47,7 +47,6 @@ try:
     import torch
     from tensordict import TensorDict
     from tensordict.nn import TensorDictModule
-    from torchrl.envs.utils import ExplorationType, set_exploration_type
     from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
     from torchrl.objectives import ClipPPOLoss
     from torchrl.objectives.value import GAE
@@ -133,8 +132,13 @@ class TrainRecipe:
     eval_every: int = 200_000
     eval_seeds: int = 2
     eval_duration_s: float = 20.0
-    #: torch's threads (the server waits while torch computes and vice versa: they share cores)
+    #: torch's threads in the update (the server waits while torch computes and vice versa:
+    #: they share cores)
     torch_threads: int = 2
+    #: torch's threads in the rollout, where the server steps between the policy's small forward
+    #: passes: a second thread, left spinning after each pass, takes a core from the server (the
+    #: env's step measured 15 µs per env-step with 2 threads, 10 with 1)
+    rollout_threads: int = 1
     device: str = "cpu"
     env: dict[str, Any] = field(default_factory=lambda: dict(TRAINING_ENV))
 
@@ -148,6 +152,7 @@ class TrainRecipe:
             "eval_every",
             "eval_seeds",
             "torch_threads",
+            "rollout_threads",
         )
         for name in positive:
             v = getattr(self, name)
@@ -204,6 +209,9 @@ def make_modules(recipe: TrainRecipe, device: torch.device) -> tuple[Any, Any, t
     return actor, critic, net
 
 
+_HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
+
+
 class Rollouts:
     """Steps the env with the agent and keeps ``rollout`` steps of every env in preallocated
     tensors, laid out ``[N, T]`` as TorchRL's value estimators read them."""
@@ -235,20 +243,28 @@ class Rollouts:
         #: seconds spent in the env's step (the server and the adapter)
         self.env_s = 0.0
 
-    def collect(self, actor: Any, log_prob_key: str) -> TensorDict:
+    def collect(self, net: torch_agent.Actor) -> TensorDict:
+        """``rollout`` steps of every env, the actions sampled from ``net``'s Gaussian (the
+        distribution of the TorchRL actor that the loss reads: an independent normal, so the
+        log-probability is the one :class:`~torchrl.objectives.ClipPPOLoss` computes)."""
         r, env, a = self.recipe, self.env, self._np
         n = r.num_envs
         step_td = self._step_td
+        torch.set_num_threads(r.rollout_threads)
         for t in range(r.rollout):
             obs = self.obs
             a["observation"][:, t] = obs
-            # sampled actions (a ProbabilisticActor acts deterministically unless told otherwise)
-            with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
-                o = torch.from_numpy(obs)
-                out = actor(TensorDict({"observation": o.to(self.device)}, batch_size=[n]))
-            target = out["action"].cpu().numpy()
+            # the network called directly: a TensorDict actor's per-call overhead, 32 calls of
+            # 256 rows per rollout, cost more than its arithmetic
+            with torch.no_grad():
+                loc, scale = net(torch.from_numpy(obs).to(self.device))
+                noise = torch.randn_like(loc)
+                action = loc + scale * noise
+                # the normal's log-density at loc + scale · noise, in closed form
+                log_prob = (-0.5 * noise.square() - scale.log() - _HALF_LOG_2PI).sum(-1)
+            target = action.cpu().numpy()
             a["action"][:, t] = target
-            a["log_prob"][:, t] = out[log_prob_key].cpu().numpy().reshape(n)
+            a["log_prob"][:, t] = log_prob.cpu().numpy()
             step_td.set("action", torch.from_numpy(self.agent.act(target)))
             t0 = time.perf_counter()
             stepped, root = env.step_and_maybe_reset(step_td)
@@ -272,11 +288,12 @@ class Rollouts:
                 # the new episodes' first frames (the server reset them inside the step)
                 next_obs = self.agent.restart(root["pixels"].numpy(), done)
             self.obs = next_obs
+        torch.set_num_threads(r.torch_threads)
         return TensorDict(
             {
                 "observation": self.observation,
                 "action": self.action,
-                log_prob_key: self.log_prob,
+                "action_log_prob": self.log_prob,
                 "next": TensorDict(
                     {
                         "observation": self.next_observation,
@@ -291,12 +308,30 @@ class Rollouts:
         )
 
 
+def state_values(critic: torch.nn.Module, data: TensorDict) -> None:
+    """Writes ``"state_value"`` and ``("next", "state_value")`` of a ``[N, T]`` rollout for
+    :class:`~torchrl.objectives.value.GAE`, calling the critic once per observation: a step's next
+    observation is the following step's observation, except where the episode ended (the ended
+    episode's last frame) and at the rollout's last step, the only rows evaluated twice."""
+    obs = data["observation"]
+    nxt = data["next", "observation"]
+    value = critic(obs)
+    next_value = torch.empty_like(value)
+    next_value[:, :-1] = value[:, 1:]
+    own = data["next", "done"][..., 0].clone()
+    own[:, -1] = True
+    next_value[own] = critic(nxt[own])
+    data.set("state_value", value)
+    data.set(("next", "state_value"), next_value)
+
+
 def compute_cost(recipe: TrainRecipe, device: torch.device, repeats: int = 3) -> dict[str, float]:
     """The network's cost per env-step, measured alone on random inputs: the rollout's forward
     pass (actor + critic, batch ``num_envs``) and the update (``epochs`` passes of forward and
     backward over minibatches), in µs per env-step. Their sum bounds the training rate."""
-    actor, critic, _ = make_modules(recipe, device)
+    actor, critic, net = make_modules(recipe, device)
     loss = ClipPPOLoss(actor, critic, clip_epsilon=recipe.clip_epsilon, normalize_advantage=True)
+    loss.set_keys(sample_log_prob="action_log_prob")
     opt = torch.optim.Adam(loss.parameters(), lr=1e-4)
     n, t = recipe.num_envs, recipe.rollout
     d = torch_agent.input_size(recipe.as_dict())
@@ -306,8 +341,8 @@ def compute_cost(recipe: TrainRecipe, device: torch.device, repeats: int = 3) ->
         t0 = time.perf_counter()
         with torch.no_grad():
             for _ in range(t):
-                actor(TensorDict({"observation": obs}, batch_size=[n]))
-                critic(TensorDict({"observation": obs}, batch_size=[n]))
+                net(obs)
+                critic.module(obs)
         _sync(device)
         fwd.append((time.perf_counter() - t0) / (n * t))
     batch = TensorDict(
@@ -367,6 +402,7 @@ class Trainer:
         torch.manual_seed(recipe.seed)
         torch.set_num_threads(recipe.torch_threads)
         self.actor, self.critic, self.net = make_modules(recipe, self.device)
+        self.critic_net = self.critic.module
         self.loss = ClipPPOLoss(
             self.actor,
             self.critic,
@@ -375,11 +411,12 @@ class Trainer:
             critic_coeff=recipe.value_coef,
             normalize_advantage=True,
         )
-        self.log_prob_key = self.loss.tensor_keys.sample_log_prob
+        self.loss.set_keys(sample_log_prob="action_log_prob")
+        # the values come from state_values (each observation once), not from the estimator
         self.gae = GAE(
             gamma=recipe.gamma,
             lmbda=recipe.gae_lambda,
-            value_network=self.critic,
+            value_network=None,
             average_gae=False,
         )
         self.opt = torch.optim.Adam(self.loss.parameters(), lr=recipe.learning_rate)
@@ -408,7 +445,7 @@ class Trainer:
                 frac = 1.0 - self.env_steps / r.timesteps
                 for g in self.opt.param_groups:
                     g["lr"] = r.learning_rate * frac
-                data = rollouts.collect(self.actor, self.log_prob_key)
+                data = rollouts.collect(self.net)
                 self.env_steps += r.num_envs * r.rollout
                 t0 = time.perf_counter()
                 self.update(data)
@@ -438,10 +475,11 @@ class Trainer:
         dev = self.device
         data = data.to(dev) if dev.type != "cpu" else data
         with torch.no_grad():
+            state_values(self.critic_net, data)
             self.gae(data)
         # only what the loss reads: each minibatch is a gather, and the next observations and
         # values would double its bytes
-        keys = ("observation", "action", self.log_prob_key, "advantage", "value_target")
+        keys = ("observation", "action", "action_log_prob", "advantage", "value_target")
         flat = data.select(*keys).reshape(-1)
         n = flat.shape[0]
         for _ in range(r.epochs):
