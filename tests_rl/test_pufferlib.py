@@ -101,3 +101,24 @@ def test_puffer_rl_trains_on_the_native_env(tmp_path):
     assert trainer.global_step >= 2048 and trainer.epoch >= 4
     assert stats["episode_length"] and np.isfinite(trainer.losses["policy_loss"])
     assert any(not torch.equal(p, b) for p, b in zip(policy.parameters(), before, strict=True))
+
+
+def test_the_puffer_training_rate_script_trains_and_reports_its_rate():
+    import json
+    import pathlib
+    import subprocess
+    import sys
+
+    script = (
+        pathlib.Path(__file__).parents[1] / "python-client" / "perf" / "bench_puffer_training.py"
+    )
+    out = subprocess.run(
+        [sys.executable, str(script), "--seconds", "1", "--num-envs", "64"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    ).stdout
+    doc = json.loads(out.strip().splitlines()[-1])
+    assert doc["train_steps_per_s"] > 0 and doc["loss_finite"]
+    assert 0 < doc["env_share"] < 1 and 0 < doc["rollout_share"] < 1

@@ -70,26 +70,9 @@ from .ppo_core import (
     validation_suite,
 )
 
-#: Training tracks: per-episode random tracks (half the envs) and tight bends both ways, which
-#: random tracks alone rarely hold. None of them is a suite, validation or held-out track.
-TRAIN_TRACKS: tuple[str, ...] = (
-    "random",
-    "circle:radius=0.35",
-    "random",
-    "circle:radius=0.45,clockwise=true",
-    "random",
-    "s-curve:radius=0.4,arc_deg=120",
-    "random",
-    "circle:radius=0.75,clockwise=true",
-)
-#: Held-out tracks: used by no training, validation or suite run; reported, never tuned on.
-HELD_OUT_TRACKS: tuple[str, ...] = (
-    "circle:radius=0.38,clockwise=true",
-    "circle:radius=0.8",
-    "s-curve:radius=0.45,arc_deg=100",
-    "s-curve:radius=0.6,arc_deg=170",
-    *(f"random:seed={5000 + i}" for i in range(6)),
-)
+# re-exported: train.TRAIN_TRACKS and train.HELD_OUT_TRACKS are where users look for them
+from .train_tracks import HELD_OUT_TRACKS as HELD_OUT_TRACKS
+from .train_tracks import TRAIN_TRACKS as TRAIN_TRACKS
 
 
 @dataclass
