@@ -12,48 +12,12 @@ import pufferlib  # noqa: E402
 import pufferlib.models  # noqa: E402
 import pufferlib.vector  # noqa: E402
 from linefollow import LineFollowVectorEnv  # noqa: E402
-from linefollow.pufferlib import LineFollowEnv  # noqa: E402
+from linefollow.pufferlib import PUFFERL_DEFAULTS, LineFollowEnv  # noqa: E402
 
 SMALL = dict(track="circle:radius=0.8", width=80, height=60)
 
-#: PufferLib's train defaults (its config/default.ini, which the core wheel does not ship),
-#: shortened to 2,048 steps, on the CPU, with Adam (Muon needs heavyball).
-TRAIN = dict(
-    seed=0,
-    torch_deterministic=True,
-    cpu_offload=False,
-    device="cpu",
-    optimizer="adam",
-    precision="float32",
-    total_timesteps=2048,
-    learning_rate=3e-4,
-    anneal_lr=True,
-    gamma=0.99,
-    gae_lambda=0.95,
-    update_epochs=1,
-    clip_coef=0.2,
-    vf_coef=2.0,
-    vf_clip_coef=0.2,
-    max_grad_norm=1.5,
-    ent_coef=0.001,
-    adam_beta1=0.95,
-    adam_beta2=0.999,
-    adam_eps=1e-12,
-    checkpoint_interval=200,
-    batch_size="auto",
-    bptt_horizon=32,
-    minibatch_size=256,
-    max_minibatch_size=32768,
-    compile=False,
-    compile_mode="default",
-    compile_fullgraph=False,
-    vtrace_rho_clip=1.0,
-    vtrace_c_clip=1.0,
-    prio_alpha=0.8,
-    prio_beta0=0.2,
-    use_rnn=False,
-    env="LineFollow-v1",
-)
+#: PufferLib's train defaults, shortened to 2,048 steps.
+TRAIN = dict(PUFFERL_DEFAULTS, total_timesteps=2048)
 
 
 def test_the_native_env_writes_pufferlibs_buffers_with_the_vector_envs_frames():

@@ -326,9 +326,10 @@ def training(secs: float, rounds: int = 3) -> None:
     """Training env-steps/s, side by side in one run: SB3 recipe 4 (linefollow.learn.ppo, 24
     one-env servers) and linefollow.learn.train (one server of 256 envs), each timed over whole
     updates after a warm-up one, with no validation, in ``rounds`` alternating turns of ``secs /
-    rounds`` each (this machine's speed drifts by 20 % within minutes: alternating puts both paths
-    under the same drift); the new path's network alone (forward + update on random inputs: its
-    compute bound, measured before each of its turns) and the env's share of its wall time."""
+    rounds`` each (this machine's speed drifts by up to 2× within an hour: alternating puts both
+    paths under the same drift); the new path's network alone (forward + update on random
+    inputs: its compute bound, measured before each of its turns) and the env's share of its
+    wall time."""
     import tempfile
 
     try:
@@ -348,7 +349,6 @@ def training(secs: float, rounds: int = 3) -> None:
         return done, time.perf_counter() - t0
 
     def new_turn(trainer: Any, ro: Any, recipe: Any) -> tuple[int, float, float]:
-        torch.set_num_threads(recipe.torch_threads)
         env_before, t0, done = ro.env_s, time.perf_counter(), 0
         while time.perf_counter() - t0 < secs / rounds or done == 0:
             trainer.update(ro.collect(trainer.net))
@@ -370,7 +370,8 @@ def training(secs: float, rounds: int = 3) -> None:
         for k in range(rounds):
             d, w = sb3_turn(model, per_update)
             sb3_done, sb3_wall = sb3_done + d, sb3_wall + w
-            torch.set_num_threads(recipe.torch_threads)  # as in training (the SB3 turn set 1)
+            # the train path's threads, for its cost and its turn (the SB3 turn set 1)
+            torch.set_num_threads(recipe.torch_threads)
             costs.append(lt.compute_cost(recipe, trainer.device))
             d, w, e = new_turn(trainer, ro, recipe)
             new_done, new_wall, env_s = new_done + d, new_wall + w, env_s + e

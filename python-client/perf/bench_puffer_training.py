@@ -27,7 +27,7 @@ import pufferlib.vector
 import torch
 from linefollow.learn.ppo_core import TRAINING_ENV
 from linefollow.learn.train_tracks import TRAIN_TRACKS
-from linefollow.pufferlib import LineFollowEnv
+from linefollow.pufferlib import PUFFERL_DEFAULTS, LineFollowEnv
 from pufferlib.pufferl import PuffeRL
 from torch import nn
 
@@ -67,41 +67,23 @@ class PooledMLP(nn.Module):
 
 
 def config(data_dir: str, total: int) -> dict:
+    """PufferLib's defaults with the train path's settings (TrainRecipe's values)."""
     return dict(
-        seed=0,
+        PUFFERL_DEFAULTS,
         torch_deterministic=False,
-        cpu_offload=False,
-        device="cpu",
-        optimizer="adam",
-        precision="float32",
         total_timesteps=total,
         learning_rate=1e-3,
-        anneal_lr=True,
         gamma=0.98,
-        gae_lambda=0.95,
         update_epochs=4,
-        clip_coef=0.2,
         vf_coef=0.5,
-        vf_clip_coef=0.2,
         max_grad_norm=0.5,
         ent_coef=0.0,
         adam_beta1=0.9,
-        adam_beta2=0.999,
         adam_eps=1e-8,
         checkpoint_interval=10**9,
-        batch_size="auto",
-        bptt_horizon=32,
         minibatch_size=2048,
-        max_minibatch_size=32768,
-        compile=False,
-        compile_mode="default",
-        compile_fullgraph=False,
-        vtrace_rho_clip=1.0,
-        vtrace_c_clip=1.0,
         prio_alpha=0.0,
         prio_beta0=1.0,
-        use_rnn=False,
-        env="LineFollow-v1",
         data_dir=data_dir,
     )
 

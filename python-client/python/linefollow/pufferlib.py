@@ -5,7 +5,8 @@ never imports it).
     import pufferlib.vector
     from linefollow.pufferlib import LineFollowEnv
     vecenv = pufferlib.vector.make(LineFollowEnv, env_kwargs=dict(num_envs=64, width=80, height=60))
-    # then pufferlib.pufferl.PuffeRL(train_config, vecenv, policy): evaluate() / train()
+    # then pufferlib.pufferl.PuffeRL(train_config, vecenv, policy): evaluate() / train(), with
+    # train_config = dict(PUFFERL_DEFAULTS, total_timesteps=..., data_dir=...)
 
 Each step is one request to the server; the frames, rewards, terminals and truncations are written
 in one batched copy each straight into PufferLib's buffers (``self.observations`` ``(N, H, W, 1)
@@ -32,7 +33,46 @@ except ImportError as e:
 
 from ._batch import Batch
 
-__all__ = ["LineFollowEnv"]
+__all__ = ["PUFFERL_DEFAULTS", "LineFollowEnv"]
+
+#: PufferLib's train defaults (its ``config/default.ini``, which the core wheel does not ship), on
+#: the CPU, with Adam (its default, Muon, needs heavyball): ``PuffeRL``'s config but
+#: ``total_timesteps`` and ``data_dir``, which a run gives.
+PUFFERL_DEFAULTS: dict[str, Any] = dict(
+    seed=0,
+    torch_deterministic=True,
+    cpu_offload=False,
+    device="cpu",
+    optimizer="adam",
+    precision="float32",
+    learning_rate=3e-4,
+    anneal_lr=True,
+    gamma=0.99,
+    gae_lambda=0.95,
+    update_epochs=1,
+    clip_coef=0.2,
+    vf_coef=2.0,
+    vf_clip_coef=0.2,
+    max_grad_norm=1.5,
+    ent_coef=0.001,
+    adam_beta1=0.95,
+    adam_beta2=0.999,
+    adam_eps=1e-12,
+    checkpoint_interval=200,
+    batch_size="auto",
+    bptt_horizon=32,
+    minibatch_size=256,
+    max_minibatch_size=32768,
+    compile=False,
+    compile_mode="default",
+    compile_fullgraph=False,
+    vtrace_rho_clip=1.0,
+    vtrace_c_clip=1.0,
+    prio_alpha=0.8,
+    prio_beta0=0.2,
+    use_rnn=False,
+    env="LineFollow-v1",
+)
 
 
 class LineFollowEnv(pufferlib.PufferEnv):

@@ -230,48 +230,14 @@ class Rollouts:
         """``rollout`` steps of every env, the actions sampled from ``net``'s Gaussian (the
         distribution of the TorchRL actor that the loss reads: an independent normal, so the
         log-probability is the one :class:`~torchrl.objectives.ClipPPOLoss` computes)."""
-        r, env, a = self.recipe, self.env, self._np
+        r = self.recipe
         n = r.num_envs
-        step_td = self._step_td
         torch.set_num_threads(r.rollout_threads)
-        for t in range(r.rollout):
-            obs = self.obs
-            a["observation"][:, t] = obs
-            # the network called directly: a TensorDict actor's per-call overhead, 32 calls of
-            # 256 rows per rollout, cost more than its arithmetic
-            with torch.no_grad():
-                loc, scale = net(torch.from_numpy(obs).to(self.device))
-                noise = torch.randn_like(loc)
-                action = loc + scale * noise
-                # the normal's log-density at loc + scale · noise, in closed form
-                log_prob = (-0.5 * noise.square() - scale.log() - _HALF_LOG_2PI).sum(-1)
-            target = action.cpu().numpy()
-            a["action"][:, t] = target
-            a["log_prob"][:, t] = log_prob.cpu().numpy()
-            step_td.set("action", torch.from_numpy(self.agent.act(target)))
-            t0 = time.perf_counter()
-            stepped, root = env.step_and_maybe_reset(step_td)
-            self.env_s += time.perf_counter() - t0
-            nxt = stepped["next"]
-            done_t = nxt["done"]
-            reward = peaked_reward(
-                nxt["reward"].numpy()[:, 0], nxt["lateral_error"].numpy()[:, 0], r.reward_peak_m
-            )
-            # the next observation: the step's frame pushed in (an ended episode's last frame)
-            next_obs = self.agent.observe(nxt["pixels"].numpy())
-            a["next_observation"][:, t] = next_obs
-            a["reward"][:, t, 0] = reward * r.reward_scale
-            self.done[:, t] = done_t
-            self.terminated[:, t] = nxt["terminated"]
-            self.episode_return += reward
-            done = done_t.numpy()[:, 0]
-            if done.any():
-                self.finished += list(self.episode_return[done])
-                self.episode_return[done] = 0.0
-                # the new episodes' first frames (the server reset them inside the step)
-                next_obs = self.agent.restart(root["pixels"].numpy(), done)
-            self.obs = next_obs
-        torch.set_num_threads(r.torch_threads)
+        try:
+            for t in range(r.rollout):
+                self._step(net, t)
+        finally:
+            torch.set_num_threads(r.torch_threads)
         return TensorDict(
             {
                 "observation": self.observation,
@@ -289,6 +255,47 @@ class Rollouts:
             },
             batch_size=[n, r.rollout],
         )
+
+    def _step(self, net: torch_agent.Actor, t: int) -> None:
+        """Step ``t`` of the rollout: act on ``self.obs``, step the env, store the transition."""
+        r, env, a = self.recipe, self.env, self._np
+        step_td = self._step_td
+        obs = self.obs
+        a["observation"][:, t] = obs
+        # the network called directly: a TensorDict actor's per-call overhead, 32 calls of
+        # 256 rows per rollout, cost more than its arithmetic
+        with torch.no_grad():
+            loc, scale = net(torch.from_numpy(obs).to(self.device))
+            noise = torch.randn_like(loc)
+            action = loc + scale * noise
+            # the normal's log-density at loc + scale · noise, in closed form
+            log_prob = (-0.5 * noise.square() - scale.log() - _HALF_LOG_2PI).sum(-1)
+        target = action.cpu().numpy()
+        a["action"][:, t] = target
+        a["log_prob"][:, t] = log_prob.cpu().numpy()
+        step_td.set("action", torch.from_numpy(self.agent.act(target)))
+        t0 = time.perf_counter()
+        stepped, root = env.step_and_maybe_reset(step_td)
+        self.env_s += time.perf_counter() - t0
+        nxt = stepped["next"]
+        done_t = nxt["done"]
+        reward = peaked_reward(
+            nxt["reward"].numpy()[:, 0], nxt["lateral_error"].numpy()[:, 0], r.reward_peak_m
+        )
+        # the next observation: the step's frame pushed in (an ended episode's last frame)
+        next_obs = self.agent.observe(nxt["pixels"].numpy())
+        a["next_observation"][:, t] = next_obs
+        a["reward"][:, t, 0] = reward * r.reward_scale
+        self.done[:, t] = done_t
+        self.terminated[:, t] = nxt["terminated"]
+        self.episode_return += reward
+        done = done_t.numpy()[:, 0]
+        if done.any():
+            self.finished += list(self.episode_return[done])
+            self.episode_return[done] = 0.0
+            # the new episodes' first frames (the server reset them inside the step)
+            next_obs = self.agent.restart(root["pixels"].numpy(), done)
+        self.obs = next_obs
 
 
 def state_values(critic: torch.nn.Module, data: TensorDict) -> None:
