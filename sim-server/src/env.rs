@@ -249,7 +249,9 @@ impl World {
     }
 
     /// The exact Z at `horizon_m` ahead of P on `track` (the crossing of that ground line with the
-    /// centre line nearest the robot's axis, within the camera's view) and the curvature there.
+    /// centre line nearest the robot's axis, within the camera's view; where the centre is beyond
+    /// the view's edge but the line is partly in view, the middle of that part) and the curvature
+    /// there.
     pub fn exact_view(
         &self,
         track: &Track,
@@ -291,14 +293,22 @@ impl World {
             self.config.camera.half_width_at(horizon_m).unwrap_or(0.0)
         };
         track.centre_crossings_within(origin, left, reach, crossings);
-        (
-            crossings
-                .iter()
-                .copied()
-                .min_by(|a, b| a.abs().total_cmp(&b.abs())),
-            origin,
-            left,
-        )
+        let centre = crossings
+            .iter()
+            .copied()
+            .min_by(|a, b| a.abs().total_cmp(&b.abs()));
+        // The centre beyond the view's edge with the line still half in view: a detector on the
+        // frame sees the line there, so Z is the middle of its part within the view.
+        let z = centre.or_else(|| {
+            track.covered_middle_within(
+                origin,
+                left,
+                reach,
+                self.config.line.width_m / 2.0,
+                &mut Vec::new(), // rare: no scratch kept for it
+            )
+        });
+        (z, origin, left)
     }
 }
 

@@ -270,11 +270,83 @@ impl Track {
             });
         }
     }
+
+    /// The part of the segment `origin + t·dir`, `t ∈ [−reach, reach]`, that the painted line
+    /// (the band of half-width `half_width` around the centre line) covers, as the middle of the
+    /// covered stretch nearest `t = 0`: what a perfect line detector on that row measures. `None`
+    /// when the line covers none of it. Abutting stretches of consecutive pieces are one stretch.
+    pub fn covered_middle_within(
+        &self,
+        origin: Vec2,
+        dir: Vec2,
+        reach: f64,
+        half_width: f64,
+        stretches: &mut Vec<(f64, f64)>,
+    ) -> Option<f64> {
+        stretches.clear();
+        let (a, b) = (origin - dir * reach, origin + dir * reach);
+        let (lo, hi) = (a.inf(&b), a.sup(&b));
+        for piece in self.pieces_near(lo, hi, half_width) {
+            piece
+                .prim
+                .band_intervals(origin, dir, half_width, |t0, t1| {
+                    let (t0, t1) = (t0.max(-reach), t1.min(reach));
+                    if t0 < t1 {
+                        stretches.push((t0, t1));
+                    }
+                });
+        }
+        stretches.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut best: Option<f64> = None;
+        let mut keep = |t0: f64, t1: f64| {
+            let mid = (t0 + t1) / 2.0;
+            if best.is_none_or(|m| mid.abs() < m.abs()) {
+                best = Some(mid);
+            }
+        };
+        let mut run: Option<(f64, f64)> = None;
+        for &(t0, t1) in stretches.iter() {
+            run = match run {
+                Some((r0, r1)) if t0 <= r1 + 1e-9 => Some((r0, r1.max(t1))),
+                Some((r0, r1)) => {
+                    keep(r0, r1);
+                    Some((t0, t1))
+                }
+                None => Some((t0, t1)),
+            };
+        }
+        if let Some((r0, r1)) = run {
+            keep(r0, r1);
+        }
+        best
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_covered_stretch_across_a_joint_is_one_stretch() {
+        let piece = |x: f64| Primitive::Line {
+            start: Vec2::new(x, 0.0),
+            dir: Vec2::x(),
+            length: 1.0,
+        };
+        let track = Track::new(vec![piece(0.0), piece(1.0)], false).unwrap();
+        let mut scratch = Vec::new();
+        // Along the line over the joint at x = 1: one stretch [-0.3, 0.3], not two halves.
+        let mid =
+            track.covered_middle_within(Vec2::new(1.0, 0.0), Vec2::x(), 0.3, 0.01, &mut scratch);
+        assert!((mid.unwrap() - 0.0).abs() < 1e-12, "{mid:?}");
+        // Across it, half in reach: the middle of the part within reach.
+        let across =
+            track.covered_middle_within(Vec2::new(0.5, 0.305), -Vec2::y(), 0.3, 0.01, &mut scratch);
+        assert!((across.unwrap() - 0.2975).abs() < 1e-12, "{across:?}");
+        let beyond =
+            track.covered_middle_within(Vec2::new(0.5, 0.32), -Vec2::y(), 0.3, 0.01, &mut scratch);
+        assert_eq!(beyond, None);
+    }
 
     #[test]
     fn joints_that_do_not_meet_name_the_segment() {
