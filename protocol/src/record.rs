@@ -153,7 +153,9 @@ record_struct! {
         pub progress: f64,
         /// Curvature of the line at the point nearest to P (1/m, positive turning left).
         pub curvature: f64,
-        /// Exact Z (m) at the reference horizon from the true geometry; NaN if the horizon misses the line.
+        /// Exact Z (m) at the reference horizon from the true geometry: the centre line's crossing
+        /// nearest the axis within the view, or, where the centre is beyond the view's edge and the
+        /// line half in view, the middle of its part within the view; NaN if none of it is in view.
         pub z_exact: f64,
         /// The angular velocity the configured reference law (`EnvConfig::reference_law`) takes on
         /// this very frame (filled when the batch has a reference; NaN otherwise).

@@ -8,7 +8,7 @@ section 6's with none of the 128 lost. Every new best of a run is kept in ``chec
 the wall time at which it was written; they are evaluated in the order they were written and the
 first that passes gives the run's time. Nothing here feeds back into training: the suite is a
 test set. ``--held-out`` also runs each run's final ``best.pt`` and section 6 on
-:data:`~linefollow.learn.train.HELD_OUT_TRACKS` (clean, 8 seeds).
+:data:`~linefollow.learn.train_tracks.HELD_OUT_TRACKS` (clean, 8 seeds).
 
 It prints a table and writes ``skill.json`` beside the first run.
 """
@@ -26,6 +26,7 @@ from typing import Any
 from ..evaluation import DEFAULT_SUITE, from_callable, section6
 from . import torch_agent
 from .ppo_core import figures
+from .train_tracks import HELD_OUT_TRACKS
 
 
 def clean_suite() -> Any:
@@ -33,8 +34,6 @@ def clean_suite() -> Any:
 
 
 def held_out_suite() -> Any:
-    from .train import HELD_OUT_TRACKS
-
     return clean_suite().subset(tracks=list(HELD_OUT_TRACKS))
 
 
