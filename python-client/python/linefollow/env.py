@@ -99,10 +99,10 @@ class LineFollowEnv(gym.Env):
     Every value is finite and of one type per key: floats, Python ints (``step``,
     ``latency_steps``; int64 in the vector env's arrays, ``episode_index`` too) and bools
     (``line_visible`` and the three below). A quantity that does not exist reads ``0.0``, with a
-    boolean beside it that says whether it does: ``z_exact_valid`` (False when none of the line is on
-    the horizon within the view), ``laps_valid`` (False on open tracks; :attr:`track_closed`) and
-    ``reference_valid`` (False for ``reference_omega``, ``reference_v`` and ``reference_pan``
-    with ``reference_k=None``). The raw records of
+    boolean beside it that says whether it does: ``z_exact_valid`` (False when none of the line
+    is on the horizon within the view), ``laps_valid`` (False on open tracks;
+    :attr:`track_closed`) and ``reference_valid`` (False for ``reference_omega``,
+    ``reference_v`` and ``reference_pan`` with ``reference_k=None``). The raw records of
     :meth:`linefollow.LineFollowVectorEnv.step_records` keep NaN there.
 
     ## State snapshots
