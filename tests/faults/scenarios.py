@@ -329,10 +329,13 @@ last = int(info["step"][0])
 print(json.dumps({"ready": True}), flush=True)
 seen = 0
 while seen < runs:
+    # The whole step loop inside the try: an interrupt that lands after step() returned is raised
+    # at the next bytecode that checks for signals, the loop's jump back too (a `continue` out of
+    # the try once let it escape and end this child).
     try:
-        _, _, term, trunc, info = envs.step(np.zeros((8, 1)))
-        last = int(info["step"][0])
-        continue
+        while True:
+            _, _, term, trunc, info = envs.step(np.zeros((8, 1)))
+            last = int(info["step"][0])
     except KeyboardInterrupt:
         seen += 1
     except BaseException as e:
