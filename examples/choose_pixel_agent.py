@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 
 from linefollow.benchmark.loaders import resolve
 from linefollow.evaluation import DEFAULT_SUITE, run_suite
-from linefollow.learn.ppo_core import VALIDATION_TRACKS
+from linefollow.learn.ppo_core import VALIDATION_TRACKS, summarize
 
 CONDITIONS = ("clean", "distractors", "gaps")
 LAWS = ("section6", "paper", "paper-exact")
@@ -38,17 +37,10 @@ def main() -> None:
     res = run_suite([*LAWS, *candidates], suite, progress=False, keep_traces=False)
     table: dict[str, dict[str, tuple[float, int]]] = {}
     for policy in res.policies():
-        row = {}
-        for cond in CONDITIONS:
-            rows = res.select(policy=policy, condition=cond)
-            row[cond] = (
-                statistics.mean(r["mean_abs_error_m"] * 1000 for r in rows),
-                sum(r["lost_at_s"] is not None for r in rows),
-            )
-        row["all"] = (
-            statistics.mean(v[0] for v in row.values()),
-            sum(v[1] for v in row.values()),
-        )
+        groups = {cond: res.select(policy=policy, condition=cond) for cond in CONDITIONS}
+        groups["all"] = res.select(policy=policy)  # the conditions hold as many episodes each
+        figures = {name: summarize(rows) for name, rows in groups.items()}
+        row = {name: (f["mean_abs_error_mm"], f["lost"]) for name, f in figures.items()}
         table[policy] = row
         cells = ", ".join(f"{c} {e:.2f} mm, {n} lost" for c, (e, n) in row.items())
         print(f"{policy}: {cells}")
