@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..evaluation import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION
 from . import run_benchmark, run_in_processes, write_outputs
+from .listing import policies_epilog, policy_help, suite_table
 from .loaders import TORCH_HINT
 
 
@@ -17,15 +18,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(
         prog="python -m linefollow.benchmark",
         description=f"Benchmark line-following policies on suite v{SUITE_VERSION}.",
+        epilog=policies_epilog(DEFAULT_NAMED),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
-        "--policy",
-        action="append",
-        default=None,
-        help="kz, section6, paper, random, zero, or a saved policy file (.npz; a .pt agent of"
-        " linefollow.learn.train with the train extra; a PPO model .zip with the sb3 extra);"
-        " repeat it (default: kz, section6, paper, paper-exact, models/pixel_agent.pt where"
-        " torch is installed, random)",
+        "--policy", action="append", default=None, help=policy_help(default_set_in_words())
     )
     p.add_argument(
         "--out", default="runs/benchmark", help="output directory (results.md/.csv/.json and PNGs)"
@@ -55,19 +52,29 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--plot-track", default="paper", help="track of the trajectory picture")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--list", action="store_true", help="print the suite and exit")
+    p.add_argument("--list", action="store_true", help="print the suite as a table and exit")
     return p.parse_args(argv)
 
 
 #: The default learned contender, where the command runs from a clone (``models/`` is not in the
 #: wheel).
 PIXEL_AGENT = Path("models/pixel_agent.pt")
+#: The named policies run by default, and where the pixel agent joins them when it can.
+DEFAULT_NAMED = ("kz", "section6", "paper", "paper-exact", "random")
+PIXEL_AGENT_AT = 4
+
+
+def default_set_in_words() -> list[str]:
+    """The default policies as ``--help`` names them."""
+    names: list[str] = list(DEFAULT_NAMED)
+    names.insert(PIXEL_AGENT_AT, f"{PIXEL_AGENT} where torch is installed")
+    return names
 
 
 def default_policies() -> list[str]:
     """The laws, their exact-perception ceiling, random actions and, where torch is installed and
     the file is at hand, the shipped pixel agent (otherwise stderr says why it is left out)."""
-    policies = ["kz", "section6", "paper", "paper-exact", "random"]
+    policies = list(DEFAULT_NAMED)
     if not PIXEL_AGENT.is_file():
         print(
             f"python -m linefollow.benchmark: no {PIXEL_AGENT} here (run from a clone of the"
@@ -79,7 +86,7 @@ def default_policies() -> list[str]:
             f"python -m linefollow.benchmark: {PIXEL_AGENT} left out: {TORCH_HINT}", file=sys.stderr
         )
     else:
-        policies.insert(4, str(PIXEL_AGENT))
+        policies.insert(PIXEL_AGENT_AT, str(PIXEL_AGENT))
     return policies
 
 
@@ -87,8 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     a = parse_args(argv)
     suite = DEFAULT_SUITE
     if a.list:
-        for k, v in suite.describe().items():
-            print(f"{k}: {v}")
+        print(suite_table(suite))
         return 0
     changes = {} if a.duration is None else {"duration_s": a.duration}
     seeds = None if a.seeds is None else suite.seeds[: a.seeds]
