@@ -20,18 +20,20 @@ their checks and messages, and the list in the environment's docstring all come 
 :mod:`linefollow.keywords` (generated from the schema) types every keyword for editors.
 
 Unknown keywords raise ``TypeError`` in Python's own words (``LineFollowEnv.__init__() got an
-unexpected keyword argument 'frameskip'``, which libraries such as TorchRL match), then the list of
-the options; values of the wrong type raise ``TypeError`` too, values outside the schema's
-range ``ValueError``, each naming the keyword; rules between fields (the line and the ground of
-the same grey, a horizon the camera cannot see) are checked by the server, which names the field.
+unexpected keyword argument 'frameskip'``, which libraries such as TorchRL match), then the
+closest options (``did you mean `width`?`` for ``widht``) and the list of the options; values of
+the wrong type raise ``TypeError`` too, values outside the schema's range ``ValueError``, each
+naming the keyword; rules between fields (the line and the ground of the same grey, a horizon the
+camera cannot see) are checked by the server, which names the field.
 """
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import warnings
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -212,8 +214,8 @@ def _check_section(
     for key, v in value.items():
         if key not in schema["properties"]:
             raise TypeError(
-                f"unknown key {key!r} in {name}=; {section} settings are: "
-                f"{', '.join(schema['properties'])}"
+                f"unknown key {key!r} in {name}={did_you_mean(key, schema['properties'])} "
+                f"({section} settings are: {', '.join(schema['properties'])})"
             )
         label = f"`{section}.{key}`" if name == section else f"`{name}[{key!r}]`"
         field = schema["properties"][key]
@@ -239,8 +241,8 @@ def _check_document(doc: Mapping[str, Any]) -> dict[str, Any]:
             out[key] = check_value(f"`config['{key}']`", SCHEMA["properties"][key], value)
         else:
             raise TypeError(
-                f"unknown key {key!r} in config=; EnvConfig fields are: "
-                f"{', '.join(SCHEMA['properties'])}"
+                f"unknown key {key!r} in config={did_you_mean(key, SCHEMA['properties'])} "
+                f"(EnvConfig fields are: {', '.join(SCHEMA['properties'])})"
             )
     return out
 
@@ -347,15 +349,33 @@ def is_keyword(key: str) -> bool:
     return key in FLAT or key in PREFIXED or key in SECTIONS or key in OTHER_KEYWORDS
 
 
+def _close(word: str, options: Iterable[str]) -> str:
+    """The options closest to a mistyped name (:func:`difflib.get_close_matches`), as
+    ``"`width`"`` or ``"`width` or `height`"``; empty where none is close."""
+    return " or ".join(f"`{c}`" for c in difflib.get_close_matches(word, list(options), n=3))
+
+
+def did_you_mean(word: str, options: Iterable[str]) -> str:
+    """``"; did you mean `width`?"`` for ``widht``; empty where no option is close."""
+    close = _close(word, options)
+    return f"; did you mean {close}?" if close else ""
+
+
 def unknown_keywords_error(owner: str, unknown: list[str]) -> TypeError:
     """The ``TypeError`` for keywords that are no option, in Python's own wording for the first
     (``LineFollowEnv.__init__() got an unexpected keyword argument 'frameskip'``: libraries match
-    it), then the others and the list of the options."""
-    known = sorted([*FLAT, *SECTIONS, *OTHER_KEYWORDS, *OLD_SPELLINGS]) + ["<section>_<field>"]
+    it), then the others, the closest options (``did you mean `width`?``), and the list of the
+    options in today's spellings (the deprecated ``<section>_<field>`` ones are left out)."""
+    known = sorted([*FLAT, *SECTIONS, *OTHER_KEYWORDS])
     others = f" (and {', '.join(map(repr, unknown[1:]))})" if len(unknown) > 1 else ""
+    if len(unknown) == 1:
+        hint = did_you_mean(unknown[0], known)
+    else:
+        close = [f"{c} for {key!r}" for key in unknown if (c := _close(key, known))]
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
     return TypeError(
-        f"{owner}.__init__() got an unexpected keyword argument {unknown[0]!r}{others}; "
-        f"environment options are: {', '.join(known)}"
+        f"{owner}.__init__() got an unexpected keyword argument {unknown[0]!r}{others}{hint} "
+        f"(environment options are: {', '.join(known)})"
     )
 
 
