@@ -9,6 +9,7 @@ import os
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -20,6 +21,15 @@ except ImportError:  # running from the source tree without installing
 
 #: A track that exists in every build, at a small resolution.
 SMALL = dict(track="circle:radius=0.8", width=80, height=60)
+
+
+def make_env(env_id, **kwargs):
+    """``gym.make``, asserting gymnasium's deprecation warning where the id is the old
+    ``LineFollow-v0`` (kept for the old reward; pytest makes that warning an error elsewhere)."""
+    if env_id != "LineFollow-v0":
+        return gym.make(env_id, **kwargs)
+    with pytest.warns(DeprecationWarning, match="LineFollow-v0 is out of date"):
+        return gym.make(env_id, **kwargs)
 
 
 @pytest.fixture

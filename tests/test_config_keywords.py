@@ -7,6 +7,7 @@ keyword sets against the real server: each either works or raises a clear error 
 
 import json
 import math
+import re
 import subprocess
 import sys
 import warnings
@@ -291,13 +292,34 @@ def _names_a_keyword(message, kwargs):
     return any(n in message for n in names)
 
 
+#: The message of linefollow's warning for a deprecated keyword spelling.
+DEPRECATED = re.compile(r"the keyword `(\w+)` is deprecated and goes in linefollow")
+
+
+def _make_asserting_deprecations(kwargs):
+    """``gym.make("LineFollow-v1", **kwargs)``, where a deprecation warning may come only for a
+    deprecated spelling given (``line_width_m``); other warnings pass on as they came."""
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            return gym.make("LineFollow-v1", **kwargs)
+    finally:
+        for w in caught:
+            named = DEPRECATED.match(str(w.message))
+            if named is None:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+                continue
+            assert named.group(1) in kwargs, (str(w.message), kwargs)
+            assert named.group(1) in config.PREFIXED or named.group(1) in config.OLD_SPELLINGS
+
+
 @settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
 )
 @given(keyword_sets())
 def test_random_keyword_sets_give_a_working_env_or_an_error_naming_a_keyword(kwargs):
     try:
-        env = gym.make("LineFollow-v1", **kwargs)
+        env = _make_asserting_deprecations(kwargs)
     except (TypeError, ValueError) as e:
         assert _names_a_keyword(str(e), kwargs), f"{kwargs!r}: {type(e).__name__}: {e}"
         event(f"refused: {type(e).__name__}")
@@ -319,5 +341,8 @@ def test_two_spellings_of_one_field_must_agree():
         ValueError, match=r"`reward_version`='v1' and `version`='v0' both set reward.version"
     ):
         gym.make("LineFollow-v1", version="v0", **SMALL)
-    with pytest.raises(ValueError, match=r"both set line.width_m"):
+    with (
+        pytest.warns(DeprecationWarning, match="`line_width_m` is deprecated"),
+        pytest.raises(ValueError, match=r"both set line.width_m"),
+    ):
         LineFollowEnv(width_m=0.03, line_width_m=0.02, **SMALL)

@@ -26,7 +26,10 @@ def test_the_preset_and_the_items_are_keywords_that_build_the_nested_config():
     }
     cfg = build_config({"randomization": dict(preset="none", camera=dict(exposure_ms=5))})
     assert cfg == {"randomization": {"preset": "none", "camera": {"exposure_ms": 5}}}
-    assert build_config({"randomization_preset": "full"}) == {"randomization": {"preset": "full"}}
+    with pytest.warns(DeprecationWarning, match="`randomization_preset` is deprecated.*`preset`"):
+        assert build_config({"randomization_preset": "full"}) == {
+            "randomization": {"preset": "full"}
+        }
 
 
 def test_bad_values_name_the_keyword_and_the_range():

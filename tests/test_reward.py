@@ -11,7 +11,7 @@ import gymnasium as gym
 import linefollow
 import numpy as np
 import pytest
-from conftest import SMALL
+from conftest import SMALL, make_env
 
 MAX_OMEGA = 4.0
 V0 = 0.2
@@ -19,7 +19,7 @@ V0 = 0.2
 
 def _rewards(env_id, radius, e, steps=10):
     """Rewards of `steps` steps driven on the arc concentric with a `radius` circle at offset e."""
-    env = gym.make(
+    env = make_env(
         env_id,
         track=f"circle:radius={radius}",
         width=80,
@@ -42,13 +42,13 @@ def _rewards(env_id, radius, e, steps=10):
 
 def test_ids_select_the_reward_version():
     for env_id, version in (("LineFollow-v1", "v1"), ("LineFollow-v0", "v0")):
-        env = gym.make(env_id, **SMALL)
+        env = make_env(env_id, **SMALL)
         try:
             assert env.unwrapped.config["reward"]["version"] == version
         finally:
             env.close()
     # other reward settings leave the id's version alone
-    env = gym.make("LineFollow-v0", reward=dict(lateral_weight=2.0), **SMALL)
+    env = make_env("LineFollow-v0", reward=dict(lateral_weight=2.0), **SMALL)
     try:
         assert env.unwrapped.config["reward"] == {
             "version": "v0",
@@ -95,7 +95,7 @@ def test_attaching_with_the_wrong_reward_version_is_refused():
     try:
         with pytest.raises(ValueError, match="reward.version 'v0'.*'v1'"):
             gym.make("LineFollow-v1", server_name=name)
-        env = gym.make("LineFollow-v0", server_name=name)
+        env = make_env("LineFollow-v0", server_name=name)
         env.reset(seed=0)
         env.close()
     finally:
@@ -106,7 +106,7 @@ def test_attaching_with_the_wrong_reward_version_is_refused():
 def test_a_config_whose_reward_version_contradicts_the_id_is_refused():
     with pytest.raises(ValueError, match="reward.version 'v0'.*LineFollow-v0"):
         gym.make("LineFollow-v1", config={"reward": {"version": "v0"}}, **SMALL)
-    env = gym.make(
+    env = make_env(
         "LineFollow-v0", config={"reward": {"version": "v0", "lateral_weight": 3.0}}, **SMALL
     )
     try:

@@ -2,14 +2,14 @@ import gymnasium as gym
 import linefollow
 import numpy as np
 import pytest
-from conftest import SMALL
+from conftest import SMALL, make_env
 from gymnasium.utils.env_checker import check_env
 from linefollow import LineFollowEnv
 
 
 @pytest.mark.parametrize("env_id", ["LineFollow-v1", "LineFollow-v0"])
 def test_check_env_passes(env_id):
-    env = gym.make(env_id, **SMALL)
+    env = make_env(env_id, **SMALL)
     try:
         check_env(env.unwrapped, skip_render_check=False)
     finally:
