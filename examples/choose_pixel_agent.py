@@ -19,7 +19,8 @@ import json
 
 from linefollow.benchmark.loaders import resolve
 from linefollow.evaluation import DEFAULT_SUITE, run_suite
-from linefollow.learn.ppo_core import VALIDATION_TRACKS, summarize
+from linefollow.learn.runs import summarize
+from linefollow.learn.tracks import VALIDATION_TRACKS
 
 CONDITIONS = ("clean", "distractors", "gaps")
 LAWS = ("section6", "paper", "paper-exact")

@@ -41,7 +41,7 @@ def occlusion_map(controller, stack: np.ndarray, window: int = 4) -> np.ndarray:
 
 def find_frame(from_step: int, seed: int):
     """A frame stack (80×60, the agent's input) with a patch and a crossing line in view."""
-    from linefollow.learn.ppo_core import AgentState
+    from linefollow.learn.agent import AgentState
     from linefollow.vector import LineFollowVectorEnv
 
     env = LineFollowVectorEnv(
@@ -87,9 +87,9 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import torch
-    from linefollow.learn import torch_agent
+    from linefollow.learn import nets
 
-    controller = torch_agent.load(a.policy)
+    controller = nets.load(a.policy)
     stack, step, teacher = find_frame(a.from_step, a.seed)
     with torch.no_grad():
         loc, _ = controller.actor(torch.from_numpy(stack[None]))

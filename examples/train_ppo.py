@@ -1,4 +1,4 @@
-"""Train the PPO recipe (:mod:`linefollow.learn.ppo`) on 80×60 camera frames.
+"""Train the PPO recipe (:mod:`linefollow.learn.ppo_sb3`) on 80×60 camera frames.
 
 Needs the optional extra: ``pip install "./python-client[sb3]"`` (torch is about 3 GB; not part of
 CI).
@@ -19,7 +19,7 @@ def main() -> None:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    # None: the recipe's default (linefollow.learn.ppo.Recipe holds them, once)
+    # None: the recipe's default (linefollow.learn.ppo_sb3.PPOSB3Recipe holds them, once)
     p.add_argument("--timesteps", type=int, default=None)
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--out", default="runs/ppo")
@@ -78,10 +78,10 @@ def main() -> None:
     p.add_argument("--verbose", type=int, default=0)
     a = p.parse_args()
 
-    from linefollow.learn.ppo import Recipe, train
+    from linefollow.learn.ppo_sb3 import PPOSB3Recipe, train
 
     given = {k: v for k, v in vars(a).items() if v is not None and k not in ("out", "verbose")}
-    recipe = Recipe(**given)
+    recipe = PPOSB3Recipe(**given)
     summary = train(a.out, recipe, verbose=a.verbose)
     print(json.dumps({k: summary[k] for k in ("wall_s", "env_steps", "best")}))
 

@@ -62,7 +62,7 @@ def main() -> None:
     a = p.parse_args()
 
     import ray
-    from linefollow.learn.rllib import ppo_config, runner_nodes
+    from linefollow.adapters.rllib import ppo_config, runner_nodes
 
     cluster = None
     if a.cluster:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import ROOT, SMALL
 from linefollow import LineFollowVectorEnv
-from linefollow._batch import Batch
+from linefollow.adapters._batch import Batch
 from linefollow.errors import StepInterruptedError
 
 
@@ -142,7 +142,7 @@ for m in ("torch", "torchrl", "tensordict", "pufferlib"):
     sys.modules[m] = None
 sys.path.insert(0, {path!r})
 import linefollow
-for mod in ("linefollow.torchrl", "linefollow.pufferlib"):
+for mod in ("linefollow.adapters.torchrl", "linefollow.adapters.pufferlib"):
     try:
         __import__(mod)
     except ImportError as e:
@@ -154,8 +154,10 @@ def test_the_adapters_import_lazily_and_name_their_extra_when_it_is_missing():
     code = _WITHOUT.format(path=str(ROOT / "python-client" / "python"))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    assert "linefollow.torchrl needs torchrl (pip install 'linefollow[torchrl]')" in out.stdout
     assert (
-        "linefollow.pufferlib needs pufferlib-core (pip install 'linefollow[pufferlib]')"
+        "linefollow.adapters.torchrl needs torch: pip install 'linefollow[torchrl]'" in out.stdout
+    )
+    assert (
+        "linefollow.adapters.pufferlib needs pufferlib: pip install 'linefollow[pufferlib]'"
         in out.stdout
     )

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from linefollow._server import find_server
+from linefollow.adapters._sb3_steps import SB3Steps
 from linefollow.benchmark import (
     DEFAULT_SUITE,
     SUITE_VERSION,
@@ -24,9 +25,8 @@ from linefollow.benchmark import (
 from linefollow.benchmark import __main__ as bench_cli
 from linefollow.benchmark.report import markdown
 from linefollow.evaluation.suite import CONDITIONS
-from linefollow.learn.cem import CEMConfig, train_cem
-from linefollow.learn.learned import LinearPixelPolicy, pool
-from linefollow.learn.sb3_core import SB3Steps
+from linefollow.learn.cem import CEMRecipe, train_cem
+from linefollow.learn.linear import LinearPixelPolicy, pool
 
 
 def test_the_suite_is_spelled_out_and_versioned():
@@ -340,7 +340,7 @@ def test_pooling_is_resolution_independent():
 def test_cem_learns_to_follow_held_out_tracks(tmp_path):
     """Trained on tracks outside the suite, in CI time; on held-out random tracks of the suite it
     must beat random actions by a wide margin. Its standing against k·Z is printed."""
-    result = train_cem(CEMConfig(), log=lambda s: None, stamp={"suite_version": SUITE_VERSION})
+    result = train_cem(CEMRecipe(), log=lambda s: None, stamp={"suite_version": SUITE_VERSION})
     print(f"CEM: {result.wall_s:.1f} s, {result.env_steps} env-steps")
     # The budget is counted in env-steps (deterministic), not seconds: about 35 s on 2 cores.
     assert result.env_steps <= 1_000_000, "the training budget no longer fits CI"
@@ -348,11 +348,11 @@ def test_cem_learns_to_follow_held_out_tracks(tmp_path):
     loaded = LinearPixelPolicy.load(path)
     assert loaded.meta["suite_version"] == SUITE_VERSION and loaded.meta["config"][
         "tracks"
-    ] == list(CEMConfig().tracks)
+    ] == list(CEMRecipe().tracks)
     probe = np.random.default_rng(0).integers(0, 255, (4, 60, 80, 1), dtype=np.uint8)
     assert np.array_equal(loaded(probe, {}), result.policy(probe, {}))
     held_out = [f"random:seed={i}" for i in range(3)]
-    assert not set(held_out) & set(CEMConfig().tracks)
+    assert not set(held_out) & set(CEMRecipe().tracks)
     suite = DEFAULT_SUITE.subset(
         tracks=held_out, seeds=[0, 1, 2], conditions=["clean"], duration_s=30.0
     )

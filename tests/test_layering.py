@@ -65,7 +65,7 @@ def test_the_import_scan_sees_relative_imports_inside_functions(tmp_path):
 def test_importing_the_torch_free_learners_loads_no_benchmark_module():
     code = (
         "import sys\n"
-        "import linefollow.learn.cem, linefollow.learn.learned, linefollow.learn.ppo_core\n"
+        "import linefollow.learn.cem, linefollow.learn.linear, linefollow.learn.ppo_core\n"
         "import linefollow.evaluation\n"
         "print(sorted(m for m in sys.modules if m.startswith('linefollow.benchmark')))\n"
     )

@@ -10,20 +10,18 @@ import numpy as np
 import pytest
 from linefollow.benchmark.loaders import SB3_HINT, TORCH_HINT, resolve
 from linefollow.evaluation.suite import TRACKS
-from linefollow.learn.ppo_core import (
-    TRAIN_TRACKS,
-    VALIDATION_TRACKS,
+from linefollow.learn.agent import (
     AgentState,
     FrameStack,
     RateLimiter,
     RowStack,
     block_mean,
-    check_disjoint,
     downsample,
     episode_starts,
     median_last,
-    peaked_reward,
 )
+from linefollow.learn.reward import peaked_reward
+from linefollow.learn.tracks import SB3_TRAIN_TRACKS, VALIDATION_TRACKS, check_disjoint
 
 
 def test_rate_limiter_bounds_each_change_and_reaches_the_target():
@@ -158,11 +156,11 @@ def test_downsample_block_averages_and_refuses_a_size_that_does_not_divide():
 
 
 def test_training_validation_and_suite_tracks_are_disjoint():
-    check_disjoint(TRAIN_TRACKS, VALIDATION_TRACKS, [t.track for t in TRACKS])
+    check_disjoint(SB3_TRAIN_TRACKS, VALIDATION_TRACKS, [t.track for t in TRACKS])
     with pytest.raises(
         ValueError, match="validation and benchmark suite tracks overlap: \\['paper'\\]"
     ):
-        check_disjoint(TRAIN_TRACKS, ["paper"], [t.track for t in TRACKS])
+        check_disjoint(SB3_TRAIN_TRACKS, ["paper"], [t.track for t in TRACKS])
 
 
 def test_the_rate_limit_bounds_the_effort_the_server_measures(small):
@@ -190,8 +188,8 @@ def test_a_zip_model_without_the_sb3_extra_names_the_extra(tmp_path, monkeypatch
     model = tmp_path / "ppo.zip"
     model.write_bytes(b"PK")
     monkeypatch.setitem(sys.modules, "torch", None)  # as if torch were not installed
-    monkeypatch.delitem(sys.modules, "linefollow.learn.ppo", raising=False)
-    monkeypatch.delattr(linefollow.learn, "ppo", raising=False)
+    monkeypatch.delitem(sys.modules, "linefollow.learn.ppo_sb3", raising=False)
+    monkeypatch.delattr(linefollow.learn, "ppo_sb3", raising=False)
     with pytest.raises(ImportError, match=r"linefollow\[sb3\]"):
         resolve(str(model))
 
@@ -200,8 +198,8 @@ def test_a_pt_agent_without_torch_names_the_train_extra(tmp_path, monkeypatch):
     model = tmp_path / "best.pt"
     model.write_bytes(b"PK")
     monkeypatch.setitem(sys.modules, "torch", None)  # as if torch were not installed
-    monkeypatch.delitem(sys.modules, "linefollow.learn.torch_agent", raising=False)
-    monkeypatch.delattr(linefollow.learn, "torch_agent", raising=False)
+    monkeypatch.delitem(sys.modules, "linefollow.learn.nets", raising=False)
+    monkeypatch.delattr(linefollow.learn, "nets", raising=False)
     with pytest.raises(ImportError, match=r"linefollow\[train\]") as e:
         resolve(str(model))
     assert TORCH_HINT in str(e.value)

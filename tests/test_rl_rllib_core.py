@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from linefollow._server import process_alive
-from linefollow.learn.rllib_core import (
+from linefollow.adapters._rllib_env import (
     ENV_NAME,
     VECTORIZE_MODE,
     conv_filters,

@@ -3,7 +3,7 @@ the step that ended the episode (SB3's VecEnv convention), not of the reset afte
 
 import numpy as np
 from linefollow import LineFollowEnv
-from linefollow.learn.sb3_core import SB3Steps
+from linefollow.adapters._sb3_steps import SB3Steps
 
 
 def test_infos_carry_every_env_info_key_including_curvature():

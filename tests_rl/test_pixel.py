@@ -13,7 +13,7 @@ pytest.importorskip("torchrl")
 
 from linefollow.benchmark.loaders import resolve  # noqa: E402
 from linefollow.evaluation import DEFAULT_SUITE, run_suite  # noqa: E402
-from linefollow.learn import pixel, torch_agent  # noqa: E402
+from linefollow.learn import dagger, nets  # noqa: E402
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 
@@ -32,7 +32,7 @@ SHORT = dict(
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("pixel")
-    summary = pixel.train(out, pixel.PixelRecipe(**SHORT))
+    summary = dagger.train(out, dagger.DAggerRecipe(**SHORT))
     return out, summary
 
 
@@ -56,7 +56,7 @@ def test_a_short_run_writes_best_curve_summary_and_the_inference_cost(run):
 def test_the_pixel_agent_loads_in_the_benchmark_with_torch_alone_and_drives(run):
     out, _ = run
     c = resolve(str(out / "best.pt"))
-    assert isinstance(c.binder(None).actor, torch_agent.PixelNet)
+    assert isinstance(c.binder(None).actor, nets.PixelNet)
     suite = DEFAULT_SUITE.subset(
         tracks=["circle:radius=0.6"], seeds=[0], conditions=["clean"], duration_s=2.0
     )
@@ -66,9 +66,9 @@ def test_the_pixel_agent_loads_in_the_benchmark_with_torch_alone_and_drives(run)
 
 
 def test_the_network_ignores_the_command_plane_and_a_lighting_gain_and_offset():
-    recipe = pixel.PixelRecipe().as_dict()
+    recipe = dagger.DAggerRecipe().as_dict()
     torch.manual_seed(0)
-    net = torch_agent.PixelNet.from_recipe(recipe)
+    net = nets.PixelNet.from_recipe(recipe)
     rng = np.random.default_rng(0)
     frames = rng.integers(40, 160, (4, 60, 80, 3)).astype(np.uint8)
     frames[..., 30:34, :2] = 230  # a line
@@ -85,7 +85,7 @@ def test_the_network_ignores_the_command_plane_and_a_lighting_gain_and_offset():
 
 
 def test_the_buffer_keeps_the_last_entries_and_samples_only_filled_ones():
-    buf = pixel.Buffer(5, (2, 2, 1))
+    buf = dagger.Buffer(5, (2, 2, 1))
     buf.add(np.full((3, 2, 2, 1), 1, np.uint8), np.array([0.1, 0.2, 0.3]))
     obs, target = buf.sample(np.random.default_rng(0), 100)
     assert buf.count == 3 and set(target[:, 0].tolist()) <= {
@@ -102,30 +102,30 @@ def test_the_buffer_keeps_the_last_entries_and_samples_only_filled_ones():
 
 def test_the_teacher_target_is_the_served_omega_scaled_clipped_and_zero_where_none():
     info = {"reference_omega": np.array([1.0, -5.0, np.nan])}
-    assert pixel.teacher_target(info, 2.0).tolist() == [0.5, -1.0, 0.0]
+    assert dagger.teacher_target(info, 2.0).tolist() == [0.5, -1.0, 0.0]
 
 
 def test_bad_recipes_name_the_field():
-    with pytest.raises(ValueError, match="PixelRecipe.batch"):
-        pixel.PixelRecipe(batch=0)
-    with pytest.raises(ValueError, match="PixelRecipe.channels"):
-        pixel.PixelRecipe(channels=())
-    with pytest.raises(ValueError, match="PixelRecipe.gap_rate"):
-        pixel.PixelRecipe(gap_rate=-1.0)
-    with pytest.raises(ValueError, match="PixelRecipe.eval_conditions.*'fog'"):
-        pixel.PixelRecipe(eval_conditions=("clean", "fog"))
+    with pytest.raises(ValueError, match="DAggerRecipe.batch"):
+        dagger.DAggerRecipe(batch=0)
+    with pytest.raises(ValueError, match="DAggerRecipe.channels"):
+        dagger.DAggerRecipe(channels=())
+    with pytest.raises(ValueError, match="DAggerRecipe.gap_rate"):
+        dagger.DAggerRecipe(gap_rate=-1.0)
+    with pytest.raises(ValueError, match="DAggerRecipe.eval_conditions.*'fog'"):
+        dagger.DAggerRecipe(eval_conditions=("clean", "fog"))
 
 
 def test_a_gap_rate_adds_gaps_to_both_training_worlds_and_none_keeps_the_shipped_recipes():
-    recipe = pixel.PixelRecipe(gap_rate=1.5, gap_length_m=0.08)
-    for world in pixel.worlds(recipe):
+    recipe = dagger.DAggerRecipe(gap_rate=1.5, gap_length_m=0.08)
+    for world in dagger.worlds(recipe):
         line = world["randomization"]["line"]
         assert line["gap_rate_per_m"] == 1.5 and line["gap_length_m"] == 0.08
-    for world in pixel.worlds(pixel.PixelRecipe()):
+    for world in dagger.worlds(dagger.DAggerRecipe()):
         assert "gap_rate_per_m" not in world["randomization"]["line"]
     # the defaults are the shipped agent's recipe (its file predates the gap fields)
-    shipped = torch_agent.load(MODELS / "pixel_agent.pt").recipe
-    defaults = pixel.PixelRecipe(seed=shipped["seed"], max_wall_s=shipped["max_wall_s"]).as_dict()
+    shipped = nets.load(MODELS / "pixel_agent.pt").recipe
+    defaults = dagger.DAggerRecipe(seed=shipped["seed"], max_wall_s=shipped["max_wall_s"]).as_dict()
     assert {k: defaults[k] for k in shipped if k in defaults} == {
         k: v for k, v in shipped.items() if k in defaults
     }
@@ -145,8 +145,8 @@ def test_the_controller_runs_its_network_on_one_thread_and_restores_the_callers(
             seen.append(torch.get_num_threads())
             return torch.zeros(len(obs), 1), torch.zeros(len(obs), 1)
 
-    recipe = pixel.PixelRecipe().as_dict()
-    controller = torch_agent.TorchController(Probe(), recipe)
+    recipe = dagger.DAggerRecipe().as_dict()
+    controller = nets.TorchController(Probe(), recipe)
     before = torch.get_num_threads()
     torch.set_num_threads(2)
     try:

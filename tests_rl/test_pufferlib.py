@@ -1,4 +1,4 @@
-"""PufferLib (pufferlib-core): the native PufferEnv (linefollow.pufferlib) through
+"""PufferLib (pufferlib-core): the native PufferEnv (linefollow.adapters.pufferlib) through
 ``pufferlib.vector.make`` and a short PuffeRL run (needs pufferlib-core, which pins its own torch:
 scripts/test-rl.sh runs this in .venv-puffer, CI does not)."""
 
@@ -12,7 +12,7 @@ import pufferlib  # noqa: E402
 import pufferlib.models  # noqa: E402
 import pufferlib.vector  # noqa: E402
 from linefollow import LineFollowVectorEnv  # noqa: E402
-from linefollow.pufferlib import PUFFERL_DEFAULTS, LineFollowEnv  # noqa: E402
+from linefollow.adapters.pufferlib import PUFFERL_DEFAULTS, LineFollowEnv  # noqa: E402
 
 SMALL = dict(track="circle:radius=0.8", width=80, height=60)
 

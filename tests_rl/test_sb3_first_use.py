@@ -37,7 +37,7 @@ def test_check_env_then_ppo_cnn_policy_on_make_vec_env():
 
 
 def test_ppo_cnn_policy_on_the_one_server_adapter():
-    from linefollow.learn.sb3 import LineFollowSB3VecEnv
+    from linefollow.adapters.sb3 import LineFollowSB3VecEnv
 
     venv = LineFollowSB3VecEnv(num_envs=16, **KW)
     try:

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from linefollow.benchmark import DEFAULT_SUITE, resolve, run_benchmark
-from linefollow.learn.ppo import PPOController, Recipe, TrackMixVecEnv
-from linefollow.learn.ppo_core import summarize
+from linefollow.learn.ppo_sb3 import PPOController, PPOSB3Recipe, TrackMixVecEnv
+from linefollow.learn.runs import summarize
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "ppo_linefollow.zip"
@@ -30,7 +30,7 @@ def test_the_shipped_model_loads_and_follows_the_line_smoothly():
 
 
 def _track_mix(features, **kw):
-    recipe = Recipe(
+    recipe = PPOSB3Recipe(
         train_tracks=("circle:radius=0.8",),
         envs_per_track=2,
         features=features,
@@ -87,7 +87,7 @@ def test_the_row_observation_shifts_into_the_terminal_observation_and_restarts_f
 def test_the_peaked_training_reward_is_the_env_progress_times_the_lateral_peak():
     start = dict(start=dict(lateral_offset_m=0.01))
     progress_only = TrackMixVecEnv(
-        Recipe(
+        PPOSB3Recipe(
             train_tracks=("circle:radius=0.8",),
             envs_per_track=2,
             train_conditions=("clean",),
@@ -96,7 +96,7 @@ def test_the_peaked_training_reward_is_the_env_progress_times_the_lateral_peak()
         )
     )
     peaked = TrackMixVecEnv(
-        Recipe(
+        PPOSB3Recipe(
             train_tracks=("circle:radius=0.8",),
             envs_per_track=2,
             train_conditions=("clean",),

@@ -1,5 +1,5 @@
-"""TorchRL: the native env (linefollow.torchrl) and TorchRL's own gymnasium wrappers, as a new user
-would take them (needs torchrl: scripts/test-rl.sh runs this, CI does not)."""
+"""TorchRL: the native env (linefollow.adapters.torchrl) and TorchRL's own gymnasium wrappers, as a
+new user would take them (needs torchrl: scripts/test-rl.sh runs this, CI does not)."""
 
 import gymnasium as gym
 import linefollow
@@ -9,7 +9,7 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
-from linefollow.torchrl import LineFollowEnv  # noqa: E402
+from linefollow.adapters.torchrl import LineFollowEnv  # noqa: E402
 from tensordict.nn import NormalParamExtractor, TensorDictModule  # noqa: E402
 from torch import nn  # noqa: E402
 from torchrl.collectors import Collector  # noqa: E402
@@ -230,7 +230,7 @@ def test_a_failure_while_the_server_steps_refuses_the_next_step_until_a_reset(mo
     """The fast path makes its tensors after sending the actions: a failure there leaves no
     half-made "next" behind, and the env, whose reply was never read, steps again only after a
     reset (as after an interrupted step)."""
-    import linefollow.torchrl as adapter
+    import linefollow.adapters.torchrl as adapter
     from linefollow.errors import StepInterruptedError
 
     env = LineFollowEnv(num_envs=2, **SMALL)

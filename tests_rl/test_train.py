@@ -13,8 +13,8 @@ pytest.importorskip("torchrl")
 
 from linefollow.benchmark.loaders import resolve  # noqa: E402
 from linefollow.evaluation import DEFAULT_SUITE, run_suite  # noqa: E402
-from linefollow.learn import skill, torch_agent  # noqa: E402
-from linefollow.learn.train import TrainRecipe, train  # noqa: E402
+from linefollow.learn import nets, skill  # noqa: E402
+from linefollow.learn.ppo_torchrl import PPOTorchRLRecipe, train  # noqa: E402
 
 SHORT = dict(
     timesteps=16_384,
@@ -30,7 +30,7 @@ SHORT = dict(
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("train")
-    summary = train(out, TrainRecipe(**SHORT))
+    summary = train(out, PPOTorchRLRecipe(**SHORT))
     return out, summary
 
 
@@ -59,15 +59,15 @@ def test_the_best_agent_loads_in_the_benchmark_and_drives(run):
 def test_the_agent_file_holds_no_pickled_code_and_other_files_are_refused(run, tmp_path):
     out, _ = run
     data = torch.load(out / "best.pt", weights_only=True)  # raises on anything but tensors/str
-    assert data["format"] == torch_agent.FORMAT
+    assert data["format"] == nets.FORMAT
     bad = tmp_path / "bad.pt"
     torch.save({"format": "something-else"}, bad)
     with pytest.raises(ValueError, match="is not a linefollow-torch-agent"):
-        torch_agent.load(bad)
+        nets.load(bad)
 
 
 def test_the_same_seed_gives_the_same_first_update(tmp_path):
-    recipe = TrainRecipe(**{**SHORT, "timesteps": 1024, "eval_every": 10**9})
+    recipe = PPOTorchRLRecipe(**{**SHORT, "timesteps": 1024, "eval_every": 10**9})
     weights = []
     for k in range(2):
         train(tmp_path / str(k), recipe)
@@ -82,7 +82,7 @@ def test_time_to_skill_is_the_wall_time_of_the_first_checkpoint_that_passes(run)
     )
     easy = skill.time_to_skill(out, {"mean_abs_error_mm": 1e9}, sys.stdout, suite)
     first = sorted((out / "checkpoints").glob("best-*.pt"))[0]
-    wall = torch_agent.load(first).meta["training"]["validation"]["wall_s"]
+    wall = nets.load(first).meta["training"]["validation"]["wall_s"]
     assert easy["time_to_skill_s"] == wall and easy["at"]["checkpoint"] == first.name
     never = skill.time_to_skill(out, {"mean_abs_error_mm": 0.0}, sys.stdout, suite)
     assert never["time_to_skill_s"] is None and len(never["tried"]) >= 1
@@ -100,14 +100,14 @@ def test_the_command_line_refuses_cuda_without_a_device_and_a_negative_seed(tmp_
 
 
 def test_state_values_give_the_advantages_of_gae_calling_the_critic_on_every_observation():
-    from linefollow.learn.train import make_modules, state_values
+    from linefollow.learn.ppo_torchrl import make_modules, state_values
     from tensordict import TensorDict
     from torchrl.objectives.value import GAE
 
-    recipe = TrainRecipe(**SHORT)
+    recipe = PPOTorchRLRecipe(**SHORT)
     _, critic, _ = make_modules(recipe, torch.device("cpu"))
     torch.manual_seed(0)
-    n, t, d = 6, 9, torch_agent.input_size(recipe.as_dict())
+    n, t, d = 6, 9, nets.input_size(recipe.as_dict())
     obs = torch.randn(n, t + 1, d)
     done = torch.rand(n, t, 1) < 0.2
     terminated = done & (torch.rand(n, t, 1) < 0.5)
@@ -138,11 +138,12 @@ def test_state_values_give_the_advantages_of_gae_calling_the_critic_on_every_obs
 
 
 def test_the_rollout_log_probability_is_the_one_the_loss_computes(tmp_path):
-    from linefollow.learn.train import Rollouts, Trainer, make_env
+    from linefollow.learn import runs
+    from linefollow.learn.ppo_torchrl import Rollouts, Trainer, make_env
     from torchrl.modules import IndependentNormal
 
-    recipe = TrainRecipe(**{**SHORT, "rollout": 4})
-    trainer = Trainer(recipe, tmp_path)
+    recipe = PPOTorchRLRecipe(**{**SHORT, "rollout": 4})
+    trainer = Trainer(recipe, runs.Run(tmp_path))
     env = make_env(recipe)
     try:
         data = Rollouts(recipe, env, trainer.device).collect(trainer.net)

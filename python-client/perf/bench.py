@@ -301,7 +301,7 @@ def torch_loop(secs: float, reps: int) -> None:
 
 def sb3_rate(secs: float, reps: int) -> None:
     try:
-        from linefollow.learn.sb3 import LineFollowSB3VecEnv
+        from linefollow.adapters.sb3 import LineFollowSB3VecEnv
     except ImportError as e:
         print(f"sb3        skipped: {e}")
         return
@@ -334,8 +334,9 @@ def training(secs: float, rounds: int = 3) -> None:
 
     try:
         import torch
-        from linefollow.learn import ppo
-        from linefollow.learn import train as lt
+        from linefollow.learn import ppo_sb3 as ppo
+        from linefollow.learn import ppo_torchrl as lt
+        from linefollow.learn.runs import Run
     except ImportError as e:
         print(f"training   skipped: {e}")
         return
@@ -356,11 +357,11 @@ def training(secs: float, rounds: int = 3) -> None:
         return done, time.perf_counter() - t0, ro.env_s - env_before
 
     torch.set_num_threads(1)
-    model, venv = ppo.build(ppo.Recipe())
+    model, venv = ppo.build(ppo.PPOSB3Recipe())
     per_update = model.n_steps * model.n_envs
     model.learn(total_timesteps=per_update)  # warm-up: the first rollout and update
-    recipe = lt.TrainRecipe(eval_every=10**12)
-    trainer = lt.Trainer(recipe, Path(tempfile.mkdtemp()))
+    recipe = lt.PPOTorchRLRecipe(eval_every=10**12)
+    trainer = lt.Trainer(recipe, Run(tempfile.mkdtemp()))
     env = lt.make_env(recipe)
     sb3_done = sb3_wall = new_done = new_wall = env_s = 0.0
     costs = []
@@ -522,7 +523,7 @@ def _client_loops(n: int, w: int, h: int, pool: np.ndarray) -> list[tuple[str, A
     except ImportError as e:
         print(f"clients    torchrl skipped: {e}")
     else:
-        from linefollow.torchrl import LineFollowEnv as TorchRLEnv
+        from linefollow.adapters.torchrl import LineFollowEnv as TorchRLEnv
         from torchrl.envs import GymWrapper
 
         tpool = torch.from_numpy(pool)
@@ -550,7 +551,9 @@ def _client_loops(n: int, w: int, h: int, pool: np.ndarray) -> list[tuple[str, A
         def make_floor() -> Any:
             return _torchrl_floor(TorchRLEnv(num_envs=n, **kw))
 
-        loops.append(("native linefollow.torchrl.LineFollowEnv", make_native, torchrl_loop))
+        loops.append(
+            ("native linefollow.adapters.torchrl.LineFollowEnv", make_native, torchrl_loop)
+        )
         loops.append(("TorchRL's own cost: EnvBase over no env", make_floor, torchrl_loop))
         loops.append(("TorchRL GymWrapper(make_vec(same_step))", make_wrapper, torchrl_loop))
     try:
@@ -559,7 +562,7 @@ def _client_loops(n: int, w: int, h: int, pool: np.ndarray) -> list[tuple[str, A
         print(f"clients    pufferlib skipped: {e}")
     else:
         import pufferlib.vector
-        from linefollow.pufferlib import LineFollowEnv as PufferEnv
+        from linefollow.adapters.pufferlib import LineFollowEnv as PufferEnv
 
         def make_puffer() -> Any:
             vecenv = pufferlib.vector.make(PufferEnv, env_kwargs=dict(num_envs=n, **kw))
@@ -573,7 +576,9 @@ def _client_loops(n: int, w: int, h: int, pool: np.ndarray) -> list[tuple[str, A
 
             return timed(step, seconds)
 
-        loops.append(("native linefollow.pufferlib.LineFollowEnv", make_puffer, puffer_loop))
+        loops.append(
+            ("native linefollow.adapters.pufferlib.LineFollowEnv", make_puffer, puffer_loop)
+        )
     try:
         import torch
         from skrl.envs.wrappers.torch import wrap_env
@@ -612,7 +617,7 @@ def _client_loops(n: int, w: int, h: int, pool: np.ndarray) -> list[tuple[str, A
 
             loops.append(("Tianshou DummyVectorEnv(16 x gym.make)", make_tianshou, tianshou_loop))
     try:
-        from linefollow.learn.sb3 import LineFollowSB3VecEnv
+        from linefollow.adapters.sb3 import LineFollowSB3VecEnv
     except ImportError as e:
         print(f"clients    sb3 skipped: {e}")
     else:

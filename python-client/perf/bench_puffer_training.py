@@ -25,9 +25,8 @@ import pufferlib
 import pufferlib.pytorch
 import pufferlib.vector
 import torch
-from linefollow.learn.ppo_core import TRAINING_ENV
-from linefollow.learn.train_tracks import TRAIN_TRACKS
-from linefollow.pufferlib import PUFFERL_DEFAULTS, LineFollowEnv
+from linefollow.adapters.pufferlib import PUFFERL_DEFAULTS, LineFollowEnv
+from linefollow.learn.tracks import TRAIN_TRACKS, TRAINING_ENV
 from pufferlib.pufferl import PuffeRL
 from torch import nn
 
@@ -67,7 +66,7 @@ class PooledMLP(nn.Module):
 
 
 def config(data_dir: str, total: int) -> dict:
-    """PufferLib's defaults with the train path's settings (TrainRecipe's values)."""
+    """PufferLib's defaults with the train path's settings (PPOTorchRLRecipe's values)."""
     return dict(
         PUFFERL_DEFAULTS,
         torch_deterministic=False,

@@ -21,6 +21,8 @@ from ._protocol import PROTOCOL_VERSION
 from ._server import find_server
 from .env import LineFollowEnv
 from .errors import (
+    LineFollowError,
+    MissingDependencyError,
     ProtocolMismatchError,
     ServerBusyError,
     ServerDiedError,
@@ -34,6 +36,8 @@ from .vector import LineFollowVectorEnv
 __all__ = [
     "LineFollowEnv",
     "LineFollowVectorEnv",
+    "LineFollowError",
+    "MissingDependencyError",
     "ProtocolMismatchError",
     "ServerBusyError",
     "ServerDiedError",

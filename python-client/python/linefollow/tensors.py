@@ -14,15 +14,15 @@ from typing import Any
 
 import numpy as np
 
+from .errors import optional_dependency
+
 #: torch dtypes the copy converts to in the same pass (their numpy twins), by name.
 _DTYPES = ("uint8", "float16", "float32", "float64")
 
 
 def _torch() -> Any:
-    try:
+    with optional_dependency("train", "linefollow.tensors"):
         import torch
-    except ImportError as e:
-        raise ImportError(f"linefollow.tensors needs torch (pip install torch): {e}") from None
     return torch
 
 

@@ -12,7 +12,7 @@ runs/bench``.
 A policy is a name (``kz``: ω = k·Z with k = 4·V0/H²; ``section6``: the curvature-adaptive law of
 section 6; ``paper``: the full system of sections 6-8, which drives V and the camera pan too; all
 three replay the server's per-frame reference law, the code of ``sim-server run``;
-``random``; ``zero``), a saved :class:`linefollow.learn.learned.LinearPixelPolicy` (``.npz``), or
+``random``; ``zero``), a saved :class:`linefollow.learn.linear.LinearPixelPolicy` (``.npz``), or
 any
 callable ``policy(obs, info) -> actions`` on batched observations. All run through the same vector
 env.

@@ -1,4 +1,4 @@
-"""Saved policies as contenders: a :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``),
+"""Saved policies as contenders: a :class:`~linefollow.learn.linear.LinearPixelPolicy` (``.npz``),
 an agent of ``python -m linefollow.learn.train`` (``.pt``, with torch: the ``train`` extra) or a
 PPO model (``.zip``, with the ``sb3`` extra). These sit above :mod:`linefollow.learn`, which
 sits above :mod:`linefollow.evaluation`."""
@@ -10,7 +10,7 @@ from typing import Any
 
 from ..evaluation import contenders
 from ..evaluation.contenders import Contender, from_callable
-from ..learn.learned import LinearPixelPolicy
+from ..learn.linear import LinearPixelPolicy
 
 
 def _contender(policy: Any, path: str | Path, name: str | None) -> Contender:
@@ -20,7 +20,7 @@ def _contender(policy: Any, path: str | Path, name: str | None) -> Contender:
 
 
 def from_file(path: str | Path, name: str | None = None) -> Contender:
-    """A saved :class:`~linefollow.learn.learned.LinearPixelPolicy` (``.npz``)."""
+    """A saved :class:`~linefollow.learn.linear.LinearPixelPolicy` (``.npz``)."""
     return _contender(LinearPixelPolicy.load(path), path, name)
 
 
@@ -37,22 +37,23 @@ TORCH_HINT = (
 
 
 def from_sb3_file(path: str | Path, name: str | None = None) -> Contender:
-    """A PPO model saved by :mod:`linefollow.learn.ppo` (``.zip``, its recipe in the ``.json``
+    """A PPO model saved by :mod:`linefollow.learn.ppo_sb3` (``.zip``, its recipe in the ``.json``
     beside it)."""
     try:
-        from ..learn import ppo
+        from ..learn import ppo_sb3
     except ImportError as exc:
         raise ImportError(f"{SB3_HINT} ({exc})") from exc
-    return _contender(ppo.load(path, name), path, name)
+    return _contender(ppo_sb3.load(path, name), path, name)
 
 
 def from_torch_file(path: str | Path, name: str | None = None) -> Contender:
-    """An agent saved by :mod:`linefollow.learn.train` (``.pt``; torch only)."""
+    """An agent saved by :mod:`linefollow.learn.ppo_torchrl` or :mod:`linefollow.learn.dagger`
+    (``.pt``; torch only)."""
     try:
-        from ..learn import torch_agent
+        from ..learn import nets
     except ImportError as exc:
         raise ImportError(f"{TORCH_HINT} ({exc})") from exc
-    return _contender(torch_agent.load(path, name), path, name)
+    return _contender(nets.load(path, name), path, name)
 
 
 def resolve(spec: Any) -> Contender:

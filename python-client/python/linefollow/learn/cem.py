@@ -1,4 +1,4 @@
-"""Training :class:`~linefollow.learn.learned.LinearPixelPolicy` by the cross-entropy method (numpy
+"""Training :class:`~linefollow.learn.linear.LinearPixelPolicy` by the cross-entropy method (numpy
 only).
 
 Each iteration draws ``population`` parameter vectors from a diagonal Gaussian, runs every
@@ -20,11 +20,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from .learned import LinearPixelPolicy, pool
+from .linear import LinearPixelPolicy, pool
+from .tracks import check_track_sets
 
 
 @dataclass(frozen=True)
-class CEMConfig:
+class CEMRecipe:
     """The training budget and set-up (stored in the saved policy)."""
 
     #: Training tracks: none of them is in the benchmark suite (held out: all suite tracks).
@@ -103,7 +104,7 @@ def _returns(
 
 
 def train_cem(
-    config: CEMConfig = CEMConfig(),
+    config: CEMRecipe = CEMRecipe(),
     log: Callable[[str], None] | None = None,
     stamp: dict[str, Any] | None = None,
 ) -> CEMResult:
@@ -111,6 +112,7 @@ def train_cem(
     to the saved policy's metadata (e.g. the benchmark suite version it is meant for)."""
     log = log or (lambda s: print(s, file=sys.stderr))
     c = config
+    check_track_sets(c.tracks)
     rng = np.random.default_rng(c.seed)
     dim = c.rows * c.cols + 1
     mean = np.zeros(dim)
@@ -188,3 +190,20 @@ def train_cem(
     }
     policy = LinearPixelPolicy.from_vector(mean, c.rows, c.cols, meta)
     return CEMResult(policy, history, wall, env_steps)
+
+
+def __getattr__(name: str) -> Any:
+    # the settings' former name, until the shims go (linefollow._deprecated.REMOVED_IN)
+    if name == "CEMConfig":
+        import warnings
+
+        from .._deprecated import REMOVED_IN
+
+        warnings.warn(
+            f"linefollow.learn.cem.CEMConfig is now CEMRecipe; the old name goes in linefollow "
+            f"{REMOVED_IN}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return CEMRecipe
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -8,7 +8,7 @@ section 6's with none of the 128 lost. Every new best of a run is kept in ``chec
 the wall time at which it was written; they are evaluated in the order they were written and the
 first that passes gives the run's time. Nothing here feeds back into training: the suite is a
 test set. ``--held-out`` also runs each run's final ``best.pt`` and section 6 on
-:data:`~linefollow.learn.train_tracks.HELD_OUT_TRACKS` (clean, 8 seeds).
+:data:`~linefollow.learn.tracks.HELD_OUT_TRACKS` (clean, 8 seeds).
 
 It prints a table and writes ``skill.json`` beside the first run.
 """
@@ -24,9 +24,9 @@ from pathlib import Path
 from typing import Any
 
 from ..evaluation import DEFAULT_SUITE, from_callable, section6
-from . import torch_agent
-from .ppo_core import figures
-from .train_tracks import HELD_OUT_TRACKS
+from . import nets
+from .runs import figures
+from .tracks import HELD_OUT_TRACKS
 
 
 def clean_suite() -> Any:
@@ -48,7 +48,7 @@ def time_to_skill(
         raise FileNotFoundError(f"{run}/checkpoints holds no best-*.pt: is it a training run?")
     tried = []
     for ck in checkpoints:
-        ctl = torch_agent.load(ck, "agent")
+        ctl = nets.load(ck, "agent")
         wall = ctl.meta["training"]["validation"]["wall_s"]
         f: dict[str, Any] = dict(figures(from_callable(ctl, "agent"), suite))
         f.update(checkpoint=ck.name, wall_s=wall)
@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         out["section6_held_out"] = ref_h
         out["held_out"] = []
         for run in a.runs:
-            ctl = torch_agent.load(run / "best.pt", "agent")
+            ctl = nets.load(run / "best.pt", "agent")
             f: dict[str, Any] = dict(figures(from_callable(ctl, "agent"), held_out_suite()))
             f["ratio_to_section6"] = f["mean_abs_error_mm"] / ref_h["mean_abs_error_mm"]
             f["run"] = str(run)

@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
-from . import _protocol as P
-from ._session import per_env_seeds
-from .vector import LineFollowVectorEnv
+from .. import _protocol as P
+from .._session import per_env_seeds
+from ..vector import LineFollowVectorEnv
 
 
 class Batch:

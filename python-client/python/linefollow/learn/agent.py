@@ -1,0 +1,385 @@
+"""The agent every learner trains and every saved controller runs: its observation, its
+action-rate limiter and the benchmark controller around a network (numpy only, tested without
+torch).
+
+The agent is a policy network plus a rate limiter. With ``action="target"`` the network proposes
+a target ω in [-1, 1] (× ``max_omega``) and the limiter moves the applied command towards it by at
+most ``max_rate`` per step; with ``action="rate"`` the network's output in [-1, 1] is the change
+of ω itself (× ``max_rate``). Either way the limiter is part of the controller, in training and in
+evaluation alike, so the effort |Δω| is bounded by ``max_rate`` by design (the laws' effort is
+≈ 0.003 rad/s; the default bound is 0.03), except for an episode's first ``start_steps`` commands,
+bounded by ``start_rate`` (the first command is not a change: the env's effort does not count it).
+The environment and its reward are not changed.
+
+Two observations (``features``):
+
+- ``"frames"``: ``stack`` consecutive 80×60 frames and one more channel, a constant plane holding
+  the applied ω (the limiter's state, so the policy is Markov): ``(60, 80, stack + 1) uint8``, for
+  a CNN.
+- ``"rows"``: the image as a band of rows, like the paper's law reads one row: each frame's rows
+  averaged in blocks of ``row_block`` (60 rows → 15), each row's ground taken out
+  (``row_norm``: ``"median"``, minus its median, scaled by 1/64; ``"ramp"``, minus the line
+  through its two halves' medians, so a shadow ramp cancels too, scaled by the frame's contrast),
+  for ``stack`` frames, then the applied ω / max_omega: a flat ``float32`` vector for an MLP,
+  ~20× cheaper to train than the CNN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class RateLimiter:
+    """Applied ω moves towards the policy's target by at most ``max_rate`` rad/s per step.
+
+    ``omega`` is the applied command per env (rad/s); :meth:`reset` sets it (to 0 at an episode
+    start).
+    For the first ``start_steps`` commands of an episode the bound is ``start_rate`` instead: a
+    robot put down at rest on a tight bend needs its ω within a few periods, as the laws give it
+    (``start_rate = inf``, ``start_steps = 1``: the first command is the target itself). The env's
+    effort counts the changes between consecutive applied commands, so the first is not counted.
+    """
+
+    num_envs: int
+    max_omega: float = 2.0
+    max_rate: float = 0.03
+    #: "target": the input is a target ω (× max_omega); "rate": the input is Δω (× max_rate)
+    mode: str = "target"
+    start_steps: int = 0
+    start_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("target", "rate"):
+            raise ValueError(f"action mode must be 'target' or 'rate', got {self.mode!r}")
+        if not (self.max_rate > 0 and np.isfinite(self.max_rate)):
+            raise ValueError(
+                f"max_rate must be a finite number > 0 (rad/s per step), got {self.max_rate!r}"
+            )
+        if not (self.max_omega > 0 and np.isfinite(self.max_omega)):
+            raise ValueError(
+                f"max_omega must be a finite number > 0 (rad/s), got {self.max_omega!r}"
+            )
+        if self.start_steps < 0 or (self.start_steps > 0 and not self.start_rate > 0):
+            raise ValueError(
+                "start_steps must be >= 0 and start_rate > 0 (rad/s per step), got "
+                f"{self.start_steps!r}, {self.start_rate!r}"
+            )
+        self.omega = np.zeros(self.num_envs, dtype=np.float64)
+        #: commands given so far in each env's episode
+        self.age = np.zeros(self.num_envs, dtype=np.int64)
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        if mask is None:
+            self.omega[:] = 0.0
+            self.age[:] = 0
+        else:
+            mask = np.asarray(mask, dtype=bool)
+            self.omega[mask] = 0.0
+            self.age[mask] = 0
+
+    def __call__(self, target: np.ndarray) -> np.ndarray:
+        """Target actions (N, 1) or (N,) in [-1, 1] → the env's actions (N, 1) in [-1, 1]."""
+        a = np.clip(np.asarray(target, dtype=np.float64).reshape(self.num_envs), -1.0, 1.0)
+        if self.mode == "rate":
+            step = a * self.max_rate
+        else:
+            bound = np.where(self.age < self.start_steps, self.start_rate, self.max_rate)
+            step = np.clip(a * self.max_omega - self.omega, -bound, bound)
+        self.age += 1
+        self.omega = np.clip(self.omega + step, -self.max_omega, self.max_omega)
+        return (self.omega / self.max_omega).astype(np.float32).reshape(self.num_envs, 1)
+
+
+class FrameStack:
+    """The agent's observation: the last ``stack`` frames, oldest first, and the ω plane.
+
+    ``frames`` (N, H, W, 1) uint8 in; ``(N, H, W, stack + 1)`` uint8 out. At an episode start
+    (``reset(mask, frames)``) the history is filled with the first frame.
+    """
+
+    def __init__(
+        self, num_envs: int, height: int, width: int, stack: int = 2, max_omega: float = 2.0
+    ) -> None:
+        if stack < 1:
+            raise ValueError(f"stack must be >= 1 frame, got {stack}")
+        self.stack = stack
+        self.max_omega = max_omega
+        self.buf = np.zeros((num_envs, height, width, stack + 1), dtype=np.uint8)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return tuple(self.buf.shape[1:])  # type: ignore[return-value]
+
+    def omega_plane(self, omega: np.ndarray) -> np.ndarray:
+        """ω (rad/s) → grey level: −max_omega → 0, 0 → 127.5, +max_omega → 255."""
+        g = (np.asarray(omega, dtype=np.float64) / self.max_omega + 1.0) * 127.5
+        return np.clip(np.rint(g), 0, 255).astype(np.uint8)
+
+    def reset(
+        self, frames: np.ndarray, omega: np.ndarray, mask: np.ndarray | None = None
+    ) -> np.ndarray:
+        idx = slice(None) if mask is None else np.flatnonzero(mask)
+        f = np.asarray(frames)[idx, ..., 0]
+        self.buf[idx, ..., : self.stack] = f[..., None]
+        self.buf[idx, ..., self.stack] = self.omega_plane(np.asarray(omega)[idx])[:, None, None]
+        return self.buf.copy()
+
+    def _shift_in(self, buf: np.ndarray, frames: np.ndarray) -> None:
+        """Drops the oldest frame of ``buf`` (N, H, W, stack + 1) and appends ``frames`` (N, H, W,
+        1)."""
+        buf[..., : self.stack - 1] = buf[..., 1 : self.stack]
+        buf[..., self.stack - 1] = np.asarray(frames)[..., 0]
+
+    def last_with(self, before: np.ndarray, frame: np.ndarray) -> np.ndarray:
+        """The observation one env would have had after ``before`` (its row of buf) and ``frame``
+        (its ω plane unchanged: the episode's last action is not applied)."""
+        last = before[None].copy()
+        self._shift_in(last, np.asarray(frame)[None])
+        return last[0]
+
+    def push(self, frames: np.ndarray, omega: np.ndarray) -> np.ndarray:
+        self._shift_in(self.buf, frames)
+        self.buf[..., self.stack] = self.omega_plane(omega)[:, None, None]
+        return self.buf.copy()
+
+
+class RowStack:
+    """The ``"rows"`` observation: ``stack`` frames as row bands, oldest first, then ω / max_omega.
+
+    ``frames`` (N, H, W, 1) uint8 in; ``(N, stack · H/row_block · W/col_block + 1)`` float32
+    out. At an episode start (``reset(mask, frames)``) the history is filled with the first frame.
+    ``col_block`` > 1 averages each band's columns in blocks too (a smaller input: the renderer's
+    pixels are area averages, so the line's sub-pixel position survives as grey levels).
+
+    ``row_norm`` says how a band's ground is taken out:
+    - ``"median"``: minus the band's median grey level, / SCALE (a lighting offset cancels);
+    - ``"ramp"``: minus the straight line through the medians of the band's left and right halves
+      (a left-to-right shadow ramp cancels too), then scaled so that the frame's brightest residual
+      is 2 (a lighting gain cancels); a frame whose residuals all stay under SCALE (no line in
+      view: only noise) is divided by SCALE / 2 instead, so noise is never blown up.
+    """
+
+    #: grey levels per unit of the output (the line stands ≈ 100 levels above the ground)
+    SCALE = 64.0
+    ROW_NORMS = ("median", "ramp")
+
+    def __init__(
+        self,
+        num_envs: int,
+        height: int,
+        width: int,
+        stack: int = 2,
+        max_omega: float = 2.0,
+        row_block: int = 4,
+        row_norm: str = "median",
+        col_block: int = 1,
+    ) -> None:
+        if stack < 1:
+            raise ValueError(f"stack must be >= 1 frame, got {stack}")
+        if row_block < 1 or height % row_block:
+            raise ValueError(f"row_block must divide the frame height {height}, got {row_block}")
+        if col_block < 1 or width % col_block:
+            raise ValueError(f"col_block must divide the frame width {width}, got {col_block}")
+        self.col_block = col_block
+        width //= col_block
+        if row_norm not in self.ROW_NORMS:
+            raise ValueError(f"row_norm must be one of {self.ROW_NORMS}, got {row_norm!r}")
+        if row_norm == "ramp" and width < 4:
+            raise ValueError(f"row_norm 'ramp' needs a frame at least 4 pixels wide, got {width}")
+        self.row_norm = row_norm
+        # "ramp": each column's weight on the right half's median, the two medians standing at the
+        # halves' centres, (half − 1)/2 and W − 1 − (half − 1)/2 (fixed per frame size: made once)
+        half = width // 2
+        self._ramp_weight = (np.arange(width, dtype=np.float32) - (half - 1) / 2.0) / (width - half)
+        self.stack, self.max_omega, self.row_block = stack, max_omega, row_block
+        self.rows, self.width = height // row_block, width
+        self.per_frame = self.rows * width
+        self.buf = np.zeros((num_envs, stack * self.per_frame + 1), dtype=np.float32)
+
+    @property
+    def shape(self) -> tuple[int]:
+        return (self.buf.shape[1],)
+
+    def features(self, frames: np.ndarray) -> np.ndarray:
+        """(N, H, W, 1) uint8 → (N, rows · W / col_block) float32: block-averaged rows (and
+        columns, ``col_block`` > 1) with their ground taken out (``row_norm``)."""
+        r = block_mean(np.asarray(frames)[..., 0], self.row_block, self.col_block)
+        n = r.shape[0]
+        if self.row_norm == "median":
+            r -= median_last(r)
+            return (r / self.SCALE).reshape(n, self.per_frame)
+        half = self.width // 2
+        left = median_last(r[..., :half])
+        right = median_last(r[..., self.width - half :])
+        r -= left + (right - left) * self._ramp_weight
+        peak = np.maximum(r.max(axis=(1, 2)), self.SCALE)[:, None, None]
+        return (2.0 * r / peak).reshape(n, self.per_frame)
+
+    def reset(
+        self, frames: np.ndarray, omega: np.ndarray, mask: np.ndarray | None = None
+    ) -> np.ndarray:
+        idx = np.arange(len(self.buf)) if mask is None else np.flatnonzero(mask)
+        f = self.features(np.asarray(frames)[idx])
+        self.buf[idx, :-1] = np.tile(f, (1, self.stack))
+        self.buf[idx, -1] = np.asarray(omega)[idx] / self.max_omega
+        return self.buf.copy()
+
+    def _shift_in(self, buf: np.ndarray, frames: np.ndarray) -> None:
+        """Drops the oldest frame's bands of ``buf`` (N, D) and appends those of ``frames``."""
+        p = self.per_frame
+        buf[:, : (self.stack - 1) * p] = buf[:, p : self.stack * p]
+        buf[:, (self.stack - 1) * p : self.stack * p] = self.features(frames)
+
+    def push(self, frames: np.ndarray, omega: np.ndarray) -> np.ndarray:
+        self._shift_in(self.buf, frames)
+        self.buf[:, -1] = np.asarray(omega) / self.max_omega
+        return self.buf.copy()
+
+    def last_with(self, before: np.ndarray, frame: np.ndarray) -> np.ndarray:
+        """The observation one env would have had after ``before`` (its row of buf) and
+        ``frame``."""
+        out = before[None].copy()
+        self._shift_in(out, np.asarray(frame)[None])
+        return out[0]
+
+
+def block_mean(frames: np.ndarray, row_block: int, col_block: int) -> np.ndarray:
+    """(N, H, W) uint8 → (N, H/row_block, W/col_block) float32 block means, by strided sums (each
+    sum of grey levels is exact in float32, so this is bit-identical to ``mean(axis=(2, 4))`` of
+    the 5-D reshape, and several times faster)."""
+    n, h, w = frames.shape
+    x = frames.reshape(n, h // row_block, row_block, w)
+    r = x[:, :, 0].astype(np.float32)
+    for i in range(1, row_block):
+        r += x[:, :, i]
+    if col_block > 1:
+        c = r[..., 0::col_block].copy()
+        for j in range(1, col_block):
+            c += r[..., j::col_block]
+        r = c
+    r /= np.float32(row_block * col_block)
+    return r
+
+
+def median_last(x: np.ndarray) -> np.ndarray:
+    """``np.median(x, axis=-1, keepdims=True)`` (the same bits) by one partition."""
+    k = x.shape[-1]
+    if k % 2:
+        return np.partition(x, k // 2, axis=-1)[..., k // 2 : k // 2 + 1]
+    p = np.partition(x, (k // 2 - 1, k // 2), axis=-1)
+    return (p[..., k // 2 - 1 : k // 2] + p[..., k // 2 : k // 2 + 1]) / np.float32(2)
+
+
+class AgentState:
+    """Frame stack + rate limiter for N envs: what turns the network into the shipped controller.
+
+    :meth:`observe` after every reset/step (``starts``: envs whose episode just began), then
+    :meth:`act` on the network's targets.
+    """
+
+    def __init__(
+        self,
+        num_envs: int,
+        height: int = 60,
+        width: int = 80,
+        stack: int = 2,
+        max_omega: float = 2.0,
+        max_rate: float = 0.03,
+        features: str = "frames",
+        action: str = "target",
+        row_block: int = 4,
+        start: tuple[int, float] = (0, 0.0),
+        row_norm: str = "median",
+        col_block: int = 1,
+    ) -> None:
+        self.limiter = RateLimiter(num_envs, max_omega, max_rate, action, *start)
+        if features == "frames":
+            self.frames: Any = FrameStack(num_envs, height, width, stack, max_omega)
+        elif features == "rows":
+            self.frames = RowStack(
+                num_envs, height, width, stack, max_omega, row_block, row_norm, col_block
+            )
+        else:
+            raise ValueError(f"features must be 'frames' or 'rows', got {features!r}")
+
+    @classmethod
+    def from_recipe(cls, num_envs: int, recipe: dict[str, Any]) -> AgentState:
+        """The agent of a saved recipe; a key the file lacks takes its original default
+        (``features`` frames, ``action`` target, ``start_*`` no start allowance, ``row_norm``
+        median)."""
+        start = (recipe.get("start_steps", 0), recipe.get("start_rate", 0.0))
+        return cls(
+            num_envs,
+            recipe["env"]["height"],
+            recipe["env"]["width"],
+            recipe["stack"],
+            recipe["max_omega"],
+            recipe["max_rate"],
+            recipe.get("features", "frames"),
+            recipe.get("action", "target"),
+            recipe.get("row_block", 4),
+            start,
+            recipe.get("row_norm", "median"),
+            recipe.get("col_block", 1),
+        )
+
+    def observe(self, frames: np.ndarray, starts: np.ndarray | None = None) -> np.ndarray:
+        out = self.frames.push(frames, self.limiter.omega)
+        if starts is not None and np.any(starts):
+            out = self.restart(frames, starts)
+        return out
+
+    def restart(self, frames: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        """Begins the episodes of ``starts``: an episode that just began has no history, so it is
+        filled with its first frame (``frames``, every env's), and its applied ω is 0."""
+        self.limiter.reset(starts)
+        return self.frames.reset(frames, self.limiter.omega, starts)
+
+    def act(self, targets: np.ndarray) -> np.ndarray:
+        return self.limiter(targets)
+
+
+class RecipeController:
+    """A trained network and the agent of its recipe (:class:`AgentState`: the observation and
+    the rate limit) as a benchmark policy: ``policy(obs (N, H, W, 1), info) -> actions (N, 1)``
+    (320×240 frames are block-averaged to the recipe's 80×60). Subclasses give
+    :meth:`targets`, the network's deterministic output for a batch of observations."""
+
+    def __init__(self, recipe: dict[str, Any], name: str) -> None:
+        self.recipe = recipe
+        self.__name__ = name
+        self.meta: dict[str, Any] = {"recipe": recipe}
+        self._agent: AgentState | None = None
+
+    def targets(self, observations: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        r = self.recipe
+        h, w = r["env"]["height"], r["env"]["width"]
+        if self._agent is None or self._agent.limiter.num_envs != len(obs):
+            self._agent = AgentState.from_recipe(len(obs), r)
+        o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
+        return self._agent.act(self.targets(o))
+
+
+def downsample(obs: np.ndarray, width: int = 80, height: int = 60) -> np.ndarray:
+    """(N, H, W, 1) uint8 → (N, height, width, 1) uint8 by block means (the renderer's pixels are
+    exact area averages, so a 320×240 frame block-averaged is the 80×60 frame up to rounding)."""
+    n, h, w, _ = obs.shape
+    if (h, w) == (height, width):
+        return obs
+    if h % height or w % width:
+        raise ValueError(f"a {w}×{h} frame does not block-average to {width}×{height}")
+    # block_mean: the bits of .mean(axis=(2, 4)) of the 5-D reshape, several times faster
+    means = block_mean(obs[..., 0], h // height, w // width)
+    return np.rint(means, out=means).astype(np.uint8)[..., None]
+
+
+def episode_starts(info: dict[str, Any]) -> np.ndarray:
+    """Envs whose record is the first of an episode (``step == 0``)."""
+    return np.asarray(info["step"]) == 0

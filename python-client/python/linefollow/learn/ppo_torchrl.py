@@ -1,0 +1,553 @@
+"""PPO at the env's speed: one server, many tracks, TorchRL's loss and advantage (needs
+``pip install 'linefollow[train]'``).
+
+    python -m linefollow.learn.train --out runs/train [--max-wall-s 120] [--seed 0] [--device cpu]
+
+(``linefollow.learn.train`` is this module's command alias.) What it does:
+
+- one server of ``num_envs`` robots (:class:`linefollow.adapters.torchrl.LineFollowEnv`, same-step
+  autoreset) runs every training track at once: env i runs ``train_tracks[i % len]``, where
+  ``"random"`` draws a new random track at every reset and the fixed tracks are tight bends both
+  ways (:data:`~linefollow.learn.tracks.TRAIN_TRACKS`), none of them a validation, suite or
+  held-out track;
+- the agent is :class:`~linefollow.learn.agent.AgentState` (row bands of the last 2 frames,
+  columns pooled by ``col_block``, the applied ω, the action-rate limit) and a small tanh MLP
+  (:mod:`~linefollow.learn.nets`); the network proposes a target ω, the limiter applies it;
+- the reward is the env's progress term × max(0, 1 − |e| / 5 cm)
+  (:func:`~linefollow.learn.reward.peaked_reward`), scaled by ``reward_scale``;
+- advantages by TorchRL's :class:`~torchrl.objectives.value.GAE`, the update by its
+  :class:`~torchrl.objectives.ClipPPOLoss` (clipped objective, value loss, entropy bonus), Adam
+  with a learning rate decaying linearly over ``timesteps``;
+- every ``eval_every`` env-steps the deterministic policy runs on
+  :data:`~linefollow.learn.tracks.VALIDATION_TRACKS` (clean, 80×60); the best so far (fewest
+  lost, then lowest mean |e|) is written to ``best.pt``, and a copy of each new best to
+  ``checkpoints/`` with its wall time, from which :mod:`linefollow.learn.skill` measures the
+  time to skill.
+
+It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt`` loads it),
+``curve.json`` and ``curve.png`` (validation figures against env-steps and wall time),
+``summary.json`` (rates, the cost per env-step of the network and of the env) and ``laws.json``
+(section 6 and k·Z on the validation episodes).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import optional_dependency
+
+with optional_dependency("train", "linefollow.learn.ppo_torchrl"):
+    import torch
+    from tensordict import TensorDict
+    from tensordict.nn import TensorDictModule
+    from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
+    from torchrl.objectives import ClipPPOLoss
+    from torchrl.objectives.value import GAE
+
+from ..evaluation import from_callable
+from . import nets, runs
+from .agent import AgentState
+from .reward import peaked_reward
+from .tracks import (
+    TRAIN_TRACKS,
+    TRAINING_ENV,
+    VALIDATION_TRACKS,
+    check_track_sets,
+    validation_suite,
+)
+
+
+@dataclass
+class PPOTorchRLRecipe:
+    """Every setting of a training run (saved with the model)."""
+
+    seed: int = 0
+    #: env-steps of the learning-rate schedule (the run stops there or at ``max_wall_s``)
+    timesteps: int = 3_000_000
+    max_wall_s: float = 0.0
+    #: robots of the one server (the runs behind this choice: docs/training.md)
+    num_envs: int = 256
+    #: env-steps per env per update
+    rollout: int = 32
+    epochs: int = 4
+    minibatch: int = 2048
+    learning_rate: float = 1e-3
+    gamma: float = 0.98
+    gae_lambda: float = 0.95
+    clip_epsilon: float = 0.2
+    entropy_coef: float = 0.0
+    value_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    reward_scale: float = 0.1
+    reward_peak_m: float = 0.05
+    net_arch: tuple[int, ...] = (64, 64)
+    log_std_init: float = -1.5
+    stack: int = 2
+    row_block: int = 4
+    col_block: int = 4
+    row_norm: str = "ramp"
+    features: str = "rows"
+    action: str = "target"
+    max_rate: float = 0.03
+    max_omega: float = 2.0
+    start_steps: int = 1
+    start_rate: float = 4.0
+    train_tracks: tuple[str, ...] = TRAIN_TRACKS
+    eval_every: int = 200_000
+    eval_seeds: int = 2
+    eval_duration_s: float = 20.0
+    #: torch's threads in the update (the server waits while torch computes and vice versa:
+    #: they share cores)
+    torch_threads: int = 2
+    #: torch's threads in the rollout, where the server steps between the policy's small forward
+    #: passes: a second thread, left spinning after each pass, takes a core from the server
+    rollout_threads: int = 1
+    device: str = "cpu"
+    env: dict[str, Any] = field(default_factory=lambda: dict(TRAINING_ENV))
+
+    def __post_init__(self) -> None:
+        positive = (
+            "timesteps",
+            "num_envs",
+            "rollout",
+            "epochs",
+            "minibatch",
+            "eval_every",
+            "eval_seeds",
+            "torch_threads",
+            "rollout_threads",
+        )
+        for name in positive:
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"PPOTorchRLRecipe.{name} must be an integer >= 1, got {v!r}")
+        for name in ("learning_rate", "reward_scale", "reward_peak_m", "max_rate", "max_omega"):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ValueError(f"PPOTorchRLRecipe.{name} must be a finite number > 0, got {v!r}")
+        if not (0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
+            raise ValueError(
+                f"PPOTorchRLRecipe.gamma must be in (0, 1] and gae_lambda in [0, 1], got "
+                f"{self.gamma!r}, {self.gae_lambda!r}"
+            )
+        if self.device not in ("cpu", "cuda"):
+            raise ValueError(
+                f"PPOTorchRLRecipe.device must be 'cpu' or 'cuda', got {self.device!r}"
+            )
+        if not self.net_arch or min(self.net_arch) < 1:
+            raise ValueError(
+                f"PPOTorchRLRecipe.net_arch must be widths >= 1, got {self.net_arch!r}"
+            )
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        for k in ("net_arch", "train_tracks"):
+            d[k] = list(d[k])
+        return d
+
+
+def make_env(recipe: PPOTorchRLRecipe) -> Any:
+    from ..torchrl import LineFollowEnv
+
+    env = dict(recipe.env)
+    env["reward"] = dict(env.get("reward", {}), lateral_weight=0.0)  # the progress term alone
+    # env i runs train_tracks[i % len], "random" entries a new track at every reset
+    return LineFollowEnv(
+        num_envs=recipe.num_envs,
+        track=list(recipe.train_tracks),
+        info_keys=("lateral_error",),
+        **env,
+    )
+
+
+def make_modules(recipe: PPOTorchRLRecipe, device: torch.device) -> tuple[Any, Any, nets.Actor]:
+    """TorchRL's actor (a Gaussian over the target action) and critic over ``"observation"``."""
+    d = nets.input_size(recipe.as_dict())
+    net = nets.Actor(d, recipe.net_arch, recipe.log_std_init).to(device)
+    actor = ProbabilisticActor(
+        TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        distribution_class=IndependentNormal,
+        return_log_prob=True,
+    )
+    critic = ValueOperator(nets.Critic(d, recipe.net_arch).to(device), in_keys=["observation"])
+    return actor, critic, net
+
+
+_HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
+
+
+class Rollouts:
+    """Steps the env with the agent and keeps ``rollout`` steps of every env in preallocated
+    tensors, laid out ``[N, T]`` as TorchRL's value estimators read them."""
+
+    def __init__(self, recipe: PPOTorchRLRecipe, env: Any, device: torch.device) -> None:
+        self.recipe, self.env, self.device = recipe, env, device
+        n, t = recipe.num_envs, recipe.rollout
+        self.agent = AgentState.from_recipe(n, recipe.as_dict())
+        d = self.agent.frames.shape[0]
+        env.set_seed(recipe.seed)
+        root = env.reset()
+        self.obs = self.agent.observe(root["pixels"].numpy(), np.ones(n, dtype=bool))
+        self.observation = torch.zeros(n, t, d)
+        self.next_observation = torch.zeros(n, t, d)
+        self.action = torch.zeros(n, t, 1)
+        self.log_prob = torch.zeros(n, t)
+        self.reward = torch.zeros(n, t, 1)
+        self.done = torch.zeros(n, t, 1, dtype=torch.bool)
+        self.terminated = torch.zeros(n, t, 1, dtype=torch.bool)
+        # numpy views of the same memory: the loop writes through them (no tensor indexing)
+        self._np = {
+            k: getattr(self, k).numpy()
+            for k in ("observation", "next_observation", "action", "log_prob", "reward")
+        }
+        self._step_td = TensorDict({"action": torch.zeros(n, 1)}, batch_size=[n])
+        self.episode_return = np.zeros(n)
+        #: returns of the episodes finished since the last validation
+        self.finished: list[float] = []
+        #: seconds spent in the env's step (the server and the adapter)
+        self.env_s = 0.0
+
+    def collect(self, net: nets.Actor) -> TensorDict:
+        """``rollout`` steps of every env, the actions sampled from ``net``'s Gaussian (the
+        distribution of the TorchRL actor that the loss reads: an independent normal, so the
+        log-probability is the one :class:`~torchrl.objectives.ClipPPOLoss` computes)."""
+        r = self.recipe
+        n = r.num_envs
+        torch.set_num_threads(r.rollout_threads)
+        try:
+            for t in range(r.rollout):
+                self._step(net, t)
+        finally:
+            torch.set_num_threads(r.torch_threads)
+        return TensorDict(
+            {
+                "observation": self.observation,
+                "action": self.action,
+                "action_log_prob": self.log_prob,
+                "next": TensorDict(
+                    {
+                        "observation": self.next_observation,
+                        "reward": self.reward,
+                        "done": self.done,
+                        "terminated": self.terminated,
+                    },
+                    batch_size=[n, r.rollout],
+                ),
+            },
+            batch_size=[n, r.rollout],
+        )
+
+    def _step(self, net: nets.Actor, t: int) -> None:
+        """Step ``t`` of the rollout: act on ``self.obs``, step the env, store the transition."""
+        r, env, a = self.recipe, self.env, self._np
+        step_td = self._step_td
+        obs = self.obs
+        a["observation"][:, t] = obs
+        # the network called directly: a TensorDict actor's per-call overhead, 32 calls of
+        # 256 rows per rollout, cost more than its arithmetic
+        with torch.no_grad():
+            loc, scale = net(torch.from_numpy(obs).to(self.device))
+            noise = torch.randn_like(loc)
+            action = loc + scale * noise
+            # the normal's log-density at loc + scale · noise, in closed form
+            log_prob = (-0.5 * noise.square() - scale.log() - _HALF_LOG_2PI).sum(-1)
+        target = action.cpu().numpy()
+        a["action"][:, t] = target
+        a["log_prob"][:, t] = log_prob.cpu().numpy()
+        step_td.set("action", torch.from_numpy(self.agent.act(target)))
+        t0 = time.perf_counter()
+        stepped, root = env.step_and_maybe_reset(step_td)
+        self.env_s += time.perf_counter() - t0
+        nxt = stepped["next"]
+        done_t = nxt["done"]
+        reward = peaked_reward(
+            nxt["reward"].numpy()[:, 0], nxt["lateral_error"].numpy()[:, 0], r.reward_peak_m
+        )
+        # the next observation: the step's frame pushed in (an ended episode's last frame)
+        next_obs = self.agent.observe(nxt["pixels"].numpy())
+        a["next_observation"][:, t] = next_obs
+        a["reward"][:, t, 0] = reward * r.reward_scale
+        self.done[:, t] = done_t
+        self.terminated[:, t] = nxt["terminated"]
+        self.episode_return += reward
+        done = done_t.numpy()[:, 0]
+        if done.any():
+            self.finished += list(self.episode_return[done])
+            self.episode_return[done] = 0.0
+            # the new episodes' first frames (the server reset them inside the step)
+            next_obs = self.agent.restart(root["pixels"].numpy(), done)
+        self.obs = next_obs
+
+
+def state_values(critic: torch.nn.Module, data: TensorDict) -> None:
+    """Writes ``"state_value"`` and ``("next", "state_value")`` of a ``[N, T]`` rollout for
+    :class:`~torchrl.objectives.value.GAE`, calling the critic once per observation: a step's next
+    observation is the following step's observation, except where the episode ended (the ended
+    episode's last frame) and at the rollout's last step, the only rows evaluated twice."""
+    obs = data["observation"]
+    nxt = data["next", "observation"]
+    value = critic(obs)
+    next_value = torch.empty_like(value)
+    next_value[:, :-1] = value[:, 1:]
+    own = data["next", "done"][..., 0].clone()
+    own[:, -1] = True
+    next_value[own] = critic(nxt[own])
+    data.set("state_value", value)
+    data.set(("next", "state_value"), next_value)
+
+
+def compute_cost(
+    recipe: PPOTorchRLRecipe, device: torch.device, repeats: int = 3
+) -> dict[str, float]:
+    """The network's cost per env-step, measured alone on random inputs: the rollout's forward
+    pass (actor + critic, batch ``num_envs``) and the update (``epochs`` passes of forward and
+    backward over minibatches), in µs per env-step. Their sum bounds the training rate."""
+    actor, critic, net = make_modules(recipe, device)
+    loss = ClipPPOLoss(actor, critic, clip_epsilon=recipe.clip_epsilon, normalize_advantage=True)
+    loss.set_keys(sample_log_prob="action_log_prob")
+    opt = torch.optim.Adam(loss.parameters(), lr=1e-4)
+    n, t = recipe.num_envs, recipe.rollout
+    d = nets.input_size(recipe.as_dict())
+    obs = torch.randn(n, d, device=device)
+    fwd = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        with torch.no_grad():
+            for _ in range(t):
+                net(obs)
+                critic.module(obs)
+        _sync(device)
+        fwd.append((time.perf_counter() - t0) / (n * t))
+    batch = TensorDict(
+        {
+            "observation": torch.randn(recipe.minibatch, d, device=device),
+            "action": torch.randn(recipe.minibatch, 1, device=device) * 0.1,
+            "action_log_prob": torch.zeros(recipe.minibatch, device=device),
+            "advantage": torch.randn(recipe.minibatch, 1, device=device),
+            "value_target": torch.randn(recipe.minibatch, 1, device=device),
+        },
+        batch_size=[recipe.minibatch],
+    )
+    upd = []
+    steps = max(1, recipe.epochs * n * t // recipe.minibatch)
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            out = loss(batch)
+            total = out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", 0.0)
+            opt.zero_grad()
+            total.backward()
+            opt.step()
+        _sync(device)
+        upd.append((time.perf_counter() - t0) / (n * t))
+    f, u = 1e6 * min(fwd), 1e6 * min(upd)
+    return {"forward_us": f, "update_us": u, "bound_steps_per_s": 1e6 / (f + u)}
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+
+
+class Trainer:
+    """One run: the networks, TorchRL's loss and advantage, and the :class:`~.runs.Run` that
+    keeps the validation curve and the best model."""
+
+    def __init__(self, recipe: PPOTorchRLRecipe, run: runs.Run) -> None:
+        self.recipe, self.runlog = recipe, run
+        self.out = run.out
+        check_track_sets(recipe.train_tracks)
+        if recipe.device == "cuda" and not torch.cuda.is_available():
+            raise RuntimeError("--device cuda: torch sees no CUDA device here")
+        self.device = torch.device(recipe.device)
+        torch.manual_seed(recipe.seed)
+        torch.set_num_threads(recipe.torch_threads)
+        self.actor, self.critic, self.net = make_modules(recipe, self.device)
+        self.critic_net = self.critic.module
+        self.loss = ClipPPOLoss(
+            self.actor,
+            self.critic,
+            clip_epsilon=recipe.clip_epsilon,
+            entropy_coeff=recipe.entropy_coef,
+            critic_coeff=recipe.value_coef,
+            normalize_advantage=True,
+        )
+        self.loss.set_keys(sample_log_prob="action_log_prob")
+        # the values come from state_values (each observation once), not from the estimator
+        self.gae = GAE(
+            gamma=recipe.gamma,
+            lmbda=recipe.gae_lambda,
+            value_network=None,
+            average_gae=False,
+        )
+        self.opt = torch.optim.Adam(self.loss.parameters(), lr=recipe.learning_rate)
+        e = recipe.env
+        self.suite = validation_suite(
+            recipe.eval_seeds, ("clean",), e["width"], e["height"], recipe.eval_duration_s
+        )
+        self.env_steps = 0
+        self.update_s = 0.0
+        #: the packages of this run, saved with every checkpoint
+        self.versions = runs.versions("torch", "torchrl")
+
+    def run(self) -> dict[str, Any]:
+        r, run = self.recipe, self.runlog
+        (self.out / "checkpoints").mkdir(parents=True, exist_ok=True)
+        env = make_env(r)
+        try:
+            rollouts = Rollouts(r, env, self.device)
+            next_eval = r.eval_every
+            while self.env_steps < r.timesteps:
+                if r.max_wall_s and run.elapsed() > r.max_wall_s:
+                    break
+                frac = 1.0 - self.env_steps / r.timesteps
+                for g in self.opt.param_groups:
+                    g["lr"] = r.learning_rate * frac
+                data = rollouts.collect(self.net)
+                self.env_steps += r.num_envs * r.rollout
+                t0 = time.perf_counter()
+                self.update(data)
+                self.update_s += time.perf_counter() - t0
+                if self.env_steps >= next_eval:
+                    next_eval += r.eval_every
+                    self.validate(run.elapsed(), rollouts)
+            if run.needs_last_point(self.env_steps):
+                self.validate(run.elapsed(), rollouts)
+            env_s = rollouts.env_s
+        finally:
+            env.close()
+        return run.rates(self.env_steps, env_s, self.update_s)
+
+    def update(self, data: TensorDict) -> None:
+        r = self.recipe
+        dev = self.device
+        data = data.to(dev) if dev.type != "cpu" else data
+        with torch.no_grad():
+            state_values(self.critic_net, data)
+            self.gae(data)
+        # only what the loss reads: each minibatch is a gather, and the next observations and
+        # values would double its bytes
+        keys = ("observation", "action", "action_log_prob", "advantage", "value_target")
+        flat = data.select(*keys).reshape(-1)
+        n = flat.shape[0]
+        for _ in range(r.epochs):
+            # one gather per epoch; the minibatches are then slices of it (views, no copies)
+            shuffled = flat[torch.randperm(n, device=dev)]
+            for i in range(0, n, r.minibatch):
+                mb = shuffled[i : i + r.minibatch]
+                out = self.loss(mb)
+                total = out["loss_objective"] + out["loss_critic"]
+                if "loss_entropy" in out.keys():
+                    total = total + out["loss_entropy"]
+                self.opt.zero_grad()
+                total.backward()
+                torch.nn.utils.clip_grad_norm_(self.loss.parameters(), r.max_grad_norm)
+                self.opt.step()
+
+    def controller(self) -> nets.TorchController:
+        actor = nets.Actor(nets.input_size(self.recipe.as_dict()), self.recipe.net_arch)
+        actor.load_state_dict({k: v.cpu() for k, v in self.net.state_dict().items()})
+        return nets.TorchController(actor, self.recipe.as_dict())
+
+    def validate(self, wall_s: float, rollouts: Rollouts) -> None:
+        figs: dict[str, Any] = dict(
+            runs.figures(from_callable(self.controller(), "agent"), self.suite)
+        )
+        returns = rollouts.finished[-200:]
+        rollouts.finished = []
+        figs.update(
+            env_steps=self.env_steps,
+            wall_s=round(wall_s, 1),
+            train_return=round(float(np.mean(returns)), 2) if returns else None,
+        )
+        meta = {"validation": figs, "validation_tracks": list(VALIDATION_TRACKS)}
+        meta["versions"] = self.versions
+        if self.runlog.point(figs):
+            nets.save_best(self.out, self.net, self.recipe.as_dict(), meta, self.env_steps)
+
+
+def train(
+    out: str | Path,
+    recipe: PPOTorchRLRecipe | None = None,
+    log: Any = None,
+    started: float | None = None,
+) -> dict[str, Any]:
+    """Trains one agent under ``out`` (see the module's docstring for what it writes). Wall times
+    (and ``max_wall_s``) count from ``started`` (a ``time.perf_counter()``; default: now)."""
+    recipe = recipe or PPOTorchRLRecipe()
+    run = runs.Run(out, log, started)
+    trainer = Trainer(recipe, run)
+    cost = compute_cost(recipe, trainer.device)
+    run.write("laws.json", runs.law_figures(trainer.suite))
+    run.say(
+        f"network {list(recipe.net_arch)} on {nets.input_size(recipe.as_dict())} inputs:"
+        f" forward {cost['forward_us']:.1f} µs + update {cost['update_us']:.1f} µs per env-step"
+        f" (bound {cost['bound_steps_per_s']:,.0f} env-steps/s)"
+    )
+    summary = trainer.run()
+    summary["network"] = cost
+    env_us = 1e6 * summary["env_share"] * summary["wall_s"] / max(1, summary["env_steps"])
+    summary["env_us_per_step"] = round(env_us, 2)
+    summary["recipe"] = recipe.as_dict()
+    run.write("summary.json", summary)
+    runs.plot_curve(run.out)
+    run.say(
+        f"trained {summary['env_steps']:,} env-steps in {summary['wall_s']} s"
+        f" ({summary['train_steps_per_s']:,} env-steps/s; env {env_us:.1f} µs per env-step,"
+        f" {100 * summary['env_share']:.0f}% of the wall time); best {summary['best']}"
+    )
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    prog = "python -m linefollow.learn.train"
+    p = runs.parser(
+        prog,
+        "Train a PPO line follower on one server of many tracks (TorchRL's ClipPPOLoss and GAE)."
+        " Writes DIR/best.pt, curve.json, curve.png and summary.json.",
+        max_wall_s=0.0,
+    )
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    p.add_argument("--timesteps", type=int, default=PPOTorchRLRecipe.timesteps)
+    p.add_argument("--num-envs", type=int, default=PPOTorchRLRecipe.num_envs)
+    p.add_argument(
+        "--net-arch",
+        default=",".join(map(str, PPOTorchRLRecipe.net_arch)),
+        help="hidden layer widths, comma-separated",
+    )
+    p.add_argument("--col-block", type=int, default=PPOTorchRLRecipe.col_block)
+    p.add_argument("--eval-every", type=int, default=PPOTorchRLRecipe.eval_every)
+    a = runs.parse(p, argv, wall_may_be_0=True)
+    try:
+        arch = tuple(int(x) for x in a.net_arch.split(",") if x)
+    except ValueError:
+        p.error(f"--net-arch must be comma-separated integers, got {a.net_arch!r}")
+    return runs.command(
+        prog,
+        lambda: train(
+            a.out,
+            PPOTorchRLRecipe(
+                seed=a.seed,
+                max_wall_s=a.max_wall_s,
+                device=a.device,
+                timesteps=a.timesteps,
+                num_envs=a.num_envs,
+                net_arch=arch,
+                col_block=a.col_block,
+                eval_every=a.eval_every,
+            ),
+            started=runs.process_started(),
+        ),
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())

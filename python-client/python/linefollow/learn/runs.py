@@ -1,0 +1,209 @@
+"""The run harness every learner shares: the validation figures, the curve with the best model
+kept on validation, the summary, the versions, the curve's picture and the command-line wrapper.
+
+A learner makes a :class:`Run` for its folder and calls :meth:`Run.point` once per validation:
+that one call appends the point to ``curve.json``, logs it and says whether it is the new best
+(fewest lost, then the lowest mean |e|), which the learner then saves in its own format. A
+logger added later plugs in there. numpy only: torch is imported by the learners, not here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def summarize(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """Mean |e| (mm), episodes lost, effort (rad/s per step) over benchmark rows."""
+    return {
+        "mean_abs_error_mm": 1000.0 * float(np.mean([r["mean_abs_error_m"] for r in rows])),
+        "lost": int(sum(r["lost_at_s"] is not None for r in rows)),
+        "episodes": len(rows),
+        "effort": float(np.mean([r["effort"] for r in rows])),
+    }
+
+
+def figures(contender: Any, suite: Any) -> dict[str, float]:
+    """:func:`summarize` of one contender (a contender, a law's name or a callable) on ``suite``."""
+    from ..evaluation import run_suite
+
+    return summarize(run_suite([contender], suite, progress=False, keep_traces=False).rows)
+
+
+def law_figures(suite: Any) -> dict[str, dict[str, float]]:
+    """k·Z's and section 6's figures on ``suite`` (the learning curves' reference lines)."""
+    from ..evaluation import kz, run_suite, section6
+
+    res = run_suite([kz(), section6()], suite, progress=False, keep_traces=False)
+    return {
+        name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")
+    }
+
+
+def figures_by_condition(controller: Any, suite: Any) -> dict[str, dict[str, float]]:
+    """:func:`summarize` of a controller (a callable or a law's name) on ``suite``, per
+    condition."""
+    from ..evaluation import from_callable, run_suite
+
+    contender = controller if isinstance(controller, str) else from_callable(controller, "agent")
+    rows = run_suite([contender], suite, progress=False, keep_traces=False).rows
+    return {
+        c.name: summarize([r for r in rows if r["condition"] == c.name]) for c in suite.conditions
+    }
+
+
+class Run:
+    """One training run: its folder ``out`` (created), its log (default: stdout), the clock its
+    wall times count from (``started``, a ``time.perf_counter()``; default: now), the validation
+    curve and the best point so far."""
+
+    def __init__(self, out: str | Path, log: Any = None, started: float | None = None) -> None:
+        self.out = Path(out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.log = log or sys.stdout
+        self.started = time.perf_counter() if started is None else started
+        self.curve: list[dict[str, Any]] = []
+        #: (lost, mean |e| in mm) of the best point so far
+        self.best: tuple[int, float] | None = None
+
+    def elapsed(self) -> float:
+        """Seconds since ``started``."""
+        return time.perf_counter() - self.started
+
+    def point(self, figs: dict[str, Any], line: str | None = None) -> bool:
+        """Records one validation point: appends ``figs`` to the curve, rewrites ``curve.json``,
+        logs ``line`` (default: the point and the best as JSON) and returns whether it is the
+        new best (fewest ``lost``, then the lowest ``mean_abs_error_mm``)."""
+        self.curve.append(figs)
+        key = (figs["lost"], figs["mean_abs_error_mm"])
+        is_best = self.best is None or key < self.best
+        if is_best:
+            self.best = key
+        (self.out / "curve.json").write_text(json.dumps(self.curve, indent=1))
+        if line is None:
+            line = json.dumps({"eval": figs, "best": self.best})
+        print(line, file=self.log, flush=True)
+        return is_best
+
+    def needs_last_point(self, env_steps: int) -> bool:
+        """Whether the run ends with steps no validation has seen (then it validates once more)."""
+        return not self.curve or self.curve[-1]["env_steps"] < env_steps
+
+    def rates(self, env_steps: int, env_s: float, update_s: float) -> dict[str, Any]:
+        """The summary's common part: wall time, env-steps, their rate, the shares of the wall
+        time spent in the envs and in the updates, the best point and the curve."""
+        wall = self.elapsed()
+        return {
+            "wall_s": round(wall, 1),
+            "env_steps": env_steps,
+            "train_steps_per_s": round(env_steps / wall),
+            "env_share": round(env_s / wall, 3),
+            "update_share": round(update_s / wall, 3),
+            "best": self.best,
+            "curve": self.curve,
+        }
+
+    def write(self, name: str, data: Any) -> Path:
+        """Writes ``data`` as JSON to ``out/name``."""
+        path = self.out / name
+        path.write_text(json.dumps(data, indent=1))
+        return path
+
+    def say(self, text: str) -> None:
+        print(text, file=self.log, flush=True)
+
+
+def versions(*modules: str) -> dict[str, str]:
+    """linefollow's version and each named module's ``__version__`` (saved with every model)."""
+    from .. import __version__
+
+    out = {"linefollow": __version__}
+    out.update({m: importlib.import_module(m).__version__ for m in modules})
+    return out
+
+
+def plot_curve(out: Path) -> Path | None:
+    """``out/curve.png``: the validation mean |e| (with the laws of ``laws.json``) and the lost
+    episodes against the training wall time; None without matplotlib (the ``bench`` extra)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    curve = json.loads((out / "curve.json").read_text())
+    laws = json.loads((out / "laws.json").read_text()) if (out / "laws.json").is_file() else {}
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
+    t = [c["wall_s"] for c in curve]
+    ax[0].plot(t, [c["mean_abs_error_mm"] for c in curve], "o-", label="agent")
+    for name, f in laws.items():
+        ax[0].axhline(f["mean_abs_error_mm"], ls="--", color="grey" if name == "kz" else "k")
+        ax[0].annotate(name, (t[0] if t else 0, f["mean_abs_error_mm"]))
+    ax[0].set(xlabel="training wall time (s)", ylabel="validation mean |e| (mm)", yscale="log")
+    ax[1].plot(t, [c["lost"] for c in curve], "o-")
+    ax[1].set(
+        xlabel="training wall time (s)", ylabel=f"validation lost (of {curve[0]['episodes']})"
+    )
+    fig.tight_layout()
+    path = out / "curve.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def process_started() -> float:
+    """This process's start as a ``time.perf_counter()`` value (Linux: ``/proc``), so that wall
+    times count from the command, the interpreter's start and the imports of torch included."""
+    with open("/proc/self/stat") as f:
+        after_name = f.read().rsplit(")", 1)[1].split()
+    start_ticks = int(after_name[19])  # field 22 of proc(5): starttime, in clock ticks after boot
+    with open("/proc/uptime") as f:
+        uptime = float(f.read().split()[0])
+    return time.perf_counter() - (uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
+
+
+def parser(prog: str, description: str, max_wall_s: float) -> argparse.ArgumentParser:
+    """A learner's command line with the arguments every learner has: ``--out``,
+    ``--max-wall-s`` (default ``max_wall_s``) and ``--seed``."""
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    p.add_argument("--out", required=True, help="the run's folder")
+    p.add_argument(
+        "--max-wall-s", type=float, default=max_wall_s, help="stop after S seconds of wall time"
+    )
+    p.add_argument("--seed", type=int, default=0)
+    return p
+
+
+def parse(p: argparse.ArgumentParser, argv: list[str] | None, wall_may_be_0: bool) -> Any:
+    """Parses ``argv``; exits with the parser's usage error on a negative seed, or a wall time
+    that is not finite, negative, or 0 where ``wall_may_be_0`` is false."""
+    a = p.parse_args(argv)
+    if a.seed < 0:
+        p.error(f"--seed must be >= 0, got {a.seed}")
+    if wall_may_be_0 and not (a.max_wall_s >= 0 and math.isfinite(a.max_wall_s)):
+        p.error(f"--max-wall-s must be a finite number >= 0, got {a.max_wall_s}")
+    if not wall_may_be_0 and not (a.max_wall_s > 0 and math.isfinite(a.max_wall_s)):
+        p.error(f"--max-wall-s must be a finite number > 0, got {a.max_wall_s}")
+    return a
+
+
+def command(prog: str, run: Callable[[], object]) -> int:
+    """Runs a learner's command: 0 when it ends, 2 with the message on stderr when its settings
+    are refused (ValueError) or it cannot run here (RuntimeError)."""
+    try:
+        run()
+    except (ValueError, RuntimeError) as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
+    return 0
