@@ -1,7 +1,15 @@
-"""The package's layers: evaluation below learn below benchmark, and no import upwards.
+"""The package's layers and no import upwards, bottom to top:
+
+1. the env (the modules at the package's top: env, vector, the client, the server, config ...);
+2. ``adapters/`` (the env handed to RL libraries) and ``evaluation/`` (suites, contenders);
+3. ``learn/``: its shared modules (agent, tracks, runs, reward, nets, recipes, linear), then the
+   learners (cem, ppo_sb3, ppo_torchrl, dagger), none importing another, then the tools that use
+   the learners (commands, skill);
+4. ``benchmark/``.
 
 Read from the source (every import statement, at module level or inside a function), so the
-modules that need torch are checked too, and at run time for the ones that import without it."""
+modules that need torch are checked too, and at run time for the ones that import without it.
+The shims of the old paths (``linefollow._deprecated.MOVED``) are imported by nothing here."""
 
 import ast
 import subprocess
@@ -9,6 +17,8 @@ import sys
 from pathlib import Path
 
 import linefollow
+import pytest
+from linefollow._deprecated import MOVED
 
 PACKAGE = Path(linefollow.__file__).resolve().parent
 
@@ -33,21 +43,80 @@ def imported_modules(root: Path, path: Path) -> set[str]:
     return {n for n in names if n == "linefollow" or n.startswith("linefollow.")}
 
 
+#: the learners: each is its algorithm plus calls into the shared modules
+LEARNERS = ("cem", "ppo_sb3", "ppo_torchrl", "dagger")
+#: what uses the learners (learn's top)
+LEARNER_TOOLS = ("commands", "skill")
+#: what the learners share
+SHARED = ("agent", "tracks", "runs", "reward", "nets", "recipes", "linear")
+SHIMS = {name.rsplit(".", 1)[1] for name in MOVED if name.startswith("linefollow.learn.")}
+
+
+def module_files(layer: str, root: Path = PACKAGE) -> list[Path]:
+    """The layer's modules: a folder's ``*.py``, or ``""`` for the package's own top level."""
+    return sorted((root / layer).glob("*.py") if layer else root.glob("*.py"))
+
+
 def upward_imports(layer: str, forbidden: tuple[str, ...], root: Path = PACKAGE) -> list[str]:
     found = []
-    for path in sorted((root / layer).glob("*.py")):
+    for path in module_files(layer, root):
         for name in sorted(imported_modules(root, path)):
             if any(name == f or name.startswith(f + ".") for f in forbidden):
                 found.append(f"{path.name} imports {name}")
     return found
 
 
+def imports_of(path: Path, forbidden: tuple[str, ...]) -> list[str]:
+    return sorted(
+        n
+        for n in imported_modules(PACKAGE, path)
+        if any(n == f or n.startswith(f + ".") for f in forbidden)
+    )
+
+
 def test_learn_never_imports_the_benchmark():
     assert upward_imports("learn", ("linefollow.benchmark",)) == []
 
 
-def test_evaluation_imports_neither_learn_nor_the_benchmark():
-    assert upward_imports("evaluation", ("linefollow.learn", "linefollow.benchmark")) == []
+def test_evaluation_imports_neither_adapters_learn_nor_the_benchmark():
+    above = ("linefollow.adapters", "linefollow.learn", "linefollow.benchmark")
+    assert upward_imports("evaluation", above) == []
+
+
+def test_the_adapters_import_neither_evaluation_learn_nor_the_benchmark():
+    above = ("linefollow.evaluation", "linefollow.learn", "linefollow.benchmark")
+    assert upward_imports("adapters", above) == []
+
+
+def test_the_env_layer_imports_no_layer_above_it():
+    above = ("linefollow.adapters", "linefollow.evaluation", "linefollow.learn")
+    assert upward_imports("", (*above, "linefollow.benchmark")) == []
+
+
+@pytest.mark.parametrize("learner", LEARNERS)
+def test_no_learner_imports_another_learner_or_the_tools_above_them(learner):
+    others = tuple(f"linefollow.learn.{m}" for m in (*LEARNERS, *LEARNER_TOOLS) if m != learner)
+    assert imports_of(PACKAGE / "learn" / f"{learner}.py", others) == []
+
+
+@pytest.mark.parametrize("shared", SHARED)
+def test_the_shared_learn_modules_import_no_learner(shared):
+    above = tuple(f"linefollow.learn.{m}" for m in (*LEARNERS, *LEARNER_TOOLS))
+    assert imports_of(PACKAGE / "learn" / f"{shared}.py", above) == []
+
+
+def test_every_learn_module_is_placed_in_a_layer():
+    modules = {p.stem for p in module_files("learn")} - {"__init__"}
+    assert modules == set(LEARNERS) | set(LEARNER_TOOLS) | set(SHARED) | SHIMS
+
+
+def test_nothing_in_the_package_imports_an_old_path():
+    found = [
+        f"{path.relative_to(PACKAGE)} imports {name}"
+        for path in sorted(PACKAGE.rglob("*.py"))
+        for name in imports_of(path, tuple(MOVED))
+    ]
+    assert found == []
 
 
 def test_the_import_scan_sees_relative_imports_inside_functions(tmp_path):
@@ -62,12 +131,16 @@ def test_the_import_scan_sees_relative_imports_inside_functions(tmp_path):
     ]
 
 
-def test_importing_the_torch_free_learners_loads_no_benchmark_module():
+def test_importing_the_torch_free_modules_loads_no_benchmark_module_and_no_torch():
     code = (
         "import sys\n"
-        "import linefollow.learn.cem, linefollow.learn.linear, linefollow.learn.ppo_core\n"
-        "import linefollow.evaluation\n"
-        "print(sorted(m for m in sys.modules if m.startswith('linefollow.benchmark')))\n"
+        "import linefollow.learn.cem, linefollow.learn.linear, linefollow.learn.agent\n"
+        "import linefollow.learn.tracks, linefollow.learn.runs, linefollow.learn.recipes\n"
+        "import linefollow.learn.reward, linefollow.learn.commands\n"
+        "import linefollow.adapters._batch, linefollow.adapters._sb3_steps\n"
+        "import linefollow.adapters._rllib_env, linefollow.evaluation\n"
+        "print(sorted(m for m in sys.modules if m.startswith('linefollow.benchmark')"
+        " or m.split('.')[0] in ('torch', 'torchrl', 'stable_baselines3', 'ray')))\n"
     )
     out = subprocess.run(
         [sys.executable, "-c", code],

@@ -33,6 +33,19 @@ import numpy as np
 
 
 @dataclass
+class AgentSettings:
+    """The agent's settings in every learner's recipe: the frames it stacks and its rate limit
+    (:class:`RateLimiter`: ``max_omega``, ``max_rate``, and ``start_rate`` for an episode's first
+    ``start_steps`` commands, so a robot put down on a tight bend turns at once)."""
+
+    stack: int = 2
+    max_rate: float = 0.03
+    max_omega: float = 2.0
+    start_steps: int = 1
+    start_rate: float = 4.0
+
+
+@dataclass
 class RateLimiter:
     """Applied ω moves towards the policy's target by at most ``max_rate`` rad/s per step.
 

@@ -21,39 +21,8 @@ import gymnasium as gym
 import numpy as np
 
 from .linear import LinearPixelPolicy, pool
+from .recipes import CEMRecipe
 from .tracks import check_track_sets
-
-
-@dataclass(frozen=True)
-class CEMRecipe:
-    """The training budget and set-up (stored in the saved policy)."""
-
-    #: Training tracks: none of them is in the benchmark suite (held out: all suite tracks).
-    tracks: tuple[str, ...] = (
-        "random:seed=1000",
-        "random:seed=1001",
-        "circle:radius=0.5,clockwise=true",
-    )
-    iterations: int = 20
-    population: int = 24
-    elite: int = 6
-    episodes_per_track: int = 2
-    episode_steps: int = 375
-    #: Penalty per unit of |Δaction| between steps (smooth steering generalises better).
-    effort_weight: float = 0.5
-    #: The env's ``lateral_weight`` while training: (e / 0.25 m)² per step is tiny at the default 1,
-    #: so the learner would ignore a 4 cm error; 20 makes it cost 0.5 per step.
-    lateral_weight: float = 20.0
-    init_std: float = 1.0
-    min_std: float = 0.05
-    rows: int = 3
-    cols: int = 16
-    width: int = 80
-    height: int = 60
-    max_omega: float = 2.0
-    lateral_std_m: float = 0.02
-    heading_std_rad: float = 0.1
-    seed: int = 0
 
 
 @dataclass
@@ -104,14 +73,15 @@ def _returns(
 
 
 def train_cem(
-    config: CEMRecipe = CEMRecipe(),
+    config: CEMRecipe | None = None,
     log: Callable[[str], None] | None = None,
     stamp: dict[str, Any] | None = None,
 ) -> CEMResult:
     """Trains a linear pixel policy; returns it with the per-iteration history. ``stamp`` is added
-    to the saved policy's metadata (e.g. the benchmark suite version it is meant for)."""
+    to the saved policy's metadata (e.g. the benchmark suite version it is meant for); ``config``
+    defaults to :class:`~linefollow.learn.recipes.CEMRecipe`'s defaults."""
     log = log or (lambda s: print(s, file=sys.stderr))
-    c = config
+    c = config or CEMRecipe()
     check_track_sets(c.tracks)
     rng = np.random.default_rng(c.seed)
     dim = c.rows * c.cols + 1

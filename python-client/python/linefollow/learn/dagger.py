@@ -34,113 +34,25 @@ wall time, the versions, the network's inference cost per frame at batch 1 and 2
 
 from __future__ import annotations
 
-import math
-import sys
 import time
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import optional_dependency
+from .recipes import DAggerRecipe
 
 with optional_dependency("train", "linefollow.learn.dagger"):
     import torch
 
-from ..evaluation.suite import CONDITIONS
 from . import nets, runs
 from .agent import AgentState
 from .runs import figures_by_condition
-from .tracks import TRAIN_TRACKS, TRAINING_ENV, check_track_sets, validation_suite
+from .tracks import check_track_sets, validation_suite
 
 #: The teacher: section 6 reading the true line (the server serves its ω per frame).
 TEACHER: dict[str, Any] = {"reference_law": "section6", "reference_perception": "exact"}
-
-
-@dataclass
-class DAggerRecipe:
-    """Every setting of a run (saved with the model)."""
-
-    seed: int = 0
-    max_wall_s: float = 1800.0
-    #: env-steps at most (the run stops there or at ``max_wall_s``)
-    timesteps: int = 5_000_000
-    #: robots per server (two servers: the full world and the mild one)
-    num_envs: int = 32
-    #: white objects per metre of each kind (crossing lines, parallel lines, patches) in training
-    distractor_rate: float = 0.7
-    #: gaps in the line per metre added to both training worlds, and their longest length (0:
-    #: none added, the full world keeping its preset's own, rarer ones)
-    gap_rate: float = 0.0
-    gap_length_m: float = 0.1
-    stack: int = 2
-    channels: tuple[int, ...] = (16, 32, 32)
-    hidden: int = 64
-    learning_rate: float = 1e-3
-    batch: int = 128
-    updates_per_step: int = 1
-    buffer: int = 150_000
-    #: env-steps over which the teacher's share of episodes goes from 1 to 0
-    beta_steps: int = 200_000
-    huber_delta: float = 0.05
-    max_rate: float = 0.03
-    max_omega: float = 2.0
-    start_steps: int = 1
-    start_rate: float = 4.0
-    train_tracks: tuple[str, ...] = TRAIN_TRACKS
-    eval_every: int = 250_000
-    eval_seeds: int = 2
-    #: the validation's conditions (the best model has the fewest lost over them, then the lowest
-    #: mean |e|)
-    eval_conditions: tuple[str, ...] = ("clean", "distractors")
-    eval_duration_s: float = 20.0
-    torch_threads: int = 1
-    server_threads: int = 1
-    env: dict[str, Any] = field(default_factory=lambda: dict(TRAINING_ENV))
-
-    def __post_init__(self) -> None:
-        for name in (
-            "timesteps",
-            "num_envs",
-            "stack",
-            "hidden",
-            "batch",
-            "buffer",
-            "beta_steps",
-            "eval_every",
-            "eval_seeds",
-            "torch_threads",
-            "server_threads",
-        ):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and v >= 1):
-                raise ValueError(f"DAggerRecipe.{name} must be an integer >= 1, got {v!r}")
-        for name in ("learning_rate", "huber_delta", "max_rate", "max_omega"):
-            v = getattr(self, name)
-            if not (v > 0 and math.isfinite(v)):
-                raise ValueError(f"DAggerRecipe.{name} must be a finite number > 0, got {v!r}")
-        if not self.channels or min(self.channels) < 1:
-            raise ValueError(f"DAggerRecipe.channels must be widths >= 1, got {self.channels!r}")
-        for name in ("gap_rate", "gap_length_m", "distractor_rate"):
-            v = getattr(self, name)
-            if not (v >= 0 and math.isfinite(v)):
-                raise ValueError(f"DAggerRecipe.{name} must be a finite number >= 0, got {v!r}")
-        known = {c.name for c in CONDITIONS}
-        if not self.eval_conditions or not set(self.eval_conditions) <= known:
-            raise ValueError(
-                f"DAggerRecipe.eval_conditions must name conditions of {sorted(known)}, got "
-                f"{self.eval_conditions!r}"
-            )
-
-    def as_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["channels"] = list(self.channels)
-        d["train_tracks"] = list(self.train_tracks)
-        d["eval_conditions"] = list(self.eval_conditions)
-        # what the benchmark's loader reads (nets.load)
-        d.update(network="cnn", features="frames", action="target")
-        return d
 
 
 def worlds(recipe: DAggerRecipe) -> list[dict[str, Any]]:
@@ -380,25 +292,28 @@ class Trainer:
             nets.save_best(self.out, self.net, self.recipe.as_dict(), meta, self.env_steps)
 
 
-def train(
-    out: str | Path,
-    recipe: DAggerRecipe | None = None,
-    log: Any = None,
-    started: float | None = None,
-) -> dict[str, Any]:
-    """Trains one pixel agent under ``out`` (see the module's docstring)."""
-    recipe = recipe or DAggerRecipe()
-    run = runs.Run(out, log, started)
-    trainer = Trainer(recipe, run)
+def law_figures(suite: Any) -> dict[str, dict[str, Any]]:
+    """Section 6, the paper's system and the teacher (section 6 reading the true line) on the
+    validation suite: mean |e| and lost over its conditions, and per condition (the curve's
+    reference lines)."""
     laws = {}
     for name in ("section6", "paper", "section6-exact"):
-        by = figures_by_condition(name, trainer.suite)
+        by = figures_by_condition(name, suite)
         laws[name] = {
             "mean_abs_error_mm": float(np.mean([v["mean_abs_error_mm"] for v in by.values()])),
             "lost": sum(v["lost"] for v in by.values()),
             "by_condition": by,
         }
-    run.write("laws.json", laws)
+    return laws
+
+
+def train(out: str | Path, recipe: DAggerRecipe | None = None, **to_run: Any) -> dict[str, Any]:
+    """Trains one pixel agent under ``out`` (see the module's docstring); ``to_run`` (``log``,
+    ``started``) goes to :class:`~linefollow.learn.runs.Run`."""
+    recipe = recipe or DAggerRecipe()
+    run = runs.Run(out, **to_run)
+    trainer = Trainer(recipe, run)
+    run.write("laws.json", law_figures(trainer.suite))
     cost = inference_cost(trainer.net, recipe.as_dict())
     run.say(
         f"PixelNet {list(recipe.channels)}+{recipe.hidden}:"
@@ -406,63 +321,4 @@ def train(
         f" inference {cost['batch_1_us_per_frame']} µs per frame at batch 1,"
         f" {cost['batch_256_us_per_frame']} at 256 ({recipe.torch_threads} thread)"
     )
-    summary = trainer.run()
-    summary["inference"] = cost
-    summary["recipe"] = recipe.as_dict()
-    summary["versions"] = trainer.versions
-    run.write("summary.json", summary)
-    runs.plot_curve(run.out)
-    run.say(
-        f"trained {summary['env_steps']:,} env-steps in {summary['wall_s']} s"
-        f" ({summary['train_steps_per_s']:,} env-steps/s, env {100 * summary['env_share']:.0f}%"
-        f" of the wall time); best {summary['best']}"
-    )
-    return summary
-
-
-def main(argv: list[str] | None = None) -> int:
-    prog = "python -m linefollow.learn.pixel"
-    p = runs.parser(
-        prog,
-        "Train a line follower on raw 80×60 frames by DAgger from section 6 with exact"
-        " perception. Writes DIR/best.pt, curve.json, curve.png and summary.json.",
-        max_wall_s=DAggerRecipe.max_wall_s,
-    )
-    p.add_argument("--timesteps", type=int, default=DAggerRecipe.timesteps)
-    p.add_argument("--num-envs", type=int, default=DAggerRecipe.num_envs)
-    p.add_argument("--eval-every", type=int, default=DAggerRecipe.eval_every)
-    p.add_argument("--torch-threads", type=int, default=DAggerRecipe.torch_threads)
-    p.add_argument(
-        "--gap-rate",
-        type=float,
-        default=DAggerRecipe.gap_rate,
-        help="gaps per metre added to both training worlds (0: none added)",
-    )
-    p.add_argument(
-        "--eval-conditions",
-        nargs="+",
-        default=list(DAggerRecipe.eval_conditions),
-        help="the validation's conditions",
-    )
-    a = runs.parse(p, argv, wall_may_be_0=False)
-    return runs.command(
-        prog,
-        lambda: train(
-            a.out,
-            DAggerRecipe(
-                seed=a.seed,
-                max_wall_s=a.max_wall_s,
-                timesteps=a.timesteps,
-                num_envs=a.num_envs,
-                eval_every=a.eval_every,
-                torch_threads=a.torch_threads,
-                gap_rate=a.gap_rate,
-                eval_conditions=tuple(a.eval_conditions),
-            ),
-            started=runs.process_started(),
-        ),
-    )
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return run.finish(trainer.run(), recipe.as_dict(), inference=cost, versions=trainer.versions)

@@ -26,7 +26,6 @@ What it does and why (the measured runs are in the docs' RL page, ``docs/rl.md``
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +33,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..errors import optional_dependency
+from .recipes import PPOSB3Recipe
 
 with optional_dependency("sb3", "linefollow.learn.ppo_sb3"):
     import torch
@@ -48,72 +48,10 @@ from . import runs, tracks
 from .agent import AgentState, RecipeController
 from .reward import peaked_reward
 from .tracks import (
-    SB3_TRAIN_TRACKS,
-    TRAINING_ENV,
     VALIDATION_TRACKS,
     check_track_sets,
     conditions_named,
 )
-
-
-@dataclass
-class PPOSB3Recipe:
-    """Every setting of a training run (saved with the model)."""
-
-    timesteps: int = 1_200_000
-    seed: int = 0
-    train_tracks: tuple[str, ...] = SB3_TRAIN_TRACKS
-    #: envs per (track, condition) server: 8 tracks × 3 conditions × 1 = 24 envs
-    envs_per_track: int = 1
-    stack: int = 2
-    max_rate: float = 0.03
-    max_omega: float = 2.0
-    n_steps: int = 256
-    batch_size: int = 512
-    n_epochs: int = 10
-    learning_rate: float = 3e-4
-    #: "constant", or "linear": decays to 0 at ``timesteps`` (finer steps late, when precision is
-    #: what is left)
-    lr_schedule: str = "linear"
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    ent_coef: float = 0.0
-    target_kl: float = 0.03
-    features_dim: int = 128
-    #: the observation: "frames" (stacked 80×60 frames, CnnPolicy) or "rows" (row bands, MlpPolicy)
-    features: str = "rows"
-    #: the network's output: "target" (a target ω, rate-limited) or "rate" (Δω itself)
-    action: str = "target"
-    row_block: int = 4
-    #: "rows" only: how a band's ground is taken out, "median" (an offset cancels) or "ramp" (an
-    #: offset, a gain and a shadow ramp cancel) (``agent.RowStack``)
-    row_norm: str = "ramp"
-    #: the rate limit of an episode's first ``start_steps`` commands (``agent.RateLimiter``):
-    #: 1 command under 4 rad/s (2 × max_omega: no limit), so a robot put down on a tight bend
-    #: turns at once
-    start_steps: int = 1
-    start_rate: float = 4.0
-    #: hidden layers of the MLP policy and value networks ("rows" only)
-    net_arch: tuple[int, ...] = (256, 256)
-    #: log of the initial exploration std: −2 is 0.135 × max_omega
-    log_std_init: float = -2.0
-    #: benchmark conditions the training servers render (one server per track and condition)
-    train_conditions: tuple[str, ...] = ("clean", "lighting", "sensor-noise")
-    #: 0: the env's reward; > 0: :func:`~linefollow.learn.reward.peaked_reward` with this peak
-    #: (m), the env then run with ``reward.lateral_weight = 0`` (its reward is the progress term
-    #: alone)
-    reward_peak_m: float = 0.05
-    #: benchmark conditions of the validation runs
-    eval_conditions: tuple[str, ...] = ("clean", "lighting")
-    #: torch's thread count: with more threads than free cores torch's OpenMP spins
-    torch_threads: int = 1
-    eval_every: int = 60_000
-    eval_seeds: int = 2
-    eval_duration_s: float = 20.0
-    #: stop (keeping the best model) after this many seconds of training; 0: no limit
-    max_wall_s: float = 0.0
-    env: dict[str, Any] = field(default_factory=lambda: dict(TRAINING_ENV))
 
 
 class TrackMixVecEnv(VecEnv):
@@ -132,7 +70,7 @@ class TrackMixVecEnv(VecEnv):
             for c in conditions
         ]
         n = sum(p.num_envs for p in self.parts)
-        self.agent = AgentState.from_recipe(n, _recipe_dict(recipe))
+        self.agent = AgentState.from_recipe(n, recipe.as_dict())
         if recipe.features == "frames":
             obs_space: spaces.Box = spaces.Box(0, 255, self.agent.frames.shape, np.uint8)
         else:
@@ -316,19 +254,12 @@ class ValidationCallback(BaseCallback):
         return not (self.recipe.max_wall_s and self.runlog.elapsed() > self.recipe.max_wall_s)
 
     def run_eval(self) -> None:
-        controller = PPOController(self.model, _recipe_dict(self.recipe))
+        controller = PPOController(self.model, self.recipe.as_dict())
         figs: dict[str, Any] = dict(runs.figures(from_callable(controller, "ppo"), self.suite))
         figs.update(env_steps=int(self.num_timesteps), wall_s=round(self.runlog.elapsed(), 1))
         if self.runlog.point(figs):
             self.model.save(self.out / "best")
             write_recipe(self.out / "best.json", self.recipe, figs)
-
-
-def _recipe_dict(recipe: PPOSB3Recipe) -> dict[str, Any]:
-    d = asdict(recipe)
-    for k in ("train_tracks", "net_arch", "train_conditions", "eval_conditions"):
-        d[k] = list(d[k])
-    return d
 
 
 def _policy(recipe: PPOSB3Recipe) -> tuple[str, dict[str, Any]]:
@@ -349,7 +280,7 @@ def write_recipe(path: Path, recipe: PPOSB3Recipe, figures: dict[str, Any]) -> N
     path.write_text(
         json.dumps(
             {
-                "recipe": _recipe_dict(recipe),
+                "recipe": recipe.as_dict(),
                 "validation_tracks": list(VALIDATION_TRACKS),
                 "validation": figures,
                 "versions": runs.versions("stable_baselines3", "torch", "gymnasium", "numpy"),
@@ -399,21 +330,18 @@ def build(recipe: PPOSB3Recipe, verbose: int = 0) -> tuple[Any, VecNormalize]:
         raise ValueError(f"lr_schedule must be 'constant' or 'linear', got {recipe.lr_schedule!r}")
     lr0 = recipe.learning_rate
     learning_rate = (lambda remaining: lr0 * remaining) if recipe.lr_schedule == "linear" else lr0
+    # the recipe's PPO settings, under SB3's names
+    ppo_settings = ("n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range")
     model = PPO(
         policy,
         venv,
-        n_steps=recipe.n_steps,
-        batch_size=recipe.batch_size,
-        n_epochs=recipe.n_epochs,
         learning_rate=learning_rate,
-        gamma=recipe.gamma,
-        gae_lambda=recipe.gae_lambda,
-        clip_range=recipe.clip_range,
         ent_coef=recipe.ent_coef,
         target_kl=recipe.target_kl,
         seed=recipe.seed,
         device="cpu",
         verbose=verbose,
         policy_kwargs=policy_kwargs,
+        **{k: getattr(recipe, k) for k in ppo_settings},
     )
     return model, venv

@@ -33,15 +33,14 @@ It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt`` l
 from __future__ import annotations
 
 import math
-import sys
 import time
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import optional_dependency
+from .recipes import PPOTorchRLRecipe
 
 with optional_dependency("train", "linefollow.learn.ppo_torchrl"):
     import torch
@@ -56,105 +55,14 @@ from . import nets, runs
 from .agent import AgentState
 from .reward import peaked_reward
 from .tracks import (
-    TRAIN_TRACKS,
-    TRAINING_ENV,
     VALIDATION_TRACKS,
     check_track_sets,
     validation_suite,
 )
 
 
-@dataclass
-class PPOTorchRLRecipe:
-    """Every setting of a training run (saved with the model)."""
-
-    seed: int = 0
-    #: env-steps of the learning-rate schedule (the run stops there or at ``max_wall_s``)
-    timesteps: int = 3_000_000
-    max_wall_s: float = 0.0
-    #: robots of the one server (the runs behind this choice: docs/training.md)
-    num_envs: int = 256
-    #: env-steps per env per update
-    rollout: int = 32
-    epochs: int = 4
-    minibatch: int = 2048
-    learning_rate: float = 1e-3
-    gamma: float = 0.98
-    gae_lambda: float = 0.95
-    clip_epsilon: float = 0.2
-    entropy_coef: float = 0.0
-    value_coef: float = 0.5
-    max_grad_norm: float = 0.5
-    reward_scale: float = 0.1
-    reward_peak_m: float = 0.05
-    net_arch: tuple[int, ...] = (64, 64)
-    log_std_init: float = -1.5
-    stack: int = 2
-    row_block: int = 4
-    col_block: int = 4
-    row_norm: str = "ramp"
-    features: str = "rows"
-    action: str = "target"
-    max_rate: float = 0.03
-    max_omega: float = 2.0
-    start_steps: int = 1
-    start_rate: float = 4.0
-    train_tracks: tuple[str, ...] = TRAIN_TRACKS
-    eval_every: int = 200_000
-    eval_seeds: int = 2
-    eval_duration_s: float = 20.0
-    #: torch's threads in the update (the server waits while torch computes and vice versa:
-    #: they share cores)
-    torch_threads: int = 2
-    #: torch's threads in the rollout, where the server steps between the policy's small forward
-    #: passes: a second thread, left spinning after each pass, takes a core from the server
-    rollout_threads: int = 1
-    device: str = "cpu"
-    env: dict[str, Any] = field(default_factory=lambda: dict(TRAINING_ENV))
-
-    def __post_init__(self) -> None:
-        positive = (
-            "timesteps",
-            "num_envs",
-            "rollout",
-            "epochs",
-            "minibatch",
-            "eval_every",
-            "eval_seeds",
-            "torch_threads",
-            "rollout_threads",
-        )
-        for name in positive:
-            v = getattr(self, name)
-            if not (isinstance(v, int) and v >= 1):
-                raise ValueError(f"PPOTorchRLRecipe.{name} must be an integer >= 1, got {v!r}")
-        for name in ("learning_rate", "reward_scale", "reward_peak_m", "max_rate", "max_omega"):
-            v = getattr(self, name)
-            if not (v > 0 and math.isfinite(v)):
-                raise ValueError(f"PPOTorchRLRecipe.{name} must be a finite number > 0, got {v!r}")
-        if not (0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
-            raise ValueError(
-                f"PPOTorchRLRecipe.gamma must be in (0, 1] and gae_lambda in [0, 1], got "
-                f"{self.gamma!r}, {self.gae_lambda!r}"
-            )
-        if self.device not in ("cpu", "cuda"):
-            raise ValueError(
-                f"PPOTorchRLRecipe.device must be 'cpu' or 'cuda', got {self.device!r}"
-            )
-        if not self.net_arch or min(self.net_arch) < 1:
-            raise ValueError(
-                f"PPOTorchRLRecipe.net_arch must be widths >= 1, got {self.net_arch!r}"
-            )
-
-    def as_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        for k in ("net_arch", "train_tracks"):
-            d[k] = list(d[k])
-        return d
-
-
 def make_env(recipe: PPOTorchRLRecipe) -> Any:
-    from ..torchrl import LineFollowEnv
+    from ..adapters.torchrl import LineFollowEnv
 
     env = dict(recipe.env)
     env["reward"] = dict(env.get("reward", {}), lateral_weight=0.0)  # the progress term alone
@@ -474,16 +382,12 @@ class Trainer:
             nets.save_best(self.out, self.net, self.recipe.as_dict(), meta, self.env_steps)
 
 
-def train(
-    out: str | Path,
-    recipe: PPOTorchRLRecipe | None = None,
-    log: Any = None,
-    started: float | None = None,
-) -> dict[str, Any]:
-    """Trains one agent under ``out`` (see the module's docstring for what it writes). Wall times
-    (and ``max_wall_s``) count from ``started`` (a ``time.perf_counter()``; default: now)."""
+def train(out: str | Path, recipe: PPOTorchRLRecipe | None = None, **to_run: Any) -> dict[str, Any]:
+    """Trains one agent under ``out`` (see the module's docstring for what it writes). ``to_run``
+    goes to :class:`~linefollow.learn.runs.Run`: ``log`` (default stdout) and ``started``, the
+    ``time.perf_counter()`` that wall times and ``max_wall_s`` count from (default: now)."""
     recipe = recipe or PPOTorchRLRecipe()
-    run = runs.Run(out, log, started)
+    run = runs.Run(out, **to_run)
     trainer = Trainer(recipe, run)
     cost = compute_cost(recipe, trainer.device)
     run.write("laws.json", runs.law_figures(trainer.suite))
@@ -492,62 +396,4 @@ def train(
         f" forward {cost['forward_us']:.1f} µs + update {cost['update_us']:.1f} µs per env-step"
         f" (bound {cost['bound_steps_per_s']:,.0f} env-steps/s)"
     )
-    summary = trainer.run()
-    summary["network"] = cost
-    env_us = 1e6 * summary["env_share"] * summary["wall_s"] / max(1, summary["env_steps"])
-    summary["env_us_per_step"] = round(env_us, 2)
-    summary["recipe"] = recipe.as_dict()
-    run.write("summary.json", summary)
-    runs.plot_curve(run.out)
-    run.say(
-        f"trained {summary['env_steps']:,} env-steps in {summary['wall_s']} s"
-        f" ({summary['train_steps_per_s']:,} env-steps/s; env {env_us:.1f} µs per env-step,"
-        f" {100 * summary['env_share']:.0f}% of the wall time); best {summary['best']}"
-    )
-    return summary
-
-
-def main(argv: list[str] | None = None) -> int:
-    prog = "python -m linefollow.learn.train"
-    p = runs.parser(
-        prog,
-        "Train a PPO line follower on one server of many tracks (TorchRL's ClipPPOLoss and GAE)."
-        " Writes DIR/best.pt, curve.json, curve.png and summary.json.",
-        max_wall_s=0.0,
-    )
-    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
-    p.add_argument("--timesteps", type=int, default=PPOTorchRLRecipe.timesteps)
-    p.add_argument("--num-envs", type=int, default=PPOTorchRLRecipe.num_envs)
-    p.add_argument(
-        "--net-arch",
-        default=",".join(map(str, PPOTorchRLRecipe.net_arch)),
-        help="hidden layer widths, comma-separated",
-    )
-    p.add_argument("--col-block", type=int, default=PPOTorchRLRecipe.col_block)
-    p.add_argument("--eval-every", type=int, default=PPOTorchRLRecipe.eval_every)
-    a = runs.parse(p, argv, wall_may_be_0=True)
-    try:
-        arch = tuple(int(x) for x in a.net_arch.split(",") if x)
-    except ValueError:
-        p.error(f"--net-arch must be comma-separated integers, got {a.net_arch!r}")
-    return runs.command(
-        prog,
-        lambda: train(
-            a.out,
-            PPOTorchRLRecipe(
-                seed=a.seed,
-                max_wall_s=a.max_wall_s,
-                device=a.device,
-                timesteps=a.timesteps,
-                num_envs=a.num_envs,
-                net_arch=arch,
-                col_block=a.col_block,
-                eval_every=a.eval_every,
-            ),
-            started=runs.process_started(),
-        ),
-    )
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return run.finish(trainer.run(), recipe.as_dict(), network=cost)

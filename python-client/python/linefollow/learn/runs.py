@@ -109,9 +109,27 @@ class Run:
             "train_steps_per_s": round(env_steps / wall),
             "env_share": round(env_s / wall, 3),
             "update_share": round(update_s / wall, 3),
+            "env_us_per_step": round(1e6 * env_s / max(1, env_steps), 2),
             "best": self.best,
             "curve": self.curve,
         }
+
+    def finish(
+        self, summary: dict[str, Any], recipe: dict[str, Any], **more: Any
+    ) -> dict[str, Any]:
+        """Ends the run: ``summary`` with ``more`` (the learner's own figures) and ``recipe`` into
+        ``summary.json``, the curve's picture, and one line of rates in the log. Returns the
+        summary."""
+        summary.update(more, recipe=recipe)
+        self.write("summary.json", summary)
+        plot_curve(self.out)
+        self.say(
+            f"trained {summary['env_steps']:,} env-steps in {summary['wall_s']} s"
+            f" ({summary['train_steps_per_s']:,} env-steps/s; env"
+            f" {summary['env_us_per_step']:.1f} µs per env-step,"
+            f" {100 * summary['env_share']:.0f}% of the wall time); best {summary['best']}"
+        )
+        return summary
 
     def write(self, name: str, data: Any) -> Path:
         """Writes ``data`` as JSON to ``out/name``."""
@@ -173,36 +191,78 @@ def process_started() -> float:
     return time.perf_counter() - (uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
 
 
-def parser(prog: str, description: str, max_wall_s: float) -> argparse.ArgumentParser:
-    """A learner's command line with the arguments every learner has: ``--out``,
-    ``--max-wall-s`` (default ``max_wall_s``) and ``--seed``."""
+def _ints(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(x) for x in text.split(",") if x)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be comma-separated integers, got {text!r}"
+        ) from None
+
+
+def _option(p: argparse.ArgumentParser, recipe: type, field: str, help: str | None) -> None:
+    """``--FIELD`` of a recipe's field, its default and type the field's: a tuple of ints is
+    comma-separated, a tuple of strings is one or more words."""
+    default = getattr(recipe, field)
+    flag = "--" + field.replace("_", "-")
+    if isinstance(default, tuple) and all(isinstance(x, int) for x in default):
+        p.add_argument(flag, type=_ints, default=default, help=help)
+    elif isinstance(default, tuple):
+        p.add_argument(flag, nargs="+", default=list(default), help=help)
+    else:
+        p.add_argument(flag, type=type(default), default=default, help=help)
+
+
+def main(
+    prog: str,
+    description: str,
+    recipe: type,
+    train: Callable[..., object],
+    options: dict[str, str | None],
+    argv: list[str] | None = None,
+    wall_may_be_0: bool = True,
+    choices: dict[str, tuple[str, ...]] | None = None,
+) -> int:
+    """A learner's command: ``--out``, ``--seed``, ``--max-wall-s`` and one ``--FIELD`` per
+    entry of ``options`` (a recipe field and its help), the defaults the recipe's; then
+    ``train(out, recipe(...), started=process_started())``. 0 when it ends; a usage error on a
+    negative seed or a wall time that is not finite, negative, or 0 where ``wall_may_be_0`` is
+    false; 2 with the message on stderr when the recipe is refused (ValueError) or the run cannot
+    go here (RuntimeError)."""
     p = argparse.ArgumentParser(prog=prog, description=description)
     p.add_argument("--out", required=True, help="the run's folder")
     p.add_argument(
-        "--max-wall-s", type=float, default=max_wall_s, help="stop after S seconds of wall time"
+        "--max-wall-s",
+        type=float,
+        default=recipe.max_wall_s,  # type: ignore[attr-defined]
+        help="stop after S seconds of wall time" + (" (0: none)" if wall_may_be_0 else ""),
     )
     p.add_argument("--seed", type=int, default=0)
-    return p
-
-
-def parse(p: argparse.ArgumentParser, argv: list[str] | None, wall_may_be_0: bool) -> Any:
-    """Parses ``argv``; exits with the parser's usage error on a negative seed, or a wall time
-    that is not finite, negative, or 0 where ``wall_may_be_0`` is false."""
+    for field, help in options.items():
+        if choices and field in choices:
+            flag = "--" + field.replace("_", "-")
+            p.add_argument(flag, choices=choices[field], default=getattr(recipe, field))
+        else:
+            _option(p, recipe, field, help)
     a = p.parse_args(argv)
     if a.seed < 0:
         p.error(f"--seed must be >= 0, got {a.seed}")
-    if wall_may_be_0 and not (a.max_wall_s >= 0 and math.isfinite(a.max_wall_s)):
-        p.error(f"--max-wall-s must be a finite number >= 0, got {a.max_wall_s}")
-    if not wall_may_be_0 and not (a.max_wall_s > 0 and math.isfinite(a.max_wall_s)):
-        p.error(f"--max-wall-s must be a finite number > 0, got {a.max_wall_s}")
-    return a
-
-
-def command(prog: str, run: Callable[[], object]) -> int:
-    """Runs a learner's command: 0 when it ends, 2 with the message on stderr when its settings
-    are refused (ValueError) or it cannot run here (RuntimeError)."""
+    if wall_may_be_0:
+        ok, bound = a.max_wall_s >= 0, ">= 0"
+    else:
+        ok, bound = a.max_wall_s > 0, "> 0"
+    if not (ok and math.isfinite(a.max_wall_s)):
+        p.error(f"--max-wall-s must be a finite number {bound}, got {a.max_wall_s}")
+    settings = {f: getattr(a, f) for f in options}
+    settings.update(
+        {f: tuple(v) for f, v in settings.items() if isinstance(getattr(recipe, f), tuple)}
+    )
     try:
-        run()
+        train(
+            a.out,
+            recipe(seed=a.seed, max_wall_s=a.max_wall_s, **settings),
+            started=process_started(),
+        )
     except (ValueError, RuntimeError) as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,272 @@
+"""The learners' settings, one class per learner, all named ``<Learner>Recipe``: every field has
+its default, is checked when the recipe is made (a ValueError names the field and the allowed
+range) and is saved with the model, so a saved model says how it was trained.
+
+- :class:`PPOTorchRLRecipe`: :mod:`~linefollow.learn.ppo_torchrl`;
+- :class:`DAggerRecipe`: :mod:`~linefollow.learn.dagger`;
+- :class:`PPOSB3Recipe`: :mod:`~linefollow.learn.ppo_sb3`;
+- :class:`CEMRecipe`: :mod:`~linefollow.learn.cem`.
+
+The first three share :class:`~linefollow.learn.agent.AgentSettings` (the frame stack and the
+rate limit) and :class:`RunSettings` (the seed, the validation's size, the episodes' env). numpy
+only: the torch learners' recipes are read and checked without torch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any, ClassVar
+
+from .agent import AgentSettings
+from .tracks import SB3_TRAIN_TRACKS, TRAIN_TRACKS, TRAINING_ENV
+
+
+@dataclass
+class RunSettings:
+    """What every learner's recipe has besides its algorithm: the seed and the validation's size
+    (seeds × episodes of ``eval_duration_s``); the checks of the settings and their saved form."""
+
+    seed: int = 0
+    eval_seeds: int = 2
+    eval_duration_s: float = 20.0
+    #: the env keywords of the training episodes (besides the tracks)
+    env: dict[str, Any] = field(default_factory=lambda: dict(TRAINING_ENV))
+
+    #: checked by :meth:`check` wherever a recipe has them: integers >= 1, finite numbers > 0
+    COMMON_INTEGERS: ClassVar = (
+        "timesteps",
+        "num_envs",
+        "eval_every",
+        "eval_seeds",
+        "torch_threads",
+    )
+    COMMON_POSITIVE: ClassVar = ("learning_rate", "max_rate", "max_omega", "eval_duration_s")
+
+    def check(
+        self,
+        integers: Sequence[str] = (),
+        positive: Sequence[str] = (),
+        non_negative: Sequence[str] = (),
+        widths: Sequence[str] = (),
+    ) -> None:
+        """Raises ValueError naming the recipe's field and the allowed range: ``integers`` (and
+        those of :data:`COMMON_INTEGERS` it has) must be integers >= 1, ``positive`` (and those
+        of :data:`COMMON_POSITIVE`) finite numbers > 0, ``non_negative`` finite numbers >= 0,
+        ``widths`` non-empty sequences of integers >= 1."""
+        cls = type(self).__name__
+        integers = [*(f for f in self.COMMON_INTEGERS if hasattr(self, f)), *integers]
+        positive = [*(f for f in self.COMMON_POSITIVE if hasattr(self, f)), *positive]
+        for name in integers:
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"{cls}.{name} must be an integer >= 1, got {v!r}")
+        for name in positive:
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise ValueError(f"{cls}.{name} must be a finite number > 0, got {v!r}")
+        for name in non_negative:
+            v = getattr(self, name)
+            if not (v >= 0 and math.isfinite(v)):
+                raise ValueError(f"{cls}.{name} must be a finite number >= 0, got {v!r}")
+        for name in widths:
+            v = getattr(self, name)
+            if not v or min(v) < 1:
+                raise ValueError(f"{cls}.{name} must be widths >= 1, got {v!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        """Every setting, tuples as lists (the form saved with the model, JSON)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+@dataclass
+class PPOTorchRLRecipe(AgentSettings, RunSettings):
+    """Every setting of a :mod:`~linefollow.learn.ppo_torchrl` run (saved with the model)."""
+
+    #: env-steps of the learning-rate schedule (the run stops there or at ``max_wall_s``)
+    timesteps: int = 3_000_000
+    max_wall_s: float = 0.0
+    #: robots of the one server (the runs behind this choice: docs/training.md)
+    num_envs: int = 256
+    #: env-steps per env per update
+    rollout: int = 32
+    epochs: int = 4
+    minibatch: int = 2048
+    learning_rate: float = 1e-3
+    gamma: float = 0.98
+    gae_lambda: float = 0.95
+    clip_epsilon: float = 0.2
+    entropy_coef: float = 0.0
+    value_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    reward_scale: float = 0.1
+    reward_peak_m: float = 0.05
+    net_arch: tuple[int, ...] = (64, 64)
+    log_std_init: float = -1.5
+    row_block: int = 4
+    col_block: int = 4
+    row_norm: str = "ramp"
+    features: str = "rows"
+    action: str = "target"
+    train_tracks: tuple[str, ...] = TRAIN_TRACKS
+    eval_every: int = 200_000
+    #: torch's threads in the update (the server waits while torch computes and vice versa:
+    #: they share cores)
+    torch_threads: int = 2
+    #: torch's threads in the rollout, where the server steps between the policy's small forward
+    #: passes: a second thread, left spinning after each pass, takes a core from the server
+    rollout_threads: int = 1
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        self.check(
+            integers=("rollout", "epochs", "minibatch", "rollout_threads"),
+            positive=("reward_scale", "reward_peak_m"),
+            widths=("net_arch",),
+        )
+        if not (0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
+            raise ValueError(
+                f"PPOTorchRLRecipe.gamma must be in (0, 1] and gae_lambda in [0, 1], got "
+                f"{self.gamma!r}, {self.gae_lambda!r}"
+            )
+        if self.device not in ("cpu", "cuda"):
+            raise ValueError(
+                f"PPOTorchRLRecipe.device must be 'cpu' or 'cuda', got {self.device!r}"
+            )
+
+
+@dataclass
+class DAggerRecipe(AgentSettings, RunSettings):
+    """Every setting of a :mod:`~linefollow.learn.dagger` run (saved with the model)."""
+
+    max_wall_s: float = 1800.0
+    #: env-steps at most (the run stops there or at ``max_wall_s``)
+    timesteps: int = 5_000_000
+    #: robots per server (two servers: the full world and the mild one)
+    num_envs: int = 32
+    #: white objects per metre of each kind (crossing lines, parallel lines, patches) in training
+    distractor_rate: float = 0.7
+    #: gaps in the line per metre added to both training worlds, and their longest length (0:
+    #: none added, the full world keeping its preset's own, rarer ones)
+    gap_rate: float = 0.0
+    gap_length_m: float = 0.1
+    hidden: int = 64
+    learning_rate: float = 1e-3
+    batch: int = 128
+    updates_per_step: int = 1
+    buffer: int = 150_000
+    #: env-steps over which the teacher's share of episodes goes from 1 to 0
+    beta_steps: int = 200_000
+    huber_delta: float = 0.05
+    train_tracks: tuple[str, ...] = TRAIN_TRACKS
+    eval_every: int = 250_000
+    #: the validation's conditions (the best model has the fewest lost over them, then the lowest
+    #: mean |e|)
+    eval_conditions: tuple[str, ...] = ("clean", "distractors")
+    torch_threads: int = 1
+    server_threads: int = 1
+    #: the convolutions' output channels (:class:`~linefollow.learn.nets.PixelNet`)
+    channels: tuple[int, ...] = (16, 32, 32)
+
+    def __post_init__(self) -> None:
+        self.check(
+            integers=("stack", "hidden", "batch", "buffer", "beta_steps", "server_threads"),
+            positive=("huber_delta",),
+            non_negative=("gap_rate", "gap_length_m", "distractor_rate"),
+            widths=("channels",),
+        )
+        from ..evaluation.suite import CONDITIONS
+
+        known = {c.name for c in CONDITIONS}
+        if not self.eval_conditions or not set(self.eval_conditions) <= known:
+            raise ValueError(
+                f"DAggerRecipe.eval_conditions must name conditions of {sorted(known)}, got "
+                f"{self.eval_conditions!r}"
+            )
+
+    def as_dict(self) -> dict[str, Any]:
+        d = super().as_dict()
+        # what the benchmark's loader reads (nets.load)
+        d.update(network="cnn", features="frames", action="target")
+        return d
+
+
+@dataclass
+class PPOSB3Recipe(AgentSettings, RunSettings):
+    """Every setting of a :mod:`~linefollow.learn.ppo_sb3` run (saved with the model)."""
+
+    timesteps: int = 1_200_000
+    train_tracks: tuple[str, ...] = SB3_TRAIN_TRACKS
+    #: envs per (track, condition) server: 8 tracks × 3 conditions × 1 = 24 envs
+    envs_per_track: int = 1
+    n_steps: int = 256
+    batch_size: int = 512
+    n_epochs: int = 10
+    learning_rate: float = 3e-4
+    #: "constant", or "linear": decays to 0 at ``timesteps`` (finer steps late, when precision is
+    #: what is left)
+    lr_schedule: str = "linear"
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    target_kl: float = 0.03
+    features_dim: int = 128
+    #: the observation: "frames" (stacked 80×60 frames, CnnPolicy) or "rows" (row bands, MlpPolicy)
+    features: str = "rows"
+    #: the network's output: "target" (a target ω, rate-limited) or "rate" (Δω itself)
+    action: str = "target"
+    row_block: int = 4
+    #: "rows" only: how a band's ground is taken out, "median" (an offset cancels) or "ramp" (an
+    #: offset, a gain and a shadow ramp cancel) (``agent.RowStack``)
+    row_norm: str = "ramp"
+    #: hidden layers of the MLP policy and value networks ("rows" only)
+    net_arch: tuple[int, ...] = (256, 256)
+    #: log of the initial exploration std: −2 is 0.135 × max_omega
+    log_std_init: float = -2.0
+    #: benchmark conditions the training servers render (one server per track and condition)
+    train_conditions: tuple[str, ...] = ("clean", "lighting", "sensor-noise")
+    #: 0: the env's reward; > 0: :func:`~linefollow.learn.reward.peaked_reward` with this peak
+    #: (m), the env then run with ``reward.lateral_weight = 0`` (its reward is the progress term
+    #: alone)
+    reward_peak_m: float = 0.05
+    #: benchmark conditions of the validation runs
+    eval_conditions: tuple[str, ...] = ("clean", "lighting")
+    #: torch's thread count: with more threads than free cores torch's OpenMP spins
+    torch_threads: int = 1
+    eval_every: int = 60_000
+    #: stop (keeping the best model) after this many seconds of training; 0: no limit
+    max_wall_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class CEMRecipe:
+    """The budget and set-up of a :mod:`~linefollow.learn.cem` run (stored in the saved policy)."""
+
+    #: Training tracks: none of them is in the benchmark suite (held out: all suite tracks).
+    tracks: tuple[str, ...] = (
+        "random:seed=1000",
+        "random:seed=1001",
+        "circle:radius=0.5,clockwise=true",
+    )
+    iterations: int = 20
+    population: int = 24
+    elite: int = 6
+    episodes_per_track: int = 2
+    episode_steps: int = 375
+    #: Penalty per unit of |Δaction| between steps (smooth steering generalises better).
+    effort_weight: float = 0.5
+    #: The env's ``lateral_weight`` while training: (e / 0.25 m)² per step is tiny at the default 1,
+    #: so the learner would ignore a 4 cm error; 20 makes it cost 0.5 per step.
+    lateral_weight: float = 20.0
+    init_std: float = 1.0
+    min_std: float = 0.05
+    rows: int = 3
+    cols: int = 16
+    width: int = 80
+    height: int = 60
+    max_omega: float = 2.0
+    lateral_std_m: float = 0.02
+    heading_std_rad: float = 0.1
+    seed: int = 0
