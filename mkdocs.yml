@@ -23,13 +23,18 @@ nav:
   - Benchmark:
       - The benchmark: benchmark.md
       - The randomized world: randomization.md
-      - The reduced run: benchmark-world.md
   - RL:
       - Use it from your RL library: rl-libraries.md
       - Training at the env's speed: training.md
       - The pixel agent: pixel-agent.md
-      - Libraries and training: rl.md
+      - PPO by stable-baselines3, and RLlib: rl.md
       - The shipped models: models.md
+  - Results:
+      - Overview and published runs: results/index.md
+      - PPO by stable-baselines3: results/ppo-sb3.md
+      - Training at the env's speed: results/training.md
+      - The pixel agent: results/pixel-agent.md
+      - The machines: results/machines.md
   - Performance: performance.md
   - Reliability: reliability.md
   - Architecture: architecture.md

@@ -3,7 +3,7 @@
     python examples/plot_ppo_curve.py runs/ppo-s0 runs/ppo-s1 runs/ppo-s2 \
         --out docs/rl-learning-curve.png
 
-Reads each run's curve.json (written by linefollow.learn.ppo every evaluation); draws the mean
+Reads each run's curve.json (written by linefollow.learn.ppo_sb3 every evaluation); draws the mean
 over seeds and the min–max band, on the env-steps every seed reached (a run that went on longer is
 drawn on its own as well).
 """

@@ -323,7 +323,7 @@ def sb3_rate(secs: float, reps: int) -> None:
 
 
 def training(secs: float, rounds: int = 3) -> None:
-    """Training env-steps/s, side by side in one run: SB3 recipe 4 (linefollow.learn.ppo, 24
+    """Training env-steps/s, side by side in one run: SB3 recipe 4 (linefollow.learn.ppo_sb3, 24
     one-env servers) and linefollow.learn.train (one server of 256 envs), each timed over whole
     updates after a warm-up one, with no validation, in ``rounds`` alternating turns of ``secs /
     rounds`` each (this machine's speed drifts by up to 2× within an hour: alternating puts both
