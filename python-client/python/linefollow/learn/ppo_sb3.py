@@ -1,6 +1,6 @@
 """PPO by stable-baselines3 on the camera's pixels (needs ``pip install linefollow[sb3]``).
 
-What it does and why (the measured runs are in the docs' RL page, ``docs/rl.md``):
+What it does and why (the guide: ``docs/rl.md``; the runs: ``docs/results/ppo-sb3.md``):
 
 - observation (:class:`~linefollow.learn.agent.AgentState`): by default ``"rows"``, the 80×60
   frame as 15 row bands (each minus the line through its two halves' medians and scaled by the

@@ -87,7 +87,7 @@ class PPOTorchRLRecipe(AgentSettings, RunSettings):
     #: env-steps of the learning-rate schedule (the run stops there or at ``max_wall_s``)
     timesteps: int = 3_000_000
     max_wall_s: float = 0.0
-    #: robots of the one server (the runs behind this choice: docs/training.md)
+    #: robots of the one server (the runs behind this choice: docs/results/training.md)
     num_envs: int = 256
     #: env-steps per env per update
     rollout: int = 32
