@@ -92,8 +92,8 @@ rllib() {
 date -u
 for s in "${SECTIONS[@]}"; do
   case $s in
-    torchrl) run "TorchRL: native env, GymEnv by id, GymWrapper(make_vec(same_step))" \
-      .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_torchrl.py ;;
+    torchrl) run "TorchRL: native env, GymEnv by id, GymWrapper(make_vec(same_step)), the old paths" \
+      .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_torchrl.py tests_rl/test_moved_paths_torch.py ;;
     tianshou) run "Tianshou: PPO on DummyVectorEnv of gym.make" \
       .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_tianshou.py ;;
     skrl) run "skrl: PPO, SequentialTrainer defaults, native vector env" \

@@ -73,7 +73,7 @@ def exact(law: Callable[[], Contender]) -> Contender:
     """A law with exact perception (``reference_perception="exact"``): Z and the curvature from
     the true line at its horizon, so no distractor, gap or lens fools it. ``exact(paper)`` is the
     suite's ceiling row (what control alone can do); ``exact(section6)`` at constant V0 is the
-    teacher of :mod:`linefollow.learn.pixel`."""
+    teacher of :mod:`linefollow.learn.dagger`."""
     c = law()
     c.name = f"{c.name}-exact"
     c.description = {**c.description, "perception": "exact: Z from the true line, not the frame"}

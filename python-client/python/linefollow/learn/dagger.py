@@ -3,7 +3,7 @@
 
     python -m linefollow.learn.pixel --out runs/pixel [--max-wall-s 1800] [--seed 0]
 
-(``linefollow.learn.pixel`` is this module's command alias.) The teacher is section 6 with exact
+(the command, :func:`linefollow.learn.commands.dagger`.) The teacher is section 6 with exact
 perception (``reference_law = "section6"``, ``reference_perception = "exact"``): Z and the
 curvature from the true line at its horizon, at constant V0, the student's own action space. The
 server serves its ω on every frame (``info["reference_omega"]``), on the frame the student sees,

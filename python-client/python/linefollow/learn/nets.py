@@ -70,7 +70,7 @@ class Critic(nn.Module):
 
 
 class PixelNet(nn.Module):
-    """The raw-pixel agent of :mod:`linefollow.learn.pixel`: the frame stack ``(N, H, W, stack +
+    """The raw-pixel agent of :mod:`linefollow.learn.dagger`: the frame stack ``(N, H, W, stack +
     1) uint8`` (the last channel, the ω plane, is not read: a student that sees its own command
     learns to copy it) → (loc, scale) of the target action, as :class:`Actor`.
 

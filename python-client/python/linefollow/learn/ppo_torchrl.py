@@ -3,7 +3,7 @@
 
     python -m linefollow.learn.train --out runs/train [--max-wall-s 120] [--seed 0] [--device cpu]
 
-(``linefollow.learn.train`` is this module's command alias.) What it does:
+(the command, :func:`linefollow.learn.commands.ppo_torchrl`.) What it does:
 
 - one server of ``num_envs`` robots (:class:`linefollow.adapters.torchrl.LineFollowEnv`, same-step
   autoreset) runs every training track at once: env i runs ``train_tracks[i % len]``, where
