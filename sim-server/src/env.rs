@@ -10,18 +10,18 @@
 //! Reward, termination and truncation are defined in `protocol::config` (`RewardConfig`,
 //! `TerminationConfig`, `EnvConfig::max_steps`); `terminated` and `truncated` are never folded together.
 
+use crate::exact_perception::ExactPerception;
 use crate::kinematics::{apply_wheel_limits, Pose};
 use crate::metrics::EpisodeStats;
 use crate::render::{RenderScratch, Renderer};
 use crate::robot::{PendingAction, RobotState};
 use crate::sensor::{standard_normal as normal, Lighting, SensorModel};
-use crate::track::random::{self, RandomTrackParams};
-use crate::track::{Track, Vec2};
+use crate::track::{BatchTrack, Projection, Track, Vec2};
 use crate::world::EpisodeWorld;
 use controllers::{Action, ControllerSpec, ExactView, Observation, Perception, Policy};
 use protocol::config::RewardVersion;
 use protocol::record::WorldDraws;
-use protocol::{ConfigError, EnvConfig, EnvRecord, ResolvedWorld, TrackSpec};
+use protocol::{ConfigError, EnvConfig, EnvRecord, ResolvedWorld};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -76,115 +76,6 @@ impl fmt::Display for StepError {
 
 impl std::error::Error for StepError {}
 
-/// Seeds drawn for one episode's random track before the batch falls back to its checked track.
-const MAX_TRACK_DRAWS: usize = 16;
-
-/// One entry of the configured track list, ready to run.
-#[derive(Clone, Debug)]
-pub enum BatchTrack {
-    /// Built once; every episode runs it (`seed`: the seed of a `random:seed=K` track).
-    Fixed {
-        track: Arc<Track>,
-        seed: Option<u64>,
-    },
-    /// A random track without a seed: each episode draws a seed from the env's RNG and builds
-    /// the track of that seed. `checked` is the track of seed 0, built at start to check that the
-    /// bounds give tracks at all; an episode runs it if [`MAX_TRACK_DRAWS`] seeds in a row give none.
-    PerEpisode {
-        params: RandomTrackParams,
-        checked: Arc<Track>,
-    },
-}
-
-impl BatchTrack {
-    fn new(spec: &TrackSpec, base_dir: &Path) -> Result<BatchTrack, ConfigError> {
-        Ok(match *spec {
-            TrackSpec::Random {
-                seed: None,
-                min_radius,
-                min_inflection_gap,
-                length,
-            } => {
-                let params = RandomTrackParams {
-                    seed: 0,
-                    min_radius,
-                    min_inflection_gap,
-                    length,
-                };
-                BatchTrack::PerEpisode {
-                    params,
-                    checked: Arc::new(random::build(&params)?),
-                }
-            }
-            TrackSpec::Random { seed, .. } => BatchTrack::Fixed {
-                track: Arc::new(Track::from_spec(spec, base_dir)?),
-                seed,
-            },
-            _ => BatchTrack::Fixed {
-                track: Arc::new(Track::from_spec(spec, base_dir)?),
-                seed: None,
-            },
-        })
-    }
-
-    /// The track an environment holds before its first reset.
-    fn initial(&self) -> (Option<u64>, Arc<Track>) {
-        match self {
-            BatchTrack::Fixed { track, seed } => (*seed, track.clone()),
-            BatchTrack::PerEpisode { params, checked } => (Some(params.seed), checked.clone()),
-        }
-    }
-
-    /// The track of a new episode (a per-episode track draws its seed from `rng`).
-    fn draw(&self, rng: &mut ChaCha8Rng) -> (Option<u64>, Arc<Track>) {
-        match self {
-            BatchTrack::Fixed { .. } => self.initial(),
-            BatchTrack::PerEpisode { params, .. } => (0..MAX_TRACK_DRAWS)
-                .find_map(|_| {
-                    let seed = u64::from(rng.random::<u32>());
-                    let track = random::build(&RandomTrackParams { seed, ..*params }).ok()?;
-                    Some((Some(seed), Arc::new(track)))
-                })
-                .unwrap_or_else(|| self.initial()),
-        }
-    }
-
-    /// The track of seed `seed` (a snapshot's), or why it cannot be had.
-    fn rebuild(&self, seed: Option<u64>) -> Result<Arc<Track>, String> {
-        match (self, seed) {
-            (BatchTrack::Fixed { track, seed: own }, _) if *own == seed => Ok(track.clone()),
-            (BatchTrack::PerEpisode { params, checked }, Some(seed)) => {
-                if seed == params.seed {
-                    return Ok(checked.clone());
-                }
-                random::build(&RandomTrackParams { seed, ..*params })
-                    .map(Arc::new)
-                    .map_err(|e| format!("its random track of seed {seed} does not build: {e}"))
-            }
-            _ => Err(format!(
-                "its track seed {seed:?} does not fit this track entry ({})",
-                match self {
-                    BatchTrack::Fixed { seed, .. } => format!("a fixed track of seed {seed:?}"),
-                    BatchTrack::PerEpisode { .. } => "a random track drawn per episode".into(),
-                }
-            )),
-        }
-    }
-
-    /// Whether each episode draws its own track.
-    pub fn per_episode(&self) -> bool {
-        matches!(self, BatchTrack::PerEpisode { .. })
-    }
-
-    /// The fixed track (None for one drawn per episode).
-    pub fn fixed(&self) -> Option<&Track> {
-        match self {
-            BatchTrack::Fixed { track, .. } => Some(track),
-            BatchTrack::PerEpisode { .. } => None,
-        }
-    }
-}
-
 /// The geometry shared by all environments of a batch.
 #[derive(Debug)]
 pub struct World {
@@ -197,8 +88,8 @@ pub struct World {
     pub randomization: ResolvedWorld,
     /// The reported world of an episode when nothing is randomized.
     clean_draws: WorldDraws,
-    /// The camera's lateral reach at the reference horizon (computed once: it is asked every step).
-    reference_reach: f64,
+    /// Where the true line is (every record's `z_exact`, an exact-perception law's input).
+    pub exact: ExactPerception,
 }
 
 impl World {
@@ -220,10 +111,7 @@ impl World {
         }
         let renderer = Renderer::new(&config.camera, &config.line);
         let sensor = SensorModel::new(&config.sensor);
-        let reference_reach = config
-            .camera
-            .half_width_at(config.reference_horizon_m)
-            .unwrap_or(0.0);
+        let exact = ExactPerception::new(&config);
         let randomization = config.randomization.world();
         let clean_draws = WorldDraws::clean(&config);
         Ok(World {
@@ -233,7 +121,7 @@ impl World {
             sensor,
             randomization,
             clean_draws,
-            reference_reach,
+            exact,
         })
     }
 
@@ -246,69 +134,6 @@ impl World {
             track,
             &mut ChaCha8Rng::seed_from_u64(seed),
         )
-    }
-
-    /// The exact Z at `horizon_m` ahead of P on `track` (the crossing of that ground line with the
-    /// centre line nearest the robot's axis, within the camera's view; where the centre is beyond
-    /// the view's edge but the line is partly in view, the middle of that part) and the curvature
-    /// there.
-    pub fn exact_view(
-        &self,
-        track: &Track,
-        pose: &Pose,
-        horizon_m: f64,
-        crossings: &mut Vec<f64>,
-    ) -> ExactView {
-        let (z, origin, left) = self.exact_crossing(track, pose, horizon_m, crossings);
-        let curvature = z.map_or(0.0, |t| track.project(origin + left * t).curvature);
-        ExactView { z, curvature }
-    }
-
-    /// The exact Z alone (what every record carries): [`Self::exact_view`] without the curvature,
-    /// whose projection costs more than the crossing itself.
-    pub fn exact_z(
-        &self,
-        track: &Track,
-        pose: &Pose,
-        horizon_m: f64,
-        crossings: &mut Vec<f64>,
-    ) -> Option<f64> {
-        self.exact_crossing(track, pose, horizon_m, crossings).0
-    }
-
-    /// Z, with the ground line it was measured on (origin and unit direction).
-    fn exact_crossing(
-        &self,
-        track: &Track,
-        pose: &Pose,
-        horizon_m: f64,
-        crossings: &mut Vec<f64>,
-    ) -> (Option<f64>, Vec2, Vec2) {
-        let (s, c) = pose.theta.sin_cos();
-        let (forward, left) = (Vec2::new(c, s), Vec2::new(-s, c));
-        let origin = Vec2::new(pose.x, pose.y) + forward * horizon_m;
-        let reach = if horizon_m == self.config.reference_horizon_m {
-            self.reference_reach
-        } else {
-            self.config.camera.half_width_at(horizon_m).unwrap_or(0.0)
-        };
-        track.centre_crossings_within(origin, left, reach, crossings);
-        let centre = crossings
-            .iter()
-            .copied()
-            .min_by(|a, b| a.abs().total_cmp(&b.abs()));
-        // The centre beyond the view's edge with the line still half in view: a detector on the
-        // frame sees the line there, so Z is the middle of its part within the view.
-        let z = centre.or_else(|| {
-            track.covered_middle_within(
-                origin,
-                left,
-                reach,
-                self.config.line.width_m / 2.0,
-                &mut Vec::new(), // rare: no scratch kept for it
-            )
-        });
-        (z, origin, left)
     }
 }
 
@@ -362,6 +187,84 @@ pub(crate) struct SimState {
     /// The seed of this episode's track when it is random (drawn at the reset for a random track
     /// without a seed); the track (`EnvState::track`) is rebuilt from it when a snapshot is restored.
     pub(crate) track_seed: Option<u64>,
+}
+
+impl SimState {
+    /// Projects P onto `track` (near the last piece) and, after a step, advances the progress
+    /// along the centre line and the time the line has been out of view.
+    fn follow_track(&mut self, track: &Track, visible: bool, dt: f64) -> Projection {
+        let projection = track.project_near(
+            Vec2::new(self.pose.x, self.pose.y),
+            self.last_piece as usize,
+        );
+        self.last_piece = projection.piece as u64;
+        let mut ds = projection.s - self.last_s;
+        if track.is_closed() {
+            // The foot crossed the start of a closed track: the short way round is the step.
+            let half = track.length() / 2.0;
+            if ds > half {
+                ds -= track.length();
+            } else if ds < -half {
+                ds += track.length();
+            }
+        }
+        self.last_s = projection.s;
+        if self.step > 0 {
+            self.progress += ds;
+            self.lost_for = if visible { 0.0 } else { self.lost_for + dt };
+        }
+        projection
+    }
+
+    /// The step's reward (0 at a reset), from the progress since `progress_before` and κ·e
+    /// averaged over the step's two ends.
+    fn reward(&mut self, cfg: &EnvConfig, projection: &Projection, progress_before: f64) -> f64 {
+        let lateral = projection.signed_distance;
+        let bend = projection.curvature * lateral;
+        let reward = if self.step > 0 {
+            step_reward(
+                cfg,
+                self.progress - progress_before,
+                (self.last_bend + bend) / 2.0,
+                lateral,
+            )
+        } else {
+            0.0
+        };
+        self.last_bend = bend;
+        reward
+    }
+}
+
+/// Whether this observation ends the episode, and how (`TerminationConfig`, `max_steps`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Ending {
+    terminated: bool,
+    truncated: bool,
+}
+
+impl Ending {
+    fn decide(cfg: &EnvConfig, st: &SimState, lateral: f64) -> Ending {
+        Ending {
+            terminated: st.lost_for >= cfg.termination.lost_timeout_s - 1e-9
+                || lateral.abs() > cfg.termination.max_lateral_m,
+            truncated: cfg.max_steps > 0 && st.step >= cfg.max_steps,
+        }
+    }
+}
+
+/// What one observation measured, for its record.
+struct Reading {
+    /// The commanded (v, ω) of the step (0, 0 at a reset).
+    commanded: (f64, f64),
+    /// The (v, ω) the robot really moved with (slip applied).
+    actual: (f64, f64),
+    visible: bool,
+    projection: Projection,
+    ending: Ending,
+    reward: f64,
+    z_exact: f64,
+    reference: Action,
 }
 
 impl EnvState {
@@ -492,19 +395,52 @@ impl EnvState {
         self.state.ended = record.terminated != 0 || record.truncated != 0;
     }
 
-    /// Renders the frame and fills the record for the current pose.
+    /// Renders the frame and fills the record for the current pose. The order of the parts is
+    /// the order in which they draw from the env's RNG (render, then sensor noise).
     fn observe(
         &mut self,
         world: &World,
         frame: &mut [u8],
         record: &mut EnvRecord,
-        (v, omega): (f64, f64),
-        (v_actual, omega_actual): (f64, f64),
+        commanded: (f64, f64),
+        actual: (f64, f64),
         progress_before: f64,
     ) {
         let cfg = &world.config;
+        let visible = self.render(world, frame, commanded);
+        let projection = self.state.follow_track(&self.track, visible, cfg.dt);
+        self.state.stats.observe_state(projection.signed_distance);
+        let ending = Ending::decide(cfg, &self.state, projection.signed_distance);
+        let reward = self.state.reward(cfg, &projection, progress_before);
+        let z_exact = world
+            .exact
+            .z(
+                &self.track,
+                &self.state.pose,
+                cfg.reference_horizon_m,
+                &mut self.crossings,
+            )
+            .unwrap_or(f64::NAN);
+        let reference = self.run_reference(world, frame);
+        *record = self.record(
+            world,
+            Reading {
+                commanded,
+                actual,
+                visible,
+                projection,
+                ending,
+                reward,
+                z_exact,
+                reference,
+            },
+        );
+    }
+
+    /// Draws the camera frame at the current pose (with the sensor's noise) and says whether the
+    /// line is in it. `(v, omega)`: the commanded motion, for the randomized world's motion blur.
+    fn render(&mut self, world: &World, frame: &mut [u8], (v, omega): (f64, f64)) -> bool {
         let st = &mut self.state;
-        let track = &*self.track;
         let visible = match &mut self.world {
             Some(episode) => episode.render(
                 &st.pose,
@@ -514,90 +450,68 @@ impl EnvState {
                 &mut self.scratch,
                 &mut st.rng,
             ),
-            None => world
-                .renderer
-                .render_panned(track, &st.pose, st.pan, frame, &mut self.scratch),
-        };
-        world
-            .sensor
-            .apply(frame, cfg.camera.width as usize, &st.lighting, &mut st.rng);
-        let projection =
-            track.project_near(Vec2::new(st.pose.x, st.pose.y), st.last_piece as usize);
-        st.last_piece = projection.piece as u64;
-        let mut ds = projection.s - st.last_s;
-        if track.is_closed() {
-            let half = track.length() / 2.0;
-            if ds > half {
-                ds -= track.length();
-            } else if ds < -half {
-                ds += track.length();
-            }
-        }
-        st.last_s = projection.s;
-        let stepped = st.step > 0;
-        if stepped {
-            st.progress += ds;
-            st.lost_for = if visible { 0.0 } else { st.lost_for + cfg.dt };
-        }
-        let lateral = projection.signed_distance;
-        st.stats.observe_state(lateral);
-        let terminated = st.lost_for >= cfg.termination.lost_timeout_s - 1e-9
-            || lateral.abs() > cfg.termination.max_lateral_m;
-        let truncated = cfg.max_steps > 0 && st.step >= cfg.max_steps;
-        let bend = projection.curvature * lateral;
-        let reward = if stepped {
-            step_reward(
-                cfg,
-                st.progress - progress_before,
-                (st.last_bend + bend) / 2.0,
-                lateral,
-            )
-        } else {
-            0.0
-        };
-        st.last_bend = bend;
-        let z_exact = world
-            .exact_z(
-                track,
+            None => world.renderer.render_panned(
+                &self.track,
                 &st.pose,
-                cfg.reference_horizon_m,
-                &mut self.crossings,
-            )
-            .unwrap_or(f64::NAN);
-        let reference = match &mut self.reference {
-            Some(law) => {
-                // An exact-perception law reads the true line at its own (maybe adaptive) horizon.
-                let exact = (cfg.reference_perception == Perception::Exact).then(|| {
-                    world.exact_view(track, &st.pose, law.horizon_m(), &mut self.crossings)
-                });
-                law.act(&Observation {
-                    frame,
-                    exact,
-                    pan: st.pan,
-                })
-            }
-            None => Action {
+                st.pan,
+                frame,
+                &mut self.scratch,
+            ),
+        };
+        world.sensor.apply(
+            frame,
+            world.config.camera.width as usize,
+            &st.lighting,
+            &mut st.rng,
+        );
+        visible
+    }
+
+    /// The reference law's action on this frame (NaN everywhere without a law). An
+    /// exact-perception law reads the true line at its own (maybe adaptive) horizon.
+    fn run_reference(&mut self, world: &World, frame: &[u8]) -> Action {
+        let Some(law) = &mut self.reference else {
+            return Action {
                 v: f64::NAN,
                 omega: f64::NAN,
                 pan: None,
-            },
+            };
         };
+        let pose = &self.state.pose;
+        let exact = (world.config.reference_perception == Perception::Exact).then(|| {
+            world
+                .exact
+                .view(&self.track, pose, law.horizon_m(), &mut self.crossings)
+        });
+        law.act(&Observation {
+            frame,
+            exact,
+            pan: self.state.pan,
+        })
+    }
+
+    /// The record of this observation: the reading, the pose and the episode's figures so far.
+    fn record(&self, world: &World, r: Reading) -> EnvRecord {
+        let st = &self.state;
+        let track = &*self.track;
         let figures = st.stats.figures();
         let d = self.world.as_ref().map_or(&world.clean_draws, |w| &w.draws);
-        *record = EnvRecord {
-            reward,
+        let (v, omega) = r.commanded;
+        let (v_actual, omega_actual) = r.actual;
+        EnvRecord {
+            reward: r.reward,
             x: st.pose.x,
             y: st.pose.y,
             theta: st.pose.theta,
             v,
             omega,
-            lateral_error: lateral,
+            lateral_error: r.projection.signed_distance,
             progress: st.progress,
-            curvature: projection.curvature,
-            z_exact,
-            reference_omega: reference.omega,
-            reference_v: reference.v,
-            reference_pan: reference.pan.unwrap_or(if self.reference.is_some() {
+            curvature: r.projection.curvature,
+            z_exact: r.z_exact,
+            reference_omega: r.reference.omega,
+            reference_v: r.reference.v,
+            reference_pan: r.reference.pan.unwrap_or(if self.reference.is_some() {
                 st.pan
             } else {
                 f64::NAN
@@ -623,11 +537,11 @@ impl EnvState {
             step: st.step,
             episode: st.episode,
             latency_steps: st.robot.latency,
-            terminated: terminated as u8,
-            truncated: truncated as u8,
-            line_visible: visible as u8,
+            terminated: r.ending.terminated as u8,
+            truncated: r.ending.truncated as u8,
+            line_visible: r.visible as u8,
             _pad: [0; 1],
-        };
+        }
     }
 
     /// The snapshot of this environment (`crate::snapshot` frames it).
@@ -753,7 +667,8 @@ impl BatchEnv {
     pub fn exact_view(&self, env: usize, horizon_m: f64, crossings: &mut Vec<f64>) -> ExactView {
         let e = &self.envs[env];
         self.world
-            .exact_view(&e.track, &e.state.pose, horizon_m, crossings)
+            .exact
+            .view(&e.track, &e.state.pose, horizon_m, crossings)
     }
 
     /// Bytes of one frame (`width × height`, row-major 8-bit grey).

@@ -4,6 +4,7 @@
 pub mod analysis;
 pub mod cli;
 pub mod env;
+pub mod exact_perception;
 pub mod kinematics;
 pub mod metrics;
 pub mod plot;

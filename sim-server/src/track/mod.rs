@@ -4,6 +4,7 @@
 //! arc-length coordinate of the nearest point (progress) and the curvature there; and, for the
 //! renderer, where a ground line crosses the painted band.
 
+pub mod batch;
 pub mod builtin;
 pub mod chain;
 pub mod file;
@@ -11,6 +12,7 @@ pub mod geometry;
 pub mod random;
 pub mod validate;
 
+pub use batch::BatchTrack;
 pub use geometry::{cross, unit, Foot, Primitive, Vec2};
 
 use protocol::{ConfigError, TrackSpec};
