@@ -29,7 +29,10 @@ What it does:
 
 It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt``, torch only),
 ``checkpoints/``, ``curve.json``, ``curve.png``, ``laws.json`` and ``summary.json`` (env-steps,
-wall time, the versions, the network's inference cost per frame at batch 1 and 256).
+wall time, the versions, the network's inference cost per frame at batch 1 and 256); with
+``--logger tensorboard`` (the command's default) or ``csv`` the curve in ``tensorboard/`` or
+``csv/``, with ``--capture-video`` a video of one validation episode at each new best in
+``videos/`` (:mod:`~linefollow.learn.watch`).
 """
 
 from __future__ import annotations
@@ -290,6 +293,7 @@ class Trainer:
         )
         if self.runlog.point(figs, line):
             nets.save_best(self.out, self.net, self.recipe.as_dict(), meta, self.env_steps)
+            self.runlog.best_video(self.controller(), self.suite)
 
 
 def law_figures(suite: Any) -> dict[str, dict[str, Any]]:
@@ -309,7 +313,7 @@ def law_figures(suite: Any) -> dict[str, dict[str, Any]]:
 
 def train(out: str | Path, recipe: DAggerRecipe | None = None, **to_run: Any) -> dict[str, Any]:
     """Trains one pixel agent under ``out`` (see the module's docstring); ``to_run`` (``log``,
-    ``started``) goes to :class:`~linefollow.learn.runs.Run`."""
+    ``started``, ``logger``, ``capture_video``) goes to :class:`~linefollow.learn.runs.Run`."""
     recipe = recipe or DAggerRecipe()
     run = runs.Run(out, **to_run)
     trainer = Trainer(recipe, run)

@@ -27,7 +27,9 @@
 It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt`` loads it),
 ``curve.json`` and ``curve.png`` (validation figures against env-steps and wall time),
 ``summary.json`` (rates, the cost per env-step of the network and of the env) and ``laws.json``
-(section 6 and k·Z on the validation episodes).
+(section 6 and k·Z on the validation episodes); with ``--logger tensorboard`` (the command's
+default) or ``csv`` the curve in ``tensorboard/`` or ``csv/``, with ``--capture-video`` a video
+of one validation episode at each new best in ``videos/`` (:mod:`~linefollow.learn.watch`).
 """
 
 from __future__ import annotations
@@ -380,12 +382,14 @@ class Trainer:
         meta["versions"] = self.versions
         if self.runlog.point(figs):
             nets.save_best(self.out, self.net, self.recipe.as_dict(), meta, self.env_steps)
+            self.runlog.best_video(self.controller(), self.suite)
 
 
 def train(out: str | Path, recipe: PPOTorchRLRecipe | None = None, **to_run: Any) -> dict[str, Any]:
     """Trains one agent under ``out`` (see the module's docstring for what it writes). ``to_run``
-    goes to :class:`~linefollow.learn.runs.Run`: ``log`` (default stdout) and ``started``, the
-    ``time.perf_counter()`` that wall times and ``max_wall_s`` count from (default: now)."""
+    goes to :class:`~linefollow.learn.runs.Run`: ``log`` (default stdout), ``started``, the
+    ``time.perf_counter()`` that wall times and ``max_wall_s`` count from (default: now),
+    ``logger`` and ``capture_video``."""
     recipe = recipe or PPOTorchRLRecipe()
     run = runs.Run(out, **to_run)
     trainer = Trainer(recipe, run)

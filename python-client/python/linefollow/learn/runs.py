@@ -3,8 +3,10 @@ kept on validation, the summary, the versions, the curve's picture and the comma
 
 A learner makes a :class:`Run` for its folder and calls :meth:`Run.point` once per validation:
 that one call appends the point to ``curve.json``, logs it and says whether it is the new best
-(fewest lost, then the lowest mean |e|), which the learner then saves in its own format. A
-logger added later plugs in there. numpy only: torch is imported by the learners, not here.
+(fewest lost, then the lowest mean |e|), which the learner then saves in its own format. The
+same call logs the point to TensorBoard or CSV (``logger``, :mod:`~linefollow.learn.watch`); at a
+new best the learner calls :meth:`Run.best_video`, which records one validation episode when
+``capture_video`` is on. numpy only: torch is imported by the learners and the loggers, not here.
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ..errors import MissingDependencyError
+from .watch import DEFAULT_LOGGER, LOGGERS
 
 
 def summarize(rows: list[dict[str, Any]]) -> dict[str, float]:
@@ -65,9 +70,24 @@ def figures_by_condition(controller: Any, suite: Any) -> dict[str, dict[str, flo
 class Run:
     """One training run: its folder ``out`` (created), its log (default: stdout), the clock its
     wall times count from (``started``, a ``time.perf_counter()``; default: now), the validation
-    curve and the best point so far."""
+    curve and the best point so far; ``logger`` (one of :data:`~linefollow.learn.watch.LOGGERS`,
+    default ``"none"``) also writes the curve under ``out``, and ``capture_video`` makes
+    :meth:`best_video` write ``out/videos/``. A missing package for either is an error here,
+    before any training."""
 
-    def __init__(self, out: str | Path, log: Any = None, started: float | None = None) -> None:
+    def __init__(
+        self,
+        out: str | Path,
+        log: Any = None,
+        started: float | None = None,
+        logger: str = "none",
+        capture_video: bool = False,
+    ) -> None:
+        from . import watch
+
+        watch.check_logger(logger)
+        if capture_video:
+            watch.check_video_writer()
         self.out = Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
         self.log = log or sys.stdout
@@ -75,6 +95,10 @@ class Run:
         self.curve: list[dict[str, Any]] = []
         #: (lost, mean |e| in mm) of the best point so far
         self.best: tuple[int, float] | None = None
+        self.logger = watch.CurveLogger(logger, self.out)
+        self.capture_video = capture_video
+        if self.logger.where is not None:
+            self.say(f"logging the curve to {self.logger.where} ({logger})")
 
     def elapsed(self) -> float:
         """Seconds since ``started``."""
@@ -93,7 +117,24 @@ class Run:
         if line is None:
             line = json.dumps({"eval": figs, "best": self.best})
         print(line, file=self.log, flush=True)
+        self.logger.point(figs)
         return is_best
+
+    def best_video(
+        self, policy: Callable[[np.ndarray, dict[str, Any]], np.ndarray], suite: Any
+    ) -> Path | None:
+        """With ``capture_video``: one validation episode of ``suite`` driven by ``policy`` (the
+        new best), rendered to ``out/videos/best-ENVSTEPS.mp4`` (the last point's env-steps, as
+        the checkpoints are named); None without it."""
+        if not self.capture_video:
+            return None
+        from . import watch
+
+        frames, fps = watch.record_episode(policy, suite)
+        path = self.out / "videos" / f"best-{self.curve[-1]['env_steps']:09d}.mp4"
+        watch.write_video(path, frames, fps)
+        self.say(f"video of the new best: {path} ({len(frames)} frames at {fps:g} fps)")
+        return path
 
     def needs_last_point(self, env_steps: int) -> bool:
         """Whether the run ends with steps no validation has seen (then it validates once more)."""
@@ -121,6 +162,7 @@ class Run:
         ``summary.json``, the curve's picture, and one line of rates in the log. Returns the
         summary."""
         summary.update(more, recipe=recipe)
+        self.logger.close()
         self.write("summary.json", summary)
         plot_curve(self.out)
         self.say(
@@ -223,12 +265,13 @@ def main(
     wall_may_be_0: bool = True,
     choices: dict[str, tuple[str, ...]] | None = None,
 ) -> int:
-    """A learner's command: ``--out``, ``--seed``, ``--max-wall-s`` and one ``--FIELD`` per
-    entry of ``options`` (a recipe field and its help), the defaults the recipe's; then
-    ``train(out, recipe(...), started=process_started())``. 0 when it ends; a usage error on a
-    negative seed or a wall time that is not finite, negative, or 0 where ``wall_may_be_0`` is
-    false; 2 with the message on stderr when the recipe is refused (ValueError) or the run cannot
-    go here (RuntimeError)."""
+    """A learner's command: ``--out``, ``--seed``, ``--max-wall-s``, ``--logger``,
+    ``--capture-video`` and one ``--FIELD`` per entry of ``options`` (a recipe field and its
+    help), the defaults the recipe's; then ``train(out, recipe(...), started=process_started(),
+    logger=..., capture_video=...)``. 0 when it ends; a usage error on a negative seed, an unknown
+    logger or a wall time that is not finite, negative, or 0 where ``wall_may_be_0`` is false; 2
+    with the message on stderr when the recipe is refused (ValueError), the run cannot go here
+    (RuntimeError) or a package it needs is missing (the message names the extra)."""
     p = argparse.ArgumentParser(prog=prog, description=description)
     p.add_argument("--out", required=True, help="the run's folder")
     p.add_argument(
@@ -238,6 +281,19 @@ def main(
         help="stop after S seconds of wall time" + (" (0: none)" if wall_may_be_0 else ""),
     )
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--logger",
+        choices=LOGGERS,
+        default=DEFAULT_LOGGER,
+        help="where the validation curve goes besides the printed lines: DIR/tensorboard/"
+        " (tensorboard --logdir DIR), DIR/csv/scalars/, or none (default: %(default)s)",
+    )
+    p.add_argument(
+        "--capture-video",
+        action="store_true",
+        help="write a video of one validation episode at each new best to DIR/videos/"
+        " (the viz extra)",
+    )
     for field, help in options.items():
         if choices and field in choices:
             flag = "--" + field.replace("_", "-")
@@ -262,8 +318,10 @@ def main(
             a.out,
             recipe(seed=a.seed, max_wall_s=a.max_wall_s, **settings),
             started=process_started(),
+            logger=a.logger,
+            capture_video=a.capture_video,
         )
-    except (ValueError, RuntimeError) as exc:
+    except (ValueError, RuntimeError, MissingDependencyError) as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
         return 2
     return 0
