@@ -1,5 +1,6 @@
 """linefollow.learn.train end to end on a short run: what it writes, the agent in the benchmark,
-time to skill on its checkpoints (needs torch and torchrl: scripts/test-rl.sh runs this)."""
+time to skill on its checkpoints, the curve in TensorBoard and CSV and the videos of its bests
+(needs torch and torchrl: scripts/test-rl.sh runs this)."""
 
 import json
 import subprocess
@@ -29,8 +30,13 @@ SHORT = dict(
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
+    """The short run, watched: TensorBoard scalars, a video at each new best, the printed lines
+    kept in ``printed.log``."""
     out = tmp_path_factory.mktemp("train")
-    summary = train(out, PPOTorchRLRecipe(**SHORT))
+    with open(out / "printed.log", "w") as log:
+        summary = train(
+            out, PPOTorchRLRecipe(**SHORT), log=log, logger="tensorboard", capture_video=True
+        )
     return out, summary
 
 
@@ -154,3 +160,126 @@ def test_the_rollout_log_probability_is_the_one_the_loss_computes(tmp_path):
     expected = IndependentNormal(loc, scale).log_prob(data["action"])
     torch.testing.assert_close(data["action_log_prob"], expected, rtol=1e-5, atol=1e-5)
     assert data["action"].std() > 0  # sampled, not the mean
+
+
+def printed_points(out):
+    """The curve points the run printed (its JSON lines)."""
+    lines = (out / "printed.log").read_text().splitlines()
+    return [json.loads(line)["eval"] for line in lines if line.startswith('{"eval"')]
+
+
+def test_the_tensorboard_scalars_are_the_printed_curve_points(run):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out, _ = run
+    points = printed_points(out)
+    assert [p["env_steps"] for p in points] == [8_192, 16_384]
+    events = EventAccumulator(str(out / "tensorboard"))
+    events.Reload()
+    tags = set(events.Tags()["scalars"])
+    assert tags == {"mean_abs_error_mm", "lost", "episodes", "effort", "wall_s", "train_return"}
+    for tag in tags:
+        logged = [(e.step, e.value) for e in events.Scalars(tag)]
+        # TensorBoard keeps float32
+        printed = [
+            (p["env_steps"], float(np.float32(p[tag]))) for p in points if p[tag] is not None
+        ]
+        assert logged == printed, tag
+
+
+def decode(path):
+    import imageio.v2 as iio
+
+    with iio.get_reader(path) as reader:
+        fps = reader.get_meta_data()["fps"]
+        frames = [np.asarray(f) for f in reader]
+    return frames, fps
+
+
+def test_each_new_best_is_a_video_of_its_first_validation_episode_at_the_control_rate(run):
+    from linefollow.learn import watch
+    from linefollow.learn.tracks import validation_suite
+
+    out, _ = run
+    checkpoints = sorted(p.stem for p in (out / "checkpoints").glob("best-*.pt"))
+    videos = sorted((out / "videos").glob("best-*.mp4"))
+    assert [v.stem for v in videos] == checkpoints
+    e = PPOTorchRLRecipe().env
+    suite = validation_suite(1, ("clean",), e["width"], e["height"], SHORT["eval_duration_s"])
+    last = videos[-1]
+    agent = nets.load(out / "checkpoints" / f"{last.stem}.pt")
+    # the episode's length from the benchmark's own run of it: one picture per step and the reset's
+    row = run_suite(
+        [agent], suite.subset(tracks=[suite.tracks[0].track]), progress=False, keep_traces=False
+    ).rows[0]
+    steps = row["max_steps"] if row["lost_at_s"] is None else round(row["lost_at_s"] / suite.dt)
+    frames, fps = decode(last)
+    assert len(frames) == steps + 1 and fps == pytest.approx(1 / suite.dt)
+    rendered, _ = watch.record_episode(nets.load(out / "checkpoints" / f"{last.stem}.pt"), suite)
+    assert frames[0].shape == rendered[0].shape and rendered[0].shape[2] == 3
+    # the same pictures, up to the codec's loss
+    diff = [np.abs(a.astype(int) - b.astype(int)).mean() for a, b in zip(frames, rendered)]
+    assert len(rendered) == len(frames) and max(diff) < 6.0
+
+
+def test_the_csv_logger_writes_each_number_of_a_point_nested_ones_by_their_path(tmp_path):
+    from linefollow.learn import watch
+
+    logger = watch.CurveLogger("csv", tmp_path)
+    logger.point({"env_steps": 10, "lost": 2, "loss": None, "clean": {"mean_abs_error_mm": 1.5}})
+    logger.point({"env_steps": 20, "lost": 1, "loss": 0.25, "clean": {"mean_abs_error_mm": 0.5}})
+    scalars = tmp_path / "csv" / "scalars"
+    assert (scalars / "lost.csv").read_text().splitlines() == ["10,2.0", "20,1.0"]
+    assert (scalars / "loss.csv").read_text().splitlines() == ["20,0.25"]
+    assert (scalars / "clean" / "mean_abs_error_mm.csv").read_text().splitlines() == [
+        "10,1.5",
+        "20,0.5",
+    ]
+    assert not (scalars / "env_steps.csv").exists()
+
+
+def test_logger_none_writes_nothing_but_the_printed_lines_and_curve(tmp_path):
+    from linefollow.learn import runs
+
+    run = runs.Run(tmp_path, log=open(tmp_path / "log", "w"))
+    run.point({"env_steps": 1, "lost": 0, "mean_abs_error_mm": 1.0})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["curve.json", "log"]
+
+
+def test_an_unknown_logger_is_refused_naming_the_flag_and_the_choices(tmp_path, capsys):
+    from linefollow.learn import commands, runs
+
+    with pytest.raises(SystemExit):
+        commands.ppo_torchrl(["--out", str(tmp_path), "--logger", "wandb"])
+    err = capsys.readouterr().err
+    assert "--logger" in err and "'wandb'" in err
+    assert all(c in err for c in ("tensorboard", "csv", "none"))
+    with pytest.raises(ValueError, match="logger must be one of tensorboard, csv, none; got 'x'"):
+        runs.Run(tmp_path, logger="x")
+
+
+def test_capture_video_without_the_viz_extra_names_it_before_any_training(
+    tmp_path, capsys, monkeypatch
+):
+    from linefollow.errors import MissingDependencyError
+    from linefollow.learn import commands, runs
+
+    monkeypatch.setitem(sys.modules, "imageio", None)  # import imageio now fails
+    with pytest.raises(MissingDependencyError, match=r"pip install 'linefollow\[viz\]'"):
+        runs.Run(tmp_path / "api", capture_video=True)
+    rc = commands.ppo_torchrl(["--out", str(tmp_path / "cli"), "--capture-video"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "--capture-video needs imageio" in err and "linefollow[viz]" in err
+    assert not (tmp_path / "cli" / "laws.json").exists()
+
+
+def test_logger_tensorboard_without_tensorboard_names_the_train_extra_and_csv(
+    tmp_path, monkeypatch
+):
+    from linefollow.errors import MissingDependencyError
+    from linefollow.learn import runs
+
+    monkeypatch.setitem(sys.modules, "tensorboard", None)
+    with pytest.raises(MissingDependencyError, match=r"linefollow\[train\]") as exc:
+        runs.Run(tmp_path, logger="tensorboard")
+    assert "--logger csv" in str(exc.value) and exc.value.package == "tensorboard"
