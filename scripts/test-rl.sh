@@ -51,14 +51,23 @@ run() {  # run NAME COMMAND...: one section, its outcome kept for the summary
 
 PYTEST=(-m pytest -q -p no:cacheprovider --disable-warnings)
 TORCH_PKGS=(torch torchrl tensordict tianshou skrl stable-baselines3)
+# the training's TensorBoard logger (train extra) and its video writer (viz extra)
+WATCH_PKGS=(tensorboard imageio imageio-ffmpeg)
 needs_torch=0
 for s in "${SECTIONS[@]}"; do
   case $s in torchrl | tianshou | skrl | sb3 | cleanrl | train | pixel) needs_torch=1 ;; esac
 done
 if [ $needs_torch = 1 ]; then
   venv .venv-torchrl torch "torchrl>=0.14" tensordict "tianshou>=2" "skrl>=2" \
-    "stable-baselines3>=2.3,<3" "${COMMON[@]}" || echo "test-rl: could not create .venv-torchrl"
+    "stable-baselines3>=2.3,<3" "${WATCH_PKGS[@]}" "${COMMON[@]}" \
+    || echo "test-rl: could not create .venv-torchrl"
 fi
+
+watched() {  # the train and pixel sections log to TensorBoard and write videos: added to an older venv
+  .venv-torchrl/bin/python -c "import tensorboard, imageio, imageio_ffmpeg" 2>/dev/null \
+    || .venv-torchrl/bin/pip install -q "${WATCH_PKGS[@]}" || return 1
+  .venv-torchrl/bin/python "${PYTEST[@]}" "$@"
+}
 
 sb3() {
   .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_sb3_first_use.py tests_rl/test_sb3_model.py \
@@ -103,17 +112,17 @@ for s in "${SECTIONS[@]}"; do
       .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_cleanrl_style.py ;;
     puffer) run "PufferLib: native PufferEnv, PuffeRL" puffer ;;
     rllib) run "RLlib: PPO, new API stack, native vector env" rllib ;;
-    train) run "linefollow.learn.train: a short run, its best.pt in the benchmark, time to skill" \
-      .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_train.py ;;
-    pixel) run "linefollow.learn.pixel: a short DAgger run, the pixel agent in the benchmark" \
-      .venv-torchrl/bin/python "${PYTEST[@]}" tests_rl/test_pixel.py ;;
+    train) run "linefollow.learn.train: a short run, its best.pt in the benchmark, time to skill, TensorBoard, videos" \
+      watched tests_rl/test_train.py ;;
+    pixel) run "linefollow.learn.pixel: a short DAgger run, the pixel agent in the benchmark, TensorBoard, videos" \
+      watched tests_rl/test_pixel.py ;;
     *) echo "test-rl: unknown section $s (torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel)"
       exit 2 ;;
   esac
 done
 
 echo "== summary ($(date -u '+%Y-%m-%d %H:%M UTC'))"
-[ -x .venv-torchrl/bin/python ] && versions .venv-torchrl "${TORCH_PKGS[@]}" gymnasium numpy
+[ -x .venv-torchrl/bin/python ] && versions .venv-torchrl "${TORCH_PKGS[@]}" "${WATCH_PKGS[@]}" gymnasium numpy
 [ -x .venv-puffer/bin/python ] && versions .venv-puffer pufferlib-core torch gymnasium numpy
 [ -x .venv-rllib/bin/python ] && versions .venv-rllib ray torch gymnasium numpy
 failed=0

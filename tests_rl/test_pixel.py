@@ -1,6 +1,6 @@
 """linefollow.learn.pixel (the raw-pixel agent, DAgger from the exact-perception teacher) on a
-short run: what it writes, the agent in the benchmark, the network's invariances (needs torch:
-scripts/test-rl.sh runs this)."""
+short run: what it writes, the agent in the benchmark, the network's invariances, the curve in
+TensorBoard and the videos of its bests (needs torch: scripts/test-rl.sh runs this)."""
 
 import json
 from pathlib import Path
@@ -31,8 +31,11 @@ SHORT = dict(
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
+    """The short run, watched: TensorBoard scalars and a video at each new best."""
     out = tmp_path_factory.mktemp("pixel")
-    summary = dagger.train(out, dagger.DAggerRecipe(**SHORT))
+    summary = dagger.train(
+        out, dagger.DAggerRecipe(**SHORT), logger="tensorboard", capture_video=True
+    )
     return out, summary
 
 
@@ -155,3 +158,52 @@ def test_the_controller_runs_its_network_on_one_thread_and_restores_the_callers(
         assert seen == [1] and torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
+
+
+def test_the_tensorboard_scalars_are_the_curve_points_per_condition_too(run):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out, _ = run
+    curve = json.loads((out / "curve.json").read_text())
+    events = EventAccumulator(str(out / "tensorboard"))
+    events.Reload()
+    tags = set(events.Tags()["scalars"])
+    per_condition = {f"{c}/{k}" for c in ("clean", "distractors") for k in curve[0]["clean"]}
+    top = {"wall_s", "beta", "loss", "train_episodes", "train_lost", "lost"}
+    assert tags == top | {"mean_abs_error_mm", "episodes"} | per_condition
+    for tag in tags:
+        *path, key = tag.split("/")
+        points = [(c["env_steps"], c[path[0]] if path else c) for c in curve]
+        printed = [(step, float(np.float32(p[key]))) for step, p in points if p[key] is not None]
+        assert [(e.step, e.value) for e in events.Scalars(tag)] == printed, tag
+
+
+def test_each_new_best_is_a_decodable_video_of_the_clean_validation_episode(run):
+    import imageio.v2 as iio
+
+    out, _ = run
+    checkpoints = sorted(p.stem for p in (out / "checkpoints").glob("best-*.pt"))
+    videos = sorted((out / "videos").glob("best-*.mp4"))
+    assert [v.stem for v in videos] == checkpoints
+    from linefollow import LineFollowEnv
+    from linefollow.learn.tracks import validation_suite
+
+    suite = validation_suite(1, ("clean",), 80, 60, SHORT["eval_duration_s"])
+    suite = suite.subset(tracks=[suite.tracks[0].track])
+    agent = nets.load(out / "checkpoints" / f"{videos[-1].stem}.pt")
+    row = run_suite([agent], suite, progress=False, keep_traces=False).rows[0]
+    steps = row["max_steps"] if row["lost_at_s"] is None else round(row["lost_at_s"] / suite.dt)
+    with iio.get_reader(videos[-1]) as reader:
+        meta = reader.get_meta_data()
+        frames = [np.asarray(f) for f in reader]
+    assert len(frames) == steps + 1 and meta["fps"] == pytest.approx(1 / suite.dt)
+    # the size of the env's own picture of that episode (render_mode="rgb_array")
+    env = LineFollowEnv(
+        render_mode="rgb_array", **suite.env_options(suite.tracks[0].track, 1, suite.conditions[0])
+    )
+    try:
+        env.reset(seed=0)
+        h, w, c = env.render().shape
+        assert frames[0].shape == (h + h % 2, w + w % 2, c)  # even sizes: the writer pads
+    finally:
+        env.close()

@@ -216,9 +216,10 @@ def test_each_new_best_is_a_video_of_its_first_validation_episode_at_the_control
     frames, fps = decode(last)
     assert len(frames) == steps + 1 and fps == pytest.approx(1 / suite.dt)
     rendered, _ = watch.record_episode(nets.load(out / "checkpoints" / f"{last.stem}.pt"), suite)
-    assert frames[0].shape == rendered[0].shape and rendered[0].shape[2] == 3
+    h, w, c = rendered[0].shape
+    assert frames[0].shape == (h + h % 2, w + w % 2, c) and c == 3  # even sizes: the writer pads
     # the same pictures, up to the codec's loss
-    diff = [np.abs(a.astype(int) - b.astype(int)).mean() for a, b in zip(frames, rendered)]
+    diff = [np.abs(a[:h, :w].astype(int) - b.astype(int)).mean() for a, b in zip(frames, rendered)]
     assert len(rendered) == len(frames) and max(diff) < 6.0
 
 
@@ -283,3 +284,17 @@ def test_logger_tensorboard_without_tensorboard_names_the_train_extra_and_csv(
     with pytest.raises(MissingDependencyError, match=r"linefollow\[train\]") as exc:
         runs.Run(tmp_path, logger="tensorboard")
     assert "--logger csv" in str(exc.value) and exc.value.package == "tensorboard"
+
+
+def test_the_video_writer_keeps_every_frame_and_the_fps_and_pads_odd_sizes_to_even(tmp_path):
+    from linefollow.learn import watch
+
+    rng = np.random.default_rng(0)
+    frames = [np.full((7, 9, 3), 40 * k, np.uint8) for k in range(5)]
+    frames[2] = rng.integers(0, 255, (7, 9, 3), dtype=np.uint8)
+    path = watch.write_video(tmp_path / "sub" / "v.mp4", frames, fps=12.5)
+    decoded, fps = decode(path)
+    assert len(decoded) == 5 and fps == pytest.approx(12.5)
+    assert decoded[0].shape == (8, 10, 3)
+    # flat frames come back flat, to the codec's loss, the padding row and column the edge's
+    assert abs(decoded[4].astype(int).mean() - 160) < 4
