@@ -14,7 +14,8 @@ Learners:
 - :mod:`~linefollow.learn.ppo_sb3`: PPO by stable-baselines3 (the ``sb3`` extra).
 
 Shared: :mod:`~linefollow.learn.agent` (the observation, the rate limiter, the controller),
-:mod:`~linefollow.learn.reward` (the peaked training reward), :mod:`~linefollow.learn.nets` (the
+:mod:`~linefollow.learn.reward` (the peaked training reward), :mod:`~linefollow.learn.watch` (the
+curve in TensorBoard or CSV, the video of each new best), :mod:`~linefollow.learn.nets` (the
 torch networks and their ``.pt`` files) and :mod:`~linefollow.learn.skill` (time to skill of
 finished runs). They validate on :mod:`linefollow.evaluation` and never import
 :mod:`linefollow.benchmark`, which sits above them (its loaders read their saved policies).

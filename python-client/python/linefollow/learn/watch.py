@@ -9,6 +9,7 @@ imageio are imported only when a logger or a video is asked for.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -53,8 +54,8 @@ class CurveLogger:
         if kind == "tensorboard":
             # imported here first: TorchRL's logger would only say torch.utils.tensorboard failed
             with optional_dependency("train", "--logger tensorboard (or use --logger csv)"):
-                import tensorboard  # noqa: F401
-                import torch.utils.tensorboard  # noqa: F401
+                importlib.import_module("tensorboard")
+                importlib.import_module("torch.utils.tensorboard")
                 from torchrl.record.loggers import TensorboardLogger
             self.logger = TensorboardLogger(exp_name="tensorboard", log_dir=str(out))
         elif kind == "csv":
@@ -85,8 +86,8 @@ def check_video_writer() -> None:
     """Raises :class:`~linefollow.errors.MissingDependencyError` (naming the ``viz`` extra)
     unless :func:`write_video` can run: checked when the run starts, not at its first best."""
     with optional_dependency("viz", "--capture-video"):
-        import imageio  # noqa: F401
-        import imageio_ffmpeg  # noqa: F401
+        for module in ("imageio", "imageio_ffmpeg"):  # imported by name: neither ships types
+            importlib.import_module(module)
 
 
 def write_video(path: Path, frames: Sequence[np.ndarray], fps: float) -> Path:
