@@ -48,7 +48,7 @@ LEARNERS = ("cem", "ppo_sb3", "ppo_torchrl", "dagger")
 #: what uses the learners (learn's top)
 LEARNER_TOOLS = ("commands", "skill")
 #: what the learners share
-SHARED = ("agent", "tracks", "runs", "reward", "nets", "recipes", "linear")
+SHARED = ("agent", "tracks", "runs", "watch", "reward", "nets", "recipes", "linear")
 SHIMS = {name.rsplit(".", 1)[1] for name in MOVED if name.startswith("linefollow.learn.")}
 
 
