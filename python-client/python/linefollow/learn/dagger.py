@@ -166,23 +166,92 @@ def teacher_target(info: dict[str, Any], max_omega: float) -> np.ndarray:
 def inference_cost(
     net: torch.nn.Module, recipe: dict[str, Any], repeats: int = 20
 ) -> dict[str, float]:
-    """CPU time of the network per frame (µs) at batch 1 and 256, with the current thread count
-    (the frame stack and the limiter are not counted: numpy, a few µs)."""
+    """Time of the network per frame (µs) at batch 1 and 256 on its device, with the current
+    thread count (the frame stack and the limiter are not counted: numpy, a few µs)."""
     e = recipe["env"]
+    device = next(net.parameters()).device
     out = {}
     with torch.no_grad():
         for batch in (1, 256):
             x = torch.randint(0, 255, (batch, e["height"], e["width"], recipe["stack"] + 1))
-            x = x.to(torch.uint8)
+            x = x.to(torch.uint8).to(device)
             net(x)
             reps = repeats if batch > 1 else 20 * repeats
+            _sync(device)
             t0 = time.perf_counter()
             for _ in range(reps):
                 net(x)
+            _sync(device)
             out[f"batch_{batch}_us_per_frame"] = round(
                 1e6 * (time.perf_counter() - t0) / reps / batch, 1
             )
     return out
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+
+
+def robots(recipe: DAggerRecipe) -> int:
+    """Env-steps per step of the fleet: every server's envs."""
+    return len(worlds(recipe)) * recipe.num_envs
+
+
+def compute_cost(
+    net: torch.nn.Module, recipe: DAggerRecipe, repeats: int = 3, steps: int = 10
+) -> dict[str, float]:
+    """The student's cost per env-step, measured alone on random frames on its device (a copy of
+    ``net``, so its weights and optimizer stay as they were): the forward pass that acts (batch:
+    every robot of the fleet) and the ``updates_per_step`` updates of ``batch`` frames that
+    follow each step, in µs per env-step, the best of ``repeats``. Their sum bounds the
+    training rate, as :func:`~linefollow.learn.ppo_torchrl.compute_cost` does for PPO."""
+    import copy
+
+    device = next(net.parameters()).device
+    net = copy.deepcopy(net)
+    opt = torch.optim.Adam(net.parameters(), lr=1e-6)
+    e, n = recipe.env, robots(recipe)
+    gen = torch.Generator().manual_seed(0)  # random frames without touching torch's own seed
+
+    def frames(count: int) -> torch.Tensor:
+        shape = (count, e["height"], e["width"], recipe.stack + 1)
+        return torch.randint(0, 256, shape, generator=gen).to(torch.uint8).to(device)
+
+    acting, batch = frames(n), frames(recipe.batch)
+    target = torch.zeros(recipe.batch, 1, device=device)
+    fwd, upd = [], []
+    for k in range(repeats + 1):  # the first round warms up
+        _sync(device)
+        t0 = time.perf_counter()
+        with torch.no_grad():
+            for _ in range(steps):
+                net(acting)
+        _sync(device)
+        t1 = time.perf_counter()
+        for _ in range(steps * recipe.updates_per_step):
+            loc, _ = net(batch)
+            loss = torch.nn.functional.huber_loss(loc, target, delta=recipe.huber_delta)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        _sync(device)
+        t2 = time.perf_counter()
+        if k:
+            fwd.append((t1 - t0) / (steps * n))
+            upd.append((t2 - t1) / (steps * n))
+    f, u = 1e6 * min(fwd), 1e6 * min(upd)
+    return {"forward_us": f, "update_us": u, "bound_steps_per_s": 1e6 / (f + u)}
+
+
+def check_device(device: str) -> torch.device:
+    """The recipe's device, or a RuntimeError naming the flag where torch sees no CUDA."""
+    if device == "cuda" and not torch.cuda.is_available():
+        raise RuntimeError(
+            "--device cuda: torch sees no CUDA device here (torch"
+            f" {torch.__version__}, built with CUDA {torch.version.cuda}); use --device cpu"
+        )
+    return torch.device(device)
 
 
 class Trainer:
@@ -193,10 +262,11 @@ class Trainer:
         self.recipe, self.runlog = recipe, run
         self.out = run.out
         check_track_sets(recipe.train_tracks)
+        self.device = check_device(recipe.device)
         torch.manual_seed(recipe.seed)
         torch.set_num_threads(recipe.torch_threads)
         self.rng = np.random.default_rng(recipe.seed + 1)
-        self.net = nets.PixelNet.from_recipe(recipe.as_dict())
+        self.net = nets.PixelNet.from_recipe(recipe.as_dict()).to(self.device)
         self.opt = torch.optim.Adam(self.net.parameters(), lr=recipe.learning_rate)
         e = recipe.env
         self.suite = validation_suite(
@@ -208,6 +278,8 @@ class Trainer:
         )
         self.env_steps = 0
         self.update_s = 0.0
+        #: seconds of each validation (the student on the validation suite)
+        self.validation_s: list[float] = []
         self.versions = runs.versions("torch")
 
     def run(self) -> dict[str, Any]:
@@ -215,27 +287,14 @@ class Trainer:
         (self.out / "checkpoints").mkdir(parents=True, exist_ok=True)
         fleet = Fleet(r)
         try:
-            buffer = Buffer(r.buffer, fleet.obs[0].shape[1:])
+            buffer = self.buffer(fleet)
             next_eval = r.eval_every
             losses: list[float] = []
             while self.env_steps < r.timesteps:
                 elapsed = run.elapsed()
                 if elapsed > r.max_wall_s:
                     break
-                # the run is bounded by its wall time: the learning rate decays over it, to 10%
-                for g in self.opt.param_groups:
-                    g["lr"] = r.learning_rate * max(0.1, 1.0 - elapsed / r.max_wall_s)
-                obs = np.concatenate(fleet.obs)
-                buffer.add(obs, np.concatenate(fleet.labels))
-                with torch.no_grad():
-                    student, _ = self.net(torch.from_numpy(obs))
-                beta = max(0.0, 1.0 - self.env_steps / r.beta_steps)
-                fleet.step(student.numpy(), beta)
-                self.env_steps += len(obs)
-                t0 = time.perf_counter()
-                for _ in range(r.updates_per_step):
-                    losses.append(self.update(*buffer.sample(self.rng, r.batch)))
-                self.update_s += time.perf_counter() - t0
+                beta = self.step(fleet, buffer, losses, elapsed)
                 if self.env_steps >= next_eval:
                     next_eval += r.eval_every
                     self.validate(fleet, beta, losses)
@@ -247,6 +306,32 @@ class Trainer:
             fleet.close()
         return run.rates(self.env_steps, env_s, self.update_s)
 
+    def buffer(self, fleet: Fleet) -> Buffer:
+        """The recipe's replay buffer for the fleet's observations."""
+        return Buffer(self.recipe.buffer, fleet.obs[0].shape[1:])
+
+    def step(self, fleet: Fleet, buffer: Buffer, losses: list[float], elapsed: float) -> float:
+        """One step of the loop at ``elapsed`` s of the run: the fleet's frames into ``buffer``,
+        the student acts, the fleet steps, then ``updates_per_step`` updates (their losses
+        appended to ``losses``). Returns the teacher's share β of this step."""
+        r = self.recipe
+        # the run is bounded by its wall time: the learning rate decays over it, to 10%
+        for g in self.opt.param_groups:
+            g["lr"] = r.learning_rate * max(0.1, 1.0 - elapsed / r.max_wall_s)
+        obs = np.concatenate(fleet.obs)
+        buffer.add(obs, np.concatenate(fleet.labels))
+        with torch.no_grad():
+            student, _ = self.net(torch.from_numpy(obs).to(self.device))
+        beta = max(0.0, 1.0 - self.env_steps / r.beta_steps)
+        fleet.step(student.cpu().numpy(), beta)
+        self.env_steps += len(obs)
+        t0 = time.perf_counter()
+        for _ in range(r.updates_per_step):
+            obs_t, target = buffer.sample(self.rng, r.batch)
+            losses.append(self.update(obs_t.to(self.device), target.to(self.device)))
+        self.update_s += time.perf_counter() - t0
+        return beta
+
     def update(self, obs: torch.Tensor, target: torch.Tensor) -> float:
         loc, _ = self.net(obs)
         loss = torch.nn.functional.huber_loss(loc, target, delta=self.recipe.huber_delta)
@@ -257,12 +342,14 @@ class Trainer:
 
     def controller(self) -> nets.TorchController:
         net = nets.PixelNet.from_recipe(self.recipe.as_dict())
-        net.load_state_dict(self.net.state_dict())
+        net.load_state_dict({k: v.cpu() for k, v in self.net.state_dict().items()})
         return nets.TorchController(net, self.recipe.as_dict())
 
     def validate(self, fleet: Fleet, beta: float, losses: list[float]) -> None:
         wall_s = self.runlog.elapsed()
+        t0 = time.perf_counter()
         res = figures_by_condition(self.controller(), self.suite)
+        self.validation_s.append(time.perf_counter() - t0)
         figs: dict[str, Any] = {
             "env_steps": self.env_steps,
             "wall_s": round(wall_s, 1),
@@ -287,7 +374,7 @@ class Trainer:
         )
         line = (
             f"{self.env_steps:>9,} env-steps {wall_s:7.1f} s β {beta:.2f}"
-            f" loss {figs['loss']}: {each}"
+            f" loss {figs['loss']}: {each}; validation {self.validation_s[-1]:.1f} s"
             f" (training episodes: {fleet.episodes} ended, {fleet.lost} terminated; an open"
             " track's end terminates)"
         )
@@ -319,10 +406,42 @@ def train(out: str | Path, recipe: DAggerRecipe | None = None, **to_run: Any) ->
     trainer = Trainer(recipe, run)
     run.write("laws.json", law_figures(trainer.suite))
     cost = inference_cost(trainer.net, recipe.as_dict())
+    bound = compute_cost(trainer.net, recipe)
+    e = recipe.env
     run.say(
-        f"PixelNet {list(recipe.channels)}+{recipe.hidden}:"
+        f"PixelNet {list(recipe.channels)}+{recipe.hidden} on {e['width']}×{e['height']}"
+        f" (rows {list(recipe.crop_rows) or 'all'}):"
         f" {sum(p.numel() for p in trainer.net.parameters()):,} parameters;"
         f" inference {cost['batch_1_us_per_frame']} µs per frame at batch 1,"
-        f" {cost['batch_256_us_per_frame']} at 256 ({recipe.torch_threads} thread)"
+        f" {cost['batch_256_us_per_frame']} at 256 ({recipe.torch_threads} thread, {recipe.device})"
     )
-    return run.finish(trainer.run(), recipe.as_dict(), inference=cost, versions=trainer.versions)
+    run.say(
+        f"the network alone: forward {bound['forward_us']:.1f} µs + update"
+        f" {bound['update_us']:.1f} µs per env-step ({robots(recipe)} robots,"
+        f" {recipe.updates_per_step} × batch {recipe.batch} per step): a compute bound of"
+        f" {bound['bound_steps_per_s']:,.0f} env-steps/s"
+    )
+    rates = trainer.run()
+    rates["bound_share"] = round(rates["train_steps_per_s"] / bound["bound_steps_per_s"], 3)
+    v = trainer.validation_s
+    validation = {
+        "count": len(v),
+        "episodes": run.curve[-1]["episodes"] if run.curve else 0,
+        "seconds_each": round(sum(v) / len(v), 2) if v else None,
+        "total_s": round(sum(v), 1),
+    }
+    summary = run.finish(
+        rates,
+        recipe.as_dict(),
+        inference=cost,
+        network=bound,
+        validation=validation,
+        versions=trainer.versions,
+    )
+    run.say(
+        f"the loop ran at {100 * rates['bound_share']:.0f}% of the network's bound"
+        f" ({rates['train_steps_per_s']:,} of {bound['bound_steps_per_s']:,.0f} env-steps/s);"
+        f" {validation['count']} validations of {validation['episodes']} episodes,"
+        f" {validation['seconds_each']} s each ({validation['total_s']} s in all)"
+    )
+    return summary

@@ -74,15 +74,25 @@ class PixelNet(nn.Module):
     1) uint8`` (the last channel, the ω plane, is not read: a student that sees its own command
     learns to copy it) → (loc, scale) of the target action, as :class:`Actor`.
 
-    Each frame is normalized by its own mean and spread (a lighting gain and offset cancel), then
-    a 4×4 stride-4 convolution (patches of the frame), two 3×3 stride-2 ones and a hidden layer.
+    Each frame is cropped to the rows ``crop_rows`` (first, end; () all), normalized by its own
+    mean and spread (a lighting gain and offset cancel), then a 4×4 stride-4 convolution (patches
+    of the frame), 3×3 stride-2 ones (one per further entry of ``channels``) and a hidden layer.
     """
 
     def __init__(
-        self, stack: int, channels: Sequence[int], hidden: int, height: int, width: int
+        self,
+        stack: int,
+        channels: Sequence[int],
+        hidden: int,
+        height: int,
+        width: int,
+        crop_rows: Sequence[int] = (),
     ) -> None:
         super().__init__()
         self.stack = stack
+        self.rows = slice(*crop_rows) if crop_rows else slice(None)
+        if crop_rows:
+            height = crop_rows[1] - crop_rows[0]
         layers: list[nn.Module] = []
         c_in = stack
         for i, c in enumerate(channels):
@@ -99,10 +109,17 @@ class PixelNet(nn.Module):
     @classmethod
     def from_recipe(cls, recipe: dict[str, Any]) -> PixelNet:
         e = recipe["env"]
-        return cls(recipe["stack"], recipe["channels"], recipe["hidden"], e["height"], e["width"])
+        return cls(
+            recipe["stack"],
+            recipe["channels"],
+            recipe["hidden"],
+            e["height"],
+            e["width"],
+            recipe.get("crop_rows", ()),
+        )
 
     def forward(self, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        x = observation[..., : self.stack].permute(0, 3, 1, 2).contiguous().float()
+        x = observation[:, self.rows, :, : self.stack].permute(0, 3, 1, 2).contiguous().float()
         # by hand: x.std(dim=(2, 3)) is several times slower on the CPU
         flat = x.flatten(2)
         centred = flat - flat.mean(dim=2, keepdim=True)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import InitVar, asdict, dataclass, field
 from typing import Any, ClassVar
 
 from .agent import AgentSettings
@@ -136,6 +136,10 @@ class PPOTorchRLRecipe(AgentSettings, RunSettings):
             )
 
 
+#: the fewest rows a :class:`DAggerRecipe` may crop to (the network's first layer reads 4×4 patches)
+PIXEL_MIN_ROWS = 8
+
+
 @dataclass
 class DAggerRecipe(AgentSettings, RunSettings):
     """Every setting of a :mod:`~linefollow.learn.dagger` run (saved with the model)."""
@@ -166,16 +170,57 @@ class DAggerRecipe(AgentSettings, RunSettings):
     eval_conditions: tuple[str, ...] = ("clean", "distractors")
     torch_threads: int = 1
     server_threads: int = 1
-    #: the convolutions' output channels (:class:`~linefollow.learn.nets.PixelNet`)
+    #: the convolutions' output channels (:class:`~linefollow.learn.nets.PixelNet`): their
+    #: number is the network's depth, each the width of its layer
     channels: tuple[int, ...] = (16, 32, 32)
+    #: the rows of the frame the network reads, (first, past the last): () all of them; saved
+    #: with the model, so the benchmark's loader crops as training did
+    crop_rows: tuple[int, ...] = ()
+    #: where the network runs, "cpu" or "cuda" (the envs and the validation stay on the CPU)
+    device: str = "cpu"
+    #: the frame (width, height) the agent sees, set into ``env`` when the recipe is made (not a
+    #: field: ``env`` keeps the size); () keeps ``env``'s. The suite's 320×240 frames are
+    #: block-averaged to it, so it must divide them by one factor: 80×60, 40×30, 160×120 ...
+    frame: InitVar[tuple[int, ...]] = ()
 
-    def __post_init__(self) -> None:
+    #: the suite's frame, which the agent's frame must block-average from
+    SUITE_FRAME: ClassVar = (320, 240)
+
+    def __post_init__(self, frame: tuple[int, ...] = ()) -> None:
         self.check(
-            integers=("stack", "hidden", "batch", "buffer", "beta_steps", "server_threads"),
+            integers=(
+                *("stack", "hidden", "batch", "buffer", "beta_steps", "server_threads"),
+                "updates_per_step",
+            ),
             positive=("huber_delta",),
             non_negative=("gap_rate", "gap_length_m", "distractor_rate"),
             widths=("channels",),
         )
+        if frame:
+            if len(frame) != 2:
+                raise ValueError(f"DAggerRecipe.frame must be (width, height), got {frame!r}")
+            self.env = {**self.env, "width": frame[0], "height": frame[1]}
+        w, h = self.env["width"], self.env["height"]
+        sw, sh = self.SUITE_FRAME
+        if not (w >= 8 and sw % w == 0 and sh % h == 0 and sw // w == sh // h):
+            raise ValueError(
+                f"DAggerRecipe.frame must be the suite's {sw}×{sh} divided by one integer (80×60,"
+                f" 40×30 ...; at least 8 wide), got {w}×{h}"
+            )
+        rows = self.crop_rows
+        if rows and not (
+            len(rows) == 2 and 0 <= rows[0] and rows[0] + PIXEL_MIN_ROWS <= rows[1] <= h
+        ):
+            raise ValueError(
+                f"DAggerRecipe.crop_rows must be () or (first, end) with 0 <= first, first +"
+                f" {PIXEL_MIN_ROWS} <= end <= the frame's height {h}, got {rows!r}"
+            )
+        if self.batch > self.buffer:
+            raise ValueError(
+                f"DAggerRecipe.batch must be <= buffer ({self.buffer}), got {self.batch!r}"
+            )
+        if self.device not in ("cpu", "cuda"):
+            raise ValueError(f"DAggerRecipe.device must be 'cpu' or 'cuda', got {self.device!r}")
         from ..evaluation.suite import CONDITIONS
 
         known = {c.name for c in CONDITIONS}
