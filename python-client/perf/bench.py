@@ -6,7 +6,7 @@ all measured in this run.
     python python-client/perf/bench.py --table    # the README's table of docs/bench_results.json
     python python-client/perf/bench.py --clients  # RL libraries beside the raw env
     python python-client/perf/bench.py --clients-table  # docs/bench_clients.json
-    python python-client/perf/bench.py --training  # SB3 recipe 4 beside linefollow.learn.train
+    python python-client/perf/bench.py --training  # SB3 recipe 4, linefollow.learn.train, .pixel
 
 Each figure is measured 5 times (``--reps``): the median, and the spread as min–max. Ratios to
 the numpy baseline and to the bounds come from the same run, so they hold on a loaded machine
@@ -67,8 +67,8 @@ def main() -> None:
     p.add_argument(
         "--training",
         action="store_true",
-        help="only the training rates: SB3 recipe 4 beside linefollow.learn.train, the new"
-        " path's compute bound and the env's share (needs the sb3 and train extras)",
+        help="only the training rates: SB3 recipe 4 beside linefollow.learn.train and .pixel, each"
+        " torch path's compute bound and the env's share (needs the sb3 and train extras)",
     )
     p.add_argument(
         "--clients-table",

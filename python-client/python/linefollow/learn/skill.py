@@ -7,7 +7,12 @@ suite's clean condition (128 episodes, the suite's 320×240 frames), a mean |e| 
 section 6's with none of the 128 lost. Every new best of a run is kept in ``checkpoints/`` with
 the wall time at which it was written; they are evaluated in the order they were written and the
 first that passes gives the run's time. Nothing here feeds back into training: the suite is a
-test set. ``--held-out`` also runs each run's final ``best.pt`` and section 6 on
+test set.
+
+A pixel run's checkpoints (``linefollow.learn.pixel``: the recipe's network is the CNN) must also
+keep the white objects and the full randomization at bay: a checkpoint that passes the clean test
+is then run under ``distractors`` and ``full`` (128 episodes each) and passes if at most
+:data:`PIXEL_LOST_SHARE` of each (8 of 128) are lost. ``--held-out`` also runs each run's final ``best.pt`` and section 6 on
 :data:`~linefollow.learn.tracks.HELD_OUT_TRACKS` (clean, 8 seeds).
 
 It prints a table and writes ``skill.json`` beside the first run.
@@ -25,12 +30,34 @@ from typing import Any
 
 from ..evaluation import DEFAULT_SUITE, from_callable, section6
 from . import nets
-from .runs import figures
+from .runs import figures, figures_by_condition
 from .tracks import HELD_OUT_TRACKS
+
+
+#: the conditions a pixel agent must also hold, and the share of their episodes it may lose
+PIXEL_LOST_SHARE: dict[str, float] = {"distractors": 8 / 128, "full": 8 / 128}
 
 
 def clean_suite() -> Any:
     return DEFAULT_SUITE.subset(conditions=["clean"])
+
+
+def pixel_suite() -> Any:
+    """The suite of a pixel agent's further tests: :data:`PIXEL_LOST_SHARE`'s conditions."""
+    return DEFAULT_SUITE.subset(conditions=list(PIXEL_LOST_SHARE))
+
+
+def is_pixel(controller: Any) -> bool:
+    """Whether a loaded agent reads frames (a :mod:`~linefollow.learn.dagger` run's CNN)."""
+    return bool(controller.recipe.get("network") == "cnn")
+
+
+def holds_pixel_conditions(by_condition: dict[str, dict[str, Any]]) -> bool:
+    """Whether each of :data:`PIXEL_LOST_SHARE`'s conditions lost at most its share."""
+    return all(
+        by_condition[c]["lost"] <= share * by_condition[c]["episodes"]
+        for c, share in PIXEL_LOST_SHARE.items()
+    )
 
 
 def held_out_suite() -> Any:
@@ -38,10 +65,12 @@ def held_out_suite() -> Any:
 
 
 def time_to_skill(
-    run: Path, reference: dict[str, Any], log: Any, suite: Any = None
+    run: Path, reference: dict[str, Any], log: Any, suite: Any = None, hard: Any = None
 ) -> dict[str, Any]:
     """The first checkpoint of ``run`` that is as good as ``reference`` (mean |e| no larger, none
-    lost) on ``suite`` (by default the clean suite)."""
+    lost) on ``suite`` (by default the clean suite) and, for a pixel run, holds
+    :data:`PIXEL_LOST_SHARE` on ``hard`` (by default :func:`pixel_suite`; run only for the
+    checkpoints that pass the clean test)."""
     suite = suite or clean_suite()
     checkpoints = sorted((run / "checkpoints").glob("best-*.pt"))
     if not checkpoints:
@@ -52,9 +81,14 @@ def time_to_skill(
         wall = ctl.meta["training"]["validation"]["wall_s"]
         f: dict[str, Any] = dict(figures(from_callable(ctl, "agent"), suite))
         f.update(checkpoint=ck.name, wall_s=wall)
+        ok = f["lost"] == 0 and f["mean_abs_error_mm"] <= reference["mean_abs_error_mm"]
+        if ok and is_pixel(ctl):
+            by = figures_by_condition(ctl, hard or pixel_suite())
+            f.update(by)
+            ok = holds_pixel_conditions(by)
         tried.append(f)
         print(json.dumps(f), file=log, flush=True)
-        if f["lost"] == 0 and f["mean_abs_error_mm"] <= reference["mean_abs_error_mm"]:
+        if ok:
             return {"run": str(run), "time_to_skill_s": wall, "at": f, "tried": tried}
     return {"run": str(run), "time_to_skill_s": None, "at": None, "tried": tried}
 
@@ -85,17 +119,20 @@ def main(argv: list[str] | None = None) -> int:
             f["run"] = str(run)
             out["held_out"].append(f)
             print(json.dumps(f), file=log, flush=True)
-    print("\n| run | time to skill (s) | clean mean abs e (mm) | lost |", file=log)
-    print("|---|---|---|---|", file=log)
+    hard = "".join(f" {c} lost |" for c in PIXEL_LOST_SHARE)
+    print(f"\n| run | time to skill (s) | clean mean abs e (mm) | lost |{hard}", file=log)
+    print("|---|---|---|---|" + "---|" * len(PIXEL_LOST_SHARE), file=log)
     for r in results:
         at = r["at"] or (r["tried"][-1] if r["tried"] else {})
         t = "not reached" if r["time_to_skill_s"] is None else f"{r['time_to_skill_s']:.0f}"
+        more = "".join(f" {at[c]['lost'] if c in at else ''} |" for c in PIXEL_LOST_SHARE)
         print(
             f"| {r['run']} | {t} | {at.get('mean_abs_error_mm', float('nan')):.2f} |"
-            f" {at.get('lost')} |",
+            f" {at.get('lost')} |{more}",
             file=log,
         )
-    print(f"| section 6 | | {ref['mean_abs_error_mm']:.2f} | {ref['lost']} |", file=log)
+    blank = " |" * len(PIXEL_LOST_SHARE)
+    print(f"| section 6 | | {ref['mean_abs_error_mm']:.2f} | {ref['lost']} |{blank}", file=log)
 
     def said(t: float | None) -> str:
         return "not reached" if t is None else f"{t:.0f} s"
