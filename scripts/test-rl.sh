@@ -114,8 +114,8 @@ for s in "${SECTIONS[@]}"; do
     rllib) run "RLlib: PPO, new API stack, native vector env" rllib ;;
     train) run "linefollow.learn.train: a short run, its best.pt in the benchmark, time to skill, TensorBoard, videos" \
       watched tests_rl/test_train.py ;;
-    pixel) run "linefollow.learn.pixel: a short DAgger run, the pixel agent in the benchmark, TensorBoard, videos" \
-      watched tests_rl/test_pixel.py ;;
+    pixel) run "linefollow.learn.pixel: a short DAgger run, the pixel agent in the benchmark, TensorBoard, videos; the measuring tools (compute bound, validation cost, --device, knobs, time to skill, bench row, sweep)" \
+      watched tests_rl/test_pixel.py tests_rl/test_pixel_measuring.py ;;
     *) echo "test-rl: unknown section $s (torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel)"
       exit 2 ;;
   esac

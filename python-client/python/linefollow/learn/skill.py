@@ -12,8 +12,8 @@ test set.
 A pixel run's checkpoints (``linefollow.learn.pixel``: the recipe's network is the CNN) must also
 keep the white objects and the full randomization at bay: a checkpoint that passes the clean test
 is then run under ``distractors`` and ``full`` (128 episodes each) and passes if at most
-:data:`PIXEL_LOST_SHARE` of each (8 of 128) are lost. ``--held-out`` also runs each run's final ``best.pt`` and section 6 on
-:data:`~linefollow.learn.tracks.HELD_OUT_TRACKS` (clean, 8 seeds).
+:data:`PIXEL_LOST_SHARE` of each (8 of 128) are lost. ``--held-out`` also runs each run's final
+``best.pt`` and section 6 on :data:`~linefollow.learn.tracks.HELD_OUT_TRACKS` (clean, 8 seeds).
 
 It prints a table and writes ``skill.json`` beside the first run.
 """
@@ -32,7 +32,6 @@ from ..evaluation import DEFAULT_SUITE, from_callable, section6
 from . import nets
 from .runs import figures, figures_by_condition
 from .tracks import HELD_OUT_TRACKS
-
 
 #: the conditions a pixel agent must also hold, and the share of their episodes it may lose
 PIXEL_LOST_SHARE: dict[str, float] = {"distractors": 8 / 128, "full": 8 / 128}
