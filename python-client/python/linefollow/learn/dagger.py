@@ -29,7 +29,8 @@ What it does:
 
 It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt``, torch only),
 ``checkpoints/``, ``curve.json``, ``curve.png``, ``laws.json`` and ``summary.json`` (env-steps,
-wall time, the versions, the network's inference cost per frame at batch 1 and 256); with
+wall time, the versions, the network's inference cost per frame at batch 1 and 256, its compute
+bound (:func:`compute_cost`) and the loop's share of it, the validations' cost); with
 ``--logger tensorboard`` (the command's default) or ``csv`` the curve in ``tensorboard/`` or
 ``csv/``, with ``--capture-video`` a video of one validation episode at each new best in
 ``videos/`` (:mod:`~linefollow.learn.watch`).
