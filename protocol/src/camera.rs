@@ -382,6 +382,25 @@ impl CameraModel {
             .fold(0.0, f64::max)
     }
 
+    /// The ground the image sees (camera straight ahead): its border, `per_edge` points a side
+    /// from the top-left corner clockwise, mapped through the lens to robot-frame ground points
+    /// (m); border points that see the sky are left out. The trapezoid a viewer draws.
+    pub fn ground_outline(&self, per_edge: usize) -> Vec<(f64, f64)> {
+        let (w, h) = (self.width as f64, self.height as f64);
+        let n = per_edge.max(1);
+        let corners = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)];
+        (0..4)
+            .flat_map(|side| {
+                let ((u0, v0), (u1, v1)) = (corners[side], corners[(side + 1) % 4]);
+                (0..n).map(move |k| {
+                    let s = k as f64 / n as f64;
+                    (u0 + (u1 - u0) * s, v0 + (v1 - v0) * s)
+                })
+            })
+            .filter_map(|(u, v)| self.image_to_ground(u, v))
+            .collect()
+    }
+
     /// Half-width of the ground seen on the line `x` ahead of P: `Z_max` of the paper.
     pub fn half_width_at(&self, x: f64) -> Option<f64> {
         let v = self.image_line_of_distance(x)?;
@@ -491,6 +510,24 @@ impl CameraModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ground_outline_is_the_trapezoid_between_the_near_and_far_image_edges() {
+        let cam = CameraModel::default();
+        let outline = cam.ground_outline(4);
+        assert_eq!(outline.len(), 16);
+        let (near, far) = cam.ground_coverage();
+        // the middle of the top edge sees the far line, of the bottom edge the near one
+        let (top, bottom) = (outline[2], outline[10]);
+        assert!((top.0 - far).abs() < 1e-9 && top.1.abs() < 1e-9, "{top:?}");
+        assert!(
+            (bottom.0 - near).abs() < 1e-9 && bottom.1.abs() < 1e-9,
+            "{bottom:?}"
+        );
+        // the top-left corner is left of the axis (y > 0) and wider than the bottom-left one
+        assert!(outline[0].1 > outline[12].1 && outline[12].1 > 0.0);
+        assert!((outline[0].1 - cam.half_width_at(far).unwrap()).abs() < 1e-9);
+    }
 
     #[test]
     fn paper_camera_focal_length_and_centre_row_distance_match_the_notes() {

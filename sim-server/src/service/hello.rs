@@ -67,6 +67,8 @@ pub fn document(
         "max_borrowed_replies": max_borrowed,
         "track_centre_line": centre_line,
         "track_closed": first.is_none_or(|t| t.is_closed()),
+        // The ground the configured camera sees (robot frame, unpanned), for the client's viewers.
+        "camera_footprint": env.config().camera.ground_outline(8).iter().map(|&(x, y)| [x, y]).collect::<Vec<_>>(),
     })
 }
 

@@ -25,7 +25,7 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -89,18 +89,21 @@ def write_outputs(
     out: str | Path,
     plot_track: str | None = "paper",
     pictures: bool = True,
+    lost_videos: Mapping[int, Path] | None = None,
 ) -> dict[str, Path]:
     """Writes ``results.md``, ``results.csv``, ``results.json`` and (with ``pictures``, and
     matplotlib from the ``bench`` extra) the PNGs ``errors-<condition>.png`` and
     ``trajectories-<track>.png`` under ``out``; returns the paths by kind. Without matplotlib it
-    writes the tables and says on stderr what to install."""
+    writes the tables and says on stderr what to install. ``lost_videos`` (row index → video, from
+    :func:`linefollow.benchmark.replay.record_lost`) adds the lost episodes' table to results.md,
+    each row with its video."""
     from . import plots, report
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {}
     md = out / "results.md"
-    md.write_text(report.markdown(results))
+    md.write_text(report.markdown(results, lost_videos=lost_videos, base=out))
     paths["markdown"] = md
     paths["csv"] = report.write_csv(results.rows, out / "results.csv")
     paths["json"] = report.write_json(results, out / "results.json")

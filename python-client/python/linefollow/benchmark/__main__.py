@@ -54,6 +54,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--plot-track", default="paper", help="track of the trajectory picture")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument(
+        "--record-lost",
+        metavar="DIR",
+        default=None,
+        help="replay every lost episode and write a video of its last 10 s up to the loss under"
+        " DIR (viz extra); results.md links each one from its row",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--list", action="store_true", help="print the suite and exit")
     return p.parse_args(argv)
@@ -84,6 +91,11 @@ def default_policies() -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if args[:1] == ["replay"]:  # python -m linefollow.benchmark replay RESULTS --episode K
+        from . import replay
+
+        return replay.main(args[1:])
     a = parse_args(argv)
     suite = DEFAULT_SUITE
     if a.list:
@@ -113,7 +125,18 @@ def main(argv: list[str] | None = None) -> int:
     ) as exc:  # a policy needs an extra (e.g. sb3 for a .zip): say which, no traceback
         print(f"python -m linefollow.benchmark: {exc}", file=sys.stderr)
         return 2
-    paths = write_outputs(res, a.out, plot_track=a.plot_track, pictures=not a.no_plots)
+    lost = {}
+    if a.record_lost is not None:
+        from .replay import record_lost
+
+        try:
+            lost = record_lost(res.rows, a.record_lost)
+        except ImportError as exc:
+            print(f"python -m linefollow.benchmark: {exc}", file=sys.stderr)
+            return 2
+    paths = write_outputs(
+        res, a.out, plot_track=a.plot_track, pictures=not a.no_plots, lost_videos=lost
+    )
     print((paths["markdown"]).read_text())
     print(
         f"{len(res.rows)} episodes in {time.perf_counter() - t0:.1f} s; wrote "

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Iterable, Sequence
+import os
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -39,9 +40,16 @@ def _summary(rows: Sequence[dict[str, Any]]) -> list[str]:
     return cells
 
 
-def markdown(results: Results, by: str = "track_group") -> str:
+def markdown(
+    results: Results,
+    by: str = "track_group",
+    lost_videos: Mapping[int, Path] | None = None,
+    base: Path | None = None,
+) -> str:
     """Markdown tables: one line per policy over the whole suite, then one per policy and ``by``
-    (``track_group`` or ``track``); numbers are means over episodes."""
+    (``track_group`` or ``track``); numbers are means over episodes. With ``lost_videos`` (row
+    index → video file), a table of the lost episodes, each row linking its video (relative to
+    ``base``, the report's folder)."""
     headers = [h for h, *_ in _COLUMNS]
     headers.insert(4, "laps (closed)")
     headers.insert(5, "lost")
@@ -86,7 +94,32 @@ def markdown(results: Results, by: str = "track_group") -> str:
         f"terminated (line out of view for {default_of('termination.lost_timeout_s'):g} s or "
         f"|e| > {default_of('termination.max_lateral_m'):g} m), with the median time."
     )
+    if lost_videos:
+        out += ["", *lost_table(results.rows, lost_videos, base)]
     return "\n".join(out) + "\n"
+
+
+def lost_table(
+    rows: Sequence[dict[str, Any]], videos: Mapping[int, Path], base: Path | None = None
+) -> list[str]:
+    """The lost episodes, one line each with its video (its last seconds up to the loss) and the
+    command that replays it."""
+    out = [
+        "**Lost episodes** (each video: the last 10 s up to the loss, replayed bit for bit;"
+        " `python -m linefollow.benchmark replay results.json --episode K` runs one again)",
+        "",
+        "| K | policy | condition | track | seed | lost at (s) | max \\|e\\| (mm) | video |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for k, path in sorted(videos.items()):
+        r = rows[k]
+        link = os.path.relpath(path, base) if base is not None else str(path)
+        out.append(
+            f"| {k} | {r['policy']} | {r['condition']} | {r['track']} | {r['seed']} |"
+            f" {r['lost_at_s']:.2f} | {r['max_abs_error_m'] * 1e3:.1f} |"
+            f" [{Path(path).name}]({Path(link).as_posix()}) |"
+        )
+    return out
 
 
 def write_csv(rows: Iterable[dict[str, Any]], path: Path) -> Path:

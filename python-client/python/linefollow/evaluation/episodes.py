@@ -42,6 +42,7 @@ def run_episodes(
     max_steps: int | Sequence[int],
     max_omega: float = 2.0,
     on_step: Callable[[int], None] | None = None,
+    wrap: Callable[[Any], Any] | None = None,
 ) -> tuple[list[Trace], dict[str, Any]]:
     """One episode per seed, all in one vector env; returns the traces and the env's effective
     config. ``env_options["track"]`` may be a list (env i runs entry i), and ``max_steps`` one
@@ -50,6 +51,8 @@ def run_episodes(
     Autoreset is disabled: each env runs until it terminates or reaches its ``max_steps`` (the
     server's limit is the largest), then its later steps are ignored; the batch stops when every
     env is done. An env's trace is the same as in a batch of its own: the envs do not interact.
+    ``wrap(envs)`` gives a vector wrapper to step through instead (a recorder); the policy is
+    bound to the env itself.
     """
     n = len(seeds)
     limits = np.broadcast_to(np.asarray(max_steps, dtype=np.int64), (n,)).copy()
@@ -63,9 +66,11 @@ def run_episodes(
         max_omega=max_omega,
         **{**env_options, "max_steps": longest},
     )
+    stepper = envs
     try:
         policy = bind(envs)
-        obs, info = envs.reset(seed=[int(s) for s in seeds])
+        stepper = envs if wrap is None else wrap(envs)
+        obs, info = stepper.reset(seed=[int(s) for s in seeds])
         cols: dict[str, list[np.ndarray]] = {
             k: [np.asarray(info[k], dtype=np.float64)] for k in _FIELDS
         }
@@ -78,7 +83,7 @@ def run_episodes(
         step = 0
         while not done.all() and step < longest:
             actions = np.asarray(policy(obs, info))
-            obs, _, term, trunc, info = envs.step(actions)
+            obs, _, term, trunc, info = stepper.step(actions)
             step += 1
             for k in _FIELDS:
                 cols[k].append(np.asarray(info[k], dtype=np.float64))
@@ -92,6 +97,7 @@ def run_episodes(
                 on_step(int((~done).sum()) + int(new.sum()))
         config = dict(envs.config)
     finally:
+        stepper.close()  # a wrapper closes the env too
         envs.close()
     arr = {k: np.stack(v) for k, v in cols.items()}
     traces = []

@@ -9,6 +9,7 @@ episode was lost.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -73,3 +74,14 @@ def episode_metrics(
         "laps": float(final["laps"]) if final["laps_valid"] else None,
         "lost_at_s": float(final["time"]) if terminated else None,
     }
+
+
+def trace_digest(trace: Trace) -> str:
+    """SHA-256 of a trace's states and commands (their float64 bytes, in a fixed order) and its
+    end: two runs of an episode gave the same trace bit for bit when their digests are equal."""
+    h = hashlib.sha256()
+    for name in ("t", "x", "y", "lateral_error", "progress", "omega", "v"):
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(getattr(trace, name), dtype=np.float64).tobytes())
+    h.update(b"terminated" if trace.terminated else b"ran")
+    return h.hexdigest()

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import episodes
 from .contenders import Contender, resolve
-from .metrics import Trace, episode_metrics
+from .metrics import Trace, episode_metrics, trace_digest
 from .progress import Progress
 from .suite import DEFAULT_SUITE, Suite
 
@@ -110,6 +110,12 @@ def run_suite(
                             "horizon_m": info.horizon_m,
                             "kz_gain": info.kz_gain,
                             "env_config": json.dumps(own, sort_keys=True),
+                            # where the episode sat in its batch: a policy may act on the
+                            # whole batch at once (random draws one array for all)
+                            "env_index": i,
+                            "num_envs": len(per_env),
+                            # what a replay checks itself against (benchmark.replay)
+                            "trace_sha256": trace_digest(tr),
                             **m,
                         }
                     )
