@@ -101,6 +101,16 @@ echo "built $(basename "$SDIST")"
 section "5. Python floor (requires-python vs the package index)"
 .venv/bin/python scripts/check_python_floor.py
 
+section "5b. Debian's chromium, for the Rerun web viewer's screenshot test"
+# about 2 min here (apt-get update and some 30 packages); the test then must run, not skip
+if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null
+    export LINEFOLLOW_REQUIRE_CHROMIUM=1
+else
+    echo "not root with apt-get: the web viewer's screenshot test skips without chromium"
+fi
+
 section "6a. pytest, newest gymnasium (.venv)"
 make_venv .venv
 # The Python gates, configured in the root pyproject.toml (mypy needs the package's dependencies,

@@ -80,9 +80,7 @@ def _place_in_batch(rows: Sequence[dict[str, Any]], row: dict[str, Any]) -> tupl
     order of their batch: the rows of one policy and condition, in the suite's order."""
     if "env_index" in row and "num_envs" in row:
         return int(row["env_index"]), int(row["num_envs"])
-    batch = [
-        r for r in rows if r["policy"] == row["policy"] and r["condition"] == row["condition"]
-    ]
+    batch = [r for r in rows if r["policy"] == row["policy"] and r["condition"] == row["condition"]]
     key = (row["track"], row["seed"])
     return [(r["track"], r["seed"]) for r in batch].index(key), len(batch)
 
@@ -149,7 +147,8 @@ class FrameTap(VectorWrapper):
         self.frames: collections.deque[np.ndarray] = collections.deque(maxlen=keep)
 
     def _grab(self) -> None:
-        self.frames.append(np.asarray(self.env.render()[0]))
+        pictures: Any = self.env.render()  # a tuple of one picture per env
+        self.frames.append(np.asarray(pictures[0]))
 
     def reset(self, **kwargs: Any) -> Any:
         out = self.env.reset(**kwargs)

@@ -42,7 +42,7 @@ def _import_rerun() -> Any:
     return rerun
 
 
-def _flip(points: np.ndarray) -> np.ndarray:
+def _flip(points: Any) -> np.ndarray:
     """World (x, y) → Rerun's 2D space, whose y points down."""
     p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     return np.column_stack([p[:, 0], -p[:, 1]])
@@ -84,13 +84,20 @@ class _Log:
         self.prefix = dict(zip(self.envs, prefixes, strict=True))
         self.jpeg_quality = jpeg_quality
         keep = max(int(round(trail_s / self.dt)), 2)
-        self.trails = {i: collections.deque(maxlen=keep) for i in self.envs}
-        self.episode = {i: -1 for i in self.envs}
+        self.trails: dict[int, collections.deque[tuple[float, float]]] = {
+            i: collections.deque(maxlen=keep) for i in self.envs
+        }
+        self.episode = {i: -1 for i in self.envs}  # the env's episode counter, where it has one
+        self.started = {i: -1 for i in self.envs}  # episodes this recorder has seen start
+        self._fresh: list[bool] = []
+        self._seeds: list[int | None] = []
         self.step = 0
         self._log_tracks(base, hello)
 
     def _go_live(self, web_port: int, grpc_port: int) -> None:
-        if shutil.which("rerun") and (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        if shutil.which("rerun") and (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        ):
             self.rec.spawn()
             print("linefollow.viz: logging to a Rerun viewer on this display", file=sys.stderr)
             return
@@ -127,34 +134,36 @@ class _Log:
 
     def begin(self, seeds: Sequence[int | None]) -> None:
         """A reset: every logged env starts an episode."""
-        for i in self.envs:
-            self.episode[i] = -1
+        self._fresh = [True] * len(self.envs)
         self._seeds = list(seeds)
 
-    def log(
-        self, frames: np.ndarray, infos: Sequence[dict[str, Any]], rewards: Sequence[Any] | None
-    ) -> None:
-        """One reset or step: ``frames[k]``, ``infos[k]`` (and ``rewards[k]``) of env ``envs[k]``."""
+    def log(self, frames: np.ndarray, infos: Sequence[dict[str, Any]], rewards: Any) -> None:
+        """One reset or step: ``frames[k]``, ``infos[k]``, ``rewards[k]`` of env ``envs[k]``."""
         rr, rec = self.rr, self.rec
         rec.set_time("step", sequence=self.step)
         self.step += 1
         for k, i in enumerate(self.envs):
             p, info = self.prefix[i], infos[k]
+            # a reset, or the vector env's autoreset (its episode counter moves on)
             episode = int(info.get("episode_index", 0))
-            if episode != self.episode[i]:
-                seed = self._seeds[k] if self.episode[i] == -1 else None
+            if self._fresh[k] or episode != self.episode[i]:
+                seed = self._seeds[k] if self._fresh[k] else None
                 self.episode[i] = episode
+                self.started[i] += 1
                 self.trails[i].clear()
                 said = "the env's own stream" if seed is None else str(seed)
-                rec.log(f"{p}episode", rr.TextLog(f"episode {episode} starts, seed {said}"))
-                self._seeds[k] = None
+                text = f"episode {self.started[i]} starts, seed {said}"
+                rec.log(f"{p}episode", rr.TextLog(text))
+                self._fresh[k] = False
             image = rr.Image(np.asarray(frames[k]))
             if self.jpeg_quality is not None:
                 image = image.compress(jpeg_quality=self.jpeg_quality)
             rec.log(f"{p}camera", image)
             x, y, th = float(info["x"]), float(info["y"]), float(info["theta"])
             self.trails[i].append((x, y))
-            rec.log(f"{p}top/robot", rr.Points2D(_flip([[x, y]]), radii=0.01, colors=[[220, 40, 40]]))
+            rec.log(
+                f"{p}top/robot", rr.Points2D(_flip([[x, y]]), radii=0.01, colors=[[220, 40, 40]])
+            )
             rec.log(
                 f"{p}top/heading",
                 rr.Arrows2D(
@@ -167,9 +176,7 @@ class _Log:
             if len(self.footprint) > 2:
                 ring = self._footprint_at(x, y, th, float(info.get("pan", 0.0)))
                 ring = np.vstack([ring, ring[:1]])
-                rec.log(
-                    f"{p}top/footprint", rr.LineStrips2D([_flip(ring)], colors=[[40, 160, 60]])
-                )
+                rec.log(f"{p}top/footprint", rr.LineStrips2D([_flip(ring)], colors=[[40, 160, 60]]))
             rec.log(f"{p}scalars/lateral_error", rr.Scalars(float(info["lateral_error"])))
             if bool(info.get("z_exact_valid", True)):
                 rec.log(f"{p}scalars/z_exact", rr.Scalars(float(info["z_exact"])))
