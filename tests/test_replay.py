@@ -119,8 +119,8 @@ def test_the_replay_command_writes_the_episodes_video_and_rerun_recording(run, t
     frames = [f for f in reader]
     assert len(frames) == steps + 1  # the reset's picture and one per step
     assert meta["fps"] == pytest.approx(1.0 / rows[k]["dt"])
-    summary = RrdReader(str(rrd)).store().summary()
-    assert f"/env0/camera rows={steps + 1} " in summary
+    chunks = [c for c in RrdReader(str(rrd)).store().stream() if c.entity_path == "/env0/camera"]
+    assert sum(c.num_rows for c in chunks) == steps + 1
 
 
 def test_record_lost_writes_each_lost_episodes_last_seconds_and_the_report_links_them(tmp_path):
@@ -153,7 +153,7 @@ def test_record_lost_writes_each_lost_episodes_last_seconds_and_the_report_links
     assert "**Lost episodes**" in report
     for r in lost:
         video = lost_dir / rp.lost_video_name(r)
-        frames = list(imageio.get_reader(video))
+        frames = [f for f in imageio.get_reader(video)]  # (list() asks its length: inf)
         # the last 10 s up to the loss (250 steps and the picture before them), or all of it
         assert len(frames) == min(r["steps"], 250) + 1, (r["steps"], len(frames))
         assert f"](../lost/{video.name})" in report

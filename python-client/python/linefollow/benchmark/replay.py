@@ -224,9 +224,7 @@ def replay(
         if rerun is not None:
             from ..viz import RerunRecorder
 
-            out = RerunRecorder(
-                out, save=rerun, app_id=f"linefollow replay {row['policy']} {row['track']}"
-            )
+            out = RerunRecorder(out, save=rerun, app_id="linefollow_replay")
         return out
 
     traces, _ = episodes.run_episodes(
