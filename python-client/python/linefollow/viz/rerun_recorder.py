@@ -30,6 +30,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import VectorEnv, VectorWrapper
 
+#: The scalars logged per step, under ``scalars/`` (reward after a step only, z_exact where the
+#: line crosses the horizon).
+SCALARS = ("lateral_error", "z_exact", "omega", "v", "reward")
 #: What a user without the extra is told.
 VIZ_HINT = "pip install 'linefollow[viz]'"
 
@@ -71,8 +74,9 @@ class _Log:
         self.live = save is None
         #: The web viewer's address, when the recorder serves one (headless, live).
         self.url: str | None = None
+        self.layout = self._layout(prefixes[0])
         if save is not None:
-            self.rec.save(os.fspath(save))
+            self.rec.save(os.fspath(save), default_blueprint=self.layout)
         else:
             self._go_live(web_port, grpc_port)
         cfg = base.config
@@ -94,15 +98,37 @@ class _Log:
         self.step = 0
         self._log_tracks(base, hello)
 
+    def _layout(self, p: str) -> Any:
+        """The viewer's default layout for the first logged env: camera and episode starts, the
+        top view, one plot per scalar."""
+        rrb = self.rr.blueprint
+        return rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Vertical(
+                    rrb.Spatial2DView(origin=f"{p}camera", name="camera"),
+                    rrb.TextLogView(origin=f"{p}episode", name="episodes"),
+                    row_shares=[3, 1],
+                ),
+                rrb.Spatial2DView(origin=f"{p}top", name="top view (m)"),
+                rrb.Vertical(
+                    *(rrb.TimeSeriesView(origin=f"{p}scalars/{k}", name=k) for k in SCALARS)
+                ),
+                column_shares=[2, 2, 1.3],
+            ),
+            collapse_panels=True,
+        )
+
     def _go_live(self, web_port: int, grpc_port: int) -> None:
         if shutil.which("rerun") and (
             os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
         ):
-            self.rec.spawn()
+            self.rec.spawn(default_blueprint=self.layout)
             print("linefollow.viz: logging to a Rerun viewer on this display", file=sys.stderr)
             return
         # headless: serve the data over gRPC and the web viewer, both on localhost only
-        uri = self.rec.serve_grpc(bind_ip="127.0.0.1", grpc_port=grpc_port)
+        uri = self.rec.serve_relay(
+            bind_ip="127.0.0.1", grpc_port=grpc_port, default_blueprint=self.layout
+        )
         self.rr.serve_web_viewer(
             bind_ip="127.0.0.1", web_port=web_port, open_browser=False, connect_to=uri
         )
@@ -162,7 +188,7 @@ class _Log:
             x, y, th = float(info["x"]), float(info["y"]), float(info["theta"])
             self.trails[i].append((x, y))
             rec.log(
-                f"{p}top/robot", rr.Points2D(_flip([[x, y]]), radii=0.01, colors=[[220, 40, 40]])
+                f"{p}top/robot", rr.Points2D(_flip([[x, y]]), radii=0.015, colors=[[220, 40, 40]])
             )
             rec.log(
                 f"{p}top/heading",
@@ -172,7 +198,8 @@ class _Log:
                     colors=[[220, 40, 40]],
                 ),
             )
-            rec.log(f"{p}top/trail", rr.LineStrips2D([_flip(list(self.trails[i]))]))
+            trail = rr.LineStrips2D([_flip(list(self.trails[i]))], colors=[[30, 110, 230]])
+            rec.log(f"{p}top/trail", trail)
             if len(self.footprint) > 2:
                 ring = self._footprint_at(x, y, th, float(info.get("pan", 0.0)))
                 ring = np.vstack([ring, ring[:1]])
