@@ -24,6 +24,7 @@ nav:
       - The benchmark: benchmark.md
       - The randomized world: randomization.md
       - The reduced run: benchmark-world.md
+      - Replaying episodes and Rerun: replay-and-rerun.md
   - RL:
       - Use it from your RL library: rl-libraries.md
       - Training at the env's speed: training.md
