@@ -186,3 +186,12 @@ def test_a_callable_policy_is_refused_with_what_to_do_instead(run):
     rows[0] = {**rows[0], "policy": "mine", "policy_config": json.dumps({"law": "callable"})}
     with pytest.raises(rp.ReplayError, match="Python callable"):
         rp.replay(rows, 0)
+
+
+def test_a_gif_video_plays_at_the_control_rate(tmp_path):
+    from PIL import Image
+
+    frames = [np.full((60, 80, 3), 10 * i, np.uint8) for i in range(12)]
+    path = rp.write_video(tmp_path / "ep.gif", frames, 25.0)
+    with Image.open(path) as im:
+        assert (im.n_frames, im.size, im.info["duration"]) == (12, (80, 60), 40)

@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
 
         try:
             lost = record_lost(res.rows, a.record_lost)
-        except ImportError as exc:
+        except (ImportError, ValueError) as exc:
             print(f"python -m linefollow.benchmark: {exc}", file=sys.stderr)
             return 2
     paths = write_outputs(

@@ -243,7 +243,7 @@ def replay(
 
 
 def _safe(text: str) -> str:
-    return "".join(ch if ch.isalnum() or ch in "-." else "-" for ch in text).strip("-")
+    return "".join(ch if ch.isalnum() or ch in "-._" else "-" for ch in text).strip("-")
 
 
 def lost_video_name(row: dict[str, Any]) -> str:
@@ -263,6 +263,8 @@ def record_lost(
             continue
         dt = float(row["dt"])
         r = replay(rows, k, frames=int(round(tail_s / dt)) + 1)
+        if not r.same_figures or r.same_trace is False:
+            raise ReplayError(f"row {k} replayed as another episode than the run's: {row}")
         paths[k] = write_video(out / lost_video_name(row), r.frames, 1.0 / dt)
     return paths
 
