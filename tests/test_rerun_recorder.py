@@ -9,10 +9,9 @@ import sys
 import gymnasium as gym
 import numpy as np
 import pytest
+import rerun.chunk as rerun_chunk  # the viz extra, which the test extra takes
 from linefollow.policies import Reference
 from linefollow.viz import RerunRecorder, RerunVectorRecorder
-
-rerun_chunk = pytest.importorskip("rerun.chunk")  # the viz extra: installed by scripts/test.sh
 
 
 def read_rrd(path):
