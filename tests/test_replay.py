@@ -195,3 +195,20 @@ def test_a_gif_video_plays_at_the_control_rate(tmp_path):
     path = rp.write_video(tmp_path / "ep.gif", frames, 25.0)
     with Image.open(path) as im:
         assert (im.n_frames, im.size, im.info["duration"]) == (12, (80, 60), 40)
+
+
+def test_a_saved_policy_file_replays_from_its_file_and_is_refused_once_gone(tmp_path):
+    from linefollow.learn.learned import LinearPixelPolicy
+
+    weights = np.random.default_rng(0).normal(0.0, 0.5, 3 * 16)
+    path = LinearPixelPolicy(weights=weights, bias=0.0, rows=3, cols=16).save(tmp_path / "lin.npz")
+    suite = DEFAULT_SUITE.subset(
+        tracks=["s-curve"], seeds=[0, 1, 2], conditions=["lighting"], duration_s=4.0, **SMALL_SUITE
+    )
+    res = run_benchmark([str(path)], suite, progress=False)
+    rows = rp.load_rows(write_outputs(res, tmp_path / "bench", pictures=False)["json"])
+    r = rp.replay(rows, 2)
+    assert r.row["policy"] == "lin" and r.same_figures and r.same_trace
+    path.unlink()
+    with pytest.raises(rp.ReplayError, match=r"was loaded from .*lin\.npz, which is not here"):
+        rp.replay(rows, 2)
