@@ -96,6 +96,7 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=12.0, help="of the episode recorded")
     p.add_argument("--wait", type=float, default=60.0, help="seconds for the viewer to draw")
     a = p.parse_args()
+    a.out.parent.mkdir(parents=True, exist_ok=True)
     rrd = a.out.with_suffix(".rrd")
     steps = record(rrd, a.seconds)
     web, grpc = free_port(), free_port()
