@@ -23,6 +23,7 @@ nav:
   - Benchmark:
       - The benchmark: benchmark.md
       - The randomized world: randomization.md
+      - Replaying episodes and Rerun: replay-and-rerun.md
   - RL:
       - Use it from your RL library: rl-libraries.md
       - Training at the env's speed: training.md
