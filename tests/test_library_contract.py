@@ -279,7 +279,7 @@ def test_vector_call_get_attr_and_set_attr_follow_gymnasiums_vector_envs():
         sync.close()
 
 
-def test_vector_render_gives_each_envs_camera_frame_as_rgb_and_call_render_works():
+def test_vector_render_gives_each_envs_picture_and_call_render_works():
     envs = gym.make_vec("LineFollow-v1", num_envs=3, render_mode="rgb_array", **SMALL)
     try:
         obs, _ = envs.reset(seed=0)
@@ -287,8 +287,10 @@ def test_vector_render_gives_each_envs_camera_frame_as_rgb_and_call_render_works
         frames = envs.render()
         assert isinstance(frames, tuple) and len(frames) == 3  # a sequence, like Sync's
         stack = np.stack(frames)
-        assert stack.shape == (3, 60, 80, 3) and stack.dtype == np.uint8
-        assert (stack == obs).all()  # grey repeated into R, G and B
+        assert stack.shape == (3, 320, 640, 3) and stack.dtype == np.uint8
+        # each picture's inset is that env's camera frame, scaled 4x (the horizon row aside)
+        inset = stack[:, 1:240:4, 321:640:4, 0]
+        assert (inset == obs[..., 0]).mean() > 0.95
         called = envs.call("render")  # skrl's trainer
         assert len(called) == 3 and all((a == b).all() for a, b in zip(called, frames, strict=True))
     finally:

@@ -28,8 +28,8 @@ def test_spaces_metadata_and_step():
         obs2, reward, terminated, truncated, info = env.step(np.array([0.0], np.float32))
         assert isinstance(reward, float) and not terminated and not truncated and info["step"] == 1
         assert not np.shares_memory(obs, obs2)
-        frame = env.render()
-        assert frame.dtype == np.uint8 and frame.shape == (60, 80 + 60, 3)
+        frame = env.render()  # the server's picture at the default render_width (640)
+        assert frame.dtype == np.uint8 and frame.shape == (320, 640, 3)
     finally:
         env.close()
         env.close()  # twice is fine
@@ -111,16 +111,18 @@ def test_bad_reference_law_is_refused_naming_the_field_and_the_choices():
         LineFollowEnv(reference_law="section6", reference_k=5.0, **SMALL)
 
 
-def test_top_view_draws_the_servers_track_for_any_track_kind():
-    # The track geometry lives in the server; the handshake carries its centre line.
+def test_the_pictures_top_view_draws_the_servers_track_for_any_track_kind():
+    # The track geometry lives in the server, which draws the picture; the handshake carries
+    # its centre line too.
     env = LineFollowEnv(render_mode="rgb_array", track="paper", width=80, height=60)
     try:
         env.reset(seed=0)
         line = env.track_centre_line
         assert line.shape[1] == 2 and len(line) > 100
-        top = env.render()[:, 80:]
-        track_px = np.all(top == (40, 40, 40), axis=2).sum()
-        assert track_px > 20, "the paper track's centre line is missing from the top view"
+        top = env.render()[:, :320]
+        # the painted line at its true width, in the line's grey (230) on the ground's (40)
+        track_px = np.all(top == (230, 230, 230), axis=2).sum()
+        assert track_px > 500, "the paper track's line is missing from the top view"
     finally:
         env.close()
 

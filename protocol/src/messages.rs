@@ -12,8 +12,9 @@
 //! - `linefollow/NAME/v{PROTOCOL_VERSION}/step`: request-response, request = [`RequestHeader`] + `[EnvCommandSlot; N]`,
 //!   response = [`ResponseHeader`] + `[ReplyWord]` holding the reply buffer described by [`ReplyLayout`].
 //! - `linefollow/NAME/v{PROTOCOL_VERSION}/state`: request-response of bytes with [`StateRequestHeader`] /
-//!   [`ResponseHeader`]: state snapshots ([`CMD_GET_STATE`], [`CMD_SET_STATE`]). Both payloads are
-//!   `[StateEntry; count]` followed by the entries' blobs, end to end; a blob is opaque to the client.
+//!   [`ResponseHeader`]: state snapshots ([`CMD_GET_STATE`], [`CMD_SET_STATE`]), whose payloads are
+//!   `[StateEntry; count]` followed by the entries' blobs, end to end (a blob is opaque to the
+//!   client), and pictures ([`CMD_RENDER`], payloads described there).
 //! - `linefollow/NAME/to_server` and `.../to_client`: events that wake the blocked side (no payload, so version-agnostic like `hello`).
 //!
 //! # Handshake
@@ -41,6 +42,19 @@ pub const CMD_GET_STATE: u32 = 3;
 /// `StateRequestHeader::command`: restore each named env from its blob. Every blob is checked
 /// before any env changes: one bad blob refuses the whole request.
 pub const CMD_SET_STATE: u32 = 4;
+/// `StateRequestHeader::command`: draw one env's picture. The payload is a [`RenderRequest`],
+/// then that env's record and frame as the client holds them (the server keeps neither past
+/// its reply); the reply is the picture's width and height (`u32`, little endian) then its RGB
+/// rows. `count` is 0.
+pub const CMD_RENDER: u32 = 5;
+
+/// `RenderRequest::framing`: the top view follows the robot.
+pub const FRAMING_FOLLOW: u32 = 0;
+/// `RenderRequest::framing`: the top view shows the whole track, fixed.
+pub const FRAMING_WHOLE_TRACK: u32 = 1;
+/// The allowed picture widths (px): even numbers in this range (every video codec takes them).
+pub const RENDER_WIDTH_MIN: u32 = 320;
+pub const RENDER_WIDTH_MAX: u32 = 3840;
 
 /// `EnvCommandSlot::op`: leave the env as it is (its frame and record are those of the last reply).
 pub const OP_KEEP: u8 = 0;
@@ -105,7 +119,7 @@ impl IpcNamespace {
 /// The fixed header of every step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_request_header_v6")]
+#[type_name("linefollow_request_header_v7")]
 pub struct RequestHeader {
     pub protocol_version: u32,
     /// [`CMD_APPLY`] or [`CMD_CLOSE`].
@@ -121,7 +135,7 @@ pub struct RequestHeader {
 /// One environment's command in a step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_env_command_v6")]
+#[type_name("linefollow_env_command_v7")]
 pub struct EnvCommandSlot {
     /// Angular velocity (rad/s).
     pub omega: f64,
@@ -143,7 +157,7 @@ pub struct EnvCommandSlot {
 /// The fixed header of every state request (the response has a [`ResponseHeader`]).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_state_request_header_v6")]
+#[type_name("linefollow_state_request_header_v7")]
 pub struct StateRequestHeader {
     pub protocol_version: u32,
     /// [`CMD_GET_STATE`] or [`CMD_SET_STATE`].
@@ -197,10 +211,56 @@ impl StateEntry {
     }
 }
 
+/// The start of a [`CMD_RENDER`] payload (little endian, as the client's ctypes mirror writes it).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RenderRequest {
+    pub env: u32,
+    /// Picture width (px).
+    pub width: u32,
+    /// [`FRAMING_FOLLOW`] or [`FRAMING_WHOLE_TRACK`].
+    pub framing: u32,
+    /// 1: `seed` is the seed of the episode's reset (shown in the caption).
+    pub has_seed: u32,
+    pub seed: u64,
+}
+
+impl RenderRequest {
+    pub const SIZE: usize = std::mem::size_of::<RenderRequest>();
+
+    /// The request at the start of a render payload and the bytes after it, or why not.
+    pub fn split(payload: &[u8]) -> Result<(RenderRequest, &[u8]), String> {
+        if payload.len() < Self::SIZE {
+            return Err(format!(
+                "a render payload of {} bytes is shorter than its {}-byte request",
+                payload.len(),
+                Self::SIZE
+            ));
+        }
+        let word = |i: usize| u32::from_le_bytes(payload[i..i + 4].try_into().expect("4 bytes"));
+        let request = RenderRequest {
+            env: word(0),
+            width: word(4),
+            framing: word(8),
+            has_seed: word(12),
+            seed: u64::from_le_bytes(payload[16..24].try_into().expect("8 bytes")),
+        };
+        Ok((request, &payload[Self::SIZE..]))
+    }
+
+    /// Appends the request as the client writes it.
+    pub fn write(&self, out: &mut Vec<u8>) {
+        for w in [self.env, self.width, self.framing, self.has_seed] {
+            out.extend(w.to_le_bytes());
+        }
+        out.extend(self.seed.to_le_bytes());
+    }
+}
+
 /// The fixed header of every step response.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_response_header_v6")]
+#[type_name("linefollow_response_header_v7")]
 pub struct ResponseHeader {
     pub protocol_version: u32,
     /// [`STATUS_OK`] or [`STATUS_ERROR`].
@@ -245,7 +305,7 @@ impl ResponseHeader {
 /// The element of the reply slice: 8 bytes, so the reply buffer is 8-byte aligned for the records.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_reply_word_v6")]
+#[type_name("linefollow_reply_word_v7")]
 pub struct ReplyWord {
     pub bits: u64,
 }
@@ -378,6 +438,7 @@ pub fn struct_sizes() -> serde_json::Value {
         "reply_word": std::mem::size_of::<ReplyWord>(),
         "state_request_header": std::mem::size_of::<StateRequestHeader>(),
         "state_entry": StateEntry::SIZE,
+        "render_request": RenderRequest::SIZE,
         "env_record": EnvRecord::SIZE,
     })
 }
@@ -386,7 +447,9 @@ pub fn struct_sizes() -> serde_json::Value {
 /// against the server's (the Python side keeps ctypes mirrors of these layouts).
 pub fn wire_constants() -> serde_json::Value {
     serde_json::json!({
-        "CMD_APPLY": CMD_APPLY, "CMD_CLOSE": CMD_CLOSE, "CMD_GET_STATE": CMD_GET_STATE, "CMD_SET_STATE": CMD_SET_STATE,
+        "CMD_APPLY": CMD_APPLY, "CMD_CLOSE": CMD_CLOSE, "CMD_GET_STATE": CMD_GET_STATE, "CMD_SET_STATE": CMD_SET_STATE, "CMD_RENDER": CMD_RENDER,
+        "FRAMING_FOLLOW": FRAMING_FOLLOW, "FRAMING_WHOLE_TRACK": FRAMING_WHOLE_TRACK,
+        "RENDER_WIDTH_MIN": RENDER_WIDTH_MIN, "RENDER_WIDTH_MAX": RENDER_WIDTH_MAX,
         "OP_KEEP": OP_KEEP, "OP_STEP": OP_STEP, "OP_RESET": OP_RESET,
         "AUTORESET_NEXT_STEP": AUTORESET_NEXT_STEP, "AUTORESET_SAME_STEP": AUTORESET_SAME_STEP, "AUTORESET_DISABLED": AUTORESET_DISABLED,
         "STATUS_OK": STATUS_OK, "STATUS_ERROR": STATUS_ERROR,

@@ -216,6 +216,16 @@ record_struct! {
 
 impl EnvRecord {
     pub const SIZE: usize = std::mem::size_of::<EnvRecord>();
+
+    /// The record from its memory image (what [`EnvRecord::to_bytes`] gives and the client's
+    /// numpy row holds), or None when `bytes` has another length.
+    pub fn from_bytes(bytes: &[u8]) -> Option<EnvRecord> {
+        (bytes.len() == Self::SIZE).then(|| {
+            // SAFETY: `EnvRecord` is `repr(C)` of floats, integers and byte arrays only, so every
+            // bit pattern of its size is a valid value; `read_unaligned` needs no alignment.
+            unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<EnvRecord>()) }
+        })
+    }
 }
 
 impl WorldDraws {
@@ -309,5 +319,19 @@ mod tests {
             std::slice::from_raw_parts(&r as *const EnvRecord as *const u8, EnvRecord::SIZE)
         };
         assert_eq!(r.to_bytes(), image);
+    }
+
+    #[test]
+    fn from_bytes_reads_back_the_memory_image_and_refuses_another_length() {
+        let r = EnvRecord {
+            x: -2.25,
+            episode: 3,
+            track_seed: -1,
+            terminated: 1,
+            ..Default::default()
+        };
+        let back = EnvRecord::from_bytes(&r.to_bytes()).unwrap();
+        assert_eq!(back.to_bytes(), r.to_bytes());
+        assert!(EnvRecord::from_bytes(&r.to_bytes()[1..]).is_none());
     }
 }

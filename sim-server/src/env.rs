@@ -327,6 +327,8 @@ pub struct EnvState {
     home_track: usize,
     scratch: RenderScratch,
     crossings: Vec<f64>,
+    /// P's last positions, for the picture (`crate::view`); not in a snapshot.
+    trail: crate::view::Trail,
 }
 
 /// The evolving state of one environment: what a snapshot saves besides the reference law's
@@ -395,6 +397,7 @@ impl EnvState {
             home_track,
             scratch: RenderScratch::default(),
             crossings: Vec::new(),
+            trail: Default::default(),
         }
     }
 
@@ -431,6 +434,7 @@ impl EnvState {
             theta: heading + heading_error,
         };
         st.pan = 0.0;
+        self.trail.clear();
         st.step = 0;
         st.episode += 1;
         st.time = 0.0;
@@ -464,6 +468,7 @@ impl EnvState {
     ) {
         let cfg = &world.config;
         let st = &mut self.state;
+        self.trail.push(st.pose.x, st.pose.y);
         let PendingAction { omega, v, pan } = st.robot.delay(action);
         let v = v.unwrap_or(cfg.v0);
         let (v, omega) = match &cfg.wheel_limits {
@@ -677,6 +682,7 @@ impl EnvState {
         }
         self.track = track;
         self.state = state;
+        self.trail.clear();
         Ok(())
     }
 }
@@ -754,6 +760,18 @@ impl BatchEnv {
         let e = &self.envs[env];
         self.world
             .exact_view(&e.track, &e.state.pose, horizon_m, crossings)
+    }
+
+    /// What the picture of environment `env` shows of it (`crate::view::draw`).
+    pub fn watch(&self, env: usize) -> crate::view::Watched<'_> {
+        let e = &self.envs[env];
+        crate::view::Watched {
+            track: &e.track,
+            marks: e.world.as_ref().map(|w| w.marks()),
+            pose: e.state.pose,
+            pan: e.state.pan,
+            trail: &e.trail,
+        }
     }
 
     /// Bytes of one frame (`width × height`, row-major 8-bit grey).

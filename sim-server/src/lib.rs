@@ -14,4 +14,5 @@ pub mod sensor;
 pub mod service;
 pub mod snapshot;
 pub mod track;
+pub mod view;
 pub mod world;

@@ -56,7 +56,32 @@ pub fn run_closed_loop(
     steps: usize,
     seed: u64,
     keep_frames_every: Option<usize>,
+    on_step: impl FnMut(usize),
+) -> Result<RunOutput, Box<dyn std::error::Error>> {
+    run_closed_loop_watched(
+        config,
+        base_dir,
+        policy,
+        steps,
+        seed,
+        keep_frames_every,
+        on_step,
+        |_| {},
+    )
+}
+
+/// [`run_closed_loop`], with `watch` shown the batch at every observed state (the reset's
+/// first, then after each step), as `sim-server run --video` draws it.
+#[allow(clippy::too_many_arguments)]
+pub fn run_closed_loop_watched(
+    config: EnvConfig,
+    base_dir: &Path,
+    policy: &mut dyn Policy,
+    steps: usize,
+    seed: u64,
+    keep_frames_every: Option<usize>,
     mut on_step: impl FnMut(usize),
+    mut watch: impl FnMut(&OwnedBatch),
 ) -> Result<RunOutput, Box<dyn std::error::Error>> {
     let mut config = config;
     config.max_steps = 0; // the duration governs a run
@@ -76,6 +101,7 @@ pub fn run_closed_loop(
             pan,
         });
         let r = batch.records[0];
+        watch(&batch);
         samples.push(Sample {
             t: r.time,
             x: r.x,

@@ -684,8 +684,32 @@ class Connection:
                 False  # every env is in a state its caller holds: nothing was skipped
             )
 
-    def _state_request(self, command: int, entries: np.ndarray, blobs: bytes) -> bytes:
-        """Sends one state request and returns its reply's payload (raises on a refusal)."""
+    def render(
+        self, env: int, width: int, framing: int, seed: int | None, record: bytes, frame: bytes
+    ) -> np.ndarray:
+        """The server's picture of env ``env`` (``(H, W, 3) uint8``, a fresh array), drawn from
+        its state and the ``record`` and ``frame`` bytes this client holds for it."""
+        req = P.RenderRequest(
+            env=env, width=width, framing=framing, has_seed=seed is not None, seed=seed or 0
+        )
+        data = self._state_request(
+            P.CMD_RENDER,
+            np.zeros(0, dtype=self.state_entry_dtype),
+            bytes(req) + record + frame,
+            refused=ServerError,
+        )
+        w, h = (int(x) for x in np.frombuffer(data, "<u4", count=2))
+        return np.frombuffer(bytearray(data[8:]), np.uint8).reshape(h, w, 3)
+
+    def _state_request(
+        self,
+        command: int,
+        entries: np.ndarray,
+        blobs: bytes,
+        refused: type[Exception] = SnapshotError,
+    ) -> bytes:
+        """Sends one state request and returns its reply's payload (raises ``refused`` with the
+        server's reason on a refusal)."""
         self._check_usable()
         self._check_server()
         payload = entries.tobytes() + blobs
@@ -713,7 +737,7 @@ class Connection:
         finally:
             pending.delete()
         if status != P.STATUS_OK:
-            raise SnapshotError(data.decode("utf-8", "replace"))
+            raise refused(data.decode("utf-8", "replace"))
         return data
 
     def close(self, shutdown: bool = True) -> None:

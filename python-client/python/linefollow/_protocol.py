@@ -12,12 +12,18 @@ import ctypes
 import numpy as np
 
 #: Version of everything that crosses the process boundary; must equal the server's.
-PROTOCOL_VERSION = 6
+PROTOCOL_VERSION = 7
 
 CMD_APPLY = 1
 CMD_CLOSE = 2
 CMD_GET_STATE = 3
 CMD_SET_STATE = 4
+CMD_RENDER = 5
+
+FRAMING_FOLLOW = 0
+FRAMING_WHOLE_TRACK = 1
+RENDER_WIDTH_MIN = 320
+RENDER_WIDTH_MAX = 3840
 
 OP_KEEP = 0
 OP_STEP = 1
@@ -101,6 +107,19 @@ class StateRequestHeader(ctypes.Structure):
         return _versioned("linefollow_state_request_header")
 
 
+class RenderRequest(ctypes.Structure):
+    """The start of a picture request's payload (``protocol::messages::RenderRequest``), followed
+    by the env's record and frame; the reply is the width, the height (``u32``) and RGB rows."""
+
+    _fields_ = [
+        ("env", ctypes.c_uint32),
+        ("width", ctypes.c_uint32),
+        ("framing", ctypes.c_uint32),
+        ("has_seed", ctypes.c_uint32),
+        ("seed", ctypes.c_uint64),
+    ]
+
+
 class ResponseHeader(ctypes.Structure):
     """Header of a step response (``protocol::messages::ResponseHeader``)."""
 
@@ -167,4 +186,5 @@ SIZES = {
     "response_header": ctypes.sizeof(ResponseHeader),
     "reply_word": ctypes.sizeof(ReplyWord),
     "state_request_header": ctypes.sizeof(StateRequestHeader),
+    "render_request": ctypes.sizeof(RenderRequest),
 }

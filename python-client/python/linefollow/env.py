@@ -14,7 +14,7 @@ from . import _protocol as P
 from ._client import guard_transition
 from ._session import ActionMap, open_connection, record_info
 from .config import keywords_doc
-from .render import centre_line_of, render_rgb
+from .render import DEFAULT_RENDER_WIDTH, RenderSettings, centre_line_of, no_render_mode
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -110,7 +110,12 @@ class LineFollowEnv(gym.Env):
     bit-exactly (``env.unwrapped.get_state()`` through gymnasium's wrappers).
 
     ## Arguments
-    - ``render_mode``: ``None`` or ``"rgb_array"`` (the camera view and a top view, side by side).
+    - ``render_mode``: ``None`` or ``"rgb_array"``: :meth:`render` returns the server's picture
+      (the top view around the robot, the camera frame, a caption; see ``docs/watching.md``),
+      ``metadata["render_fps"]`` is the control rate (1/dt), so a video plays in real time.
+    - ``render_width`` (640): the picture's width in px, an even number in [320, 3840] (its
+      height follows: 320 at 640); ``render_view`` (``"follow"``): the top view follows the
+      robot, or ``"track"``: the whole track, fixed.
     - ``control_speed`` (False), ``control_pan`` (False), ``max_omega`` (2.0 rad/s),
       ``max_speed`` (2·v0).
     - Environment options, as keywords: the list below, built from the configuration schema the
@@ -147,11 +152,14 @@ class LineFollowEnv(gym.Env):
         max_omega: float = 2.0,
         max_speed: float | None = None,
         control_pan: bool = False,
+        render_width: int = DEFAULT_RENDER_WIDTH,
+        render_view: str = "follow",
         **kwargs: Unpack[EnvKeywords],
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
+        self._render = RenderSettings.of(render_width, render_view)
         self._conn = None
         self._conn = open_connection(1, "LineFollowEnv", **kwargs)
         cfg = self._conn.config
@@ -178,7 +186,9 @@ class LineFollowEnv(gym.Env):
         self.track_length_m = float(self._conn.hello["track_length_m"] or math.nan)
         self.track_closed = bool(self._conn.hello["track_closed"])
         self._frame: np.ndarray | None = None
-        self._trail: list[tuple[float, float, float]] = []
+        self._record: np.void | None = None
+        #: The seed of this episode's reset (None: the episode continues the env's generator).
+        self._episode_seed: int | None = None
 
     def _finish(self, reply: Any) -> tuple[np.ndarray, np.void]:
         obs = np.array(reply.frames[0])  # fresh copy: gymnasium wants new observation objects
@@ -186,8 +196,7 @@ class LineFollowEnv(gym.Env):
         # field-by-field transfer each time (about 15 µs, a third of the client's step).
         rec = np.frombuffer(reply.records[:1].tobytes(), dtype=reply.records.dtype)[0]
         self._frame = obs
-        if self.render_mode is not None:
-            self._trail.append((float(rec["x"]), float(rec["y"]), float(rec["theta"])))
+        self._record = rec
         return obs, rec
 
     def reset(
@@ -204,7 +213,7 @@ class LineFollowEnv(gym.Env):
             cmds["has_seed"] = seed is not None
             cmds["seed"] = 0 if seed is None else int(seed)
 
-        self._trail = []
+        self._episode_seed = None if seed is None else int(seed)
         obs, rec = self._finish(self._conn_or_raise().request(fill, P.AUTORESET_DISABLED))
         return obs, record_info(rec)
 
@@ -243,7 +252,17 @@ class LineFollowEnv(gym.Env):
         return centre_line_of(self._conn_or_raise().hello)
 
     def render(self) -> np.ndarray | None:
-        return render_rgb(self.render_mode, self._frame, self.track_centre_line, self._trail)
+        """The server's picture of the current state, ``(H, W, 3) uint8`` (a fresh array); None
+        (with gymnasium's warning) without ``render_mode``. Drawn only when called: stepping
+        costs nothing more with a render mode set."""
+        if self.render_mode is None:
+            no_render_mode()
+            return None
+        if self._frame is None or self._record is None:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        return self._render.picture(
+            self._conn_or_raise(), 0, self._episode_seed, self._record, self._frame
+        )
 
     def _conn_or_raise(self) -> Any:
         if self._conn is None or self._conn.closed:

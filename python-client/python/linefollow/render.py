@@ -1,83 +1,73 @@
-"""``render_mode="rgb_array"``: the camera view next to a top view (drawn with numpy)."""
+"""``render_mode="rgb_array"``: the server's picture of an env (``sim-server/src/view/``): the
+top view around the robot (the track at its true width, the episode's marks, the robot, its
+trail, the camera's footprint, the horizon line, image Z and exact Z), the camera frame scaled
+up with the horizon row marked, and a caption (t, e, Z, ω, V, seed, track). The server holds the
+geometry, so it draws; it draws only when asked, and the same seed gives the same bytes."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from . import _protocol as P
 
-def top_view(
-    centre_line: np.ndarray,
-    trail: Sequence[tuple[float, float, float]],
-    size: int,
-    span_m: float = 1.5,
-) -> np.ndarray:
-    """A ``size``×``size`` RGB top view centred on the robot, ``span_m`` metres across.
-
-    ``centre_line`` is the track's centre line as (n, 2) points, sent by the server in the
-    handshake (the track geometry lives in the server only)."""
-    img = np.full((size, size, 3), 235, np.uint8)
-    if not trail:
-        return img
-    x0, y0, th = trail[-1]
-    scale = size / span_m
-
-    def to_px(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        c = ((p[:, 0] - x0) * scale + size / 2).astype(int)
-        r = (size / 2 - (p[:, 1] - y0) * scale).astype(int)
-        ok = (c >= 0) & (c < size) & (r >= 0) & (r < size)
-        return r[ok], c[ok]
-
-    pts = np.asarray(centre_line, dtype=float).reshape(-1, 2)
-    if len(pts) > 1:
-        seg = np.linspace(0, 1, 6)[None, :, None]
-        pts = (pts[:-1, None, :] * (1 - seg) + pts[1:, None, :] * seg).reshape(-1, 2)
-        rr, cc = to_px(pts)
-        img[rr, cc] = (40, 40, 40)
-    path = np.asarray([(x, y) for x, y, _ in trail])
-    if len(path) > 1:
-        # densify so the path is continuous
-        seg = np.linspace(0, 1, 8)[None, :, None]
-        dense = (path[:-1, None, :] * (1 - seg) + path[1:, None, :] * seg).reshape(-1, 2)
-        rr, cc = to_px(dense)
-        img[rr, cc] = (30, 110, 230)
-    # the robot: a short heading line and a dot
-    head = np.array([[x0 + d * np.cos(th), y0 + d * np.sin(th)] for d in np.linspace(0, 0.08, 20)])
-    rr, cc = to_px(head)
-    img[rr, cc] = (220, 30, 30)
-    r, c = size // 2, size // 2
-    img[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3] = (220, 30, 30)
-    return img
+#: ``render_view`` values: the top view following the robot, or the whole track, fixed.
+RENDER_VIEWS = {"follow": P.FRAMING_FOLLOW, "track": P.FRAMING_WHOLE_TRACK}
+#: The default picture width (px).
+DEFAULT_RENDER_WIDTH = 640
 
 
-def compose(
-    frame: np.ndarray, centre_line: np.ndarray, trail: list[tuple[float, float, float]]
-) -> np.ndarray:
-    """Camera frame (grey, H×W) as RGB, then the H×H top view to its right."""
-    grey = frame.reshape(frame.shape[0], frame.shape[1])
-    cam = np.repeat(grey[:, :, None], 3, axis=2)
-    return np.concatenate([cam, top_view(centre_line, trail, grey.shape[0])], axis=1)
+@dataclass(frozen=True)
+class RenderSettings:
+    """The picture's width (px) and framing, checked when the env is made."""
+
+    width: int = DEFAULT_RENDER_WIDTH
+    framing: int = P.FRAMING_FOLLOW
+
+    @classmethod
+    def of(cls, render_width: Any, render_view: Any) -> RenderSettings:
+        """Checks the keywords; errors name the field and the allowed values."""
+        lo, hi = P.RENDER_WIDTH_MIN, P.RENDER_WIDTH_MAX
+        if (
+            isinstance(render_width, bool)
+            or not isinstance(render_width, (int, np.integer))
+            or not lo <= int(render_width) <= hi
+            or int(render_width) % 2
+        ):
+            raise ValueError(
+                f"invalid `render_width`: {render_width!r} is outside the allowed range: even "
+                f"numbers in [{lo}, {hi}] px"
+            )
+        if render_view not in RENDER_VIEWS:
+            raise ValueError(
+                f"invalid `render_view`: {render_view!r}; allowed: "
+                + ", ".join(repr(v) for v in RENDER_VIEWS)
+            )
+        return cls(int(render_width), RENDER_VIEWS[render_view])
+
+    def picture(
+        self, conn: Any, env: int, seed: int | None, record: np.void, frame: np.ndarray
+    ) -> np.ndarray:
+        """Env ``env``'s picture, ``(H, W, 3) uint8``, from the record and frame last returned."""
+        return conn.render(
+            env,
+            self.width,
+            self.framing,
+            seed,
+            record.tobytes(),
+            np.ascontiguousarray(frame, dtype=np.uint8).tobytes(),
+        )
+
+
+def no_render_mode() -> None:
+    """What ``render()`` does without a render mode: gymnasium's warning (the caller returns None)."""
+    gym.logger.warn("render() called without render_mode='rgb_array'")
 
 
 def centre_line_of(hello: Mapping[str, Any]) -> np.ndarray:
     """The track's centre line as ``(M, 2)`` world points (m), from the server's handshake."""
     return np.asarray(hello.get("track_centre_line", []), dtype=np.float64).reshape(-1, 2)
-
-
-def render_rgb(
-    render_mode: str | None,
-    frame: np.ndarray | None,
-    centre_line: np.ndarray,
-    trail: list[tuple[float, float, float]],
-) -> np.ndarray | None:
-    """What the single env's ``render()`` returns: the composed view, or None (with a warning)
-    without a render mode."""
-    if render_mode is None:
-        gym.logger.warn("render() called without render_mode='rgb_array'")
-        return None
-    if frame is None:
-        raise gym.error.ResetNeeded("call reset() before render()")
-    return compose(np.asarray(frame), centre_line, trail)

@@ -16,7 +16,7 @@ from gymnasium.vector.utils import batch_space
 from . import _protocol as P
 from ._client import guard_transition
 from ._session import ActionMap, open_connection, per_env_seeds, vector_infos
-from .render import centre_line_of
+from .render import DEFAULT_RENDER_WIDTH, RenderSettings, centre_line_of, no_render_mode
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -74,9 +74,9 @@ class LineFollowVectorEnv(VectorEnv):
     int64, ``line_visible`` and the ``*_valid`` keys as bool, the rest float64.
 
     ## Rendering, ``call``, ``get_attr``, ``set_attr``
-    With ``render_mode="rgb_array"``, :meth:`render` returns each env's camera frame as RGB, a
-    tuple of N ``(H, W, 3) uint8`` arrays (``np.stack`` it for ``(N, H, W, 3)``); there is no top
-    view (the single env's render has one). ``call``, ``get_attr`` and ``set_attr`` answer as
+    With ``render_mode="rgb_array"``, :meth:`render` returns each env's picture (the single
+    env's: top view, camera frame, caption), a tuple of ``(H, W, 3) uint8`` arrays, one per env
+    of ``render_envs`` (every env by default; ``np.stack`` it for ``(N, H, W, 3)``). ``call``, ``get_attr`` and ``set_attr`` answer as
     gymnasium's Sync/AsyncVectorEnv do, a tuple of N per-env results, for a batch whose envs
     share one configuration: ``call("render")`` is :meth:`render`'s frames, ``call("get_state")``
     the N snapshots, an attribute its one value N times (``observation_space`` and
@@ -104,8 +104,10 @@ class LineFollowVectorEnv(VectorEnv):
     raises: copy what you keep (``np.array(obs)``).
 
     ## Arguments
-    ``num_envs``, ``autoreset_mode``, ``copy``, ``render_mode`` (``"rgb_array"``: the N camera
-    frames as RGB), and every keyword of :class:`linefollow.LineFollowEnv`.
+    ``num_envs``, ``autoreset_mode``, ``copy``, ``render_mode`` (``"rgb_array"``: each env's
+    picture, as the single env draws it), ``render_envs`` (None: every env; a list of env
+    indices: only those envs' pictures, in that order), and every keyword of
+    :class:`linefollow.LineFollowEnv` (``render_width``, ``render_view`` included).
     """
 
     metadata: dict[str, Any] = {
@@ -124,10 +126,14 @@ class LineFollowVectorEnv(VectorEnv):
         max_omega: float = 2.0,
         max_speed: float | None = None,
         control_pan: bool = False,
+        render_width: int = DEFAULT_RENDER_WIDTH,
+        render_view: str = "follow",
+        render_envs: Sequence[int] | None = None,
         **kwargs: Unpack[EnvKeywords],
     ) -> None:
         if render_mode is not None and render_mode != "rgb_array":
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self._render = RenderSettings.of(render_width, render_view)
         self._conn = None
         mode = _mode(autoreset_mode)
         self._conn = open_connection(int(num_envs), "LineFollowVectorEnv", **kwargs)
@@ -161,6 +167,27 @@ class LineFollowVectorEnv(VectorEnv):
         self.track_closed = bool(self._conn.hello["track_closed"])
         self._last_obs: np.ndarray | None = None
         self._ones = np.ones(self.num_envs, dtype=bool)
+        self.render_envs = self._check_render_envs(render_envs)
+        #: Each env's episode seed (None: reset without one, or autoreset).
+        self._episode_seeds: list[int | None] = [None] * self.num_envs
+
+    def _check_render_envs(self, render_envs: Sequence[int] | None) -> list[int]:
+        n = self.num_envs
+        if render_envs is None:
+            return list(range(n))
+        envs = list(render_envs)
+        bad = [
+            e
+            for e in envs
+            if isinstance(e, bool) or not isinstance(e, (int, np.integer)) or not 0 <= e < n
+        ]
+        if bad or not envs:
+            self.close()
+            raise ValueError(
+                f"invalid `render_envs`: {render_envs!r}; allowed: a non-empty list of env "
+                f"indices in [0, {n - 1}]"
+            )
+        return [int(e) for e in envs]
 
     # -- helpers -----------------------------------------------------------------------------
     def _conn_or_raise(self) -> Any:
@@ -209,6 +236,8 @@ class LineFollowVectorEnv(VectorEnv):
             cmds["seed"] = vals
 
         reply = self._conn_or_raise().request(fill, self._mode, keep=not self.copy)
+        for i in np.flatnonzero(mask):
+            self._episode_seeds[i] = seeds[i]
         return self._finish(reply)
 
     def _finish(self, reply: Any) -> tuple[np.ndarray, dict[str, Any]]:
@@ -287,6 +316,10 @@ class LineFollowVectorEnv(VectorEnv):
         obs = self._obs(reply.frames)
         self._last_obs = obs
         self._last_reply = reply
+        if self.render_mode is not None:
+            # An env the server reset (autoreset) runs an episode without a seed of its own.
+            for i in np.flatnonzero(reply.flags & (P.FLAG_RESET | P.FLAG_FINAL)):
+                self._episode_seeds[i] = None
         final = None
         if self._mode == P.AUTORESET_SAME_STEP:
             mask = (reply.flags & P.FLAG_FINAL) != 0
@@ -325,17 +358,23 @@ class LineFollowVectorEnv(VectorEnv):
         return centre_line_of(self._conn_or_raise().hello)
 
     def render(self) -> tuple[np.ndarray, ...] | None:
-        """Each env's camera frame as RGB: a tuple of N ``(H, W, 3) uint8`` arrays (the grey
-        frame in R, G and B; ``np.stack`` makes it ``(N, H, W, 3)``), a sequence like
-        Sync/AsyncVectorEnv's, which gymnasium's vector ``RecordVideo`` and ``HumanRendering``
-        take. No top view: the single env's ``render()`` has one. None (with gymnasium's warning)
-        without ``render_mode``."""
+        """The picture of each env of ``render_envs`` (every env by default), as the single env
+        draws it: a tuple of ``(H, W, 3) uint8`` arrays (``np.stack`` makes it ``(N, H, W, 3)``),
+        a sequence like Sync/AsyncVectorEnv's, which gymnasium's vector ``RecordVideo`` and
+        ``HumanRendering`` take (``render_envs=[3]`` records sub-env 3 alone). Env i's picture is
+        the single env's with the same seed. One request per picture, only when called. None
+        (with gymnasium's warning) without ``render_mode``."""
         if self.render_mode is None:
-            gym.logger.warn("render() called without render_mode='rgb_array'")
+            no_render_mode()
             return None
         if self._last_obs is None:
             raise gym.error.ResetNeeded("call reset() before render()")
-        return tuple(np.repeat(np.asarray(self._last_obs), 3, axis=-1))
+        conn = self._conn_or_raise()
+        records, frames = self._last_reply.records, self._last_obs
+        return tuple(
+            self._render.picture(conn, i, self._episode_seeds[i], records[i], frames[i])
+            for i in self.render_envs
+        )
 
     def _attr(self, name: str) -> Any:
         # The per-env spelling of the spaces, as a sub-env of Sync/AsyncVectorEnv has them.

@@ -2,7 +2,7 @@
 //! `trajectory.png`, `speed.png` (the path coloured by the speed) and, on request, camera frames (PNG) or an animated GIF.
 
 use super::{parse_seed, CliResult, Resolution};
-use crate::runner::{run_closed_loop, Sample, Summary};
+use crate::runner::{run_closed_loop_watched, Sample, Summary};
 use crate::track::Track;
 use clap::ValueEnum;
 use controllers::{
@@ -112,6 +112,10 @@ pub struct RunArgs {
     /// Also write the saved frames as OUT/camera.gif (implies --frames-every 5 unless given).
     #[arg(long)]
     pub gif: bool,
+    /// Write the episode's full picture at every step (the top view, the camera frame, the
+    /// caption; 640 px wide, at the control rate) as a video: OUT.mp4 (needs ffmpeg) or OUT.gif.
+    #[arg(long, value_name = "OUT.mp4|OUT.gif")]
+    pub video: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -364,8 +368,13 @@ pub fn main(args: RunArgs) -> CliResult {
         .unwrap()
         .progress_chars("=> "),
     );
+    let mut video = args
+        .video
+        .as_deref()
+        .map(|p| crate::view::video::RunVideo::new(p, args.seed, 640))
+        .transpose()?;
     let started = std::time::Instant::now();
-    let output = run_closed_loop(
+    let output = run_closed_loop_watched(
         cfg.clone(),
         base_dir,
         policy.as_mut(),
@@ -377,8 +386,16 @@ pub fn main(args: RunArgs) -> CliResult {
                 bar.set_position(i as u64);
             }
         },
+        |batch| {
+            if let Some(v) = video.as_mut() {
+                v.record(batch);
+            }
+        },
     )?;
     bar.finish_and_clear();
+    if let Some(v) = video {
+        v.finish()?;
+    }
     let wall = started.elapsed().as_secs_f64();
     let track = &output.track;
     let spec = cfg.track.first();

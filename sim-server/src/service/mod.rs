@@ -14,6 +14,7 @@ pub mod hello;
 pub mod liveness;
 pub mod namespace;
 pub mod ports;
+pub mod render;
 pub mod state;
 pub mod step;
 

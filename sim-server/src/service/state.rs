@@ -1,4 +1,5 @@
-//! One state request: snapshots out ([`CMD_GET_STATE`]) or in ([`CMD_SET_STATE`]).
+//! One state request: snapshots out ([`CMD_GET_STATE`]) or in ([`CMD_SET_STATE`]), or a
+//! picture ([`CMD_RENDER`], `render.rs`).
 //!
 //! Both payloads are `[StateEntry; count]` then the blobs end to end (`protocol::messages`).
 //! A set request is checked whole before any env changes; a refusal is answered with
@@ -52,6 +53,9 @@ fn answer(
             "state request for {} envs sent to a server of {n} envs",
             header.num_envs
         ));
+    }
+    if header.command == CMD_RENDER {
+        return super::render::answer(env, payload);
     }
     let (entries, blobs) = StateEntry::split(payload, header.count as usize)?;
     match header.command {
@@ -108,7 +112,7 @@ fn answer(
             Ok(Vec::new())
         }
         other => Err(format!(
-            "unknown state command {other} (allowed: {CMD_GET_STATE} get, {CMD_SET_STATE} set)"
+            "unknown state command {other} (allowed: {CMD_GET_STATE} get, {CMD_SET_STATE} set, {CMD_RENDER} render)"
         )),
     }
 }

@@ -75,6 +75,11 @@ fn clamp_level(x: f64) -> f64 {
 }
 
 impl EpisodeWorld {
+    /// Where this episode's marks lie (the picture draws them: `crate::view`).
+    pub fn marks(&self) -> &Marks {
+        &self.marks
+    }
+
     /// Draws an episode's world (`items`: the resolved items, at least one on).
     pub fn draw(
         items: &ResolvedWorld,

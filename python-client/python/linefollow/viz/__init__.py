@@ -1,0 +1,3 @@
+"""Watching episodes: videos and viewers (the ``viz`` extra: ``pip install 'linefollow[viz]'``)."""
+
+from .video import VIZ_EXTRA, RecordVideo, require_viz, write_video  # noqa: F401
