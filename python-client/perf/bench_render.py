@@ -22,9 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 import linefollow
+import numpy as np
 from linefollow._server import find_server
 
 

@@ -64,7 +64,7 @@ class RenderSettings:
 
 
 def no_render_mode() -> None:
-    """What ``render()`` does without a render mode: gymnasium's warning (the caller returns None)."""
+    """What ``render()`` does without a render mode: gymnasium's warning (it returns None)."""
     gym.logger.warn("render() called without render_mode='rgb_array'")
 
 

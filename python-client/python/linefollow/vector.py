@@ -76,11 +76,12 @@ class LineFollowVectorEnv(VectorEnv):
     ## Rendering, ``call``, ``get_attr``, ``set_attr``
     With ``render_mode="rgb_array"``, :meth:`render` returns each env's picture (the single
     env's: top view, camera frame, caption), a tuple of ``(H, W, 3) uint8`` arrays, one per env
-    of ``render_envs`` (every env by default; ``np.stack`` it for ``(N, H, W, 3)``). ``call``, ``get_attr`` and ``set_attr`` answer as
-    gymnasium's Sync/AsyncVectorEnv do, a tuple of N per-env results, for a batch whose envs
-    share one configuration: ``call("render")`` is :meth:`render`'s frames, ``call("get_state")``
-    the N snapshots, an attribute its one value N times (``observation_space`` and
-    ``action_space`` are each env's); ``set_attr`` takes one value or N equal ones.
+    of ``render_envs`` (every env by default; ``np.stack`` it for ``(N, H, W, 3)``). ``call``,
+    ``get_attr`` and ``set_attr`` answer as gymnasium's Sync/AsyncVectorEnv do, a tuple of N
+    per-env results, for a batch whose envs share one configuration: ``call("render")`` is
+    :meth:`render`'s pictures, ``call("get_state")`` the N snapshots, an attribute its one value
+    N times (``observation_space`` and ``action_space`` are each env's); ``set_attr`` takes one
+    value or N equal ones.
 
     ## Autoreset (``autoreset_mode``, also in ``metadata["autoreset_mode"]``)
     - ``NEXT_STEP`` (default): the step after an episode ended resets that env instead (its action
