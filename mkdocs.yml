@@ -16,6 +16,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - The command line: cli.md
+  - Watching episodes: watching.md
   - Python:
       - The package: python.md
       - API: api.md

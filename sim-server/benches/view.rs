@@ -119,7 +119,11 @@ fn episode(c: &mut Criterion) {
         group.bench_function(&name, |bench| {
             bench.iter_custom(|iters| timed(&name, iters, |_| step_once(&mut b)))
         });
-        let widths: &[u32] = if label == "full" { &[640, 1280] } else { &[640] };
+        let widths: &[u32] = if label == "full" {
+            &[640, 1280]
+        } else {
+            &[640]
+        };
         for &w in widths {
             let name = format!("picture {label} {w}");
             group.bench_function(&name, |bench| {
@@ -159,7 +163,13 @@ fn scene_tiny_skia() -> Vec<u8> {
     pts.iter().rev().for_each(|p| pb.line_to(p.0, p.1 + 6.0));
     pb.close();
     paint.set_color_rgba8(230, 230, 230, 255);
-    pixmap.fill_path(&pb.finish().unwrap(), &paint, FillRule::Winding, Transform::identity(), None);
+    pixmap.fill_path(
+        &pb.finish().unwrap(),
+        &paint,
+        FillRule::Winding,
+        Transform::identity(),
+        None,
+    );
     paint.set_color_rgba8(40, 130, 255, 230);
     let mut pb = PathBuilder::new();
     pb.move_to(pts[0].0, pts[0].1 + 30.0);
@@ -168,7 +178,13 @@ fn scene_tiny_skia() -> Vec<u8> {
         width: 2.0,
         ..Stroke::default()
     };
-    pixmap.stroke_path(&pb.finish().unwrap(), &paint, &stroke, Transform::identity(), None);
+    pixmap.stroke_path(
+        &pb.finish().unwrap(),
+        &paint,
+        &stroke,
+        Transform::identity(),
+        None,
+    );
     paint.set_color_rgba8(240, 40, 200, 255);
     for i in 0..5 {
         let c = PathBuilder::from_circle(100.0 + 100.0 * i as f32, 60.0, 5.0).unwrap();
@@ -193,8 +209,11 @@ fn scene_plotters() -> Vec<u8> {
         root.draw(&Polygon::new(band, RGBColor(230, 230, 230).filled()))
             .unwrap();
         let line: Vec<(i32, i32)> = pts.iter().map(|p| px(p, 30.0)).collect();
-        root.draw(&PathElement::new(line, RGBColor(40, 130, 255).stroke_width(2 * S)))
-            .unwrap();
+        root.draw(&PathElement::new(
+            line,
+            RGBColor(40, 130, 255).stroke_width(2 * S),
+        ))
+        .unwrap();
         for i in 0..5 {
             root.draw(&Circle::new(
                 (((100 + 100 * i) * S) as i32, (60 * S) as i32),
@@ -206,8 +225,13 @@ fn scene_plotters() -> Vec<u8> {
         root.present().unwrap();
     }
     let img = image::RgbImage::from_raw(w, h, buf).unwrap();
-    image::imageops::resize(&img, SCENE.0, SCENE.1, image::imageops::FilterType::Triangle)
-        .into_raw()
+    image::imageops::resize(
+        &img,
+        SCENE.0,
+        SCENE.1,
+        image::imageops::FilterType::Triangle,
+    )
+    .into_raw()
 }
 
 fn rasterizers(c: &mut Criterion) {
@@ -239,7 +263,10 @@ fn main() {
     benches();
     Criterion::default().configure_from_args().final_summary();
     println!();
-    println!("{:>8} {:>10} {:>14} {:>8}", "world", "step us", "picture us", "ratio");
+    println!(
+        "{:>8} {:>10} {:>14} {:>8}",
+        "world", "step us", "picture us", "ratio"
+    );
     for label in ["clean", "full"] {
         let (s, p) = (
             mean_us(&format!("step {label}")),
@@ -247,11 +274,11 @@ fn main() {
         );
         println!("{label:>8} {s:>10.2} {p:>14.1} {:>8.1}", p / s);
     }
-    println!(
-        "picture full 1280: {:.1} us",
-        mean_us("picture full 1280")
-    );
+    println!("picture full 1280: {:.1} us", mean_us("picture full 1280"));
     let (t, p) = (mean_us("scene tiny-skia"), mean_us("scene plotters 3x"));
-    println!("simple scene 640x320: tiny-skia {t:.1} us, plotters at 3x + downscale {p:.1} us ({:.1}x)", p / t);
+    println!(
+        "simple scene 640x320: tiny-skia {t:.1} us, plotters at 3x + downscale {p:.1} us ({:.1}x)",
+        p / t
+    );
     println!("target: a 640 px picture <= 2000 us on one core");
 }

@@ -71,7 +71,10 @@ fn the_picture_is_the_same_bytes_for_the_same_seed_whatever_the_batch() {
         let a = picture(&alone, 0, 640, Framing::Follow);
         let b = picture(&among, 2, 640, Framing::Follow);
         assert_eq!((a.width, a.height), (640, 320));
-        assert!(a.rgb == b.rgb, "{preset:?}: env 2 of 3 differs from the env alone");
+        assert!(
+            a.rgb == b.rgb,
+            "{preset:?}: env 2 of 3 differs from the env alone"
+        );
         assert!(a.rgb != picture(&among, 0, 640, Framing::Follow).rgb);
     }
 }
@@ -90,7 +93,12 @@ fn the_picture_shows_the_robot_moving_its_trail_and_the_randomized_marks() {
             .filter(|c| c[2] > 200 && c[0] < 120 && c[1] > 100 && c[1] < 170)
             .count()
     };
-    assert!(blue(&p1) > 50 && blue(&p1) > 5 * blue(&p0).max(1), "{} {}", blue(&p0), blue(&p1));
+    assert!(
+        blue(&p1) > 50 && blue(&p1) > 5 * blue(&p0).max(1),
+        "{} {}",
+        blue(&p0),
+        blue(&p1)
+    );
     // Under `full` the episode's marks and levels change the ground around the robot.
     let full = batch(RandomizationPreset::Full, &[1], 60);
     assert!(picture(&full, 0, 640, Framing::Follow).rgb != p1.rgb);
@@ -136,8 +144,14 @@ fn a_width_outside_the_range_is_refused_naming_render_width() {
         track_name: "paper",
     };
     for width in [100, 641, 10_000] {
-        let e = view::draw(b.env.config(), &b.env.watch(0), &shown, width, Framing::Follow)
-            .unwrap_err();
+        let e = view::draw(
+            b.env.config(),
+            &b.env.watch(0),
+            &shown,
+            width,
+            Framing::Follow,
+        )
+        .unwrap_err();
         assert_eq!(e.field, "render_width");
         assert!(e.message.contains("[320, 3840]"), "{}", e.message);
     }

@@ -56,7 +56,10 @@ pub fn draw(pixmap: &mut Pixmap, layout: &Layout, shown: &Shown<'_>, z_image: Op
     let scale = PxScale::from(layout.font_px);
     let scaled = font.as_scaled(scale);
     let line_h = layout.font_px * super::layout::LINE_SPACING;
-    let (x0, x1) = (panel.x as f32 + layout.font_px * 0.6, (panel.x + panel.w) as i32);
+    let (x0, x1) = (
+        panel.x as f32 + layout.font_px * 0.6,
+        (panel.x + panel.w) as i32,
+    );
     let (y_top, y_end) = (panel.y as i32, (panel.y + panel.h) as i32);
     for (i, text) in lines(shown, z_image).iter().enumerate() {
         let baseline = panel.y as f32 + layout.font_px * 0.3 + scaled.ascent() + i as f32 * line_h;

@@ -1,8 +1,8 @@
 //! Where each part of the picture goes, from the requested width and the camera's size.
 
-use protocol::ConfigError;
 /// The allowed picture widths: defined with the wire, which carries them to the client.
 pub use protocol::messages::{RENDER_WIDTH_MAX, RENDER_WIDTH_MIN};
+use protocol::ConfigError;
 
 /// Checks a requested width; the error names `render_width` and the allowed range.
 pub fn check_width(width: u32) -> Result<(), ConfigError> {
@@ -51,7 +51,8 @@ impl Layout {
         let column = width - side;
         let inset_h = (camera_h as f64 * column as f64 / camera_w as f64).round() as u32;
         let font_px = width as f32 / 50.0;
-        let caption_h = (CAPTION_LINES as f32 * font_px * LINE_SPACING + font_px * 0.5).ceil() as u32;
+        let caption_h =
+            (CAPTION_LINES as f32 * font_px * LINE_SPACING + font_px * 0.5).ceil() as u32;
         // Even, like the width.
         let height = (side.max(inset_h + caption_h) + 1) & !1;
         Ok(Layout {

@@ -186,7 +186,11 @@ fn framing_view(
     match framing {
         Framing::Follow => {
             let far = config.camera.farthest_visible_m();
-            let far = if far.is_finite() { far.clamp(0.2, 3.0) } else { 1.0 };
+            let far = if far.is_finite() {
+                far.clamp(0.2, 3.0)
+            } else {
+                1.0
+            };
             let centre = to_world(&watched.pose, (0.35 * far, 0.0));
             let span = 2.3 * far;
             View::new(panel, centre, (span, span))
@@ -264,7 +268,13 @@ pub fn draw(
                 let (x, y) = view.px(c);
                 if let Some(path) = PathBuilder::from_circle(x, y, (r * view.px_per_m) as f32) {
                     let a = (strength.clamp(0.0, 1.0) * 120.0) as u8;
-                    pixmap.fill_path(&path, &paint([255, 255, 255, a]), FillRule::Winding, id, None);
+                    pixmap.fill_path(
+                        &path,
+                        &paint([255, 255, 255, a]),
+                        FillRule::Winding,
+                        id,
+                        None,
+                    );
                 }
             }
         }
@@ -306,14 +316,18 @@ pub fn draw(
         pixmap.stroke_path(&path, &paint(FOOTPRINT_EDGE), &stroke(1.5 * unit), id, None);
     }
     if let Some((x, half)) = horizon_x.and_then(|x| Some((x, cam.half_width_at(x)?))) {
-        let ends = [(x, -half), (x, half)].map(|p| view.px(to_world(&pose, cam.pan_to_robot(watched.pan, p))));
+        let ends = [(x, -half), (x, half)]
+            .map(|p| view.px(to_world(&pose, cam.pan_to_robot(watched.pan, p))));
         if let Some(path) = segment(ends[0], ends[1]) {
             pixmap.stroke_path(&path, &paint(HORIZON), &stroke(2.0 * unit), id, None);
         }
     }
     // Exact Z is measured along the robot's heading, image Z on the panned camera's row.
     if record.z_exact.is_finite() {
-        let p = view.px(to_world(&pose, (config.reference_horizon_m, record.z_exact)));
+        let p = view.px(to_world(
+            &pose,
+            (config.reference_horizon_m, record.z_exact),
+        ));
         if let Some(path) = PathBuilder::from_circle(p.0, p.1, 3.5 * unit) {
             pixmap.fill_path(&path, &paint(Z_EXACT), FillRule::Winding, id, None);
         }

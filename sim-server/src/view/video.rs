@@ -129,10 +129,7 @@ impl VideoWriter {
                 Ok(())
             }
             VideoWriter::Mp4 {
-                child,
-                stdin,
-                path,
-                ..
+                child, stdin, path, ..
             } => {
                 drop(stdin);
                 let out = child
@@ -168,7 +165,12 @@ impl RunVideo {
     /// Checks the path's extension now, so a bad name fails before the run.
     pub fn new(path: &Path, seed: u64, width: u32) -> Result<RunVideo, String> {
         super::check_width(width).map_err(|e| e.to_string())?;
-        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
             Some("gif" | "mp4") => Ok(RunVideo {
                 path: path.to_path_buf(),
                 seed,
@@ -177,7 +179,10 @@ impl RunVideo {
                 error: None,
                 frames: 0,
             }),
-            _ => Err(format!("--video: {} must end in .mp4 or .gif", path.display())),
+            _ => Err(format!(
+                "--video: {} must end in .mp4 or .gif",
+                path.display()
+            )),
         }
     }
 
