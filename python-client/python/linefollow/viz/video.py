@@ -13,18 +13,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-#: How to install what this module needs.
-VIZ_EXTRA = "pip install 'linefollow[viz]'"
+from ..errors import optional_dependency
 
 
 def require_viz(module: str, what: str) -> ModuleType:
-    """Imports ``module``, or raises gymnasium's ``DependencyNotInstalled`` naming the extra."""
-    try:
+    """Imports ``module``, or raises :class:`linefollow.errors.MissingDependencyError` (gymnasium's
+    ``DependencyNotInstalled``) naming it and ``pip install 'linefollow[viz]'``."""
+    with optional_dependency("viz", what):
         return importlib.import_module(module)
-    except ImportError as e:
-        raise gym.error.DependencyNotInstalled(
-            f"{what} needs {module}, which the viz extra installs: {VIZ_EXTRA}"
-        ) from e
 
 
 def _checked(frames: Iterable[np.ndarray]) -> list[np.ndarray]:
