@@ -150,3 +150,14 @@ def test_importing_the_torch_free_modules_loads_no_benchmark_module_and_no_torch
         env={"PYTHONPATH": str(PACKAGE.parent), "PATH": "/usr/bin:/bin"},
     )
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_viz_imports_only_the_env_layer():
+    # linefollow.viz (videos, viewers) sits on the env: nothing above it, so any layer may use it
+    above = (
+        "linefollow.adapters",
+        "linefollow.evaluation",
+        "linefollow.learn",
+        "linefollow.benchmark",
+    )
+    assert upward_imports("viz", above) == []
