@@ -13,10 +13,9 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
-
 from linefollow import LineFollowEnv
 from linefollow._server import find_server
+from PIL import Image
 
 
 def picture(preset: str, seed: int = 3, steps: int = 120) -> np.ndarray:
