@@ -205,3 +205,25 @@ def test_sim_server_run_video_writes_every_state_of_the_run(tmp_path, suffix):
 
         with Image.open(video) as gif:
             assert (gif.n_frames, gif.size, gif.info["duration"]) == (21, (640, 320), 40)
+
+
+def test_the_server_refuses_a_bad_picture_request_by_name_and_changes_nothing():
+    # past the client's own checks, straight on the wire
+    from linefollow.errors import ServerError
+
+    env = LineFollowEnv(render_mode="rgb_array", **SMALL)
+    try:
+        env.reset(seed=1)
+        before = env.render()
+        conn, rec, frame = env._conn, env._record.tobytes(), env._frame.tobytes()
+        with pytest.raises(ServerError, match=r"render_width.*\[320, 3840\]"):
+            conn.render(0, 100, 0, None, rec, frame)
+        with pytest.raises(ServerError, match=r"env 1 is outside the allowed range \[0, 0\]"):
+            conn.render(1, 640, 0, None, rec, frame)
+        with pytest.raises(ServerError, match="record and frame take"):
+            conn.render(0, 640, 0, None, rec, frame[:-1])
+        with pytest.raises(ServerError, match="unknown framing 7"):
+            conn.render(0, 640, 7, None, rec, frame)
+        assert np.array_equal(env.render(), before)
+    finally:
+        env.close()

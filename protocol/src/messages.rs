@@ -522,6 +522,26 @@ mod tests {
     }
 
     #[test]
+    fn a_render_request_round_trips_and_a_short_one_is_refused() {
+        let r = RenderRequest {
+            env: 3,
+            width: 640,
+            framing: FRAMING_WHOLE_TRACK,
+            has_seed: 1,
+            seed: u64::MAX - 5,
+        };
+        let mut bytes = Vec::new();
+        r.write(&mut bytes);
+        assert_eq!(bytes.len(), RenderRequest::SIZE);
+        bytes.extend([9, 8]);
+        let (back, rest) = RenderRequest::split(&bytes).unwrap();
+        assert_eq!((back, rest), (r, &[9u8, 8][..]));
+        assert!(RenderRequest::split(&bytes[..RenderRequest::SIZE - 1])
+            .unwrap_err()
+            .contains("shorter than its 24-byte request"));
+    }
+
+    #[test]
     fn state_entries_round_trip_and_a_short_table_is_refused() {
         let mut payload = vec![];
         StateEntry { env: 3, len: 2 }.write(&mut payload);
