@@ -153,8 +153,7 @@ fn scene_tiny_skia() -> Vec<u8> {
     use tiny_skia::{FillRule, Paint, PathBuilder, Pixmap, Stroke, Transform};
     let mut pixmap = Pixmap::new(SCENE.0, SCENE.1).unwrap();
     pixmap.fill(tiny_skia::Color::from_rgba8(40, 40, 40, 255));
-    let mut paint = Paint::default();
-    paint.anti_alias = true;
+    let mut paint = Paint::default(); // anti-aliased: its default
     let pts = scene_points();
     // The band: the polyline offset ±6 px vertically.
     let mut pb = PathBuilder::new();

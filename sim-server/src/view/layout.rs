@@ -6,7 +6,7 @@ use protocol::ConfigError;
 
 /// Checks a requested width; the error names `render_width` and the allowed range.
 pub fn check_width(width: u32) -> Result<(), ConfigError> {
-    if !(RENDER_WIDTH_MIN..=RENDER_WIDTH_MAX).contains(&width) || width % 2 != 0 {
+    if !(RENDER_WIDTH_MIN..=RENDER_WIDTH_MAX).contains(&width) || !width.is_multiple_of(2) {
         return Err(ConfigError::new(
             "render_width",
             format!("{width} is outside the allowed range: even numbers in [{RENDER_WIDTH_MIN}, {RENDER_WIDTH_MAX}] px"),
