@@ -11,6 +11,7 @@
 #   4. the Python client's wheel, built once (maturin puts the sim-server binary into it, and
 #      tags it manylinux after its auditwheel check), and its sdist;
 #   5. the stated Python floor (requires-python) against what the package index offers;
+#   5b. Debian's chromium (as root), for the Rerun web viewer's screenshot test;
 #   6. pytest end to end against the real server, once per supported gymnasium: the newest
 #      (in .venv) and 1.2.2, the oldest supported (Ray RLlib pins it; in .venv-gym1.2.2);
 #   7. the wheel installed into a fresh venv and stepped with no cargo or rustc on PATH;

@@ -16,7 +16,7 @@ import argparse
 import collections
 import json
 import sys
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,10 +28,9 @@ from gymnasium.vector.utils import batch_space
 from ..evaluation import SUITE_VERSION, episodes
 from ..evaluation.contenders import NAMED, Contender
 from ..evaluation.metrics import Trace, episode_metrics, trace_digest
+from ..viz.video import write_video
 from .loaders import resolve
 
-#: What the video writer needs.
-VIZ_HINT = "pip install 'linefollow[viz]'"
 #: How much of a lost episode ``--record-lost`` keeps: the seconds up to the loss.
 LOST_TAIL_S = 10.0
 
@@ -160,22 +159,6 @@ class FrameTap(VectorWrapper):
         out = self.env.step(actions)
         self._grab()
         return out
-
-
-def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float) -> Path:
-    """An ``.mp4`` (H.264) or ``.gif`` of RGB frames at ``fps`` (imageio, from the viz extra)."""
-    try:
-        import imageio.v2 as imageio
-    except ImportError as exc:
-        raise ImportError(f"writing a video needs the viz extra: {VIZ_HINT} ({exc})") from exc
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    frames = list(frames)
-    if path.suffix == ".gif":
-        imageio.mimwrite(path, frames, duration=1000.0 / fps, loop=0)
-    else:
-        imageio.mimwrite(path, frames, fps=fps, macro_block_size=1)
-    return path
 
 
 @dataclass

@@ -91,20 +91,11 @@ def check_video_writer() -> None:
 
 
 def write_video(path: Path, frames: Sequence[np.ndarray], fps: float) -> Path:
-    """``frames`` (RGB uint8, all one size) as an H.264 mp4 at ``fps``; the one place that
-    writes a video (imageio's ffmpeg writer), so another writer swaps in here. Odd sizes are
-    padded by one edge pixel (yuv420p needs even ones)."""
-    with optional_dependency("viz", "--capture-video"):
-        import imageio.v2 as iio
+    """``frames`` (RGB uint8, all one size) as an H.264 mp4 at ``fps``, through
+    :func:`linefollow.viz.write_video` (odd sizes padded by one edge pixel)."""
+    from ..viz.video import write_video as write
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    h, w = frames[0].shape[:2]
-    pad = ((0, h % 2), (0, w % 2), (0, 0))
-    # macro_block_size=1: imageio would otherwise resize to a multiple of 16
-    with iio.get_writer(path, fps=fps, codec="libx264", macro_block_size=1) as writer:
-        for frame in frames:
-            writer.append_data(np.pad(frame, pad, mode="edge") if h % 2 or w % 2 else frame)
-    return path
+    return write(path, frames, fps)
 
 
 def record_episode(

@@ -30,18 +30,16 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import VectorEnv, VectorWrapper
 
+from ..errors import optional_dependency
+
 #: The scalars logged per step, under ``scalars/`` (reward after a step only, z_exact where the
 #: line crosses the horizon).
 SCALARS = ("lateral_error", "z_exact", "omega", "v", "reward")
-#: What a user without the extra is told.
-VIZ_HINT = "pip install 'linefollow[viz]'"
 
 
 def _import_rerun() -> Any:
-    try:
+    with optional_dependency("viz", "RerunRecorder"):
         import rerun
-    except ImportError as exc:
-        raise ImportError(f"RerunRecorder needs rerun-sdk, from the viz extra: {VIZ_HINT}") from exc
     return rerun
 
 

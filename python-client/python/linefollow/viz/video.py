@@ -39,8 +39,9 @@ def _checked(frames: Iterable[np.ndarray]) -> list[np.ndarray]:
 
 def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float) -> Path:
     """Writes ``frames`` (``(H, W, 3) uint8`` pictures, e.g. ``render()``'s) to ``path``: an
-    H.264 ``.mp4`` (through imageio-ffmpeg's ffmpeg; H and W even) or a looping ``.gif``, at
-    ``fps`` frames per second (``env.metadata["render_fps"]`` plays it in real time)."""
+    H.264 ``.mp4`` (through imageio-ffmpeg's ffmpeg; an odd height or width is padded by one edge
+    pixel, as yuv420p needs even sizes) or a looping ``.gif``, at ``fps`` frames per second
+    (``env.metadata["render_fps"]`` plays it in real time). The folder is made if missing."""
     path = Path(path)
     if not (np.isfinite(fps) and fps > 0):
         raise ValueError(f"invalid `fps`: {fps!r}; allowed: a positive number")
@@ -49,9 +50,12 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float) -> P
         raise ValueError(f"invalid `path`: {str(path)!r}; allowed: a name ending in .mp4 or .gif")
     pictures = _checked(frames)
     h, w = pictures[0].shape[:2]
+    path.parent.mkdir(parents=True, exist_ok=True)
     if suffix == ".mp4":
         if h % 2 or w % 2:
-            raise ValueError(f"invalid `frames`: an MP4 needs even sizes, got {w}×{h}")
+            pad = ((0, h % 2), (0, w % 2), (0, 0))
+            pictures = [np.pad(p, pad, mode="edge") for p in pictures]
+            h, w = h + h % 2, w + w % 2
         ffmpeg: Any = require_viz("imageio_ffmpeg", "an MP4 video")
         writer = ffmpeg.write_frames(
             str(path),
