@@ -73,6 +73,7 @@ def test_episode_metrics_read_the_final_record():
         "progress": 0.02,
         "laps": 0.02,
         "laps_valid": 1.0,
+        "end_of_track": 0.0,
         "mean_abs_error": 0.02,
         "rms_error": 0.021,
         "max_abs_error": 0.03,

@@ -26,4 +26,4 @@ pub use track_spec::{TrackSpec, Tracks, MAX_TRACK_SEED};
 
 /// Version of everything that crosses a process boundary (layouts, command codes, config schema).
 /// Bump it on any change: a client and a server of different versions refuse each other.
-pub const PROTOCOL_VERSION: u32 = 6;
+pub const PROTOCOL_VERSION: u32 = 7;

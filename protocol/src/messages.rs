@@ -105,7 +105,7 @@ impl IpcNamespace {
 /// The fixed header of every step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_request_header_v6")]
+#[type_name("linefollow_request_header_v7")]
 pub struct RequestHeader {
     pub protocol_version: u32,
     /// [`CMD_APPLY`] or [`CMD_CLOSE`].
@@ -121,7 +121,7 @@ pub struct RequestHeader {
 /// One environment's command in a step request.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_env_command_v6")]
+#[type_name("linefollow_env_command_v7")]
 pub struct EnvCommandSlot {
     /// Angular velocity (rad/s).
     pub omega: f64,
@@ -143,7 +143,7 @@ pub struct EnvCommandSlot {
 /// The fixed header of every state request (the response has a [`ResponseHeader`]).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_state_request_header_v6")]
+#[type_name("linefollow_state_request_header_v7")]
 pub struct StateRequestHeader {
     pub protocol_version: u32,
     /// [`CMD_GET_STATE`] or [`CMD_SET_STATE`].
@@ -200,7 +200,7 @@ impl StateEntry {
 /// The fixed header of every step response.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_response_header_v6")]
+#[type_name("linefollow_response_header_v7")]
 pub struct ResponseHeader {
     pub protocol_version: u32,
     /// [`STATUS_OK`] or [`STATUS_ERROR`].
@@ -245,7 +245,7 @@ impl ResponseHeader {
 /// The element of the reply slice: 8 bytes, so the reply buffer is 8-byte aligned for the records.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("linefollow_reply_word_v6")]
+#[type_name("linefollow_reply_word_v7")]
 pub struct ReplyWord {
     pub bits: u64,
 }

@@ -204,13 +204,17 @@ record_struct! {
         pub episode: u32,
         /// The episode's action latency (control periods; 0 when off).
         pub latency_steps: u32,
-        /// 1 when the episode ended for good (line lost, P too far); 0 otherwise.
+        /// 1 when the episode ended for good (line lost, P too far, or P at the end of an open
+        /// track: `end_of_track`); 0 otherwise.
         pub terminated: u8,
         /// 1 when the time limit cut the episode; 0 otherwise.
         pub truncated: u8,
         /// 1 when any part of the line is in the frame.
         pub line_visible: u8,
-        pub _pad: [u8; 1],
+        /// 1 when the episode terminated at the end of an open track: the line out of the frame
+        /// with less of it left ahead of P than the nearest ground the camera sees (the line ran
+        /// out, a completion, not a loss); 0 otherwise.
+        pub end_of_track: u8,
     }
 }
 
@@ -270,9 +274,9 @@ mod tests {
             end = offset + size(code);
         }
         assert_eq!(
-            end + 1,
+            end,
             EnvRecord::SIZE,
-            "only the one byte of padding is left out"
+            "the fields fill the record, no padding"
         );
         let mut names: Vec<&str> = fields.iter().map(|f| f.0.as_str()).collect();
         names.sort_unstable();

@@ -240,14 +240,34 @@ impl SimState {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Ending {
     terminated: bool,
+    /// The termination is the end of an open track: the line is done, not lost.
+    end_of_track: bool,
     truncated: bool,
 }
 
 impl Ending {
-    fn decide(cfg: &EnvConfig, st: &SimState, lateral: f64) -> Ending {
+    /// `near_view_m`: where the episode's camera starts to see, ahead of P (asked only when an
+    /// open track's line is out of the frame).
+    fn decide(
+        cfg: &EnvConfig,
+        st: &SimState,
+        track: &Track,
+        seen: (&Projection, bool),
+        near_view_m: impl FnOnce() -> f64,
+    ) -> Ending {
+        let (projection, visible) = seen;
+        let too_far = projection.signed_distance.abs() > cfg.termination.max_lateral_m;
+        let lost = st.lost_for >= cfg.termination.lost_timeout_s - 1e-9;
+        // The end of an open track: the line is out of the frame with less of it left ahead of
+        // P's foot than the nearest ground the camera sees, so no view along the track can hold
+        // any of it (the line ran out, the robot did not leave it).
+        let end_of_track = !track.is_closed()
+            && !visible
+            && !too_far
+            && track.length() - projection.s <= near_view_m();
         Ending {
-            terminated: st.lost_for >= cfg.termination.lost_timeout_s - 1e-9
-                || lateral.abs() > cfg.termination.max_lateral_m,
+            terminated: lost || too_far || end_of_track,
+            end_of_track,
             truncated: cfg.max_steps > 0 && st.step >= cfg.max_steps,
         }
     }
@@ -410,7 +430,17 @@ impl EnvState {
         let visible = self.render(world, frame, commanded);
         let projection = self.state.follow_track(&self.track, visible, cfg.dt);
         self.state.stats.observe_state(projection.signed_distance);
-        let ending = Ending::decide(cfg, &self.state, projection.signed_distance);
+        let near_view_m = || {
+            let camera = self.world.as_ref().map_or(&cfg.camera, |w| w.camera());
+            camera.ground_coverage().0
+        };
+        let ending = Ending::decide(
+            cfg,
+            &self.state,
+            &self.track,
+            (&projection, visible),
+            near_view_m,
+        );
         let reward = self.state.reward(cfg, &projection, progress_before);
         let z_exact = world
             .exact
@@ -540,7 +570,7 @@ impl EnvState {
             terminated: r.ending.terminated as u8,
             truncated: r.ending.truncated as u8,
             line_visible: r.visible as u8,
-            _pad: [0; 1],
+            end_of_track: r.ending.end_of_track as u8,
         }
     }
 

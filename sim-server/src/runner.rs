@@ -28,12 +28,27 @@ pub struct Sample {
     pub progress: f64,
 }
 
-/// Why a run ended before its duration.
+/// How a run ended (`metrics.json`'s `ending`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[serde(rename_all = "snake_case")]
 pub enum Ending {
+    /// It ran its whole duration.
     Completed,
+    /// The environment terminated it: the line lost, or P too far from it.
     Terminated,
+    /// P reached the end of an open track: the line is done (a completion, not a loss).
+    EndOfTrack,
+}
+
+impl Ending {
+    /// The ending as the summary line says it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Ending::Completed => "completed",
+            Ending::Terminated => "terminated",
+            Ending::EndOfTrack => "reached the end of the track",
+        }
+    }
 }
 
 pub struct RunOutput {
@@ -95,7 +110,11 @@ pub fn run_closed_loop(
             }
         }
         if r.terminated != 0 {
-            ending = Ending::Terminated;
+            ending = if r.end_of_track != 0 {
+                Ending::EndOfTrack
+            } else {
+                Ending::Terminated
+            };
             break;
         }
         if i == steps {
@@ -132,8 +151,10 @@ pub struct Summary {
     pub steady_mean_lateral_error_m: f64,
     pub steady_max_abs_lateral_error_m: f64,
     /// Times the controller lost the line (found → not found transitions of its measurement).
+    /// At the end of an open track the line leaves the view before P gets there: the samples
+    /// from that last loss to the end are not counted (the line ended, it was not lost).
     pub line_lost_count: usize,
-    /// Steps with the line lost to the controller.
+    /// Steps with the line lost to the controller (the same samples left out).
     pub line_lost_steps: usize,
 }
 
@@ -143,9 +164,16 @@ impl Summary {
         let r = &run.last_record;
         let steady = &samples[samples.len() * 3 / 4..];
         let ns = steady.len().max(1) as f64;
+        let counted = match run.ending {
+            Ending::EndOfTrack => {
+                let last_found = samples.iter().rposition(|s| !s.z_measured.is_nan());
+                last_found.map_or(&samples[..], |i| &samples[..=i])
+            }
+            Ending::Completed | Ending::Terminated => &samples[..],
+        };
         let mut lost_count = 0;
         let mut was_found = true;
-        for s in samples {
+        for s in counted {
             let found = !s.z_measured.is_nan();
             if was_found && !found {
                 lost_count += 1;
@@ -164,7 +192,7 @@ impl Summary {
                 .map(|s| s.lateral_error.abs())
                 .fold(0.0, f64::max),
             line_lost_count: lost_count,
-            line_lost_steps: samples.iter().filter(|s| s.z_measured.is_nan()).count(),
+            line_lost_steps: counted.iter().filter(|s| s.z_measured.is_nan()).count(),
         }
     }
 }

@@ -117,8 +117,10 @@ fn cases() -> Vec<Case> {
         Case {
             name: "s-curve 160x120 horizon in view",
             config: low_camera,
-            frames_crc: 0xd569a882,
-            records_crc: 0xd45fcd64,
+            // Its envs reach the track's end, which now ends the episode (`end_of_track`):
+            // with that rule off, frames and records are the old 0xd569a882, 0xd45fcd64.
+            frames_crc: 0x56c7694a,
+            records_crc: 0xfd999065,
         },
         Case {
             name: "file track 80x60 wide line",

@@ -12,7 +12,7 @@ import ctypes
 import numpy as np
 
 #: Version of everything that crosses the process boundary; must equal the server's.
-PROTOCOL_VERSION = 6
+PROTOCOL_VERSION = 7
 
 CMD_APPLY = 1
 CMD_CLOSE = 2

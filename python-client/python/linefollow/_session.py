@@ -244,6 +244,9 @@ class ActionMap:
 
 #: Record fields that are not info: the step's own return values.
 NOT_INFO = ("reward", "terminated", "truncated")
+#: Record fields (0/1 bytes) that the info carries as bools: the line in the frame, and the
+#: reason of a termination that is not a loss (P reached the end of an open track).
+FLAG_INFO = ("line_visible", "end_of_track")
 
 
 @functools.cache
@@ -286,12 +289,12 @@ MISSING = 0.0
 
 def vector_infos(records: np.ndarray, mask: np.ndarray) -> dict[str, Any]:
     """The vector env's info dict of a batch of records: one array per key, with ``mask`` as
-    every key's ``_key``. Integers are int64, ``line_visible`` is bool, and the fields of
+    every key's ``_key``. Integers are int64, the :data:`FLAG_INFO` keys are bool, and the fields of
     :data:`OPTIONAL_INFO` are :data:`MISSING` where their boolean says they do not exist."""
     infos: dict[str, Any] = {}
     for field, key in vector_info_keys(records.dtype):
         col = records[field]
-        if key == "line_visible":
+        if key in FLAG_INFO:
             value = col.astype(bool)
         elif col.dtype.kind in "iu":
             value = col.astype(np.int64)
@@ -320,7 +323,8 @@ def _picker(dtype: np.dtype) -> tuple[tuple[str, ...], Any]:
 def _info_of(values: Any, pick: tuple[tuple[str, ...], Any]) -> dict[str, Any]:
     names, getter = pick
     info = dict(zip(names, getter(values), strict=True))
-    info["line_visible"] = bool(info["line_visible"])
+    for flag in FLAG_INFO:
+        info[flag] = bool(info[flag])
     # as vector_infos does, for Python scalars (the integers are Python ints already)
     for field, flag in OPTIONAL_INFO.items():
         ok = math.isfinite(info[field])

@@ -74,13 +74,14 @@ class LineFollowEnv(gym.Env):
 
     ## Episode End
     Termination: the line out of view for ``lost_timeout_s`` seconds, or the robot farther than
-    ``max_lateral_m`` from the line. Truncation: ``max_steps`` steps (0: never), done by the server
+    ``max_lateral_m`` from the line, or P at the end of an open track (``info["end_of_track"]``:
+    the line is done, not lost). Truncation: ``max_steps`` steps (0: never), done by the server
     (no ``TimeLimit`` wrapper is needed).
 
     ## Info
     ``x, y, theta, v, omega, lateral_error, progress, curvature, z_exact, reference_omega,
-    reference_v, reference_pan, pan, time, step, line_visible`` (the vector env adds
-    ``episode_index``, the env's episode counter), and the episode's figures so far
+    reference_v, reference_pan, pan, time, step, line_visible, end_of_track`` (the vector env
+    adds ``episode_index``, the env's episode counter), and the episode's figures so far
     (``mean_abs_error, rms_error, max_abs_error, effort, mean_speed, laps``; see
     :mod:`linefollow.evaluation.metrics`), and what the episode's randomized world drew
     (``world_*``: line width and grey levels, counts of gaps, crossings, distractors, patches and
@@ -98,9 +99,9 @@ class LineFollowEnv(gym.Env):
 
     Every value is finite and of one type per key: floats, Python ints (``step``,
     ``latency_steps``; int64 in the vector env's arrays, ``episode_index`` too) and bools
-    (``line_visible`` and the three below). A quantity that does not exist reads ``0.0``, with a
-    boolean beside it that says whether it does: ``z_exact_valid`` (False when none of the line
-    is on the horizon within the view), ``laps_valid`` (False on open tracks;
+    (``line_visible``, ``end_of_track`` and the three below). A quantity that does not exist
+    reads ``0.0``, with a boolean beside it that says whether it does: ``z_exact_valid`` (False
+    when none of the line is on the horizon within the view), ``laps_valid`` (False on open tracks;
     :attr:`track_closed`) and ``reference_valid`` (False for ``reference_omega``,
     ``reference_v`` and ``reference_pan`` with ``reference_k=None``). The raw records of
     :meth:`linefollow.LineFollowVectorEnv.step_records` keep NaN there.

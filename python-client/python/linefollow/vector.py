@@ -71,7 +71,7 @@ class LineFollowVectorEnv(VectorEnv):
     terminations and truncations ``(N,) bool`` (never folded together); infos are dicts of arrays
     with a boolean mask ``_key`` per key: the single env's keys (see its docstring: all finite,
     ``z_exact_valid``, ``laps_valid``, ``reference_valid``) and ``episode_index``, integers as
-    int64, ``line_visible`` and the ``*_valid`` keys as bool, the rest float64.
+    int64, ``line_visible``, ``end_of_track`` and the ``*_valid`` keys as bool, the rest float64.
 
     ## Rendering, ``call``, ``get_attr``, ``set_attr``
     With ``render_mode="rgb_array"``, :meth:`render` returns each env's camera frame as RGB, a

@@ -472,7 +472,7 @@ pub fn main(args: RunArgs) -> CliResult {
     let mut stdout = std::io::stdout().lock();
     writeln!(
         stdout,
-        "{}: {} steps, mean |e| {:.2} mm, rms {:.2} mm, max {:.2} mm, progress {:.2} m{}, line lost {} times ({:?}); wrote {}",
+        "{}: {} steps, mean |e| {:.2} mm, rms {:.2} mm, max {:.2} mm, progress {:.2} m{}, line lost {} times ({}); wrote {}",
         spec,
         summary.steps,
         summary.episode.mean_abs_error_m * 1e3,
@@ -481,7 +481,7 @@ pub fn main(args: RunArgs) -> CliResult {
         summary.progress_m,
         summary.laps.map_or(String::new(), |l| format!(" ({l:.2} laps)")),
         summary.line_lost_count,
-        output.ending,
+        output.ending.describe(),
         args.out.display()
     )?;
     Ok(())

@@ -106,13 +106,17 @@ mod tests {
         ))
         .unwrap();
         assert_eq!(ok["ok"], true);
-        let refused: serde_json::Value =
-            serde_json::from_str(&reply(&doc, br#"{"protocol_version": 7}"#)).unwrap();
+        let other = PROTOCOL_VERSION + 1;
+        let refused: serde_json::Value = serde_json::from_str(&reply(
+            &doc,
+            format!(r#"{{"protocol_version": {other}}}"#).as_bytes(),
+        ))
+        .unwrap();
         assert_eq!(refused["ok"], false);
         let msg = refused["error"].as_str().unwrap();
         assert!(
             msg.contains(&format!("protocol version {PROTOCOL_VERSION}"))
-                && msg.contains("protocol version 7"),
+                && msg.contains(&format!("protocol version {other}")),
             "{msg}"
         );
         let garbage: serde_json::Value = serde_json::from_str(&reply(&doc, b"\xff")).unwrap();

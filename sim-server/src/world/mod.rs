@@ -29,7 +29,7 @@ use marks::{uniform, Marks};
 use optics::Optics;
 use protocol::config::LineStyle;
 use protocol::record::WorldDraws;
-use protocol::{EnvConfig, ResolvedWorld, Scanline};
+use protocol::{CameraModel, EnvConfig, ResolvedWorld, Scanline};
 use rand_chacha::ChaCha8Rng;
 
 /// Ground farther than this is not drawn (as in the renderer).
@@ -75,6 +75,11 @@ fn clamp_level(x: f64) -> f64 {
 }
 
 impl EpisodeWorld {
+    /// The episode's camera (its pose, field of view and lens drawn around the configured one).
+    pub fn camera(&self) -> &CameraModel {
+        &self.optics.camera
+    }
+
     /// Draws an episode's world (`items`: the resolved items, at least one on).
     pub fn draw(
         items: &ResolvedWorld,

@@ -155,7 +155,7 @@ def trajectories(
         raise ValueError(f"no traces of {track!r}, seed {seed}, {condition}")
     labels = []
     for p, tr in traces:
-        lost = f", lost at {tr.t[-1]:.1f} s" if tr.terminated and len(tr.t) else ""
+        lost = f", lost at {tr.t[-1]:.1f} s" if tr.lost and len(tr.t) else ""
         labels.append(
             (f"{p}: mean |e| {np.mean(np.abs(tr.lateral_error)) * 1e3:.1f} mm{lost}", tr.x, tr.y)
         )

@@ -4,7 +4,7 @@ The figures themselves are computed once, in Rust (``sim-server/src/metrics.rs``
 every record carries the episode's figures so far, and ``sim-server run`` writes the same ones to
 its ``metrics.json``. This module only reads the final record of an episode and adds the two
 numbers that belong to the suite: the completion (against the suite's episode length) and when the
-episode was lost.
+episode was lost (or, on an open track, reached the track's end: a completion, not a loss).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ FIGURES = {
     "mean_speed": "mean_speed_m_s",
 }
 #: Record fields an episode's result is read from.
-FINAL_FIELDS = ("step", "time", "progress", "laps", "laps_valid", *FIGURES)
+FINAL_FIELDS = ("step", "time", "progress", "laps", "laps_valid", "end_of_track", *FIGURES)
 
 
 @dataclass
@@ -35,7 +35,8 @@ class Trace:
     ``lateral_error``, ``progress``, ``x``, ``y``, ``t`` have T+1 entries (s₀ is the start);
     ``omega`` and ``v`` have T entries (the command applied after state k). ``terminated`` says
     whether the episode ended by the env's termination rule (the line out of view for
-    ``lost_timeout_s`` or P beyond ``max_lateral_m``) rather than by its time limit.
+    ``lost_timeout_s``, P beyond ``max_lateral_m``, or P at the end of an open track) rather than
+    by its time limit; :attr:`end_of_track` whether that termination was the track's end.
     """
 
     t: np.ndarray
@@ -49,6 +50,16 @@ class Trace:
     #: The final record's values of :data:`FINAL_FIELDS`.
     final: dict[str, float] = field(default_factory=dict)
 
+    @property
+    def end_of_track(self) -> bool:
+        """The episode terminated because P reached the end of an open track."""
+        return self.terminated and bool(self.final["end_of_track"])
+
+    @property
+    def lost(self) -> bool:
+        """The episode terminated by losing the line (out of view too long, or P too far)."""
+        return self.terminated and not self.end_of_track
+
 
 def episode_metrics(
     final: Mapping[str, Any], *, terminated: bool, ideal_progress_m: float
@@ -61,9 +72,13 @@ def episode_metrics(
       None);
     - ``completion``: progress / ``ideal_progress_m`` (an ideal follower at v0 over the
       episode length);
-    - ``lost_at_s``: time at which the episode terminated (the line lost for good), None if never.
+    - ``lost_at_s``: time at which the episode terminated by losing the line for good, None if
+      never;
+    - ``end_of_track_at_s``: time at which P reached the end of an open track (which terminates
+      the episode, and is no loss), None if never.
     """
     progress = float(final["progress"])
+    end_of_track = terminated and bool(final["end_of_track"])
     return {
         "steps": int(final["step"]),
         "duration_s": float(final["time"]),
@@ -71,5 +86,6 @@ def episode_metrics(
         "progress_m": progress,
         "completion": progress / ideal_progress_m if ideal_progress_m > 0 else float("nan"),
         "laps": float(final["laps"]) if final["laps_valid"] else None,
-        "lost_at_s": float(final["time"]) if terminated else None,
+        "lost_at_s": float(final["time"]) if terminated and not end_of_track else None,
+        "end_of_track_at_s": float(final["time"]) if end_of_track else None,
     }
