@@ -485,7 +485,7 @@ impl EnvConfig {
     pub fn from_json(text: &str) -> Result<Self, ConfigError> {
         let mut de = serde_json::Deserializer::from_str(text);
         let cfg: EnvConfig =
-            serde_path_to_error::deserialize(&mut de).map_err(ConfigError::from_parse)?;
+            serde_path_to_error::deserialize(&mut de).map_err(ConfigError::from_json_parse)?;
         de.end()
             .map_err(|e| ConfigError::new("config", e.to_string()))?;
         cfg.validate()?;
@@ -549,6 +549,28 @@ mod tests {
         );
         let e = EnvConfig::from_json(r#"{"speed": 3}"#).unwrap_err();
         assert!(e.message.contains("unknown field `speed`"), "{e}");
+    }
+
+    #[test]
+    fn track_errors_quote_the_users_spec_not_a_position_in_the_json() {
+        // The JSON a client generates from `track="circle:radius=-1"`: its position means nothing
+        // to the user, the spec does.
+        let doc = r#"{"dt": 0.04, "v0": 0.2, "max_steps": 0, "track": "circle:radius=-1"}"#;
+        let e = EnvConfig::from_json(doc).unwrap_err();
+        assert_eq!(e.field, "track.radius");
+        assert_eq!(
+            e.message,
+            "-1 is outside the allowed range (0, 10000] (in the track `circle:radius=-1`)"
+        );
+        let e = EnvConfig::from_json(r#"{"track": ["paper", "s-curve:arc_deg=400"]}"#).unwrap_err();
+        assert_eq!(e.field, "track[1].arc_deg", "{e}");
+        assert!(
+            e.message.ends_with("(in the track `s-curve:arc_deg=400`)"),
+            "{e}"
+        );
+        // A document that does not parse keeps its position: there it is what the user needs.
+        let e = EnvConfig::from_json(r#"{"dt": }"#).unwrap_err();
+        assert!(e.message.contains("line 1 column"), "{e}");
     }
 
     /// Every numeric leaf of the schema with a range: the bound itself passes that field's check

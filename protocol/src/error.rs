@@ -43,13 +43,26 @@ impl ConfigError {
     /// A document that does not parse, named by the path of the value that failed
     /// (`line.ground_level`), or `config` when the document as a whole is broken.
     pub fn from_parse<E: fmt::Display>(e: serde_path_to_error::Error<E>) -> Self {
-        let path = e.path().to_string();
+        let message = e.inner().to_string();
+        Self::named(e.path().to_string(), message, None)
+    }
+
+    /// [`Self::from_parse`] for a JSON document. serde_json ends every message with the position
+    /// of the value in the document; a value refused by its own checked type (a track spec)
+    /// already names itself, and the JSON may be one a client generated from the user's keywords,
+    /// so that error goes without the position.
+    pub fn from_json_parse(e: serde_path_to_error::Error<serde_json::Error>) -> Self {
+        let inner = e.inner();
+        let position = format!(" at line {} column {}", inner.line(), inner.column());
+        Self::named(e.path().to_string(), inner.to_string(), Some(&position))
+    }
+
+    fn named(path: String, message: String, position: Option<&str>) -> Self {
         let field = if path == "." || path.is_empty() {
             "config".to_string()
         } else {
             path
         };
-        let message = e.inner().to_string();
         // A value that parses through a checked type (a track name) fails with that type's own
         // error, which names the field within the value (`track[2].radius`): keep that name.
         if let Some((inner, rest)) = message
@@ -57,7 +70,9 @@ impl ConfigError {
             .and_then(|m| m.split_once("`: "))
         {
             if inner.starts_with(field.as_str()) {
-                return Self::new(inner, rest.trim_end_matches(&[' ', '\n'][..]).to_string());
+                let rest = rest.trim_end_matches(&[' ', '\n'][..]);
+                let rest = position.and_then(|p| rest.strip_suffix(p)).unwrap_or(rest);
+                return Self::new(inner, rest.to_string());
             }
         }
         Self::new(field, message)

@@ -146,73 +146,85 @@ fn take_bool(params: &mut Vec<(String, String)>, key: &str) -> Result<bool, Conf
 impl FromStr for TrackSpec {
     type Err = ConfigError;
 
+    /// Errors name the parameter (`track.radius`) and quote the spec it is in, so that they point
+    /// into what the user wrote wherever the spec came from (a flag, a keyword, a file).
     fn from_str(s: &str) -> Result<Self, ConfigError> {
         let s = s.trim();
-        if let Some(path) = s.strip_prefix("file:") {
-            let spec = TrackSpec::File {
-                path: path.to_string(),
-            };
-            spec.validate()?;
-            return Ok(spec);
-        }
-        if s.ends_with(".json") || s.ends_with(".toml") {
-            return Ok(TrackSpec::File {
-                path: s.to_string(),
-            });
-        }
-        let (kind, rest) = s.split_once(':').unwrap_or((s, ""));
-        let mut p = parse_params(kind, rest)?;
-        let spec = match kind {
-            "straight" => TrackSpec::Straight {
-                length: take_f64(&mut p, "length", 50.0)?,
-            },
-            "circle" => TrackSpec::Circle {
-                radius: take_f64(&mut p, "radius", 0.8)?,
-                clockwise: take_bool(&mut p, "clockwise")?,
-            },
-            "s-curve" => TrackSpec::SCurve {
-                radius: take_f64(&mut p, "radius", 0.8)?,
-                arc_deg: take_f64(&mut p, "arc_deg", 180.0)?,
-                lead: take_f64(&mut p, "lead", 0.5)?,
-            },
-            "paper" => TrackSpec::Paper,
-            "random" => {
-                let seed = match p.iter().any(|(k, _)| k == "seed") {
-                    false => None,
-                    true => {
-                        let seed = take_f64(&mut p, "seed", 0.0)?;
-                        if seed < 0.0 || seed.fract() != 0.0 || seed > MAX_TRACK_SEED as f64 {
-                            return Err(ConfigError::new(
-                                "track.seed",
-                                format!("{seed} is not an integer in [0, {MAX_TRACK_SEED}]"),
-                            ));
-                        }
-                        Some(seed as u64)
-                    }
-                };
-                TrackSpec::Random {
-                    seed,
-                    min_radius: take_f64(&mut p, "min_radius", 0.4)?,
-                    min_inflection_gap: take_f64(&mut p, "min_inflection_gap", 0.75)?,
-                    length: take_f64(&mut p, "length", 10.0)?,
-                }
+        parse_spec(s).map_err(|e| {
+            if e.field.starts_with("track.") {
+                ConfigError::new(e.field, format!("{} (in the track `{s}`)", e.message))
+            } else {
+                e
             }
-            other => {
-                return Err(ConfigError::new(
-                    "track",
-                    format!("unknown track `{other}`; known: {}", Self::KINDS),
-                ))
-            }
-        };
-        if let Some((k, _)) = p.first() {
-            return Err(ConfigError::new(
-                format!("track.{k}"),
-                format!("unknown parameter for `{kind}`"),
-            ));
-        }
-        spec.validate()?;
-        Ok(spec)
+        })
     }
+}
+
+fn parse_spec(s: &str) -> Result<TrackSpec, ConfigError> {
+    if let Some(path) = s.strip_prefix("file:") {
+        let spec = TrackSpec::File {
+            path: path.to_string(),
+        };
+        spec.validate()?;
+        return Ok(spec);
+    }
+    if s.ends_with(".json") || s.ends_with(".toml") {
+        return Ok(TrackSpec::File {
+            path: s.to_string(),
+        });
+    }
+    let (kind, rest) = s.split_once(':').unwrap_or((s, ""));
+    let mut p = parse_params(kind, rest)?;
+    let spec = match kind {
+        "straight" => TrackSpec::Straight {
+            length: take_f64(&mut p, "length", 50.0)?,
+        },
+        "circle" => TrackSpec::Circle {
+            radius: take_f64(&mut p, "radius", 0.8)?,
+            clockwise: take_bool(&mut p, "clockwise")?,
+        },
+        "s-curve" => TrackSpec::SCurve {
+            radius: take_f64(&mut p, "radius", 0.8)?,
+            arc_deg: take_f64(&mut p, "arc_deg", 180.0)?,
+            lead: take_f64(&mut p, "lead", 0.5)?,
+        },
+        "paper" => TrackSpec::Paper,
+        "random" => {
+            let seed = match p.iter().any(|(k, _)| k == "seed") {
+                false => None,
+                true => {
+                    let seed = take_f64(&mut p, "seed", 0.0)?;
+                    if seed < 0.0 || seed.fract() != 0.0 || seed > MAX_TRACK_SEED as f64 {
+                        return Err(ConfigError::new(
+                            "track.seed",
+                            format!("{seed} is not an integer in [0, {MAX_TRACK_SEED}]"),
+                        ));
+                    }
+                    Some(seed as u64)
+                }
+            };
+            TrackSpec::Random {
+                seed,
+                min_radius: take_f64(&mut p, "min_radius", 0.4)?,
+                min_inflection_gap: take_f64(&mut p, "min_inflection_gap", 0.75)?,
+                length: take_f64(&mut p, "length", 10.0)?,
+            }
+        }
+        other => {
+            return Err(ConfigError::new(
+                "track",
+                format!("unknown track `{other}`; known: {}", TrackSpec::KINDS),
+            ))
+        }
+    };
+    if let Some((k, _)) = p.first() {
+        return Err(ConfigError::new(
+            format!("track.{k}"),
+            format!("unknown parameter for `{kind}`"),
+        ));
+    }
+    spec.validate()?;
+    Ok(spec)
 }
 
 impl fmt::Display for TrackSpec {
