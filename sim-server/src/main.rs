@@ -17,7 +17,14 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a controller headless on a track; write metrics.json, trajectory.csv and trajectory.png.
+    /// Run a controller headless on a track; write its files to --out.
+    ///
+    /// The files: metrics.json (every parameter used, the results and how the run ended),
+    /// trajectory.csv (one row per step), trajectory.png (the path seen from above),
+    /// lateral_error.png (the lateral error of P in mm against time) and speed.png (the path
+    /// coloured by the speed; written only where the speed varies, e.g. --controller paper: for a
+    /// constant speed the summary line says so instead). On request: frames/frame_NNNNNN.png
+    /// (--frames-every) and camera.gif (--gif).
     Run(Box<cli::run::RunArgs>),
     /// Equilibrium, Jacobian, margins and the phase plane of the closed loop on a circle (JSON).
     Analyse(cli::analyse::AnalyseArgs),

@@ -5,7 +5,8 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn sim_server(args: &[&str]) {
+/// Runs `sim-server` with `args`; returns its standard output.
+fn sim_server(args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_sim-server"))
         .args(args)
         .output()
@@ -15,6 +16,7 @@ fn sim_server(args: &[&str]) {
         "sim-server {args:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
+    String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 fn out_dir(name: &str) -> PathBuf {
@@ -69,6 +71,99 @@ fn run_writes_the_top_view_and_the_lateral_error_chart() {
     ]);
     assert_picture(&dir.join("trajectory.png"), 800, [200, 30, 30], 300);
     assert_picture(&dir.join("lateral_error.png"), 800, [30, 30, 200], 800);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Where the paper's speed modulation slows down within a short run: V = √(a/|c|) < V0.
+const SLOWING: [&str; 4] = ["--track", "circle:radius=0.4", "--lateral-accel", "0.05"];
+
+/// A short run of `controller` into a fresh folder, with `extra` flags; returns the folder and
+/// the summary line.
+fn short_run(name: &str, controller: &str, extra: &[&str]) -> (PathBuf, String) {
+    let dir = out_dir(name);
+    let mut args = vec![
+        "run",
+        "--controller",
+        controller,
+        "--duration",
+        "4",
+        "--quiet",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let line = sim_server(&args);
+    (dir, line)
+}
+
+#[test]
+fn run_help_names_every_file_run_writes() {
+    let help = sim_server(&["run", "--help"]);
+    let (dir, _) = short_run(
+        "help",
+        "paper",
+        &[
+            SLOWING[0],
+            SLOWING[1],
+            SLOWING[2],
+            SLOWING[3],
+            "--gif",
+            "--frames-every",
+            "25",
+        ],
+    );
+    let mut written: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    written.sort();
+    assert_eq!(
+        written,
+        [
+            "camera.gif",
+            "frames",
+            "lateral_error.png",
+            "metrics.json",
+            "speed.png",
+            "trajectory.csv",
+            "trajectory.png"
+        ]
+    );
+    for name in &written {
+        assert!(
+            help.contains(name.as_str()),
+            "`run --help` does not name {name}:\n{help}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn speed_png_is_written_only_where_the_speed_varies_and_the_summary_says_why_not() {
+    let (dir, line) = short_run("constant-speed", "kz", &[]);
+    assert!(
+        !dir.join("speed.png").exists(),
+        "a constant-speed run wrote speed.png"
+    );
+    assert!(
+        line.contains("speed constant at 0.200 m/s, no speed.png"),
+        "{line}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+    let (dir, line) = short_run("varying-speed", "paper", &SLOWING);
+    assert!(!line.contains("speed constant"), "{line}");
+    let file = dir.join("speed.png");
+    assert_picture(&file, 800, [30, 60, 220], 100);
+    // The colour bar: both ends of the scale in the panel right of the chart.
+    let img = image::open(&file).unwrap().to_rgb8();
+    let panel = image::imageops::crop_imm(&img, 780, 0, img.width() - 780, img.height()).to_image();
+    for end in [[30, 60, 220], [230, 60, 30]] {
+        let near = panel
+            .pixels()
+            .filter(|p| p.0.iter().zip(end).all(|(&a, b)| a.abs_diff(b) <= 12))
+            .count();
+        assert!(near > 150, "the colour bar's end {end:?}: {near} pixels");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

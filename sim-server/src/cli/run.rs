@@ -1,5 +1,6 @@
 //! `sim-server run`: a controller headless on a track, writing `metrics.json`, `trajectory.csv`,
-//! `trajectory.png`, `speed.png` (the path coloured by the speed) and, on request, camera frames (PNG) or an animated GIF.
+//! `trajectory.png`, `lateral_error.png`, `speed.png` (the path coloured by the speed, where the
+//! speed varies) and, on request, camera frames (PNG) or an animated GIF.
 
 use super::{parse_seed, CliResult, Resolution};
 use crate::runner::{run_closed_loop, Sample, Summary};
@@ -188,6 +189,12 @@ impl PaperArgs {
         }
     }
 }
+
+/// What `metrics.json`'s `run_loop_steps_per_second` measures (written next to it).
+pub const RUN_LOOP_MEASURES: &str = "steps per second of wall time of this run's whole loop on \
+    one thread: the env step (render, record), the controller on the frame, and the trajectory \
+    (and any kept frames) recorded every step; the env step alone is the `step` group of \
+    `cargo bench -p sim-server --bench render` (the README's time per step)";
 
 /// The longest run: its trajectory is kept in memory (80 bytes a step, 800 MB at this limit).
 pub const MAX_RUN_STEPS: usize = 10_000_000;
@@ -417,7 +424,9 @@ pub fn main(args: RunArgs) -> CliResult {
         "results": summary,
         "world": output.last_record.world,
         "wall_time_s": wall,
-        "steps_per_second": summary.steps as f64 / wall.max(1e-9),
+        // Not the env's step time (the step benchmark's): the whole loop of this run.
+        "run_loop_steps_per_second": summary.steps as f64 / wall.max(1e-9),
+        "run_loop_steps_per_second_measures": RUN_LOOP_MEASURES,
     });
     let metrics_path = args.out.join("metrics.json");
     fs::write(
@@ -445,26 +454,29 @@ pub fn main(args: RunArgs) -> CliResult {
         &[("P (rear axle)", &path, [200, 30, 30])],
     )?;
     let speeds: Vec<f64> = output.samples.iter().map(|s| s.v).collect();
-    crate::plot::charts::top_view_by_value_png(
-        &args.out.join("speed.png"),
-        &format!("{title}: speed"),
-        &centre,
-        track.is_closed(),
-        &path,
-        &speeds,
-        "m/s",
-    )?;
-    let err: Vec<(f64, f64)> = output
-        .samples
-        .iter()
-        .map(|s| (s.t, s.lateral_error * 100.0))
-        .collect();
+    let (v_lo, v_hi) = crate::plot::charts::value_range(&speeds);
+    let speed_note = if v_hi > v_lo {
+        crate::plot::charts::top_view_by_value_png(
+            &args.out.join("speed.png"),
+            &format!("{title}: speed"),
+            &centre,
+            track.is_closed(),
+            &path,
+            &speeds,
+            "speed (m/s)",
+        )?;
+        String::new()
+    } else {
+        // A constant speed is one colour on the path: the picture would say nothing.
+        format!("; speed constant at {v_lo:.3} m/s, no speed.png")
+    };
+    let chart = LateralErrorChart::of(&title, &output.samples);
     crate::plot::line_chart_png(
         &args.out.join("lateral_error.png"),
-        "lateral error of P",
+        &chart.title,
         "time (s)",
-        "error (cm)",
-        &[("lateral error", &err, [30, 30, 200])],
+        LateralErrorChart::Y_LABEL,
+        &[("lateral error", &chart.points, [30, 30, 200])],
     )?;
     if frames_every.is_some() {
         write_frames(&args.out, &cfg.camera, &output.frames, args.gif)?;
@@ -472,7 +484,7 @@ pub fn main(args: RunArgs) -> CliResult {
     let mut stdout = std::io::stdout().lock();
     writeln!(
         stdout,
-        "{}: {} steps, mean |e| {:.2} mm, rms {:.2} mm, max {:.2} mm, progress {:.2} m{}, line lost {} times ({}); wrote {}",
+        "{}: {} steps, mean |e| {:.2} mm, rms {:.2} mm, max {:.2} mm, progress {:.2} m{}, line lost {} times ({}){}; wrote {}",
         spec,
         summary.steps,
         summary.episode.mean_abs_error_m * 1e3,
@@ -482,9 +494,32 @@ pub fn main(args: RunArgs) -> CliResult {
         summary.laps.map_or(String::new(), |l| format!(" ({l:.2} laps)")),
         summary.line_lost_count,
         output.ending.describe(),
+        speed_note,
         args.out.display()
     )?;
     Ok(())
+}
+
+/// `lateral_error.png`: the lateral error of P in mm (as every other figure) against time, titled
+/// with the run, its axis saying which sign is left.
+struct LateralErrorChart {
+    title: String,
+    /// (t in s, lateral error in mm).
+    points: Vec<(f64, f64)>,
+}
+
+impl LateralErrorChart {
+    const Y_LABEL: &'static str = "lateral error (mm, + = P left of the line)";
+
+    fn of(run_title: &str, samples: &[Sample]) -> LateralErrorChart {
+        LateralErrorChart {
+            title: format!("{run_title}: lateral error of P"),
+            points: samples
+                .iter()
+                .map(|s| (s.t, s.lateral_error * 1e3))
+                .collect(),
+        }
+    }
 }
 
 /// σ = H/R and ϖ = V0/(kR²) where they are defined: for the circle's radius, else for the track's
@@ -563,4 +598,26 @@ fn write_frames(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lateral_error_chart_is_in_mm_titled_with_the_run_and_says_which_sign_is_left() {
+        let samples = [Sample {
+            t: 0.5,
+            lateral_error: 0.0123,
+            ..Default::default()
+        }];
+        let chart = LateralErrorChart::of("paper - kz (seed 1)", &samples);
+        assert_eq!(chart.points.len(), 1);
+        assert!((chart.points[0].1 - 12.3).abs() < 1e-9 && chart.points[0].0 == 0.5);
+        assert!(chart.title.starts_with("paper - kz (seed 1)"));
+        assert!(
+            LateralErrorChart::Y_LABEL.contains("mm")
+                && LateralErrorChart::Y_LABEL.contains("+ = P left")
+        );
+    }
 }

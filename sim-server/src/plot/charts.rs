@@ -1,7 +1,7 @@
 //! Ready-made figures used by `sim-server run`: the top view of a run and a line chart.
 
 use super::frame::{draw_axes, equal_aspect_height, Axes, Chart};
-use super::legend::{self, entry, Swatch};
+use super::legend::{self, entry, ColourBar, Swatch};
 use super::picture::{px, rgb, write_png, DrawResult};
 use plotters::prelude::*;
 use std::io;
@@ -62,15 +62,24 @@ pub fn top_view_png(
         .map(|&(label, _, colour)| entry(label, rgb(colour), Swatch::Line(2)))
         .collect();
     let extent: Vec<&[(f64, f64)]> = paths.iter().map(|p| p.1).collect();
-    top_view(path, title, centre_line, closed, &extent, legend, |chart| {
-        for &(_, points, colour) in paths {
-            chart.draw_series(LineSeries::new(
-                finite(points),
-                rgb(colour).stroke_width(px(2)),
-            ))?;
-        }
-        Ok(())
-    })
+    top_view(
+        path,
+        title,
+        centre_line,
+        closed,
+        &extent,
+        legend,
+        None,
+        |chart| {
+            for &(_, points, colour) in paths {
+                chart.draw_series(LineSeries::new(
+                    finite(points),
+                    rgb(colour).stroke_width(px(2)),
+                ))?;
+            }
+            Ok(())
+        },
+    )
 }
 
 /// Blue (low) → red (high) for `t` in [0, 1].
@@ -84,7 +93,8 @@ fn ramp(t: f64) -> [u8; 3] {
 }
 
 /// Top view of one path coloured by a value per point (e.g. the speed), from blue at the lowest
-/// to red at the highest; the legend names the value at five levels with `unit`.
+/// to red at the highest, with a colour bar titled `value_title` (`speed (m/s)`). A value that
+/// never changes has no scale to show: callers write this figure only where it varies.
 pub fn top_view_by_value_png(
     path: &Path,
     title: &str,
@@ -92,33 +102,24 @@ pub fn top_view_by_value_png(
     closed: bool,
     points: &[(f64, f64)],
     values: &[f64],
-    unit: &str,
+    value_title: &str,
 ) -> io::Result<()> {
-    let (lo, hi) = values
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
+    let (lo, hi) = value_range(values);
     let span = if hi > lo { hi - lo } else { 1.0 };
-    // A constant value gets one legend entry, not a scale it never spans.
-    let levels = if hi > lo { 5 } else { 1 };
-    let legend = (0..levels)
-        .map(|i| {
-            entry(
-                &format!("{:.2} {unit}", lo + span * i as f64 / 4.0),
-                rgb(ramp(i as f64 / 4.0)),
-                Swatch::Line(3),
-            )
-        })
-        .collect();
+    let bar = ColourBar {
+        title: value_title,
+        lo,
+        hi,
+        colour: ramp,
+    };
     top_view(
         path,
         title,
         centre_line,
         closed,
         &[points],
-        legend,
+        Vec::new(),
+        Some(&bar),
         |chart| {
             for (seg, v) in points.windows(2).zip(values) {
                 if seg.iter().all(|p| p.0.is_finite() && p.1.is_finite()) && v.is_finite() {
@@ -133,9 +134,19 @@ pub fn top_view_by_value_png(
     )
 }
 
+/// The lowest and highest finite value (infinite bounds when there is none).
+pub fn value_range(values: &[f64]) -> (f64, f64) {
+    values
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        })
+}
+
 /// The one top-view drawer: equal-aspect axes in metres fitted to the centre line and `extent`,
 /// the centre line as a thick light grey band (closed into a loop when `closed`), the legend (the
-/// centre line, then `legend`) right of the chart; `draw_paths` draws what goes on top.
+/// centre line, then `legend`, then `bar`) right of the chart; `draw_paths` draws what goes on top.
 fn top_view(
     path: &Path,
     title: &str,
@@ -143,6 +154,7 @@ fn top_view(
     closed: bool,
     extent: &[&[(f64, f64)]],
     legend: Vec<legend::Entry>,
+    bar: Option<&ColourBar<'_>>,
     draw_paths: impl FnOnce(&mut Chart<'_>) -> DrawResult,
 ) -> io::Result<()> {
     let (x, y) = padded_bounds(
@@ -154,7 +166,7 @@ fn top_view(
     let height = equal_aspect_height(CHART_WIDTH, x, y, (420, 1000));
     write_png(path, (CHART_WIDTH + 220, height), |root| {
         root.fill(&WHITE)?;
-        let area = legend::split_off(root, &entries)?;
+        let area = legend::split_off(root, &entries, bar)?;
         let mut chart = draw_axes(
             &area,
             &Axes {
@@ -199,7 +211,7 @@ pub fn line_chart_png(
     };
     write_png(path, (CHART_WIDTH + 40, 500), |root| {
         root.fill(&WHITE)?;
-        let area = legend::split_off(root, &entries)?;
+        let area = legend::split_off(root, &entries, None)?;
         let axes = Axes {
             title,
             x_label,

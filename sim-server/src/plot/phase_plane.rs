@@ -80,7 +80,11 @@ fn draw(
     vision: Option<&Domain>,
 ) -> Result<(i32, i32), Box<dyn std::error::Error>> {
     root.fill(&WHITE)?;
-    let area = legend::split_off(root, &legend_entries(vision.is_some(), a.z_max.is_some()))?;
+    let area = legend::split_off(
+        root,
+        &legend_entries(vision.is_some(), a.z_max.is_some()),
+        None,
+    )?;
     let v_max = domain.grid.v_max;
     let title = format!("Phase plane, σ = {:.3}, ϖ = {:.4}", a.sigma, a.varpi);
     let axes = Axes {
