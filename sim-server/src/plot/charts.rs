@@ -68,8 +68,7 @@ pub fn top_view_png(
         centre_line,
         closed,
         &extent,
-        legend,
-        None,
+        (legend, None),
         |chart| {
             for &(_, points, colour) in paths {
                 chart.draw_series(LineSeries::new(
@@ -118,8 +117,7 @@ pub fn top_view_by_value_png(
         centre_line,
         closed,
         &[points],
-        Vec::new(),
-        Some(&bar),
+        (Vec::new(), Some(&bar)),
         |chart| {
             for (seg, v) in points.windows(2).zip(values) {
                 if seg.iter().all(|p| p.0.is_finite() && p.1.is_finite()) && v.is_finite() {
@@ -153,8 +151,7 @@ fn top_view(
     centre_line: &[(f64, f64)],
     closed: bool,
     extent: &[&[(f64, f64)]],
-    legend: Vec<legend::Entry>,
-    bar: Option<&ColourBar<'_>>,
+    (legend, bar): (Vec<legend::Entry>, Option<&ColourBar<'_>>),
     draw_paths: impl FnOnce(&mut Chart<'_>) -> DrawResult,
 ) -> io::Result<()> {
     let (x, y) = padded_bounds(
