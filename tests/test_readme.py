@@ -99,4 +99,7 @@ def test_the_main_commands_summary_line_and_files_are_the_ones_shown(tmp_path):
     for page, text in (("README.md", main), ("docs/cli.md", (ROOT / "docs/cli.md").read_text())):
         assert f"```text\n{summary}\n```" in text, page
     named = set(re.findall(r"`(\w+\.(?:json|csv|png))`", main))
-    assert named == {p.name for p in out.iterdir()}
+    written = {p.name for p in out.iterdir()}
+    # speed.png is named as written only where the speed varies: not by this constant-speed run
+    assert "speed.png" not in written
+    assert named == written | {"speed.png"}

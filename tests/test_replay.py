@@ -198,7 +198,7 @@ def test_a_gif_video_plays_at_the_control_rate(tmp_path):
 
 
 def test_a_saved_policy_file_replays_from_its_file_and_is_refused_once_gone(tmp_path):
-    from linefollow.learn.learned import LinearPixelPolicy
+    from linefollow.learn.linear import LinearPixelPolicy
 
     weights = np.random.default_rng(0).normal(0.0, 0.5, 3 * 16)
     path = LinearPixelPolicy(weights=weights, bias=0.0, rows=3, cols=16).save(tmp_path / "lin.npz")
