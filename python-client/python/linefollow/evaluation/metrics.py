@@ -76,6 +76,26 @@ def episode_metrics(
     }
 
 
+def race_metrics(trace: Trace, length_m: float, closed: bool) -> dict[str, Any]:
+    """The race's figures of one episode, from its per-step progress along the centre line.
+
+    - ``progress_rate_m_s``: progress / duration (m/s; 0 for an episode of no steps);
+    - ``first_lap_s``: on a closed track, the time of the first state whose progress reaches
+      the track's length (None when the episode never completed a lap, and on open tracks).
+    """
+    duration = float(trace.t[-1] - trace.t[0]) if len(trace.t) > 1 else 0.0
+    progress = float(trace.progress[-1] - trace.progress[0])
+    lap = None
+    if closed and length_m > 0:
+        done = np.flatnonzero(trace.progress - trace.progress[0] >= length_m)
+        if done.size:
+            lap = float(trace.t[done[0]] - trace.t[0])
+    return {
+        "progress_rate_m_s": progress / duration if duration > 0 else 0.0,
+        "first_lap_s": lap,
+    }
+
+
 def trace_digest(trace: Trace) -> str:
     """SHA-256 of a trace's states and commands (their float64 bytes, in a fixed order) and its
     end: two runs of an episode gave the same trace bit for bit when their digests are equal."""

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import episodes
 from .contenders import Contender, resolve
-from .metrics import Trace, episode_metrics, trace_digest
+from .metrics import Trace, episode_metrics, race_metrics, trace_digest
 from .progress import Progress
 from .suite import DEFAULT_SUITE, Suite
 
@@ -73,7 +73,7 @@ def run_suite(
                 bar.set_description(f"{c.name} {cond.name}")
                 traces, config = episodes.run_episodes(
                     c.binder,
-                    {**options, **c.env_options},
+                    {**options, **suite.contender_env_options(c.env_options)},
                     [seed for _, seed in per_env],
                     [limits[k] for k, _ in per_env],
                     suite.max_omega,
@@ -82,6 +82,8 @@ def run_suite(
                     case, info, max_steps = cases[k], infos[k], limits[k]
                     ideal = abs(suite.v0) * max_steps * suite.dt
                     m = episode_metrics(tr.final, terminated=tr.terminated, ideal_progress_m=ideal)
+                    if suite.is_race():
+                        m.update(race_metrics(tr, info.length_m, info.closed))
                     # the env's own configuration: its entry of the track list, its limit
                     own = {**config, "track": config["track"][i], "max_steps": max_steps}
                     res.rows.append(

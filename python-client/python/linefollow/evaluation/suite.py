@@ -178,6 +178,47 @@ class Suite:
     open_track_margin_m: float = 0.6
     extra_env: tuple[tuple[str, Any], ...] = field(default_factory=tuple)
 
+    def __post_init__(self) -> None:
+        limit = self.max_wheel_speed()
+        if limit is not None and abs(self.v0) > limit:
+            raise ValueError(
+                f"v0 (the speed ceiling) is {abs(self.v0)} m/s, above"
+                f" wheel_limits.max_wheel_speed = {limit} m/s: no wheel can drive that fast;"
+                f" give v0 in (0, {limit}]"
+            )
+
+    def max_wheel_speed(self) -> float | None:
+        """The wheel-speed limit of this suite's envs (m/s), None without wheel limits."""
+        wheels = dict(self.extra_env).get("wheel_limits")
+        return None if not wheels else float(dict(wheels)["max_wheel_speed"])
+
+    def is_race(self) -> bool:
+        """Whether this is the race (its rows carry the race figures: progress rate, first lap)."""
+        return self.version.startswith(RACE_PREFIX)
+
+    def contender_env_options(self, options: dict[str, Any]) -> dict[str, Any]:
+        """A contender's own env options under this suite's speed ceiling.
+
+        The rule: V never exceeds the suite's ``v0``. A contender that sets its speed
+        (``control_speed``) may slow down, never go faster, so its action's full range maps to
+        [0, v0] (``max_speed = v0``; the env's own default is 2·v0). The paper's laws replay the
+        server's V, already capped at v0 (``reference_v``), and keep the env's mapping so that
+        their rows stay bit-identical; a contender that asks for more than v0 is refused.
+        """
+        opts = dict(options)
+        if not opts.get("control_speed"):
+            return opts
+        ceiling = abs(self.v0)
+        asked = opts.get("max_speed")
+        if asked is not None and float(asked) > ceiling:
+            raise ValueError(
+                f"max_speed {asked} m/s is above the suite's speed ceiling v0 = {ceiling} m/s;"
+                f" a contender that sets its speed may slow down, never exceed it"
+            )
+        if "reference_law" not in opts:
+            opts.setdefault("max_speed", ceiling)
+        return opts
+
     def env_options(self, track: str, max_steps: int, condition: Condition) -> dict[str, Any]:
         """The keywords of ``gym.make_vec("LineFollow-v1", ...)`` for one track of this suite."""
         opts: dict[str, Any] = dict(
@@ -191,7 +232,8 @@ class Suite:
             heading_std_rad=self.heading_std_rad,
             reference_horizon_m=self.horizon_m,
         )
-        opts.update(dict(self.extra_env))
+        # a section given as (key, value) pairs (the suite is frozen, so hashable) goes as a dict
+        opts.update({k: dict(v) if k == "wheel_limits" else v for k, v in self.extra_env})
         opts.update(condition.env_options())
         return opts
 
@@ -237,3 +279,20 @@ class Suite:
 
 #: The suite of version :data:`SUITE_VERSION`.
 DEFAULT_SUITE = Suite()
+
+#: Versions of the race start with this.
+RACE_PREFIX = "race-"
+#: Version of the race below; its rows are never compared with the standard suite's.
+RACE_VERSION = f"{RACE_PREFIX}1"
+#: The race's wheels: the paper's axle, each wheel at most 2 m/s (docs/paper.md's fast run).
+RACE_WHEEL_LIMITS = (("axle_m", 0.074), ("max_wheel_speed", 2.0))
+
+#: The race: the fast run of docs/paper.md on the suite's 16 tracks × 8 seeds, clean world,
+#: 320×240, wheels ≤ 2 m/s and a speed ceiling v0 = 2 m/s. Its rows add the progress rate along
+#: the centre line and the first-lap time on closed tracks (see docs/benchmark.md, "Race").
+RACE_SUITE = Suite(
+    version=RACE_VERSION,
+    conditions=(CLEAN,),
+    v0=2.0,
+    extra_env=(("wheel_limits", RACE_WHEEL_LIMITS),),
+)
