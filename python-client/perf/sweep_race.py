@@ -1,0 +1,183 @@
+"""The race's law sweeps (docs/benchmark.md, "Race"): the fastest setting of each law that loses
+nothing on the race's tracks × seeds.
+
+- section 6 at constant speeds: the race suite (:data:`linefollow.evaluation.suite.RACE_SUITE`)
+  with its ``v0`` set to each speed, run through the benchmark's vector env;
+- the paper's full system (V = √(a/|c|) up to the 2 m/s ceiling, pan, wheels ≤ 2 m/s) with its
+  lateral-acceleration bound ``a`` swept: the env's reference law has no setting for ``a``, so each
+  episode runs through ``sim-server run --controller paper --lateral-accel a`` with the race's
+  camera, start perturbation and wheels, one run per (track, seed); the seed draws the start in
+  the CLI, so these starts are the CLI's, not the env's.
+
+Simulation only (deterministic): a loaded machine changes the wall time, not the table. Writes
+``race_sweep.md`` and ``race_sweep.json`` into ``--out``.
+
+    nice python python-client/perf/sweep_race.py --out /tmp/race
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from linefollow.evaluation import episodes, run_suite
+from linefollow.evaluation.suite import RACE_SUITE, Suite
+
+SECTION6_SPEEDS = (0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0)
+PAPER_ACCELS = (1.0, 2.0, 4.0, 8.0)
+
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The race figures over a sweep point's episodes."""
+    laps = [r["first_lap_s"] for r in rows if r["first_lap_s"] is not None]
+    return {
+        "episodes": len(rows),
+        "lost": sum(r["lost_at_s"] is not None for r in rows),
+        "progress_rate_m_s": float(np.mean([r["progress_rate_m_s"] for r in rows])),
+        "mean_abs_error_m": float(np.mean([r["mean_abs_error_m"] for r in rows])),
+        "max_abs_error_m": float(np.max([r["max_abs_error_m"] for r in rows])),
+        "paper_first_lap_s": next(
+            (r["first_lap_s"] for r in rows if r["track"] == "paper" and r["first_lap_s"]), None
+        ),
+        "mean_first_lap_s": float(np.mean(laps)) if laps else None,
+    }
+
+
+def sweep_section6(suite: Suite, speeds: tuple[float, ...]) -> list[dict[str, Any]]:
+    out = []
+    for v in speeds:
+        res = run_suite(["section6"], suite.subset(v0=v), progress=False, keep_traces=False)
+        out.append({"v0_m_s": v, **summarise(res.rows)})
+        print(f"section6 V0 = {v}: {out[-1]}", flush=True)
+    return out
+
+
+def _paper_episode(
+    server: str, suite: Suite, track: str, seed: int, accel: float, duration: float, work: Path
+) -> dict[str, Any]:
+    cfg = {
+        "start": {"lateral_std_m": suite.lateral_std_m, "heading_std_rad": suite.heading_std_rad},
+        "camera": {"width": suite.width, "height": suite.height},
+        "wheel_limits": dict(dict(suite.extra_env)["wheel_limits"]),
+        "reference_horizon_m": suite.horizon_m,
+    }
+    out = work / f"{track.replace(':', '_').replace('=', '')}-{seed}-{accel}"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(cfg))
+    cmd = [
+        server, "run", "--config", str(out / "config.json"), "--controller", "paper",
+        "--v0", str(suite.v0), "--lateral-accel", str(accel), "--track", track,
+        "--seed", str(seed), "--duration", f"{duration}", "--out", str(out), "--quiet",
+    ]  # fmt: skip
+    subprocess.run(cmd, check=True, capture_output=True)
+    m = json.loads((out / "metrics.json").read_text())
+    r = m["results"]
+    traj = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    lap = None
+    if m["track_closed"]:
+        done = np.flatnonzero(traj["progress"] >= m["track_length_m"])
+        lap = float(traj["t"][done[0]]) if done.size else None
+    return {
+        "track": track,
+        "seed": seed,
+        "lost_at_s": None if m["ending"] == "completed" else r["duration_s"],
+        "progress_rate_m_s": r["progress_m"] / r["duration_s"],
+        "mean_abs_error_m": r["mean_abs_error_m"],
+        "max_abs_error_m": r["max_abs_error_m"],
+        "first_lap_s": lap,
+    }
+
+
+def sweep_paper(suite: Suite, accels: tuple[float, ...], jobs: int) -> list[dict[str, Any]]:
+    server = os.environ.get("LINEFOLLOW_SERVER", "sim-server")
+    durations = {}
+    for case in suite.tracks:
+        info = episodes.track_info(suite.env_options(case.track, 1, suite.conditions[0]))
+        durations[case.track] = suite.max_steps(info.length_m, info.closed) * suite.dt
+    out = []
+    with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(jobs) as pool:
+        for a in accels:
+            rows = list(
+                pool.map(
+                    lambda ts: _paper_episode(
+                        server, suite, ts[0], ts[1], a, durations[ts[0]], Path(tmp)
+                    ),
+                    [(c.track, s) for c in suite.tracks for s in suite.seeds],
+                )
+            )
+            out.append({"lateral_accel_m_s2": a, **summarise(rows)})
+            print(f"paper a = {a}: {out[-1]}", flush=True)
+    return out
+
+
+def _mm(x: float) -> str:
+    return f"{1000 * x:.1f} mm"
+
+
+def _lap(x: float | None) -> str:
+    return "-" if x is None else f"{x:.2f} s"
+
+
+def table(rows: list[dict[str, Any]], key: str, label: str) -> str:
+    lines = [
+        f"| {label} | lost | progress rate | mean \\|e\\| | max \\|e\\| | paper track's first lap |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r[key]} | {r['lost']} of {r['episodes']} | {r['progress_rate_m_s']:.3f} m/s"
+            f" | {_mm(r['mean_abs_error_m'])} | {_mm(r['max_abs_error_m'])}"
+            f" | {_lap(r['paper_first_lap_s'])} |"
+        )
+    return "\n".join(lines)
+
+
+def fastest_lossless(rows: list[dict[str, Any]], key: str) -> Any:
+    """The sweep point of highest progress rate that loses nothing (None if every point loses)."""
+    ok = [r for r in rows if r["lost"] == 0]
+    return max(ok, key=lambda r: r["progress_rate_m_s"])[key] if ok else None
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--seeds", type=int, default=None, help="only the first N seeds")
+    p.add_argument("--tracks", nargs="+", default=None)
+    p.add_argument("--jobs", type=int, default=2, help="sim-server runs at once (paper sweep)")
+    p.add_argument("--speeds", type=float, nargs="+", default=SECTION6_SPEEDS)
+    p.add_argument("--accels", type=float, nargs="+", default=PAPER_ACCELS)
+    a = p.parse_args()
+    seeds = None if a.seeds is None else RACE_SUITE.seeds[: a.seeds]
+    suite = RACE_SUITE.subset(tracks=a.tracks, seeds=seeds)
+    s6 = sweep_section6(suite, tuple(a.speeds))
+    paper = sweep_paper(suite, tuple(a.accels), a.jobs)
+    result = {
+        "suite": suite.describe(),
+        "section6": s6,
+        "paper": paper,
+        "chosen": {
+            "section6_v0_m_s": fastest_lossless(s6, "v0_m_s"),
+            "paper_lateral_accel_m_s2": fastest_lossless(paper, "lateral_accel_m_s2"),
+        },
+    }
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "race_sweep.json").write_text(json.dumps(result, indent=1))
+    md = (
+        f"Section 6 at constant V0 (race {suite.version}):\n\n{table(s6, 'v0_m_s', 'V0 (m/s)')}"
+        f"\n\nThe paper's full system, lateral-acceleration bound a:\n\n"
+        f"{table(paper, 'lateral_accel_m_s2', 'a (m/s²)')}\n\nChosen: {result['chosen']}\n"
+    )
+    (a.out / "race_sweep.md").write_text(md)
+    print(md)
+
+
+if __name__ == "__main__":
+    main()
