@@ -27,7 +27,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from linefollow.evaluation import episodes, run_suite
 from linefollow.evaluation.suite import RACE_SUITE, Suite
 
@@ -107,7 +106,7 @@ def sweep_paper(suite: Suite, accels: tuple[float, ...], jobs: int) -> list[dict
         for a in accels:
             rows = list(
                 pool.map(
-                    lambda ts: _paper_episode(
+                    lambda ts, a=a: _paper_episode(
                         server, suite, ts[0], ts[1], a, durations[ts[0]], Path(tmp)
                     ),
                     [(c.track, s) for c in suite.tracks for s in suite.seeds],
@@ -128,7 +127,8 @@ def _lap(x: float | None) -> str:
 
 def table(rows: list[dict[str, Any]], key: str, label: str) -> str:
     lines = [
-        f"| {label} | lost | progress rate | mean \\|e\\| | max \\|e\\| | paper track's first lap |",
+        f"| {label} | lost | progress rate | mean \\|e\\| | max \\|e\\|"
+        " | paper track's first lap |",
         "|---|---|---|---|---|---|",
     ]
     for r in rows:

@@ -5,6 +5,7 @@ sits above :mod:`linefollow.evaluation`."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -46,14 +47,57 @@ def from_sb3_file(path: str | Path, name: str | None = None) -> Contender:
     return _contender(ppo_sb3.load(path, name), path, name)
 
 
+#: The env's action components, in order: ω always, then V (``control_speed``), then the pan
+#: (``control_pan``).
+CONTROLS = ("control_speed", "control_pan")
+
+
+def env_controls(env: dict[str, Any]) -> list[str]:
+    """The action components the env of these options takes (``["ω", "V", "pan"]`` at most)."""
+    return ["ω"] + [label for key, label in zip(CONTROLS, ("V", "pan")) if env.get(key)]
+
+
+def check_action_size(path: str | Path, network_size: int, env: dict[str, Any]) -> None:
+    """Refuses a driver whose network gives another number of action components than the env of
+    its recipe takes, naming both sizes."""
+    controls = env_controls(env)
+    if network_size != len(controls):
+        raise ValueError(
+            f"{path}: the driver's network gives {network_size} action component(s), but the env"
+            f" of its recipe takes {len(controls)} ({', '.join(controls)}; control_speed adds V,"
+            " control_pan the pan): the driver does not fit these controls"
+        )
+
+
+def _network_output_size(state: dict[str, Any]) -> int:
+    """The output size of a saved network: the rows of its last weight matrix (the actor's
+    layers are saved in order)."""
+    matrices = [v for k, v in state.items() if k.endswith("weight") and len(v.shape) == 2]
+    if not matrices:
+        raise ValueError("the saved actor has no weight matrix")
+    return int(matrices[-1].shape[0])
+
+
 def from_torch_file(path: str | Path, name: str | None = None) -> Contender:
     """An agent saved by :mod:`linefollow.learn.ppo_torchrl` or :mod:`linefollow.learn.dagger`
-    (``.pt``; torch only)."""
+    (``.pt``; torch only). The recipe's env controls (``control_speed``, ``control_pan``) become
+    the contender's; a network whose action size does not match them is refused here, before
+    any episode runs."""
     try:
+        import torch
+
         from ..learn import nets
     except ImportError as exc:
         raise ImportError(f"{TORCH_HINT} ({exc})") from exc
-    return _contender(nets.load(path, name), path, name)
+    data = torch.load(Path(path), map_location="cpu", weights_only=True)
+    if isinstance(data, dict) and isinstance(data.get("actor"), dict) and "recipe" in data:
+        env = dict(json.loads(data["recipe"]).get("env", {}))
+        check_action_size(path, _network_output_size(data["actor"]), env)
+    else:
+        env = {}
+    c = _contender(nets.load(path, name), path, name)
+    c.env_options.update({k: env[k] for k in (*CONTROLS, "max_speed") if k in env})
+    return c
 
 
 def resolve(spec: Any) -> Contender:
