@@ -99,3 +99,25 @@ def test_a_driver_whose_action_size_does_not_fit_the_controls_is_refused_naming_
 
 def test_the_suite_is_still_a_plain_frozen_dataclass():
     assert Suite().version == "3" and hash(RACE_SUITE) == hash(dataclasses.replace(RACE_SUITE))
+
+
+def test_a_contender_faster_than_the_suite_is_refused_and_the_race_row_runs_at_its_own_speed():
+    with pytest.raises(ValueError, match=r"v0 0.8 m/s is above the suite's speed ceiling"):
+        run_suite(["section6-race"], DEFAULT_SUITE.subset(tracks=["straight"], seeds=[0]))
+    race = RACE_SUITE.subset(tracks=["circle:radius=0.6"], seeds=[0])
+    row = run_suite(["section6-race"], race, progress=False).rows[0]
+    assert row["mean_speed_m_s"] == pytest.approx(0.8, rel=1e-6)
+    assert row["lost_at_s"] is None
+
+
+def test_the_race_report_adds_its_columns_and_the_v3_report_keeps_its_own(tmp_path):
+    from linefollow.benchmark.__main__ import main
+
+    args = ["--tracks", "circle:radius=0.6", "--seeds", "1", "--no-plots", "--quiet"]
+    assert main([*args, "--race", "--policy", "section6-race", "--out", str(tmp_path / "r")]) == 0
+    md = (tmp_path / "r" / "results.md").read_text()
+    assert "Suite vrace-1" in md and "progress rate (m/s)" in md and "(1/1 lapped)" in md
+    assert (
+        main([*args, "--conditions", "clean", "--policy", "section6", "--out", str(tmp_path)]) == 0
+    )
+    assert "progress rate" not in (tmp_path / "results.md").read_text()

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from ..evaluation import CONDITIONS, DEFAULT_SUITE, SUITE_VERSION
+from ..evaluation.suite import RACE_SUITE, RACE_VERSION
 from . import run_benchmark, run_in_processes, write_outputs
 from .listing import policies_epilog, policy_help, suite_table
 from .loaders import TORCH_HINT
@@ -58,6 +59,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="replay every lost episode and write a video of its last 10 s up to the loss under"
         " DIR (viz extra); results.md links each one from its row",
     )
+    p.add_argument(
+        "--race",
+        action="store_true",
+        help=f"run the race ({RACE_VERSION}: wheels <= 2 m/s, speed ceiling 2 m/s, clean;"
+        f" default policies {', '.join(RACE_NAMED)}) instead of suite v{SUITE_VERSION}",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--list", action="store_true", help="print the suite as a table and exit")
     return p.parse_args(argv)
@@ -68,6 +75,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 PIXEL_AGENT = Path("models/pixel_agent.pt")
 #: The named policies run by default, and where the pixel agent joins them when it can.
 DEFAULT_NAMED = ("kz", "section6", "paper", "paper-exact", "random")
+#: The race's law rows by default.
+RACE_NAMED = ("section6-race", "paper", "paper-exact")
 PIXEL_AGENT_AT = 4
 
 
@@ -104,14 +113,14 @@ def main(argv: list[str] | None = None) -> int:
 
         return replay.main(args[1:])
     a = parse_args(argv)
-    suite = DEFAULT_SUITE
+    suite = RACE_SUITE if a.race else DEFAULT_SUITE
     if a.list:
         print(suite_table(suite))
         return 0
     changes = {} if a.duration is None else {"duration_s": a.duration}
     seeds = None if a.seeds is None else suite.seeds[: a.seeds]
     suite = suite.subset(tracks=a.tracks, seeds=seeds, conditions=a.conditions, **changes)
-    policies = a.policy or default_policies()
+    policies = a.policy or (list(RACE_NAMED) if a.race else default_policies())
     if a.jobs < 1:
         print(f"python -m linefollow.benchmark: --jobs must be >= 1, got {a.jobs}", file=sys.stderr)
         return 2

@@ -25,7 +25,21 @@ _COLUMNS = (
 )
 
 
-def _summary(rows: Sequence[dict[str, Any]]) -> list[str]:
+#: The race's extra columns (after the others), where the suite is the race.
+RACE_HEADERS = ("progress rate (m/s)", "first lap, closed tracks (s)")
+
+
+def _race_cells(rows: Sequence[dict[str, Any]]) -> list[str]:
+    rate = float(np.mean([r["progress_rate_m_s"] for r in rows]))
+    closed = [r for r in rows if r["closed"]]
+    laps = [r["first_lap_s"] for r in closed if r["first_lap_s"] is not None]
+    lap = f"{np.mean(laps):.2f}" if laps else "–"
+    if closed:
+        lap += f" ({len(laps)}/{len(closed)} lapped)"
+    return [f"{rate:.3f}", lap]
+
+
+def _summary(rows: Sequence[dict[str, Any]], race: bool = False) -> list[str]:
     cells = []
     for _, key, scale, fmt in _COLUMNS:
         cells.append(fmt.format(float(np.mean([r[key] for r in rows])) * scale))
@@ -37,7 +51,7 @@ def _summary(rows: Sequence[dict[str, Any]]) -> list[str]:
     cells.insert(
         5, f"{len(lost)}/{len(rows)}" + (f" (median {np.median(lost):.1f} s)" if lost else "")
     )
-    return cells
+    return cells + (_race_cells(rows) if race else [])
 
 
 def markdown(
@@ -54,6 +68,9 @@ def markdown(
     headers.insert(4, "laps (closed)")
     headers.insert(5, "lost")
     s = results.suite
+    race = s.is_race()
+    if race:
+        headers += RACE_HEADERS
     out = [
         f"Suite v{s.version}: {len(s.tracks)} tracks × {len(s.seeds)} seeds, {s.width}×{s.height}, "
         f"{s.duration_s:g} s episodes (open tracks: shorter, see max_steps), start perturbation "
@@ -72,7 +89,7 @@ def markdown(
         for p in results.policies():
             rows = results.select(policy=p, condition=cond)
             if rows:
-                out.append(f"| {p} | " + " | ".join(_summary(rows)) + " |")
+                out.append(f"| {p} | " + " | ".join(_summary(rows, race)) + " |")
         out += [
             "",
             f"**{cond}, by {by.replace('_', ' ')}**",
@@ -87,13 +104,20 @@ def markdown(
             for p in results.policies():
                 rows = results.select(policy=p, condition=cond, **{by: g})
                 if rows:
-                    out.append(f"| {g} | {p} | " + " | ".join(_summary(rows)) + " |")
+                    out.append(f"| {g} | {p} | " + " | ".join(_summary(rows, race)) + " |")
         out.append("")
     out.append(
         "e: lateral error of P; completion: progress / (V0 × episode length); lost: episodes that "
         f"terminated (line out of view for {default_of('termination.lost_timeout_s'):g} s or "
         f"|e| > {default_of('termination.max_lateral_m'):g} m), with the median time."
     )
+    if race:
+        out.append(
+            "Race: wheels ≤ "
+            f"{s.max_wheel_speed():g} m/s; progress rate: progress along the centre line /"
+            " episode time; first lap: the first time progress reaches the track's length, mean"
+            " over the closed-track episodes that lapped."
+        )
     if lost_videos:
         out += ["", *lost_table(results.rows, lost_videos, base)]
     return "\n".join(out) + "\n"

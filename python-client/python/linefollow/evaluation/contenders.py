@@ -55,6 +55,20 @@ def section6() -> Contender:
     )
 
 
+#: Section 6's race speed: the fastest constant V0 of the sweep that loses no episode of the race
+#: (``python-client/perf/sweep_race.py``; the table in docs/benchmark.md, "Race").
+RACE_SECTION6_V0 = 0.8
+
+
+def section6_race(v0: float = RACE_SECTION6_V0) -> Contender:
+    """Section 6 at its race speed: constant ``v0`` below the race's 2 m/s ceiling."""
+    c = section6()
+    c.name = "section6-race"
+    c.description = {**c.description, "v0": v0, "chosen": "the race sweep's fastest lossless V0"}
+    c.env_options = {**c.env_options, "v0": v0}
+    return c
+
+
 def paper() -> Contender:
     """The paper's full system (Rust ``controllers::PaperLaw``): section 6 with camera pan, speed
     modulation, adaptive horizon and the width check; it drives V and the pan as well as ω."""
@@ -139,6 +153,7 @@ def _short_meta(meta: dict[str, Any]) -> dict[str, Any]:
 NAMED: dict[str, Callable[[], Contender]] = {
     **LAWS,
     **EXACT_LAWS,
+    "section6-race": section6_race,
     "random": random_policy,
     "zero": straight_policy,
 }

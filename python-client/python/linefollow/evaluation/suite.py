@@ -203,12 +203,18 @@ class Suite:
         (``control_speed``) may slow down, never go faster, so its action's full range maps to
         [0, v0] (``max_speed = v0``; the env's own default is 2·v0). The paper's laws replay the
         server's V, already capped at v0 (``reference_v``), and keep the env's mapping so that
-        their rows stay bit-identical; a contender that asks for more than v0 is refused.
+        their rows stay bit-identical. A contender that asks for more than v0 (its own ``v0`` or
+        ``max_speed``) is refused.
         """
         opts = dict(options)
+        ceiling = abs(self.v0)
+        if "v0" in opts and abs(float(opts["v0"])) > ceiling:
+            raise ValueError(
+                f"v0 {opts['v0']} m/s is above the suite's speed ceiling v0 = {ceiling} m/s:"
+                " a contender may drive slower than the suite, never faster"
+            )
         if not opts.get("control_speed"):
             return opts
-        ceiling = abs(self.v0)
         asked = opts.get("max_speed")
         if asked is not None and float(asked) > ceiling:
             raise ValueError(
