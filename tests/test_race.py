@@ -110,13 +110,18 @@ def test_a_contender_faster_than_the_suite_is_refused_and_the_race_row_runs_at_i
     assert row["lost_at_s"] is None
 
 
-def test_the_race_report_adds_its_columns_and_the_v3_report_keeps_its_own(tmp_path):
+def test_the_race_report_adds_its_columns_its_rows_replay_and_the_v3_report_keeps_its_own(tmp_path):
     from linefollow.benchmark.__main__ import main
 
     args = ["--tracks", "circle:radius=0.6", "--seeds", "1", "--no-plots", "--quiet"]
     assert main([*args, "--race", "--policy", "section6-race", "--out", str(tmp_path / "r")]) == 0
     md = (tmp_path / "r" / "results.md").read_text()
     assert "Suite vrace-1" in md and "progress rate (m/s)" in md and "(1/1 lapped)" in md
+    # a race row replays bit for bit
+    from linefollow.benchmark import replay as rp
+
+    again = rp.replay(rp.load_rows(tmp_path / "r" / "results.json"), 0)
+    assert again.same_figures and again.same_trace
     assert (
         main([*args, "--conditions", "clean", "--policy", "section6", "--out", str(tmp_path)]) == 0
     )

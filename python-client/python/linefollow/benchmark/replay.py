@@ -28,6 +28,7 @@ from gymnasium.vector.utils import batch_space
 from ..evaluation import SUITE_VERSION, episodes
 from ..evaluation.contenders import NAMED, Contender
 from ..evaluation.metrics import Trace, episode_metrics, trace_digest
+from ..evaluation.suite import RACE_VERSION, under_speed_ceiling
 from .loaders import resolve
 
 #: What the video writer needs.
@@ -44,7 +45,8 @@ class ReplayError(ValueError):
 
 def load_rows(path: str | Path) -> list[dict[str, Any]]:
     """The rows of a ``results.json`` of this suite version (``"3"``, or a changed ``"3+custom"``
-    suite: each row carries its whole configuration); ReplayError for another version."""
+    suite: each row carries its whole configuration) or of this race (``"race-1"``);
+    ReplayError for another version."""
     path = Path(path)
     try:
         doc = json.loads(path.read_text())
@@ -53,7 +55,7 @@ def load_rows(path: str | Path) -> list[dict[str, Any]]:
     if not isinstance(doc, dict) or not isinstance(doc.get("rows"), list):
         raise ReplayError(f"{path} is not a benchmark results.json (no 'rows' list)")
     version = str(doc.get("suite", {}).get("version", "?"))
-    if version.split("+")[0] != SUITE_VERSION:
+    if version.split("+")[0] not in (SUITE_VERSION, RACE_VERSION):
         raise ReplayError(
             f"{path} holds results of suite version {version!r}; this linefollow replays suite "
             f"version {SUITE_VERSION!r} (its envs and policies differ): rerun the benchmark, or"
@@ -211,7 +213,8 @@ def replay(
     row = pick(rows, episode)
     index, num_envs = _place_in_batch(rows, row)
     c = contender_of(row)
-    options: dict[str, Any] = {"config": json.loads(row["env_config"]), **c.env_options}
+    own = under_speed_ceiling(c.env_options, abs(float(row["v0"])))  # as the run did
+    options: dict[str, Any] = {"config": json.loads(row["env_config"]), **own}
     if frames is not False:
         options["render_mode"] = "rgb_array"
     wrappers: list[Any] = []

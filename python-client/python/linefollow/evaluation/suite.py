@@ -150,6 +150,35 @@ TRACKS: tuple[TrackCase, ...] = (
 )
 
 
+def under_speed_ceiling(options: dict[str, Any], ceiling: float) -> dict[str, Any]:
+    """A contender's own env options under a suite's speed ceiling (m/s, the suite's V0).
+
+    The rule: V never exceeds the ceiling. A contender that sets its speed (``control_speed``)
+    may slow down, never go faster, so its action's full range maps to [0, ceiling]
+    (``max_speed = ceiling``; the env's own default is 2·v0). The paper's laws replay the
+    server's V, already capped at v0 (``reference_v``), and keep the env's mapping so that their
+    rows stay bit-identical. A contender that asks for more than the ceiling (its own ``v0`` or
+    ``max_speed``) is refused.
+    """
+    opts = dict(options)
+    if "v0" in opts and abs(float(opts["v0"])) > ceiling:
+        raise ValueError(
+            f"v0 {opts['v0']} m/s is above the suite's speed ceiling v0 = {ceiling} m/s:"
+            " a contender may drive slower than the suite, never faster"
+        )
+    if not opts.get("control_speed"):
+        return opts
+    asked = opts.get("max_speed")
+    if asked is not None and float(asked) > ceiling:
+        raise ValueError(
+            f"max_speed {asked} m/s is above the suite's speed ceiling v0 = {ceiling} m/s;"
+            f" a contender that sets its speed may slow down, never exceed it"
+        )
+    if "reference_law" not in opts:
+        opts.setdefault("max_speed", ceiling)
+    return opts
+
+
 @dataclass(frozen=True)
 class Suite:
     """Everything that fixes the conditions of a benchmark run.
@@ -197,33 +226,9 @@ class Suite:
         return self.version.startswith(RACE_PREFIX)
 
     def contender_env_options(self, options: dict[str, Any]) -> dict[str, Any]:
-        """A contender's own env options under this suite's speed ceiling.
-
-        The rule: V never exceeds the suite's ``v0``. A contender that sets its speed
-        (``control_speed``) may slow down, never go faster, so its action's full range maps to
-        [0, v0] (``max_speed = v0``; the env's own default is 2·v0). The paper's laws replay the
-        server's V, already capped at v0 (``reference_v``), and keep the env's mapping so that
-        their rows stay bit-identical. A contender that asks for more than v0 (its own ``v0`` or
-        ``max_speed``) is refused.
-        """
-        opts = dict(options)
-        ceiling = abs(self.v0)
-        if "v0" in opts and abs(float(opts["v0"])) > ceiling:
-            raise ValueError(
-                f"v0 {opts['v0']} m/s is above the suite's speed ceiling v0 = {ceiling} m/s:"
-                " a contender may drive slower than the suite, never faster"
-            )
-        if not opts.get("control_speed"):
-            return opts
-        asked = opts.get("max_speed")
-        if asked is not None and float(asked) > ceiling:
-            raise ValueError(
-                f"max_speed {asked} m/s is above the suite's speed ceiling v0 = {ceiling} m/s;"
-                f" a contender that sets its speed may slow down, never exceed it"
-            )
-        if "reference_law" not in opts:
-            opts.setdefault("max_speed", ceiling)
-        return opts
+        """A contender's own env options under this suite's speed ceiling
+        (:func:`under_speed_ceiling` at ``v0``)."""
+        return under_speed_ceiling(options, abs(self.v0))
 
     def env_options(self, track: str, max_steps: int, condition: Condition) -> dict[str, Any]:
         """The keywords of ``gym.make_vec("LineFollow-v1", ...)`` for one track of this suite."""
