@@ -30,8 +30,8 @@ import numpy as np
 from linefollow.evaluation import episodes, run_suite
 from linefollow.evaluation.suite import RACE_SUITE, Suite
 
-SECTION6_SPEEDS = (0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0)
-PAPER_ACCELS = (1.0, 2.0, 4.0, 8.0)
+SECTION6_SPEEDS = (0.8, 0.9, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0)
+PAPER_ACCELS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
 
 
 def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
