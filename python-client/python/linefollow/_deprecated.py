@@ -70,6 +70,10 @@ def moved(name: str) -> Callable[[str], Any]:
             DeprecationWarning,
             stacklevel=3,
         )
+    if name == "__main__" and old in COMMANDS:
+        # the command first: it imports its learner (and torch) only when the training starts
+        commands = importlib.import_module("linefollow.learn.commands")
+        sys.exit(getattr(commands, COMMANDS[old])())
     modules = [importlib.import_module(m) for m in new]
 
     def __getattr__(attr: str) -> Any:
@@ -79,7 +83,4 @@ def moved(name: str) -> Callable[[str], Any]:
                 return getattr(m, target)
         raise AttributeError(f"module {old!r} has no attribute {attr!r} (it moved to {new[0]})")
 
-    if name == "__main__" and old in COMMANDS:
-        commands = importlib.import_module("linefollow.learn.commands")
-        sys.exit(getattr(commands, COMMANDS[old])())
     return __getattr__

@@ -4,24 +4,37 @@ are the recipe's fields); this module sits above the learners, which never impor
 - ``python -m linefollow.learn.train``: :func:`ppo_torchrl`;
 - ``python -m linefollow.learn.pixel``: :func:`dagger`.
 
-Each imports its learner (and torch) when it runs, not when this module is imported.
+Each imports its learner (and torch) only when the training starts, so ``--help`` works without
+torch and a missing package ends the command with its message (exit 2), not a traceback.
 """
 
 from __future__ import annotations
 
+import importlib
+from collections.abc import Callable
+from typing import Any
+
 from . import recipes, runs
+
+
+def _train_of(learner: str) -> Callable[..., Any]:
+    """``linefollow.learn.<learner>.train``, imported when called (inside ``runs.main``, which
+    reports a missing package)."""
+
+    def train(*args: Any, **kwargs: Any) -> Any:
+        return importlib.import_module(f"{__package__}.{learner}").train(*args, **kwargs)
+
+    return train
 
 
 def ppo_torchrl(argv: list[str] | None = None) -> int:
     """``python -m linefollow.learn.train``: :func:`linefollow.learn.ppo_torchrl.train`."""
-    from .ppo_torchrl import train
-
     return runs.main(
         "python -m linefollow.learn.train",
         "Train a PPO line follower on one server of many tracks (TorchRL's ClipPPOLoss and GAE)."
         " Writes DIR/best.pt, curve.json, curve.png and summary.json.",
         recipes.PPOTorchRLRecipe,
-        train,
+        _train_of("ppo_torchrl"),
         {
             "device": None,
             "timesteps": None,
@@ -38,14 +51,12 @@ def ppo_torchrl(argv: list[str] | None = None) -> int:
 
 def dagger(argv: list[str] | None = None) -> int:
     """``python -m linefollow.learn.pixel``: :func:`linefollow.learn.dagger.train`."""
-    from .dagger import train
-
     return runs.main(
         "python -m linefollow.learn.pixel",
         "Train a line follower on raw 80×60 frames by DAgger from section 6 with exact"
         " perception. Writes DIR/best.pt, curve.json, curve.png and summary.json.",
         recipes.DAggerRecipe,
-        train,
+        _train_of("dagger"),
         {
             "device": None,
             "timesteps": None,
