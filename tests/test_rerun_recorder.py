@@ -2,6 +2,7 @@
 env returned: every scalar its info (and reward), every image its frame; the vector env's chosen
 sub-envs only; the error without the viz extra names it."""
 
+import gc
 import os
 import subprocess
 import sys
@@ -138,6 +139,30 @@ def test_bad_sub_env_indices_are_refused_naming_the_range(small):
             RerunRecorder(envs, envs=[2], save=os.devnull)
     finally:
         envs.close()
+
+
+@pytest.mark.parametrize("vector", [False, True])
+def test_a_refused_recorder_leaves_the_env_open_and_raises_nothing_when_collected(small, vector):
+    # gymnasium 1.2.2's VectorEnv.__del__ closes a wrapper: a refused one had no log to close
+    env = (
+        gym.make_vec("LineFollow-v1", num_envs=2, **small)
+        if vector
+        else gym.make("LineFollow-v1", **small)
+    )
+    seen: list = []
+    hook, sys.unraisablehook = sys.unraisablehook, seen.append
+    try:
+        with pytest.raises(ValueError, match="envs must be"):
+            RerunRecorder(env, envs=[2], save=os.devnull)
+        gc.collect()
+    finally:
+        sys.unraisablehook = hook
+    try:
+        assert [str(u.exc_value) for u in seen] == []
+        env.reset(seed=0)
+        env.step(env.action_space.sample())  # still open: the refused recorder closed nothing
+    finally:
+        env.close()
 
 
 def test_without_the_viz_extra_the_recorder_names_it():

@@ -228,6 +228,12 @@ def _check_envs(envs: Sequence[int] | None, n: int) -> list[int]:
     return out
 
 
+def _refused(recorder: Any) -> bool:
+    """Whether ``recorder``'s construction was refused (it has no log): closing it, as gymnasium's
+    ``__del__`` does, then leaves the user's env open and raises nothing."""
+    return "_log" not in vars(recorder)
+
+
 class RerunVectorRecorder(VectorWrapper):
     """:class:`RerunRecorder` for a :class:`~linefollow.LineFollowVectorEnv` (made by
     ``RerunRecorder(envs, ...)``): sub-envs ``envs`` (default all) log under ``env{i}/``."""
@@ -260,6 +266,8 @@ class RerunVectorRecorder(VectorWrapper):
         return obs, reward, term, trunc, info
 
     def close(self, **kwargs: Any) -> None:
+        if _refused(self):
+            return
         self._log.close()
         super().close(**kwargs)
 
@@ -304,5 +312,7 @@ class RerunRecorder(gym.Wrapper):
         return obs, reward, term, trunc, info
 
     def close(self) -> None:
+        if _refused(self):
+            return
         self._log.close()
         super().close()
