@@ -13,7 +13,9 @@ title and the picture's size.
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -106,13 +108,16 @@ def main() -> None:
         + ["--port", str(grpc), str(rrd)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        # `rerun` on PATH is a Python wrapper that runs the viewer binary as its child: a session
+        # of its own, so that ending it ends the binary too (terminate() alone orphaned it)
+        start_new_session=True,
     )
     url = f"http://127.0.0.1:{web}/?url=" + quote(f"rerun+http://127.0.0.1:{grpc}/proxy", safe="")
     try:
         time.sleep(2)  # the server binds
         title = screenshot(url, a.out, a.wait)
     finally:
-        server.terminate()
+        os.killpg(server.pid, signal.SIGTERM)
         server.wait(timeout=30)
         rrd.unlink()
     from PIL import Image

@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 import urllib.request
 from pathlib import Path
 
@@ -25,6 +26,18 @@ def _chromium_or_skip():
     pytest.skip("needs Debian's chromium and chromium-driver (scripts/test.sh installs them)")
 
 
+def _processes_naming(text: str) -> list[int]:
+    """The live processes whose command line contains ``text``."""
+    pids = []
+    for proc in Path("/proc").iterdir():
+        try:
+            if proc.name.isdigit() and text.encode() in (proc / "cmdline").read_bytes():
+                pids.append(int(proc.name))
+        except OSError:
+            continue
+    return pids
+
+
 def test_the_served_web_viewer_draws_the_recording_in_headless_chromium(tmp_path):
     _chromium_or_skip()
     from PIL import Image
@@ -39,6 +52,11 @@ def test_the_served_web_viewer_draws_the_recording_in_headless_chromium(tmp_path
         check=True,
     )
     assert "title='Rerun Viewer' size=1280x800 steps=100" in out.stdout, out.stdout + out.stderr
+    # the viewer it served is gone with it (its recording's name sits in its command line)
+    deadline = time.monotonic() + 15
+    while _processes_naming(str(shot.with_suffix(".rrd"))) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert _processes_naming(str(shot.with_suffix(".rrd"))) == []
     img = np.asarray(Image.open(shot).convert("L"))
     # the camera view (the layout's top-left panel) shows the frame: the dark ground and the
     # white line; before the data is drawn the panel is blank (white)
