@@ -63,8 +63,11 @@ def test_ppo_with_the_default_sequential_trainer_on_the_native_vector_env():
         device=env.device,
         cfg=PPO_CFG(rollouts=64, learning_epochs=2, mini_batches=4),
     )
-    # the trainer's defaults but the length: 256 steps of 8 envs, 2,048 env-steps, 4 updates
-    SequentialTrainer(env=env, agents=agent, cfg={"timesteps": 256}).train()
+    # the trainer's defaults but the length: 256 steps of 8 envs, 2,048 env-steps, 4 updates;
+    # its default (headless False) calls render() every step, which without a render mode
+    # returns None with gymnasium's warning, as gymnasium's own envs do
+    with pytest.warns(UserWarning, match=r"render\(\) called without render_mode"):
+        SequentialTrainer(env=env, agents=agent, cfg={"timesteps": 256}).train()
     after = list(models["policy"].parameters())
     assert all(torch.isfinite(p).all() for p in after)
     assert any(not torch.equal(a, b) for a, b in zip(after, before, strict=True)), (
