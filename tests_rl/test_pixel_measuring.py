@@ -163,19 +163,22 @@ def test_a_pixel_run_must_also_hold_distractors_and_full_to_have_its_time(run):
     ok = {"lost": 8, "episodes": 128}
     assert skill.holds_pixel_conditions({"distractors": ok, "full": ok})
     assert not skill.holds_pixel_conditions({"distractors": ok, "full": {**ok, "lost": 9}})
+    assert skill.holds_pixel_conditions(
+        {"full": {**ok, "lost": 9}, "distractors": ok}, ["distractors"]
+    )
     out, _, _ = run
     tiny = dict(tracks=["circle:radius=0.6", "straight"], seeds=[0], duration_s=2.0)
     clean = skill.clean_suite().subset(**tiny)
     hard = skill.pixel_suite().subset(**tiny)
     easy = skill.time_to_skill(out, {"mean_abs_error_mm": 1e9}, sys.stdout, clean, hard)
-    passed_clean = [t for t in easy["tried"] if t["lost"] == 0]
-    # every checkpoint that passed the clean test was run under both further conditions
-    assert all(set(t) >= {"distractors", "full"} for t in passed_clean)
+    assert easy["tried"]
     for t in easy["tried"]:
-        if t is easy["at"]:
-            assert skill.holds_pixel_conditions(t)
-        elif t in passed_clean:
-            assert not skill.holds_pixel_conditions(t)
+        # full first; the next test only after the one before held, the clean test last
+        assert "full" in t
+        assert ("distractors" in t) == skill.holds_pixel_conditions(t, ["full"])
+        assert ("lost" in t) == skill.holds_pixel_conditions(t)
+        passed = "lost" in t and t["lost"] == 0
+        assert passed == (t is easy["at"])
     if easy["at"] is not None:
         assert easy["time_to_skill_s"] == easy["at"]["wall_s"]
 

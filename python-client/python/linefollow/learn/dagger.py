@@ -38,6 +38,7 @@ bound (:func:`compute_cost`) and the loop's share of it, the validations' cost);
 
 from __future__ import annotations
 
+import gc
 import time
 from pathlib import Path
 from typing import Any
@@ -128,24 +129,38 @@ class Fleet:
             self.obs.append(agent.observe(frames, np.ones(n, dtype=bool)))
             self.labels.append(teacher_target(info, recipe.max_omega))
             self.teacher.append(np.ones(n, dtype=bool))
-        #: seconds in the envs' steps (the servers and the client)
+        #: seconds the loop spent sending the steps and waiting for them (the servers' time that
+        #: the updates did not hide)
         self.env_s = 0.0
         self.episodes = 0
         self.lost = 0
 
     def step(self, student: np.ndarray, beta: float) -> None:
-        """One step of every server: ``student`` is the student's target for every env (the
-        servers' envs one after the other); an env the teacher drives takes the teacher's."""
+        """One step of every server: :meth:`send` then :meth:`receive`."""
+        self.send(student, beta)
+        self.receive(beta)
+
+    def send(self, student: np.ndarray, beta: float) -> None:
+        """Sends every server its step and returns while they run: ``student`` is the student's
+        target for every env (the servers' envs one after the other); an env the teacher drives
+        takes the teacher's."""
         n = self.recipe.num_envs
+        t0 = time.perf_counter()
         for k, env in enumerate(self.envs):
             target = np.where(self.teacher[k], self.labels[k], student[k * n : (k + 1) * n, 0])
-            action = self.agents[k].act(target[:, None])
+            env.send_step(self.agents[k].act(target[:, None]))
+        self.env_s += time.perf_counter() - t0
+
+    def receive(self, beta: float) -> None:
+        """Waits for the steps :meth:`send` sent and takes in their frames and the teacher's ω;
+        an env whose episode ended is driven by the teacher next with probability ``beta``."""
+        for k, env in enumerate(self.envs):
             t0 = time.perf_counter()
-            frames, _, terminated, truncated, info = env.step(action)
+            frames, _, terminated, truncated, reply, _ = env.wait_step()
             self.env_s += time.perf_counter() - t0
-            starts = np.asarray(info["step"]) == 0
-            self.obs[k] = self.agents[k].observe(frames, starts)
-            self.labels[k] = teacher_target(info, self.recipe.max_omega)
+            rec = reply.records
+            self.obs[k] = self.agents[k].observe(frames, rec["step"] == 0)
+            self.labels[k] = teacher_target(rec, self.recipe.max_omega)
             done = terminated | truncated
             if done.any():
                 self.episodes += int(done.sum())
@@ -157,10 +172,11 @@ class Fleet:
             env.close()
 
 
-def teacher_target(info: dict[str, Any], max_omega: float) -> np.ndarray:
+def teacher_target(info: Any, max_omega: float) -> np.ndarray:
     """The teacher's ω on each env's current frame as a target action in [-1, 1] (0 where the
-    law served none)."""
-    w = np.nan_to_num(np.asarray(info["reference_omega"], dtype=np.float64), nan=0.0)
+    law served none), from an info dict or the step's records (NaN where none was served)."""
+    w = np.asarray(info["reference_omega"], dtype=np.float64)
+    w = np.where(np.isfinite(w), w, 0.0)
     return np.clip(w / max_omega, -1.0, 1.0)
 
 
@@ -324,13 +340,16 @@ class Trainer:
         with torch.no_grad():
             student, _ = self.net(torch.from_numpy(obs).to(self.device))
         beta = max(0.0, 1.0 - self.env_steps / r.beta_steps)
-        fleet.step(student.cpu().numpy(), beta)
+        # the servers step while the student learns (the update follows the act, as before:
+        # the next act sees the updated student), each on a core of its own
+        fleet.send(student.cpu().numpy(), beta)
         self.env_steps += len(obs)
         t0 = time.perf_counter()
         for _ in range(r.updates_per_step):
             obs_t, target = buffer.sample(self.rng, r.batch)
             losses.append(self.update(obs_t.to(self.device), target.to(self.device)))
         self.update_s += time.perf_counter() - t0
+        fleet.receive(beta)
         return beta
 
     def update(self, obs: torch.Tensor, target: torch.Tensor) -> float:
@@ -404,8 +423,17 @@ def train(out: str | Path, recipe: DAggerRecipe | None = None, **to_run: Any) ->
     ``started``, ``logger``, ``capture_video``) goes to :class:`~linefollow.learn.runs.Run`."""
     recipe = recipe or DAggerRecipe()
     run = runs.Run(out, **to_run)
+    # torch's objects live as long as the run: spare them the scan of every gc.collect (the
+    # client's close collects, and the validation opens and closes servers)
+    gc.freeze()
+    try:
+        return _train(recipe, run)
+    finally:
+        gc.unfreeze()
+
+
+def _train(recipe: DAggerRecipe, run: runs.Run) -> dict[str, Any]:
     trainer = Trainer(recipe, run)
-    run.write("laws.json", law_figures(trainer.suite))
     cost = inference_cost(trainer.net, recipe.as_dict())
     bound = compute_cost(trainer.net, recipe)
     e = recipe.env
@@ -423,6 +451,9 @@ def train(out: str | Path, recipe: DAggerRecipe | None = None, **to_run: Any) ->
         f" {bound['bound_steps_per_s']:,.0f} env-steps/s"
     )
     rates = trainer.run()
+    # the laws' reference lines for the curve, after the training so that they do not count in
+    # its wall time (nor in its time to skill)
+    run.write("laws.json", law_figures(trainer.suite))
     rates["bound_share"] = round(rates["train_steps_per_s"] / bound["bound_steps_per_s"], 3)
     v = trainer.validation_s
     validation = {

@@ -10,10 +10,12 @@ first that passes gives the run's time. Nothing here feeds back into training: t
 test set.
 
 A pixel run's checkpoints (``linefollow.learn.pixel``: the recipe's network is the CNN) must also
-keep the white objects and the full randomization at bay: a checkpoint that passes the clean test
-is then run under ``distractors`` and ``full`` (128 episodes each) and passes if at most
-:data:`PIXEL_LOST_SHARE` of each (8 of 128) are lost. ``--held-out`` also runs each run's final
-``best.pt`` and section 6 on :data:`~linefollow.learn.tracks.HELD_OUT_TRACKS` (clean, 8 seeds).
+keep the white objects and the full randomization at bay: each is run under ``full``, then
+``distractors`` (128 episodes each), then ``clean``, and passes if at most
+:data:`PIXEL_LOST_SHARE` of each further condition (8 of 128) are lost and the clean test holds;
+a checkpoint's tests stop at the first it fails (``full`` is the one early checkpoints fail).
+``--held-out`` also runs each run's final ``best.pt`` and section 6 on
+:data:`~linefollow.learn.tracks.HELD_OUT_TRACKS` (clean, 8 seeds).
 
 It prints a table and writes ``skill.json`` beside the first run.
 """
@@ -33,8 +35,9 @@ from . import nets
 from .runs import figures, figures_by_condition
 from .tracks import HELD_OUT_TRACKS
 
-#: the conditions a pixel agent must also hold, and the share of their episodes it may lose
-PIXEL_LOST_SHARE: dict[str, float] = {"distractors": 8 / 128, "full": 8 / 128}
+#: the conditions a pixel agent must also hold, and the share of their episodes it may lose, in
+#: the order :func:`time_to_skill` tries them (the one early checkpoints fail first)
+PIXEL_LOST_SHARE: dict[str, float] = {"full": 8 / 128, "distractors": 8 / 128}
 
 
 def clean_suite() -> Any:
@@ -51,11 +54,14 @@ def is_pixel(controller: Any) -> bool:
     return bool(controller.recipe.get("network") == "cnn")
 
 
-def holds_pixel_conditions(by_condition: dict[str, dict[str, Any]]) -> bool:
-    """Whether each of :data:`PIXEL_LOST_SHARE`'s conditions lost at most its share."""
+def holds_pixel_conditions(
+    by_condition: dict[str, Any], conditions: Any = PIXEL_LOST_SHARE
+) -> bool:
+    """Whether each of ``conditions`` (by default all of :data:`PIXEL_LOST_SHARE`'s) lost at
+    most its share."""
     return all(
-        by_condition[c]["lost"] <= share * by_condition[c]["episodes"]
-        for c, share in PIXEL_LOST_SHARE.items()
+        by_condition[c]["lost"] <= PIXEL_LOST_SHARE[c] * by_condition[c]["episodes"]
+        for c in conditions
     )
 
 
@@ -70,25 +76,32 @@ def time_to_skill(
     lost) on ``suite`` (by default the clean suite) and, for a pixel run, holds
     :data:`PIXEL_LOST_SHARE` on ``hard`` (by default :func:`pixel_suite`; run only for the
     checkpoints that pass the clean test)."""
-    suite = suite or clean_suite()
+    suite, hard = suite or clean_suite(), hard or pixel_suite()
     checkpoints = sorted((run / "checkpoints").glob("best-*.pt"))
     if not checkpoints:
         raise FileNotFoundError(f"{run}/checkpoints holds no best-*.pt: is it a training run?")
     tried = []
     for ck in checkpoints:
         ctl = nets.load(ck, "agent")
-        wall = ctl.meta["training"]["validation"]["wall_s"]
-        f: dict[str, Any] = dict(figures(from_callable(ctl, "agent"), suite))
-        f.update(checkpoint=ck.name, wall_s=wall)
-        ok = f["lost"] == 0 and f["mean_abs_error_mm"] <= reference["mean_abs_error_mm"]
-        if ok and is_pixel(ctl):
-            by = figures_by_condition(ctl, hard or pixel_suite())
-            f.update(by)
-            ok = holds_pixel_conditions(by)
+        f: dict[str, Any] = dict(
+            checkpoint=ck.name, wall_s=ctl.meta["training"]["validation"]["wall_s"]
+        )
+        ok = True
+        if is_pixel(ctl):
+            # the hardest condition first: an early checkpoint fails it, and its other tests
+            # need not run (a checkpoint passes all of them or it does not pass)
+            for condition in PIXEL_LOST_SHARE:
+                f.update(figures_by_condition(ctl, hard.subset(conditions=[condition])))
+                ok = holds_pixel_conditions(f, [condition])
+                if not ok:
+                    break
+        if ok:
+            f.update(figures(from_callable(ctl, "agent"), suite))
+            ok = f["lost"] == 0 and f["mean_abs_error_mm"] <= reference["mean_abs_error_mm"]
         tried.append(f)
         print(json.dumps(f), file=log, flush=True)
         if ok:
-            return {"run": str(run), "time_to_skill_s": wall, "at": f, "tried": tried}
+            return {"run": str(run), "time_to_skill_s": f["wall_s"], "at": f, "tried": tried}
     return {"run": str(run), "time_to_skill_s": None, "at": None, "tried": tried}
 
 
