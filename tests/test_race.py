@@ -126,3 +126,22 @@ def test_the_race_report_adds_its_columns_its_rows_replay_and_the_v3_report_keep
         main([*args, "--conditions", "clean", "--policy", "section6", "--out", str(tmp_path)]) == 0
     )
     assert "progress rate" not in (tmp_path / "results.md").read_text()
+
+
+def test_the_races_full_system_row_drives_at_its_lateral_acceleration_bound():
+    race = RACE_SUITE.subset(tracks=["circle:radius=0.6"], seeds=[0])
+    crawl, fast = run_suite(["paper", "paper-race"], race, progress=False).rows
+    assert fast["policy"] == "paper-race" and fast["lost_at_s"] is None
+    # V = √(a·R): 0.30 m/s at the law's default a = 0.15 m/s²; at a = 16 m/s² the outer wheel's
+    # 2 m/s binds first (V·(1 + axle/(2R)) ≤ 2: 1.88 m/s)
+    assert crawl["mean_speed_m_s"] < 0.35
+    assert 1.7 < fast["mean_speed_m_s"] <= 2.0 / (1 + 0.074 / 1.2) + 1e-6
+
+
+def test_a_lateral_acceleration_bound_for_a_law_without_speed_modulation_is_refused():
+    import linefollow
+
+    with pytest.raises(ValueError, match=r"reference_lateral_accel.*reference_law = \"paper\""):
+        linefollow.LineFollowEnv(reference_law="section6", reference_lateral_accel=16.0)
+    with pytest.raises(ValueError, match=r"reference_lateral_accel"):
+        linefollow.LineFollowEnv(reference_law="paper", reference_lateral_accel=0.0)

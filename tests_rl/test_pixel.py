@@ -140,6 +140,19 @@ def test_a_gap_rate_adds_gaps_to_both_training_worlds_and_none_keeps_the_shipped
     )
 
 
+def test_the_recipes_worlds_give_one_server_each_and_an_unknown_world_is_refused():
+    assert dagger.DAggerRecipe().worlds == ("full", "mild")
+    full, mild = dagger.worlds(dagger.DAggerRecipe())
+    assert full["randomization"]["preset"] == "full" and "preset" not in mild["randomization"]
+    both = dagger.DAggerRecipe(worlds=("full", "full"))
+    assert dagger.worlds(both) == [full, full]
+    assert dagger.robots(both) == 2 * both.num_envs
+    assert dagger.robots(dagger.DAggerRecipe(worlds=("full",))) == both.num_envs
+    for bad in ((), ("full", "fog")):
+        with pytest.raises(ValueError, match=r"DAggerRecipe.worlds.*'full' and 'mild'"):
+            dagger.DAggerRecipe(worlds=bad)
+
+
 def test_the_controller_runs_its_network_on_one_thread_and_restores_the_callers():
     seen = []
 

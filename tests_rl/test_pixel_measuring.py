@@ -50,8 +50,10 @@ def test_the_trainer_prints_the_networks_compute_bound_beside_its_rate_and_the_s
     net = summary["network"]
     assert net["forward_us"] > 0 and net["update_us"] > 0
     assert net["bound_steps_per_s"] == pytest.approx(1e6 / (net["forward_us"] + net["update_us"]))
-    share = summary["train_steps_per_s"] / net["bound_steps_per_s"]
+    share = summary["loop_steps_per_s"] / net["bound_steps_per_s"]
     assert summary["bound_share"] == pytest.approx(share, abs=1e-3)
+    # the loop alone is faster than the run, whose wall time also holds its start and validations
+    assert summary["loop_steps_per_s"] > summary["train_steps_per_s"]
     assert f"a compute bound of {net['bound_steps_per_s']:,.0f} env-steps/s" in printed
     assert f"the loop ran at {100 * summary['bound_share']:.0f}% of the network's bound" in printed
 
@@ -235,3 +237,24 @@ def test_the_sweep_table_counts_a_run_never_skilled_as_the_slowest():
     assert sweep_pixel.median_and_worst([60.0, None, 90.0]) == (90.0, None)
     assert sweep_pixel.median_and_worst([60.0, 70.0, 90.0]) == (70.0, 90.0)
     assert set(sweep_pixel.CHOICES) >= {"default", "40x30"} and sweep_pixel.CHOICES["default"] == []
+
+
+def test_the_held_out_check_runs_the_model_at_its_time_to_skill_beside_section6_and_the_paper(run):
+    out, _, _ = run
+    tiny = dict(tracks=["circle:radius=0.38,clockwise=true"], seeds=[0], duration_s=2.0)
+    suite = skill.held_out_suite().subset(**tiny)
+    first = sorted((out / "checkpoints").glob("best-*.pt"))[0]
+    at = {"run": str(out), "at": {"checkpoint": first.name}}
+    never = {"run": str(out), "at": None}
+    assert skill.skilled_model(at) == first
+    assert skill.skilled_model(never) == out / "best.pt"
+    h = skill.held_out([at, never], sys.stdout, suite)
+    assert set(h["laws"]) == {"section6", "paper"}
+    for row in h["runs"]:
+        assert set(row) >= {"clean", "distractors"}
+        assert row["clean_ratio_to_section6"] == pytest.approx(
+            row["clean"]["mean_abs_error_mm"] / h["laws"]["section6"]["clean"]["mean_abs_error_mm"]
+        )
+    table = skill.held_out_table(h)
+    assert table.count("\n") == 1 + 2 + 2  # the head, its rule, two models, two laws
+    assert str(first) in table and "| paper |" in table

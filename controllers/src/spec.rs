@@ -35,7 +35,10 @@ impl ControllerSpec {
             sigma_varpi: None,
             threshold: cfg.line.midpoint_threshold(),
             perception: cfg.reference_perception,
-            paper: PaperTuning::default(),
+            paper: PaperTuning {
+                lateral_accel: cfg.reference_lateral_accel,
+                ..PaperTuning::default()
+            },
         }
     }
 
@@ -138,5 +141,18 @@ mod tests {
             .err()
             .expect("section 6 with a gain");
         assert_eq!(e.field, "k", "section 6 takes no gain");
+    }
+
+    #[test]
+    fn the_paper_reference_takes_the_configs_lateral_acceleration_bound() {
+        let mut cfg = EnvConfig {
+            reference_law: ReferenceLaw::Paper,
+            ..Default::default()
+        };
+        let default = ControllerSpec::reference(&cfg, None).build(&cfg).unwrap();
+        assert_eq!(default.describe()["lateral_accel"], 0.15);
+        cfg.reference_lateral_accel = Some(16.0);
+        let race = ControllerSpec::reference(&cfg, None).build(&cfg).unwrap();
+        assert_eq!(race.describe()["lateral_accel"], 16.0);
     }
 }

@@ -87,6 +87,8 @@ pub mod limits {
     pub const V0: Bounds = Bounds::closed(-5.0, 5.0);
     pub const WHEEL_AXLE_M: Bounds = Bounds::above(0.0, 10.0);
     pub const WHEEL_MAX_SPEED: Bounds = Bounds::above(0.0, 100.0);
+    /// The paper law's own range for its lateral-acceleration bound (m/s²).
+    pub const REFERENCE_LATERAL_ACCEL: Bounds = Bounds::above(0.0, 100.0);
     pub const REWARD_WEIGHT: Bounds = Bounds::closed(-1e6, 1e6);
     pub const LOST_TIMEOUT_S: Bounds = Bounds::above(0.0, 1e6);
     /// Not down to 0: the reward divides the lateral error by it (1e-200 gave a reward of −inf).

@@ -48,6 +48,10 @@ pub struct EnvConfig {
     /// paper's camera would, or `exact`, the true line at its horizon (it sees through every
     /// distractor, gap and lens: a teacher and a ceiling for learned controllers).
     pub reference_perception: Perception,
+    /// The lateral-acceleration bound a of the paper's speed modulation (V = √(a/|c|), m/s²) when
+    /// `reference_law = "paper"`; `None`: the law's own default (0.15). The race's law row sets it.
+    #[schemars(transform = limits::REFERENCE_LATERAL_ACCEL.in_schema())]
+    pub reference_lateral_accel: Option<f64>,
     /// The randomized world: a preset (`"none"`, `"full"`) and per-item values that win over it.
     pub randomization: RandomizationConfig,
 }
@@ -69,6 +73,7 @@ impl Default for EnvConfig {
             reference_horizon_m: 0.25,
             reference_law: ReferenceLaw::default(),
             reference_perception: Perception::default(),
+            reference_lateral_accel: None,
             randomization: RandomizationConfig::default(),
         }
     }
@@ -412,6 +417,18 @@ impl EnvConfig {
         self.camera
             .horizon_row(self.reference_horizon_m)
             .map_err(|e| ConfigError::new("reference_horizon_m", e.message))?;
+        if let Some(a) = self.reference_lateral_accel {
+            limits::REFERENCE_LATERAL_ACCEL.check("reference_lateral_accel", a)?;
+            if self.reference_law != ReferenceLaw::Paper {
+                return Err(ConfigError::new(
+                    "reference_lateral_accel",
+                    format!(
+                        "applies to reference_law = \"paper\" only (its speed modulation), not \"{}\"",
+                        self.reference_law.name()
+                    ),
+                ));
+            }
+        }
         self.randomization.validate()?;
         self.check_camera_jitter()
     }
@@ -549,6 +566,33 @@ mod tests {
         );
         let e = EnvConfig::from_json(r#"{"speed": 3}"#).unwrap_err();
         assert!(e.message.contains("unknown field `speed`"), "{e}");
+    }
+
+    #[test]
+    fn reference_lateral_accel_is_the_paper_laws_and_in_its_range() {
+        let ok = EnvConfig::from_json(
+            r#"{"reference_law": "paper", "reference_lateral_accel": 16.0}"#,
+        )
+        .unwrap();
+        assert_eq!(ok.reference_lateral_accel, Some(16.0));
+        assert!(EnvConfig::default().reference_lateral_accel.is_none());
+        let other = EnvConfig {
+            reference_lateral_accel: Some(16.0),
+            ..Default::default()
+        };
+        let e = other.validate().unwrap_err();
+        assert_eq!(e.field, "reference_lateral_accel");
+        assert!(e.message.contains("reference_law = \"paper\""), "{}", e.message);
+        for bad in [0.0, -1.0, 101.0, f64::NAN] {
+            let cfg = EnvConfig {
+                reference_law: ReferenceLaw::Paper,
+                reference_lateral_accel: Some(bad),
+                ..Default::default()
+            };
+            let e = cfg.validate().unwrap_err();
+            assert_eq!(e.field, "reference_lateral_accel", "{bad}");
+            assert!(e.message.contains("100"), "{}", e.message);
+        }
     }
 
     #[test]

@@ -39,6 +39,11 @@ CHOICES: dict[str, list[str]] = {
     "deep": ["--channels", "16,32,32,32"],
     "updates-2": ["--updates-per-step", "2"],
     "batch-256": ["--batch", "256"],
+    # each frame in one update on average (64 robots per step), not two
+    "batch-64": ["--batch", "64"],
+    "40x30-batch-64": ["--frame", "40,30", "--batch", "64"],
+    # the validation also under full, the condition time to skill waits for
+    "eval-full": ["--eval-conditions", "clean", "distractors", "full"],
     "buffer-50k": ["--buffer", "50000"],
     "beta-100k": ["--beta-steps", "100000"],
     "beta-50k": ["--beta-steps", "50000"],

@@ -76,7 +76,7 @@ PIXEL_AGENT = Path("models/pixel_agent.pt")
 #: The named policies run by default, and where the pixel agent joins them when it can.
 DEFAULT_NAMED = ("kz", "section6", "paper", "paper-exact", "random")
 #: The race's law rows by default.
-RACE_NAMED = ("section6-race", "paper", "paper-exact")
+RACE_NAMED = ("section6-race", "paper-race", "paper-race-exact")
 PIXEL_AGENT_AT = 4
 
 

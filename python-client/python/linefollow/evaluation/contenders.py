@@ -83,6 +83,26 @@ def paper() -> Contender:
     )
 
 
+#: The full system's race bound a (m/s², V = √(a/|c|)): the sweep's fastest that loses nothing;
+#: above it the wheel limits bind (``python-client/perf/sweep_race.py``; docs/benchmark.md, "Race").
+RACE_PAPER_LATERAL_ACCEL = 16.0
+
+
+def paper_race(lateral_accel: float = RACE_PAPER_LATERAL_ACCEL) -> Contender:
+    """The full system with the race's lateral-acceleration bound (the env's
+    ``reference_lateral_accel``) under the race's 2 m/s ceiling; its default a = 0.15 m/s²
+    crawls there."""
+    c = paper()
+    c.name = "paper-race"
+    c.description = {
+        **c.description,
+        "lateral_accel": lateral_accel,
+        "chosen": "the race sweep's fastest lossless a",
+    }
+    c.env_options = {**c.env_options, "reference_lateral_accel": lateral_accel}
+    return c
+
+
 def exact(law: Callable[[], Contender]) -> Contender:
     """A law with exact perception (``reference_perception="exact"``): Z and the curvature from
     the true line at its horizon, so no distractor, gap or lens fools it. ``exact(paper)`` is the
@@ -154,6 +174,8 @@ NAMED: dict[str, Callable[[], Contender]] = {
     **LAWS,
     **EXACT_LAWS,
     "section6-race": section6_race,
+    "paper-race": paper_race,
+    "paper-race-exact": functools.partial(exact, paper_race),
     "random": random_policy,
     "zero": straight_policy,
 }

@@ -61,9 +61,11 @@ def dagger(argv: list[str] | None = None) -> int:
             "device": None,
             "timesteps": None,
             "num_envs": None,
+            "worlds": "the training worlds, one server each: full (the randomized world) or"
+            " mild (lighting and noise); default: full mild",
             "eval_every": None,
             "torch_threads": None,
-            "gap_rate": "gaps per metre added to both training worlds (0: none added)",
+            "gap_rate": "gaps per metre added to every training world (0: none added)",
             "eval_conditions": "the validation's conditions",
             "eval_seeds": "the validation's seeds per track and condition",
             "eval_duration_s": "the validation's episode length (s)",

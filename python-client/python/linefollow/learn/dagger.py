@@ -11,12 +11,13 @@ so every visited state is labelled: DAgger (Ross et al. 2011) trains the student
 its own mistakes lead to, where behaviour cloning would only see the teacher's.
 
 What it does:
-- two servers of ``num_envs`` robots each, every env on ``TRAIN_TRACKS[i % 8]`` (per-episode random
-  tracks and tight bends, :mod:`linefollow.learn.tracks`): one in the randomized world at its
-  ``full`` preset with the white objects of section 7 denser than the suite's ``distractors``
-  (crossing lines, parallel lines and patches, ``distractor_rate`` per metre each), one in a mild
-  world (lighting changes, pixel noise, the same white objects); ``gap_rate`` > 0 adds gaps in
-  the line to both (up to ``gap_length_m`` long);
+- one server per entry of ``worlds``, ``num_envs`` robots each, every env on
+  ``TRAIN_TRACKS[i % 8]`` (per-episode random tracks and tight bends,
+  :mod:`linefollow.learn.tracks`): ``full``, the randomized world at its ``full`` preset with the
+  white objects of section 7 denser than the suite's ``distractors`` (crossing lines, parallel
+  lines and patches, ``distractor_rate`` per metre each), and ``mild`` (lighting changes, pixel
+  noise, the same white objects); by default one of each; ``gap_rate`` > 0 adds gaps in the line
+  to every world (up to ``gap_length_m`` long);
 - at each episode start an env is driven by the teacher with probability β (1 at first, to 0 over
   ``beta_steps`` env-steps), by the student otherwise; both go through the same rate limiter;
 - every frame goes into a buffer with the teacher's ω; the student (:class:`PixelNet`: the last
@@ -61,7 +62,9 @@ TEACHER: dict[str, Any] = {"reference_law": "section6", "reference_perception": 
 
 
 def worlds(recipe: DAggerRecipe) -> list[dict[str, Any]]:
-    """The two training worlds' env keywords (besides the tracks and the teacher)."""
+    """The training worlds' env keywords (besides the tracks and the teacher), one per entry of
+    ``recipe.worlds``: ``full``, the randomized world at its ``full`` preset, and ``mild``,
+    lighting changes and pixel noise; both with the recipe's white objects (and gaps)."""
     r = recipe.distractor_rate
     white: dict[str, float] = dict(
         crossing_rate_per_m=r, distractor_rate_per_m=r, patch_rate_per_m=r
@@ -69,10 +72,13 @@ def worlds(recipe: DAggerRecipe) -> list[dict[str, Any]]:
     if recipe.gap_rate > 0:
         white.update(gap_rate_per_m=recipe.gap_rate, gap_length_m=recipe.gap_length_m)
     lighting = dict(gain_jitter=0.3, offset_jitter=20.0, ramp_jitter=60.0)
-    return [
-        dict(randomization=dict(preset="full", line=white), sensor=dict(noise_std=8.0, **lighting)),
-        dict(randomization=dict(line=white), sensor=dict(noise_std=5.0, **lighting)),
-    ]
+    by_name = {
+        "full": dict(
+            randomization=dict(preset="full", line=white), sensor=dict(noise_std=8.0, **lighting)
+        ),
+        "mild": dict(randomization=dict(line=white), sensor=dict(noise_std=5.0, **lighting)),
+    }
+    return [by_name[w] for w in recipe.worlds]
 
 
 class Buffer:
@@ -295,6 +301,8 @@ class Trainer:
         )
         self.env_steps = 0
         self.update_s = 0.0
+        #: seconds of the training loop's steps (set when it ends)
+        self.loop_s = 0.0
         #: seconds of each validation (the student on the validation suite)
         self.validation_s: list[float] = []
         self.versions = runs.versions("torch")
@@ -307,6 +315,7 @@ class Trainer:
             buffer = self.buffer(fleet)
             next_eval = r.eval_every
             losses: list[float] = []
+            started = time.perf_counter()
             while self.env_steps < r.timesteps:
                 elapsed = run.elapsed()
                 if elapsed > r.max_wall_s:
@@ -316,6 +325,8 @@ class Trainer:
                     next_eval += r.eval_every
                     self.validate(fleet, beta, losses)
                     losses = []
+            # the loop's own seconds: its steps, without the validations between them
+            self.loop_s = time.perf_counter() - started - sum(self.validation_s)
             if run.needs_last_point(self.env_steps):
                 self.validate(fleet, 0.0, losses)
             env_s = fleet.env_s
@@ -454,7 +465,10 @@ def _train(recipe: DAggerRecipe, run: runs.Run) -> dict[str, Any]:
     # the laws' reference lines for the curve, after the training so that they do not count in
     # its wall time (nor in its time to skill)
     run.write("laws.json", law_figures(trainer.suite))
-    rates["bound_share"] = round(rates["train_steps_per_s"] / bound["bound_steps_per_s"], 3)
+    # the loop's rate against the bound; the run's (train_steps_per_s) also counts its start and
+    # its validations
+    rates["loop_steps_per_s"] = round(trainer.env_steps / max(trainer.loop_s, 1e-9))
+    rates["bound_share"] = round(rates["loop_steps_per_s"] / bound["bound_steps_per_s"], 3)
     v = trainer.validation_s
     validation = {
         "count": len(v),
@@ -472,8 +486,9 @@ def _train(recipe: DAggerRecipe, run: runs.Run) -> dict[str, Any]:
     )
     run.say(
         f"the loop ran at {100 * rates['bound_share']:.0f}% of the network's bound"
-        f" ({rates['train_steps_per_s']:,} of {bound['bound_steps_per_s']:,.0f} env-steps/s);"
-        f" {validation['count']} validations of {validation['episodes']} episodes,"
+        f" ({rates['loop_steps_per_s']:,} of {bound['bound_steps_per_s']:,.0f} env-steps/s; the"
+        f" run {rates['train_steps_per_s']:,} over its wall time, its start and validations"
+        f" included); {validation['count']} validations of {validation['episodes']} episodes,"
         f" {validation['seconds_each']} s each ({validation['total_s']} s in all)"
     )
     return summary

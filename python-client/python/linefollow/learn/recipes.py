@@ -147,8 +147,11 @@ class DAggerRecipe(AgentSettings, RunSettings):
     max_wall_s: float = 1800.0
     #: env-steps at most (the run stops there or at ``max_wall_s``)
     timesteps: int = 5_000_000
-    #: robots per server (two servers: the full world and the mild one)
+    #: robots per server
     num_envs: int = 32
+    #: one server per entry, each a training world (:func:`~linefollow.learn.dagger.worlds`):
+    #: ``full`` (the randomized world) or ``mild`` (lighting and noise)
+    worlds: tuple[str, ...] = ("full", "mild")
     #: white objects per metre of each kind (crossing lines, parallel lines, patches) in training
     distractor_rate: float = 0.7
     #: gaps in the line per metre added to both training worlds, and their longest length (0:
@@ -218,6 +221,11 @@ class DAggerRecipe(AgentSettings, RunSettings):
         if self.batch > self.buffer:
             raise ValueError(
                 f"DAggerRecipe.batch must be <= buffer ({self.buffer}), got {self.batch!r}"
+            )
+        if not self.worlds or any(w not in ("full", "mild") for w in self.worlds):
+            raise ValueError(
+                "DAggerRecipe.worlds must be one or more of 'full' and 'mild' (one server each),"
+                f" got {self.worlds!r}"
             )
         if self.device not in ("cpu", "cuda"):
             raise ValueError(f"DAggerRecipe.device must be 'cpu' or 'cuda', got {self.device!r}")

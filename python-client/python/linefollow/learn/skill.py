@@ -14,8 +14,9 @@ keep the white objects and the full randomization at bay: each is run under ``fu
 ``distractors`` (128 episodes each), then ``clean``, and passes if at most
 :data:`PIXEL_LOST_SHARE` of each further condition (8 of 128) are lost and the clean test holds;
 a checkpoint's tests stop at the first it fails (``full`` is the one early checkpoints fail).
-``--held-out`` also runs each run's final ``best.pt`` and section 6 on
-:data:`~linefollow.learn.tracks.HELD_OUT_TRACKS` (clean, 8 seeds).
+``--held-out`` also runs each run's model at its time to skill (its ``best.pt`` where it never
+got there), section 6 and the paper's full system on
+:data:`~linefollow.learn.tracks.HELD_OUT_TRACKS`, clean and under distractors (8 seeds each).
 
 It prints a table and writes ``skill.json`` beside the first run.
 """
@@ -65,8 +66,65 @@ def holds_pixel_conditions(
     )
 
 
+#: the held-out tracks' conditions, each with the law a learned agent is held against there
+HELD_OUT_LAWS: dict[str, str] = {"clean": "section6", "distractors": "paper"}
+
+
 def held_out_suite() -> Any:
-    return clean_suite().subset(tracks=list(HELD_OUT_TRACKS))
+    """:data:`~linefollow.learn.tracks.HELD_OUT_TRACKS` under :data:`HELD_OUT_LAWS`' conditions
+    (the suite's 8 seeds, 20 s, 320×240)."""
+    return DEFAULT_SUITE.subset(conditions=list(HELD_OUT_LAWS), tracks=list(HELD_OUT_TRACKS))
+
+
+def skilled_model(result: dict[str, Any]) -> Path:
+    """The model a :func:`time_to_skill` result stands for: the checkpoint at its time to skill,
+    or the run's ``best.pt`` where it never got there."""
+    run = Path(result["run"])
+    at = result["at"]
+    return run / "checkpoints" / at["checkpoint"] if at else run / "best.pt"
+
+
+def held_out(results: list[dict[str, Any]], log: Any, suite: Any = None) -> dict[str, Any]:
+    """Each result's :func:`skilled_model` and the laws of :data:`HELD_OUT_LAWS` on the held-out
+    tracks (``suite``, by default :func:`held_out_suite`), per condition; each model's clean mean
+    |e| as a ratio to section 6's and its lost beside the paper's under distractors."""
+    suite = suite or held_out_suite()
+    laws = {law: figures_by_condition(law, suite) for law in sorted(set(HELD_OUT_LAWS.values()))}
+    rows = []
+    for r in results:
+        model = skilled_model(r)
+        by = figures_by_condition(nets.load(model, "agent"), suite)
+        row: dict[str, Any] = {"run": r["run"], "model": str(model), **by}
+        row["clean_ratio_to_section6"] = (
+            by["clean"]["mean_abs_error_mm"] / laws["section6"]["clean"]["mean_abs_error_mm"]
+        )
+        rows.append(row)
+        print(json.dumps(row), file=log, flush=True)
+    return {"laws": laws, "runs": rows}
+
+
+def held_out_table(h: dict[str, Any]) -> str:
+    """:func:`held_out`'s figures as a markdown table: a row per model, then the laws'."""
+    conds = list(HELD_OUT_LAWS)
+    head = "".join(f" {c} mean abs e (mm) | {c} lost |" for c in conds)
+    n = h["laws"]["section6"]["clean"]["episodes"]
+    lines = [
+        f"| held-out tracks ({n} episodes per condition) |{head} clean × section 6 |",
+        "|---|" + "---|---|" * len(conds) + "---|",
+    ]
+
+    def cells(by: dict[str, Any]) -> str:
+        return "".join(f" {by[c]['mean_abs_error_mm']:.2f} | {by[c]['lost']} |" for c in conds)
+
+    for row in h["runs"]:
+        ratio = row["clean_ratio_to_section6"]
+        lines.append(f"| {row['model']} |{cells(row)} {ratio:.2f} |")
+    for law, by in h["laws"].items():
+        ratio = (
+            by["clean"]["mean_abs_error_mm"] / h["laws"]["section6"]["clean"]["mean_abs_error_mm"]
+        )
+        lines.append(f"| {law} |{cells(by)} {ratio:.2f} |")
+    return "\n".join(lines)
 
 
 def time_to_skill(
@@ -121,16 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     out["median_s"] = None if math.isinf(median) else median
     out["worst_s"] = None if math.isinf(worst) else worst
     if a.held_out:
-        ref_h = figures(section6(), held_out_suite())
-        out["section6_held_out"] = ref_h
-        out["held_out"] = []
-        for run in a.runs:
-            ctl = nets.load(run / "best.pt", "agent")
-            f: dict[str, Any] = dict(figures(from_callable(ctl, "agent"), held_out_suite()))
-            f["ratio_to_section6"] = f["mean_abs_error_mm"] / ref_h["mean_abs_error_mm"]
-            f["run"] = str(run)
-            out["held_out"].append(f)
-            print(json.dumps(f), file=log, flush=True)
+        out["held_out"] = held_out(results, log)
     hard = "".join(f" {c} lost |" for c in PIXEL_LOST_SHARE)
     print(f"\n| run | time to skill (s) | clean mean abs e (mm) | lost |{hard}", file=log)
     print("|---|---|---|---|" + "---|" * len(PIXEL_LOST_SHARE), file=log)
@@ -151,22 +200,7 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"median {said(out['median_s'])}, worst {said(out['worst_s'])}", file=log)
     if a.held_out:
-        n = out["section6_held_out"]["episodes"]
-        print(
-            f"\n| held-out tracks, clean ({n} episodes) | mean abs e (mm) | × section 6 | lost |",
-            file=log,
-        )
-        print("|---|---|---|---|", file=log)
-        for f in out["held_out"]:
-            print(
-                f"| {f['run']} | {f['mean_abs_error_mm']:.2f} | {f['ratio_to_section6']:.2f} |"
-                f" {f['lost']} |",
-                file=log,
-            )
-        ref_h = out["section6_held_out"]
-        print(
-            f"| section 6 | {ref_h['mean_abs_error_mm']:.2f} | 1.00 | {ref_h['lost']} |", file=log
-        )
+        print("\n" + held_out_table(out["held_out"]), file=log)
     (a.runs[0] / "skill.json").write_text(json.dumps(out, indent=1))
     return 0
 
