@@ -24,7 +24,7 @@ def full_throttle(control_speed=True, **extra):
 
 def test_the_race_is_the_fast_run_on_the_suites_tracks_and_seeds_beside_an_unchanged_v3():
     r = RACE_SUITE
-    assert r.version == "race-1" and r.is_race()
+    assert r.version == "race-2" and r.is_race() and r.max_omega == 8.0
     assert (r.v0, r.max_wheel_speed(), r.width, r.height) == (2.0, 2.0, 320, 240)
     assert [c.name for c in r.conditions] == ["clean"]
     assert r.tracks == DEFAULT_SUITE.tracks and r.seeds == DEFAULT_SUITE.seeds == tuple(range(8))
@@ -116,7 +116,7 @@ def test_the_race_report_adds_its_columns_its_rows_replay_and_the_v3_report_keep
     args = ["--tracks", "circle:radius=0.6", "--seeds", "1", "--no-plots", "--quiet"]
     assert main([*args, "--race", "--policy", "section6-race", "--out", str(tmp_path / "r")]) == 0
     md = (tmp_path / "r" / "results.md").read_text()
-    assert "Suite vrace-1" in md and "progress rate (m/s)" in md and "(1/1 lapped)" in md
+    assert "Suite vrace-2" in md and "progress rate (m/s)" in md and "(1/1 lapped)" in md
     # a race row replays bit for bit
     from linefollow.benchmark import replay as rp
 

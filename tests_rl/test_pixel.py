@@ -3,6 +3,7 @@ short run: what it writes, the agent in the benchmark, the network's invariances
 TensorBoard and the videos of its bests (needs torch: scripts/test-rl.sh runs this)."""
 
 import json
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ pytest.importorskip("torchrl")
 
 from linefollow.benchmark.loaders import resolve  # noqa: E402
 from linefollow.evaluation import DEFAULT_SUITE, run_suite  # noqa: E402
-from linefollow.learn import dagger, nets  # noqa: E402
+from linefollow.learn import dagger, nets, recipes, runs  # noqa: E402
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 
@@ -119,16 +120,17 @@ def test_bad_recipes_name_the_field():
         dagger.DAggerRecipe(eval_conditions=("clean", "fog"))
 
 
-def test_a_gap_rate_adds_gaps_to_both_training_worlds_and_none_keeps_the_shipped_recipes():
+def test_a_gap_rate_adds_gaps_to_every_training_world_and_the_shipped_recipe_is_kept():
     recipe = dagger.DAggerRecipe(gap_rate=1.5, gap_length_m=0.08)
     for world in dagger.worlds(recipe):
         line = world["randomization"]["line"]
         assert line["gap_rate_per_m"] == 1.5 and line["gap_length_m"] == 0.08
     for world in dagger.worlds(dagger.DAggerRecipe()):
         assert "gap_rate_per_m" not in world["randomization"]["line"]
-    # the defaults are the shipped agent's recipe (its file predates the gap fields)
+    # the defaults with SHIPPED_PIXEL_AGENT's settings are the shipped agent's recipe (its file
+    # predates the gap fields and the worlds)
     shipped = nets.load(MODELS / "pixel_agent.pt").recipe
-    defaults = dagger.DAggerRecipe(seed=shipped["seed"], max_wall_s=shipped["max_wall_s"]).as_dict()
+    defaults = dagger.DAggerRecipe(**recipes.SHIPPED_PIXEL_AGENT).as_dict()
     assert {k: defaults[k] for k in shipped if k in defaults} == {
         k: v for k, v in shipped.items() if k in defaults
     }
@@ -220,3 +222,47 @@ def test_each_new_best_is_a_decodable_video_of_the_clean_validation_episode(run)
         assert frames[0].shape == (h + h % 2, w + w % 2, c)  # even sizes: the writer pads
     finally:
         env.close()
+
+
+def test_the_buffer_keeps_the_last_frames_in_ring_order_across_its_wrap():
+    rng = np.random.default_rng(0)
+    buf = dagger.Buffer(5, (2, 1))
+    seen = []
+    for n in (3, 4, 1, 7):
+        obs = rng.integers(0, 255, (n, 2, 1), dtype=np.uint8)
+        target = rng.random(n)
+        buf.add(obs, target)
+        seen += list(zip(obs, target, strict=True))
+        last = seen[-5:]
+        assert buf.count == min(5, len(seen))
+        # slot (at - k) % size holds the k-th newest frame and its target
+        for k, (o, t) in enumerate(reversed(last), start=1):
+            assert np.array_equal(buf.obs[(buf.at - k) % 5], o)
+            assert buf.target[(buf.at - k) % 5, 0] == np.float32(t)
+
+
+def test_the_kept_weights_are_the_students_moving_average_and_the_student_acts_on_its_own():
+    recipe = dagger.DAggerRecipe(**SHORT, weight_average=0.9)
+    trainer = dagger.Trainer(recipe, runs.Run(Path(tempfile.mkdtemp())))
+    assert trainer.kept is not trainer.net
+    obs = torch.randint(0, 255, (8, 60, 80, recipe.stack + 1), dtype=torch.uint8)
+    target = torch.full((8, 1), 0.5)
+    before = [p.clone() for p in trainer.kept.parameters()]
+    for _ in range(30):
+        prev = [p.clone() for p in trainer.kept.parameters()]
+        trainer.update(obs, target)
+        decay = min(0.9, (1 + trainer.updates) / (10 + trainer.updates))
+        for k, p, n in zip(trainer.kept.parameters(), prev, trainer.net.parameters(), strict=True):
+            assert torch.allclose(k, decay * p + (1 - decay) * n, atol=1e-6)
+    assert any(not torch.equal(a, b) for a, b in zip(before, trainer.kept.parameters()))
+    assert any(
+        not torch.equal(a, b) for a, b in zip(trainer.kept.parameters(), trainer.net.parameters())
+    )
+    saved = trainer.controller().actor.state_dict()
+    assert all(torch.equal(saved[k], v) for k, v in trainer.kept.state_dict().items())
+    plain = dagger.Trainer(
+        dagger.DAggerRecipe(**SHORT, weight_average=0.0), runs.Run(Path(tempfile.mkdtemp()))
+    )
+    assert plain.kept is plain.net
+    with pytest.raises(ValueError, match=r"DAggerRecipe.weight_average must be in \[0, 1\)"):
+        dagger.DAggerRecipe(weight_average=1.0)

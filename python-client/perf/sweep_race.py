@@ -4,10 +4,9 @@ nothing on the race's tracks × seeds.
 - section 6 at constant speeds: the race suite (:data:`linefollow.evaluation.suite.RACE_SUITE`)
   with its ``v0`` set to each speed, run through the benchmark's vector env;
 - the paper's full system (V = √(a/|c|) up to the 2 m/s ceiling, pan, wheels ≤ 2 m/s) with its
-  lateral-acceleration bound ``a`` swept: the env's reference law has no setting for ``a``, so each
-  episode runs through ``sim-server run --controller paper --lateral-accel a`` with the race's
-  camera, start perturbation and wheels, one run per (track, seed); the seed draws the start in
-  the CLI, so these starts are the CLI's, not the env's.
+  lateral-acceleration bound ``a`` swept: the race suite with the env's
+  ``reference_lateral_accel`` set to each ``a`` (the ``paper-race`` contender), the same
+  episodes.
 
 Simulation only (deterministic): a loaded machine changes the wall time, not the table. Writes
 ``race_sweep.md`` and ``race_sweep.json`` into ``--out``.
@@ -19,15 +18,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
-import tempfile
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from linefollow.evaluation import episodes, run_suite
+from linefollow.evaluation import run_suite
+from linefollow.evaluation.contenders import paper_race
 from linefollow.evaluation.suite import RACE_SUITE, Suite
 
 SECTION6_SPEEDS = (0.8, 0.9, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0)
@@ -59,61 +55,12 @@ def sweep_section6(suite: Suite, speeds: tuple[float, ...]) -> list[dict[str, An
     return out
 
 
-def _paper_episode(
-    server: str, suite: Suite, track: str, seed: int, accel: float, duration: float, work: Path
-) -> dict[str, Any]:
-    cfg = {
-        "start": {"lateral_std_m": suite.lateral_std_m, "heading_std_rad": suite.heading_std_rad},
-        "camera": {"width": suite.width, "height": suite.height},
-        "wheel_limits": dict(dict(suite.extra_env)["wheel_limits"]),
-        "reference_horizon_m": suite.horizon_m,
-    }
-    out = work / f"{track.replace(':', '_').replace('=', '')}-{seed}-{accel}"
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(cfg))
-    cmd = [
-        server, "run", "--config", str(out / "config.json"), "--controller", "paper",
-        "--v0", str(suite.v0), "--lateral-accel", str(accel), "--track", track,
-        "--seed", str(seed), "--duration", f"{duration}", "--out", str(out), "--quiet",
-    ]  # fmt: skip
-    subprocess.run(cmd, check=True, capture_output=True)
-    m = json.loads((out / "metrics.json").read_text())
-    r = m["results"]
-    traj = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
-    lap = None
-    if m["track_closed"]:
-        done = np.flatnonzero(traj["progress"] >= m["track_length_m"])
-        lap = float(traj["t"][done[0]]) if done.size else None
-    return {
-        "track": track,
-        "seed": seed,
-        "lost_at_s": None if m["ending"] == "completed" else r["duration_s"],
-        "progress_rate_m_s": r["progress_m"] / r["duration_s"],
-        "mean_abs_error_m": r["mean_abs_error_m"],
-        "max_abs_error_m": r["max_abs_error_m"],
-        "first_lap_s": lap,
-    }
-
-
-def sweep_paper(suite: Suite, accels: tuple[float, ...], jobs: int) -> list[dict[str, Any]]:
-    server = os.environ.get("LINEFOLLOW_SERVER", "sim-server")
-    durations = {}
-    for case in suite.tracks:
-        info = episodes.track_info(suite.env_options(case.track, 1, suite.conditions[0]))
-        durations[case.track] = suite.max_steps(info.length_m, info.closed) * suite.dt
+def sweep_paper(suite: Suite, accels: tuple[float, ...]) -> list[dict[str, Any]]:
     out = []
-    with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(jobs) as pool:
-        for a in accels:
-            rows = list(
-                pool.map(
-                    lambda ts, a=a: _paper_episode(
-                        server, suite, ts[0], ts[1], a, durations[ts[0]], Path(tmp)
-                    ),
-                    [(c.track, s) for c in suite.tracks for s in suite.seeds],
-                )
-            )
-            out.append({"lateral_accel_m_s2": a, **summarise(rows)})
-            print(f"paper a = {a}: {out[-1]}", flush=True)
+    for a in accels:
+        rows = run_suite([paper_race(a)], suite, progress=False, keep_traces=False).rows
+        out.append({"lateral_accel_m_s2": a, **summarise(rows)})
+        print(f"paper a = {a}: {out[-1]}", flush=True)
     return out
 
 
@@ -151,14 +98,13 @@ def main() -> None:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--seeds", type=int, default=None, help="only the first N seeds")
     p.add_argument("--tracks", nargs="+", default=None)
-    p.add_argument("--jobs", type=int, default=2, help="sim-server runs at once (paper sweep)")
     p.add_argument("--speeds", type=float, nargs="+", default=SECTION6_SPEEDS)
     p.add_argument("--accels", type=float, nargs="+", default=PAPER_ACCELS)
     a = p.parse_args()
     seeds = None if a.seeds is None else RACE_SUITE.seeds[: a.seeds]
     suite = RACE_SUITE.subset(tracks=a.tracks, seeds=seeds)
     s6 = sweep_section6(suite, tuple(a.speeds))
-    paper = sweep_paper(suite, tuple(a.accels), a.jobs)
+    paper = sweep_paper(suite, tuple(a.accels))
     result = {
         "suite": suite.describe(),
         "section6": s6,

@@ -163,6 +163,10 @@ class ConfigKeywords(TypedDict, total=False):
     """reference_horizon_m: Image row (ground distance ahead of P) at which the per-step exact Z
     is measured and the reference law looks.
     """
+    reference_lateral_accel: float | None
+    """reference_lateral_accel: The lateral-acceleration bound a of the paper's speed modulation
+    (V = √(a/|c|), m/s²) when `reference_law = "paper"`; `None`: the law's own default (0.15).
+    """
     reference_law: Literal["kz", "section6", "paper"]
     """reference_law: The paper's law whose ω on every frame the records carry
     (`reference_omega`).

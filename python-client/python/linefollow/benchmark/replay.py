@@ -44,7 +44,7 @@ class ReplayError(ValueError):
 
 def load_rows(path: str | Path) -> list[dict[str, Any]]:
     """The rows of a ``results.json`` of this suite version (``"3"``, or a changed ``"3+custom"``
-    suite: each row carries its whole configuration) or of this race (``"race-1"``);
+    suite: each row carries its whole configuration) or of this race (``"race-2"``);
     ReplayError for another version."""
     path = Path(path)
     try:

@@ -293,17 +293,24 @@ DEFAULT_SUITE = Suite()
 
 #: Versions of the race start with this.
 RACE_PREFIX = "race-"
-#: Version of the race below; its rows are never compared with the standard suite's.
-RACE_VERSION = f"{RACE_PREFIX}1"
+#: Version of the race below; its rows are never compared with the standard suite's. race-2:
+#: ω up to :data:`RACE_MAX_OMEGA` (race-1 kept suite v3's 2 rad/s, which no law can lap the race's
+#: bends under: the full system at a = 16 m/s² lost the 0.6 m circle in 0.96 s).
+RACE_VERSION = f"{RACE_PREFIX}2"
 #: The race's wheels: the paper's axle, each wheel at most 2 m/s (docs/paper.md's fast run).
 RACE_WHEEL_LIMITS = (("axle_m", 0.074), ("max_wheel_speed", 2.0))
+#: The race's ω range (rad/s): the suite's tightest bend (0.4 m) at the 2 m/s ceiling needs 5
+#: rad/s, and the corrections on top of it some more; the wheels alone would allow 54.
+RACE_MAX_OMEGA = 8.0
 
 #: The race: the fast run of docs/paper.md on the suite's 16 tracks × 8 seeds, clean world,
-#: 320×240, wheels ≤ 2 m/s and a speed ceiling v0 = 2 m/s. Its rows add the progress rate along
-#: the centre line and the first-lap time on closed tracks (see docs/benchmark.md, "Race").
+#: 320×240, wheels ≤ 2 m/s, a speed ceiling v0 = 2 m/s and ω up to 8 rad/s. Its rows add the
+#: progress rate along the centre line and the first-lap time on closed tracks (see
+#: docs/benchmark.md, "Race").
 RACE_SUITE = Suite(
     version=RACE_VERSION,
     conditions=(CLEAN,),
     v0=2.0,
+    max_omega=RACE_MAX_OMEGA,
     extra_env=(("wheel_limits", RACE_WHEEL_LIMITS),),
 )

@@ -78,6 +78,8 @@ def dagger(argv: list[str] | None = None) -> int:
             "batch": "frames per update",
             "buffer": "frames the replay buffer keeps",
             "beta_steps": "env-steps over which the teacher's share goes from 1 to 0",
+            "weight_average": "decay per update of the average of the student's weights that is"
+            " validated and saved (0: none)",
         },
         argv,
         wall_may_be_0=False,

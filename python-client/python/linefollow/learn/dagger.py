@@ -39,6 +39,7 @@ bound (:func:`compute_cost`) and the loop's share of it, the validations' cost);
 
 from __future__ import annotations
 
+import copy
 import gc
 import time
 from pathlib import Path
@@ -91,9 +92,14 @@ class Buffer:
 
     def add(self, obs: np.ndarray, target: np.ndarray) -> None:
         n = len(obs)
-        idx = (self.at + np.arange(n)) % self.size
-        self.obs[idx] = obs
-        self.target[idx, 0] = target
+        if n > self.size:  # only the last ``size`` fit
+            obs, target, n = obs[-self.size :], target[-self.size :], self.size
+        # at most two slices (the ring wraps once): copies, where an index array gathered
+        head = min(n, self.size - self.at)
+        self.obs[self.at : self.at + head] = obs[:head]
+        self.target[self.at : self.at + head, 0] = target[:head]
+        self.obs[: n - head] = obs[head:]
+        self.target[: n - head, 0] = target[head:]
         self.at = (self.at + n) % self.size
         self.count = min(self.size, self.count + n)
 
@@ -291,6 +297,10 @@ class Trainer:
         self.rng = np.random.default_rng(recipe.seed + 1)
         self.net = nets.PixelNet.from_recipe(recipe.as_dict()).to(self.device)
         self.opt = torch.optim.Adam(self.net.parameters(), lr=recipe.learning_rate)
+        #: the weights validated and saved: an exponential moving average of the student's
+        #: (``weight_average`` > 0), or the student itself
+        self.kept = copy.deepcopy(self.net) if recipe.weight_average > 0 else self.net
+        self.updates = 0
         e = recipe.env
         self.suite = validation_suite(
             recipe.eval_seeds,
@@ -369,11 +379,18 @@ class Trainer:
         self.opt.zero_grad()
         loss.backward()
         self.opt.step()
+        self.updates += 1
+        if self.kept is not self.net:
+            # the average's decay warms up, so that it does not hold on to the first weights
+            decay = min(self.recipe.weight_average, (1 + self.updates) / (10 + self.updates))
+            with torch.no_grad():
+                kept, new = list(self.kept.parameters()), list(self.net.parameters())
+                torch._foreach_lerp_(kept, new, 1.0 - decay)
         return float(loss.detach())
 
     def controller(self) -> nets.TorchController:
         net = nets.PixelNet.from_recipe(self.recipe.as_dict())
-        net.load_state_dict({k: v.cpu() for k, v in self.net.state_dict().items()})
+        net.load_state_dict({k: v.cpu() for k, v in self.kept.state_dict().items()})
         return nets.TorchController(net, self.recipe.as_dict())
 
     def validate(self, fleet: Fleet, beta: float, losses: list[float]) -> None:
@@ -410,7 +427,7 @@ class Trainer:
             " track's end terminates)"
         )
         if self.runlog.point(figs, line):
-            nets.save_best(self.out, self.net, self.recipe.as_dict(), meta, self.env_steps)
+            nets.save_best(self.out, self.kept, self.recipe.as_dict(), meta, self.env_steps)
             self.runlog.best_video(self.controller(), self.suite)
 
 
@@ -445,25 +462,26 @@ def train(out: str | Path, recipe: DAggerRecipe | None = None, **to_run: Any) ->
 
 def _train(recipe: DAggerRecipe, run: runs.Run) -> dict[str, Any]:
     trainer = Trainer(recipe, run)
-    cost = inference_cost(trainer.net, recipe.as_dict())
-    bound = compute_cost(trainer.net, recipe)
     e = recipe.env
     run.say(
         f"PixelNet {list(recipe.channels)}+{recipe.hidden} on {e['width']}×{e['height']}"
         f" (rows {list(recipe.crop_rows) or 'all'}):"
-        f" {sum(p.numel() for p in trainer.net.parameters()):,} parameters;"
-        f" inference {cost['batch_1_us_per_frame']} µs per frame at batch 1,"
-        f" {cost['batch_256_us_per_frame']} at 256 ({recipe.torch_threads} thread, {recipe.device})"
-    )
-    run.say(
-        f"the network alone: forward {bound['forward_us']:.1f} µs + update"
-        f" {bound['update_us']:.1f} µs per env-step ({robots(recipe)} robots,"
-        f" {recipe.updates_per_step} × batch {recipe.batch} per step): a compute bound of"
-        f" {bound['bound_steps_per_s']:,.0f} env-steps/s"
+        f" {sum(p.numel() for p in trainer.net.parameters()):,} parameters, {robots(recipe)}"
+        f" robots ({recipe.num_envs} in each of the worlds {' '.join(recipe.worlds)}),"
+        f" {recipe.updates_per_step} × batch {recipe.batch} per step, {recipe.device}"
     )
     rates = trainer.run()
-    # the laws' reference lines for the curve, after the training so that they do not count in
-    # its wall time (nor in its time to skill)
+    # after the training, so that none of this counts in its wall time (nor in its time to
+    # skill): the network's costs, measured alone (the bound: long enough to be steady), and
+    # the laws' reference lines for the curve
+    cost = inference_cost(trainer.net, recipe.as_dict())
+    bound = compute_cost(trainer.net, recipe, repeats=5, steps=30)
+    run.say(
+        f"the network alone: inference {cost['batch_1_us_per_frame']} µs per frame at batch 1,"
+        f" {cost['batch_256_us_per_frame']} at 256 ({recipe.torch_threads} thread); forward"
+        f" {bound['forward_us']:.1f} µs + update {bound['update_us']:.1f} µs per env-step: a"
+        f" compute bound of {bound['bound_steps_per_s']:,.0f} env-steps/s"
+    )
     run.write("laws.json", law_figures(trainer.suite))
     # the loop's rate against the bound; the run's (train_steps_per_s) also counts its start and
     # its validations

@@ -139,12 +139,28 @@ class PPOTorchRLRecipe(AgentSettings, RunSettings):
 #: the fewest rows a :class:`DAggerRecipe` may crop to (the network's first layer reads 4×4 patches)
 PIXEL_MIN_ROWS = 8
 
+#: The settings of ``models/pixel_agent.pt``'s 45-minute recipe where they differ from
+#: :class:`DAggerRecipe`'s defaults (its run: ``python -m linefollow.learn.pixel --seed 2
+#: --max-wall-s 2700 --batch 128 --eval-every 250000 --eval-seeds 2 --eval-conditions clean
+#: distractors``).
+SHIPPED_PIXEL_AGENT: dict[str, Any] = dict(
+    seed=2,
+    max_wall_s=2700.0,
+    batch=128,
+    eval_every=250_000,
+    eval_seeds=2,
+    eval_conditions=("clean", "distractors"),
+    weight_average=0.0,
+)
+
 
 @dataclass
 class DAggerRecipe(AgentSettings, RunSettings):
-    """Every setting of a :mod:`~linefollow.learn.dagger` run (saved with the model)."""
+    """Every setting of a :mod:`~linefollow.learn.dagger` run (saved with the model). The
+    defaults are the two-minute recipe (docs/pixel-agent.md, "The two-minute recipe"); the
+    shipped agent's 45-minute recipe is these with :data:`SHIPPED_PIXEL_AGENT`'s settings."""
 
-    max_wall_s: float = 1800.0
+    max_wall_s: float = 120.0
     #: env-steps at most (the run stops there or at ``max_wall_s``)
     timesteps: int = 5_000_000
     #: robots per server
@@ -160,17 +176,25 @@ class DAggerRecipe(AgentSettings, RunSettings):
     gap_length_m: float = 0.1
     hidden: int = 64
     learning_rate: float = 1e-3
-    batch: int = 128
+    #: frames per update: 64 robots' frames per step, so each frame is in one update on average
+    batch: int = 64
     updates_per_step: int = 1
     buffer: int = 150_000
     #: env-steps over which the teacher's share of episodes goes from 1 to 0
     beta_steps: int = 200_000
     huber_delta: float = 0.05
+    #: the decay per update of the moving average of the student's weights that is validated
+    #: and saved (0: the student's own weights, as the shipped agent's recipe); the student that
+    #: acts keeps its own
+    weight_average: float = 0.999
     train_tracks: tuple[str, ...] = TRAIN_TRACKS
-    eval_every: int = 250_000
+    eval_every: int = 60_000
+    #: the validation's seeds per track and condition: 5 tracks × 4 seeds × 3 conditions, 60
+    #: episodes (about 6 s at 80×60), enough to rank a run's points and its seeds
+    eval_seeds: int = 4
     #: the validation's conditions (the best model has the fewest lost over them, then the lowest
     #: mean |e|)
-    eval_conditions: tuple[str, ...] = ("clean", "distractors")
+    eval_conditions: tuple[str, ...] = ("clean", "distractors", "full")
     torch_threads: int = 1
     server_threads: int = 1
     #: the convolutions' output channels (:class:`~linefollow.learn.nets.PixelNet`): their
@@ -221,6 +245,11 @@ class DAggerRecipe(AgentSettings, RunSettings):
         if self.batch > self.buffer:
             raise ValueError(
                 f"DAggerRecipe.batch must be <= buffer ({self.buffer}), got {self.batch!r}"
+            )
+        if not 0.0 <= self.weight_average < 1.0:
+            raise ValueError(
+                "DAggerRecipe.weight_average must be in [0, 1) (0: no average), got"
+                f" {self.weight_average!r}"
             )
         if not self.worlds or any(w not in ("full", "mild") for w in self.worlds):
             raise ValueError(
