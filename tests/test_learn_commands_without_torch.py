@@ -40,3 +40,17 @@ def test_a_run_without_torch_names_the_extra_and_exits_2_without_a_traceback(
     assert out.returncode == 2, (out.stdout, out.stderr)
     assert f"linefollow.learn.{learner} needs torch: pip install 'linefollow[train]'" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("module,learner", COMMANDS)
+def test_the_commands_run_under_a_runner_that_is_main_itself(module, learner, tmp_path):
+    # python -m cProfile -m MODULE: sys.modules["__main__"] is cProfile's, not the shim's
+    # (before: KeyError 'cProfile' from the shim)
+    out = subprocess.run(
+        [sys.executable, "-m", "cProfile", "-o", str(tmp_path / "p"), "-m", module, "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
+    assert f"usage: python -m {module}" in out.stdout

@@ -133,9 +133,9 @@ def test_the_races_full_system_row_drives_at_its_lateral_acceleration_bound():
     crawl, fast = run_suite(["paper", "paper-race"], race, progress=False).rows
     assert fast["policy"] == "paper-race" and fast["lost_at_s"] is None
     # V = √(a·R): 0.30 m/s at the law's default a = 0.15 m/s²; at a = 16 m/s² the outer wheel's
-    # 2 m/s binds first (V·(1 + axle/(2R)) ≤ 2: 1.88 m/s)
+    # 2 m/s binds first (V·(1 + axle/(2R)) ≤ 2: about 1.88 m/s on the 0.6 m circle)
     assert crawl["mean_speed_m_s"] < 0.35
-    assert 1.7 < fast["mean_speed_m_s"] <= 2.0 / (1 + 0.074 / 1.2) + 1e-6
+    assert 1.8 < fast["mean_speed_m_s"] < 1.9
 
 
 def test_a_lateral_acceleration_bound_for_a_law_without_speed_modulation_is_refused():

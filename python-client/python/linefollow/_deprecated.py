@@ -1,6 +1,6 @@
 """Old import paths kept working for a while: a module moved or renamed leaves behind a shim of
-one line, ``__getattr__ = moved(__name__)``, that warns once, on import, and resolves every name
-on the new modules listed here."""
+one line, ``__getattr__ = moved(__name__, __spec__)``, that warns once, on import, and resolves
+every name on the new modules listed here."""
 
 from __future__ import annotations
 
@@ -53,15 +53,16 @@ MOVED: dict[str, tuple[tuple[str, ...], dict[str, str]]] = {
 COMMANDS = {"linefollow.learn.train": "ppo_torchrl", "linefollow.learn.pixel": "dagger"}
 
 
-def moved(name: str) -> Callable[[str], Any]:
+def moved(name: str, spec: Any = None) -> Callable[[str], Any]:
     """The shim of the module ``name`` (its ``__name__``; ``"__main__"`` when it runs as a
-    command): warns (``DeprecationWarning``, naming the new path and the release that drops the
-    old one), imports the new modules (so a missing optional package fails here, as it did) and
-    returns the shim's module ``__getattr__``: a name, or its new name, looked up on the new
-    modules in order."""
+    command, then its own ``spec``, ``__spec__``, names it: ``sys.modules["__main__"]`` is not
+    the shim under a runner such as ``python -m cProfile -m``): warns (``DeprecationWarning``,
+    naming the new path and the release that drops the old one), imports the new modules (so a
+    missing optional package fails here, as it did) and returns the shim's module
+    ``__getattr__``: a name, or its new name, looked up on the new modules in order."""
     old = name
     if name == "__main__":
-        spec = sys.modules["__main__"].__spec__
+        spec = spec if spec is not None else sys.modules["__main__"].__spec__
         old = spec.name if spec is not None else name
     new, renames = MOVED[old]
     if name != "__main__":

@@ -3,4 +3,4 @@ until the shims go (a ``DeprecationWarning`` says when)."""
 
 from .._deprecated import moved
 
-__getattr__ = moved(__name__)
+__getattr__ = moved(__name__, __spec__)

@@ -4,4 +4,4 @@ stays its command."""
 
 from .._deprecated import moved
 
-__getattr__ = moved(__name__)
+__getattr__ = moved(__name__, __spec__)
