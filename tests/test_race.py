@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from linefollow.benchmark.loaders import check_action_size, env_controls
 from linefollow.evaluation import DEFAULT_SUITE, run_suite
-from linefollow.evaluation.contenders import Contender
+from linefollow.evaluation.contenders import Contender, section6_race
 from linefollow.evaluation.metrics import Trace, race_metrics
 from linefollow.evaluation.suite import RACE_SUITE, Suite
 
@@ -102,10 +102,10 @@ def test_the_suite_is_still_a_plain_frozen_dataclass():
 
 
 def test_a_contender_faster_than_the_suite_is_refused_and_the_race_row_runs_at_its_own_speed():
-    with pytest.raises(ValueError, match=r"v0 0.8 m/s is above the suite's speed ceiling"):
+    with pytest.raises(ValueError, match=r"v0 2.0 m/s is above the suite's speed ceiling"):
         run_suite(["section6-race"], DEFAULT_SUITE.subset(tracks=["straight"], seeds=[0]))
     race = RACE_SUITE.subset(tracks=["circle:radius=0.6"], seeds=[0])
-    row = run_suite(["section6-race"], race, progress=False).rows[0]
+    row = run_suite([section6_race(0.8)], race, progress=False).rows[0]
     assert row["mean_speed_m_s"] == pytest.approx(0.8, rel=1e-6)
     assert row["lost_at_s"] is None
 

@@ -87,10 +87,15 @@ def table(rows: list[dict[str, Any]], key: str, label: str) -> str:
     return "\n".join(lines)
 
 
-def fastest_lossless(rows: list[dict[str, Any]], key: str) -> Any:
-    """The sweep point of highest progress rate that loses nothing (None if every point loses)."""
+def fastest_lossless(rows: list[dict[str, Any]], key: str, tie: float = 1e-4) -> Any:
+    """The first sweep point (the grid is in increasing order) that loses nothing and whose
+    progress rate is within ``tie`` (relative) of the best lossless one: where the wheel limits
+    bind, a larger setting gains nothing (None if every point loses)."""
     ok = [r for r in rows if r["lost"] == 0]
-    return max(ok, key=lambda r: r["progress_rate_m_s"])[key] if ok else None
+    if not ok:
+        return None
+    best = max(r["progress_rate_m_s"] for r in ok)
+    return next(r[key] for r in ok if r["progress_rate_m_s"] >= best * (1 - tie))
 
 
 def main() -> None:

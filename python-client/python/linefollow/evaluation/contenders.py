@@ -56,8 +56,9 @@ def section6() -> Contender:
 
 
 #: Section 6's race speed: the fastest constant V0 of the sweep that loses no episode of the race
-#: (``python-client/perf/sweep_race.py``; the table in docs/benchmark.md, "Race").
-RACE_SECTION6_V0 = 0.8
+#: (``python-client/perf/sweep_race.py``; the table in docs/benchmark.md, "Race"): the race's
+#: 2 m/s ceiling itself since race-2 (race-1's ω clip of 2 rad/s held it to 0.8 m/s).
+RACE_SECTION6_V0 = 2.0
 
 
 def section6_race(v0: float = RACE_SECTION6_V0) -> Contender:
