@@ -141,7 +141,7 @@ def test_the_races_full_system_row_drives_at_its_lateral_acceleration_bound():
 def test_a_lateral_acceleration_bound_for_a_law_without_speed_modulation_is_refused():
     import linefollow
 
-    with pytest.raises(ValueError, match=r"reference_lateral_accel.*reference_law = \"paper\""):
+    with pytest.raises(ValueError, match=r"reference_law.*reference_lateral_accel.*\"paper\""):
         linefollow.LineFollowEnv(reference_law="section6", reference_lateral_accel=16.0)
     with pytest.raises(ValueError, match=r"reference_lateral_accel"):
         linefollow.LineFollowEnv(reference_law="paper", reference_lateral_accel=0.0)

@@ -420,10 +420,11 @@ impl EnvConfig {
         if let Some(a) = self.reference_lateral_accel {
             limits::REFERENCE_LATERAL_ACCEL.check("reference_lateral_accel", a)?;
             if self.reference_law != ReferenceLaw::Paper {
+                // named as the law: the bound itself is in range, the law does not take one
                 return Err(ConfigError::new(
-                    "reference_lateral_accel",
+                    "reference_law",
                     format!(
-                        "applies to reference_law = \"paper\" only (its speed modulation), not \"{}\"",
+                        "is \"{}\", but reference_lateral_accel is set: it is the speed modulation of reference_law = \"paper\" only",
                         self.reference_law.name()
                     ),
                 ));
@@ -570,10 +571,9 @@ mod tests {
 
     #[test]
     fn reference_lateral_accel_is_the_paper_laws_and_in_its_range() {
-        let ok = EnvConfig::from_json(
-            r#"{"reference_law": "paper", "reference_lateral_accel": 16.0}"#,
-        )
-        .unwrap();
+        let ok =
+            EnvConfig::from_json(r#"{"reference_law": "paper", "reference_lateral_accel": 16.0}"#)
+                .unwrap();
         assert_eq!(ok.reference_lateral_accel, Some(16.0));
         assert!(EnvConfig::default().reference_lateral_accel.is_none());
         let other = EnvConfig {
@@ -581,8 +581,12 @@ mod tests {
             ..Default::default()
         };
         let e = other.validate().unwrap_err();
-        assert_eq!(e.field, "reference_lateral_accel");
-        assert!(e.message.contains("reference_law = \"paper\""), "{}", e.message);
+        assert_eq!(e.field, "reference_law");
+        assert!(
+            e.message.contains("reference_lateral_accel") && e.message.contains("\"paper\""),
+            "{}",
+            e.message
+        );
         for bad in [0.0, -1.0, 101.0, f64::NAN] {
             let cfg = EnvConfig {
                 reference_law: ReferenceLaw::Paper,
