@@ -183,7 +183,9 @@ def test_the_tensorboard_scalars_are_the_curve_points_per_condition_too(run):
     events = EventAccumulator(str(out / "tensorboard"))
     events.Reload()
     tags = set(events.Tags()["scalars"])
-    per_condition = {f"{c}/{k}" for c in ("clean", "distractors") for k in curve[0]["clean"]}
+    conditions = dagger.DAggerRecipe(**SHORT).eval_conditions  # the run's validation's
+    assert set(conditions) == {"clean", "distractors", "full"}
+    per_condition = {f"{c}/{k}" for c in conditions for k in curve[0]["clean"]}
     top = {"wall_s", "beta", "loss", "train_episodes", "train_lost", "lost"}
     assert tags == top | {"mean_abs_error_mm", "episodes"} | per_condition
     for tag in tags:
