@@ -1,6 +1,6 @@
 """The pixel agent's recipe table: each choice of :data:`CHOICES` × seeds → time to skill.
 
-    python python-client/perf/sweep_pixel.py --out runs/sweep [--seeds 3] [--max-wall-s 300]
+    python python-client/perf/sweep_pixel.py --out runs/sweep [--seeds 3] [--max-wall-s 120]
         [--choices default 40x30 ...] [--skill-seeds 8] [--skill-duration-s 20]
 
 Each run is its own ``python -m linefollow.learn.pixel`` command (so its wall time counts from
@@ -28,8 +28,14 @@ from pathlib import Path
 from typing import Any
 
 #: one line per knob of issue 33's recipe table, each the flags that change it from the default
+#: (the two-minute recipe)
 CHOICES: dict[str, list[str]] = {
     "default": [],
+    # the 45-minute recipe's settings (models/pixel_agent.pt) at this sweep's budget
+    "shipped-recipe": [
+        *("--batch", "128", "--eval-every", "250000", "--eval-seeds", "2"),
+        *("--eval-conditions", "clean", "distractors", "--weight-average", "0"),
+    ],
     "40x30": ["--frame", "40,30"],
     # the middle half of the rows; where the horizon row lies depends on the camera: check it
     # against the frames before the measuring session
@@ -38,15 +44,15 @@ CHOICES: dict[str, list[str]] = {
     "wide": ["--channels", "32,64,64", "--hidden", "128"],
     "deep": ["--channels", "16,32,32,32"],
     "updates-2": ["--updates-per-step", "2"],
-    "batch-256": ["--batch", "256"],
-    # each frame in one update on average (64 robots per step), not two
-    "batch-64": ["--batch", "64"],
-    "40x30-batch-64": ["--frame", "40,30", "--batch", "64"],
-    # the validation also under full, the condition time to skill waits for
-    "eval-full": ["--eval-conditions", "clean", "distractors", "full"],
+    # each frame in two updates on average (64 robots per step), the 45-minute recipe's batch
+    "batch-128": ["--batch", "128"],
     "buffer-50k": ["--buffer", "50000"],
     "beta-100k": ["--beta-steps", "100000"],
     "beta-50k": ["--beta-steps", "50000"],
+    "worlds-full": ["--worlds", "full", "full"],
+    "no-average": ["--weight-average", "0"],
+    # the validation without full (the 45-minute recipe's conditions)
+    "eval-clean-distractors": ["--eval-conditions", "clean", "distractors"],
 }
 
 
@@ -107,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--choices", nargs="+", default=list(CHOICES), choices=list(CHOICES))
     p.add_argument("--seeds", type=int, default=3)
-    p.add_argument("--max-wall-s", type=float, default=300.0)
+    p.add_argument("--max-wall-s", type=float, default=120.0)  # the recipe's budget
     p.add_argument(
         "--base", default="", help="flags every run gets, one quoted string (a test's budget)"
     )
