@@ -1,7 +1,7 @@
 """A line follower on raw pixels, distilled from a privileged teacher with DAgger (needs
 ``pip install 'linefollow[train]'``).
 
-    python -m linefollow.learn.pixel --out runs/pixel [--max-wall-s 1800] [--seed 0]
+    python -m linefollow.learn.pixel --out runs/pixel [--max-wall-s 120] [--seed 0]
 
 (the command, :func:`linefollow.learn.commands.dagger`.) The teacher is section 6 with exact
 perception (``reference_law = "section6"``, ``reference_perception = "exact"``): Z and the
@@ -22,11 +22,16 @@ What it does:
   ``beta_steps`` env-steps), by the student otherwise; both go through the same rate limiter;
 - every frame goes into a buffer with the teacher's ω; the student (:class:`PixelNet`: the last
   ``stack`` 80×60 frames, each normalized by its own mean and spread, a small CNN) is fitted to
-  it by a Huber loss, ``updates_per_step`` minibatches per step of the envs, Adam with a learning
-  rate decaying linearly over the run's wall time (``max_wall_s``) to a tenth;
-- every ``eval_every`` env-steps the student runs :data:`VALIDATION_TRACKS` under
-  ``eval_conditions`` (``clean`` and ``distractors``; 80×60, 2 seeds × 20 s); the best (fewest
-  lost, then lowest mean |e|) is ``best.pt``.
+  it by a Huber loss, ``updates_per_step`` minibatches per step of the envs (run while the
+  servers make the next step), Adam with a learning rate decaying linearly over the run's wall
+  time (``max_wall_s``) to a tenth; a moving average of its weights (``weight_average``) is
+  what is validated and saved;
+- every ``eval_every`` env-steps those weights run :data:`VALIDATION_TRACKS` under
+  ``eval_conditions`` (by default ``clean``, ``distractors`` and ``full``; 80×60, 4 seeds × 20 s);
+  the best (fewest lost, then lowest mean |e|) is ``best.pt``.
+
+The defaults are the two-minute recipe; :data:`~linefollow.learn.recipes.SHIPPED_PIXEL_AGENT`
+gives the 45-minute one of ``models/pixel_agent.pt``.
 
 It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt``, torch only),
 ``checkpoints/``, ``curve.json``, ``curve.png``, ``laws.json`` and ``summary.json`` (env-steps,
