@@ -35,7 +35,9 @@ def test_a_policy_joining_the_registry_appears_in_help(capsys, monkeypatch):
     text = help_text(capsys)
     assert "newcomer" in " ".join(text.split("  --policy POLICY")[1].split("--out")[0].split())
     rows = [line for line in text.splitlines() if "a law no one wrote yet" in line]
-    assert rows == ["   newcomer        a law no one wrote yet"], rows
+    # one column of names, as wide as the longest registered one
+    width = max(len(name) for name in contenders.NAMED)
+    assert rows == [f"   {'newcomer':<{width}}  a law no one wrote yet"], rows
 
 
 def test_help_marks_the_default_set_among_the_policies(capsys):

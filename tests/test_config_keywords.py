@@ -40,8 +40,8 @@ def test_every_schema_field_is_a_keyword_and_no_path_is_typed_by_hand():
     assert set(config.FLAT.values()) == leaves
     # the 27 paths of before, wheel_limits' two fields, reward.version, reference_law, camera.pan;
     # camera.k1/k2, randomization.preset and its 8 line, 3 ground, 9 camera and 5 robot items;
-    # reference_perception
-    assert len(leaves) == 32 + 2 + 1 + 8 + 3 + 9 + 5 + 1
+    # reference_perception; reference_lateral_accel
+    assert len(leaves) == 32 + 2 + 1 + 8 + 3 + 9 + 5 + 1 + 1
     for keyword, path in config.FLAT.items():
         assert keyword == path[-1]
 
