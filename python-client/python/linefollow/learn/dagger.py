@@ -152,11 +152,6 @@ class Fleet:
         self.episodes = 0
         self.lost = 0
 
-    def step(self, student: np.ndarray, beta: float) -> None:
-        """One step of every server: :meth:`send` then :meth:`receive`."""
-        self.send(student, beta)
-        self.receive(beta)
-
     def send(self, student: np.ndarray, beta: float) -> None:
         """Sends every server its step and returns while they run: ``student`` is the student's
         target for every env (the servers' envs one after the other); an env the teacher drives
@@ -305,6 +300,8 @@ class Trainer:
         #: the weights validated and saved: an exponential moving average of the student's
         #: (``weight_average`` > 0), or the student itself
         self.kept = copy.deepcopy(self.net) if recipe.weight_average > 0 else self.net
+        #: the averaged parameters and the student's, in the same order (listed once)
+        self._averaged = list(self.kept.parameters()), list(self.net.parameters())
         self.updates = 0
         e = recipe.env
         self.suite = validation_suite(
@@ -389,8 +386,7 @@ class Trainer:
             # the average's decay warms up, so that it does not hold on to the first weights
             decay = min(self.recipe.weight_average, (1 + self.updates) / (10 + self.updates))
             with torch.no_grad():
-                kept, new = list(self.kept.parameters()), list(self.net.parameters())
-                torch._foreach_lerp_(kept, new, 1.0 - decay)
+                torch._foreach_lerp_(*self._averaged, 1.0 - decay)
         return float(loss.detach())
 
     def controller(self) -> nets.TorchController:

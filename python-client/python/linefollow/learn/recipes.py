@@ -142,7 +142,7 @@ PIXEL_MIN_ROWS = 8
 #: The settings of ``models/pixel_agent.pt``'s 45-minute recipe where they differ from
 #: :class:`DAggerRecipe`'s defaults (its run: ``python -m linefollow.learn.pixel --seed 2
 #: --max-wall-s 2700 --batch 128 --eval-every 250000 --eval-seeds 2 --eval-conditions clean
-#: distractors``).
+#: distractors --weight-average 0``).
 SHIPPED_PIXEL_AGENT: dict[str, Any] = dict(
     seed=2,
     max_wall_s=2700.0,
