@@ -1,4 +1,4 @@
-"""The two training commands where torch is missing: ``--help`` works, and a run ends with the
+"""The training commands where torch is missing: ``--help`` works, and a run ends with the
 message naming the extra (exit 2), not a traceback. torch is hidden in the child
 (``sys.modules["torch"] = None`` makes ``import torch`` fail): this holds whatever is installed."""
 
@@ -16,7 +16,11 @@ HIDE_TORCH = (
     "runpy.run_module('{module}', run_name='__main__', alter_sys=True)\n"
 )
 
-COMMANDS = [("linefollow.learn.train", "ppo_torchrl"), ("linefollow.learn.pixel", "dagger")]
+COMMANDS = [
+    ("linefollow.learn.train", "ppo_torchrl"),
+    ("linefollow.learn.pixel", "dagger"),
+    ("linefollow.learn.teacher", "ppo_torchrl"),
+]
 
 
 def run_without_torch(module: str, argv: list[str]) -> subprocess.CompletedProcess[str]:

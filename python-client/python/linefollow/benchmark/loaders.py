@@ -11,6 +11,7 @@ from typing import Any
 
 from ..evaluation import contenders
 from ..evaluation.contenders import Contender, from_callable
+from ..learn.agent import CONTROL_KEYS, agent_contender
 from ..learn.linear import LinearPixelPolicy
 
 
@@ -49,7 +50,7 @@ def from_sb3_file(path: str | Path, name: str | None = None) -> Contender:
 
 #: The env's action components, in order: ω always, then V (``control_speed``), then the pan
 #: (``control_pan``).
-CONTROLS = ("control_speed", "control_pan")
+CONTROLS = CONTROL_KEYS[:2]
 
 
 def env_controls(env: dict[str, Any]) -> list[str]:
@@ -95,8 +96,8 @@ def from_torch_file(path: str | Path, name: str | None = None) -> Contender:
         check_action_size(path, _network_output_size(data["actor"]), env)
     else:
         env = {}
-    c = _contender(nets.load(path, name), path, name)
-    c.env_options.update({k: env[k] for k in (*CONTROLS, "max_speed") if k in env})
+    c = agent_contender(nets.load(path, name), name or Path(path).stem)
+    c.description["file"] = str(path)
     return c
 
 

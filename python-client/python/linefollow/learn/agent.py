@@ -309,6 +309,7 @@ class AgentState:
         row_norm: str = "median",
         col_block: int = 1,
     ) -> None:
+        self.num_envs = num_envs
         self.limiter = RateLimiter(num_envs, max_omega, max_rate, action, *start)
         if features == "frames":
             self.frames: Any = FrameStack(num_envs, height, width, stack, max_omega)
@@ -340,13 +341,17 @@ class AgentState:
             recipe.get("col_block", 1),
         )
 
-    def observe(self, frames: np.ndarray, starts: np.ndarray | None = None) -> np.ndarray:
+    def observe(
+        self, frames: np.ndarray, starts: np.ndarray | None = None, info: Any = None
+    ) -> np.ndarray:
+        """The observation after ``frames`` (``info``, the records, is not read: the frames are
+        the observation)."""
         out = self.frames.push(frames, self.limiter.omega)
         if starts is not None and np.any(starts):
             out = self.restart(frames, starts)
         return out
 
-    def restart(self, frames: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    def restart(self, frames: np.ndarray, starts: np.ndarray, info: Any = None) -> np.ndarray:
         """Begins the episodes of ``starts``: an episode that just began has no history, so it is
         filled with its first frame (``frames``, every env's), and its applied ω is 0."""
         self.limiter.reset(starts)
@@ -366,18 +371,69 @@ class RecipeController:
         self.recipe = recipe
         self.__name__ = name
         self.meta: dict[str, Any] = {"recipe": recipe}
-        self._agent: AgentState | None = None
+        self._agent: Any = None
+        #: the env's speed settings (``v0``, ``max_speed``) once bound (:meth:`bind`)
+        self._env: dict[str, float] = {}
 
     def targets(self, observations: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
+    def bind(self, envs: Any) -> RecipeController:
+        """This controller for the open vector env ``envs`` (a benchmark binder): a state agent
+        reads the env's speed ceiling ``v0`` and its action's ``max_speed``."""
+        base = getattr(envs, "unwrapped", envs)
+        self._env = {"v0": float(base.config["v0"]), "max_speed": float(base._actions.max_speed)}
+        self._agent = None
+        return self
+
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         r = self.recipe
-        h, w = r["env"]["height"], r["env"]["width"]
-        if self._agent is None or self._agent.limiter.num_envs != len(obs):
-            self._agent = AgentState.from_recipe(len(obs), r)
-        o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
+        n = len(obs)
+        if self._agent is None or self._agent.num_envs != n:
+            self._agent = make_agent(n, r, **self._env)
+        if isinstance(self._agent, StateAgent):
+            o = self._agent.observe(info=info)
+        else:
+            h, w = r["env"]["height"], r["env"]["width"]
+            o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
         return self._agent.act(self.targets(o))
+
+
+#: The env keywords of a saved agent's recipe that its contender takes: the controls it acts
+#: with and, for the state agent, the reference law it reads.
+CONTROL_KEYS = ("control_speed", "control_pan", "max_speed")
+REFERENCE_KEYS = ("reference_law", "reference_perception", "reference_lateral_accel")
+
+
+def contender_options(recipe: dict[str, Any]) -> dict[str, Any]:
+    """The env options a saved agent runs with in a suite: its recipe env's controls (and
+    ``max_speed``); for a state agent the reference law it reads instead of ``max_speed`` (the
+    suite's ceiling sets V's range; the agent itself never exceeds the suite's ``v0``)."""
+    env = recipe.get("env", {})
+    if recipe.get("features") == "state":
+        keys: tuple[str, ...] = (*CONTROL_KEYS[:2], *REFERENCE_KEYS)
+    else:
+        keys = CONTROL_KEYS
+    return {k: env[k] for k in keys if k in env}
+
+
+def agent_contender(controller: RecipeController, name: str | None = None) -> Any:
+    """A saved agent as a benchmark contender: bound to each env it runs in
+    (:meth:`RecipeController.bind`), with its recipe's :func:`contender_options`."""
+    from ..evaluation.contenders import Contender, from_callable
+
+    c: Contender = from_callable(controller, name)
+    c.binder = controller.bind
+    c.env_options.update(contender_options(controller.recipe))
+    return c
+
+
+def make_agent(num_envs: int, recipe: dict[str, Any], **env: float) -> Any:
+    """The agent of a recipe: :class:`StateAgent` for ``features="state"`` (``env``: its
+    ``v0`` and ``max_speed``), :class:`AgentState` otherwise."""
+    if recipe.get("features") == "state":
+        return StateAgent.from_recipe(num_envs, recipe, **env)
+    return AgentState.from_recipe(num_envs, recipe)
 
 
 def downsample(obs: np.ndarray, width: int = 80, height: int = 60) -> np.ndarray:
@@ -396,3 +452,132 @@ def downsample(obs: np.ndarray, width: int = 80, height: int = 60) -> np.ndarray
 def episode_starts(info: dict[str, Any]) -> np.ndarray:
     """Envs whose record is the first of an episode (``step == 0``)."""
     return np.asarray(info["step"]) == 0
+
+
+#: The record fields :class:`StateAgent` reads (the TorchRL env's ``info_keys``).
+STATE_FIELDS = (
+    "lateral_error",
+    "z_exact",
+    "curvature",
+    "v",
+    "omega",
+    "reference_omega",
+    "reference_v",
+)
+#: Metres per unit of the state's lengths (the lateral error and Z: a bend's errors are a few cm).
+STATE_LENGTH_M = 0.05
+#: Metres per unit of the state's curvature (κ · 0.4: the suite's tightest bend, 0.4 m, is 1).
+STATE_RADIUS_M = 0.4
+
+
+class StateAgent:
+    """The privileged teacher's agent: the exact state in, a correction of the paper's full
+    system out (``features="state"``, ``action="residual"``).
+
+    The env runs the full system with exact perception as its reference law (``reference_law=
+    "paper"``, ``reference_perception="exact"``): its ω and V, computed from the true line on the
+    robot's current state, arrive in every record (``reference_omega``, ``reference_v``). The
+    observation is that state, from the record's fields (:data:`STATE_FIELDS`):
+
+    ``[e, Z, Z exists, κ, V, ω, ω_ref, V_ref]`` (float32): e the lateral error and Z the true
+    line's offset at the law's horizon (/ :data:`STATE_LENGTH_M`; Z is 0 where the horizon misses
+    the line), κ the curvature at P (× :data:`STATE_RADIUS_M`), V and ω the robot's command (/
+    ``v0``, / ``max_omega``), ω_ref and V_ref the law's.
+
+    The action (two targets in [-1, 1]) corrects the law: ω = ω_ref + a₀·``omega_residual``,
+    V = V_ref·(1 + a₁·``speed_residual``), V within [0, ``v0``] (an agent may slow down, never
+    exceed the env's speed ceiling), mapped to the env's action range (``max_omega``,
+    ``max_speed``). Its actions are (N, 2): ω and V (``control_speed=True``, no pan).
+    """
+
+    SIZE = 8
+
+    def __init__(
+        self,
+        num_envs: int,
+        max_omega: float,
+        v0: float,
+        max_speed: float,
+        omega_residual: float = 1.0,
+        speed_residual: float = 0.3,
+    ) -> None:
+        for name, value in (("max_omega", max_omega), ("v0", v0), ("max_speed", max_speed)):
+            if not (value > 0 and np.isfinite(value)):
+                raise ValueError(f"StateAgent: {name} must be a finite number > 0, got {value!r}")
+        self.num_envs = num_envs
+        self.max_omega, self.v0, self.max_speed = float(max_omega), float(v0), float(max_speed)
+        self.omega_residual, self.speed_residual = float(omega_residual), float(speed_residual)
+        self.obs = np.zeros((num_envs, self.SIZE), dtype=np.float32)
+        #: the law's command on each env's current record (rad/s, m/s)
+        self.ref_omega = np.zeros(num_envs)
+        self.ref_v = np.zeros(num_envs)
+
+    @property
+    def shape(self) -> tuple[int]:
+        return (self.SIZE,)
+
+    @classmethod
+    def from_recipe(cls, num_envs: int, recipe: dict[str, Any], **env: float) -> StateAgent:
+        """The agent of a saved recipe; ``env`` (``v0``, ``max_speed``) overrides the recipe env's
+        (the env it runs in: a suite sets its own ceiling)."""
+        e = recipe["env"]
+        v0 = env.get("v0", e.get("v0", 0.2))
+        return cls(
+            num_envs,
+            recipe["max_omega"],
+            v0,
+            env.get("max_speed", e.get("max_speed", 2.0 * v0)),
+            recipe.get("omega_residual", 1.0),
+            recipe.get("speed_residual", 0.3),
+        )
+
+    def _fill(self, info: Any, rows: np.ndarray | slice) -> None:
+        def field(name: str) -> np.ndarray:
+            return np.asarray(info[name], dtype=np.float64).reshape(self.num_envs)[rows]
+
+        z = field("z_exact")
+        valid = np.isfinite(z)
+        if "z_exact_valid" in info:  # gymnasium's infos: Z is 0 where it does not exist
+            valid &= np.asarray(info["z_exact_valid"]).reshape(self.num_envs)[rows]
+        ref_w = np.nan_to_num(field("reference_omega"))
+        ref_v = np.nan_to_num(field("reference_v"))
+        o = self.obs[rows]
+        o[:, 0] = field("lateral_error") / STATE_LENGTH_M
+        o[:, 1] = np.where(valid, np.nan_to_num(z), 0.0) / STATE_LENGTH_M
+        o[:, 2] = valid
+        o[:, 3] = field("curvature") * STATE_RADIUS_M
+        o[:, 4] = field("v") / self.v0
+        o[:, 5] = field("omega") / self.max_omega
+        o[:, 6] = ref_w / self.max_omega
+        o[:, 7] = ref_v / self.v0
+        self.obs[rows] = o
+        self.ref_omega[rows] = ref_w
+        self.ref_v[rows] = ref_v
+
+    def observe(
+        self, frames: Any = None, starts: np.ndarray | None = None, info: Any = None
+    ) -> np.ndarray:
+        """The observation of every env's current record (``info``: record fields → (N,) or (N, 1)
+        arrays); ``frames`` and ``starts`` are not read (the state has no history)."""
+        if info is None:
+            raise ValueError("StateAgent.observe needs the records' fields (info)")
+        self._fill(info, slice(None))
+        return self.obs.copy()
+
+    def restart(self, frames: Any, starts: np.ndarray, info: Any = None) -> np.ndarray:
+        """The observation after the episodes of ``starts`` began (their first records in
+        ``info``)."""
+        rows = np.flatnonzero(starts)
+        if len(rows):
+            self._fill(info, rows)
+        return self.obs.copy()
+
+    def act(self, targets: np.ndarray) -> np.ndarray:
+        """Targets (N, 2) in [-1, 1] → the env's actions (N, 2): ω and V."""
+        t = np.clip(np.asarray(targets, dtype=np.float64).reshape(self.num_envs, 2), -1.0, 1.0)
+        omega = self.ref_omega + t[:, 0] * self.omega_residual
+        v = np.clip(self.ref_v * (1.0 + t[:, 1] * self.speed_residual), 0.0, self.v0)
+        out = np.empty((self.num_envs, 2), dtype=np.float32)
+        out[:, 0] = np.clip(omega / self.max_omega, -1.0, 1.0)
+        out[:, 1] = np.clip(2.0 * v / self.max_speed - 1.0, -1.0, 1.0)
+        return out

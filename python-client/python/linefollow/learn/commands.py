@@ -2,7 +2,8 @@
 are the recipe's fields); this module sits above the learners, which never import it:
 
 - ``python -m linefollow.learn.train``: :func:`ppo_torchrl`;
-- ``python -m linefollow.learn.pixel``: :func:`dagger`.
+- ``python -m linefollow.learn.pixel``: :func:`dagger`;
+- ``python -m linefollow.learn.teacher``: :func:`race_teacher`.
 
 Each imports its learner (and torch) only when the training starts, so ``--help`` works without
 torch and a missing package ends the command with its message (exit 2), not a traceback.
@@ -83,5 +84,33 @@ def dagger(argv: list[str] | None = None) -> int:
         },
         argv,
         wall_may_be_0=False,
+        choices={"device": ("cpu", "cuda")},
+    )
+
+
+def race_teacher(argv: list[str] | None = None) -> int:
+    """``python -m linefollow.learn.teacher``: :func:`linefollow.learn.ppo_torchrl.train` with
+    :class:`~linefollow.learn.recipes.RaceTeacherRecipe`."""
+    return runs.main(
+        "python -m linefollow.learn.teacher",
+        "Train the race's privileged teacher: PPO on the exact state (lateral error, Z at the"
+        " horizon, curvature, V, ω and the full system's command), correcting the full system's"
+        " ω and V in the race's settings (wheels <= 2 m/s, ceiling 2 m/s). Writes DIR/best.pt,"
+        " curve.json, curve.png and summary.json.",
+        recipes.RaceTeacherRecipe,
+        _train_of("ppo_torchrl"),
+        {
+            "device": None,
+            "timesteps": None,
+            "num_envs": None,
+            "net_arch": "hidden layer widths, comma-separated",
+            "eval_every": None,
+            "omega_residual": "the largest correction of the law's ω (rad/s)",
+            "speed_residual": "the largest correction of the law's V (a share of it)",
+            "learning_rate": None,
+            "log_std_init": "the policy's initial log standard deviation",
+        },
+        argv,
+        wall_may_be_0=True,
         choices={"device": ("cpu", "cuda")},
     )

@@ -28,7 +28,7 @@ What it does:
   what is validated and saved;
 - every ``eval_every`` env-steps those weights run :data:`VALIDATION_TRACKS` under
   ``eval_conditions`` (by default ``clean``, ``distractors`` and ``full``; 80×60, 4 seeds × 20 s);
-  the best (fewest lost, then lowest mean |e|) is ``best.pt``.
+  the best (fewest lost, the later point on a tie: ``later_wins_ties``) is ``best.pt``.
 
 The defaults are the two-minute recipe; :data:`~linefollow.learn.recipes.SHIPPED_PIXEL_AGENT`
 gives the 45-minute one of ``models/pixel_agent.pt``.
@@ -451,7 +451,7 @@ def train(out: str | Path, recipe: DAggerRecipe | None = None, **to_run: Any) ->
     """Trains one pixel agent under ``out`` (see the module's docstring); ``to_run`` (``log``,
     ``started``, ``logger``, ``capture_video``) goes to :class:`~linefollow.learn.runs.Run`."""
     recipe = recipe or DAggerRecipe()
-    run = runs.Run(out, **to_run)
+    run = runs.Run(out, later_wins_ties=recipe.later_wins_ties, **to_run)
     # torch's objects live as long as the run: spare them the scan of every gc.collect (the
     # client's close collects, and the validation opens and closes servers)
     gc.freeze()

@@ -26,7 +26,7 @@ with optional_dependency("train", "linefollow.learn.nets"):
     import torch
     from torch import nn
 
-from .agent import AgentState, RecipeController
+from .agent import AgentState, RecipeController, StateAgent
 
 FORMAT = "linefollow-torch-agent"
 FORMAT_VERSION = 1
@@ -49,10 +49,12 @@ class Actor(nn.Module):
     """Observation → (loc, scale) of a Gaussian over the target action; the scale is one learned
     parameter (state-independent, as SB3's and CleanRL's PPO)."""
 
-    def __init__(self, inputs: int, hidden: Sequence[int], log_std_init: float = -2.0) -> None:
+    def __init__(
+        self, inputs: int, hidden: Sequence[int], log_std_init: float = -2.0, outputs: int = 1
+    ) -> None:
         super().__init__()
-        self.body = mlp(inputs, hidden, 1)
-        self.log_std = nn.Parameter(torch.full((1,), float(log_std_init)))
+        self.body = mlp(inputs, hidden, outputs)
+        self.log_std = nn.Parameter(torch.full((outputs,), float(log_std_init)))
 
     def forward(self, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         loc = self.body(observation)
@@ -130,9 +132,18 @@ class PixelNet(nn.Module):
 
 
 def input_size(recipe: dict[str, Any]) -> int:
-    """The length of the agent's observation for a recipe (row bands × stack + the applied ω)."""
+    """The length of the agent's observation for a recipe (row bands × stack + the applied ω; the
+    state's :data:`~linefollow.learn.agent.StateAgent.SIZE`)."""
+    if recipe.get("features") == "state":
+        return StateAgent.SIZE
     agent = AgentState.from_recipe(1, recipe)
     return int(agent.frames.shape[0])
+
+
+def output_size(recipe: dict[str, Any]) -> int:
+    """The number of targets the recipe's network gives: 2 (ω and V) for the state agent's
+    residual, 1 (ω) otherwise."""
+    return 2 if recipe.get("action") == "residual" else 1
 
 
 def save(path: str | Path, actor: nn.Module, recipe: dict[str, Any], meta: dict[str, Any]) -> Path:
@@ -206,7 +217,7 @@ def load(path: str | Path, name: str | None = None) -> TorchController:
     if recipe.get("network") == "cnn":
         actor = PixelNet.from_recipe(recipe)
     else:
-        actor = Actor(input_size(recipe), recipe["net_arch"])
+        actor = Actor(input_size(recipe), recipe["net_arch"], outputs=output_size(recipe))
     actor.load_state_dict(data["actor"])
     controller = TorchController(actor, recipe, name or path.stem)
     controller.meta["training"] = json.loads(data.get("meta", "{}"))

@@ -244,7 +244,7 @@ class ValidationCallback(BaseCallback):
         return self.runlog.curve
 
     @property
-    def best(self) -> tuple[int, float] | None:
+    def best(self) -> tuple[float, ...] | None:
         return self.runlog.best
 
     def _on_step(self) -> bool:

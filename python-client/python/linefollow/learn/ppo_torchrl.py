@@ -52,9 +52,8 @@ with optional_dependency("train", "linefollow.learn.ppo_torchrl"):
     from torchrl.objectives import ClipPPOLoss
     from torchrl.objectives.value import GAE
 
-from ..evaluation import from_callable
 from . import nets, runs
-from .agent import AgentState
+from .agent import STATE_FIELDS, AgentState, StateAgent, agent_contender, make_agent
 from .reward import peaked_reward
 from .tracks import (
     VALIDATION_TRACKS,
@@ -68,11 +67,14 @@ def make_env(recipe: PPOTorchRLRecipe) -> Any:
 
     env = dict(recipe.env)
     env["reward"] = dict(env.get("reward", {}), lateral_weight=0.0)  # the progress term alone
+    keys: tuple[str, ...] = ("lateral_error",)
+    if recipe.features == "state":  # the state agent reads its observation from the record
+        keys = tuple(dict.fromkeys((*keys, *STATE_FIELDS)))
     # env i runs train_tracks[i % len], "random" entries a new track at every reset
     return LineFollowEnv(
         num_envs=recipe.num_envs,
         track=list(recipe.train_tracks),
-        info_keys=("lateral_error",),
+        info_keys=keys,
         **env,
     )
 
@@ -80,7 +82,8 @@ def make_env(recipe: PPOTorchRLRecipe) -> Any:
 def make_modules(recipe: PPOTorchRLRecipe, device: torch.device) -> tuple[Any, Any, nets.Actor]:
     """TorchRL's actor (a Gaussian over the target action) and critic over ``"observation"``."""
     d = nets.input_size(recipe.as_dict())
-    net = nets.Actor(d, recipe.net_arch, recipe.log_std_init).to(device)
+    outputs = nets.output_size(recipe.as_dict())
+    net = nets.Actor(d, recipe.net_arch, recipe.log_std_init, outputs).to(device)
     actor = ProbabilisticActor(
         TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
         in_keys=["loc", "scale"],
@@ -101,14 +104,18 @@ class Rollouts:
     def __init__(self, recipe: PPOTorchRLRecipe, env: Any, device: torch.device) -> None:
         self.recipe, self.env, self.device = recipe, env, device
         n, t = recipe.num_envs, recipe.rollout
-        self.agent = AgentState.from_recipe(n, recipe.as_dict())
-        d = self.agent.frames.shape[0]
+        self.agent = make_agent(n, recipe.as_dict())
+        d = self.agent.frames.shape[0] if isinstance(self.agent, AgentState) else StateAgent.SIZE
+        #: the record fields the agent reads (the state agent's), else none
+        self.fields = STATE_FIELDS if isinstance(self.agent, StateAgent) else ()
         env.set_seed(recipe.seed)
         root = env.reset()
-        self.obs = self.agent.observe(root["pixels"].numpy(), np.ones(n, dtype=bool))
+        self.obs = self.agent.observe(
+            root["pixels"].numpy(), np.ones(n, dtype=bool), self._info(root)
+        )
         self.observation = torch.zeros(n, t, d)
         self.next_observation = torch.zeros(n, t, d)
-        self.action = torch.zeros(n, t, 1)
+        self.action = torch.zeros(n, t, nets.output_size(recipe.as_dict()))
         self.log_prob = torch.zeros(n, t)
         self.reward = torch.zeros(n, t, 1)
         self.done = torch.zeros(n, t, 1, dtype=torch.bool)
@@ -118,12 +125,17 @@ class Rollouts:
             k: getattr(self, k).numpy()
             for k in ("observation", "next_observation", "action", "log_prob", "reward")
         }
-        self._step_td = TensorDict({"action": torch.zeros(n, 1)}, batch_size=[n])
+        controls = 2 if recipe.env.get("control_speed") else 1
+        self._step_td = TensorDict({"action": torch.zeros(n, controls)}, batch_size=[n])
         self.episode_return = np.zeros(n)
         #: returns of the episodes finished since the last validation
         self.finished: list[float] = []
         #: seconds spent in the env's step (the server and the adapter)
         self.env_s = 0.0
+
+    def _info(self, td: Any) -> dict[str, np.ndarray] | None:
+        """The record fields the agent reads, from a step's or a reset's TensorDict."""
+        return {k: td[k].numpy() for k in self.fields} if self.fields else None
 
     def collect(self, net: nets.Actor) -> TensorDict:
         """``rollout`` steps of every env, the actions sampled from ``net``'s Gaussian (the
@@ -182,7 +194,7 @@ class Rollouts:
             nxt["reward"].numpy()[:, 0], nxt["lateral_error"].numpy()[:, 0], r.reward_peak_m
         )
         # the next observation: the step's frame pushed in (an ended episode's last frame)
-        next_obs = self.agent.observe(nxt["pixels"].numpy())
+        next_obs = self.agent.observe(nxt["pixels"].numpy(), None, self._info(nxt))
         a["next_observation"][:, t] = next_obs
         a["reward"][:, t, 0] = reward * r.reward_scale
         self.done[:, t] = done_t
@@ -193,7 +205,7 @@ class Rollouts:
             self.finished += list(self.episode_return[done])
             self.episode_return[done] = 0.0
             # the new episodes' first frames (the server reset them inside the step)
-            next_obs = self.agent.restart(root["pixels"].numpy(), done)
+            next_obs = self.agent.restart(root["pixels"].numpy(), done, self._info(root))
         self.obs = next_obs
 
 
@@ -239,7 +251,10 @@ def compute_cost(
     batch = TensorDict(
         {
             "observation": torch.randn(recipe.minibatch, d, device=device),
-            "action": torch.randn(recipe.minibatch, 1, device=device) * 0.1,
+            "action": torch.randn(
+                recipe.minibatch, nets.output_size(recipe.as_dict()), device=device
+            )
+            * 0.1,
             "action_log_prob": torch.zeros(recipe.minibatch, device=device),
             "advantage": torch.randn(recipe.minibatch, 1, device=device),
             "value_target": torch.randn(recipe.minibatch, 1, device=device),
@@ -301,7 +316,12 @@ class Trainer:
         self.opt = torch.optim.Adam(self.loss.parameters(), lr=recipe.learning_rate)
         e = recipe.env
         self.suite = validation_suite(
-            recipe.eval_seeds, ("clean",), e["width"], e["height"], recipe.eval_duration_s
+            recipe.eval_seeds,
+            ("clean",),
+            e["width"],
+            e["height"],
+            recipe.eval_duration_s,
+            race=recipe.features == "state",
         )
         self.env_steps = 0
         self.update_s = 0.0
@@ -363,14 +383,13 @@ class Trainer:
                 self.opt.step()
 
     def controller(self) -> nets.TorchController:
-        actor = nets.Actor(nets.input_size(self.recipe.as_dict()), self.recipe.net_arch)
+        r = self.recipe.as_dict()
+        actor = nets.Actor(nets.input_size(r), r["net_arch"], outputs=nets.output_size(r))
         actor.load_state_dict({k: v.cpu() for k, v in self.net.state_dict().items()})
         return nets.TorchController(actor, self.recipe.as_dict())
 
     def validate(self, wall_s: float, rollouts: Rollouts) -> None:
-        figs: dict[str, Any] = dict(
-            runs.figures(from_callable(self.controller(), "agent"), self.suite)
-        )
+        figs: dict[str, Any] = dict(runs.figures(agent_contender(self.controller()), self.suite))
         returns = rollouts.finished[-200:]
         rollouts.finished = []
         figs.update(

@@ -19,6 +19,8 @@ from collections.abc import Sequence
 from dataclasses import InitVar, asdict, dataclass, field
 from typing import Any, ClassVar
 
+from ..evaluation.contenders import RACE_PAPER_LATERAL_ACCEL
+from ..evaluation.suite import RACE_MAX_OMEGA, RACE_SUITE, RACE_WHEEL_LIMITS
 from .agent import AgentSettings
 from .tracks import SB3_TRAIN_TRACKS, TRAIN_TRACKS, TRAINING_ENV
 
@@ -118,13 +120,34 @@ class PPOTorchRLRecipe(AgentSettings, RunSettings):
     #: passes: a second thread, left spinning after each pass, takes a core from the server
     rollout_threads: int = 1
     device: str = "cpu"
+    #: the state agent's corrections of the full system (``features="state"``,
+    #: :class:`~linefollow.learn.agent.StateAgent`): ω by up to this many rad/s, V by up to this
+    #: share of the law's
+    omega_residual: float = 1.0
+    speed_residual: float = 0.3
 
     def __post_init__(self) -> None:
         self.check(
             integers=("rollout", "epochs", "minibatch", "rollout_threads"),
-            positive=("reward_scale", "reward_peak_m"),
+            positive=("reward_scale", "reward_peak_m", "omega_residual", "speed_residual"),
             widths=("net_arch",),
         )
+        state = self.features == "state"
+        if self.features not in ("rows", "state") or (self.action == "residual") != state:
+            raise ValueError(
+                "PPOTorchRLRecipe.features must be 'rows' (with action 'target' or 'rate') or"
+                f" 'state' (with action 'residual'), got {self.features!r} and {self.action!r}"
+            )
+        if state and not (
+            self.env.get("reference_law") == "paper"
+            and self.env.get("reference_perception") == "exact"
+            and self.env.get("control_speed")
+        ):
+            raise ValueError(
+                "PPOTorchRLRecipe.env must run the full system with exact perception"
+                " (reference_law 'paper', reference_perception 'exact') and control_speed for"
+                " features 'state': the agent corrects the law's ω and V"
+            )
         if not (0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
             raise ValueError(
                 f"PPOTorchRLRecipe.gamma must be in (0, 1] and gae_lambda in [0, 1], got "
@@ -142,7 +165,7 @@ PIXEL_MIN_ROWS = 8
 #: The settings of ``models/pixel_agent.pt``'s 45-minute recipe where they differ from
 #: :class:`DAggerRecipe`'s defaults (its run: ``python -m linefollow.learn.pixel --seed 2
 #: --max-wall-s 2700 --batch 128 --eval-every 250000 --eval-seeds 2 --eval-conditions clean
-#: distractors --weight-average 0``).
+#: distractors --weight-average 0``, before ``later_wins_ties``).
 SHIPPED_PIXEL_AGENT: dict[str, Any] = dict(
     seed=2,
     max_wall_s=2700.0,
@@ -151,6 +174,7 @@ SHIPPED_PIXEL_AGENT: dict[str, Any] = dict(
     eval_seeds=2,
     eval_conditions=("clean", "distractors"),
     weight_average=0.0,
+    later_wins_ties=False,
 )
 
 
@@ -195,6 +219,10 @@ class DAggerRecipe(AgentSettings, RunSettings):
     #: the validation's conditions (the best model has the fewest lost over them, then the lowest
     #: mean |e|)
     eval_conditions: tuple[str, ...] = ("clean", "distractors", "full")
+    #: a validation point with as few lost as the best is the new best (the averaged weights of
+    #: later points have seen more; :class:`~linefollow.learn.runs.Run`); False: the lower mean
+    #: |e| wins a tie, as in the shipped agent's recipe
+    later_wins_ties: bool = True
     torch_threads: int = 1
     server_threads: int = 1
     #: the convolutions' output channels (:class:`~linefollow.learn.nets.PixelNet`): their
@@ -352,3 +380,38 @@ class CEMRecipe:
     lateral_std_m: float = 0.02
     heading_std_rad: float = 0.1
     seed: int = 0
+
+
+#: The race teacher's training env (:class:`RaceTeacherRecipe`): the race's wheels, ceiling and ω
+#: range (:data:`~linefollow.evaluation.suite.RACE_SUITE`), the full system with exact perception
+#: at the race's bound a as the reference law, and small frames (the teacher reads no pixels).
+RACE_TEACHER_ENV: dict[str, Any] = dict(
+    TRAINING_ENV,
+    width=40,
+    height=30,
+    v0=RACE_SUITE.v0,
+    max_speed=RACE_SUITE.v0,
+    max_omega=RACE_MAX_OMEGA,
+    wheel_limits=dict(RACE_WHEEL_LIMITS),
+    control_speed=True,
+    reference_law="paper",
+    reference_perception="exact",
+    reference_lateral_accel=RACE_PAPER_LATERAL_ACCEL,
+)
+
+
+@dataclass
+class RaceTeacherRecipe(PPOTorchRLRecipe):
+    """The race's privileged teacher (``python -m linefollow.learn.teacher``): PPO on the exact
+    state (:class:`~linefollow.learn.agent.StateAgent`), correcting the full system's ω and V in
+    the race's settings; validated on the race's settings too."""
+
+    max_wall_s: float = 300.0
+    timesteps: int = 5_000_000
+    features: str = "state"
+    action: str = "residual"
+    max_omega: float = RACE_MAX_OMEGA
+    net_arch: tuple[int, ...] = (64, 64)
+    log_std_init: float = -1.0
+    eval_every: int = 500_000
+    env: dict[str, Any] = field(default_factory=lambda: dict(RACE_TEACHER_ENV))

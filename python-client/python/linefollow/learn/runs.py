@@ -29,13 +29,17 @@ from .watch import DEFAULT_LOGGER, LOGGERS
 
 
 def summarize(rows: list[dict[str, Any]]) -> dict[str, float]:
-    """Mean |e| (mm), episodes lost, effort (rad/s per step) over benchmark rows."""
-    return {
+    """Mean |e| (mm), episodes lost, effort (rad/s per step) over benchmark rows; a race's rows
+    (which carry it) add the mean progress rate (m/s)."""
+    out = {
         "mean_abs_error_mm": 1000.0 * float(np.mean([r["mean_abs_error_m"] for r in rows])),
         "lost": int(sum(r["lost_at_s"] is not None for r in rows)),
         "episodes": len(rows),
         "effort": float(np.mean([r["effort"] for r in rows])),
     }
+    if rows and "progress_rate_m_s" in rows[0]:
+        out["progress_rate_m_s"] = float(np.mean([r["progress_rate_m_s"] for r in rows]))
+    return out
 
 
 def figures(contender: Any, suite: Any) -> dict[str, float]:
@@ -46,25 +50,47 @@ def figures(contender: Any, suite: Any) -> dict[str, float]:
 
 
 def law_figures(suite: Any) -> dict[str, dict[str, float]]:
-    """k·Z's and section 6's figures on ``suite`` (the learning curves' reference lines)."""
-    from ..evaluation import kz, run_suite, section6
+    """k·Z's and section 6's figures on ``suite`` (the learning curves' reference lines); on a
+    race, section 6 at its race speed and the full system at its race bound."""
+    from ..evaluation import NAMED, run_suite
 
-    res = run_suite([kz(), section6()], suite, progress=False, keep_traces=False)
-    return {
-        name: summarize([r for r in res.rows if r["policy"] == name]) for name in ("kz", "section6")
-    }
+    names = ("section6-race", "paper-race") if suite.is_race() else ("kz", "section6")
+    res = run_suite([NAMED[n]() for n in names], suite, progress=False, keep_traces=False)
+    return {name: summarize([r for r in res.rows if r["policy"] == name]) for name in names}
+
+
+def as_contender(controller: Any) -> Any:
+    """A law's name as it is, a saved agent (:class:`~linefollow.learn.agent.RecipeController`)
+    as :func:`~linefollow.learn.agent.agent_contender` (its controls and the reference law it
+    reads), any other callable by :func:`~linefollow.evaluation.from_callable`."""
+    from ..evaluation import from_callable
+    from .agent import RecipeController, agent_contender
+
+    if isinstance(controller, str):
+        return controller
+    if isinstance(controller, RecipeController):
+        return agent_contender(controller, "agent")
+    return from_callable(controller, "agent")
 
 
 def figures_by_condition(controller: Any, suite: Any) -> dict[str, dict[str, float]]:
     """:func:`summarize` of a controller (a callable or a law's name) on ``suite``, per
     condition."""
-    from ..evaluation import from_callable, run_suite
+    from ..evaluation import run_suite
 
-    contender = controller if isinstance(controller, str) else from_callable(controller, "agent")
-    rows = run_suite([contender], suite, progress=False, keep_traces=False).rows
+    rows = run_suite([as_contender(controller)], suite, progress=False, keep_traces=False).rows
     return {
         c.name: summarize([r for r in rows if r["condition"] == c.name]) for c in suite.conditions
     }
+
+
+def point_key(figs: dict[str, Any]) -> tuple[float, ...]:
+    """What ranks validation points, smallest best: (lost, mean |e| in mm); a race's points
+    (which carry the progress rate) rank by (lost, − the progress rate to 0.01 m/s, mean |e|),
+    the faster first: a racer that slows down always has less error."""
+    if "progress_rate_m_s" in figs:
+        return (figs["lost"], -round(figs["progress_rate_m_s"], 2), figs["mean_abs_error_mm"])
+    return (figs["lost"], figs["mean_abs_error_mm"])
 
 
 class Run:
@@ -73,7 +99,10 @@ class Run:
     curve and the best point so far; ``logger`` (one of :data:`~linefollow.learn.watch.LOGGERS`,
     default ``"none"``) also writes the curve under ``out``, and ``capture_video`` makes
     :meth:`best_video` write ``out/videos/``. A missing package for either is an error here,
-    before any training."""
+    before any training. With ``later_wins_ties`` a point as few ``lost`` as the best is the new
+    best whatever its mean |e| (a learner whose later weights have seen more, as DAgger's
+    averaged ones: the validation's mean |e| differs between such points by less than its
+    noise, and the earlier point was once kept over later ones that lost more under ``full``)."""
 
     def __init__(
         self,
@@ -82,6 +111,7 @@ class Run:
         started: float | None = None,
         logger: str = "none",
         capture_video: bool = False,
+        later_wins_ties: bool = False,
     ) -> None:
         from . import watch
 
@@ -93,10 +123,11 @@ class Run:
         self.log = log or sys.stdout
         self.started = time.perf_counter() if started is None else started
         self.curve: list[dict[str, Any]] = []
-        #: (lost, mean |e| in mm) of the best point so far
-        self.best: tuple[int, float] | None = None
+        #: :func:`point_key` of the best point so far
+        self.best: tuple[float, ...] | None = None
         self.logger = watch.CurveLogger(logger, self.out)
         self.capture_video = capture_video
+        self.later_wins_ties = later_wins_ties
         if self.logger.where is not None:
             self.say(f"logging the curve to {self.logger.where} ({logger})")
 
@@ -107,10 +138,15 @@ class Run:
     def point(self, figs: dict[str, Any], line: str | None = None) -> bool:
         """Records one validation point: appends ``figs`` to the curve, rewrites ``curve.json``,
         logs ``line`` (default: the point and the best as JSON) and returns whether it is the
-        new best (fewest ``lost``, then the lowest ``mean_abs_error_mm``)."""
+        new best (the smallest :func:`point_key`: fewest ``lost``, then the lowest
+        ``mean_abs_error_mm``; with ``later_wins_ties`` the later point on equal ``lost``)."""
         self.curve.append(figs)
-        key = (figs["lost"], figs["mean_abs_error_mm"])
-        is_best = self.best is None or key < self.best
+        key = point_key(figs)
+        is_best = (
+            self.best is None
+            or key < self.best
+            or (self.later_wins_ties and key[0] == self.best[0])
+        )
         if is_best:
             self.best = key
         (self.out / "curve.json").write_text(json.dumps(self.curve, indent=1))

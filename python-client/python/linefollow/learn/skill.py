@@ -18,6 +18,11 @@ a checkpoint's tests stop at the first it fails (``full`` is the one early check
 got there), section 6 and the paper's full system on
 :data:`~linefollow.learn.tracks.HELD_OUT_TRACKS`, clean and under distractors (8 seeds each).
 
+A race teacher's run (``linefollow.learn.teacher``) is measured on the race instead: its time to
+skill is that of the first checkpoint that loses none of the race's 128 episodes at a progress
+rate and a mean |e| at least as good as the full system's at its race bound
+(:data:`RACE_REFERENCE`).
+
 It prints a table and writes ``skill.json`` beside the first run.
 """
 
@@ -31,9 +36,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..evaluation import DEFAULT_SUITE, from_callable, section6
+from ..evaluation import DEFAULT_SUITE, NAMED, section6
+from ..evaluation.suite import RACE_SUITE
 from . import nets
-from .runs import figures, figures_by_condition
+from .runs import as_contender, figures, figures_by_condition
 from .tracks import HELD_OUT_TRACKS
 
 #: the conditions a pixel agent must also hold, and the share of their episodes it may lose, in
@@ -154,13 +160,29 @@ def time_to_skill(
                 if not ok:
                     break
         if ok:
-            f.update(figures(from_callable(ctl, "agent"), suite))
+            f.update(figures(as_contender(ctl), suite))
             ok = f["lost"] == 0 and f["mean_abs_error_mm"] <= reference["mean_abs_error_mm"]
+            if "progress_rate_m_s" in reference:  # a race: and as fast
+                ok = ok and f["progress_rate_m_s"] >= reference["progress_rate_m_s"]
         tried.append(f)
         print(json.dumps(f), file=log, flush=True)
         if ok:
             return {"run": str(run), "time_to_skill_s": f["wall_s"], "at": f, "tried": tried}
     return {"run": str(run), "time_to_skill_s": None, "at": None, "tried": tried}
+
+
+#: what a race run must match (:func:`is_race_run`): the full system at its race bound, reading
+#: the camera as a learned racer must
+RACE_REFERENCE = "paper-race"
+
+
+def is_race_run(run: Path) -> bool:
+    """Whether a run's agent races (the race teacher's state agent): its time to skill is then
+    taken on the race, against :data:`RACE_REFERENCE`."""
+    best = run / "best.pt"
+    if not best.is_file():
+        best = next(iter(sorted((run / "checkpoints").glob("best-*.pt"))), best)
+    return bool(nets.load(best, "agent").recipe.get("features") == "state")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -169,10 +191,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--held-out", action="store_true", help="also the held-out tracks")
     a = p.parse_args(argv)
     log = sys.stdout
-    ref = figures(section6(), clean_suite())
-    print(f"section 6 on the clean suite: {json.dumps(ref)}", file=log, flush=True)
-    results = [time_to_skill(run, ref, log) for run in a.runs]
-    out: dict[str, Any] = {"section6_clean": ref, "runs": results}
+    if is_race_run(a.runs[0]):
+        ref = figures(NAMED[RACE_REFERENCE](), RACE_SUITE)
+        print(f"{RACE_REFERENCE} on the race: {json.dumps(ref)}", file=log, flush=True)
+        results = [time_to_skill(run, ref, log, RACE_SUITE) for run in a.runs]
+        out: dict[str, Any] = {"race_reference": {RACE_REFERENCE: ref}, "runs": results}
+    else:
+        ref = figures(section6(), clean_suite())
+        print(f"section 6 on the clean suite: {json.dumps(ref)}", file=log, flush=True)
+        results = [time_to_skill(run, ref, log) for run in a.runs]
+        out = {"section6_clean": ref, "runs": results}
     # a run that never got there counts as slower than every run that did
     times = [math.inf if r["time_to_skill_s"] is None else r["time_to_skill_s"] for r in results]
     median, worst = statistics.median(times), max(times)
@@ -193,7 +221,8 @@ def main(argv: list[str] | None = None) -> int:
             file=log,
         )
     blank = " |" * len(PIXEL_LOST_SHARE)
-    print(f"| section 6 | | {ref['mean_abs_error_mm']:.2f} | {ref['lost']} |{blank}", file=log)
+    label = RACE_REFERENCE if "race_reference" in out else "section 6"
+    print(f"| {label} | | {ref['mean_abs_error_mm']:.2f} | {ref['lost']} |{blank}", file=log)
 
     def said(t: float | None) -> str:
         return "not reached" if t is None else f"{t:.0f} s"

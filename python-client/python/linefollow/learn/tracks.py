@@ -104,17 +104,25 @@ def conditions_named(names: Sequence[str]) -> tuple[Any, ...]:
 
 
 def validation_suite(
-    seeds: int, conditions: Sequence[str], width: int, height: int, duration_s: float
+    seeds: int,
+    conditions: Sequence[str],
+    width: int,
+    height: int,
+    duration_s: float,
+    race: bool = False,
 ) -> Any:
     """:data:`VALIDATION_TRACKS` as a benchmark suite at the training resolution: ``seeds``
-    seeds under the named conditions, episodes of ``duration_s``."""
+    seeds under the named conditions, episodes of ``duration_s``; with ``race`` in the race's
+    settings (its wheels, speed ceiling and ω range)."""
     from dataclasses import replace
 
     from ..evaluation import DEFAULT_SUITE
+    from ..evaluation.suite import RACE_SUITE
 
+    base = RACE_SUITE if race else DEFAULT_SUITE
     return replace(
-        DEFAULT_SUITE,
-        version=f"{DEFAULT_SUITE.version}+validation",
+        base,
+        version=f"{base.version}+validation",
         tracks=tuple(DEFAULT_SUITE.subset(tracks=VALIDATION_TRACKS).tracks),
         seeds=tuple(range(seeds)),
         conditions=conditions_named(conditions),

@@ -1,0 +1,71 @@
+"""The race teacher's agent (numpy only): its observation of the exact state and its correction
+of the full system's command, and the recipe that pairs them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from linefollow.learn.agent import (
+    STATE_FIELDS,
+    StateAgent,
+    contender_options,
+    make_agent,
+)
+from linefollow.learn.recipes import PPOTorchRLRecipe, RaceTeacherRecipe
+
+
+def _records(n: int, **fields: float) -> dict[str, np.ndarray]:
+    base = dict(
+        lateral_error=0.01,
+        z_exact=0.02,
+        curvature=2.5,
+        v=1.0,
+        omega=4.0,
+        reference_omega=5.0,
+        reference_v=1.5,
+    )
+    base.update(fields)
+    return {k: np.full((n, 1), base[k]) for k in STATE_FIELDS}
+
+
+def test_the_state_is_scaled_and_a_missing_z_reads_zero_with_its_flag_off():
+    agent = StateAgent(2, max_omega=8.0, v0=2.0, max_speed=2.0)
+    rec = _records(2)
+    rec["z_exact"][1] = np.nan  # the horizon misses the line: the record holds NaN
+    obs = agent.observe(info=rec)
+    np.testing.assert_allclose(obs[0], [0.2, 0.4, 1.0, 1.0, 0.5, 0.5, 0.625, 0.75], rtol=1e-6)
+    assert obs[1, 1] == 0.0 and obs[1, 2] == 0.0
+    assert obs.dtype == np.float32 and np.isfinite(obs).all()
+
+
+def test_a_zero_action_replays_the_law_and_the_speed_never_exceeds_the_ceiling():
+    agent = StateAgent(3, max_omega=8.0, v0=2.0, max_speed=4.0, speed_residual=0.5)
+    agent.observe(info=_records(3, reference_v=1.8))
+    a = agent.act(np.array([[0.0, 0.0], [1.0, 1.0], [-1.0, -1.0]]))
+    # ω = 5 ± 1 rad/s of the 8 rad/s range; V = 1.8 m/s, min(2.7, v0) = 2.0, 0.9 of max_speed 4
+    np.testing.assert_allclose(a[:, 0], [5 / 8, 6 / 8, 4 / 8], rtol=1e-6)
+    np.testing.assert_allclose(a[:, 1], [2 * 1.8 / 4 - 1, 2 * 2.0 / 4 - 1, 2 * 0.9 / 4 - 1])
+
+
+def test_a_restart_refreshes_only_the_envs_whose_episode_began():
+    agent = StateAgent(2, max_omega=8.0, v0=2.0, max_speed=2.0)
+    agent.observe(info=_records(2))
+    obs = agent.restart(None, np.array([False, True]), _records(2, lateral_error=-0.05))
+    assert obs[0, 0] == pytest.approx(0.2) and obs[1, 0] == pytest.approx(-1.0)
+
+
+def test_the_race_teacher_recipe_pairs_the_state_with_the_residual_and_the_full_system():
+    recipe = RaceTeacherRecipe()
+    assert recipe.env["reference_law"] == "paper" and recipe.env["control_speed"]
+    agent = make_agent(4, recipe.as_dict())
+    assert isinstance(agent, StateAgent) and agent.v0 == 2.0 and agent.max_omega == 8.0
+    # the suite's own ceiling, not the recipe's, bounds V where the agent runs
+    assert make_agent(1, recipe.as_dict(), v0=0.2, max_speed=0.4).v0 == 0.2
+    options = contender_options(recipe.as_dict())
+    assert options["reference_law"] == "paper" and "max_speed" not in options
+    with pytest.raises(ValueError, match="features must be 'rows'.*'state'"):
+        PPOTorchRLRecipe(features="state")
+    with pytest.raises(ValueError, match="reference_law 'paper'"):
+        RaceTeacherRecipe(env={"width": 40, "height": 30})
+    with pytest.raises(ValueError, match="speed_residual"):
+        RaceTeacherRecipe(speed_residual=0.0)
