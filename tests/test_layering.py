@@ -46,7 +46,7 @@ def imported_modules(root: Path, path: Path) -> set[str]:
 #: the learners: each is its algorithm plus calls into the shared modules
 LEARNERS = ("cem", "ppo_sb3", "ppo_torchrl", "dagger")
 #: what uses the learners (learn's top)
-LEARNER_TOOLS = ("commands", "skill", "teacher")
+LEARNER_TOOLS = ("commands", "skill", "teacher", "driver")
 #: what the learners share
 SHARED = ("agent", "tracks", "runs", "watch", "reward", "nets", "recipes", "linear")
 SHIMS = {name.rsplit(".", 1)[1] for name in MOVED if name.startswith("linefollow.learn.")}

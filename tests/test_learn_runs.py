@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 
+import pytest
 from linefollow.learn.runs import Run
 
 
@@ -30,9 +31,10 @@ def test_with_later_wins_ties_a_point_as_few_lost_as_the_best_replaces_it(tmp_pa
     assert run.best == (1, 7.4)
 
 
-def test_a_race_point_ranks_the_faster_first_then_the_lower_error(tmp_path):
+def test_a_race_point_ranks_by_its_progress_rate_less_its_error_share(tmp_path):
     run = Run(tmp_path, log=io.StringIO())
-    race = [(0, 1.90, 3.0), (0, 1.95, 3.5), (0, 1.951, 3.2), (1, 1.99, 2.0), (0, 1.80, 1.0)]
+    # scores 1.9·0.94 = 1.786, 1.95·0.93 = 1.8135, 1.92·0.95 = 1.824, then a loss, then a crawl
+    race = [(0, 1.90, 3.0), (0, 1.95, 3.5), (0, 1.92, 2.5), (1, 1.99, 2.0), (0, 1.00, 0.5)]
     kept = [
         run.point(
             {"lost": lost, "progress_rate_m_s": rate, "mean_abs_error_mm": err, "env_steps": i},
@@ -40,6 +42,5 @@ def test_a_race_point_ranks_the_faster_first_then_the_lower_error(tmp_path):
         )
         for i, (lost, rate, err) in enumerate(race)
     ]
-    # 1.951 m/s ties 1.95 to 0.01 m/s and has less error; a loss or a slower point never wins
     assert kept == [True, True, True, False, False]
-    assert run.best == (0, -1.95, 3.2)
+    assert run.best == pytest.approx((0, -1.92 * 0.95))

@@ -382,7 +382,12 @@ class RecipeController:
         """This controller for the open vector env ``envs`` (a benchmark binder): a state agent
         reads the env's speed ceiling ``v0`` and its action's ``max_speed``."""
         base = getattr(envs, "unwrapped", envs)
-        self._env = {"v0": float(base.config["v0"]), "max_speed": float(base._actions.max_speed)}
+        acts = base._actions
+        self._env = {
+            "v0": float(base.config["v0"]),
+            "max_speed": float(acts.max_speed),
+            "max_omega": float(acts.max_omega),
+        }
         self._agent = None
         return self
 
@@ -393,6 +398,9 @@ class RecipeController:
             self._agent = make_agent(n, r, **self._env)
         if isinstance(self._agent, StateAgent):
             o = self._agent.observe(info=info)
+        elif isinstance(self._agent, DriverAgent):
+            h, w = r["env"]["height"], r["env"]["width"]
+            o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
         else:
             h, w = r["env"]["height"], r["env"]["width"]
             o = self._agent.observe(downsample(np.asarray(obs), w, h), episode_starts(info))
@@ -412,6 +420,8 @@ def contender_options(recipe: dict[str, Any]) -> dict[str, Any]:
     env = recipe.get("env", {})
     if recipe.get("features") == "state":
         keys: tuple[str, ...] = (*CONTROL_KEYS[:2], *REFERENCE_KEYS)
+    elif recipe.get("action") == "drive":  # V's share of the suite's ceiling: its own range
+        keys = CONTROL_KEYS[:2]
     else:
         keys = CONTROL_KEYS
     return {k: env[k] for k in keys if k in env}
@@ -429,10 +439,13 @@ def agent_contender(controller: RecipeController, name: str | None = None) -> An
 
 
 def make_agent(num_envs: int, recipe: dict[str, Any], **env: float) -> Any:
-    """The agent of a recipe: :class:`StateAgent` for ``features="state"`` (``env``: its
-    ``v0`` and ``max_speed``), :class:`AgentState` otherwise."""
+    """The agent of a recipe: :class:`StateAgent` for ``features="state"``, :class:`DriverAgent`
+    for ``action="drive"`` (``env``: the env's ``v0``, ``max_speed`` and ``max_omega``),
+    :class:`AgentState` otherwise."""
     if recipe.get("features") == "state":
         return StateAgent.from_recipe(num_envs, recipe, **env)
+    if recipe.get("action") == "drive":
+        return DriverAgent.from_recipe(num_envs, recipe, **env)
     return AgentState.from_recipe(num_envs, recipe)
 
 
@@ -500,12 +513,19 @@ class StateAgent:
         max_speed: float,
         omega_residual: float = 1.0,
         speed_residual: float = 0.3,
+        env_max_omega: float | None = None,
     ) -> None:
-        for name, value in (("max_omega", max_omega), ("v0", v0), ("max_speed", max_speed)):
+        env_max_omega = max_omega if env_max_omega is None else env_max_omega
+        for name, value in (
+            *(("max_omega", max_omega), ("v0", v0), ("max_speed", max_speed)),
+            ("env_max_omega", env_max_omega),
+        ):
             if not (value > 0 and np.isfinite(value)):
                 raise ValueError(f"StateAgent: {name} must be a finite number > 0, got {value!r}")
         self.num_envs = num_envs
         self.max_omega, self.v0, self.max_speed = float(max_omega), float(v0), float(max_speed)
+        #: the env's ω range, which its actions are scaled to (the observation keeps max_omega)
+        self.env_max_omega = float(env_max_omega)
         self.omega_residual, self.speed_residual = float(omega_residual), float(speed_residual)
         self.obs = np.zeros((num_envs, self.SIZE), dtype=np.float32)
         #: the law's command on each env's current record (rad/s, m/s)
@@ -518,8 +538,8 @@ class StateAgent:
 
     @classmethod
     def from_recipe(cls, num_envs: int, recipe: dict[str, Any], **env: float) -> StateAgent:
-        """The agent of a saved recipe; ``env`` (``v0``, ``max_speed``) overrides the recipe env's
-        (the env it runs in: a suite sets its own ceiling)."""
+        """The agent of a saved recipe; ``env`` (``v0``, ``max_speed``, ``max_omega``) overrides
+        the recipe env's (the env it runs in: a suite sets its own ceiling and ω range)."""
         e = recipe["env"]
         v0 = env.get("v0", e.get("v0", 0.2))
         return cls(
@@ -529,6 +549,7 @@ class StateAgent:
             env.get("max_speed", e.get("max_speed", 2.0 * v0)),
             recipe.get("omega_residual", 1.0),
             recipe.get("speed_residual", 0.3),
+            env.get("max_omega", e.get("max_omega", recipe["max_omega"])),
         )
 
     def _fill(self, info: Any, rows: np.ndarray | slice) -> None:
@@ -537,7 +558,9 @@ class StateAgent:
 
         z = field("z_exact")
         valid = np.isfinite(z)
-        if "z_exact_valid" in info:  # gymnasium's infos: Z is 0 where it does not exist
+        dtype = getattr(info, "dtype", None)  # a step's records (a structured array) or a dict
+        keys = dtype.names if dtype is not None else info.keys()
+        if "z_exact_valid" in keys:  # gymnasium's infos: Z is 0 where it does not exist
             valid &= np.asarray(info["z_exact_valid"]).reshape(self.num_envs)[rows]
         ref_w = np.nan_to_num(field("reference_omega"))
         ref_v = np.nan_to_num(field("reference_v"))
@@ -578,6 +601,90 @@ class StateAgent:
         omega = self.ref_omega + t[:, 0] * self.omega_residual
         v = np.clip(self.ref_v * (1.0 + t[:, 1] * self.speed_residual), 0.0, self.v0)
         out = np.empty((self.num_envs, 2), dtype=np.float32)
-        out[:, 0] = np.clip(omega / self.max_omega, -1.0, 1.0)
+        out[:, 0] = np.clip(omega / self.env_max_omega, -1.0, 1.0)
         out[:, 1] = np.clip(2.0 * v / self.max_speed - 1.0, -1.0, 1.0)
+        return out
+
+
+#: The driver's sharpest curvature command (1/m): a 0.2 m radius, twice the tightest track's
+#: curvature, so the corrections on top of a bend fit.
+DRIVE_MAX_CURVATURE = 5.0
+#: The speed (m/s) under which a teacher's ω is not turned into a curvature (a robot at rest).
+DRIVE_MIN_SPEED = 0.05
+
+
+class DriverAgent:
+    """The pixel driver's agent (``action="drive"``): the frame stack in (:class:`FrameStack`, as
+    the pixel agent's), a curvature and a speed out, so that one driver runs at any speed
+    ceiling.
+
+    Targets t (N, 2) in [-1, 1]: V = (t₁ + 1)/2 · ``v0`` (the env's speed ceiling: the driver may
+    slow down, never exceed it) and ω = t₀ · :data:`DRIVE_MAX_CURVATURE` · V (the path's
+    curvature, whatever the speed: the laws' gains scale with V alike), mapped to the env's
+    action range (``max_omega``, ``max_speed``): actions (N, 2), ω and V. :meth:`targets_of` turns
+    a teacher's (ω, V) into the same targets.
+    """
+
+    def __init__(
+        self,
+        num_envs: int,
+        height: int,
+        width: int,
+        stack: int,
+        max_omega: float,
+        v0: float,
+        max_speed: float,
+    ) -> None:
+        for name, value in (("max_omega", max_omega), ("v0", v0), ("max_speed", max_speed)):
+            if not (value > 0 and np.isfinite(value)):
+                raise ValueError(f"DriverAgent: {name} must be a finite number > 0, got {value!r}")
+        self.num_envs = num_envs
+        self.max_omega, self.v0, self.max_speed = float(max_omega), float(v0), float(max_speed)
+        self.frames = FrameStack(num_envs, height, width, stack, max_omega)
+        self._zero = np.zeros(num_envs)
+
+    @classmethod
+    def from_recipe(cls, num_envs: int, recipe: dict[str, Any], **env: float) -> DriverAgent:
+        """The agent of a saved recipe; ``env`` (``v0``, ``max_speed``, ``max_omega``) overrides
+        the recipe env's (the env it runs in)."""
+        e = recipe["env"]
+        v0 = env.get("v0", e.get("v0", 0.2))
+        return cls(
+            num_envs,
+            e["height"],
+            e["width"],
+            recipe["stack"],
+            env.get("max_omega", e.get("max_omega", recipe["max_omega"])),
+            v0,
+            env.get("max_speed", e.get("max_speed", 2.0 * v0)),
+        )
+
+    def observe(
+        self, frames: np.ndarray, starts: np.ndarray | None = None, info: Any = None
+    ) -> np.ndarray:
+        out = self.frames.push(frames, self._zero)
+        if starts is not None and np.any(starts):
+            out = self.restart(frames, starts)
+        return out
+
+    def restart(self, frames: np.ndarray, starts: np.ndarray, info: Any = None) -> np.ndarray:
+        return self.frames.reset(frames, self._zero, starts)
+
+    def act(self, targets: np.ndarray) -> np.ndarray:
+        """Targets (N, 2) in [-1, 1] → the env's actions (N, 2): ω and V."""
+        t = np.clip(np.asarray(targets, dtype=np.float64).reshape(self.num_envs, 2), -1.0, 1.0)
+        v = (t[:, 1] + 1.0) * 0.5 * self.v0
+        out = np.empty((self.num_envs, 2), dtype=np.float32)
+        out[:, 0] = np.clip(t[:, 0] * DRIVE_MAX_CURVATURE * v / self.max_omega, -1.0, 1.0)
+        out[:, 1] = np.clip(2.0 * v / self.max_speed - 1.0, -1.0, 1.0)
+        return out
+
+    def targets_of(self, omega: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """A teacher's ω (rad/s) and V (m/s) as this agent's targets (N, 2) float32: the curvature
+        ω/V (0 under :data:`DRIVE_MIN_SPEED`) and V's share of ``v0``."""
+        omega, v = np.asarray(omega, dtype=np.float64), np.asarray(v, dtype=np.float64)
+        k = np.where(v > DRIVE_MIN_SPEED, omega / np.maximum(v, DRIVE_MIN_SPEED), 0.0)
+        out = np.empty((len(v), 2), dtype=np.float32)
+        out[:, 0] = np.clip(k / DRIVE_MAX_CURVATURE, -1.0, 1.0)
+        out[:, 1] = np.clip(2.0 * v / self.v0 - 1.0, -1.0, 1.0)
         return out

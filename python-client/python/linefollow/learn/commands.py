@@ -3,7 +3,8 @@ are the recipe's fields); this module sits above the learners, which never impor
 
 - ``python -m linefollow.learn.train``: :func:`ppo_torchrl`;
 - ``python -m linefollow.learn.pixel``: :func:`dagger`;
-- ``python -m linefollow.learn.teacher``: :func:`race_teacher`.
+- ``python -m linefollow.learn.teacher``: :func:`race_teacher`;
+- ``python -m linefollow.learn.driver``: :func:`driver`.
 
 Each imports its learner (and torch) only when the training starts, so ``--help`` works without
 torch and a missing package ends the command with its message (exit 2), not a traceback.
@@ -81,6 +82,33 @@ def dagger(argv: list[str] | None = None) -> int:
             "beta_steps": "env-steps over which the teacher's share goes from 1 to 0",
             "weight_average": "decay per update of the average of the student's weights that is"
             " validated and saved (0: none)",
+        },
+        argv,
+        wall_may_be_0=False,
+        choices={"device": ("cpu", "cuda")},
+    )
+
+
+def driver(argv: list[str] | None = None) -> int:
+    """``python -m linefollow.learn.driver``: :func:`linefollow.learn.dagger.train` with
+    :class:`~linefollow.learn.recipes.DriverRecipe`."""
+    return runs.main(
+        "python -m linefollow.learn.driver",
+        "Train the pixel driver on raw 80×60 frames by DAgger from the race teacher, commanding"
+        " a curvature and a speed (ω and V) in the randomized worlds at the race's speeds."
+        " Writes DIR/best.pt, curve.json, curve.png and summary.json.",
+        recipes.DriverRecipe,
+        _train_of("dagger"),
+        {
+            "teacher": "the race teacher's .pt (python -m linefollow.learn.teacher)",
+            "device": None,
+            "num_envs": None,
+            "worlds": "the training worlds, one server each: full or mild",
+            "eval_every": None,
+            "eval_conditions": "the validation's conditions",
+            "eval_seeds": "the validation's seeds per track and condition",
+            "batch": "frames per update",
+            "beta_steps": "env-steps over which the teacher's share goes from 1 to 0",
         },
         argv,
         wall_may_be_0=False,

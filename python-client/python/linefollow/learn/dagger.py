@@ -59,7 +59,7 @@ with optional_dependency("train", "linefollow.learn.dagger"):
     import torch
 
 from . import nets, runs
-from .agent import AgentState
+from .agent import DriverAgent, StateAgent, make_agent
 from .runs import figures_by_condition
 from .tracks import check_track_sets, validation_suite
 
@@ -88,11 +88,12 @@ def worlds(recipe: DAggerRecipe) -> list[dict[str, Any]]:
 
 
 class Buffer:
-    """The last ``size`` observations (the frame stack, uint8) with the teacher's target."""
+    """The last ``size`` observations (the frame stack, uint8) with the teacher's targets
+    (``targets`` of them: 1, ω; the driver's 2)."""
 
-    def __init__(self, size: int, shape: tuple[int, ...]) -> None:
+    def __init__(self, size: int, shape: tuple[int, ...], targets: int = 1) -> None:
         self.obs = np.zeros((size, *shape), dtype=np.uint8)
-        self.target = np.zeros((size, 1), dtype=np.float32)
+        self.target = np.zeros((size, targets), dtype=np.float32)
         self.size, self.count, self.at = size, 0, 0
 
     def add(self, obs: np.ndarray, target: np.ndarray) -> None:
@@ -101,10 +102,11 @@ class Buffer:
             obs, target, n = obs[-self.size :], target[-self.size :], self.size
         # at most two slices (the ring wraps once): copies, where an index array gathered
         head = min(n, self.size - self.at)
+        target = np.asarray(target).reshape(n, -1)
         self.obs[self.at : self.at + head] = obs[:head]
-        self.target[self.at : self.at + head, 0] = target[:head]
+        self.target[self.at : self.at + head] = target[:head]
         self.obs[: n - head] = obs[head:]
-        self.target[: n - head, 0] = target[head:]
+        self.target[: n - head] = target[head:]
         self.at = (self.at + n) % self.size
         self.count = min(self.size, self.count + n)
 
@@ -125,7 +127,10 @@ class Fleet:
         self.rng = np.random.default_rng(recipe.seed)
         n = recipe.num_envs
         self.envs: list[Any] = []
-        self.agents: list[AgentState] = []
+        self.agents: list[Any] = []
+        #: the race teacher (a driver's run): its network and, per server, its state agent
+        self.teacher_net = None if not recipe.teacher else nets.load(recipe.teacher, "teacher")
+        self.teacher_agents: list[StateAgent] = []
         self.obs: list[np.ndarray] = []
         self.labels: list[np.ndarray] = []
         self.teacher: list[np.ndarray] = []
@@ -135,16 +140,26 @@ class Fleet:
                 autoreset_mode="same_step",
                 track=list(recipe.train_tracks),
                 threads=recipe.server_threads,
-                **TEACHER,
+                **(TEACHER if self.teacher_net is None else {}),
                 **recipe.env,
                 **world,
             )
             self.envs.append(env)
             frames, info = env.reset(seed=recipe.seed * 1000 + 100 * i)
-            agent = AgentState.from_recipe(n, recipe.as_dict())
+            agent = make_agent(n, recipe.as_dict())
             self.agents.append(agent)
+            if self.teacher_net is not None:
+                self.teacher_agents.append(
+                    StateAgent.from_recipe(
+                        n,
+                        self.teacher_net.recipe,
+                        v0=agent.v0,
+                        max_speed=agent.max_speed,
+                        max_omega=agent.max_omega,
+                    )
+                )
             self.obs.append(agent.observe(frames, np.ones(n, dtype=bool)))
-            self.labels.append(teacher_target(info, recipe.max_omega))
+            self.labels.append(self.label(i, info))
             self.teacher.append(np.ones(n, dtype=bool))
         #: seconds the loop spent sending the steps and waiting for them (the servers' time that
         #: the updates did not hide)
@@ -159,8 +174,11 @@ class Fleet:
         n = self.recipe.num_envs
         t0 = time.perf_counter()
         for k, env in enumerate(self.envs):
-            target = np.where(self.teacher[k], self.labels[k], student[k * n : (k + 1) * n, 0])
-            env.send_step(self.agents[k].act(target[:, None]))
+            # a teacher's episode acts on its labels: the law's ω, or the race teacher's curvature
+            # and speed, which the driver's agent maps back to its ω and V
+            own = self.teacher[k][:, None]
+            target = np.where(own, self.labels[k], student[k * n : (k + 1) * n])
+            env.send_step(self.agents[k].act(target))
         self.env_s += time.perf_counter() - t0
 
     def receive(self, beta: float) -> None:
@@ -172,12 +190,25 @@ class Fleet:
             self.env_s += time.perf_counter() - t0
             rec = reply.records
             self.obs[k] = self.agents[k].observe(frames, rec["step"] == 0)
-            self.labels[k] = teacher_target(rec, self.recipe.max_omega)
+            self.labels[k] = self.label(k, rec)
             done = terminated | truncated
             if done.any():
                 self.episodes += int(done.sum())
                 self.lost += int(terminated.sum())
                 self.teacher[k][done] = self.rng.random(int(done.sum())) < beta
+
+    def label(self, k: int, info: Any) -> np.ndarray:
+        """The teacher's targets (N, 1 or 2) on server ``k``'s current frames, from an info dict
+        or a step's records: the law's ω, or the race teacher's ω and V as the driver's targets
+        (:meth:`~linefollow.learn.agent.DriverAgent.targets_of`)."""
+        if self.teacher_net is None:
+            return teacher_target(info, self.recipe.max_omega)[:, None]
+        state = self.teacher_agents[k]
+        actions = state.act(self.teacher_net.targets(state.observe(info=info)))
+        omega = actions[:, 0].astype(np.float64) * state.env_max_omega
+        v = (actions[:, 1].astype(np.float64) + 1.0) * 0.5 * state.max_speed
+        driver: DriverAgent = self.agents[k]
+        return driver.targets_of(omega, v)
 
     def close(self) -> None:
         for env in self.envs:
@@ -248,7 +279,7 @@ def compute_cost(
         return torch.randint(0, 256, shape, generator=gen).to(torch.uint8).to(device)
 
     acting, batch = frames(n), frames(recipe.batch)
-    target = torch.zeros(recipe.batch, 1, device=device)
+    target = torch.zeros(recipe.batch, nets.output_size(recipe.as_dict()), device=device)
     fwd, upd = [], []
     for k in range(repeats + 1):  # the first round warms up
         _sync(device)
@@ -310,6 +341,7 @@ class Trainer:
             e["width"],
             e["height"],
             recipe.eval_duration_s,
+            race=bool(recipe.teacher),
         )
         self.env_steps = 0
         self.update_s = 0.0
@@ -348,7 +380,7 @@ class Trainer:
 
     def buffer(self, fleet: Fleet) -> Buffer:
         """The recipe's replay buffer for the fleet's observations."""
-        return Buffer(self.recipe.buffer, fleet.obs[0].shape[1:])
+        return Buffer(self.recipe.buffer, fleet.obs[0].shape[1:], fleet.labels[0].shape[1])
 
     def step(self, fleet: Fleet, buffer: Buffer, losses: list[float], elapsed: float) -> float:
         """One step of the loop at ``elapsed`` s of the run: the fleet's frames into ``buffer``,
@@ -411,12 +443,15 @@ class Trainer:
             "mean_abs_error_mm": float(np.mean([v["mean_abs_error_mm"] for v in res.values()])),
             "episodes": sum(v["episodes"] for v in res.values()),
         }
+        rates = [v["progress_rate_m_s"] for v in res.values() if "progress_rate_m_s" in v]
+        if rates:  # a race: its points rank by their progress too (runs.point_key)
+            figs["progress_rate_m_s"] = float(np.mean(rates))
         meta = {
             "env_steps": self.env_steps,
             "wall_s": round(wall_s, 1),
             "validation": figs,
             "versions": self.versions,
-            "teacher": TEACHER,
+            "teacher": self.recipe.teacher or TEACHER,
         }
         each = "; ".join(
             f"{name} {v['mean_abs_error_mm']:.2f} mm, {v['lost']} lost" for name, v in res.items()
@@ -437,7 +472,8 @@ def law_figures(suite: Any) -> dict[str, dict[str, Any]]:
     validation suite: mean |e| and lost over its conditions, and per condition (the curve's
     reference lines)."""
     laws = {}
-    for name in ("section6", "paper", "section6-exact"):
+    names = ("section6-race", "paper-race", "paper-race-exact") if suite.is_race() else None
+    for name in names or ("section6", "paper", "section6-exact"):
         by = figures_by_condition(name, suite)
         laws[name] = {
             "mean_abs_error_mm": float(np.mean([v["mean_abs_error_mm"] for v in by.values()])),

@@ -89,6 +89,7 @@ class PixelNet(nn.Module):
         height: int,
         width: int,
         crop_rows: Sequence[int] = (),
+        outputs: int = 1,
     ) -> None:
         super().__init__()
         self.stack = stack
@@ -105,7 +106,7 @@ class PixelNet(nn.Module):
             c_in = c
         self.convs = nn.Sequential(*layers, nn.Flatten())
         flat = int(self.convs(torch.zeros(1, stack, height, width)).shape[1])
-        self.head = nn.Sequential(nn.Linear(flat, hidden), nn.ReLU(), nn.Linear(hidden, 1))
+        self.head = nn.Sequential(nn.Linear(flat, hidden), nn.ReLU(), nn.Linear(hidden, outputs))
         nn.init.zeros_(self.head[-1].bias)
 
     @classmethod
@@ -118,6 +119,7 @@ class PixelNet(nn.Module):
             e["height"],
             e["width"],
             recipe.get("crop_rows", ()),
+            output_size(recipe),
         )
 
     def forward(self, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -142,8 +144,8 @@ def input_size(recipe: dict[str, Any]) -> int:
 
 def output_size(recipe: dict[str, Any]) -> int:
     """The number of targets the recipe's network gives: 2 (ω and V) for the state agent's
-    residual, 1 (ω) otherwise."""
-    return 2 if recipe.get("action") == "residual" else 1
+    residual and the driver's curvature and speed, 1 (ω) otherwise."""
+    return 2 if recipe.get("action") in ("residual", "drive") else 1
 
 
 def save(path: str | Path, actor: nn.Module, recipe: dict[str, Any], meta: dict[str, Any]) -> Path:

@@ -233,6 +233,10 @@ class DAggerRecipe(AgentSettings, RunSettings):
     crop_rows: tuple[int, ...] = ()
     #: where the network runs, "cpu" or "cuda" (the envs and the validation stay on the CPU)
     device: str = "cpu"
+    #: the teacher: "" section 6 with exact perception (the server's ω, per frame); or the path
+    #: of a race teacher (``python -m linefollow.learn.teacher``'s ``best.pt``), whose ω and V
+    #: the student learns as a curvature and a speed (:class:`DriverRecipe`)
+    teacher: str = ""
     #: the frame (width, height) the agent sees, set into ``env`` when the recipe is made (not a
     #: field: ``env`` keeps the size); () keeps ``env``'s. The suite's 320×240 frames are
     #: block-averaged to it, so it must divide them by one factor: 80×60, 40×30, 160×120 ...
@@ -298,7 +302,7 @@ class DAggerRecipe(AgentSettings, RunSettings):
     def as_dict(self) -> dict[str, Any]:
         d = super().as_dict()
         # what the benchmark's loader reads (nets.load)
-        d.update(network="cnn", features="frames", action="target")
+        d.update(network="cnn", features="frames", action="drive" if self.teacher else "target")
         return d
 
 
@@ -415,3 +419,30 @@ class RaceTeacherRecipe(PPOTorchRLRecipe):
     log_std_init: float = -1.0
     eval_every: int = 500_000
     env: dict[str, Any] = field(default_factory=lambda: dict(RACE_TEACHER_ENV))
+
+
+#: The driver's training env (:class:`DriverRecipe`): the race teacher's (the race's wheels,
+#: ceiling and ω range, the full system with exact perception serving the teacher's inputs) at
+#: the pixel agent's 80×60.
+DRIVER_ENV: dict[str, Any] = dict(RACE_TEACHER_ENV, width=80, height=60)
+
+
+@dataclass
+class DriverRecipe(DAggerRecipe):
+    """The pixel driver (``python -m linefollow.learn.driver``): DAgger from the race teacher in
+    the randomized worlds at the race's speeds, the student commanding a curvature and a speed
+    (:class:`~linefollow.learn.agent.DriverAgent`); validated on the race's settings."""
+
+    teacher: str = "models/race_teacher.pt"
+    max_wall_s: float = 300.0
+    max_omega: float = RACE_MAX_OMEGA
+    eval_conditions: tuple[str, ...] = ("clean", "full")
+    env: dict[str, Any] = field(default_factory=lambda: dict(DRIVER_ENV))
+
+    def __post_init__(self, frame: tuple[int, ...] = ()) -> None:
+        super().__post_init__(frame)
+        if not self.teacher:
+            raise ValueError(
+                "DriverRecipe.teacher must be the path of a race teacher's .pt"
+                " (python -m linefollow.learn.teacher)"
+            )

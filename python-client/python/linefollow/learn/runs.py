@@ -84,12 +84,25 @@ def figures_by_condition(controller: Any, suite: Any) -> dict[str, dict[str, flo
     }
 
 
+#: The error (mm) at which a race point's score is 0 (:func:`race_score`): the race reward's
+#: peak width (:func:`~linefollow.learn.reward.peaked_reward`, 5 cm).
+RACE_SCORE_ERROR_MM = 50.0
+
+
+def race_score(figs: dict[str, Any]) -> float:
+    """A race point's score: its progress rate (m/s) × (1 − mean |e| / :data:`RACE_SCORE_ERROR_MM`),
+    what the race reward pays per second on average: neither a racer that crawls to cut its
+    error nor one that races off the line scores high."""
+    return float(
+        figs["progress_rate_m_s"] * max(0.0, 1.0 - figs["mean_abs_error_mm"] / RACE_SCORE_ERROR_MM)
+    )
+
+
 def point_key(figs: dict[str, Any]) -> tuple[float, ...]:
     """What ranks validation points, smallest best: (lost, mean |e| in mm); a race's points
-    (which carry the progress rate) rank by (lost, − the progress rate to 0.01 m/s, mean |e|),
-    the faster first: a racer that slows down always has less error."""
+    (which carry the progress rate) by (lost, − :func:`race_score`)."""
     if "progress_rate_m_s" in figs:
-        return (figs["lost"], -round(figs["progress_rate_m_s"], 2), figs["mean_abs_error_mm"])
+        return (figs["lost"], -race_score(figs))
     return (figs["lost"], figs["mean_abs_error_mm"])
 
 

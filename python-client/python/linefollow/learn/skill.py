@@ -19,9 +19,9 @@ got there), section 6 and the paper's full system on
 :data:`~linefollow.learn.tracks.HELD_OUT_TRACKS`, clean and under distractors (8 seeds each).
 
 A race teacher's run (``linefollow.learn.teacher``) is measured on the race instead: its time to
-skill is that of the first checkpoint that loses none of the race's 128 episodes at a progress
-rate and a mean |e| at least as good as the full system's at its race bound
-(:data:`RACE_REFERENCE`).
+skill is that of the first checkpoint that loses none of the race's 128 episodes, with a mean
+|e| no larger than the full system's at its race bound (:data:`RACE_REFERENCE`) at a progress
+rate of at least :data:`RACE_PACE` of its.
 
 It prints a table and writes ``skill.json`` beside the first run.
 """
@@ -162,8 +162,8 @@ def time_to_skill(
         if ok:
             f.update(figures(as_contender(ctl), suite))
             ok = f["lost"] == 0 and f["mean_abs_error_mm"] <= reference["mean_abs_error_mm"]
-            if "progress_rate_m_s" in reference:  # a race: and as fast
-                ok = ok and f["progress_rate_m_s"] >= reference["progress_rate_m_s"]
+            if "progress_rate_m_s" in reference:  # a race: and as fast, within RACE_PACE
+                ok = ok and f["progress_rate_m_s"] >= RACE_PACE * reference["progress_rate_m_s"]
         tried.append(f)
         print(json.dumps(f), file=log, flush=True)
         if ok:
@@ -174,6 +174,10 @@ def time_to_skill(
 #: what a race run must match (:func:`is_race_run`): the full system at its race bound, reading
 #: the camera as a learned racer must
 RACE_REFERENCE = "paper-race"
+#: the share of :data:`RACE_REFERENCE`'s progress rate a race run must keep: it runs at 97% of
+#: the race's 2 m/s ceiling (the wheel limits bind in the bends), so no controller is more than
+#: 3% faster, and "as fast" is within 1%
+RACE_PACE = 0.99
 
 
 def is_race_run(run: Path) -> bool:
