@@ -7,7 +7,7 @@
 # Each venv is created if missing. Every section runs; a summary with the versions ends the output
 # and the exit status is non-zero if any section failed.
 # Usage: scripts/test-rl.sh [SECTION ...]
-#   (sections: torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel)
+#   (sections: torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel race)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -p sim-server || exit 1
@@ -39,7 +39,7 @@ EOF
 }
 
 SECTIONS=("$@")
-[ ${#SECTIONS[@]} -eq 0 ] && SECTIONS=(torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel)
+[ ${#SECTIONS[@]} -eq 0 ] && SECTIONS=(torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel race)
 declare -A RESULT
 run() {  # run NAME COMMAND...: one section, its outcome kept for the summary
   local name=$1
@@ -55,7 +55,7 @@ TORCH_PKGS=(torch torchrl tensordict tianshou skrl stable-baselines3)
 WATCH_PKGS=(tensorboard imageio imageio-ffmpeg)
 needs_torch=0
 for s in "${SECTIONS[@]}"; do
-  case $s in torchrl | tianshou | skrl | sb3 | cleanrl | train | pixel) needs_torch=1 ;; esac
+  case $s in torchrl | tianshou | skrl | sb3 | cleanrl | train | pixel | race) needs_torch=1 ;; esac
 done
 if [ $needs_torch = 1 ]; then
   venv .venv-torchrl torch "torchrl>=0.14" tensordict "tianshou>=2" "skrl>=2" \
@@ -116,7 +116,9 @@ for s in "${SECTIONS[@]}"; do
       watched tests_rl/test_train.py ;;
     pixel) run "linefollow.learn.pixel: a short DAgger run, the pixel agent in the benchmark, TensorBoard, videos; the measuring tools (compute bound, validation cost, --device, knobs, time to skill, bench row, sweep)" \
       watched tests_rl/test_pixel.py tests_rl/test_pixel_measuring.py ;;
-    *) echo "test-rl: unknown section $s (torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel)"
+    race) run "the race's learners: a short teacher run (PPO on the exact state) and a short driver run from it, both in the race and the standard suite" \
+      watched tests_rl/test_race_learners.py tests_rl/test_driver_load.py ;;
+    *) echo "test-rl: unknown section $s (torchrl tianshou skrl sb3 cleanrl puffer rllib train pixel race)"
       exit 2 ;;
   esac
 done

@@ -18,10 +18,10 @@ a checkpoint's tests stop at the first it fails (``full`` is the one early check
 got there), section 6 and the paper's full system on
 :data:`~linefollow.learn.tracks.HELD_OUT_TRACKS`, clean and under distractors (8 seeds each).
 
-A race teacher's run (``linefollow.learn.teacher``) is measured on the race instead: its time to
-skill is that of the first checkpoint that loses none of the race's 128 episodes, with a mean
-|e| no larger than the full system's at its race bound (:data:`RACE_REFERENCE`) at a progress
-rate of at least :data:`RACE_PACE` of its.
+A race run (``linefollow.learn.teacher``'s, ``linefollow.learn.driver``'s) is measured on the race
+instead: its time to skill is that of the first checkpoint that loses none of the race's 128
+episodes, with a mean |e| no larger than the full system's at its race bound
+(:data:`RACE_REFERENCE`) at a progress rate of at least :data:`RACE_PACE` of its.
 
 It prints a table and writes ``skill.json`` beside the first run.
 """
@@ -151,7 +151,7 @@ def time_to_skill(
             checkpoint=ck.name, wall_s=ctl.meta["training"]["validation"]["wall_s"]
         )
         ok = True
-        if is_pixel(ctl):
+        if is_pixel(ctl) and "progress_rate_m_s" not in reference:
             # the hardest condition first: an early checkpoint fails it, and its other tests
             # need not run (a checkpoint passes all of them or it does not pass)
             for condition in PIXEL_LOST_SHARE:
@@ -181,12 +181,13 @@ RACE_PACE = 0.99
 
 
 def is_race_run(run: Path) -> bool:
-    """Whether a run's agent races (the race teacher's state agent): its time to skill is then
-    taken on the race, against :data:`RACE_REFERENCE`."""
+    """Whether a run's agent races (the race teacher's state agent, the pixel driver): its time
+    to skill is then taken on the race, against :data:`RACE_REFERENCE`."""
     best = run / "best.pt"
     if not best.is_file():
         best = next(iter(sorted((run / "checkpoints").glob("best-*.pt"))), best)
-    return bool(nets.load(best, "agent").recipe.get("features") == "state")
+    recipe = nets.load(best, "agent").recipe
+    return bool(recipe.get("features") == "state" or recipe.get("action") == "drive")
 
 
 def main(argv: list[str] | None = None) -> int:

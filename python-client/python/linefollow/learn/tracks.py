@@ -30,6 +30,16 @@ HELD_OUT_TRACKS: tuple[str, ...] = (
     "s-curve:radius=0.6,arc_deg=170",
     *(f"random:seed={5000 + i}" for i in range(6)),
 )
+#: The race's held-out tracks (the driver's, :mod:`~linefollow.learn.dagger`'s race runs): the
+#: held-out tracks and tight circles both ways between the training's 0.35 m and the suite's
+#: 0.4 m, where every constant-speed agent loses starts (0.38 m clockwise: the shipped pixel agent,
+#: section 6 and the exact-Z ceiling each lose 3 of 80).
+RACE_HELD_OUT_TRACKS: tuple[str, ...] = (
+    *HELD_OUT_TRACKS,
+    "circle:radius=0.36,clockwise=true",
+    "circle:radius=0.37",
+    "circle:radius=0.39",
+)
 #: The SB3 PPO learner's training tracks (:mod:`~linefollow.learn.ppo_sb3`): four random tracks
 #: (the suite uses random:seed=0..9) and tight bends both ways (random tracks alone do not teach
 #: the paper track's 0.4 m right-hand dent): circles of 0.35 m (left), 0.45 m and 0.75 m (right),
@@ -88,8 +98,8 @@ def check_track_sets(
 
     suite_tracks = [t.track for t in DEFAULT_SUITE.tracks]
     check_disjoint(train_tracks, validation, suite_tracks)
-    check_disjoint(train_tracks, HELD_OUT_TRACKS, suite_tracks)
-    check_disjoint(validation, HELD_OUT_TRACKS, [])
+    check_disjoint(train_tracks, RACE_HELD_OUT_TRACKS, suite_tracks)
+    check_disjoint(validation, RACE_HELD_OUT_TRACKS, [])
 
 
 def conditions_named(names: Sequence[str]) -> tuple[Any, ...]:

@@ -1,17 +1,19 @@
-"""The race teacher's agent (numpy only): its observation of the exact state and its correction
-of the full system's command, and the recipe that pairs them."""
+"""The race's agents (numpy only): the teacher's observation of the exact state and its correction
+of the full system's command, the driver's curvature and speed, and the recipes that make them."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from linefollow.learn.agent import (
+    DRIVE_MAX_CURVATURE,
     STATE_FIELDS,
+    DriverAgent,
     StateAgent,
     contender_options,
     make_agent,
 )
-from linefollow.learn.recipes import PPOTorchRLRecipe, RaceTeacherRecipe
+from linefollow.learn.recipes import DriverRecipe, PPOTorchRLRecipe, RaceTeacherRecipe
 
 
 def _records(n: int, **fields: float) -> dict[str, np.ndarray]:
@@ -69,3 +71,39 @@ def test_the_race_teacher_recipe_pairs_the_state_with_the_residual_and_the_full_
         RaceTeacherRecipe(env={"width": 40, "height": 30})
     with pytest.raises(ValueError, match="speed_residual"):
         RaceTeacherRecipe(speed_residual=0.0)
+
+
+def test_the_driver_maps_a_teachers_omega_and_speed_to_targets_and_back():
+    driver = DriverAgent(3, 60, 80, 2, max_omega=8.0, v0=2.0, max_speed=2.0)
+    omega, v = np.array([5.0, -2.0, 0.3]), np.array([2.0, 1.0, 0.01])
+    t = driver.targets_of(omega, v)
+    # curvature ω/V of the sharpest command, V's share of the ceiling; at rest no curvature
+    np.testing.assert_allclose(t[:, 0], [2.5 / DRIVE_MAX_CURVATURE, -2.0 / DRIVE_MAX_CURVATURE, 0])
+    np.testing.assert_allclose(t[:, 1], [1.0, 0.0, -0.99], rtol=1e-6)
+    a = driver.act(t)
+    np.testing.assert_allclose(a[:2, 0] * 8.0, omega[:2], rtol=1e-5)
+    np.testing.assert_allclose((a[:, 1] + 1) / 2 * 2.0, v, rtol=1e-5, atol=1e-6)
+
+
+def test_the_driver_keeps_its_path_at_a_lower_ceiling_and_never_exceeds_it():
+    # the same targets in the standard suite (v0 0.2 m/s, its 2 rad/s, max_speed the ceiling)
+    race = DriverAgent(1, 60, 80, 2, max_omega=8.0, v0=2.0, max_speed=2.0)
+    suite = DriverAgent(1, 60, 80, 2, max_omega=2.0, v0=0.2, max_speed=0.2)
+    t = np.array([[0.4, 1.0]])
+    ra, sa = race.act(t), suite.act(t)
+    race_w, race_v = ra[0, 0] * 8.0, (ra[0, 1] + 1) / 2 * 2.0
+    suite_w, suite_v = sa[0, 0] * 2.0, (sa[0, 1] + 1) / 2 * 0.2
+    assert race_w / race_v == pytest.approx(suite_w / suite_v, rel=1e-5)  # the same curvature
+    assert suite_v == pytest.approx(0.2)
+    assert suite.act(np.array([[0.0, 5.0]]))[0, 1] <= 1.0  # targets beyond [-1, 1] are clipped
+
+
+def test_the_driver_recipe_saves_its_action_and_needs_a_teacher():
+    recipe = DriverRecipe(teacher="runs/teacher/best.pt")
+    d = recipe.as_dict()
+    assert d["action"] == "drive" and d["env"]["control_speed"] and d["max_omega"] == 8.0
+    assert isinstance(make_agent(2, d), DriverAgent)
+    # its contender takes V's range from the suite's ceiling, and needs no reference law
+    assert contender_options(d) == {"control_speed": True}
+    with pytest.raises(ValueError, match="DriverRecipe.teacher must be the path"):
+        DriverRecipe(teacher="")
