@@ -29,6 +29,7 @@ nav:
       - Use it from your RL library: rl-libraries.md
       - Training at the env's speed: training.md
       - The pixel agent: pixel-agent.md
+      - The race driver: race-driver.md
       - PPO by stable-baselines3, and RLlib: rl.md
       - The shipped models: models.md
   - Results:
@@ -36,6 +37,7 @@ nav:
       - PPO by stable-baselines3: results/ppo-sb3.md
       - Training at the env's speed: results/training.md
       - The pixel agent: results/pixel-agent.md
+      - The race driver: results/race-driver.md
       - The machines: results/machines.md
   - Performance: performance.md
   - Reliability: reliability.md

@@ -2,6 +2,7 @@
 (PPO on the exact state, correcting the full system) and the pixel driver distilled from it,
 what they write, and both in the race and in the standard suite under its speed ceiling."""
 
+import io
 import json
 from dataclasses import replace
 
@@ -41,9 +42,7 @@ DRIVER_SHORT = dict(
 @pytest.fixture(scope="module")
 def teacher(tmp_path_factory):
     out = tmp_path_factory.mktemp("teacher")
-    summary = ppo_torchrl.train(
-        out, recipes.RaceTeacherRecipe(**TEACHER_SHORT), log=open("/dev/null", "w")
-    )
+    summary = ppo_torchrl.train(out, recipes.RaceTeacherRecipe(**TEACHER_SHORT), log=io.StringIO())
     return out, summary
 
 
@@ -51,7 +50,7 @@ def teacher(tmp_path_factory):
 def driver(teacher, tmp_path_factory):
     out = tmp_path_factory.mktemp("driver")
     recipe = recipes.DriverRecipe(teacher=str(teacher[0] / "best.pt"), **DRIVER_SHORT)
-    summary = dagger.train(out, recipe, log=open("/dev/null", "w"))
+    summary = dagger.train(out, recipe, log=io.StringIO())
     return out, summary
 
 

@@ -57,9 +57,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--seeds", type=int, default=8)
     p.add_argument("--duration-s", type=float, default=20.0)
+    p.add_argument(
+        "--settings", nargs="+", choices=list(LAWS), default=list(LAWS), help="default: both"
+    )
     a = p.parse_args(argv)
     table: dict[str, dict[str, Any]] = {}
     for setting, suite in suites(a.seeds, a.duration_s).items():
+        if setting not in a.settings:
+            continue
         specs = [*LAWS[setting], *a.drivers]
         contenders = [resolve(s) for s in specs]
         for spec, c in zip(specs, contenders, strict=True):

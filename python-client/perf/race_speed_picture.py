@@ -5,7 +5,8 @@ seed, the first lap), coloured by its speed command, side by side on one colour 
     python python-client/perf/race_speed_picture.py --out docs/race-speed-paper.png \\
         paper-race models/driver.pt
 
-Each panel's title gives the lap time, the mean and max |e| over the lap and the speed range.
+Each panel's title gives the lap time, the mean and max |e| over the lap (and the max after the
+first second: the start's perturbation is drawn per seed) and the speed command's range.
 """
 
 from __future__ import annotations
@@ -52,28 +53,31 @@ def main(argv: list[str] | None = None) -> int:
         laps.append((c.name, tr, lap))
     v_all = np.concatenate([tr.v[: max(1, lap.stop - 1)] for _, tr, lap in laps])
     lo, hi = float(v_all.min()), float(v_all.max())
-    fig, axes = plt.subplots(1, len(laps), figsize=(6.2 * len(laps), 6.4), squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(laps), figsize=(5.6 * len(laps) + 1.2, 5.6), squeeze=False, layout="constrained"
+    )
     for ax, (name, tr, lap) in zip(axes[0], laps, strict=True):
         xy = np.stack([tr.x[lap], tr.y[lap]], axis=1)
         v = tr.v[: len(xy) - 1]
         segments = np.stack([xy[:-1], xy[1:]], axis=1)
-        ax.plot(centre[:, 0], centre[:, 1], color="0.8", lw=6, label="centre line", zorder=1)
-        lines = LineCollection(segments, cmap="coolwarm", norm=plt.Normalize(lo, hi), lw=2.2)
+        ax.plot(centre[:, 0], centre[:, 1], color="0.88", lw=7, label="centre line", zorder=1)
+        lines = LineCollection(segments, cmap="plasma", norm=plt.Normalize(lo, hi), lw=2.4)
         lines.set_array(v)
         ax.add_collection(lines)
         e = np.abs(tr.lateral_error[lap]) * 1000
+        settled = e[tr.t[lap] >= 1.0]  # after the start's perturbation (drawn per seed)
         lapped = lap.stop < len(tr.t)
         lap_s = f"lap {tr.t[lap.stop - 1]:.2f} s" if lapped else "no lap"
         ax.set_title(
-            f"{name}: {lap_s}, mean |e| {e.mean():.1f} mm, max {e.max():.1f} mm\n"
-            f"speed {v.min():.2f}–{v.max():.2f} m/s",
-            fontsize=10,
+            f"{name}: {lap_s}, mean |e| {e.mean():.1f} mm\nmax |e| {e.max():.1f} mm"
+            f" ({settled.max():.1f} after the first second), V {v.min():.2f}–{v.max():.2f} m/s",
+            fontsize=9.5,
         )
         ax.set_aspect("equal")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.grid(alpha=0.3)
-    fig.colorbar(lines, ax=axes[0].tolist(), label="speed command (m/s)", shrink=0.8)
+    fig.colorbar(lines, ax=axes[0].tolist(), label="speed command V (m/s)", shrink=0.85)
     fig.suptitle(f"The race ({RACE_SUITE.version}) on the paper track, seed {a.seed}: first lap")
     a.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(a.out, dpi=110)

@@ -213,20 +213,34 @@ def main(argv: list[str] | None = None) -> int:
     out["worst_s"] = None if math.isinf(worst) else worst
     if a.held_out:
         out["held_out"] = held_out(results, log)
-    hard = "".join(f" {c} lost |" for c in PIXEL_LOST_SHARE)
-    print(f"\n| run | time to skill (s) | clean mean abs e (mm) | lost |{hard}", file=log)
-    print("|---|---|---|---|" + "---|" * len(PIXEL_LOST_SHARE), file=log)
+    race = "race_reference" in out
+
+    def more(f: dict[str, Any]) -> str:
+        if race:
+            rate = f.get("progress_rate_m_s")
+            return f" {'' if rate is None else f'{rate:.4f}'} |"
+        return "".join(f" {f[c]['lost'] if c in f else ''} |" for c in PIXEL_LOST_SHARE)
+
+    if race:
+        print(
+            "\n| run | time to skill (s) | race mean abs e (mm) | lost | progress rate (m/s) |",
+            file=log,
+        )
+        print("|---|---|---|---|---|", file=log)
+    else:
+        hard = "".join(f" {c} lost |" for c in PIXEL_LOST_SHARE)
+        print(f"\n| run | time to skill (s) | clean mean abs e (mm) | lost |{hard}", file=log)
+        print("|---|---|---|---|" + "---|" * len(PIXEL_LOST_SHARE), file=log)
     for r in results:
         at = r["at"] or (r["tried"][-1] if r["tried"] else {})
         t = "not reached" if r["time_to_skill_s"] is None else f"{r['time_to_skill_s']:.0f}"
-        more = "".join(f" {at[c]['lost'] if c in at else ''} |" for c in PIXEL_LOST_SHARE)
         print(
             f"| {r['run']} | {t} | {at.get('mean_abs_error_mm', float('nan')):.2f} |"
-            f" {at.get('lost')} |{more}",
+            f" {at.get('lost')} |{more(at)}",
             file=log,
         )
-    blank = " |" * len(PIXEL_LOST_SHARE)
-    label = RACE_REFERENCE if "race_reference" in out else "section 6"
+    label = RACE_REFERENCE if race else "section 6"
+    blank = more(ref) if race else " |" * len(PIXEL_LOST_SHARE)
     print(f"| {label} | | {ref['mean_abs_error_mm']:.2f} | {ref['lost']} |{blank}", file=log)
 
     def said(t: float | None) -> str:
