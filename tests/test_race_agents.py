@@ -107,3 +107,20 @@ def test_the_driver_recipe_saves_its_action_and_needs_a_teacher():
     assert contender_options(d) == {"control_speed": True}
     with pytest.raises(ValueError, match="DriverRecipe.teacher must be the path"):
         DriverRecipe(teacher="")
+
+
+def test_a_controller_binds_to_an_envs_ceiling_or_keeps_its_recipes_without_one():
+    from types import SimpleNamespace
+
+    from linefollow.learn.agent import RecipeController
+
+    recipe = DriverRecipe(teacher="t.pt").as_dict()
+    ctl = RecipeController(recipe, "driver")
+    assert ctl.bind(None) is ctl and ctl._env == {}
+    env = SimpleNamespace(
+        config={"v0": 0.2}, _actions=SimpleNamespace(max_speed=0.2, max_omega=2.0)
+    )
+    ctl.bind(env)
+    assert ctl._env == {"v0": 0.2, "max_speed": 0.2, "max_omega": 2.0}
+    agent = make_agent(3, recipe, **ctl._env)
+    assert (agent.v0, agent.max_omega) == (0.2, 2.0)

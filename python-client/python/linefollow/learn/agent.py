@@ -379,8 +379,13 @@ class RecipeController:
         raise NotImplementedError
 
     def bind(self, envs: Any) -> RecipeController:
-        """This controller for the open vector env ``envs`` (a benchmark binder): a state agent
-        reads the env's speed ceiling ``v0`` and its action's ``max_speed``."""
+        """This controller for the open vector env ``envs`` (a benchmark binder): the state agent
+        and the driver read the env's speed ceiling ``v0``, its ``max_speed`` and ``max_omega``.
+        ``None`` (no env) keeps the recipe env's."""
+        self._agent = None
+        if envs is None:
+            self._env = {}
+            return self
         base = getattr(envs, "unwrapped", envs)
         acts = base._actions
         self._env = {
@@ -388,7 +393,6 @@ class RecipeController:
             "max_speed": float(acts.max_speed),
             "max_omega": float(acts.max_omega),
         }
-        self._agent = None
         return self
 
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
