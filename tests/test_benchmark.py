@@ -8,6 +8,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -573,3 +574,16 @@ def test_one_server_per_condition_gives_each_episode_what_a_server_of_its_own_gi
             own = json.loads(row["env_config"])
             assert own["max_steps"] == limit
             assert own["track"].split(":")[0] == track.split(":")[0]
+
+
+def test_two_saved_files_of_the_same_name_run_side_by_side_named_by_their_folders(tmp_path):
+    # before: both were "best", and run_suite refused the names (runs/teacher/best.pt beside
+    # runs/driver/best.pt, as the race driver's guide runs them)
+    files = []
+    for folder, bias in (("teacher", 0.0), ("driver", 0.5)):
+        policy = LinearPixelPolicy(weights=np.zeros(4), bias=bias, rows=2, cols=2)
+        files.append(str(policy.save(tmp_path / folder / "best.npz")))
+    suite = DEFAULT_SUITE.subset(tracks=["straight"], seeds=[0], conditions=["clean"])
+    rows = run_benchmark(files, replace(suite, duration_s=1.0), progress=False).rows
+    assert [r["policy"] for r in rows] == ["teacher/best", "driver/best"]
+    assert rows[0]["mean_abs_error_m"] != rows[1]["mean_abs_error_m"]  # two policies, two runs

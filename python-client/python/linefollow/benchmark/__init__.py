@@ -32,7 +32,7 @@ from typing import Any
 
 from .. import evaluation
 from ..evaluation import *  # noqa: F403 - the benchmark's API is the evaluation core's and more
-from ..evaluation import DEFAULT_SUITE, Results, Suite, run_suite
+from ..evaluation import DEFAULT_SUITE, Contender, Results, Suite, run_suite
 from .loaders import from_file, from_sb3_file, resolve
 
 __all__ = [
@@ -49,7 +49,24 @@ def run_benchmark(policies: Sequence[Any], suite: Suite = DEFAULT_SUITE, **optio
     """Evaluates every policy on every track × seed × condition of ``suite``: names, saved policy
     files (``.npz``, a PPO ``.zip``), contenders or callables (see :func:`resolve`); ``options``
     as :func:`linefollow.evaluation.run_suite` (``progress``, ``keep_traces``, ``centre_lines``)."""
-    return run_suite([resolve(p) for p in policies], suite, **options)
+    return run_suite(distinct_names(policies, [resolve(p) for p in policies]), suite, **options)
+
+
+def distinct_names(specs: Sequence[Any], contenders: list[Contender]) -> list[Contender]:
+    """The contenders, those of saved files whose names (the files' stems) repeat renamed by
+    their folder, ``teacher/best`` and ``driver/best`` for ``runs/teacher/best.pt`` and
+    ``runs/driver/best.pt`` (by the whole path given where the folders repeat too); other
+    names as they are (a repeated law's name is still refused by ``run_suite``)."""
+    names = [c.name for c in contenders]
+    for spec, c in zip(specs, contenders, strict=True):
+        if names.count(c.name) > 1 and isinstance(spec, (str, Path)) and Path(spec).is_file():
+            path = Path(spec)
+            c.name = f"{path.parent.name}/{path.stem}" if path.parent.name else path.stem
+    names = [c.name for c in contenders]
+    for spec, c in zip(specs, contenders, strict=True):
+        if names.count(c.name) > 1 and isinstance(spec, (str, Path)) and Path(spec).is_file():
+            c.name = str(spec)
+    return contenders
 
 
 def _exit_with_parent(parent: int) -> None:
