@@ -31,7 +31,11 @@ What it does:
   the best (fewest lost, the later point on a tie: ``later_wins_ties``) is ``best.pt``.
 
 The defaults are the two-minute recipe; :data:`~linefollow.learn.recipes.SHIPPED_PIXEL_AGENT`
-gives the 45-minute one of ``models/pixel_agent.pt``.
+gives the 45-minute one of ``models/pixel_agent.pt``. With ``teacher`` (the path of a race
+teacher, :class:`~linefollow.learn.recipes.DriverRecipe`, ``python -m linefollow.learn.driver``)
+the teacher is that network on the exact state of every frame, its ω and V the labels, and the
+student the race driver (:class:`~linefollow.learn.agent.DriverAgent`: a curvature and a speed),
+trained and validated at the race's settings.
 
 It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt``, torch only),
 ``checkpoints/``, ``curve.json``, ``curve.png``, ``laws.json`` and ``summary.json`` (env-steps,

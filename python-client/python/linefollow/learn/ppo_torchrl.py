@@ -24,6 +24,12 @@
   ``checkpoints/`` with its wall time, from which :mod:`linefollow.learn.skill` measures the
   time to skill.
 
+With :class:`~linefollow.learn.recipes.RaceTeacherRecipe` (``python -m linefollow.learn.teacher``)
+the agent is :class:`~linefollow.learn.agent.StateAgent` instead: the exact state from the record
+(``features="state"``), a correction of the full system's ω and V (``action="residual"``), the
+race's settings in training and validation, the best point ranked by
+:func:`~linefollow.learn.runs.race_score`.
+
 It writes ``best.pt`` (``python -m linefollow.benchmark --policy DIR/best.pt`` loads it),
 ``curve.json`` and ``curve.png`` (validation figures against env-steps and wall time),
 ``summary.json`` (rates, the cost per env-step of the network and of the env) and ``laws.json``
