@@ -96,3 +96,12 @@ def test_the_driver_buffer_keeps_both_targets_in_ring_order():
     buf.add(np.zeros((3, 2, 2, 1), np.uint8), np.arange(6, dtype=np.float32).reshape(3, 2))
     buf.add(np.zeros((2, 2, 2, 1), np.uint8), np.array([[6, 7], [8, 9]], np.float32))
     np.testing.assert_array_equal(buf.target, [[8, 9], [2, 3], [4, 5], [6, 7]])
+
+
+def test_a_driver_run_with_no_teacher_file_names_the_field_and_exits_2(tmp_path):
+    from linefollow.learn import commands
+
+    missing = tmp_path / "nowhere.pt"
+    with pytest.raises(ValueError, match=r"DriverRecipe.teacher: no file .*nowhere.pt"):
+        dagger.train(tmp_path / "run", recipes.DriverRecipe(teacher=str(missing)))
+    assert commands.driver(["--out", str(tmp_path / "r"), "--teacher", str(missing)]) == 2

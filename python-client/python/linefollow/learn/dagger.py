@@ -491,6 +491,12 @@ def train(out: str | Path, recipe: DAggerRecipe | None = None, **to_run: Any) ->
     """Trains one pixel agent under ``out`` (see the module's docstring); ``to_run`` (``log``,
     ``started``, ``logger``, ``capture_video``) goes to :class:`~linefollow.learn.runs.Run`."""
     recipe = recipe or DAggerRecipe()
+    if recipe.teacher and not Path(recipe.teacher).is_file():
+        raise ValueError(
+            f"{type(recipe).__name__}.teacher: no file {recipe.teacher!r} (the default,"
+            " models/race_teacher.pt, is the repository's: run from its root, or give --teacher"
+            " the best.pt of a python -m linefollow.learn.teacher run)"
+        )
     run = runs.Run(out, later_wins_ties=recipe.later_wins_ties, **to_run)
     # torch's objects live as long as the run: spare them the scan of every gc.collect (the
     # client's close collects, and the validation opens and closes servers)
