@@ -471,6 +471,13 @@ def episode_starts(info: dict[str, Any]) -> np.ndarray:
     return np.asarray(info["step"]) == 0
 
 
+def check_positive(owner: str, **values: float) -> None:
+    """Raises ValueError naming ``owner``'s first setting that is not a finite number > 0."""
+    for name, value in values.items():
+        if not (value > 0 and np.isfinite(value)):
+            raise ValueError(f"{owner}: {name} must be a finite number > 0, got {value!r}")
+
+
 #: The record fields :class:`StateAgent` reads (the TorchRL env's ``info_keys``).
 STATE_FIELDS = (
     "lateral_error",
@@ -520,12 +527,13 @@ class StateAgent:
         env_max_omega: float | None = None,
     ) -> None:
         env_max_omega = max_omega if env_max_omega is None else env_max_omega
-        for name, value in (
-            *(("max_omega", max_omega), ("v0", v0), ("max_speed", max_speed)),
-            ("env_max_omega", env_max_omega),
-        ):
-            if not (value > 0 and np.isfinite(value)):
-                raise ValueError(f"StateAgent: {name} must be a finite number > 0, got {value!r}")
+        check_positive(
+            "StateAgent",
+            max_omega=max_omega,
+            v0=v0,
+            max_speed=max_speed,
+            env_max_omega=env_max_omega,
+        )
         self.num_envs = num_envs
         self.max_omega, self.v0, self.max_speed = float(max_omega), float(v0), float(max_speed)
         #: the env's ω range, which its actions are scaled to (the observation keeps max_omega)
@@ -639,9 +647,7 @@ class DriverAgent:
         v0: float,
         max_speed: float,
     ) -> None:
-        for name, value in (("max_omega", max_omega), ("v0", v0), ("max_speed", max_speed)):
-            if not (value > 0 and np.isfinite(value)):
-                raise ValueError(f"DriverAgent: {name} must be a finite number > 0, got {value!r}")
+        check_positive("DriverAgent", max_omega=max_omega, v0=v0, max_speed=max_speed)
         self.num_envs = num_envs
         self.max_omega, self.v0, self.max_speed = float(max_omega), float(v0), float(max_speed)
         self.frames = FrameStack(num_envs, height, width, stack, max_omega)
